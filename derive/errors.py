@@ -1,0 +1,81 @@
+"""Errors raised by armdyn: one base class, subclasses that carry their data.
+
+Every message is one line that names the file (or option), the element and what to do.
+The command-line interface prints ``str(err)`` and exits with ``err.exit_code``.
+"""
+
+from __future__ import annotations
+
+
+class ArmdynError(Exception):
+    """Base class of every error armdyn raises on purpose (user errors)."""
+
+    exit_code = 2
+
+    def __init__(self, message: str) -> None:
+        super().__init__(" ".join(message.split()))
+
+
+class URDFError(ArmdynError):
+    """A URDF file cannot be used.
+
+    Attributes:
+        path: the URDF file, as given by the user.
+        element: the offending element, e.g. ``joint 'elbow'`` or ``<robot>``.
+        hint: what the user should change.
+    """
+
+    def __init__(self, path: object, element: str, problem: str, hint: str) -> None:
+        self.path = str(path)
+        self.element = element
+        self.problem = problem
+        self.hint = hint
+        super().__init__(f"{self.path}: {element}: {problem}; {hint}")
+
+
+class URDFSyntaxError(URDFError):
+    """The file is not well-formed XML, is empty, too large or uses forbidden XML features."""
+
+
+class URDFStructureError(URDFError):
+    """The kinematic tree is broken: missing or duplicate links, loops, several roots."""
+
+
+class URDFValueError(URDFError):
+    """A number is missing, not a number, non-finite or physically impossible."""
+
+
+class UnsupportedJointError(URDFError):
+    """A joint type that armdyn cannot model (floating, planar, unknown)."""
+
+
+class OptionError(ArmdynError):
+    """A bad command-line option or function argument.
+
+    Attributes:
+        option: the option's name, e.g. ``--name``.
+        value: the value given.
+    """
+
+    def __init__(self, option: str, value: object, hint: str) -> None:
+        self.option = option
+        self.value = value
+        self.hint = hint
+        super().__init__(f"{option}={value!r}: {hint}")
+
+
+class GeneratedCodeError(ArmdynError):
+    """A generated-code folder is missing, incomplete, stale or fails to compile."""
+
+    def __init__(self, path: object, hint: str) -> None:
+        self.path = str(path)
+        self.hint = hint
+        super().__init__(f"{self.path}: {hint}")
+
+
+class CompilerError(GeneratedCodeError):
+    """The C compiler failed or is missing; ``output`` keeps its last lines."""
+
+    def __init__(self, path: object, hint: str, output: str = "") -> None:
+        self.output = output
+        super().__init__(path, hint)

@@ -1,0 +1,123 @@
+"""Spatial-vector algebra on CasADi SX, in body coordinates.
+
+A motion vector is a pair (ω, v) and a force a pair (n, f), each a (3, 1) SX column
+(Featherstone's order: angular first). Working on 3-vectors instead of 6x6 matrices keeps
+the expression graph small; SX folds the structural zeros of a URDF's constants away.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+Pair = tuple[ca.SX, ca.SX]
+
+
+def cross3(a: ca.SX, b: ca.SX) -> ca.SX:
+    """Cross product a × b of (3, 1) columns; b may be (3, k), crossed column by column."""
+    return ca.vertcat(a[1, 0] * b[2, :] - a[2, 0] * b[1, :],
+                      a[2, 0] * b[0, :] - a[0, 0] * b[2, :],
+                      a[0, 0] * b[1, :] - a[1, 0] * b[0, :])
+
+
+def motion_to_child(R: ca.SX, p: ca.SX, m: Pair) -> Pair:
+    """Motion vector from parent to child coordinates; the child's pose is (R, p)."""
+    w, v = m
+    return R.T @ w, R.T @ (v + cross3(w, p))
+
+
+def force_to_parent(R: ca.SX, p: ca.SX, f: Pair) -> Pair:
+    """Force vector from child to parent coordinates; the child's pose is (R, p)."""
+    n, fl = f
+    f_parent = R @ fl
+    return R @ n + cross3(p, f_parent), f_parent
+
+
+def cross_motion(a: Pair, b: Pair) -> Pair:
+    """a × b for motion vectors."""
+    return cross3(a[0], b[0]), cross3(a[0], b[1]) + cross3(a[1], b[0])
+
+
+def cross_force(a: Pair, f: Pair) -> Pair:
+    """a ×* f: motion vector acting on a force vector."""
+    return cross3(a[0], f[0]) + cross3(a[1], f[1]), cross3(a[0], f[1])
+
+
+def add(*terms: Pair) -> Pair:
+    """Sum of spatial vectors."""
+    return sum((t[0] for t in terms[1:]), terms[0][0]), sum((t[1] for t in terms[1:]), terms[0][1])
+
+
+def scale(m: Pair, s: ca.SX) -> Pair:
+    """A spatial vector times a scalar."""
+    return m[0] * s, m[1] * s
+
+
+def inertia_times(pi: ca.SX, m: Pair) -> Pair:
+    """Spatial inertia with parameters π (10,) times a motion vector.
+
+    π = [m, h_x, h_y, h_z, Ixx, Ixy, Iyy, Ixz, Iyz, Izz], h = m c, inertia about the origin.
+    """
+    mass, h = pi[0], pi[1:4]
+    i_o = ca.vertcat(ca.horzcat(pi[4], pi[5], pi[7]),
+                     ca.horzcat(pi[5], pi[6], pi[8]),
+                     ca.horzcat(pi[7], pi[8], pi[9]))
+    w, v = m
+    return i_o @ w + cross3(h, v), mass * v - cross3(h, w)
+
+
+def body_force(pi: ca.SX, V: Pair, Vr: Pair, Ar: Pair) -> Pair:
+    """Slotine–Li body force f = I A^r + B(I, V) V^r with the Christoffel-consistent B.
+
+    B(I, V) V^r = ½ [V ×* (I V^r) + V^r ×* (I V) + I (V × V^r)]; with V^r = V it is the
+    usual V ×* I V.
+    """
+    coriolis = add(cross_force(V, inertia_times(pi, Vr)),
+                   cross_force(Vr, inertia_times(pi, V)),
+                   inertia_times(pi, cross_motion(V, Vr)))
+    return add(inertia_times(pi, Ar), scale(coriolis, 0.5))
+
+
+def joint_transform(placement: np.ndarray, axis: np.ndarray, joint_type: str,
+                    q: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """Pose (R, p) of a body in its parent's frame, for joint value q.
+
+    Args:
+        placement: (4, 4) pose of the joint frame in the parent body frame at q = 0.
+        axis: (3,) unit axis in the joint frame.
+        joint_type: ``revolute``, ``continuous`` or ``prismatic``.
+        q: the joint's SX symbol (rad or m).
+    """
+    R0 = ca.SX(_clean(placement[:3, :3]))
+    p0 = ca.SX(_clean(placement[:3, 3]))
+    k = _clean(axis)
+    if joint_type == "prismatic":
+        return R0, p0 + R0 @ ca.SX(k) * q
+    return R0 @ _rotation(k, q), p0
+
+
+def _rotation(k: np.ndarray, q: ca.SX) -> ca.SX:
+    """Rodrigues' rotation about unit axis k; axis-aligned axes give sparse matrices."""
+    c, s = ca.cos(q), ca.sin(q)
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    KK = K @ K
+    R = ca.SX(3, 3)
+    for i in range(3):
+        for j in range(3):
+            R[i, j] = (1.0 if i == j else 0.0) + K[i, j] * s + KK[i, j] * (1 - c)
+    return R
+
+
+def _clean(a: np.ndarray, tol: float = 1e-15) -> np.ndarray:
+    """Round URDF numbers within ``tol`` of 0 or ±1 to exact values, so SX folds them."""
+    a = np.array(a, dtype=float)
+    for target in (0.0, 1.0, -1.0):
+        a[np.abs(a - target) < tol] = target
+    return a
+
+
+def motion_axis(axis: np.ndarray, joint_type: str) -> Pair:
+    """Joint motion subspace S (a unit motion vector) in the body frame."""
+    k = ca.SX(_clean(axis))
+    zero = ca.SX.zeros(3, 1)
+    return (zero, k) if joint_type == "prismatic" else (k, zero)

@@ -1,0 +1,311 @@
+"""URDF -> armdyn's validated kinematic tree.
+
+The raw XML is checked first (`_xmlcheck`), then yourdfpy reads it into its objects, from
+which the tree is built: one moving body per revolute, continuous or prismatic joint, with
+fixed joints merged into the parent's inertia and placements. Bodies are ordered like
+Pinocchio's URDF parser orders its joints (depth first, children by joint name), so q, θ
+and every array of armdyn line up with Pinocchio's.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yourdfpy
+
+from ._xmlcheck import quote_name, read_urdf_xml
+from .errors import URDFError, URDFStructureError, URDFValueError, UnsupportedJointError
+
+MOVING_TYPES = ("revolute", "continuous", "prismatic")
+PARAM_SUFFIXES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+"""The 10 standard parameters of a body, in Pinocchio's ``toDynamicParameters`` order."""
+
+GRAVITY = np.array([0.0, 0.0, -9.81])
+
+
+@dataclass(frozen=True)
+class Body:
+    """One moving body: the child link of a movable joint, with fixed children merged.
+
+    Attributes:
+        name: the URDF child link's name.
+        joint: the URDF joint's name.
+        joint_type: ``revolute``, ``continuous`` or ``prismatic``.
+        parent: index of the parent body, -1 for the fixed base.
+        placement: (4, 4) homogeneous transform from the parent body frame to this body's
+            frame at q = 0 (fixed joints in between composed in).
+        axis: (3,) unit joint axis in this body's frame.
+        theta: (10,) standard parameters [m, m c, I_o] about the body origin, body frame
+            (kg, kg m, kg m^2).
+        lower, upper, velocity, effort: joint limits (rad or m, rad/s or m/s, N m or N);
+            None where the URDF gives none.
+        mimic: name of the mimicked joint, or None.
+    """
+
+    name: str
+    joint: str
+    joint_type: str
+    parent: int
+    placement: np.ndarray
+    axis: np.ndarray
+    theta: np.ndarray
+    lower: float | None = None
+    upper: float | None = None
+    velocity: float | None = None
+    effort: float | None = None
+    mimic: str | None = None
+
+
+@dataclass(frozen=True)
+class KinematicTree:
+    """A robot as armdyn models it: moving bodies in q order and gravity.
+
+    Attributes:
+        name: the robot's name in the URDF.
+        path: the URDF file as given.
+        sha256: hash of the URDF's bytes (hex).
+        bodies: the moving bodies, in q order.
+        gravity: (3,) gravity in the base frame (m/s^2).
+        warnings: one-line notes for the user (e.g. mimic joints kept independent).
+    """
+
+    name: str
+    path: str
+    sha256: str
+    bodies: tuple[Body, ...]
+    gravity: np.ndarray = field(default_factory=lambda: GRAVITY.copy())
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def nq(self) -> int:
+        """Number of joints n."""
+        return len(self.bodies)
+
+    @property
+    def joint_names(self) -> list[str]:
+        """URDF joint names in q order."""
+        return [b.joint for b in self.bodies]
+
+    @property
+    def theta(self) -> np.ndarray:
+        """(10 n,) standard parameters of the URDF, body after body."""
+        return np.concatenate([b.theta for b in self.bodies])
+
+    @property
+    def param_names(self) -> list[str]:
+        """Names ``link.m``, ``link.mcx``, ... in θ order."""
+        return [f"{b.name}.{s}" for b in self.bodies for s in PARAM_SUFFIXES]
+
+
+def load_tree(path: str | os.PathLike) -> KinematicTree:
+    """Read a URDF into a validated kinematic tree.
+
+    Args:
+        path: the URDF file.
+
+    Returns:
+        The tree, bodies in Pinocchio's joint order.
+
+    Raises:
+        URDFError: for every file armdyn cannot use, with the element and a fix.
+    """
+    data, root = read_urdf_xml(path)
+    _check_structure(path, root)
+    try:
+        urdf = yourdfpy.URDF.load(io.BytesIO(data), build_scene_graph=False,
+                                  load_meshes=False, load_collision_meshes=False)
+    except Exception as err:  # yourdfpy raises bare TypeErrors/ValueErrors on odd input
+        raise URDFStructureError(path, "<robot>", f"yourdfpy cannot read it ({type(err).__name__})",
+                                 "check the file against the URDF specification") from err
+    return _build(path, hashlib.sha256(data).hexdigest(), urdf.robot)
+
+
+def _check_structure(path: object, root) -> None:
+    """Names unique, joints point at existing links, one root, no loops, known types."""
+    links = [el.get("name") for el in root.findall("link")]
+    joints = root.findall("joint")
+    for kind, names in (("link", links), ("joint", [j.get("name") for j in joints])):
+        seen: set[str] = set()
+        for n in names:
+            if n is None or n == "":
+                raise URDFStructureError(path, f"<{kind}>", "has no name",
+                                         f"give every <{kind}> a unique name")
+            if n in seen:
+                raise URDFStructureError(path, f"{kind} {quote_name(n)}", "is defined twice",
+                                         f"rename one of the two {kind}s")
+            seen.add(n)
+    link_set = set(links)
+    joint_names = {j.get("name") for j in joints}
+    parent_of: dict[str, str] = {}
+    for j in joints:
+        label = f"joint {quote_name(j.get('name'))}"
+        jtype = j.get("type")
+        if jtype in ("floating", "planar"):
+            raise UnsupportedJointError(path, label, f"type {jtype!r} is not supported yet",
+                                        "use revolute, continuous, prismatic or fixed joints")
+        if jtype not in (*MOVING_TYPES, "fixed"):
+            raise UnsupportedJointError(path, label, f"unknown type {quote_name(jtype)}",
+                                        "use revolute, continuous, prismatic or fixed")
+        for end in ("parent", "child"):
+            el = j.find(end)
+            name = None if el is None else el.get("link")
+            if name is None:
+                raise URDFStructureError(path, label, f"has no <{end} link=...>",
+                                         f"add the {end} link")
+            if name not in link_set:
+                raise URDFStructureError(path, label, f"{end} link {quote_name(name)} does not exist",
+                                         "define that link or fix the name")
+        child, parent = j.find("child").get("link"), j.find("parent").get("link")
+        if child in parent_of:
+            raise URDFStructureError(path, label, f"link {quote_name(child)} has a second parent",
+                                     "a URDF must be a tree: each link has one parent joint")
+        parent_of[child] = parent
+        mimic = j.find("mimic")
+        if mimic is not None and mimic.get("joint") not in joint_names:
+            raise URDFStructureError(path, f"{label} <mimic>",
+                                     f"names a missing joint {quote_name(mimic.get('joint'))}",
+                                     "name an existing joint or remove <mimic>")
+        if jtype in MOVING_TYPES:
+            axis = j.find("axis")
+            xyz = [1.0, 0.0, 0.0] if axis is None else [float(s) for s in axis.get("xyz").split()]
+            if np.linalg.norm(xyz) < 1e-9:
+                raise URDFValueError(path, f"{label} <axis xyz>", "is the zero vector",
+                                     "give a non-zero axis")
+    roots = [n for n in links if n not in parent_of]
+    if not links:
+        raise URDFStructureError(path, "<robot>", "has no <link>", "add the robot's links")
+    if len(roots) != 1:
+        problem = "has no root link (kinematic loop)" if not roots else (
+            f"has {len(roots)} root links ({', '.join(quote_name(r) for r in roots[:3])})")
+        raise URDFStructureError(path, "<robot>", problem,
+                                 "connect all links into one tree with a single root")
+    for start in parent_of:  # a loop not touching the root leaves nodes unreachable
+        seen_path, node = set(), start
+        while node in parent_of:
+            if node in seen_path:
+                raise URDFStructureError(path, f"link {quote_name(node)}", "is on a kinematic loop",
+                                         "a URDF must be a tree; remove one joint of the loop")
+            seen_path.add(node)
+            node = parent_of[node]
+    if not any(j.get("type") in MOVING_TYPES for j in joints):
+        raise URDFStructureError(path, "<robot>", "has no movable joint",
+                                 "add a revolute, continuous or prismatic joint")
+
+
+def _origin(origin) -> np.ndarray:
+    return np.eye(4) if origin is None else np.asarray(origin, dtype=float)
+
+
+def _link_theta(path: object, link) -> np.ndarray:
+    """Standard parameters of a URDF link about its own frame."""
+    inertial = link.inertial
+    if inertial is None:
+        return np.zeros(10)
+    label = f"link {quote_name(link.name)} <inertial>"
+    m = float(inertial.mass if inertial.mass is not None else 0.0)
+    if m < 0:
+        raise URDFValueError(path, f"{label} <mass>", "is negative", "give a mass >= 0 kg")
+    ic = np.asarray(inertial.inertia if inertial.inertia is not None else np.zeros((3, 3)))
+    _check_inertia(path, label, ic)
+    T = _origin(inertial.origin)
+    R, c = T[:3, :3], T[:3, 3]
+    i_origin = R @ ic @ R.T + m * (c @ c * np.eye(3) - np.outer(c, c))
+    return _pack(m, m * c, i_origin)
+
+
+def _check_inertia(path: object, label: str, ic: np.ndarray) -> None:
+    """Rotational inertia about the COM: symmetric PSD and the triangle inequality."""
+    scale = max(float(np.abs(ic).max()), 1e-300)
+    eig = np.linalg.eigvalsh(0.5 * (ic + ic.T))
+    tol = 1e-9 * scale
+    if eig.min() < -tol:
+        raise URDFValueError(path, f"{label} <inertia>", "is not positive semi-definite",
+                             "check the signs of ixy, ixz, iyz and the diagonal")
+    a, b, c = eig
+    if a + b < c - tol:
+        raise URDFValueError(path, f"{label} <inertia>",
+                             "violates the triangle inequality of principal moments",
+                             "no rigid body has these moments; recompute the inertia")
+
+
+def _pack(m: float, h: np.ndarray, i_o: np.ndarray) -> np.ndarray:
+    return np.array([m, h[0], h[1], h[2], i_o[0, 0], i_o[0, 1], i_o[1, 1],
+                     i_o[0, 2], i_o[1, 2], i_o[2, 2]])
+
+
+def transform_theta(theta: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """Express a body's (10,) parameters, given in a child frame, in a parent frame.
+
+    Args:
+        theta: parameters about the child frame's origin, child axes.
+        T: (4, 4) pose of the child frame in the parent frame.
+    """
+    m, h = theta[0], theta[1:4]
+    i_o = np.array([[theta[4], theta[5], theta[7]],
+                    [theta[5], theta[6], theta[8]],
+                    [theta[7], theta[8], theta[9]]])
+    R, p = T[:3, :3], T[:3, 3]
+    h_rot = R @ h
+    i_rot = R @ i_o @ R.T
+    # Parallel axis theorem for a shift of the reference point by -p.
+    i_new = i_rot + m * (p @ p * np.eye(3) - np.outer(p, p)) \
+        + (2 * (p @ h_rot) * np.eye(3) - np.outer(p, h_rot) - np.outer(h_rot, p))
+    return _pack(m, h_rot + m * p, i_new)
+
+
+def _build(path: object, sha: str, robot) -> KinematicTree:
+    links = {link.name: link for link in robot.links}
+    children: dict[str, list] = {}
+    child_links = set()
+    for j in robot.joints:
+        children.setdefault(j.parent, []).append(j)
+        child_links.add(j.child)
+    root = next(name for name in links if name not in child_links)
+    bodies: list[Body] = []
+    thetas: list[np.ndarray] = []
+    warnings: list[str] = []
+
+    def visit(link_name: str, body: int, T_body_link: np.ndarray) -> None:
+        for j in sorted(children.get(link_name, []), key=lambda jj: jj.name.encode()):
+            T_joint = T_body_link @ _origin(j.origin)
+            if j.type == "fixed":
+                if body >= 0:
+                    thetas[body] += transform_theta(_link_theta(path, links[j.child]), T_joint)
+                visit(j.child, body, T_joint)
+                continue
+            axis = np.asarray(j.axis if j.axis is not None else [1.0, 0.0, 0.0], dtype=float)
+            lim = j.limit
+            mimic = j.mimic.joint if j.mimic is not None else None
+            if mimic is not None:
+                warnings.append(f"joint {quote_name(j.name)} mimics {quote_name(mimic)}; "
+                                "armdyn keeps it as an independent joint, as Pinocchio does")
+            bodies.append(Body(
+                name=j.child, joint=j.name, joint_type=j.type, parent=body,
+                placement=T_joint, axis=axis / np.linalg.norm(axis), theta=np.zeros(10),
+                lower=None if lim is None or j.type == "continuous" else lim.lower,
+                upper=None if lim is None or j.type == "continuous" else lim.upper,
+                velocity=None if lim is None else lim.velocity,
+                effort=None if lim is None else lim.effort,
+                mimic=mimic))
+            thetas.append(_link_theta(path, links[j.child]))
+            visit(j.child, len(bodies) - 1, np.eye(4))
+
+    visit(root, -1, np.eye(4))
+    bodies = [_with_theta(b, t) for b, t in zip(bodies, thetas, strict=True)]
+    name = robot.name if robot.name else Path(str(path)).stem
+    return KinematicTree(name=name, path=str(path), sha256=sha, bodies=tuple(bodies),
+                         warnings=tuple(warnings))
+
+
+def _with_theta(body: Body, theta: np.ndarray) -> Body:
+    from dataclasses import replace
+
+    return replace(body, theta=theta)
+
+
+__all__ = ["Body", "KinematicTree", "URDFError", "load_tree", "transform_theta"]
