@@ -1,0 +1,108 @@
+"""C99 from a CasADi SX Function's instruction list.
+
+CasADi does the symbolic work (folding, common subexpressions, register allocation of its
+work vector); this module prints that straight-line algorithm as one plain C function with
+dense, row-major outputs. CasADi's own code generator is not used for the shipped files:
+its output keeps unused parameters and per-element null checks, which fail
+``-Wall -Wextra -Werror -pedantic`` and cost time, and it cannot emit the plain API.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+_BINARY = {
+    ca.OP_ADD: "{0} + {1}", ca.OP_SUB: "{0} - {1}", ca.OP_MUL: "{0} * {1}",
+    ca.OP_DIV: "{0} / {1}", ca.OP_POW: "pow({0}, {1})", ca.OP_CONSTPOW: "pow({0}, {1})",
+    ca.OP_ATAN2: "atan2({0}, {1})", ca.OP_FMIN: "fmin({0}, {1})", ca.OP_FMAX: "fmax({0}, {1})",
+    ca.OP_COPYSIGN: "copysign({0}, {1})",
+}
+_UNARY = {
+    ca.OP_ASSIGN: "{0}", ca.OP_NEG: "-{0}", ca.OP_SQ: "{0} * {0}", ca.OP_TWICE: "2.0 * {0}",
+    ca.OP_INV: "1.0 / {0}", ca.OP_SIN: "sin({0})", ca.OP_COS: "cos({0})",
+    ca.OP_TAN: "tan({0})", ca.OP_SQRT: "sqrt({0})", ca.OP_EXP: "exp({0})",
+    ca.OP_LOG: "log({0})", ca.OP_FABS: "fabs({0})", ca.OP_TANH: "tanh({0})",
+    ca.OP_SIGN: "(({0} > 0.0) - ({0} < 0.0))",
+}
+
+
+def c_double(x: float) -> str:
+    """A double literal that reads back to exactly ``x`` (17 significant digits)."""
+    if not np.isfinite(x):
+        raise ValueError(f"non-finite constant {x!r} in a generated expression")
+    text = repr(float(x))
+    return text if ("." in text or "e" in text) else text + ".0"
+
+
+def emit_function(fn: ca.Function, c_name: str, arg_names: list[str],
+                  out_names: list[str], doc: str) -> tuple[str, str]:
+    """Print a C function computing ``fn``; every output dense and row-major.
+
+    Args:
+        fn: an SX Function with dense-column inputs.
+        c_name: the C identifier of the function.
+        arg_names: C names of the inputs (``const double *``), one per input of ``fn``.
+        out_names: C names of the outputs (``double *``), one per output of ``fn``.
+        doc: one-line comment placed above the function.
+
+    Returns:
+        The declaration (prototype without ``;``) and the definition.
+    """
+    params = [f"const double *{a}" for a in arg_names] + [f"double *{o}" for o in out_names]
+    proto = f"int {c_name}({', '.join(params)})"
+    body: list[str] = []
+    nw = fn.sz_w()
+    if nw:
+        body.append("  double " + ", ".join(f"w{k}" for k in range(nw)) + ";")
+    checks = " || ".join(f"!{x}" for x in arg_names + out_names)
+    body.append(f"  if ({checks}) return -1;")
+    out_pos = [_row_major_positions(fn.sparsity_out(i)) for i in range(fn.n_out())]
+    for i, name in enumerate(out_names):
+        body.extend(_zero_fill(name, out_pos[i], fn.size1_out(i) * fn.size2_out(i)))
+    for k in range(fn.n_instructions()):
+        op = fn.instruction_id(k)
+        ins = fn.instruction_input(k)
+        outs = fn.instruction_output(k)
+        if op == ca.OP_INPUT:
+            body.append(f"  w{outs[0]} = {arg_names[ins[0]]}[{ins[1]}];")
+        elif op == ca.OP_OUTPUT:
+            body.append(f"  {out_names[outs[0]]}[{out_pos[outs[0]][outs[1]]}] = w{ins[0]};")
+        elif op == ca.OP_CONST:
+            body.append(f"  w{outs[0]} = {c_double(fn.instruction_constant(k))};")
+        elif op in _BINARY:
+            expr = _BINARY[op].format(f"w{ins[0]}", f"w{ins[1]}")
+            body.append(f"  w{outs[0]} = {expr};")
+        elif op in _UNARY:
+            body.append(f"  w{outs[0]} = {_UNARY[op].format(f'w{ins[0]}')};")
+        else:
+            raise NotImplementedError(f"CasADi operation {op} has no C translation")
+    body.append("  return 0;")
+    definition = f"/* {doc} */\n{proto}\n{{\n" + "\n".join(body) + "\n}\n"
+    return proto, definition
+
+
+def _row_major_positions(sp: ca.Sparsity) -> list[int]:
+    """Row-major flat index of each structural non-zero (CasADi stores column-major)."""
+    rows, cols = sp.get_triplet()
+    n_cols = sp.size2()
+    return [r * n_cols + c for r, c in zip(rows, cols, strict=True)]
+
+
+def _zero_fill(name: str, nonzeros: list[int], size: int) -> list[str]:
+    """Statements that zero the structurally zero entries of an output, in runs."""
+    is_nz = np.zeros(size, dtype=bool)
+    is_nz[nonzeros] = True
+    lines, k = [], 0
+    while k < size:
+        if is_nz[k]:
+            k += 1
+            continue
+        start = k
+        while k < size and not is_nz[k]:
+            k += 1
+        if k - start <= 2:
+            lines.extend(f"  {name}[{j}] = 0.0;" for j in range(start, k))
+        else:
+            lines.append(f"  {{ int k; for (k = {start}; k < {k}; ++k) {name}[k] = 0.0; }}")
+    return lines

@@ -1,0 +1,195 @@
+"""Generated C files and manifest for one robot, written atomically.
+
+``DIR/NAME/`` holds ``NAME.h`` (the plain C API), ``NAME.c`` (self-contained C99) and
+``manifest.json`` (joints, parameters, layouts, input hash, tool versions). Identifiers in
+the C come only from NAME; URDF names appear only in the manifest. The files are a pure
+function of the URDF's bytes and the options: no timestamps, no absolute paths.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import json
+import keyword
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from .cemit import emit_function
+from .errors import OptionError
+from .regressor import SymbolicModel
+from .tree import KinematicTree
+
+_C_KEYWORDS = frozenset(
+    "auto break case char const continue default do double else enum extern float for goto if "
+    "inline int long register restrict return short signed sizeof static struct switch typedef "
+    "union unsigned void volatile while _Bool _Complex _Imaginary".split())
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,62}")
+
+API_ARGS = {
+    "regressor": (["q", "dq", "v", "a"], ["Y"]),
+    "mass_matrix": (["q", "theta"], ["M"]),
+    "coriolis": (["q", "dq", "theta"], ["C"]),
+    "gravity": (["q", "theta"], ["G"]),
+    "torque": (["q", "dq", "v", "a", "theta"], ["tau"]),
+}
+"""C arguments of each entry point: inputs (``const double *``), outputs (``double *``)."""
+
+
+@dataclass(frozen=True)
+class GeneratedCode:
+    """The generated files of one robot, as text, before they are written."""
+
+    name: str
+    files: dict[str, str]
+    manifest: dict
+
+
+def c_identifier(text: str) -> str:
+    """Turn a robot name into a C identifier (lower case, ``_`` for anything else)."""
+    ident = re.sub(r"[^A-Za-z0-9_]", "_", text.encode("ascii", "replace").decode()).strip("_")
+    ident = re.sub(r"_+", "_", ident).lower()[:40] or "robot"
+    if ident[0].isdigit() or ident in _C_KEYWORDS:
+        ident = "robot_" + ident
+    return ident
+
+
+def check_name(name: str) -> str:
+    """Validate a user-given NAME for C identifiers and file names."""
+    if not _IDENT.fullmatch(name) or name in _C_KEYWORDS or keyword.iskeyword(name) \
+            or name.startswith("__"):
+        raise OptionError("--name", name, "NAME must be a C identifier: a letter or _ then "
+                          "letters, digits or _, at most 63 characters, not a C keyword")
+    return name
+
+
+def sanitize_comment(text: str) -> str:
+    """Printable ASCII without comment delimiters, for a C comment."""
+    safe = re.sub(r"[^A-Za-z0-9_.,:=+\- ]", "_", text)
+    return safe.replace("*/", "__")[:120]
+
+
+def tool_versions() -> dict[str, str]:
+    """Versions of the libraries that shaped the generated code."""
+    names = ("armdyn", "casadi", "yourdfpy", "lxml", "numpy")
+    out = {}
+    for n in names:
+        try:
+            out[n] = importlib.metadata.version(n)
+        except importlib.metadata.PackageNotFoundError:
+            out[n] = "unknown"
+    return out
+
+
+def generate(model: SymbolicModel, name: str, command: str) -> GeneratedCode:
+    """Generate the C sources and the manifest of a symbolic model.
+
+    Args:
+        model: from :func:`derive.regressor.build_model`.
+        name: C identifier used as prefix of every symbol and as file stem.
+        command: the command line that produced the files (for the header; no paths).
+    """
+    tree = model.tree
+    n, p = model.nq, model.np
+    docs = {
+        "regressor": f"Y(q, dq, v, a): {n}x{p} row-major; Y theta = M a + C v + G",
+        "mass_matrix": f"M(q, theta): {n}x{n} row-major",
+        "coriolis": f"C(q, dq, theta): {n}x{n} row-major, Christoffel-consistent",
+        "gravity": f"G(q, theta): {n}",
+        "torque": f"tau = M a + C v + G = Y theta: {n}, without forming Y",
+    }
+    header = _banner(tree, name, command)
+    protos, defs = [], []
+    for key in API_ARGS:
+        args, outs = API_ARGS[key]
+        if key == "coriolis":
+            _, helper = emit_function(_with_cse(model.velocity_product), f"{name}__cv",
+                                      ["q", "dq", "v", "theta"], ["Cv"], "C(q, dq) v")
+            defs.append(helper.replace("\nint ", "\nstatic int ", 1))
+            definition = _coriolis_from_cv(name, n, docs[key])
+            proto = definition.splitlines()[1]
+        else:
+            proto, definition = emit_function(_with_cse(getattr(model, key)), f"{name}_{key}",
+                                              args, outs, docs[key])
+        protos.append(f"/* {docs[key]}; returns 0, or -1 for a NULL pointer. */\n{proto};")
+        defs.append(definition)
+    guard = f"{name.upper()}_ARMDYN_H"
+    h_text = (f"{header}#ifndef {guard}\n#define {guard}\n\n"
+              f"#define {name.upper()}_NQ {n}\n#define {name.upper()}_NP {p}\n\n"
+              "#ifdef __cplusplus\nextern \"C\" {\n#endif\n\n" + "\n\n".join(protos) +
+              "\n\n#ifdef __cplusplus\n}\n#endif\n\n#endif\n")
+    c_text = (f"{header}#include <math.h>\n\n#include \"{name}.h\"\n\n" + "\n".join(defs))
+    manifest = _manifest(model, name, command)
+    files = {f"{name}.h": h_text, f"{name}.c": c_text,
+             "manifest.json": json.dumps(manifest, indent=2) + "\n"}
+    return GeneratedCode(name=name, files=files, manifest=manifest)
+
+
+def _coriolis_from_cv(name: str, n: int, doc: str) -> str:
+    """C column by column from C(q, q̇) e_j: small code, n cheap O(n) recursions."""
+    return (f"/* {doc} */\n"
+            f"int {name}_coriolis(const double *q, const double *dq, const double *theta, "
+            "double *C)\n{\n"
+            f"  double e[{n}], col[{n}];\n  int i, j;\n"
+            "  if (!q || !dq || !theta || !C) return -1;\n"
+            f"  for (i = 0; i < {n}; ++i) e[i] = 0.0;\n"
+            f"  for (j = 0; j < {n}; ++j) {{\n"
+            "    e[j] = 1.0;\n"
+            f"    {name}__cv(q, dq, e, theta, col);\n"
+            "    e[j] = 0.0;\n"
+            f"    for (i = 0; i < {n}; ++i) C[i * {n} + j] = col[i];\n"
+            "  }\n  return 0;\n}\n")
+
+
+def _with_cse(fn: ca.Function) -> ca.Function:
+    """The same Function with common subexpressions eliminated."""
+    ins = fn.sx_in()
+    outs = ca.cse(fn.call(ins))
+    return ca.Function(fn.name(), ins, outs, fn.name_in(), fn.name_out())
+
+
+def _banner(tree: KinematicTree, name: str, command: str) -> str:
+    return ("/* Generated by armdyn; do not edit. Regenerate with:\n"
+            f" *   {sanitize_comment(command)}\n"
+            f" * Input URDF sha256: {tree.sha256}\n"
+            f" * Model {name}: {tree.nq} joints, standard parameters.\n */\n")
+
+
+def _manifest(model: SymbolicModel, name: str, command: str) -> dict:
+    tree = model.tree
+    n, p = model.nq, model.np
+    joints = [{"name": b.joint, "type": b.joint_type, "link": b.name,
+               "parent": tree.bodies[b.parent].joint if b.parent >= 0 else None,
+               "lower": b.lower, "upper": b.upper, "velocity": b.velocity, "effort": b.effort,
+               "mimic": b.mimic} for b in tree.bodies]
+    layouts = {
+        "regressor": {"shape": [n, p], "order": "row-major", "inputs": ["q", "dq", "v", "a"]},
+        "mass_matrix": {"shape": [n, n], "order": "row-major", "inputs": ["q", "theta"]},
+        "coriolis": {"shape": [n, n], "order": "row-major", "inputs": ["q", "dq", "theta"]},
+        "gravity": {"shape": [n], "order": "row-major", "inputs": ["q", "theta"]},
+        "torque": {"shape": [n], "order": "row-major",
+                   "inputs": ["q", "dq", "v", "a", "theta"]},
+        "q": [n], "dq": [n], "v": [n], "a": [n], "theta": [p],
+    }
+    return {
+        "format": 1,
+        "name": name,
+        "robot_name": tree.name,
+        "urdf": {"file": Path(tree.path).name, "sha256": tree.sha256},
+        "command": command,
+        "nq": n,
+        "np": p,
+        "params": "standard",
+        "gravity": [float(g) for g in tree.gravity],
+        "joints": joints,
+        "param_names": tree.param_names,
+        "theta": [float(x) for x in np.asarray(tree.theta)],
+        "c_api": {key: f"{name}_{key}" for key in API_ARGS},
+        "c_files": {"header": f"{name}.h", "source": f"{name}.c"},
+        "layouts": layouts,
+        "warnings": list(tree.warnings),
+        "tools": tool_versions(),
+    }

@@ -1,0 +1,185 @@
+"""Compile generated C once, cache it, and call it from Python through ctypes.
+
+The shared library lives in a cache outside the generated folder, keyed by the hash of the
+sources and the compile command: ``$ARMDYN_CACHE``, else ``$XDG_CACHE_HOME/armdyn``, else
+``~/.cache/armdyn``.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .errors import CompilerError, GeneratedCodeError, OptionError
+
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
+_DOUBLE_P = ctypes.POINTER(ctypes.c_double)
+
+
+def cache_dir() -> Path:
+    """The folder holding compiled libraries."""
+    if os.environ.get("ARMDYN_CACHE"):
+        return Path(os.environ["ARMDYN_CACHE"])
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "armdyn"
+
+
+def compiler() -> str:
+    """The C compiler: ``$CC``, else ``cc``."""
+    return os.environ.get("CC", "cc")
+
+
+def read_manifest(folder: str | os.PathLike) -> dict:
+    """Read ``manifest.json`` of a generated folder."""
+    path = Path(folder) / "manifest.json"
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError as err:
+        raise GeneratedCodeError(folder, "has no manifest.json; run `armdyn derive URDF` "
+                                 "to generate it") from err
+    except (OSError, ValueError) as err:
+        raise GeneratedCodeError(path, "is not a readable JSON manifest; regenerate the "
+                                 "folder with `armdyn derive`") from err
+
+
+def compile_library(folder: str | os.PathLike, extra_sources: tuple[Path, ...] = (),
+                    extra_flags: tuple[str, ...] = ()) -> Path:
+    """Compile a generated folder (plus optional sources) into a cached shared library.
+
+    Returns:
+        The path of the shared library; compiled only when not already cached.
+    """
+    folder = Path(folder)
+    manifest = read_manifest(folder)
+    sources = [folder / manifest["c_files"]["source"], *extra_sources]
+    headers = [folder / manifest["c_files"]["header"]]
+    digest = hashlib.sha256()
+    cmd_flags = (*CFLAGS, *extra_flags)
+    digest.update(" ".join((compiler(), *cmd_flags)).encode())
+    for f in (*sources, *headers):
+        try:
+            digest.update(f.name.encode() + b"\0" + f.read_bytes())
+        except OSError as err:
+            raise GeneratedCodeError(f, "is missing; regenerate with `armdyn derive`") from err
+    lib = cache_dir() / digest.hexdigest()[:32] / f"lib{manifest['name']}.so"
+    if lib.exists():
+        return lib
+    lib.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(suffix=".so", dir=lib.parent)
+    os.close(fd)
+    cmd = [compiler(), *cmd_flags, f"-I{folder}", *map(str, sources), "-o", tmp, "-lm"]
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    except FileNotFoundError as err:
+        os.unlink(tmp)
+        raise CompilerError(folder, f"C compiler {compiler()!r} not found; install gcc or "
+                            "set $CC") from err
+    if proc.returncode != 0:
+        os.unlink(tmp)
+        tail = "\n".join(proc.stderr.strip().splitlines()[-5:])
+        raise CompilerError(folder, f"{compiler()} failed (exit {proc.returncode}); "
+                            "regenerate the folder or check the compiler", tail)
+    os.replace(tmp, lib)
+    return lib
+
+
+class CompiledModel:
+    """Generated dynamics of one robot, callable from Python.
+
+    Attributes:
+        folder: the generated folder.
+        manifest: its manifest.
+        theta: (p,) parameters of the URDF.
+        param_names: names of θ's entries.
+        joint_names: joint names in q order.
+        nq, np: n joints, p parameters.
+        library: the loaded ctypes library (its C functions are ``library.NAME_*``).
+    """
+
+    def __init__(self, folder: str | os.PathLike) -> None:
+        self.folder = Path(folder)
+        self.manifest = read_manifest(self.folder)
+        self.nq = int(self.manifest["nq"])
+        self.np = int(self.manifest["np"])
+        self.theta = np.array(self.manifest["theta"], dtype=float)
+        self.param_names = list(self.manifest["param_names"])
+        self.joint_names = [j["name"] for j in self.manifest["joints"]]
+        self.library_path = compile_library(self.folder)
+        self.library = ctypes.CDLL(str(self.library_path))
+        self._fn = {}
+        for key, symbol in self.manifest["c_api"].items():
+            fn = getattr(self.library, symbol)
+            fn.restype = ctypes.c_int
+            self._fn[key] = fn
+
+    def __repr__(self) -> str:
+        return f"CompiledModel({str(self.folder)!r}, nq={self.nq}, np={self.np})"
+
+    def _vec(self, x, size: int, what: str) -> np.ndarray:
+        arr = np.ascontiguousarray(x, dtype=float).reshape(-1)
+        if arr.size != size:
+            raise OptionError(what, f"array of {arr.size}", f"expected {size} values")
+        if not np.all(np.isfinite(arr)):
+            raise OptionError(what, "non-finite values", "pass finite numbers")
+        return arr
+
+    def _call(self, key: str, shape: tuple[int, ...], *args: np.ndarray) -> np.ndarray:
+        out = np.empty(shape)
+        ptrs = [a.ctypes.data_as(_DOUBLE_P) for a in args]
+        status = self._fn[key](*ptrs, out.ctypes.data_as(_DOUBLE_P))
+        if status != 0:
+            raise GeneratedCodeError(self.folder, f"{key} returned {status}")
+        return out
+
+    def regressor(self, q, dq, v, a) -> np.ndarray:
+        """Y(q, q̇, v, a) as an (n, p) array; Y θ = M a + C v + G."""
+        n = self.nq
+        return self._call("regressor", (n, self.np), self._vec(q, n, "q"),
+                          self._vec(dq, n, "dq"), self._vec(v, n, "v"), self._vec(a, n, "a"))
+
+    def _theta(self, theta) -> np.ndarray:
+        return self.theta if theta is None else self._vec(theta, self.np, "theta")
+
+    def mass_matrix(self, q, theta=None) -> np.ndarray:
+        """M(q) as an (n, n) array; θ defaults to the URDF's."""
+        n = self.nq
+        return self._call("mass_matrix", (n, n), self._vec(q, n, "q"), self._theta(theta))
+
+    def coriolis(self, q, dq, theta=None) -> np.ndarray:
+        """Christoffel-consistent C(q, q̇) as an (n, n) array."""
+        n = self.nq
+        return self._call("coriolis", (n, n), self._vec(q, n, "q"), self._vec(dq, n, "dq"),
+                          self._theta(theta))
+
+    def torque(self, q, dq, v, a, theta=None) -> np.ndarray:
+        """τ = M a + C v + G = Y θ as an (n,) array, by the O(n) recursion."""
+        n = self.nq
+        return self._call("torque", (n,), self._vec(q, n, "q"), self._vec(dq, n, "dq"),
+                          self._vec(v, n, "v"), self._vec(a, n, "a"), self._theta(theta))
+
+    def gravity(self, q, theta=None) -> np.ndarray:
+        """G(q) as an (n,) array (N m or N)."""
+        n = self.nq
+        return self._call("gravity", (n,), self._vec(q, n, "q"), self._theta(theta))
+
+
+def load(folder: str | os.PathLike) -> CompiledModel:
+    """Compile (once, cached) and load a folder written by ``armdyn derive``.
+
+    Args:
+        folder: ``DIR/NAME`` holding ``NAME.c``, ``NAME.h`` and ``manifest.json``.
+    """
+    return CompiledModel(folder)
+
+
+def clear_cache() -> None:
+    """Remove every cached library."""
+    shutil.rmtree(cache_dir(), ignore_errors=True)
