@@ -13,8 +13,9 @@ from .tree import load_tree
 
 
 def derive_command(urdf: str | os.PathLike, name: str) -> str:
-    """The command line recorded in generated headers (file name only, no folders)."""
-    return f"armdyn derive {Path(urdf).name} --name {name}"
+    """The command line recorded in generated headers: relative paths kept, never absolute."""
+    shown = Path(urdf).name if Path(urdf).is_absolute() else Path(os.path.normpath(urdf)).as_posix()
+    return f"armdyn derive {shown} --name {name}"
 
 
 def generate_code(urdf: str | os.PathLike, name: str | None = None) -> GeneratedCode:

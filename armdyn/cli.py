@@ -1,0 +1,85 @@
+"""The ``armdyn`` command: ``derive``, ``verify`` and ``simulate`` subcommands.
+
+User errors (``ArmdynError``) end with one line on stderr and a non-zero exit code, never a
+traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from derive.errors import ArmdynError
+
+
+def _derive(args: argparse.Namespace) -> int:
+    from derive.pipeline import derive
+
+    out = derive(args.urdf, out=args.out, name=args.name)
+    from derive.loader import read_manifest
+
+    for line in read_manifest(out).get("warnings", []):
+        print(f"warning: {line}", file=sys.stderr)
+    print(f"wrote {out}")
+    return 0
+
+
+def _verify(args: argparse.Namespace) -> int:
+    from derive.verify import format_report, run_checks
+
+    report = run_checks(args.target, n_states=args.states, seed=args.seed)
+    print(format_report(report, as_json=args.json))
+    return 0 if report["passed"] else 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``armdyn``."""
+    parser = argparse.ArgumentParser(
+        prog="armdyn", description="URDF -> verified Slotine-Li regressor C code, and "
+        "simulations of adaptive controllers on it.")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("derive", help="generate C code for the regressor and M, C, G",
+                       description="Write OUT/NAME/{NAME.c, NAME.h, manifest.json} for URDF.")
+    p.add_argument("urdf", help="the robot's URDF file")
+    p.add_argument("--out", default="generated", help="parent folder (default: generated)")
+    p.add_argument("--name", default=None,
+                   help="C identifier for the model (default: the robot's name)")
+    p.set_defaults(func=_derive)
+
+    p = sub.add_parser("verify", help="check dynamics identities and the generated code",
+                       description="Check a URDF (derived in memory) or a generated folder.")
+    p.add_argument("target", help="a URDF file or a generated folder DIR/NAME")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("--states", type=int, default=20, help="random states per check")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random states")
+    p.set_defaults(func=_verify)
+
+    try:
+        from sim import cli as sim_cli
+    except ImportError:  # the simulator is optional for derive and verify
+        sim_cli = None
+    if sim_cli is not None and hasattr(sim_cli, "add_arguments"):
+        p = sub.add_parser("simulate", help="run the paper's adaptive-control study",
+                           description=sim_cli.__doc__)
+        sim_cli.add_arguments(p)
+        p.set_defaults(func=sim_cli.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``armdyn`` console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except ArmdynError as err:
+        print(f"armdyn {args.command}: error: {err}", file=sys.stderr)
+        return err.exit_code
+    except KeyboardInterrupt:
+        print(f"armdyn {args.command}: interrupted; nothing was written", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
