@@ -68,7 +68,7 @@ def check_name(name: str) -> str:
 
 def sanitize_comment(text: str) -> str:
     """Printable ASCII without comment delimiters, for a C comment."""
-    safe = re.sub(r"[^A-Za-z0-9_.,:=+\- ]", "_", text)
+    safe = re.sub(r"[^A-Za-z0-9_.,:=+/\- ]", "_", text)  # no "*": no "*/" or "/*"
     return safe.replace("*/", "__")[:120]
 
 
