@@ -35,13 +35,13 @@ def _sigterm_as_exit() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def write_folder(target: str | os.PathLike, files: dict[str, str],
+def write_folder(target: str | os.PathLike, files: dict[str, str | bytes],
                  check: Callable[[Path], None] | None = None) -> Path:
     """Atomically replace folder ``target`` with exactly ``files``.
 
     Args:
         target: the folder to (re)create; its parent is created if needed.
-        files: file name -> text (UTF-8), flat.
+        files: file name -> text (written as UTF-8) or bytes, flat.
         check: called on the temporary folder before it replaces the target; an exception
             aborts the write and propagates.
 
@@ -56,8 +56,11 @@ def write_folder(target: str | os.PathLike, files: dict[str, str],
         os.umask(umask)
         os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes 0700; the result is an ordinary folder
         try:
-            for fname, text in files.items():
-                (tmp / fname).write_text(text, encoding="utf-8", newline="\n")
+            for fname, content in files.items():
+                if isinstance(content, bytes):
+                    (tmp / fname).write_bytes(content)
+                else:
+                    (tmp / fname).write_text(content, encoding="utf-8", newline="\n")
             if check is not None:
                 check(tmp)
             _swap(tmp, target)

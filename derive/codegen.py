@@ -13,7 +13,6 @@ import json
 import keyword
 import re
 from dataclasses import dataclass
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -23,10 +22,12 @@ from .errors import OptionError
 from .regressor import SymbolicModel
 from .tree import KinematicTree
 
-_C_KEYWORDS = frozenset(
-    "auto break case char const continue default do double else enum extern float for goto if "
-    "inline int long register restrict return short signed sizeof static struct switch typedef "
-    "union unsigned void volatile while _Bool _Complex _Imaginary".split())
+_C_KEYWORDS = frozenset((
+    "auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else",
+    "enum", "extern", "float", "for", "goto", "if", "inline", "int", "long", "register",
+    "restrict", "return", "short", "signed", "sizeof", "static", "struct", "switch", "typedef",
+    "union", "unsigned", "void", "volatile", "while", "_Bool", "_Complex", "_Imaginary",
+))
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,62}")
 
 API_ARGS = {
@@ -84,15 +85,17 @@ def tool_versions() -> dict[str, str]:
     return out
 
 
-def generate(model: SymbolicModel, name: str, command: str) -> GeneratedCode:
+def generate(model: SymbolicModel, name: str, urdf_label: str) -> GeneratedCode:
     """Generate the C sources and the manifest of a symbolic model.
 
     Args:
         model: from :func:`derive.regressor.build_model`.
         name: C identifier used as prefix of every symbol and as file stem.
-        command: the command line that produced the files (for the header; no paths).
+        urdf_label: the URDF as the user named it (relative path or file name, never an
+            absolute path), recorded in the manifest and in the regeneration command.
     """
     tree = model.tree
+    command = f"armdyn derive {urdf_label} --name {name}"
     n, p = model.nq, model.np
     docs = {
         "regressor": f"Y(q, dq, v, a): {n}x{p} row-major; Y theta = M a + C v + G",
@@ -122,7 +125,7 @@ def generate(model: SymbolicModel, name: str, command: str) -> GeneratedCode:
               "#ifdef __cplusplus\nextern \"C\" {\n#endif\n\n" + "\n\n".join(protos) +
               "\n\n#ifdef __cplusplus\n}\n#endif\n\n#endif\n")
     c_text = (f"{header}#include <math.h>\n\n#include \"{name}.h\"\n\n" + "\n".join(defs))
-    manifest = _manifest(model, name, command)
+    manifest = _manifest(model, name, command, urdf_label)
     files = {f"{name}.h": h_text, f"{name}.c": c_text,
              "manifest.json": json.dumps(manifest, indent=2) + "\n"}
     return GeneratedCode(name=name, files=files, manifest=manifest)
@@ -158,7 +161,7 @@ def _banner(tree: KinematicTree, name: str, command: str) -> str:
             f" * Model {name}: {tree.nq} joints, standard parameters.\n */\n")
 
 
-def _manifest(model: SymbolicModel, name: str, command: str) -> dict:
+def _manifest(model: SymbolicModel, name: str, command: str, urdf_label: str) -> dict:
     tree = model.tree
     n, p = model.nq, model.np
     joints = [{"name": b.joint, "type": b.joint_type, "link": b.name,
@@ -178,7 +181,7 @@ def _manifest(model: SymbolicModel, name: str, command: str) -> dict:
         "format": 1,
         "name": name,
         "robot_name": tree.name,
-        "urdf": {"file": Path(tree.path).name, "sha256": tree.sha256},
+        "urdf": {"path": urdf_label, "sha256": tree.sha256},
         "command": command,
         "nq": n,
         "np": p,

@@ -1,0 +1,93 @@
+"""Pinocchio's numerical dynamics: the independent reference for every check.
+
+Pinocchio builds its model from the same URDF with its own parser (urdfdom); armdyn's
+parser (yourdfpy) is cross-checked against it.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import URDFStructureError
+
+
+@dataclass
+class PinocchioReference:
+    """A Pinocchio model and data with the dynamics armdyn checks against.
+
+    Attributes:
+        model: ``pin.Model`` built from the URDF (fixed base).
+        data: its ``pin.Data``.
+    """
+
+    model: pin.Model
+    data: pin.Data
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Joint names in q order (without ``universe``)."""
+        return list(self.model.names)[1:]
+
+    @property
+    def theta(self) -> np.ndarray:
+        """(10 n,) standard parameters, from ``Inertia.toDynamicParameters``."""
+        return np.concatenate([self.model.inertias[i].toDynamicParameters()
+                               for i in range(1, self.model.njoints)])
+
+    def set_theta(self, theta: np.ndarray) -> None:
+        """Replace the bodies' inertias by (10 n,) standard parameters."""
+        for i in range(1, self.model.njoints):
+            self.model.inertias[i] = pin.Inertia.FromDynamicParameters(
+                np.asarray(theta[10 * (i - 1):10 * i], dtype=float))
+        self.data = self.model.createData()
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """M(q) (n, n), symmetrized (``crba`` fills the upper triangle)."""
+        M = pin.crba(self.model, self.data, q)
+        return np.triu(M) + np.triu(M, 1).T
+
+    def coriolis(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """Christoffel-consistent C(q, q̇) (n, n)."""
+        return pin.computeCoriolisMatrix(self.model, self.data, q, dq).copy()
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """G(q) (n,)."""
+        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+
+    def slotine_li(self, q, dq, v, a) -> np.ndarray:
+        """M(q) a + C(q, q̇) v + G(q) (n,)."""
+        return self.mass_matrix(q) @ a + self.coriolis(q, dq) @ v + self.gravity(q)
+
+    def rnea(self, q, dq, ddq) -> np.ndarray:
+        """Inverse dynamics τ(q, q̇, q̈) (n,)."""
+        return pin.rnea(self.model, self.data, q, dq, ddq).copy()
+
+    def aba(self, q, dq, tau) -> np.ndarray:
+        """Forward dynamics q̈(q, q̇, τ) (n,)."""
+        return pin.aba(self.model, self.data, q, dq, tau).copy()
+
+    def joint_placement(self, i: int) -> np.ndarray:
+        """(4, 4) placement of joint i (0-based) in its parent joint's frame."""
+        return self.model.jointPlacements[i + 1].homogeneous.copy()
+
+    def joint_parent(self, i: int) -> int:
+        """Index (0-based) of joint i's parent, -1 for the base."""
+        return int(self.model.parents[i + 1]) - 1
+
+
+def pinocchio_reference(urdf: str | os.PathLike) -> PinocchioReference:
+    """Build Pinocchio's model of a URDF.
+
+    Raises:
+        URDFStructureError: Pinocchio's parser refuses the file.
+    """
+    try:
+        model = pin.buildModelFromUrdf(str(urdf))
+    except (RuntimeError, ValueError) as err:
+        raise URDFStructureError(urdf, "<robot>", "Pinocchio's parser refuses it",
+                                 "check the file against the URDF specification") from err
+    return PinocchioReference(model, model.createData())

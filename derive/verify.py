@@ -1,0 +1,207 @@
+"""Dynamics identities and cross-checks of a robot's generated code.
+
+``run_checks`` takes a URDF (derived to a temporary folder) or a generated folder and checks,
+on seeded random states: M symmetric positive definite; Ṁ − 2C skew-symmetric with Ṁ from
+CasADi's derivative of M (a route independent of C); C(q, x) y = C(q, y) x; Y θ = M a + C v + G
+against Pinocchio; Y(q, q̇, q̇, q̈) θ = ``pin.rnea``; the compiled C equals the CasADi functions;
+both URDF parsers agree. Errors are relative to the torque scale of the states drawn.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from .errors import GeneratedCodeError
+from .loader import CompiledModel, load, read_manifest
+from .pipeline import SOURCE_URDF, derive, generate_code
+from .reference import PinocchioReference, pinocchio_reference
+from .regressor import SymbolicModel, build_model
+from .tree import KinematicTree, load_tree
+
+TOL_IDENTITY = 1e-9
+"""Tolerance of every identity, relative to the torque scale."""
+
+
+@dataclass(frozen=True)
+class Check:
+    """One row of the report: worst error over the states and the tolerance."""
+
+    name: str
+    error: float
+    tol: float
+
+    @property
+    def passed(self) -> bool:
+        """Whether the worst error is within the tolerance (NaN fails)."""
+        return bool(self.error <= self.tol)
+
+
+def random_states(tree: KinematicTree, n_states: int, seed: int) -> list[tuple[np.ndarray, ...]]:
+    """Seeded random (q, q̇, v, a): q within limits (±π where unbounded), the rest in ±2."""
+    rng = np.random.default_rng(seed)
+    lo = np.array([b.lower if b.lower is not None else -np.pi for b in tree.bodies])
+    hi = np.array([b.upper if b.upper is not None else np.pi for b in tree.bodies])
+    n = tree.nq
+    return [(rng.uniform(lo, hi), *(rng.uniform(-2.0, 2.0, n) for _ in range(3)))
+            for _ in range(n_states)]
+
+
+def run_checks(target: str | os.PathLike, n_states: int = 20, seed: int = 0) -> dict:
+    """Run every check on a URDF or a generated folder.
+
+    Args:
+        target: a URDF file, or a folder ``DIR/NAME`` written by ``armdyn derive``.
+        n_states: random states per check.
+        seed: seed of the states.
+
+    Returns:
+        ``{"target", "name", "checks": [{"check", "error", "tol", "pass"}], "passed"}``.
+    """
+    target = Path(target)
+    if target.is_dir():
+        manifest = read_manifest(target)
+        urdf = target / SOURCE_URDF
+        if not urdf.is_file():
+            raise GeneratedCodeError(target, f"has no {SOURCE_URDF}; regenerate it with "
+                                     "`armdyn derive`")
+        checks = _checks(urdf, load(target), n_states, seed, folder=target)
+        name = manifest["name"]
+    else:
+        with tempfile.TemporaryDirectory(prefix="armdyn-verify-") as tmp:
+            folder = derive(target, out=tmp)
+            checks = _checks(target, load(folder), n_states, seed)
+            name = folder.name
+    rows = [{"check": c.name, "error": c.error, "tol": c.tol, "pass": c.passed} for c in checks]
+    return {"target": str(target), "name": name, "checks": rows,
+            "passed": all(c.passed for c in checks)}
+
+
+def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,
+            folder: Path | None = None) -> list[Check]:
+    tree = load_tree(urdf)
+    sym = build_model(tree)
+    ref = pinocchio_reference(urdf)
+    states = random_states(tree, n_states, seed)
+    theta = tree.theta
+    checks = [*_parser_checks(tree, ref)]
+    if folder is not None:
+        checks.append(_staleness(urdf, folder))
+    scale = _torque_scale(ref, states)
+    checks += _identity_checks(sym, compiled, ref, states, theta, scale)
+    checks += _compiled_vs_casadi(sym, compiled, states, theta, scale)
+    return checks
+
+
+def _torque_scale(ref: PinocchioReference, states) -> float:
+    terms = [np.abs(t).max() for q, dq, v, a in states
+             for t in (ref.mass_matrix(q) @ a, ref.coriolis(q, dq) @ v, ref.gravity(q))]
+    return max(max(terms), 1e-12)
+
+
+def _worst(values) -> float:
+    return float(max(values)) if values else 0.0
+
+
+def _parser_checks(tree: KinematicTree, ref: PinocchioReference) -> list[Check]:
+    same_names = tree.joint_names == ref.joint_names
+    same_parents = [b.parent for b in tree.bodies] == [ref.joint_parent(i)
+                                                        for i in range(ref.model.nq)]
+    theta_err = float(np.abs(tree.theta - ref.theta).max()) if same_names else np.inf
+    scale = max(1.0, float(np.abs(ref.theta).max()))
+    place_err = _worst([float(np.abs(b.placement - ref.joint_placement(i)).max())
+                        for i, b in enumerate(tree.bodies)]) if same_names else np.inf
+    return [
+        Check("parsers: joint names, order and parents", 0.0 if same_names and same_parents
+              else 1.0, 0.0),
+        Check("parsers: inertial parameters theta", theta_err / scale, 1e-12),
+        Check("parsers: joint placements", place_err, 1e-12),
+    ]
+
+
+def _staleness(urdf: Path, folder: Path) -> Check:
+    """Regenerate in memory from the folder's URDF: every file must be byte-identical."""
+    manifest = read_manifest(folder)
+    code = generate_code(urdf, manifest["name"], label=manifest["urdf"]["path"])
+    stale = sum(1 for fname, content in code.files.items()
+                if not (folder / fname).is_file() or (folder / fname).read_bytes()
+                != (content if isinstance(content, bytes) else content.encode("utf-8")))
+    return Check("generated files match the URDF (not stale)", float(stale), 0.0)
+
+
+def _identity_checks(sym: SymbolicModel, compiled: CompiledModel, ref: PinocchioReference,
+                     states, theta: np.ndarray, scale: float) -> list[Check]:
+    q_s = ca.SX.sym("q", sym.nq)
+    dq_s = ca.SX.sym("dq", sym.nq)
+    M_s = sym.mass_matrix(q_s, theta)
+    mdot = ca.Function("mdot", [q_s, dq_s], [ca.jtimes(ca.vec(M_s), q_s, dq_s)])
+    sym_err, pd_min, skew_err, chr_err, sl_err, rnea_err = ([] for _ in range(6))
+    rng = np.random.default_rng(1)
+    for q, dq, v, a in states:
+        M = compiled.mass_matrix(q)
+        sym_err.append(np.abs(M - M.T).max())
+        pd_min.append(np.linalg.eigvalsh(0.5 * (M + M.T)).min())
+        C = compiled.coriolis(q, dq)
+        Md = np.asarray(mdot(q, dq)).reshape(sym.nq, sym.nq, order="F")
+        N = Md - 2 * C
+        skew_err.append(np.abs(N + N.T).max())
+        x, y = rng.uniform(-2, 2, (2, sym.nq))
+        chr_err.append(np.abs(compiled.coriolis(q, x) @ y - compiled.coriolis(q, y) @ x).max())
+        Y = compiled.regressor(q, dq, v, a)
+        sl_err.append(np.abs(Y @ theta - ref.slotine_li(q, dq, v, a)).max())
+        rnea_err.append(np.abs(compiled.regressor(q, dq, dq, a) @ theta
+                               - ref.rnea(q, dq, a)).max())
+    return [
+        Check("M symmetric", _worst(sym_err) / scale, TOL_IDENTITY),
+        Check("M positive definite (error: -min eigenvalue)", -min(pd_min) / scale, 0.0),
+        Check("Mdot - 2C skew-symmetric (Mdot by AD of M)", _worst(skew_err) / scale,
+              TOL_IDENTITY),
+        Check("C(q,x)y = C(q,y)x (Christoffel-consistent)", _worst(chr_err) / scale,
+              TOL_IDENTITY),
+        Check("Y theta = M a + C v + G (Pinocchio crba, Coriolis, gravity)",
+              _worst(sl_err) / scale, TOL_IDENTITY),
+        Check("Y(q,dq,dq,ddq) theta = pin.rnea", _worst(rnea_err) / scale, TOL_IDENTITY),
+    ]
+
+
+def _compiled_vs_casadi(sym: SymbolicModel, compiled: CompiledModel, states,
+                        theta: np.ndarray, scale: float) -> list[Check]:
+    errs: dict[str, list[float]] = {k: [] for k in ("regressor", "mass_matrix", "coriolis",
+                                                    "gravity", "torque")}
+    for q, dq, v, a in states:
+        pairs = {
+            "regressor": (compiled.regressor(q, dq, v, a), sym.regressor(q, dq, v, a)),
+            "mass_matrix": (compiled.mass_matrix(q), sym.mass_matrix(q, theta)),
+            "coriolis": (compiled.coriolis(q, dq), sym.coriolis(q, dq, theta)),
+            "gravity": (compiled.gravity(q), sym.gravity(q, theta)),
+            "torque": (compiled.torque(q, dq, v, a), sym.torque(q, dq, v, a, theta)),
+        }
+        for key, (got, want) in pairs.items():
+            want = np.asarray(want).reshape(got.shape)
+            errs[key].append(float(np.abs(got - want).max()))
+    ymax = max(1.0, max(np.abs(compiled.regressor(*s)).max() for s in states))
+    rows = [Check("compiled C = CasADi: regressor", _worst(errs["regressor"]) / ymax,
+                  TOL_IDENTITY)]
+    rows += [Check(f"compiled C = CasADi: {k}", _worst(errs[k]) / scale, TOL_IDENTITY)
+             for k in ("mass_matrix", "coriolis", "gravity", "torque")]
+    return rows
+
+
+def format_report(report: dict, as_json: bool = False) -> str:
+    """The report as a table (check, worst error, tolerance, pass) or as JSON."""
+    if as_json:
+        return json.dumps(report, indent=2)
+    width = max(len(r["check"]) for r in report["checks"])
+    lines = [f"armdyn verify {report['target']} ({report['name']})",
+             f"{'check':<{width}}  {'worst error':>11}  {'tolerance':>9}  pass"]
+    for r in report["checks"]:
+        lines.append(f"{r['check']:<{width}}  {r['error']:11.3e}  {r['tol']:9.1e}  "
+                     f"{'yes' if r['pass'] else 'NO'}")
+    lines.append("all checks passed" if report["passed"] else "SOME CHECKS FAILED")
+    return "\n".join(lines)
