@@ -1,0 +1,1 @@
+"""Benchmarks: Pinocchio vs armdyn-generated regressors (see README.md)."""
