@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as ca
-import numpy as np
 
 from .spatial import (
     add,
@@ -109,7 +108,8 @@ def regressor_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX,
         j = i
         while j >= 0:
             Sj = _axis(tree, j)
-            Y[j, N_BODY_PARAMS * i:N_BODY_PARAMS * (i + 1)] = Sj[0].T @ force[0] + Sj[1].T @ force[1]
+            cols = slice(N_BODY_PARAMS * i, N_BODY_PARAMS * (i + 1))
+            Y[j, cols] = Sj[0].T @ force[0] + Sj[1].T @ force[1]
             force = force_to_parent(*poses[j], force)
             j = tree.bodies[j].parent
     return Y

@@ -1,0 +1,60 @@
+"""Shared robots, generated folders and random states for the tests."""
+
+from __future__ import annotations
+
+import importlib.metadata
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+ARM3_URDF = ROOT / "urdf" / "arm3.urdf"
+ARM3_GENERATED = ROOT / "generated" / "arm3"
+
+
+def example_robot_urdf(file_name: str) -> Path:
+    """A URDF shipped by example-robot-data, found through the installed distribution."""
+    dist = importlib.metadata.distribution("example-robot-data")
+    matches = [f for f in dist.files or [] if f.name == file_name and "robots" in f.parts]
+    if not matches:
+        pytest.skip(f"example-robot-data has no {file_name}")
+    return Path(dist.locate_file(matches[0]))
+
+
+ROBOTS = {
+    "arm3": lambda: ARM3_URDF,
+    "ur5": lambda: example_robot_urdf("ur5_robot.urdf"),
+    "panda": lambda: example_robot_urdf("panda.urdf"),
+}
+
+
+@pytest.fixture(scope="session", params=sorted(ROBOTS), ids=sorted(ROBOTS))
+def robot_urdf(request) -> Path:
+    """Each robot's URDF: arm3, Panda, UR5."""
+    return ROBOTS[request.param]()
+
+
+@pytest.fixture(scope="session")
+def generated_root(tmp_path_factory) -> Path:
+    """A session folder to derive robots into."""
+    return tmp_path_factory.mktemp("generated")
+
+
+_derived: dict[Path, Path] = {}
+
+
+@pytest.fixture(scope="session")
+def derived(robot_urdf, generated_root) -> Path:
+    """The robot derived once per session into ``generated_root``."""
+    from derive import derive
+
+    if robot_urdf not in _derived:
+        _derived[robot_urdf] = derive(robot_urdf, out=generated_root)
+    return _derived[robot_urdf]
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    """A seeded generator: every random state in the tests is reproducible."""
+    return np.random.default_rng(20261213)
