@@ -13,10 +13,18 @@ from collections.abc import Sequence
 from derive.errors import ArmdynError
 
 
+def _options(args: argparse.Namespace):
+    from derive.pipeline import DeriveOptions
+
+    friction = tuple(k for k in (args.friction or "").split(",") if k and k != "none")
+    return DeriveOptions(params=args.params, friction=friction,
+                         coulomb_width=args.coulomb_width)
+
+
 def _derive(args: argparse.Namespace) -> int:
     from derive.pipeline import derive
 
-    out = derive(args.urdf, out=args.out, name=args.name)
+    out = derive(args.urdf, out=args.out, name=args.name, options=_options(args))
     from derive.loader import read_manifest
 
     for line in read_manifest(out).get("warnings", []):
@@ -28,9 +36,27 @@ def _derive(args: argparse.Namespace) -> int:
 def _verify(args: argparse.Namespace) -> int:
     from derive.verify import format_report, run_checks
 
-    report = run_checks(args.target, n_states=args.states, seed=args.seed)
+    if args.states < 1:
+        from derive.errors import OptionError
+
+        raise OptionError("--states", args.states, "give at least 1 random state")
+    report = run_checks(args.target, n_states=args.states, seed=args.seed,
+                        options=_options(args))
     print(format_report(report, as_json=args.json))
     return 0 if report["passed"] else 1
+
+
+def _add_model_options(p: argparse.ArgumentParser, note: str = "") -> None:
+    from derive.regressor import COULOMB_WIDTH
+
+    p.add_argument("--params", choices=("standard", "base"), default="standard",
+                   help="standard: 10 per body (Pinocchio's order); base: the minimal "
+                   "identifiable combinations" + note)
+    p.add_argument("--friction", default="", metavar="KINDS",
+                   help="friction columns per joint: viscous, coulomb or viscous,coulomb")
+    p.add_argument("--coulomb-width", type=float, default=COULOMB_WIDTH, metavar="W",
+                   help=f"Coulomb columns use tanh(dq / W) (default {COULOMB_WIDTH} rad/s); "
+                   "0 gives the exact sign")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -46,6 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="generated", help="parent folder (default: generated)")
     p.add_argument("--name", default=None,
                    help="C identifier for the model (default: the robot's name)")
+    _add_model_options(p)
     p.set_defaults(func=_derive)
 
     p = sub.add_parser("verify", help="check dynamics identities and the generated code",
@@ -54,6 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument("--states", type=int, default=20, help="random states per check")
     p.add_argument("--seed", type=int, default=0, help="seed of the random states")
+    _add_model_options(p, " (for a URDF target; a folder records its own)")
     p.set_defaults(func=_verify)
 
     try:

@@ -106,3 +106,48 @@ def _zero_fill(name: str, nonzeros: list[int], size: int) -> list[str]:
         else:
             lines.append(f"  {{ int k; for (k = {start}; k < {k}; ++k) {name}[k] = 0.0; }}")
     return lines
+
+
+_COMMUTATIVE = frozenset((ca.OP_ADD, ca.OP_MUL))
+
+
+def canonicalize(fn: ca.Function) -> ca.Function:
+    """Rebuild an SX Function with hash-consing that treats a + b, b + a (and a b, b a) alike.
+
+    CasADi's common-subexpression elimination compares operands in order, so the
+    products that the Christoffel-consistent body force forms in both orders survive it.
+    Values are numbered by the instruction that made them, so the result is deterministic.
+    """
+    ins = fn.sx_in()
+    slot: dict[int, tuple[int, ca.SX]] = {}  # work slot -> (value number, expression)
+    table: dict[tuple, tuple[int, ca.SX]] = {}
+    outs = [ca.SX.zeros(fn.sparsity_out(i)) for i in range(fn.n_out())]
+    for k in range(fn.n_instructions()):
+        op = fn.instruction_id(k)
+        i_args = fn.instruction_input(k)
+        o_args = fn.instruction_output(k)
+        if op == ca.OP_OUTPUT:
+            outs[o_args[0]].nz[o_args[1]] = slot[i_args[0]][1]
+            continue
+        if op == ca.OP_INPUT:
+            key = ("in", i_args[0], i_args[1])
+        elif op == ca.OP_CONST:
+            key = ("const", fn.instruction_constant(k))
+        else:
+            operands = [slot[w][0] for w in i_args[: 2 if op in _BINARY else 1]]
+            if op in _COMMUTATIVE:
+                operands.sort()
+            key = (op, *operands)
+        if key not in table:
+            table[key] = (k, _apply(op, key, ins, i_args, slot, fn, k))
+        slot[o_args[0]] = table[key]
+    return ca.Function(fn.name(), ins, outs, fn.name_in(), fn.name_out())
+
+
+def _apply(op, key, ins, i_args, slot, fn: ca.Function, k: int) -> ca.SX:
+    if op == ca.OP_INPUT:
+        return ins[i_args[0]].nz[i_args[1]]
+    if op == ca.OP_CONST:
+        return ca.SX(fn.instruction_constant(k))
+    args = [slot[w][1] for w in i_args[: 2 if op in _BINARY else 1]]
+    return ca.SX.binary(op, *args) if op in _BINARY else ca.SX.unary(op, args[0])

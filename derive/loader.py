@@ -100,6 +100,9 @@ class CompiledModel:
         theta: (p,) parameters of the URDF.
         param_names: names of θ's entries.
         joint_names: joint names in q order.
+        base_map: (r, 10 n) K with θ_base = K θ_standard, or None for standard parameters
+            (friction parameters, if any, follow the r base ones in θ).
+        standard_theta: (10 n,) standard parameters of the URDF.
         nq, np: n joints, p parameters.
         library: the loaded ctypes library (its C functions are ``library.NAME_*``).
     """
@@ -112,6 +115,9 @@ class CompiledModel:
         self.theta = np.array(self.manifest["theta"], dtype=float)
         self.param_names = list(self.manifest["param_names"])
         self.joint_names = [j["name"] for j in self.manifest["joints"]]
+        base = self.manifest.get("base")
+        self.base_map = None if base is None else np.array(base["K"], dtype=float)
+        self.standard_theta = np.array(self.manifest.get("standard_theta", []), dtype=float)
         self.library_path = compile_library(self.folder)
         self.library = ctypes.CDLL(str(self.library_path))
         self._fn = {}

@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import hashlib
+import math
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 from .atomic import write_folder
 from .codegen import GeneratedCode, c_identifier, check_name, generate
-from .errors import URDFSyntaxError
+from .errors import OptionError, URDFSyntaxError
 from .loader import compile_library
-from .regressor import build_model
-from .tree import load_tree
+from .regressor import COULOMB_WIDTH, FRICTION_KINDS, SymbolicModel, build_model
+from .tree import KinematicTree, load_tree
 
 SOURCE_URDF = "source.urdf"
 """The URDF's bytes, kept in the generated folder so that it can be verified alone."""
@@ -23,18 +25,76 @@ def urdf_label(urdf: str | os.PathLike) -> str:
     return path.name if path.is_absolute() else Path(os.path.normpath(path)).as_posix()
 
 
+@dataclass(frozen=True)
+class DeriveOptions:
+    """What the generated regressor contains.
+
+    Attributes:
+        params: ``standard`` (10 per body, Pinocchio's order) or ``base`` (minimal).
+        friction: friction kinds appended per joint, from ``viscous``, ``coulomb``.
+        coulomb_width: width in rad/s (or m/s) of the smooth sign tanh(q̇ / width) of the
+            Coulomb columns; 0 gives the exact sign.
+    """
+
+    params: str = "standard"
+    friction: tuple[str, ...] = ()
+    coulomb_width: float = COULOMB_WIDTH
+
+    def __post_init__(self) -> None:
+        if self.params not in ("standard", "base"):
+            raise OptionError("--params", self.params, "choose standard or base")
+        for kind in self.friction:
+            if kind not in FRICTION_KINDS:
+                raise OptionError("--friction", ",".join(self.friction),
+                                  "give a comma-separated list of viscous, coulomb")
+        if len(set(self.friction)) != len(self.friction):
+            raise OptionError("--friction", ",".join(self.friction), "name each kind once")
+        if not (math.isfinite(self.coulomb_width) and self.coulomb_width >= 0):
+            raise OptionError("--coulomb-width", self.coulomb_width,
+                              "give a finite width >= 0 (0: exact sign)")
+
+    def command_flags(self) -> str:
+        """The options as command-line flags (empty for the defaults)."""
+        flags = "" if self.params == "standard" else f" --params {self.params}"
+        if self.friction:
+            flags += f" --friction {','.join(self.friction)}"
+            if "coulomb" in self.friction and self.coulomb_width != COULOMB_WIDTH:
+                flags += f" --coulomb-width {self.coulomb_width!r}"
+        return flags
+
+    def as_dict(self) -> dict:
+        """JSON form, as recorded in the manifest."""
+        return {"params": self.params, "friction": list(self.friction),
+                "coulomb_width": self.coulomb_width}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> DeriveOptions:
+        """Inverse of :meth:`as_dict`."""
+        return cls(d["params"], tuple(d["friction"]), float(d["coulomb_width"]))
+
+
+def build_symbolic(tree: KinematicTree, options: DeriveOptions) -> SymbolicModel:
+    """The symbolic model of a tree with the given options."""
+    return build_model(tree, params=options.params, friction=options.friction,
+                       coulomb_width=options.coulomb_width)
+
+
 def generate_code(urdf: str | os.PathLike, name: str | None = None,
-                  label: str | None = None) -> GeneratedCode:
+                  label: str | None = None,
+                  options: DeriveOptions | None = None) -> GeneratedCode:
     """Generate the files of a URDF in memory.
 
     Args:
         urdf: the URDF file.
         name: C identifier for the model; default: the robot's name made into one.
         label: how the files name the URDF; default :func:`urdf_label` of ``urdf``.
+        options: parameterization and friction; default standard parameters, no friction.
     """
+    options = options or DeriveOptions()
     tree = load_tree(urdf)
     name = check_name(name) if name is not None else c_identifier(tree.name)
-    code = generate(build_model(tree), name, label or urdf_label(urdf))
+    code = generate(build_symbolic(tree, options), name, label or urdf_label(urdf),
+                    options.command_flags(), options.as_dict())
     source = Path(urdf).read_bytes()
     if hashlib.sha256(source).hexdigest() != tree.sha256:
         raise URDFSyntaxError(urdf, "file", "changed while it was read", "run derive again")
@@ -43,18 +103,19 @@ def generate_code(urdf: str | os.PathLike, name: str | None = None,
 
 
 def derive(urdf: str | os.PathLike, out: str | os.PathLike = "generated",
-           name: str | None = None) -> Path:
+           name: str | None = None, options: DeriveOptions | None = None) -> Path:
     """Write ``out/NAME/`` for a URDF, compiling the C before it replaces anything.
 
     Args:
         urdf: the URDF file.
         out: the parent folder (created if needed).
         name: C identifier; default from the robot's name.
+        options: parameterization and friction (default: standard, none).
 
     Returns:
         The generated folder ``out/NAME``.
     """
     if name is not None:
         check_name(name)
-    code = generate_code(urdf, name)
+    code = generate_code(urdf, name, options=options)
     return write_folder(Path(out) / code.name, code.files, check=compile_library)

@@ -12,7 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
 
+from .params import BaseParameters, base_parameters, position_range
 from .spatial import (
     add,
     body_force,
@@ -28,9 +30,16 @@ from .tree import KinematicTree
 N_BODY_PARAMS = 10
 
 
+FRICTION_KINDS = ("viscous", "coulomb")
+COULOMB_WIDTH = 0.01
+"""Default width (rad/s or m/s) of the smooth Coulomb sign tanh(q̇ / width); 0 is exact sign."""
+
+
 @dataclass(frozen=True)
 class SymbolicModel:
     """The symbolic dynamics of one robot, each quantity paired with a named Function.
+
+    θ is [inertial parameters (standard 10 per body, or base), friction per joint].
 
     Attributes:
         tree: the kinematic tree it was built from.
@@ -38,8 +47,13 @@ class SymbolicModel:
         mass_matrix: ``mass_matrix(q, theta) -> M`` (n, n).
         coriolis: ``coriolis(q, dq, theta) -> C`` (n, n), Christoffel-consistent.
         gravity: ``gravity(q, theta) -> G`` (n,).
-        torque: ``torque(q, dq, v, a, theta) -> tau`` = Y θ (n,).
+        torque: ``torque(q, dq, v, a, theta) -> tau`` = Y θ (n,), friction included.
         velocity_product: ``velocity_product(q, dq, v, theta) -> Cv`` = C(q, q̇) v (n,).
+        theta: (p,) the URDF's parameters in this model's parameterization.
+        param_names: (p,) their names.
+        base: the standard-to-base map, or None for standard parameters.
+        friction: friction kinds, each one column per joint (``viscous``, ``coulomb``).
+        coulomb_width: width of the smooth Coulomb sign (0: exact sign).
     """
 
     tree: KinematicTree
@@ -49,6 +63,11 @@ class SymbolicModel:
     gravity: ca.Function
     torque: ca.Function
     velocity_product: ca.Function
+    theta: np.ndarray
+    param_names: tuple[str, ...]
+    base: BaseParameters | None = None
+    friction: tuple[str, ...] = ()
+    coulomb_width: float = COULOMB_WIDTH
 
     @property
     def nq(self) -> int:
@@ -59,6 +78,11 @@ class SymbolicModel:
     def np(self) -> int:
         """Number of parameters p."""
         return int(self.regressor.size2_out(0))
+
+    @property
+    def params(self) -> str:
+        """``standard`` or ``base``."""
+        return "standard" if self.base is None else "base"
 
 
 def _forward(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX, a: ca.SX,
@@ -89,16 +113,17 @@ def _axis(tree: KinematicTree, j: int):
 
 
 def regressor_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX,
-                         a: ca.SX) -> ca.SX:
+                         a: ca.SX, with_gravity: bool = True) -> ca.SX:
     """Y(q, q̇, v, a) as an SX matrix of shape (n, 10 n).
 
     Args:
         tree: the robot.
         q, dq, v, a: (n, 1) SX columns: positions (rad or m), velocities, reference
             velocities and reference accelerations.
+        with_gravity: False drops G's part, giving the regressor of M a + C v.
     """
     n = tree.nq
-    poses, V, Vr, Ar = _forward(tree, q, dq, v, a)
+    poses, V, Vr, Ar = _forward(tree, q, dq, v, a, with_gravity)
     Y = ca.SX.zeros(n, N_BODY_PARAMS * n)
     pi = ca.SX.sym("pi", N_BODY_PARAMS)
     for i in range(n):
@@ -137,21 +162,62 @@ def torque_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX, a: ca.
     return tau
 
 
-def build_model(tree: KinematicTree) -> SymbolicModel:
+def friction_columns(dq: ca.SX, kinds: tuple[str, ...], width: float) -> ca.SX:
+    """(n, len(kinds) n) friction regressor: per joint, one column per kind, joint-major."""
+    n = dq.size1()
+    F = ca.SX.zeros(n, len(kinds) * n)
+    for i in range(n):
+        for k, kind in enumerate(kinds):
+            F[i, len(kinds) * i + k] = dq[i] if kind == "viscous" else (
+                ca.tanh(dq[i] / width) if width > 0 else ca.sign(dq[i]))
+    return F
+
+
+def build_model(tree: KinematicTree, params: str = "standard", friction: tuple[str, ...] = (),
+                coulomb_width: float = COULOMB_WIDTH, seed: int = 0) -> SymbolicModel:
     """Build the regressor and M, C, G as named CasADi Functions.
 
     Args:
         tree: the robot, from :func:`derive.tree.load_tree`.
+        params: ``standard`` (10 per body) or ``base`` (identifiable combinations).
+        friction: friction kinds to append, from ``FRICTION_KINDS``.
+        coulomb_width: width of the smooth Coulomb sign in rad/s (0: exact sign).
+        seed: seed of the random states that identify the base parameters.
     """
     n = tree.nq
     q, dq, v, a = (ca.SX.sym(s, n) for s in ("q", "dq", "v", "a"))
-    theta = ca.SX.sym("theta", N_BODY_PARAMS * n)
+    zeros = ca.SX.zeros(n)
     Y = regressor_expression(tree, q, dq, v, a)
-    tau = torque_expression(tree, q, dq, v, a, theta)
-    M = ca.jacobian(tau, a)
-    C = ca.jacobian(tau, v)
-    G = ca.substitute(ca.substitute(tau, v, ca.SX.zeros(n)), a, ca.SX.zeros(n))
-    G = ca.substitute(G, dq, ca.SX.zeros(n))
+    theta0, names = tree.theta, list(tree.param_names)
+    base = None
+    if params == "base":
+        base = base_parameters(ca.Function("Y", [q, dq, v, a], [Y]), n, names,
+                               position_range(tree), seed=seed)
+        cols = list(base.columns)
+        Y = Y[:, cols]
+        theta0, names = base.K @ theta0, list(base.names)
+        theta = ca.SX.sym("theta", Y.size2())
+        tau_inertial = Y @ theta
+        Cv = regressor_expression(tree, q, dq, v, zeros, with_gravity=False)[:, cols] @ theta
+    else:
+        theta = ca.SX.sym("theta", N_BODY_PARAMS * n)
+        tau_inertial = torque_expression(tree, q, dq, v, a, theta)
+        Cv = torque_expression(tree, q, dq, v, zeros, theta, with_gravity=False)
+    M = ca.jacobian(tau_inertial, a)
+    C = ca.jacobian(tau_inertial, v)
+    G = ca.substitute(tau_inertial, ca.vertcat(dq, v, a), ca.SX.zeros(3 * n))
+    friction = tuple(friction)
+    if friction:
+        F = friction_columns(dq, friction, coulomb_width)
+        theta_f = ca.SX.sym("theta_f", F.size2())
+        tau = tau_inertial + F @ theta_f
+        Y = ca.horzcat(Y, F)
+        theta = ca.vertcat(theta, theta_f)
+        theta0 = np.concatenate([theta0, _urdf_friction(tree, friction)])
+        names += [f"{b.joint}.{'fv' if k == 'viscous' else 'fc'}" for b in tree.bodies
+                  for k in friction]
+    else:
+        tau = tau_inertial
     return SymbolicModel(
         tree=tree,
         regressor=ca.Function("regressor", [q, dq, v, a], [Y],
@@ -163,9 +229,17 @@ def build_model(tree: KinematicTree) -> SymbolicModel:
         gravity=ca.Function("gravity", [q, theta], [ca.densify(G)], ["q", "theta"], ["G"]),
         torque=ca.Function("torque", [q, dq, v, a, theta], [tau],
                            ["q", "dq", "v", "a", "theta"], ["tau"]),
-        velocity_product=ca.Function(
-            "velocity_product", [q, dq, v, theta],
-            [torque_expression(tree, q, dq, v, ca.SX.zeros(n), theta, with_gravity=False)],
-            ["q", "dq", "v", "theta"], ["Cv"]),
+        velocity_product=ca.Function("velocity_product", [q, dq, v, theta], [Cv],
+                                     ["q", "dq", "v", "theta"], ["Cv"]),
+        theta=np.asarray(theta0, dtype=float), param_names=tuple(names), base=base,
+        friction=friction, coulomb_width=coulomb_width,
     )
 
+
+def _urdf_friction(tree: KinematicTree, kinds: tuple[str, ...]) -> np.ndarray:
+    """Friction parameters from the URDF's ``<dynamics damping friction>`` (0 if absent)."""
+    values = []
+    for b in tree.bodies:
+        for k in kinds:
+            values.append(getattr(b, "damping" if k == "viscous" else "friction", 0.0) or 0.0)
+    return np.array(values, dtype=float)

@@ -69,13 +69,27 @@ def inertia_times(pi: ca.SX, m: Pair) -> Pair:
 def body_force(pi: ca.SX, V: Pair, Vr: Pair, Ar: Pair) -> Pair:
     """Slotine–Li body force f = I A^r + B(I, V) V^r with the Christoffel-consistent B.
 
-    B(I, V) V^r = ½ [V ×* (I V^r) + V^r ×* (I V) + I (V × V^r)]; with V^r = V it is the
-    usual V ×* I V.
+    B(I, V) V^r = ½ [V ×* (I V^r) + V^r ×* (I V) + I (V × V^r)]. Expanded per parameter
+    (with the Jacobi identity) this is, for V = (ω, v), V^r = (ω_r, v_r), A^r = (α, a) and
+    ã = a + ω × v_r:
+        n = I_o α + ½ [ω × I_o ω_r + ω_r × I_o ω + I_o (ω × ω_r)] + h × ã,
+        f = m ã + α × h + ω × (ω_r × h).
+    The expanded form spares the terms that cancel (v × v_r + v_r × v, ...), which CasADi
+    would otherwise keep. With V^r = V it is the usual I A + V ×* I V.
     """
-    coriolis = add(cross_force(V, inertia_times(pi, Vr)),
-                   cross_force(Vr, inertia_times(pi, V)),
-                   inertia_times(pi, cross_motion(V, Vr)))
-    return add(inertia_times(pi, Ar), scale(coriolis, 0.5))
+    mass, h = pi[0], pi[1:4]
+    i_o = ca.vertcat(ca.horzcat(pi[4], pi[5], pi[7]),
+                     ca.horzcat(pi[5], pi[6], pi[8]),
+                     ca.horzcat(pi[7], pi[8], pi[9]))
+    w, _v = V
+    wr, vr = Vr
+    alpha, acc = Ar
+    a_t = acc + cross3(w, vr)
+    n = (i_o @ alpha
+         + 0.5 * (cross3(w, i_o @ wr) + cross3(wr, i_o @ w) + i_o @ cross3(w, wr))
+         + cross3(h, a_t))
+    f = mass * a_t + cross3(alpha, h) + cross3(w, cross3(wr, h))
+    return n, f
 
 
 def joint_transform(placement: np.ndarray, axis: np.ndarray, joint_type: str,
@@ -97,14 +111,23 @@ def joint_transform(placement: np.ndarray, axis: np.ndarray, joint_type: str,
 
 
 def _rotation(k: np.ndarray, q: ca.SX) -> ca.SX:
-    """Rodrigues' rotation about unit axis k; axis-aligned axes give sparse matrices."""
+    """Rotation about unit axis k, R = c I + s [k]x + (1 - c) k kᵀ.
+
+    Entries are assembled term by term so that an axis-aligned k gives exactly c, ±s, 0
+    and 1 (no ``1 - (1 - c)`` for the compiler to keep).
+    """
     c, s = ca.cos(q), ca.sin(q)
     K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    KK = K @ K
     R = ca.SX(3, 3)
     for i in range(3):
         for j in range(3):
-            R[i, j] = (1.0 if i == j else 0.0) + K[i, j] * s + KK[i, j] * (1 - c)
+            kk = k[i] * k[j]
+            diag = 1.0 if i == j else 0.0
+            if kk == 1.0 and diag == 1.0:
+                entry = ca.SX(1.0)  # the axis itself: c + (1 - c) = 1
+            else:
+                entry = (c * diag if diag else 0.0) + K[i, j] * s + (kk * (1 - c) if kk else 0.0)
+            R[i, j] = entry
     return R
 
 

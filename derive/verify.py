@@ -20,9 +20,10 @@ import numpy as np
 
 from .errors import GeneratedCodeError
 from .loader import CompiledModel, load, read_manifest
-from .pipeline import SOURCE_URDF, derive, generate_code
+from .params import position_range
+from .pipeline import SOURCE_URDF, DeriveOptions, build_symbolic, derive, generate_code
 from .reference import PinocchioReference, pinocchio_reference
-from .regressor import SymbolicModel, build_model
+from .regressor import SymbolicModel
 from .tree import KinematicTree, load_tree
 
 TOL_IDENTITY = 1e-9
@@ -46,20 +47,21 @@ class Check:
 def random_states(tree: KinematicTree, n_states: int, seed: int) -> list[tuple[np.ndarray, ...]]:
     """Seeded random (q, q̇, v, a): q within limits (±π where unbounded), the rest in ±2."""
     rng = np.random.default_rng(seed)
-    lo = np.array([b.lower if b.lower is not None else -np.pi for b in tree.bodies])
-    hi = np.array([b.upper if b.upper is not None else np.pi for b in tree.bodies])
+    lo, hi = position_range(tree)
     n = tree.nq
     return [(rng.uniform(lo, hi), *(rng.uniform(-2.0, 2.0, n) for _ in range(3)))
             for _ in range(n_states)]
 
 
-def run_checks(target: str | os.PathLike, n_states: int = 20, seed: int = 0) -> dict:
+def run_checks(target: str | os.PathLike, n_states: int = 20, seed: int = 0,
+               options: DeriveOptions | None = None) -> dict:
     """Run every check on a URDF or a generated folder.
 
     Args:
         target: a URDF file, or a folder ``DIR/NAME`` written by ``armdyn derive``.
         n_states: random states per check.
         seed: seed of the states.
+        options: derive options for a URDF target (a folder records its own).
 
     Returns:
         ``{"target", "name", "checks": [{"check", "error", "tol", "pass"}], "passed"}``.
@@ -75,7 +77,7 @@ def run_checks(target: str | os.PathLike, n_states: int = 20, seed: int = 0) -> 
         name = manifest["name"]
     else:
         with tempfile.TemporaryDirectory(prefix="armdyn-verify-") as tmp:
-            folder = derive(target, out=tmp)
+            folder = derive(target, out=tmp, options=options)
             checks = _checks(target, load(folder), n_states, seed)
             name = folder.name
     rows = [{"check": c.name, "error": c.error, "tol": c.tol, "pass": c.passed} for c in checks]
@@ -86,10 +88,13 @@ def run_checks(target: str | os.PathLike, n_states: int = 20, seed: int = 0) -> 
 def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,
             folder: Path | None = None) -> list[Check]:
     tree = load_tree(urdf)
-    sym = build_model(tree)
+    sym = build_symbolic(tree, DeriveOptions.from_dict(compiled.manifest["options"]))
     ref = pinocchio_reference(urdf)
     states = random_states(tree, n_states, seed)
-    theta = tree.theta
+    theta = sym.theta.copy()
+    n_f = len(sym.friction) * tree.nq
+    if n_f:  # URDF friction is often zero: check the columns with non-zero coefficients
+        theta[len(theta) - n_f:] = np.random.default_rng(seed + 2).uniform(0.1, 1.0, n_f)
     checks = [*_parser_checks(tree, ref)]
     if folder is not None:
         checks.append(_staleness(urdf, folder))
@@ -128,7 +133,8 @@ def _parser_checks(tree: KinematicTree, ref: PinocchioReference) -> list[Check]:
 def _staleness(urdf: Path, folder: Path) -> Check:
     """Regenerate in memory from the folder's URDF: every file must be byte-identical."""
     manifest = read_manifest(folder)
-    code = generate_code(urdf, manifest["name"], label=manifest["urdf"]["path"])
+    code = generate_code(urdf, manifest["name"], label=manifest["urdf"]["path"],
+                         options=DeriveOptions.from_dict(manifest["options"]))
     stale = sum(1 for fname, content in code.files.items()
                 if not (folder / fname).is_file() or (folder / fname).read_bytes()
                 != (content if isinstance(content, bytes) else content.encode("utf-8")))
@@ -144,19 +150,21 @@ def _identity_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
     sym_err, pd_min, skew_err, chr_err, sl_err, rnea_err = ([] for _ in range(6))
     rng = np.random.default_rng(1)
     for q, dq, v, a in states:
-        M = compiled.mass_matrix(q)
+        M = compiled.mass_matrix(q, theta)
         sym_err.append(np.abs(M - M.T).max())
         pd_min.append(np.linalg.eigvalsh(0.5 * (M + M.T)).min())
-        C = compiled.coriolis(q, dq)
+        C = compiled.coriolis(q, dq, theta)
         Md = np.asarray(mdot(q, dq)).reshape(sym.nq, sym.nq, order="F")
         N = Md - 2 * C
         skew_err.append(np.abs(N + N.T).max())
         x, y = rng.uniform(-2, 2, (2, sym.nq))
-        chr_err.append(np.abs(compiled.coriolis(q, x) @ y - compiled.coriolis(q, y) @ x).max())
+        cxy = compiled.coriolis(q, x, theta) @ y
+        chr_err.append(np.abs(cxy - compiled.coriolis(q, y, theta) @ x).max())
         Y = compiled.regressor(q, dq, v, a)
-        sl_err.append(np.abs(Y @ theta - ref.slotine_li(q, dq, v, a)).max())
+        tau_f = _friction(sym, dq, theta)
+        sl_err.append(np.abs(Y @ theta - ref.slotine_li(q, dq, v, a) - tau_f).max())
         rnea_err.append(np.abs(compiled.regressor(q, dq, dq, a) @ theta
-                               - ref.rnea(q, dq, a)).max())
+                               - ref.rnea(q, dq, a) - tau_f).max())
     return [
         Check("M symmetric", _worst(sym_err) / scale, TOL_IDENTITY),
         Check("M positive definite (error: -min eigenvalue)", -min(pd_min) / scale, 0.0),
@@ -170,6 +178,17 @@ def _identity_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
     ]
 
 
+def _friction(sym: SymbolicModel, dq: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """Friction torques by numpy, independent of the generated columns (N m or N)."""
+    kinds = sym.friction
+    if not kinds:
+        return np.zeros_like(dq)
+    tf = theta[len(theta) - len(kinds) * len(dq):].reshape(len(dq), len(kinds))
+    w = sym.coulomb_width
+    basis = {"viscous": dq, "coulomb": np.tanh(dq / w) if w > 0 else np.sign(dq)}
+    return sum(tf[:, k] * basis[kind] for k, kind in enumerate(kinds))
+
+
 def _compiled_vs_casadi(sym: SymbolicModel, compiled: CompiledModel, states,
                         theta: np.ndarray, scale: float) -> list[Check]:
     errs: dict[str, list[float]] = {k: [] for k in ("regressor", "mass_matrix", "coriolis",
@@ -177,10 +196,10 @@ def _compiled_vs_casadi(sym: SymbolicModel, compiled: CompiledModel, states,
     for q, dq, v, a in states:
         pairs = {
             "regressor": (compiled.regressor(q, dq, v, a), sym.regressor(q, dq, v, a)),
-            "mass_matrix": (compiled.mass_matrix(q), sym.mass_matrix(q, theta)),
-            "coriolis": (compiled.coriolis(q, dq), sym.coriolis(q, dq, theta)),
-            "gravity": (compiled.gravity(q), sym.gravity(q, theta)),
-            "torque": (compiled.torque(q, dq, v, a), sym.torque(q, dq, v, a, theta)),
+            "mass_matrix": (compiled.mass_matrix(q, theta), sym.mass_matrix(q, theta)),
+            "coriolis": (compiled.coriolis(q, dq, theta), sym.coriolis(q, dq, theta)),
+            "gravity": (compiled.gravity(q, theta), sym.gravity(q, theta)),
+            "torque": (compiled.torque(q, dq, v, a, theta), sym.torque(q, dq, v, a, theta)),
         }
         for key, (got, want) in pairs.items():
             want = np.asarray(want).reshape(got.shape)

@@ -1,0 +1,128 @@
+"""Base (minimal) parameters: the identifiable combinations of the standard ones.
+
+Regressors stacked over seeded random states are factored by QR with column pivoting;
+the first r pivoted columns (r = numerical rank) are independent and the others are exact
+linear combinations of them, Y_2 = Y_1 β. Then Y θ = Y_1 (θ_1 + β θ_2), so the base
+regressor is Y_b = Y_1 (a subset of Y's columns: cheaper code) and θ_b = K θ with
+K = [I β] in the pivoted order. Coefficients that are rationals of small denominator within
+rounding (the classic regrouping rules on decimal URDF geometry) are recorded exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+
+import casadi as ca
+import numpy as np
+import scipy.linalg
+
+from .tree import KinematicTree
+
+RANK_TOL = 1e-9
+"""A pivot |R_kk| below RANK_TOL · |R_00| counts as zero (columns are scaled to unit norm)."""
+
+N_STATES = 60
+"""Random states stacked to identify the base parameters."""
+_MAX_DENOMINATOR = 100_000
+
+
+def position_range(tree: KinematicTree) -> tuple[np.ndarray, np.ndarray]:
+    """(n,) lower and upper joint positions for random states: the limits, else ±π."""
+    lo = np.array([b.lower if b.lower is not None else -np.pi for b in tree.bodies])
+    hi = np.array([b.upper if b.upper is not None else np.pi for b in tree.bodies])
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class BaseParameters:
+    """The map from standard to base parameters.
+
+    Attributes:
+        columns: (r,) indices of the standard parameters kept as base columns of Y.
+        K: (r, p) matrix with θ_b = K θ.
+        K_exact: K's entries as strings: rationals (``"17/40"``) where exact, else repr.
+        names: (r,) names, e.g. ``link2.Izz + 0.25 link3.m``.
+        rank_tol: the relative rank tolerance used.
+    """
+
+    columns: tuple[int, ...]
+    K: np.ndarray
+    K_exact: tuple[tuple[str, ...], ...]
+    names: tuple[str, ...]
+    rank_tol: float
+
+    @property
+    def rank(self) -> int:
+        """Number of base parameters r."""
+        return len(self.columns)
+
+
+def base_parameters(regressor: ca.Function, n: int, param_names: list[str],
+                    q_range: tuple[np.ndarray, np.ndarray], seed: int = 0,
+                    n_states: int = N_STATES, rank_tol: float = RANK_TOL) -> BaseParameters:
+    """Find the base parameters of a regressor numerically.
+
+    Args:
+        regressor: ``regressor(q, dq, v, a) -> Y`` (n, p).
+        n: number of joints.
+        param_names: (p,) names of the standard parameters.
+        q_range: lower and upper (n,) bounds of the random joint positions.
+        seed: seed of the random states.
+        n_states: number of states stacked.
+        rank_tol: relative rank tolerance on the pivots of R.
+    """
+    rng = np.random.default_rng(seed)
+    lo, hi = q_range
+    mapped = regressor.map(n_states)
+    q = rng.uniform(lo[:, None], hi[:, None], (n, n_states))
+    dq, v, a = (rng.uniform(-2.0, 2.0, (n, n_states)) for _ in range(3))
+    Y = np.asarray(mapped(q, dq, v, a))  # (n, p * n_states), blocks side by side
+    p = len(param_names)
+    W = np.vstack(np.hsplit(Y, n_states))
+    norms = np.linalg.norm(W, axis=0)
+    # Columns that are zero up to rounding stay zero: scaling them up would add noise rank.
+    zero = norms <= rank_tol * max(norms.max(initial=0.0), 1e-300)
+    scale = np.where(zero, 1.0, norms)
+    W = np.where(zero[None, :], 0.0, W / scale)
+    _, R, piv = scipy.linalg.qr(W, mode="economic", pivoting=True)
+    diag = np.abs(np.diag(R))
+    r = int(np.sum(diag > rank_tol * diag[0])) if diag.size and diag[0] > 0 else 0
+    indep, dep = piv[:r], piv[r:]
+    beta_scaled = scipy.linalg.solve_triangular(R[:r, :r], R[:r, r:])
+    beta = beta_scaled * scale[dep][None, :] / scale[indep][:, None]
+    order = np.argsort(indep)  # base parameters in the standard order of their columns
+    indep, beta = indep[order], beta[order]
+    K = np.zeros((r, p))
+    K[np.arange(r), indep] = 1.0
+    K[:, dep] = beta
+    exact = tuple(tuple(_exact(x) for x in row) for row in K)
+    K = np.array([[float(Fraction(s)) if "/" in s or s.lstrip("-").isdigit() else float(s)
+                   for s in row] for row in exact])
+    names = tuple(_name(row, param_names) for row in exact)
+    return BaseParameters(columns=tuple(int(i) for i in indep), K=K, K_exact=exact,
+                          names=names, rank_tol=rank_tol)
+
+
+def _exact(x: float) -> str:
+    """A rational of small denominator if it matches x to rounding, else x's repr."""
+    if abs(x) < 1e-13:
+        return "0"
+    frac = Fraction(x).limit_denominator(_MAX_DENOMINATOR)
+    if abs(float(frac) - x) <= 1e-11 * max(1.0, abs(x)):
+        return str(frac)
+    return repr(float(x))
+
+
+def _name(row: tuple[str, ...], param_names: list[str]) -> str:
+    terms = []
+    for coef, pname in zip(row, param_names, strict=True):
+        if coef == "0":
+            continue
+        if coef == "1":
+            terms.append(pname)
+        elif coef == "-1":
+            terms.append(f"-{pname}")
+        else:
+            terms.append(f"{coef} {pname}")
+    return " + ".join(terms).replace("+ -", "- ")
