@@ -58,3 +58,33 @@ def derived(robot_urdf, generated_root) -> Path:
 def rng() -> np.random.Generator:
     """A seeded generator: every random state in the tests is reproducible."""
     return np.random.default_rng(20261213)
+
+
+# ---------------------------------------------------------------- sim fixtures (issue 3)
+
+
+@pytest.fixture(scope="session")
+def arm3():
+    """The generated arm3 model (compiled once, cached)."""
+    from derive.loader import load
+
+    return load(ROOT / "generated" / "arm3")
+
+
+@pytest.fixture(scope="session")
+def paper_config(arm3):
+    """A factory of paper-like RunConfigs: make(kind="sin", **overrides)."""
+    from sim.config import RunConfig
+    from sim.plant import loaded_theta
+    from sim.trajectory import Sinusoids
+
+    def make(kind: str = "sin", payload: float = 5.0, **kw):
+        traj = Sinusoids.paper(kind, 0.1 if kind == "cos" else 0.5, 3)
+        base = dict(model=arm3, theta_true=loaded_theta(arm3, payload), theta0=arm3.theta,
+                    traj=traj, Kd=np.full(3, 30.0), Lam=np.full(3, 30.0), eps0=10.0,
+                    eps_k=1.0, eps_min=3.0, L=1.0, q0=traj(0.0)[0], dq0=np.zeros(3))
+        base.update(kw)
+        return RunConfig(**base)
+
+    return make
+# ---------------------------------------------------------------- end of sim fixtures
