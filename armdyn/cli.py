@@ -93,6 +93,13 @@ def build_parser() -> argparse.ArgumentParser:
                            description=sim_cli.__doc__)
         sim_cli.add_arguments(p)
         p.set_defaults(func=sim_cli.run)
+    from . import study
+
+    p = sub.add_parser("study", help="the paper's study end to end: derive, verify, simulate, "
+                       "report", description=study.__doc__,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    study.add_arguments(p)
+    p.set_defaults(func=study.run)
     return parser
 
 

@@ -8,8 +8,8 @@ import subprocess
 
 import numpy as np
 import pytest
-
 from conftest import ARM3_GENERATED, ARM3_URDF, ROOT
+
 from derive.codegen import c_identifier, check_name
 from derive.errors import OptionError
 from derive.pipeline import SOURCE_URDF, derive, generate_code

@@ -6,8 +6,8 @@ import shutil
 
 import numpy as np
 import pytest
-
 from conftest import ARM3_GENERATED
+
 from derive.errors import CompilerError, GeneratedCodeError, OptionError
 from derive.loader import compile_library, load
 from derive.reference import pinocchio_reference

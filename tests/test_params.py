@@ -9,7 +9,7 @@ import pytest
 
 from derive.errors import OptionError
 from derive.loader import load
-from derive.params import base_parameters, position_range
+from derive.params import base_parameters
 from derive.pipeline import DeriveOptions, derive
 from derive.reference import pinocchio_reference
 from derive.regressor import build_model

@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 from conftest import ARM3_GENERATED
+
 from derive.verify import format_report, run_checks
 
 CHECKS = {
@@ -21,7 +22,7 @@ CHECKS = {
 def test_verify_passes_on_every_robot(derived):
     report = run_checks(derived, n_states=10)
     names = {r["check"] for r in report["checks"]}
-    assert CHECKS <= names and "generated files match the URDF (not stale)" in names
+    assert names >= CHECKS and "generated files match the URDF (not stale)" in names
     assert report["passed"], format_report(report)
     for row in report["checks"]:
         if row["check"].startswith(("Y theta", "Y(q")):

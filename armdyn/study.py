@@ -1,0 +1,81 @@
+"""``armdyn study``: the paper's study end to end.
+
+1. derive ``generated/arm3`` from ``urdf/arm3.urdf`` if it is missing or stale;
+2. verify it (every identity against Pinocchio);
+3. simulate every scenario (the paper's two with both laws, the sweeps), with figures;
+4. write ``OUT/report.md``: the verify table and the metrics of each run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+ARM3_URDF = ROOT / "urdf" / "arm3.urdf"
+ARM3_FOLDER = ROOT / "generated" / "arm3"
+
+
+def _fresh(folder: Path, urdf: Path) -> bool:
+    from derive.pipeline import generate_code
+
+    if not (folder / "manifest.json").is_file():
+        return False
+    code = generate_code(urdf, "arm3", label="urdf/arm3.urdf")
+    return all((folder / f).is_file() and (folder / f).read_bytes() ==
+               (c if isinstance(c, bytes) else c.encode()) for f, c in code.files.items())
+
+
+def run(args: argparse.Namespace) -> int:
+    """Runs the study; returns the exit code (user errors raise ArmdynError)."""
+    from derive.pipeline import derive
+    from derive.verify import format_report, run_checks
+    from sim.cli import run as simulate
+
+    if _fresh(ARM3_FOLDER, ARM3_URDF):
+        print(f"[1/4] {ARM3_FOLDER.relative_to(ROOT)} is up to date")
+    else:
+        derive(ARM3_URDF, out=ARM3_FOLDER.parent, name="arm3")
+        print(f"[1/4] derived {ARM3_FOLDER.relative_to(ROOT)}")
+    report = run_checks(ARM3_FOLDER)
+    table = format_report(report)
+    print("[2/4] verify\n" + table)
+    if not report["passed"]:
+        return 1
+    print("[3/4] simulate all scenarios", flush=True)
+    code = simulate(argparse.Namespace(scenario="all", out=args.out, no_figures=False))
+    if code != 0:
+        return code
+    out = Path(args.out)
+    metrics = json.loads((out / "metrics.json").read_text())
+    lines = ["# armdyn study report", "", "## Verify generated/arm3", "", "```", table, "```",
+             "", "## Runs", "", "| scenario | controller | L | rms_tail (rad) | max_abs (rad) | "
+             "peak torque (N m) | rho_hat final |", "|---|---|---|---|---|---|---|"]
+    for r in metrics["runs"]:
+        fmt = ", ".join
+        if r["rms_tail"] is None:
+            lines.append(f"| {r['scenario']} | {r['controller']} | {r['L']} | diverged at "
+                         f"t = {r.get('diverged_at')} s | | | |")
+            continue
+        lines.append(f"| {r['scenario']} | {r['controller']} | "
+                     f"{'fuzzy' if r['L'] is None else r['L']} | "
+                     f"{fmt(f'{x:.2e}' for x in r['rms_tail'])} | "
+                     f"{fmt(f'{x:.2e}' for x in r['max_abs'])} | "
+                     f"{fmt(f'{x:.0f}' for x in r['peak_torque'])} | "
+                     f"{r['rho_hat_final']:.3g} |")
+    lines += ["", "Figures: the PNG files beside this report; discussion: docs/results.md."]
+    (out / "report.md").write_text("\n".join(lines) + "\n")
+    print(f"[4/4] wrote {out / 'report.md'}")
+    return 0
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Adds ``--out``."""
+    parser.add_argument("--out", default="out", metavar="DIR",
+                        help="output folder of the simulations and the report (default: out)")
+
+
+if __name__ == "__main__":
+    sys.exit(run(argparse.Namespace(out="out")))

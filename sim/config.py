@@ -1,0 +1,169 @@
+"""One closed-loop run as data (:class:`RunConfig`) and its logged result (:class:`Result`).
+
+Both loops, the C one (:mod:`sim.simloop`) and the numpy one (:mod:`sim.reference`), take a
+RunConfig and return a Result with the same fields, so they can be compared array by array.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from derive.loader import CompiledModel
+
+from .fuzzy import FuzzyConfig
+from .trajectory import Sinusoids
+
+CONTROLLERS = ("robust", "none")
+"""``robust``: Spong's law (Eq. 7, 9, 10); ``none``: tau = 0 (free motion)."""
+GAINS = ("fixed", "fuzzy")
+"""Adaptation gain L: a constant, or the fuzzy controller of Table 1."""
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything one run needs. Arrays have shape (n,) unless said otherwise.
+
+    Attributes:
+        model: the generated dynamics (``derive.loader.load``).
+        theta_true: (p,) parameters of the simulated arm.
+        theta0: (p,) the controller's nominal parameters.
+        traj: desired trajectory.
+        t_end: horizon, s.
+        dt: control period, s (zero-order hold in between).
+        substeps: RK4 steps per control period.
+        q0, dq0: initial state, rad and rad/s.
+        controller: one of CONTROLLERS.
+        Kd: diagonal of K_D, N m s/rad.
+        Lam: diagonal of Lambda, 1/s.
+        rho0: initial estimate of the bound rho (units of theta).
+        eps0: initial boundary layer (units of theta times N m ... see docs/controller.md).
+        eps_k: decay rate k of eps, 1/s.
+        eps_min: floor of eps (>= 0; 0 reproduces the unfloored law).
+        gain: one of GAINS.
+        L: the fixed adaptation gain (used when gain == "fixed").
+        fuzzy: the fuzzy gain's configuration (used when gain == "fuzzy").
+        tau_max: torque limits, N m, or None.
+        noise_q, noise_dq: standard deviations of the measurement noise, rad and rad/s.
+        seed: seed of the noise generator.
+        q_limit, dq_limit: a run with |q_i| or |dq_i| above these has diverged.
+        label: a name for messages, e.g. ``paper-cos/fuzzy``.
+    """
+
+    model: CompiledModel
+    theta_true: np.ndarray
+    theta0: np.ndarray
+    traj: Sinusoids
+    t_end: float = 10.0
+    dt: float = 1e-3
+    substeps: int = 1
+    q0: np.ndarray | None = None
+    dq0: np.ndarray | None = None
+    controller: str = "robust"
+    Kd: np.ndarray | None = None
+    Lam: np.ndarray | None = None
+    rho0: float = 0.0
+    eps0: float = 1.0
+    eps_k: float = 1.0
+    eps_min: float = 0.01
+    gain: str = "fixed"
+    L: float = 1.0
+    fuzzy: FuzzyConfig = field(default_factory=FuzzyConfig)
+    tau_max: np.ndarray | None = None
+    noise_q: float = 0.0
+    noise_dq: float = 0.0
+    seed: int = 0
+    q_limit: float = 10.0
+    dq_limit: float = 100.0
+    label: str = "run"
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self.model.nq
+
+    @property
+    def n_steps(self) -> int:
+        """Control periods in the horizon; n_steps + 1 samples are logged."""
+        return int(round(self.t_end / self.dt))
+
+    def vec(self, name: str, default: float = 0.0) -> np.ndarray:
+        """Field ``name`` as a contiguous float (n,) array (``default`` everywhere if None)."""
+        value = getattr(self, name)
+        if value is None:
+            return np.full(self.n, float(default))
+        return np.ascontiguousarray(np.broadcast_to(np.asarray(value, float), (self.n,)))
+
+    def noise(self) -> np.ndarray | None:
+        """(n_steps + 1, 2n) measurement noise added to (q, dq), or None without noise."""
+        if self.noise_q == 0.0 and self.noise_dq == 0.0:
+            return None
+        rng = np.random.default_rng(self.seed)
+        z = rng.standard_normal((self.n_steps + 1, 2 * self.n))
+        z[:, : self.n] *= self.noise_q
+        z[:, self.n :] *= self.noise_dq
+        return z
+
+    def rho_true(self) -> float:
+        """The true bound rho = ||theta_true - theta0|| (Euclidean, in Y's parameterization)."""
+        return float(np.linalg.norm(np.asarray(self.theta_true) - np.asarray(self.theta0)))
+
+
+@dataclass
+class Result:
+    """The logs of one run, sampled at the control instants t_k = k dt.
+
+    Attributes:
+        t: (m,) s; m = n_steps + 1, fewer if the run stopped.
+        q, dq: (m, n) true state, rad and rad/s.
+        qd, dqd: (m, n) desired trajectory.
+        tau: (m, n) torque held on [t_k, t_k+1), N m.
+        L: (m,) adaptation gain used at t_k.
+        rho_hat: (m,) bound estimate at t_k.
+        eps: (m,) boundary layer at t_k.
+        status: 0 finished, else the loop's status (see :data:`STATUS`).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    qd: np.ndarray
+    dqd: np.ndarray
+    tau: np.ndarray
+    L: np.ndarray
+    rho_hat: np.ndarray
+    eps: np.ndarray
+    status: int = 0
+
+    @property
+    def error(self) -> np.ndarray:
+        """(m, n) tracking error q - q_d, rad."""
+        return self.q - self.qd
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The logs by name (for npz files)."""
+        return {k: getattr(self, k) for k in
+                ("t", "q", "dq", "qd", "dqd", "tau", "L", "rho_hat", "eps")}
+
+
+STATUS = {0: "finished", 1: "diverged", 2: "a generated function failed",
+          3: "the mass matrix is not positive definite (state blew up)", 4: "bad arguments",
+          5: "out of memory"}
+"""Status codes of ``armdyn_sim_run`` (sim/csrc/simloop.h)."""
+
+
+def finalize(cfg: RunConfig, q: np.ndarray, dq: np.ndarray, tau: np.ndarray, L: np.ndarray,
+             rho: np.ndarray, eps: np.ndarray, status: int) -> Result:
+    """Builds a Result from logs of m samples, adding t and the desired trajectory."""
+    m = q.shape[0]
+    t = np.arange(m) * cfg.dt
+    qd, dqd, _ = cfg.traj.sample(t)
+    return Result(t, q, dq, qd, dqd, tau, L, rho, eps, status)
+
+
+def is_positive(x: object) -> bool:
+    """True for a finite real number > 0 (not a bool)."""
+    return (isinstance(x, (int, float, np.floating, np.integer)) and not isinstance(x, bool)
+            and math.isfinite(x) and x > 0)

@@ -1,0 +1,133 @@
+"""Spong's robust adaptive law (Ozguney & Burkan Eq. 5-10), sampled at the control rate.
+
+With q~ = q - q_d (Eq. 6, dots restored, see docs/controller.md):
+
+    v = dq_d - Lam q~,   a = dv/dt = ddq_d - Lam (dq - dq_d),   r = dq - v
+    tau = Y(q, dq, v, a) (theta0 + u) - K_D r                               (Eq. 7)
+    u = -rho_hat w / |w|          if rho_hat |w| > eps,  w = Y^T r          (Eq. 9)
+      = -(rho_hat^2 / eps) w      otherwise
+    d rho_hat / dt = L |w|,   d eps / dt = -k eps  (floored at eps_min)    (Eq. 10)
+
+rho_hat and eps are controller states, updated once per control period (rho_hat by the
+exact integral of the held |w|, eps by the exact decay factor exp(-k dt)). L is a constant
+or the fuzzy gain of :mod:`sim.fuzzy`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .config import RunConfig
+from .fuzzy import FuzzyGain
+
+
+class RobustAdaptive:
+    """The sampled controller of one run (the numpy twin of ``control`` in simloop.c).
+
+    Args:
+        cfg: the run; uses model, theta0, traj, Kd, Lam, rho0, eps0, eps_k, eps_min, gain,
+            L, fuzzy, tau_max and dt.
+
+    Attributes:
+        rho_hat: current bound estimate.
+        eps: current boundary layer.
+    """
+
+    def __init__(self, cfg: RunConfig) -> None:
+        self.model = cfg.model
+        self.theta0 = np.ascontiguousarray(cfg.theta0, dtype=float)
+        self.traj = cfg.traj
+        self.Kd = cfg.vec("Kd")
+        self.Lam = cfg.vec("Lam")
+        self.tau_max = None if cfg.tau_max is None else cfg.vec("tau_max")
+        self.dt = cfg.dt
+        self.gain_kind = cfg.gain
+        self.L_fixed = float(cfg.L)
+        self.fuzzy = FuzzyGain(cfg.fuzzy)
+        self.eps_min = float(cfg.eps_min)
+        self.decay = math.exp(-cfg.eps_k * cfg.dt)
+        self.rho_hat = float(cfg.rho0)
+        self.eps = float(cfg.eps0)
+
+    def errors(self, t: float, q: np.ndarray, dq: np.ndarray) -> dict[str, np.ndarray]:
+        """e = q - q_d, de = dq - dq_d, v, a, r of Eq. 6 at time t (s); each (n,)."""
+        qd, dqd, ddqd = self.traj(t)
+        e = q - qd
+        de = dq - dqd
+        v = dqd - self.Lam * e
+        a = ddqd - self.Lam * de
+        return {"e": e, "de": de, "v": v, "a": a, "r": dq - v}
+
+    def gain(self, e: np.ndarray, de: np.ndarray) -> float:
+        """The adaptation gain L at this sample."""
+        return self.fuzzy(e, de) if self.gain_kind == "fuzzy" else self.L_fixed
+
+    def robust_term(self, w: np.ndarray) -> np.ndarray:
+        """u of Eq. 9 for w = Y^T r, with the current rho_hat and eps; (p,)."""
+        rho, eps = self.rho_hat, self.eps
+        nw = math.sqrt(float(np.sum(w * w)))
+        if rho * nw > eps:
+            return -rho * (w / nw)
+        if eps > 0.0:
+            return -(rho * rho / eps) * w
+        return np.zeros_like(w)
+
+    def control(self, t: float, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """Torque at a sample from the measured state.
+
+        Args:
+            t: time, s.
+            q: measured joint positions (n,), rad.
+            dq: measured joint velocities (n,), rad/s.
+
+        Returns:
+            (tau (n,) N m, L, |Y^T r|).
+        """
+        s = self.errors(t, q, dq)
+        Y = self.model.regressor(q, dq, s["v"], s["a"])
+        w = Y.T @ s["r"]
+        nw = math.sqrt(float(np.sum(w * w)))
+        L = self.gain(s["e"], s["de"])
+        u = self.robust_term(w)
+        tau = Y @ (self.theta0 + u) - self.Kd * s["r"]
+        if self.tau_max is not None:
+            tau = np.clip(tau, -self.tau_max, self.tau_max)
+        return tau, L, nw
+
+    def advance(self, L: float, nw: float) -> None:
+        """Eq. 10 over one control period: rho_hat += dt L |w|, eps decays to its floor."""
+        self.rho_hat += self.dt * L * nw
+        self.eps = max(self.eps * self.decay, self.eps_min)
+
+
+def lyapunov(cfg: RunConfig, q: np.ndarray, dq: np.ndarray, rho_hat: np.ndarray,
+             eps: np.ndarray, L: float, rho: float | None = None) -> np.ndarray:
+    """V = 1/2 r^T M r + q~^T Lam K_D q~ + (rho - rho_hat)^2 / (2 L) + eps / (4 k).
+
+    The Lyapunov function of docs/controller.md, evaluated on logged samples with the TRUE
+    M (the plant's) and a constant L.
+
+    Args:
+        cfg: the run (true theta, traj, Kd, Lam, eps_k, dt).
+        q, dq: (m, n) logged state.
+        rho_hat, eps: (m,) logged controller states.
+        L: the constant adaptation gain.
+        rho: the bound; default ||theta_true - theta0||.
+
+    Returns:
+        (m,) V at each sample.
+    """
+    rho = cfg.rho_true() if rho is None else rho
+    Kd, Lam = cfg.vec("Kd"), cfg.vec("Lam")
+    t = np.arange(q.shape[0]) * cfg.dt
+    qd, dqd, _ = cfg.traj.sample(t)
+    e = q - qd
+    r = (dq - dqd) + Lam * e
+    out = np.empty(q.shape[0])
+    for k in range(q.shape[0]):
+        M = cfg.model.mass_matrix(q[k], cfg.theta_true)
+        out[k] = 0.5 * r[k] @ M @ r[k] + e[k] @ (Lam * Kd * e[k])
+    out += (rho - rho_hat) ** 2 / (2.0 * L) + eps / (4.0 * cfg.eps_k)
+    return out

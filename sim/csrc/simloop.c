@@ -1,0 +1,358 @@
+/*
+ * armdyn closed-loop simulation, C99. See simloop.h and docs/controller.md.
+ *
+ * Per control period k (t_k = k dt):
+ *   measure   qm = q + noise_q, dqm = dq + noise_dq
+ *   reference q_d, dq_d, ddq_d at t_k (sinusoids)
+ *   errors    e = qm - q_d, de = dqm - dq_d
+ *   Eq. 6     v = dq_d - Lam e, a = ddq_d - Lam de, r = dqm - v
+ *   gain      L fixed, or L_min + (L_max - L_min) fuzzy(x1(e, de), x2(e, de))
+ *   Eq. 9     w = Y^T r; u = -rho w / |w| if rho |w| > eps, else -(rho^2 / eps) w
+ *   Eq. 7     tau = Y (theta0 + u) - Kd r, clipped to +-tau_max
+ *   plant     RK4 substeps of M(q) ddq = tau - (C dq + G), tau held (zero-order hold)
+ *   Eq. 10    rho += dt L |w|;  eps = max(eps_min, eps exp(-k dt))
+ * sim/reference.py performs the same operations in the same order.
+ */
+#include "simloop.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+size_t armdyn_sim_sizeof(void) { return sizeof(armdyn_sim); }
+size_t armdyn_sim_log_sizeof(void) { return sizeof(armdyn_sim_log); }
+
+typedef struct work {
+    double *M, *Y, *bias, *zero, *acc, *u, *w, *theta_u;
+    double *qs, *dqs, *k_dq[4], *k_ddq[4];
+} work;
+
+/* In-place Cholesky M = L L^T (lower, row-major) and solve M x = b; b overwritten by x. */
+static int chol_solve(int n, double *M, double *b)
+{
+    int i, j, k;
+    for (j = 0; j < n; ++j) {
+        double d = M[j * n + j];
+        for (k = 0; k < j; ++k) {
+            d -= M[j * n + k] * M[j * n + k];
+        }
+        if (!(d > 0.0)) {
+            return 1;
+        }
+        d = sqrt(d);
+        M[j * n + j] = d;
+        for (i = j + 1; i < n; ++i) {
+            double s = M[i * n + j];
+            for (k = 0; k < j; ++k) {
+                s -= M[i * n + k] * M[j * n + k];
+            }
+            M[i * n + j] = s / d;
+        }
+    }
+    for (i = 0; i < n; ++i) {
+        double s = b[i];
+        for (k = 0; k < i; ++k) {
+            s -= M[i * n + k] * b[k];
+        }
+        b[i] = s / M[i * n + i];
+    }
+    for (i = n - 1; i >= 0; --i) {
+        double s = b[i];
+        for (k = i + 1; k < n; ++k) {
+            s -= M[k * n + i] * b[k];
+        }
+        b[i] = s / M[i * n + i];
+    }
+    return 0;
+}
+
+/* ddq = M(q)^-1 (tau - C(q, dq) dq - G(q)) with the true parameters. */
+static int accel(const armdyn_sim *s, work *wk, const double *q, const double *dq,
+                 const double *tau, double *ddq)
+{
+    int i;
+    if (s->torque(q, dq, dq, wk->zero, s->theta_true, wk->bias) != 0) {
+        return ARMDYN_SIM_MODEL_ERROR;
+    }
+    if (s->mass_matrix(q, s->theta_true, wk->M) != 0) {
+        return ARMDYN_SIM_MODEL_ERROR;
+    }
+    for (i = 0; i < s->n; ++i) {
+        ddq[i] = tau[i] - wk->bias[i];
+    }
+    return chol_solve(s->n, wk->M, ddq) ? ARMDYN_SIM_NOT_PD : ARMDYN_SIM_OK;
+}
+
+/* One RK4 step of length h with tau held. */
+static int rk4(const armdyn_sim *s, work *wk, double *q, double *dq, const double *tau,
+               double h)
+{
+    const int n = s->n;
+    const double c[4] = {0.0, 0.5 * h, 0.5 * h, h};
+    int st, i, j;
+    for (j = 0; j < 4; ++j) {
+        const double *src_dq = j == 0 ? dq : wk->k_dq[j - 1];
+        const double *src_ddq = j == 0 ? NULL : wk->k_ddq[j - 1];
+        for (i = 0; i < n; ++i) {
+            if (j == 0) {
+                wk->qs[i] = q[i];
+                wk->dqs[i] = dq[i];
+            } else {
+                wk->qs[i] = q[i] + c[j] * src_dq[i];
+                wk->dqs[i] = dq[i] + c[j] * src_ddq[i];
+            }
+        }
+        memcpy(wk->k_dq[j], wk->dqs, (size_t)n * sizeof(double));
+        st = accel(s, wk, wk->qs, wk->dqs, tau, wk->k_ddq[j]);
+        if (st != ARMDYN_SIM_OK) {
+            return st;
+        }
+    }
+    for (i = 0; i < n; ++i) {
+        q[i] += h / 6.0 * (wk->k_dq[0][i] + 2.0 * wk->k_dq[1][i] + 2.0 * wk->k_dq[2][i]
+                           + wk->k_dq[3][i]);
+        dq[i] += h / 6.0 * (wk->k_ddq[0][i] + 2.0 * wk->k_ddq[1][i] + 2.0 * wk->k_ddq[2][i]
+                            + wk->k_ddq[3][i]);
+    }
+    return ARMDYN_SIM_OK;
+}
+
+static double norm(int n, const double *x)
+{
+    double s = 0.0;
+    int i;
+    for (i = 0; i < n; ++i) {
+        s += x[i] * x[i];
+    }
+    return sqrt(s);
+}
+
+/* Fuzzy adaptation gain, as sim.fuzzy.FuzzyGain.__call__. */
+static double fuzzy_gain(const armdyn_sim *s, const double *e, const double *de, double *tmp)
+{
+    const int n = s->n;
+    double x1, x2;
+    int i;
+    if (s->axes == ARMDYN_AXES_ERROR_RATE) {
+        x1 = norm(n, e) / s->e_max;
+        x2 = norm(n, de) / s->de_max;
+    } else if (s->axes == ARMDYN_AXES_ERROR_R) {
+        for (i = 0; i < n; ++i) {
+            tmp[i] = de[i] + s->f_lam * e[i];
+        }
+        x1 = norm(n, e) / s->e_max;
+        x2 = norm(n, tmp) / s->de_max;
+    } else if (s->axes == ARMDYN_AXES_E1_E2) {
+        x1 = fabs(e[0]) / s->e_max;
+        x2 = fabs(e[1]) / s->e_max;
+    } else {
+        double mx = 0.0, sum = 0.0;
+        for (i = 0; i < n; ++i) {
+            double a = fabs(e[i]);
+            mx = a > mx ? a : mx;
+            sum += a;
+        }
+        x1 = mx / s->e_max;
+        x2 = sum / n / s->e_max;
+    }
+    x1 = x1 < 1.0 ? x1 : 1.0;
+    x2 = x2 < 1.0 ? x2 : 1.0;
+    return s->L_min + (s->L_max - s->L_min) * armdyn_fuzzy_infer(&s->fuzzy, x1, x2);
+}
+
+/* Sampled control law at time t from the measured state; fills tau, *L_out, *nw_out. */
+static int control(const armdyn_sim *s, work *wk, double t, const double *qm,
+                   const double *dqm, double rho, double eps, double *tau, double *L_out,
+                   double *nw_out)
+{
+    const int n = s->n, p = s->p;
+    double e[64], de[64], v[64], a[64], r[64], tmp[64];
+    double nw, L;
+    int i, j;
+    if (s->controller == ARMDYN_CTRL_NONE) {
+        for (i = 0; i < n; ++i) {
+            tau[i] = 0.0;
+        }
+        *L_out = 0.0;
+        *nw_out = 0.0;
+        return ARMDYN_SIM_OK;
+    }
+    for (i = 0; i < n; ++i) {
+        double ph = s->traj_w[i] * t + s->traj_phi[i];
+        double A = s->traj_A[i], w = s->traj_w[i];
+        double qd = s->traj_c[i] + A * sin(ph);
+        double dqd = A * w * cos(ph);
+        double ddqd = -A * w * w * sin(ph);
+        e[i] = qm[i] - qd;
+        de[i] = dqm[i] - dqd;
+        v[i] = dqd - s->Lam[i] * e[i];
+        a[i] = ddqd - s->Lam[i] * de[i];
+        r[i] = dqm[i] - v[i];
+    }
+    if (s->regressor(qm, dqm, v, a, wk->Y) != 0) {
+        return ARMDYN_SIM_MODEL_ERROR;
+    }
+    for (j = 0; j < p; ++j) {
+        double acc = 0.0;
+        for (i = 0; i < n; ++i) {
+            acc += wk->Y[i * p + j] * r[i];
+        }
+        wk->w[j] = acc;
+    }
+    nw = norm(p, wk->w);
+    L = s->gain == ARMDYN_GAIN_FUZZY ? fuzzy_gain(s, e, de, tmp) : s->L;
+    if (rho * nw > eps) {
+        for (j = 0; j < p; ++j) {
+            wk->u[j] = -rho * (wk->w[j] / nw);
+        }
+    } else if (eps > 0.0) {
+        double g = rho * rho / eps;
+        for (j = 0; j < p; ++j) {
+            wk->u[j] = -g * wk->w[j];
+        }
+    } else {
+        for (j = 0; j < p; ++j) {
+            wk->u[j] = 0.0;
+        }
+    }
+    for (j = 0; j < p; ++j) {
+        wk->theta_u[j] = s->theta0[j] + wk->u[j];
+    }
+    for (i = 0; i < n; ++i) {
+        double acc = 0.0;
+        for (j = 0; j < p; ++j) {
+            acc += wk->Y[i * p + j] * wk->theta_u[j];
+        }
+        tau[i] = acc - s->Kd[i] * r[i];
+        if (s->tau_max != NULL) {
+            double lim = s->tau_max[i];
+            tau[i] = tau[i] > lim ? lim : (tau[i] < -lim ? -lim : tau[i]);
+        }
+    }
+    *L_out = L;
+    *nw_out = nw;
+    return ARMDYN_SIM_OK;
+}
+
+static int bad_state(const armdyn_sim *s, const double *q, const double *dq,
+                     const double *tau)
+{
+    int i;
+    for (i = 0; i < s->n; ++i) {
+        if (!(fabs(q[i]) <= s->q_limit) || !(fabs(dq[i]) <= s->dq_limit)
+            || !isfinite(tau[i])) {
+            return 1;
+        }
+    }
+    return 0;
+}
+
+static int check_args(const armdyn_sim *s, const armdyn_sim_log *log)
+{
+    if (s == NULL || log == NULL || s->n < 1 || s->n > 64 || s->p < 1 || s->n_steps < 0
+        || s->substeps < 1 || !(s->dt > 0.0) || s->regressor == NULL
+        || s->mass_matrix == NULL || s->torque == NULL || s->theta_true == NULL
+        || s->theta0 == NULL || s->q0 == NULL || s->dq0 == NULL || log->q == NULL
+        || log->dq == NULL || log->tau == NULL || log->L == NULL || log->rho_hat == NULL
+        || log->eps == NULL) {
+        return 1;
+    }
+    if (s->controller == ARMDYN_CTRL_ROBUST
+        && (s->Kd == NULL || s->Lam == NULL || s->traj_c == NULL || s->traj_A == NULL
+            || s->traj_w == NULL || s->traj_phi == NULL || !(s->eps_min >= 0.0))) {
+        return 1;
+    }
+    if (s->gain == ARMDYN_GAIN_FUZZY
+        && (armdyn_fuzzy_check(&s->fuzzy) != 0 || (s->axes == ARMDYN_AXES_E1_E2 && s->n < 2)
+            || s->axes < 0 || s->axes > 3)) {
+        return 1;
+    }
+    return 0;
+}
+
+int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done)
+{
+    int n, p, i, j, st = ARMDYN_SIM_OK;
+    long k;
+    double *buf, *q, *dq, *qm, *dqm, *tau;
+    double rho, eps, L, nw, h, decay, t;
+    work wk;
+    *done = 0;
+    if (check_args(s, log)) {
+        return ARMDYN_SIM_BAD_ARGS;
+    }
+    n = s->n;
+    p = s->p;
+    buf = (double *)calloc((size_t)(n * n + n * p + 3 * p + 20 * n), sizeof(double));
+    if (buf == NULL) {
+        return ARMDYN_SIM_NO_MEMORY;
+    }
+    wk.M = buf;
+    wk.Y = wk.M + n * n;
+    wk.w = wk.Y + n * p;
+    wk.u = wk.w + p;
+    wk.theta_u = wk.u + p;
+    wk.bias = wk.theta_u + p;
+    wk.zero = wk.bias + n;
+    wk.acc = wk.zero + n;
+    wk.qs = wk.acc + n;
+    wk.dqs = wk.qs + n;
+    for (j = 0; j < 4; ++j) {
+        wk.k_dq[j] = wk.dqs + n + 2 * j * n;
+        wk.k_ddq[j] = wk.k_dq[j] + n;
+    }
+    q = wk.k_ddq[3] + n;
+    dq = q + n;
+    qm = dq + n;
+    dqm = qm + n;
+    memcpy(q, s->q0, (size_t)n * sizeof(double));
+    memcpy(dq, s->dq0, (size_t)n * sizeof(double));
+    rho = s->rho0;
+    eps = s->eps0;
+    h = s->dt / s->substeps;
+    decay = exp(-s->eps_k * s->dt);
+    for (k = 0; k <= s->n_steps; ++k) {
+        t = (double)k * s->dt;
+        tau = log->tau + k * n;
+        for (i = 0; i < n; ++i) {
+            qm[i] = q[i];
+            dqm[i] = dq[i];
+            if (s->noise != NULL) {
+                qm[i] += s->noise[k * 2 * n + i];
+                dqm[i] += s->noise[k * 2 * n + n + i];
+            }
+        }
+        st = control(s, &wk, t, qm, dqm, rho, eps, tau, &L, &nw);
+        memcpy(log->q + k * n, q, (size_t)n * sizeof(double));
+        memcpy(log->dq + k * n, dq, (size_t)n * sizeof(double));
+        log->L[k] = L;
+        log->rho_hat[k] = rho;
+        log->eps[k] = eps;
+        *done = k + 1;
+        if (st != ARMDYN_SIM_OK) {
+            break;
+        }
+        if (bad_state(s, q, dq, tau)) {
+            st = ARMDYN_SIM_DIVERGED;
+            break;
+        }
+        if (k == s->n_steps) {
+            break;
+        }
+        for (j = 0; j < s->substeps && st == ARMDYN_SIM_OK; ++j) {
+            st = rk4(s, &wk, q, dq, tau, h);
+        }
+        if (st != ARMDYN_SIM_OK) {
+            break;
+        }
+        if (s->controller == ARMDYN_CTRL_ROBUST) {
+            rho += s->dt * L * nw;
+            eps *= decay;
+            if (eps < s->eps_min) {
+                eps = s->eps_min;
+            }
+        }
+    }
+    free(buf);
+    return st;
+}

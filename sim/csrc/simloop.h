@@ -1,0 +1,101 @@
+/*
+ * armdyn closed-loop simulation in C: the true arm (RK4, true parameters), Spong's robust
+ * adaptive law sampled with a zero-order hold, the adaptation gain L fixed or from the fuzzy
+ * controller of Table 1, and logging into caller-provided arrays.
+ *
+ * The dynamics come from an armdyn-generated library through function pointers
+ * (NAME_regressor, NAME_mass_matrix, NAME_torque), so one compiled loop serves every model.
+ * The Python side is sim/simloop.py; sim/reference.py is the same loop in numpy.
+ */
+#ifndef ARMDYN_SIMLOOP_H
+#define ARMDYN_SIMLOOP_H
+
+#include <stddef.h>
+
+#include "fuzzy.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** Y(q, dq, v, a), row-major (n, p). Returns 0 on success. */
+typedef int (*armdyn_regressor_fn)(const double *q, const double *dq, const double *v,
+                                   const double *a, double *Y);
+/** M(q; theta), row-major (n, n). */
+typedef int (*armdyn_mass_fn)(const double *q, const double *theta, double *M);
+/** tau = M a + C(q, dq) v + G (the O(n) recursion). */
+typedef int (*armdyn_torque_fn)(const double *q, const double *dq, const double *v,
+                                const double *a, const double *theta, double *tau);
+
+/** Controller kinds. */
+enum { ARMDYN_CTRL_NONE = 0, ARMDYN_CTRL_ROBUST = 1 };
+/** Adaptation gain kinds. */
+enum { ARMDYN_GAIN_FIXED = 0, ARMDYN_GAIN_FUZZY = 1 };
+/** Fuzzy axes modes, in the order of sim.fuzzy.AXES_MODES. */
+enum { ARMDYN_AXES_ERROR_RATE = 0, ARMDYN_AXES_ERROR_R = 1, ARMDYN_AXES_E1_E2 = 2,
+       ARMDYN_AXES_MAX_MEAN = 3 };
+
+/** Status codes of armdyn_sim_run. */
+enum { ARMDYN_SIM_OK = 0, ARMDYN_SIM_DIVERGED = 1, ARMDYN_SIM_MODEL_ERROR = 2,
+       ARMDYN_SIM_NOT_PD = 3, ARMDYN_SIM_BAD_ARGS = 4, ARMDYN_SIM_NO_MEMORY = 5 };
+
+/** One run. Arrays are borrowed (not copied); units SI (rad, rad/s, N m, s). */
+typedef struct armdyn_sim {
+    int n;                      /* joints */
+    int p;                      /* parameters */
+    armdyn_regressor_fn regressor;
+    armdyn_mass_fn mass_matrix;
+    armdyn_torque_fn torque;
+    const double *theta_true;   /* (p) the plant's parameters */
+    const double *theta0;       /* (p) the controller's nominal parameters */
+    double dt;                  /* control period, s */
+    int substeps;               /* RK4 steps per control period */
+    long n_steps;               /* control periods; n_steps + 1 samples are logged */
+    const double *traj_c;       /* (n) q_d,i = c_i + A_i sin(w_i t + phi_i) */
+    const double *traj_A;       /* (n) */
+    const double *traj_w;       /* (n) rad/s */
+    const double *traj_phi;     /* (n) rad */
+    const double *q0;           /* (n) initial state */
+    const double *dq0;          /* (n) */
+    int controller;             /* ARMDYN_CTRL_* */
+    const double *Kd;           /* (n) diagonal of K_D, N m s/rad */
+    const double *Lam;          /* (n) diagonal of Lambda, 1/s */
+    double rho0;                /* initial bound estimate */
+    double eps0;                /* initial boundary layer */
+    double eps_k;               /* eps decay rate k, 1/s */
+    double eps_min;             /* boundary layer floor (>= 0) */
+    int gain;                   /* ARMDYN_GAIN_* */
+    double L;                   /* fixed adaptation gain */
+    armdyn_fuzzy fuzzy;         /* rule table (fuzzy gain) */
+    int axes;                   /* ARMDYN_AXES_* */
+    double e_max, de_max, f_lam, L_min, L_max;  /* sim.fuzzy.FuzzyConfig */
+    const double *tau_max;      /* (n) torque limits, or NULL for none */
+    const double *noise;        /* (n_steps + 1, 2n) added to measured (q, dq), or NULL */
+    double q_limit;             /* divergence: |q_i| > q_limit rad */
+    double dq_limit;            /* divergence: |dq_i| > dq_limit rad/s */
+} armdyn_sim;
+
+/** Logs, each with n_steps + 1 rows; sample k is at t_k = k dt, tau[k] is held on
+ *  [t_k, t_k+1), L[k], rho_hat[k], eps[k] are the values used at t_k. */
+typedef struct armdyn_sim_log {
+    double *q;        /* (n_steps + 1, n) true state */
+    double *dq;       /* (n_steps + 1, n) */
+    double *tau;      /* (n_steps + 1, n) */
+    double *L;        /* (n_steps + 1) */
+    double *rho_hat;  /* (n_steps + 1) */
+    double *eps;      /* (n_steps + 1) */
+} armdyn_sim_log;
+
+/** sizeof(armdyn_sim), sizeof(armdyn_sim_log), so that a foreign caller can check layouts. */
+size_t armdyn_sim_sizeof(void);
+size_t armdyn_sim_log_sizeof(void);
+
+/** Runs the loop. Returns ARMDYN_SIM_*; *done is the number of samples logged (n_steps + 1
+ *  on success; on divergence the last logged sample is the first bad one). */
+int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* ARMDYN_SIMLOOP_H */

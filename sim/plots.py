@@ -1,0 +1,127 @@
+"""Figures like the paper's Figs. 4-9, drawn with matplotlib's Agg backend into PNG bytes.
+
+- ``fig-NAME-errors.png``: joint tracking errors over time, all laws overlaid.
+- ``fig-NAME-adaptation.png``: L(t), rho_hat(t) and eps(t).
+- ``fig-NAME-torques.png``: joint torques.
+- ``fig-NAME.png`` for a sweep: RMS error (whole run and tail) against the swept value, the
+  fuzzy law marked (an L sweep shows it as a horizontal line: it has no single L).
+"""
+
+from __future__ import annotations
+
+import io
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from .config import Result  # noqa: E402
+from .scenario import RunSpec, Scenario  # noqa: E402
+
+_STYLE = {"fixed": {"color": "tab:blue", "ls": "-"}, "fuzzy": {"color": "tab:red", "ls": "--"}}
+
+
+def _png(fig: Any) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _label(spec: RunSpec) -> str:
+    return f"fixed L = {spec.L:g}" if spec.controller == "fixed" else "fuzzy L"
+
+
+def _time_figures(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> dict[str, bytes]:
+    n = results[0][1].q.shape[1]
+    title = sc.settings.get("description", sc.name).split(":")[0]
+    out = {}
+    fig, axes = plt.subplots(n, 1, figsize=(7, 2.0 * n + 0.6), sharex=True)
+    for spec, res, _ in results:
+        for j, ax in enumerate(axes):
+            ax.plot(res.t, res.error[:, j], lw=0.9, label=_label(spec), **_STYLE[spec.controller])
+    for j, ax in enumerate(axes):
+        ax.set_ylabel(f"e{j + 1} = q{j + 1} - qd{j + 1} (rad)")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right")
+    axes[0].set_title(f"{sc.name}: tracking errors ({title})", fontsize=9)
+    axes[-1].set_xlabel("t (s)")
+    fig.tight_layout()
+    out[f"fig-{sc.name}-errors.png"] = _png(fig)
+
+    fig, axes = plt.subplots(3, 1, figsize=(7, 6.6), sharex=True)
+    for spec, res, _ in results:
+        st = _STYLE[spec.controller]
+        axes[0].plot(res.t, res.L, lw=0.9, label=_label(spec), **st)
+        axes[1].plot(res.t, res.rho_hat, lw=0.9, **st)
+        axes[2].semilogy(res.t, res.eps, lw=0.9, **st)
+    for ax, name in zip(axes, ("L", "rho_hat", "eps"), strict=True):
+        ax.set_ylabel(name)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right")
+    axes[0].set_title(f"{sc.name}: adaptation gain, bound estimate, boundary layer", fontsize=9)
+    axes[-1].set_xlabel("t (s)")
+    fig.tight_layout()
+    out[f"fig-{sc.name}-adaptation.png"] = _png(fig)
+
+    fig, axes = plt.subplots(n, 1, figsize=(7, 2.0 * n + 0.6), sharex=True)
+    for spec, res, _ in results:
+        for j, ax in enumerate(axes):
+            ax.plot(res.t, res.tau[:, j], lw=0.6, label=_label(spec), **_STYLE[spec.controller])
+    for j, ax in enumerate(axes):
+        ax.set_ylabel(f"tau{j + 1} (N m)")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right")
+    axes[0].set_title(f"{sc.name}: joint torques", fontsize=9)
+    axes[-1].set_xlabel("t (s)")
+    fig.tight_layout()
+    out[f"fig-{sc.name}-torques.png"] = _png(fig)
+    return out
+
+
+def _sweep_figure(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> dict[str, bytes]:
+    key = sc.sweep["key"]
+    n = results[0][1].q.shape[1]
+    metrics = ("rms", "rms_tail") if key != "eps_min" else ("rms_tail", "chatter")
+    fig, axes = plt.subplots(len(metrics), 1, figsize=(7, 6.0))
+    for ax, metric in zip(axes, metrics, strict=True):
+        top = max((max(e[metric]) for _, _, e in results if e[metric] is not None), default=1.0)
+        for ctrl in ("fixed", "fuzzy"):
+            rows = [(s, e) for s, _, e in results if s.controller == ctrl]
+            if not rows:
+                continue
+            if key == "L" and ctrl == "fuzzy":
+                for j in range(n):
+                    ax.axhline(rows[0][1][metric][j], color=f"C{j}", ls="--", lw=0.9,
+                               label=f"fuzzy, joint {j + 1}")
+                continue
+            for j in range(n):
+                xs = [s.sweep_value for s, e in rows if e[metric] is not None]
+                ys = [e[metric][j] for s, e in rows if e[metric] is not None]
+                mk = "o" if ctrl == "fixed" else "s"
+                ax.plot(xs, ys, marker=mk, color=f"C{j}", ls=_STYLE[ctrl]["ls"], lw=0.9,
+                        label=f"{ctrl}, joint {j + 1}")
+            bad = [s.sweep_value for s, e in rows if e["diverged_at"] is not None]
+            if bad:
+                ax.plot(bad, [top] * len(bad), "kx", ms=9, label=f"{ctrl}: diverged")
+        if key in ("L",):
+            ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_ylabel(f"{metric} ({'N m' if metric == 'chatter' else 'rad'})")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=6, ncol=2)
+    xlabel = {"L": "fixed adaptation gain L", "payload": "unknown tip payload (kg)",
+              "eps_min": "boundary-layer floor eps_min"}[key]
+    axes[-1].set_xlabel(xlabel)
+    axes[0].set_title(f"{sc.name}: {sc.settings.get('description', '')[:90]}", fontsize=8)
+    fig.tight_layout()
+    return {f"fig-{sc.name}.png": _png(fig)}
+
+
+def scenario_figures(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> dict[str, bytes]:
+    """PNG files (name -> bytes) for one scenario's runs (spec, logs, metrics entry)."""
+    if sc.sweep is None:
+        return _time_figures(sc, results)
+    return _sweep_figure(sc, results)

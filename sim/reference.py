@@ -1,0 +1,69 @@
+"""The closed loop in plain Python/numpy: the reference for the C loop (sim/csrc/simloop.c).
+
+Same operations in the same order as the C loop, but every dynamics evaluation goes
+through the ctypes wrappers of :class:`derive.loader.CompiledModel` and every vector
+operation through numpy. Used by the tests (C loop == this loop) and by the benchmark.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from derive.errors import OptionError
+
+from .config import Result, RunConfig, finalize
+from .controller import RobustAdaptive
+from .plant import Plant
+
+
+def _bad(cfg: RunConfig, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> bool:
+    return not (np.all(np.abs(q) <= cfg.q_limit) and np.all(np.abs(dq) <= cfg.dq_limit)
+                and np.all(np.isfinite(tau)))
+
+
+def run_reference(cfg: RunConfig) -> Result:
+    """Simulates one run in numpy.
+
+    Args:
+        cfg: the run.
+
+    Returns:
+        The logs; ``status`` is 0, or 1 if the state left the bounds (the logs then end
+        at the first bad sample), or 3 if the mass matrix stopped being positive definite.
+    """
+    n, N = cfg.n, cfg.n_steps
+    plant = Plant(cfg.model, cfg.theta_true)
+    ctrl = RobustAdaptive(cfg) if cfg.controller == "robust" else None
+    noise = cfg.noise()
+    q, dq = cfg.vec("q0"), cfg.vec("dq0")
+    h = cfg.dt / cfg.substeps
+    logs = {k: np.zeros((N + 1, n)) for k in ("q", "dq", "tau")}
+    logs.update({k: np.zeros(N + 1) for k in ("L", "rho", "eps")})
+    status, m = 0, N + 1
+    for k in range(N + 1):
+        t = k * cfg.dt
+        qm, dqm = q, dq
+        if noise is not None:
+            qm, dqm = q + noise[k, :n], dq + noise[k, n:]
+        if ctrl is None:
+            tau, L, nw, rho, eps = np.zeros(n), 0.0, 0.0, cfg.rho0, cfg.eps0
+        else:
+            tau, L, nw = ctrl.control(t, qm, dqm)
+            rho, eps = ctrl.rho_hat, ctrl.eps
+        logs["q"][k], logs["dq"][k], logs["tau"][k] = q, dq, tau
+        logs["L"][k], logs["rho"][k], logs["eps"][k] = L, rho, eps
+        if _bad(cfg, q, dq, tau):
+            status, m = 1, k + 1
+            break
+        if k == N:
+            break
+        try:
+            for _ in range(cfg.substeps):
+                q, dq = plant.rk4(q, dq, tau, h)
+        except (np.linalg.LinAlgError, OptionError):  # NaN or singular M: blown up
+            status, m = 3, k + 1
+            break
+        if ctrl is not None:
+            ctrl.advance(L, nw)
+    return finalize(cfg, logs["q"][:m], logs["dq"][:m], logs["tau"][:m], logs["L"][:m],
+                    logs["rho"][:m], logs["eps"][:m], status)

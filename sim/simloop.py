@@ -1,0 +1,164 @@
+"""The closed loop in C (sim/csrc/simloop.c), called once per run through ctypes.
+
+The loop calls the generated dynamics through function pointers taken from the model's
+loaded library (``NAME_regressor``, ``NAME_mass_matrix``, ``NAME_torque`` as listed in the
+manifest's ``c_api``), so one compiled loop serves every generated model. The loop library
+(simloop.c + fuzzy.c) is compiled with gcc -O2 once and cached under
+``derive.loader.cache_dir()``, keyed by the hash of its sources and flags.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import hashlib
+import os
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from derive.errors import CompilerError, OptionError
+from derive.loader import cache_dir, compiler
+
+from .config import CONTROLLERS, GAINS, Result, RunConfig, finalize
+from .fuzzy import AXES_MODES, CFuzzy, c_struct
+
+CSRC = Path(__file__).resolve().parent / "csrc"
+SOURCES = ("simloop.c", "fuzzy.c")
+HEADERS = ("simloop.h", "fuzzy.h")
+FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
+
+_D = ctypes.c_double
+_DP = ctypes.POINTER(ctypes.c_double)
+
+
+class CSim(ctypes.Structure):
+    """ctypes mirror of ``armdyn_sim`` (sim/csrc/simloop.h)."""
+
+    _fields_ = [
+        ("n", ctypes.c_int), ("p", ctypes.c_int),
+        ("regressor", ctypes.c_void_p), ("mass_matrix", ctypes.c_void_p),
+        ("torque", ctypes.c_void_p),
+        ("theta_true", _DP), ("theta0", _DP),
+        ("dt", _D), ("substeps", ctypes.c_int), ("n_steps", ctypes.c_long),
+        ("traj_c", _DP), ("traj_A", _DP), ("traj_w", _DP), ("traj_phi", _DP),
+        ("q0", _DP), ("dq0", _DP),
+        ("controller", ctypes.c_int), ("Kd", _DP), ("Lam", _DP),
+        ("rho0", _D), ("eps0", _D), ("eps_k", _D), ("eps_min", _D),
+        ("gain", ctypes.c_int), ("L", _D), ("fuzzy", CFuzzy), ("axes", ctypes.c_int),
+        ("e_max", _D), ("de_max", _D), ("f_lam", _D), ("L_min", _D), ("L_max", _D),
+        ("tau_max", _DP), ("noise", _DP), ("q_limit", _D), ("dq_limit", _D),
+    ]
+
+
+class CLog(ctypes.Structure):
+    """ctypes mirror of ``armdyn_sim_log``."""
+
+    _fields_ = [("q", _DP), ("dq", _DP), ("tau", _DP), ("L", _DP), ("rho_hat", _DP),
+                ("eps", _DP)]
+
+
+def library_path() -> Path:
+    """Compiles the loop library if not cached; returns the path of the .so."""
+    digest = hashlib.sha256(" ".join((compiler(), *FLAGS)).encode())
+    for name in (*SOURCES, *HEADERS):
+        digest.update(name.encode() + b"\0" + (CSRC / name).read_bytes())
+    lib = cache_dir() / digest.hexdigest()[:32] / "libarmdyn_simloop.so"
+    if lib.exists():
+        return lib
+    lib.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(suffix=".so", dir=lib.parent)
+    os.close(fd)
+    cmd = [compiler(), *FLAGS, f"-I{CSRC}", *(str(CSRC / s) for s in SOURCES), "-o", tmp, "-lm"]
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    except FileNotFoundError as err:
+        os.unlink(tmp)
+        raise CompilerError(CSRC, f"C compiler {compiler()!r} not found; install gcc or "
+                            "set $CC") from err
+    if proc.returncode != 0:
+        os.unlink(tmp)
+        tail = "\n".join(proc.stderr.strip().splitlines()[-5:])
+        raise CompilerError(CSRC, f"{compiler()} failed on the simulation loop", tail)
+    os.replace(tmp, lib)
+    return lib
+
+
+@functools.lru_cache(maxsize=1)
+def library() -> ctypes.CDLL:
+    """The loaded loop library, with argtypes set and struct layouts checked."""
+    lib = ctypes.CDLL(str(library_path()))
+    lib.armdyn_sim_sizeof.restype = ctypes.c_size_t
+    lib.armdyn_sim_log_sizeof.restype = ctypes.c_size_t
+    lib.armdyn_sim_run.restype = ctypes.c_int
+    lib.armdyn_sim_run.argtypes = [ctypes.POINTER(CSim), ctypes.POINTER(CLog),
+                                   ctypes.POINTER(ctypes.c_long)]
+    if (lib.armdyn_sim_sizeof() != ctypes.sizeof(CSim)
+            or lib.armdyn_sim_log_sizeof() != ctypes.sizeof(CLog)):
+        raise CompilerError(CSRC, "struct layout of armdyn_sim differs from sim.simloop.CSim")
+    return lib
+
+
+def _fn_pointer(cfg: RunConfig, key: str) -> int:
+    symbol = cfg.model.manifest["c_api"][key]
+    return ctypes.cast(getattr(cfg.model.library, symbol), ctypes.c_void_p).value
+
+
+def _arr(x: np.ndarray | None) -> np.ndarray | None:
+    return None if x is None else np.ascontiguousarray(x, dtype=np.float64)
+
+
+def run_c(cfg: RunConfig) -> Result:
+    """Simulates one run in C.
+
+    Args:
+        cfg: the run.
+
+    Returns:
+        The logs (same fields and meaning as :func:`sim.reference.run_reference`).
+
+    Raises:
+        OptionError: the controller, gain or axes mode is unknown, or C rejected the arguments.
+    """
+    if cfg.controller not in CONTROLLERS:
+        raise OptionError("controller", cfg.controller, f"use one of {CONTROLLERS}")
+    if cfg.gain not in GAINS:
+        raise OptionError("gain", cfg.gain, f"use one of {GAINS}")
+    n, p, N = cfg.n, cfg.model.np, cfg.n_steps
+    keep = {  # numpy arrays that must outlive the call
+        "theta_true": _arr(cfg.theta_true), "theta0": _arr(cfg.theta0),
+        "traj_c": _arr(cfg.traj.c), "traj_A": _arr(cfg.traj.A), "traj_w": _arr(cfg.traj.w),
+        "traj_phi": _arr(cfg.traj.phi), "q0": cfg.vec("q0"), "dq0": cfg.vec("dq0"),
+        "Kd": cfg.vec("Kd"), "Lam": cfg.vec("Lam"),
+        "tau_max": None if cfg.tau_max is None else cfg.vec("tau_max"),
+        "noise": _arr(cfg.noise()),
+    }
+    s = CSim()
+    s.n, s.p = n, p
+    s.regressor = _fn_pointer(cfg, "regressor")
+    s.mass_matrix = _fn_pointer(cfg, "mass_matrix")
+    s.torque = _fn_pointer(cfg, "torque")
+    for name, arr in keep.items():
+        setattr(s, name, None if arr is None else arr.ctypes.data_as(_DP))
+    s.dt, s.substeps, s.n_steps = cfg.dt, cfg.substeps, N
+    s.controller = CONTROLLERS.index(cfg.controller) ^ 1  # "robust" -> 1, "none" -> 0
+    s.rho0, s.eps0, s.eps_k, s.eps_min = cfg.rho0, cfg.eps0, cfg.eps_k, cfg.eps_min
+    s.gain, s.L = GAINS.index(cfg.gain), cfg.L
+    f = cfg.fuzzy
+    s.fuzzy = c_struct()
+    s.axes = AXES_MODES.index(f.axes)
+    s.e_max, s.de_max, s.f_lam, s.L_min, s.L_max = f.e_max, f.de_max, f.lam, f.L_min, f.L_max
+    s.q_limit, s.dq_limit = cfg.q_limit, cfg.dq_limit
+    out = {k: np.zeros((N + 1, n)) for k in ("q", "dq", "tau")}
+    out.update({k: np.zeros(N + 1) for k in ("L", "rho_hat", "eps")})
+    log = CLog(*(out[k].ctypes.data_as(_DP) for k in ("q", "dq", "tau", "L", "rho_hat", "eps")))
+    done = ctypes.c_long(0)
+    status = library().armdyn_sim_run(ctypes.byref(s), ctypes.byref(log), ctypes.byref(done))
+    if status == 4:
+        raise OptionError(cfg.label, "run configuration", "the C loop rejected its arguments "
+                          "(n > 64, substeps < 1, dt <= 0 or a bad rule table)")
+    m = done.value
+    return finalize(cfg, out["q"][:m], out["dq"][:m], out["tau"][:m], out["L"][:m],
+                    out["rho_hat"][:m], out["eps"][:m], status)

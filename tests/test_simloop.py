@@ -1,0 +1,69 @@
+"""The C loop equals the numpy loop; divergence stops; any generated NAME works."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from derive.loader import load
+from sim.fuzzy import FuzzyConfig
+from sim.reference import run_reference
+from sim.simloop import run_c
+
+FIELDS = ("q", "dq", "tau", "L", "rho_hat", "eps")
+
+CASES = {
+    "fixed": {},
+    "fuzzy": {"gain": "fuzzy", "fuzzy": FuzzyConfig(e_max=0.02, de_max=0.6)},
+    "fuzzy-error-r": {"gain": "fuzzy", "fuzzy": FuzzyConfig(axes="error-r", e_max=0.02)},
+    "fuzzy-max-mean": {"gain": "fuzzy", "fuzzy": FuzzyConfig(axes="max-mean", e_max=0.02)},
+    "noise-limits-substeps": {"noise_q": 1e-4, "noise_dq": 1e-3, "seed": 7,
+                              "tau_max": np.array([200.0, 400.0, 150.0]), "substeps": 2},
+    "free": {"controller": "none", "q0": np.array([0.3, 0.5, -0.4])},
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_c_loop_equals_numpy_loop(paper_config, case):
+    options = {"q0": np.array([0.05, -0.05, 0.1]), **CASES[case]}
+    cfg = paper_config(kind="sin", t_end=0.3, **options)
+    got, ref = run_c(cfg), run_reference(cfg)
+    assert got.status == ref.status == 0
+    for name in FIELDS:
+        a, b = getattr(got, name), getattr(ref, name)
+        scale = 1.0 + np.max(np.abs(b))
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-9 * scale, err_msg=name)
+
+
+def test_divergence_stops_at_first_bad_sample(paper_config):
+    cfg = paper_config(kind="cos", L=30.0, t_end=3.0)
+    got = run_c(cfg)
+    assert got.status == 1
+    assert 0.1 < got.t[-1] < 3.0
+    assert np.all(np.isfinite(got.q)) and np.all(np.isfinite(got.tau))
+    assert np.max(np.abs(got.q[-1])) > cfg.q_limit or np.max(np.abs(got.dq[-1])) > cfg.dq_limit
+
+
+def test_loop_works_for_another_generated_name(tmp_path, arm3, paper_config):
+    """The loop takes its dynamics by function pointer: a model named 'robotx' runs too."""
+    src = arm3.folder
+    dst = tmp_path / "robotx"
+    dst.mkdir()
+    for f in ("arm3.c", "arm3.h"):
+        text = (src / f).read_text(encoding="utf-8").replace("arm3", "robotx")
+        (dst / f.replace("arm3", "robotx")).write_text(text.replace("ARM3", "ROBOTX"))
+    manifest = json.loads((src / "manifest.json").read_text(encoding="utf-8"))
+    manifest = json.loads(json.dumps(manifest).replace("arm3", "robotx"))
+    (dst / "manifest.json").write_text(json.dumps(manifest))
+    other = load(dst)
+    assert other.manifest["c_api"]["regressor"] == "robotx_regressor"
+    cfg = paper_config(t_end=0.5)
+    a = run_c(cfg)
+    b = run_c(dataclasses.replace(cfg, model=other))
+    for name in FIELDS:
+        np.testing.assert_allclose(getattr(b, name), getattr(a, name), rtol=0, atol=0)
+    shutil.rmtree(dst)
