@@ -50,13 +50,15 @@ def loaded_theta(model: CompiledModel, mass: float, point: Sequence[float] = TIP
         body: index of the carrying body (default: the last).
 
     Returns:
-        (p,) theta0 + the payload's parameters in the body's block.
+        (p,) theta0 + the payload's parameters in the body's block, in the model's own
+        parameterization: for base parameters, K (θ_standard + payload), then any friction
+        parameters unchanged.
     """
-    theta = model.theta.copy()
-    nb = model.np // 10
-    b = body % nb
-    theta[10 * b : 10 * b + 10] += payload_theta(mass, point)
-    return theta
+    std = model.standard_theta.copy()
+    b = body % model.nq
+    std[10 * b : 10 * b + 10] += payload_theta(mass, point)
+    inertial = std if model.base_map is None else model.base_map @ std
+    return np.concatenate([inertial, model.theta[inertial.size:]])
 
 
 class Plant:

@@ -70,3 +70,31 @@ def test_free_motion_conserves_energy(arm3, paper_config):
     scale = max(abs(energy[0]), kinetic0)
     assert np.max(np.abs(energy - energy[0])) / scale <= 1e-6
     assert np.ptp(res.q[:, 1]) > 1.0  # the arm really swings
+
+
+def test_simulator_runs_on_base_parameters(tmp_path, arm3, paper_config):
+    """A --params base folder: the same true plant (vs Pinocchio's aba), and the law runs.
+
+    The closed loops differ on purpose: the robust term uses ‖Yᵀr‖, and Y_b has other
+    columns than Y.
+    """
+    from derive.loader import load
+    from derive.pipeline import DeriveOptions, derive
+
+    base = load(derive("urdf/arm3.urdf", out=tmp_path, options=DeriveOptions(params="base")))
+    np.testing.assert_allclose(base.theta, base.base_map @ arm3.theta, rtol=0, atol=1e-15)
+    theta_b = loaded_theta(base, 5.0)
+    np.testing.assert_allclose(theta_b, base.base_map @ loaded_theta(arm3, 5.0), rtol=0,
+                               atol=1e-14)
+    model = _pin_model(loaded_theta(arm3, 5.0))
+    data = model.createData()
+    plant = Plant(base, theta_b)
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        q, dq, tau = rng.uniform(-3, 3, 3), rng.uniform(-2, 2, 3), rng.uniform(-200, 200, 3)
+        want = pin.aba(model, data, q, dq, tau)
+        np.testing.assert_allclose(plant.accel(q, dq, tau), want, rtol=0,
+                                   atol=1e-9 * (1 + np.abs(want).max()))
+    res = run_c(paper_config("sin", t_end=2.0, model=base, theta_true=theta_b,
+                             theta0=base.theta))
+    assert res.status == 0 and np.all(np.isfinite(res.q))
