@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import importlib.metadata
 import json
-import keyword
 import re
 from dataclasses import dataclass
 
@@ -59,8 +58,7 @@ def c_identifier(text: str) -> str:
 
 def check_name(name: str) -> str:
     """Validate a user-given NAME for C identifiers and file names."""
-    if not _IDENT.fullmatch(name) or name in _C_KEYWORDS or keyword.iskeyword(name) \
-            or name.startswith("__"):
+    if not _IDENT.fullmatch(name) or name in _C_KEYWORDS or name.startswith("__"):
         raise OptionError("--name", name, "NAME must be a C identifier: a letter or _ then "
                           "letters, digits or _, at most 63 characters, not a C keyword")
     return name
