@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from pathlib import Path
 
 from lxml import etree
@@ -18,7 +19,16 @@ from .errors import URDFStructureError, URDFSyntaxError, URDFValueError
 MAX_URDF_BYTES = 16 * 1024 * 1024
 """Largest URDF accepted (16 MiB); real robot descriptions are far smaller."""
 
+MAX_MAGNITUDE = 1e9
+"""Largest magnitude accepted in origins, axes, masses and inertias (SI units); larger values
+are unit mistakes and would overflow the generated expressions."""
+
 _MAX_NAME_ECHO = 60
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+"""A decimal number as URDF parsers read it (ASCII digits only, no ``_``, no hex)."""
+_NON_FINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
+_DTD_MARKERS = tuple(m.encode(enc) for m in ("<!DOCTYPE", "<!ENTITY")
+                     for enc in ("utf-8", "utf-16-le", "utf-16-be", "utf-32-le", "utf-32-be"))
 
 
 def read_urdf_xml(path: str | os.PathLike) -> tuple[bytes, etree._Element]:
@@ -52,14 +62,18 @@ def read_urdf_xml(path: str | os.PathLike) -> tuple[bytes, etree._Element]:
                              huge_tree=False, remove_comments=True, dtd_validation=False)
     try:
         root = etree.fromstring(data, parser=parser)
-    except etree.XMLSyntaxError as err:
-        line = getattr(err, "lineno", None) or getattr(err, "position", (None,))[0]
-        raise URDFSyntaxError(path, f"line {line}", "is not well-formed XML",
+    except (etree.LxmlError, ValueError, LookupError) as err:
+        if any(marker in data for marker in _DTD_MARKERS):  # e.g. an undefined external entity
+            _reject_dtd(path, err)
+        line = getattr(err, "lineno", None) or (getattr(err, "position", None) or (None,))[0]
+        where = f"line {line}" if line else "file"
+        raise URDFSyntaxError(path, where, "is not well-formed XML",
                               "fix the XML (truncated file or stray character?)") from err
+    if root is None:
+        raise URDFSyntaxError(path, "file", "is not well-formed XML", "give a URDF file")
     docinfo = root.getroottree().docinfo
-    if docinfo.internalDTD is not None or docinfo.doctype:
-        raise URDFSyntaxError(path, "<!DOCTYPE>", "DTDs and entities are not allowed",
-                              "remove the DOCTYPE and expand any entities (run xacro first)")
+    if docinfo.internalDTD is not None or docinfo.externalDTD is not None or docinfo.doctype:
+        _reject_dtd(path)
     if any(isinstance(el, etree._Entity) for el in root.iter()):
         raise URDFSyntaxError(path, "entity reference", "entities are not allowed",
                               "expand the entities")
@@ -68,6 +82,12 @@ def read_urdf_xml(path: str | os.PathLike) -> tuple[bytes, etree._Element]:
                                  "a URDF's root element must be <robot name=...>")
     _check_numbers(path, root)
     return data, root
+
+
+def _reject_dtd(path: object, cause: BaseException | None = None) -> None:
+    err = URDFSyntaxError(path, "<!DOCTYPE>", "DTDs and entities are not allowed",
+                          "remove the DOCTYPE and expand any entities (run xacro first)")
+    raise err from cause
 
 
 def element_label(el: etree._Element) -> str:
@@ -93,48 +113,64 @@ def _tag(el: etree._Element) -> str:
     return etree.QName(el).localname if isinstance(el.tag, str) else "?"
 
 
-# Attributes that must hold numbers: (element tag, attribute, count, parent tags or None).
+# Attributes that must hold numbers: (element tag, attribute, count, bounded by MAX_MAGNITUDE).
 _NUMERIC = (
-    ("origin", "xyz", 3), ("origin", "rpy", 3), ("axis", "xyz", 3),
-    ("mass", "value", 1),
-    ("inertia", "ixx", 1), ("inertia", "ixy", 1), ("inertia", "ixz", 1),
-    ("inertia", "iyy", 1), ("inertia", "iyz", 1), ("inertia", "izz", 1),
-    ("limit", "lower", 1), ("limit", "upper", 1), ("limit", "effort", 1),
-    ("limit", "velocity", 1),
-    ("mimic", "multiplier", 1), ("mimic", "offset", 1),
+    ("origin", "xyz", 3, True), ("origin", "rpy", 3, False), ("axis", "xyz", 3, True),
+    ("mass", "value", 1, True),
+    ("inertia", "ixx", 1, True), ("inertia", "ixy", 1, True), ("inertia", "ixz", 1, True),
+    ("inertia", "iyy", 1, True), ("inertia", "iyz", 1, True), ("inertia", "izz", 1, True),
+    ("limit", "lower", 1, False), ("limit", "upper", 1, False), ("limit", "effort", 1, False),
+    ("limit", "velocity", 1, False),
+    ("mimic", "multiplier", 1, False), ("mimic", "offset", 1, False),
+    ("dynamics", "damping", 1, False), ("dynamics", "friction", 1, False),
+    ("calibration", "rising", 1, False), ("calibration", "falling", 1, False),
+    ("safety_controller", "soft_lower_limit", 1, False),
+    ("safety_controller", "soft_upper_limit", 1, False),
+    ("safety_controller", "k_position", 1, False),
+    ("safety_controller", "k_velocity", 1, False),
 )
 _REQUIRED = {("mass", "value"), ("axis", "xyz")} | {
     ("inertia", k) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
 
 
-def parse_floats(path: object, el: etree._Element, attr: str, count: int) -> list[float] | None:
-    """Parse ``count`` finite floats from an attribute; None when it is absent."""
+def parse_floats(path: object, el: etree._Element, attr: str, count: int,
+                 bound: float | None = None) -> list[float] | None:
+    """Parse ``count`` finite floats from an attribute; None when it is absent.
+
+    Only plain decimal numbers are accepted (what every URDF parser reads alike): no ``_``
+    separators, no non-ASCII digits. ``bound`` limits the magnitude when given.
+    """
     raw = el.get(attr)
     if raw is None:
         return None
     where = f"{element_label(el)} {attr}"
     parts = raw.split()
-    try:
-        values = [float(s) for s in parts]
-    except ValueError as err:
+    if any(_NON_FINITE.fullmatch(s) for s in parts):
+        raise URDFValueError(path, where, "is not finite (nan or inf)",
+                             "replace it with a finite number")
+    if not all(_NUMBER.fullmatch(s) for s in parts):
         raise URDFValueError(path, where, "is not a number",
-                             f"write {count} decimal number(s)") from err
+                             f"write {count} decimal number(s)")
+    values = [float(s) for s in parts]
     if len(values) != count:
         raise URDFValueError(path, where, f"has {len(values)} numbers, expected {count}",
                              f"write {count} decimal number(s)")
-    if not all(math.isfinite(x) for x in values):
-        raise URDFValueError(path, where, "is not finite (nan or inf)",
+    if not all(math.isfinite(x) for x in values):  # e.g. 1e999
+        raise URDFValueError(path, where, "is not finite (overflows a double)",
                              "replace it with a finite number")
+    if bound is not None and any(abs(x) > bound for x in values):
+        raise URDFValueError(path, where, f"is larger than {bound:g} in magnitude",
+                             "give SI units (m, kg, kg m^2)")
     return values
 
 
 def _check_numbers(path: object, root: etree._Element) -> None:
     """Every numeric attribute that armdyn reads is present where required and finite."""
-    for tag, attr, count in _NUMERIC:
+    for tag, attr, count, bounded in _NUMERIC:
         for el in root.iter(tag):
             if (tag, attr) in _REQUIRED and el.get(attr) is None:
                 if tag == "axis" and el.getparent() is not None and _tag(el.getparent()) != "joint":
                     continue
                 raise URDFValueError(path, f"{element_label(el)} {attr}", "is missing",
                                      f"add {attr}=\"...\"")
-            parse_floats(path, el, attr, count)
+            parse_floats(path, el, attr, count, MAX_MAGNITUDE if bounded else None)

@@ -79,3 +79,10 @@ class CompilerError(GeneratedCodeError):
     def __init__(self, path: object, hint: str, output: str = "") -> None:
         self.output = output
         super().__init__(path, hint)
+
+
+class OutputWriteError(GeneratedCodeError):
+    """The output folder cannot be written: permissions, a full disk, a symlinked lock file.
+
+    The previous content of the folder, if any, is left as it was.
+    """

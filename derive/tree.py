@@ -17,15 +17,25 @@ from pathlib import Path
 
 import numpy as np
 import yourdfpy
+from lxml import etree
 
 from ._xmlcheck import quote_name, read_urdf_xml
-from .errors import URDFError, URDFStructureError, URDFValueError, UnsupportedJointError
+from .errors import UnsupportedJointError, URDFError, URDFStructureError, URDFValueError
 
 MOVING_TYPES = ("revolute", "continuous", "prismatic")
 PARAM_SUFFIXES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 """The 10 standard parameters of a body, in Pinocchio's ``toDynamicParameters`` order."""
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
+
+MAX_LINKS = 5000
+"""Most links (and so joints) accepted; beyond that a file is not a robot arm."""
+MAX_MOVING_JOINTS = 64
+"""Most movable joints accepted; the symbolic model and its C grow like n^2."""
+
+_IGNORED_FOR_DYNAMICS = ("link/visual", "link/collision", "material")
+"""Elements armdyn does not use; removed before yourdfpy reads the file, so that odd geometry
+or colors (which yourdfpy parses strictly) cannot stop a derive."""
 
 
 @dataclass(frozen=True)
@@ -116,8 +126,11 @@ def load_tree(path: str | os.PathLike) -> KinematicTree:
     """
     data, root = read_urdf_xml(path)
     _check_structure(path, root)
+    for xpath in _IGNORED_FOR_DYNAMICS:
+        for el in root.findall(xpath):
+            el.getparent().remove(el)
     try:
-        urdf = yourdfpy.URDF.load(io.BytesIO(data), build_scene_graph=False,
+        urdf = yourdfpy.URDF.load(io.BytesIO(etree.tostring(root)), build_scene_graph=False,
                                   load_meshes=False, load_collision_meshes=False)
     except Exception as err:  # yourdfpy raises bare TypeErrors/ValueErrors on odd input
         raise URDFStructureError(path, "<robot>", f"yourdfpy cannot read it ({type(err).__name__})",
@@ -126,9 +139,18 @@ def load_tree(path: str | os.PathLike) -> KinematicTree:
 
 
 def _check_structure(path: object, root) -> None:
-    """Names unique, joints point at existing links, one root, no loops, known types."""
+    """Names unique, joints point at existing links, one root, no loops, known types.
+
+    Every check is linear in the number of links and joints, so large files stay fast.
+    """
+    if not root.get("name"):
+        raise URDFStructureError(path, "<robot>", "has no name",
+                                 'give the robot a name: <robot name="...">')
     links = [el.get("name") for el in root.findall("link")]
     joints = root.findall("joint")
+    if len(links) > MAX_LINKS or len(joints) > MAX_LINKS:
+        raise URDFStructureError(path, "<robot>", f"has more than {MAX_LINKS} links or joints",
+                                 "armdyn models robot arms; split the description")
     for kind, names in (("link", links), ("joint", [j.get("name") for j in joints])):
         seen: set[str] = set()
         for n in names:
@@ -139,9 +161,13 @@ def _check_structure(path: object, root) -> None:
                 raise URDFStructureError(path, f"{kind} {quote_name(n)}", "is defined twice",
                                          f"rename one of the two {kind}s")
             seen.add(n)
+    if not links:
+        raise URDFStructureError(path, "<robot>", "has no <link>", "add the robot's links")
     link_set = set(links)
-    joint_names = {j.get("name") for j in joints}
+    joint_by_name = {j.get("name"): j for j in joints}
     parent_of: dict[str, str] = {}
+    children: dict[str, list[str]] = {}
+    n_moving = 0
     for j in joints:
         label = f"joint {quote_name(j.get('name'))}"
         jtype = j.get("type")
@@ -158,43 +184,88 @@ def _check_structure(path: object, root) -> None:
                 raise URDFStructureError(path, label, f"has no <{end} link=...>",
                                          f"add the {end} link")
             if name not in link_set:
-                raise URDFStructureError(path, label, f"{end} link {quote_name(name)} does not exist",
+                raise URDFStructureError(path, label,
+                                         f"{end} link {quote_name(name)} does not exist",
                                          "define that link or fix the name")
         child, parent = j.find("child").get("link"), j.find("parent").get("link")
+        if child == parent:
+            raise URDFStructureError(path, label, f"connects link {quote_name(child)} to itself",
+                                     "a joint's parent and child must be different links")
         if child in parent_of:
+            if _is_ancestor(child, parent, parent_of):
+                raise URDFStructureError(path, label, "closes a kinematic loop",
+                                         "a URDF must be a tree; remove one joint of the loop")
             raise URDFStructureError(path, label, f"link {quote_name(child)} has a second parent",
                                      "a URDF must be a tree: each link has one parent joint")
         parent_of[child] = parent
-        mimic = j.find("mimic")
-        if mimic is not None and mimic.get("joint") not in joint_names:
-            raise URDFStructureError(path, f"{label} <mimic>",
-                                     f"names a missing joint {quote_name(mimic.get('joint'))}",
-                                     "name an existing joint or remove <mimic>")
+        children.setdefault(parent, []).append(child)
+        _check_mimic(path, j, label, joint_by_name)
         if jtype in MOVING_TYPES:
+            n_moving += 1
             axis = j.find("axis")
             xyz = [1.0, 0.0, 0.0] if axis is None else [float(s) for s in axis.get("xyz").split()]
-            if np.linalg.norm(xyz) < 1e-9:
+            if max(abs(x) for x in xyz) < 1e-9:
                 raise URDFValueError(path, f"{label} <axis xyz>", "is the zero vector",
                                      "give a non-zero axis")
     roots = [n for n in links if n not in parent_of]
-    if not links:
-        raise URDFStructureError(path, "<robot>", "has no <link>", "add the robot's links")
     if len(roots) != 1:
         problem = "has no root link (kinematic loop)" if not roots else (
             f"has {len(roots)} root links ({', '.join(quote_name(r) for r in roots[:3])})")
         raise URDFStructureError(path, "<robot>", problem,
                                  "connect all links into one tree with a single root")
-    for start in parent_of:  # a loop not touching the root leaves nodes unreachable
-        seen_path, node = set(), start
-        while node in parent_of:
-            if node in seen_path:
-                raise URDFStructureError(path, f"link {quote_name(node)}", "is on a kinematic loop",
-                                         "a URDF must be a tree; remove one joint of the loop")
-            seen_path.add(node)
-            node = parent_of[node]
-    if not any(j.get("type") in MOVING_TYPES for j in joints):
+    reached, stack = {roots[0]}, [roots[0]]
+    while stack:  # a loop not touching the root leaves its links unreachable from the root
+        for c in children.get(stack.pop(), []):
+            if c not in reached:
+                reached.add(c)
+                stack.append(c)
+    for name in links:
+        if name not in reached:
+            raise URDFStructureError(path, f"link {quote_name(name)}",
+                                     "is on a kinematic loop not connected to the root",
+                                     "a URDF must be a tree; remove one joint of the loop")
+    if n_moving == 0:
         raise URDFStructureError(path, "<robot>", "has no movable joint",
                                  "add a revolute, continuous or prismatic joint")
+    if n_moving > MAX_MOVING_JOINTS:
+        raise URDFStructureError(path, "<robot>",
+                                 f"has {n_moving} movable joints, more than {MAX_MOVING_JOINTS}",
+                                 "armdyn's symbolic model grows like n^2; model fewer joints")
+
+
+def _is_ancestor(link: str, of: str, parent_of: dict[str, str]) -> bool:
+    """Whether ``link`` is ``of`` or one of its ancestors (walk bounded by the tree size)."""
+    node, steps = of, 0
+    while steps <= len(parent_of):
+        if node == link:
+            return True
+        if node not in parent_of:
+            return False
+        node, steps = parent_of[node], steps + 1
+    return False
+
+
+def _check_mimic(path: object, joint, label: str, joint_by_name: dict) -> None:
+    """A mimic names another existing joint, and following mimics never comes back."""
+    mimic = joint.find("mimic")
+    if mimic is None:
+        return
+    target = mimic.get("joint")
+    if target not in joint_by_name:
+        raise URDFStructureError(path, f"{label} <mimic>",
+                                 f"names a missing joint {quote_name(target)}",
+                                 "name an existing joint or remove <mimic>")
+    seen = {joint.get("name")}
+    while target is not None:
+        if target in seen:
+            problem = ("mimics itself" if target == joint.get("name")
+                       else f"is on a cycle of mimic joints through {quote_name(target)}")
+            raise URDFStructureError(path, f"{label} <mimic>", problem,
+                                     "a joint must mimic another joint that is not a mimic of it")
+        seen.add(target)
+        nxt = joint_by_name.get(target)
+        el = None if nxt is None else nxt.find("mimic")
+        target = None if el is None else el.get("joint")
 
 
 def _origin(origin) -> np.ndarray:
@@ -270,32 +341,47 @@ def _build(path: object, sha: str, robot) -> KinematicTree:
     thetas: list[np.ndarray] = []
     warnings: list[str] = []
 
-    def visit(link_name: str, body: int, T_body_link: np.ndarray) -> None:
-        for j in sorted(children.get(link_name, []), key=lambda jj: jj.name.encode()):
-            T_joint = T_body_link @ _origin(j.origin)
-            if j.type == "fixed":
-                if body >= 0:
-                    thetas[body] += transform_theta(_link_theta(path, links[j.child]), T_joint)
-                visit(j.child, body, T_joint)
-                continue
-            axis = np.asarray(j.axis if j.axis is not None else [1.0, 0.0, 0.0], dtype=float)
-            lim = j.limit
-            mimic = j.mimic.joint if j.mimic is not None else None
-            if mimic is not None:
-                warnings.append(f"joint {quote_name(j.name)} mimics {quote_name(mimic)}; "
-                                "armdyn keeps it as an independent joint, as Pinocchio does")
-            bodies.append(Body(
-                name=j.child, joint=j.name, joint_type=j.type, parent=body,
-                placement=T_joint, axis=axis / np.linalg.norm(axis), theta=np.zeros(10),
-                lower=None if lim is None or j.type == "continuous" else lim.lower,
-                upper=None if lim is None or j.type == "continuous" else lim.upper,
-                velocity=None if lim is None else lim.velocity,
-                effort=None if lim is None else lim.effort,
-                mimic=mimic))
-            thetas.append(_link_theta(path, links[j.child]))
-            visit(j.child, len(bodies) - 1, np.eye(4))
+    # Depth first, children by joint name (Pinocchio's order), with an explicit stack: a long
+    # chain of fixed joints must not hit Python's recursion limit.
+    def kids(link_name: str):
+        return iter(sorted(children.get(link_name, []), key=lambda jj: jj.name.encode()))
 
-    visit(root, -1, np.eye(4))
+    stack = [(kids(root), -1, np.eye(4))]
+    while stack:
+        it, body, T_body_link = stack[-1]
+        j = next(it, None)
+        if j is None:
+            stack.pop()
+            continue
+        T_joint = T_body_link @ _origin(j.origin)
+        if j.type == "fixed":
+            if body >= 0:
+                thetas[body] += transform_theta(_link_theta(path, links[j.child]), T_joint)
+            stack.append((kids(j.child), body, T_joint))
+            continue
+        axis = np.asarray(j.axis if j.axis is not None else [1.0, 0.0, 0.0], dtype=float)
+        axis = axis / np.abs(axis).max()
+        lim = j.limit
+        mimic = j.mimic.joint if j.mimic is not None else None
+        if mimic is not None:
+            warnings.append(f"joint {quote_name(j.name)} mimics {quote_name(mimic)}; "
+                            "armdyn keeps it as an independent joint, as Pinocchio does")
+        bodies.append(Body(
+            name=j.child, joint=j.name, joint_type=j.type, parent=body,
+            placement=T_joint, axis=axis / np.linalg.norm(axis), theta=np.zeros(10),
+            lower=None if lim is None or j.type == "continuous" else lim.lower,
+            upper=None if lim is None or j.type == "continuous" else lim.upper,
+            velocity=None if lim is None else lim.velocity,
+            effort=None if lim is None else lim.effort,
+            mimic=mimic))
+        thetas.append(_link_theta(path, links[j.child]))
+        stack.append((kids(j.child), len(bodies) - 1, np.eye(4)))
+
+    for b, t in zip(bodies, thetas, strict=True):
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(b.placement))):
+            raise URDFValueError(path, f"link {quote_name(b.name)}",
+                                 "has inertial parameters or a placement that overflow",
+                                 "give masses, inertias and origins in SI units")
     bodies = [_with_theta(b, t) for b, t in zip(bodies, thetas, strict=True)]
     name = robot.name if robot.name else Path(str(path)).stem
     return KinematicTree(name=name, path=str(path), sha256=sha, bodies=tuple(bodies),
