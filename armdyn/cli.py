@@ -17,8 +17,8 @@ def _options(args: argparse.Namespace):
     from derive.pipeline import DeriveOptions
 
     friction = tuple(k for k in (args.friction or "").split(",") if k and k != "none")
-    return DeriveOptions(params=args.params, friction=friction,
-                         coulomb_width=args.coulomb_width)
+    width = {} if args.coulomb_width is None else {"coulomb_width": args.coulomb_width}
+    return DeriveOptions(params=args.params, friction=friction, **width)
 
 
 def _derive(args: argparse.Namespace) -> int:
@@ -46,17 +46,19 @@ def _verify(args: argparse.Namespace) -> int:
     return 0 if report["passed"] else 1
 
 
-def _add_model_options(p: argparse.ArgumentParser, note: str = "") -> None:
-    from derive.regressor import COULOMB_WIDTH
+COULOMB_WIDTH_HELP = "0.01"
+"""``derive.regressor.COULOMB_WIDTH`` as the help shows it (not imported: a fast start)."""
 
+
+def _add_model_options(p: argparse.ArgumentParser, note: str = "") -> None:
     p.add_argument("--params", choices=("standard", "base"), default="standard",
                    help="standard: 10 per body (Pinocchio's order); base: the minimal "
                    "identifiable combinations" + note)
     p.add_argument("--friction", default="", metavar="KINDS",
                    help="friction columns per joint: viscous, coulomb or viscous,coulomb")
-    p.add_argument("--coulomb-width", type=float, default=COULOMB_WIDTH, metavar="W",
-                   help=f"Coulomb columns use tanh(dq / W) (default {COULOMB_WIDTH} rad/s); "
-                   "0 gives the exact sign")
+    p.add_argument("--coulomb-width", type=float, default=None, metavar="W",
+                   help=f"Coulomb columns use tanh(dq / W) (default {COULOMB_WIDTH_HELP} "
+                   "rad/s); 0 gives the exact sign")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,46 +1,36 @@
-"""derive: URDF -> validated tree -> symbolic Slotine-Li regressor -> C code, and checks."""
+"""derive: URDF -> validated tree -> symbolic Slotine-Li regressor -> C code, and checks.
 
-from .codegen import GeneratedCode, c_identifier
-from .errors import (
-    ArmdynError,
-    CompilerError,
-    GeneratedCodeError,
-    OptionError,
-    UnsupportedJointError,
-    URDFError,
-    URDFStructureError,
-    URDFSyntaxError,
-    URDFValueError,
-)
-from .loader import CompiledModel, load
-from .pipeline import derive, generate_code
-from .reference import PinocchioReference, pinocchio_reference
-from .regressor import SymbolicModel, build_model
-from .tree import Body, KinematicTree, load_tree
-from .verify import run_checks
+Names are imported on first use, so that a command-line start stays quick.
+"""
 
-__all__ = [
-    "ArmdynError",
-    "Body",
-    "CompiledModel",
-    "CompilerError",
-    "GeneratedCode",
-    "GeneratedCodeError",
-    "KinematicTree",
-    "OptionError",
-    "PinocchioReference",
-    "SymbolicModel",
-    "URDFError",
-    "URDFStructureError",
-    "URDFSyntaxError",
-    "URDFValueError",
-    "UnsupportedJointError",
-    "build_model",
-    "c_identifier",
-    "derive",
-    "generate_code",
-    "load",
-    "load_tree",
-    "pinocchio_reference",
-    "run_checks",
-]
+from ._lazy import lazy_exports
+
+_EXPORTS = {
+    "ArmdynError": "errors",
+    "Body": "tree",
+    "CompiledModel": "loader",
+    "CompilerError": "errors",
+    "DeriveOptions": "pipeline",
+    "GeneratedCode": "codegen",
+    "GeneratedCodeError": "errors",
+    "KinematicTree": "tree",
+    "OptionError": "errors",
+    "PinocchioReference": "reference",
+    "SymbolicModel": "regressor",
+    "URDFError": "errors",
+    "URDFStructureError": "errors",
+    "URDFSyntaxError": "errors",
+    "URDFValueError": "errors",
+    "UnsupportedJointError": "errors",
+    "build_model": "regressor",
+    "c_identifier": "codegen",
+    "derive": "pipeline",
+    "generate_code": "pipeline",
+    "load": "loader",
+    "load_tree": "tree",
+    "pinocchio_reference": "reference",
+    "run_checks": "verify",
+}
+
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

@@ -16,7 +16,6 @@ from collections.abc import Sequence
 import numpy as np
 
 from derive.loader import CompiledModel
-from derive.tree import transform_theta
 
 TIP = (1.0, 0.0, 0.0)
 """The tip of arm3's link2, in link2's frame (m)."""
@@ -36,6 +35,8 @@ def payload_theta(mass: float, point: Sequence[float] = TIP) -> np.ndarray:
     T[:3, 3] = np.asarray(point, dtype=float)
     point_mass = np.zeros(10)
     point_mass[0] = float(mass)
+    from derive.tree import transform_theta  # lazy: yourdfpy is slow to import
+
     return transform_theta(point_mass, T)
 
 
