@@ -42,7 +42,8 @@ class BaseParameters:
         columns: (r,) indices of the standard parameters kept as base columns of Y.
         K: (r, p) matrix with θ_b = K θ.
         K_exact: K's entries as strings: rationals (``"17/40"``) where exact, else repr.
-        names: (r,) names, e.g. ``link2.Izz + 0.25 link3.m``.
+        names: (r,) names, e.g. ``link2.Izz + 1/4 link3.m``: first the standard parameter
+            whose column Y_b keeps, then what it absorbs.
         rank_tol: the relative rank tolerance used.
     """
 
@@ -99,7 +100,7 @@ def base_parameters(regressor: ca.Function, n: int, param_names: list[str],
     exact = tuple(tuple(_exact(x) for x in row) for row in K)
     K = np.array([[float(Fraction(s)) if "/" in s or s.lstrip("-").isdigit() else float(s)
                    for s in row] for row in exact])
-    names = tuple(_name(row, param_names) for row in exact)
+    names = tuple(_name(row, param_names, int(col)) for row, col in zip(exact, indep, strict=True))
     return BaseParameters(columns=tuple(int(i) for i in indep), K=K, K_exact=exact,
                           names=names, rank_tol=rank_tol)
 
@@ -114,10 +115,11 @@ def _exact(x: float) -> str:
     return repr(float(x))
 
 
-def _name(row: tuple[str, ...], param_names: list[str]) -> str:
-    terms = []
-    for coef, pname in zip(row, param_names, strict=True):
-        if coef == "0":
+def _name(row: tuple[str, ...], param_names: list[str], kept: int) -> str:
+    """``kept + c1 other1 + ...``: the standard parameter whose column Y_b keeps comes first."""
+    terms = [param_names[kept]]
+    for j, (coef, pname) in enumerate(zip(row, param_names, strict=True)):
+        if coef == "0" or j == kept:
             continue
         if coef == "1":
             terms.append(pname)

@@ -57,8 +57,11 @@ def test_base_coefficients_are_exact_rationals_for_arm3():
     for row_exact, row in zip(base.K_exact, base.K, strict=True):
         for text, x in zip(row_exact, row, strict=True):
             assert float(Fraction(text)) == x
-    # The classic grouping: link1's first moment along the link absorbs L1 * m2.
-    assert "link1.mcx + link2.m" in base.names
+    # The classic grouping of m2 with link1's first moment along the link (L1 = 1); the
+    # kept column comes first in the name.
+    assert "link2.m + link1.mcx" in base.names
+    assert all(n.split(" ")[0] == tree.param_names[c] for n, c in zip(base.names, base.columns,
+                                                                       strict=True))
 
 
 def test_base_map_is_recorded_and_loaded(tmp_path):
@@ -117,3 +120,18 @@ def test_friction_columns(tmp_path, width):
 def test_bad_options(kwargs):
     with pytest.raises(OptionError):
         DeriveOptions(**kwargs)
+
+
+def test_paper_lumped_parameters_from_the_arm3_base_set():
+    """The table of docs/base-parameters.md: P1..P6 of Eq. 12 from arm3's base parameters."""
+    from derive.eq12 import lumped_params
+
+    tree = load_tree("urdf/arm3.urdf")
+    base = build_model(tree, params="base")
+    b = dict(zip(base.param_names, base.theta, strict=True))
+    g = 9.81
+    from_base = [b["turntable.Izz + link1.Ixx + link2.Ixx"],
+                 b["link1.Iyy - link1.mcx"] + b["link2.m + link1.mcx"],
+                 b["link2.mcx"], b["link2.Iyy"],
+                 g * b["link2.m + link1.mcx"], g * b["link2.mcx"]]
+    np.testing.assert_allclose(from_base, lumped_params(), rtol=0, atol=1e-12)
