@@ -50,45 +50,63 @@ def read_manifest(folder: str | os.PathLike) -> dict:
                                  "folder with `armdyn derive`") from err
 
 
-def compile_library(folder: str | os.PathLike, extra_sources: tuple[Path, ...] = (),
-                    extra_flags: tuple[str, ...] = ()) -> Path:
-    """Compile a generated folder (plus optional sources) into a cached shared library.
+def compile_cached(sources: list[Path], headers: list[Path], include: Path, lib_name: str,
+                   flags: tuple[str, ...], where: Path, hint: str) -> Path:
+    """Compile C sources into a shared library in the cache, keyed by their hash.
+
+    Args:
+        sources, headers: the files; all of them (and the command) make the cache key.
+        include: folder passed with ``-I``.
+        lib_name: file name of the library, e.g. ``libarm3.so``.
+        flags: compiler flags.
+        where: the folder named in errors.
+        hint: what the user should do when the compiler fails.
+
+    Returns:
+        The library's path; compiled only when not already cached.
+    """
+    digest = hashlib.sha256(" ".join((compiler(), *flags)).encode())
+    for f in (*sources, *headers):
+        try:
+            digest.update(f.name.encode() + b"\0" + f.read_bytes())
+        except OSError as err:
+            raise GeneratedCodeError(f, "is missing; regenerate with `armdyn derive`") from err
+    lib = cache_dir() / digest.hexdigest()[:32] / lib_name
+    if lib.exists():
+        return lib
+    lib.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(suffix=".so", dir=lib.parent)
+    os.close(fd)
+    cmd = [compiler(), *flags, f"-I{include}", *map(str, sources), "-o", tmp, "-lm"]
+    try:
+        try:
+            proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        except FileNotFoundError as err:
+            raise CompilerError(where, f"C compiler {compiler()!r} not found; install gcc "
+                                "or set $CC") from err
+        if proc.returncode != 0:
+            tail = "\n".join(proc.stderr.strip().splitlines()[-5:])
+            raise CompilerError(where, f"{compiler()} failed (exit {proc.returncode}); "
+                                f"{hint}", tail)
+        os.replace(tmp, lib)  # atomic: a concurrent reader sees no half-written library
+    finally:  # also on KeyboardInterrupt or SIGTERM (SystemExit): no stray temp file
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return lib
+
+
+def compile_library(folder: str | os.PathLike, extra_flags: tuple[str, ...] = ()) -> Path:
+    """Compile a generated folder into a cached shared library.
 
     Returns:
         The path of the shared library; compiled only when not already cached.
     """
     folder = Path(folder)
     manifest = read_manifest(folder)
-    sources = [folder / manifest["c_files"]["source"], *extra_sources]
-    headers = [folder / manifest["c_files"]["header"]]
-    digest = hashlib.sha256()
-    cmd_flags = (*CFLAGS, *extra_flags)
-    digest.update(" ".join((compiler(), *cmd_flags)).encode())
-    for f in (*sources, *headers):
-        try:
-            digest.update(f.name.encode() + b"\0" + f.read_bytes())
-        except OSError as err:
-            raise GeneratedCodeError(f, "is missing; regenerate with `armdyn derive`") from err
-    lib = cache_dir() / digest.hexdigest()[:32] / f"lib{manifest['name']}.so"
-    if lib.exists():
-        return lib
-    lib.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".so", dir=lib.parent)
-    os.close(fd)
-    cmd = [compiler(), *cmd_flags, f"-I{folder}", *map(str, sources), "-o", tmp, "-lm"]
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-    except FileNotFoundError as err:
-        os.unlink(tmp)
-        raise CompilerError(folder, f"C compiler {compiler()!r} not found; install gcc or "
-                            "set $CC") from err
-    if proc.returncode != 0:
-        os.unlink(tmp)
-        tail = "\n".join(proc.stderr.strip().splitlines()[-5:])
-        raise CompilerError(folder, f"{compiler()} failed (exit {proc.returncode}); "
-                            "regenerate the folder or check the compiler", tail)
-    os.replace(tmp, lib)
-    return lib
+    return compile_cached([folder / manifest["c_files"]["source"]],
+                          [folder / manifest["c_files"]["header"]], folder,
+                          f"lib{manifest['name']}.so", (*CFLAGS, *extra_flags), folder,
+                          "regenerate the folder or check the compiler")
 
 
 class CompiledModel:

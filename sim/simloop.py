@@ -11,16 +11,12 @@ from __future__ import annotations
 
 import ctypes
 import functools
-import hashlib
-import os
-import subprocess
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from derive.errors import CompilerError, OptionError
-from derive.loader import cache_dir, compiler
+from derive.loader import compile_cached
 
 from .config import CONTROLLERS, GAINS, Result, RunConfig, finalize
 from .fuzzy import AXES_MODES, CFuzzy, c_struct
@@ -62,28 +58,9 @@ class CLog(ctypes.Structure):
 
 def library_path() -> Path:
     """Compiles the loop library if not cached; returns the path of the .so."""
-    digest = hashlib.sha256(" ".join((compiler(), *FLAGS)).encode())
-    for name in (*SOURCES, *HEADERS):
-        digest.update(name.encode() + b"\0" + (CSRC / name).read_bytes())
-    lib = cache_dir() / digest.hexdigest()[:32] / "libarmdyn_simloop.so"
-    if lib.exists():
-        return lib
-    lib.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".so", dir=lib.parent)
-    os.close(fd)
-    cmd = [compiler(), *FLAGS, f"-I{CSRC}", *(str(CSRC / s) for s in SOURCES), "-o", tmp, "-lm"]
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-    except FileNotFoundError as err:
-        os.unlink(tmp)
-        raise CompilerError(CSRC, f"C compiler {compiler()!r} not found; install gcc or "
-                            "set $CC") from err
-    if proc.returncode != 0:
-        os.unlink(tmp)
-        tail = "\n".join(proc.stderr.strip().splitlines()[-5:])
-        raise CompilerError(CSRC, f"{compiler()} failed on the simulation loop", tail)
-    os.replace(tmp, lib)
-    return lib
+    return compile_cached([CSRC / s for s in SOURCES], [CSRC / h for h in HEADERS], CSRC,
+                          "libarmdyn_simloop.so", FLAGS, CSRC,
+                          "the simulation loop does not compile")
 
 
 @functools.lru_cache(maxsize=1)
