@@ -80,8 +80,24 @@ def read_urdf_xml(path: str | os.PathLike) -> tuple[bytes, etree._Element]:
     if not isinstance(root.tag, str) or etree.QName(root).localname != "robot":
         raise URDFStructureError(path, f"<{_tag(root)}>", "the root element is not <robot>",
                                  "a URDF's root element must be <robot name=...>")
+    _check_foreign(path, root)
     _check_numbers(path, root)
     return data, root
+
+
+_XINCLUDE_NS = ("http://www.w3.org/2001/XInclude", "http://www.w3.org/2003/XInclude")
+
+
+def _check_foreign(path: object, root: etree._Element) -> None:
+    """No XInclude (it could pull in other files) and no unexpanded xacro macros."""
+    for el in root.iter(etree.Element):
+        ns = etree.QName(el).namespace or ""
+        if ns in _XINCLUDE_NS:
+            raise URDFSyntaxError(path, f"<xi:{_tag(el)}>", "XInclude is not allowed",
+                                  "paste the included content into the URDF")
+        if "xacro" in ns:
+            raise URDFSyntaxError(path, f"<xacro:{_tag(el)}>", "is an unexpanded xacro macro",
+                                  "run xacro on the file first and derive its output")
 
 
 def _reject_dtd(path: object, cause: BaseException | None = None) -> None:

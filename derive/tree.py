@@ -258,7 +258,7 @@ def _check_mimic(path: object, joint, label: str, joint_by_name: dict) -> None:
     seen = {joint.get("name")}
     while target is not None:
         if target in seen:
-            problem = ("mimics itself" if target == joint.get("name")
+            problem = ("mimics itself" if len(seen) == 1
                        else f"is on a cycle of mimic joints through {quote_name(target)}")
             raise URDFStructureError(path, f"{label} <mimic>", problem,
                                      "a joint must mimic another joint that is not a mimic of it")

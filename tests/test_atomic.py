@@ -228,3 +228,13 @@ def test_unwritable_output_is_one_line(tmp_path, capsys):
     assert main(["derive", str(ARM3_URDF), "--out", str(blocker / "out")]) == 2
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and "cannot be written" in err[0]
+
+
+def test_interrupted_compile_leaves_no_temp_library_in_cache(tmp_path):
+    marker, cache = tmp_path / "compiling", tmp_path / "cache"
+    proc = start_derive(ARM3_URDF, tmp_path / "out", "arm3", slow_cc(tmp_path, marker, None),
+                        cache)
+    wait_for(marker, proc)
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=20)
+    assert list(cache.rglob("tmp*.so")) == []

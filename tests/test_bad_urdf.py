@@ -28,20 +28,18 @@ EXPECTED: dict[str, dict[str, str]] = json.loads((CORPUS / "expected.json").read
 BAD_FILES = sorted(EXPECTED)
 CLI_TIMEOUT = 20  # seconds; every file is rejected in well under one
 
-# Run as real processes (about 0.8 s each, in parallel): one file per kind of failure.
+# Run as real processes too (about 0.8 s each, in parallel): every kind of failure once and
+# every hostile XML feature; the in-process CLI test covers each corpus file.
 CLI_FILES = [
-    "not_xml.urdf", "empty.urdf", "whitespace_only.urdf", "truncated.urdf", "invalid_utf8.urdf",
-    "root_not_robot.urdf", "joint_missing_child_link.urdf", "joint_missing_parent_element.urdf",
-    "link_duplicate_name.urdf", "joint_duplicate_name.urdf", "joint_no_name.urdf",
-    "link_no_name.urdf", "kinematic_loop.urdf", "kinematic_loop_detached.urdf",
-    "several_roots.urdf", "joint_unknown_type.urdf", "joint_floating.urdf",
-    "joint_planar.urdf", "mimic_missing_joint.urdf", "mimic_itself.urdf", "axis_zero.urdf",
-    "axis_nan.urdf", "joint_origin_xyz_nan.urdf", "joint_origin_rpy_inf.urdf",
-    "mass_nan.urdf", "inertia_nan.urdf", "limit_upper_nan.urdf", "mass_negative.urdf",
-    "mass_not_a_number.urdf", "inertia_not_psd.urdf", "inertia_triangle_violated.urdf",
-    "no_movable_joint.urdf", "xxe_file_etc_passwd.urdf", "xxe_parameter_entity.urdf",
-    "entity_expansion_bomb.urdf", "nesting_too_deep.urdf",
-    "duplicate_link_name_with_newline.urdf", "too_many_movable_joints.urdf",
+    "not_xml.urdf", "empty.urdf", "truncated.urdf", "invalid_utf8.urdf", "root_not_robot.urdf",
+    "joint_missing_child_link.urdf", "link_duplicate_name.urdf", "joint_duplicate_name.urdf",
+    "joint_no_name.urdf", "kinematic_loop.urdf", "several_roots.urdf",
+    "joint_unknown_type.urdf", "joint_floating.urdf", "mimic_missing_joint.urdf",
+    "mimic_itself.urdf", "axis_zero.urdf", "axis_nan.urdf", "joint_origin_xyz_nan.urdf",
+    "mass_nan.urdf", "mass_negative.urdf", "mass_not_a_number.urdf", "inertia_not_psd.urdf",
+    "inertia_triangle_violated.urdf", "no_movable_joint.urdf", "xxe_file_etc_passwd.urdf",
+    "xxe_parameter_entity.urdf", "xinclude_etc_passwd.urdf", "entity_expansion_bomb.urdf",
+    "nesting_too_deep.urdf", "too_many_movable_joints.urdf",
 ]
 BIG_FILES = {  # generated: name -> (error class, element)
     "oversized_17MiB.urdf": ("URDFSyntaxError", "file"),

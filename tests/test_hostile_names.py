@@ -157,3 +157,20 @@ def test_bad_name_cli_process(tmp_path):
     assert proc.stderr.splitlines() == [proc.stderr.strip()] and "Traceback" not in proc.stderr
     assert "--name='a-b'" in proc.stderr
     assert not out.exists()
+
+
+def test_hostile_file_name_stays_out_of_the_code(tmp_path, monkeypatch):
+    """The URDF's (relative) path is the only URDF text in the C: a sanitized comment."""
+    from derive.pipeline import generate_code
+
+    (tmp_path / "we*").mkdir()
+    urdf = Path("we*") / 'ird #include "x" \\ ü\nname.urdf'
+    monkeypatch.chdir(tmp_path)
+    urdf.write_text(hostile_urdf(), encoding="utf-8")
+    code = generate_code(urdf, "hostile")
+    for fname in ("hostile.c", "hostile.h"):
+        text = code.files[fname]
+        assert text.isascii()
+        for piece in ("*/ird", '#include "x"', "\\ ", "ü", "\nname"):
+            assert piece not in text, (fname, piece)
+    assert code.manifest["urdf"]["path"] == urdf.as_posix()
