@@ -21,6 +21,7 @@ from lxml import etree
 
 from ._xmlcheck import quote_name, read_urdf_xml
 from .errors import UnsupportedJointError, URDFError, URDFStructureError, URDFValueError
+from .inertia import pack_theta, transform_theta
 
 MOVING_TYPES = ("revolute", "continuous", "prismatic")
 PARAM_SUFFIXES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
@@ -55,6 +56,8 @@ class Body:
         lower, upper, velocity, effort: joint limits (rad or m, rad/s or m/s, N m or N);
             None where the URDF gives none.
         mimic: name of the mimicked joint, or None.
+        damping, friction: the URDF's ``<dynamics damping friction>`` (viscous N m s/rad and
+            Coulomb N m, or N s/m and N), 0 where absent.
     """
 
     name: str
@@ -69,6 +72,8 @@ class Body:
     velocity: float | None = None
     effort: float | None = None
     mimic: str | None = None
+    damping: float = 0.0
+    friction: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -286,7 +291,7 @@ def _link_theta(path: object, link) -> np.ndarray:
     T = _origin(inertial.origin)
     R, c = T[:3, :3], T[:3, 3]
     i_origin = R @ ic @ R.T + m * (c @ c * np.eye(3) - np.outer(c, c))
-    return _pack(m, m * c, i_origin)
+    return pack_theta(m, m * c, i_origin)
 
 
 def _check_inertia(path: object, label: str, ic: np.ndarray) -> None:
@@ -302,31 +307,6 @@ def _check_inertia(path: object, label: str, ic: np.ndarray) -> None:
         raise URDFValueError(path, f"{label} <inertia>",
                              "violates the triangle inequality of principal moments",
                              "no rigid body has these moments; recompute the inertia")
-
-
-def _pack(m: float, h: np.ndarray, i_o: np.ndarray) -> np.ndarray:
-    return np.array([m, h[0], h[1], h[2], i_o[0, 0], i_o[0, 1], i_o[1, 1],
-                     i_o[0, 2], i_o[1, 2], i_o[2, 2]])
-
-
-def transform_theta(theta: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """Express a body's (10,) parameters, given in a child frame, in a parent frame.
-
-    Args:
-        theta: parameters about the child frame's origin, child axes.
-        T: (4, 4) pose of the child frame in the parent frame.
-    """
-    m, h = theta[0], theta[1:4]
-    i_o = np.array([[theta[4], theta[5], theta[7]],
-                    [theta[5], theta[6], theta[8]],
-                    [theta[7], theta[8], theta[9]]])
-    R, p = T[:3, :3], T[:3, 3]
-    h_rot = R @ h
-    i_rot = R @ i_o @ R.T
-    # Parallel axis theorem for a shift of the reference point by -p.
-    i_new = i_rot + m * (p @ p * np.eye(3) - np.outer(p, p)) \
-        + (2 * (p @ h_rot) * np.eye(3) - np.outer(p, h_rot) - np.outer(h_rot, p))
-    return _pack(m, h_rot + m * p, i_new)
 
 
 def _build(path: object, sha: str, robot) -> KinematicTree:
@@ -373,7 +353,9 @@ def _build(path: object, sha: str, robot) -> KinematicTree:
             upper=None if lim is None or j.type == "continuous" else lim.upper,
             velocity=None if lim is None else lim.velocity,
             effort=None if lim is None else lim.effort,
-            mimic=mimic))
+            mimic=mimic,
+            damping=float(getattr(j.dynamics, "damping", None) or 0.0),
+            friction=float(getattr(j.dynamics, "friction", None) or 0.0)))
         thetas.append(_link_theta(path, links[j.child]))
         stack.append((kids(j.child), len(bodies) - 1, np.eye(4)))
 
@@ -394,4 +376,5 @@ def _with_theta(body: Body, theta: np.ndarray) -> Body:
     return replace(body, theta=theta)
 
 
-__all__ = ["Body", "KinematicTree", "URDFError", "load_tree", "transform_theta"]
+__all__ = ["Body", "KinematicTree", "URDFError", "load_tree"]
+

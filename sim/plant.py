@@ -15,6 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from derive.inertia import point_mass_theta
 from derive.loader import CompiledModel
 
 TIP = (1.0, 0.0, 0.0)
@@ -31,13 +32,7 @@ def payload_theta(mass: float, point: Sequence[float] = TIP) -> np.ndarray:
     Returns:
         [m, m px, m py, m pz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz] (kg, kg m, kg m^2).
     """
-    T = np.eye(4)
-    T[:3, 3] = np.asarray(point, dtype=float)
-    point_mass = np.zeros(10)
-    point_mass[0] = float(mass)
-    from derive.tree import transform_theta  # lazy: yourdfpy is slow to import
-
-    return transform_theta(point_mass, T)
+    return point_mass_theta(float(mass), np.asarray(point, dtype=float))
 
 
 def loaded_theta(model: CompiledModel, mass: float, point: Sequence[float] = TIP,

@@ -135,3 +135,18 @@ def test_paper_lumped_parameters_from_the_arm3_base_set():
                  b["link2.mcx"], b["link2.Iyy"],
                  g * b["link2.m + link1.mcx"], g * b["link2.mcx"]]
     np.testing.assert_allclose(from_base, lumped_params(), rtol=0, atol=1e-12)
+
+
+def test_friction_parameters_default_to_the_urdf_dynamics(tmp_path):
+    from conftest import ARM3_URDF
+
+    text = ARM3_URDF.read_text().replace(
+        '<axis xyz="0 -1 0"/>', '<axis xyz="0 -1 0"/><dynamics damping="0.5" friction="0.25"/>')
+    path = tmp_path / "arm3_dyn.urdf"
+    path.write_text(text)
+    ref = pinocchio_reference(path)
+    tree = load_tree(path)
+    np.testing.assert_array_equal([b.damping for b in tree.bodies], ref.model.damping)
+    np.testing.assert_array_equal([b.friction for b in tree.bodies], ref.model.friction)
+    model = build_model(tree, friction=("viscous", "coulomb"))
+    np.testing.assert_array_equal(model.theta[30:], [0, 0, 0.5, 0.25, 0.5, 0.25])

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 from derive.reference import pinocchio_reference
-from derive.tree import load_tree, transform_theta
+from derive.tree import load_tree
 
 
 def test_tree_matches_pinocchio(robot_urdf):
@@ -72,11 +71,3 @@ def test_fixed_joints_merge_like_pinocchio(tmp_path):
     np.testing.assert_allclose(tree.theta, ref.theta, rtol=0, atol=1e-12)
     np.testing.assert_allclose(tree.bodies[1].placement, ref.joint_placement(1), rtol=0,
                                atol=1e-12)
-
-
-def test_transform_theta_equals_pinocchio_se3_action(rng):
-    inertia = pin.Inertia.Random()
-    placement = pin.SE3.Random()
-    got = transform_theta(inertia.toDynamicParameters(), placement.homogeneous)
-    want = placement.act(inertia).toDynamicParameters()
-    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
