@@ -34,22 +34,30 @@ def _label(spec: RunSpec) -> str:
     return f"fixed L = {spec.L:g}" if spec.controller == "fixed" else "fuzzy L"
 
 
-def _time_figures(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> dict[str, bytes]:
+def _per_joint(results: list[tuple[RunSpec, Result, dict]], field: str, ylabel: str,
+               lw: float, title: str) -> bytes:
+    """One subplot per joint of ``Result.<field>`` against time, every run overlaid (PNG)."""
     n = results[0][1].q.shape[1]
-    title = sc.settings.get("description", sc.name).split(":")[0]
-    out = {}
     fig, axes = plt.subplots(n, 1, figsize=(7, 2.0 * n + 0.6), sharex=True)
     for spec, res, _ in results:
         for j, ax in enumerate(axes):
-            ax.plot(res.t, res.error[:, j], lw=0.9, label=_label(spec), **_STYLE[spec.controller])
+            ax.plot(res.t, getattr(res, field)[:, j], lw=lw, label=_label(spec),
+                    **_STYLE[spec.controller])
     for j, ax in enumerate(axes):
-        ax.set_ylabel(f"e{j + 1} = q{j + 1} - qd{j + 1} (rad)")
+        ax.set_ylabel(ylabel.format(j=j + 1))
         ax.grid(alpha=0.3)
     axes[0].legend(loc="upper right")
-    axes[0].set_title(f"{sc.name}: tracking errors ({title})", fontsize=9)
+    axes[0].set_title(title, fontsize=9)
     axes[-1].set_xlabel("t (s)")
     fig.tight_layout()
-    out[f"fig-{sc.name}-errors.png"] = _png(fig)
+    return _png(fig)
+
+
+def _time_figures(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> dict[str, bytes]:
+    title = sc.settings.get("description", sc.name).split(":")[0]
+    out = {}
+    out[f"fig-{sc.name}-errors.png"] = _per_joint(
+        results, "error", "e{j} = q{j} - qd{j} (rad)", 0.9, f"{sc.name}: tracking errors ({title})")
 
     fig, axes = plt.subplots(3, 1, figsize=(7, 6.6), sharex=True)
     for spec, res, _ in results:
@@ -66,18 +74,8 @@ def _time_figures(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> 
     fig.tight_layout()
     out[f"fig-{sc.name}-adaptation.png"] = _png(fig)
 
-    fig, axes = plt.subplots(n, 1, figsize=(7, 2.0 * n + 0.6), sharex=True)
-    for spec, res, _ in results:
-        for j, ax in enumerate(axes):
-            ax.plot(res.t, res.tau[:, j], lw=0.6, label=_label(spec), **_STYLE[spec.controller])
-    for j, ax in enumerate(axes):
-        ax.set_ylabel(f"tau{j + 1} (N m)")
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right")
-    axes[0].set_title(f"{sc.name}: joint torques", fontsize=9)
-    axes[-1].set_xlabel("t (s)")
-    fig.tight_layout()
-    out[f"fig-{sc.name}-torques.png"] = _png(fig)
+    out[f"fig-{sc.name}-torques.png"] = _per_joint(
+        results, "tau", "tau{j} (N m)", 0.6, f"{sc.name}: joint torques")
     return out
 
 

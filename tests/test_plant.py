@@ -40,11 +40,13 @@ def test_loaded_theta_adds_payload_to_last_body(arm3):
 @pytest.mark.parametrize("payload", [0.0, 5.0])
 def test_accel_matches_pinocchio_aba(arm3, payload):
     theta = loaded_theta(arm3, payload)
-    model = _pin_model(theta)
+    _assert_accel_is_aba(Plant(arm3, theta), _pin_model(theta), n=50, seed=1)
+
+
+def _assert_accel_is_aba(plant: Plant, model, n: int, seed: int) -> None:
     data = model.createData()
-    plant = Plant(arm3, theta)
-    rng = np.random.default_rng(1)
-    for _ in range(50):
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
         q, dq, tau = rng.uniform(-3, 3, 3), rng.uniform(-2, 2, 3), rng.uniform(-200, 200, 3)
         want = pin.aba(model, data, q, dq, tau)
         np.testing.assert_allclose(plant.accel(q, dq, tau), want, rtol=0,
@@ -86,15 +88,7 @@ def test_simulator_runs_on_base_parameters(tmp_path, arm3, paper_config):
     theta_b = loaded_theta(base, 5.0)
     np.testing.assert_allclose(theta_b, base.base_map @ loaded_theta(arm3, 5.0), rtol=0,
                                atol=1e-14)
-    model = _pin_model(loaded_theta(arm3, 5.0))
-    data = model.createData()
-    plant = Plant(base, theta_b)
-    rng = np.random.default_rng(2)
-    for _ in range(20):
-        q, dq, tau = rng.uniform(-3, 3, 3), rng.uniform(-2, 2, 3), rng.uniform(-200, 200, 3)
-        want = pin.aba(model, data, q, dq, tau)
-        np.testing.assert_allclose(plant.accel(q, dq, tau), want, rtol=0,
-                                   atol=1e-9 * (1 + np.abs(want).max()))
+    _assert_accel_is_aba(Plant(base, theta_b), _pin_model(loaded_theta(arm3, 5.0)), n=20, seed=2)
     res = run_c(paper_config("sin", t_end=2.0, model=base, theta_true=theta_b,
                              theta0=base.theta))
     assert res.status == 0 and np.all(np.isfinite(res.q))
