@@ -14,8 +14,17 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-ARM3_URDF = ROOT / "urdf" / "arm3.urdf"
-ARM3_FOLDER = ROOT / "generated" / "arm3"
+
+
+def _checkout() -> Path:
+    """The folder holding ``urdf/arm3.urdf``: the current one, else armdyn's checkout."""
+    from derive.errors import OptionError
+
+    for root in (Path.cwd(), ROOT):
+        if (root / "urdf" / "arm3.urdf").is_file():
+            return root
+    raise OptionError("study", str(Path.cwd()), "run it in an armdyn checkout (the folder "
+                      "with urdf/arm3.urdf and generated/)")
 
 
 def _fresh(folder: Path, urdf: Path) -> bool:
@@ -34,12 +43,14 @@ def run(args: argparse.Namespace) -> int:
     from derive.verify import format_report, run_checks
     from sim.cli import run as simulate
 
-    if _fresh(ARM3_FOLDER, ARM3_URDF):
-        print(f"[1/4] {ARM3_FOLDER.relative_to(ROOT)} is up to date")
+    root = _checkout()
+    urdf, folder = root / "urdf" / "arm3.urdf", root / "generated" / "arm3"
+    if _fresh(folder, urdf):
+        print("[1/4] generated/arm3 is up to date")
     else:
-        derive(ARM3_URDF, out=ARM3_FOLDER.parent, name="arm3")
-        print(f"[1/4] derived {ARM3_FOLDER.relative_to(ROOT)}")
-    report = run_checks(ARM3_FOLDER)
+        derive(urdf, out=folder.parent, name="arm3", label="urdf/arm3.urdf")
+        print("[1/4] derived generated/arm3")
+    report = run_checks(folder)
     table = format_report(report)
     print("[2/4] verify\n" + table)
     if not report["passed"]:

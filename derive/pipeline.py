@@ -103,7 +103,8 @@ def generate_code(urdf: str | os.PathLike, name: str | None = None,
 
 
 def derive(urdf: str | os.PathLike, out: str | os.PathLike = "generated",
-           name: str | None = None, options: DeriveOptions | None = None) -> Path:
+           name: str | None = None, options: DeriveOptions | None = None,
+           label: str | None = None) -> Path:
     """Write ``out/NAME/`` for a URDF, compiling the C before it replaces anything.
 
     Args:
@@ -111,11 +112,12 @@ def derive(urdf: str | os.PathLike, out: str | os.PathLike = "generated",
         out: the parent folder (created if needed).
         name: C identifier; default from the robot's name.
         options: parameterization and friction (default: standard, none).
+        label: how the files name the URDF; default :func:`urdf_label` of ``urdf``.
 
     Returns:
         The generated folder ``out/NAME``.
     """
     if name is not None:
         check_name(name)
-    code = generate_code(urdf, name, options=options)
+    code = generate_code(urdf, name, label=label, options=options)
     return write_folder(Path(out) / code.name, code.files, check=compile_library)

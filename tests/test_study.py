@@ -1,0 +1,48 @@
+"""armdyn study: the main job end to end (derive if stale, verify, simulate all, report)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+from conftest import ROOT
+
+from armdyn import study
+from armdyn.cli import main
+
+
+def test_study_writes_metrics_figures_and_report(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    assert main(["study", "--out", str(tmp_path / "out")]) == 0
+    out = tmp_path / "out"
+    report = (out / "report.md").read_text()
+    assert "all checks passed" in report and "| paper-sin | fuzzy |" in report
+    runs = json.loads((out / "metrics.json").read_text())["runs"]
+    assert {(r["scenario"], r["controller"]) for r in runs} >= {
+        ("paper-cos", "fixed"), ("paper-cos", "fuzzy"), ("paper-sin", "fixed"),
+        ("paper-sin", "fuzzy")}
+    assert len(list(out.glob("*.png"))) >= 6
+    assert "generated/arm3 is up to date" in capsys.readouterr().out
+
+
+def test_study_derives_a_stale_folder_like_the_committed_one(tmp_path, monkeypatch):
+    (tmp_path / "urdf").mkdir()
+    shutil.copy(ROOT / "urdf" / "arm3.urdf", tmp_path / "urdf" / "arm3.urdf")
+    monkeypatch.chdir(tmp_path)
+    assert not study._fresh(tmp_path / "generated" / "arm3", tmp_path / "urdf" / "arm3.urdf")
+    from derive.pipeline import derive
+
+    derive(tmp_path / "urdf" / "arm3.urdf", out=tmp_path / "generated", name="arm3",
+           label="urdf/arm3.urdf")
+    for f in (ROOT / "generated" / "arm3").iterdir():
+        assert (tmp_path / "generated" / "arm3" / f.name).read_bytes() == f.read_bytes()
+    assert study._fresh(tmp_path / "generated" / "arm3", tmp_path / "urdf" / "arm3.urdf")
+
+
+def test_study_outside_a_checkout_is_one_clear_error(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(study, "ROOT", tmp_path)
+    assert main(["study", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "urdf/arm3.urdf" in err[0]
+    assert not (tmp_path / "out").exists()
