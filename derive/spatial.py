@@ -72,7 +72,7 @@ def body_force(pi: ca.SX, V: Pair, Vr: Pair, Ar: Pair) -> Pair:
     B(I, V) V^r = ½ [V ×* (I V^r) + V^r ×* (I V) + I (V × V^r)]. Expanded per parameter
     (with the Jacobi identity) this is, for V = (ω, v), V^r = (ω_r, v_r), A^r = (α, a) and
     ã = a + ω × v_r:
-        n = I_o α + ½ [ω × I_o ω_r + ω_r × I_o ω + I_o (ω × ω_r)] + h × ã,
+        n = I_o (α + ½ ω × ω_r) + ½ [ω × I_o ω_r + ω_r × I_o ω] + h × ã,
         f = m ã + α × h + ω × (ω_r × h).
     The expanded form spares the terms that cancel (v × v_r + v_r × v, ...), which CasADi
     would otherwise keep. With V^r = V it is the usual I A + V ×* I V.
@@ -85,9 +85,16 @@ def body_force(pi: ca.SX, V: Pair, Vr: Pair, Ar: Pair) -> Pair:
     wr, vr = Vr
     alpha, acc = Ar
     a_t = acc + cross3(w, vr)
-    n = (i_o @ alpha
-         + 0.5 * (cross3(w, i_o @ wr) + cross3(wr, i_o @ w) + i_o @ cross3(w, wr))
-         + cross3(h, a_t))
+    # ½ [ω × I ω_r + ω_r × I ω] is the polarization of ω × I ω: with the symmetric
+    # S = ½ (ω ω_rᵀ + ω_r ωᵀ), it is (I S)_zy − (I S)_yz, (I S)_xz − (I S)_zx, (I S)_yx − (I S)_xy.
+    S = ca.SX(3, 3)
+    for i in range(3):
+        for j in range(i, 3):
+            S[i, j] = S[j, i] = (w[i] * wr[i] if i == j
+                                 else 0.5 * (w[i] * wr[j] + w[j] * wr[i]))
+    IS = i_o @ S
+    polar = ca.vertcat(IS[2, 1] - IS[1, 2], IS[0, 2] - IS[2, 0], IS[1, 0] - IS[0, 1])
+    n = i_o @ (alpha + 0.5 * cross3(w, wr)) + polar + cross3(h, a_t)
     f = mass * a_t + cross3(alpha, h) + cross3(w, cross3(wr, h))
     return n, f
 

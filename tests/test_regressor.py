@@ -97,11 +97,12 @@ def _chain(n: int, tmp_path) -> str:
 
 def test_regressor_size_grows_like_n_squared(tmp_path):
     sizes = {}
-    for n in (4, 8, 16):
+    for n in (8, 16, 32):
         tree = load_tree(_chain(n, tmp_path))
         syms = [ca.SX.sym(s, n) for s in ("q", "dq", "v", "a")]
         Y = regressor_expression(tree, *syms)
         sizes[n] = ca.Function("f", syms, [Y]).n_instructions()
-    # Doubling n multiplies an O(n^2) expression by about 4 (exponential growth would explode).
-    assert sizes[8] / sizes[4] < 4.5
+    # Doubling n multiplies an O(n^2) expression by about 4 (from above: the first bodies
+    # fold to less); n^3 would give 8, exponential growth far more.
     assert sizes[16] / sizes[8] < 4.5
+    assert sizes[32] / sizes[16] < 4.3
