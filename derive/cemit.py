@@ -28,7 +28,7 @@ _UNARY = {
 
 
 def c_double(x: float) -> str:
-    """A double literal that reads back to exactly ``x`` (17 significant digits)."""
+    """A double literal that reads back to exactly ``x`` (the shortest such decimal)."""
     if not np.isfinite(x):
         raise ValueError(f"non-finite constant {x!r} in a generated expression")
     text = repr(float(x))
