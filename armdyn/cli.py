@@ -112,6 +112,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args))
     except ArmdynError as err:
         print(f"armdyn {args.command}: error: {err}", file=sys.stderr)
+        for line in (getattr(err, "output", "") or "").splitlines():
+            print(f"  | {line}", file=sys.stderr)  # the compiler's own last lines
         return err.exit_code
     except KeyboardInterrupt:
         print(f"armdyn {args.command}: interrupted; nothing was written", file=sys.stderr)

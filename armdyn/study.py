@@ -28,13 +28,11 @@ def _checkout() -> Path:
 
 
 def _fresh(folder: Path, urdf: Path) -> bool:
-    from derive.pipeline import generate_code
+    from derive.pipeline import generate_code, stale_files
 
     if not (folder / "manifest.json").is_file():
         return False
-    code = generate_code(urdf, "arm3", label="urdf/arm3.urdf")
-    return all((folder / f).is_file() and (folder / f).read_bytes() ==
-               (c if isinstance(c, bytes) else c.encode()) for f, c in code.files.items())
+    return not stale_files(folder, generate_code(urdf, "arm3", label="urdf/arm3.urdf"))
 
 
 def run(args: argparse.Namespace) -> int:

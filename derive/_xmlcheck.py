@@ -67,6 +67,13 @@ def read_urdf_xml(path: str | os.PathLike) -> tuple[bytes, etree._Element]:
             _reject_dtd(path, err)
         line = getattr(err, "lineno", None) or (getattr(err, "position", None) or (None,))[0]
         where = f"line {line}" if line else "file"
+        text = str(err).lower()
+        if isinstance(err, LookupError) or "unsupported encoding" in text:
+            raise URDFSyntaxError(path, where, "declares an encoding the XML parser does not "
+                                  "know", "save the file as UTF-8 (or declare ISO-8859-1)") from err
+        if "utf-8" in text or "invalid bytes in character encoding" in text:
+            raise URDFSyntaxError(path, where, "is not valid UTF-8 text",
+                                  "save the file as UTF-8 or declare its encoding") from err
         raise URDFSyntaxError(path, where, "is not well-formed XML",
                               "fix the XML (truncated file or stray character?)") from err
     if root is None:
@@ -80,6 +87,9 @@ def read_urdf_xml(path: str | os.PathLike) -> tuple[bytes, etree._Element]:
     if not isinstance(root.tag, str) or etree.QName(root).localname != "robot":
         raise URDFStructureError(path, f"<{_tag(root)}>", "the root element is not <robot>",
                                  "a URDF's root element must be <robot name=...>")
+    if etree.QName(root).namespace:
+        raise URDFStructureError(path, "<robot xmlns>", "puts the URDF in an XML namespace",
+                                 "URDF elements have no namespace; remove xmlns=\"...\"")
     _check_foreign(path, root)
     _check_numbers(path, root)
     return data, root

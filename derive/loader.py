@@ -37,17 +37,27 @@ def compiler() -> str:
     return os.environ.get("CC", "cc")
 
 
+MANIFEST_KEYS = ("name", "nq", "np", "joints", "param_names", "theta", "c_api", "c_files",
+                 "options", "urdf")
+"""Keys that every manifest written by this version has."""
+
+
 def read_manifest(folder: str | os.PathLike) -> dict:
-    """Read ``manifest.json`` of a generated folder."""
+    """Read and check ``manifest.json`` of a generated folder."""
     path = Path(folder) / "manifest.json"
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
+        manifest = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError as err:
         raise GeneratedCodeError(folder, "has no manifest.json; run `armdyn derive URDF` "
                                  "to generate it") from err
     except (OSError, ValueError) as err:
         raise GeneratedCodeError(path, "is not a readable JSON manifest; regenerate the "
                                  "folder with `armdyn derive`") from err
+    missing = [k for k in MANIFEST_KEYS if not isinstance(manifest, dict) or k not in manifest]
+    if missing:
+        raise GeneratedCodeError(path, f"lacks {', '.join(missing)} (edited, or written by "
+                                 "another version); regenerate it with `armdyn derive`")
+    return manifest
 
 
 def compile_cached(sources: list[Path], headers: list[Path], include: Path, lib_name: str,
@@ -74,8 +84,13 @@ def compile_cached(sources: list[Path], headers: list[Path], include: Path, lib_
     lib = cache_dir() / digest.hexdigest()[:32] / lib_name
     if lib.exists():
         return lib
-    lib.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".so", dir=lib.parent)
+    try:
+        lib.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(suffix=".so", dir=lib.parent)
+    except OSError as err:
+        raise GeneratedCodeError(cache_dir(), f"the compile cache cannot be written "
+                                 f"({err.strerror}); set ARMDYN_CACHE to a writable "
+                                 "folder") from err
     os.close(fd)
     cmd = [compiler(), *flags, f"-I{include}", *map(str, sources), "-o", tmp, "-lm"]
     try:
@@ -137,12 +152,15 @@ class CompiledModel:
         self.base_map = None if base is None else np.array(base["K"], dtype=float)
         self.standard_theta = np.array(self.manifest.get("standard_theta", []), dtype=float)
         self.library_path = compile_library(self.folder)
-        self.library = ctypes.CDLL(str(self.library_path))
-        self._fn = {}
-        for key, symbol in self.manifest["c_api"].items():
-            fn = getattr(self.library, symbol)
+        try:
+            self.library = ctypes.CDLL(str(self.library_path))
+            self._fn = {key: getattr(self.library, symbol)
+                        for key, symbol in self.manifest["c_api"].items()}
+        except (OSError, AttributeError) as err:
+            raise GeneratedCodeError(self.folder, "its library lacks the functions the "
+                                     "manifest names; regenerate it with `armdyn derive`") from err
+        for fn in self._fn.values():
             fn.restype = ctypes.c_int
-            self._fn[key] = fn
 
     def __repr__(self) -> str:
         return f"CompiledModel({str(self.folder)!r}, nq={self.nq}, np={self.np})"

@@ -102,6 +102,17 @@ def generate_code(urdf: str | os.PathLike, name: str | None = None,
     return code
 
 
+def stale_files(folder: str | os.PathLike, code: GeneratedCode) -> list[str]:
+    """Files of ``code`` that ``folder`` lacks or holds with other bytes."""
+    folder = Path(folder)
+    stale = []
+    for fname, content in code.files.items():
+        data = content if isinstance(content, bytes) else content.encode("utf-8")
+        if not (folder / fname).is_file() or (folder / fname).read_bytes() != data:
+            stale.append(fname)
+    return stale
+
+
 def derive(urdf: str | os.PathLike, out: str | os.PathLike = "generated",
            name: str | None = None, options: DeriveOptions | None = None,
            label: str | None = None) -> Path:

@@ -19,6 +19,8 @@ from .errors import URDFStructureError
 class PinocchioReference:
     """A Pinocchio model and data with the dynamics armdyn checks against.
 
+    Every method takes armdyn's q (one coordinate per joint) and converts it.
+
     Attributes:
         model: ``pin.Model`` built from the URDF (fixed base).
         data: its ``pin.Data``.
@@ -26,6 +28,26 @@ class PinocchioReference:
 
     model: pin.Model
     data: pin.Data
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints n (= nv; a continuous joint has 2 position coordinates)."""
+        return self.model.njoints - 1
+
+    def config(self, q: np.ndarray) -> np.ndarray:
+        """Pinocchio's configuration for armdyn's q (one angle or length per joint).
+
+        A continuous joint is (cos q_i, sin q_i) in Pinocchio (a unit complex number).
+        """
+        q = np.asarray(q, dtype=float)
+        out = np.zeros(self.model.nq)
+        for i in range(1, self.model.njoints):
+            jm = self.model.joints[i]
+            if jm.nq == 2:
+                out[jm.idx_q:jm.idx_q + 2] = np.cos(q[jm.idx_v]), np.sin(q[jm.idx_v])
+            else:
+                out[jm.idx_q] = q[jm.idx_v]
+        return out
 
     @property
     def joint_names(self) -> list[str]:
@@ -47,16 +69,16 @@ class PinocchioReference:
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """M(q) (n, n), symmetrized (``crba`` fills the upper triangle)."""
-        M = pin.crba(self.model, self.data, q)
+        M = pin.crba(self.model, self.data, self.config(q))
         return np.triu(M) + np.triu(M, 1).T
 
     def coriolis(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """Christoffel-consistent C(q, q̇) (n, n)."""
-        return pin.computeCoriolisMatrix(self.model, self.data, q, dq).copy()
+        return pin.computeCoriolisMatrix(self.model, self.data, self.config(q), dq).copy()
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """G(q) (n,)."""
-        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+        return pin.computeGeneralizedGravity(self.model, self.data, self.config(q)).copy()
 
     def slotine_li(self, q, dq, v, a) -> np.ndarray:
         """M(q) a + C(q, q̇) v + G(q) (n,)."""
@@ -64,11 +86,11 @@ class PinocchioReference:
 
     def rnea(self, q, dq, ddq) -> np.ndarray:
         """Inverse dynamics τ(q, q̇, q̈) (n,)."""
-        return pin.rnea(self.model, self.data, q, dq, ddq).copy()
+        return pin.rnea(self.model, self.data, self.config(q), dq, ddq).copy()
 
     def aba(self, q, dq, tau) -> np.ndarray:
         """Forward dynamics q̈(q, q̇, τ) (n,)."""
-        return pin.aba(self.model, self.data, q, dq, tau).copy()
+        return pin.aba(self.model, self.data, self.config(q), dq, tau).copy()
 
     def joint_placement(self, i: int) -> np.ndarray:
         """(4, 4) placement of joint i (0-based) in its parent joint's frame."""

@@ -197,8 +197,12 @@ def build_model(tree: KinematicTree, params: str = "standard", friction: tuple[s
         Y = Y[:, cols]
         theta0, names = base.K @ theta0, list(base.names)
         theta = ca.SX.sym("theta", Y.size2())
-        tau_inertial = Y @ theta
-        Cv = regressor_expression(tree, q, dq, v, zeros, with_gravity=False)[:, cols] @ theta
+        # Y_b θ_b = Y E θ_b with E θ_b the standard vector holding θ_b at the kept columns:
+        # M, C, G and τ keep the O(n) recursion instead of forming Y_b θ_b.
+        theta_std = ca.SX.zeros(N_BODY_PARAMS * n)
+        theta_std[cols] = theta
+        tau_inertial = torque_expression(tree, q, dq, v, a, theta_std)
+        Cv = torque_expression(tree, q, dq, v, zeros, theta_std, with_gravity=False)
     else:
         theta = ca.SX.sym("theta", N_BODY_PARAMS * n)
         tau_inertial = torque_expression(tree, q, dq, v, a, theta)

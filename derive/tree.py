@@ -212,6 +212,7 @@ def _check_structure(path: object, root) -> None:
             if max(abs(x) for x in xyz) < 1e-9:
                 raise URDFValueError(path, f"{label} <axis xyz>", "is the zero vector",
                                      "give a non-zero axis")
+            _check_limit(path, j, label, jtype)
     roots = [n for n in links if n not in parent_of]
     if len(roots) != 1:
         problem = "has no root link (kinematic loop)" if not roots else (
@@ -236,6 +237,29 @@ def _check_structure(path: object, root) -> None:
         raise URDFStructureError(path, "<robot>",
                                  f"has {n_moving} movable joints, more than {MAX_MOVING_JOINTS}",
                                  "armdyn's symbolic model grows like n^2; model fewer joints")
+
+
+def _check_limit(path: object, joint, label: str, jtype: str) -> None:
+    """The URDF specification's <limit> rules, which Pinocchio's parser (urdfdom) enforces."""
+    limit = joint.find("limit")
+    if limit is None:
+        if jtype != "continuous":
+            raise URDFValueError(path, label, f"is {jtype} but has no <limit>",
+                                 'add <limit lower="..." upper="..." effort="..." '
+                                 'velocity="..."/> (or make it continuous)')
+        return
+    for attr in ("effort", "velocity"):
+        value = limit.get(attr)
+        if value is None:
+            raise URDFValueError(path, f"{label} <limit> {attr}", "is missing",
+                                 f'add {attr}="..." (the URDF specification requires it)')
+        if float(value) < 0:
+            raise URDFValueError(path, f"{label} <limit> {attr}", "is negative",
+                                 f"give a {attr} limit >= 0")
+    lower, upper = float(limit.get("lower", 0.0)), float(limit.get("upper", 0.0))
+    if jtype != "continuous" and lower > upper:
+        raise URDFValueError(path, f"{label} <limit>", "has lower > upper",
+                             "swap lower and upper")
 
 
 def _is_ancestor(link: str, of: str, parent_of: dict[str, str]) -> bool:

@@ -21,7 +21,14 @@ import numpy as np
 from .errors import GeneratedCodeError
 from .loader import CompiledModel, load, read_manifest
 from .params import position_range
-from .pipeline import SOURCE_URDF, DeriveOptions, build_symbolic, derive, generate_code
+from .pipeline import (
+    SOURCE_URDF,
+    DeriveOptions,
+    build_symbolic,
+    derive,
+    generate_code,
+    stale_files,
+)
 from .reference import PinocchioReference, pinocchio_reference
 from .regressor import SymbolicModel
 from .tree import KinematicTree, load_tree
@@ -117,7 +124,7 @@ def _worst(values) -> float:
 def _parser_checks(tree: KinematicTree, ref: PinocchioReference) -> list[Check]:
     same_names = tree.joint_names == ref.joint_names
     same_parents = [b.parent for b in tree.bodies] == [ref.joint_parent(i)
-                                                        for i in range(ref.model.nq)]
+                                                        for i in range(ref.n_joints)]
     theta_err = float(np.abs(tree.theta - ref.theta).max()) if same_names else np.inf
     scale = max(1.0, float(np.abs(ref.theta).max()))
     place_err = _worst([float(np.abs(b.placement - ref.joint_placement(i)).max())
@@ -135,9 +142,7 @@ def _staleness(urdf: Path, folder: Path) -> Check:
     manifest = read_manifest(folder)
     code = generate_code(urdf, manifest["name"], label=manifest["urdf"]["path"],
                          options=DeriveOptions.from_dict(manifest["options"]))
-    stale = sum(1 for fname, content in code.files.items()
-                if not (folder / fname).is_file() or (folder / fname).read_bytes()
-                != (content if isinstance(content, bytes) else content.encode("utf-8")))
+    stale = len(stale_files(folder, code))
     return Check("generated files match the URDF (not stale)", float(stale), 0.0)
 
 

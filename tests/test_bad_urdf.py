@@ -220,7 +220,7 @@ def test_long_fixed_chain_loads(tmp_path):
     """3000 fixed joints in a row: no recursion limit, seconds at most."""
     parts = ['<robot name="chain"><link name="l0"/>',
              '<joint name="j" type="revolute"><parent link="l0"/><child link="l1"/>'
-             '<axis xyz="0 0 1"/></joint>']
+             '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>']
     for k in range(1, 3001):
         parts.append(f'<link name="l{k}"><inertial><mass value="0.001"/>'
                      '<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>')
@@ -238,7 +238,8 @@ def test_long_fixed_chain_loads(tmp_path):
 def test_long_detached_loop_is_found_fast(tmp_path):
     n = 4000
     parts = ['<robot name="loop"><link name="base"/><link name="a"/>',
-             '<joint name="j" type="revolute"><parent link="base"/><child link="a"/></joint>']
+             '<joint name="j" type="revolute"><parent link="base"/><child link="a"/>'
+             '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>']
     parts += [f'<link name="l{k}"/>' for k in range(n)]
     parts += [f'<joint name="f{k}" type="fixed"><parent link="l{k}"/>'
               f'<child link="l{(k + 1) % n}"/></joint>' for k in range(n)]

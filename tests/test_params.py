@@ -27,15 +27,19 @@ def base_models(robot_urdf):
 
 def test_base_regressor_reproduces_standard_torques(base_models):
     tree, std, base = base_models
-    theta_b = base.base.K @ tree.theta
-    np.testing.assert_allclose(base.theta, theta_b, rtol=0, atol=0)
+    theta_b = base.theta
     for q, dq, v, a in random_states(tree, 10, seed=21):  # not the identification states
         Y = np.asarray(std.regressor(q, dq, v, a))
         Yb = np.asarray(base.regressor(q, dq, v, a))
-        np.testing.assert_allclose(Yb @ theta_b, Y @ tree.theta, rtol=0,
-                                   atol=1e-10 * max(1.0, np.abs(Y @ tree.theta).max()))
-        # Y_b is a column subset of Y.
-        np.testing.assert_array_equal(Yb, Y[:, list(base.base.columns)])
+        scale = max(1.0, np.abs(Y @ tree.theta).max())
+        np.testing.assert_allclose(Yb @ theta_b, Y @ tree.theta, rtol=0, atol=1e-10 * scale)
+        # M, C, G of the base model (by the recursion) against the standard ones.
+        np.testing.assert_allclose(np.asarray(base.mass_matrix(q, theta_b)),
+                                   np.asarray(std.mass_matrix(q, tree.theta)), rtol=0,
+                                   atol=1e-10 * scale)
+        np.testing.assert_allclose(np.asarray(base.coriolis(q, dq, theta_b)),
+                                   np.asarray(std.coriolis(q, dq, tree.theta)), rtol=0,
+                                   atol=1e-10 * scale)
 
 
 def test_base_rank_equals_count_and_is_full(base_models, robot_urdf):
@@ -110,6 +114,13 @@ def test_friction_columns(tmp_path, width):
     np.testing.assert_allclose(Y[:, 31::2], np.diag(sign), rtol=0, atol=1e-15)
     report = run_checks(folder, n_states=5)
     assert report["passed"]
+
+
+def test_help_shows_the_default_coulomb_width():
+    from armdyn.cli import COULOMB_WIDTH_HELP
+    from derive.regressor import COULOMB_WIDTH
+
+    assert float(COULOMB_WIDTH_HELP) == COULOMB_WIDTH
 
 
 @pytest.mark.parametrize("kwargs", [

@@ -23,6 +23,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from derive.reference import PinocchioReference
 from derive.regressor import build_model
 from derive.tree import load_tree
 
@@ -122,18 +123,6 @@ def trees(draw) -> tuple[str, bool]:
     return text, all(lk.mass is not None for lk in link_list[1:])
 
 
-def pinocchio_q(model: pin.Model, q: np.ndarray) -> np.ndarray:
-    """armdyn's q (one angle per joint) as Pinocchio's (cos, sin) for unbounded joints."""
-    out = np.zeros(model.nq)
-    for i in range(1, model.njoints):
-        jm = model.joints[i]
-        if jm.nq == 2:
-            out[jm.idx_q:jm.idx_q + 2] = [np.cos(q[jm.idx_v]), np.sin(q[jm.idx_v])]
-        else:
-            out[jm.idx_q] = q[jm.idx_v]
-    return out
-
-
 @pytest.fixture(scope="module")
 def urdf_path(tmp_path_factory) -> Path:
     return tmp_path_factory.mktemp("random_trees") / "tree.urdf"
@@ -157,10 +146,11 @@ def test_random_tree_matches_pinocchio(urdf_path, tree_text, seed):
     np.testing.assert_allclose(theta, ref_theta, rtol=0,
                                atol=1e-10 * (1 + np.abs(ref_theta).max()))
     sym = build_model(tree)
+    to_pinocchio = PinocchioReference(model, data).config
     rng = np.random.default_rng(seed)
     for _ in range(STATES):
         q, dq, v, a = (rng.uniform(-2, 2, n) for _ in range(4))
-        qp = pinocchio_q(model, q)
+        qp = to_pinocchio(q)
         Y = np.array(sym.regressor(q, dq, v, a))
         M = np.array(sym.mass_matrix(q, theta))
         C = np.array(sym.coriolis(q, dq, theta))

@@ -25,15 +25,12 @@ def test_study_writes_metrics_figures_and_report(tmp_path, capsys, monkeypatch):
     assert "generated/arm3 is up to date" in capsys.readouterr().out
 
 
-def test_study_derives_a_stale_folder_like_the_committed_one(tmp_path, monkeypatch):
+def test_study_derives_a_missing_folder_like_the_committed_one(tmp_path, monkeypatch, capsys):
     (tmp_path / "urdf").mkdir()
     shutil.copy(ROOT / "urdf" / "arm3.urdf", tmp_path / "urdf" / "arm3.urdf")
     monkeypatch.chdir(tmp_path)
-    assert not study._fresh(tmp_path / "generated" / "arm3", tmp_path / "urdf" / "arm3.urdf")
-    from derive.pipeline import derive
-
-    derive(tmp_path / "urdf" / "arm3.urdf", out=tmp_path / "generated", name="arm3",
-           label="urdf/arm3.urdf")
+    assert main(["study", "--out", str(tmp_path / "out")]) == 0
+    assert "[1/4] derived generated/arm3" in capsys.readouterr().out
     for f in (ROOT / "generated" / "arm3").iterdir():
         assert (tmp_path / "generated" / "arm3" / f.name).read_bytes() == f.read_bytes()
     assert study._fresh(tmp_path / "generated" / "arm3", tmp_path / "urdf" / "arm3.urdf")

@@ -7,7 +7,7 @@ import shutil
 import subprocess
 import sys
 
-from conftest import ARM3_GENERATED
+from conftest import ARM3_GENERATED, ARM3_URDF
 
 from derive.verify import format_report, run_checks
 
@@ -30,8 +30,41 @@ def test_verify_passes_on_every_robot(derived):
 
 
 def test_verify_accepts_a_urdf():
-    report = run_checks("urdf/arm3.urdf", n_states=5)
+    report = run_checks(ARM3_URDF, n_states=5)
     assert report["passed"]
+
+
+def test_verify_handles_continuous_joints(tmp_path):
+    """Pinocchio stores a continuous joint as (cos q, sin q): verify must convert q."""
+    path = tmp_path / "arm3_continuous.urdf"
+    path.write_text(ARM3_URDF.read_text().replace('type="revolute"', 'type="continuous"'))
+    report = run_checks(path, n_states=5)
+    assert report["passed"], format_report(report)
+
+
+def test_bad_manifest_is_one_clear_error(tmp_path, capsys):
+    from armdyn.cli import main
+
+    folder = tmp_path / "arm3"
+    shutil.copytree(ARM3_GENERATED, folder)
+    manifest = json.loads((folder / "manifest.json").read_text())
+    del manifest["options"]
+    (folder / "manifest.json").write_text(json.dumps(manifest))
+    assert main(["verify", str(folder)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "lacks options" in err[0]
+
+
+def test_unwritable_cache_is_one_clear_error(tmp_path, capsys, monkeypatch):
+    from armdyn.cli import main
+
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    monkeypatch.setenv("ARMDYN_CACHE", str(blocker / "cache"))
+    assert main(["derive", str(ARM3_URDF), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "ARMDYN_CACHE" in err[0]
+    assert not (tmp_path / "out" / "arm3").exists()
 
 
 def test_verify_fails_on_tampered_code(tmp_path):
