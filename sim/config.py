@@ -6,7 +6,6 @@ RunConfig and return a Result with the same fields, so they can be compared arra
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -18,6 +17,8 @@ from .trajectory import Sinusoids
 
 CONTROLLERS = ("robust", "none")
 """``robust``: Spong's law (Eq. 7, 9, 10); ``none``: tau = 0 (free motion)."""
+EPS_MIN = 0.01
+"""Default floor of the boundary layer eps (RunConfig and scenario files alike)."""
 GAINS = ("fixed", "fuzzy")
 """Adaptation gain L: a constant, or the fuzzy controller of Table 1."""
 
@@ -41,7 +42,7 @@ class RunConfig:
         rho0: initial estimate of the bound rho (units of theta).
         eps0: initial boundary layer (units of theta times N m ... see docs/controller.md).
         eps_k: decay rate k of eps, 1/s.
-        eps_min: floor of eps (>= 0; 0 reproduces the unfloored law).
+        eps_min: floor of eps (>= 0; 0 reproduces the unfloored law; default EPS_MIN).
         gain: one of GAINS.
         L: the fixed adaptation gain (used when gain == "fixed").
         fuzzy: the fuzzy gain's configuration (used when gain == "fuzzy").
@@ -67,7 +68,7 @@ class RunConfig:
     rho0: float = 0.0
     eps0: float = 1.0
     eps_k: float = 1.0
-    eps_min: float = 0.01
+    eps_min: float = EPS_MIN
     gain: str = "fixed"
     L: float = 1.0
     fuzzy: FuzzyConfig = field(default_factory=FuzzyConfig)
@@ -162,8 +163,3 @@ def finalize(cfg: RunConfig, q: np.ndarray, dq: np.ndarray, tau: np.ndarray, L: 
     qd, dqd, _ = cfg.traj.sample(t)
     return Result(t, q, dq, qd, dqd, tau, L, rho, eps, status)
 
-
-def is_positive(x: object) -> bool:
-    """True for a finite real number > 0 (not a bool)."""
-    return (isinstance(x, (int, float, np.floating, np.integer)) and not isinstance(x, bool)
-            and math.isfinite(x) and x > 0)

@@ -19,8 +19,6 @@ from __future__ import annotations
 import ctypes
 import json
 import math
-import shutil
-import subprocess
 from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
@@ -29,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from derive.errors import CompilerError, OptionError
+from derive.loader import compile_cached
 
 LABELS: tuple[str, ...] = ("NONE", "NB", "NS", "Z", "PS", "PB", "PONE")
 """Set labels in universe order; set k peaks at k/6."""
@@ -173,13 +172,18 @@ def infer(x1: float, x2: float, rules: Rules = RULES) -> float:
     return _centroid(alpha)
 
 
+def is_finite_number(value: object) -> bool:
+    """True for a finite real number (int, float or a numpy scalar; not a bool).
+
+    The one number check of the simulator's settings (fuzzy settings, scenario files).
+    """
+    return (isinstance(value, (int, float, np.floating, np.integer))
+            and not isinstance(value, bool) and math.isfinite(value))
+
+
 def _positive(name: str, value: object, unit: str) -> None:
-    if not _is_real(value) or not math.isfinite(value) or value <= 0.0:
+    if not is_finite_number(value) or value <= 0.0:
         raise OptionError(name, value, f"must be a finite number > 0 ({unit})")
-
-
-def _is_real(value: object) -> bool:
-    return isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool)
 
 
 @dataclass(frozen=True)
@@ -227,7 +231,7 @@ class FuzzyConfig:
         _positive("lam", self.lam, "1/s")
         for name in ("L_min", "L_max"):
             value = getattr(self, name)
-            if not _is_real(value) or not math.isfinite(value) or value < 0.0:
+            if not is_finite_number(value) or value < 0.0:
                 raise OptionError(name, value, "must be a finite number >= 0")
         if self.L_min > self.L_max:
             raise OptionError("L_min", self.L_min, f"must not exceed L_max={self.L_max!r}")
@@ -313,29 +317,29 @@ def c_struct(rules: Rules = RULES) -> CFuzzy:
     return s
 
 
-def build_c_library(out_dir: str | Path, flags: Sequence[str] = ("-O2",)) -> ctypes.CDLL:
-    """Compiles sim/csrc/fuzzy.c into out_dir/libarmdyn_fuzzy.so and loads it.
+def build_c_library(out_dir: str | Path | None = None,
+                    flags: Sequence[str] = ("-O2",)) -> ctypes.CDLL:
+    """Compiles sim/csrc/fuzzy.c into a cached libarmdyn_fuzzy.so and loads it.
+
+    The library is built with ``derive.loader.compile_cached`` (compiler ``$CC``, else
+    ``cc``; cache ``derive.loader.cache_dir()``, keyed by the source and the flags), like the
+    loop library of :func:`sim.simloop.library_path`.
 
     Args:
-        out_dir: an existing writable folder.
-        flags: extra gcc flags besides ``-std=c99 -shared -fPIC``.
+        out_dir: unused (kept for old callers; the library lives in the cache).
+        flags: extra compiler flags besides ``-std=c99 -shared -fPIC``.
 
     Returns:
         The library with argtypes/restype set for the ``armdyn_fuzzy_*`` functions.
 
     Raises:
-        CompilerError: gcc is missing or fails, or the struct layout differs from CFuzzy.
+        CompilerError: the compiler is missing or fails, or the struct layout differs from
+            CFuzzy.
     """
-    out = Path(out_dir) / "libarmdyn_fuzzy.so"
-    src = C_SOURCE_DIR / "fuzzy.c"
-    gcc = shutil.which("gcc")
-    if gcc is None:
-        raise CompilerError(src, "gcc not found: install gcc (Debian: apt-get install gcc)")
-    cmd = [gcc, "-std=c99", *flags, "-shared", "-fPIC", str(src), "-o", str(out), "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-    if proc.returncode != 0:
-        tail = "\n".join(proc.stderr.splitlines()[-20:])
-        raise CompilerError(src, f"gcc failed: {' '.join(cmd)}", tail)
+    del out_dir
+    out = compile_cached([C_SOURCE_DIR / "fuzzy.c"], [C_SOURCE_DIR / "fuzzy.h"], C_SOURCE_DIR,
+                         "libarmdyn_fuzzy.so", ("-std=c99", *flags, "-shared", "-fPIC"),
+                         C_SOURCE_DIR / "fuzzy.c", "sim/csrc/fuzzy.c does not compile")
     lib = ctypes.CDLL(str(out))
     dbl, ptr = ctypes.c_double, ctypes.POINTER(CFuzzy)
     dptr = ctypes.POINTER(dbl)

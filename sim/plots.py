@@ -38,7 +38,8 @@ def _per_joint(results: list[tuple[RunSpec, Result, dict]], field: str, ylabel: 
                lw: float, title: str) -> bytes:
     """One subplot per joint of ``Result.<field>`` against time, every run overlaid (PNG)."""
     n = results[0][1].q.shape[1]
-    fig, axes = plt.subplots(n, 1, figsize=(7, 2.0 * n + 0.6), sharex=True)
+    fig, grid = plt.subplots(n, 1, figsize=(7, 2.0 * n + 0.6), sharex=True, squeeze=False)
+    axes = grid[:, 0]
     for spec, res, _ in results:
         for j, ax in enumerate(axes):
             ax.plot(res.t, getattr(res, field)[:, j], lw=lw, label=_label(spec),
@@ -59,7 +60,8 @@ def _time_figures(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> 
     out[f"fig-{sc.name}-errors.png"] = _per_joint(
         results, "error", "e{j} = q{j} - qd{j} (rad)", 0.9, f"{sc.name}: tracking errors ({title})")
 
-    fig, axes = plt.subplots(3, 1, figsize=(7, 6.6), sharex=True)
+    fig, grid = plt.subplots(3, 1, figsize=(7, 6.6), sharex=True, squeeze=False)
+    axes = grid[:, 0]
     for spec, res, _ in results:
         st = _STYLE[spec.controller]
         axes[0].plot(res.t, res.L, lw=0.9, label=_label(spec), **st)
@@ -83,7 +85,8 @@ def _sweep_figure(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> 
     key = sc.sweep["key"]
     n = results[0][1].q.shape[1]
     metrics = ("rms", "rms_tail") if key != "eps_min" else ("rms_tail", "chatter")
-    fig, axes = plt.subplots(len(metrics), 1, figsize=(7, 6.0))
+    fig, grid = plt.subplots(len(metrics), 1, figsize=(7, 6.0), squeeze=False)
+    axes = grid[:, 0]
     for ax, metric in zip(axes, metrics, strict=True):
         top = max((max(e[metric]) for _, _, e in results if e[metric] is not None), default=1.0)
         for ctrl in ("fixed", "fuzzy"):

@@ -13,7 +13,6 @@ file and the key.
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -24,9 +23,9 @@ import numpy as np
 from derive.errors import ArmdynError
 from derive.loader import CompiledModel, load
 
-from .config import RunConfig
+from .config import EPS_MIN, RunConfig
 from .errors import ScenarioError
-from .fuzzy import FuzzyConfig
+from .fuzzy import FuzzyConfig, is_finite_number
 from .plant import loaded_theta
 from .trajectory import Sinusoids
 
@@ -73,7 +72,9 @@ class RunSpec:
         scenario: the scenario's name.
         controller: ``fixed`` or ``fuzzy``.
         L: the fixed gain, or None for the fuzzy law.
-        sweep_key, sweep_value: the swept setting and its value, or None.
+        sweep_key, sweep_value: the swept setting and its value, or None outside a sweep;
+            an L sweep's fuzzy reference run has sweep_key "L" and sweep_value None (it has
+            no single L).
         config: the run itself.
     """
 
@@ -88,7 +89,7 @@ class RunSpec:
     def stem(self) -> str:
         """A file-name stem, unique within a scenario, e.g. ``sweep-L__fixed__L=0.3``."""
         parts = [self.scenario, self.controller]
-        if self.sweep_key is not None:
+        if self.sweep_value is not None:
             parts.append(f"{self.sweep_key}={self.sweep_value:g}")
         return "__".join(parts)
 
@@ -167,19 +168,37 @@ def load_scenario(name: str, _chain: tuple[str, ...] = ()) -> Scenario:
 
 def _num(path: object, key: str, value: object, *, positive: bool = True,
          allow_zero: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if not is_finite_number(value):
         raise ScenarioError(path, key, f"{value!r} must be a finite number")
     if positive and not (value > 0 or (allow_zero and value == 0)):
         raise ScenarioError(path, key, f"{value!r} must be {'>= 0' if allow_zero else '> 0'}")
     return float(value)
 
 
-def _vec3(path: object, key: str, value: object, n: int, **kw: bool) -> list[float]:
+def _vec3(path: object, key: str, value: object, n: int | None, **kw: bool) -> list[float]:
+    """A scalar or a list of n numbers as n floats; n = None (joint count not yet known)
+    checks the entries of a non-empty list of any length."""
     if isinstance(value, list):
-        if len(value) != n:
-            raise ScenarioError(path, key, f"must have {n} entries (one per joint)")
+        if n is None and not value:
+            raise ScenarioError(path, key, "must have one entry per joint")
+        if n is not None and len(value) != n:
+            raise ScenarioError(path, key, f"has {len(value)} entries but the model has {n} "
+                                f"joints (give one per joint, or a scalar)")
         return [_num(path, f"{key}[{i}]", v, **kw) for i, v in enumerate(value)]
-    return [_num(path, key, value, **kw)] * n
+    return [_num(path, key, value, **kw)] * (1 if n is None else n)
+
+
+def _joint_vectors(s: dict) -> list[tuple[str, object, bool]]:
+    """The per-joint settings of s present in it: (key, value, positive)."""
+    tr, init = s.get("trajectory", {}), s.get("initial")
+    out = [("Kd", s.get("Kd"), True), ("Lambda", s.get("Lambda"), True)]
+    if s.get("tau_max") is not None:
+        out.append(("tau_max", s["tau_max"], True))
+    out.append(("trajectory.amplitude", tr.get("amplitude"), False))
+    out.append(("trajectory.offset", tr.get("offset", 0.0), False))
+    if isinstance(init, dict):
+        out += [(f"initial.{k}", init.get(k, 0.0), False) for k in ("q", "dq")]
+    return out
 
 
 def _keys(path: object, key: str, value: object, allowed: set[str]) -> dict:
@@ -197,7 +216,7 @@ def _validate(path: object, s: dict) -> None:
             raise ScenarioError(path, key, "is missing")
     if not isinstance(s["model"], str):
         raise ScenarioError(path, "model", "must be a generated folder such as generated/arm3")
-    n = 3 if "Kd" not in s or not isinstance(s["Kd"], list) else len(s["Kd"])
+    n = None  # the joint count is the model's: runs() checks the lengths
     for key in ("t_end", "dt"):
         _num(path, key, s[key])
     if s["dt"] > s["t_end"]:
@@ -211,7 +230,7 @@ def _validate(path: object, s: dict) -> None:
                       ("q_limit", False), ("dq_limit", False)):
         if key in s:
             _num(path, key, s[key], allow_zero=zero)
-    if s.get("eps_min", 0.0) > s.get("eps0", 1.0):
+    if s.get("eps_min", EPS_MIN) > s.get("eps0", 1.0):
         raise ScenarioError(path, "eps_min", "must not exceed eps0")
     if s.get("tau_max") is not None:
         _vec3(path, "tau_max", s["tau_max"], n)
@@ -319,7 +338,7 @@ def _run_config(sc: Scenario, model: CompiledModel, ctrl: dict, override: dict) 
         q0=q0, dq0=dq0, Kd=np.asarray(_vec3(sc.path, "Kd", s["Kd"], n)),
         Lam=np.asarray(_vec3(sc.path, "Lambda", s["Lambda"], n)),
         rho0=float(s.get("rho0", 0.0)), eps0=float(s.get("eps0", 1.0)),
-        eps_k=float(s.get("eps_k", 1.0)), eps_min=float(s.get("eps_min", 0.0)),
+        eps_k=float(s.get("eps_k", 1.0)), eps_min=float(s.get("eps_min", EPS_MIN)),
         gain="fixed" if fixed else "fuzzy", L=float(ctrl.get("L", 1.0)),
         fuzzy=FuzzyConfig(**ctrl.get("fuzzy", {})),
         tau_max=None if s.get("tau_max") is None else np.asarray(
@@ -341,16 +360,15 @@ def runs(sc: Scenario, model: CompiledModel | None = None) -> list[RunSpec]:
     """
     if model is None:
         model = load(_model_path(sc.settings["model"]))
-    if isinstance(sc.settings["Kd"], list) and len(sc.settings["Kd"]) != model.nq:
-        raise ScenarioError(sc.path, "Kd", f"has {len(sc.settings['Kd'])} entries but the "
-                            f"model has {model.nq} joints")
+    for key, value, positive in _joint_vectors(sc.settings):
+        _vec3(sc.path, key, value, model.nq, positive=positive)
     out: list[RunSpec] = []
     sw = sc.sweep
     for ctrl in sc.settings["controllers"]:
         L = float(ctrl["L"]) if ctrl["name"] == "fixed" else None
         if sw is None or (sw["key"] == "L" and ctrl["name"] != "fixed"):
-            out.append(RunSpec(sc.name, ctrl["name"], L, None, None,
-                               _run_config(sc, model, ctrl, {})))
+            out.append(RunSpec(sc.name, ctrl["name"], L, None if sw is None else sw["key"],
+                               None, _run_config(sc, model, ctrl, {})))
             continue
         for v in sw["values"]:
             v = float(v)

@@ -87,6 +87,21 @@ def _arr(x: np.ndarray | None) -> np.ndarray | None:
     return None if x is None else np.ascontiguousarray(x, dtype=np.float64)
 
 
+def _check_sizes(cfg: RunConfig, n: int, p: int) -> None:
+    """Raises OptionError unless every array handed to C has the size C reads from it."""
+    sizes = {"theta_true": (cfg.theta_true, p), "theta0": (cfg.theta0, p),
+             "traj.c": (cfg.traj.c, n), "traj.A": (cfg.traj.A, n), "traj.w": (cfg.traj.w, n),
+             "traj.phi": (cfg.traj.phi, n)}
+    sizes.update({k: (getattr(cfg, k), n) for k in ("q0", "dq0", "Kd", "Lam", "tau_max")
+                  if getattr(cfg, k) is not None and np.ndim(getattr(cfg, k)) != 0})
+    for name, (value, want) in sizes.items():
+        size = np.asarray(value).size
+        if size != want:
+            raise OptionError(f"{cfg.label}: size of {name}", size,
+                              f"must be {want} (the model has n = {n} joints and p = {p} "
+                              "parameters)")
+
+
 def run_c(cfg: RunConfig) -> Result:
     """Simulates one run in C.
 
@@ -97,13 +112,16 @@ def run_c(cfg: RunConfig) -> Result:
         The logs (same fields and meaning as :func:`sim.reference.run_reference`).
 
     Raises:
-        OptionError: the controller, gain or axes mode is unknown, or C rejected the arguments.
+        OptionError: the controller, gain or axes mode is unknown, an array has the wrong
+            size (theta_true and theta0: model.np; q0, dq0, Kd, Lam, tau_max and the
+            trajectory's: model.nq), or C rejected the arguments.
     """
     if cfg.controller not in CONTROLLERS:
         raise OptionError("controller", cfg.controller, f"use one of {CONTROLLERS}")
     if cfg.gain not in GAINS:
         raise OptionError("gain", cfg.gain, f"use one of {GAINS}")
     n, p, N = cfg.n, cfg.model.np, cfg.n_steps
+    _check_sizes(cfg, n, p)
     keep = {  # numpy arrays that must outlive the call
         "theta_true": _arr(cfg.theta_true), "theta0": _arr(cfg.theta0),
         "traj_c": _arr(cfg.traj.c), "traj_A": _arr(cfg.traj.A), "traj_w": _arr(cfg.traj.w),

@@ -99,7 +99,8 @@ def run_study(names: list[str], progress: TextIO | None = sys.stderr,
             entries.append(entry)
             files[entry["file"]] = npz_bytes(res.arrays())
             if progress is not None and sc.sweep is not None:
-                what = f"{spec.sweep_key}={spec.sweep_value:g}" if spec.sweep_key else "reference"
+                what = ("reference" if spec.sweep_value is None
+                        else f"{spec.sweep_key}={spec.sweep_value:g}")
                 state = f"diverged at t = {div:.3f} s" if div is not None else "ok"
                 print(f"[{sc.name} {i + 1}/{len(specs)}] {spec.controller} {what}: {state} "
                       f"({time.perf_counter() - t0:.2f} s)", file=progress, flush=True)

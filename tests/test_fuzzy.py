@@ -169,9 +169,24 @@ def test_python_equals_skfuzzy(skfuzzy_sim):
 
 
 @pytest.fixture(scope="module")
-def clib(tmp_path_factory):
+def clib():
     flags = ("-O2", "-Wall", "-Wextra", "-pedantic", "-Werror")
-    return fuzzy.build_c_library(tmp_path_factory.mktemp("fuzzy_c"), flags)
+    return fuzzy.build_c_library(flags=flags)
+
+
+def test_c_library_uses_cc_and_the_cache(tmp_path, monkeypatch):
+    """build_c_library compiles with $CC into derive.loader's cache, like the loop library."""
+    from derive.errors import CompilerError
+
+    monkeypatch.setenv("ARMDYN_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    with pytest.raises(CompilerError, match="no-such-cc"):
+        fuzzy.build_c_library()
+    monkeypatch.setenv("CC", "cc")
+    lib = fuzzy.build_c_library(tmp_path / "ignored")
+    assert lib.armdyn_fuzzy_check(fuzzy.c_struct()) == 0
+    assert list((tmp_path / "cache").glob("*/libarmdyn_fuzzy.so"))
+    assert not (tmp_path / "ignored").exists()
 
 
 def test_c_equals_python(clib):

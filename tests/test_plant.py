@@ -24,9 +24,7 @@ def _pin_model(theta: np.ndarray) -> pin.Model:
 def test_payload_theta_is_a_point_mass():
     m, p = 2.5, np.array([1.0, 0.2, -0.3])
     got = payload_theta(m, p)
-    inertia = m * (p @ p * np.eye(3) - np.outer(p, p))
-    want = [m, *(m * p), inertia[0, 0], inertia[0, 1], inertia[1, 1], inertia[0, 2],
-            inertia[1, 2], inertia[2, 2]]
+    want = pin.Inertia(m, p, np.zeros((3, 3))).toDynamicParameters()
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-14)
 
 

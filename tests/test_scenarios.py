@@ -99,3 +99,114 @@ def test_unknown_name_and_broken_json(tmp_path):
     path.write_text("{")
     with pytest.raises(ScenarioError, match="not valid JSON"):
         load_scenario(str(path))
+
+
+# ---------------------------------------------------------------- a 1-joint model
+
+PENDULUM = """<?xml version="1.0"?>
+<robot name="pend1">
+  <link name="world"/>
+  <joint name="joint1" type="revolute">
+    <parent link="world"/>
+    <child link="rod"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <axis xyz="0 -1 0"/>
+    <limit lower="-3.14" upper="3.14" effort="500" velocity="5"/>
+  </joint>
+  <link name="rod">
+    <inertial>
+      <origin xyz="0.5 0 0" rpy="0 0 0"/>
+      <mass value="2.0"/>
+      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.17" iyz="0" izz="0.17"/>
+    </inertial>
+  </link>
+</robot>
+"""
+
+
+@pytest.fixture(scope="module")
+def pend1(tmp_path_factory):
+    """A generated 1-joint pendulum."""
+    from derive.loader import load
+    from derive.pipeline import derive
+
+    folder = tmp_path_factory.mktemp("pend1")
+    urdf = folder / "pend1.urdf"
+    urdf.write_text(PENDULUM)
+    return load(derive(str(urdf), out=folder / "gen"))
+
+
+def _one_joint_scenario(tmp_path, **patch):
+    data = json.loads(json.dumps(load_scenario("paper-sin").settings))
+    data.pop("description")
+    data.update({"Kd": [30.0], "Lambda": [30.0], "t_end": 0.2,
+                 "trajectory": {"kind": "sin", "amplitude": [0.5], "omega": 1.0}})
+    data.update(patch)
+    path = tmp_path / "one.json"
+    path.write_text(json.dumps(data))
+    return load_scenario(str(path)), path
+
+
+def test_one_joint_model_runs_and_plots(tmp_path, pend1):
+    from sim.plots import scenario_figures
+
+    sc, _ = _one_joint_scenario(tmp_path)
+    results = []
+    for spec in runs(sc, pend1):
+        assert spec.config.n == 1
+        res, div = simulate(spec, in_sweep=False)
+        assert div is None and res.q.shape == (201, 1)
+        results.append((spec, res, run_metrics(spec, res)))
+    figs = scenario_figures(sc, results)
+    assert sorted(figs) == [f"fig-one-{k}.png" for k in ("adaptation", "errors", "torques")]
+    sweep, _ = _one_joint_scenario(tmp_path, sweep={"key": "L", "values": [0.5, 1.0]},
+                                   Kd=30.0, Lambda=30.0)  # scalar gains, 1-entry amplitude
+    results = [(s, *simulate(s, in_sweep=True)[:1]) for s in runs(sweep, pend1)]
+    results = [(s, r, run_metrics(s, r)) for s, r in results]
+    assert list(scenario_figures(sweep, results)) == ["fig-one.png"]
+
+
+@pytest.mark.parametrize("key", ["Kd", "Lambda", "tau_max", "trajectory.amplitude",
+                                 "trajectory.offset", "initial.q", "initial.dq"])
+def test_vector_length_is_checked_against_the_model(tmp_path, pend1, arm3, key):
+    """A 3-entry vector on the 1-joint model, a 1-entry one on arm3: one clear error."""
+    for model, n_bad in ((pend1, 3), (arm3, 1)):
+        sc, path = _one_joint_scenario(tmp_path)
+        data = json.loads(json.dumps(sc.settings))
+        if model is arm3:
+            data.update({"Kd": 30.0, "Lambda": 30.0, "trajectory": {"kind": "sin",
+                                                                    "amplitude": 0.5}})
+        vec = [0.5] * n_bad
+        if key == "tau_max":
+            data["tau_max"] = vec
+        elif key.startswith("initial."):
+            data["initial"] = {key.split(".")[1]: vec}
+        elif key.startswith("trajectory."):
+            data["trajectory"][key.split(".")[1]] = vec
+        else:
+            data[key] = vec
+        path.write_text(json.dumps(data))
+        with pytest.raises(ScenarioError) as info:
+            runs(load_scenario(str(path)), model)
+        msg = str(info.value)
+        assert msg.startswith(f"{path}: {key}:") and f"has {model.nq} joints" in msg, msg
+
+
+def test_sweep_L_fuzzy_reference_is_a_sweep_run(arm3):
+    specs = runs(load_scenario("sweep-L"), arm3)
+    ref = [s for s in specs if s.controller == "fuzzy"]
+    assert len(ref) == 1 and ref[0].sweep_key == "L" and ref[0].sweep_value is None
+    assert ref[0].stem == "sweep-L__fuzzy" and ref[0].L is None
+    m = run_metrics(ref[0], simulate(ref[0], in_sweep=True)[0])
+    assert m["sweep"] == {"key": "L", "value": None}
+
+
+def test_eps_min_default_is_one_constant(tmp_path, arm3):
+    from sim.config import EPS_MIN, RunConfig
+
+    data = json.loads(json.dumps(load_scenario("paper-cos").settings))
+    del data["eps_min"]
+    path = tmp_path / "noeps.json"
+    path.write_text(json.dumps(data))
+    spec = runs(load_scenario(str(path)), arm3)[0]
+    assert spec.config.eps_min == EPS_MIN == RunConfig.__dataclass_fields__["eps_min"].default

@@ -9,6 +9,7 @@ import shutil
 import numpy as np
 import pytest
 
+from derive.errors import OptionError
 from derive.loader import load
 from sim.fuzzy import FuzzyConfig
 from sim.reference import run_reference
@@ -67,3 +68,30 @@ def test_loop_works_for_another_generated_name(tmp_path, arm3, paper_config):
     for name in FIELDS:
         np.testing.assert_allclose(getattr(b, name), getattr(a, name), rtol=0, atol=0)
     shutil.rmtree(dst)
+
+
+@pytest.mark.parametrize(("field", "value"), [
+    ("theta_true", np.zeros(5)), ("theta0", np.zeros(50)), ("q0", np.zeros(2)),
+    ("dq0", np.zeros(4)), ("Kd", np.full(2, 30.0)), ("Lam", np.full(4, 30.0)),
+    ("tau_max", np.full(2, 100.0))])
+def test_run_c_checks_array_sizes(paper_config, field, value):
+    """A wrong-size array is one clear OptionError, never a read past its end in C."""
+    cfg = paper_config(t_end=0.01, **{field: value})
+    with pytest.raises(OptionError) as info:
+        run_c(cfg)
+    assert "\n" not in str(info.value) and field in str(info.value)
+
+
+def test_run_c_checks_trajectory_size(paper_config):
+    from sim.trajectory import Sinusoids
+
+    with pytest.raises(OptionError, match="traj"):
+        run_c(paper_config(t_end=0.01, traj=Sinusoids.paper("sin", 0.5, 2)))
+
+
+def test_non_positive_definite_mass_matrix_is_status_3_in_both_loops(paper_config, arm3):
+    """theta = -theta0: M = -M0 is invertible but not positive definite."""
+    cfg = paper_config(t_end=0.05, controller="none", theta_true=-arm3.theta)
+    got, ref = run_c(cfg), run_reference(cfg)
+    assert got.status == ref.status == 3
+    assert len(got.t) == len(ref.t) == 1

@@ -79,3 +79,15 @@ def test_divergence_is_one_line_with_time(capsys, tmp_path):
     out = tmp_path / "out"
     _one_line_error(capsys, ["simulate", "--scenario", str(path), "--out", str(out)], out,
                     "wild/fixed: diverged at t = ")
+
+
+def test_summary_lists_only_main_runs(capsys, tmp_path):
+    """An L sweep's fuzzy reference is a sweep run: metrics.json says so, stdout skips it."""
+    out = tmp_path / "out"
+    assert main(["simulate", "--scenario", "sweep-L", "--out", str(out), "--no-figures"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"wrote {out}"), lines
+    doc = json.loads((out / "metrics.json").read_text())
+    ref = [r for r in doc["runs"] if r["controller"] == "fuzzy"]
+    assert len(ref) == 1 and ref[0]["sweep"] == {"key": "L", "value": None}
+    assert set(ref[0]) >= KEYS and ref[0]["L"] is None

@@ -169,6 +169,8 @@ static int control(const armdyn_sim *s, work *wk, double t, const double *qm,
     double e[64], de[64], v[64], a[64], r[64], tmp[64];
     double nw, L;
     int i, j;
+    *L_out = 0.0; /* also the logged values when the model fails below */
+    *nw_out = 0.0;
     if (s->controller == ARMDYN_CTRL_NONE) {
         for (i = 0; i < n; ++i) {
             tau[i] = 0.0;
@@ -275,7 +277,7 @@ int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done)
     int n, p, i, j, st = ARMDYN_SIM_OK;
     long k;
     double *buf, *q, *dq, *qm, *dqm, *tau;
-    double rho, eps, L, nw, h, decay, t;
+    double rho, eps, L = 0.0, nw = 0.0, h, decay, t;
     work wk;
     *done = 0;
     if (check_args(s, log)) {
