@@ -27,9 +27,12 @@ def _derive(args: argparse.Namespace) -> int:
     out = derive(args.urdf, out=args.out, name=args.name, options=_options(args))
     from derive.loader import read_manifest
 
-    for line in read_manifest(out).get("warnings", []):
+    manifest = read_manifest(out)
+    for line in manifest.get("warnings", []):
         print(f"warning: {line}", file=sys.stderr)
-    print(f"wrote {out}")
+    print(f"wrote {out}: {manifest['nq']} joints, {manifest['np']} {manifest['params']} "
+          f"parameters; C API in {manifest['c_files']['header']}: "
+          + ", ".join(manifest["c_api"].values()))
     return 0
 
 
