@@ -91,8 +91,10 @@ def generate_code(urdf: str | os.PathLike, name: str | None = None,
         options: parameterization and friction; default standard parameters, no friction.
     """
     options = options or DeriveOptions()
+    if name is not None:
+        check_name(name)  # before reading the URDF: a bad option costs nothing
     tree = load_tree(urdf)
-    name = check_name(name) if name is not None else c_identifier(tree.name)
+    name = name if name is not None else c_identifier(tree.name)
     code = generate(build_symbolic(tree, options), name, label or urdf_label(urdf),
                     options.command_flags(), options.as_dict())
     source = Path(urdf).read_bytes()
@@ -128,7 +130,5 @@ def derive(urdf: str | os.PathLike, out: str | os.PathLike = "generated",
     Returns:
         The generated folder ``out/NAME``.
     """
-    if name is not None:
-        check_name(name)
     code = generate_code(urdf, name, label=label, options=options)
     return write_folder(Path(out) / code.name, code.files, check=compile_library)
