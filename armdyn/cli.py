@@ -18,7 +18,8 @@ def _options(args: argparse.Namespace):
 
     friction = tuple(k for k in (args.friction or "").split(",") if k and k != "none")
     width = {} if args.coulomb_width is None else {"coulomb_width": args.coulomb_width}
-    return DeriveOptions(params=args.params, friction=friction, **width)
+    return DeriveOptions(params=args.params, friction=friction, inertia=args.inertia_check,
+                         **width)
 
 
 def _derive(args: argparse.Namespace) -> int:
@@ -62,6 +63,9 @@ def _add_model_options(p: argparse.ArgumentParser, note: str = "") -> None:
     p.add_argument("--coulomb-width", type=float, default=None, metavar="W",
                    help=f"Coulomb columns use tanh(dq / W) (default {COULOMB_WIDTH_HELP} "
                    "rad/s); 0 gives the exact sign")
+    p.add_argument("--inertia-check", choices=("strict", "warn"), default="strict",
+                   help="strict (default): refuse link inertias no rigid body has; warn: keep "
+                   "them with a warning, as Pinocchio does")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -13,7 +13,7 @@ from .codegen import GeneratedCode, c_identifier, check_name, generate
 from .errors import OptionError, URDFSyntaxError
 from .loader import compile_library
 from .regressor import COULOMB_WIDTH, FRICTION_KINDS, SymbolicModel, build_model
-from .tree import KinematicTree, load_tree
+from .tree import INERTIA_CHECKS, KinematicTree, load_tree
 
 SOURCE_URDF = "source.urdf"
 """The URDF's bytes, kept in the generated folder so that it can be verified alone."""
@@ -34,11 +34,14 @@ class DeriveOptions:
         friction: friction kinds appended per joint, from ``viscous``, ``coulomb``.
         coulomb_width: width in rad/s (or m/s) of the smooth sign tanh(q̇ / width) of the
             Coulomb columns; 0 gives the exact sign.
+        inertia: ``strict`` rejects physically impossible link inertias, ``warn`` keeps
+            them with a warning (see :func:`derive.tree.load_tree`).
     """
 
     params: str = "standard"
     friction: tuple[str, ...] = ()
     coulomb_width: float = COULOMB_WIDTH
+    inertia: str = "strict"
 
     def __post_init__(self) -> None:
         if self.params not in ("standard", "base"):
@@ -52,6 +55,8 @@ class DeriveOptions:
         if not (math.isfinite(self.coulomb_width) and self.coulomb_width >= 0):
             raise OptionError("--coulomb-width", self.coulomb_width,
                               "give a finite width >= 0 (0: exact sign)")
+        if self.inertia not in INERTIA_CHECKS:
+            raise OptionError("--inertia-check", self.inertia, "choose strict or warn")
 
     def command_flags(self) -> str:
         """The options as command-line flags (empty for the defaults)."""
@@ -60,17 +65,20 @@ class DeriveOptions:
             flags += f" --friction {','.join(self.friction)}"
             if "coulomb" in self.friction and self.coulomb_width != COULOMB_WIDTH:
                 flags += f" --coulomb-width {self.coulomb_width!r}"
+        if self.inertia != "strict":
+            flags += f" --inertia-check {self.inertia}"
         return flags
 
     def as_dict(self) -> dict:
         """JSON form, as recorded in the manifest."""
         return {"params": self.params, "friction": list(self.friction),
-                "coulomb_width": self.coulomb_width}
+                "coulomb_width": self.coulomb_width, "inertia": self.inertia}
 
     @classmethod
     def from_dict(cls, d: dict) -> DeriveOptions:
         """Inverse of :meth:`as_dict`."""
-        return cls(d["params"], tuple(d["friction"]), float(d["coulomb_width"]))
+        return cls(d["params"], tuple(d["friction"]), float(d["coulomb_width"]),
+                   d.get("inertia", "strict"))
 
 
 def build_symbolic(tree: KinematicTree, options: DeriveOptions) -> SymbolicModel:
@@ -93,7 +101,7 @@ def generate_code(urdf: str | os.PathLike, name: str | None = None,
     options = options or DeriveOptions()
     if name is not None:
         check_name(name)  # before reading the URDF: a bad option costs nothing
-    tree = load_tree(urdf)
+    tree = load_tree(urdf, inertia=options.inertia)
     name = name if name is not None else c_identifier(tree.name)
     code = generate(build_symbolic(tree, options), name, label or urdf_label(urdf),
                     options.command_flags(), options.as_dict())

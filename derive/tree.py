@@ -12,7 +12,7 @@ from __future__ import annotations
 import hashlib
 import io
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +20,13 @@ import yourdfpy
 from lxml import etree
 
 from ._xmlcheck import quote_name, read_urdf_xml
-from .errors import UnsupportedJointError, URDFError, URDFStructureError, URDFValueError
+from .errors import (
+    OptionError,
+    UnsupportedJointError,
+    URDFError,
+    URDFStructureError,
+    URDFValueError,
+)
 from .inertia import pack_theta, transform_theta
 
 MOVING_TYPES = ("revolute", "continuous", "prismatic")
@@ -117,11 +123,20 @@ class KinematicTree:
         return [f"{b.name}.{s}" for b in self.bodies for s in PARAM_SUFFIXES]
 
 
-def load_tree(path: str | os.PathLike) -> KinematicTree:
+INERTIA_CHECKS = ("strict", "warn")
+INERTIA_NOISE = 1e-12
+"""kg m^2: violations below this (rounding noise of a zero inertia) are no violations."""
+
+
+def load_tree(path: str | os.PathLike, inertia: str = "strict") -> KinematicTree:
     """Read a URDF into a validated kinematic tree.
 
     Args:
         path: the URDF file.
+        inertia: ``strict`` rejects a rotational inertia that no rigid body has (not
+            positive semi-definite, or breaking the triangle inequality); ``warn`` accepts
+            it with one warning line per link, as Pinocchio does (vendor files have such
+            placeholders).
 
     Returns:
         The tree, bodies in Pinocchio's joint order.
@@ -129,18 +144,27 @@ def load_tree(path: str | os.PathLike) -> KinematicTree:
     Raises:
         URDFError: for every file armdyn cannot use, with the element and a fix.
     """
+    if inertia not in INERTIA_CHECKS:
+        raise OptionError("--inertia-check", inertia, "choose strict or warn")
     data, root = read_urdf_xml(path)
     _check_structure(path, root)
     for xpath in _IGNORED_FOR_DYNAMICS:
         for el in root.findall(xpath):
             el.getparent().remove(el)
+    unnamed = not root.get("name")
+    if unnamed:  # required by the specification, but vendor files omit it; so does Pinocchio
+        root.set("name", Path(str(path)).stem or "robot")
     try:
         urdf = yourdfpy.URDF.load(io.BytesIO(etree.tostring(root)), build_scene_graph=False,
                                   load_meshes=False, load_collision_meshes=False)
     except Exception as err:  # yourdfpy raises bare TypeErrors/ValueErrors on odd input
         raise URDFStructureError(path, "<robot>", f"yourdfpy cannot read it ({type(err).__name__})",
                                  "check the file against the URDF specification") from err
-    return _build(path, hashlib.sha256(data).hexdigest(), urdf.robot)
+    tree = _build(path, hashlib.sha256(data).hexdigest(), urdf.robot, inertia)
+    if unnamed:
+        note = f"<robot> has no name; armdyn uses the file's, {quote_name(root.get('name'))}"
+        tree = replace(tree, warnings=(note, *tree.warnings))
+    return tree
 
 
 def _check_structure(path: object, root) -> None:
@@ -148,9 +172,6 @@ def _check_structure(path: object, root) -> None:
 
     Every check is linear in the number of links and joints, so large files stay fast.
     """
-    if not root.get("name"):
-        raise URDFStructureError(path, "<robot>", "has no name",
-                                 'give the robot a name: <robot name="...">')
     links = [el.get("name") for el in root.findall("link")]
     joints = root.findall("joint")
     if len(links) > MAX_LINKS or len(joints) > MAX_LINKS:
@@ -301,7 +322,7 @@ def _origin(origin) -> np.ndarray:
     return np.eye(4) if origin is None else np.asarray(origin, dtype=float)
 
 
-def _link_theta(path: object, link) -> np.ndarray:
+def _link_theta(path: object, link, inertia: str, warnings: list[str]) -> np.ndarray:
     """Standard parameters of a URDF link about its own frame."""
     inertial = link.inertial
     if inertial is None:
@@ -311,29 +332,35 @@ def _link_theta(path: object, link) -> np.ndarray:
     if m < 0:
         raise URDFValueError(path, f"{label} <mass>", "is negative", "give a mass >= 0 kg")
     ic = np.asarray(inertial.inertia if inertial.inertia is not None else np.zeros((3, 3)))
-    _check_inertia(path, label, ic)
+    problem = _inertia_problem(ic)
+    if problem is not None:
+        if inertia == "strict":
+            raise URDFValueError(path, f"{label} <inertia>", problem[0],
+                                 f"{problem[1]} (or derive with --inertia-check warn)")
+        warnings.append(f"link {quote_name(link.name)}: the inertia {problem[0]}; kept as "
+                        "given (--inertia-check warn)")
     T = _origin(inertial.origin)
     R, c = T[:3, :3], T[:3, 3]
     i_origin = R @ ic @ R.T + m * (c @ c * np.eye(3) - np.outer(c, c))
     return pack_theta(m, m * c, i_origin)
 
 
-def _check_inertia(path: object, label: str, ic: np.ndarray) -> None:
-    """Rotational inertia about the COM: symmetric PSD and the triangle inequality."""
+def _inertia_problem(ic: np.ndarray) -> tuple[str, str] | None:
+    """Why a rotational inertia about the COM is impossible (problem, hint), or None."""
     scale = max(float(np.abs(ic).max()), 1e-300)
     eig = np.linalg.eigvalsh(0.5 * (ic + ic.T))
-    tol = 1e-9 * scale
+    tol = 1e-9 * scale + INERTIA_NOISE
     if eig.min() < -tol:
-        raise URDFValueError(path, f"{label} <inertia>", "is not positive semi-definite",
-                             "check the signs of ixy, ixz, iyz and the diagonal")
+        return ("is not positive semi-definite",
+                "check the signs of ixy, ixz, iyz and the diagonal")
     a, b, c = eig
     if a + b < c - tol:
-        raise URDFValueError(path, f"{label} <inertia>",
-                             "violates the triangle inequality of principal moments",
-                             "no rigid body has these moments; recompute the inertia")
+        return ("violates the triangle inequality of principal moments",
+                "no rigid body has these moments; recompute the inertia")
+    return None
 
 
-def _build(path: object, sha: str, robot) -> KinematicTree:
+def _build(path: object, sha: str, robot, inertia: str) -> KinematicTree:
     links = {link.name: link for link in robot.links}
     children: dict[str, list] = {}
     child_links = set()
@@ -360,7 +387,8 @@ def _build(path: object, sha: str, robot) -> KinematicTree:
         T_joint = T_body_link @ _origin(j.origin)
         if j.type == "fixed":
             if body >= 0:
-                thetas[body] += transform_theta(_link_theta(path, links[j.child]), T_joint)
+                link_theta = _link_theta(path, links[j.child], inertia, warnings)
+                thetas[body] += transform_theta(link_theta, T_joint)
             stack.append((kids(j.child), body, T_joint))
             continue
         axis = np.asarray(j.axis if j.axis is not None else [1.0, 0.0, 0.0], dtype=float)
@@ -380,7 +408,7 @@ def _build(path: object, sha: str, robot) -> KinematicTree:
             mimic=mimic,
             damping=float(getattr(j.dynamics, "damping", None) or 0.0),
             friction=float(getattr(j.dynamics, "friction", None) or 0.0)))
-        thetas.append(_link_theta(path, links[j.child]))
+        thetas.append(_link_theta(path, links[j.child], inertia, warnings))
         stack.append((kids(j.child), len(bodies) - 1, np.eye(4)))
 
     for b, t in zip(bodies, thetas, strict=True):
@@ -389,14 +417,12 @@ def _build(path: object, sha: str, robot) -> KinematicTree:
                                  "has inertial parameters or a placement that overflow",
                                  "give masses, inertias and origins in SI units")
     bodies = [_with_theta(b, t) for b, t in zip(bodies, thetas, strict=True)]
-    name = robot.name if robot.name else Path(str(path)).stem
+    name = robot.name
     return KinematicTree(name=name, path=str(path), sha256=sha, bodies=tuple(bodies),
                          warnings=tuple(warnings))
 
 
 def _with_theta(body: Body, theta: np.ndarray) -> Body:
-    from dataclasses import replace
-
     return replace(body, theta=theta)
 
 

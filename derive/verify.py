@@ -94,8 +94,9 @@ def run_checks(target: str | os.PathLike, n_states: int = 20, seed: int = 0,
 
 def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,
             folder: Path | None = None) -> list[Check]:
-    tree = load_tree(urdf)
-    sym = build_symbolic(tree, DeriveOptions.from_dict(compiled.manifest["options"]))
+    options = DeriveOptions.from_dict(compiled.manifest["options"])
+    tree = load_tree(urdf, inertia=options.inertia)
+    sym = build_symbolic(tree, options)
     ref = pinocchio_reference(urdf)
     states = random_states(tree, n_states, seed)
     theta = sym.theta.copy()

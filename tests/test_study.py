@@ -12,6 +12,9 @@ from armdyn.cli import main
 
 
 def test_study_writes_metrics_figures_and_report(tmp_path, capsys, monkeypatch):
+    # A stale generated/arm3 would be re-derived inside the repository: fail before that
+    # (test_codegen.py::test_committed_arm3_is_not_stale says what to run).
+    assert study._fresh(ROOT / "generated" / "arm3", ROOT / "urdf" / "arm3.urdf")
     monkeypatch.chdir(ROOT)
     assert main(["study", "--out", str(tmp_path / "out")]) == 0
     out = tmp_path / "out"

@@ -71,3 +71,37 @@ def test_fixed_joints_merge_like_pinocchio(tmp_path):
     np.testing.assert_allclose(tree.theta, ref.theta, rtol=0, atol=1e-12)
     np.testing.assert_allclose(tree.bodies[1].placement, ref.joint_placement(1), rtol=0,
                                atol=1e-12)
+
+
+def _one_link(tmp_path, robot_attr: str = ' name="one"', inertia: str = "0.01 0.01 0.01"):
+    ixx, iyy, izz = inertia.split()
+    path = tmp_path / "one_link.urdf"
+    path.write_text(
+        f'<robot{robot_attr}><link name="base"/>'
+        '<joint name="j" type="revolute"><parent link="base"/><child link="l"/>'
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+        f'<link name="l"><inertial><mass value="1"/><inertia ixx="{ixx}" ixy="0" ixz="0" '
+        f'iyy="{iyy}" iyz="0" izz="{izz}"/></inertial></link></robot>')
+    return path
+
+
+def test_unnamed_robot_takes_the_file_name_with_a_warning(tmp_path):
+    tree = load_tree(_one_link(tmp_path, robot_attr=""))
+    assert tree.name == "one_link"
+    assert len(tree.warnings) == 1 and "has no name" in tree.warnings[0]
+
+
+def test_impossible_inertia_is_refused_or_kept_with_a_warning(tmp_path):
+    from derive.errors import URDFValueError
+
+    path = _one_link(tmp_path, inertia="0.001 0.001 0.01")  # 0.001 + 0.001 < 0.01
+    with pytest.raises(URDFValueError, match="triangle inequality.*--inertia-check warn"):
+        load_tree(path)
+    tree = load_tree(path, inertia="warn")
+    assert len(tree.warnings) == 1 and "triangle inequality" in tree.warnings[0]
+    np.testing.assert_allclose(tree.theta, pinocchio_reference(path).theta, rtol=0, atol=1e-15)
+
+
+def test_rounding_noise_of_a_zero_inertia_is_no_violation(tmp_path):
+    tree = load_tree(_one_link(tmp_path, inertia="-2.4e-35 0 2.4e-35"))
+    assert tree.warnings == ()
