@@ -88,8 +88,8 @@ def build_symbolic(tree: KinematicTree, options: DeriveOptions) -> SymbolicModel
 
 
 def generate_code(urdf: str | os.PathLike, name: str | None = None,
-                  label: str | None = None,
-                  options: DeriveOptions | None = None) -> GeneratedCode:
+                  label: str | None = None, options: DeriveOptions | None = None,
+                  model: SymbolicModel | None = None) -> GeneratedCode:
     """Generate the files of a URDF in memory.
 
     Args:
@@ -97,14 +97,18 @@ def generate_code(urdf: str | os.PathLike, name: str | None = None,
         name: C identifier for the model; default: the robot's name made into one.
         label: how the files name the URDF; default :func:`urdf_label` of ``urdf``.
         options: parameterization and friction; default standard parameters, no friction.
+        model: the symbolic model of this URDF with these options, if the caller has it
+            already (it is then not built again).
     """
     options = options or DeriveOptions()
     if name is not None:
         check_name(name)  # before reading the URDF: a bad option costs nothing
-    tree = load_tree(urdf, inertia=options.inertia)
+    if model is None:
+        model = build_symbolic(load_tree(urdf, inertia=options.inertia), options)
+    tree = model.tree
     name = name if name is not None else c_identifier(tree.name)
-    code = generate(build_symbolic(tree, options), name, label or urdf_label(urdf),
-                    options.command_flags(), options.as_dict())
+    code = generate(model, name, label or urdf_label(urdf), options.command_flags(),
+                    options.as_dict())
     source = Path(urdf).read_bytes()
     if hashlib.sha256(source).hexdigest() != tree.sha256:
         raise URDFSyntaxError(urdf, "file", "changed while it was read", "run derive again")

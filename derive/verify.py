@@ -105,7 +105,7 @@ def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,
         theta[len(theta) - n_f:] = np.random.default_rng(seed + 2).uniform(0.1, 1.0, n_f)
     checks = [*_parser_checks(tree, ref)]
     if folder is not None:
-        checks.append(_staleness(urdf, folder))
+        checks.append(_staleness(urdf, folder, sym))
     scale = _torque_scale(ref, states)
     checks += _identity_checks(sym, compiled, ref, states, theta, scale)
     checks += _compiled_vs_casadi(sym, compiled, states, theta, scale)
@@ -138,11 +138,11 @@ def _parser_checks(tree: KinematicTree, ref: PinocchioReference) -> list[Check]:
     ]
 
 
-def _staleness(urdf: Path, folder: Path) -> Check:
+def _staleness(urdf: Path, folder: Path, sym: SymbolicModel) -> Check:
     """Regenerate in memory from the folder's URDF: every file must be byte-identical."""
     manifest = read_manifest(folder)
     code = generate_code(urdf, manifest["name"], label=manifest["urdf"]["path"],
-                         options=DeriveOptions.from_dict(manifest["options"]))
+                         options=DeriveOptions.from_dict(manifest["options"]), model=sym)
     stale = len(stale_files(folder, code))
     return Check("generated files match the URDF (not stale)", float(stale), 0.0)
 
