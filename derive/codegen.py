@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .casadi_api import casadi_entry_points
 from .cemit import canonicalize, emit_function
 from .errors import OptionError
 from .regressor import SymbolicModel
@@ -123,8 +124,16 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
               f"#define {name.upper()}_NQ {n}\n#define {name.upper()}_NP {p}\n\n"
               "#ifdef __cplusplus\nextern \"C\" {\n#endif\n\n" + "\n\n".join(protos) +
               "\n\n#ifdef __cplusplus\n}\n#endif\n\n#endif\n")
-    c_text = (f"{header}#include <math.h>\n\n#include \"{name}.h\"\n\n" + "\n".join(defs))
+    sizes = {"q": n, "dq": n, "v": n, "a": n, "theta": p}
+    out_shapes = {"regressor": (n, p), "mass_matrix": (n, n), "coriolis": (n, n),
+                  "gravity": (n, 1), "torque": (n, 1)}
+    casadi_text, casadi_symbols = casadi_entry_points(
+        name, {key: (API_ARGS[key][0], [sizes[a] for a in API_ARGS[key][0]], out_shapes[key])
+               for key in API_ARGS})
+    c_text = (f"{header}#include <math.h>\n\n#include \"{name}.h\"\n\n" + "\n".join(defs)
+              + "\n" + casadi_text)
     manifest = _manifest(model, name, command, urdf_label, options or {})
+    manifest["casadi_external"] = casadi_symbols
     files = {f"{name}.h": h_text, f"{name}.c": c_text,
              "manifest.json": json.dumps(manifest, indent=2) + "\n"}
     return GeneratedCode(name=name, files=files, manifest=manifest)

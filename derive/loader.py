@@ -201,6 +201,19 @@ class CompiledModel:
         return self._call("coriolis", (n, n), self._vec(q, n, "q"), self._vec(dq, n, "dq"),
                           self._theta(theta))
 
+    def casadi(self, key: str):
+        """The compiled ``key`` (``regressor``, ``mass_matrix``, ...) as a ``casadi.Function``.
+
+        Through ``casadi.external`` on the same library: it can be called inside CasADi
+        expressions (numerically; it provides no derivatives).
+        """
+        import casadi as ca
+
+        symbols = self.manifest.get("casadi_external", {})
+        if key not in symbols:
+            raise OptionError("key", key, f"choose one of {', '.join(sorted(symbols))}")
+        return ca.external(symbols[key], str(self.library_path))
+
     def torque(self, q, dq, v, a, theta=None) -> np.ndarray:
         """τ = M a + C v + G = Y θ as an (n,) array, by the O(n) recursion."""
         n = self.nq

@@ -67,7 +67,11 @@ def test_c_identifiers_come_only_from_name(derived):
     allowed = {"int", "double", "const", "return", "if", "for", "static", "k", "i", "j", "e",
                "col", "include", "math", "h", "define", "ifndef", "endif", "ifdef", "extern",
                "C", "__cplusplus", "sin", "cos", "q", "dq", "v", "a", "theta", "Y", "M", "G",
-               "tau", "Cv"}
+               "tau", "Cv",
+               # the CasADi entry points' fixed template (derive/casadi_api.py)
+               "arg", "res", "iw", "w", "mem", "out", "z", "status", "switch", "case",
+               "default", "char", "long", "void", "sz_arg", "sz_res", "sz_iw", "sz_w",
+               "regressor", "mass_matrix", "coriolis", "gravity", "torque"}
     foreign = {s for s in idents - allowed if not s.startswith((m["name"], m["name"].upper()))
                and not re.fullmatch(r"w\d+", s)}
     assert not foreign

@@ -32,7 +32,7 @@ JOINTS = ["joint 1 */", "/* j2", "#define j3 1", 'j4 \\ "q"', "关节五"]
 # Text of the names that cannot survive as C identifiers: none may appear in the C.
 DISTINCTIVE = ['"robot"', "*/ #include", "#include <stdio", "ünïcødé", "base link",
                'link "one"', "*/ int x", '#include "/etc', "back\\slash", "ünï-cødé", "関節",
-               "new\nline", "line\ttab", "joint 1", "/* j2", "#define j3", 'j4 \\', '"q"',
+               "new\nline", "line\ttab", "joint 1", "/* j2", "#define j3", 'j4 \\', '\\ "q"',
                "关节五", "\\ ü"]
 
 

@@ -1214,3 +1214,241 @@ int arm3_torque(const double *q, const double *dq, const double *v, const double
   tau[2] = w41;
   return 0;
 }
+
+/* CasADi external entry points (see derive/casadi_api.py). */
+static const long long int arm3__sp_3x1[3] = {3, 1, 1};
+static const long long int arm3__sp_3x3[3] = {3, 3, 1};
+static const long long int arm3__sp_3x30[3] = {3, 30, 1};
+static const long long int arm3__sp_30x1[3] = {30, 1, 1};
+
+/* casadi.external("arm3_regressor_casadi", library): regressor with CasADi's calling convention. */
+int arm3_regressor_casadi(const double **arg, double **res, long long int *iw, double *w, int mem)
+{
+  double *out = w, *z = w + 90;
+  int i, k, status;
+  (void)iw;
+  (void)mem;
+  for (i = 0; i < 3; ++i) z[i] = 0.0;
+  status = arm3_regressor(arg[0] ? arg[0] : z, arg[1] ? arg[1] : z, arg[2] ? arg[2] : z, arg[3] ? arg[3] : z, out);
+  if (status != 0) return status;
+  if (res[0])
+    for (i = 0; i < 3; ++i)
+      for (k = 0; k < 30; ++k) res[0][k * 3 + i] = out[i * 30 + k];
+  return 0;
+}
+long long int arm3_regressor_casadi_n_in(void) { return 4; }
+long long int arm3_regressor_casadi_n_out(void) { return 1; }
+const long long int *arm3_regressor_casadi_sparsity_in(long long int i)
+{
+  switch (i) {
+    case 0: return arm3__sp_3x1;
+    case 1: return arm3__sp_3x1;
+    case 2: return arm3__sp_3x1;
+    case 3: return arm3__sp_3x1;
+    default: return 0;
+  }
+}
+const long long int *arm3_regressor_casadi_sparsity_out(long long int i) { return i == 0 ? arm3__sp_3x30 : 0; }
+const char *arm3_regressor_casadi_name_in(long long int i)
+{
+  switch (i) {
+    case 0: return "q";
+    case 1: return "dq";
+    case 2: return "v";
+    case 3: return "a";
+    default: return 0;
+  }
+}
+const char *arm3_regressor_casadi_name_out(long long int i) { return i == 0 ? "regressor" : 0; }
+int arm3_regressor_casadi_work(long long int *sz_arg, long long int *sz_res, long long int *sz_iw, long long int *sz_w)
+{
+  if (sz_arg) *sz_arg = 4;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 93;
+  return 0;
+}
+
+/* casadi.external("arm3_mass_matrix_casadi", library): mass_matrix with CasADi's calling convention. */
+int arm3_mass_matrix_casadi(const double **arg, double **res, long long int *iw, double *w, int mem)
+{
+  double *out = w, *z = w + 9;
+  int i, k, status;
+  (void)iw;
+  (void)mem;
+  for (i = 0; i < 30; ++i) z[i] = 0.0;
+  status = arm3_mass_matrix(arg[0] ? arg[0] : z, arg[1] ? arg[1] : z, out);
+  if (status != 0) return status;
+  if (res[0])
+    for (i = 0; i < 3; ++i)
+      for (k = 0; k < 3; ++k) res[0][k * 3 + i] = out[i * 3 + k];
+  return 0;
+}
+long long int arm3_mass_matrix_casadi_n_in(void) { return 2; }
+long long int arm3_mass_matrix_casadi_n_out(void) { return 1; }
+const long long int *arm3_mass_matrix_casadi_sparsity_in(long long int i)
+{
+  switch (i) {
+    case 0: return arm3__sp_3x1;
+    case 1: return arm3__sp_30x1;
+    default: return 0;
+  }
+}
+const long long int *arm3_mass_matrix_casadi_sparsity_out(long long int i) { return i == 0 ? arm3__sp_3x3 : 0; }
+const char *arm3_mass_matrix_casadi_name_in(long long int i)
+{
+  switch (i) {
+    case 0: return "q";
+    case 1: return "theta";
+    default: return 0;
+  }
+}
+const char *arm3_mass_matrix_casadi_name_out(long long int i) { return i == 0 ? "mass_matrix" : 0; }
+int arm3_mass_matrix_casadi_work(long long int *sz_arg, long long int *sz_res, long long int *sz_iw, long long int *sz_w)
+{
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 39;
+  return 0;
+}
+
+/* casadi.external("arm3_coriolis_casadi", library): coriolis with CasADi's calling convention. */
+int arm3_coriolis_casadi(const double **arg, double **res, long long int *iw, double *w, int mem)
+{
+  double *out = w, *z = w + 9;
+  int i, k, status;
+  (void)iw;
+  (void)mem;
+  for (i = 0; i < 30; ++i) z[i] = 0.0;
+  status = arm3_coriolis(arg[0] ? arg[0] : z, arg[1] ? arg[1] : z, arg[2] ? arg[2] : z, out);
+  if (status != 0) return status;
+  if (res[0])
+    for (i = 0; i < 3; ++i)
+      for (k = 0; k < 3; ++k) res[0][k * 3 + i] = out[i * 3 + k];
+  return 0;
+}
+long long int arm3_coriolis_casadi_n_in(void) { return 3; }
+long long int arm3_coriolis_casadi_n_out(void) { return 1; }
+const long long int *arm3_coriolis_casadi_sparsity_in(long long int i)
+{
+  switch (i) {
+    case 0: return arm3__sp_3x1;
+    case 1: return arm3__sp_3x1;
+    case 2: return arm3__sp_30x1;
+    default: return 0;
+  }
+}
+const long long int *arm3_coriolis_casadi_sparsity_out(long long int i) { return i == 0 ? arm3__sp_3x3 : 0; }
+const char *arm3_coriolis_casadi_name_in(long long int i)
+{
+  switch (i) {
+    case 0: return "q";
+    case 1: return "dq";
+    case 2: return "theta";
+    default: return 0;
+  }
+}
+const char *arm3_coriolis_casadi_name_out(long long int i) { return i == 0 ? "coriolis" : 0; }
+int arm3_coriolis_casadi_work(long long int *sz_arg, long long int *sz_res, long long int *sz_iw, long long int *sz_w)
+{
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 39;
+  return 0;
+}
+
+/* casadi.external("arm3_gravity_casadi", library): gravity with CasADi's calling convention. */
+int arm3_gravity_casadi(const double **arg, double **res, long long int *iw, double *w, int mem)
+{
+  double *out = w, *z = w + 3;
+  int i, k, status;
+  (void)iw;
+  (void)mem;
+  for (i = 0; i < 30; ++i) z[i] = 0.0;
+  status = arm3_gravity(arg[0] ? arg[0] : z, arg[1] ? arg[1] : z, out);
+  if (status != 0) return status;
+  if (res[0])
+    for (i = 0; i < 3; ++i)
+      for (k = 0; k < 1; ++k) res[0][k * 3 + i] = out[i * 1 + k];
+  return 0;
+}
+long long int arm3_gravity_casadi_n_in(void) { return 2; }
+long long int arm3_gravity_casadi_n_out(void) { return 1; }
+const long long int *arm3_gravity_casadi_sparsity_in(long long int i)
+{
+  switch (i) {
+    case 0: return arm3__sp_3x1;
+    case 1: return arm3__sp_30x1;
+    default: return 0;
+  }
+}
+const long long int *arm3_gravity_casadi_sparsity_out(long long int i) { return i == 0 ? arm3__sp_3x1 : 0; }
+const char *arm3_gravity_casadi_name_in(long long int i)
+{
+  switch (i) {
+    case 0: return "q";
+    case 1: return "theta";
+    default: return 0;
+  }
+}
+const char *arm3_gravity_casadi_name_out(long long int i) { return i == 0 ? "gravity" : 0; }
+int arm3_gravity_casadi_work(long long int *sz_arg, long long int *sz_res, long long int *sz_iw, long long int *sz_w)
+{
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 33;
+  return 0;
+}
+
+/* casadi.external("arm3_torque_casadi", library): torque with CasADi's calling convention. */
+int arm3_torque_casadi(const double **arg, double **res, long long int *iw, double *w, int mem)
+{
+  double *out = w, *z = w + 3;
+  int i, k, status;
+  (void)iw;
+  (void)mem;
+  for (i = 0; i < 30; ++i) z[i] = 0.0;
+  status = arm3_torque(arg[0] ? arg[0] : z, arg[1] ? arg[1] : z, arg[2] ? arg[2] : z, arg[3] ? arg[3] : z, arg[4] ? arg[4] : z, out);
+  if (status != 0) return status;
+  if (res[0])
+    for (i = 0; i < 3; ++i)
+      for (k = 0; k < 1; ++k) res[0][k * 3 + i] = out[i * 1 + k];
+  return 0;
+}
+long long int arm3_torque_casadi_n_in(void) { return 5; }
+long long int arm3_torque_casadi_n_out(void) { return 1; }
+const long long int *arm3_torque_casadi_sparsity_in(long long int i)
+{
+  switch (i) {
+    case 0: return arm3__sp_3x1;
+    case 1: return arm3__sp_3x1;
+    case 2: return arm3__sp_3x1;
+    case 3: return arm3__sp_3x1;
+    case 4: return arm3__sp_30x1;
+    default: return 0;
+  }
+}
+const long long int *arm3_torque_casadi_sparsity_out(long long int i) { return i == 0 ? arm3__sp_3x1 : 0; }
+const char *arm3_torque_casadi_name_in(long long int i)
+{
+  switch (i) {
+    case 0: return "q";
+    case 1: return "dq";
+    case 2: return "v";
+    case 3: return "a";
+    case 4: return "theta";
+    default: return 0;
+  }
+}
+const char *arm3_torque_casadi_name_out(long long int i) { return i == 0 ? "torque" : 0; }
+int arm3_torque_casadi_work(long long int *sz_arg, long long int *sz_res, long long int *sz_iw, long long int *sz_w)
+{
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 33;
+  return 0;
+}
