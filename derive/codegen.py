@@ -105,20 +105,21 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
         "torque": f"tau = M a + C v + G = Y theta: {n}, without forming Y",
     }
     header = _banner(model, name, command)
-    protos, defs = [], []
+    protos, defs = [], {1: [], 2: []}
     for key in API_ARGS:
         args, outs = API_ARGS[key]
+        part = _PART_OF[key]
         if key == "coriolis":
             _, helper = emit_function(_with_cse(model.velocity_product), f"{name}__cv",
                                       ["q", "dq", "v", "theta"], ["Cv"], "C(q, dq) v")
-            defs.append(helper.replace("\nint ", "\nstatic int ", 1))
+            defs[part].append(helper.replace("\nint ", "\nstatic int ", 1))
             definition = _coriolis_from_cv(name, n, docs[key])
             proto = definition.splitlines()[1]
         else:
             proto, definition = emit_function(_with_cse(getattr(model, key)), f"{name}_{key}",
                                               args, outs, docs[key])
         protos.append(f"/* {docs[key]}; returns 0, or -1 for a NULL pointer. */\n{proto};")
-        defs.append(definition)
+        defs[part].append(definition)
     guard = f"{name.upper()}_ARMDYN_H"
     h_text = (f"{header}#ifndef {guard}\n#define {guard}\n\n"
               f"#define {name.upper()}_NQ {n}\n#define {name.upper()}_NP {p}\n\n"
@@ -130,13 +131,22 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
     casadi_text, casadi_symbols = casadi_entry_points(
         name, {key: (API_ARGS[key][0], [sizes[a] for a in API_ARGS[key][0]], out_shapes[key])
                for key in API_ARGS})
-    c_text = (f"{header}#include <math.h>\n\n#include \"{name}.h\"\n\n" + "\n".join(defs)
-              + "\n" + casadi_text)
+    defs[2].append(casadi_text)
+    c_text = (f"{header}#include <math.h>\n\n#include \"{name}.h\"\n\n{_PART_NOTE}"
+              + "".join(f"\n#if !defined(ARMDYN_PART) || ARMDYN_PART == {k}\n\n"
+                        + "\n".join(defs[k]) + f"\n#endif /* part {k} */\n" for k in (1, 2)))
     manifest = _manifest(model, name, command, urdf_label, options or {})
     manifest["casadi_external"] = casadi_symbols
     files = {f"{name}.h": h_text, f"{name}.c": c_text,
              "manifest.json": json.dumps(manifest, indent=2) + "\n"}
     return GeneratedCode(name=name, files=files, manifest=manifest)
+
+
+C_PARTS = 2
+"""Function groups of the generated C file; ``derive.load`` compiles them in parallel."""
+_PART_OF = {"regressor": 1, "gravity": 1, "mass_matrix": 2, "coriolis": 2, "torque": 2}
+_PART_NOTE = ("/* Compile this file as it is. (With -DARMDYN_PART=1 or 2 only one half of it\n"
+              " * is compiled: armdyn's loader builds the halves at the same time.) */\n")
 
 
 def _coriolis_from_cv(name: str, n: int, doc: str) -> str:
@@ -217,7 +227,7 @@ def _manifest(model: SymbolicModel, name: str, command: str, urdf_label: str,
                      "coulomb": "tanh(dq / width)" if model.coulomb_width > 0 else "sign(dq)",
                      "columns_per_joint": len(model.friction)} if model.friction else None,
         "c_api": {key: f"{name}_{key}" for key in API_ARGS},
-        "c_files": {"header": f"{name}.h", "source": f"{name}.c"},
+        "c_files": {"header": f"{name}.h", "source": f"{name}.c", "parts": C_PARTS},
         "layouts": layouts,
         "warnings": list(tree.warnings),
         "tools": tool_versions(),

@@ -61,7 +61,7 @@ def read_manifest(folder: str | os.PathLike) -> dict:
 
 
 def compile_cached(sources: list[Path], headers: list[Path], include: Path, lib_name: str,
-                   flags: tuple[str, ...], where: Path, hint: str) -> Path:
+                   flags: tuple[str, ...], where: Path, hint: str, parts: int = 1) -> Path:
     """Compile C sources into a shared library in the cache, keyed by their hash.
 
     Args:
@@ -71,11 +71,14 @@ def compile_cached(sources: list[Path], headers: list[Path], include: Path, lib_
         flags: compiler flags.
         where: the folder named in errors.
         hint: what the user should do when the compiler fails.
+        parts: with more than 1, each source is compiled that many times at once, with
+            ``-DARMDYN_PART=1..parts`` (generated files split their functions that way),
+            and the objects are linked: the cores share a large file's compile time.
 
     Returns:
         The library's path; compiled only when not already cached.
     """
-    digest = hashlib.sha256(" ".join((compiler(), *flags)).encode())
+    digest = hashlib.sha256(" ".join((compiler(), *flags, f"parts={parts}")).encode())
     for f in (*sources, *headers):
         try:
             digest.update(f.name.encode() + b"\0" + f.read_bytes())
@@ -92,22 +95,46 @@ def compile_cached(sources: list[Path], headers: list[Path], include: Path, lib_
                                  f"({err.strerror}); set ARMDYN_CACHE to a writable "
                                  "folder") from err
     os.close(fd)
-    cmd = [compiler(), *flags, f"-I{include}", *map(str, sources), "-o", tmp, "-lm"]
+    objects = [f"{tmp}.{k}.o" for k in range(len(sources) * parts)] if parts > 1 else []
+    if parts > 1:
+        steps = [[[compiler(), *flags, "-c", f"-DARMDYN_PART={part}", f"-I{include}",
+                   str(src), "-o", objects[i * parts + part - 1]]
+                  for i, src in enumerate(sources) for part in range(1, parts + 1)],
+                 [[compiler(), *flags, *objects, "-o", tmp, "-lm"]]]
+    else:
+        steps = [[[compiler(), *flags, f"-I{include}", *map(str, sources), "-o", tmp, "-lm"]]]
     try:
-        try:
-            proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-        except FileNotFoundError as err:
-            raise CompilerError(where, f"C compiler {compiler()!r} not found; install gcc "
-                                "or set $CC") from err
-        if proc.returncode != 0:
-            tail = "\n".join(proc.stderr.strip().splitlines()[-5:])
-            raise CompilerError(where, f"{compiler()} failed (exit {proc.returncode}); "
-                                f"{hint}", tail)
+        for commands in steps:
+            _run_all(commands, where, hint)
         os.replace(tmp, lib)  # atomic: a concurrent reader sees no half-written library
     finally:  # also on KeyboardInterrupt or SIGTERM (SystemExit): no stray temp file
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+        for path in (tmp, *objects):
+            if os.path.exists(path):
+                os.unlink(path)
     return lib
+
+
+def _run_all(commands: list[list[str]], where: Path, hint: str) -> None:
+    """Run compiler commands at the same time; raise CompilerError for the first failure."""
+    procs = []
+    try:
+        for cmd in commands:
+            try:
+                procs.append(subprocess.Popen(cmd, stdout=subprocess.DEVNULL,
+                                              stderr=subprocess.PIPE, text=True))
+            except FileNotFoundError as err:
+                raise CompilerError(where, f"C compiler {compiler()!r} not found; install "
+                                    "gcc or set $CC") from err
+        results = [(p.communicate()[1], p.returncode) for p in procs]
+    finally:
+        for p in procs:  # an interrupt must not leave compilers running
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    for stderr, code in results:
+        if code != 0:
+            tail = "\n".join(stderr.strip().splitlines()[-5:])
+            raise CompilerError(where, f"{compiler()} failed (exit {code}); {hint}", tail)
 
 
 def compile_library(folder: str | os.PathLike, extra_flags: tuple[str, ...] = ()) -> Path:
@@ -121,7 +148,8 @@ def compile_library(folder: str | os.PathLike, extra_flags: tuple[str, ...] = ()
     return compile_cached([folder / manifest["c_files"]["source"]],
                           [folder / manifest["c_files"]["header"]], folder,
                           f"lib{manifest['name']}.so", (*CFLAGS, *extra_flags), folder,
-                          "regenerate the folder or check the compiler")
+                          "regenerate the folder or check the compiler",
+                          parts=int(manifest["c_files"].get("parts", 1)))
 
 
 class CompiledModel:

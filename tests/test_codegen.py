@@ -71,7 +71,9 @@ def test_c_identifiers_come_only_from_name(derived):
                # the CasADi entry points' fixed template (derive/casadi_api.py)
                "arg", "res", "iw", "w", "mem", "out", "z", "status", "switch", "case",
                "default", "char", "long", "void", "sz_arg", "sz_res", "sz_iw", "sz_w",
-               "regressor", "mass_matrix", "coriolis", "gravity", "torque"}
+               "regressor", "mass_matrix", "coriolis", "gravity", "torque",
+               # the two halves the loader compiles at once
+               "defined", "ARMDYN_PART"}
     foreign = {s for s in idents - allowed if not s.startswith((m["name"], m["name"].upper()))
                and not re.fullmatch(r"w\d+", s)}
     assert not foreign

@@ -82,3 +82,27 @@ def test_missing_folder_and_compiler_failure(tmp_path, monkeypatch):
     monkeypatch.setenv("CC", "/nonexistent/cc")
     with pytest.raises(CompilerError, match="not found"):
         load(ARM3_GENERATED)
+
+
+def test_the_two_halves_link_to_the_whole(tmp_path, monkeypatch):
+    """Compiled in two parts at once (ARMDYN_PART) or whole, the library computes the same."""
+    import ctypes
+
+    from derive.loader import compile_cached
+
+    monkeypatch.setenv("ARMDYN_CACHE", str(tmp_path / "cache"))
+    src, hdr = ARM3_GENERATED / "arm3.c", ARM3_GENERATED / "arm3.h"
+    flags = ("-std=c99", "-O2", "-fPIC", "-shared")
+    whole = compile_cached([src], [hdr], ARM3_GENERATED, "libw.so", flags, ARM3_GENERATED, "")
+    split = compile_cached([src], [hdr], ARM3_GENERATED, "libs.so", flags, ARM3_GENERATED, "",
+                           parts=2)
+    assert whole != split
+    q = (ctypes.c_double * 3)(0.1, -0.7, 1.3)
+    theta = (ctypes.c_double * 30)(*load(ARM3_GENERATED).theta)
+    outs = []
+    for lib in (whole, split):
+        M = (ctypes.c_double * 9)()
+        assert ctypes.CDLL(str(lib)).arm3_mass_matrix(q, theta, M) == 0
+        outs.append(list(M))
+    assert outs[0] == outs[1]
+    assert not list((tmp_path / "cache").rglob("*.o"))  # the objects are removed

@@ -7,6 +7,11 @@
 
 #include "arm3.h"
 
+/* Compile this file as it is. (With -DARMDYN_PART=1 or 2 only one half of it
+ * is compiled: armdyn's loader builds the halves at the same time.) */
+
+#if !defined(ARMDYN_PART) || ARMDYN_PART == 1
+
 /* Y(q, dq, v, a): 3x30 row-major; Y theta = M a + C v + G */
 int arm3_regressor(const double *q, const double *dq, const double *v, const double *a, double *Y)
 {
@@ -369,6 +374,73 @@ int arm3_regressor(const double *q, const double *dq, const double *v, const dou
   Y[89] = w22;
   return 0;
 }
+
+/* G(q, theta): 3 */
+int arm3_gravity(const double *q, const double *theta, double *G)
+{
+  double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13;
+  if (!q || !theta || !G) return -1;
+  w0 = q[1];
+  w1 = sin(w0);
+  w2 = theta[12];
+  w3 = 9.81;
+  w0 = cos(w0);
+  w4 = w3 * w0;
+  w5 = w2 * w4;
+  w6 = q[2];
+  w7 = cos(w6);
+  w8 = theta[22];
+  w9 = w7 * w4;
+  w6 = sin(w6);
+  w3 = w3 * w1;
+  w10 = w6 * w3;
+  w9 = w9 - w10;
+  w10 = w8 * w9;
+  w11 = w7 * w10;
+  w12 = w7 * w3;
+  w13 = w6 * w4;
+  w12 = w12 + w13;
+  w8 = w8 * w12;
+  w13 = w6 * w8;
+  w11 = w11 + w13;
+  w5 = w5 + w11;
+  w1 = w1 * w5;
+  w10 = w6 * w10;
+  w8 = w7 * w8;
+  w10 = w10 - w8;
+  w2 = w2 * w3;
+  w10 = w10 - w2;
+  w0 = w0 * w10;
+  w1 = w1 + w0;
+  G[0] = w1;
+  w1 = theta[13];
+  w1 = w1 * w3;
+  w3 = theta[11];
+  w3 = w3 * w4;
+  w1 = w1 - w3;
+  w3 = theta[23];
+  w3 = w3 * w12;
+  w4 = theta[21];
+  w4 = w4 * w9;
+  w3 = w3 - w4;
+  w4 = theta[20];
+  w12 = w4 * w12;
+  w6 = w6 * w12;
+  w4 = w4 * w9;
+  w7 = w7 * w4;
+  w6 = w6 + w7;
+  w6 = w3 - w6;
+  w1 = w1 + w6;
+  w1 = -w1;
+  G[1] = w1;
+  w3 = -w3;
+  G[2] = w3;
+  return 0;
+}
+
+#endif /* part 1 */
+
+#if !defined(ARMDYN_PART) || ARMDYN_PART == 2
 
 /* M(q, theta): 3x3 row-major */
 int arm3_mass_matrix(const double *q, const double *theta, double *M)
@@ -814,69 +886,6 @@ int arm3_coriolis(const double *q, const double *dq, const double *theta, double
     e[j] = 0.0;
     for (i = 0; i < 3; ++i) C[i * 3 + j] = col[i];
   }
-  return 0;
-}
-
-/* G(q, theta): 3 */
-int arm3_gravity(const double *q, const double *theta, double *G)
-{
-  double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13;
-  if (!q || !theta || !G) return -1;
-  w0 = q[1];
-  w1 = sin(w0);
-  w2 = theta[12];
-  w3 = 9.81;
-  w0 = cos(w0);
-  w4 = w3 * w0;
-  w5 = w2 * w4;
-  w6 = q[2];
-  w7 = cos(w6);
-  w8 = theta[22];
-  w9 = w7 * w4;
-  w6 = sin(w6);
-  w3 = w3 * w1;
-  w10 = w6 * w3;
-  w9 = w9 - w10;
-  w10 = w8 * w9;
-  w11 = w7 * w10;
-  w12 = w7 * w3;
-  w13 = w6 * w4;
-  w12 = w12 + w13;
-  w8 = w8 * w12;
-  w13 = w6 * w8;
-  w11 = w11 + w13;
-  w5 = w5 + w11;
-  w1 = w1 * w5;
-  w10 = w6 * w10;
-  w8 = w7 * w8;
-  w10 = w10 - w8;
-  w2 = w2 * w3;
-  w10 = w10 - w2;
-  w0 = w0 * w10;
-  w1 = w1 + w0;
-  G[0] = w1;
-  w1 = theta[13];
-  w1 = w1 * w3;
-  w3 = theta[11];
-  w3 = w3 * w4;
-  w1 = w1 - w3;
-  w3 = theta[23];
-  w3 = w3 * w12;
-  w4 = theta[21];
-  w4 = w4 * w9;
-  w3 = w3 - w4;
-  w4 = theta[20];
-  w12 = w4 * w12;
-  w6 = w6 * w12;
-  w4 = w4 * w9;
-  w7 = w7 * w4;
-  w6 = w6 + w7;
-  w6 = w3 - w6;
-  w1 = w1 + w6;
-  w1 = -w1;
-  G[1] = w1;
-  w3 = -w3;
-  G[2] = w3;
   return 0;
 }
 
@@ -1452,3 +1461,5 @@ int arm3_torque_casadi_work(long long int *sz_arg, long long int *sz_res, long l
   if (sz_w) *sz_w = 33;
   return 0;
 }
+
+#endif /* part 2 */
