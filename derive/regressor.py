@@ -113,17 +113,16 @@ def _axis(tree: KinematicTree, j: int):
 
 
 def regressor_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX,
-                         a: ca.SX, with_gravity: bool = True) -> ca.SX:
+                         a: ca.SX) -> ca.SX:
     """Y(q, q̇, v, a) as an SX matrix of shape (n, 10 n).
 
     Args:
         tree: the robot.
         q, dq, v, a: (n, 1) SX columns: positions (rad or m), velocities, reference
             velocities and reference accelerations.
-        with_gravity: False drops G's part, giving the regressor of M a + C v.
     """
     n = tree.nq
-    poses, V, Vr, Ar = _forward(tree, q, dq, v, a, with_gravity)
+    poses, V, Vr, Ar = _forward(tree, q, dq, v, a)
     Y = ca.SX.zeros(n, N_BODY_PARAMS * n)
     pi = ca.SX.sym("pi", N_BODY_PARAMS)
     for i in range(n):
@@ -201,12 +200,10 @@ def build_model(tree: KinematicTree, params: str = "standard", friction: tuple[s
         # M, C, G and τ keep the O(n) recursion instead of forming Y_b θ_b.
         theta_std = ca.SX.zeros(N_BODY_PARAMS * n)
         theta_std[cols] = theta
-        tau_inertial = torque_expression(tree, q, dq, v, a, theta_std)
-        Cv = torque_expression(tree, q, dq, v, zeros, theta_std, with_gravity=False)
     else:
-        theta = ca.SX.sym("theta", N_BODY_PARAMS * n)
-        tau_inertial = torque_expression(tree, q, dq, v, a, theta)
-        Cv = torque_expression(tree, q, dq, v, zeros, theta, with_gravity=False)
+        theta = theta_std = ca.SX.sym("theta", N_BODY_PARAMS * n)
+    tau_inertial = torque_expression(tree, q, dq, v, a, theta_std)
+    Cv = torque_expression(tree, q, dq, v, zeros, theta_std, with_gravity=False)
     M = ca.jacobian(tau_inertial, a)
     C = ca.jacobian(tau_inertial, v)
     G = ca.substitute(tau_inertial, ca.vertcat(dq, v, a), ca.SX.zeros(3 * n))
@@ -242,8 +239,5 @@ def build_model(tree: KinematicTree, params: str = "standard", friction: tuple[s
 
 def _urdf_friction(tree: KinematicTree, kinds: tuple[str, ...]) -> np.ndarray:
     """Friction parameters from the URDF's ``<dynamics damping friction>`` (0 if absent)."""
-    values = []
-    for b in tree.bodies:
-        for k in kinds:
-            values.append(getattr(b, "damping" if k == "viscous" else "friction", 0.0) or 0.0)
-    return np.array(values, dtype=float)
+    return np.array([b.damping if k == "viscous" else b.friction
+                     for b in tree.bodies for k in kinds], dtype=float)

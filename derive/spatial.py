@@ -38,11 +38,6 @@ def cross_motion(a: Pair, b: Pair) -> Pair:
     return cross3(a[0], b[0]), cross3(a[0], b[1]) + cross3(a[1], b[0])
 
 
-def cross_force(a: Pair, f: Pair) -> Pair:
-    """a ×* f: motion vector acting on a force vector."""
-    return cross3(a[0], f[0]) + cross3(a[1], f[1]), cross3(a[0], f[1])
-
-
 def add(*terms: Pair) -> Pair:
     """Sum of spatial vectors."""
     return sum((t[0] for t in terms[1:]), terms[0][0]), sum((t[1] for t in terms[1:]), terms[0][1])
@@ -51,19 +46,6 @@ def add(*terms: Pair) -> Pair:
 def scale(m: Pair, s: ca.SX) -> Pair:
     """A spatial vector times a scalar."""
     return m[0] * s, m[1] * s
-
-
-def inertia_times(pi: ca.SX, m: Pair) -> Pair:
-    """Spatial inertia with parameters π (10,) times a motion vector.
-
-    π = [m, h_x, h_y, h_z, Ixx, Ixy, Iyy, Ixz, Iyz, Izz], h = m c, inertia about the origin.
-    """
-    mass, h = pi[0], pi[1:4]
-    i_o = ca.vertcat(ca.horzcat(pi[4], pi[5], pi[7]),
-                     ca.horzcat(pi[5], pi[6], pi[8]),
-                     ca.horzcat(pi[7], pi[8], pi[9]))
-    w, v = m
-    return i_o @ w + cross3(h, v), mass * v - cross3(h, w)
 
 
 def body_force(pi: ca.SX, V: Pair, Vr: Pair, Ar: Pair) -> Pair:
