@@ -39,12 +39,21 @@ API_ARGS = {
 """C arguments of each entry point: inputs (``const double *``), outputs (``double *``)."""
 
 
+def _output_shape(key: str, n: int, p: int) -> tuple[int, int]:
+    """(rows, cols) of each entry point's output; a vector is (n, 1)."""
+    return {"regressor": (n, p), "mass_matrix": (n, n), "coriolis": (n, n)}.get(key, (n, 1))
+
+
+def _input_size(arg: str, n: int, p: int) -> int:
+    return p if arg == "theta" else n
+
+
 @dataclass(frozen=True)
 class GeneratedCode:
-    """The generated files of one robot, as text, before they are written."""
+    """The generated files of one robot (text, or bytes for the copied URDF), unwritten."""
 
     name: str
-    files: dict[str, str]
+    files: dict[str, str | bytes]
     manifest: dict
 
 
@@ -125,18 +134,15 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
               f"#define {name.upper()}_NQ {n}\n#define {name.upper()}_NP {p}\n\n"
               "#ifdef __cplusplus\nextern \"C\" {\n#endif\n\n" + "\n\n".join(protos) +
               "\n\n#ifdef __cplusplus\n}\n#endif\n\n#endif\n")
-    sizes = {"q": n, "dq": n, "v": n, "a": n, "theta": p}
-    out_shapes = {"regressor": (n, p), "mass_matrix": (n, n), "coriolis": (n, n),
-                  "gravity": (n, 1), "torque": (n, 1)}
     casadi_text, casadi_symbols = casadi_entry_points(
-        name, {key: (API_ARGS[key][0], [sizes[a] for a in API_ARGS[key][0]], out_shapes[key])
-               for key in API_ARGS})
+        name, {key: (ins, [_input_size(a, n, p) for a in ins], _output_shape(key, n, p))
+               for key, (ins, _) in API_ARGS.items()})
     defs[2].append(casadi_text)
     c_text = (f"{header}#include <math.h>\n\n#include \"{name}.h\"\n\n{_PART_NOTE}"
               + "".join(f"\n#if !defined(ARMDYN_PART) || ARMDYN_PART == {k}\n\n"
                         + "\n".join(defs[k]) + f"\n#endif /* part {k} */\n" for k in (1, 2)))
     manifest = _manifest(model, name, command, urdf_label, options or {})
-    manifest["casadi_external"] = casadi_symbols
+    manifest["casadi_external"] = casadi_symbols  # after the plain C API's keys
     files = {f"{name}.h": h_text, f"{name}.c": c_text,
              "manifest.json": json.dumps(manifest, indent=2) + "\n"}
     return GeneratedCode(name=name, files=files, manifest=manifest)
@@ -191,15 +197,11 @@ def _manifest(model: SymbolicModel, name: str, command: str, urdf_label: str,
                "parent": tree.bodies[b.parent].joint if b.parent >= 0 else None,
                "lower": b.lower, "upper": b.upper, "velocity": b.velocity, "effort": b.effort,
                "mimic": b.mimic} for b in tree.bodies]
-    layouts = {
-        "regressor": {"shape": [n, p], "order": "row-major", "inputs": ["q", "dq", "v", "a"]},
-        "mass_matrix": {"shape": [n, n], "order": "row-major", "inputs": ["q", "theta"]},
-        "coriolis": {"shape": [n, n], "order": "row-major", "inputs": ["q", "dq", "theta"]},
-        "gravity": {"shape": [n], "order": "row-major", "inputs": ["q", "theta"]},
-        "torque": {"shape": [n], "order": "row-major",
-                   "inputs": ["q", "dq", "v", "a", "theta"]},
-        "q": [n], "dq": [n], "v": [n], "a": [n], "theta": [p],
-    }
+    layouts: dict = {
+        key: {"shape": [r] if key in ("gravity", "torque") else [r, c], "order": "row-major",
+              "inputs": ins}
+        for key, (ins, _) in API_ARGS.items() for r, c in [_output_shape(key, n, p)]}
+    layouts.update({arg: [_input_size(arg, n, p)] for arg in ("q", "dq", "v", "a", "theta")})
     return {
         "format": 1,
         "name": name,
