@@ -27,12 +27,22 @@ def _checkout() -> Path:
                       "with urdf/arm3.urdf and generated/)")
 
 
-def _fresh(folder: Path, urdf: Path) -> bool:
-    from derive.pipeline import generate_code, stale_files
+STALE_CHECK = "generated files match the URDF (not stale)"
+
+
+def _verify_or_none(folder: Path) -> dict | None:
+    """``armdyn verify`` of the folder, or None if it is missing, unreadable or stale."""
+    from derive.errors import GeneratedCodeError
+    from derive.verify import run_checks
 
     if not (folder / "manifest.json").is_file():
-        return False
-    return not stale_files(folder, generate_code(urdf, "arm3", label="urdf/arm3.urdf"))
+        return None
+    try:
+        report = run_checks(folder)
+    except GeneratedCodeError:  # e.g. a manifest of another version: derive it anew
+        return None
+    fresh = next(r["pass"] for r in report["checks"] if r["check"] == STALE_CHECK)
+    return report if fresh else None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -43,12 +53,13 @@ def run(args: argparse.Namespace) -> int:
 
     root = _checkout()
     urdf, folder = root / "urdf" / "arm3.urdf", root / "generated" / "arm3"
-    if _fresh(folder, urdf):
+    report = _verify_or_none(folder)  # verify includes the staleness check
+    if report is not None:
         print("[1/4] generated/arm3 is up to date")
     else:
         derive(urdf, out=folder.parent, name="arm3", label="urdf/arm3.urdf")
         print("[1/4] derived generated/arm3")
-    report = run_checks(folder)
+        report = run_checks(folder)
     table = format_report(report)
     print("[2/4] verify\n" + table)
     if not report["passed"]:
@@ -64,18 +75,19 @@ def run(args: argparse.Namespace) -> int:
              "peak torque (N m) | rho_hat final |", "|---|---|---|---|---|---|---|"]
     for r in metrics["runs"]:
         fmt = ", ".join
+        head = f"| {r['scenario']} | {r['controller']} | {'fuzzy' if r['L'] is None else r['L']} |"
         if r["rms_tail"] is None:
-            lines.append(f"| {r['scenario']} | {r['controller']} | {r['L']} | diverged at "
-                         f"t = {r.get('diverged_at')} s | | | |")
+            lines.append(f"{head} diverged at t = {r.get('diverged_at')} s | | | |")
             continue
-        lines.append(f"| {r['scenario']} | {r['controller']} | "
-                     f"{'fuzzy' if r['L'] is None else r['L']} | "
+        lines.append(f"{head} "
                      f"{fmt(f'{x:.2e}' for x in r['rms_tail'])} | "
                      f"{fmt(f'{x:.2e}' for x in r['max_abs'])} | "
                      f"{fmt(f'{x:.0f}' for x in r['peak_torque'])} | "
                      f"{r['rho_hat_final']:.3g} |")
     lines += ["", "Figures: the PNG files beside this report; discussion: docs/results.md."]
-    (out / "report.md").write_text("\n".join(lines) + "\n")
+    tmp = out / ".report.md.tmp"
+    tmp.write_text("\n".join(lines) + "\n")
+    tmp.replace(out / "report.md")  # no half-written report
     print(f"[4/4] wrote {out / 'report.md'}")
     return 0
 
