@@ -10,11 +10,11 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from derive.errors import ArmdynError
+from .derive.errors import ArmdynError
 
 
 def _options(args: argparse.Namespace):
-    from derive.pipeline import DeriveOptions
+    from .derive.pipeline import DeriveOptions
 
     friction = tuple(k for k in (args.friction or "").split(",") if k and k != "none")
     width = {} if args.coulomb_width is None else {"coulomb_width": args.coulomb_width}
@@ -23,25 +23,25 @@ def _options(args: argparse.Namespace):
 
 
 def _derive(args: argparse.Namespace) -> int:
-    from derive.pipeline import derive
+    from .derive.pipeline import derive
 
     out = derive(args.urdf, out=args.out, name=args.name, options=_options(args))
-    from derive.loader import read_manifest
+    from .derive.loader import read_manifest
 
     manifest = read_manifest(out)
     for line in manifest.get("warnings", []):
         print(f"warning: {line}", file=sys.stderr)
-    print(f"wrote {out}: {manifest['nq']} joints, {manifest['np']} {manifest['params']} "
+    print(f"wrote {out}: {manifest['nv']} joints, {manifest['n_params']} {manifest['params']} "
           f"parameters; C API in {manifest['c_files']['header']}: "
           + ", ".join(manifest["c_api"].values()))
     return 0
 
 
 def _verify(args: argparse.Namespace) -> int:
-    from derive.verify import format_report, run_checks
+    from .derive.verify import format_report, run_checks
 
     if args.states < 1:
-        from derive.errors import OptionError
+        from .derive.errors import OptionError
 
         raise OptionError("--states", args.states, "give at least 1 random state")
     report = run_checks(args.target, n_states=args.states, seed=args.seed,
@@ -73,6 +73,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="armdyn", description="URDF -> verified Slotine-Li regressor C code, and "
         "simulations of adaptive controllers on it.")
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"armdyn {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("derive", help="generate C code for the regressor and M, C, G",
@@ -94,7 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_verify)
 
     try:
-        from sim import cli as sim_cli
+        from .sim import cli as sim_cli
     except ImportError:  # the simulator is optional for derive and verify
         sim_cli = None
     if sim_cli is not None and hasattr(sim_cli, "add_arguments"):

@@ -13,18 +13,12 @@ import json
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-
 
 def _checkout() -> Path:
-    """The folder holding ``urdf/arm3.urdf``: the current one, else armdyn's checkout."""
-    from derive.errors import OptionError
+    """The folder holding the packaged ``urdf/arm3.urdf`` and ``generated/arm3``."""
+    from .packaged import data_root
 
-    for root in (Path.cwd(), ROOT):
-        if (root / "urdf" / "arm3.urdf").is_file():
-            return root
-    raise OptionError("study", str(Path.cwd()), "run it in an armdyn checkout (the folder "
-                      "with urdf/arm3.urdf and generated/)")
+    return data_root()
 
 
 STALE_CHECK = "generated files match the URDF (not stale)"
@@ -32,8 +26,8 @@ STALE_CHECK = "generated files match the URDF (not stale)"
 
 def _verify_or_none(folder: Path) -> dict | None:
     """``armdyn verify`` of the folder, or None if it is missing, unreadable or stale."""
-    from derive.errors import GeneratedCodeError
-    from derive.verify import run_checks
+    from .derive.errors import GeneratedCodeError
+    from .derive.verify import run_checks
 
     if not (folder / "manifest.json").is_file():
         return None
@@ -47,9 +41,9 @@ def _verify_or_none(folder: Path) -> dict | None:
 
 def run(args: argparse.Namespace) -> int:
     """Runs the study; returns the exit code (user errors raise ArmdynError)."""
-    from derive.pipeline import derive
-    from derive.verify import format_report, run_checks
-    from sim.cli import run as simulate
+    from .derive.pipeline import derive
+    from .derive.verify import format_report, run_checks
+    from .sim.cli import run as simulate
 
     root = _checkout()
     urdf, folder = root / "urdf" / "arm3.urdf", root / "generated" / "arm3"

@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from conftest import example_robot_urdf  # noqa: E402
 
-_LOAD = "import derive, sys; derive.load(sys.argv[1])"
+_LOAD = "import sys; from armdyn import derive; derive.load(sys.argv[1])"
 
 
 def _time(cmd: list[str], env: dict[str, str]) -> float:

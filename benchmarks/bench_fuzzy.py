@@ -23,7 +23,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from sim import fuzzy  # noqa: E402
+from armdyn.sim import fuzzy  # noqa: E402
 
 
 def _per_call(run: Callable[[], None], calls: int, repeat: int = 5) -> float:

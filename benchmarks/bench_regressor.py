@@ -27,11 +27,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
+from armdyn.derive.loader import compile_library  # noqa: E402
+from armdyn.derive.pipeline import DeriveOptions, derive  # noqa: E402
 from conftest import example_robot_urdf  # noqa: E402
 
 from benchmarks.harness import run  # noqa: E402
-from derive.loader import compile_library  # noqa: E402
-from derive.pipeline import DeriveOptions, derive  # noqa: E402
 
 CASES = [
     ("arm3", ROOT / "urdf" / "arm3.urdf", "standard"),
@@ -49,7 +49,7 @@ def _lumped_folder(tmp: Path) -> Path:
     shutil.copy(ROOT / "benchmarks" / "arm3_lumped.c", folder / "arm3_lumped.c")
     shutil.copy(ROOT / "benchmarks" / "arm3_lumped.h", folder / "arm3_lumped.h")
     (folder / "manifest.json").write_text(json.dumps({
-        "name": "arm3_lumped", "nq": 3, "np": 6,
+        "name": "arm3_lumped", "nv": 3, "n_params": 6,
         "c_api": {"regressor": "arm3_lumped_regressor"},
         "c_files": {"source": "arm3_lumped.c", "header": "arm3_lumped.h"}}))
     return folder

@@ -14,10 +14,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from derive.loader import load
-from sim.reference import run_reference
-from sim.scenario import load_scenario, runs
-from sim.simloop import run_c
+from armdyn.derive.loader import load
+from armdyn.sim.reference import run_reference
+from armdyn.sim.scenario import load_scenario, runs
+from armdyn.sim.simloop import run_c
 
 ROOT = Path(__file__).resolve().parent.parent
 

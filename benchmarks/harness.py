@@ -318,11 +318,12 @@ def load_generated(folder: str | os.PathLike[str]) -> GeneratedCode:
     try:
         manifest = json.loads(manifest_path.read_text())
         name = str(manifest["name"])
-        nq, np_ = int(manifest["nq"]), int(manifest["np"])
+        nq, np_ = int(manifest["nv"]), int(manifest["n_params"])
         function = str(manifest["c_api"]["regressor"])
     except (ValueError, KeyError, TypeError) as exc:
         raise HarnessError(
-            f"{manifest_path}: needs \"name\", \"nq\", \"np\" and \"c_api\": {{\"regressor\"}}"
+            f"{manifest_path}: needs \"name\", \"nv\", \"n_params\" and "
+            f"\"c_api\": {{\"regressor\"}}"
             f" ({type(exc).__name__}: {exc})"
         ) from exc
     if not re.fullmatch(r"[A-Za-z_]\w*", function) or nq < 1 or np_ < 1:
@@ -408,7 +409,7 @@ def build_generated_bench(
 ) -> Path:
     """Compile ``NAME.c`` and the generic C driver (cached) and return the binary's path."""
     cc = _require_tool(os.environ.get("CC", "gcc"), "apt-get install gcc")
-    defines = [f"-DREGRESSOR={gen.function}", f"-DNQ={gen.nq}", f"-DNP={gen.np}"]
+    defines = [f"-DREGRESSOR={gen.function}", f"-DNQ={gen.nv}", f"-DNP={gen.n_params}"]
 
     def build(output: Path) -> None:
         obj = output.with_name(output.name + ".o")
@@ -587,8 +588,8 @@ def run(
             functions[label]["instructions_per_call"] = counts["instructions_per_call"]
 
     warnings = []
-    if arm is not None and arm["nq"] != pin["nv"]:
-        warnings.append(f"armdyn nq={arm['nq']} but Pinocchio's model has nv={pin['nv']}: "
+    if arm is not None and arm["nv"] != pin["nv"]:
+        warnings.append(f"armdyn nv={arm['nv']} but Pinocchio's model has nv={pin['nv']}: "
                         "the two regressors are not for the same set of joints")
     if arm is not None and gen is not None and arm.get("first_status", 0) != 0:
         warnings.append(f"{gen.function} returned {arm['first_status']} (not 0)")

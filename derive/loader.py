@@ -37,7 +37,7 @@ def compiler() -> str:
     return os.environ.get("CC", "cc")
 
 
-MANIFEST_KEYS = ("name", "nq", "np", "joints", "param_names", "theta", "c_api", "c_files",
+MANIFEST_KEYS = ("name", "nv", "n_params", "joints", "param_names", "theta", "c_api", "c_files",
                  "options", "urdf")
 """Keys that every manifest written by this version has."""
 
@@ -164,15 +164,15 @@ class CompiledModel:
         base_map: (r, 10 n) K with θ_base = K θ_standard, or None for standard parameters
             (friction parameters, if any, follow the r base ones in θ).
         standard_theta: (10 n,) standard parameters of the URDF.
-        nq, np: n joints, p parameters.
+        nv, n_params: n joints (degrees of freedom), p parameters.
         library: the loaded ctypes library (its C functions are ``library.NAME_*``).
     """
 
     def __init__(self, folder: str | os.PathLike) -> None:
         self.folder = Path(folder)
         self.manifest = read_manifest(self.folder)
-        self.nq = int(self.manifest["nq"])
-        self.np = int(self.manifest["np"])
+        self.nv = int(self.manifest["nv"])
+        self.n_params = int(self.manifest["n_params"])
         self.theta = np.array(self.manifest["theta"], dtype=float)
         self.param_names = list(self.manifest["param_names"])
         self.joint_names = [j["name"] for j in self.manifest["joints"]]
@@ -191,7 +191,7 @@ class CompiledModel:
             fn.restype = ctypes.c_int
 
     def __repr__(self) -> str:
-        return f"CompiledModel({str(self.folder)!r}, nq={self.nq}, np={self.np})"
+        return f"CompiledModel({str(self.folder)!r}, nv={self.nv}, n_params={self.n_params})"
 
     def _vec(self, x, size: int, what: str) -> np.ndarray:
         arr = np.ascontiguousarray(x, dtype=float).reshape(-1)
@@ -211,21 +211,21 @@ class CompiledModel:
 
     def regressor(self, q, dq, v, a) -> np.ndarray:
         """Y(q, q̇, v, a) as an (n, p) array; Y θ = M a + C v + G."""
-        n = self.nq
-        return self._call("regressor", (n, self.np), self._vec(q, n, "q"),
+        n = self.nv
+        return self._call("regressor", (n, self.n_params), self._vec(q, n, "q"),
                           self._vec(dq, n, "dq"), self._vec(v, n, "v"), self._vec(a, n, "a"))
 
     def _theta(self, theta) -> np.ndarray:
-        return self.theta if theta is None else self._vec(theta, self.np, "theta")
+        return self.theta if theta is None else self._vec(theta, self.n_params, "theta")
 
     def mass_matrix(self, q, theta=None) -> np.ndarray:
         """M(q) as an (n, n) array; θ defaults to the URDF's."""
-        n = self.nq
+        n = self.nv
         return self._call("mass_matrix", (n, n), self._vec(q, n, "q"), self._theta(theta))
 
     def coriolis(self, q, dq, theta=None) -> np.ndarray:
         """Christoffel-consistent C(q, q̇) as an (n, n) array."""
-        n = self.nq
+        n = self.nv
         return self._call("coriolis", (n, n), self._vec(q, n, "q"), self._vec(dq, n, "dq"),
                           self._theta(theta))
 
@@ -244,13 +244,13 @@ class CompiledModel:
 
     def torque(self, q, dq, v, a, theta=None) -> np.ndarray:
         """τ = M a + C v + G = Y θ as an (n,) array, by the O(n) recursion."""
-        n = self.nq
+        n = self.nv
         return self._call("torque", (n,), self._vec(q, n, "q"), self._vec(dq, n, "dq"),
                           self._vec(v, n, "v"), self._vec(a, n, "a"), self._theta(theta))
 
     def gravity(self, q, theta=None) -> np.ndarray:
         """G(q) as an (n,) array (N m or N)."""
-        n = self.nq
+        n = self.nv
         return self._call("gravity", (n,), self._vec(q, n, "q"), self._theta(theta))
 
 

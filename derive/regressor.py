@@ -70,12 +70,12 @@ class SymbolicModel:
     coulomb_width: float = COULOMB_WIDTH
 
     @property
-    def nq(self) -> int:
+    def nv(self) -> int:
         """Number of joints n."""
-        return self.tree.nq
+        return self.tree.nv
 
     @property
-    def np(self) -> int:
+    def n_params(self) -> int:
         """Number of parameters p."""
         return int(self.regressor.size2_out(0))
 
@@ -121,7 +121,7 @@ def regressor_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX,
         q, dq, v, a: (n, 1) SX columns: positions (rad or m), velocities, reference
             velocities and reference accelerations.
     """
-    n = tree.nq
+    n = tree.nv
     poses, V, Vr, Ar = _forward(tree, q, dq, v, a)
     Y = ca.SX.zeros(n, N_BODY_PARAMS * n)
     pi = ca.SX.sym("pi", N_BODY_PARAMS)
@@ -147,7 +147,7 @@ def torque_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX, a: ca.
         theta: (10 n, 1) SX parameters, body after body.
         with_gravity: False drops G, giving M a + C v.
     """
-    n = tree.nq
+    n = tree.nv
     poses, V, Vr, Ar = _forward(tree, q, dq, v, a, with_gravity)
     forces = [body_force(theta[N_BODY_PARAMS * i:N_BODY_PARAMS * (i + 1)], V[i], Vr[i], Ar[i])
               for i in range(n)]
@@ -183,7 +183,7 @@ def build_model(tree: KinematicTree, params: str = "standard", friction: tuple[s
         coulomb_width: width of the smooth Coulomb sign in rad/s (0: exact sign).
         seed: seed of the random states that identify the base parameters.
     """
-    n = tree.nq
+    n = tree.nv
     q, dq, v, a = (ca.SX.sym(s, n) for s in ("q", "dq", "v", "a"))
     zeros = ca.SX.zeros(n)
     Y = regressor_expression(tree, q, dq, v, a)

@@ -103,7 +103,7 @@ class KinematicTree:
     warnings: tuple[str, ...] = ()
 
     @property
-    def nq(self) -> int:
+    def nv(self) -> int:
         """Number of joints n."""
         return len(self.bodies)
 

@@ -55,7 +55,7 @@ def random_states(tree: KinematicTree, n_states: int, seed: int) -> list[tuple[n
     """Seeded random (q, q̇, v, a): q within limits (±π where unbounded), the rest in ±2."""
     rng = np.random.default_rng(seed)
     lo, hi = position_range(tree)
-    n = tree.nq
+    n = tree.nv
     return [(rng.uniform(lo, hi), *(rng.uniform(-2.0, 2.0, n) for _ in range(3)))
             for _ in range(n_states)]
 
@@ -100,7 +100,7 @@ def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,
     ref = pinocchio_reference(urdf)
     states = random_states(tree, n_states, seed)
     theta = sym.theta.copy()
-    n_f = len(sym.friction) * tree.nq
+    n_f = len(sym.friction) * tree.nv
     if n_f:  # URDF friction is often zero: check the columns with non-zero coefficients
         theta[len(theta) - n_f:] = np.random.default_rng(seed + 2).uniform(0.1, 1.0, n_f)
     checks = [*_parser_checks(tree, ref)]
@@ -149,8 +149,8 @@ def _staleness(urdf: Path, folder: Path, sym: SymbolicModel) -> Check:
 
 def _identity_checks(sym: SymbolicModel, compiled: CompiledModel, ref: PinocchioReference,
                      states, theta: np.ndarray, scale: float) -> list[Check]:
-    q_s = ca.SX.sym("q", sym.nq)
-    dq_s = ca.SX.sym("dq", sym.nq)
+    q_s = ca.SX.sym("q", sym.nv)
+    dq_s = ca.SX.sym("dq", sym.nv)
     M_s = sym.mass_matrix(q_s, theta)
     mdot = ca.Function("mdot", [q_s, dq_s], [ca.jtimes(ca.vec(M_s), q_s, dq_s)])
     sym_err, pd_min, skew_err, chr_err, sl_err, rnea_err = ([] for _ in range(6))
@@ -160,10 +160,10 @@ def _identity_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
         sym_err.append(np.abs(M - M.T).max())
         pd_min.append(np.linalg.eigvalsh(0.5 * (M + M.T)).min())
         C = compiled.coriolis(q, dq, theta)
-        Md = np.asarray(mdot(q, dq)).reshape(sym.nq, sym.nq, order="F")
+        Md = np.asarray(mdot(q, dq)).reshape(sym.nv, sym.nv, order="F")
         N = Md - 2 * C
         skew_err.append(np.abs(N + N.T).max())
-        x, y = rng.uniform(-2, 2, (2, sym.nq))
+        x, y = rng.uniform(-2, 2, (2, sym.nv))
         cxy = compiled.coriolis(q, x, theta) @ y
         chr_err.append(np.abs(cxy - compiled.coriolis(q, y, theta) @ x).max())
         Y = compiled.regressor(q, dq, v, a)

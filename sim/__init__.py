@@ -1,7 +1,7 @@
 """armdyn's simulator: the paper's robust adaptive law with fixed and fuzzy L on generated
 dynamics (plant, controller, C loop, numpy reference loop, scenarios, study)."""
 
-from derive._lazy import lazy_exports
+from ..derive._lazy import lazy_exports
 
 _EXPORTS = {
     "DivergenceError": "errors",

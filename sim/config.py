@@ -10,8 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from derive.loader import CompiledModel
-
+from ..derive.loader import CompiledModel
 from .fuzzy import FuzzyConfig
 from .trajectory import Sinusoids
 
@@ -83,7 +82,7 @@ class RunConfig:
     @property
     def n(self) -> int:
         """Number of joints."""
-        return self.model.nq
+        return self.model.nv
 
     @property
     def n_steps(self) -> int:

@@ -5,7 +5,7 @@ Each message is one line naming the file (or run) and the element, and saying wh
 
 from __future__ import annotations
 
-from derive.errors import ArmdynError
+from ..derive.errors import ArmdynError
 
 
 class ScenarioError(ArmdynError):

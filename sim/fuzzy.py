@@ -26,8 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from derive.errors import CompilerError, OptionError
-from derive.loader import compile_cached
+from ..derive.errors import CompilerError, OptionError
+from ..derive.loader import compile_cached
 
 LABELS: tuple[str, ...] = ("NONE", "NB", "NS", "Z", "PS", "PB", "PONE")
 """Set labels in universe order; set k peaks at k/6."""

@@ -15,8 +15,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from derive.inertia import point_mass_theta
-from derive.loader import CompiledModel
+from ..derive.inertia import point_mass_theta
+from ..derive.loader import CompiledModel
 
 TIP = (1.0, 0.0, 0.0)
 """The tip of arm3's link2, in link2's frame (m)."""
@@ -51,7 +51,7 @@ def loaded_theta(model: CompiledModel, mass: float, point: Sequence[float] = TIP
         parameters unchanged.
     """
     std = model.standard_theta.copy()
-    b = body % model.nq
+    b = body % model.nv
     std[10 * b : 10 * b + 10] += payload_theta(mass, point)
     inertial = std if model.base_map is None else model.base_map @ std
     return np.concatenate([inertial, model.theta[inertial.size:]])
@@ -68,7 +68,7 @@ class Plant:
     def __init__(self, model: CompiledModel, theta: np.ndarray) -> None:
         self.model = model
         self.theta = np.ascontiguousarray(theta, dtype=float)
-        self._zero = np.zeros(model.nq)
+        self._zero = np.zeros(model.nv)
 
     def bias(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """C(q, dq) dq + G(q), (n,) N m."""

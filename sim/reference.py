@@ -9,8 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from derive.errors import OptionError
-
+from ..derive.errors import OptionError
 from .config import Result, RunConfig, finalize
 from .controller import RobustAdaptive
 from .plant import Plant

@@ -20,9 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from derive.errors import ArmdynError
-from derive.loader import CompiledModel, load
-
+from ..derive.errors import ArmdynError
+from ..derive.loader import CompiledModel, load
 from .config import EPS_MIN, RunConfig
 from .errors import ScenarioError
 from .fuzzy import FuzzyConfig, is_finite_number
@@ -35,7 +34,6 @@ SWEEPS = ("sweep-L", "sweep-payload", "sweep-eps")
 """The sweeps that ``--scenario all`` adds."""
 CONTROLLER_NAMES = ("fixed", "fuzzy")
 SWEEP_KEYS = ("L", "payload", "eps_min")
-ROOT = Path(__file__).resolve().parent.parent
 
 _TOP = {"description", "extends", "model", "payload", "trajectory", "initial", "t_end", "dt",
         "substeps", "Kd", "Lambda", "rho0", "eps0", "eps_k", "eps_min", "tau_max", "noise",
@@ -96,7 +94,7 @@ class RunSpec:
 
 def available() -> list[str]:
     """Names of the packaged scenarios, sorted."""
-    folder = resources.files("sim").joinpath("scenarios")
+    folder = resources.files("armdyn.sim").joinpath("scenarios")
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".json"))
 
 
@@ -124,7 +122,7 @@ def _read(name: str, where: str) -> tuple[Path | str, dict]:
         if name not in available():
             raise ScenarioError(where, "extends" if where != name else "--scenario",
                                 f"unknown scenario {name!r}; use one of {', '.join(available())}")
-        res = resources.files("sim").joinpath("scenarios", f"{name}.json")
+        res = resources.files("armdyn.sim").joinpath("scenarios", f"{name}.json")
         path, text = str(res), res.read_text(encoding="utf-8")
     try:
         data = json.loads(text)
@@ -161,6 +159,8 @@ def load_scenario(name: str, _chain: tuple[str, ...] = ()) -> Scenario:
         settings = {k: v for k, v in load_scenario(parent, (*_chain, str(path))).settings.items()
                     if k not in ("description", "sweep")}
     settings.update({k: v for k, v in data.items() if k != "extends"})
+    if "model" in data:  # resolved against the file that names it, not a parent it extends
+        settings["model"] = str(_model_path(path, data["model"]))
     stem = Path(str(path)).name.removesuffix(".json")
     _validate(path, settings)
     return Scenario(stem, str(path), settings)
@@ -305,16 +305,33 @@ def _validate_controllers(path: object, ctrls: object) -> None:
                 raise ScenarioError(path, f"{key}.fuzzy", str(err)) from err
 
 
-def _model_path(model: str) -> Path:
-    p = Path(model)
-    if p.is_absolute() or p.exists():
-        return p
-    return ROOT / p
+def _model_path(path: object, model: object) -> Path:
+    """A scenario's ``model``: a folder relative to the scenario file, or a packaged robot.
+
+    A name without a ``/`` that is no folder beside the scenario (``arm3``) names a robot
+    shipped with armdyn (:func:`armdyn.packaged.packaged_robots`).
+    """
+    from ..packaged import packaged_generated, packaged_robots
+
+    if not isinstance(model, str) or not model:
+        raise ScenarioError(path, "model", "must name a generated folder (relative to the "
+                            "scenario file) or a packaged robot such as arm3")
+    candidate = Path(model)
+    if not candidate.is_absolute():
+        candidate = Path(str(path)).resolve().parent / model
+    if "/" not in model and not candidate.exists() and model in packaged_robots():
+        return packaged_generated(model)
+    if not (candidate / "manifest.json").is_file():
+        raise ScenarioError(path, "model", f"{model!r}: no generated folder at {candidate}; "
+                            "derive one with `armdyn derive URDF --out DIR` and give its "
+                            "DIR/NAME relative to the scenario file, or name a packaged "
+                            f"robot ({', '.join(packaged_robots())})")
+    return candidate
 
 
 def _run_config(sc: Scenario, model: CompiledModel, ctrl: dict, override: dict) -> RunConfig:
     s = {**sc.settings, **override}
-    n = model.nq
+    n = model.nv
     tr = s["trajectory"]
     traj = Sinusoids.paper(tr["kind"], 1.0, n, float(tr.get("omega", 1.0)))
     traj = Sinusoids(np.broadcast_to(np.asarray(tr.get("offset", 0.0), float), (n,)).copy(),
@@ -359,9 +376,9 @@ def runs(sc: Scenario, model: CompiledModel | None = None) -> list[RunSpec]:
         ScenarioError: the model's joint count does not match the scenario's vectors.
     """
     if model is None:
-        model = load(_model_path(sc.settings["model"]))
+        model = load(sc.settings["model"])
     for key, value, positive in _joint_vectors(sc.settings):
-        _vec3(sc.path, key, value, model.nq, positive=positive)
+        _vec3(sc.path, key, value, model.nv, positive=positive)
     out: list[RunSpec] = []
     sw = sc.sweep
     for ctrl in sc.settings["controllers"]:

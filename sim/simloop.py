@@ -15,9 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from derive.errors import CompilerError, OptionError
-from derive.loader import compile_cached
-
+from ..derive.errors import CompilerError, OptionError
+from ..derive.loader import compile_cached
 from .config import CONTROLLERS, GAINS, Result, RunConfig, finalize
 from .fuzzy import AXES_MODES, CFuzzy, c_struct
 
@@ -113,14 +112,14 @@ def run_c(cfg: RunConfig) -> Result:
 
     Raises:
         OptionError: the controller, gain or axes mode is unknown, an array has the wrong
-            size (theta_true and theta0: model.np; q0, dq0, Kd, Lam, tau_max and the
-            trajectory's: model.nq), or C rejected the arguments.
+            size (theta_true and theta0: model.n_params; q0, dq0, Kd, Lam, tau_max and the
+            trajectory's: model.nv), or C rejected the arguments.
     """
     if cfg.controller not in CONTROLLERS:
         raise OptionError("controller", cfg.controller, f"use one of {CONTROLLERS}")
     if cfg.gain not in GAINS:
         raise OptionError("gain", cfg.gain, f"use one of {GAINS}")
-    n, p, N = cfg.n, cfg.model.np, cfg.n_steps
+    n, p, N = cfg.n, cfg.model.n_params, cfg.n_steps
     _check_sizes(cfg, n, p)
     keep = {  # numpy arrays that must outlive the call
         "theta_true": _arr(cfg.theta_true), "theta0": _arr(cfg.theta0),

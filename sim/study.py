@@ -19,13 +19,12 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from derive.atomic import write_folder
-from derive.loader import CompiledModel, load
-
+from ..derive.atomic import write_folder
+from ..derive.loader import CompiledModel, load
 from .config import STATUS, Result
 from .errors import DivergenceError
 from .metrics import run_metrics
-from .scenario import RunSpec, Scenario, _model_path, load_scenario, resolve, runs
+from .scenario import RunSpec, Scenario, load_scenario, resolve, runs
 from .simloop import run_c
 
 DIVERGENCE_HINT = ("lower L (rho_hat grows until the robust gain rho_hat^2/eps is too high "
@@ -83,7 +82,7 @@ def run_study(names: list[str], progress: TextIO | None = sys.stderr,
     models: dict[str, CompiledModel] = {}
     planned: list[tuple[Scenario, list[RunSpec]]] = []
     for sc in scenarios:
-        key = str(_model_path(sc.settings["model"]))
+        key = sc.settings["model"]
         if key not in models:
             models[key] = load(key)
         planned.append((sc, runs(sc, models[key])))

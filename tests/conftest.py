@@ -47,7 +47,7 @@ _derived: dict[Path, Path] = {}
 @pytest.fixture(scope="session")
 def derived(robot_urdf, generated_root) -> Path:
     """The robot derived once per session into ``generated_root``."""
-    from derive import derive
+    from armdyn.derive import derive
 
     if robot_urdf not in _derived:
         _derived[robot_urdf] = derive(robot_urdf, out=generated_root)
@@ -66,7 +66,7 @@ def rng() -> np.random.Generator:
 @pytest.fixture(scope="session")
 def arm3():
     """The generated arm3 model (compiled once, cached)."""
-    from derive.loader import load
+    from armdyn.derive.loader import load
 
     return load(ROOT / "generated" / "arm3")
 
@@ -74,9 +74,9 @@ def arm3():
 @pytest.fixture(scope="session")
 def paper_config(arm3):
     """A factory of paper-like RunConfigs: make(kind="sin", **overrides)."""
-    from sim.config import RunConfig
-    from sim.plant import loaded_theta
-    from sim.trajectory import Sinusoids
+    from armdyn.sim.config import RunConfig
+    from armdyn.sim.plant import loaded_theta
+    from armdyn.sim.trajectory import Sinusoids
 
     def make(kind: str = "sin", payload: float = 5.0, **kw):
         traj = Sinusoids.paper(kind, 0.1 if kind == "cos" else 0.5, 3)

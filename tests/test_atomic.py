@@ -20,11 +20,10 @@ import time
 from pathlib import Path
 
 import pytest
+from armdyn.derive import atomic
+from armdyn.derive.errors import CompilerError, OutputWriteError
+from armdyn.derive.pipeline import SOURCE_URDF, derive, generate_code
 from conftest import ARM3_URDF
-
-from derive import atomic
-from derive.errors import CompilerError, OutputWriteError
-from derive.pipeline import SOURCE_URDF, derive, generate_code
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc is not installed")
 

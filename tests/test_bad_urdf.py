@@ -18,10 +18,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from armdyn.derive import errors
+from armdyn.derive.tree import MAX_LINKS, load_tree
 
-import derive.errors
 from armdyn.cli import main as cli_main
-from derive.tree import MAX_LINKS, load_tree
 
 CORPUS = Path(__file__).resolve().parent / "data" / "bad_urdf"
 EXPECTED: dict[str, dict[str, str]] = json.loads((CORPUS / "expected.json").read_text())
@@ -96,7 +96,7 @@ def _check_message(msg: str, path: Path, element: str) -> None:
 def test_load_tree_rejects(fname):
     path = CORPUS / fname
     expected = EXPECTED[fname]
-    with pytest.raises(derive.errors.URDFError) as info:
+    with pytest.raises(errors.URDFError) as info:
         load_tree(path)
     assert type(info.value).__name__ == expected["error"], str(info.value)
     _check_message(str(info.value), path, expected["element"])
@@ -106,7 +106,7 @@ def test_load_tree_rejects(fname):
 @pytest.mark.parametrize("fname", sorted(BIG_FILES))
 def test_load_tree_rejects_big_file(fname, big_files):
     cls, element = BIG_FILES[fname]
-    with pytest.raises(derive.errors.URDFError) as info:
+    with pytest.raises(errors.URDFError) as info:
         load_tree(big_files[fname])
     assert type(info.value).__name__ == cls
     _check_message(str(info.value), big_files[fname], element)
@@ -117,7 +117,7 @@ def test_expected_table_is_complete():
     assert on_disk == BAD_FILES
     assert len(BAD_FILES) >= 30
     for fname, exp in EXPECTED.items():
-        assert issubclass(getattr(derive.errors, exp["error"]), derive.errors.URDFError), fname
+        assert issubclass(getattr(errors, exp["error"]), errors.URDFError), fname
         assert exp["element"], fname
     assert set(CLI_FILES) <= set(BAD_FILES) and len(CLI_FILES) + len(BIG_FILES) <= 40
 
@@ -231,7 +231,7 @@ def test_long_fixed_chain_loads(tmp_path):
     path = tmp_path / "chain.urdf"
     path.write_text("\n".join(parts))
     tree = load_tree(path)
-    assert tree.nq == 1
+    assert tree.nv == 1
     assert tree.theta[0] == pytest.approx(3.0)
 
 
@@ -245,5 +245,5 @@ def test_long_detached_loop_is_found_fast(tmp_path):
               f'<child link="l{(k + 1) % n}"/></joint>' for k in range(n)]
     path = tmp_path / "loop.urdf"
     path.write_text("\n".join(parts) + "</robot>")
-    with pytest.raises(derive.errors.URDFStructureError, match="kinematic loop"):
+    with pytest.raises(errors.URDFStructureError, match="kinematic loop"):
         load_tree(path)

@@ -40,7 +40,7 @@ def generated(request, hygiene_root) -> Path:
     if robot == "arm3":
         return ARM3_GENERATED
     if robot not in _folders:
-        from derive.pipeline import derive
+        from armdyn.derive.pipeline import derive
 
         _folders[robot] = derive(example_robot_urdf(ROBOT_FILES[robot]),
                                  out=hygiene_root / "generated")

@@ -5,11 +5,10 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
-
-from derive.errors import OptionError
-from derive.loader import load
-from derive.tree import load_tree
-from derive.verify import random_states
+from armdyn.derive.errors import OptionError
+from armdyn.derive.loader import load
+from armdyn.derive.tree import load_tree
+from armdyn.derive.verify import random_states
 
 
 def test_casadi_external_equals_the_plain_api(derived, robot_urdf):
@@ -17,7 +16,7 @@ def test_casadi_external_equals_the_plain_api(derived, robot_urdf):
     f = {k: model.casadi(k) for k in ("regressor", "mass_matrix", "coriolis", "gravity",
                                       "torque")}
     assert f["regressor"].name_in() == ["q", "dq", "v", "a"]
-    assert f["regressor"].size_out(0) == (model.nq, model.np)
+    assert f["regressor"].size_out(0) == (model.nv, model.n_params)
     theta = model.theta
     for q, dq, v, a in random_states(load_tree(robot_urdf), 4, seed=41):
         np.testing.assert_array_equal(np.asarray(f["regressor"](q, dq, v, a)),

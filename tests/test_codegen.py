@@ -8,11 +8,10 @@ import subprocess
 
 import numpy as np
 import pytest
+from armdyn.derive.codegen import c_identifier, check_name
+from armdyn.derive.errors import OptionError
+from armdyn.derive.pipeline import SOURCE_URDF, derive, generate_code
 from conftest import ARM3_GENERATED, ARM3_URDF, ROOT
-
-from derive.codegen import c_identifier, check_name
-from derive.errors import OptionError
-from derive.pipeline import SOURCE_URDF, derive, generate_code
 
 
 def test_committed_arm3_is_not_stale():
@@ -46,7 +45,7 @@ def test_header_says_generated_from_what_and_how():
 
 def test_manifest_contents(derived):
     m = json.loads((derived / "manifest.json").read_text())
-    n, p = m["nq"], m["np"]
+    n, p = m["nv"], m["n_params"]
     assert p == 10 * n and len(m["param_names"]) == p and len(m["theta"]) == p
     assert len(m["joints"]) == n and {"name", "lower", "upper"} <= set(m["joints"][0])
     assert m["c_api"] == {k: f"{m['name']}_{k}" for k in
@@ -100,7 +99,7 @@ def test_example_c_program_compiles_and_matches_python(tmp_path):
                     f"-I{ARM3_GENERATED}", str(ROOT / "examples" / "arm3_example.c"),
                     str(ARM3_GENERATED / "arm3.c"), "-o", str(exe), "-lm"], check=True)
     out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
-    from derive.loader import load
+    from armdyn.derive.loader import load
 
     model = load(ARM3_GENERATED)
     q, dq, v, a = [0.1, 0.2, -0.3], [0.5, -0.4, 0.3], [0.4, -0.2, 0.1], [1.0, 0.5, -0.5]

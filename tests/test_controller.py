@@ -5,9 +5,8 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-
-from sim.controller import RobustAdaptive, lyapunov
-from sim.simloop import run_c
+from armdyn.sim.controller import RobustAdaptive, lyapunov
+from armdyn.sim.simloop import run_c
 
 
 def test_robust_term_is_continuous_and_saturates(paper_config):

@@ -10,9 +10,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-
-from derive import eq12
-from derive.errors import OptionError
+from armdyn.derive import eq12
+from armdyn.derive.errors import OptionError
 
 ROOT = Path(__file__).resolve().parents[1]
 URDF = ROOT / "urdf" / "arm3.urdf"

@@ -7,10 +7,9 @@ import math
 
 import numpy as np
 import pytest
-
-from derive.errors import OptionError
-from sim import fuzzy
-from sim.fuzzy import LABELS, RULES, FuzzyConfig, FuzzyGain, infer
+from armdyn.derive.errors import OptionError
+from armdyn.sim import fuzzy
+from armdyn.sim.fuzzy import LABELS, RULES, FuzzyConfig, FuzzyGain, infer
 
 # Table 1 of Ozguney & Burkan, typed again from the paper (independent of the JSON file).
 # Rows: first axis NONE..PONE (the paper prints the first as "NON E"); columns: second axis.
@@ -176,7 +175,7 @@ def clib():
 
 def test_c_library_uses_cc_and_the_cache(tmp_path, monkeypatch):
     """build_c_library compiles with $CC into derive.loader's cache, like the loop library."""
-    from derive.errors import CompilerError
+    from armdyn.derive.errors import CompilerError
 
     monkeypatch.setenv("ARMDYN_CACHE", str(tmp_path / "cache"))
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))

@@ -15,12 +15,12 @@ import sys
 from pathlib import Path
 
 import pytest
+from armdyn.derive.codegen import c_identifier, check_name
+from armdyn.derive.errors import OptionError
+from armdyn.derive.pipeline import derive
+from armdyn.derive.tree import load_tree
 
 from armdyn.cli import main as cli_main
-from derive.codegen import c_identifier, check_name
-from derive.errors import OptionError
-from derive.pipeline import derive
-from derive.tree import load_tree
 
 STRICT = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
 C_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
@@ -161,7 +161,7 @@ def test_bad_name_cli_process(tmp_path):
 
 def test_hostile_file_name_stays_out_of_the_code(tmp_path, monkeypatch):
     """The URDF's (relative) path is the only URDF text in the C: a sanitized comment."""
-    from derive.pipeline import generate_code
+    from armdyn.derive.pipeline import generate_code
 
     (tmp_path / "we*").mkdir()
     urdf = Path("we*") / 'ird #include "x" \\ ü\nname.urdf'

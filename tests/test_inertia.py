@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-
-from derive.inertia import pack_theta, point_mass_theta, transform_theta
+from armdyn.derive.inertia import pack_theta, point_mass_theta, transform_theta
 
 
 def test_transform_theta_equals_pinocchio_se3_action():

@@ -6,13 +6,12 @@ import shutil
 
 import numpy as np
 import pytest
+from armdyn.derive.errors import CompilerError, GeneratedCodeError, OptionError
+from armdyn.derive.loader import compile_library, load
+from armdyn.derive.reference import pinocchio_reference
+from armdyn.derive.tree import load_tree
+from armdyn.derive.verify import random_states
 from conftest import ARM3_GENERATED
-
-from derive.errors import CompilerError, GeneratedCodeError, OptionError
-from derive.loader import compile_library, load
-from derive.reference import pinocchio_reference
-from derive.tree import load_tree
-from derive.verify import random_states
 
 
 def test_compiled_functions_equal_pinocchio(derived, robot_urdf):
@@ -24,7 +23,7 @@ def test_compiled_functions_equal_pinocchio(derived, robot_urdf):
     for q, dq, v, a in random_states(tree, 8, seed=11):
         scale = max(1.0, np.abs(ref.slotine_li(q, dq, v, a)).max())
         Y = model.regressor(q, dq, v, a)
-        assert Y.shape == (model.nq, model.np)
+        assert Y.shape == (model.nv, model.n_params)
         np.testing.assert_allclose(Y @ model.theta, ref.slotine_li(q, dq, v, a), rtol=0,
                                    atol=1e-12 * scale)
         np.testing.assert_allclose(model.mass_matrix(q), ref.mass_matrix(q), rtol=0,
@@ -88,7 +87,7 @@ def test_the_two_halves_link_to_the_whole(tmp_path, monkeypatch):
     """Compiled in two parts at once (ARMDYN_PART) or whole, the library computes the same."""
     import ctypes
 
-    from derive.loader import compile_cached
+    from armdyn.derive.loader import compile_cached
 
     monkeypatch.setenv("ARMDYN_CACHE", str(tmp_path / "cache"))
     src, hdr = ARM3_GENERATED / "arm3.c", ARM3_GENERATED / "arm3.h"

@@ -6,15 +6,14 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-
-from derive.errors import OptionError
-from derive.loader import load
-from derive.params import base_parameters
-from derive.pipeline import DeriveOptions, derive
-from derive.reference import pinocchio_reference
-from derive.regressor import build_model
-from derive.tree import load_tree
-from derive.verify import random_states, run_checks
+from armdyn.derive.errors import OptionError
+from armdyn.derive.loader import load
+from armdyn.derive.params import base_parameters
+from armdyn.derive.pipeline import DeriveOptions, derive
+from armdyn.derive.reference import pinocchio_reference
+from armdyn.derive.regressor import build_model
+from armdyn.derive.tree import load_tree
+from armdyn.derive.verify import random_states, run_checks
 
 EXPECTED_RANK = {"arm3.urdf": 15, "ur5_robot.urdf": 36}
 
@@ -104,7 +103,7 @@ def test_friction_columns(tmp_path, width):
     opts = DeriveOptions(friction=("viscous", "coulomb"), coulomb_width=width)
     folder = derive("urdf/arm3.urdf", out=tmp_path, options=opts)
     model = load(folder)
-    assert model.np == 36
+    assert model.n_params == 36
     assert model.param_names[-6:] == ["joint1.fv", "joint1.fc", "joint2.fv", "joint2.fc",
                                       "joint3.fv", "joint3.fc"]
     q, dq, v, a = random_states(load_tree("urdf/arm3.urdf"), 1, seed=24)[0]
@@ -117,8 +116,9 @@ def test_friction_columns(tmp_path, width):
 
 
 def test_help_shows_the_default_coulomb_width():
+    from armdyn.derive.regressor import COULOMB_WIDTH
+
     from armdyn.cli import COULOMB_WIDTH_HELP
-    from derive.regressor import COULOMB_WIDTH
 
     assert float(COULOMB_WIDTH_HELP) == COULOMB_WIDTH
 
@@ -135,7 +135,7 @@ def test_bad_options(kwargs):
 
 def test_paper_lumped_parameters_from_the_arm3_base_set():
     """The table of docs/base-parameters.md: P1..P6 of Eq. 12 from arm3's base parameters."""
-    from derive.eq12 import lumped_params
+    from armdyn.derive.eq12 import lumped_params
 
     tree = load_tree("urdf/arm3.urdf")
     base = build_model(tree, params="base")

@@ -7,9 +7,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-
-from sim.plant import TIP, Plant, loaded_theta, payload_theta
-from sim.simloop import run_c
+from armdyn.sim.plant import TIP, Plant, loaded_theta, payload_theta
+from armdyn.sim.simloop import run_c
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -78,8 +77,8 @@ def test_simulator_runs_on_base_parameters(tmp_path, arm3, paper_config):
     The closed loops differ on purpose: the robust term uses ‖Yᵀr‖, and Y_b has other
     columns than Y.
     """
-    from derive.loader import load
-    from derive.pipeline import DeriveOptions, derive
+    from armdyn.derive.loader import load
+    from armdyn.derive.pipeline import DeriveOptions, derive
 
     base = load(derive("urdf/arm3.urdf", out=tmp_path, options=DeriveOptions(params="base")))
     np.testing.assert_allclose(base.theta, base.base_map @ arm3.theta, rtol=0, atol=1e-15)

@@ -20,12 +20,11 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from armdyn.derive.reference import PinocchioReference
+from armdyn.derive.regressor import build_model
+from armdyn.derive.tree import load_tree
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-from derive.reference import PinocchioReference
-from derive.regressor import build_model
-from derive.tree import load_tree
 
 EXAMPLES = int(os.environ.get("ARMDYN_HYPOTHESIS_EXAMPLES", 200))
 STATES = 2  # random states per tree
@@ -137,7 +136,7 @@ def test_random_tree_matches_pinocchio(urdf_path, tree_text, seed):
     tree = load_tree(urdf_path)
     model = pin.buildModelFromUrdf(str(urdf_path))
     data = model.createData()
-    n = tree.nq
+    n = tree.nv
     assert list(model.names)[1:] == tree.joint_names
     assert model.nv == n
     theta = tree.theta

@@ -6,11 +6,10 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pytest
-
-from derive.reference import pinocchio_reference
-from derive.regressor import build_model, regressor_expression
-from derive.tree import load_tree
-from derive.verify import random_states
+from armdyn.derive.reference import pinocchio_reference
+from armdyn.derive.regressor import build_model, regressor_expression
+from armdyn.derive.tree import load_tree
+from armdyn.derive.verify import random_states
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +28,7 @@ def test_regressor_equals_pinocchio_for_v_not_dq(models):
     scale = _scale(ref, states)
     for q, dq, v, a in states:
         Y = np.asarray(sym.regressor(q, dq, v, a))
-        assert Y.shape == (tree.nq, 10 * tree.nq)
+        assert Y.shape == (tree.nv, 10 * tree.nv)
         np.testing.assert_allclose(Y @ tree.theta, ref.slotine_li(q, dq, v, a), rtol=0,
                                    atol=1e-12 * scale)
 
@@ -38,7 +37,7 @@ def test_regressor_equals_pinocchio_joint_torque_regressor(models):
     """A matrix-level second reference: Y_SL = Y(q,0,a) + [Y(q,dq+v,0) - Y(q,dq-v,0)] / 4."""
     tree, sym, ref = models
     m, d = ref.model, ref.data
-    zero = np.zeros(tree.nq)
+    zero = np.zeros(tree.nv)
     for q, dq, v, a in random_states(tree, 5, seed=4):
         want = (pin.computeJointTorqueRegressor(m, d, q, zero, a).copy()
                 + 0.25 * (pin.computeJointTorqueRegressor(m, d, q, dq + v, zero)

@@ -10,11 +10,10 @@ import importlib.metadata
 
 import numpy as np
 import pytest
-
-from derive.reference import pinocchio_reference
-from derive.regressor import build_model
-from derive.tree import load_tree
-from derive.verify import random_states
+from armdyn.derive.reference import pinocchio_reference
+from armdyn.derive.regressor import build_model
+from armdyn.derive.tree import load_tree
+from armdyn.derive.verify import random_states
 
 ROBOTS = ["baxter_description/urdf/baxter.urdf",
           "double_pendulum_description/urdf/double_pendulum_continuous.urdf",

@@ -7,11 +7,10 @@ import json
 
 import numpy as np
 import pytest
-
-from sim.errors import ScenarioError
-from sim.metrics import run_metrics
-from sim.scenario import PAPER, SWEEPS, available, load_scenario, resolve, runs
-from sim.study import simulate
+from armdyn.sim.errors import ScenarioError
+from armdyn.sim.metrics import run_metrics
+from armdyn.sim.scenario import PAPER, SWEEPS, available, load_scenario, resolve, runs
+from armdyn.sim.study import simulate
 
 
 def test_packaged_scenarios_load():
@@ -127,8 +126,8 @@ PENDULUM = """<?xml version="1.0"?>
 @pytest.fixture(scope="module")
 def pend1(tmp_path_factory):
     """A generated 1-joint pendulum."""
-    from derive.loader import load
-    from derive.pipeline import derive
+    from armdyn.derive.loader import load
+    from armdyn.derive.pipeline import derive
 
     folder = tmp_path_factory.mktemp("pend1")
     urdf = folder / "pend1.urdf"
@@ -148,7 +147,7 @@ def _one_joint_scenario(tmp_path, **patch):
 
 
 def test_one_joint_model_runs_and_plots(tmp_path, pend1):
-    from sim.plots import scenario_figures
+    from armdyn.sim.plots import scenario_figures
 
     sc, _ = _one_joint_scenario(tmp_path)
     results = []
@@ -189,7 +188,7 @@ def test_vector_length_is_checked_against_the_model(tmp_path, pend1, arm3, key):
         with pytest.raises(ScenarioError) as info:
             runs(load_scenario(str(path)), model)
         msg = str(info.value)
-        assert msg.startswith(f"{path}: {key}:") and f"has {model.nq} joints" in msg, msg
+        assert msg.startswith(f"{path}: {key}:") and f"has {model.nv} joints" in msg, msg
 
 
 def test_sweep_L_fuzzy_reference_is_a_sweep_run(arm3):
@@ -202,7 +201,7 @@ def test_sweep_L_fuzzy_reference_is_a_sweep_run(arm3):
 
 
 def test_eps_min_default_is_one_constant(tmp_path, arm3):
-    from sim.config import EPS_MIN, RunConfig
+    from armdyn.sim.config import EPS_MIN, RunConfig
 
     data = json.loads(json.dumps(load_scenario("paper-cos").settings))
     del data["eps_min"]

@@ -8,12 +8,11 @@ import shutil
 
 import numpy as np
 import pytest
-
-from derive.errors import OptionError
-from derive.loader import load
-from sim.fuzzy import FuzzyConfig
-from sim.reference import run_reference
-from sim.simloop import run_c
+from armdyn.derive.errors import OptionError
+from armdyn.derive.loader import load
+from armdyn.sim.fuzzy import FuzzyConfig
+from armdyn.sim.reference import run_reference
+from armdyn.sim.simloop import run_c
 
 FIELDS = ("q", "dq", "tau", "L", "rho_hat", "eps")
 
@@ -83,7 +82,7 @@ def test_run_c_checks_array_sizes(paper_config, field, value):
 
 
 def test_run_c_checks_trajectory_size(paper_config):
-    from sim.trajectory import Sinusoids
+    from armdyn.sim.trajectory import Sinusoids
 
     with pytest.raises(OptionError, match="traj"):
         run_c(paper_config(t_end=0.01, traj=Sinusoids.paper("sin", 0.5, 2)))

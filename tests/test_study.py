@@ -13,7 +13,7 @@ from armdyn.cli import main
 
 
 def _fresh(root) -> bool:
-    from derive.pipeline import generate_code, stale_files
+    from armdyn.derive.pipeline import generate_code, stale_files
 
     code = generate_code(root / "urdf" / "arm3.urdf", "arm3", label="urdf/arm3.urdf")
     return not stale_files(root / "generated" / "arm3", code)
@@ -51,17 +51,9 @@ def test_study_derives_a_stale_folder_like_the_committed_one(tmp_path, monkeypat
         del manifest["options"]
         (folder / "manifest.json").write_text(json.dumps(manifest))
     monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(study, "_checkout", lambda: tmp_path)
     assert main(["study", "--out", str(tmp_path / "out")]) == 0
     assert "[1/4] derived generated/arm3" in capsys.readouterr().out
     for f in (ROOT / "generated" / "arm3").iterdir():
         assert (tmp_path / "generated" / "arm3" / f.name).read_bytes() == f.read_bytes()
     assert _fresh(tmp_path)
-
-
-def test_study_outside_a_checkout_is_one_clear_error(tmp_path, monkeypatch, capsys):
-    monkeypatch.chdir(tmp_path)
-    monkeypatch.setattr(study, "ROOT", tmp_path)
-    assert main(["study", "--out", str(tmp_path / "out")]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "urdf/arm3.urdf" in err[0]
-    assert not (tmp_path / "out").exists()

@@ -4,16 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from derive.reference import pinocchio_reference
-from derive.tree import load_tree
+from armdyn.derive.reference import pinocchio_reference
+from armdyn.derive.tree import load_tree
 
 
 def test_tree_matches_pinocchio(robot_urdf):
     tree = load_tree(robot_urdf)
     ref = pinocchio_reference(robot_urdf)
     assert tree.joint_names == ref.joint_names
-    assert [b.parent for b in tree.bodies] == [ref.joint_parent(i) for i in range(tree.nq)]
+    assert [b.parent for b in tree.bodies] == [ref.joint_parent(i) for i in range(tree.nv)]
     np.testing.assert_allclose(tree.theta, ref.theta, rtol=0, atol=1e-12)
     for i, body in enumerate(tree.bodies):
         np.testing.assert_allclose(body.placement, ref.joint_placement(i), rtol=0, atol=1e-12)
@@ -38,7 +37,7 @@ def test_panda_mimic_is_kept_independent_with_one_warning(tmp_path):
     from conftest import example_robot_urdf
 
     tree = load_tree(example_robot_urdf("panda.urdf"))
-    assert tree.nq == 9
+    assert tree.nv == 9
     assert len(tree.warnings) == 1
     assert "panda_finger_joint2" in tree.warnings[0] and "\n" not in tree.warnings[0]
 
@@ -92,7 +91,7 @@ def test_unnamed_robot_takes_the_file_name_with_a_warning(tmp_path):
 
 
 def test_impossible_inertia_is_refused_or_kept_with_a_warning(tmp_path):
-    from derive.errors import URDFValueError
+    from armdyn.derive.errors import URDFValueError
 
     path = _one_link(tmp_path, inertia="0.001 0.001 0.01")  # 0.001 + 0.001 < 0.01
     with pytest.raises(URDFValueError, match="triangle inequality.*--inertia-check warn"):

@@ -7,9 +7,8 @@ import shutil
 import subprocess
 import sys
 
+from armdyn.derive.verify import format_report, run_checks
 from conftest import ARM3_GENERATED, ARM3_URDF
-
-from derive.verify import format_report, run_checks
 
 CHECKS = {
     "M symmetric", "Mdot - 2C skew-symmetric (Mdot by AD of M)",
@@ -87,7 +86,7 @@ def test_verify_fails_on_tampered_code(tmp_path):
 
 
 def test_inertia_check_warn_round_trips_through_the_folder(tmp_path):
-    from derive.pipeline import DeriveOptions, derive
+    from armdyn.derive.pipeline import DeriveOptions, derive
 
     path = tmp_path / "odd.urdf"
     path.write_text(ARM3_URDF.read_text().replace(
