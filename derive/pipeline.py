@@ -3,17 +3,25 @@
 from __future__ import annotations
 
 import hashlib
-import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
 
 from .atomic import write_folder
 from .codegen import GeneratedCode, c_identifier, check_name, generate
-from .errors import OptionError, URDFSyntaxError
+from .errors import URDFSyntaxError
 from .loader import compile_library
-from .regressor import COULOMB_WIDTH, FRICTION_KINDS, SymbolicModel, build_model
-from .tree import INERTIA_CHECKS, KinematicTree, load_tree
+from .options import (
+    FrictionKind,
+    InertiaCheck,
+    ParamsKind,
+    check_coulomb_width,
+    check_friction,
+    check_inertia,
+    check_params,
+)
+from .regressor import COULOMB_WIDTH, SymbolicModel, build_model
+from .tree import KinematicTree, load_tree
 
 SOURCE_URDF = "source.urdf"
 """The URDF's bytes, kept in the generated folder so that it can be verified alone."""
@@ -38,25 +46,19 @@ class DeriveOptions:
             them with a warning (see :func:`derive.tree.load_tree`).
     """
 
-    params: str = "standard"
-    friction: tuple[str, ...] = ()
+    params: ParamsKind = "standard"
+    friction: tuple[FrictionKind, ...] = ()
     coulomb_width: float = COULOMB_WIDTH
-    inertia: str = "strict"
+    inertia: InertiaCheck = "strict"
 
     def __post_init__(self) -> None:
-        if self.params not in ("standard", "base"):
-            raise OptionError("--params", self.params, "choose standard or base")
-        for kind in self.friction:
-            if kind not in FRICTION_KINDS:
-                raise OptionError("--friction", ",".join(self.friction),
-                                  "give a comma-separated list of viscous, coulomb")
-        if len(set(self.friction)) != len(self.friction):
-            raise OptionError("--friction", ",".join(self.friction), "name each kind once")
-        if not (math.isfinite(self.coulomb_width) and self.coulomb_width >= 0):
-            raise OptionError("--coulomb-width", self.coulomb_width,
-                              "give a finite width >= 0 (0: exact sign)")
-        if self.inertia not in INERTIA_CHECKS:
-            raise OptionError("--inertia-check", self.inertia, "choose strict or warn")
+        """Checks every field (OptionError names the command-line flag) and normalizes
+        ``friction`` to a tuple and ``coulomb_width`` to a float."""
+        check_params(self.params, "--params")
+        object.__setattr__(self, "friction", check_friction(self.friction, "--friction"))
+        object.__setattr__(self, "coulomb_width",
+                           check_coulomb_width(self.coulomb_width, "--coulomb-width"))
+        check_inertia(self.inertia, "--inertia-check")
 
     def command_flags(self) -> str:
         """The options as command-line flags (empty for the defaults)."""

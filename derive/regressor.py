@@ -14,6 +14,13 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .options import (
+    FrictionKind,
+    ParamsKind,
+    check_coulomb_width,
+    check_friction,
+    check_params,
+)
 from .params import BaseParameters, base_parameters, position_range
 from .spatial import (
     add,
@@ -29,8 +36,6 @@ from .tree import KinematicTree
 
 N_BODY_PARAMS = 10
 
-
-FRICTION_KINDS = ("viscous", "coulomb")
 COULOMB_WIDTH = 0.01
 """Default width (rad/s or m/s) of the smooth Coulomb sign tanh(q̇ / width); 0 is exact sign."""
 
@@ -172,17 +177,24 @@ def friction_columns(dq: ca.SX, kinds: tuple[str, ...], width: float) -> ca.SX:
     return F
 
 
-def build_model(tree: KinematicTree, params: str = "standard", friction: tuple[str, ...] = (),
-                coulomb_width: float = COULOMB_WIDTH, seed: int = 0) -> SymbolicModel:
+def build_model(tree: KinematicTree, params: ParamsKind = "standard",
+                friction: tuple[FrictionKind, ...] = (), coulomb_width: float = COULOMB_WIDTH,
+                seed: int = 0) -> SymbolicModel:
     """Build the regressor and M, C, G as named CasADi Functions.
 
     Args:
         tree: the robot, from :func:`derive.tree.load_tree`.
         params: ``standard`` (10 per body) or ``base`` (identifiable combinations).
-        friction: friction kinds to append, from ``FRICTION_KINDS``.
+        friction: friction kinds to append, from ``viscous``, ``coulomb``.
         coulomb_width: width of the smooth Coulomb sign in rad/s (0: exact sign).
         seed: seed of the random states that identify the base parameters.
+
+    Raises:
+        OptionError: ``params``, ``friction`` or ``coulomb_width`` is not one of the choices.
     """
+    params = check_params(params)
+    friction = check_friction(friction)
+    coulomb_width = check_coulomb_width(coulomb_width)
     n = tree.nv
     q, dq, v, a = (ca.SX.sym(s, n) for s in ("q", "dq", "v", "a"))
     zeros = ca.SX.zeros(n)
@@ -207,7 +219,6 @@ def build_model(tree: KinematicTree, params: str = "standard", friction: tuple[s
     M = ca.jacobian(tau_inertial, a)
     C = ca.jacobian(tau_inertial, v)
     G = ca.substitute(tau_inertial, ca.vertcat(dq, v, a), ca.SX.zeros(3 * n))
-    friction = tuple(friction)
     if friction:
         F = friction_columns(dq, friction, coulomb_width)
         theta_f = ca.SX.sym("theta_f", F.size2())
