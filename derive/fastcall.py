@@ -1,0 +1,178 @@
+"""The call path from Python into the generated C entry points.
+
+Each entry point (``NAME_regressor``, ``NAME_torque``, ...) becomes a callable that takes
+numpy arrays and returns numpy arrays. Two bindings give the same results and errors:
+
+- ``extension`` (the default): a small CPython extension, ``_fastcall.c``, compiled once per
+  Python and numpy version into the compile cache. Its ``Entry`` objects check each input in
+  C (float64, C-contiguous, the right size, finite), call the function through its exact
+  prototype and return the output; anything unusual goes to the Python fallback, which
+  converts or raises the one-line error.
+- ``ctypes``: prototypes with ``argtypes`` and the same checks in numpy; used when the
+  extension cannot be built (no ``Python.h``, no numpy headers), or when asked for with
+  ``ARMDYN_BINDING=ctypes``.
+
+Why an extension: measured on UR5 (docs/performance.md), the per-call overhead of ctypes
+with numpy arrays is 5-6 µs (one ``arr.ctypes`` per argument), several times the work of
+the C function and of Pinocchio's whole ``rnea``; the extension's is a fraction of a µs.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import importlib.machinery
+import importlib.util
+import os
+import sys
+import sysconfig
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ArmdynError, OptionError
+
+BINDINGS = ("extension", "ctypes")
+_SOURCE = Path(__file__).resolve().parent / "_fastcall.c"
+_MODULE = "armdyn_fastcall"
+_extension_module = None
+_extension_error: str | None = None
+
+
+def binding() -> str:
+    """The binding in use: ``extension`` unless ``ARMDYN_BINDING=ctypes`` or it cannot be built."""
+    wanted = os.environ.get("ARMDYN_BINDING", "extension")
+    if wanted not in BINDINGS:
+        raise OptionError("ARMDYN_BINDING", wanted, f"choose one of {', '.join(BINDINGS)}")
+    if wanted == "ctypes" or _extension() is None:
+        return "ctypes"
+    return "extension"
+
+
+def _extension():
+    """The compiled extension module, or None when it cannot be built here."""
+    global _extension_module, _extension_error
+    if _extension_module is not None or _extension_error is not None:
+        return _extension_module
+    from .loader import compile_cached
+
+    py_include = sysconfig.get_paths()["include"]
+    if not (Path(py_include) / "Python.h").is_file():
+        _extension_error = f"no Python.h in {py_include}"
+        return None
+    tag = f"{sys.implementation.cache_tag}-numpy{np.__version__}"
+    suffix = importlib.machinery.EXTENSION_SUFFIXES[0]
+    flags = ("-std=c99", "-O2", "-fPIC", "-shared", f"-I{py_include}",
+             f"-I{np.get_include()}", f"-DARMDYN_ABI_TAG={tag}")
+    try:
+        path = compile_cached([_SOURCE], [], _SOURCE.parent, f"{_MODULE}{suffix}", flags,
+                              _SOURCE, "armdyn falls back to ctypes")
+        spec = importlib.util.spec_from_file_location(_MODULE, path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    except (ArmdynError, ImportError, OSError) as err:
+        _extension_error = str(err)
+        return None
+    _extension_module = module
+    return module
+
+
+class Signature:
+    """What one entry point takes and returns.
+
+    Attributes:
+        name: the entry point's key, e.g. ``torque``.
+        inputs: input names in C order, e.g. ``("q", "dq", "v", "a", "theta")``.
+        in_sizes: number of doubles of each input.
+        out_shapes: shape of each output, e.g. ``((6, 60),)``.
+        defaults: values of the trailing optional inputs (e.g. the URDF's θ).
+    """
+
+    def __init__(self, name: str, inputs: Sequence[str], in_sizes: Sequence[int],
+                 out_shapes: Sequence[tuple[int, ...]],
+                 defaults: Sequence[np.ndarray] = ()) -> None:
+        self.name = name
+        self.inputs = tuple(inputs)
+        self.in_sizes = tuple(int(s) for s in in_sizes)
+        self.out_shapes = tuple(tuple(int(d) for d in s) for s in out_shapes)
+        self.defaults = tuple(np.ascontiguousarray(d, dtype=float) for d in defaults)
+
+    @property
+    def n_required(self) -> int:
+        """Inputs without a default."""
+        return len(self.inputs) - len(self.defaults)
+
+
+def _checked(sig: Signature, args: tuple, out) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Inputs as contiguous float64 arrays and the outputs, or the one-line error."""
+    if not sig.n_required <= len(args) <= len(sig.inputs):
+        want = (f"{sig.n_required} to {len(sig.inputs)}" if sig.defaults
+                else f"{len(sig.inputs)}")
+        raise OptionError(sig.name, f"{len(args)} arguments",
+                          f"pass {want}: {', '.join(sig.inputs)}")
+    xs = []
+    for i, (what, size) in enumerate(zip(sig.inputs, sig.in_sizes)):
+        x = args[i] if i < len(args) else None
+        if x is None and i >= sig.n_required:
+            x = sig.defaults[i - sig.n_required]
+        try:
+            arr = np.ascontiguousarray(x, dtype=float).reshape(-1)
+        except (TypeError, ValueError) as err:
+            raise OptionError(what, type(x).__name__, "pass an array of numbers") from err
+        if arr.size != size:
+            raise OptionError(what, f"array of {arr.size}", f"expected {size} values")
+        if not np.all(np.isfinite(arr)):
+            raise OptionError(what, "non-finite values", "pass finite numbers")
+        xs.append(arr)
+    if out is None:
+        return xs, [np.empty(s) for s in sig.out_shapes]
+    outs = [out] if len(sig.out_shapes) == 1 else list(out)
+    for o, shape in zip(outs, sig.out_shapes):
+        if not (isinstance(o, np.ndarray) and o.dtype == np.float64 and o.shape == shape
+                and o.flags.c_contiguous and o.flags.writeable and o.flags.aligned):
+            raise OptionError("out", f"{getattr(o, 'dtype', type(o).__name__)} "
+                              f"{getattr(o, 'shape', '')}",
+                              f"pass a writeable C-contiguous float64 array of shape {shape}")
+    if len(outs) != len(sig.out_shapes):
+        raise OptionError("out", f"{len(outs)} arrays", f"pass {len(sig.out_shapes)}")
+    return xs, outs
+
+
+def _status_error(sig: Signature, status: int, where: object) -> ArmdynError:
+    from .errors import GeneratedCodeError
+
+    return GeneratedCodeError(where, f"{sig.name} returned {status}; regenerate the folder "
+                              "with `armdyn derive`")
+
+
+def bind(fn: ctypes._CFuncPtr, sig: Signature, where: object) -> Callable:
+    """A callable ``f(*inputs, out=None)`` for the C function ``fn`` of signature ``sig``.
+
+    Args:
+        fn: the function in a loaded ``ctypes.CDLL``.
+        sig: its inputs and outputs.
+        where: the generated folder, named in errors.
+
+    Returns:
+        The output array (a tuple for several outputs); inputs are array-likes of the
+        sizes in ``sig`` (any shape), outputs have the shapes in ``sig``.
+    """
+    n_args = len(sig.inputs) + len(sig.out_shapes)
+    fn.argtypes = [ctypes.c_void_p] * n_args
+    fn.restype = ctypes.c_int
+
+    def call_ctypes(*args, out=None):
+        xs, outs = _checked(sig, args, out)
+        status = fn(*(a.ctypes.data for a in (*xs, *outs)))
+        if status != 0:
+            raise _status_error(sig, status, where)
+        return outs[0] if len(outs) == 1 else tuple(outs)
+
+    call_ctypes.__name__ = sig.name
+    if binding() == "ctypes":
+        return call_ctypes
+    address = ctypes.cast(fn, ctypes.c_void_p).value
+    # Inputs the C checks do not take (lists, other dtypes, bad sizes, non-finite values, a
+    # bad out=) go to call_ctypes: it converts, or raises the one-line error.
+    return _extension().Entry(address, sig.in_sizes, sig.out_shapes, sig.defaults,
+                              call_ctypes, f"{sig.name}({', '.join(sig.inputs)}, out=None)")
