@@ -111,7 +111,7 @@ def _checked(sig: Signature, args: tuple, out) -> tuple[list[np.ndarray], list[n
         raise OptionError(sig.name, f"{len(args)} arguments",
                           f"pass {want}: {', '.join(sig.inputs)}")
     xs = []
-    for i, (what, size) in enumerate(zip(sig.inputs, sig.in_sizes)):
+    for i, (what, size) in enumerate(zip(sig.inputs, sig.in_sizes, strict=True)):
         x = args[i] if i < len(args) else None
         if x is None and i >= sig.n_required:
             x = sig.defaults[i - sig.n_required]
@@ -127,14 +127,14 @@ def _checked(sig: Signature, args: tuple, out) -> tuple[list[np.ndarray], list[n
     if out is None:
         return xs, [np.empty(s) for s in sig.out_shapes]
     outs = [out] if len(sig.out_shapes) == 1 else list(out)
-    for o, shape in zip(outs, sig.out_shapes):
+    if len(outs) != len(sig.out_shapes):
+        raise OptionError("out", f"{len(outs)} arrays", f"pass {len(sig.out_shapes)}")
+    for o, shape in zip(outs, sig.out_shapes, strict=True):
         if not (isinstance(o, np.ndarray) and o.dtype == np.float64 and o.shape == shape
                 and o.flags.c_contiguous and o.flags.writeable and o.flags.aligned):
             raise OptionError("out", f"{getattr(o, 'dtype', type(o).__name__)} "
                               f"{getattr(o, 'shape', '')}",
                               f"pass a writeable C-contiguous float64 array of shape {shape}")
-    if len(outs) != len(sig.out_shapes):
-        raise OptionError("out", f"{len(outs)} arrays", f"pass {len(sig.out_shapes)}")
     return xs, outs
 
 
