@@ -47,7 +47,7 @@ def _verify(args: argparse.Namespace) -> int:
     report = run_checks(args.target, n_states=args.states, seed=args.seed,
                         options=_options(args))
     print(format_report(report, as_json=args.json))
-    return 0 if report["passed"] else 1
+    return 0 if report.passed else 1
 
 
 COULOMB_WIDTH_HELP = "0.01"

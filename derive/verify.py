@@ -5,6 +5,9 @@ on seeded random states: M symmetric positive definite; Ṁ − 2C skew-symmetri
 CasADi's derivative of M (a route independent of C); C(q, x) y = C(q, y) x; Y θ = M a + C v + G
 against Pinocchio; Y(q, q̇, q̇, q̈) θ = ``pin.rnea``; the compiled C equals the CasADi functions;
 both URDF parsers agree. Errors are relative to the torque scale of the states drawn.
+
+Every check has a stable id (:data:`CHECKS`, listed in docs/derive.md) beside its display
+label; callers look checks up by id (``report.check("stale")``), never by label.
 """
 
 from __future__ import annotations
@@ -37,18 +40,91 @@ TOL_IDENTITY = 1e-9
 """Tolerance of every identity, relative to the torque scale."""
 
 
+CHECKS: dict[str, str] = {
+    "parsers.joints": "parsers: joint names, order and parents",
+    "parsers.theta": "parsers: inertial parameters theta",
+    "parsers.placements": "parsers: joint placements",
+    "stale": "generated files match the URDF (not stale)",
+    "m_symmetric": "M symmetric",
+    "m_positive_definite": "M positive definite (error: -min eigenvalue)",
+    "skew": "Mdot - 2C skew-symmetric (Mdot by AD of M)",
+    "christoffel": "C(q,x)y = C(q,y)x (Christoffel-consistent)",
+    "yt_vs_pinocchio": "Y theta = M a + C v + G (Pinocchio crba, Coriolis, gravity)",
+    "yt_vs_rnea": "Y(q,dq,dq,ddq) theta = pin.rnea",
+    "compiled.regressor": "compiled C = CasADi: regressor",
+    "compiled.mass_matrix": "compiled C = CasADi: mass_matrix",
+    "compiled.coriolis": "compiled C = CasADi: coriolis",
+    "compiled.gravity": "compiled C = CasADi: gravity",
+    "compiled.torque": "compiled C = CasADi: torque",
+}
+"""Check id -> display label, in report order; ``stale`` only for a generated folder."""
+
+
 @dataclass(frozen=True)
 class Check:
-    """One row of the report: worst error over the states and the tolerance."""
+    """One row of the report: worst error over the states and the tolerance.
 
-    name: str
+    Attributes:
+        id: the stable id, a key of :data:`CHECKS`.
+        error: the worst error (relative, see the module docstring; NaN or inf fails).
+        tol: the tolerance.
+    """
+
+    id: str
     error: float
     tol: float
+
+    @property
+    def label(self) -> str:
+        """The display label."""
+        return CHECKS[self.id]
 
     @property
     def passed(self) -> bool:
         """Whether the worst error is within the tolerance (NaN fails)."""
         return bool(self.error <= self.tol)
+
+    def as_dict(self) -> dict:
+        """JSON row: ``{"id", "check" (the label), "error", "tol", "pass"}``."""
+        return {"id": self.id, "check": self.label, "error": self.error, "tol": self.tol,
+                "pass": self.passed}
+
+
+@dataclass(frozen=True)
+class VerifyReport:
+    """The result of :func:`run_checks`.
+
+    Attributes:
+        target: the URDF or folder checked, as given.
+        name: the model's name.
+        checks: the rows, in :data:`CHECKS` order.
+    """
+
+    target: str
+    name: str
+    checks: tuple[Check, ...]
+
+    @property
+    def passed(self) -> bool:
+        """Whether every check passed."""
+        return all(c.passed for c in self.checks)
+
+    def check(self, check_id: str) -> Check:
+        """The check with id ``check_id``.
+
+        Raises:
+            KeyError: no such check in this report (e.g. ``stale`` for a URDF target).
+        """
+        for c in self.checks:
+            if c.id == check_id:
+                return c
+        raise KeyError(f"no check {check_id!r} in this report; it has "
+                       f"{', '.join(c.id for c in self.checks)}")
+
+    def as_dict(self) -> dict:
+        """JSON form: ``{"target", "name", "checks": [Check.as_dict()], "passed"}``."""
+        return {"target": self.target, "name": self.name,
+                "checks": [c.as_dict() for c in self.checks], "passed": self.passed}
 
 
 def random_states(tree: KinematicTree, n_states: int, seed: int) -> list[tuple[np.ndarray, ...]]:
@@ -61,7 +137,7 @@ def random_states(tree: KinematicTree, n_states: int, seed: int) -> list[tuple[n
 
 
 def run_checks(target: str | os.PathLike, n_states: int = 20, seed: int = 0,
-               options: DeriveOptions | None = None) -> dict:
+               options: DeriveOptions | None = None) -> VerifyReport:
     """Run every check on a URDF or a generated folder.
 
     Args:
@@ -71,7 +147,7 @@ def run_checks(target: str | os.PathLike, n_states: int = 20, seed: int = 0,
         options: derive options for a URDF target (a folder records its own).
 
     Returns:
-        ``{"target", "name", "checks": [{"check", "error", "tol", "pass"}], "passed"}``.
+        The report; ``as_dict()`` is the ``--json`` form.
     """
     target = Path(target)
     if target.is_dir():
@@ -87,9 +163,7 @@ def run_checks(target: str | os.PathLike, n_states: int = 20, seed: int = 0,
             folder = derive(target, out=tmp, options=options)
             checks = _checks(target, load(folder), n_states, seed)
             name = folder.name
-    rows = [{"check": c.name, "error": c.error, "tol": c.tol, "pass": c.passed} for c in checks]
-    return {"target": str(target), "name": name, "checks": rows,
-            "passed": all(c.passed for c in checks)}
+    return VerifyReport(str(target), name, tuple(checks))
 
 
 def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,
@@ -131,10 +205,9 @@ def _parser_checks(tree: KinematicTree, ref: PinocchioReference) -> list[Check]:
     place_err = _worst([float(np.abs(b.placement - ref.joint_placement(i)).max())
                         for i, b in enumerate(tree.bodies)]) if same_names else np.inf
     return [
-        Check("parsers: joint names, order and parents", 0.0 if same_names and same_parents
-              else 1.0, 0.0),
-        Check("parsers: inertial parameters theta", theta_err / scale, 1e-12),
-        Check("parsers: joint placements", place_err, 1e-12),
+        Check("parsers.joints", 0.0 if same_names and same_parents else 1.0, 0.0),
+        Check("parsers.theta", theta_err / scale, 1e-12),
+        Check("parsers.placements", place_err, 1e-12),
     ]
 
 
@@ -144,7 +217,7 @@ def _staleness(urdf: Path, folder: Path, sym: SymbolicModel) -> Check:
     code = generate_code(urdf, manifest["name"], label=manifest["urdf"]["path"],
                          options=DeriveOptions.from_dict(manifest["options"]), model=sym)
     stale = len(stale_files(folder, code))
-    return Check("generated files match the URDF (not stale)", float(stale), 0.0)
+    return Check("stale", float(stale), 0.0)
 
 
 def _identity_checks(sym: SymbolicModel, compiled: CompiledModel, ref: PinocchioReference,
@@ -172,15 +245,12 @@ def _identity_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
         rnea_err.append(np.abs(compiled.regressor(q, dq, dq, a) @ theta
                                - ref.rnea(q, dq, a) - tau_f).max())
     return [
-        Check("M symmetric", _worst(sym_err) / scale, TOL_IDENTITY),
-        Check("M positive definite (error: -min eigenvalue)", -min(pd_min) / scale, 0.0),
-        Check("Mdot - 2C skew-symmetric (Mdot by AD of M)", _worst(skew_err) / scale,
-              TOL_IDENTITY),
-        Check("C(q,x)y = C(q,y)x (Christoffel-consistent)", _worst(chr_err) / scale,
-              TOL_IDENTITY),
-        Check("Y theta = M a + C v + G (Pinocchio crba, Coriolis, gravity)",
-              _worst(sl_err) / scale, TOL_IDENTITY),
-        Check("Y(q,dq,dq,ddq) theta = pin.rnea", _worst(rnea_err) / scale, TOL_IDENTITY),
+        Check("m_symmetric", _worst(sym_err) / scale, TOL_IDENTITY),
+        Check("m_positive_definite", -min(pd_min) / scale, 0.0),
+        Check("skew", _worst(skew_err) / scale, TOL_IDENTITY),
+        Check("christoffel", _worst(chr_err) / scale, TOL_IDENTITY),
+        Check("yt_vs_pinocchio", _worst(sl_err) / scale, TOL_IDENTITY),
+        Check("yt_vs_rnea", _worst(rnea_err) / scale, TOL_IDENTITY),
     ]
 
 
@@ -211,22 +281,21 @@ def _compiled_vs_casadi(sym: SymbolicModel, compiled: CompiledModel, states,
             want = np.asarray(want).reshape(got.shape)
             errs[key].append(float(np.abs(got - want).max()))
     ymax = max(1.0, max(np.abs(compiled.regressor(*s)).max() for s in states))
-    rows = [Check("compiled C = CasADi: regressor", _worst(errs["regressor"]) / ymax,
-                  TOL_IDENTITY)]
-    rows += [Check(f"compiled C = CasADi: {k}", _worst(errs[k]) / scale, TOL_IDENTITY)
+    rows = [Check("compiled.regressor", _worst(errs["regressor"]) / ymax, TOL_IDENTITY)]
+    rows += [Check(f"compiled.{k}", _worst(errs[k]) / scale, TOL_IDENTITY)
              for k in ("mass_matrix", "coriolis", "gravity", "torque")]
     return rows
 
 
-def format_report(report: dict, as_json: bool = False) -> str:
+def format_report(report: VerifyReport, as_json: bool = False) -> str:
     """The report as a table (check, worst error, tolerance, pass) or as JSON."""
     if as_json:
-        return json.dumps(report, indent=2)
-    width = max(len(r["check"]) for r in report["checks"])
-    lines = [f"armdyn verify {report['target']} ({report['name']})",
+        return json.dumps(report.as_dict(), indent=2)
+    width = max(len(c.label) for c in report.checks)
+    lines = [f"armdyn verify {report.target} ({report.name})",
              f"{'check':<{width}}  {'worst error':>11}  {'tolerance':>9}  pass"]
-    for r in report["checks"]:
-        lines.append(f"{r['check']:<{width}}  {r['error']:11.3e}  {r['tol']:9.1e}  "
-                     f"{'yes' if r['pass'] else 'NO'}")
-    lines.append("all checks passed" if report["passed"] else "SOME CHECKS FAILED")
+    for c in report.checks:
+        lines.append(f"{c.label:<{width}}  {c.error:11.3e}  {c.tol:9.1e}  "
+                     f"{'yes' if c.passed else 'NO'}")
+    lines.append("all checks passed" if report.passed else "SOME CHECKS FAILED")
     return "\n".join(lines)

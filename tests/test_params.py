@@ -112,7 +112,7 @@ def test_friction_columns(tmp_path, width):
     np.testing.assert_allclose(Y[:, 30::2], np.diag(dq), rtol=0, atol=0)
     np.testing.assert_allclose(Y[:, 31::2], np.diag(sign), rtol=0, atol=1e-15)
     report = run_checks(folder, n_states=5)
-    assert report["passed"]
+    assert report.passed
 
 
 def test_help_shows_the_default_coulomb_width():

@@ -3,34 +3,62 @@
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 import sys
 
-from armdyn.derive.verify import format_report, run_checks
+import pytest
+from armdyn.derive.verify import CHECKS, format_report, run_checks
 from conftest import ARM3_GENERATED, ARM3_URDF
 
-CHECKS = {
-    "M symmetric", "Mdot - 2C skew-symmetric (Mdot by AD of M)",
-    "C(q,x)y = C(q,y)x (Christoffel-consistent)",
-    "Y theta = M a + C v + G (Pinocchio crba, Coriolis, gravity)",
-    "Y(q,dq,dq,ddq) theta = pin.rnea", "parsers: inertial parameters theta",
-}
+STABLE_IDS = (  # the ids callers and docs/derive.md rely on: renaming one breaks them
+    "parsers.joints", "parsers.theta", "parsers.placements", "stale", "m_symmetric",
+    "m_positive_definite", "skew", "christoffel", "yt_vs_pinocchio", "yt_vs_rnea",
+    "compiled.regressor", "compiled.mass_matrix", "compiled.coriolis", "compiled.gravity",
+    "compiled.torque",
+)
 
 
 def test_verify_passes_on_every_robot(derived):
     report = run_checks(derived, n_states=10)
-    names = {r["check"] for r in report["checks"]}
-    assert names >= CHECKS and "generated files match the URDF (not stale)" in names
-    assert report["passed"], format_report(report)
-    for row in report["checks"]:
-        if row["check"].startswith(("Y theta", "Y(q")):
-            assert row["error"] <= 1e-9
+    assert tuple(c.id for c in report.checks) == STABLE_IDS
+    assert report.passed, format_report(report)
+    for key in ("yt_vs_pinocchio", "yt_vs_rnea"):
+        assert report.check(key).error <= 1e-9
+
+
+def test_check_ids_are_stable_unique_and_snake_case():
+    assert tuple(CHECKS) == STABLE_IDS
+    assert len(set(CHECKS.values())) == len(CHECKS)  # labels tell rows apart too
+    for key in CHECKS:
+        assert re.fullmatch(r"[a-z][a-z_]*(\.[a-z][a-z_]*)?", key), key
+
+
+def test_check_ids_are_listed_in_the_docs():
+    from conftest import ROOT
+
+    doc = (ROOT / "docs" / "derive.md").read_text()
+    for key in CHECKS:
+        assert f"`{key}`" in doc, key
 
 
 def test_verify_accepts_a_urdf():
     report = run_checks(ARM3_URDF, n_states=5)
-    assert report["passed"]
+    assert report.passed
+    assert "stale" not in {c.id for c in report.checks}  # a URDF has no folder to be stale
+    with pytest.raises(KeyError, match="no check 'stale'"):
+        report.check("stale")
+
+
+def test_json_rows_carry_ids_and_labels():
+    proc = subprocess.run([sys.executable, "-m", "armdyn.cli", "verify", str(ARM3_GENERATED),
+                           "--json", "--states", "2"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert [r["id"] for r in doc["checks"]] == list(STABLE_IDS)
+    assert all(r["check"] == CHECKS[r["id"]] and r["pass"] is True for r in doc["checks"])
+    assert doc["passed"] is True and doc["name"] == "arm3"
 
 
 def test_verify_handles_continuous_joints(tmp_path):
@@ -38,7 +66,7 @@ def test_verify_handles_continuous_joints(tmp_path):
     path = tmp_path / "arm3_continuous.urdf"
     path.write_text(ARM3_URDF.read_text().replace('type="revolute"', 'type="continuous"'))
     report = run_checks(path, n_states=5)
-    assert report["passed"], format_report(report)
+    assert report.passed, format_report(report)
 
 
 def test_bad_manifest_is_one_clear_error(tmp_path, capsys):
@@ -75,10 +103,9 @@ def test_verify_fails_on_tampered_code(tmp_path):
     assert j is not None, "expected gravity folded into the regressor"
     (folder / "arm3.c").write_text(c[:j] + " = 9.80" + c[j + len(" = 9.81"):])
     report = run_checks(folder, n_states=5)
-    failed = {r["check"] for r in report["checks"] if not r["pass"]}
-    assert "compiled C = CasADi: regressor" in failed
-    assert "generated files match the URDF (not stale)" in failed
-    assert "Y theta = M a + C v + G (Pinocchio crba, Coriolis, gravity)" in failed
+    failed = {c.id for c in report.checks if not c.passed}
+    assert {"compiled.regressor", "stale", "yt_vs_pinocchio"} <= failed
+    assert not report.passed and not report.check("stale").passed
     proc = subprocess.run([sys.executable, "-m", "armdyn.cli", "verify", str(folder), "--json"],
                           capture_output=True, text=True)
     assert proc.returncode == 1
@@ -95,4 +122,4 @@ def test_inertia_check_warn_round_trips_through_the_folder(tmp_path):
     folder = derive(path, out=tmp_path / "gen", options=DeriveOptions(inertia="warn"))
     assert "--inertia-check warn" in (folder / "arm3.c").read_text()[:300]
     report = run_checks(folder, n_states=3)
-    assert report["passed"], format_report(report)
+    assert report.passed, format_report(report)
