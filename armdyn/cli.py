@@ -44,7 +44,9 @@ def _verify(args: argparse.Namespace) -> int:
         from .derive.errors import OptionError
 
         raise OptionError("--states", args.states, "give at least 1 random state")
-    report = run_checks(args.target, n_states=args.states, seed=args.seed,
+    from .packaged import resolve_target
+
+    report = run_checks(resolve_target(args.target), n_states=args.states, seed=args.seed,
                         options=_options(args))
     print(format_report(report, as_json=args.json))
     return 0 if report.passed else 1
@@ -89,7 +91,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("verify", help="check dynamics identities and the generated code",
                        description="Check a URDF (derived in memory) or a generated folder.")
-    p.add_argument("target", help="a URDF file or a generated folder DIR/NAME")
+    p.add_argument("target", help="a URDF file, a generated folder DIR/NAME or a packaged "
+                   "robot (arm3)")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument("--states", type=int, default=20, help="random states per check")
     p.add_argument("--seed", type=int, default=0, help="seed of the random states")

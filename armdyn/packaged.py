@@ -6,6 +6,7 @@ repository's own ``urdf/`` and ``generated/`` folders.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 PAPER_ROBOT = "arm3"
@@ -44,3 +45,23 @@ def packaged_robots() -> list[str]:
     """Names of the packaged robots that have a generated folder."""
     gen = data_root() / "generated"
     return sorted(p.name for p in gen.iterdir() if (p / "manifest.json").is_file())
+
+
+def resolve_target(target: str | os.PathLike) -> Path:
+    """A verify target: an existing file or folder, else the packaged robot of that name.
+
+    Raises:
+        GeneratedCodeError: ``target`` is neither a file or folder nor a packaged robot.
+    """
+    path = Path(target)
+    if path.exists():
+        return path
+    names = packaged_robots()
+    if str(target) in names:  # a bare name such as ``arm3``, never a path
+        return packaged_generated(str(target))
+    from .derive.errors import GeneratedCodeError
+
+    raise GeneratedCodeError(target, f"no such file or folder (looked at {path.absolute()}) "
+                             "and no packaged robot of that name; give a URDF file, a folder "
+                             f"DIR/NAME written by `armdyn derive` or a packaged robot "
+                             f"({', '.join(names)})")
