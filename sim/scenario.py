@@ -215,7 +215,7 @@ def _validate(path: object, s: dict) -> None:
         if key not in s:
             raise ScenarioError(path, key, "is missing")
     if not isinstance(s["model"], str):
-        raise ScenarioError(path, "model", "must be a generated folder such as generated/arm3")
+        raise ScenarioError(path, "model", _MODEL_HINT)
     n = None  # the joint count is the model's: runs() checks the lengths
     for key in ("t_end", "dt"):
         _num(path, key, s[key])
@@ -305,6 +305,10 @@ def _validate_controllers(path: object, ctrls: object) -> None:
                 raise ScenarioError(path, f"{key}.fuzzy", str(err)) from err
 
 
+_MODEL_HINT = ("must name a generated folder (relative to the scenario file) or a packaged "
+               "robot such as arm3")
+
+
 def _model_path(path: object, model: object) -> Path:
     """A scenario's ``model``: a folder relative to the scenario file, or a packaged robot.
 
@@ -314,8 +318,7 @@ def _model_path(path: object, model: object) -> Path:
     from ..packaged import packaged_generated, packaged_robots
 
     if not isinstance(model, str) or not model:
-        raise ScenarioError(path, "model", "must name a generated folder (relative to the "
-                            "scenario file) or a packaged robot such as arm3")
+        raise ScenarioError(path, "model", _MODEL_HINT)
     candidate = Path(model)
     if not candidate.is_absolute():
         candidate = Path(str(path)).resolve().parent / model
