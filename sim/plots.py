@@ -5,11 +5,17 @@
 - ``fig-NAME-torques.png``: joint torques.
 - ``fig-NAME.png`` for a sweep: RMS error (whole run and tail) against the swept value, the
   fuzzy law marked (an L sweep shows it as a horizontal line: it has no single L).
+
+Every axis names its unit: rad, N m, s, W for ε (ρ̂‖w‖ is a power), "θ units" for ρ̂ (a
+bound on ‖θ̃‖, whose entries are in kg, kg m and kg m²) and (θ units)²/J for L. Text is
+9 pt at the saved size; one legend per figure sits below the axes, covering no data; the
+layout is constrained, so titles (wrapped, never cut) and labels stay inside the image.
 """
 
 from __future__ import annotations
 
 import io
+import textwrap
 from typing import Any
 
 import matplotlib
@@ -21,6 +27,15 @@ from .config import Result  # noqa: E402
 from .scenario import RunSpec, Scenario  # noqa: E402
 
 _STYLE = {"fixed": {"color": "tab:blue", "ls": "-"}, "fuzzy": {"color": "tab:red", "ls": "--"}}
+_FONT = 9
+"""Points at the saved size (7 in wide at 110 dpi): axis labels, legends and titles."""
+_SWEEP_AXIS = {"L": "fixed adaptation gain L ((θ units)²/J)", "payload": "unknown tip payload (kg)",
+               "eps_min": "boundary-layer floor eps_min (W)"}
+_METRIC_AXIS = {"rms": "RMS error, whole run (rad)", "rms_tail": "RMS error, last half (rad)",
+                "chatter": "torque chatter, last half (N m)"}
+
+plt.rcParams.update({"font.size": _FONT, "legend.fontsize": _FONT, "axes.titlesize": _FONT + 1,
+                     "figure.titlesize": _FONT + 1})
 
 
 def _png(fig: Any) -> bytes:
@@ -30,15 +45,26 @@ def _png(fig: Any) -> bytes:
     return buf.getvalue()
 
 
+def _title(text: str, width: int = 80) -> str:
+    """``text`` wrapped on word boundaries (never cut) into lines of ``width`` characters."""
+    return "\n".join(textwrap.wrap(text, width)) or text
+
+
 def _label(spec: RunSpec) -> str:
     return f"fixed L = {spec.L:g}" if spec.controller == "fixed" else "fuzzy L"
+
+
+def _legend_below(fig: Any, handles: list, labels: list[str], ncol: int) -> None:
+    """One legend for the figure, below the axes (it covers no data)."""
+    fig.legend(handles, labels, loc="outside lower center", ncol=ncol, frameon=False)
 
 
 def _per_joint(results: list[tuple[RunSpec, Result, dict]], field: str, ylabel: str,
                lw: float, title: str) -> bytes:
     """One subplot per joint of ``Result.<field>`` against time, every run overlaid (PNG)."""
     n = results[0][1].q.shape[1]
-    fig, grid = plt.subplots(n, 1, figsize=(7, 2.0 * n + 0.6), sharex=True, squeeze=False)
+    fig, grid = plt.subplots(n, 1, figsize=(7, 2.0 * n + 1.0), sharex=True, squeeze=False,
+                             layout="constrained")
     axes = grid[:, 0]
     for spec, res, _ in results:
         for j, ax in enumerate(axes):
@@ -47,10 +73,9 @@ def _per_joint(results: list[tuple[RunSpec, Result, dict]], field: str, ylabel: 
     for j, ax in enumerate(axes):
         ax.set_ylabel(ylabel.format(j=j + 1))
         ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right")
-    axes[0].set_title(title, fontsize=9)
+    fig.suptitle(_title(title))
+    _legend_below(fig, *axes[0].get_legend_handles_labels(), ncol=len(results))
     axes[-1].set_xlabel("t (s)")
-    fig.tight_layout()
     return _png(fig)
 
 
@@ -60,20 +85,21 @@ def _time_figures(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> 
     out[f"fig-{sc.name}-errors.png"] = _per_joint(
         results, "error", "e{j} = q{j} - qd{j} (rad)", 0.9, f"{sc.name}: tracking errors ({title})")
 
-    fig, grid = plt.subplots(3, 1, figsize=(7, 6.6), sharex=True, squeeze=False)
+    fig, grid = plt.subplots(3, 1, figsize=(7, 7.0), sharex=True, squeeze=False,
+                             layout="constrained")
     axes = grid[:, 0]
     for spec, res, _ in results:
         st = _STYLE[spec.controller]
         axes[0].plot(res.t, res.L, lw=0.9, label=_label(spec), **st)
         axes[1].plot(res.t, res.rho_hat, lw=0.9, **st)
         axes[2].semilogy(res.t, res.eps, lw=0.9, **st)
-    for ax, name in zip(axes, ("L", "rho_hat", "eps"), strict=True):
+    names = ("gain L ((θ units)²/J)", "bound estimate ρ̂ (θ units)", "boundary layer ε (W)")
+    for ax, name in zip(axes, names, strict=True):
         ax.set_ylabel(name)
         ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right")
-    axes[0].set_title(f"{sc.name}: adaptation gain, bound estimate, boundary layer", fontsize=9)
+    fig.suptitle(f"{sc.name}: adaptation gain, bound estimate, boundary layer")
+    _legend_below(fig, *axes[0].get_legend_handles_labels(), ncol=len(results))
     axes[-1].set_xlabel("t (s)")
-    fig.tight_layout()
     out[f"fig-{sc.name}-adaptation.png"] = _png(fig)
 
     out[f"fig-{sc.name}-torques.png"] = _per_joint(
@@ -85,8 +111,10 @@ def _sweep_figure(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> 
     key = sc.sweep["key"]
     n = results[0][1].q.shape[1]
     metrics = ("rms", "rms_tail") if key != "eps_min" else ("rms_tail", "chatter")
-    fig, grid = plt.subplots(len(metrics), 1, figsize=(7, 6.0), squeeze=False)
+    fig, grid = plt.subplots(len(metrics), 1, figsize=(7, 6.4), squeeze=False,
+                             layout="constrained")
     axes = grid[:, 0]
+    legend: dict[str, Any] = {}
     for ax, metric in zip(axes, metrics, strict=True):
         top = max((max(e[metric]) for _, _, e in results if e[metric] is not None), default=1.0)
         for ctrl in ("fixed", "fuzzy"):
@@ -102,7 +130,7 @@ def _sweep_figure(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> 
                 xs = [s.sweep_value for s, e in rows if e[metric] is not None]
                 ys = [e[metric][j] for s, e in rows if e[metric] is not None]
                 mk = "o" if ctrl == "fixed" else "s"
-                ax.plot(xs, ys, marker=mk, color=f"C{j}", ls=_STYLE[ctrl]["ls"], lw=0.9,
+                ax.plot(xs, ys, marker=mk, ms=5, color=f"C{j}", ls=_STYLE[ctrl]["ls"], lw=0.9,
                         label=f"{ctrl}, joint {j + 1}")
             bad = [s.sweep_value for s, e in rows if e["diverged_at"] is not None]
             if bad:
@@ -110,14 +138,13 @@ def _sweep_figure(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> 
         if key in ("L",):
             ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_ylabel(f"{metric} ({'N m' if metric == 'chatter' else 'rad'})")
+        ax.set_ylabel(_METRIC_AXIS[metric])
+        ax.set_xlabel(_SWEEP_AXIS[key])
         ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=6, ncol=2)
-    xlabel = {"L": "fixed adaptation gain L", "payload": "unknown tip payload (kg)",
-              "eps_min": "boundary-layer floor eps_min"}[key]
-    axes[-1].set_xlabel(xlabel)
-    axes[0].set_title(f"{sc.name}: {sc.settings.get('description', '')[:90]}", fontsize=8)
-    fig.tight_layout()
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            legend.setdefault(label, handle)
+    _legend_below(fig, list(legend.values()), list(legend), ncol=4)
+    fig.suptitle(_title(f"{sc.name}: {sc.settings.get('description', '')}", 95))
     return {f"fig-{sc.name}.png": _png(fig)}
 
 

@@ -14,6 +14,7 @@ import json
 import sys
 import time
 import zipfile
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -63,13 +64,17 @@ def simulate(spec: RunSpec, in_sweep: bool) -> tuple[Result, float | None]:
 
 
 def run_study(names: list[str], progress: TextIO | None = sys.stderr,
-              figures: bool = True) -> tuple[dict[str, bytes | str], dict[str, Any]]:
+              figures: bool = True, models: Mapping[str, CompiledModel] | None = None,
+              ) -> tuple[dict[str, bytes | str], dict[str, Any]]:
     """Runs scenarios and builds the output files in memory.
 
     Args:
         names: scenario names or .json paths (``paper`` and ``all`` already expanded).
         progress: where sweep progress goes (None: silent).
         figures: also draw the PNG figures.
+        models: models to use instead of loading a scenario's ``model`` folder, keyed by
+            that folder as the scenario resolved it (e.g. a fresh derivation standing in for
+            a stale read-only packaged folder).
 
     Returns:
         (file name -> content, the metrics document).
@@ -79,7 +84,7 @@ def run_study(names: list[str], progress: TextIO | None = sys.stderr,
         DivergenceError: a non-sweep run diverged.
     """
     scenarios = [load_scenario(n) for n in names]
-    models: dict[str, CompiledModel] = {}
+    models = dict(models or {})
     planned: list[tuple[Scenario, list[RunSpec]]] = []
     for sc in scenarios:
         key = sc.settings["model"]
