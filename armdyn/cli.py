@@ -25,15 +25,12 @@ def _options(args: argparse.Namespace):
 def _derive(args: argparse.Namespace) -> int:
     from .derive.pipeline import derive
 
-    out = derive(args.urdf, out=args.out, name=args.name, options=_options(args))
-    from .derive.loader import read_manifest
-
-    manifest = read_manifest(out)
-    for line in manifest.get("warnings", []):
+    manifest = derive(args.urdf, out=args.out, name=args.name, options=_options(args))
+    for line in manifest.warnings:
         print(f"warning: {line}", file=sys.stderr)
-    print(f"wrote {out}: {manifest['nv']} joints, {manifest['n_params']} {manifest['params']} "
-          f"parameters; C API in {manifest['c_files']['header']}: "
-          + ", ".join(manifest["c_api"].values()))
+    print(f"wrote {manifest.folder}: {manifest.nv} joints, {manifest.n_params} "
+          f"{manifest.params} parameters; C API in {manifest.c_files['header']}: "
+          + ", ".join(manifest.c_api.values()))
     return 0
 
 

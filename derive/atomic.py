@@ -1,23 +1,200 @@
-"""Write a folder of files all at once, or not at all.
+"""Write a folder of files all at once, or not at all, and only where armdyn may.
 
 Files go to a temporary sibling folder first; a check may run on it (e.g. compiling the C);
 then the temporary folder replaces the target under an exclusive lock, so an interrupted
 run (SIGINT, SIGTERM, a failing check) leaves the previous target intact and two writers
 never mix their files.
+
+Only a missing path or a folder that armdyn wrote itself is ever replaced. Every output
+folder carries a marker file (``manifest.json`` or ``metrics.json``) whose ``armdyn_output``
+block holds armdyn's signature and the sha256 of every other file armdyn put there
+(:func:`output_marker`); a folder is armdyn's when that block is valid and every entry of
+the folder is a regular file it lists. Anything else (a file, a symlink, a device, a FIFO,
+a socket, a foreign folder, an armdyn folder with extra files, the working folder or one
+of its ancestors) is refused by :func:`ensure_replaceable` before any work starts and again
+under the lock right before the swap. Locks live in the cache, never beside the output.
 """
 
 from __future__ import annotations
 
 import contextlib
 import fcntl
+import hashlib
+import json
 import os
 import shutil
 import signal
+import stat
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 
-from .errors import OutputWriteError
+from .errors import OutputInTheWayError, OutputWriteError
+
+MARKER_KEY = "armdyn_output"
+"""Key of the signature block in an output folder's marker file."""
+SIGNATURE = "armdyn"
+MARKER_FORMAT = 1
+"""Version of the signature block (not of the file around it)."""
+KINDS = ("generated", "simulation", "study")
+"""What an output folder holds: ``armdyn derive``, ``simulate`` or ``study`` output."""
+_SHOWN = 3  # extra files named in a refusal
+
+
+def file_hashes(files: Mapping[str, str | bytes]) -> dict[str, str]:
+    """sha256 (hex) of each file's bytes as :func:`write_folder` writes them, sorted by name."""
+    return {name: hashlib.sha256(_as_bytes(files[name])).hexdigest() for name in sorted(files)}
+
+
+def output_marker(kind: str, files: Mapping[str, str | bytes]) -> dict:
+    """The ``armdyn_output`` block of a marker file listing ``files`` (all but the marker).
+
+    Args:
+        kind: one of :data:`KINDS`.
+        files: file name -> content of every other file of the folder.
+    """
+    if kind not in KINDS:
+        raise ValueError(f"unknown output kind {kind!r}")
+    return {"signature": SIGNATURE, "kind": kind, "format": MARKER_FORMAT,
+            "files": file_hashes(files)}
+
+
+def marker_files(data: object) -> dict[str, str] | None:
+    """The files listed by a parsed marker file, or None if it lacks a valid signature block."""
+    block = data.get(MARKER_KEY) if isinstance(data, dict) else None
+    if not (isinstance(block, dict) and block.get("signature") == SIGNATURE
+            and block.get("format") == MARKER_FORMAT and block.get("kind") in KINDS):
+        return None
+    files = block.get("files")
+    if not (isinstance(files, dict) and all(isinstance(k, str) and isinstance(v, str)
+                                            for k, v in files.items())):
+        return None
+    return files
+
+
+def ensure_replaceable(target: str | os.PathLike, marker: str) -> None:
+    """Refuse, before any work, an output path that armdyn may not replace.
+
+    Args:
+        target: the output folder, as the user gave it.
+        marker: the name of the marker file armdyn writes in it (``manifest.json``,
+            ``metrics.json``).
+
+    Raises:
+        OutputInTheWayError: ``target`` is not missing and not a folder armdyn wrote with
+            only its own files in it; nothing was changed or created.
+    """
+    _check(Path(target), _real(Path(target)), marker)
+
+
+def _real(target: Path) -> Path:
+    """``target`` with its parent's symlinks resolved (the last component kept as it is)."""
+    if target.name in ("", ".", ".."):
+        return Path(os.path.realpath(target))
+    return Path(os.path.realpath(target.parent)) / target.name
+
+
+def _check(target: Path, real: Path, marker: str) -> None:
+    obstacle, extra = _obstacle(real, marker)
+    if obstacle is not None:
+        raise OutputInTheWayError(target, obstacle, extra)
+
+
+def _obstacle(real: Path, marker: str) -> tuple[str | None, tuple[str, ...]]:
+    """What makes ``real`` unreplaceable, and the extra files if that is the reason."""
+    try:
+        st = os.lstat(real)
+    except (FileNotFoundError, NotADirectoryError):
+        return _parent_obstacle(real), ()
+    except OSError as err:
+        return f"cannot be examined ({err.strerror})", ()
+    if stat.S_ISLNK(st.st_mode):
+        return f"is a symbolic link (to {os.readlink(real)})", ()
+    if not stat.S_ISDIR(st.st_mode):
+        return f"is {_type_name(st.st_mode)}, not an armdyn output folder", ()
+    with contextlib.suppress(OSError):
+        cwd = Path.cwd().resolve()
+        if real == cwd or real in cwd.parents:
+            return "is the working folder or one of its ancestors (give a folder below it)", ()
+    try:
+        entries = sorted(os.listdir(real))
+    except OSError as err:
+        return f"is a folder that cannot be read ({err.strerror})", ()
+    if not entries:
+        return "is an empty folder armdyn did not write (remove it with rmdir)", ()
+    listed = _listed(real, marker, entries)
+    if listed is None:
+        return f"is a folder armdyn did not write (no {marker} with armdyn's signature)", ()
+    extra = tuple(e for e in entries
+                  if (e != marker and e not in listed) or not _is_regular(real / e))
+    if extra:
+        more = f" and {len(extra) - _SHOWN} more" if len(extra) > _SHOWN else ""
+        return (f"is an armdyn output folder that also holds entries armdyn did not write: "
+                f"{', '.join(extra[:_SHOWN])}{more}"), extra
+    return None, ()
+
+
+def _parent_obstacle(real: Path) -> str | None:
+    """A missing target is fine unless its first existing ancestor is not a folder."""
+    for parent in real.parents:
+        try:
+            st = os.stat(parent)
+        except (FileNotFoundError, NotADirectoryError):
+            continue
+        except OSError as err:
+            return f"cannot be examined ({err.strerror})"
+        if not stat.S_ISDIR(st.st_mode):
+            return f"cannot be created: {parent} is {_type_name(st.st_mode)}, not a folder"
+        return None
+    return None
+
+
+def _type_name(mode: int) -> str:
+    for test, name in ((stat.S_ISREG, "a regular file"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a FIFO"),
+                       (stat.S_ISSOCK, "a socket"), (stat.S_ISDIR, "a folder")):
+        if test(mode):
+            return name
+    return "a special file"
+
+
+def _listed(folder: Path, marker: str, entries: list[str]) -> dict[str, str] | set[str] | None:
+    """Files the folder's marker says armdyn wrote, or None if it is not armdyn's."""
+    path = folder / marker
+    try:
+        if not stat.S_ISREG(os.lstat(path).st_mode) or os.lstat(path).st_size > 64 << 20:
+            return None
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    files = marker_files(data)
+    if files is not None:
+        return files
+    from .manifest import legacy_files  # the one transition rule of manifest format 1
+
+    return legacy_files(data, entries) if marker == "manifest.json" else None
+
+
+def _is_regular(path: Path) -> bool:
+    try:
+        return stat.S_ISREG(os.lstat(path).st_mode)
+    except OSError:
+        return False
+
+
+def _as_bytes(content: str | bytes) -> bytes:
+    return content if isinstance(content, bytes) else content.encode("utf-8")
+
+
+def _check_marker(files: Mapping[str, str | bytes], marker: str) -> None:
+    """A programming error unless ``files[marker]`` lists exactly the other files."""
+    others = {k: v for k, v in files.items() if k != marker}
+    try:
+        listed = marker_files(json.loads(files[marker]))
+    except (KeyError, ValueError) as err:
+        raise ValueError(f"write_folder: {marker} is missing or not JSON") from err
+    if listed != file_hashes(others):
+        raise ValueError(f"write_folder: {marker} does not list the folder's other files")
 
 
 @contextlib.contextmanager
@@ -38,49 +215,68 @@ def _sigterm_as_exit() -> Iterator[None]:
 
 
 def write_folder(target: str | os.PathLike, files: dict[str, str | bytes],
-                 check: Callable[[Path], None] | None = None) -> Path:
-    """Atomically replace folder ``target`` with exactly ``files``.
+                 check: Callable[[Path], None] | None = None, *, marker: str) -> Path:
+    """Atomically replace folder ``target`` with exactly ``files``, if armdyn may.
 
     Args:
         target: the folder to (re)create; its parent is created if needed.
-        files: file name -> text (written as UTF-8) or bytes, flat.
+        files: file name -> text (written as UTF-8) or bytes, flat; ``files[marker]`` is
+            JSON whose ``armdyn_output`` block (:func:`output_marker`) lists all the others.
         check: called on the temporary folder before it replaces the target; an exception
             aborts the write and propagates.
+        marker: the marker file's name (``manifest.json``, ``metrics.json``).
 
     Returns:
         The target path.
 
     Raises:
+        OutputInTheWayError: ``target`` is in the way (see :func:`ensure_replaceable`),
+            checked before anything is written and again right before the swap.
         OutputWriteError: a file or folder cannot be created, written or renamed; the
             previous target is intact. Exceptions of ``check`` propagate unchanged.
     """
     target = Path(target)
+    _check_marker(files, marker)
+    real = _real(target)
+    _check(target, real, marker)
     try:
-        return _write_folder(target, files, check)
+        _write_folder(target, real, files, check, marker)
     except OSError as err:
         if getattr(err, "armdyn_from_check", False):
             raise
         reason = err.strerror or type(err).__name__
         raise OutputWriteError(target, f"cannot be written ({reason}); check the output "
                                "folder's permissions and free space") from err
+    return target
 
 
-def _write_folder(target: Path, files: dict[str, str | bytes],
-                  check: Callable[[Path], None] | None) -> Path:
-    target.parent.mkdir(parents=True, exist_ok=True)
+def lock_path(target: str | os.PathLike) -> Path:
+    """The lock file of an output path: in the cache, named by the resolved path's sha256."""
+    from .loader import cache_dir  # lazily: the loader reads manifests, which use this module
+
+    key = hashlib.sha256(os.fsencode(_real(Path(target)))).hexdigest()
+    return cache_dir() / "locks" / f"{key}.lock"
+
+
+def _write_folder(target: Path, real: Path, files: dict[str, str | bytes],
+                  check: Callable[[Path], None] | None, marker: str) -> None:
+    lock = lock_path(target)
+    try:
+        lock.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise OutputWriteError(lock.parent, f"cannot be written ({err.strerror}); set "
+                               "ARMDYN_CACHE to a writable folder") from err
+    real.parent.mkdir(parents=True, exist_ok=True)
     with _sigterm_as_exit():
         tmp = None
         try:
             with _signals_deferred():  # no temporary folder without its cleanup
-                tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=target.parent))
+                tmp = Path(tempfile.mkdtemp(prefix=f".{real.name}.tmp-", dir=real.parent))
             umask = os.umask(0)
             os.umask(umask)
             os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes 0700; the result is an ordinary folder
             for fname, content in files.items():
-                if isinstance(content, bytes):
-                    (tmp / fname).write_bytes(content)
-                else:
-                    (tmp / fname).write_text(content, encoding="utf-8", newline="\n")
+                (tmp / fname).write_bytes(_as_bytes(content))
             if check is not None:
                 try:
                     check(tmp)
@@ -88,12 +284,11 @@ def _write_folder(target: Path, files: dict[str, str | bytes],
                     err.armdyn_from_check = True
                     raise
             with _signals_deferred():  # the two renames of the swap happen together
-                _swap(tmp, target)
+                _swap(tmp, target, real, lock, marker)
         finally:
             if tmp is not None:
                 with _signals_deferred():  # a second Ctrl-C must not stop the cleanup
                     shutil.rmtree(tmp, ignore_errors=True)
-    return target
 
 
 _DEFERRED = (signal.SIGINT, signal.SIGTERM)
@@ -131,29 +326,30 @@ def _signals_deferred() -> Iterator[Callable[[], bool]]:
                 os.kill(os.getpid(), s)
 
 
-def _swap(tmp: Path, target: Path) -> None:
-    lock_path = target.parent / f".{target.name}.lock"
+def _swap(tmp: Path, target: Path, real: Path, lock_file: Path, marker: str) -> None:
     # O_NOFOLLOW and no truncation: a planted symlink cannot make us clobber another file.
-    fd = os.open(lock_path, os.O_WRONLY | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o666)
+    fd = os.open(lock_file, os.O_WRONLY | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o666)
     with os.fdopen(fd, "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
+        _check(target, real, marker)  # something may have appeared since the first check
         # ".old-" folders exist only inside this lock: any found now is from a killed writer.
-        for stale in target.parent.glob(f".{_glob_escape(target.name)}.old-*"):
+        for stale in real.parent.glob(f".{_glob_escape(real.name)}.old-*"):
             shutil.rmtree(stale, ignore_errors=True)
         old = None
-        if os.path.lexists(target):
-            old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
-            os.rename(target, old / "x")
+        if os.path.lexists(real):
+            old = Path(tempfile.mkdtemp(prefix=f".{real.name}.old-", dir=real.parent))
+            os.rename(real, old / "x")
         try:
-            os.rename(tmp, target)
+            os.rename(tmp, real)
         except BaseException:
             if old is not None:
-                os.rename(old / "x", target)
+                os.rename(old / "x", real)
             raise
         finally:
             if old is not None:
                 shutil.rmtree(old, ignore_errors=True)
-    # The lock file stays: unlinking it would let a third writer lock a different inode.
+    # The lock file stays (in the cache): unlinking it would let a third writer lock a
+    # different inode.
 
 
 def _glob_escape(name: str) -> str:

@@ -1,15 +1,16 @@
 """Generated C files and manifest for one robot, written atomically.
 
 ``DIR/NAME/`` holds ``NAME.h`` (the plain C API), ``NAME.c`` (self-contained C99) and
-``manifest.json`` (joints, parameters, layouts, input hash, tool versions). Identifiers in
+``manifest.json`` (a :class:`derive.manifest.Manifest`: joints, parameters, layouts, input
+hash, tool versions, the sha256 of every other file). Identifiers in
 the C come only from NAME; URDF names appear only in the manifest. The files are a pure
 function of the URDF's bytes and the options: no timestamps, no absolute paths.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.metadata
-import json
 import re
 from dataclasses import dataclass
 
@@ -19,6 +20,7 @@ import numpy as np
 from .casadi_api import casadi_entry_points
 from .cemit import canonicalize, emit_function
 from .errors import OptionError
+from .manifest import MANIFEST_FILE, Manifest
 from .regressor import SymbolicModel
 
 _C_KEYWORDS = frozenset((
@@ -50,11 +52,28 @@ def _input_size(arg: str, n: int, p: int) -> int:
 
 @dataclass(frozen=True)
 class GeneratedCode:
-    """The generated files of one robot (text, or bytes for the copied URDF), unwritten."""
+    """The generated files of one robot, unwritten.
+
+    Attributes:
+        name: the C identifier NAME.
+        sources: file name -> text (or bytes for the copied URDF), all but the manifest.
+        manifest: the manifest, listing the sha256 of every file of ``sources``.
+    """
 
     name: str
-    files: dict[str, str | bytes]
-    manifest: dict
+    sources: dict[str, str | bytes]
+    manifest: Manifest
+
+    @property
+    def files(self) -> dict[str, str | bytes]:
+        """Every file of the folder: the sources and ``manifest.json``."""
+        return {**self.sources, MANIFEST_FILE: self.manifest.to_json()}
+
+    def with_file(self, fname: str, content: str | bytes) -> GeneratedCode:
+        """The same code with one more file, listed in the manifest."""
+        sources = {**self.sources, fname: content}
+        return dataclasses.replace(self, sources=sources,
+                                   manifest=self.manifest.with_files(sources))
 
 
 def c_identifier(text: str) -> str:
@@ -141,11 +160,9 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
     c_text = (f"{header}#include <math.h>\n\n#include \"{name}.h\"\n\n{_PART_NOTE}"
               + "".join(f"\n#if !defined(ARMDYN_PART) || ARMDYN_PART == {k}\n\n"
                         + "\n".join(defs[k]) + f"\n#endif /* part {k} */\n" for k in (1, 2)))
-    manifest = _manifest(model, name, command, urdf_label, options or {})
-    manifest["casadi_external"] = casadi_symbols  # after the plain C API's keys
-    files = {f"{name}.h": h_text, f"{name}.c": c_text,
-             "manifest.json": json.dumps(manifest, indent=2) + "\n"}
-    return GeneratedCode(name=name, files=files, manifest=manifest)
+    sources: dict[str, str | bytes] = {f"{name}.h": h_text, f"{name}.c": c_text}
+    manifest = _manifest(model, name, command, urdf_label, options or {}, casadi_symbols)
+    return GeneratedCode(name=name, sources=sources, manifest=manifest.with_files(sources))
 
 
 C_PARTS = 2
@@ -190,7 +207,7 @@ def _banner(model: SymbolicModel, name: str, command: str) -> str:
 
 
 def _manifest(model: SymbolicModel, name: str, command: str, urdf_label: str,
-              options: dict) -> dict:
+              options: dict, casadi_symbols: dict[str, str]) -> Manifest:
     tree = model.tree
     n, p = model.nv, model.n_params
     joints = [{"name": b.joint, "type": b.joint_type, "link": b.name,
@@ -202,35 +219,35 @@ def _manifest(model: SymbolicModel, name: str, command: str, urdf_label: str,
               "inputs": ins}
         for key, (ins, _) in API_ARGS.items() for r, c in [_output_shape(key, n, p)]}
     layouts.update({arg: [_input_size(arg, n, p)] for arg in ("q", "dq", "v", "a", "theta")})
-    return {
-        "format": 1,
-        "name": name,
-        "robot_name": tree.name,
-        "urdf": {"path": urdf_label, "sha256": tree.sha256},
-        "command": command,
-        "nv": n,
-        "n_params": p,
-        "params": model.params,
-        "options": options,
-        "gravity": [float(g) for g in tree.gravity],
-        "joints": joints,
-        "param_names": list(model.param_names),
-        "theta": [float(x) for x in np.asarray(model.theta)],
-        "standard_param_names": tree.param_names,
-        "standard_theta": [float(x) for x in tree.theta],
-        "base": None if model.base is None else {
+    return Manifest(
+        name=name,
+        robot_name=tree.name,
+        urdf={"path": urdf_label, "sha256": tree.sha256},
+        command=command,
+        nv=n,
+        n_params=p,
+        params=model.params,
+        options=options,
+        gravity=[float(g) for g in tree.gravity],
+        joints=joints,
+        param_names=list(model.param_names),
+        theta=[float(x) for x in np.asarray(model.theta)],
+        standard_param_names=list(tree.param_names),
+        standard_theta=[float(x) for x in tree.theta],
+        base=None if model.base is None else {
             "columns": list(model.base.columns),
             "K": [[float(x) for x in row] for row in model.base.K],
             "K_exact": [list(row) for row in model.base.K_exact],
             "rank_tol": model.base.rank_tol,
             "note": "theta_base = K @ standard_theta; Y_base = Y_standard[:, columns]",
         },
-        "friction": {"kinds": list(model.friction), "coulomb_width": model.coulomb_width,
-                     "coulomb": "tanh(dq / width)" if model.coulomb_width > 0 else "sign(dq)",
-                     "columns_per_joint": len(model.friction)} if model.friction else None,
-        "c_api": {key: f"{name}_{key}" for key in API_ARGS},
-        "c_files": {"header": f"{name}.h", "source": f"{name}.c", "parts": C_PARTS},
-        "layouts": layouts,
-        "warnings": list(tree.warnings),
-        "tools": tool_versions(),
-    }
+        friction={"kinds": list(model.friction), "coulomb_width": model.coulomb_width,
+                  "coulomb": "tanh(dq / width)" if model.coulomb_width > 0 else "sign(dq)",
+                  "columns_per_joint": len(model.friction)} if model.friction else None,
+        c_api={key: f"{name}_{key}" for key in API_ARGS},
+        c_files={"header": f"{name}.h", "source": f"{name}.c", "parts": C_PARTS},
+        layouts=layouts,
+        warnings=list(tree.warnings),
+        tools=tool_versions(),
+        casadi_external=casadi_symbols,
+    )

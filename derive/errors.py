@@ -86,3 +86,22 @@ class OutputWriteError(GeneratedCodeError):
 
     The previous content of the folder, if any, is left as it was.
     """
+
+
+class OutputInTheWayError(OutputWriteError):
+    """Something that armdyn did not write is where an output folder should go.
+
+    Raised before any work starts (and again right before the swap); nothing is changed.
+
+    Attributes:
+        path: the output path, as given.
+        obstacle: what is in the way, e.g. ``a regular file`` or ``a folder armdyn did not
+            write (no manifest.json with armdyn's signature)``.
+        extra: for an armdyn folder holding other files, their names (sorted).
+    """
+
+    def __init__(self, path: object, obstacle: str, extra: tuple[str, ...] = ()) -> None:
+        self.obstacle = obstacle
+        self.extra = tuple(extra)
+        super().__init__(path, f"{obstacle}; armdyn replaces only folders it wrote itself, "
+                         "so nothing was changed: move it away or choose another --out")

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
-import json
 import os
 import shutil
 import subprocess
@@ -19,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import CompilerError, GeneratedCodeError, OptionError
+from .manifest import Manifest
 
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
@@ -35,29 +35,6 @@ def cache_dir() -> Path:
 def compiler() -> str:
     """The C compiler: ``$CC``, else ``cc``."""
     return os.environ.get("CC", "cc")
-
-
-MANIFEST_KEYS = ("name", "nv", "n_params", "joints", "param_names", "theta", "c_api", "c_files",
-                 "options", "urdf")
-"""Keys that every manifest written by this version has."""
-
-
-def read_manifest(folder: str | os.PathLike) -> dict:
-    """Read and check ``manifest.json`` of a generated folder."""
-    path = Path(folder) / "manifest.json"
-    try:
-        manifest = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError as err:
-        raise GeneratedCodeError(folder, "has no manifest.json; run `armdyn derive URDF` "
-                                 "to generate it") from err
-    except (OSError, ValueError) as err:
-        raise GeneratedCodeError(path, "is not a readable JSON manifest; regenerate the "
-                                 "folder with `armdyn derive`") from err
-    missing = [k for k in MANIFEST_KEYS if not isinstance(manifest, dict) or k not in manifest]
-    if missing:
-        raise GeneratedCodeError(path, f"lacks {', '.join(missing)} (edited, or written by "
-                                 "another version); regenerate it with `armdyn derive`")
-    return manifest
 
 
 def compile_cached(sources: list[Path], headers: list[Path], include: Path, lib_name: str,
@@ -144,12 +121,12 @@ def compile_library(folder: str | os.PathLike, extra_flags: tuple[str, ...] = ()
         The path of the shared library; compiled only when not already cached.
     """
     folder = Path(folder)
-    manifest = read_manifest(folder)
-    return compile_cached([folder / manifest["c_files"]["source"]],
-                          [folder / manifest["c_files"]["header"]], folder,
-                          f"lib{manifest['name']}.so", (*CFLAGS, *extra_flags), folder,
+    manifest = Manifest.read(folder)
+    return compile_cached([folder / manifest.c_files["source"]],
+                          [folder / manifest.c_files["header"]], folder,
+                          f"lib{manifest.name}.so", (*CFLAGS, *extra_flags), folder,
                           "regenerate the folder or check the compiler",
-                          parts=int(manifest["c_files"].get("parts", 1)))
+                          parts=int(manifest.c_files.get("parts", 1)))
 
 
 class CompiledModel:
@@ -157,7 +134,7 @@ class CompiledModel:
 
     Attributes:
         folder: the generated folder.
-        manifest: its manifest.
+        manifest: its :class:`derive.manifest.Manifest`.
         theta: (p,) parameters of the URDF.
         param_names: names of θ's entries.
         joint_names: joint names in q order.
@@ -170,20 +147,20 @@ class CompiledModel:
 
     def __init__(self, folder: str | os.PathLike) -> None:
         self.folder = Path(folder)
-        self.manifest = read_manifest(self.folder)
-        self.nv = int(self.manifest["nv"])
-        self.n_params = int(self.manifest["n_params"])
-        self.theta = np.array(self.manifest["theta"], dtype=float)
-        self.param_names = list(self.manifest["param_names"])
-        self.joint_names = [j["name"] for j in self.manifest["joints"]]
-        base = self.manifest.get("base")
+        self.manifest = Manifest.read(self.folder)
+        self.nv = self.manifest.nv
+        self.n_params = self.manifest.n_params
+        self.theta = np.array(self.manifest.theta, dtype=float)
+        self.param_names = list(self.manifest.param_names)
+        self.joint_names = self.manifest.joint_names
+        base = self.manifest.base
         self.base_map = None if base is None else np.array(base["K"], dtype=float)
-        self.standard_theta = np.array(self.manifest.get("standard_theta", []), dtype=float)
+        self.standard_theta = np.array(self.manifest.standard_theta, dtype=float)
         self.library_path = compile_library(self.folder)
         try:
             self.library = ctypes.CDLL(str(self.library_path))
             self._fn = {key: getattr(self.library, symbol)
-                        for key, symbol in self.manifest["c_api"].items()}
+                        for key, symbol in self.manifest.c_api.items()}
         except (OSError, AttributeError) as err:
             raise GeneratedCodeError(self.folder, "its library lacks the functions the "
                                      "manifest names; regenerate it with `armdyn derive`") from err
@@ -237,7 +214,7 @@ class CompiledModel:
         """
         import casadi as ca
 
-        symbols = self.manifest.get("casadi_external", {})
+        symbols = self.manifest.casadi_external
         if key not in symbols:
             raise OptionError("key", key, f"choose one of {', '.join(sorted(symbols))}")
         return ca.external(symbols[key], str(self.library_path))

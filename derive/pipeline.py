@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from .atomic import write_folder
+from .atomic import ensure_replaceable, write_folder
 from .codegen import GeneratedCode, c_identifier, check_name, generate
 from .errors import URDFSyntaxError
 from .loader import compile_library
+from .manifest import MANIFEST_FILE, Manifest
 from .options import (
     FrictionKind,
     InertiaCheck,
@@ -114,8 +116,7 @@ def generate_code(urdf: str | os.PathLike, name: str | None = None,
     source = Path(urdf).read_bytes()
     if hashlib.sha256(source).hexdigest() != tree.sha256:
         raise URDFSyntaxError(urdf, "file", "changed while it was read", "run derive again")
-    code.files[SOURCE_URDF] = source
-    return code
+    return code.with_file(SOURCE_URDF, source)
 
 
 def stale_files(folder: str | os.PathLike, code: GeneratedCode) -> list[str]:
@@ -131,8 +132,11 @@ def stale_files(folder: str | os.PathLike, code: GeneratedCode) -> list[str]:
 
 def derive(urdf: str | os.PathLike, out: str | os.PathLike = "generated",
            name: str | None = None, options: DeriveOptions | None = None,
-           label: str | None = None) -> Path:
+           label: str | None = None) -> Manifest:
     """Write ``out/NAME/`` for a URDF, compiling the C before it replaces anything.
+
+    ``out/NAME`` must be missing or a folder armdyn generated with nothing else in it
+    (:func:`derive.atomic.ensure_replaceable`); that is checked before the model is built.
 
     Args:
         urdf: the URDF file.
@@ -142,7 +146,21 @@ def derive(urdf: str | os.PathLike, out: str | os.PathLike = "generated",
         label: how the files name the URDF; default :func:`urdf_label` of ``urdf``.
 
     Returns:
-        The generated folder ``out/NAME``.
+        The manifest written, with ``folder`` the generated folder ``out/NAME``.
+
+    Raises:
+        OutputInTheWayError: ``out/NAME`` is something armdyn may not replace.
     """
-    code = generate_code(urdf, name, label=label, options=options)
-    return write_folder(Path(out) / code.name, code.files, check=compile_library)
+    options = options or DeriveOptions()
+    if name is not None:
+        check_name(name)
+        ensure_replaceable(Path(out) / name, MANIFEST_FILE)  # before reading the URDF
+    tree = load_tree(urdf, inertia=options.inertia)
+    if name is None:
+        name = c_identifier(tree.name)
+        ensure_replaceable(Path(out) / name, MANIFEST_FILE)  # before building the model
+    code = generate_code(urdf, name, label=label, options=options,
+                         model=build_symbolic(tree, options))
+    folder = write_folder(Path(out) / code.name, code.files, check=compile_library,
+                          marker=MANIFEST_FILE)
+    return dataclasses.replace(code.manifest, folder=folder)

@@ -22,7 +22,8 @@ import casadi as ca
 import numpy as np
 
 from .errors import GeneratedCodeError
-from .loader import CompiledModel, load, read_manifest
+from .loader import CompiledModel, load
+from .manifest import Manifest
 from .params import position_range
 from .pipeline import (
     SOURCE_URDF,
@@ -151,16 +152,16 @@ def run_checks(target: str | os.PathLike, n_states: int = 20, seed: int = 0,
     """
     target = Path(target)
     if target.is_dir():
-        manifest = read_manifest(target)
+        manifest = Manifest.read(target)
         urdf = target / SOURCE_URDF
         if not urdf.is_file():
             raise GeneratedCodeError(target, f"has no {SOURCE_URDF}; regenerate it with "
                                      "`armdyn derive`")
         checks = _checks(urdf, load(target), n_states, seed, folder=target)
-        name = manifest["name"]
+        name = manifest.name
     else:
         with tempfile.TemporaryDirectory(prefix="armdyn-verify-") as tmp:
-            folder = derive(target, out=tmp, options=options)
+            folder = derive(target, out=tmp, options=options).folder
             checks = _checks(target, load(folder), n_states, seed)
             name = folder.name
     return VerifyReport(str(target), name, tuple(checks))
@@ -168,7 +169,7 @@ def run_checks(target: str | os.PathLike, n_states: int = 20, seed: int = 0,
 
 def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,
             folder: Path | None = None) -> list[Check]:
-    options = DeriveOptions.from_dict(compiled.manifest["options"])
+    options = DeriveOptions.from_dict(compiled.manifest.options)
     tree = load_tree(urdf, inertia=options.inertia)
     sym = build_symbolic(tree, options)
     ref = pinocchio_reference(urdf)
@@ -213,9 +214,9 @@ def _parser_checks(tree: KinematicTree, ref: PinocchioReference) -> list[Check]:
 
 def _staleness(urdf: Path, folder: Path, sym: SymbolicModel) -> Check:
     """Regenerate in memory from the folder's URDF: every file must be byte-identical."""
-    manifest = read_manifest(folder)
-    code = generate_code(urdf, manifest["name"], label=manifest["urdf"]["path"],
-                         options=DeriveOptions.from_dict(manifest["options"]), model=sym)
+    manifest = Manifest.read(folder)
+    code = generate_code(urdf, manifest.name, label=manifest.urdf["path"],
+                         options=DeriveOptions.from_dict(manifest.options), model=sym)
     stale = len(stale_files(folder, code))
     return Check("stale", float(stale), 0.0)
 

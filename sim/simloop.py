@@ -78,7 +78,7 @@ def library() -> ctypes.CDLL:
 
 
 def _fn_pointer(cfg: RunConfig, key: str) -> int:
-    symbol = cfg.model.manifest["c_api"][key]
+    symbol = cfg.model.manifest.c_api[key]
     return ctypes.cast(getattr(cfg.model.library, symbol), ctypes.c_void_p).value
 
 

@@ -2,9 +2,10 @@
 
 The whole output folder is assembled in memory and written by
 :func:`derive.atomic.write_folder` (a temporary sibling folder, renamed into place), so an
-error or an interrupt leaves no half-written output. Files are byte-for-byte reproducible:
-the C loop is deterministic, npz members carry a fixed timestamp, and the PNGs carry no
-date.
+error or an interrupt leaves no half-written output; ``metrics.json`` carries armdyn's
+signature and the sha256 of every other file, so that only such a folder is ever replaced.
+Files are byte-for-byte reproducible: the C loop is deterministic, npz members carry a
+fixed timestamp, and the PNGs carry no date.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from ..derive.atomic import write_folder
+from ..derive.atomic import MARKER_KEY, ensure_replaceable, output_marker, write_folder
 from ..derive.loader import CompiledModel, load
 from .config import STATUS, Result
 from .errors import DivergenceError
@@ -117,15 +118,59 @@ def run_study(names: list[str], progress: TextIO | None = sys.stderr,
     return files, doc
 
 
+METRICS = "metrics.json"
+"""The marker file of a simulation or study folder: the metrics and armdyn's signature."""
+
+
+def output_files(files: Mapping[str, bytes | str], doc: dict[str, Any],
+                 kind: str = "simulation") -> dict[str, bytes | str]:
+    """The files of an output folder: ``files`` and ``metrics.json`` signed over them.
+
+    Args:
+        files: file name -> content (a ``metrics.json`` among them is replaced), e.g. from
+            :func:`run_study` plus a report.
+        doc: the metrics document (``{"runs": [...]}``).
+        kind: ``simulation`` or ``study`` (recorded in the signature block).
+
+    Returns:
+        file name -> content, ``metrics.json`` holding ``armdyn_output`` (armdyn's signature
+        and the sha256 of every other file) and then ``doc``.
+    """
+    out = {k: v for k, v in files.items() if k != METRICS}
+    signed = {MARKER_KEY: output_marker(kind, out), **doc}
+    out[METRICS] = json.dumps(signed, indent=2) + "\n"
+    return out
+
+
+def write_outputs(out: str | Path, files: Mapping[str, bytes | str], doc: dict[str, Any],
+                  kind: str = "simulation") -> Path:
+    """Writes :func:`output_files` to ``out`` all at once; returns ``out``.
+
+    Raises:
+        OutputInTheWayError: ``out`` is not missing and not a folder armdyn wrote with
+            only its files (call :func:`ensure_output` before running anything).
+    """
+    return write_folder(out, output_files(files, doc, kind), marker=METRICS)
+
+
+def ensure_output(out: str | Path) -> None:
+    """Refuses ``out`` before any simulation if armdyn may not replace it (see
+    :func:`derive.atomic.ensure_replaceable`)."""
+    ensure_replaceable(out, METRICS)
+
+
 def write_study(names: list[str], out: str | Path, progress: TextIO | None = sys.stderr,
                 figures: bool = True) -> tuple[Path, dict[str, Any]]:
     """Runs scenarios (names as for ``--scenario``, expanded by :func:`resolve`) into ``out``.
 
+    ``out`` is checked first (:func:`ensure_output`): nothing runs if it is in the way.
+
     Returns:
         (the output folder, the metrics document).
     """
+    ensure_output(out)
     expanded: list[str] = []
     for n in names:
         expanded.extend(x for x in resolve(n) if x not in expanded)
     files, doc = run_study(expanded, progress, figures)
-    return write_folder(out, files), doc
+    return write_outputs(out, files, doc), doc

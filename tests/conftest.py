@@ -50,7 +50,7 @@ def derived(robot_urdf, generated_root) -> Path:
     from armdyn.derive import derive
 
     if robot_urdf not in _derived:
-        _derived[robot_urdf] = derive(robot_urdf, out=generated_root)
+        _derived[robot_urdf] = derive(robot_urdf, out=generated_root).folder
     return _derived[robot_urdf]
 
 

@@ -33,15 +33,15 @@ def snapshot(folder: Path) -> dict[str, bytes]:
 
 
 def leftovers(parent: Path, name: str) -> list[str]:
-    """Hidden entries next to the target other than its lock file."""
-    return sorted(p.name for p in parent.iterdir()
-                  if p.name.startswith(".") and p.name != f".{name}.lock")
+    """Hidden entries next to the target (temporary and old folders, lock files): none."""
+    return sorted(p.name for p in parent.iterdir() if p.name.startswith(".")
+                  or p.name.endswith(".lock"))
 
 
 @pytest.fixture
 def previous(tmp_path) -> tuple[Path, dict[str, bytes]]:
     """A folder holding a previous good output ``out/arm3`` and its bytes."""
-    target = derive(ARM3_URDF, out=tmp_path / "out", name="arm3")
+    target = derive(ARM3_URDF, out=tmp_path / "out", name="arm3").folder
     return target, snapshot(target)
 
 
@@ -122,10 +122,19 @@ def test_compiler_failure_cli(previous, tmp_path):
 def test_interrupt_at_each_step_keeps_previous_output(fail_at, previous, monkeypatch):
     """KeyboardInterrupt while writing files, while checking, between the two renames."""
     target, before = previous
-    files = {"arm3.c": "int x;\n", "arm3.h": "\n", "manifest.json": "{}\n"}
+    files = {"arm3.c": "int x;\n", "arm3.h": "\n"}
+    files["manifest.json"] = json.dumps({atomic.MARKER_KEY: atomic.output_marker(
+        "generated", files)})
     check = None
     if fail_at == "write":
-        files["boom"] = object()  # write_text raises TypeError part way through
+        real_write, written = Path.write_bytes, []
+
+        def write_bytes(path, data):
+            written.append(path)
+            if len(written) == 2:  # one file written, the second one fails
+                raise TypeError("boom")
+            return real_write(path, data)
+        monkeypatch.setattr(Path, "write_bytes", write_bytes)
 
         def check(_tmp):
             raise AssertionError("not reached")
@@ -142,7 +151,7 @@ def test_interrupt_at_each_step_keeps_previous_output(fail_at, previous, monkeyp
             real_rename(src, dst)
         monkeypatch.setattr(atomic.os, "rename", rename)
     with pytest.raises((KeyboardInterrupt, TypeError)):
-        atomic.write_folder(target, files, check=check)
+        atomic.write_folder(target, files, check=check, marker="manifest.json")
     monkeypatch.undo()
     assert snapshot(target) == before
     assert leftovers(target.parent, "arm3") == []
@@ -207,12 +216,14 @@ def test_stale_old_folder_of_a_killed_writer_is_removed(previous):
     assert leftovers(target.parent, "arm3") == []
 
 
-def test_lock_file_symlink_is_not_followed(previous, tmp_path):
+def test_lock_file_symlink_is_not_followed(previous, tmp_path, monkeypatch):
     target, _ = previous
+    monkeypatch.setenv("ARMDYN_CACHE", str(tmp_path / "cache"))
     victim = tmp_path / "victim.txt"
     victim.write_text("keep me")
-    lock = target.parent / ".arm3.lock"
-    lock.unlink()
+    lock = atomic.lock_path(target)
+    assert lock.is_relative_to(tmp_path / "cache" / "locks")
+    lock.parent.mkdir(parents=True, exist_ok=True)
     lock.symlink_to(victim)
     with pytest.raises(OutputWriteError, match="cannot be written"):
         derive(ARM3_URDF, out=target.parent, name="arm3")
@@ -226,7 +237,8 @@ def test_unwritable_output_is_one_line(tmp_path, capsys):
     blocker.write_text("not a folder")
     assert main(["derive", str(ARM3_URDF), "--out", str(blocker / "out")]) == 2
     err = capsys.readouterr().err.splitlines()
-    assert len(err) == 1 and "cannot be written" in err[0]
+    assert len(err) == 1 and "cannot be created" in err[0] and "regular file" in err[0], err
+    assert blocker.read_text() == "not a folder"
 
 
 def test_interrupted_compile_leaves_no_temp_library_in_cache(tmp_path):

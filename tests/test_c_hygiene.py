@@ -43,7 +43,7 @@ def generated(request, hygiene_root) -> Path:
         from armdyn.derive.pipeline import derive
 
         _folders[robot] = derive(example_robot_urdf(ROBOT_FILES[robot]),
-                                 out=hygiene_root / "generated")
+                                 out=hygiene_root / "generated").folder
     return _folders[robot]
 
 

@@ -24,8 +24,8 @@ def test_committed_arm3_is_not_stale():
 
 
 def test_derive_twice_is_byte_identical(tmp_path, robot_urdf):
-    a = derive(robot_urdf, out=tmp_path / "a")
-    b = derive(robot_urdf, out=tmp_path / "b")
+    a = derive(robot_urdf, out=tmp_path / "a").folder
+    b = derive(robot_urdf, out=tmp_path / "b").folder
     names = sorted(p.name for p in a.iterdir())
     assert names == sorted(p.name for p in b.iterdir())
     for n in names:

@@ -69,7 +69,7 @@ def hostile(tmp_path_factory) -> tuple[Path, Path]:
     folder = tmp_path_factory.mktemp("hostile")
     urdf = folder / "hostile.urdf"
     urdf.write_text(hostile_urdf(), encoding="utf-8")
-    return urdf, derive(urdf, out=folder / "out")
+    return urdf, derive(urdf, out=folder / "out").folder
 
 
 def test_tree_keeps_names(hostile):
@@ -173,4 +173,4 @@ def test_hostile_file_name_stays_out_of_the_code(tmp_path, monkeypatch):
         assert text.isascii()
         for piece in ("*/ird", '#include "x"', "\\ ", "ü", "\nname"):
             assert piece not in text, (fname, piece)
-    assert code.manifest["urdf"]["path"] == urdf.as_posix()
+    assert code.manifest.urdf["path"] == urdf.as_posix()

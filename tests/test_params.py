@@ -68,7 +68,7 @@ def test_base_coefficients_are_exact_rationals_for_arm3():
 
 
 def test_base_map_is_recorded_and_loaded(tmp_path):
-    folder = derive("urdf/arm3.urdf", out=tmp_path, options=DeriveOptions(params="base"))
+    folder = derive("urdf/arm3.urdf", out=tmp_path, options=DeriveOptions(params="base")).folder
     model = load(folder)
     assert model.base_map.shape == (15, 30)
     np.testing.assert_allclose(model.theta, model.base_map @ model.standard_theta, rtol=0,
@@ -101,7 +101,7 @@ def test_dependent_columns_are_grouped_exactly():
 @pytest.mark.parametrize("width", [0.01, 0.0])
 def test_friction_columns(tmp_path, width):
     opts = DeriveOptions(friction=("viscous", "coulomb"), coulomb_width=width)
-    folder = derive("urdf/arm3.urdf", out=tmp_path, options=opts)
+    folder = derive("urdf/arm3.urdf", out=tmp_path, options=opts).folder
     model = load(folder)
     assert model.n_params == 36
     assert model.param_names[-6:] == ["joint1.fv", "joint1.fc", "joint2.fv", "joint2.fc",

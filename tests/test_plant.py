@@ -80,7 +80,8 @@ def test_simulator_runs_on_base_parameters(tmp_path, arm3, paper_config):
     from armdyn.derive.loader import load
     from armdyn.derive.pipeline import DeriveOptions, derive
 
-    base = load(derive("urdf/arm3.urdf", out=tmp_path, options=DeriveOptions(params="base")))
+    base = load(derive("urdf/arm3.urdf", out=tmp_path,
+                       options=DeriveOptions(params="base")).folder)
     np.testing.assert_allclose(base.theta, base.base_map @ arm3.theta, rtol=0, atol=1e-15)
     theta_b = loaded_theta(base, 5.0)
     np.testing.assert_allclose(theta_b, base.base_map @ loaded_theta(arm3, 5.0), rtol=0,

@@ -132,7 +132,7 @@ def pend1(tmp_path_factory):
     folder = tmp_path_factory.mktemp("pend1")
     urdf = folder / "pend1.urdf"
     urdf.write_text(PENDULUM)
-    return load(derive(str(urdf), out=folder / "gen"))
+    return load(derive(str(urdf), out=folder / "gen").folder)
 
 
 def _one_joint_scenario(tmp_path, **patch):

@@ -60,7 +60,7 @@ def test_loop_works_for_another_generated_name(tmp_path, arm3, paper_config):
     manifest = json.loads(json.dumps(manifest).replace("arm3", "robotx"))
     (dst / "manifest.json").write_text(json.dumps(manifest))
     other = load(dst)
-    assert other.manifest["c_api"]["regressor"] == "robotx_regressor"
+    assert other.manifest.c_api["regressor"] == "robotx_regressor"
     cfg = paper_config(t_end=0.5)
     a = run_c(cfg)
     b = run_c(dataclasses.replace(cfg, model=other))

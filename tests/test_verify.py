@@ -119,7 +119,7 @@ def test_inertia_check_warn_round_trips_through_the_folder(tmp_path):
     path.write_text(ARM3_URDF.read_text().replace(
         '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.02"/>',
         '<inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.02"/>'))
-    folder = derive(path, out=tmp_path / "gen", options=DeriveOptions(inertia="warn"))
+    folder = derive(path, out=tmp_path / "gen", options=DeriveOptions(inertia="warn")).folder
     assert "--inertia-check warn" in (folder / "arm3.c").read_text()[:300]
     report = run_checks(folder, n_states=3)
     assert report.passed, format_report(report)

@@ -101,11 +101,12 @@ def wheel_env(tmp_path_factory) -> WheelEnv:
     root = tmp_path_factory.mktemp("wheel")
     _copy_inputs(root / "src")
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    build = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w",
+    build = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-v", "-w",
                             str(root / "dist"), str(root / "src")], capture_output=True,
                            text=True, env=env, timeout=300)
-    assert build.returncode == 0, build.stderr
-    assert "Warning" not in build.stderr, build.stderr  # e.g. data folders not declared
+    log = build.stdout + build.stderr  # -v: the backend's output, setuptools' warnings too
+    assert build.returncode == 0, log
+    assert "Warning" not in log, log  # e.g. a data folder not declared as a package
     subprocess.run([sys.executable, "-m", "venv", str(root / "venv")], check=True, timeout=300)
     wheel_env = WheelEnv(root)
     _link_dependencies(wheel_env.site)

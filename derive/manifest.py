@@ -1,0 +1,192 @@
+"""The manifest of a generated folder: the one contract between derive, loader and tools.
+
+``DIR/NAME/manifest.json`` records what the generated C computes (joints, parameters, θ,
+layouts, C symbols), where it came from (URDF path and sha256, the command, tool versions)
+and, in its ``armdyn_output`` block, armdyn's signature and the sha256 of every other file
+of the folder (see :mod:`derive.atomic`). This module is the only code that knows its keys.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .atomic import MARKER_KEY, marker_files, output_marker
+from .errors import GeneratedCodeError
+
+MANIFEST_FILE = "manifest.json"
+FORMAT = 2
+"""Format of the manifest written and read by this version (1: before the file list)."""
+
+_REGENERATE = "regenerate the folder with `armdyn derive`"
+
+
+@dataclass(frozen=True)
+class Manifest:
+    """What one generated folder holds (the fields of ``manifest.json``, format 2).
+
+    Attributes:
+        name: the C identifier; files ``NAME.c``, ``NAME.h``, symbols ``NAME_*``.
+        robot_name: the URDF's ``<robot name>``.
+        urdf: ``{"path": as the user named it, "sha256": of its bytes}``.
+        command: the ``armdyn derive`` command that regenerates the folder.
+        nv, n_params: joints (degrees of freedom) and parameters.
+        params: ``standard``, ``base`` (or another label for hand-written code).
+        options: the derive options (``DeriveOptions.as_dict``).
+        gravity: (3,) gravity vector in m/s².
+        joints: per joint in q order: name, type, link, parent, limits, mimic.
+        param_names, theta: names and values (p,) of the parameters of the URDF.
+        standard_param_names, standard_theta: the 10 n standard ones.
+        base: for base parameters, columns, K (θ_b = K θ) and its exact form; else None.
+        friction: kinds, Coulomb width and columns per joint; None without friction.
+        c_api: entry point -> C symbol.
+        c_files: ``{"header", "source", "parts"}``.
+        layouts: output shapes, orders and inputs, input sizes.
+        warnings: what the URDF reader warned about.
+        tools: library -> version.
+        casadi_external: entry point -> CasADi external symbol.
+        files: every other file of the folder -> sha256 of its bytes.
+        folder: the folder it was read from or written to (not stored in the file).
+    """
+
+    name: str
+    robot_name: str
+    urdf: dict[str, str]
+    command: str
+    nv: int
+    n_params: int
+    params: str
+    options: dict[str, Any]
+    gravity: list[float]
+    joints: list[dict[str, Any]]
+    param_names: list[str]
+    theta: list[float]
+    standard_param_names: list[str]
+    standard_theta: list[float]
+    base: dict[str, Any] | None
+    friction: dict[str, Any] | None
+    c_api: dict[str, str]
+    c_files: dict[str, Any]
+    layouts: dict[str, Any]
+    warnings: list[str]
+    tools: dict[str, str]
+    casadi_external: dict[str, str]
+    files: dict[str, str] = field(default_factory=dict)
+    folder: Path | None = field(default=None, compare=False)
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Joint names in q order."""
+        return [j["name"] for j in self.joints]
+
+    def with_files(self, files: dict[str, str | bytes]) -> Manifest:
+        """This manifest listing ``files`` (every file of the folder but the manifest)."""
+        return dataclasses.replace(self, files=output_marker("generated", files)["files"])
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON document, in the file's key order."""
+        doc: dict[str, Any] = {"format": FORMAT}
+        doc[MARKER_KEY] = {**output_marker("generated", {}), "files": dict(self.files)}
+        for f in dataclasses.fields(self):
+            if f.name not in ("files", "folder"):
+                doc[f.name] = getattr(self, f.name)
+        return doc
+
+    def to_json(self) -> str:
+        """The text of ``manifest.json`` (indented JSON, one final newline)."""
+        return json.dumps(self.to_dict(), indent=2) + "\n"
+
+    @classmethod
+    def from_dict(cls, doc: object, path: str | os.PathLike = MANIFEST_FILE,
+                  folder: Path | None = None) -> Manifest:
+        """Check a parsed manifest; ``path`` is named in errors.
+
+        Raises:
+            GeneratedCodeError: not an object, another format, missing or mistyped keys.
+        """
+        if not isinstance(doc, dict):
+            raise GeneratedCodeError(path, f"is not a JSON object; {_REGENERATE}")
+        if doc.get("format") != FORMAT:
+            raise GeneratedCodeError(path, f"has manifest format {doc.get('format')!r}, this "
+                                     f"armdyn reads format {FORMAT}; {_REGENERATE}")
+        files = marker_files(doc)
+        if files is None or doc[MARKER_KEY].get("kind") != "generated":
+            raise GeneratedCodeError(path, f"lacks a valid {MARKER_KEY} block (armdyn's "
+                                     f"signature and file list); {_REGENERATE}")
+        fields = [f for f in dataclasses.fields(cls) if f.name not in ("files", "folder")]
+        missing = [f.name for f in fields if f.name not in doc]
+        if missing:
+            raise GeneratedCodeError(path, f"lacks {', '.join(missing)} (edited, or written "
+                                     f"by another version); {_REGENERATE}")
+        wrong = [f.name for f in fields if not _typed(doc[f.name], _TYPES[f.name])]
+        if wrong:
+            raise GeneratedCodeError(path, f"has {', '.join(wrong)} of the wrong type "
+                                     f"(edited?); {_REGENERATE}")
+        return cls(**{f.name: doc[f.name] for f in fields}, files=files, folder=folder)
+
+    @classmethod
+    def read(cls, folder: str | os.PathLike) -> Manifest:
+        """Read and check ``folder/manifest.json``.
+
+        Raises:
+            GeneratedCodeError: the file is missing, unreadable, not JSON, of another
+                format, or lacks keys; the message says to regenerate the folder.
+        """
+        folder = Path(folder)
+        path = folder / MANIFEST_FILE
+        try:
+            text = path.read_text(encoding="utf-8")
+        except FileNotFoundError as err:
+            raise GeneratedCodeError(folder, f"has no {MANIFEST_FILE}; run `armdyn derive "
+                                     "URDF` to generate it") from err
+        except (OSError, ValueError) as err:
+            raise GeneratedCodeError(path, f"is not a readable JSON manifest; "
+                                     f"{_REGENERATE}") from err
+        try:
+            doc = json.loads(text)
+        except ValueError as err:
+            raise GeneratedCodeError(path, f"is not a readable JSON manifest; "
+                                     f"{_REGENERATE}") from err
+        return cls.from_dict(doc, path, folder)
+
+    def write(self, folder: str | os.PathLike) -> Path:
+        """Write ``folder/manifest.json`` as it is (no atomic swap: for hand-made folders).
+
+        Returns:
+            The file's path.
+        """
+        path = Path(folder) / MANIFEST_FILE
+        path.write_text(self.to_json(), encoding="utf-8", newline="\n")
+        return path
+
+
+_TYPES: dict[str, type | tuple[type, ...]] = {
+    "name": str, "robot_name": str, "urdf": dict, "command": str, "nv": int, "n_params": int,
+    "params": str, "options": dict, "gravity": list, "joints": list, "param_names": list,
+    "theta": list, "standard_param_names": list, "standard_theta": list,
+    "base": (dict, type(None)), "friction": (dict, type(None)), "c_api": dict,
+    "c_files": dict, "layouts": dict, "warnings": list, "tools": dict,
+    "casadi_external": dict,
+}
+
+
+def _typed(value: object, kind: type | tuple[type, ...]) -> bool:
+    return isinstance(value, kind) and not (kind is int and isinstance(value, bool))
+
+
+def legacy_files(doc: object, entries: list[str]) -> set[str] | None:
+    """The files of a format-1 generated folder, if ``entries`` are exactly those.
+
+    Format 1 recorded no file list. Such a folder counts as armdyn's (so that re-deriving
+    replaces it once) only when it holds exactly ``NAME.c``, ``NAME.h``, ``manifest.json``
+    and ``source.urdf`` with NAME from the manifest; otherwise None.
+    """
+    if not (isinstance(doc, dict) and doc.get("format") == 1 and MARKER_KEY not in doc
+            and isinstance(doc.get("name"), str)):
+        return None
+    files = {f"{doc['name']}.c", f"{doc['name']}.h", "source.urdf"}
+    return files if set(entries) == files | {MANIFEST_FILE} else None
