@@ -54,7 +54,7 @@ def _extension():
     global _extension_module, _extension_error
     if _extension_module is not None or _extension_error is not None:
         return _extension_module
-    from .loader import compile_cached
+    from .cache import compile_cached
 
     py_include = sysconfig.get_paths()["include"]
     if not (Path(py_include) / "Python.h").is_file():

@@ -1,117 +1,25 @@
 """Compile generated C once, cache it, and call it from Python through ctypes.
 
-The shared library lives in a cache outside the generated folder, keyed by the hash of the
-sources and the compile command: ``$ARMDYN_CACHE``, else ``$XDG_CACHE_HOME/armdyn``, else
-``~/.cache/armdyn``.
+The shared library lives in a cache outside the generated folder (:mod:`derive.cache`),
+keyed by the hash of the sources and the compile command: ``$ARMDYN_CACHE``, else
+``$XDG_CACHE_HOME/armdyn``, else ``~/.cache/armdyn``.
 """
 
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import os
-import shutil
-import subprocess
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from .errors import CompilerError, GeneratedCodeError, OptionError
+from .cache import cache_dir as cache_dir  # re-exported: derive.atomic imports it from here
+from .cache import compile_cached
+from .errors import GeneratedCodeError, OptionError
 from .manifest import Manifest
 
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
-
-
-def cache_dir() -> Path:
-    """The folder holding compiled libraries."""
-    if os.environ.get("ARMDYN_CACHE"):
-        return Path(os.environ["ARMDYN_CACHE"])
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "armdyn"
-
-
-def compiler() -> str:
-    """The C compiler: ``$CC``, else ``cc``."""
-    return os.environ.get("CC", "cc")
-
-
-def compile_cached(sources: list[Path], headers: list[Path], include: Path, lib_name: str,
-                   flags: tuple[str, ...], where: Path, hint: str, parts: int = 1) -> Path:
-    """Compile C sources into a shared library in the cache, keyed by their hash.
-
-    Args:
-        sources, headers: the files; all of them (and the command) make the cache key.
-        include: folder passed with ``-I``.
-        lib_name: file name of the library, e.g. ``libarm3.so``.
-        flags: compiler flags.
-        where: the folder named in errors.
-        hint: what the user should do when the compiler fails.
-        parts: with more than 1, each source is compiled that many times at once, with
-            ``-DARMDYN_PART=1..parts`` (generated files split their functions that way),
-            and the objects are linked: the cores share a large file's compile time.
-
-    Returns:
-        The library's path; compiled only when not already cached.
-    """
-    digest = hashlib.sha256(" ".join((compiler(), *flags, f"parts={parts}")).encode())
-    for f in (*sources, *headers):
-        try:
-            digest.update(f.name.encode() + b"\0" + f.read_bytes())
-        except OSError as err:
-            raise GeneratedCodeError(f, "is missing; regenerate with `armdyn derive`") from err
-    lib = cache_dir() / digest.hexdigest()[:32] / lib_name
-    if lib.exists():
-        return lib
-    try:
-        lib.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(suffix=".so", dir=lib.parent)
-    except OSError as err:
-        raise GeneratedCodeError(cache_dir(), f"the compile cache cannot be written "
-                                 f"({err.strerror}); set ARMDYN_CACHE to a writable "
-                                 "folder") from err
-    os.close(fd)
-    objects = [f"{tmp}.{k}.o" for k in range(len(sources) * parts)] if parts > 1 else []
-    if parts > 1:
-        steps = [[[compiler(), *flags, "-c", f"-DARMDYN_PART={part}", f"-I{include}",
-                   str(src), "-o", objects[i * parts + part - 1]]
-                  for i, src in enumerate(sources) for part in range(1, parts + 1)],
-                 [[compiler(), *flags, *objects, "-o", tmp, "-lm"]]]
-    else:
-        steps = [[[compiler(), *flags, f"-I{include}", *map(str, sources), "-o", tmp, "-lm"]]]
-    try:
-        for commands in steps:
-            _run_all(commands, where, hint)
-        os.replace(tmp, lib)  # atomic: a concurrent reader sees no half-written library
-    finally:  # also on KeyboardInterrupt or SIGTERM (SystemExit): no stray temp file
-        for path in (tmp, *objects):
-            if os.path.exists(path):
-                os.unlink(path)
-    return lib
-
-
-def _run_all(commands: list[list[str]], where: Path, hint: str) -> None:
-    """Run compiler commands at the same time; raise CompilerError for the first failure."""
-    procs = []
-    try:
-        for cmd in commands:
-            try:
-                procs.append(subprocess.Popen(cmd, stdout=subprocess.DEVNULL,
-                                              stderr=subprocess.PIPE, text=True))
-            except FileNotFoundError as err:
-                raise CompilerError(where, f"C compiler {compiler()!r} not found; install "
-                                    "gcc or set $CC") from err
-        results = [(p.communicate()[1], p.returncode) for p in procs]
-    finally:
-        for p in procs:  # an interrupt must not leave compilers running
-            if p.poll() is None:
-                p.kill()
-                p.wait()
-    for stderr, code in results:
-        if code != 0:
-            tail = "\n".join(stderr.strip().splitlines()[-5:])
-            raise CompilerError(where, f"{compiler()} failed (exit {code}); {hint}", tail)
 
 
 def compile_library(folder: str | os.PathLike, extra_flags: tuple[str, ...] = ()) -> Path:
@@ -239,7 +147,3 @@ def load(folder: str | os.PathLike) -> CompiledModel:
     """
     return CompiledModel(folder)
 
-
-def clear_cache() -> None:
-    """Remove every cached library."""
-    shutil.rmtree(cache_dir(), ignore_errors=True)

@@ -26,8 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..derive.cache import compile_cached
 from ..derive.errors import CompilerError, OptionError
-from ..derive.loader import compile_cached
 
 LABELS: tuple[str, ...] = ("NONE", "NB", "NS", "Z", "PS", "PB", "PONE")
 """Set labels in universe order; set k peaks at k/6."""
@@ -321,8 +321,8 @@ def build_c_library(out_dir: str | Path | None = None,
                     flags: Sequence[str] = ("-O2",)) -> ctypes.CDLL:
     """Compiles sim/csrc/fuzzy.c into a cached libarmdyn_fuzzy.so and loads it.
 
-    The library is built with ``derive.loader.compile_cached`` (compiler ``$CC``, else
-    ``cc``; cache ``derive.loader.cache_dir()``, keyed by the source and the flags), like the
+    The library is built with ``derive.cache.compile_cached`` (compiler ``$CC``, else
+    ``cc``; cache ``derive.cache.cache_dir()``, keyed by the source and the flags), like the
     loop library of :func:`sim.simloop.library_path`.
 
     Args:

@@ -4,7 +4,7 @@ The loop calls the generated dynamics through function pointers taken from the m
 loaded library (``NAME_regressor``, ``NAME_mass_matrix``, ``NAME_torque`` as listed in the
 manifest's ``c_api``), so one compiled loop serves every generated model. The loop library
 (simloop.c + fuzzy.c) is compiled with gcc -O2 once and cached under
-``derive.loader.cache_dir()``, keyed by the hash of its sources and flags.
+``derive.cache.cache_dir()``, keyed by the hash of its sources and flags.
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..derive.cache import compile_cached
 from ..derive.errors import CompilerError, OptionError
-from ..derive.loader import compile_cached
 from .config import CONTROLLERS, GAINS, Result, RunConfig, finalize
 from .fuzzy import AXES_MODES, CFuzzy, c_struct
 

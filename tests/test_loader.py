@@ -87,7 +87,7 @@ def test_the_two_halves_link_to_the_whole(tmp_path, monkeypatch):
     """Compiled in two parts at once (ARMDYN_PART) or whole, the library computes the same."""
     import ctypes
 
-    from armdyn.derive.loader import compile_cached
+    from armdyn.derive.cache import compile_cached
 
     monkeypatch.setenv("ARMDYN_CACHE", str(tmp_path / "cache"))
     src, hdr = ARM3_GENERATED / "arm3.c", ARM3_GENERATED / "arm3.h"
