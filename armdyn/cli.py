@@ -108,7 +108,7 @@ def build_parser() -> argparse.ArgumentParser:
     from . import study
 
     p = sub.add_parser("study", help="the paper's study end to end: derive, verify, simulate, "
-                       "report", description=study.__doc__,
+                       "report", description=study.HELP,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     study.add_arguments(p)
     p.set_defaults(func=study.run)

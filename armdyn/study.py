@@ -1,31 +1,42 @@
 """``armdyn study``: the paper's study end to end.
 
-1. derive ``generated/arm3`` from ``urdf/arm3.urdf`` if it is missing or stale;
-2. verify it (every identity against Pinocchio);
-3. simulate every scenario (the paper's two with both laws, the sweeps), with figures;
-4. write ``OUT/report.md``: the verify table and the metrics of each run.
+1. refuse an ``--out`` that armdyn did not write, before any work;
+2. verify the packaged ``generated/arm3``; if its ``stale`` check fails (or it is missing or
+   unreadable), derive it anew: in place in a checkout, into a temporary folder for an
+   installed armdyn (whose package folder is never written);
+3. simulate every scenario (the paper's two with both laws, the sweeps) as a library call;
+4. write ``OUT/``: metrics.json, one .npz per run, the figures and report.md (the verify
+   table and the metrics of each run), all in one all-or-nothing folder write.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import contextlib
 import sys
+import tempfile
 from pathlib import Path
+from typing import Any
+
+from . import packaged
+
+HELP = """\
+The paper's study end to end:
+  1. verify the packaged generated/arm3 and derive it again if it is stale (in place in a
+     checkout; into a temporary folder for an installed armdyn);
+  2. simulate every scenario: paper-cos and paper-sin with the fixed-L and the fuzzy-L
+     law, and the sweeps over L, payload and eps_min;
+  3. write OUT/ as a whole, or nothing: metrics.json, one .npz per run, the PNG figures and
+     report.md (the verify table and one row per run).
+OUT must be missing or a folder armdyn wrote; anything else is refused before any work."""
+"""``armdyn study --help`` text (plain: argparse shows it as it is)."""
+
+STALE = "stale"
+"""Id of verify's staleness check (``derive.verify.CHECKS``)."""
 
 
-def _checkout() -> Path:
-    """The folder holding the packaged ``urdf/arm3.urdf`` and ``generated/arm3``."""
-    from .packaged import data_root
-
-    return data_root()
-
-
-STALE_CHECK = "generated files match the URDF (not stale)"
-
-
-def _verify_or_none(folder: Path) -> dict | None:
-    """``armdyn verify`` of the folder, or None if it is missing, unreadable or stale."""
+def _verify_or_none(folder: Path):
+    """The verify report of the folder, or None if it is missing, unreadable or stale."""
     from .derive.errors import GeneratedCodeError
     from .derive.verify import run_checks
 
@@ -35,61 +46,105 @@ def _verify_or_none(folder: Path) -> dict | None:
         report = run_checks(folder)
     except GeneratedCodeError:  # e.g. a manifest of another version: derive it anew
         return None
-    fresh = next(r["pass"] for r in report["checks"] if r["check"] == STALE_CHECK)
-    return report if fresh else None
+    return report if report.check(STALE).passed else None
+
+
+def _fresh_model(stack: contextlib.ExitStack) -> tuple[Path, Any, str]:
+    """The folder of an up-to-date arm3, its verify report, and what was done (one line)."""
+    from .derive.pipeline import derive
+    from .derive.verify import run_checks
+
+    name = packaged.PAPER_ROBOT
+    folder = packaged.packaged_generated(name)
+    report = _verify_or_none(folder)
+    if report is not None:
+        return folder, report, f"generated/{name} is up to date"
+    urdf, label = packaged.packaged_urdf(name), f"urdf/{name}.urdf"
+    if packaged.is_checkout():
+        derive(urdf, out=folder.parent, name=name, label=label)
+        note = f"derived generated/{name}"
+    else:  # site-packages is not ours to write: a private copy for this run
+        tmp = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="armdyn-study-")))
+        folder = derive(urdf, out=tmp, name=name, label=label).folder
+        note = (f"the installed generated/{name} is stale; derived a fresh copy into {folder} "
+                "for this run (the installation is left as it is)")
+    return folder, run_checks(folder), note
 
 
 def run(args: argparse.Namespace) -> int:
     """Runs the study; returns the exit code (user errors raise ArmdynError)."""
-    from .derive.pipeline import derive
-    from .derive.verify import format_report, run_checks
-    from .sim.cli import run as simulate
+    from .derive.loader import load
+    from .derive.verify import format_report
+    from .sim.scenario import resolve
+    from .sim.study import ensure_output, run_study, write_outputs
 
-    root = _checkout()
-    urdf, folder = root / "urdf" / "arm3.urdf", root / "generated" / "arm3"
-    report = _verify_or_none(folder)  # verify includes the staleness check
-    if report is not None:
-        print("[1/4] generated/arm3 is up to date")
-    else:
-        derive(urdf, out=folder.parent, name="arm3", label="urdf/arm3.urdf")
-        print("[1/4] derived generated/arm3")
-        report = run_checks(folder)
-    table = format_report(report)
-    print("[2/4] verify\n" + table)
-    if not report["passed"]:
-        return 1
-    print("[3/4] simulate all scenarios", flush=True)
-    code = simulate(argparse.Namespace(scenario="all", out=args.out, no_figures=False))
-    if code != 0:
-        return code
     out = Path(args.out)
-    metrics = json.loads((out / "metrics.json").read_text())
-    lines = ["# armdyn study report", "", "## Verify generated/arm3", "", "```", table, "```",
-             "", "## Runs", "", "| scenario | controller | L | rms_tail (rad) | max_abs (rad) | "
-             "peak torque (N m) | rho_hat final |", "|---|---|---|---|---|---|---|"]
-    for r in metrics["runs"]:
-        fmt = ", ".join
-        head = f"| {r['scenario']} | {r['controller']} | {'fuzzy' if r['L'] is None else r['L']} |"
-        if r["rms_tail"] is None:
-            lines.append(f"{head} diverged at t = {r.get('diverged_at')} s | | | |")
-            continue
-        lines.append(f"{head} "
-                     f"{fmt(f'{x:.2e}' for x in r['rms_tail'])} | "
-                     f"{fmt(f'{x:.2e}' for x in r['max_abs'])} | "
-                     f"{fmt(f'{x:.0f}' for x in r['peak_torque'])} | "
-                     f"{r['rho_hat_final']:.3g} |")
-    lines += ["", "Figures: the PNG files beside this report; discussion: docs/results.md."]
-    tmp = out / ".report.md.tmp"
-    tmp.write_text("\n".join(lines) + "\n")
-    tmp.replace(out / "report.md")  # no half-written report
-    print(f"[4/4] wrote {out / 'report.md'}")
+    ensure_output(out)  # refuses what armdyn did not write, before any derive or simulation
+    with contextlib.ExitStack() as stack:
+        folder, report, note = _fresh_model(stack)
+        print(f"[1/4] {note}")
+        table = format_report(report)
+        print("[2/4] verify\n" + table)
+        if not report.passed:
+            return 1
+        print("[3/4] simulate all scenarios", flush=True)
+        stand_in = {str(packaged.packaged_generated(packaged.PAPER_ROBOT)): load(folder)}
+        files, doc = run_study(resolve("all"), progress=sys.stderr, figures=True,
+                               models=stand_in)
+    files["report.md"] = report_markdown(table, doc, files, note)
+    write_outputs(out, files, doc, kind="study")  # metrics.json signs report.md too
+    print(f"[4/4] wrote {out}: report.md, metrics.json, {len(doc['runs'])} runs")
     return 0
+
+
+def _cells(values: list[float] | None, fmt: str) -> str:
+    return "" if values is None else ", ".join(format(x, fmt) for x in values)
+
+
+def _swept(run: dict) -> str:
+    """The swept setting of a metrics entry, e.g. ``payload = 2.5 kg``; ``-`` outside a sweep."""
+    sweep = run.get("sweep")
+    if sweep is None:
+        return "-"
+    if sweep["value"] is None:  # an L sweep's fuzzy law: it has no single L
+        return f"{sweep['key']}: fuzzy reference"
+    unit = {"payload": " kg", "eps_min": " W"}.get(sweep["key"], "")
+    return f"{sweep['key']} = {sweep['value']:g}{unit}"
+
+
+def report_markdown(table: str, doc: dict, files: dict[str, bytes | str], note: str) -> str:
+    """``report.md``: the verify table, one row per run, the figures (links into OUT only)."""
+    lines = ["# armdyn study report", "", f"## Verify generated/{packaged.PAPER_ROBOT}", "",
+             note + ".", "", "```", table, "```", "", "## Runs", "",
+             "Errors in rad per joint (rms_tail: RMS over the last half of the run); peak "
+             "torque in N m per joint; each run's trajectories are in the .npz named.", "",
+             "| scenario | controller | swept | L | rms_tail (rad) | max_abs (rad) | "
+             "peak torque (N m) | rho_hat final | file |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in doc["runs"]:
+        gain = "fuzzy" if r["L"] is None else f"{r['L']:g}"
+        head = f"| {r['scenario']} | {r['controller']} | {_swept(r)} | {gain} |"
+        link = f"[{r['file']}]({r['file']})"
+        if r["rms_tail"] is None:
+            lines.append(f"{head} diverged at t = {r['diverged_at']:.3f} s | | | | {link} |")
+            continue
+        lines.append(f"{head} {_cells(r['rms_tail'], '.2e')} | {_cells(r['max_abs'], '.2e')} | "
+                     f"{_cells(r['peak_torque'], '.0f')} | {r['rho_hat_final']:.3g} | {link} |")
+    figures = sorted(f for f in files if f.endswith(".png"))
+    if figures:
+        lines += ["", "## Figures", ""]
+        for f in figures:
+            lines += [f"![{f[:-4]}]({f})", ""]
+        lines.pop()
+    lines += ["", "Settings and discussion: docs/controller.md and docs/results.md of armdyn's "
+              "source repository (not installed with the package)."]
+    return "\n".join(lines) + "\n"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Adds ``--out``."""
     parser.add_argument("--out", default="out", metavar="DIR",
-                        help="output folder of the simulations and the report (default: out)")
+                        help="output folder, replaced as a whole (default: out)")
 
 
 if __name__ == "__main__":

@@ -91,3 +91,44 @@ def test_summary_lists_only_main_runs(capsys, tmp_path):
     ref = [r for r in doc["runs"] if r["controller"] == "fuzzy"]
     assert len(ref) == 1 and ref[0]["sweep"] == {"key": "L", "value": None}
     assert set(ref[0]) >= KEYS and ref[0]["L"] is None
+
+
+def test_figures_have_units_readable_text_and_nothing_cut(monkeypatch):
+    """Every figure kind: axes labelled with a unit, text >= 8 pt at the saved size, every
+    text inside the image, and the legend off the axes (it hides no data)."""
+    import re
+
+    from armdyn.sim import plots
+    from armdyn.sim.study import run_study
+    from matplotlib.text import Text
+
+    seen: dict[str, int] = {}
+    original = plots._png
+
+    def check(fig):
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+        frame = fig.bbox.padded(1.0)
+        axes = fig.get_axes()
+        assert re.search(r"\(.+\)$", axes[-1].get_xlabel()), axes[-1].get_xlabel()
+        for ax in axes:
+            assert re.search(r"\(.+\)$", ax.get_ylabel()), ax.get_ylabel()
+            if ax.get_xlabel():
+                assert re.search(r"\(.+\)$", ax.get_xlabel()), ax.get_xlabel()
+        legends = fig.legends
+        assert len(legends) == 1
+        box = legends[0].get_window_extent(renderer)
+        assert not any(box.overlaps(ax.get_window_extent(renderer)) for ax in axes)
+        for t in fig.findobj(Text):
+            if t.get_visible() and t.get_text().strip():
+                assert t.get_fontsize() >= 8, (t.get_text(), t.get_fontsize())
+        drawn = fig.get_tightbbox(renderer).transformed(fig.dpi_scale_trans)  # px
+        assert frame.contains(drawn.x0, drawn.y0) and frame.contains(drawn.x1, drawn.y1)
+        title = fig.get_suptitle()
+        seen[title.split(":")[0]] = seen.get(title.split(":")[0], 0) + 1
+        return original(fig)
+
+    monkeypatch.setattr(plots, "_png", check)
+    files, _ = run_study(["paper-sin", "sweep-L", "sweep-payload", "sweep-eps"], progress=None)
+    assert seen == {"paper-sin": 3, "sweep-L": 1, "sweep-payload": 1, "sweep-eps": 1}
+    assert sum(f.endswith(".png") for f in files) == 6
