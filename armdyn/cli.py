@@ -19,7 +19,7 @@ def _options(args: argparse.Namespace):
     friction = tuple(k for k in (args.friction or "").split(",") if k and k != "none")
     width = {} if args.coulomb_width is None else {"coulomb_width": args.coulomb_width}
     return DeriveOptions(params=args.params, friction=friction, inertia=args.inertia_check,
-                         **width)
+                         strict_urdf=args.strict_urdf, **width)
 
 
 def _derive(args: argparse.Namespace) -> int:
@@ -65,6 +65,9 @@ def _add_model_options(p: argparse.ArgumentParser, note: str = "") -> None:
     p.add_argument("--inertia-check", choices=("strict", "warn"), default="strict",
                    help="strict (default): refuse link inertias no rigid body has; warn: keep "
                    "them with a warning, as Pinocchio does")
+    p.add_argument("--strict-urdf", action="store_true",
+                   help="refuse elements URDF parsers skip (misspelled or misplaced, e.g. "
+                   "<axsi>) and repeated ones (two <mass>) instead of warning")
 
 
 def build_parser() -> argparse.ArgumentParser:

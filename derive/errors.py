@@ -41,6 +41,44 @@ class URDFStructureError(URDFError):
     """The kinematic tree is broken: missing or duplicate links, loops, several roots."""
 
 
+class UnknownElementError(URDFStructureError):
+    """An element a URDF parser would skip: misspelled (``<axsi>``) or misplaced.
+
+    Raised under ``--strict-urdf`` only; otherwise the same text is a warning.
+
+    Attributes:
+        tag: the element's tag, e.g. ``axsi``.
+        suggestion: the likely intended tag (``axis``), or None.
+    """
+
+    def __init__(self, path: object, element: str, problem: str, tag: str,
+                 suggestion: str | None = None) -> None:
+        self.tag = tag
+        self.suggestion = suggestion
+        fix = (f"rename it <{suggestion}>" if suggestion is not None
+               else "remove it or move it where URDF reads it")
+        super().__init__(path, element, problem, f"{fix}, or derive without --strict-urdf")
+
+
+class DuplicateElementError(URDFStructureError):
+    """An element that may appear once appears several times (two ``<mass>``, ...).
+
+    Raised under ``--strict-urdf`` only; otherwise a warning says the first is used.
+
+    Attributes:
+        tag: the repeated tag.
+        count: how often it appears.
+    """
+
+    def __init__(self, path: object, element: str, problem: str, tag: str,
+                 count: int) -> None:
+        self.tag = tag
+        self.count = count
+        super().__init__(path, element, problem,
+                         "keep one (armdyn and urdfdom use the first) or derive without "
+                         "--strict-urdf")
+
+
 class URDFValueError(URDFError):
     """A number is missing, not a number, non-finite or physically impossible."""
 

@@ -46,12 +46,16 @@ class DeriveOptions:
             Coulomb columns; 0 gives the exact sign.
         inertia: ``strict`` rejects physically impossible link inertias, ``warn`` keeps
             them with a warning (see :func:`derive.tree.load_tree`).
+        strict_urdf: reject misspelled, misplaced and repeated URDF elements instead of
+            warning. A reading option, not a property of the model: it is left out of
+            :meth:`as_dict` and :meth:`command_flags`, so it never changes generated files.
     """
 
     params: ParamsKind = "standard"
     friction: tuple[FrictionKind, ...] = ()
     coulomb_width: float = COULOMB_WIDTH
     inertia: InertiaCheck = "strict"
+    strict_urdf: bool = False
 
     def __post_init__(self) -> None:
         """Checks every field (OptionError names the command-line flag) and normalizes
@@ -108,7 +112,8 @@ def generate_code(urdf: str | os.PathLike, name: str | None = None,
     if name is not None:
         check_name(name)  # before reading the URDF: a bad option costs nothing
     if model is None:
-        model = build_symbolic(load_tree(urdf, inertia=options.inertia), options)
+        tree = load_tree(urdf, inertia=options.inertia, strict_urdf=options.strict_urdf)
+        model = build_symbolic(tree, options)
     tree = model.tree
     name = name if name is not None else c_identifier(tree.name)
     code = generate(model, name, label or urdf_label(urdf), options.command_flags(),
@@ -155,7 +160,7 @@ def derive(urdf: str | os.PathLike, out: str | os.PathLike = "generated",
     if name is not None:
         check_name(name)
         ensure_replaceable(Path(out) / name, MANIFEST_FILE)  # before reading the URDF
-    tree = load_tree(urdf, inertia=options.inertia)
+    tree = load_tree(urdf, inertia=options.inertia, strict_urdf=options.strict_urdf)
     if name is None:
         name = c_identifier(tree.name)
         ensure_replaceable(Path(out) / name, MANIFEST_FILE)  # before building the model

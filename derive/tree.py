@@ -19,6 +19,7 @@ import numpy as np
 import yourdfpy
 from lxml import etree
 
+from ._elements import ElementFinding, element_findings
 from ._xmlcheck import quote_name, read_urdf_xml
 from .errors import (
     OptionError,
@@ -128,15 +129,18 @@ INERTIA_NOISE = 1e-12
 """kg m^2: violations below this (rounding noise of a zero inertia) are no violations."""
 
 
-def load_tree(path: str | os.PathLike, inertia: str = "strict") -> KinematicTree:
+def load_tree(path: str | os.PathLike, inertia: str = "strict",
+              strict_urdf: bool = False) -> KinematicTree:
     """Read a URDF into a validated kinematic tree.
 
     Args:
         path: the URDF file.
         inertia: ``strict`` rejects a rotational inertia that no rigid body has (not
-            positive semi-definite, or breaking the triangle inequality); ``warn`` accepts
-            it with one warning line per link, as Pinocchio does (vendor files have such
-            placeholders).
+            positive semi-definite, breaking the triangle inequality, or non-zero on a link
+            of mass 0); ``warn`` accepts it with one warning line per link, as Pinocchio
+            does (vendor files have such placeholders).
+        strict_urdf: reject elements that URDF parsers skip (misspelled or misplaced, e.g.
+            ``<axsi>``) and repeated ones (two ``<mass>``) instead of warning about them.
 
     Returns:
         The tree, bodies in Pinocchio's joint order.
@@ -147,6 +151,31 @@ def load_tree(path: str | os.PathLike, inertia: str = "strict") -> KinematicTree
     if inertia not in INERTIA_CHECKS:
         raise OptionError("--inertia-check", inertia, "choose strict or warn")
     data, root = read_urdf_xml(path)
+    _check_size(path, root)
+    findings = element_findings(root)
+    if strict_urdf and findings:
+        raise findings[0].error(path)
+    try:
+        tree = _load(path, data, root, inertia)
+    except URDFError as err:
+        if not findings:
+            raise
+        raise _with_note(err, findings) from err
+    notes = tuple(f.warning(path) for f in findings)
+    return replace(tree, warnings=(*notes, *tree.warnings))
+
+
+def _with_note(err: URDFError, findings: list[ElementFinding]) -> URDFError:
+    """The same error, its hint naming the skipped element that likely caused it."""
+    near = [f for f in findings if f.element.startswith(err.element)] or findings
+    noted = type(err).__new__(type(err))
+    noted.__dict__.update(err.__dict__)
+    URDFError.__init__(noted, err.path, err.element, err.problem,
+                       f"{err.hint} (note: {near[0].element} {near[0].problem})")
+    return noted
+
+
+def _load(path: str | os.PathLike, data: bytes, root, inertia: str) -> KinematicTree:
     _check_structure(path, root)
     for xpath in _IGNORED_FOR_DYNAMICS:
         for el in root.findall(xpath):
@@ -167,6 +196,13 @@ def load_tree(path: str | os.PathLike, inertia: str = "strict") -> KinematicTree
     return tree
 
 
+def _check_size(path: object, root) -> None:
+    """At most MAX_LINKS links and joints: checked first, so later checks stay fast."""
+    if len(root.findall("link")) > MAX_LINKS or len(root.findall("joint")) > MAX_LINKS:
+        raise URDFStructureError(path, "<robot>", f"has more than {MAX_LINKS} links or joints",
+                                 "armdyn models robot arms; split the description")
+
+
 def _check_structure(path: object, root) -> None:
     """Names unique, joints point at existing links, one root, no loops, known types.
 
@@ -174,9 +210,6 @@ def _check_structure(path: object, root) -> None:
     """
     links = [el.get("name") for el in root.findall("link")]
     joints = root.findall("joint")
-    if len(links) > MAX_LINKS or len(joints) > MAX_LINKS:
-        raise URDFStructureError(path, "<robot>", f"has more than {MAX_LINKS} links or joints",
-                                 "armdyn models robot arms; split the description")
     for kind, names in (("link", links), ("joint", [j.get("name") for j in joints])):
         seen: set[str] = set()
         for n in names:
@@ -332,7 +365,7 @@ def _link_theta(path: object, link, inertia: str, warnings: list[str]) -> np.nda
     if m < 0:
         raise URDFValueError(path, f"{label} <mass>", "is negative", "give a mass >= 0 kg")
     ic = np.asarray(inertial.inertia if inertial.inertia is not None else np.zeros((3, 3)))
-    problem = _inertia_problem(ic)
+    problem = _inertia_problem(ic) or _massless_problem(m, ic)
     if problem is not None:
         if inertia == "strict":
             raise URDFValueError(path, f"{label} <inertia>", problem[0],
@@ -357,6 +390,14 @@ def _inertia_problem(ic: np.ndarray) -> tuple[str, str] | None:
     if a + b < c - tol:
         return ("violates the triangle inequality of principal moments",
                 "no rigid body has these moments; recompute the inertia")
+    return None
+
+
+def _massless_problem(m: float, ic: np.ndarray) -> tuple[str, str] | None:
+    """A rotational inertia on a link of mass 0 (no rigid body), beyond rounding noise."""
+    if m == 0 and float(np.abs(ic).max()) > INERTIA_NOISE:
+        return ("is non-zero on a link of mass 0",
+                "give the link its mass, or zero the inertia of a massless link")
     return None
 
 
