@@ -158,20 +158,21 @@ def load_tree(path: str | os.PathLike, inertia: str = "strict",
     try:
         tree = _load(path, data, root, inertia)
     except URDFError as err:
-        if not findings:
+        owner = err.element.split(" <")[0]  # joint 'j2', link 'l1' or <robot>
+        near = [f for f in findings if f.element == owner or f.element.startswith(owner + " ")]
+        if not near:
             raise
-        raise _with_note(err, findings) from err
+        raise _with_note(err, near[0]) from err
     notes = tuple(f.warning(path) for f in findings)
     return replace(tree, warnings=(*notes, *tree.warnings))
 
 
-def _with_note(err: URDFError, findings: list[ElementFinding]) -> URDFError:
-    """The same error, its hint naming the skipped element that likely caused it."""
-    near = [f for f in findings if f.element.startswith(err.element)] or findings
+def _with_note(err: URDFError, finding: ElementFinding) -> URDFError:
+    """The same error, its hint naming a skipped element of the same link or joint."""
     noted = type(err).__new__(type(err))
     noted.__dict__.update(err.__dict__)
     URDFError.__init__(noted, err.path, err.element, err.problem,
-                       f"{err.hint} (note: {near[0].element} {near[0].problem})")
+                       f"{err.hint} (note: {finding.element} {finding.problem})")
     return noted
 
 

@@ -163,6 +163,24 @@ def test_missing_required_element_error_names_the_misspelling(case, tmp_path):
         load_tree(path, strict_urdf=True)
 
 
+def test_unrelated_error_gets_no_note(tmp_path):
+    path = _write(tmp_path, "two", TIP, '<link name="tip"><gravity>1</gravity></link>')
+    path.write_text(path.read_text().replace(J1_LIMIT, "", 1))
+    with pytest.raises(errors.URDFValueError) as info:
+        load_tree(path)
+    assert info.value.element == "joint 'joint1'" and "note:" not in str(info.value)
+
+
+def test_misspelled_joint_under_robot_explains_no_movable_joint(tmp_path):
+    path = tmp_path / "jiont.urdf"
+    path.write_text('<robot name="r"><link name="a"/><link name="b"/><jiont name="j" '
+                    'type="continuous"><parent link="a"/><child link="b"/></jiont></robot>')
+    with pytest.raises(errors.URDFStructureError) as info:
+        load_tree(path)
+    assert str(info.value).endswith("(note: <robot> <jiont> is not a URDF element (did you "
+                                    "mean <joint>?))")
+
+
 def test_axsi_is_silent_for_pinocchio_too(tmp_path, arm3_tree):
     """The warning is all that tells: Pinocchio also takes x, so verify's checks agree."""
     path = _write(tmp_path, "axsi", J2_AXIS, '<axsi xyz="0 -1 0"/>')
