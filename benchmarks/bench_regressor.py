@@ -13,8 +13,8 @@ both -O3), callgrind instructions per call, and derive + compile time and C size
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime
-import json
 import platform
 import shutil
 import subprocess
@@ -28,6 +28,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
 from armdyn.derive.loader import compile_library  # noqa: E402
+from armdyn.derive.manifest import Manifest  # noqa: E402
 from armdyn.derive.pipeline import DeriveOptions, derive  # noqa: E402
 from conftest import example_robot_urdf  # noqa: E402
 
@@ -43,15 +44,29 @@ CASES = [
 
 
 def _lumped_folder(tmp: Path) -> Path:
-    """A folder the harness can load, holding the closed-form Eq. 12 regressor."""
+    """A folder the harness can load, holding the closed-form Eq. 12 regressor.
+
+    Its manifest is arm3's with the six lumped parameters and the one hand-written entry
+    point, written through ``derive.manifest.Manifest`` like any generated folder's.
+    """
+    from armdyn.derive.eq12 import LUMPED_NAMES, lumped_params
+
     folder = tmp / "arm3_lumped"
     folder.mkdir()
-    shutil.copy(ROOT / "benchmarks" / "arm3_lumped.c", folder / "arm3_lumped.c")
-    shutil.copy(ROOT / "benchmarks" / "arm3_lumped.h", folder / "arm3_lumped.h")
-    (folder / "manifest.json").write_text(json.dumps({
-        "name": "arm3_lumped", "nv": 3, "n_params": 6,
-        "c_api": {"regressor": "arm3_lumped_regressor"},
-        "c_files": {"source": "arm3_lumped.c", "header": "arm3_lumped.h"}}))
+    sources = {f: (ROOT / "benchmarks" / f).read_bytes()
+               for f in ("arm3_lumped.c", "arm3_lumped.h")}
+    for fname, data in sources.items():
+        (folder / fname).write_bytes(data)
+    arm3 = Manifest.read(ROOT / "generated" / "arm3")
+    layouts = {"regressor": {**arm3.layouts["regressor"], "shape": [3, 6]},
+               **{k: arm3.layouts[k] for k in ("q", "dq", "v", "a")}}
+    dataclasses.replace(
+        arm3, name="arm3_lumped", command="hand-written: benchmarks/arm3_lumped.c",
+        n_params=6, params="lumped Eq. 12", param_names=list(LUMPED_NAMES),
+        theta=[float(x) for x in lumped_params()], base=None, friction=None,
+        c_api={"regressor": "arm3_lumped_regressor"},
+        c_files={"header": "arm3_lumped.h", "source": "arm3_lumped.c", "parts": 1},
+        layouts=layouts, casadi_external={}).with_files(sources).write(folder)
     return folder
 
 
@@ -61,7 +76,7 @@ def _derive_cost(urdf: Path, params: str, tmp: Path) -> tuple[float, float, int]
 
     os.environ["ARMDYN_CACHE"] = str(tmp / f"cache-{urdf.stem}-{params}")
     t0 = time.perf_counter()
-    folder = derive(urdf, out=tmp / f"gen-{params}", options=DeriveOptions(params=params))
+    folder = derive(urdf, out=tmp / f"gen-{params}", options=DeriveOptions(params=params)).folder
     total = time.perf_counter() - t0
     shutil.rmtree(os.environ["ARMDYN_CACHE"])
     t1 = time.perf_counter()

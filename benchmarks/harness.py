@@ -310,29 +310,25 @@ def pinocchio_cxx_config(prefix: Path | None = None) -> CxxConfig:
 
 
 def load_generated(folder: str | os.PathLike[str]) -> GeneratedCode:
-    """Read ``DIR/NAME/manifest.json`` and check that ``NAME.c`` and ``NAME.h`` exist."""
+    """Read ``DIR/NAME/manifest.json`` (``derive.manifest.Manifest``) and check the C files."""
+    from armdyn.derive.errors import GeneratedCodeError
+    from armdyn.derive.manifest import Manifest
+
     folder = Path(folder).resolve()
-    manifest_path = folder / "manifest.json"
-    if not manifest_path.is_file():
-        raise HarnessError(f"no manifest.json in {folder} (expected a generated folder DIR/NAME)")
     try:
-        manifest = json.loads(manifest_path.read_text())
-        name = str(manifest["name"])
-        nq, np_ = int(manifest["nv"]), int(manifest["n_params"])
-        function = str(manifest["c_api"]["regressor"])
-    except (ValueError, KeyError, TypeError) as exc:
-        raise HarnessError(
-            f"{manifest_path}: needs \"name\", \"nv\", \"n_params\" and "
-            f"\"c_api\": {{\"regressor\"}}"
-            f" ({type(exc).__name__}: {exc})"
-        ) from exc
+        manifest = Manifest.read(folder)
+    except GeneratedCodeError as exc:
+        raise HarnessError(f"{exc} (expected a generated folder DIR/NAME)") from exc
+    function = str(manifest.c_api.get("regressor", ""))
+    nq, np_ = manifest.nv, manifest.n_params
     if not re.fullmatch(r"[A-Za-z_]\w*", function) or nq < 1 or np_ < 1:
-        raise HarnessError(f"{manifest_path}: bad c_api.regressor={function!r} nq={nq} np={np_}")
-    source, header = folder / f"{name}.c", folder / f"{name}.h"
+        raise HarnessError(f"{folder / 'manifest.json'}: bad c_api.regressor={function!r} "
+                           f"nv={nq} n_params={np_}")
+    source, header = folder / manifest.c_files["source"], folder / manifest.c_files["header"]
     for path in (source, header):
         if not path.is_file():
-            raise HarnessError(f"{path} not found (manifest name is {name!r})")
-    return GeneratedCode(folder, name, nq, np_, function, source, header)
+            raise HarnessError(f"{path} not found (manifest name is {manifest.name!r})")
+    return GeneratedCode(folder, manifest.name, nq, np_, function, source, header)
 
 
 # --------------------------------------------------------------------------------------------
