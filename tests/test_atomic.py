@@ -170,6 +170,7 @@ def _consistent(folder: Path) -> str:
     return sha
 
 
+@pytest.mark.slow
 def test_two_derives_at_once_end_consistent(tmp_path):
     a = tmp_path / "a.urdf"
     b = tmp_path / "b.urdf"

@@ -159,6 +159,7 @@ def cli_runs(big_files, tmp_path_factory) -> dict[str, tuple[subprocess.Complete
         return {f: (fut.result(), jobs[f][1]) for f, fut in futures.items()}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fname", CLI_FILES + sorted(BIG_FILES))
 def test_cli_process(fname, cli_runs, big_files):
     proc, out = cli_runs[fname]

@@ -151,6 +151,7 @@ def skfuzzy_sim():
     return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules), cache=False)
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")
 def test_python_equals_skfuzzy(skfuzzy_sim):
     rng = np.random.default_rng(20240613)

@@ -127,6 +127,7 @@ def urdf_path(tmp_path_factory) -> Path:
     return tmp_path_factory.mktemp("random_trees") / "tree.urdf"
 
 
+@pytest.mark.slow
 @settings(max_examples=EXAMPLES, deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(tree_text=trees(), seed=st.integers(0, 2**32 - 1))

@@ -103,7 +103,6 @@ def test_figures_have_units_readable_text_and_nothing_cut(monkeypatch):
     from matplotlib.text import Text
 
     seen: dict[str, int] = {}
-    original = plots._png
 
     def check(fig):
         fig.canvas.draw()
@@ -126,7 +125,7 @@ def test_figures_have_units_readable_text_and_nothing_cut(monkeypatch):
         assert frame.contains(drawn.x0, drawn.y0) and frame.contains(drawn.x1, drawn.y1)
         title = fig.get_suptitle()
         seen[title.split(":")[0]] = seen.get(title.split(":")[0], 0) + 1
-        return original(fig)
+        return b""  # checked, not saved: the saved PNGs are tested above
 
     monkeypatch.setattr(plots, "_png", check)
     files, _ = run_study(["paper-sin", "sweep-L", "sweep-payload", "sweep-eps"], progress=None)

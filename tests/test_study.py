@@ -140,7 +140,7 @@ def test_installed_study_never_writes_into_the_package(tmp_path, monkeypatch, ca
     fresh = _derived(tmp_path / "ref")
     _, ref = run_study(["paper-cos"], progress=None, figures=False, models={key: load(fresh)})
     _, bad = run_study(["paper-cos"], progress=None, figures=False,
-                       models={key: load(root / "generated" / "arm3")})
+                       models={key: load(root / "generated" / "arm3", allow_edited=True)})
     for got, want, wrong in zip(runs, ref["runs"], bad["runs"], strict=True):
         np.testing.assert_allclose(got["rms"], want["rms"], rtol=0, atol=0)
         assert np.abs(np.subtract(got["rms"], wrong["rms"])).max() > 1e-9
