@@ -137,15 +137,8 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
     for key in API_ARGS:
         args, outs = API_ARGS[key]
         part = _PART_OF[key]
-        if key == "coriolis":
-            _, helper = emit_function(_with_cse(model.velocity_product), f"{name}__cv",
-                                      ["q", "dq", "v", "theta"], ["Cv"], "C(q, dq) v")
-            defs[part].append(helper.replace("\nint ", "\nstatic int ", 1))
-            definition = _coriolis_from_cv(name, n, docs[key])
-            proto = definition.splitlines()[1]
-        else:
-            proto, definition = emit_function(_with_cse(getattr(model, key)), f"{name}_{key}",
-                                              args, outs, docs[key])
+        proto, definition = emit_function(_with_cse(getattr(model, key)), f"{name}_{key}",
+                                          args, outs, docs[key])
         protos.append(f"/* {docs[key]}; returns 0, or -1 for a NULL pointer. */\n{proto};")
         defs[part].append(definition)
     guard = f"{name.upper()}_ARMDYN_H"
@@ -167,25 +160,9 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
 
 C_PARTS = 2
 """Function groups of the generated C file; ``derive.load`` compiles them in parallel."""
-_PART_OF = {"regressor": 1, "gravity": 1, "mass_matrix": 2, "coriolis": 2, "torque": 2}
+_PART_OF = {"regressor": 1, "gravity": 1, "mass_matrix": 2, "coriolis": 1, "torque": 2}
 _PART_NOTE = ("/* Compile this file as it is. (With -DARMDYN_PART=1 or 2 only one half of it\n"
               " * is compiled: armdyn's loader builds the halves at the same time.) */\n")
-
-
-def _coriolis_from_cv(name: str, n: int, doc: str) -> str:
-    """C column by column from C(q, q̇) e_j: small code, n cheap O(n) recursions."""
-    return (f"/* {doc} */\n"
-            f"int {name}_coriolis(const double *q, const double *dq, const double *theta, "
-            "double *C)\n{\n"
-            f"  double e[{n}], col[{n}];\n  int i, j;\n"
-            "  if (!q || !dq || !theta || !C) return -1;\n"
-            f"  for (i = 0; i < {n}; ++i) e[i] = 0.0;\n"
-            f"  for (j = 0; j < {n}; ++j) {{\n"
-            "    e[j] = 1.0;\n"
-            f"    {name}__cv(q, dq, e, theta, col);\n"
-            "    e[j] = 0.0;\n"
-            f"    for (i = 0; i < {n}; ++i) C[i * {n} + j] = col[i];\n"
-            "  }\n  return 0;\n}\n")
 
 
 def _with_cse(fn: ca.Function) -> ca.Function:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .coriolis import coriolis_expression
 from .options import (
     FrictionKind,
     ParamsKind,
@@ -23,6 +24,7 @@ from .options import (
 )
 from .params import BaseParameters, base_parameters, position_range
 from .spatial import (
+    N_BODY_PARAMS,
     add,
     body_force,
     cross_motion,
@@ -33,8 +35,6 @@ from .spatial import (
     scale,
 )
 from .tree import KinematicTree
-
-N_BODY_PARAMS = 10
 
 COULOMB_WIDTH = 0.01
 """Default width (rad/s or m/s) of the smooth Coulomb sign tanh(q̇ / width); 0 is exact sign."""
@@ -217,7 +217,8 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
     tau_inertial = torque_expression(tree, q, dq, v, a, theta_std)
     Cv = torque_expression(tree, q, dq, v, zeros, theta_std, with_gravity=False)
     M = ca.jacobian(tau_inertial, a)
-    C = ca.jacobian(tau_inertial, v)
+    # Equal to ∂τ/∂v, but one composite-body expression: CSE-friendly and about as cheap as M.
+    C = coriolis_expression(tree, q, dq, theta_std)
     G = ca.substitute(tau_inertial, ca.vertcat(dq, v, a), ca.SX.zeros(3 * n))
     if friction:
         F = friction_columns(dq, friction, coulomb_width)

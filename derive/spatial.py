@@ -11,6 +11,11 @@ import casadi as ca
 import numpy as np
 
 Pair = tuple[ca.SX, ca.SX]
+N_BODY_PARAMS = 10
+"""Standard parameters per body: [m, m c (3), Ixx, Ixy, Iyy, Ixz, Iyz, Izz]."""
+Inertia = tuple[ca.SX, ca.SX, ca.SX]
+"""A spatial inertia (or an inertia-like symmetric map) about a frame's origin, as
+(m, h, I_o): mass, first moment m c (3, 1) and rotational inertia (3, 3) about the origin."""
 
 
 def cross3(a: ca.SX, b: ca.SX) -> ca.SX:
@@ -59,10 +64,7 @@ def body_force(pi: ca.SX, V: Pair, Vr: Pair, Ar: Pair) -> Pair:
     The expanded form spares the terms that cancel (v × v_r + v_r × v, ...), which CasADi
     would otherwise keep. With V^r = V it is the usual I A + V ×* I V.
     """
-    mass, h = pi[0], pi[1:4]
-    i_o = ca.vertcat(ca.horzcat(pi[4], pi[5], pi[7]),
-                     ca.horzcat(pi[5], pi[6], pi[8]),
-                     ca.horzcat(pi[7], pi[8], pi[9]))
+    mass, h, i_o = inertia(pi)
     w, _v = V
     wr, vr = Vr
     alpha, acc = Ar
@@ -79,6 +81,89 @@ def body_force(pi: ca.SX, V: Pair, Vr: Pair, Ar: Pair) -> Pair:
     n = i_o @ (alpha + 0.5 * cross3(w, wr)) + polar + cross3(h, a_t)
     f = mass * a_t + cross3(alpha, h) + cross3(w, cross3(wr, h))
     return n, f
+
+
+def cross_force(m: Pair, f: Pair) -> Pair:
+    """m ×* f: a motion vector crossed with a force vector."""
+    (w, v), (n, fl) = m, f
+    return cross3(w, n) + cross3(v, fl), cross3(w, fl)
+
+
+def dot(f: Pair, m: Pair) -> ca.SX:
+    """The scalar f · m of a force and a motion vector (power)."""
+    return ca.dot(f[0], m[0]) + ca.dot(f[1], m[1])
+
+
+def inertia(pi: ca.SX) -> Inertia:
+    """The spatial inertia of a body's 10 parameters [m, m c, Ixx Ixy Iyy Ixz Iyz Izz]."""
+    i_o = ca.vertcat(ca.horzcat(pi[4], pi[5], pi[7]),
+                     ca.horzcat(pi[5], pi[6], pi[8]),
+                     ca.horzcat(pi[7], pi[8], pi[9]))
+    return pi[0], pi[1:4], i_o
+
+
+def inertia_add(a: Inertia, b: Inertia) -> Inertia:
+    """Sum of two inertias in the same frame."""
+    return a[0] + b[0], a[1] + b[1], a[2] + b[2]
+
+
+def inertia_times(inert: Inertia, m: Pair) -> Pair:
+    """The force I m = (I_o ω + h × v, m v + ω × h) of a motion m = (ω, v)."""
+    mass, h, i_o = inert
+    w, v = m
+    return i_o @ w + cross3(h, v), mass * v + cross3(w, h)
+
+
+def inertia_rate(inert: Inertia, V: Pair) -> Inertia:
+    """D = (V ×*) I − I (V ×), the rate of change of I carried with velocity V = (ω, v).
+
+    D is inertia-like with zero mass: first moment ω × h + m v and rotational part
+    [ω]× I_o − I_o [ω]× − ([v]× [h]× + [h]× [v]×), so it moves between frames as an
+    inertia does (:func:`inertia_to_parent`).
+    """
+    mass, h, i_o = inert
+    w, v = V
+    wi = _skew(w) @ i_o  # [ω]× I_o − I_o [ω]× = wi + wiᵀ, I_o symmetric
+    rot = _symmetric(lambda i, j: wi[i, j] + wi[j, i] - v[i] * h[j] - h[i] * v[j]
+                     + (2 * ca.dot(v, h) if i == j else 0))
+    return ca.SX(0), cross3(w, h) + mass * v, rot
+
+
+def inertia_to_parent(R: ca.SX, p: ca.SX, inert: Inertia) -> Inertia:
+    """An inertia from child to parent coordinates (Xᵀ I X); the child's pose is (R, p).
+
+    About the parent's origin: h' = R h + m p and
+    I' = R I_o Rᵀ − [p]× [R h]× − [R h]× [p]× − m [p]×², only the upper triangle computed.
+    """
+    mass, h, i_o = inert
+    ri = R @ i_o
+    hr = R @ h
+    massless = isinstance(mass, ca.SX) and mass.is_zero()
+
+    def entry(i: int, j: int) -> ca.SX:
+        e = ca.dot(ri[i, :].T, R[j, :].T) - p[i] * hr[j] - hr[i] * p[j]
+        if i == j:
+            e += 2 * ca.dot(p, hr)
+        if not massless:
+            e += mass * ((ca.dot(p, p) if i == j else 0) - p[i] * p[j])
+        return e
+
+    return mass, hr if massless else hr + mass * p, _symmetric(entry)
+
+
+def _symmetric(entry) -> ca.SX:
+    """The symmetric 3×3 SX with entries entry(i, j), each computed once (i ≤ j)."""
+    out = ca.SX(3, 3)
+    for i in range(3):
+        for j in range(i, 3):
+            out[i, j] = out[j, i] = entry(i, j)
+    return out
+
+
+def _skew(w: ca.SX) -> ca.SX:
+    """[w]×, the cross-product matrix of a (3, 1) column."""
+    return ca.vertcat(ca.horzcat(0, -w[2], w[1]), ca.horzcat(w[2], 0, -w[0]),
+                      ca.horzcat(-w[1], w[0], 0))
 
 
 def joint_transform(placement: np.ndarray, axis: np.ndarray, joint_type: str,
