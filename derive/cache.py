@@ -28,7 +28,7 @@ import stat
 import subprocess
 import sys
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 
 from .errors import CompilerError, GeneratedCodeError
@@ -61,7 +61,7 @@ def clear_cache() -> None:
 
 def compile_cached(sources: Sequence[Path], headers: Sequence[Path], include: Path,
                    lib_name: str, flags: tuple[str, ...], where: Path, hint: str,
-                   parts: int = 1) -> Path:
+                   parts: int = 1, digests: Mapping[Path, str] | None = None) -> Path:
     """Compile C sources into a verified shared library in the cache, keyed by their hash.
 
     Args:
@@ -74,6 +74,8 @@ def compile_cached(sources: Sequence[Path], headers: Sequence[Path], include: Pa
         parts: with more than 1, each source is compiled that many times at once, with
             ``-DARMDYN_PART=1..parts`` (generated files split their functions that way),
             and the objects are linked: the cores share a large file's compile time.
+        digests: sha256 (hex) of sources or headers the caller has just read and checked
+            (e.g. against a manifest); those files are not read again for the key.
 
     Returns:
         The library's path, checked against its build record; compiled only when no intact
@@ -83,7 +85,7 @@ def compile_cached(sources: Sequence[Path], headers: Sequence[Path], include: Pa
         CompilerError: the compiler is missing or fails.
         GeneratedCodeError: a source is missing, or the cache cannot be written.
     """
-    key = _key(sources, headers, flags, parts)
+    key = _key(sources, headers, flags, parts, digests or {})
     entry = cache_dir() / key
     lib = entry / lib_name
     if _problem(lib, key) is None:  # the hot path: one stat, one small read, one hash
@@ -105,14 +107,19 @@ def compile_cached(sources: Sequence[Path], headers: Sequence[Path], include: Pa
 
 
 def _key(sources: Sequence[Path], headers: Sequence[Path], flags: tuple[str, ...],
-         parts: int) -> str:
+         parts: int, digests: Mapping[Path, str]) -> str:
+    """sha256 of the format, the command and each file's name and sha256, cut to 32 digits."""
     digest = hashlib.sha256(" ".join((f"armdyn-cache-{CACHE_FORMAT}", compiler(), *flags,
                                       f"parts={parts}")).encode())
     for f in (*sources, *headers):
-        try:
-            digest.update(f.name.encode() + b"\0" + f.read_bytes())
-        except OSError as err:
-            raise GeneratedCodeError(f, "is missing; regenerate with `armdyn derive`") from err
+        sha = digests.get(f)
+        if sha is None:
+            try:
+                sha = hashlib.sha256(f.read_bytes()).hexdigest()
+            except OSError as err:
+                raise GeneratedCodeError(f, "is missing; regenerate with `armdyn derive`") \
+                    from err
+        digest.update(f"\0{f.name}\0{sha}".encode())
     return digest.hexdigest()[:32]
 
 

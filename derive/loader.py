@@ -3,12 +3,19 @@
 The shared library lives in a cache outside the generated folder (:mod:`derive.cache`),
 keyed by the hash of the sources and the compile command: ``$ARMDYN_CACHE``, else
 ``$XDG_CACHE_HOME/armdyn``, else ``~/.cache/armdyn``.
+
+Nothing is compiled or opened unverified: before each load, every file that the manifest
+lists (``NAME.c``, ``NAME.h``, ``source.urdf``) must have the sha256 that derive recorded
+(:func:`edited_files`), and the cache checks its library against its build record.
 """
 
 from __future__ import annotations
 
 import ctypes
+import hashlib
 import os
+import stat
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -16,25 +23,94 @@ import numpy as np
 from .cache import cache_dir as cache_dir  # re-exported: derive.atomic imports it from here
 from .cache import compile_cached
 from .errors import GeneratedCodeError, OptionError
-from .manifest import Manifest
+from .manifest import MANIFEST_FILE, Manifest
 
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
+SOURCE_URDF = "source.urdf"
+"""The URDF's copy in a generated folder (``derive.pipeline.SOURCE_URDF``, which imports us)."""
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
+
+
+def edited_files(manifest: Manifest) -> dict[str, str]:
+    """Files of a generated folder that differ from what derive wrote.
+
+    Checks every file the manifest lists against its recorded sha256, that the C source
+    and header are listed, and that the URDF's recorded sha256 agrees with the list.
+
+    Args:
+        manifest: the folder's manifest (``Manifest.read``; ``folder`` set).
+
+    Returns:
+        File name -> what is wrong with it, in file-name order; empty when all match.
+    """
+    return _checked_files(manifest)[0]
+
+
+def _checked_files(manifest: Manifest) -> tuple[dict[str, str], dict[Path, str]]:
+    """(problems as in :func:`edited_files`, path -> sha256 of the files that match)."""
+    folder = Path(manifest.folder)
+    problems: dict[str, str] = {}
+    digests: dict[Path, str] = {}
+    for name in (manifest.c_files["source"], manifest.c_files["header"]):
+        if name not in manifest.files:
+            problems[name] = f"is not in the file list of {MANIFEST_FILE}"
+    for name, recorded in sorted(manifest.files.items()):
+        path = folder / name
+        try:
+            mode = os.lstat(path).st_mode
+            if not stat.S_ISREG(mode):
+                problems[name] = "is not a regular file"
+                continue
+            sha = hashlib.sha256(path.read_bytes()).hexdigest()
+        except FileNotFoundError:
+            problems[name] = f"is missing (listed in {MANIFEST_FILE})"
+            continue
+        except OSError as err:
+            problems[name] = f"cannot be read ({err.strerror})"
+            continue
+        if sha != recorded:
+            problems[name] = (f"differs from the sha256 that derive recorded in {MANIFEST_FILE} "
+                              "(edited after derive)")
+        else:
+            digests[path] = sha
+    urdf_sha = manifest.urdf.get("sha256")
+    if SOURCE_URDF in manifest.files and urdf_sha != manifest.files[SOURCE_URDF]:
+        problems[MANIFEST_FILE] = (f"records a URDF sha256 that is not the one of its "
+                                   f"{SOURCE_URDF} (edited after derive)")
+    return dict(sorted(problems.items())), digests
+
+
+def _compile(manifest: Manifest, extra_flags: tuple[str, ...] = (),
+             allow_edited: bool = False) -> Path:
+    folder = Path(manifest.folder)
+    problems, digests = _checked_files(manifest)
+    if problems and not allow_edited:
+        name, problem = next(iter(problems.items()))
+        more = f" ({len(problems) - 1} more files differ too)" if len(problems) > 1 else ""
+        raise GeneratedCodeError(folder / name, f"{problem}{more}; re-derive the folder "
+                                 f"(`{manifest.command}`) or restore the file")
+    if problems:
+        verb = "differs" if len(problems) == 1 else "differ"
+        print(f"armdyn: warning: {folder}: {', '.join(problems)} {verb} from what derive "
+              f"recorded in {MANIFEST_FILE}; compiled anyway (allow_edited): the results are "
+              "not what derive wrote", file=sys.stderr)
+    return compile_cached([folder / manifest.c_files["source"]],
+                          [folder / manifest.c_files["header"]], folder,
+                          f"lib{manifest.name}.so", (*CFLAGS, *extra_flags), folder,
+                          "regenerate the folder or check the compiler",
+                          parts=int(manifest.c_files.get("parts", 1)), digests=digests)
 
 
 def compile_library(folder: str | os.PathLike, extra_flags: tuple[str, ...] = ()) -> Path:
     """Compile a generated folder into a cached shared library.
 
+    Raises:
+        GeneratedCodeError: a file differs from the manifest (:func:`edited_files`).
+
     Returns:
         The path of the shared library; compiled only when not already cached.
     """
-    folder = Path(folder)
-    manifest = Manifest.read(folder)
-    return compile_cached([folder / manifest.c_files["source"]],
-                          [folder / manifest.c_files["header"]], folder,
-                          f"lib{manifest.name}.so", (*CFLAGS, *extra_flags), folder,
-                          "regenerate the folder or check the compiler",
-                          parts=int(manifest.c_files.get("parts", 1)))
+    return _compile(Manifest.read(folder), extra_flags)
 
 
 class CompiledModel:
@@ -51,9 +127,19 @@ class CompiledModel:
         standard_theta: (10 n,) standard parameters of the URDF.
         nv, n_params: n joints (degrees of freedom), p parameters.
         library: the loaded ctypes library (its C functions are ``library.NAME_*``).
+
+    Args:
+        folder: the generated folder.
+        allow_edited: compile files that differ from the manifest anyway, with a warning
+            line on stderr each time (for diagnosis, e.g. ``armdyn verify``); by default
+            such a folder is refused.
+
+    Raises:
+        GeneratedCodeError: the manifest is unreadable or a file differs from it
+            (:func:`edited_files`); the message names the file.
     """
 
-    def __init__(self, folder: str | os.PathLike) -> None:
+    def __init__(self, folder: str | os.PathLike, allow_edited: bool = False) -> None:
         self.folder = Path(folder)
         self.manifest = Manifest.read(self.folder)
         self.nv = self.manifest.nv
@@ -64,7 +150,7 @@ class CompiledModel:
         base = self.manifest.base
         self.base_map = None if base is None else np.array(base["K"], dtype=float)
         self.standard_theta = np.array(self.manifest.standard_theta, dtype=float)
-        self.library_path = compile_library(self.folder)
+        self.library_path = _compile(self.manifest, allow_edited=allow_edited)
         try:
             self.library = ctypes.CDLL(str(self.library_path))
             self._fn = {key: getattr(self.library, symbol)
@@ -139,11 +225,15 @@ class CompiledModel:
         return self._call("gravity", (n,), self._vec(q, n, "q"), self._theta(theta))
 
 
-def load(folder: str | os.PathLike) -> CompiledModel:
-    """Compile (once, cached) and load a folder written by ``armdyn derive``.
+def load(folder: str | os.PathLike, allow_edited: bool = False) -> CompiledModel:
+    """Check, compile (once, cached) and load a folder written by ``armdyn derive``.
+
+    Every file must match the sha256 in the manifest and the cached library its build
+    record; checked once per call, before anything is compiled or opened.
 
     Args:
         folder: ``DIR/NAME`` holding ``NAME.c``, ``NAME.h`` and ``manifest.json``.
+        allow_edited: see :class:`CompiledModel` (warns each time it is used).
     """
-    return CompiledModel(folder)
+    return CompiledModel(folder, allow_edited=allow_edited)
 

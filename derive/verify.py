@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import GeneratedCodeError
-from .loader import CompiledModel, load
+from .loader import CompiledModel, edited_files, load
 from .manifest import Manifest
 from .params import position_range
 from .pipeline import (
@@ -45,6 +45,7 @@ CHECKS: dict[str, str] = {
     "parsers.joints": "parsers: joint names, order and parents",
     "parsers.theta": "parsers: inertial parameters theta",
     "parsers.placements": "parsers: joint placements",
+    "files": "generated files match the manifest (not edited)",
     "stale": "generated files match the URDF (not stale)",
     "m_symmetric": "M symmetric",
     "m_positive_definite": "M positive definite (error: -min eigenvalue)",
@@ -58,7 +59,8 @@ CHECKS: dict[str, str] = {
     "compiled.gravity": "compiled C = CasADi: gravity",
     "compiled.torque": "compiled C = CasADi: torque",
 }
-"""Check id -> display label, in report order; ``stale`` only for a generated folder."""
+"""Check id -> display label, in report order; ``files`` and ``stale`` only for a generated
+folder."""
 
 
 @dataclass(frozen=True)
@@ -157,7 +159,9 @@ def run_checks(target: str | os.PathLike, n_states: int = 20, seed: int = 0,
         if not urdf.is_file():
             raise GeneratedCodeError(target, f"has no {SOURCE_URDF}; regenerate it with "
                                      "`armdyn derive`")
-        checks = _checks(urdf, load(target), n_states, seed, folder=target)
+        edited = len(edited_files(manifest))  # compiled anyway, with a warning: the
+        compiled = load(target, allow_edited=edited > 0)  # other rows show what it changes
+        checks = _checks(urdf, compiled, n_states, seed, folder=target, edited=edited)
         name = manifest.name
     else:
         with tempfile.TemporaryDirectory(prefix="armdyn-verify-") as tmp:
@@ -168,7 +172,7 @@ def run_checks(target: str | os.PathLike, n_states: int = 20, seed: int = 0,
 
 
 def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,
-            folder: Path | None = None) -> list[Check]:
+            folder: Path | None = None, edited: int = 0) -> list[Check]:
     options = DeriveOptions.from_dict(compiled.manifest.options)
     tree = load_tree(urdf, inertia=options.inertia)
     sym = build_symbolic(tree, options)
@@ -180,6 +184,7 @@ def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,
         theta[len(theta) - n_f:] = np.random.default_rng(seed + 2).uniform(0.1, 1.0, n_f)
     checks = [*_parser_checks(tree, ref)]
     if folder is not None:
+        checks.append(Check("files", float(edited), 0.0))  # error: files that differ
         checks.append(_staleness(urdf, folder, sym))
     scale = _torque_scale(ref, states)
     checks += _identity_checks(sym, compiled, ref, states, theta, scale)

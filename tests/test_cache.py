@@ -1,7 +1,7 @@
 """derive.cache: every damaged entry is rebuilt before it is opened, or one clear error.
 
 Faults are injected into a copy of a cache holding arm3's library and a neighbour entry
-(another robot, arm3 with a heavier link, built under the same library name). Loads that
+(another robot, arm3 with a longer link, built under the same library name). Loads that
 would have crashed (a truncated ELF makes ``dlopen`` raise SIGBUS) run in a subprocess, so
 a regression fails a test instead of killing the run. Each test checks the outcome (the
 values against Pinocchio, or the error) and that nothing else in the cache changed.
@@ -63,19 +63,22 @@ def _fake_cc(folder: Path) -> tuple[Path, Path]:
 
 @pytest.fixture(scope="module")
 def pristine(tmp_path_factory):
-    """A cache with arm3's library and a heavier arm3's (same library name), built once."""
+    """A cache with arm3's library and a longer arm3's (same library name), built once."""
     root = tmp_path_factory.mktemp("pristine")
-    heavy_urdf = root / "arm3.urdf"
-    heavy_urdf.write_text(ARM3_URDF.read_text().replace('<mass value="15.0"/>',
-                                                        '<mass value="25.0"/>', 1))
+    other_urdf = root / "arm3.urdf"  # link1 1.5 m instead of 1 m: other numbers in the C
+    text = ARM3_URDF.read_text()
+    other_urdf.write_text(text.replace('<origin xyz="1.0 0 0" rpy="0 0 0"/>',
+                                       '<origin xyz="1.5 0 0" rpy="0 0 0"/>', 1))
+    assert other_urdf.read_text() != text
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("ARMDYN_CACHE", str(root / "cache"))
         from armdyn.derive import derive
 
-        derive(heavy_urdf, out=root / "heavy", name="arm3")
-        other = compile_library(root / "heavy" / "arm3")
+        derive(other_urdf, out=root / "other", name="arm3")
+        other = compile_library(root / "other" / "arm3")
         lib = compile_library(ARM3_GENERATED)
     assert other.parent != lib.parent and other.name == lib.name == LIB
+    assert other.read_bytes() != lib.read_bytes()
     return root / "cache", lib.relative_to(root / "cache"), other.relative_to(root / "cache")
 
 

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import shutil
 
 import numpy as np
 import pytest
 from armdyn.derive.errors import CompilerError, GeneratedCodeError, OptionError
 from armdyn.derive.loader import compile_library, load
+from armdyn.derive.manifest import Manifest
 from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.tree import load_tree
 from armdyn.derive.verify import random_states
@@ -58,6 +61,10 @@ def test_library_is_cached_outside_the_folder(tmp_path, monkeypatch):
     assert sorted(p.name for p in folder.iterdir()) == sorted(
         p.name for p in ARM3_GENERATED.iterdir())
     (folder / "arm3.c").write_text((folder / "arm3.c").read_text() + "\n/* edited */\n")
+    manifest = Manifest.read(folder)  # a folder whose manifest lists its edited C
+    files = {**manifest.files, "arm3.c": hashlib.sha256((folder / "arm3.c").read_bytes())
+             .hexdigest()}
+    dataclasses.replace(manifest, files=files).write(folder)
     assert compile_library(folder) != lib  # new sources, new key
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import shutil
 
@@ -58,6 +59,8 @@ def test_loop_works_for_another_generated_name(tmp_path, arm3, paper_config):
         (dst / f.replace("arm3", "robotx")).write_text(text.replace("ARM3", "ROBOTX"))
     manifest = json.loads((src / "manifest.json").read_text(encoding="utf-8"))
     manifest = json.loads(json.dumps(manifest).replace("arm3", "robotx"))
+    manifest["armdyn_output"]["files"] = {  # load checks the files it compiles
+        f: hashlib.sha256((dst / f).read_bytes()).hexdigest() for f in ("robotx.c", "robotx.h")}
     (dst / "manifest.json").write_text(json.dumps(manifest))
     other = load(dst)
     assert other.manifest.c_api["regressor"] == "robotx_regressor"

@@ -13,7 +13,7 @@ from armdyn.derive.verify import CHECKS, format_report, run_checks
 from conftest import ARM3_GENERATED, ARM3_URDF
 
 STABLE_IDS = (  # the ids callers and docs/derive.md rely on: renaming one breaks them
-    "parsers.joints", "parsers.theta", "parsers.placements", "stale", "m_symmetric",
+    "parsers.joints", "parsers.theta", "parsers.placements", "files", "stale", "m_symmetric",
     "m_positive_definite", "skew", "christoffel", "yt_vs_pinocchio", "yt_vs_rnea",
     "compiled.regressor", "compiled.mass_matrix", "compiled.coriolis", "compiled.gravity",
     "compiled.torque",
