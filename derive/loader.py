@@ -1,4 +1,4 @@
-"""Compile generated C once, cache it, and call it from Python through ctypes.
+"""Compile generated C once, cache it, and call it from Python (:mod:`derive.fastcall`).
 
 The shared library lives in a cache outside the generated folder (:mod:`derive.cache`),
 keyed by the hash of the sources and the compile command: ``$ARMDYN_CACHE``, else
@@ -23,12 +23,12 @@ import numpy as np
 from .cache import cache_dir as cache_dir  # re-exported: derive.atomic imports it from here
 from .cache import compile_cached
 from .errors import GeneratedCodeError, OptionError
+from .fastcall import Signature, bind
 from .manifest import MANIFEST_FILE, Manifest
 
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
 SOURCE_URDF = "source.urdf"
 """The URDF's copy in a generated folder (``derive.pipeline.SOURCE_URDF``, which imports us)."""
-_DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 
 
 def edited_files(manifest: Manifest) -> dict[str, str]:
@@ -139,7 +139,9 @@ class CompiledModel:
             (:func:`edited_files`); the message names the file.
     """
 
-    def __init__(self, folder: str | os.PathLike, allow_edited: bool = False) -> None:
+    def __init__(self, folder: str | os.PathLike | Manifest, allow_edited: bool = False) -> None:
+        if isinstance(folder, Manifest):  # e.g. load(derive(urdf))
+            folder = folder.folder
         self.folder = Path(folder)
         self.manifest = Manifest.read(self.folder)
         self.nv = self.manifest.nv
@@ -153,52 +155,48 @@ class CompiledModel:
         self.library_path = _compile(self.manifest, allow_edited=allow_edited)
         try:
             self.library = ctypes.CDLL(str(self.library_path))
-            self._fn = {key: getattr(self.library, symbol)
-                        for key, symbol in self.manifest.c_api.items()}
+            functions = {key: getattr(self.library, symbol)
+                         for key, symbol in self.manifest.c_api.items()}
         except (OSError, AttributeError) as err:
             raise GeneratedCodeError(self.folder, "its library lacks the functions the "
                                      "manifest names; regenerate it with `armdyn derive`") from err
-        for fn in self._fn.values():
-            fn.restype = ctypes.c_int
+        self._calls = {key: bind(fn, self._signature(key), self.folder)
+                       for key, fn in functions.items()}
+
+    def _signature(self, key: str) -> Signature:
+        """Inputs and output shape of entry point ``key``, from the manifest's layouts."""
+        layout = self.manifest.layouts[key]
+        inputs = list(layout["inputs"])
+        sizes = [int(self.manifest.layouts[arg][0]) for arg in inputs]
+        defaults = [self.theta] if inputs[-1] == "theta" else []
+        return Signature(key, inputs, sizes, [tuple(layout["shape"])], defaults)
 
     def __repr__(self) -> str:
         return f"CompiledModel({str(self.folder)!r}, nv={self.nv}, n_params={self.n_params})"
 
-    def _vec(self, x, size: int, what: str) -> np.ndarray:
-        arr = np.ascontiguousarray(x, dtype=float).reshape(-1)
-        if arr.size != size:
-            raise OptionError(what, f"array of {arr.size}", f"expected {size} values")
-        if not np.all(np.isfinite(arr)):
-            raise OptionError(what, "non-finite values", "pass finite numbers")
-        return arr
+    # Each method is one call into the binding of derive.fastcall: inputs are checked there
+    # (sizes, finite values) with the same one-line OptionError whatever the binding; out=
+    # takes a preallocated float64 array of the output's shape, so a loop allocates nothing.
 
-    def _call(self, key: str, shape: tuple[int, ...], *args: np.ndarray) -> np.ndarray:
-        out = np.empty(shape)
-        ptrs = [a.ctypes.data_as(_DOUBLE_P) for a in args]
-        status = self._fn[key](*ptrs, out.ctypes.data_as(_DOUBLE_P))
-        if status != 0:
-            raise GeneratedCodeError(self.folder, f"{key} returned {status}")
-        return out
-
-    def regressor(self, q, dq, v, a) -> np.ndarray:
+    def regressor(self, q, dq, v, a, *, out: np.ndarray | None = None) -> np.ndarray:
         """Y(q, q̇, v, a) as an (n, p) array; Y θ = M a + C v + G."""
-        n = self.nv
-        return self._call("regressor", (n, self.n_params), self._vec(q, n, "q"),
-                          self._vec(dq, n, "dq"), self._vec(v, n, "v"), self._vec(a, n, "a"))
+        return self._calls["regressor"](q, dq, v, a, out=out)
 
-    def _theta(self, theta) -> np.ndarray:
-        return self.theta if theta is None else self._vec(theta, self.n_params, "theta")
-
-    def mass_matrix(self, q, theta=None) -> np.ndarray:
+    def mass_matrix(self, q, theta=None, *, out: np.ndarray | None = None) -> np.ndarray:
         """M(q) as an (n, n) array; θ defaults to the URDF's."""
-        n = self.nv
-        return self._call("mass_matrix", (n, n), self._vec(q, n, "q"), self._theta(theta))
+        return self._calls["mass_matrix"](q, theta, out=out)
 
-    def coriolis(self, q, dq, theta=None) -> np.ndarray:
+    def coriolis(self, q, dq, theta=None, *, out: np.ndarray | None = None) -> np.ndarray:
         """Christoffel-consistent C(q, q̇) as an (n, n) array."""
-        n = self.nv
-        return self._call("coriolis", (n, n), self._vec(q, n, "q"), self._vec(dq, n, "dq"),
-                          self._theta(theta))
+        return self._calls["coriolis"](q, dq, theta, out=out)
+
+    def torque(self, q, dq, v, a, theta=None, *, out: np.ndarray | None = None) -> np.ndarray:
+        """τ = M a + C v + G = Y θ as an (n,) array, by the O(n) recursion."""
+        return self._calls["torque"](q, dq, v, a, theta, out=out)
+
+    def gravity(self, q, theta=None, *, out: np.ndarray | None = None) -> np.ndarray:
+        """G(q) as an (n,) array (N m or N)."""
+        return self._calls["gravity"](q, theta, out=out)
 
     def casadi(self, key: str):
         """The compiled ``key`` (``regressor``, ``mass_matrix``, ...) as a ``casadi.Function``.
@@ -213,26 +211,16 @@ class CompiledModel:
             raise OptionError("key", key, f"choose one of {', '.join(sorted(symbols))}")
         return ca.external(symbols[key], str(self.library_path))
 
-    def torque(self, q, dq, v, a, theta=None) -> np.ndarray:
-        """τ = M a + C v + G = Y θ as an (n,) array, by the O(n) recursion."""
-        n = self.nv
-        return self._call("torque", (n,), self._vec(q, n, "q"), self._vec(dq, n, "dq"),
-                          self._vec(v, n, "v"), self._vec(a, n, "a"), self._theta(theta))
 
-    def gravity(self, q, theta=None) -> np.ndarray:
-        """G(q) as an (n,) array (N m or N)."""
-        n = self.nv
-        return self._call("gravity", (n,), self._vec(q, n, "q"), self._theta(theta))
-
-
-def load(folder: str | os.PathLike, allow_edited: bool = False) -> CompiledModel:
+def load(folder: str | os.PathLike | Manifest, allow_edited: bool = False) -> CompiledModel:
     """Check, compile (once, cached) and load a folder written by ``armdyn derive``.
 
     Every file must match the sha256 in the manifest and the cached library its build
     record; checked once per call, before anything is compiled or opened.
 
     Args:
-        folder: ``DIR/NAME`` holding ``NAME.c``, ``NAME.h`` and ``manifest.json``.
+        folder: ``DIR/NAME`` holding ``NAME.c``, ``NAME.h`` and ``manifest.json``, or the
+            :class:`derive.manifest.Manifest` that :func:`derive.pipeline.derive` returns.
         allow_edited: see :class:`CompiledModel` (warns each time it is used).
     """
     return CompiledModel(folder, allow_edited=allow_edited)
