@@ -42,6 +42,7 @@ PACKAGED_FILES = (
     "armdyn/_data/generated/arm3/arm3.h",
     "armdyn/_data/generated/arm3/manifest.json",
     "armdyn/_data/generated/arm3/source.urdf",
+    "armdyn/derive/_fastcall.c",
     "armdyn/sim/fuzzy_table1.json",
     "armdyn/sim/csrc/fuzzy.c",
     "armdyn/sim/csrc/simloop.c",
@@ -228,3 +229,13 @@ def test_user_scenario_with_a_bad_model_names_the_users_file(wheel_env, tmp_path
     assert "armdyn derive" in line and "packaged robot (arm3)" in line
     assert "site-packages" not in line
     assert not (tmp_path / "o").exists()
+
+
+def test_wheel_calls_through_the_extension(wheel_env, tmp_path):
+    code = ("import numpy as np\n"
+            "from armdyn.derive import fastcall, load\n"
+            "from armdyn.packaged import packaged_generated\n"
+            "m = load(packaged_generated())\n"
+            "print(fastcall.binding(), m.gravity(np.zeros(3)).shape)\n")
+    proc = wheel_env.run("python", "-c", code, cwd=tmp_path)
+    assert proc.stdout.split() == ["extension", "(3,)"], proc.stdout
