@@ -14,8 +14,11 @@ from ..derive.loader import CompiledModel
 from .fuzzy import FuzzyConfig
 from .trajectory import Sinusoids
 
-CONTROLLERS = ("robust", "none")
-"""``robust``: Spong's law (Eq. 7, 9, 10); ``none``: tau = 0 (free motion)."""
+CONTROLLERS = ("none", "robust", "slotine-li", "computed-torque", "pd-gravity")
+"""Control laws, in the order of simloop.h's ARMDYN_CTRL_*: ``none``: tau = 0 (free motion);
+``robust``: Spong's law (Eq. 7, 9, 10); ``slotine-li``: Slotine-Li adaptive control;
+``computed-torque`` and ``pd-gravity``: the non-adaptive baselines with theta0
+(docs/controller.md, "Baselines")."""
 EPS_MIN = 0.01
 """Default floor of the boundary layer eps (RunConfig and scenario files alike)."""
 GAINS = ("fixed", "fuzzy")
@@ -36,6 +39,8 @@ class RunConfig:
         substeps: RK4 steps per control period.
         q0, dq0: initial state, rad and rad/s.
         controller: one of CONTROLLERS.
+        gamma: Slotine-Li's adaptation gains, the diagonal of Gamma: a scalar or (p,), each
+            in (its parameter's unit)^2 / J (see ``sim.baselines.scaled_gamma``).
         Kd: diagonal of K_D, N m s/rad.
         Lam: diagonal of Lambda, 1/s.
         rho0: initial estimate of the bound rho (units of theta).
@@ -62,6 +67,7 @@ class RunConfig:
     q0: np.ndarray | None = None
     dq0: np.ndarray | None = None
     controller: str = "robust"
+    gamma: float | np.ndarray = 0.0
     Kd: np.ndarray | None = None
     Lam: np.ndarray | None = None
     rho0: float = 0.0
@@ -124,6 +130,7 @@ class Result:
         rho_hat: (m,) bound estimate at t_k.
         eps: (m,) boundary layer at t_k.
         status: 0 finished, else the loop's status (see :data:`STATUS`).
+        theta_hat: (m, p) Slotine-Li's parameter estimate at t_k, or None for other laws.
     """
 
     t: np.ndarray
@@ -136,6 +143,7 @@ class Result:
     rho_hat: np.ndarray
     eps: np.ndarray
     status: int = 0
+    theta_hat: np.ndarray | None = None
 
     @property
     def error(self) -> np.ndarray:
@@ -143,9 +151,9 @@ class Result:
         return self.q - self.qd
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The logs by name (for npz files)."""
-        return {k: getattr(self, k) for k in
-                ("t", "q", "dq", "qd", "dqd", "tau", "L", "rho_hat", "eps")}
+        """The logs by name (for npz files); ``theta_hat`` only when logged."""
+        names = ("t", "q", "dq", "qd", "dqd", "tau", "L", "rho_hat", "eps", "theta_hat")
+        return {k: getattr(self, k) for k in names if getattr(self, k) is not None}
 
 
 STATUS = {0: "finished", 1: "diverged", 2: "a generated function failed",
@@ -155,10 +163,11 @@ STATUS = {0: "finished", 1: "diverged", 2: "a generated function failed",
 
 
 def finalize(cfg: RunConfig, q: np.ndarray, dq: np.ndarray, tau: np.ndarray, L: np.ndarray,
-             rho: np.ndarray, eps: np.ndarray, status: int) -> Result:
+             rho: np.ndarray, eps: np.ndarray, status: int,
+             theta_hat: np.ndarray | None = None) -> Result:
     """Builds a Result from logs of m samples, adding t and the desired trajectory."""
     m = q.shape[0]
     t = np.arange(m) * cfg.dt
     qd, dqd, _ = cfg.traj.sample(t)
-    return Result(t, q, dq, qd, dqd, tau, L, rho, eps, status)
+    return Result(t, q, dq, qd, dqd, tau, L, rho, eps, status, theta_hat)
 

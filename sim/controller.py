@@ -21,6 +21,27 @@ import numpy as np
 
 from .config import RunConfig
 from .fuzzy import FuzzyGain
+from .trajectory import Sinusoids
+
+
+def sliding_errors(traj: Sinusoids, Lam: np.ndarray, t: float, q: np.ndarray,
+                   dq: np.ndarray) -> dict[str, np.ndarray]:
+    """The errors every law of the workbench starts from, at time t (s); each (n,).
+
+    e = q - q_d, de = dq - dq_d, v = dq_d - Lam e, a = ddq_d - Lam de, r = dq - v
+    (= de + Lam e, the sliding variable s of Slotine-Li), and ddqd = ddq_d.
+    """
+    qd, dqd, ddqd = traj(t)
+    e = q - qd
+    de = dq - dqd
+    v = dqd - Lam * e
+    a = ddqd - Lam * de
+    return {"e": e, "de": de, "v": v, "a": a, "r": dq - v, "ddqd": ddqd}
+
+
+def clip(tau: np.ndarray, tau_max: np.ndarray | None) -> np.ndarray:
+    """tau clipped to +-tau_max (N m), or tau itself when there are no limits."""
+    return tau if tau_max is None else np.clip(tau, -tau_max, tau_max)
 
 
 class RobustAdaptive:
@@ -53,12 +74,7 @@ class RobustAdaptive:
 
     def errors(self, t: float, q: np.ndarray, dq: np.ndarray) -> dict[str, np.ndarray]:
         """e = q - q_d, de = dq - dq_d, v, a, r of Eq. 6 at time t (s); each (n,)."""
-        qd, dqd, ddqd = self.traj(t)
-        e = q - qd
-        de = dq - dqd
-        v = dqd - self.Lam * e
-        a = ddqd - self.Lam * de
-        return {"e": e, "de": de, "v": v, "a": a, "r": dq - v}
+        return sliding_errors(self.traj, self.Lam, t, q, dq)
 
     def gain(self, e: np.ndarray, de: np.ndarray) -> float:
         """The adaptation gain L at this sample."""
@@ -92,9 +108,7 @@ class RobustAdaptive:
         L = self.gain(s["e"], s["de"])
         u = self.robust_term(w)
         tau = Y @ (self.theta0 + u) - self.Kd * s["r"]
-        if self.tau_max is not None:
-            tau = np.clip(tau, -self.tau_max, self.tau_max)
-        return tau, L, nw
+        return clip(tau, self.tau_max), L, nw
 
     def advance(self, L: float, nw: float) -> None:
         """Eq. 10 over one control period: rho_hat += dt L |w|, eps decays to its floor."""

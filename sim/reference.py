@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..derive.errors import OptionError
-from .config import Result, RunConfig, finalize
+from .baselines import LAWS
+from .config import CONTROLLERS, Result, RunConfig, finalize
 from .controller import RobustAdaptive
 from .plant import Plant
 
@@ -18,6 +19,14 @@ from .plant import Plant
 def _bad(cfg: RunConfig, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> bool:
     return not (np.all(np.abs(q) <= cfg.q_limit) and np.all(np.abs(dq) <= cfg.dq_limit)
                 and np.all(np.isfinite(tau)))
+
+
+def _law(cfg: RunConfig):
+    if cfg.controller not in CONTROLLERS:
+        raise OptionError("controller", cfg.controller, f"use one of {CONTROLLERS}")
+    if cfg.controller == "none":
+        return None
+    return RobustAdaptive(cfg) if cfg.controller == "robust" else LAWS[cfg.controller](cfg)
 
 
 def run_reference(cfg: RunConfig) -> Result:
@@ -29,10 +38,14 @@ def run_reference(cfg: RunConfig) -> Result:
     Returns:
         The logs; ``status`` is 0, or 1 if the state left the bounds (the logs then end
         at the first bad sample), or 3 if the mass matrix stopped being positive definite.
+
+    Raises:
+        OptionError: the controller is unknown.
     """
     n, N = cfg.n, cfg.n_steps
     plant = Plant(cfg.model, cfg.theta_true)
-    ctrl = RobustAdaptive(cfg) if cfg.controller == "robust" else None
+    ctrl = _law(cfg)
+    theta_hat = np.zeros((N + 1, cfg.model.n_params)) if cfg.controller == "slotine-li" else None
     noise = cfg.noise()
     q, dq = cfg.vec("q0"), cfg.vec("dq0")
     h = cfg.dt / cfg.substeps
@@ -45,12 +58,14 @@ def run_reference(cfg: RunConfig) -> Result:
         if noise is not None:
             qm, dqm = q + noise[k, :n], dq + noise[k, n:]
         if ctrl is None:
-            tau, L, nw, rho, eps = np.zeros(n), 0.0, 0.0, cfg.rho0, cfg.eps0
+            tau, L, nw, rho, eps = np.zeros(n), 0.0, 0.0, 0.0, 0.0
         else:
             tau, L, nw = ctrl.control(t, qm, dqm)
             rho, eps = ctrl.rho_hat, ctrl.eps
         logs["q"][k], logs["dq"][k], logs["tau"][k] = q, dq, tau
         logs["L"][k], logs["rho"][k], logs["eps"][k] = L, rho, eps
+        if theta_hat is not None:
+            theta_hat[k] = ctrl.theta_hat
         if _bad(cfg, q, dq, tau):
             status, m = 1, k + 1
             break
@@ -65,4 +80,5 @@ def run_reference(cfg: RunConfig) -> Result:
         if ctrl is not None:
             ctrl.advance(L, nw)
     return finalize(cfg, logs["q"][:m], logs["dq"][:m], logs["tau"][:m], logs["L"][:m],
-                    logs["rho"][:m], logs["eps"][:m], status)
+                    logs["rho"][:m], logs["eps"][:m], status,
+                    None if theta_hat is None else theta_hat[:m])

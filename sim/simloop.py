@@ -45,6 +45,7 @@ class CSim(ctypes.Structure):
         ("gain", ctypes.c_int), ("L", _D), ("fuzzy", CFuzzy), ("axes", ctypes.c_int),
         ("e_max", _D), ("de_max", _D), ("f_lam", _D), ("L_min", _D), ("L_max", _D),
         ("tau_max", _DP), ("noise", _DP), ("q_limit", _D), ("dq_limit", _D),
+        ("gamma", _DP),
     ]
 
 
@@ -52,7 +53,7 @@ class CLog(ctypes.Structure):
     """ctypes mirror of ``armdyn_sim_log``."""
 
     _fields_ = [("q", _DP), ("dq", _DP), ("tau", _DP), ("L", _DP), ("rho_hat", _DP),
-                ("eps", _DP)]
+                ("eps", _DP), ("theta_hat", _DP)]
 
 
 def library_path() -> Path:
@@ -93,6 +94,8 @@ def _check_sizes(cfg: RunConfig, n: int, p: int) -> None:
              "traj.phi": (cfg.traj.phi, n)}
     sizes.update({k: (getattr(cfg, k), n) for k in ("q0", "dq0", "Kd", "Lam", "tau_max")
                   if getattr(cfg, k) is not None and np.ndim(getattr(cfg, k)) != 0})
+    if cfg.controller == "slotine-li" and np.ndim(cfg.gamma) != 0:
+        sizes["gamma"] = (cfg.gamma, p)
     for name, (value, want) in sizes.items():
         size = np.asarray(value).size
         if size != want:
@@ -112,8 +115,9 @@ def run_c(cfg: RunConfig) -> Result:
 
     Raises:
         OptionError: the controller, gain or axes mode is unknown, an array has the wrong
-            size (theta_true and theta0: model.n_params; q0, dq0, Kd, Lam, tau_max and the
-            trajectory's: model.nv), or C rejected the arguments.
+            size (theta_true, theta0 and gamma: model.n_params; q0, dq0, Kd, Lam, tau_max
+            and the trajectory's: model.nv), a gamma is negative or not finite, or C rejected
+            the arguments.
     """
     if cfg.controller not in CONTROLLERS:
         raise OptionError("controller", cfg.controller, f"use one of {CONTROLLERS}")
@@ -121,13 +125,19 @@ def run_c(cfg: RunConfig) -> Result:
         raise OptionError("gain", cfg.gain, f"use one of {GAINS}")
     n, p, N = cfg.n, cfg.model.n_params, cfg.n_steps
     _check_sizes(cfg, n, p)
+    slotine = cfg.controller == "slotine-li"
+    gamma = None
+    if slotine:
+        gamma = np.ascontiguousarray(np.broadcast_to(np.asarray(cfg.gamma, float), (p,)))
+        if not np.all(np.isfinite(gamma) & (gamma >= 0.0)):
+            raise OptionError(f"{cfg.label}: gamma", cfg.gamma, "must be finite and >= 0")
     keep = {  # numpy arrays that must outlive the call
         "theta_true": _arr(cfg.theta_true), "theta0": _arr(cfg.theta0),
         "traj_c": _arr(cfg.traj.c), "traj_A": _arr(cfg.traj.A), "traj_w": _arr(cfg.traj.w),
         "traj_phi": _arr(cfg.traj.phi), "q0": cfg.vec("q0"), "dq0": cfg.vec("dq0"),
         "Kd": cfg.vec("Kd"), "Lam": cfg.vec("Lam"),
         "tau_max": None if cfg.tau_max is None else cfg.vec("tau_max"),
-        "noise": _arr(cfg.noise()),
+        "noise": _arr(cfg.noise()), "gamma": gamma,
     }
     s = CSim()
     s.n, s.p = n, p
@@ -137,7 +147,7 @@ def run_c(cfg: RunConfig) -> Result:
     for name, arr in keep.items():
         setattr(s, name, None if arr is None else arr.ctypes.data_as(_DP))
     s.dt, s.substeps, s.n_steps = cfg.dt, cfg.substeps, N
-    s.controller = CONTROLLERS.index(cfg.controller) ^ 1  # "robust" -> 1, "none" -> 0
+    s.controller = CONTROLLERS.index(cfg.controller)  # the order of ARMDYN_CTRL_*
     s.rho0, s.eps0, s.eps_k, s.eps_min = cfg.rho0, cfg.eps0, cfg.eps_k, cfg.eps_min
     s.gain, s.L = GAINS.index(cfg.gain), cfg.L
     f = cfg.fuzzy
@@ -147,7 +157,9 @@ def run_c(cfg: RunConfig) -> Result:
     s.q_limit, s.dq_limit = cfg.q_limit, cfg.dq_limit
     out = {k: np.zeros((N + 1, n)) for k in ("q", "dq", "tau")}
     out.update({k: np.zeros(N + 1) for k in ("L", "rho_hat", "eps")})
-    log = CLog(*(out[k].ctypes.data_as(_DP) for k in ("q", "dq", "tau", "L", "rho_hat", "eps")))
+    theta_hat = np.zeros((N + 1, p)) if slotine else None
+    log = CLog(*(out[k].ctypes.data_as(_DP) for k in ("q", "dq", "tau", "L", "rho_hat", "eps")),
+               None if theta_hat is None else theta_hat.ctypes.data_as(_DP))
     done = ctypes.c_long(0)
     status = library().armdyn_sim_run(ctypes.byref(s), ctypes.byref(log), ctypes.byref(done))
     if status == 4:
@@ -155,4 +167,5 @@ def run_c(cfg: RunConfig) -> Result:
                           "(n > 64, substeps < 1, dt <= 0 or a bad rule table)")
     m = done.value
     return finalize(cfg, out["q"][:m], out["dq"][:m], out["tau"][:m], out["L"][:m],
-                    out["rho_hat"][:m], out["eps"][:m], status)
+                    out["rho_hat"][:m], out["eps"][:m], status,
+                    None if theta_hat is None else theta_hat[:m])

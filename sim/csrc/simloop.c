@@ -6,12 +6,19 @@
  *   reference q_d, dq_d, ddq_d at t_k (sinusoids)
  *   errors    e = qm - q_d, de = dqm - dq_d
  *   Eq. 6     v = dq_d - Lam e, a = ddq_d - Lam de, r = dqm - v
- *   gain      L fixed, or L_min + (L_max - L_min) fuzzy(x1(e, de), x2(e, de))
- *   Eq. 9     w = Y^T r; u = -rho w / |w| if rho |w| > eps, else -(rho^2 / eps) w
- *   Eq. 7     tau = Y (theta0 + u) - Kd r, clipped to +-tau_max
+ *   law       one of (Y = Y(qm, dqm, v, a), w = Y^T r, theta0 the nominal parameters)
+ *     robust        gain L fixed, or L_min + (L_max - L_min) fuzzy(x1(e, de), x2(e, de))
+ *                   Eq. 9  u = -rho w / |w| if rho |w| > eps, else -(rho^2 / eps) w
+ *                   Eq. 7  tau = Y (theta0 + u) - Kd r
+ *     slotine-li    tau = Y theta_hat - Kd r
+ *     computed-torq tau = M0 (ddq_d - 2 Lam de - Lam^2 e) + C0 dqm + G0
+ *     pd-gravity    tau = G0(qm) - Kd r
+ *   clip      tau to +-tau_max
  *   plant     RK4 substeps of M(q) ddq = tau - (C dq + G), tau held (zero-order hold)
- *   Eq. 10    rho += dt L |w|;  eps = max(eps_min, eps exp(-k dt))
- * sim/reference.py performs the same operations in the same order.
+ *   update    robust: Eq. 10 rho += dt L |w|;  eps = max(eps_min, eps exp(-k dt))
+ *             slotine-li: theta_hat -= dt Gamma w
+ * sim/reference.py performs the same operations in the same order; the numpy laws
+ * (sim/controller.py, sim/baselines.py) are the reference.
  */
 #include "simloop.h"
 
@@ -23,7 +30,7 @@ size_t armdyn_sim_sizeof(void) { return sizeof(armdyn_sim); }
 size_t armdyn_sim_log_sizeof(void) { return sizeof(armdyn_sim_log); }
 
 typedef struct work {
-    double *M, *Y, *bias, *zero, *acc, *u, *w, *theta_u;
+    double *M, *Y, *bias, *zero, *acc, *u, *w, *theta_u, *theta_hat;
     double *qs, *dqs, *k_dq[4], *k_ddq[4];
 } work;
 
@@ -160,40 +167,46 @@ static double fuzzy_gain(const armdyn_sim *s, const double *e, const double *de,
     return s->L_min + (s->L_max - s->L_min) * armdyn_fuzzy_infer(&s->fuzzy, x1, x2);
 }
 
-/* Sampled control law at time t from the measured state; fills tau, *L_out, *nw_out. */
-static int control(const armdyn_sim *s, work *wk, double t, const double *qm,
-                   const double *dqm, double rho, double eps, double *tau, double *L_out,
-                   double *nw_out)
+/* Reference errors at time t: e = qm - q_d, de = dqm - dq_d, v = dq_d - Lam e,
+ * a = ddq_d - Lam de, r = dqm - v; ddqd is ddq_d. Each (n). */
+static void errors(const armdyn_sim *s, double t, const double *qm, const double *dqm,
+                   double *e, double *de, double *v, double *a, double *r, double *ddqd)
 {
-    const int n = s->n, p = s->p;
-    double e[64], de[64], v[64], a[64], r[64], tmp[64];
-    double nw, L;
-    int i, j;
-    *L_out = 0.0; /* also the logged values when the model fails below */
-    *nw_out = 0.0;
-    if (s->controller == ARMDYN_CTRL_NONE) {
-        for (i = 0; i < n; ++i) {
-            tau[i] = 0.0;
-        }
-        *L_out = 0.0;
-        *nw_out = 0.0;
-        return ARMDYN_SIM_OK;
-    }
-    for (i = 0; i < n; ++i) {
+    int i;
+    for (i = 0; i < s->n; ++i) {
         double ph = s->traj_w[i] * t + s->traj_phi[i];
         double A = s->traj_A[i], w = s->traj_w[i];
         double qd = s->traj_c[i] + A * sin(ph);
         double dqd = A * w * cos(ph);
-        double ddqd = -A * w * w * sin(ph);
+        ddqd[i] = -A * w * w * sin(ph);
         e[i] = qm[i] - qd;
         de[i] = dqm[i] - dqd;
         v[i] = dqd - s->Lam[i] * e[i];
-        a[i] = ddqd - s->Lam[i] * de[i];
+        a[i] = ddqd[i] - s->Lam[i] * de[i];
         r[i] = dqm[i] - v[i];
     }
-    if (s->regressor(qm, dqm, v, a, wk->Y) != 0) {
-        return ARMDYN_SIM_MODEL_ERROR;
+}
+
+/* tau = Y theta - Kd r (Y in wk->Y). */
+static void y_theta_minus_kd_r(const armdyn_sim *s, work *wk, const double *theta,
+                               const double *r, double *tau)
+{
+    const int n = s->n, p = s->p;
+    int i, j;
+    for (i = 0; i < n; ++i) {
+        double acc = 0.0;
+        for (j = 0; j < p; ++j) {
+            acc += wk->Y[i * p + j] * theta[j];
+        }
+        tau[i] = acc - s->Kd[i] * r[i];
     }
+}
+
+/* wk->w = Y^T r. */
+static void y_transpose_r(const armdyn_sim *s, work *wk, const double *r)
+{
+    const int n = s->n, p = s->p;
+    int i, j;
     for (j = 0; j < p; ++j) {
         double acc = 0.0;
         for (i = 0; i < n; ++i) {
@@ -201,8 +214,25 @@ static int control(const armdyn_sim *s, work *wk, double t, const double *qm,
         }
         wk->w[j] = acc;
     }
+}
+
+/* Spong's law (Eq. 7, 9), as sim.controller.RobustAdaptive.control. */
+static int law_robust(const armdyn_sim *s, work *wk, const double *qm, const double *dqm,
+                      const double *e, const double *de, const double *v, const double *a,
+                      const double *r, double rho, double eps, double *tau, double *L_out,
+                      double *nw_out)
+{
+    const int p = s->p;
+    double tmp[64];
+    double nw;
+    int j;
+    if (s->regressor(qm, dqm, v, a, wk->Y) != 0) {
+        return ARMDYN_SIM_MODEL_ERROR;
+    }
+    y_transpose_r(s, wk, r);
     nw = norm(p, wk->w);
-    L = s->gain == ARMDYN_GAIN_FUZZY ? fuzzy_gain(s, e, de, tmp) : s->L;
+    *L_out = s->gain == ARMDYN_GAIN_FUZZY ? fuzzy_gain(s, e, de, tmp) : s->L;
+    *nw_out = nw;
     if (rho * nw > eps) {
         for (j = 0; j < p; ++j) {
             wk->u[j] = -rho * (wk->w[j] / nw);
@@ -220,19 +250,94 @@ static int control(const armdyn_sim *s, work *wk, double t, const double *qm,
     for (j = 0; j < p; ++j) {
         wk->theta_u[j] = s->theta0[j] + wk->u[j];
     }
-    for (i = 0; i < n; ++i) {
-        double acc = 0.0;
-        for (j = 0; j < p; ++j) {
-            acc += wk->Y[i * p + j] * wk->theta_u[j];
+    y_theta_minus_kd_r(s, wk, wk->theta_u, r, tau);
+    return ARMDYN_SIM_OK;
+}
+
+/* Slotine-Li: tau = Y(q, dq, v, a) theta_hat - Kd r; w = Y^T r drives the update
+ * theta_hat -= dt Gamma w after the period (sim.baselines.SlotineLi). */
+static int law_slotine_li(const armdyn_sim *s, work *wk, const double *qm,
+                          const double *dqm, const double *v, const double *a,
+                          const double *r, double *tau)
+{
+    if (s->regressor(qm, dqm, v, a, wk->Y) != 0) {
+        return ARMDYN_SIM_MODEL_ERROR;
+    }
+    y_transpose_r(s, wk, r);
+    y_theta_minus_kd_r(s, wk, wk->theta_hat, r, tau);
+    return ARMDYN_SIM_OK;
+}
+
+/* Computed torque: tau = M0 (ddq_d - 2 Lam de - Lam^2 e) + C0 dq + G0, one recursion
+ * tau(q, dq, dq, a_cmd; theta0) (sim.baselines.ComputedTorque). */
+static int law_computed_torque(const armdyn_sim *s, work *wk, const double *qm,
+                               const double *dqm, const double *e, const double *de,
+                               const double *ddqd, double *tau)
+{
+    int i;
+    for (i = 0; i < s->n; ++i) {
+        double lam = s->Lam[i];
+        wk->acc[i] = ddqd[i] - 2.0 * lam * de[i] - lam * lam * e[i];
+    }
+    return s->torque(qm, dqm, dqm, wk->acc, s->theta0, tau) != 0 ? ARMDYN_SIM_MODEL_ERROR
+                                                                 : ARMDYN_SIM_OK;
+}
+
+/* PD plus gravity: tau = G0(q) - Kd r = G0(q) - Kd de - Kd Lam e (sim.baselines.PDGravity). */
+static int law_pd_gravity(const armdyn_sim *s, work *wk, const double *qm, const double *r,
+                          double *tau)
+{
+    int i;
+    if (s->torque(qm, wk->zero, wk->zero, wk->zero, s->theta0, tau) != 0) {
+        return ARMDYN_SIM_MODEL_ERROR;
+    }
+    for (i = 0; i < s->n; ++i) {
+        tau[i] -= s->Kd[i] * r[i];
+    }
+    return ARMDYN_SIM_OK;
+}
+
+/* Sampled control law at time t from the measured state; fills tau (clipped to +-tau_max),
+ * and for Spong's law *L_out (the gain) and *nw_out (|Y^T r|), else 0. */
+static int control(const armdyn_sim *s, work *wk, double t, const double *qm,
+                   const double *dqm, double rho, double eps, double *tau, double *L_out,
+                   double *nw_out)
+{
+    const int n = s->n;
+    double e[64], de[64], v[64], a[64], r[64], ddqd[64];
+    int i, st = ARMDYN_SIM_OK;
+    *L_out = 0.0; /* also the logged values when the model fails below */
+    *nw_out = 0.0;
+    if (s->controller == ARMDYN_CTRL_NONE) {
+        for (i = 0; i < n; ++i) {
+            tau[i] = 0.0;
         }
-        tau[i] = acc - s->Kd[i] * r[i];
-        if (s->tau_max != NULL) {
+        return ARMDYN_SIM_OK;
+    }
+    errors(s, t, qm, dqm, e, de, v, a, r, ddqd);
+    switch (s->controller) {
+    case ARMDYN_CTRL_ROBUST:
+        st = law_robust(s, wk, qm, dqm, e, de, v, a, r, rho, eps, tau, L_out, nw_out);
+        break;
+    case ARMDYN_CTRL_SLOTINE_LI:
+        st = law_slotine_li(s, wk, qm, dqm, v, a, r, tau);
+        break;
+    case ARMDYN_CTRL_COMPUTED_TORQUE:
+        st = law_computed_torque(s, wk, qm, dqm, e, de, ddqd, tau);
+        break;
+    default:
+        st = law_pd_gravity(s, wk, qm, r, tau);
+        break;
+    }
+    if (st != ARMDYN_SIM_OK) {
+        return st;
+    }
+    if (s->tau_max != NULL) {
+        for (i = 0; i < n; ++i) {
             double lim = s->tau_max[i];
             tau[i] = tau[i] > lim ? lim : (tau[i] < -lim ? -lim : tau[i]);
         }
     }
-    *L_out = L;
-    *nw_out = nw;
     return ARMDYN_SIM_OK;
 }
 
@@ -259,12 +364,29 @@ static int check_args(const armdyn_sim *s, const armdyn_sim_log *log)
         || log->eps == NULL) {
         return 1;
     }
-    if (s->controller == ARMDYN_CTRL_ROBUST
-        && (s->Kd == NULL || s->Lam == NULL || s->traj_c == NULL || s->traj_A == NULL
-            || s->traj_w == NULL || s->traj_phi == NULL || !(s->eps_min >= 0.0))) {
+    if (s->controller < ARMDYN_CTRL_NONE || s->controller > ARMDYN_CTRL_PD_GRAVITY) {
         return 1;
     }
-    if (s->gain == ARMDYN_GAIN_FUZZY
+    if (s->controller != ARMDYN_CTRL_NONE
+        && (s->Kd == NULL || s->Lam == NULL || s->traj_c == NULL || s->traj_A == NULL
+            || s->traj_w == NULL || s->traj_phi == NULL)) {
+        return 1;
+    }
+    if (s->controller == ARMDYN_CTRL_ROBUST && !(s->eps_min >= 0.0)) {
+        return 1;
+    }
+    if (s->controller == ARMDYN_CTRL_SLOTINE_LI) {
+        int j;
+        if (s->gamma == NULL) {
+            return 1;
+        }
+        for (j = 0; j < s->p; ++j) {
+            if (!(s->gamma[j] >= 0.0) || !isfinite(s->gamma[j])) {
+                return 1;
+            }
+        }
+    }
+    if (s->controller == ARMDYN_CTRL_ROBUST && s->gain == ARMDYN_GAIN_FUZZY
         && (armdyn_fuzzy_check(&s->fuzzy) != 0 || (s->axes == ARMDYN_AXES_E1_E2 && s->n < 2)
             || s->axes < 0 || s->axes > 3)) {
         return 1;
@@ -274,7 +396,7 @@ static int check_args(const armdyn_sim *s, const armdyn_sim_log *log)
 
 int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done)
 {
-    int n, p, i, j, st = ARMDYN_SIM_OK;
+    int n, p, i, j, robust, st = ARMDYN_SIM_OK;
     long k;
     double *buf, *q, *dq, *qm, *dqm, *tau;
     double rho, eps, L = 0.0, nw = 0.0, h, decay, t;
@@ -285,7 +407,7 @@ int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done)
     }
     n = s->n;
     p = s->p;
-    buf = (double *)calloc((size_t)(n * n + n * p + 3 * p + 20 * n), sizeof(double));
+    buf = (double *)calloc((size_t)(n * n + n * p + 4 * p + 20 * n), sizeof(double));
     if (buf == NULL) {
         return ARMDYN_SIM_NO_MEMORY;
     }
@@ -294,7 +416,8 @@ int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done)
     wk.w = wk.Y + n * p;
     wk.u = wk.w + p;
     wk.theta_u = wk.u + p;
-    wk.bias = wk.theta_u + p;
+    wk.theta_hat = wk.theta_u + p;
+    wk.bias = wk.theta_hat + p;
     wk.zero = wk.bias + n;
     wk.acc = wk.zero + n;
     wk.qs = wk.acc + n;
@@ -309,8 +432,10 @@ int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done)
     dqm = qm + n;
     memcpy(q, s->q0, (size_t)n * sizeof(double));
     memcpy(dq, s->dq0, (size_t)n * sizeof(double));
-    rho = s->rho0;
-    eps = s->eps0;
+    memcpy(wk.theta_hat, s->theta0, (size_t)p * sizeof(double));
+    robust = s->controller == ARMDYN_CTRL_ROBUST;
+    rho = robust ? s->rho0 : 0.0;
+    eps = robust ? s->eps0 : 0.0;
     h = s->dt / s->substeps;
     decay = exp(-s->eps_k * s->dt);
     for (k = 0; k <= s->n_steps; ++k) {
@@ -330,6 +455,9 @@ int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done)
         log->L[k] = L;
         log->rho_hat[k] = rho;
         log->eps[k] = eps;
+        if (log->theta_hat != NULL) {
+            memcpy(log->theta_hat + k * p, wk.theta_hat, (size_t)p * sizeof(double));
+        }
         *done = k + 1;
         if (st != ARMDYN_SIM_OK) {
             break;
@@ -347,11 +475,15 @@ int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done)
         if (st != ARMDYN_SIM_OK) {
             break;
         }
-        if (s->controller == ARMDYN_CTRL_ROBUST) {
+        if (robust) {
             rho += s->dt * L * nw;
             eps *= decay;
             if (eps < s->eps_min) {
                 eps = s->eps_min;
+            }
+        } else if (s->controller == ARMDYN_CTRL_SLOTINE_LI) {
+            for (j = 0; j < p; ++j) {
+                wk.theta_hat[j] -= s->dt * s->gamma[j] * wk.w[j];
             }
         }
     }

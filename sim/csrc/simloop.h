@@ -1,7 +1,9 @@
 /*
- * armdyn closed-loop simulation in C: the true arm (RK4, true parameters), Spong's robust
- * adaptive law sampled with a zero-order hold, the adaptation gain L fixed or from the fuzzy
- * controller of Table 1, and logging into caller-provided arrays.
+ * armdyn closed-loop simulation in C: the true arm (RK4, true parameters), a control law
+ * sampled with a zero-order hold, and logging into caller-provided arrays. Laws: Spong's
+ * robust adaptive law (adaptation gain L fixed or from the fuzzy controller of Table 1),
+ * and the baselines Slotine-Li adaptive control, computed torque and PD plus gravity
+ * compensation with the nominal parameters (docs/controller.md, "Baselines").
  *
  * The dynamics come from an armdyn-generated library through function pointers
  * (NAME_regressor, NAME_mass_matrix, NAME_torque), so one compiled loop serves every model.
@@ -27,8 +29,9 @@ typedef int (*armdyn_mass_fn)(const double *q, const double *theta, double *M);
 typedef int (*armdyn_torque_fn)(const double *q, const double *dq, const double *v,
                                 const double *a, const double *theta, double *tau);
 
-/** Controller kinds. */
-enum { ARMDYN_CTRL_NONE = 0, ARMDYN_CTRL_ROBUST = 1 };
+/** Controller kinds (sim.config.CONTROLLERS maps names to these). */
+enum { ARMDYN_CTRL_NONE = 0, ARMDYN_CTRL_ROBUST = 1, ARMDYN_CTRL_SLOTINE_LI = 2,
+       ARMDYN_CTRL_COMPUTED_TORQUE = 3, ARMDYN_CTRL_PD_GRAVITY = 4 };
 /** Adaptation gain kinds. */
 enum { ARMDYN_GAIN_FIXED = 0, ARMDYN_GAIN_FUZZY = 1 };
 /** Fuzzy axes modes, in the order of sim.fuzzy.AXES_MODES. */
@@ -73,10 +76,12 @@ typedef struct armdyn_sim {
     const double *noise;        /* (n_steps + 1, 2n) added to measured (q, dq), or NULL */
     double q_limit;             /* divergence: |q_i| > q_limit rad */
     double dq_limit;            /* divergence: |dq_i| > dq_limit rad/s */
+    const double *gamma;        /* (p) diagonal of Gamma (Slotine-Li), or NULL for others */
 } armdyn_sim;
 
 /** Logs, each with n_steps + 1 rows; sample k is at t_k = k dt, tau[k] is held on
- *  [t_k, t_k+1), L[k], rho_hat[k], eps[k] are the values used at t_k. */
+ *  [t_k, t_k+1), L[k], rho_hat[k], eps[k], theta_hat[k] are the values used at t_k
+ *  (L, rho_hat and eps are 0 for the laws that have none). */
 typedef struct armdyn_sim_log {
     double *q;        /* (n_steps + 1, n) true state */
     double *dq;       /* (n_steps + 1, n) */
@@ -84,6 +89,7 @@ typedef struct armdyn_sim_log {
     double *L;        /* (n_steps + 1) */
     double *rho_hat;  /* (n_steps + 1) */
     double *eps;      /* (n_steps + 1) */
+    double *theta_hat; /* (n_steps + 1, p) Slotine-Li's estimate, or NULL (not logged) */
 } armdyn_sim_log;
 
 /** sizeof(armdyn_sim), sizeof(armdyn_sim_log), so that a foreign caller can check layouts. */

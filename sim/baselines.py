@@ -1,0 +1,156 @@
+"""The classic baselines beside Spong's law, sampled at the control rate (numpy twins of the
+``law_*`` functions of sim/csrc/simloop.c; these are the reference, see docs/controller.md).
+
+With e = q - q_d, de = dq - dq_d, v = dq_d - Lam e, a = dv/dt, r = dq - v = de + Lam e
+(the sliding variable s of Slotine-Li; the same signs as Spong's law in
+:mod:`sim.controller`) and theta0 the nominal (wrong-payload) parameters:
+
+    slotine-li       tau = Y(q, dq, v, a) theta_hat - K_D r,   d theta_hat/dt = -Gamma Y^T r
+    computed-torque  tau = M0(q) (ddq_d - 2 Lam de - Lam^2 e) + C0(q, dq) dq + G0(q)
+    pd-gravity       tau = G0(q) - K_D r = G0(q) - K_D de - (K_D Lam) e
+
+theta_hat starts at theta0 and is advanced once per control period by the exact integral of
+the held Y^T r (theta_hat -= dt Gamma w), as Spong's rho_hat is. Every law works in the
+model's own parameterization (standard, base or with friction): theta has n_params entries.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..derive.loader import CompiledModel
+from .config import RunConfig
+from .controller import clip, sliding_errors
+from .trajectory import Sinusoids
+
+SCALE_SAMPLES = 500
+"""Samples of the desired trajectory that :func:`scaled_gamma` averages over."""
+SCALE_FLOOR = 1e-3
+"""Columns of Y weaker than this fraction of the strongest are scaled as if this strong."""
+
+
+class _Law:
+    """What the loop reads from a law besides its torque: no L, rho_hat or eps (logged 0)."""
+
+    rho_hat = 0.0
+    eps = 0.0
+
+    def __init__(self, cfg: RunConfig) -> None:
+        self.model = cfg.model
+        self.theta0 = np.ascontiguousarray(cfg.theta0, dtype=float)
+        self.traj = cfg.traj
+        self.Kd = cfg.vec("Kd")
+        self.Lam = cfg.vec("Lam")
+        self.tau_max = None if cfg.tau_max is None else cfg.vec("tau_max")
+        self.dt = cfg.dt
+
+    def advance(self, L: float, nw: float) -> None:  # noqa: ARG002 (the loop's interface)
+        """Nothing to adapt."""
+
+
+class SlotineLi(_Law):
+    """Slotine-Li adaptive control (Slotine & Li 1987).
+
+    Args:
+        cfg: the run; uses model, theta0, traj, Kd, Lam, gamma (scalar or (p,)), tau_max, dt.
+
+    Attributes:
+        theta_hat: (p,) the current estimate, starting at theta0.
+        gamma: (p,) the diagonal of Gamma.
+    """
+
+    def __init__(self, cfg: RunConfig) -> None:
+        super().__init__(cfg)
+        self.theta_hat = self.theta0.copy()
+        self.gamma = np.broadcast_to(np.asarray(cfg.gamma, float), self.theta0.shape).copy()
+        self._w = np.zeros_like(self.theta0)
+
+    def control(self, t: float, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """(tau (n,) N m, 0, 0) at a sample from the measured q (rad), dq (rad/s); keeps
+        w = Y^T r for :meth:`advance`."""
+        s = sliding_errors(self.traj, self.Lam, t, q, dq)
+        Y = self.model.regressor(q, dq, s["v"], s["a"])
+        self._w = Y.T @ s["r"]
+        return clip(Y @ self.theta_hat - self.Kd * s["r"], self.tau_max), 0.0, 0.0
+
+    def advance(self, L: float, nw: float) -> None:  # noqa: ARG002
+        """theta_hat -= dt Gamma w over one control period (w from the last sample)."""
+        self.theta_hat = self.theta_hat - self.dt * (self.gamma * self._w)
+
+
+class ComputedTorque(_Law):
+    """Computed torque (inverse dynamics) with the nominal theta0 and the error poles of the
+    sliding surface: e'' + 2 Lam e' + Lam^2 e = 0 with the exact model.
+
+    Args:
+        cfg: the run; uses model, theta0, traj, Lam, tau_max (Kd is not used).
+    """
+
+    def control(self, t: float, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """(tau (n,) N m, 0, 0) at a sample from the measured q (rad), dq (rad/s)."""
+        s = sliding_errors(self.traj, self.Lam, t, q, dq)
+        a_cmd = s["ddqd"] - 2.0 * self.Lam * s["de"] - self.Lam * self.Lam * s["e"]
+        return clip(self.model.torque(q, dq, dq, a_cmd, self.theta0), self.tau_max), 0.0, 0.0
+
+
+class PDGravity(_Law):
+    """PD plus gravity compensation with the nominal theta0; K_P = K_D Lam, so the PD part
+    is the -K_D r of the other laws.
+
+    Args:
+        cfg: the run; uses model, theta0, traj, Kd, Lam, tau_max.
+    """
+
+    def control(self, t: float, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """(tau (n,) N m, 0, 0) at a sample from the measured q (rad), dq (rad/s)."""
+        s = sliding_errors(self.traj, self.Lam, t, q, dq)
+        z = np.zeros_like(q)
+        G0 = self.model.torque(q, z, z, z, self.theta0)
+        return clip(G0 - self.Kd * s["r"], self.tau_max), 0.0, 0.0
+
+
+LAWS = {"slotine-li": SlotineLi, "computed-torque": ComputedTorque, "pd-gravity": PDGravity}
+"""The baseline laws by RunConfig.controller name."""
+
+
+def scaled_gamma(model: CompiledModel, traj: Sinusoids, t_end: float,
+                 stiffness: float) -> np.ndarray:
+    """Gamma's diagonal from one number: each parameter adapts at the same rate in torque.
+
+    A parameter's characteristic magnitude c_j is the change of it that moves the torque by
+    1 N m RMS along the desired trajectory: c_j = 1 / s_j, s_j^2 = mean over the samples of
+    |Y_j(q_d, dq_d, dq_d, ddq_d)|^2 (column j of Y, N m per unit of theta_j). Then
+
+        gamma_j = stiffness * n / (p_active * s_j^2),
+
+    so that the adaptation's torque-space gain Y Gamma Y^T (d tau/dt = -Y Gamma Y^T r) has a
+    mean trace of n * stiffness along the trajectory: ``stiffness`` (N m/rad) is the
+    per-joint torque that one rad of integrated sliding error r builds up, comparable to
+    K_D Lam. Columns that are zero along the trajectory (parameters with no effect there)
+    get gamma_j = 0; columns weaker than SCALE_FLOOR of the strongest are scaled as if that
+    strong, so no gain is unbounded.
+
+    Args:
+        model: the generated model (any parameterization).
+        traj: the desired trajectory.
+        t_end: horizon, s (the samples span [0, t_end]).
+        stiffness: N m/rad, >= 0.
+
+    Returns:
+        (p,) gamma_j, each in (unit of theta_j)^2 / J.
+    """
+    n, p = model.nv, model.n_params
+    sq = np.zeros(p)
+    ts = np.linspace(0.0, t_end, SCALE_SAMPLES)
+    for t in ts:
+        qd, dqd, ddqd = traj(float(t))
+        Y = model.regressor(qd, dqd, dqd, ddqd)
+        sq += np.sum(Y * Y, axis=0)
+    sq /= ts.size
+    top = float(np.max(sq))
+    active = sq > 1e-24 * top if top > 0.0 else np.zeros(p, bool)
+    gamma = np.zeros(p)
+    if np.any(active):
+        s2 = np.maximum(sq[active], SCALE_FLOOR**2 * top)
+        gamma[active] = float(stiffness) * n / (int(np.sum(active)) * s2)
+    return gamma
