@@ -4,9 +4,10 @@ A scenario file holds the settings of one experiment (see docs/controller.md and
 themselves); ``"extends": "OTHER"`` starts from another scenario's settings and overrides
 top-level keys. ``"controllers"`` lists the laws to run with everything else equal, and an
 optional ``"sweep": {"key": "L" | "payload" | "eps_min", "values": [...]}`` repeats the runs
-over one setting (an L sweep varies the fixed-L law only; the fuzzy law runs once, for
-reference). Validation is strict: an unknown key, a non-finite or non-positive gain, step
-or horizon, or an unknown controller raises :class:`sim.errors.ScenarioError` naming the
+over one setting (a law that does not use the swept setting runs once, for reference: an
+L sweep varies the fixed-L law only, an eps_min sweep Spong's two laws only). Validation is
+strict: an unknown key, a non-finite or non-positive gain, step or horizon, or an unknown
+controller raises :class:`sim.errors.ScenarioError` naming the
 file and the key.
 """
 
@@ -22,6 +23,7 @@ import numpy as np
 
 from ..derive.errors import ArmdynError
 from ..derive.loader import CompiledModel, load
+from .baselines import scaled_gamma
 from .config import EPS_MIN, RunConfig
 from .errors import ScenarioError
 from .fuzzy import FuzzyConfig, is_finite_number
@@ -32,7 +34,10 @@ PAPER = ("paper-cos", "paper-sin")
 """The paper's two scenarios (``--scenario paper``)."""
 SWEEPS = ("sweep-L", "sweep-payload", "sweep-eps")
 """The sweeps that ``--scenario all`` adds."""
-CONTROLLER_NAMES = ("fixed", "fuzzy")
+CONTROLLER_NAMES = ("fixed", "fuzzy", "slotine-li", "computed-torque", "pd-gravity")
+"""Scenario law names: Spong's law with a fixed or fuzzy L, and the baselines
+(docs/controller.md); RunConfig.controller is ``robust`` for the first two, else the name."""
+ROBUST_NAMES = ("fixed", "fuzzy")
 SWEEP_KEYS = ("L", "payload", "eps_min")
 
 _TOP = {"description", "extends", "model", "payload", "trajectory", "initial", "t_end", "dt",
@@ -68,7 +73,7 @@ class RunSpec:
 
     Attributes:
         scenario: the scenario's name.
-        controller: ``fixed`` or ``fuzzy``.
+        controller: one of CONTROLLER_NAMES.
         L: the fixed gain, or None for the fuzzy law.
         sweep_key, sweep_value: the swept setting and its value, or None outside a sweep;
             an L sweep's fuzzy reference run has sweep_key "L" and sweep_value None (it has
@@ -280,7 +285,7 @@ def _validate_controllers(path: object, ctrls: object) -> None:
     seen = set()
     for i, c in enumerate(ctrls):
         key = f"controllers[{i}]"
-        _keys(path, key, c, {"name", "L", "fuzzy"})
+        _keys(path, key, c, {"name", "L", "fuzzy", "gamma"})
         name = c.get("name")
         if name not in CONTROLLER_NAMES:
             raise ScenarioError(path, f"{key}.name", f"{name!r}: unknown controller; use one "
@@ -295,6 +300,10 @@ def _validate_controllers(path: object, ctrls: object) -> None:
         elif "L" in c:
             raise ScenarioError(path, f"{key}.L", "only the fixed law takes L; use fuzzy.L_min "
                                 "and fuzzy.L_max")
+        if name == "slotine-li":
+            _validate_gamma(path, f"{key}.gamma", c.get("gamma"), None)
+        elif "gamma" in c:
+            raise ScenarioError(path, f"{key}.gamma", "only the slotine-li law takes gamma")
         if "fuzzy" in c:
             if name != "fuzzy":
                 raise ScenarioError(path, f"{key}.fuzzy", "only the fuzzy law takes settings")
@@ -303,6 +312,22 @@ def _validate_controllers(path: object, ctrls: object) -> None:
                 FuzzyConfig(**fz)
             except ArmdynError as err:
                 raise ScenarioError(path, f"{key}.fuzzy", str(err)) from err
+
+
+def _validate_gamma(path: object, key: str, value: object, p: int | None) -> None:
+    """Slotine-Li's gamma: a stiffness (N m/rad, scaled per parameter by
+    sim.baselines.scaled_gamma) or one gain per parameter (p = None: length unchecked)."""
+    if value is None:
+        raise ScenarioError(path, key, "is missing: give a stiffness in N m/rad (e.g. 1000; "
+                            "Gamma is scaled per parameter) or one gain per parameter")
+    if isinstance(value, list):
+        if not value or (p is not None and len(value) != p):
+            raise ScenarioError(path, key, f"has {len(value)} entries but the model has "
+                                f"{p} parameters (give one per parameter, or a stiffness)")
+        for i, v in enumerate(value):
+            _num(path, f"{key}[{i}]", v, allow_zero=True)
+    else:
+        _num(path, key, value, allow_zero=True)
 
 
 _MODEL_HINT = ("must name a generated folder (relative to the scenario file) or a packaged "
@@ -352,10 +377,17 @@ def _run_config(sc: Scenario, model: CompiledModel, ctrl: dict, override: dict) 
     theta = loaded_theta(model, float(pay.get("mass", 0.0)), pay.get("point", (1.0, 0.0, 0.0)))
     noise = s.get("noise", {})
     fixed = ctrl["name"] == "fixed"
+    name = "robust" if ctrl["name"] in ROBUST_NAMES else ctrl["name"]
+    gamma: float | np.ndarray = 0.0
+    if name == "slotine-li":
+        g = ctrl["gamma"]
+        gamma = (np.asarray(g, float) if isinstance(g, list)
+                 else scaled_gamma(model, traj, float(s["t_end"]), float(g)))
     return RunConfig(
         model=model, theta_true=theta, theta0=model.theta.copy(), traj=traj,
         t_end=float(s["t_end"]), dt=float(s["dt"]), substeps=int(s.get("substeps", 1)),
-        q0=q0, dq0=dq0, Kd=np.asarray(_vec3(sc.path, "Kd", s["Kd"], n)),
+        controller=name, gamma=gamma, q0=q0, dq0=dq0,
+        Kd=np.asarray(_vec3(sc.path, "Kd", s["Kd"], n)),
         Lam=np.asarray(_vec3(sc.path, "Lambda", s["Lambda"], n)),
         rho0=float(s.get("rho0", 0.0)), eps0=float(s.get("eps0", 1.0)),
         eps_k=float(s.get("eps_k", 1.0)), eps_min=float(s.get("eps_min", EPS_MIN)),
@@ -382,11 +414,15 @@ def runs(sc: Scenario, model: CompiledModel | None = None) -> list[RunSpec]:
         model = load(sc.settings["model"])
     for key, value, positive in _joint_vectors(sc.settings):
         _vec3(sc.path, key, value, model.nv, positive=positive)
+    for i, c in enumerate(sc.settings["controllers"]):
+        if c["name"] == "slotine-li":
+            _validate_gamma(sc.path, f"controllers[{i}].gamma", c["gamma"], model.n_params)
     out: list[RunSpec] = []
     sw = sc.sweep
     for ctrl in sc.settings["controllers"]:
         L = float(ctrl["L"]) if ctrl["name"] == "fixed" else None
-        if sw is None or (sw["key"] == "L" and ctrl["name"] != "fixed"):
+        if sw is None or (sw["key"] == "L" and ctrl["name"] != "fixed") or (
+                sw["key"] == "eps_min" and ctrl["name"] not in ROBUST_NAMES):
             out.append(RunSpec(sc.name, ctrl["name"], L, None if sw is None else sw["key"],
                                None, _run_config(sc, model, ctrl, {})))
             continue
