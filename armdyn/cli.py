@@ -45,6 +45,9 @@ def _verify(args: argparse.Namespace) -> int:
 
     report = run_checks(resolve_target(args.target), n_states=args.states, seed=args.seed,
                         options=_options(args))
+    if not args.json:
+        for line in report.warnings:
+            print(f"warning: {line}", file=sys.stderr)
     print(format_report(report, as_json=args.json))
     return 0 if report.passed else 1
 

@@ -101,11 +101,14 @@ class VerifyReport:
         target: the URDF or folder checked, as given.
         name: the model's name.
         checks: the rows, in :data:`CHECKS` order.
+        warnings: what reading the URDF warned about (misspelled elements, placeholder
+            inertias kept under ``--inertia-check warn``, mimic joints, ...).
     """
 
     target: str
     name: str
     checks: tuple[Check, ...]
+    warnings: tuple[str, ...] = ()
 
     @property
     def passed(self) -> bool:
@@ -125,9 +128,10 @@ class VerifyReport:
                        f"{', '.join(c.id for c in self.checks)}")
 
     def as_dict(self) -> dict:
-        """JSON form: ``{"target", "name", "checks": [Check.as_dict()], "passed"}``."""
+        """JSON form: ``{"target", "name", "checks": [Check.as_dict()], "warnings", "passed"}``."""
         return {"target": self.target, "name": self.name,
-                "checks": [c.as_dict() for c in self.checks], "passed": self.passed}
+                "checks": [c.as_dict() for c in self.checks], "warnings": list(self.warnings),
+                "passed": self.passed}
 
 
 def random_states(tree: KinematicTree, n_states: int, seed: int) -> list[tuple[np.ndarray, ...]]:
@@ -162,13 +166,11 @@ def run_checks(target: str | os.PathLike, n_states: int = 20, seed: int = 0,
         edited = len(edited_files(manifest))  # compiled anyway, with a warning: the
         compiled = load(target, allow_edited=edited > 0)  # other rows show what it changes
         checks = _checks(urdf, compiled, n_states, seed, folder=target, edited=edited)
-        name = manifest.name
     else:
         with tempfile.TemporaryDirectory(prefix="armdyn-verify-") as tmp:
-            folder = derive(target, out=tmp, options=options).folder
-            checks = _checks(target, load(folder), n_states, seed)
-            name = folder.name
-    return VerifyReport(str(target), name, tuple(checks))
+            manifest = derive(target, out=tmp, options=options)
+            checks = _checks(target, load(manifest), n_states, seed)
+    return VerifyReport(str(target), manifest.name, tuple(checks), tuple(manifest.warnings))
 
 
 def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,

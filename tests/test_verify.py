@@ -123,3 +123,19 @@ def test_inertia_check_warn_round_trips_through_the_folder(tmp_path):
     assert "--inertia-check warn" in (folder / "arm3.c").read_text()[:300]
     report = run_checks(folder, n_states=3)
     assert report.passed, format_report(report)
+
+
+def test_verify_shows_what_reading_the_urdf_warned_about(tmp_path, capsys):
+    from armdyn.cli import main
+
+    text = ARM3_URDF.read_text()
+    bad = tmp_path / "axsi.urdf"
+    bad.write_text(text.replace("<axis", "<axsi", 1))
+    assert "<axsi" in bad.read_text()
+    code = main(["verify", str(bad), "--states", "2"])
+    err = capsys.readouterr().err.splitlines()
+    assert code == 0  # the model is consistent; the warning says it may not be the intended one
+    assert [line for line in err if "<axsi>" in line and "did you mean <axis>" in line]
+    report = run_checks(bad, n_states=2)
+    assert any("<axsi>" in w for w in report.warnings)
+    assert "warnings" in report.as_dict()
