@@ -41,6 +41,30 @@ API_ARGS = {
 """C arguments of each entry point: inputs (``const double *``), outputs (``double *``)."""
 
 
+BATCH_KEY = "regressor_batch"
+"""The batch entry point: ``NAME_regressor`` over N samples (see :func:`_batch_entry`)."""
+
+
+def _batch_entry(name: str, n: int, p: int) -> tuple[str, str]:
+    """Prototype and definition of ``NAME_regressor_batch``, a loop around ``NAME_regressor``.
+
+    Sample k reads ``q + k n`` (likewise dq, v, a: (N, n) row-major) and writes ``Y + k n p``
+    (Y: (N, n, p) row-major, i.e. the N regressors stacked into an (N n, p) matrix).
+    """
+    proto = (f"int {name}_{BATCH_KEY}(size_t N, const double *q, const double *dq, "
+             "const double *v, const double *a, double *Y)")
+    definition = (
+        f"/* Y(q, dq, v, a) for N samples: inputs (N, {n}), Y (N, {n}, {p}), row-major. */\n"
+        f"{proto}\n{{\n  size_t k;\n"
+        "  if (N == 0) return 0;\n"
+        "  if (!q || !dq || !v || !a || !Y) return -1;\n"
+        "  for (k = 0; k < N; ++k) {\n"
+        f"    const size_t i = k * {n}u;\n"
+        f"    if ({name}_regressor(q + i, dq + i, v + i, a + i, Y + i * {p}u)) return -1;\n"
+        "  }\n  return 0;\n}\n")
+    return proto, definition
+
+
 def _output_shape(key: str, n: int, p: int) -> tuple[int, int]:
     """(rows, cols) of each entry point's output; a vector is (n, 1)."""
     return {"regressor": (n, p), "mass_matrix": (n, n), "coriolis": (n, n)}.get(key, (n, 1))
@@ -141,9 +165,14 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
                                           args, outs, docs[key])
         protos.append(f"/* {docs[key]}; returns 0, or -1 for a NULL pointer. */\n{proto};")
         defs[part].append(definition)
+    proto, definition = _batch_entry(name, n, p)  # after NAME_regressor, in its part
+    protos.append(f"/* Y for N samples: q, dq, v, a (N, {n}), Y (N, {n}, {p}) row-major; "
+                  f"returns 0, or -1 for a NULL pointer (N > 0). */\n{proto};")
+    defs[_PART_OF["regressor"]].append(definition)
     guard = f"{name.upper()}_ARMDYN_H"
     h_text = (f"{header}#ifndef {guard}\n#define {guard}\n\n"
               f"#define {name.upper()}_NQ {n}\n#define {name.upper()}_NP {p}\n\n"
+              "#include <stddef.h>\n\n"
               "#ifdef __cplusplus\nextern \"C\" {\n#endif\n\n" + "\n\n".join(protos) +
               "\n\n#ifdef __cplusplus\n}\n#endif\n\n#endif\n")
     casadi_text, casadi_symbols = casadi_entry_points(
@@ -196,6 +225,10 @@ def _manifest(model: SymbolicModel, name: str, command: str, urdf_label: str,
               "inputs": ins}
         for key, (ins, _) in API_ARGS.items() for r, c in [_output_shape(key, n, p)]}
     layouts.update({arg: [_input_size(arg, n, p)] for arg in ("q", "dq", "v", "a", "theta")})
+    layouts[BATCH_KEY] = {
+        "symbol": f"{name}_{BATCH_KEY}", "shape": ["N", n, p], "order": "row-major",
+        "inputs": ["N", "q", "dq", "v", "a"], "input_shape": ["N", n],
+        "note": "size_t N samples; sample k reads q + k*nv and writes Y + k*nv*n_params"}
     return Manifest(
         name=name,
         robot_name=tree.name,

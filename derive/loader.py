@@ -198,6 +198,87 @@ class CompiledModel:
         """G(q) as an (n,) array (N m or N)."""
         return self._calls["gravity"](q, theta, out=out)
 
+    def regressor_batch(self, q, dq, v, a, *, out: np.ndarray | None = None) -> np.ndarray:
+        """Y for N samples in one C call (``NAME_regressor_batch``): an (N, n, p) array.
+
+        Args:
+            q, dq, v, a: (N, n) arrays, row k one sample.
+            out: a writeable C-contiguous float64 array of shape (N, n, p) or (N n, p).
+
+        Returns:
+            ``out`` or a new (N, n, p) array; ``.reshape(-1, p)`` is the stacked (N n, p)
+            W of identification, without a copy.
+        """
+        call = self.__dict__.get("_batch_call") or self._bind_batch()
+        n, p = self.nv, self.n_params
+        xs = []
+        for what, x in zip(("q", "dq", "v", "a"), (q, dq, v, a), strict=True):
+            try:
+                arr = np.ascontiguousarray(x, dtype=float)
+            except (TypeError, ValueError) as err:
+                raise OptionError(what, type(x).__name__, "pass an (N, n) array") from err
+            if arr.ndim != 2 or arr.shape[1] != n or (xs and arr.shape != xs[0].shape):
+                raise OptionError(what, f"array of shape {arr.shape}",
+                                  f"pass (N, {n}) arrays, the same N for q, dq, v and a")
+            if not np.all(np.isfinite(arr)):
+                raise OptionError(what, "non-finite values", "pass finite numbers")
+            xs.append(arr)
+        N = xs[0].shape[0]
+        if out is None:
+            out = np.empty((N, n, p))
+        elif not (isinstance(out, np.ndarray) and out.dtype == np.float64
+                  and out.shape in ((N, n, p), (N * n, p)) and out.flags.c_contiguous
+                  and out.flags.writeable and out.flags.aligned):
+            raise OptionError("out", f"{getattr(out, 'dtype', type(out).__name__)} "
+                              f"{getattr(out, 'shape', '')}", "pass a writeable C-contiguous "
+                              f"float64 array of shape {(N, n, p)} or {(N * n, p)}")
+        status = call(N, *(x.ctypes.data for x in xs), out.ctypes.data)
+        if status != 0:
+            raise GeneratedCodeError(self.folder, f"regressor_batch returned {status}; "
+                                     "regenerate the folder with `armdyn derive`")
+        return out
+
+    def _bind_batch(self):
+        """The ctypes function of ``NAME_regressor_batch`` (one call per batch: its overhead
+        of a few µs is nothing next to N samples, so no extension type is needed)."""
+        layout = self.manifest.layouts.get("regressor_batch")
+        fn = getattr(self.library, str(layout.get("symbol", "")), None) if layout else None
+        if fn is None:
+            raise GeneratedCodeError(self.folder, "has no regressor_batch entry point (derived "
+                                     "by an older armdyn); regenerate it with `armdyn derive`")
+        fn.argtypes = [ctypes.c_size_t] + [ctypes.c_void_p] * 5
+        fn.restype = ctypes.c_int
+        self._batch_call = fn
+        return fn
+
+    def forward_dynamics(self, q, dq, tau, theta=None, *,
+                         out: np.ndarray | None = None) -> np.ndarray:
+        """q̈ = M⁻¹ (τ − C q̇ − G − friction) as an (n,) array (rad/s² or m/s²)."""
+        return self._call("forward_dynamics")(q, dq, tau, theta, out=out)
+
+    def torque_derivatives(self, q, dq, v, a, theta=None, *, out=None
+                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(∂τ/∂q, ∂τ/∂q̇, ∂τ/∂v, ∂τ/∂a) of τ = Y(q, q̇, v, a) θ, each (n, n).
+
+        ∂τ/∂v is C and ∂τ/∂a is M; ∂τ/∂θ is Y (:meth:`regressor`). Needs a folder derived
+        with ``--derivatives``; ``out`` is a tuple of four (n, n) arrays.
+
+        Raises:
+            OptionError: the folder was derived without ``--derivatives``.
+        """
+        return self._call("torque_derivatives")(q, dq, v, a, theta, out=out)
+
+    def forward_dynamics_derivatives(self, q, dq, tau, theta=None, *, out=None
+                                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(q̈, ∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂τ): q̈ (n,) and three (n, n) arrays; ∂q̈/∂τ = M⁻¹.
+
+        Needs a folder derived with ``--derivatives``; ``out`` is a tuple of the four arrays.
+
+        Raises:
+            OptionError: the folder was derived without ``--derivatives``.
+        """
+        return self._call("forward_dynamics_derivatives")(q, dq, tau, theta, out=out)
+
     def casadi(self, key: str):
         """The compiled ``key`` (``regressor``, ``mass_matrix``, ...) as a ``casadi.Function``.
 

@@ -72,7 +72,9 @@ def test_c_identifiers_come_only_from_name(derived):
                "default", "char", "long", "void", "sz_arg", "sz_res", "sz_iw", "sz_w",
                "regressor", "mass_matrix", "coriolis", "gravity", "torque",
                # the two halves the loader compiles at once
-               "defined", "ARMDYN_PART"}
+               "defined", "ARMDYN_PART",
+               # the batch entry point NAME_regressor_batch(size_t N, ...)
+               "N", "size_t", "stddef"}
     foreign = {s for s in idents - allowed if not s.startswith((m["name"], m["name"].upper()))
                and not re.fullmatch(r"w\d+", s)}
     assert not foreign

@@ -804,6 +804,19 @@ int arm3_gravity(const double *q, const double *theta, double *G)
   return 0;
 }
 
+/* Y(q, dq, v, a) for N samples: inputs (N, 3), Y (N, 3, 30), row-major. */
+int arm3_regressor_batch(size_t N, const double *q, const double *dq, const double *v, const double *a, double *Y)
+{
+  size_t k;
+  if (N == 0) return 0;
+  if (!q || !dq || !v || !a || !Y) return -1;
+  for (k = 0; k < N; ++k) {
+    const size_t i = k * 3u;
+    if (arm3_regressor(q + i, dq + i, v + i, a + i, Y + i * 30u)) return -1;
+  }
+  return 0;
+}
+
 #endif /* part 1 */
 
 #if !defined(ARMDYN_PART) || ARMDYN_PART == 2

@@ -9,6 +9,8 @@
 #define ARM3_NQ 3
 #define ARM3_NP 30
 
+#include <stddef.h>
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -27,6 +29,9 @@ int arm3_gravity(const double *q, const double *theta, double *G);
 
 /* tau = M a + C v + G = Y theta: 3, without forming Y; returns 0, or -1 for a NULL pointer. */
 int arm3_torque(const double *q, const double *dq, const double *v, const double *a, const double *theta, double *tau);
+
+/* Y for N samples: q, dq, v, a (N, 3), Y (N, 3, 30) row-major; returns 0, or -1 for a NULL pointer (N > 0). */
+int arm3_regressor_batch(size_t N, const double *q, const double *dq, const double *v, const double *a, double *Y);
 
 #ifdef __cplusplus
 }

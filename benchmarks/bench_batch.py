@@ -1,0 +1,106 @@
+"""Assembling the stacked regressor W for N samples: armdyn's batch call against Pinocchio.
+
+Three ways to build W (N n, p) for N UR5 samples, in the same run:
+
+- armdyn: ``model.regressor_batch(q, dq, v, a)``, one call into the generated
+  ``NAME_regressor_batch`` (a C loop around ``NAME_regressor``);
+- a C++ loop over ``pinocchio::computeJointTorqueRegressor``: the per-call time of
+  benchmarks/pinocchio_regressor.cpp (built by benchmarks/harness.py against the pin wheel)
+  times N, i.e. without even storing the results (a lower bound for the loop);
+- a Python loop over ``pinocchio.computeJointTorqueRegressor`` writing into W.
+
+Bars (issue 11): armdyn <= 0.25x the C++ loop and <= 0.01x the Python loop.
+
+    python benchmarks/bench_batch.py [--samples 100000] [--robot ur5] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT))
+
+from armdyn.derive import derive, load  # noqa: E402
+from conftest import example_robot_urdf  # noqa: E402
+
+from benchmarks import harness  # noqa: E402
+
+ROBOTS = {"ur5": "ur5_robot.urdf", "panda": "panda.urdf"}
+
+
+def _best_s(fn, repeat: int) -> float:
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def bench(robot: str, samples: int, folder: Path, repeat: int = 5) -> dict:
+    """Seconds to assemble W for ``samples`` samples three ways, and the ratios."""
+    urdf = example_robot_urdf(ROBOTS[robot])
+    model = load(derive(urdf, out=folder))
+    n, p = model.nv, model.n_params
+    rng = np.random.default_rng(0)
+    q, dq, a = (rng.uniform(-1.0, 1.0, (samples, n)) for _ in range(3))
+    W = np.empty((samples * n, p))
+    t_armdyn = _best_s(lambda: model.regressor_batch(q, dq, dq, a, out=W), repeat)
+
+    pm = pin.buildModelFromUrdf(str(urdf))
+    pd = pm.createData()
+    W_pin = np.empty((samples * n, p))
+
+    def python_loop() -> None:
+        for k in range(samples):
+            W_pin[k * n:(k + 1) * n] = pin.computeJointTorqueRegressor(pm, pd, q[k], dq[k], a[k])
+
+    t_python = _best_s(python_loop, 1)
+    worst = float(np.max(np.abs(W - W_pin)) / max(1.0, float(np.max(np.abs(W_pin)))))
+
+    binary = harness.build_pinocchio_bench([*harness.DEFAULT_OPT.split(), "-DNDEBUG"],
+                                           harness.default_build_dir())
+    run = harness._run_json([binary, urdf, "--blocks", "11", "--block-ms", "20"],
+                            "Pinocchio benchmark")
+    t_cxx = run["regressor"]["ns_per_call"] * 1e-9 * samples
+    return {"robot": robot, "samples": samples, "nv": n, "n_params": p,
+            "armdyn_batch_s": t_armdyn, "pinocchio_cxx_loop_s": t_cxx,
+            "pinocchio_python_loop_s": t_python,
+            "ratio_vs_cxx": t_armdyn / t_cxx, "ratio_vs_python": t_armdyn / t_python,
+            "max_rel_difference_W": worst}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark and print a table (or JSON)."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--samples", type=int, default=100_000)
+    parser.add_argument("--robot", choices=sorted(ROBOTS), default="ur5")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        r = bench(args.robot, args.samples, Path(tmp))
+    if args.json:
+        print(json.dumps(r, indent=2))
+        return 0
+    print(f"W for {r['samples']} {r['robot']} samples ({r['samples'] * r['nv']} x "
+          f"{r['n_params']}); W agrees with Pinocchio's to {r['max_rel_difference_W']:.1e}")
+    print(f"  armdyn regressor_batch               {r['armdyn_batch_s'] * 1e3:9.1f} ms")
+    print(f"  C++ loop, computeJointTorqueRegressor {r['pinocchio_cxx_loop_s'] * 1e3:9.1f} ms"
+          f"   ratio {r['ratio_vs_cxx']:.3f} (bar <= 0.25)")
+    print(f"  Python loop, pin.computeJointTorque.. {r['pinocchio_python_loop_s'] * 1e3:9.1f} ms"
+          f"   ratio {r['ratio_vs_python']:.4f} (bar <= 0.01)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,63 @@
+"""The generated batch entry point NAME_regressor_batch and model.regressor_batch."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from armdyn.derive.errors import OptionError
+from armdyn.derive.loader import load
+
+
+def _states(rng, N: int, n: int) -> list[np.ndarray]:
+    return [rng.uniform(-2.0, 2.0, (N, n)) for _ in range(4)]
+
+
+def test_batch_equals_per_sample_calls(derived, rng):
+    model = load(derived)
+    n, p = model.nv, model.n_params
+    xs = _states(rng, 37, n)
+    Y = model.regressor_batch(*xs)
+    assert Y.shape == (37, n, p)
+    ref = np.stack([model.regressor(*(x[k] for x in xs)) for k in range(37)])
+    np.testing.assert_allclose(Y, ref, rtol=0, atol=0)  # the same C, bit for bit
+
+
+def test_batch_layout_is_recorded_in_the_manifest(derived):
+    m = json.loads((derived / "manifest.json").read_text())
+    n, p = m["nv"], m["n_params"]
+    layout = m["layouts"]["regressor_batch"]
+    assert layout["shape"] == ["N", n, p] and layout["input_shape"] == ["N", n]
+    assert layout["symbol"] == f"{m['name']}_regressor_batch"
+    header = (derived / m["c_files"]["header"]).read_text()
+    assert f"int {layout['symbol']}(size_t N," in header
+
+
+def test_batch_out_stacked_and_empty(arm3, rng):
+    xs = _states(rng, 5, 3)
+    out = np.full((15, 30), np.nan)
+    got = arm3.regressor_batch(*xs, out=out)
+    assert got is out
+    np.testing.assert_allclose(out[3:6], arm3.regressor(*(x[1] for x in xs)), rtol=0, atol=0)
+    assert arm3.regressor_batch(*(x[:0] for x in xs)).shape == (0, 3, 30)
+
+
+@pytest.mark.parametrize("bad, what", [
+    (lambda xs: (xs[0][:, :2], *xs[1:]), "q"),
+    (lambda xs: (xs[0], xs[1][:4], *xs[2:]), "dq"),
+    (lambda xs: (*xs[:3], np.where(xs[3] > 0, np.inf, xs[3])), "a"),
+    (lambda xs: (xs[0].ravel(), *xs[1:]), "q"),
+])
+def test_batch_refuses_bad_inputs(arm3, rng, bad, what):
+    xs = _states(rng, 5, 3)
+    with pytest.raises(OptionError, match=f"^{what}"):
+        arm3.regressor_batch(*bad(xs))
+
+
+def test_batch_refuses_a_bad_out(arm3, rng):
+    xs = _states(rng, 5, 3)
+    with pytest.raises(OptionError, match="^out"):
+        arm3.regressor_batch(*xs, out=np.empty((5, 30, 3)))
+    with pytest.raises(OptionError, match="^out"):
+        arm3.regressor_batch(*xs, out=np.empty((5, 3, 30), dtype=np.float32))
