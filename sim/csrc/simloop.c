@@ -30,45 +30,50 @@ size_t armdyn_sim_sizeof(void) { return sizeof(armdyn_sim); }
 size_t armdyn_sim_log_sizeof(void) { return sizeof(armdyn_sim_log); }
 
 typedef struct work {
-    double *M, *Y, *bias, *zero, *acc, *u, *w, *theta_u, *theta_hat;
+    double *M, *Y, *bias, *zero, *acc, *inv, *u, *w, *theta_u, *theta_hat;
     double *qs, *dqs, *k_dq[4], *k_ddq[4];
 } work;
 
-/* In-place Cholesky M = L L^T (lower, row-major) and solve M x = b; b overwritten by x. */
-static int chol_solve(int n, double *M, double *b)
+/* In-place Cholesky M = L L^T (lower, row-major) and solve M x = b; b overwritten by x.
+ * inv (n) receives 1 / diag(L): multiplying by it is cheaper than dividing. */
+static int chol_solve(int n, double *M, double *b, double *inv)
 {
     int i, j, k;
     for (j = 0; j < n; ++j) {
-        double d = M[j * n + j];
+        const double *Mj = M + j * n;
+        double d = Mj[j];
         for (k = 0; k < j; ++k) {
-            d -= M[j * n + k] * M[j * n + k];
+            d -= Mj[k] * Mj[k];
         }
         if (!(d > 0.0)) {
             return 1;
         }
         d = sqrt(d);
+        inv[j] = 1.0 / d;
         M[j * n + j] = d;
         for (i = j + 1; i < n; ++i) {
-            double s = M[i * n + j];
+            double *Mi = M + i * n;
+            double s = Mi[j];
             for (k = 0; k < j; ++k) {
-                s -= M[i * n + k] * M[j * n + k];
+                s -= Mi[k] * Mj[k];
             }
-            M[i * n + j] = s / d;
+            Mi[j] = s * inv[j];
         }
     }
     for (i = 0; i < n; ++i) {
+        const double *Mi = M + i * n;
         double s = b[i];
         for (k = 0; k < i; ++k) {
-            s -= M[i * n + k] * b[k];
+            s -= Mi[k] * b[k];
         }
-        b[i] = s / M[i * n + i];
+        b[i] = s * inv[i];
     }
     for (i = n - 1; i >= 0; --i) {
         double s = b[i];
         for (k = i + 1; k < n; ++k) {
             s -= M[k * n + i] * b[k];
         }
-        b[i] = s / M[i * n + i];
+        b[i] = s * inv[i];
     }
     return 0;
 }
@@ -87,7 +92,7 @@ static int accel(const armdyn_sim *s, work *wk, const double *q, const double *d
     for (i = 0; i < s->n; ++i) {
         ddq[i] = tau[i] - wk->bias[i];
     }
-    return chol_solve(s->n, wk->M, ddq) ? ARMDYN_SIM_NOT_PD : ARMDYN_SIM_OK;
+    return chol_solve(s->n, wk->M, ddq, wk->inv) ? ARMDYN_SIM_NOT_PD : ARMDYN_SIM_OK;
 }
 
 /* One RK4 step of length h with tau held. */
@@ -202,17 +207,20 @@ static void y_theta_minus_kd_r(const armdyn_sim *s, work *wk, const double *thet
     }
 }
 
-/* wk->w = Y^T r. */
+/* wk->w = Y^T r, row by row (contiguous in the row-major Y). */
 static void y_transpose_r(const armdyn_sim *s, work *wk, const double *r)
 {
     const int n = s->n, p = s->p;
     int i, j;
     for (j = 0; j < p; ++j) {
-        double acc = 0.0;
-        for (i = 0; i < n; ++i) {
-            acc += wk->Y[i * p + j] * r[i];
+        wk->w[j] = wk->Y[j] * r[0];
+    }
+    for (i = 1; i < n; ++i) {
+        const double *Yi = wk->Y + i * p;
+        const double ri = r[i];
+        for (j = 0; j < p; ++j) {
+            wk->w[j] += Yi[j] * ri;
         }
-        wk->w[j] = acc;
     }
 }
 
@@ -407,7 +415,7 @@ int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done)
     }
     n = s->n;
     p = s->p;
-    buf = (double *)calloc((size_t)(n * n + n * p + 4 * p + 20 * n), sizeof(double));
+    buf = (double *)calloc((size_t)(n * n + n * p + 4 * p + 21 * n), sizeof(double));
     if (buf == NULL) {
         return ARMDYN_SIM_NO_MEMORY;
     }
@@ -420,7 +428,8 @@ int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done)
     wk.bias = wk.theta_hat + p;
     wk.zero = wk.bias + n;
     wk.acc = wk.zero + n;
-    wk.qs = wk.acc + n;
+    wk.inv = wk.acc + n;
+    wk.qs = wk.inv + n;
     wk.dqs = wk.qs + n;
     for (j = 0; j < 4; ++j) {
         wk.k_dq[j] = wk.dqs + n + 2 * j * n;
