@@ -251,34 +251,6 @@ class CompiledModel:
         self._batch_call = fn
         return fn
 
-    def forward_dynamics(self, q, dq, tau, theta=None, *,
-                         out: np.ndarray | None = None) -> np.ndarray:
-        """q̈ = M⁻¹ (τ − C q̇ − G − friction) as an (n,) array (rad/s² or m/s²)."""
-        return self._call("forward_dynamics")(q, dq, tau, theta, out=out)
-
-    def torque_derivatives(self, q, dq, v, a, theta=None, *, out=None
-                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(∂τ/∂q, ∂τ/∂q̇, ∂τ/∂v, ∂τ/∂a) of τ = Y(q, q̇, v, a) θ, each (n, n).
-
-        ∂τ/∂v is C and ∂τ/∂a is M; ∂τ/∂θ is Y (:meth:`regressor`). Needs a folder derived
-        with ``--derivatives``; ``out`` is a tuple of four (n, n) arrays.
-
-        Raises:
-            OptionError: the folder was derived without ``--derivatives``.
-        """
-        return self._call("torque_derivatives")(q, dq, v, a, theta, out=out)
-
-    def forward_dynamics_derivatives(self, q, dq, tau, theta=None, *, out=None
-                                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(q̈, ∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂τ): q̈ (n,) and three (n, n) arrays; ∂q̈/∂τ = M⁻¹.
-
-        Needs a folder derived with ``--derivatives``; ``out`` is a tuple of the four arrays.
-
-        Raises:
-            OptionError: the folder was derived without ``--derivatives``.
-        """
-        return self._call("forward_dynamics_derivatives")(q, dq, tau, theta, out=out)
-
     def casadi(self, key: str):
         """The compiled ``key`` (``regressor``, ``mass_matrix``, ...) as a ``casadi.Function``.
 
