@@ -6,7 +6,9 @@
    installed armdyn (whose package folder is never written);
 3. simulate every scenario (the paper's two with both laws, the sweeps) as a library call;
 4. write ``OUT/``: metrics.json, one .npz per run, the figures and report.md (the verify
-   table and the metrics of each run), all in one all-or-nothing folder write.
+   table and the metrics of each run, a diverged run with its time and cause), all in one
+   all-or-nothing folder write. Exit code as for ``armdyn simulate`` (0 when written;
+   3 with ``--fail-on-diverge`` when a run diverged; the sweep over L diverges by design).
 """
 
 from __future__ import annotations
@@ -28,7 +30,10 @@ The paper's study end to end:
      law, and the sweeps over L, payload and eps_min;
   3. write OUT/ as a whole, or nothing: metrics.json, one .npz per run, the PNG figures and
      report.md (the verify table and one row per run).
-OUT must be missing or a folder armdyn wrote; anything else is refused before any work."""
+OUT must be missing or a folder armdyn wrote; anything else is refused before any work.
+Exit code: 0 when OUT was written (diverged runs are kept and counted; sweep-L diverges at
+large L by design), 3 with --fail-on-diverge when a run diverged, 1 when verify fails,
+2 for an error."""
 """``armdyn study --help`` text (plain: argparse shows it as it is)."""
 
 STALE = "stale"
@@ -75,8 +80,9 @@ def run(args: argparse.Namespace) -> int:
     """Runs the study; returns the exit code (user errors raise ArmdynError)."""
     from .derive.loader import load
     from .derive.verify import format_report
+    from .sim import cli as sim_cli
     from .sim.scenario import resolve
-    from .sim.study import ensure_output, run_study, write_outputs
+    from .sim.study import diverged, ensure_output, exit_code, run_study, write_outputs
 
     out = Path(args.out)
     ensure_output(out)  # refuses what armdyn did not write, before any derive or simulation
@@ -90,11 +96,13 @@ def run(args: argparse.Namespace) -> int:
         print("[3/4] simulate all scenarios", flush=True)
         stand_in = {str(packaged.packaged_generated(packaged.PAPER_ROBOT)): load(folder)}
         files, doc = run_study(resolve("all"), progress=sys.stderr, figures=True,
-                               models=stand_in)
+                               models=stand_in, jobs=sim_cli.jobs(args))
     files["report.md"] = report_markdown(table, doc, files, note)
     write_outputs(out, files, doc, kind="study")  # metrics.json signs report.md too
-    print(f"[4/4] wrote {out}: report.md, metrics.json, {len(doc['runs'])} runs")
-    return 0
+    sim_cli.report_divergence(doc)
+    print(f"[4/4] wrote {out}: report.md, metrics.json, {len(doc['runs'])} runs "
+          f"({len(diverged(doc))} diverged)")
+    return exit_code(doc, getattr(args, "fail_on_diverge", False))
 
 
 def _cells(values: list[float] | None, fmt: str) -> str:
@@ -126,7 +134,9 @@ def report_markdown(table: str, doc: dict, files: dict[str, bytes | str], note: 
         head = f"| {r['scenario']} | {r['controller']} | {_swept(r)} | {gain} |"
         link = f"[{r['file']}]({r['file']})"
         if r["rms_tail"] is None:
-            lines.append(f"{head} diverged at t = {r['diverged_at']:.3f} s | | | | {link} |")
+            cause = r.get("cause") or {}
+            lines.append(f"{head} diverged at t = {r['diverged_at']:.3f} s "
+                         f"({cause.get('cause', 'unknown')}) | | | | {link} |")
             continue
         lines.append(f"{head} {_cells(r['rms_tail'], '.2e')} | {_cells(r['max_abs'], '.2e')} | "
                      f"{_cells(r['peak_torque'], '.0f')} | {r['rho_hat_final']:.3g} | {link} |")
@@ -142,10 +152,13 @@ def report_markdown(table: str, doc: dict, files: dict[str, bytes | str], note: 
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Adds ``--out``."""
+    """Adds ``--out``, ``--jobs`` and ``--fail-on-diverge``."""
+    from .sim.cli import add_run_options
+
     parser.add_argument("--out", default="out", metavar="DIR",
                         help="output folder, replaced as a whole (default: out)")
+    add_run_options(parser)
 
 
 if __name__ == "__main__":
-    sys.exit(run(argparse.Namespace(out="out")))
+    sys.exit(run(argparse.Namespace(out="out", jobs=None, fail_on_diverge=False)))

@@ -1,8 +1,11 @@
 """Run the paper's adaptive-control study: Spong's robust adaptive law with a fixed
 adaptation gain L and with L from the fuzzy controller of Table 1, on the generated 3-axis
 arm carrying an unknown payload. Writes DIR/metrics.json, one .npz of trajectories per run
-and PNG figures (like the paper's Figs. 4-9). The output folder is replaced as a whole,
-only when every run succeeded."""
+and PNG figures (like the paper's Figs. 4-9). The output folder is replaced as a whole. A
+run that diverges is kept (its .npz up to the divergence, its metrics entry with the
+diagnosed cause, its curves in the figures). Exit code: 0 when the output was written (the
+count of diverged runs is printed), 3 with --fail-on-diverge when a run diverged, 2 for an
+error (nothing written)."""
 
 from __future__ import annotations
 
@@ -22,6 +25,46 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="out", metavar="DIR",
                         help="output folder, replaced as a whole (default: out)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    add_run_options(parser)
+
+
+def _jobs(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: give a whole number of processes >= 1")
+    return value
+
+
+def add_run_options(parser: argparse.ArgumentParser) -> None:
+    """Adds ``--jobs`` and ``--fail-on-diverge`` (``simulate`` and ``study``)."""
+    parser.add_argument("--jobs", type=_jobs, default=None, metavar="N",
+                        help="run the simulations on N processes (default: the number of "
+                        "cores; 1: in this process); the output does not depend on it")
+    parser.add_argument("--fail-on-diverge", action="store_true",
+                        help="exit with code 3 when a run diverged (the output is written "
+                        "all the same); without it the exit code is 0")
+
+
+def jobs(args: argparse.Namespace) -> int:
+    """``--jobs``, or the number of local cores."""
+    if getattr(args, "jobs", None) is not None:
+        return int(args.jobs)
+    from .pool import local_cores
+
+    return local_cores()
+
+
+def report_divergence(doc: dict) -> None:
+    """Prints the count of diverged runs and one line per run with its cause (stdout)."""
+    from .study import divergence_lines
+
+    lines = divergence_lines(doc)
+    if lines:
+        print(f"{len(lines)} of {len(doc['runs'])} runs diverged (kept in the output):")
+        print("\n".join(lines))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -29,14 +72,26 @@ def run(args: argparse.Namespace) -> int:
     from .study import write_study
 
     t0 = time.perf_counter()
+    from .study import diverged, exit_code
+
     out, doc = write_study([args.scenario], args.out, progress=sys.stderr,
-                           figures=not args.no_figures)
+                           figures=not args.no_figures, jobs=jobs(args))
     for e in doc["runs"]:
         if e["sweep"] is not None:
             continue
-        tail = ", ".join(f"{x:.2e}" for x in e["rms_tail"])
         L = "fuzzy" if e["L"] is None else f"L={e['L']:g}"
-        print(f"{e['scenario']:<12} {e['controller']:<6} {L:<8} rms_tail [{tail}] rad  "
-              f"rho_hat_final {e['rho_hat_final']:.3g}")
-    print(f"wrote {out} ({len(doc['runs'])} runs, {time.perf_counter() - t0:.1f} s)")
-    return 0
+        head = f"{e['scenario']:<12} {e['controller']:<6} {L:<8}"
+        if e["status"] == "diverged":
+            print(f"{head} diverged at t = {e['diverged_at']:.4f} s ({e['cause']['cause']})")
+            continue
+        tail = ", ".join(f"{x:.2e}" for x in e["rms_tail"])
+        print(f"{head} rms_tail [{tail}] rad  rho_hat_final {e['rho_hat_final']:.3g}")
+    report_divergence(doc)
+    bad = len(diverged(doc))
+    print(f"wrote {out} ({len(doc['runs'])} runs, {bad} diverged, "
+          f"{time.perf_counter() - t0:.1f} s)")
+    code = exit_code(doc, args.fail_on_diverge)
+    if code:
+        print(f"armdyn simulate: {bad} run(s) diverged and --fail-on-diverge was given: exit "
+              f"{code}", file=sys.stderr)
+    return code

@@ -6,6 +6,10 @@
 - ``fig-NAME.png`` for a sweep: RMS error (whole run and tail) against the swept value, the
   fuzzy law marked (an L sweep shows it as a horizontal line: it has no single L).
 
+A diverged run is drawn up to its last logged sample, which is marked with a black x; its
+legend entry says when it diverged and the diagnosed cause. In a sweep figure its value is
+marked with an x at the top of the axes, labelled with the causes.
+
 Every axis names its unit: rad, N m, s, W for ε (ρ̂‖w‖ is a power), "θ units" for ρ̂ (a
 bound on ‖θ̃‖, whose entries are in kg, kg m and kg m²) and (θ units)²/J for L. Text is
 9 pt at the saved size; one legend per figure sits below the axes, covering no data; the
@@ -50,8 +54,18 @@ def _title(text: str, width: int = 80) -> str:
     return "\n".join(textwrap.wrap(text, width)) or text
 
 
-def _label(spec: RunSpec) -> str:
-    return f"fixed L = {spec.L:g}" if spec.controller == "fixed" else "fuzzy L"
+def _label(spec: RunSpec, entry: dict | None = None) -> str:
+    name = f"fixed L = {spec.L:g}" if spec.controller == "fixed" else "fuzzy L"
+    if entry is not None and entry.get("status") == "diverged":
+        name += f" (diverged at t = {entry['diverged_at']:.3g} s: {entry['cause']['cause']})"
+    return name
+
+
+def _plot(ax: Any, t: Any, y: Any, entry: dict, log: bool = False, **style: Any) -> None:
+    """One curve; a diverged run's last sample gets a black x."""
+    (ax.semilogy if log else ax.plot)(t, y, **style)
+    if entry.get("status") == "diverged" and len(t):
+        ax.plot(t[-1:], y[-1:], "kx", ms=8, mew=1.5)
 
 
 def _legend_below(fig: Any, handles: list, labels: list[str], ncol: int) -> None:
@@ -66,10 +80,10 @@ def _per_joint(results: list[tuple[RunSpec, Result, dict]], field: str, ylabel: 
     fig, grid = plt.subplots(n, 1, figsize=(7, 2.0 * n + 1.0), sharex=True, squeeze=False,
                              layout="constrained")
     axes = grid[:, 0]
-    for spec, res, _ in results:
+    for spec, res, entry in results:
         for j, ax in enumerate(axes):
-            ax.plot(res.t, getattr(res, field)[:, j], lw=lw, label=_label(spec),
-                    **_STYLE[spec.controller])
+            _plot(ax, res.t, getattr(res, field)[:, j], entry, lw=lw,
+                  label=_label(spec, entry), **_STYLE[spec.controller])
     for j, ax in enumerate(axes):
         ax.set_ylabel(ylabel.format(j=j + 1))
         ax.grid(alpha=0.3)
@@ -88,11 +102,11 @@ def _time_figures(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> 
     fig, grid = plt.subplots(3, 1, figsize=(7, 7.0), sharex=True, squeeze=False,
                              layout="constrained")
     axes = grid[:, 0]
-    for spec, res, _ in results:
+    for spec, res, entry in results:
         st = _STYLE[spec.controller]
-        axes[0].plot(res.t, res.L, lw=0.9, label=_label(spec), **st)
-        axes[1].plot(res.t, res.rho_hat, lw=0.9, **st)
-        axes[2].semilogy(res.t, res.eps, lw=0.9, **st)
+        _plot(axes[0], res.t, res.L, entry, lw=0.9, label=_label(spec, entry), **st)
+        _plot(axes[1], res.t, res.rho_hat, entry, lw=0.9, **st)
+        _plot(axes[2], res.t, res.eps, entry, log=True, lw=0.9, **st)
     names = ("gain L ((θ units)²/J)", "bound estimate ρ̂ (θ units)", "boundary layer ε (W)")
     for ax, name in zip(axes, names, strict=True):
         ax.set_ylabel(name)
@@ -122,6 +136,10 @@ def _sweep_figure(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> 
             if not rows:
                 continue
             if key == "L" and ctrl == "fuzzy":
+                if rows[0][1]["status"] == "diverged":
+                    ax.plot([], [], "kx", ms=9,
+                            label=f"fuzzy: diverged ({rows[0][1]['cause']['cause']})")
+                    continue
                 for j in range(n):
                     ax.axhline(rows[0][1][metric][j], color=f"C{j}", ls="--", lw=0.9,
                                label=f"fuzzy, joint {j + 1}")
@@ -132,9 +150,12 @@ def _sweep_figure(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> 
                 mk = "o" if ctrl == "fixed" else "s"
                 ax.plot(xs, ys, marker=mk, ms=5, color=f"C{j}", ls=_STYLE[ctrl]["ls"], lw=0.9,
                         label=f"{ctrl}, joint {j + 1}")
-            bad = [s.sweep_value for s, e in rows if e["diverged_at"] is not None]
+            bad = [(s.sweep_value, e["cause"]["cause"]) for s, e in rows
+                   if e["status"] == "diverged"]
             if bad:
-                ax.plot(bad, [top] * len(bad), "kx", ms=9, label=f"{ctrl}: diverged")
+                causes = ", ".join(sorted({c for _, c in bad}))
+                ax.plot([v for v, _ in bad], [top] * len(bad), "kx", ms=9,
+                        label=f"{ctrl}: diverged ({causes})")
         if key in ("L",):
             ax.set_xscale("log")
         ax.set_yscale("log")

@@ -5,7 +5,14 @@ The whole output folder is assembled in memory and written by
 error or an interrupt leaves no half-written output; ``metrics.json`` carries armdyn's
 signature and the sha256 of every other file, so that only such a folder is ever replaced.
 Files are byte-for-byte reproducible: the C loop is deterministic, npz members carry a
-fixed timestamp, and the PNGs carry no date.
+fixed timestamp, and the PNGs carry no date; running on several cores
+(:func:`sim.pool.run_many`) gives the same bytes.
+
+A run that diverges is kept: its .npz up to the divergence, its metrics entry with
+``status``, the time and the diagnosed ``cause`` (:mod:`sim.diagnose`), and its curves in
+the figures. The exit-code rule (:func:`exit_code`, docs/controller.md, "Divergence"): 0
+when the output was written, whatever diverged; :data:`EXIT_DIVERGED` only when
+``--fail-on-diverge`` was asked and a run diverged (the output is written all the same).
 """
 
 from __future__ import annotations
@@ -13,7 +20,6 @@ from __future__ import annotations
 import io
 import json
 import sys
-import time
 import zipfile
 from collections.abc import Mapping
 from pathlib import Path
@@ -23,14 +29,15 @@ import numpy as np
 
 from ..derive.atomic import MARKER_KEY, ensure_replaceable, output_marker, write_folder
 from ..derive.loader import CompiledModel, load
-from .config import STATUS, Result
+from .config import Result
+from .diagnose import Diagnosis
 from .errors import DivergenceError
 from .metrics import run_metrics
+from .pool import Outcome, run_many, run_one
 from .scenario import RunSpec, Scenario, load_scenario, resolve, runs
-from .simloop import run_c
 
-DIVERGENCE_HINT = ("lower L (rho_hat grows until the robust gain rho_hat^2/eps is too high "
-                   "for the sampled loop), raise eps_min, or shorten dt")
+EXIT_DIVERGED = DivergenceError.exit_code
+"""Exit code of a command asked to ``--fail-on-diverge`` when a run diverged (3)."""
 
 
 def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
@@ -45,29 +52,39 @@ def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
     return buf.getvalue()
 
 
-def simulate(spec: RunSpec, in_sweep: bool) -> tuple[Result, float | None]:
-    """Runs one spec in C.
+def simulate(spec: RunSpec, in_sweep: bool) -> tuple[Result, Diagnosis | None]:
+    """Runs one spec in C (for library callers; :func:`run_study` keeps every run).
+
+    Args:
+        spec: the run.
+        in_sweep: True returns a diverged run with its diagnosis; False raises instead.
 
     Returns:
-        (logs, None) or, for a sweep run that diverged, (logs up to it, time of divergence).
+        (logs, None), or (logs up to the divergence, its diagnosis).
 
     Raises:
-        DivergenceError: a run outside a sweep diverged.
+        DivergenceError: the run diverged and ``in_sweep`` is False; its message is the
+            diagnosis (cause, time, the setting to change).
     """
-    res = run_c(spec.config)
-    if res.status == 0:
-        return res, None
-    t = float(res.t[-1])
-    if not in_sweep:
-        raise DivergenceError(spec.config.label, t, f"{STATUS.get(res.status, 'failed')}; "
-                              f"{DIVERGENCE_HINT}")
-    return res, t
+    res, cause, _ = run_one(spec)
+    if cause is not None and not in_sweep:
+        raise DivergenceError(spec.config.label, cause.t, cause.message, cause)
+    return res, cause
+
+
+def _progress(sc: Scenario, spec: RunSpec, i: int, n: int, outcome: Outcome) -> str:
+    what = ("reference" if spec.sweep_value is None
+            else f"{spec.sweep_key}={spec.sweep_value:g}")
+    _, cause, wall = outcome
+    state = "ok" if cause is None else f"diverged at t = {cause.t:.3f} s ({cause.cause})"
+    return f"[{sc.name} {i + 1}/{n}] {spec.controller} {what}: {state} ({wall:.2f} s)"
 
 
 def run_study(names: list[str], progress: TextIO | None = sys.stderr,
               figures: bool = True, models: Mapping[str, CompiledModel] | None = None,
+              jobs: int = 1, model: str | None = None,
               ) -> tuple[dict[str, bytes | str], dict[str, Any]]:
-    """Runs scenarios and builds the output files in memory.
+    """Runs scenarios and builds the output files in memory; diverged runs are kept.
 
     Args:
         names: scenario names or .json paths (``paper`` and ``all`` already expanded).
@@ -76,15 +93,19 @@ def run_study(names: list[str], progress: TextIO | None = sys.stderr,
         models: models to use instead of loading a scenario's ``model`` folder, keyed by
             that folder as the scenario resolved it (e.g. a fresh derivation standing in for
             a stale read-only packaged folder).
+        jobs: worker processes for the runs (:func:`sim.pool.run_many`; 1: in process).
+            The files do not depend on it.
+        model: replaces every scenario's ``model`` (``--model``: a generated folder or a
+            URDF, see :func:`sim.scenario.load_scenario`).
 
     Returns:
-        (file name -> content, the metrics document).
+        (file name -> content, the metrics document ``{"runs": [...]}``, one entry per run
+        with its ``status`` and, if it diverged, its time and ``cause``).
 
     Raises:
         ScenarioError: a scenario is invalid (raised before any run starts).
-        DivergenceError: a non-sweep run diverged.
     """
-    scenarios = [load_scenario(n) for n in names]
+    scenarios = [load_scenario(n, model=model) for n in names]
     models = dict(models or {})
     planned: list[tuple[Scenario, list[RunSpec]]] = []
     for sc in scenarios:
@@ -92,23 +113,24 @@ def run_study(names: list[str], progress: TextIO | None = sys.stderr,
         if key not in models:
             models[key] = load(key)
         planned.append((sc, runs(sc, models[key])))
+    flat = [(sc, i, len(specs), spec) for sc, specs in planned for i, spec in enumerate(specs)]
+
+    def report(k: int, outcome: Outcome) -> None:
+        sc, i, n, spec = flat[k]
+        if progress is not None and sc.sweep is not None:
+            print(_progress(sc, spec, i, n, outcome), file=progress, flush=True)
+
+    outcomes = iter(run_many([f[3] for f in flat], jobs, report))
     files: dict[str, bytes | str] = {}
     entries: list[dict[str, Any]] = []
     for sc, specs in planned:
         results: list[tuple[RunSpec, Result, dict[str, Any]]] = []
-        for i, spec in enumerate(specs):
-            t0 = time.perf_counter()
-            res, div = simulate(spec, sc.sweep is not None)
-            entry = run_metrics(spec, res, div)
+        for spec in specs:
+            res, cause, _ = next(outcomes)
+            entry = run_metrics(spec, res, cause)
             results.append((spec, res, entry))
             entries.append(entry)
             files[entry["file"]] = npz_bytes(res.arrays())
-            if progress is not None and sc.sweep is not None:
-                what = ("reference" if spec.sweep_value is None
-                        else f"{spec.sweep_key}={spec.sweep_value:g}")
-                state = f"diverged at t = {div:.3f} s" if div is not None else "ok"
-                print(f"[{sc.name} {i + 1}/{len(specs)}] {spec.controller} {what}: {state} "
-                      f"({time.perf_counter() - t0:.2f} s)", file=progress, flush=True)
         if figures:
             from .plots import scenario_figures
 
@@ -116,6 +138,23 @@ def run_study(names: list[str], progress: TextIO | None = sys.stderr,
     doc = {"runs": entries}
     files["metrics.json"] = json.dumps(doc, indent=2) + "\n"
     return files, doc
+
+
+def diverged(doc: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """The metrics entries of the runs that diverged."""
+    return [e for e in doc["runs"] if e.get("status") == "diverged"]
+
+
+def divergence_lines(doc: Mapping[str, Any]) -> list[str]:
+    """One line per diverged run: its file stem, the time and the diagnosed cause."""
+    return [f"  {e['file'][:-4]}: {e['cause']['cause']}: {e['cause']['message']}"
+            for e in diverged(doc)]
+
+
+def exit_code(doc: Mapping[str, Any], fail_on_diverge: bool = False) -> int:
+    """The exit code of a command that wrote ``doc``'s output: 0, or :data:`EXIT_DIVERGED`
+    when ``fail_on_diverge`` and a run diverged. One rule for single runs and sweeps."""
+    return EXIT_DIVERGED if fail_on_diverge and diverged(doc) else 0
 
 
 METRICS = "metrics.json"
@@ -160,10 +199,13 @@ def ensure_output(out: str | Path) -> None:
 
 
 def write_study(names: list[str], out: str | Path, progress: TextIO | None = sys.stderr,
-                figures: bool = True) -> tuple[Path, dict[str, Any]]:
+                figures: bool = True, jobs: int = 1,
+                model: str | None = None) -> tuple[Path, dict[str, Any]]:
     """Runs scenarios (names as for ``--scenario``, expanded by :func:`resolve`) into ``out``.
 
     ``out`` is checked first (:func:`ensure_output`): nothing runs if it is in the way.
+    Diverged runs are written like the others (see :func:`run_study`); ``jobs`` and
+    ``model`` as there.
 
     Returns:
         (the output folder, the metrics document).
@@ -172,5 +214,5 @@ def write_study(names: list[str], out: str | Path, progress: TextIO | None = sys
     expanded: list[str] = []
     for n in names:
         expanded.extend(x for x in resolve(n) if x not in expanded)
-    files, doc = run_study(expanded, progress, figures)
+    files, doc = run_study(expanded, progress, figures, jobs=jobs, model=model)
     return write_outputs(out, files, doc), doc

@@ -11,7 +11,7 @@ from armdyn.sim.scenario import load_scenario
 from armdyn.cli import main
 
 KEYS = {"scenario", "controller", "L", "rms", "rms_tail", "max_abs", "peak_torque",
-        "rho_hat_final"}
+        "rho_hat_final", "status", "diverged_at", "cause"}
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +28,7 @@ def test_paper_outputs(paper_out):
         ("paper-cos", "fixed"), ("paper-cos", "fuzzy"), ("paper-sin", "fixed"),
         ("paper-sin", "fuzzy")]
     for r in runs:
-        assert set(r) >= KEYS
+        assert set(r) >= KEYS and r["status"] == "finished" and r["cause"] is None
         assert (r["L"] is None) == (r["controller"] == "fuzzy")
         assert len(r["rms_tail"]) == 3 and max(r["rms_tail"]) <= 1e-3
         with np.load(paper_out / r["file"]) as z:
@@ -71,22 +71,133 @@ def test_bad_gain_in_file(capsys, tmp_path):
                     f"{path}: Kd[1]:")
 
 
-def test_divergence_is_one_line_with_time(capsys, tmp_path):
+def _scenario(tmp_path, name, **patch):
     data = json.loads(json.dumps(load_scenario("paper-cos").settings))
-    data["controllers"] = [{"name": "fixed", "L": 30.0}]
-    path = tmp_path / "wild.json"
+    data.update(patch)
+    path = tmp_path / f"{name}.json"
     path.write_text(json.dumps(data))
+    return path
+
+
+def test_diverged_single_run_is_kept_and_exits_0(capsys, tmp_path):
+    """A run that diverges writes its .npz up to the divergence, its metrics entry (status,
+    time, cause) and its figures; the exit code is 0 and stdout counts the diverged run."""
+    path = _scenario(tmp_path, "wild", controllers=[{"name": "fixed", "L": 30.0}])
     out = tmp_path / "out"
-    _one_line_error(capsys, ["simulate", "--scenario", str(path), "--out", str(out)], out,
-                    "wild/fixed: diverged at t = ")
+    assert main(["simulate", "--scenario", str(path), "--out", str(out), "--jobs", "1"]) == 0
+    stdout = capsys.readouterr().out
+    assert "1 of 1 runs diverged" in stdout and "wild__fixed: robust-gain: " in stdout, stdout
+    assert "(1 runs, 1 diverged," in stdout
+    (entry,) = json.loads((out / "metrics.json").read_text())["runs"]
+    assert entry["status"] == "diverged" and entry["cause"]["cause"] == "robust-gain"
+    assert 0.0 < entry["diverged_at"] < 10.0 and entry["rms_tail"] is None
+    assert "lower L" in entry["cause"]["message"]
+    with np.load(out / entry["file"]) as z:
+        assert z["t"][-1] == entry["diverged_at"] and z["q"].shape == (len(z["t"]), 3)
+        assert len(z["t"]) < 10001
+    for kind in ("errors", "adaptation", "torques"):
+        assert (out / f"fig-wild-{kind}.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_fail_on_diverge_exits_3_after_writing(capsys, tmp_path):
+    """A sweep whose every run diverges: 0 and the count by default, 3 with the flag; the
+    output is written either way."""
+    path = _scenario(tmp_path, "allbad", controllers=[{"name": "fixed", "L": 1.0}],
+                     sweep={"key": "L", "values": [30.0, 100.0]})
+    out = tmp_path / "out"
+    argv = ["simulate", "--scenario", str(path), "--out", str(out), "--no-figures"]
+    assert main(argv) == 0
+    captured = capsys.readouterr()
+    assert "2 of 2 runs diverged" in captured.out and "(2 runs, 2 diverged," in captured.out
+    assert captured.out.count("robust-gain: robust gain over its sampled limit") == 2
+    assert main([*argv, "--fail-on-diverge"]) == 3
+    captured = capsys.readouterr()
+    assert "--fail-on-diverge" in captured.err and (out / "metrics.json").is_file()
+    entries = json.loads((out / "metrics.json").read_text())["runs"]
+    assert [e["status"] for e in entries] == ["diverged", "diverged"]
+    assert main(["simulate", "--scenario", "paper-cos", "--out", str(out), "--no-figures",
+                 "--fail-on-diverge"]) == 0  # nothing diverged: 0 with the flag too
+
+
+def test_diverged_runs_are_marked_in_the_figures(monkeypatch, tmp_path):
+    from armdyn.sim import plots
+    from armdyn.sim.study import run_study
+
+    legends: list[list[str]] = []
+    marks: list[int] = []
+
+    def grab(fig):
+        legends.append([t.get_text() for t in fig.legends[0].get_texts()])
+        marks.append(sum(line.get_marker() == "x" for ax in fig.get_axes()
+                         for line in ax.get_lines()))
+        return b""
+
+    monkeypatch.setattr(plots, "_png", grab)
+    path = _scenario(tmp_path, "half", controllers=[
+        {"name": "fixed", "L": 30.0},
+        {"name": "fuzzy", "fuzzy": {"axes": "error-rate", "e_max": 0.02, "de_max": 0.6,
+                                    "L_min": 0.1, "L_max": 1.9}}])
+    run_study([str(path)], progress=None)
+    assert len(legends) == 3  # errors, adaptation, torques
+    for labels, n_marks in zip(legends, marks, strict=True):
+        assert labels[0].startswith("fixed L = 30 (diverged at t = ")
+        assert labels[0].endswith(": robust-gain)") and labels[1] == "fuzzy L"
+        assert n_marks == 3  # the diverged run's last sample, on each of the three axes
+
+
+def test_jobs_2_gives_the_bytes_of_jobs_1(tmp_path, capsys):
+    """The pool changes only the wall time: every file is byte-identical (a sweep with
+    diverged runs and figures)."""
+    outs = {}
+    for jobs in ("1", "2"):
+        outs[jobs] = tmp_path / f"out{jobs}"
+        assert main(["simulate", "--scenario", "sweep-L", "--out", str(outs[jobs]),
+                     "--jobs", jobs]) == 0
+    names = sorted(p.name for p in outs["1"].iterdir())
+    assert names == sorted(p.name for p in outs["2"].iterdir()) and len(names) == 13
+    for name in names:
+        assert (outs["1"] / name).read_bytes() == (outs["2"] / name).read_bytes(), name
+    capsys.readouterr()
+
+
+@pytest.mark.parametrize("value", ["0", "-2", "two"])
+def test_bad_jobs_is_refused(value, tmp_path, capsys):
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as info:
+        main(["simulate", "--scenario", "paper-cos", "--out", str(out), "--jobs", value])
+    assert info.value.code == 2 and "--jobs" in capsys.readouterr().err and not out.exists()
+
+
+def test_worker_errors_come_back_as_one_line(arm3):
+    """A run a worker refuses raises the worker's message and exit code in the parent."""
+    import dataclasses
+    import pickle
+
+    from armdyn.derive.errors import ArmdynError
+    from armdyn.sim.errors import WorkerError
+    from armdyn.sim.pool import run_many
+    from armdyn.sim.scenario import runs
+
+    err = pickle.loads(pickle.dumps(WorkerError("x: y", 4)))
+    assert (str(err), err.exit_code) == ("x: y", 4)
+    spec = runs(load_scenario("paper-cos"), arm3)[0]
+    bad = dataclasses.replace(spec, config=dataclasses.replace(spec.config, controller="pid"))
+    for jobs in (1, 2):
+        with pytest.raises(ArmdynError, match="controller") as info:
+            run_many([spec, bad], jobs=jobs)
+        assert info.value.exit_code == 2
 
 
 def test_summary_lists_only_main_runs(capsys, tmp_path):
-    """An L sweep's fuzzy reference is a sweep run: metrics.json says so, stdout skips it."""
+    """An L sweep's fuzzy reference is a sweep run: metrics.json says so, stdout skips it
+    (and lists only the two runs that diverge by design, L = 10 and 30, with their cause)."""
     out = tmp_path / "out"
     assert main(["simulate", "--scenario", "sweep-L", "--out", str(out), "--no-figures"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith(f"wrote {out}"), lines
+    assert lines[0] == "2 of 11 runs diverged (kept in the output):", lines
+    assert [x.split(":")[0] for x in lines[1:3]] == ["  sweep-L__fixed__L=10",
+                                                    "  sweep-L__fixed__L=30"]
+    assert len(lines) == 4 and lines[3].startswith(f"wrote {out} (11 runs, 2 diverged"), lines
     doc = json.loads((out / "metrics.json").read_text())
     ref = [r for r in doc["runs"] if r["controller"] == "fuzzy"]
     assert len(ref) == 1 and ref[0]["sweep"] == {"key": "L", "value": None}

@@ -1,0 +1,329 @@
+"""Why a closed-loop run diverged, diagnosed from its logs (:class:`sim.config.Result`).
+
+The C loop stops at the first sample whose state leaves ``q_limit`` / ``dq_limit`` (or whose
+torque is not finite); that crossing is the symptom, not the cause. Four causes are told
+apart, each with the time it first showed (its onset); the earliest onset is the cause:
+
+- ``stiffness``: the sampled loop is unstable with K_D alone (from the onset on, at the
+  share :data:`SUSTAINED` of the logged states). Between samples the torque is
+  held, so the error dynamics, linearized at a logged state (M the true mass matrix, M̂ the
+  controller's), are ``ë = −D ė − B e`` with ``D = M⁻¹(M̂Λ + K)``, ``B = M⁻¹KΛ`` (K = K_D)
+  and, over one period dt,
+  ``x⁺ = [[I − dt²/2 B, dt I − dt²/2 D], [−dt B, I − dt D]] x``. Its spectral radius above 1
+  means K_D·dt is too large against the smallest generalized eigenvalues of M: roughly
+  dt·λmax(M⁻¹(K_D + M̂Λ)) ≳ 2.
+- ``robust-gain``: the same radius above 1 only with the robust term's gain added to K,
+  ``K = K_D + g Y Yᵀ``, where g = ρ̂²/ε inside the boundary layer and ρ̂/‖Yᵀr‖ outside
+  (the gain the sampled law applied), and ρ̂ running away: at the divergence it is more
+  than :data:`RUNAWAY` times both its value at the onset and the true bound ‖θ − θ0‖.
+  Beyond its sampled limit alone the robust term only chatters with a bounded amplitude
+  (the paper's converged runs spend half their samples there, docs/controller.md); it
+  diverges when the chatter feeds ρ̂ (ρ̂̇ = L‖Yᵀr‖) and the amplitude ρ̂‖Y‖ grows with it.
+- ``saturation``: from the onset on, at least half (:data:`SUSTAINED`) of the samples hold
+  some joint's torque at ``tau_max``.
+- ``joint-limit``: none of the above; the loop was stable and unsaturated when ``|q|`` or
+  ``|q̇|`` passed its limit (e.g. a ``q_limit`` below the reference's reach).
+
+A run that fits none (non-finite torque within the limits, a failed model call) is
+``unclassified``. Ties go in the order of :data:`CAUSES`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .config import STATUS, Result, RunConfig
+
+CAUSES = ("stiffness", "robust-gain", "saturation", "joint-limit", "unclassified")
+"""Diagnosed causes, in the order that breaks ties between equal onsets."""
+MAX_SAMPLES = 2000
+"""At most this many logged samples are linearized (evenly spaced, the last one always)."""
+SUSTAINED = 0.5
+"""A condition's onset is the first sample from which it holds in at least this share of the
+samples until the divergence (for the radius, of the linearized samples)."""
+RUNAWAY = 2.0
+"""ρ̂ ran away when it ends above RUNAWAY times its onset value and the true bound."""
+_UNSTABLE = 1.0 + 1e-9
+
+
+@dataclass(frozen=True)
+class Diagnosis:
+    """The cause of one divergence.
+
+    Attributes:
+        cause: one of :data:`CAUSES`.
+        t: time of the last logged sample (the divergence), s.
+        onset: time the cause first showed, s (None for ``unclassified``).
+        joint: the joint concerned (0-based), or None.
+        value: the measured quantity: the spectral radius (stiffness), g over its sampled
+            limit (robust-gain), the saturated share (saturation), |q| or |q̇| (joint-limit);
+            None for ``unclassified``.
+        limit: what ``value`` is compared with (1, 1, SUSTAINED, the joint limit).
+        message: one line: what happened, at which time, and the setting to change.
+        settings: the scenario keys to change, each with the value the logs suggest
+            (stiffness: the largest stable ``dt`` and ``Kd``; robust-gain: ``eps_min`` for
+            the ρ̂ at the onset; joint-limit: the reference's reach) or None (no number).
+    """
+
+    cause: str
+    t: float
+    onset: float | None
+    joint: int | None
+    value: float | None
+    limit: float | None
+    message: str
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The diagnosis as a JSON-ready dict (metrics.json's ``cause``)."""
+        return asdict(self)
+
+
+def _sampled_matrix(M: np.ndarray, Mhat: np.ndarray, K: np.ndarray, lam: np.ndarray,
+                    dt: float) -> np.ndarray:
+    """(..., 2n, 2n) error map over one held period (module docstring); M, Mhat, K (..., n, n)."""
+    n = M.shape[-1]
+    D = np.linalg.solve(M, Mhat * lam + K)  # M⁻¹(M̂Λ + K): Λ scales columns
+    B = np.linalg.solve(M, K * lam)
+    eye = np.broadcast_to(np.eye(n), D.shape)
+    top = np.concatenate([eye - 0.5 * dt * dt * B, dt * eye - 0.5 * dt * dt * D], axis=-1)
+    bottom = np.concatenate([-dt * B, eye - dt * D], axis=-1)
+    return np.concatenate([top, bottom], axis=-2)
+
+
+def sampled_radius(M: np.ndarray, Mhat: np.ndarray, K: np.ndarray, lam: np.ndarray,
+                   dt: float) -> np.ndarray:
+    """Spectral radius of the sampled error dynamics (above 1: the sampled loop is unstable).
+
+    Args:
+        M: (..., n, n) true mass matrices, kg m².
+        Mhat: (..., n, n) the controller's mass matrices (θ0).
+        K: (..., n, n) velocity-error gain on r (K_D, plus g Y Yᵀ for the robust term), N m s.
+        lam: (n,) diagonal of Λ, 1/s.
+        dt: control period, s.
+
+    Returns:
+        (...) radii.
+    """
+    A = _sampled_matrix(np.asarray(M, float), np.asarray(Mhat, float), np.asarray(K, float),
+                        np.asarray(lam, float), float(dt))
+    return np.max(np.abs(np.linalg.eigvals(A)), axis=-1)
+
+
+def _largest_stable(f, hi: float) -> float | None:
+    """The largest x in (0, hi] with f(x) <= 1 (f increasing in x), by bisection; None if
+    even tiny x are unstable."""
+    lo = hi * 1e-6
+    if f(lo) > _UNSTABLE:
+        return None
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if f(mid) <= _UNSTABLE else (lo, mid)
+    return lo
+
+
+@dataclass
+class _Linearized:
+    idx: np.ndarray  # sample indices
+    M: np.ndarray  # (k, n, n)
+    Mhat: np.ndarray
+    YYt: np.ndarray  # (k, n, n)
+    g: np.ndarray  # (k,) robust gain applied
+    r_kd: np.ndarray  # (k,) radius with K_D alone
+    r_rob: np.ndarray  # (k,) radius with K_D + g Y Yᵀ
+
+
+def _linearize(cfg: RunConfig, res: Result) -> _Linearized | None:
+    """The sampled loop linearized at (a subsample of) the run's finite logged states."""
+    n = cfg.n
+    ok = np.all(np.isfinite(res.q), axis=1) & np.all(np.isfinite(res.dq), axis=1)
+    ok &= np.abs(res.q).max(axis=1) <= cfg.q_limit
+    cand = np.flatnonzero(ok)
+    if cand.size == 0:
+        return None
+    idx = cand[np.unique(np.linspace(0, cand.size - 1, min(cand.size, MAX_SAMPLES)).astype(int))]
+    noise = cfg.noise()
+    qm, dqm = res.q[idx], res.dq[idx]
+    if noise is not None:
+        qm, dqm = qm + noise[idx, :n], dqm + noise[idx, n:]
+    qd, dqd, ddqd = cfg.traj.sample(res.t[idx])
+    lam, kd = cfg.vec("Lam"), cfg.vec("Kd")
+    e, de = qm - qd, dqm - dqd
+    v, a = dqd - lam * e, ddqd - lam * de
+    r = dqm - v
+    model = cfg.model
+    k = idx.size
+    M, Mhat, YYt, g = (np.empty((k, n, n)), np.empty((k, n, n)), np.empty((k, n, n)),
+                       np.zeros(k))
+    robust = cfg.controller == "robust"
+    for i, j in enumerate(idx):
+        M[i] = model.mass_matrix(res.q[j], cfg.theta_true)
+        Mhat[i] = model.mass_matrix(qm[i], cfg.theta0)
+        Y = model.regressor(qm[i], dqm[i], v[i], a[i])
+        YYt[i] = Y @ Y.T
+        if robust:
+            rho, eps = res.rho_hat[j], res.eps[j]
+            nw = float(np.linalg.norm(Y.T @ r[i]))
+            g[i] = rho / nw if rho * nw > eps else (rho * rho / eps if eps > 0 else 0.0)
+    K = np.broadcast_to(np.diag(kd), M.shape)
+    r_kd = sampled_radius(M, Mhat, K, lam, cfg.dt)
+    r_rob = sampled_radius(M, Mhat, K + g[:, None, None] * YYt, lam, cfg.dt) if robust else r_kd
+    return _Linearized(idx, M, Mhat, YYt, g, r_kd, r_rob)
+
+
+def _first(mask: np.ndarray) -> int | None:
+    hits = np.flatnonzero(mask)
+    return int(hits[0]) if hits.size else None
+
+
+def _suffix_share(mask: np.ndarray) -> np.ndarray:
+    """share[k] = mean(mask[k:]) along axis 0."""
+    count = np.arange(len(mask), 0, -1).reshape((-1,) + (1,) * (mask.ndim - 1))
+    return np.cumsum(mask[::-1], axis=0)[::-1] / count
+
+
+def _onset(mask: np.ndarray) -> int | None:
+    """The first k with mask[k] whose share of True from k to the end is >= SUSTAINED: the
+    start of the condition that lasted until the divergence (a brief earlier episode that
+    passed does not count)."""
+    return _first(mask & (_suffix_share(mask) >= SUSTAINED))
+
+
+def _runaway(cfg: RunConfig, res: Result, j: int) -> bool:
+    end = res.rho_hat[-1]
+    return bool(end > RUNAWAY * max(res.rho_hat[j], cfg.rho_true()))
+
+
+def _vec(x: np.ndarray) -> str:
+    return "[" + ", ".join(f"{v:.3g}" for v in np.ravel(x)) + "]"
+
+
+def _stiffness(cfg: RunConfig, res: Result, lin: _Linearized, i: int, t: float,
+               ) -> Diagnosis:
+    w = int(np.argmax(lin.r_kd))  # the worst logged state: the fix must hold there too
+    M, Mh, lam, kd = lin.M[w], lin.Mhat[w], cfg.vec("Lam"), cfg.vec("Kd")
+    K = np.diag(kd)
+    ratio = float(cfg.dt * np.max(np.linalg.eigvals(np.linalg.solve(M, Mh * lam + K)).real))
+    dt_ok = _largest_stable(lambda d: float(sampled_radius(M, Mh, K, lam, d)), cfg.dt)
+    s_ok = _largest_stable(lambda s: float(sampled_radius(M, Mh, s * K, lam, cfg.dt)), 1.0)
+    fixes = []
+    if dt_ok is not None:
+        fixes.append(f"shorten dt to <= {dt_ok:.2g} s")
+    if s_ok is not None:
+        fixes.append(f"lower Kd to <= {s_ok:.2g} x ({_vec(kd * s_ok)} N m s/rad)")
+    fix = " or ".join(fixes) if fixes else "lower Lambda and shorten dt"
+    onset = float(res.t[lin.idx[i]])
+    return Diagnosis(
+        "stiffness", t, onset, None, float(lin.r_kd[w]), 1.0,
+        f"sampled loop too stiff from t = {onset:.4f} s: K_D*dt against the smallest "
+        f"generalized eigenvalues of M, dt*lambda_max(M^-1 (K_D + M_hat Lambda)) = "
+        f"{ratio:.3g} (stable below about 2; spectral radius {lin.r_kd[w]:.3g} > 1); {fix} "
+        "(substeps do not help)",
+        {"dt": dt_ok, "Kd": None if s_ok is None else [float(x) for x in kd * s_ok],
+         **({} if fixes else {"Lambda": None})})
+
+
+def _robust(cfg: RunConfig, res: Result, lin: _Linearized, i: int, t: float) -> Diagnosis:
+    M, Mh, lam = lin.M[i], lin.Mhat[i], cfg.vec("Lam")
+    K = np.diag(cfg.vec("Kd"))
+    g = float(lin.g[i])
+    g_lim = _largest_stable(
+        lambda x: float(sampled_radius(M, Mh, K + x * lin.YYt[i], lam, cfg.dt)), g) or 0.0
+    j = int(lin.idx[i])
+    onset = float(res.t[j])
+    gain = "fuzzy.L_max" if cfg.gain == "fuzzy" else "L"
+    eps = float(res.rho_hat[j] ** 2 / g_lim) if g_lim > 0 else None
+    return Diagnosis(
+        "robust-gain", t, onset, None, g / g_lim if g_lim > 0 else None, 1.0,
+        f"robust gain over its sampled limit from t = {onset:.4f} s: rho_hat^2/eps = {g:.3g} "
+        f"> {g_lim:.3g} (rho_hat = {res.rho_hat[j]:.3g}, eps = {res.eps[j]:.3g}), and "
+        f"rho_hat ran away to {res.rho_hat[-1]:.3g} (true bound {cfg.rho_true():.3g}); lower "
+        f"{gain} (rho_hat grows as {gain}*|Y^T r|), raise eps_min"
+        + ("" if eps is None else f" (>= {eps:.3g} at that rho_hat)") + ", or shorten dt",
+        {gain: None, "eps_min": eps, "dt": None})
+
+
+def _saturation(cfg: RunConfig, res: Result) -> tuple[int, int, float] | None:
+    """(onset sample, joint, share) of sustained saturation, or None."""
+    if cfg.tau_max is None or len(res.t) == 0:
+        return None
+    lim = cfg.vec("tau_max")
+    sat = np.abs(np.nan_to_num(res.tau, nan=0.0)) >= lim * (1.0 - 1e-12)  # (m, n)
+    share = _suffix_share(sat)
+    hold = (share >= SUSTAINED) & sat
+    k = _first(hold.any(axis=1))
+    if k is None:
+        return None
+    joint = int(np.argmax(np.where(hold[k], share[k], -1.0)))
+    return k, joint, float(share[k, joint])
+
+
+def _joint_limit(cfg: RunConfig, res: Result, t: float) -> Diagnosis | None:
+    last_q, last_dq = np.abs(res.q[-1]), np.abs(res.dq[-1])
+    for name, x, limit, unit in (("q", last_q, cfg.q_limit, "rad"),
+                                 ("dq", last_dq, cfg.dq_limit, "rad/s")):
+        over = np.flatnonzero(~(x <= limit))
+        if over.size:
+            j = int(over[np.argmax(np.nan_to_num(x[over], nan=np.inf))])
+            reach = np.abs(cfg.traj.sample(np.linspace(0.0, cfg.t_end, 2001))[name == "dq"])
+            top = float(reach[:, j].max())
+            key = "q_limit" if name == "q" else "dq_limit"
+            why = (f"the reference reaches {top:.3g} {unit} there: raise {key} above it or "
+                   "make trajectory.amplitude smaller" if top >= limit else
+                   f"the reference stays below {top:.3g} {unit}: raise {key} or start closer "
+                   "to the reference (initial)")
+            return Diagnosis(
+                "joint-limit", t, t, j, float(x[j]), float(limit),
+                f"joint {j + 1} passed {key} = {limit:g} {unit} (|{name}| = {x[j]:.4g}) at "
+                f"t = {t:.4f} s with the sampled loop stable and unsaturated; {why}",
+                {key: top if top >= limit else None, "trajectory.amplitude": None})
+    return None
+
+
+def diagnose(cfg: RunConfig, res: Result) -> Diagnosis:
+    """The cause of a diverged run (``res.status != 0``); see the module docstring.
+
+    Args:
+        cfg: the run.
+        res: its logs, up to the divergence.
+
+    Returns:
+        The diagnosis, its message naming the cause, the time and the setting to change.
+    """
+    t = float(res.t[-1]) if len(res.t) else 0.0
+    lin = _linearize(cfg, res) if cfg.controller == "robust" else None
+    onsets: dict[str, float] = {}
+    i_kd = i_rob = None
+    if lin is not None:
+        i_kd, i_rob = _onset(lin.r_kd > _UNSTABLE), _onset(lin.r_rob > _UNSTABLE)
+        if i_kd is not None:
+            onsets["stiffness"] = float(res.t[lin.idx[i_kd]])
+        if i_rob is not None and _runaway(cfg, res, int(lin.idx[i_rob])):
+            onsets["robust-gain"] = float(res.t[lin.idx[i_rob]])
+    sat = _saturation(cfg, res)
+    if sat is not None:
+        onsets["saturation"] = float(res.t[sat[0]])
+    if onsets:
+        cause = min(onsets, key=lambda c: (onsets[c], CAUSES.index(c)))
+        if cause == "stiffness":
+            return _stiffness(cfg, res, lin, i_kd, t)
+        if cause == "robust-gain":
+            return _robust(cfg, res, lin, i_rob, t)
+        k, j, share = sat
+        lim = cfg.vec("tau_max")[j]
+        return Diagnosis(
+            "saturation", t, onsets[cause], j, share, SUSTAINED,
+            f"torque saturated from t = {onsets[cause]:.4f} s: joint {j + 1} held at tau_max "
+            f"= {lim:g} N m in {100 * share:.0f} % of the samples until the divergence; raise "
+            f"tau_max[{j}] or ask less of it (smaller trajectory.amplitude or omega, lighter "
+            "payload)", {"tau_max": None, "trajectory.amplitude": None})
+    limit = _joint_limit(cfg, res, t)
+    if limit is not None:
+        return limit
+    state = STATUS.get(res.status, f"status {res.status}")
+    return Diagnosis("unclassified", t, None, None, None, None,
+                     f"the loop stopped at t = {t:.4f} s ({state}) with no cause found in the "
+                     "logs; look at the .npz, and try a shorter dt or smaller gains")
