@@ -197,7 +197,7 @@ def test_slotine_li_lyapunov_does_not_increase(paper_config, arm3, rng):
 def test_adaptation_buys_tracking(paper_config, arm3):
     """With the unknown 5 kg payload on paper-sin, Slotine-Li ends with a smaller tracking
     error than computed torque and PD + gravity, which keep the wrong theta0 (measured
-    worst-joint RMS over the last half: 2.4e-3, 1.5e-2 and 9.7e-2 rad)."""
+    worst-joint RMS over the last half: 2.5e-3, 1.5e-2 and 9.7e-2 rad)."""
     tail = {}
     for law in BASELINES:
         res = run_c(paper_config(t_end=10.0, controller=law, gamma=_gamma(arm3, paper_config)))
