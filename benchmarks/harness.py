@@ -1,14 +1,19 @@
-"""Benchmark Pinocchio's C++ regressor and RNEA against an armdyn-generated C regressor.
+"""Benchmark Pinocchio's C++ algorithms against the library that ``armdyn.derive.load`` opens.
 
-Builds two small binaries (cached under a build directory) and runs them in the same process
-tree:
+Builds small driver binaries (cached under a build directory) and runs them in the same
+process tree:
 
 * ``pinocchio_regressor.cpp`` -- ``pinocchio::computeJointTorqueRegressor`` and
-  ``pinocchio::rnea`` on a URDF, linked to the ``pin`` wheel's ``libpinocchio_*.so``; the compile
-  definitions, include directories, libraries and C++ standard are read from the CMake package
-  files the wheel ships (``cmeel.prefix/lib/cmake/*``);
-* ``generated_regressor_bench.c`` -- the ``NAME_regressor`` entry point of a generated folder
-  ``DIR/NAME`` (``NAME.c``, ``NAME.h``, ``manifest.json``).
+  ``pinocchio::rnea`` on a URDF (and ``pinocchio_coriolis.cpp``: ``crba`` and
+  ``computeCoriolisMatrix``, when M or C is timed), linked to the ``pin`` wheel's
+  ``libpinocchio_*.so``; the compile definitions, include directories, libraries and C++
+  standard are read from the CMake package files the wheel ships (``cmeel.prefix/lib/cmake/*``);
+* ``library_bench.c`` -- the entry points (``NAME_regressor``, ``NAME_torque``, ...) of the
+  shared library that ``armdyn.derive.loader.compile_library`` returns for a generated folder
+  ``DIR/NAME``: the very file ``load()`` opens, built with the loader's ``CFLAGS`` (two halves,
+  linked) and cached in ``$ARMDYN_CACHE``. The driver opens it with ``dlopen``.
+  ``library_flags`` (``--library-flags -O3``) appends flags to the loader's for a study; the
+  library is then built by the same loader code, with a different cache key.
 
 Each binary reports the median (and min, max) ns per call over blocks of about 20 ms. With
 callgrind, each function is also run for two fixed call counts N1 < N2 and the instructions per
@@ -17,6 +22,7 @@ call are ``(count(N2) - count(N1)) / (N2 - N1)``, which cancels the start-up cos
 CLI::
 
     python benchmarks/harness.py --urdf PATH [--generated DIR/NAME] [--callgrind] [--opt -O3]
+        [--functions regressor,torque] [--library-flags -O3]
 
 Library::
 
@@ -45,7 +51,13 @@ from typing import Any
 
 BENCH_DIR = Path(__file__).resolve().parent
 PINOCCHIO_SOURCE = BENCH_DIR / "pinocchio_regressor.cpp"
-GENERATED_DRIVER = BENCH_DIR / "generated_regressor_bench.c"
+PINOCCHIO_MC_SOURCE = BENCH_DIR / "pinocchio_coriolis.cpp"
+LIBRARY_DRIVER = BENCH_DIR / "library_bench.c"
+#: Entry points the library driver can time, in its order.
+ENTRY_POINTS = ("regressor", "mass_matrix", "coriolis", "gravity", "torque")
+#: The Pinocchio function each armdyn entry point is compared with (label in the result).
+PINOCCHIO_PEERS = {"regressor": "pinocchio_regressor", "torque": "pinocchio_rnea",
+                   "mass_matrix": "pinocchio_crba", "coriolis": "pinocchio_coriolis"}
 
 #: CMake targets whose usage requirements the Pinocchio benchmark is compiled with.
 PINOCCHIO_TARGETS = ("pinocchio::pinocchio_default", "pinocchio::pinocchio_parsers")
@@ -94,11 +106,12 @@ class GeneratedCode:
 
     folder: Path
     name: str
-    nq: int
-    np: int
+    nv: int
+    n_params: int
     function: str
     source: Path
     header: Path
+    entry_points: tuple[str, ...] = ()
 
 
 # --------------------------------------------------------------------------------------------
@@ -320,15 +333,40 @@ def load_generated(folder: str | os.PathLike[str]) -> GeneratedCode:
     except GeneratedCodeError as exc:
         raise HarnessError(f"{exc} (expected a generated folder DIR/NAME)") from exc
     function = str(manifest.c_api.get("regressor", ""))
-    nq, np_ = manifest.nv, manifest.n_params
-    if not re.fullmatch(r"[A-Za-z_]\w*", function) or nq < 1 or np_ < 1:
+    nv, n_params = manifest.nv, manifest.n_params
+    if function != f"{manifest.name}_regressor" or nv < 1 or n_params < 1:
         raise HarnessError(f"{folder / 'manifest.json'}: bad c_api.regressor={function!r} "
-                           f"nv={nq} n_params={np_}")
+                           f"nv={nv} n_params={n_params}")
     source, header = folder / manifest.c_files["source"], folder / manifest.c_files["header"]
     for path in (source, header):
         if not path.is_file():
             raise HarnessError(f"{path} not found (manifest name is {manifest.name!r})")
-    return GeneratedCode(folder, manifest.name, nq, np_, function, source, header)
+    entry_points = tuple(k for k in ENTRY_POINTS
+                         if manifest.c_api.get(k) == f"{manifest.name}_{k}")
+    return GeneratedCode(folder, manifest.name, nv, n_params, function, source, header,
+                         entry_points)
+
+
+def shipped_library(gen: GeneratedCode, library_flags: Sequence[str] = ()) -> Path:
+    """The shared library ``load()`` opens for ``gen`` (compiled into the cache if needed).
+
+    ``library_flags`` are appended to the loader's ``CFLAGS`` (the last ``-O`` wins), through
+    the same ``compile_library`` code path.
+    """
+    from armdyn.derive.errors import ArmdynError
+    from armdyn.derive.loader import compile_library
+
+    try:
+        return compile_library(gen.folder, tuple(library_flags))
+    except ArmdynError as exc:
+        raise HarnessError(f"compiling the library of {gen.folder}: {exc}") from exc
+
+
+def library_cflags(library_flags: Sequence[str] = ()) -> list[str]:
+    """The compiler flags of the library: the loader's ``CFLAGS`` and ``library_flags``."""
+    from armdyn.derive.loader import CFLAGS
+
+    return [*CFLAGS, *library_flags]
 
 
 # --------------------------------------------------------------------------------------------
@@ -384,40 +422,32 @@ def _cached_build(
 
 
 def build_pinocchio_bench(
-    opt_flags: Sequence[str], build_dir: Path, cfg: CxxConfig | None = None, rebuild: bool = False
+    opt_flags: Sequence[str], build_dir: Path, cfg: CxxConfig | None = None, rebuild: bool = False,
+    source: Path = PINOCCHIO_SOURCE,
 ) -> Path:
-    """Compile ``pinocchio_regressor.cpp`` (cached) and return the binary's path."""
+    """Compile a Pinocchio driver (``pinocchio_regressor.cpp``; cached); return the binary."""
     cxx = _require_tool(os.environ.get("CXX", "g++"), "apt-get install g++")
     cfg = cfg or pinocchio_cxx_config()
     flags = [*opt_flags, *cfg.flags()]
     link = cfg.link_flags()
 
     def build(output: Path) -> None:
-        _compile([cxx, *flags, str(PINOCCHIO_SOURCE), "-o", str(output), *link], output,
-                 PINOCCHIO_SOURCE.name)
+        _compile([cxx, *flags, str(source), "-o", str(output), *link], output, source.name)
 
-    key = [_compiler_id(cxx), *flags, *link, PINOCCHIO_SOURCE.read_text()]
-    return _cached_build(build_dir, "pinocchio_regressor", key, build, rebuild)
+    key = [_compiler_id(cxx), *flags, *link, source.read_text()]
+    return _cached_build(build_dir, source.stem, key, build, rebuild)
 
 
-def build_generated_bench(
-    gen: GeneratedCode, opt_flags: Sequence[str], build_dir: Path, rebuild: bool = False
-) -> Path:
-    """Compile ``NAME.c`` and the generic C driver (cached) and return the binary's path."""
+def build_library_bench(opt_flags: Sequence[str], build_dir: Path, rebuild: bool = False) -> Path:
+    """Compile ``library_bench.c``, the driver of any armdyn library (cached); return it."""
     cc = _require_tool(os.environ.get("CC", "gcc"), "apt-get install gcc")
-    defines = [f"-DREGRESSOR={gen.function}", f"-DNQ={gen.nv}", f"-DNP={gen.n_params}"]
 
     def build(output: Path) -> None:
-        obj = output.with_name(output.name + ".o")
-        _compile([cc, *opt_flags, f"-I{gen.folder}", "-c", str(gen.source), "-o", str(obj)],
-                 obj, gen.source.name)
-        _compile([cc, *opt_flags, *defines, f"-I{gen.folder}", "-include", str(gen.header),
-                  str(GENERATED_DRIVER), str(obj), "-lm", "-o", str(output)],
-                 output, f"{GENERATED_DRIVER.name} for {gen.function}")
+        _compile([cc, *opt_flags, str(LIBRARY_DRIVER), "-ldl", "-o", str(output)], output,
+                 LIBRARY_DRIVER.name)
 
-    key = [_compiler_id(cc), *opt_flags, *defines, gen.folder, GENERATED_DRIVER.read_text(),
-           gen.source.read_text(), gen.header.read_text()]
-    return _cached_build(build_dir, f"armdyn_{gen.name}", key, build, rebuild)
+    key = [_compiler_id(cc), *opt_flags, LIBRARY_DRIVER.read_text()]
+    return _cached_build(build_dir, "library_bench", key, build, rebuild)
 
 
 # --------------------------------------------------------------------------------------------
@@ -496,12 +526,19 @@ def _best_run(runs: list[dict[str, Any]], key: str) -> dict[str, Any]:
     return {**best, "run_medians": [r[key]["ns_per_call"] for r in runs]}
 
 
+def _split(flags: str | Sequence[str]) -> list[str]:
+    return shlex.split(flags) if isinstance(flags, str) else list(flags)
+
+
 def run(
     urdf: str | os.PathLike[str],
     generated_dir: str | os.PathLike[str] | None = None,
     callgrind: bool = True,
     *,
     opt: str | Sequence[str] = DEFAULT_OPT,
+    functions: Sequence[str] = ("regressor",),
+    library_flags: str | Sequence[str] = (),
+    pinocchio: bool = True,
     blocks: int = 21,
     block_ms: float = 20.0,
     repeat: int = 1,
@@ -515,104 +552,141 @@ def run(
         urdf: robot description, loaded by ``pinocchio::urdf::buildModel``.
         generated_dir: an armdyn-generated folder ``DIR/NAME``; ``None`` benchmarks Pinocchio only.
         callgrind: also count instructions per call with callgrind.
-        opt: optimisation flags for both compilers (``-DNDEBUG`` is always added).
+        opt: optimisation flags of the drivers and of the Pinocchio benchmark (``-DNDEBUG`` is
+            always added); the armdyn library is built by the loader, see ``library_flags``.
+        functions: armdyn entry points to time (of :data:`ENTRY_POINTS`; those the folder
+            lacks are skipped), in alternating blocks of one run.
+        library_flags: flags appended to the loader's ``CFLAGS`` (e.g. ``-O3``); empty: the
+            library exactly as ``load()`` builds it.
+        pinocchio: also time Pinocchio (``computeJointTorqueRegressor`` and ``rnea``; ``crba``
+            and ``computeCoriolisMatrix`` too when ``mass_matrix`` or ``coriolis`` is timed).
         blocks, block_ms: timing blocks per function and the target duration of one block.
         repeat: run each timing binary this many times, alternating Pinocchio and armdyn, and
             keep for each function the run with the lowest median (machine noise only slows).
         seed: seed of the random inputs.
-        build_dir: binary cache (default :func:`default_build_dir`).
-        rebuild: rebuild even if a cached binary exists.
+        build_dir: driver binary cache (default :func:`default_build_dir`).
+        rebuild: rebuild the drivers even if cached.
 
     Returns:
-        ``{"functions": {label: {...}}, "ratios": {...}, "pinocchio": raw JSON of the first run,
-        "armdyn": the same or None, "timing_runs": all raw JSON, "flags": [...], "warnings":
-        [...], ...}`` where the labels are
-        ``pinocchio_regressor``, ``pinocchio_rnea`` and ``armdyn_regressor`` and each entry has
-        ``name``, ``shape``, ``ns_per_call`` (median), ``ns_per_call_min``, ``ns_per_call_max``,
-        ``calls_per_block``, ``run_medians`` (one per repeat) and, with callgrind,
-        ``instructions_per_call``.
+        ``{"functions": {label: {...}}, "ratios": {entry point: {...}}, "flags": the drivers'
+        flags, "library": path, "library_flags": the library's compiler flags, "warnings":
+        [...], "timing_runs": all raw JSON, ...}``. Labels: ``pinocchio_regressor``,
+        ``pinocchio_rnea`` (``pinocchio_crba``, ``pinocchio_coriolis``) and ``armdyn_KEY`` for
+        each timed entry point KEY; each entry has ``name``, ``shape``, ``ns_per_call``
+        (median), ``ns_per_call_min``, ``ns_per_call_max``, ``calls_per_block``,
+        ``run_medians`` (one per repeat) and, with callgrind, ``instructions_per_call``.
+        ``ratios[KEY]`` holds armdyn / Pinocchio (:data:`PINOCCHIO_PEERS`) for ``ns_per_call``
+        and ``instructions_per_call``.
     """
     if repeat < 1 or blocks < 1 or block_ms <= 0:
         raise HarnessError("repeat and blocks must be >= 1 and block_ms > 0")
+    unknown = [f for f in functions if f not in ENTRY_POINTS]
+    if unknown:
+        raise HarnessError(f"unknown entry point {unknown[0]!r}: choose from "
+                           f"{', '.join(ENTRY_POINTS)}")
+    if not pinocchio and generated_dir is None:
+        raise HarnessError("nothing to time: pass a generated folder or keep Pinocchio")
     urdf_path = Path(urdf).resolve()
     if not urdf_path.is_file():
         raise HarnessError(f"URDF not found: {urdf}")
-    opt_flags = shlex.split(opt) if isinstance(opt, str) else list(opt)
-    flags = [*opt_flags, "-DNDEBUG"]
+    flags = [*_split(opt), "-DNDEBUG"]
+    lib_extra = _split(library_flags)
     bdir = Path(build_dir) if build_dir is not None else default_build_dir()
     if callgrind:
         _require_tool("valgrind", "apt-get install valgrind")
 
     gen = load_generated(generated_dir) if generated_dir is not None else None
-    pin_bin = build_pinocchio_bench(flags, bdir, rebuild=rebuild)
-    gen_bin = build_generated_bench(gen, flags, bdir, rebuild=rebuild) if gen else None
+    timed = [f for f in ENTRY_POINTS if f in functions and gen and f in gen.entry_points]
+    pin_bins: dict[str, Path] = {}
+    if pinocchio:
+        cfg = pinocchio_cxx_config()
+        pin_bins["rnea"] = build_pinocchio_bench(flags, bdir, cfg, rebuild=rebuild)
+        if {"mass_matrix", "coriolis"} & set(functions):
+            pin_bins["mc"] = build_pinocchio_bench(flags, bdir, cfg, rebuild=rebuild,
+                                                   source=PINOCCHIO_MC_SOURCE)
+    library = shipped_library(gen, lib_extra) if gen is not None else None
+    arm_cmd: list[str] = []
+    if gen is not None and library is not None:
+        arm_cmd = [str(build_library_bench(flags, bdir, rebuild=rebuild)), str(library),
+                   gen.name, str(gen.nv), str(gen.n_params), ",".join(timed)]
 
     timing = ["--blocks", str(blocks), "--block-ms", str(block_ms), "--seed", str(seed)]
-    pin_runs: list[dict[str, Any]] = []
-    arm_runs: list[dict[str, Any]] = []
+    runs: dict[str, list[dict[str, Any]]] = {"pinocchio": [], "pinocchio_mc": [], "armdyn": []}
     for _ in range(repeat):
-        pin_runs.append(_run_json([pin_bin, urdf_path, *timing], "Pinocchio benchmark"))
-        if gen_bin is not None and gen is not None:
-            arm_runs.append(_run_json([gen_bin, *timing], f"{gen.function} benchmark"))
-    pin = pin_runs[0]
-    arm = arm_runs[0] if arm_runs else None
+        if "rnea" in pin_bins:
+            runs["pinocchio"].append(_run_json([pin_bins["rnea"], urdf_path, *timing],
+                                               "Pinocchio benchmark"))
+        if "mc" in pin_bins:
+            runs["pinocchio_mc"].append(_run_json([pin_bins["mc"], urdf_path, *timing],
+                                                  "Pinocchio crba/Coriolis benchmark"))
+        if arm_cmd and gen is not None:
+            runs["armdyn"].append(_run_json([*arm_cmd, *timing], f"{gen.name} library"))
+    pin = runs["pinocchio"][0] if runs["pinocchio"] else None
 
-    functions: dict[str, dict[str, Any]] = {
-        "pinocchio_regressor": {"name": "pinocchio computeJointTorqueRegressor",
-                                "shape": pin["regressor_shape"],
-                                **_best_run(pin_runs, "regressor")},
-        "pinocchio_rnea": {"name": "pinocchio rnea", "shape": [pin["nv"]],
-                           **_best_run(pin_runs, "rnea")},
-    }
-    if arm is not None and gen is not None:
-        functions["armdyn_regressor"] = {"name": f"armdyn {gen.function}",
-                                         "shape": arm["regressor_shape"],
-                                         **_best_run(arm_runs, "regressor")}
+    functions_out: dict[str, dict[str, Any]] = {}
+    fixed: dict[str, list[str]] = {}
+    seed_arg = ["--seed", str(seed)]
+    if pin is not None:
+        nv = pin["nv"]
+        functions_out["pinocchio_regressor"] = {
+            "name": "pinocchio computeJointTorqueRegressor", "shape": pin["regressor_shape"],
+            **_best_run(runs["pinocchio"], "regressor")}
+        functions_out["pinocchio_rnea"] = {"name": "pinocchio rnea", "shape": [nv],
+                                           **_best_run(runs["pinocchio"], "rnea")}
+        for fn in ("regressor", "rnea"):
+            fixed[f"pinocchio_{fn}"] = [str(pin_bins["rnea"]), str(urdf_path), *seed_arg,
+                                        "--fixed", fn, "{N}"]
+        if runs["pinocchio_mc"]:
+            for label, key, name in (("pinocchio_crba", "mass_matrix", "pinocchio crba"),
+                                     ("pinocchio_coriolis", "coriolis",
+                                      "pinocchio computeCoriolisMatrix")):
+                functions_out[label] = {"name": name, "shape": [nv, nv],
+                                        **_best_run(runs["pinocchio_mc"], key)}
+                fixed[label] = [str(pin_bins["mc"]), str(urdf_path), *seed_arg, "--fixed", key,
+                                "{N}"]
+    if gen is not None and runs["armdyn"]:
+        shapes = {"regressor": [gen.nv, gen.n_params], "mass_matrix": [gen.nv, gen.nv],
+                  "coriolis": [gen.nv, gen.nv], "gravity": [gen.nv], "torque": [gen.nv]}
+        for fn in timed:
+            functions_out[f"armdyn_{fn}"] = {"name": f"armdyn {gen.name}_{fn}",
+                                             "shape": shapes[fn],
+                                             **_best_run(runs["armdyn"], fn)}
+            fixed[f"armdyn_{fn}"] = [*arm_cmd, *seed_arg, "--fixed", fn, "{N}"]
 
     callgrind_raw = None
     if callgrind:
-        seed_arg = ["--seed", str(seed)]
-        commands = {
-            "pinocchio_regressor": [str(pin_bin), str(urdf_path), *seed_arg, "--fixed",
-                                    "regressor", "{N}"],
-            "pinocchio_rnea": [str(pin_bin), str(urdf_path), *seed_arg, "--fixed", "rnea", "{N}"],
-        }
-        if gen_bin is not None:
-            commands["armdyn_regressor"] = [str(gen_bin), *seed_arg, "--fixed", "{N}"]
-        callgrind_raw = instructions_per_call(commands)
+        callgrind_raw = instructions_per_call(fixed)
         for label, counts in callgrind_raw.items():
-            functions[label]["instructions_per_call"] = counts["instructions_per_call"]
+            functions_out[label]["instructions_per_call"] = counts["instructions_per_call"]
 
     warnings = []
-    if arm is not None and arm["nv"] != pin["nv"]:
-        warnings.append(f"armdyn nv={arm['nv']} but Pinocchio's model has nv={pin['nv']}: "
-                        "the two regressors are not for the same set of joints")
-    if arm is not None and gen is not None and arm.get("first_status", 0) != 0:
-        warnings.append(f"{gen.function} returned {arm['first_status']} (not 0)")
+    if pin is not None and gen is not None and gen.nv != pin["nv"]:
+        warnings.append(f"armdyn nv={gen.nv} but Pinocchio's model has nv={pin['nv']}: "
+                        "the two are not for the same set of joints")
 
-    ratios: dict[str, float] = {}
-    if "armdyn_regressor" in functions:
-        a, p = functions["armdyn_regressor"], functions["pinocchio_regressor"]
-        ratios["ns_per_call"] = a["ns_per_call"] / p["ns_per_call"]
-        if callgrind:
-            ratios["instructions_per_call"] = (
-                a["instructions_per_call"] / p["instructions_per_call"]
-            )
+    ratios: dict[str, dict[str, float]] = {}
+    for fn, peer in PINOCCHIO_PEERS.items():
+        a, p = functions_out.get(f"armdyn_{fn}"), functions_out.get(peer)
+        if a is None or p is None:
+            continue
+        ratios[fn] = {key: a[key] / p[key] for key in ("ns_per_call", "instructions_per_call")
+                      if key in a and key in p}
 
     return {
         "urdf": str(urdf_path),
         "generated": str(gen.folder) if gen else None,
         "flags": flags,
+        "library": str(library) if library else None,
+        "library_flags": library_cflags(lib_extra),
         "blocks": blocks,
         "block_ms": block_ms,
         "repeat": repeat,
         "callgrind_calls": list(CALLGRIND_CALLS) if callgrind else None,
-        "functions": functions,
+        "functions": functions_out,
         "ratios": ratios,
         "warnings": warnings,
         "pinocchio": pin,
-        "armdyn": arm,
-        "timing_runs": {"pinocchio": pin_runs, "armdyn": arm_runs},
+        "timing_runs": runs,
         "callgrind": callgrind_raw,
     }
 
@@ -625,13 +699,14 @@ def run(
 def format_table(result: dict[str, Any]) -> str:
     """Render a :func:`run` result as a plain-text table."""
     pin = result["pinocchio"]
-    lines = [
-        f"URDF    {result['urdf']}  (Pinocchio {pin['pinocchio_version']}, model "
-        f"{pin['model']!r}, nq={pin['nq']}, nv={pin['nv']})",
-        f"flags   {' '.join(result['flags'])};  time: median of {result['blocks']} blocks of "
-        f"~{result['block_ms']:g} ms"
-        + (f", best of {result['repeat']} runs" if result["repeat"] > 1 else ""),
-    ]
+    lines = [f"URDF    {result['urdf']}"
+             + (f"  (Pinocchio {pin['pinocchio_version']}, model {pin['model']!r}, "
+                f"nq={pin['nq']}, nv={pin['nv']})" if pin else "")]
+    if result["library"]:
+        lines.append(f"library {result['library']}  ({' '.join(result['library_flags'])})")
+    lines.append(f"drivers {' '.join(result['flags'])};  time: median of {result['blocks']} "
+                 f"blocks of ~{result['block_ms']:g} ms"
+                 + (f", best of {result['repeat']} runs" if result["repeat"] > 1 else ""))
     if result["callgrind_calls"]:
         n1, n2 = result["callgrind_calls"]
         lines.append(f"instr   callgrind Ir, (count({n2}) - count({n1})) / {n2 - n1}")
@@ -645,12 +720,11 @@ def format_table(result: dict[str, Any]) -> str:
         instr_s = f"{instr:12.1f}" if instr is not None else f"{'-':>12}"
         lines.append(f"{entry['name']:<44}{shape:>8}{entry['ns_per_call']:11.1f}  {span:<20}"
                      f"{instr_s}")
-    ratios = result["ratios"]
-    if ratios:
-        instr_r = ratios.get("instructions_per_call")
+    for fn, ratio in result["ratios"].items():
+        instr_r = ratio.get("instructions_per_call")
         instr_s = f"{instr_r:11.3f}x" if instr_r is not None else f"{'-':>12}"
-        lines.append(f"{'ratio armdyn / pinocchio regressor':<44}{'':>8}"
-                     f"{ratios['ns_per_call']:10.3f}x  {'':<20}{instr_s}")
+        label = f"ratio armdyn {fn} / {PINOCCHIO_PEERS[fn]}"
+        lines.append(f"{label:<52}{ratio['ns_per_call']:10.3f}x  {'':<20}{instr_s}")
     lines += [f"warning: {w}" for w in result["warnings"]]
     return "\n".join(lines)
 
@@ -659,8 +733,8 @@ def _join_opt_values(argv: list[str]) -> list[str]:
     """Turn ``--opt -O3`` into ``--opt=-O3`` (argparse would read ``-O3`` as an option)."""
     out, i = [], 0
     while i < len(argv):
-        if argv[i] == "--opt" and i + 1 < len(argv):
-            out.append(f"--opt={argv[i + 1]}")
+        if argv[i] in ("--opt", "--library-flags") and i + 1 < len(argv):
+            out.append(f"{argv[i]}={argv[i + 1]}")
             i += 2
         else:
             out.append(argv[i])
@@ -671,8 +745,9 @@ def _join_opt_values(argv: list[str]) -> list[str]:
 def main(argv: Sequence[str] | None = None) -> int:
     """Command-line entry point; returns the process exit status."""
     parser = argparse.ArgumentParser(
-        description="Time Pinocchio's computeJointTorqueRegressor and rnea against an "
-        "armdyn-generated C regressor (optionally counting instructions with callgrind)."
+        description="Time Pinocchio's computeJointTorqueRegressor and rnea (crba, "
+        "computeCoriolisMatrix) against the library armdyn's load() opens (optionally "
+        "counting instructions with callgrind)."
     )
     parser.add_argument("--urdf", required=True, help="robot URDF")
     parser.add_argument("--generated", metavar="DIR/NAME",
@@ -680,7 +755,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--callgrind", action="store_true",
                         help="also count instructions per call with valgrind --tool=callgrind")
     parser.add_argument("--opt", default=DEFAULT_OPT,
-                        help=f"optimisation flags for g++ and gcc (default {DEFAULT_OPT})")
+                        help="optimisation flags of the drivers and the Pinocchio benchmark "
+                        f"(default {DEFAULT_OPT})")
+    parser.add_argument("--functions", default="regressor",
+                        help=f"armdyn entry points to time, comma-separated: "
+                        f"{','.join(ENTRY_POINTS)} (default regressor)")
+    parser.add_argument("--library-flags", default="",
+                        help="flags appended to the loader's CFLAGS, e.g. -O3 (default: none, "
+                        "the library as load() builds it)")
     parser.add_argument("--blocks", type=int, default=21, help="timing blocks (default 21)")
     parser.add_argument("--block-ms", type=float, default=20.0,
                         help="target duration of one block in ms (default 20)")
@@ -693,6 +775,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(_join_opt_values(list(sys.argv[1:] if argv is None else argv)))
     try:
         result = run(args.urdf, args.generated, args.callgrind, opt=args.opt,
+                     functions=args.functions.split(","), library_flags=args.library_flags,
                      blocks=args.blocks, block_ms=args.block_ms, repeat=args.repeat,
                      seed=args.seed,
                      build_dir=args.build_dir, rebuild=args.rebuild)
