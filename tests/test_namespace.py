@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 from conftest import ROOT
 
-_SOURCES = sorted(p for folder in ("armdyn", "derive", "sim", "tests", "benchmarks", "examples")
+_SOURCES = sorted(p for folder in ("armdyn", "derive", "identify", "sim", "tests", "benchmarks",
+                                   "examples")
                   for p in (ROOT / folder).rglob("*.py"))
 
 

@@ -33,7 +33,8 @@ pytestmark = pytest.mark.slow
 
 DIST_INFO = f"armdyn-{armdyn.__version__}.dist-info"
 
-BUILD_INPUTS = ("pyproject.toml", "README.md", "armdyn", "derive", "sim", "urdf", "generated")
+BUILD_INPUTS = ("pyproject.toml", "README.md", "armdyn", "derive", "identify", "sim", "urdf",
+                "generated")
 """What the build reads: pyproject's ``readme`` and the folders of its ``package-dir``."""
 
 PACKAGED_FILES = (

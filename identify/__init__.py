@@ -1,0 +1,24 @@
+"""armdyn's identification: excitation trajectories, least squares on the base parameters,
+the physically consistent estimate and an identified URDF (issue 11)."""
+
+from ..derive._lazy import lazy_exports
+
+_EXPORTS = {
+    "ConsistentEstimate": "consistent",
+    "Estimate": "estimate",
+    "Excitation": "excite",
+    "Fourier": "excite",
+    "IdentModel": "regression",
+    "LogError": "errors",
+    "consistent_estimate": "consistent",
+    "derivatives": "filtering",
+    "ident_model": "regression",
+    "limits_of": "excite",
+    "ols": "estimate",
+    "optimize": "excite",
+    "random_trajectory": "excite",
+    "wls": "estimate",
+}
+
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
