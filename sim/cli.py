@@ -41,20 +41,18 @@ def _jobs(text: str) -> int:
 def add_run_options(parser: argparse.ArgumentParser) -> None:
     """Adds ``--jobs`` and ``--fail-on-diverge`` (``simulate`` and ``study``)."""
     parser.add_argument("--jobs", type=_jobs, default=None, metavar="N",
-                        help="run the simulations on N processes (default: the number of "
-                        "cores; 1: in this process); the output does not depend on it")
+                        help="run the simulations on N processes (1: in this process; "
+                        "default: one per core when the runs would take more than 2 s in "
+                        "process, judged by the first run); the output does not depend on it")
     parser.add_argument("--fail-on-diverge", action="store_true",
                         help="exit with code 3 when a run diverged (the output is written "
                         "all the same); without it the exit code is 0")
 
 
-def jobs(args: argparse.Namespace) -> int:
-    """``--jobs``, or the number of local cores."""
-    if getattr(args, "jobs", None) is not None:
-        return int(args.jobs)
-    from .pool import local_cores
-
-    return local_cores()
+def jobs(args: argparse.Namespace) -> int | None:
+    """``--jobs``, or None (auto: :func:`sim.pool.run_many`)."""
+    value = getattr(args, "jobs", None)
+    return None if value is None else int(value)
 
 
 def report_divergence(doc: dict) -> None:

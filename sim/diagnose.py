@@ -7,8 +7,9 @@ apart, each with the time it first showed (its onset); the earliest onset is the
 - ``stiffness``: the sampled loop is unstable with K_D alone (from the onset on, at the
   share :data:`SUSTAINED` of the logged states). Between samples the torque is
   held, so the error dynamics, linearized at a logged state (M the true mass matrix, M̂ the
-  controller's), are ``ë = −D ė − B e`` with ``D = M⁻¹(M̂Λ + K)``, ``B = M⁻¹KΛ`` (K = K_D)
-  and, over one period dt,
+  controller's), are ``ë = −D ė − B e`` with ``D = M⁻¹(M̂Λ + K)``, ``B = M⁻¹KΛ`` (K = K_D;
+  Spong's and Slotine–Li's laws, M̂ from θ0 or θ̂; computed torque: ``D = 2M⁻¹M̂Λ``,
+  ``B = M⁻¹M̂Λ²``; PD + gravity: ``D = M⁻¹K``, ``B = M⁻¹KΛ``) and, over one period dt,
   ``x⁺ = [[I − dt²/2 B, dt I − dt²/2 D], [−dt B, I − dt D]] x``. Its spectral radius above 1
   means K_D·dt is too large against the smallest generalized eigenvalues of M: roughly
   dt·λmax(M⁻¹(K_D + M̂Λ)) ≳ 2.
@@ -44,6 +45,8 @@ MAX_SAMPLES = 2000
 SUSTAINED = 0.5
 """A condition's onset is the first sample from which it holds in at least this share of the
 samples until the divergence (for the radius, of the linearized samples)."""
+_D_TEXT = {"computed-torque": "2 M^-1 M_hat Lambda", "pd-gravity": "M^-1 K_D",
+           "robust": "M^-1 (K_D + M_hat Lambda)"}
 RUNAWAY = 2.0
 """ρ̂ ran away when it ends above RUNAWAY times its onset value and the true bound."""
 _UNSTABLE = 1.0 + 1e-9
@@ -82,35 +85,45 @@ class Diagnosis:
         return asdict(self)
 
 
-def _sampled_matrix(M: np.ndarray, Mhat: np.ndarray, K: np.ndarray, lam: np.ndarray,
-                    dt: float) -> np.ndarray:
-    """(..., 2n, 2n) error map over one held period (module docstring); M, Mhat, K (..., n, n)."""
-    n = M.shape[-1]
-    D = np.linalg.solve(M, Mhat * lam + K)  # M⁻¹(M̂Λ + K): Λ scales columns
-    B = np.linalg.solve(M, K * lam)
+def _loop(law: str, M: np.ndarray, Mhat: np.ndarray, K: np.ndarray, lam: np.ndarray,
+          ) -> tuple[np.ndarray, np.ndarray]:
+    """(D, B) of ë = −D ė − B e for a law (docs/controller.md); arrays (..., n, n)."""
+    if law == "computed-torque":  # M0 (q̈d − 2Λė − Λ²e) + C0 q̇ + G0
+        return np.linalg.solve(M, Mhat * (2.0 * lam)), np.linalg.solve(M, Mhat * lam * lam)
+    if law == "pd-gravity":  # G0 − K_D r
+        return np.linalg.solve(M, K), np.linalg.solve(M, K * lam)
+    # robust, slotine-li: Y(θ)(a) − K_D r, i.e. M̂(q̈d − Λė) + ... − K_D(ė + Λe); Λ scales columns
+    return np.linalg.solve(M, Mhat * lam + K), np.linalg.solve(M, K * lam)
+
+
+def _radius(D: np.ndarray, B: np.ndarray, dt: float) -> np.ndarray:
+    """Spectral radius of the held-torque error map over one period dt (module docstring)."""
+    n = D.shape[-1]
     eye = np.broadcast_to(np.eye(n), D.shape)
     top = np.concatenate([eye - 0.5 * dt * dt * B, dt * eye - 0.5 * dt * dt * D], axis=-1)
     bottom = np.concatenate([-dt * B, eye - dt * D], axis=-1)
-    return np.concatenate([top, bottom], axis=-2)
+    A = np.concatenate([top, bottom], axis=-2)
+    return np.max(np.abs(np.linalg.eigvals(A)), axis=-1)
 
 
 def sampled_radius(M: np.ndarray, Mhat: np.ndarray, K: np.ndarray, lam: np.ndarray,
-                   dt: float) -> np.ndarray:
+                   dt: float, law: str = "robust") -> np.ndarray:
     """Spectral radius of the sampled error dynamics (above 1: the sampled loop is unstable).
 
     Args:
         M: (..., n, n) true mass matrices, kg m².
-        Mhat: (..., n, n) the controller's mass matrices (θ0).
+        Mhat: (..., n, n) the controller's mass matrices (θ0, or θ̂ for Slotine–Li).
         K: (..., n, n) velocity-error gain on r (K_D, plus g Y Yᵀ for the robust term), N m s.
         lam: (n,) diagonal of Λ, 1/s.
         dt: control period, s.
+        law: the controller (``sim.config.CONTROLLERS``): which D and B (module docstring).
 
     Returns:
         (...) radii.
     """
-    A = _sampled_matrix(np.asarray(M, float), np.asarray(Mhat, float), np.asarray(K, float),
-                        np.asarray(lam, float), float(dt))
-    return np.max(np.abs(np.linalg.eigvals(A)), axis=-1)
+    D, B = _loop(law, np.asarray(M, float), np.asarray(Mhat, float), np.asarray(K, float),
+                 np.asarray(lam, float))
+    return _radius(D, B, float(dt))
 
 
 def _largest_stable(f, hi: float) -> float | None:
@@ -159,9 +172,10 @@ def _linearize(cfg: RunConfig, res: Result) -> _Linearized | None:
     M, Mhat, YYt, g = (np.empty((k, n, n)), np.empty((k, n, n)), np.empty((k, n, n)),
                        np.zeros(k))
     robust = cfg.controller == "robust"
+    theta_hat = getattr(res, "theta_hat", None)  # Slotine–Li's estimate, when logged
     for i, j in enumerate(idx):
         M[i] = model.mass_matrix(res.q[j], cfg.theta_true)
-        Mhat[i] = model.mass_matrix(qm[i], cfg.theta0)
+        Mhat[i] = model.mass_matrix(qm[i], cfg.theta0 if theta_hat is None else theta_hat[j])
         Y = model.regressor(qm[i], dqm[i], v[i], a[i])
         YYt[i] = Y @ Y.T
         if robust:
@@ -169,8 +183,10 @@ def _linearize(cfg: RunConfig, res: Result) -> _Linearized | None:
             nw = float(np.linalg.norm(Y.T @ r[i]))
             g[i] = rho / nw if rho * nw > eps else (rho * rho / eps if eps > 0 else 0.0)
     K = np.broadcast_to(np.diag(kd), M.shape)
-    r_kd = sampled_radius(M, Mhat, K, lam, cfg.dt)
-    r_rob = sampled_radius(M, Mhat, K + g[:, None, None] * YYt, lam, cfg.dt) if robust else r_kd
+    law = cfg.controller
+    r_kd = sampled_radius(M, Mhat, K, lam, cfg.dt, law)
+    r_rob = (sampled_radius(M, Mhat, K + g[:, None, None] * YYt, lam, cfg.dt, law) if robust
+             else r_kd)
     return _Linearized(idx, M, Mhat, YYt, g, r_kd, r_rob)
 
 
@@ -206,9 +222,11 @@ def _stiffness(cfg: RunConfig, res: Result, lin: _Linearized, i: int, t: float,
     w = int(np.argmax(lin.r_kd))  # the worst logged state: the fix must hold there too
     M, Mh, lam, kd = lin.M[w], lin.Mhat[w], cfg.vec("Lam"), cfg.vec("Kd")
     K = np.diag(kd)
-    ratio = float(cfg.dt * np.max(np.linalg.eigvals(np.linalg.solve(M, Mh * lam + K)).real))
-    dt_ok = _largest_stable(lambda d: float(sampled_radius(M, Mh, K, lam, d)), cfg.dt)
-    s_ok = _largest_stable(lambda s: float(sampled_radius(M, Mh, s * K, lam, cfg.dt)), 1.0)
+    law = cfg.controller
+    ratio = float(cfg.dt * np.max(np.linalg.eigvals(_loop(law, M, Mh, K, lam)[0]).real))
+    dt_ok = _largest_stable(lambda d: float(sampled_radius(M, Mh, K, lam, d, law)), cfg.dt)
+    s_ok = (None if law == "computed-torque" else _largest_stable(
+        lambda s: float(sampled_radius(M, Mh, s * K, lam, cfg.dt, law)), 1.0))
     fixes = []
     if dt_ok is not None:
         fixes.append(f"shorten dt to <= {dt_ok:.2g} s")
@@ -218,10 +236,11 @@ def _stiffness(cfg: RunConfig, res: Result, lin: _Linearized, i: int, t: float,
     onset = float(res.t[lin.idx[i]])
     return Diagnosis(
         "stiffness", t, onset, None, float(lin.r_kd[w]), 1.0,
-        f"sampled loop too stiff from t = {onset:.4f} s: K_D*dt against the smallest "
-        f"generalized eigenvalues of M, dt*lambda_max(M^-1 (K_D + M_hat Lambda)) = "
-        f"{ratio:.3g} (stable below about 2; spectral radius {lin.r_kd[w]:.3g} > 1); {fix} "
-        "(substeps do not help)",
+        f"sampled loop too stiff from t = {onset:.4f} s: "
+        f"{'Lambda' if law == 'computed-torque' else 'K_D'}*dt against the smallest "
+        f"generalized eigenvalues of M, dt*lambda_max(D) = {ratio:.3g} with D = "
+        f"{_D_TEXT.get(law, _D_TEXT['robust'])} (stable below about 2; spectral radius "
+        f"{lin.r_kd[w]:.3g} > 1); {fix} (substeps do not help)",
         {"dt": dt_ok, "Kd": None if s_ok is None else [float(x) for x in kd * s_ok],
          **({} if fixes else {"Lambda": None})})
 
@@ -294,7 +313,7 @@ def diagnose(cfg: RunConfig, res: Result) -> Diagnosis:
         The diagnosis, its message naming the cause, the time and the setting to change.
     """
     t = float(res.t[-1]) if len(res.t) else 0.0
-    lin = _linearize(cfg, res) if cfg.controller == "robust" else None
+    lin = _linearize(cfg, res) if cfg.controller != "none" else None
     onsets: dict[str, float] = {}
     i_kd = i_rob = None
     if lin is not None:

@@ -29,6 +29,9 @@ from .simloop import run_c
 
 Outcome = tuple[Result, "Diagnosis | None", float]
 """(logs, the diagnosis of a diverged run or None, wall time of the run in s)."""
+POOL_WORTH = 2.0
+"""Serial work (s) below which ``jobs=None`` (auto) runs in process: a pool of spawned
+workers takes about 1 s to start (docs/sweeps.md), so it only pays beyond this."""
 
 
 def local_cores() -> int:
@@ -69,31 +72,42 @@ def _strip(spec: RunSpec) -> tuple[str, RunSpec]:
         spec, config=dataclasses.replace(cfg, model=None))
 
 
-def run_many(specs: Sequence[RunSpec], jobs: int = 1,
+def run_many(specs: Sequence[RunSpec], jobs: int | None = 1,
              each: Callable[[int, Outcome], None] | None = None) -> list[Outcome]:
-    """Runs specs, on ``jobs`` processes (1: in this process).
+    """Runs specs, on ``jobs`` processes.
 
     Args:
         specs: the runs.
-        jobs: worker processes; at most one per spec is started, and 1 (or a single spec)
-            runs everything in this process.
+        jobs: worker processes (at most one per spec is started; 1 or a single spec: all
+            in this process), or None (auto): the first run in process, and the others on
+            :func:`local_cores` workers only if they would take more than
+            :data:`POOL_WORTH` seconds in process, judged by the first run's time.
         each: called with (index, outcome) as each run finishes, in the order of ``specs``
             (e.g. to print progress).
 
     Returns:
-        The outcomes, in the order of ``specs``.
+        The outcomes, in the order of ``specs``; they do not depend on ``jobs``.
 
     Raises:
         ArmdynError: a run's configuration was refused (the first such error, by spec order).
         WorkerError: a worker process died (e.g. out of memory).
     """
     outcomes: list[Outcome] = []
-    for i, outcome in enumerate(_outcomes(specs, jobs)):
+
+    def keep(outcome: Outcome | WorkerError) -> None:
         if isinstance(outcome, WorkerError):
             raise outcome
         outcomes.append(outcome)
         if each is not None:
-            each(i, outcome)
+            each(len(outcomes) - 1, outcome)
+
+    rest: Sequence[RunSpec] = specs
+    if jobs is None and specs:
+        keep(run_one(specs[0]))
+        rest = specs[1:]
+        jobs = local_cores() if outcomes[0][2] * len(rest) > POOL_WORTH else 1
+    for outcome in _outcomes(rest, 1 if jobs is None else jobs):
+        keep(outcome)
     return outcomes
 
 

@@ -82,7 +82,7 @@ def _progress(sc: Scenario, spec: RunSpec, i: int, n: int, outcome: Outcome) -> 
 
 def run_study(names: list[str], progress: TextIO | None = sys.stderr,
               figures: bool = True, models: Mapping[str, CompiledModel] | None = None,
-              jobs: int = 1, model: str | None = None,
+              jobs: int | None = 1, model: str | None = None,
               ) -> tuple[dict[str, bytes | str], dict[str, Any]]:
     """Runs scenarios and builds the output files in memory; diverged runs are kept.
 
@@ -93,8 +93,8 @@ def run_study(names: list[str], progress: TextIO | None = sys.stderr,
         models: models to use instead of loading a scenario's ``model`` folder, keyed by
             that folder as the scenario resolved it (e.g. a fresh derivation standing in for
             a stale read-only packaged folder).
-        jobs: worker processes for the runs (:func:`sim.pool.run_many`; 1: in process).
-            The files do not depend on it.
+        jobs: worker processes for the runs (:func:`sim.pool.run_many`; 1: in process,
+            None: auto). The files do not depend on it.
         model: replaces every scenario's ``model`` (``--model``: a generated folder or a
             URDF, see :func:`sim.scenario.load_scenario`).
 
@@ -199,7 +199,7 @@ def ensure_output(out: str | Path) -> None:
 
 
 def write_study(names: list[str], out: str | Path, progress: TextIO | None = sys.stderr,
-                figures: bool = True, jobs: int = 1,
+                figures: bool = True, jobs: int | None = 1,
                 model: str | None = None) -> tuple[Path, dict[str, Any]]:
     """Runs scenarios (names as for ``--scenario``, expanded by :func:`resolve`) into ``out``.
 

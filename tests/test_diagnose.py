@@ -67,6 +67,16 @@ def test_each_cause_is_named_with_its_setting(paper_config, cause):
         assert d.settings["q_limit"] == pytest.approx(0.5, abs=1e-6)  # the reference's reach
 
 
+@pytest.mark.parametrize("law, gain", [("slotine-li", "K_D*dt"), ("computed-torque",
+                                                                 "Lambda*dt"),
+                                       ("pd-gravity", "K_D*dt")])
+def test_baselines_too_stiff_at_10_hz(paper_config, law, gain):
+    """Every law's sampled loop has its own D and B: each is diagnosed at dt = 0.1 s."""
+    _, d = _diverged(paper_config("sin", controller=law, dt=0.1))
+    assert d.cause == "stiffness" and d.onset == 0.0 and gain in d.message, d.message
+    assert 0.0 < d.settings["dt"] < 0.1
+
+
 def test_robust_gain_onset_is_before_a_late_divergence(paper_config):
     """L = 10 chatters beyond the sampled limit long before the state leaves its bounds."""
     _, d = _diverged(paper_config("sin", L=10.0))
