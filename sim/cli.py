@@ -24,6 +24,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "sweeps); default: paper")
     parser.add_argument("--out", default="out", metavar="DIR",
                         help="output folder, replaced as a whole (default: out)")
+    parser.add_argument("--model", default=None, metavar="DIR|URDF",
+                        help="the robot, in place of each scenario's model: a generated "
+                        "folder, a URDF (derived into the cache, not beside it), "
+                        "example-robot-data:FILE.urdf or a packaged robot")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     add_run_options(parser)
 
@@ -65,6 +69,17 @@ def report_divergence(doc: dict) -> None:
         print("\n".join(lines))
 
 
+def _print_derived(doc: dict) -> None:
+    """The settings derived for each scenario (stdout) and their warnings (stderr)."""
+    from .derived import summaries
+
+    lines, warnings = summaries(doc)
+    for w in warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    if lines:
+        print("\n".join(lines))
+
+
 def run(args: argparse.Namespace) -> int:
     """Runs ``armdyn simulate``; returns the exit code (errors raise ArmdynError)."""
     from .study import write_study
@@ -73,7 +88,9 @@ def run(args: argparse.Namespace) -> int:
     from .study import diverged, exit_code
 
     out, doc = write_study([args.scenario], args.out, progress=sys.stderr,
-                           figures=not args.no_figures, jobs=jobs(args))
+                           figures=not args.no_figures, jobs=jobs(args),
+                           model=getattr(args, "model", None))
+    _print_derived(doc)
     for e in doc["runs"]:
         if e["sweep"] is not None:
             continue

@@ -55,6 +55,8 @@ class RunConfig:
         seed: seed of the noise generator.
         q_limit, dq_limit: a run with |q_i| or |dq_i| above these has diverged.
         label: a name for messages, e.g. ``paper-cos/fuzzy``.
+        derived: the settings derived from the robot and the checks made before the run
+            (``sim.derived``; JSON-ready, for metrics.json), or None.
     """
 
     model: CompiledModel
@@ -84,6 +86,7 @@ class RunConfig:
     q_limit: float = 10.0
     dq_limit: float = 100.0
     label: str = "run"
+    derived: dict | None = field(default=None, compare=False)
 
     @property
     def n(self) -> int:

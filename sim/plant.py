@@ -4,9 +4,10 @@ The dynamics are the generated functions of ``derive`` evaluated with the TRUE p
 theta, which differ from the controller's nominal theta0 by an unknown payload at the tip.
 The bias C dq + G is ``torque(q, dq, dq, 0, theta)`` (one O(n) recursion).
 
-Payload: a point mass m at position p (m) in the last body's frame adds
+Payload: a point mass m at position p (m) in a body's frame adds
 theta_payload = [m, m p, m (|p|^2 1 - p p^T)] (10 standard parameters, inertia about the
-body frame's origin) to that body's block of theta.
+body frame's origin) to that body's block of theta; :mod:`sim.payload` places a payload at
+any named link (the tool by default), with its own inertia if given.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import numpy as np
 
 from ..derive.inertia import point_mass_theta
 from ..derive.loader import CompiledModel
+from .payload import add_to_body
 
 TIP = (1.0, 0.0, 0.0)
 """The tip of arm3's link2, in link2's frame (m)."""
@@ -50,11 +52,7 @@ def loaded_theta(model: CompiledModel, mass: float, point: Sequence[float] = TIP
         parameterization: for base parameters, K (θ_standard + payload), then any friction
         parameters unchanged.
     """
-    std = model.standard_theta.copy()
-    b = body % model.nv
-    std[10 * b : 10 * b + 10] += payload_theta(mass, point)
-    inertial = std if model.base_map is None else model.base_map @ std
-    return np.concatenate([inertial, model.theta[inertial.size:]])
+    return add_to_body(model, body, payload_theta(mass, point))
 
 
 class Plant:

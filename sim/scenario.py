@@ -25,10 +25,9 @@ from ..derive.errors import ArmdynError
 from ..derive.loader import CompiledModel, load
 from .baselines import scaled_gamma
 from .config import EPS_MIN, RunConfig
+from .derived import Design, design, loaded
 from .errors import ScenarioError
 from .fuzzy import FuzzyConfig, is_finite_number
-from .plant import loaded_theta
-from .trajectory import Sinusoids
 
 PAPER = ("paper-cos", "paper-sin")
 """The paper's two scenarios (``--scenario paper``)."""
@@ -41,9 +40,15 @@ ROBUST_NAMES = ("fixed", "fuzzy")
 SWEEP_KEYS = ("L", "payload", "eps_min")
 
 _TOP = {"description", "extends", "model", "payload", "trajectory", "initial", "t_end", "dt",
-        "substeps", "Kd", "Lambda", "rho0", "eps0", "eps_k", "eps_min", "tau_max", "noise",
-        "controllers", "sweep", "q_limit", "dq_limit"}
-_REQUIRED = ("model", "trajectory", "t_end", "dt", "Kd", "Lambda", "controllers")
+        "substeps", "Kd", "Lambda", "bandwidth_hz", "rho0", "eps0", "eps_k", "eps_min",
+        "tau_max", "noise", "controllers", "sweep", "q_limit", "dq_limit"}
+_REQUIRED = ("model", "trajectory", "t_end", "dt", "controllers")
+_EXCLUSIVE = ({"bandwidth_hz"}, {"Kd", "Lambda"})
+"""Gains are derived from a bandwidth or given: a file that sets one drops the other it
+inherits."""
+_PAYLOAD_KEYS = {"mass", "mass_fraction", "link", "point", "inertia"}
+_TRAJECTORY_KEYS = {"kind", "amplitude", "omega", "offset", "fraction", "velocity_fraction",
+                    "hold"}
 _FUZZY_KEYS = {"axes", "e_max", "de_max", "lam", "L_min", "L_max"}
 
 
@@ -138,17 +143,22 @@ def _read(name: str, where: str) -> tuple[Path | str, dict]:
     return path, data
 
 
-def load_scenario(name: str, _chain: tuple[str, ...] = ()) -> Scenario:
+def load_scenario(name: str, _chain: tuple[str, ...] = (), *,
+                  model: str | None = None) -> Scenario:
     """Reads and validates a scenario.
 
     Args:
         name: a packaged scenario name (``paper-cos``) or a path ending in ``.json``.
+        model: overrides the file's ``model`` (``--model``): a generated folder or a URDF,
+            relative to the working folder, or a packaged robot.
 
     Returns:
-        The scenario, with ``extends`` resolved.
+        The scenario, with ``extends`` resolved and ``model`` a generated folder (a URDF
+        derived into the cache, :mod:`sim.models`).
 
     Raises:
         ScenarioError: the file is missing, not JSON, or a key or value is invalid.
+        URDFError: the model is a URDF that cannot be derived.
     """
     path, data = _read(name, _chain[-1] if _chain else name)
     unknown = sorted(set(data) - _TOP)
@@ -163,11 +173,23 @@ def load_scenario(name: str, _chain: tuple[str, ...] = ()) -> Scenario:
             raise ScenarioError(path, "extends", f"{parent!r} extends itself (a cycle)")
         settings = {k: v for k, v in load_scenario(parent, (*_chain, str(path))).settings.items()
                     if k not in ("description", "sweep")}
+    for group in _EXCLUSIVE:
+        if group & set(data):
+            for other in _EXCLUSIVE:
+                if other is not group and other & set(data):
+                    raise ScenarioError(path, sorted(other & set(data))[0], "give gains "
+                                        "either as bandwidth_hz or as Kd and Lambda, not both")
+                if other is not group:
+                    settings = {k: v for k, v in settings.items() if k not in other}
     settings.update({k: v for k, v in data.items() if k != "extends"})
-    if "model" in data:  # resolved against the file that names it, not a parent it extends
-        settings["model"] = str(_model_path(path, data["model"]))
+    if model is not None:
+        settings["model"] = model
     stem = Path(str(path)).name.removesuffix(".json")
     _validate(path, settings)
+    if model is not None:  # the command line's, relative to the working folder
+        settings["model"] = str(_model_path("--model", model, Path.cwd()))
+    elif "model" in data:  # resolved against the file that names it, not a parent it extends
+        settings["model"] = str(_model_path(path, data["model"]))
     return Scenario(stem, str(path), settings)
 
 
@@ -196,11 +218,13 @@ def _vec3(path: object, key: str, value: object, n: int | None, **kw: bool) -> l
 def _joint_vectors(s: dict) -> list[tuple[str, object, bool]]:
     """The per-joint settings of s present in it: (key, value, positive)."""
     tr, init = s.get("trajectory", {}), s.get("initial")
-    out = [("Kd", s.get("Kd"), True), ("Lambda", s.get("Lambda"), True)]
+    out = [(k, s[k], True) for k in ("Kd", "Lambda") if k in s]
     if s.get("tau_max") is not None:
         out.append(("tau_max", s["tau_max"], True))
-    out.append(("trajectory.amplitude", tr.get("amplitude"), False))
-    out.append(("trajectory.offset", tr.get("offset", 0.0), False))
+    if "amplitude" in tr:
+        out.append(("trajectory.amplitude", tr["amplitude"], False))
+    if tr.get("offset", 0.0) != "middle":
+        out.append(("trajectory.offset", tr.get("offset", 0.0), False))
     if isinstance(init, dict):
         out += [(f"initial.{k}", init.get(k, 0.0), False) for k in ("q", "dq")]
     return out
@@ -229,34 +253,35 @@ def _validate(path: object, s: dict) -> None:
     sub = s.get("substeps", 1)
     if isinstance(sub, bool) or not isinstance(sub, int) or sub < 1:
         raise ScenarioError(path, "substeps", f"{sub!r} must be an integer >= 1")
+    if "bandwidth_hz" in s:
+        _num(path, "bandwidth_hz", s["bandwidth_hz"])
+    elif "Kd" not in s or "Lambda" not in s:
+        raise ScenarioError(path, "Lambda" if "Kd" in s else "Kd", "is missing: give Kd "
+                            "and Lambda, or bandwidth_hz to derive them from the robot")
     for key in ("Kd", "Lambda"):
-        _vec3(path, key, s[key], n)
-    for key, zero in (("rho0", True), ("eps0", False), ("eps_k", False), ("eps_min", True),
-                      ("q_limit", False), ("dq_limit", False)):
         if key in s:
+            _vec3(path, key, s[key], n)
+    for key, zero, word in (("rho0", True, "bound"), ("eps0", False, None),
+                            ("eps_k", False, None), ("eps_min", True, "derived"),
+                            ("q_limit", False, None), ("dq_limit", False, None)):
+        if key in s and not (word is not None and s[key] == word):
+            if word is not None and isinstance(s[key], str):
+                raise ScenarioError(path, key, f"{s[key]!r}: give a number or {word!r}")
             _num(path, key, s[key], allow_zero=zero)
-    if s.get("eps_min", EPS_MIN) > s.get("eps0", 1.0):
+    if is_finite_number(s.get("eps_min", EPS_MIN)) and s.get("eps_min", EPS_MIN) > s.get(
+            "eps0", 1.0):
         raise ScenarioError(path, "eps_min", "must not exceed eps0")
     if s.get("tau_max") is not None:
         _vec3(path, "tau_max", s["tau_max"], n)
-    p = _keys(path, "payload", s.get("payload", {}), {"mass", "point"})
-    if "mass" in p:
-        _num(path, "payload.mass", p["mass"], allow_zero=True)
-    if "point" in p:
-        _vec3(path, "payload.point", p["point"], 3, positive=False)
-    tr = _keys(path, "trajectory", s["trajectory"], {"kind", "amplitude", "omega", "offset"})
-    if tr.get("kind") not in ("cos", "sin"):
-        raise ScenarioError(path, "trajectory.kind", f"{tr.get('kind')!r}: use cos or sin")
-    _vec3(path, "trajectory.amplitude", tr.get("amplitude"), n, positive=False)
-    _num(path, "trajectory.omega", tr.get("omega", 1.0))
-    _vec3(path, "trajectory.offset", tr.get("offset", 0.0), n, positive=False)
+    _validate_payload(path, s.get("payload", {}))
+    _validate_trajectory(path, s["trajectory"])
     init = s.get("initial", "on-trajectory")
     if isinstance(init, dict):
         _keys(path, "initial", init, {"q", "dq"})
         for k in ("q", "dq"):
             _vec3(path, f"initial.{k}", init.get(k, 0.0), n, positive=False)
-    elif init not in ("on-trajectory", "rest-at-zero"):
-        raise ScenarioError(path, "initial", f"{init!r}: use on-trajectory, rest-at-zero or "
+    elif init not in INITIAL:
+        raise ScenarioError(path, "initial", f"{init!r}: use {', '.join(INITIAL)} or "
                             '{"q": [...], "dq": [...]}')
     noise = _keys(path, "noise", s.get("noise", {}), {"q", "dq", "seed"})
     for k in ("q", "dq"):
@@ -277,6 +302,60 @@ def _validate(path: object, s: dict) -> None:
             _num(path, f"sweep.values[{i}]", v, allow_zero=sw["key"] != "L")
             if sw["key"] == "eps_min" and v > s.get("eps0", 1.0):
                 raise ScenarioError(path, f"sweep.values[{i}]", "eps_min must not exceed eps0")
+
+
+INITIAL = ("on-trajectory", "matched", "rest-at-zero")
+"""At rest at q_d(0); at q_d(0) with q̇_d(0); at rest at q = 0."""
+
+
+def _validate_payload(path: object, value: object) -> None:
+    p = _keys(path, "payload", value, _PAYLOAD_KEYS)
+    if "mass" in p and "mass_fraction" in p:
+        raise ScenarioError(path, "payload.mass_fraction", "give mass (kg) or mass_fraction "
+                            "(of the robot's moving mass), not both")
+    for key in ("mass", "mass_fraction"):
+        if key in p:
+            _num(path, f"payload.{key}", p[key], allow_zero=True)
+    if "link" in p and (not isinstance(p["link"], str) or not p["link"]):
+        raise ScenarioError(path, "payload.link", "must be the name of a URDF link")
+    if "point" in p:
+        _vec3(path, "payload.point", p["point"], 3, positive=False)
+    if "inertia" in p:
+        ic = _vec3(path, "payload.inertia", p["inertia"], 6, positive=False)
+        ixx, ixy, ixz, iyy, iyz, izz = ic
+        eig = np.linalg.eigvalsh([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+        if eig[0] < -1e-12 or 2.0 * eig[-1] > eig.sum() + 1e-12:
+            raise ScenarioError(path, "payload.inertia", "is no rigid body's inertia (give "
+                                "[ixx, ixy, ixz, iyy, iyz, izz] about the payload's centre, "
+                                "positive semi-definite, with the triangle inequality)")
+
+
+def _validate_trajectory(path: object, value: object) -> None:
+    tr = _keys(path, "trajectory", value, _TRAJECTORY_KEYS)
+    if tr.get("kind") not in ("cos", "sin"):
+        raise ScenarioError(path, "trajectory.kind", f"{tr.get('kind')!r}: use cos or sin")
+    _num(path, "trajectory.omega", tr.get("omega", 1.0))
+    if "fraction" not in tr:
+        for key in ("velocity_fraction", "hold"):
+            if key in tr:
+                raise ScenarioError(path, f"trajectory.{key}", "only a reference from the "
+                                    "joint limits (trajectory.fraction) takes it")
+        _vec3(path, "trajectory.amplitude", tr.get("amplitude"), None, positive=False)
+        _vec3(path, "trajectory.offset", tr.get("offset", 0.0), None, positive=False)
+        return
+    if "amplitude" in tr:
+        raise ScenarioError(path, "trajectory.amplitude", "give amplitude (rad) or fraction "
+                            "(of each joint's range), not both")
+    for key in ("fraction", "velocity_fraction"):
+        v = _num(path, f"trajectory.{key}", tr.get(key, 0.5))
+        if v > 1.0:
+            raise ScenarioError(path, f"trajectory.{key}", f"{v!r} must be <= 1 (a fraction "
+                                "of the joint's limit)")
+    if tr.get("offset", "middle") != "middle":
+        _vec3(path, "trajectory.offset", tr["offset"], None, positive=False)
+    hold = tr.get("hold", [])
+    if not isinstance(hold, list) or not all(isinstance(h, str) for h in hold):
+        raise ScenarioError(path, "trajectory.hold", "must be a list of joint names")
 
 
 def _validate_controllers(path: object, ctrls: object) -> None:
@@ -330,51 +409,54 @@ def _validate_gamma(path: object, key: str, value: object, p: int | None) -> Non
         _num(path, key, value, allow_zero=True)
 
 
-_MODEL_HINT = ("must name a generated folder (relative to the scenario file) or a packaged "
-               "robot such as arm3")
+_MODEL_HINT = ("must name a generated folder or a URDF (relative to the scenario file), "
+               "example-robot-data:FILE.urdf, or a packaged robot such as arm3")
 
 
-def _model_path(path: object, model: object) -> Path:
-    """A scenario's ``model``: a folder relative to the scenario file, or a packaged robot.
+def _model_path(path: object, model: object, base: Path | None = None) -> Path:
+    """A scenario's ``model`` as a generated folder.
 
-    A name without a ``/`` that is no folder beside the scenario (``arm3``) names a robot
-    shipped with armdyn (:func:`armdyn.packaged.packaged_robots`).
+    ``model`` is a generated folder or a ``.urdf`` file relative to ``base`` (default: the
+    scenario file's folder), ``example-robot-data:FILE.urdf``, or a name without a ``/``
+    that is no folder there (``arm3``): a robot shipped with armdyn
+    (:func:`armdyn.packaged.packaged_robots`). A URDF is derived into the cache
+    (:func:`sim.models.derived_folder`).
     """
     from ..packaged import packaged_generated, packaged_robots
+    from .models import EXAMPLE_ROBOT_DATA, derived_folder, urdf_path
 
     if not isinstance(model, str) or not model:
         raise ScenarioError(path, "model", _MODEL_HINT)
+    key = "model" if path != "--model" else "value"
+    base = Path(str(path)).resolve().parent if base is None else base
+    urdf = urdf_path(model, base)
+    if model.startswith(EXAMPLE_ROBOT_DATA) and urdf is None:
+        raise ScenarioError(path, key, f"{model!r}: the installed example-robot-data has no "
+                            "such URDF; give the file name of one of its robots, e.g. "
+                            "example-robot-data:ur5_robot.urdf")
+    if urdf is not None:
+        if not urdf.is_file():
+            raise ScenarioError(path, key, f"{model!r}: no URDF file at {urdf}")
+        return derived_folder(urdf)
     candidate = Path(model)
     if not candidate.is_absolute():
-        candidate = Path(str(path)).resolve().parent / model
+        candidate = base / model
     if "/" not in model and not candidate.exists() and model in packaged_robots():
         return packaged_generated(model)
     if not (candidate / "manifest.json").is_file():
-        raise ScenarioError(path, "model", f"{model!r}: no generated folder at {candidate}; "
-                            "derive one with `armdyn derive URDF --out DIR` and give its "
-                            "DIR/NAME relative to the scenario file, or name a packaged "
-                            f"robot ({', '.join(packaged_robots())})")
+        raise ScenarioError(path, key, f"{model!r}: no generated folder at {candidate}; give "
+                            "a URDF, derive one with `armdyn derive URDF --out DIR` and give "
+                            "its DIR/NAME, or name a packaged robot "
+                            f"({', '.join(packaged_robots())})")
     return candidate
 
 
-def _run_config(sc: Scenario, model: CompiledModel, ctrl: dict, override: dict) -> RunConfig:
+def _run_config(sc: Scenario, model: CompiledModel, ctrl: dict, override: dict,
+                d: Design) -> RunConfig:
     s = {**sc.settings, **override}
     n = model.nv
-    tr = s["trajectory"]
-    traj = Sinusoids.paper(tr["kind"], 1.0, n, float(tr.get("omega", 1.0)))
-    traj = Sinusoids(np.broadcast_to(np.asarray(tr.get("offset", 0.0), float), (n,)).copy(),
-                     np.broadcast_to(np.asarray(tr["amplitude"], float), (n,)).copy(),
-                     traj.w, traj.phi)
-    init = s.get("initial", "on-trajectory")
-    if init == "on-trajectory":
-        q0, dq0 = traj(0.0)[0], np.zeros(n)
-    elif init == "rest-at-zero":
-        q0, dq0 = np.zeros(n), np.zeros(n)
-    else:
-        q0 = np.broadcast_to(np.asarray(init.get("q", 0.0), float), (n,)).copy()
-        dq0 = np.broadcast_to(np.asarray(init.get("dq", 0.0), float), (n,)).copy()
-    pay = s.get("payload", {})
-    theta = loaded_theta(model, float(pay.get("mass", 0.0)), pay.get("point", (1.0, 0.0, 0.0)))
+    traj, q0, dq0 = d.traj, d.q0, d.dq0
+    theta, rho0, eps0, eps_min, record = loaded(sc.path, s, model, d)
     noise = s.get("noise", {})
     fixed = ctrl["name"] == "fixed"
     name = "robust" if ctrl["name"] in ROBUST_NAMES else ctrl["name"]
@@ -387,17 +469,16 @@ def _run_config(sc: Scenario, model: CompiledModel, ctrl: dict, override: dict) 
         model=model, theta_true=theta, theta0=model.theta.copy(), traj=traj,
         t_end=float(s["t_end"]), dt=float(s["dt"]), substeps=int(s.get("substeps", 1)),
         controller=name, gamma=gamma, q0=q0, dq0=dq0,
-        Kd=np.asarray(_vec3(sc.path, "Kd", s["Kd"], n)),
-        Lam=np.asarray(_vec3(sc.path, "Lambda", s["Lambda"], n)),
-        rho0=float(s.get("rho0", 0.0)), eps0=float(s.get("eps0", 1.0)),
-        eps_k=float(s.get("eps_k", 1.0)), eps_min=float(s.get("eps_min", EPS_MIN)),
+        Kd=d.Kd.copy(), Lam=d.Lam.copy(), rho0=rho0, eps0=eps0,
+        eps_k=float(s.get("eps_k", 1.0)), eps_min=eps_min,
         gain="fixed" if fixed else "fuzzy", L=float(ctrl.get("L", 1.0)),
         fuzzy=FuzzyConfig(**ctrl.get("fuzzy", {})),
         tau_max=None if s.get("tau_max") is None else np.asarray(
             _vec3(sc.path, "tau_max", s["tau_max"], n)),
         noise_q=float(noise.get("q", 0.0)), noise_dq=float(noise.get("dq", 0.0)),
         seed=int(noise.get("seed", 0)), q_limit=float(s.get("q_limit", 10.0)),
-        dq_limit=float(s.get("dq_limit", 100.0)), label=f"{sc.name}/{ctrl['name']}")
+        dq_limit=float(s.get("dq_limit", 100.0)), label=f"{sc.name}/{ctrl['name']}",
+        derived={**d.record, **record})
 
 
 def runs(sc: Scenario, model: CompiledModel | None = None) -> list[RunSpec]:
@@ -408,12 +489,15 @@ def runs(sc: Scenario, model: CompiledModel | None = None) -> list[RunSpec]:
         model: the generated model; default: load the scenario's ``model`` folder.
 
     Raises:
-        ScenarioError: the model's joint count does not match the scenario's vectors.
+        ScenarioError: the model's joint count does not match the scenario's vectors, a
+            joint or link name is not the model's, or the sampled loop would not be stable
+            (:func:`sim.derived.design`).
     """
     if model is None:
         model = load(sc.settings["model"])
     for key, value, positive in _joint_vectors(sc.settings):
         _vec3(sc.path, key, value, model.nv, positive=positive)
+    d = design(sc.path, sc.settings, model)
     for i, c in enumerate(sc.settings["controllers"]):
         if c["name"] == "slotine-li":
             _validate_gamma(sc.path, f"controllers[{i}].gamma", c["gamma"], model.n_params)
@@ -424,17 +508,19 @@ def runs(sc: Scenario, model: CompiledModel | None = None) -> list[RunSpec]:
         if sw is None or (sw["key"] == "L" and ctrl["name"] != "fixed") or (
                 sw["key"] == "eps_min" and ctrl["name"] not in ROBUST_NAMES):
             out.append(RunSpec(sc.name, ctrl["name"], L, None if sw is None else sw["key"],
-                               None, _run_config(sc, model, ctrl, {})))
+                               None, _run_config(sc, model, ctrl, {}, d)))
             continue
         for v in sw["values"]:
             v = float(v)
             if sw["key"] == "L":
                 c, over = {**ctrl, "L": v}, {}
-            elif sw["key"] == "payload":
-                c, over = ctrl, {"payload": {**sc.settings.get("payload", {}), "mass": v}}
+            elif sw["key"] == "payload":  # kg, in place of a mass_fraction
+                pay = {k: x for k, x in sc.settings.get("payload", {}).items()
+                       if k != "mass_fraction"}
+                c, over = ctrl, {"payload": {**pay, "mass": v}}
             else:
                 c, over = ctrl, {"eps_min": v}
-            cfg = _run_config(sc, model, c, over)
+            cfg = _run_config(sc, model, c, over, d)
             out.append(RunSpec(sc.name, ctrl["name"], cfg.L if L is not None else None,
                                sw["key"], v, cfg))
     return out

@@ -75,6 +75,30 @@ BAD = [
     ({"sweep": {"key": "Kd", "values": [1]}}, "sweep.key"),
     ({"sweep": {"key": "L", "values": [0.1, 0]}}, "sweep.values[1]"),
     ({"extends": "nope"}, "extends"),
+    # settings derived from the robot (sim.derived); None deletes the key
+    ({"bandwidth_hz": 5.0}, "Kd"),  # both ways of giving gains in one file
+    ({"Kd": None, "Lambda": None, "bandwidth_hz": 0.0}, "bandwidth_hz"),
+    ({"Kd": None}, "Kd"),
+    ({"Lambda": None}, "Lambda"),
+    ({"trajectory": {"kind": "cos", "fraction": 1.5}}, "trajectory.fraction"),
+    ({"trajectory": {"kind": "cos", "fraction": 0}}, "trajectory.fraction"),
+    ({"trajectory": {"kind": "cos", "fraction": 0.3, "amplitude": 0.1}},
+     "trajectory.amplitude"),
+    ({"trajectory": {"kind": "cos", "fraction": 0.3, "velocity_fraction": 2}},
+     "trajectory.velocity_fraction"),
+    ({"trajectory": {"kind": "cos", "fraction": 0.3, "hold": "joint1"}}, "trajectory.hold"),
+    ({"trajectory": {"kind": "cos", "amplitude": 0.1, "hold": ["joint1"]}}, "trajectory.hold"),
+    ({"trajectory": {"kind": "cos", "amplitude": 0.1, "offset": "middle"}},
+     "trajectory.offset"),
+    ({"payload": {"mass": 1.0, "mass_fraction": 0.2}}, "payload.mass_fraction"),
+    ({"payload": {"mass_fraction": -0.2}}, "payload.mass_fraction"),
+    ({"payload": {"link": 3}}, "payload.link"),
+    ({"payload": {"inertia": [1, 0, 0, 1, 0, 3]}}, "payload.inertia"),  # triangle inequality
+    ({"payload": {"inertia": [1, 2, 0, 1, 0, 1]}}, "payload.inertia"),  # not PSD
+    ({"payload": {"inertia": [1, 0, 0]}}, "payload.inertia"),
+    ({"rho0": "guess"}, "rho0"),
+    ({"eps_min": "auto"}, "eps_min"),
+    ({"initial": "moving"}, "initial"),
 ]
 
 
@@ -82,6 +106,7 @@ BAD = [
 def test_bad_scenario_is_one_clear_error(tmp_path, patch, key):
     data = json.loads(json.dumps(load_scenario("paper-cos").settings))
     data.update(patch)
+    data = {k: v for k, v in data.items() if v is not None}
     path = tmp_path / "bad.json"
     path.write_text(json.dumps(data))
     with pytest.raises(ScenarioError) as info:
@@ -89,6 +114,56 @@ def test_bad_scenario_is_one_clear_error(tmp_path, patch, key):
     msg = str(info.value)
     assert "\n" not in msg
     assert msg.startswith(f"{path}: {key}:"), msg
+
+
+def test_paper_runs_are_built_as_before(arm3):
+    """The paper's scenarios give every setting: their runs are the arrays the simulator
+    built before settings were derived (payload at link2's [1, 0, 0], the gains of the
+    file), so their results are unchanged bit for bit; the sampled loop passes with room."""
+    from armdyn.sim.plant import loaded_theta
+
+    for name in (*PAPER, *SWEEPS):
+        sc = load_scenario(name)
+        s = sc.settings
+        for spec in runs(sc, arm3):
+            cfg = spec.config
+            mass = spec.sweep_value if spec.sweep_key == "payload" else s["payload"]["mass"]
+            np.testing.assert_array_equal(cfg.theta_true, loaded_theta(arm3, mass, (1, 0, 0)))
+            np.testing.assert_array_equal(cfg.Kd, np.full(3, 30.0))
+            np.testing.assert_array_equal(cfg.Lam, np.full(3, 30.0))
+            amp = s["trajectory"]["amplitude"]
+            phase = np.pi / 2 if s["trajectory"]["kind"] == "cos" else 0.0
+            np.testing.assert_array_equal(cfg.traj.A, np.full(3, amp))
+            np.testing.assert_array_equal(cfg.traj.phi, np.full(3, phase))
+            np.testing.assert_array_equal(cfg.traj.c, np.zeros(3))
+            np.testing.assert_array_equal(cfg.q0, cfg.traj(0.0)[0])
+            np.testing.assert_array_equal(cfg.dq0, np.zeros(3))
+            assert (cfg.rho0, cfg.eps0, cfg.eps_k) == (0.0, 10.0, 1.0)
+            assert cfg.eps_min == (spec.sweep_value if spec.sweep_key == "eps_min" else 3.0)
+            loop = cfg.derived["sampled_loop"]
+            assert cfg.derived["gains"]["source"] == "given" and loop["stability_scale"] > 20
+
+
+def test_gains_of_a_parent_give_way_to_a_bandwidth(tmp_path, arm3):
+    """A file extending the paper with bandwidth_hz drops the inherited Kd and Lambda."""
+    path = tmp_path / "bw.json"
+    path.write_text(json.dumps({"extends": "paper-cos", "bandwidth_hz": 2.0}))
+    sc = load_scenario(str(path))
+    assert "Kd" not in sc.settings and "Lambda" not in sc.settings
+    cfg = runs(sc, arm3)[0].config
+    np.testing.assert_allclose(cfg.Lam, np.full(3, 4 * np.pi), rtol=1e-15, atol=0)
+    back = tmp_path / "back.json"
+    back.write_text(json.dumps({"extends": str(path), "Kd": 30.0, "Lambda": 30.0}))
+    assert "bandwidth_hz" not in load_scenario(str(back)).settings
+
+
+def test_payload_sweep_replaces_a_mass_fraction(tmp_path, arm3):
+    path = tmp_path / "frac.json"
+    path.write_text(json.dumps({"extends": "paper-sin", "sweep": {"key": "payload",
+                                                                  "values": [0.0, 2.5]},
+                                "payload": {"mass_fraction": 0.1, "point": [1.0, 0.0, 0.0]}}))
+    masses = [s.config.derived["payload"]["mass"] for s in runs(load_scenario(str(path)), arm3)]
+    assert masses == [0.0, 2.5] * 2
 
 
 def test_unknown_name_and_broken_json(tmp_path):
@@ -138,6 +213,7 @@ def pend1(tmp_path_factory):
 def _one_joint_scenario(tmp_path, **patch):
     data = json.loads(json.dumps(load_scenario("paper-sin").settings))
     data.pop("description")
+    data["payload"].pop("link")  # arm3's link2: the pendulum carries it at its tool, rod
     data.update({"Kd": [30.0], "Lambda": [30.0], "t_end": 0.2,
                  "trajectory": {"kind": "sin", "amplitude": [0.5], "omega": 1.0}})
     data.update(patch)

@@ -1,0 +1,84 @@
+"""Which generated folder a simulation uses: a folder, a packaged robot or a URDF.
+
+A URDF (a ``.urdf`` path, or ``example-robot-data:FILE`` for a robot of the
+example-robot-data package armdyn depends on) is derived with the default options into the
+compile cache, never into the user's tree: ``cache_dir()/derived/KEY/NAME`` with KEY the
+sha256 of the URDF's bytes, armdyn's version and the sources of ``armdyn.derive`` (so a new
+armdyn derives anew). Later runs reuse that folder; ``load`` checks its files against its
+manifest as for any folder. Concurrent first runs derive once, under a ``flock``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import functools
+import hashlib
+import importlib.metadata
+from pathlib import Path
+
+from ..derive.cache import cache_dir
+from ..derive.errors import GeneratedCodeError
+from ..derive.manifest import MANIFEST_FILE
+
+EXAMPLE_ROBOT_DATA = "example-robot-data:"
+"""Prefix of a URDF of the example-robot-data package: ``example-robot-data:panda.urdf``."""
+
+
+def example_robot_urdf(file_name: str) -> Path | None:
+    """The installed example-robot-data URDF called ``file_name``, or None."""
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError:
+        return None
+    for f in dist.files or []:
+        if f.name == file_name and "robots" in f.parts:
+            return Path(dist.locate_file(f))
+    return None
+
+
+@functools.lru_cache(maxsize=1)
+def _derive_digest() -> str:
+    """sha256 over the sources of ``armdyn.derive`` and armdyn's version."""
+    from .. import __version__
+
+    h = hashlib.sha256(__version__.encode())
+    root = Path(__file__).resolve().parent.parent / "derive"
+    for path in sorted(root.iterdir()):
+        if path.suffix in (".py", ".c"):
+            h.update(path.name.encode() + b"\0" + path.read_bytes())
+    return h.hexdigest()
+
+
+def derived_folder(urdf: Path) -> Path:
+    """The generated folder of ``urdf`` in the cache, derived now unless already there.
+
+    Raises:
+        URDFError: the URDF cannot be derived (one line naming the file and the element).
+    """
+    key = hashlib.sha256(urdf.read_bytes() + _derive_digest().encode()).hexdigest()[:24]
+    parent = cache_dir() / "derived" / key
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        lock = (parent / ".lock").open("a")
+    except OSError as err:
+        raise GeneratedCodeError(parent, f"cannot be created ({err.strerror}); set "
+                                 "ARMDYN_CACHE to a writable folder") from err
+    with contextlib.closing(lock):
+        fcntl.flock(lock.fileno(), fcntl.LOCK_EX)
+        done = [p for p in parent.iterdir() if (p / MANIFEST_FILE).is_file()]
+        if len(done) == 1:
+            return done[0]
+        from ..derive.pipeline import derive  # imports CasADi: only when deriving
+
+        return derive(urdf, out=parent).folder
+
+
+def urdf_path(model: str, base: Path) -> Path | None:
+    """The URDF ``model`` names (relative to ``base``), or None if it names no URDF."""
+    if model.startswith(EXAMPLE_ROBOT_DATA):
+        return example_robot_urdf(model[len(EXAMPLE_ROBOT_DATA):])
+    if model.endswith(".urdf"):
+        path = Path(model)
+        return path if path.is_absolute() else base / path
+    return None
