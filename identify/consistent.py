@@ -130,15 +130,35 @@ def consistent_estimate(im: IdentModel, W_b: np.ndarray, tau: np.ndarray,
         theta = unpack(x)
         return np.concatenate([R @ (im.K @ theta) - y, reg * (theta[:ns] - prior[:ns])])
 
+    RK = R @ im.K
+
+    def jacobian(x: np.ndarray) -> np.ndarray:
+        dtheta = np.zeros((P, P))  # block diagonal: body b's θ depends on its φ only
+        for b in range(n):
+            sl = slice(10 * b, 10 * b + 10)
+            dtheta[sl, sl] = _dtheta_dphi(x[sl])
+        dtheta[ns:, ns:] = np.eye(P - ns)
+        return np.vstack([RK @ dtheta, reg[:, None] * dtheta[:ns]])
+
     x0 = np.concatenate([*(phi_of_theta(prior[10 * b:10 * b + 10]) for b in range(n)),
                          np.maximum(prior[ns:], 0.0)])
     x0[friction] = np.maximum(x0[friction], 1e-9)
     lower = np.full(P, -np.inf)
     lower[friction] = 0.0
     sol = scipy.optimize.least_squares(residual, x0, bounds=(lower, np.inf), method="trf",
-                                       jac="3-point", x_scale="jac", xtol=1e-12, ftol=1e-12,
-                                       gtol=1e-12, max_nfev=2000)
+                                       jac=jacobian, x_scale="jac", xtol=1e-12, ftol=1e-12,
+                                       gtol=1e-12, max_nfev=500)
     theta = unpack(sol.x)
     data = R @ (im.K @ theta) - y
     return ConsistentEstimate(theta, im.K @ theta, 0.5 * float(data @ data), bool(sol.success),
                               str(sol.message), int(sol.nfev))
+
+
+def _dtheta_dphi(phi: np.ndarray, step: float = 1e-6) -> np.ndarray:
+    """(10, 10) ∂θ/∂φ of one body by central differences (θ(φ) is a smooth polynomial-exp)."""
+    out = np.empty((10, 10))
+    for k in range(10):
+        e = np.zeros(10)
+        e[k] = step
+        out[:, k] = (theta_of_phi(phi + e) - theta_of_phi(phi - e)) / (2 * step)
+    return out

@@ -105,3 +105,36 @@ def test_consistent_estimate_fits_physical_data(tmp_path_factory):
     c = consistent_estimate(im, W_b, tau)
     assert all(is_physical(c.theta[10 * b:10 * b + 10]) for b in range(im.nv))
     np.testing.assert_allclose(c.theta_base, truth, rtol=0, atol=1e-6 * np.max(np.abs(truth)))
+
+
+@pytest.mark.slow  # ~85 s: the solver walks from an impossible prior (500 evaluations at most)
+def test_impossible_link_ols_impossible_consistent_physical(tmp_path_factory, capsys):
+    """Data from a UR5 whose forearm has Izz > Ixx + Iyy (no rigid body has it)."""
+    text = example_robot_urdf("ur5_robot.urdf").read_text()
+    bad = ('ixx="0.049443313556" ixy="0.0" ixz="0.0" iyy="0.049443313556" iyz="0.0" '
+           'izz="0.004095"')
+    assert bad in text
+    text = text.replace(bad, bad.replace('izz="0.004095"', 'izz="0.2"'), 1)
+    path = tmp_path_factory.mktemp("bad_ur5") / "ur5_bad.urdf"
+    path.write_text(text)
+    out = tmp_path_factory.mktemp("ident_bad")
+    im = ident_model(load(derive(path, out=out, options=DeriveOptions(
+        friction=("viscous", "coulomb"), inertia="warn"))))
+    theta = im.theta_urdf
+    forearm = im.model.joint_names.index("elbow_joint")
+    assert not is_physical(theta[10 * forearm:10 * forearm + 10])
+    traj = random_trajectory(im, limits_of(im), harmonics=4, seed=5)
+    W, tau = _data(im, theta, traj)
+    W_b = W[:, list(im.columns)]
+    est = ols(W_b, tau, im.nv)
+    # OLS's standard parameters: the prior completed along K's null space (minimum norm)
+    prior = im.theta_urdf.copy()
+    prior[:im.n_standard] = 0.0
+    std = prior + np.linalg.pinv(im.K) @ (est.theta - im.K @ prior)
+    bodies = [std[10 * b:10 * b + 10] for b in range(im.nv)]
+    assert not all(is_physical(b) for b in bodies)
+    c = consistent_estimate(im, W_b, tau)
+    assert all(is_physical(c.theta[10 * b:10 * b + 10]) for b in range(im.nv))
+    # it still explains the torques better than 5 % of their RMS
+    rms = np.sqrt(np.mean((W_b @ c.theta_base - tau) ** 2)) / np.sqrt(np.mean(tau ** 2))
+    assert rms < 0.05, rms
