@@ -22,6 +22,7 @@ from armdyn.derive import atomic
 from armdyn.derive.errors import OutputInTheWayError
 from armdyn.derive.manifest import Manifest
 from armdyn.derive.pipeline import derive
+from armdyn.sim import pool as sim_pool
 from armdyn.sim import study as sim_study
 from conftest import ARM3_GENERATED, ARM3_URDF
 
@@ -148,7 +149,7 @@ def no_simulation(monkeypatch):
         raise AssertionError("a simulation ran before the output was checked")
 
     monkeypatch.setattr(sim_study, "run_study", forbidden)
-    monkeypatch.setattr(sim_study, "run_c", forbidden)
+    monkeypatch.setattr(sim_pool, "run_c", forbidden)  # where runs call the C loop
 
 
 @pytest.mark.parametrize("case", CASES)
