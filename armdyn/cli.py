@@ -19,7 +19,7 @@ def _options(args: argparse.Namespace):
     friction = tuple(k for k in (args.friction or "").split(",") if k and k != "none")
     width = {} if args.coulomb_width is None else {"coulomb_width": args.coulomb_width}
     return DeriveOptions(params=args.params, friction=friction, inertia=args.inertia_check,
-                         strict_urdf=args.strict_urdf, **width)
+                         strict_urdf=args.strict_urdf, derivatives=args.derivatives, **width)
 
 
 def _derive(args: argparse.Namespace) -> int:
@@ -71,6 +71,10 @@ def _add_model_options(p: argparse.ArgumentParser, note: str = "") -> None:
     p.add_argument("--strict-urdf", action="store_true",
                    help="refuse elements URDF parsers skip (misspelled or misplaced, e.g. "
                    "<axsi>) and repeated ones (two <mass>) instead of warning")
+    p.add_argument("--derivatives", action="store_true",
+                   help="also generate the exact derivatives of torque and forward dynamics "
+                   "(NAME_torque_derivatives, NAME_forward_dynamics_derivatives); slower to "
+                   "compile")
 
 
 def build_parser() -> argparse.ArgumentParser:

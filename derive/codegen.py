@@ -37,8 +37,39 @@ API_ARGS = {
     "coriolis": (["q", "dq", "theta"], ["C"]),
     "gravity": (["q", "theta"], ["G"]),
     "torque": (["q", "dq", "v", "a", "theta"], ["tau"]),
+    "forward_dynamics": (["q", "dq", "tau", "theta"], ["ddq"]),
+    "torque_derivatives": (["q", "dq", "v", "a", "theta"],
+                           ["dtau_dq", "dtau_ddq", "dtau_dv", "dtau_da"]),
+    "forward_dynamics_derivatives": (["q", "dq", "tau", "theta"],
+                                     ["ddq", "ddq_dq", "ddq_ddq", "ddq_dtau"]),
 }
 """C arguments of each entry point: inputs (``const double *``), outputs (``double *``)."""
+DERIVATIVE_KEYS = ("torque_derivatives", "forward_dynamics_derivatives")
+"""Entry points generated only with ``--derivatives``."""
+
+
+def api_keys(derivatives: bool) -> list[str]:
+    """The entry points of a folder derived with or without ``--derivatives``."""
+    return [k for k in API_ARGS if derivatives or k not in DERIVATIVE_KEYS]
+
+
+def _output_shapes(key: str, n: int, p: int) -> list[tuple[int, ...]]:
+    """Shape of each output of an entry point: a vector is (n,), a matrix (rows, cols)."""
+    if key == "regressor":
+        return [(n, p)]
+    if key in ("mass_matrix", "coriolis"):
+        return [(n, n)]
+    if key == "torque_derivatives":
+        return [(n, n)] * 4
+    if key == "forward_dynamics_derivatives":
+        return [(n,)] + [(n, n)] * 3
+    return [(n,)]
+
+
+def _output_shape(key: str, n: int, p: int) -> tuple[int, int]:
+    """(rows, cols) of a single-output entry point; a vector is (n, 1)."""
+    shape = _output_shapes(key, n, p)[0]
+    return (shape[0], shape[1] if len(shape) > 1 else 1)
 
 
 BATCH_KEY = "regressor_batch"
@@ -63,11 +94,6 @@ def _batch_entry(name: str, n: int, p: int) -> tuple[str, str]:
         f"    if ({name}_regressor(q + i, dq + i, v + i, a + i, Y + i * {p}u)) return -1;\n"
         "  }\n  return 0;\n}\n")
     return proto, definition
-
-
-def _output_shape(key: str, n: int, p: int) -> tuple[int, int]:
-    """(rows, cols) of each entry point's output; a vector is (n, 1)."""
-    return {"regressor": (n, p), "mass_matrix": (n, n), "coriolis": (n, n)}.get(key, (n, 1))
 
 
 def _input_size(arg: str, n: int, p: int) -> int:
@@ -136,7 +162,7 @@ def tool_versions() -> dict[str, str]:
 
 
 def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
-             options: dict | None = None) -> GeneratedCode:
+             options: dict | None = None, derivatives: bool = False) -> GeneratedCode:
     """Generate the C sources and the manifest of a symbolic model.
 
     Args:
@@ -146,6 +172,8 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
             absolute path), recorded in the manifest and in the regeneration command.
         flags: the derive options as command-line flags, for the regeneration command.
         options: the derive options as recorded in the manifest.
+        derivatives: also emit ``NAME_torque_derivatives`` and
+            ``NAME_forward_dynamics_derivatives``.
     """
     command = f"armdyn derive {urdf_label} --name {name}{flags}"
     n, p = model.nv, model.n_params
@@ -155,12 +183,21 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
         "coriolis": f"C(q, dq, theta): {n}x{n} row-major, Christoffel-consistent",
         "gravity": f"G(q, theta): {n}",
         "torque": f"tau = M a + C v + G = Y theta: {n}, without forming Y",
+        "forward_dynamics": f"ddq = M^-1 (tau - C dq - G - friction): {n}; M factored "
+                            "M = L^T D L in the tree's sparsity",
+        "torque_derivatives": f"d tau / d(q, dq, v, a) of tau = Y theta, each {n}x{n} "
+                              "row-major; dtau_dv = C, dtau_da = M, d tau / d theta = Y "
+                              "(the regressor)",
+        "forward_dynamics_derivatives": f"ddq ({n}) and d ddq / d(q, dq, tau), each {n}x{n} "
+                                        "row-major; ddq_dtau = M^-1",
     }
+    keys = api_keys(derivatives)
+    parts = C_PARTS_DERIVATIVES if derivatives else C_PARTS
     header = _banner(model, name, command)
-    protos, defs = [], {1: [], 2: []}
-    for key in API_ARGS:
+    protos, defs = [], {k: [] for k in range(1, parts + 1)}
+    for key in keys:
         args, outs = API_ARGS[key]
-        part = _PART_OF[key]
+        part = _PART_OF[key] if derivatives else min(_PART_OF[key], C_PARTS)
         proto, definition = emit_function(_with_cse(getattr(model, key)), f"{name}_{key}",
                                           args, outs, docs[key])
         protos.append(f"/* {docs[key]}; returns 0, or -1 for a NULL pointer. */\n{proto};")
@@ -176,22 +213,31 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
               "#ifdef __cplusplus\nextern \"C\" {\n#endif\n\n" + "\n\n".join(protos) +
               "\n\n#ifdef __cplusplus\n}\n#endif\n\n#endif\n")
     casadi_text, casadi_symbols = casadi_entry_points(
-        name, {key: (ins, [_input_size(a, n, p) for a in ins], _output_shape(key, n, p))
-               for key, (ins, _) in API_ARGS.items()})
+        name, {key: (API_ARGS[key][0], [_input_size(a, n, p) for a in API_ARGS[key][0]],
+                     _output_shape(key, n, p))
+               for key in keys if len(API_ARGS[key][1]) == 1}, derivatives=derivatives)
     defs[2].append(casadi_text)
-    c_text = (f"{header}#include <math.h>\n\n#include \"{name}.h\"\n\n{_PART_NOTE}"
+    c_text = (f"{header}#include <math.h>\n\n#include \"{name}.h\"\n\n{_part_note(parts)}"
               + "".join(f"\n#if !defined(ARMDYN_PART) || ARMDYN_PART == {k}\n\n"
-                        + "\n".join(defs[k]) + f"\n#endif /* part {k} */\n" for k in (1, 2)))
+                        + "\n".join(defs[k]) + f"\n#endif /* part {k} */\n" for k in defs))
     sources: dict[str, str | bytes] = {f"{name}.h": h_text, f"{name}.c": c_text}
-    manifest = _manifest(model, name, command, urdf_label, options or {}, casadi_symbols)
+    manifest = _manifest(model, name, command, urdf_label, options or {}, casadi_symbols,
+                         keys, parts)
     return GeneratedCode(name=name, sources=sources, manifest=manifest.with_files(sources))
 
 
 C_PARTS = 2
 """Function groups of the generated C file; ``derive.load`` compiles them in parallel."""
-_PART_OF = {"regressor": 1, "gravity": 1, "mass_matrix": 2, "coriolis": 1, "torque": 2}
-_PART_NOTE = ("/* Compile this file as it is. (With -DARMDYN_PART=1 or 2 only one half of it\n"
-              " * is compiled: armdyn's loader builds the halves at the same time.) */\n")
+C_PARTS_DERIVATIVES = 4
+"""Function groups with ``--derivatives``: each derivative entry point is a part of its own."""
+_PART_OF = {"regressor": 1, "gravity": 1, "mass_matrix": 2, "coriolis": 1, "torque": 2,
+            "forward_dynamics": 2, "torque_derivatives": 3, "forward_dynamics_derivatives": 4}
+
+
+def _part_note(parts: int) -> str:
+    return ("/* Compile this file as it is. (With -DARMDYN_PART=1 to "
+            f"{parts} only one part of it\n"
+            " * is compiled: armdyn's loader builds the parts at the same time.) */\n")
 
 
 def _with_cse(fn: ca.Function) -> ca.Function:
@@ -213,18 +259,17 @@ def _banner(model: SymbolicModel, name: str, command: str) -> str:
 
 
 def _manifest(model: SymbolicModel, name: str, command: str, urdf_label: str,
-              options: dict, casadi_symbols: dict[str, str]) -> Manifest:
+              options: dict, casadi_symbols: dict[str, str], keys: list[str],
+              parts: int) -> Manifest:
     tree = model.tree
     n, p = model.nv, model.n_params
     joints = [{"name": b.joint, "type": b.joint_type, "link": b.name,
                "parent": tree.bodies[b.parent].joint if b.parent >= 0 else None,
                "lower": b.lower, "upper": b.upper, "velocity": b.velocity, "effort": b.effort,
                "mimic": b.mimic} for b in tree.bodies]
-    layouts: dict = {
-        key: {"shape": [r] if key in ("gravity", "torque") else [r, c], "order": "row-major",
-              "inputs": ins}
-        for key, (ins, _) in API_ARGS.items() for r, c in [_output_shape(key, n, p)]}
-    layouts.update({arg: [_input_size(arg, n, p)] for arg in ("q", "dq", "v", "a", "theta")})
+    layouts: dict = {key: _layout(key, n, p) for key in keys}
+    layouts.update({arg: [_input_size(arg, n, p)]
+                    for arg in ("q", "dq", "v", "a", "tau", "theta")})
     layouts[BATCH_KEY] = {
         "symbol": f"{name}_{BATCH_KEY}", "shape": ["N", n, p], "order": "row-major",
         "inputs": ["N", "q", "dq", "v", "a"], "input_shape": ["N", n],
@@ -254,10 +299,35 @@ def _manifest(model: SymbolicModel, name: str, command: str, urdf_label: str,
         friction={"kinds": list(model.friction), "coulomb_width": model.coulomb_width,
                   "coulomb": "tanh(dq / width)" if model.coulomb_width > 0 else "sign(dq)",
                   "columns_per_joint": len(model.friction)} if model.friction else None,
-        c_api={key: f"{name}_{key}" for key in API_ARGS},
-        c_files={"header": f"{name}.h", "source": f"{name}.c", "parts": C_PARTS},
+        c_api={key: f"{name}_{key}" for key in keys},
+        c_files={"header": f"{name}.h", "source": f"{name}.c", "parts": parts},
         layouts=layouts,
         warnings=list(tree.warnings),
         tools=tool_versions(),
         casadi_external=casadi_symbols,
     )
+
+
+_LAYOUT_NOTES = {
+    "torque_derivatives": "row-major n x n blocks: dtau_dq[i*n+j] = d tau_i / d q_j, ... "
+                          "(dtau_ddq: d/d dq; dtau_dv = C; dtau_da = M); d tau / d theta is "
+                          "Y, the regressor",
+    "forward_dynamics_derivatives": "ddq, then row-major n x n blocks ddq_dq[i*n+j] = "
+                                    "d ddq_i / d q_j, ddq_ddq (d/d dq), ddq_dtau = M^-1",
+}
+
+
+def _layout(key: str, n: int, p: int) -> dict:
+    """The manifest's layout of one entry point: ``shape`` (single output) or ``outputs``."""
+    ins, outs = API_ARGS[key]
+    shapes = _output_shapes(key, n, p)
+    layout: dict = {}
+    if len(outs) == 1:
+        layout["shape"] = list(shapes[0])
+    else:
+        layout["outputs"] = [{"name": o, "shape": list(s)}
+                             for o, s in zip(outs, shapes, strict=True)]
+    layout.update({"order": "row-major", "inputs": ins})
+    if key in _LAYOUT_NOTES:
+        layout["note"] = _LAYOUT_NOTES[key]
+    return layout

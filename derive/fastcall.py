@@ -49,25 +49,40 @@ def binding() -> str:
     return "extension"
 
 
+def extension_path() -> Path:
+    """Build (once, in the compile cache) the extension for this Python and numpy.
+
+    Raises:
+        ArmdynError: no ``Python.h`` here, or the compiler failed.
+    """
+    from .cache import compile_cached
+    from .errors import CompilerError
+
+    py_include = sysconfig.get_paths()["include"]
+    if not (Path(py_include) / "Python.h").is_file():
+        raise CompilerError(py_include, "has no Python.h (install the Python development "
+                            "headers, e.g. python3-dev, for the fast call path)")
+    tag = f"{sys.implementation.cache_tag}-numpy{np.__version__}"
+    suffix = importlib.machinery.EXTENSION_SUFFIXES[0]
+    flags = ("-std=c99", "-O2", "-fPIC", "-shared", f"-I{py_include}",
+             f"-I{np.get_include()}", f"-DARMDYN_ABI_TAG={tag}")
+    return compile_cached([_SOURCE], [], _SOURCE.parent, f"{_MODULE}{suffix}", flags,
+                          _SOURCE, "armdyn falls back to ctypes")
+
+
+def fallback_reason() -> str | None:
+    """Why the ctypes binding is used instead of the extension (None if it is not)."""
+    _extension()
+    return _extension_error
+
+
 def _extension():
     """The compiled extension module, or None when it cannot be built here."""
     global _extension_module, _extension_error
     if _extension_module is not None or _extension_error is not None:
         return _extension_module
-    from .cache import compile_cached
-
-    py_include = sysconfig.get_paths()["include"]
-    if not (Path(py_include) / "Python.h").is_file():
-        _extension_error = f"no Python.h in {py_include}"
-        return None
-    tag = f"{sys.implementation.cache_tag}-numpy{np.__version__}"
-    suffix = importlib.machinery.EXTENSION_SUFFIXES[0]
-    flags = ("-std=c99", "-O2", "-fPIC", "-shared", f"-I{py_include}",
-             f"-I{np.get_include()}", f"-DARMDYN_ABI_TAG={tag}")
     try:
-        path = compile_cached([_SOURCE], [], _SOURCE.parent, f"{_MODULE}{suffix}", flags,
-                              _SOURCE, "armdyn falls back to ctypes")
-        spec = importlib.util.spec_from_file_location(_MODULE, path)
+        spec = importlib.util.spec_from_file_location(_MODULE, extension_path())
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
     except (ArmdynError, ImportError, OSError) as err:

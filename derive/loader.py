@@ -27,6 +27,8 @@ from .fastcall import Signature, bind
 from .manifest import MANIFEST_FILE, Manifest
 
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
+_DERIVATIVE_KEYS = ("torque_derivatives", "forward_dynamics_derivatives")
+"""Entry points generated only with ``--derivatives`` (``derive.codegen.DERIVATIVE_KEYS``)."""
 SOURCE_URDF = "source.urdf"
 """The URDF's copy in a generated folder (``derive.pipeline.SOURCE_URDF``, which imports us)."""
 
@@ -164,12 +166,21 @@ class CompiledModel:
                        for key, fn in functions.items()}
 
     def _signature(self, key: str) -> Signature:
-        """Inputs and output shape of entry point ``key``, from the manifest's layouts."""
+        """Inputs and output shapes of entry point ``key``, from the manifest's layouts."""
         layout = self.manifest.layouts[key]
         inputs = list(layout["inputs"])
         sizes = [int(self.manifest.layouts[arg][0]) for arg in inputs]
         defaults = [self.theta] if inputs[-1] == "theta" else []
-        return Signature(key, inputs, sizes, [tuple(layout["shape"])], defaults)
+        return Signature(key, inputs, sizes, self.manifest.output_shapes(key), defaults)
+
+    def _call(self, key: str):
+        """The binding of entry point ``key``; a clear error if the folder lacks it."""
+        try:
+            return self._calls[key]
+        except KeyError:
+            flag = " --derivatives" if key in _DERIVATIVE_KEYS else ""
+            raise OptionError(key, f"not generated in {self.folder}",
+                              f"re-derive with `{self.manifest.command}{flag}`") from None
 
     def __repr__(self) -> str:
         return f"CompiledModel({str(self.folder)!r}, nv={self.nv}, n_params={self.n_params})"
@@ -250,6 +261,34 @@ class CompiledModel:
         fn.restype = ctypes.c_int
         self._batch_call = fn
         return fn
+
+    def forward_dynamics(self, q, dq, tau, theta=None, *,
+                         out: np.ndarray | None = None) -> np.ndarray:
+        """q̈ = M⁻¹ (τ − C q̇ − G − friction) as an (n,) array (rad/s² or m/s²)."""
+        return self._call("forward_dynamics")(q, dq, tau, theta, out=out)
+
+    def torque_derivatives(self, q, dq, v, a, theta=None, *, out=None
+                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(∂τ/∂q, ∂τ/∂q̇, ∂τ/∂v, ∂τ/∂a) of τ = Y(q, q̇, v, a) θ, each (n, n).
+
+        ∂τ/∂v is C and ∂τ/∂a is M; ∂τ/∂θ is Y (:meth:`regressor`). Needs a folder derived
+        with ``--derivatives``; ``out`` is a tuple of four (n, n) arrays.
+
+        Raises:
+            OptionError: the folder was derived without ``--derivatives``.
+        """
+        return self._call("torque_derivatives")(q, dq, v, a, theta, out=out)
+
+    def forward_dynamics_derivatives(self, q, dq, tau, theta=None, *, out=None
+                                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(q̈, ∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂τ): q̈ (n,) and three (n, n) arrays; ∂q̈/∂τ = M⁻¹.
+
+        Needs a folder derived with ``--derivatives``; ``out`` is a tuple of the four arrays.
+
+        Raises:
+            OptionError: the folder was derived without ``--derivatives``.
+        """
+        return self._call("forward_dynamics_derivatives")(q, dq, tau, theta, out=out)
 
     def casadi(self, key: str):
         """The compiled ``key`` (``regressor``, ``mass_matrix``, ...) as a ``casadi.Function``.

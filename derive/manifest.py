@@ -45,7 +45,8 @@ class Manifest:
         friction: kinds, Coulomb width and columns per joint; None without friction.
         c_api: entry point -> C symbol.
         c_files: ``{"header", "source", "parts"}``.
-        layouts: output shapes, orders and inputs, input sizes.
+        layouts: per entry point its inputs, order and either ``shape`` (one output) or
+            ``outputs`` (a list of ``{"name", "shape"}``); per input name its size.
         warnings: what the URDF reader warned about.
         tools: library -> version.
         casadi_external: entry point -> CasADi external symbol.
@@ -82,6 +83,17 @@ class Manifest:
     def joint_names(self) -> list[str]:
         """Joint names in q order."""
         return [j["name"] for j in self.joints]
+
+    def output_shapes(self, key: str) -> list[tuple[int, ...]]:
+        """Shapes of the outputs of entry point ``key``, in C argument order.
+
+        Raises:
+            KeyError: the folder has no entry point ``key``.
+        """
+        layout = self.layouts[key]
+        if "outputs" in layout:
+            return [tuple(int(d) for d in o["shape"]) for o in layout["outputs"]]
+        return [tuple(int(d) for d in layout["shape"])]
 
     def with_files(self, files: dict[str, str | bytes]) -> Manifest:
         """This manifest listing ``files`` (every file of the folder but the manifest)."""

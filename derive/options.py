@@ -92,3 +92,14 @@ def check_coulomb_width(value: object, option: str = "coulomb_width") -> float:
     if isinstance(value, bool) or not (math.isfinite(width) and width >= 0):
         raise OptionError(option, value, "give a finite width >= 0 (0: exact sign)")
     return width
+
+
+def check_flag(value: object, option: str) -> bool:
+    """``value`` if it is a bool (not 0/1 or a string, which would hide a mistake).
+
+    Raises:
+        OptionError: naming ``option`` and the value.
+    """
+    if not isinstance(value, bool):
+        raise OptionError(option, value, "give True or False")
+    return value

@@ -18,6 +18,7 @@ from .options import (
     InertiaCheck,
     ParamsKind,
     check_coulomb_width,
+    check_flag,
     check_friction,
     check_inertia,
     check_params,
@@ -46,6 +47,9 @@ class DeriveOptions:
             Coulomb columns; 0 gives the exact sign.
         inertia: ``strict`` rejects physically impossible link inertias, ``warn`` keeps
             them with a warning (see :func:`derive.tree.load_tree`).
+        derivatives: also generate ``NAME_torque_derivatives`` and
+            ``NAME_forward_dynamics_derivatives`` (exact, by CasADi's AD); they multiply the
+            compile time (docs/performance.md), so they are asked for.
         strict_urdf: reject misspelled, misplaced and repeated URDF elements instead of
             warning. A reading option, not a property of the model: it is left out of
             :meth:`as_dict` and :meth:`command_flags`, so it never changes generated files.
@@ -56,6 +60,7 @@ class DeriveOptions:
     coulomb_width: float = COULOMB_WIDTH
     inertia: InertiaCheck = "strict"
     strict_urdf: bool = False
+    derivatives: bool = False
 
     def __post_init__(self) -> None:
         """Checks every field (OptionError names the command-line flag) and normalizes
@@ -65,6 +70,7 @@ class DeriveOptions:
         object.__setattr__(self, "coulomb_width",
                            check_coulomb_width(self.coulomb_width, "--coulomb-width"))
         check_inertia(self.inertia, "--inertia-check")
+        check_flag(self.derivatives, "--derivatives")
 
     def command_flags(self) -> str:
         """The options as command-line flags (empty for the defaults)."""
@@ -75,18 +81,21 @@ class DeriveOptions:
                 flags += f" --coulomb-width {self.coulomb_width!r}"
         if self.inertia != "strict":
             flags += f" --inertia-check {self.inertia}"
+        if self.derivatives:
+            flags += " --derivatives"
         return flags
 
     def as_dict(self) -> dict:
         """JSON form, as recorded in the manifest."""
         return {"params": self.params, "friction": list(self.friction),
-                "coulomb_width": self.coulomb_width, "inertia": self.inertia}
+                "coulomb_width": self.coulomb_width, "inertia": self.inertia,
+                "derivatives": self.derivatives}
 
     @classmethod
     def from_dict(cls, d: dict) -> DeriveOptions:
         """Inverse of :meth:`as_dict`."""
         return cls(d["params"], tuple(d["friction"]), float(d["coulomb_width"]),
-                   d.get("inertia", "strict"))
+                   d.get("inertia", "strict"), derivatives=d.get("derivatives", False))
 
 
 def build_symbolic(tree: KinematicTree, options: DeriveOptions) -> SymbolicModel:
@@ -117,7 +126,7 @@ def generate_code(urdf: str | os.PathLike, name: str | None = None,
     tree = model.tree
     name = name if name is not None else c_identifier(tree.name)
     code = generate(model, name, label or urdf_label(urdf), options.command_flags(),
-                    options.as_dict())
+                    options.as_dict(), derivatives=options.derivatives)
     source = Path(urdf).read_bytes()
     if hashlib.sha256(source).hexdigest() != tree.sha256:
         raise URDFSyntaxError(urdf, "file", "changed while it was read", "run derive again")

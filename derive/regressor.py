@@ -9,12 +9,21 @@ so the expression grows like n² (not exponentially, as an expanded Lagrangian w
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
 from .coriolis import coriolis_expression
+from .forward import (
+    FDMethod,
+    check_fd_method,
+    forward_dynamics_aba,
+    forward_dynamics_derivatives_function,
+    forward_dynamics_ltl,
+    torque_derivatives_function,
+)
 from .options import (
     FrictionKind,
     ParamsKind,
@@ -54,6 +63,10 @@ class SymbolicModel:
         gravity: ``gravity(q, theta) -> G`` (n,).
         torque: ``torque(q, dq, v, a, theta) -> tau`` = Y θ (n,), friction included.
         velocity_product: ``velocity_product(q, dq, v, theta) -> Cv`` = C(q, q̇) v (n,).
+        forward_dynamics: ``forward_dynamics(q, dq, tau, theta) -> ddq`` =
+            M⁻¹ (τ − C q̇ − G − F θ_f) (n,), rad/s² or m/s².
+        torque_derivatives, forward_dynamics_derivatives: see the properties (built on
+            first use: they cost symbolic work that generating C without them does not need).
         theta: (p,) the URDF's parameters in this model's parameterization.
         param_names: (p,) their names.
         base: the standard-to-base map, or None for standard parameters.
@@ -68,6 +81,7 @@ class SymbolicModel:
     gravity: ca.Function
     torque: ca.Function
     velocity_product: ca.Function
+    forward_dynamics: ca.Function
     theta: np.ndarray
     param_names: tuple[str, ...]
     base: BaseParameters | None = None
@@ -88,6 +102,26 @@ class SymbolicModel:
     def params(self) -> str:
         """``standard`` or ``base``."""
         return "standard" if self.base is None else "base"
+
+    @functools.cached_property
+    def torque_derivatives(self) -> ca.Function:
+        """``torque_derivatives(q, dq, v, a, theta) -> (dtau_dq, dtau_ddq, dtau_dv, dtau_da)``.
+
+        Each (n, n): ∂τ/∂q, ∂τ/∂q̇, ∂τ/∂v (= C), ∂τ/∂a (= M) of τ = Y θ, exact (CasADi's AD,
+        friction included); ∂τ/∂θ is Y itself (``regressor``).
+        """
+        return torque_derivatives_function(self.torque)
+
+    @functools.cached_property
+    def forward_dynamics_derivatives(self) -> ca.Function:
+        """``forward_dynamics_derivatives(q, dq, tau, theta) -> (ddq, ddq_dq, ddq_ddq, ddq_dtau)``.
+
+        q̈ (n,) and ∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂τ (= M⁻¹), each (n, n), as −M⁻¹ ∂τ/∂x at a = q̈,
+        v = q̇ with M's sparse factorization (:mod:`derive.forward`).
+        """
+        return forward_dynamics_derivatives_function(self.tree, self.mass_matrix,
+                                                     self.forward_dynamics,
+                                                     self.torque_derivatives)
 
 
 def _forward(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX, a: ca.SX,
@@ -179,8 +213,8 @@ def friction_columns(dq: ca.SX, kinds: tuple[str, ...], width: float) -> ca.SX:
 
 def build_model(tree: KinematicTree, params: ParamsKind = "standard",
                 friction: tuple[FrictionKind, ...] = (), coulomb_width: float = COULOMB_WIDTH,
-                seed: int = 0) -> SymbolicModel:
-    """Build the regressor and M, C, G as named CasADi Functions.
+                seed: int = 0, fd_method: FDMethod = "ltl") -> SymbolicModel:
+    """Build the regressor, M, C, G, forward dynamics and derivatives as CasADi Functions.
 
     Args:
         tree: the robot, from :func:`derive.tree.load_tree`.
@@ -188,11 +222,15 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
         friction: friction kinds to append, from ``viscous``, ``coulomb``.
         coulomb_width: width of the smooth Coulomb sign in rad/s (0: exact sign).
         seed: seed of the random states that identify the base parameters.
+        fd_method: the form of q̈: ``ltl`` (M's sparse factorization, the default) or ``aba``
+            (articulated bodies); see docs/performance.md, "Forward dynamics".
 
     Raises:
-        OptionError: ``params``, ``friction`` or ``coulomb_width`` is not one of the choices.
+        OptionError: ``params``, ``friction``, ``coulomb_width`` or ``fd_method`` is not one
+            of the choices.
     """
     params = check_params(params)
+    fd_method = check_fd_method(fd_method)
     friction = check_friction(friction)
     coulomb_width = check_coulomb_width(coulomb_width)
     n = tree.nv
@@ -231,6 +269,13 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
                   for k in friction]
     else:
         tau = tau_inertial
+    tau_in = ca.SX.sym("tau", n)
+    bias = ca.substitute(tau, ca.vertcat(v, a), ca.vertcat(dq, zeros))  # C q̇ + G + F θ_f
+    if fd_method == "ltl":
+        ddq = forward_dynamics_ltl(tree, M, tau_in - bias)
+    else:
+        tau_net = tau_in - (tau - tau_inertial)
+        ddq = forward_dynamics_aba(tree, q, dq, tau_net, theta_std)
     return SymbolicModel(
         tree=tree,
         regressor=ca.Function("regressor", [q, dq, v, a], [Y],
@@ -244,6 +289,8 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
                            ["q", "dq", "v", "a", "theta"], ["tau"]),
         velocity_product=ca.Function("velocity_product", [q, dq, v, theta], [Cv],
                                      ["q", "dq", "v", "theta"], ["Cv"]),
+        forward_dynamics=ca.Function("forward_dynamics", [q, dq, tau_in, theta], [ddq],
+                                     ["q", "dq", "tau", "theta"], ["ddq"]),
         theta=np.asarray(theta0, dtype=float), param_names=tuple(names), base=base,
         friction=friction, coulomb_width=coulomb_width,
     )

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+import pinocchio as pin
 
 from .errors import GeneratedCodeError
 from .loader import CompiledModel, edited_files, load
@@ -58,9 +59,14 @@ CHECKS: dict[str, str] = {
     "compiled.coriolis": "compiled C = CasADi: coriolis",
     "compiled.gravity": "compiled C = CasADi: gravity",
     "compiled.torque": "compiled C = CasADi: torque",
+    "compiled.forward_dynamics": "compiled C = CasADi: forward_dynamics",
+    "fd_vs_aba": "forward dynamics = pin.aba",
+    "dtau_vs_pinocchio": "dtau/d(q,dq,v,a) = pin.computeRNEADerivatives (v = dq)",
+    "dddq_vs_pinocchio": "dddq/d(q,dq,tau) = pin.computeABADerivatives",
 }
 """Check id -> display label, in report order; ``files`` and ``stale`` only for a generated
-folder."""
+folder. The derivative rows check the compiled C of a folder derived with ``--derivatives``,
+else the CasADi Functions of the same graph."""
 
 
 @dataclass(frozen=True)
@@ -191,6 +197,7 @@ def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,
     scale = _torque_scale(ref, states)
     checks += _identity_checks(sym, compiled, ref, states, theta, scale)
     checks += _compiled_vs_casadi(sym, compiled, states, theta, scale)
+    checks += _dynamics_checks(sym, compiled, ref, states, theta)
     return checks
 
 
@@ -276,7 +283,8 @@ def _friction(sym: SymbolicModel, dq: np.ndarray, theta: np.ndarray) -> np.ndarr
 def _compiled_vs_casadi(sym: SymbolicModel, compiled: CompiledModel, states,
                         theta: np.ndarray, scale: float) -> list[Check]:
     errs: dict[str, list[float]] = {k: [] for k in ("regressor", "mass_matrix", "coriolis",
-                                                    "gravity", "torque")}
+                                                    "gravity", "torque", "forward_dynamics")}
+    ddq_scale = 1.0
     for q, dq, v, a in states:
         pairs = {
             "regressor": (compiled.regressor(q, dq, v, a), sym.regressor(q, dq, v, a)),
@@ -284,7 +292,10 @@ def _compiled_vs_casadi(sym: SymbolicModel, compiled: CompiledModel, states,
             "coriolis": (compiled.coriolis(q, dq, theta), sym.coriolis(q, dq, theta)),
             "gravity": (compiled.gravity(q, theta), sym.gravity(q, theta)),
             "torque": (compiled.torque(q, dq, v, a, theta), sym.torque(q, dq, v, a, theta)),
+            "forward_dynamics": (compiled.forward_dynamics(q, dq, v, theta),
+                                 sym.forward_dynamics(q, dq, v, theta).full()),
         }
+        ddq_scale = max(ddq_scale, float(np.abs(pairs["forward_dynamics"][1]).max()))
         for key, (got, want) in pairs.items():
             want = np.asarray(want).reshape(got.shape)
             errs[key].append(float(np.abs(got - want).max()))
@@ -292,7 +303,83 @@ def _compiled_vs_casadi(sym: SymbolicModel, compiled: CompiledModel, states,
     rows = [Check("compiled.regressor", _worst(errs["regressor"]) / ymax, TOL_IDENTITY)]
     rows += [Check(f"compiled.{k}", _worst(errs[k]) / scale, TOL_IDENTITY)
              for k in ("mass_matrix", "coriolis", "gravity", "torque")]
+    rows.append(Check("compiled.forward_dynamics", _worst(errs["forward_dynamics"]) / ddq_scale,
+                      TOL_IDENTITY))
     return rows
+
+
+def _dynamics_checks(sym: SymbolicModel, compiled: CompiledModel, ref: PinocchioReference,
+                     states, theta: np.ndarray) -> list[Check]:
+    """q̈ and the derivatives against Pinocchio at τ = rnea(q, q̇, a) + friction (v = q̇).
+
+    Pinocchio has the URDF's inertias (θ's inertial part is theirs, or K θ for base
+    parameters: the same dynamics) and gets the torque net of friction; errors are relative
+    to the largest reference entry (at least 1).
+    """
+    has_derivatives = "torque_derivatives" in compiled.manifest.c_api
+
+    def dtau(q, dq, v, a):
+        if has_derivatives:
+            return compiled.torque_derivatives(q, dq, v, a, theta)
+        return tuple(x.full() for x in sym.torque_derivatives(q, dq, v, a, theta))
+
+    def dddq(q, dq, tau):
+        if has_derivatives:
+            return compiled.forward_dynamics_derivatives(q, dq, tau, theta)
+        ddq, *rest = sym.forward_dynamics_derivatives(q, dq, tau, theta)
+        return (ddq.full().ravel(), *(x.full() for x in rest))
+
+    fd_err, fd_ref, td_err, td_ref, fdd_err = ([] for _ in range(5))
+    for q, dq, _v, a in states:
+        f = _friction(sym, dq, theta)
+        tau = ref.rnea(q, dq, a) + f
+        ddq_ref = ref.aba(q, dq, tau - f)
+        fd_err.append(np.abs(compiled.forward_dynamics(q, dq, tau, theta) - ddq_ref).max())
+        fd_ref.append(np.abs(ddq_ref).max())
+        d_q, d_dq, d_v, d_a = dtau(q, dq, dq, a)
+        r_q, r_v, r_a = _rnea_derivatives(ref, q, dq, a)
+        r_v = r_v + np.diag(_friction_slope(sym, dq, theta))
+        td_err.append(max(np.abs(d_q - r_q).max(), np.abs(d_dq + d_v - r_v).max(),
+                          np.abs(d_a - r_a).max()))
+        td_ref.append(max(np.abs(r).max() for r in (r_q, r_v, r_a)))
+        ddq, f_q, f_dq, f_tau = dddq(q, dq, tau)
+        a_q, a_v, a_tau = _aba_derivatives(ref, q, dq, tau - f)
+        a_v = a_v - a_tau @ np.diag(_friction_slope(sym, dq, theta))
+        fdd_err.append(max(np.abs(ddq - ddq_ref).max() / max(1.0, np.abs(ddq_ref).max()),
+                           *(np.abs(x - y).max() / max(1.0, np.abs(y).max())
+                             for x, y in ((f_q, a_q), (f_dq, a_v), (f_tau, a_tau)))))
+    return [
+        Check("fd_vs_aba", _worst(fd_err) / max(1.0, max(fd_ref)), TOL_IDENTITY),
+        Check("dtau_vs_pinocchio", _worst(td_err) / max(1.0, max(td_ref)), TOL_IDENTITY),
+        Check("dddq_vs_pinocchio", _worst(fdd_err), TOL_IDENTITY),
+    ]
+
+
+def _rnea_derivatives(ref: PinocchioReference, q, dq, ddq):
+    """(∂τ/∂q, ∂τ/∂q̇, M) by ``computeRNEADerivatives``, in the tangent space (a continuous
+    joint's angle)."""
+    pin.computeRNEADerivatives(ref.model, ref.data, ref.config(q), dq, ddq)
+    M = ref.data.M
+    return ref.data.dtau_dq.copy(), ref.data.dtau_dv.copy(), np.triu(M) + np.triu(M, 1).T
+
+
+def _aba_derivatives(ref: PinocchioReference, q, dq, tau):
+    """(∂q̈/∂q, ∂q̈/∂q̇, M⁻¹) by ``computeABADerivatives`` (Minv: upper triangle filled)."""
+    pin.computeABADerivatives(ref.model, ref.data, ref.config(q), dq, tau)
+    Minv = ref.data.Minv
+    return ref.data.ddq_dq.copy(), ref.data.ddq_dv.copy(), np.triu(Minv) + np.triu(Minv, 1).T
+
+
+def _friction_slope(sym: SymbolicModel, dq: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """∂(friction torque)_i/∂q̇_i by numpy (the friction matrix is diagonal)."""
+    kinds = sym.friction
+    if not kinds:
+        return np.zeros_like(dq)
+    tf = theta[len(theta) - len(kinds) * len(dq):].reshape(len(dq), len(kinds))
+    w = sym.coulomb_width
+    slope = {"viscous": np.ones_like(dq),
+             "coulomb": (1.0 - np.tanh(dq / w) ** 2) / w if w > 0 else np.zeros_like(dq)}
+    return sum(tf[:, k] * slope[kind] for k, kind in enumerate(kinds))
 
 
 def format_report(report: VerifyReport, as_json: bool = False) -> str:

@@ -33,12 +33,18 @@ def hygiene_root(tmp_path_factory) -> Path:
     return tmp_path_factory.mktemp("c_hygiene")
 
 
-@pytest.fixture(scope="module", params=["arm3", "ur5", "panda"])
+@pytest.fixture(scope="module", params=["arm3", "arm3-derivatives", "ur5", "panda"])
 def generated(request, hygiene_root) -> Path:
-    """A generated folder: committed arm3, or UR5/Panda derived once into a temp folder."""
+    """A generated folder: committed arm3, arm3 with --derivatives, or UR5/Panda derived once
+    into a temp folder."""
     robot = request.param
     if robot == "arm3":
         return ARM3_GENERATED
+    if robot == "arm3-derivatives" and robot not in _folders:
+        from armdyn.derive.pipeline import DeriveOptions, derive
+
+        _folders[robot] = derive(ARM3_GENERATED / "source.urdf", out=hygiene_root / "deriv",
+                                 name="arm3", options=DeriveOptions(derivatives=True)).folder
     if robot not in _folders:
         from armdyn.derive.pipeline import derive
 
@@ -51,6 +57,8 @@ def _build(folder: Path, out: Path, flags: tuple[str, ...]) -> subprocess.Comple
     """Compile and link the driver with a generated folder."""
     manifest = json.loads((folder / "manifest.json").read_text())
     name = manifest["name"]
+    if manifest["options"].get("derivatives"):
+        flags = (*flags, "-DARMDYN_DERIVATIVES")
     cmd = [CC, *STRICT, *flags, "-include", str(folder / manifest["c_files"]["header"]),
            f"-DARMDYN_NAME={name}", f"-DARMDYN_NQ={name.upper()}_NQ",
            f"-DARMDYN_NP={name.upper()}_NP", str(DRIVER),

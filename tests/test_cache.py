@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from armdyn.derive import cache
+from armdyn.derive import cache, fastcall
 from armdyn.derive.errors import CompilerError, GeneratedCodeError
 from armdyn.derive.loader import compile_library
 from armdyn.derive.reference import pinocchio_reference
@@ -77,6 +77,7 @@ def pristine(tmp_path_factory):
         derive(other_urdf, out=root / "other", name="arm3")
         other = compile_library(root / "other" / "arm3")
         lib = compile_library(ARM3_GENERATED)
+        fastcall.extension_path()  # what every load also builds (the Python call path)
     assert other.parent != lib.parent and other.name == lib.name == LIB
     assert other.read_bytes() != lib.read_bytes()
     return root / "cache", lib.relative_to(root / "cache"), other.relative_to(root / "cache")
@@ -318,8 +319,10 @@ def test_concurrent_loads_build_once(start, fresh, tmp_path, expected):
     for stdout, _ in outs:
         _assert_correct(stdout, expected)
     parts = json.loads((ARM3_GENERATED / "manifest.json").read_text())["c_files"]["parts"]
-    calls = log.read_text().splitlines()
+    every = log.read_text().splitlines()
+    calls = [c for c in every if "armdyn_fastcall" not in c]  # the model's library
     assert len(calls) == (parts + 1 if parts > 1 else 1), calls  # one build
+    assert len(every) - len(calls) <= 1, every  # the call-path extension: once, if at all
     warnings = [line for _, err in outs for line in err.splitlines()]
     assert len(warnings) == (1 if start == "truncated" else 0), warnings
     built = [r.with_name(LIB) for r in root.rglob(LIB + ".json")

@@ -7,8 +7,8 @@
 
 #include "arm3.h"
 
-/* Compile this file as it is. (With -DARMDYN_PART=1 or 2 only one half of it
- * is compiled: armdyn's loader builds the halves at the same time.) */
+/* Compile this file as it is. (With -DARMDYN_PART=1 to 2 only one part of it
+ * is compiled: armdyn's loader builds the parts at the same time.) */
 
 #if !defined(ARMDYN_PART) || ARMDYN_PART == 1
 
@@ -1292,6 +1292,358 @@ int arm3_torque(const double *q, const double *dq, const double *v, const double
   return 0;
 }
 
+/* ddq = M^-1 (tau - C dq - G - friction): 3; M factored M = L^T D L in the tree's sparsity */
+int arm3_forward_dynamics(const double *q, const double *dq, const double *tau, const double *theta, double *ddq)
+{
+  double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50;
+  if (!q || !dq || !tau || !theta || !ddq) return -1;
+  w0 = tau[0];
+  w1 = q[1];
+  w2 = sin(w1);
+  w3 = theta[14];
+  w1 = cos(w1);
+  w4 = dq[0];
+  w5 = w1 * w4;
+  w6 = dq[1];
+  w7 = w5 * w6;
+  w8 = w3 * w7;
+  w9 = theta[17];
+  w4 = w2 * w4;
+  w10 = w4 * w6;
+  w11 = w9 * w10;
+  w8 = w8 - w11;
+  w12 = theta[18];
+  w13 = w6 * w6;
+  w14 = w12 * w13;
+  w14 = w14 - w11;
+  w11 = theta[19];
+  w15 = w11 * w7;
+  w14 = w14 - w15;
+  w15 = theta[15];
+  w16 = w4 * w5;
+  w17 = w15 * w16;
+  w18 = theta[16];
+  w19 = w18 * w7;
+  w17 = w17 - w19;
+  w19 = w5 * w5;
+  w20 = w12 * w19;
+  w17 = w17 + w20;
+  w14 = w14 - w17;
+  w8 = w8 + w14;
+  w14 = theta[12];
+  w17 = 9.81;
+  w20 = w17 * w1;
+  w21 = w14 * w20;
+  w8 = w8 + w21;
+  w21 = q[2];
+  w22 = cos(w21);
+  w23 = theta[24];
+  w24 = w22 * w7;
+  w21 = sin(w21);
+  w25 = w21 * w10;
+  w24 = w24 - w25;
+  w25 = w22 * w5;
+  w26 = w21 * w4;
+  w25 = w25 - w26;
+  w26 = dq[2];
+  w27 = w25 * w26;
+  w24 = w24 + w27;
+  w27 = w23 * w24;
+  w28 = theta[27];
+  w29 = w22 * w10;
+  w30 = w21 * w7;
+  w29 = w29 + w30;
+  w30 = w22 * w4;
+  w31 = w21 * w5;
+  w30 = w30 + w31;
+  w31 = w30 * w26;
+  w29 = w29 + w31;
+  w31 = w28 * w29;
+  w27 = w27 - w31;
+  w31 = theta[28];
+  w32 = w6 + w26;
+  w33 = w32 * w32;
+  w34 = w31 * w33;
+  w35 = w30 * w32;
+  w36 = w28 * w35;
+  w34 = w34 - w36;
+  w36 = theta[29];
+  w37 = w32 * w25;
+  w38 = w36 * w37;
+  w34 = w34 - w38;
+  w38 = theta[25];
+  w39 = w30 * w25;
+  w40 = w38 * w39;
+  w41 = theta[26];
+  w42 = w41 * w37;
+  w40 = w40 - w42;
+  w42 = w25 * w25;
+  w43 = w31 * w42;
+  w40 = w40 + w43;
+  w34 = w34 - w40;
+  w27 = w27 + w34;
+  w34 = theta[22];
+  w40 = w22 * w20;
+  w17 = w17 * w2;
+  w43 = w21 * w17;
+  w40 = w40 - w43;
+  w43 = w21 * w6;
+  w44 = w43 * w26;
+  w40 = w40 - w44;
+  w44 = w30 * w5;
+  w45 = w32 * w43;
+  w44 = w44 + w45;
+  w40 = w40 + w44;
+  w44 = w34 * w40;
+  w45 = theta[23];
+  w43 = w25 * w43;
+  w6 = w22 * w6;
+  w46 = w30 * w6;
+  w43 = w43 - w46;
+  w43 = w43 - w10;
+  w46 = w45 * w43;
+  w44 = w44 - w46;
+  w27 = w27 + w44;
+  w44 = w22 * w27;
+  w46 = w28 * w24;
+  w47 = w36 * w29;
+  w46 = w46 - w47;
+  w47 = w30 * w30;
+  w48 = w38 * w47;
+  w49 = w41 * w35;
+  w48 = w48 - w49;
+  w49 = w31 * w39;
+  w48 = w48 + w49;
+  w33 = w38 * w33;
+  w49 = w23 * w35;
+  w33 = w33 - w49;
+  w49 = w28 * w37;
+  w33 = w33 - w49;
+  w48 = w48 - w33;
+  w46 = w46 + w48;
+  w48 = theta[21];
+  w33 = w48 * w43;
+  w49 = w22 * w17;
+  w50 = w21 * w20;
+  w49 = w49 + w50;
+  w26 = w6 * w26;
+  w49 = w49 + w26;
+  w6 = w32 * w6;
+  w5 = w25 * w5;
+  w6 = w6 + w5;
+  w49 = w49 - w6;
+  w6 = w34 * w49;
+  w33 = w33 - w6;
+  w46 = w46 + w33;
+  w33 = w21 * w46;
+  w44 = w44 - w33;
+  w8 = w8 + w44;
+  w8 = w2 * w8;
+  w44 = w9 * w7;
+  w33 = w11 * w10;
+  w33 = w44 - w33;
+  w4 = w4 * w4;
+  w6 = w15 * w4;
+  w5 = w18 * w10;
+  w6 = w6 - w5;
+  w5 = w12 * w16;
+  w6 = w6 + w5;
+  w13 = w15 * w13;
+  w5 = w3 * w10;
+  w13 = w13 - w5;
+  w13 = w13 - w44;
+  w6 = w6 - w13;
+  w33 = w33 + w6;
+  w14 = w14 * w17;
+  w33 = w33 - w14;
+  w27 = w21 * w27;
+  w46 = w22 * w46;
+  w27 = w27 + w46;
+  w46 = theta[20];
+  w43 = w46 * w43;
+  w14 = w29 * w48;
+  w6 = w24 * w45;
+  w14 = w14 + w6;
+  w43 = w43 - w14;
+  w14 = w32 * w45;
+  w6 = w25 * w34;
+  w14 = w14 + w6;
+  w6 = w25 * w14;
+  w13 = w30 * w34;
+  w44 = w32 * w48;
+  w13 = w13 + w44;
+  w44 = w30 * w13;
+  w6 = w6 + w44;
+  w43 = w43 - w6;
+  w27 = w27 + w43;
+  w33 = w33 + w27;
+  w33 = w1 * w33;
+  w8 = w8 + w33;
+  w0 = w0 - w8;
+  w8 = w22 * w2;
+  w33 = w21 * w1;
+  w8 = w8 + w33;
+  w33 = w38 * w8;
+  w27 = w22 * w1;
+  w43 = w21 * w2;
+  w27 = w27 - w43;
+  w43 = w31 * w27;
+  w33 = w33 + w43;
+  w43 = w33 / w41;
+  w6 = tau[2];
+  w44 = w38 * w24;
+  w5 = w31 * w29;
+  w44 = w44 - w5;
+  w5 = w23 * w39;
+  w38 = w38 * w37;
+  w5 = w5 - w38;
+  w42 = w28 * w42;
+  w5 = w5 + w42;
+  w47 = w28 * w47;
+  w31 = w31 * w35;
+  w47 = w47 - w31;
+  w39 = w36 * w39;
+  w47 = w47 + w39;
+  w5 = w5 - w47;
+  w44 = w44 + w5;
+  w5 = w45 * w49;
+  w47 = w48 * w40;
+  w5 = w5 - w47;
+  w44 = w44 + w5;
+  w6 = w6 + w44;
+  w5 = w43 * w6;
+  w0 = w0 + w5;
+  w5 = w15 * w2;
+  w47 = w12 * w1;
+  w5 = w5 + w47;
+  w47 = w34 * w8;
+  w47 = w22 * w47;
+  w39 = w34 * w27;
+  w39 = w21 * w39;
+  w47 = w47 - w39;
+  w47 = w33 - w47;
+  w5 = w5 + w47;
+  w47 = w45 * w21;
+  w39 = w48 * w22;
+  w47 = w47 - w39;
+  w47 = w47 - w41;
+  w39 = w47 / w41;
+  w31 = w39 * w33;
+  w5 = w5 + w31;
+  w31 = w46 * w21;
+  w31 = w31 - w45;
+  w31 = w21 * w31;
+  w35 = w46 * w22;
+  w35 = w35 + w48;
+  w35 = w22 * w35;
+  w31 = w31 + w35;
+  w31 = w47 - w31;
+  w31 = w31 - w18;
+  w47 = w39 * w47;
+  w31 = w31 + w47;
+  w47 = w5 / w31;
+  w18 = tau[1];
+  w15 = w15 * w7;
+  w12 = w12 * w10;
+  w10 = w15 - w12;
+  w7 = w3 * w16;
+  w7 = w7 - w15;
+  w19 = w9 * w19;
+  w7 = w7 + w19;
+  w4 = w9 * w4;
+  w4 = w4 - w12;
+  w16 = w11 * w16;
+  w4 = w4 + w16;
+  w7 = w7 - w4;
+  w10 = w10 + w7;
+  w7 = theta[13];
+  w7 = w7 * w17;
+  w17 = theta[11];
+  w17 = w17 * w20;
+  w7 = w7 - w17;
+  w10 = w10 + w7;
+  w49 = w46 * w49;
+  w29 = w29 * w34;
+  w49 = w49 + w29;
+  w13 = w32 * w13;
+  w29 = w25 * w48;
+  w7 = w30 * w45;
+  w29 = w29 - w7;
+  w25 = w25 * w29;
+  w13 = w13 + w25;
+  w49 = w49 - w13;
+  w49 = w21 * w49;
+  w40 = w46 * w40;
+  w24 = w24 * w34;
+  w40 = w40 + w24;
+  w30 = w30 * w29;
+  w32 = w32 * w14;
+  w30 = w30 - w32;
+  w40 = w40 + w30;
+  w40 = w22 * w40;
+  w49 = w49 + w40;
+  w44 = w44 - w49;
+  w10 = w10 + w44;
+  w18 = w18 + w10;
+  w10 = w39 * w6;
+  w18 = w18 + w10;
+  w10 = w47 * w18;
+  w0 = w0 - w10;
+  w10 = theta[9];
+  w3 = w3 * w2;
+  w44 = w9 * w1;
+  w3 = w3 + w44;
+  w23 = w23 * w8;
+  w44 = w28 * w27;
+  w23 = w23 + w44;
+  w44 = w45 * w1;
+  w23 = w23 - w44;
+  w44 = w22 * w23;
+  w28 = w28 * w8;
+  w36 = w36 * w27;
+  w28 = w28 + w36;
+  w36 = w48 * w1;
+  w28 = w28 + w36;
+  w36 = w21 * w28;
+  w44 = w44 - w36;
+  w3 = w3 + w44;
+  w3 = w2 * w3;
+  w9 = w9 * w2;
+  w11 = w11 * w1;
+  w9 = w9 + w11;
+  w21 = w21 * w23;
+  w22 = w22 * w28;
+  w21 = w21 + w22;
+  w46 = w46 * w1;
+  w48 = w48 * w27;
+  w45 = w45 * w8;
+  w48 = w48 - w45;
+  w46 = w46 + w48;
+  w21 = w21 + w46;
+  w9 = w9 + w21;
+  w1 = w1 * w9;
+  w3 = w3 + w1;
+  w10 = w10 + w3;
+  w33 = w43 * w33;
+  w10 = w10 - w33;
+  w5 = w47 * w5;
+  w10 = w10 + w5;
+  w0 = w0 / w10;
+  ddq[0] = w0;
+  w18 = w18 / w31;
+  w47 = w47 * w0;
+  w18 = w18 + w47;
+  w47 = -w18;
+  ddq[1] = w47;
+  w6 = w6 / w41;
+  w39 = w39 * w18;
+  w6 = w6 - w39;
+  w43 = w43 * w0;
+  w6 = w6 + w43;
+  ddq[2] = w6;
+  return 0;
+}
+
 /* CasADi external entry points (see derive/casadi_api.py). */
 static const long long int arm3__sp_3x1[3] = {3, 1, 1};
 static const long long int arm3__sp_3x3[3] = {3, 3, 1};
@@ -1524,6 +1876,54 @@ const char *arm3_torque_casadi_name_out(long long int i) { return i == 0 ? "torq
 int arm3_torque_casadi_work(long long int *sz_arg, long long int *sz_res, long long int *sz_iw, long long int *sz_w)
 {
   if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 33;
+  return 0;
+}
+
+/* casadi.external("arm3_forward_dynamics_casadi", library): forward_dynamics with CasADi's calling convention. */
+int arm3_forward_dynamics_casadi(const double **arg, double **res, long long int *iw, double *w, int mem)
+{
+  double *out = w, *z = w + 3;
+  int i, k, status;
+  (void)iw;
+  (void)mem;
+  for (i = 0; i < 30; ++i) z[i] = 0.0;
+  status = arm3_forward_dynamics(arg[0] ? arg[0] : z, arg[1] ? arg[1] : z, arg[2] ? arg[2] : z, arg[3] ? arg[3] : z, out);
+  if (status != 0) return status;
+  if (res[0])
+    for (i = 0; i < 3; ++i)
+      for (k = 0; k < 1; ++k) res[0][k * 3 + i] = out[i * 1 + k];
+  return 0;
+}
+long long int arm3_forward_dynamics_casadi_n_in(void) { return 4; }
+long long int arm3_forward_dynamics_casadi_n_out(void) { return 1; }
+const long long int *arm3_forward_dynamics_casadi_sparsity_in(long long int i)
+{
+  switch (i) {
+    case 0: return arm3__sp_3x1;
+    case 1: return arm3__sp_3x1;
+    case 2: return arm3__sp_3x1;
+    case 3: return arm3__sp_30x1;
+    default: return 0;
+  }
+}
+const long long int *arm3_forward_dynamics_casadi_sparsity_out(long long int i) { return i == 0 ? arm3__sp_3x1 : 0; }
+const char *arm3_forward_dynamics_casadi_name_in(long long int i)
+{
+  switch (i) {
+    case 0: return "q";
+    case 1: return "dq";
+    case 2: return "tau";
+    case 3: return "theta";
+    default: return 0;
+  }
+}
+const char *arm3_forward_dynamics_casadi_name_out(long long int i) { return i == 0 ? "forward_dynamics" : 0; }
+int arm3_forward_dynamics_casadi_work(long long int *sz_arg, long long int *sz_res, long long int *sz_iw, long long int *sz_w)
+{
+  if (sz_arg) *sz_arg = 4;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 33;
