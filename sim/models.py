@@ -6,6 +6,8 @@ compile cache, never into the user's tree: ``cache_dir()/derived/KEY/NAME`` with
 sha256 of the URDF's bytes, armdyn's version and the sources of ``armdyn.derive`` (so a new
 armdyn derives anew). Later runs reuse that folder; ``load`` checks its files against its
 manifest as for any folder. Concurrent first runs derive once, under a ``flock``.
+A scenario's ``lock`` makes joints fixed (:func:`locked_folder`): a gripper's fingers
+leave the model instead of being held by the controller.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import fcntl
 import functools
 import hashlib
 import importlib.metadata
+import os
 from pathlib import Path
 
 from ..derive.cache import cache_dir
@@ -82,3 +85,39 @@ def urdf_path(model: str, base: Path) -> Path | None:
         path = Path(model)
         return path if path.is_absolute() else base / path
     return None
+
+
+def locked_folder(folder: Path, joints: list[str], where: object) -> Path:
+    """The model of ``folder``'s URDF with ``joints`` made fixed at q = 0, in the cache.
+
+    The generated folder's ``source.urdf`` is edited (each named joint's type set to
+    ``fixed``, its ``<mimic>`` and any ``<mimic>`` naming it removed) and derived like any
+    URDF: the locked bodies merge into their parents, and the model has fewer joints.
+
+    Raises:
+        ScenarioError: a name is no movable joint of the URDF (``where``: the scenario).
+    """
+    from lxml import etree
+
+    from ..derive._xmlcheck import read_urdf_xml
+    from .errors import ScenarioError
+
+    _, root = read_urdf_xml(folder / "source.urdf")
+    movable = {j.get("name"): j for j in root.findall("joint") if j.get("type") != "fixed"}
+    for i, name in enumerate(joints):
+        if name not in movable:
+            raise ScenarioError(where, f"lock[{i}]", f"{name!r} is no movable joint of the "
+                                f"model; its joints are {', '.join(movable)}")
+        movable[name].set("type", "fixed")
+    for j in root.findall("joint"):
+        mimic = j.find("mimic")
+        if mimic is not None and (j.get("name") in joints or mimic.get("joint") in joints):
+            j.remove(mimic)
+    data = etree.tostring(root, xml_declaration=True, encoding="utf-8")
+    key = hashlib.sha256(data + _derive_digest().encode()).hexdigest()[:24]
+    edited = cache_dir() / "derived" / f"{key}.urdf"
+    edited.parent.mkdir(parents=True, exist_ok=True)
+    tmp = edited.with_suffix(f".{os.getpid()}.tmp")
+    tmp.write_bytes(data)
+    tmp.replace(edited)
+    return derived_folder(edited)

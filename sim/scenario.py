@@ -41,7 +41,7 @@ SWEEP_KEYS = ("L", "payload", "eps_min")
 
 _TOP = {"description", "extends", "model", "payload", "trajectory", "initial", "t_end", "dt",
         "substeps", "Kd", "Lambda", "bandwidth_hz", "rho0", "eps0", "eps_k", "eps_min",
-        "tau_max", "noise", "controllers", "sweep", "q_limit", "dq_limit"}
+        "tau_max", "noise", "controllers", "sweep", "q_limit", "dq_limit", "lock"}
 _REQUIRED = ("model", "trajectory", "t_end", "dt", "controllers")
 _EXCLUSIVE = ({"bandwidth_hz"}, {"Kd", "Lambda"})
 """Gains are derived from a bandwidth or given: a file that sets one drops the other it
@@ -190,6 +190,10 @@ def load_scenario(name: str, _chain: tuple[str, ...] = (), *,
         settings["model"] = str(_model_path("--model", model, Path.cwd()))
     elif "model" in data:  # resolved against the file that names it, not a parent it extends
         settings["model"] = str(_model_path(path, data["model"]))
+    if settings.get("lock") and (model is not None or "model" in data or "lock" in data):
+        from .models import locked_folder
+
+        settings["model"] = str(locked_folder(Path(settings["model"]), settings["lock"], path))
     return Scenario(stem, str(path), settings)
 
 
@@ -275,6 +279,9 @@ def _validate(path: object, s: dict) -> None:
         _vec3(path, "tau_max", s["tau_max"], n)
     _validate_payload(path, s.get("payload", {}))
     _validate_trajectory(path, s["trajectory"])
+    lock = s.get("lock", [])
+    if not isinstance(lock, list) or not all(isinstance(j, str) and j for j in lock):
+        raise ScenarioError(path, "lock", "must be a list of joint names (made fixed at q = 0)")
     init = s.get("initial", "on-trajectory")
     if isinstance(init, dict):
         _keys(path, "initial", init, {"q", "dq"})

@@ -99,6 +99,7 @@ BAD = [
     ({"rho0": "guess"}, "rho0"),
     ({"eps_min": "auto"}, "eps_min"),
     ({"initial": "moving"}, "initial"),
+    ({"lock": "panda_finger_joint1"}, "lock"),
 ]
 
 

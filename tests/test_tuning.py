@@ -412,3 +412,25 @@ def test_paper_settings_with_another_robot_name_the_vector(tmp_path, capsys, ur5
     assert code == 2 and "Kd: has 3 entries but the model has 6 joints" in err
     assert not out.exists()
 
+
+
+def test_locked_joints_leave_the_model(tmp_path, panda, rng):
+    """lock: the fingers become fixed at q = 0; G of the 7-joint arm equals Pinocchio's
+    with the fingers held at 0 (their weight acts on the arm)."""
+    import pinocchio as pin
+
+    fingers = ["panda_finger_joint1", "panda_finger_joint2"]
+    path = _scenario(tmp_path, lock=fingers, bandwidth_hz=2.0)
+    sc = load_scenario(str(path), model=str(panda.folder))
+    arm = load(sc.settings["model"])
+    assert arm.nv == 7 and arm.joint_names == panda.joint_names[:7]
+    full = pin.buildModelFromUrdf(str(panda.folder / "source.urdf"))
+    data = full.createData()
+    for q in rng.uniform(-1.0, 1.0, (4, 7)):
+        ref = pin.computeGeneralizedGravity(full, data, np.concatenate([q, [0.0, 0.0]]))
+        np.testing.assert_allclose(arm.gravity(q), ref[:7], rtol=0, atol=1e-10)
+    spec = runs(sc, arm)[0]
+    assert spec.config.derived["payload"]["link"] == "panda_link7"
+    bad = _scenario(tmp_path, "bad", lock=["panda_joint9"])
+    with pytest.raises(ScenarioError, match=r"lock\[0\]: 'panda_joint9' is no movable joint"):
+        load_scenario(str(bad), model=str(panda.folder))
