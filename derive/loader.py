@@ -290,17 +290,36 @@ class CompiledModel:
         """
         return self._call("forward_dynamics_derivatives")(q, dq, tau, theta, out=out)
 
-    def casadi(self, key: str):
-        """The compiled ``key`` (``regressor``, ``mass_matrix``, ...) as a ``casadi.Function``.
+    def casadi(self, key: str, *, derivatives: bool = True):
+        """The compiled ``key`` as a ``casadi.Function`` with exact Jacobians.
 
-        Through ``casadi.external`` on the same library: it can be called inside CasADi
-        expressions (numerically; it provides no derivatives).
+        ``casadi.external`` on the same library: ``regressor``, ``mass_matrix``,
+        ``coriolis``, ``gravity``, ``torque`` or ``forward_dynamics``, with the inputs and
+        output of the plain entry point (names as in the manifest's layouts; matrices
+        column-major as CasADi stores them). In a folder derived with ``--derivatives`` its
+        Jacobian is the generated ``jac_`` entry point (exact, from the derivative C; see
+        :mod:`derive.casadi_api`), so ``ca.jacobian``, ``Function.jacobian()`` and
+        ``casadi.Opti`` work through it; there are no second derivatives (ipopt:
+        ``hessian_approximation="limited-memory"``).
+
+        Args:
+            key: the entry point.
+            derivatives: require the Jacobians; False returns the function of any folder
+                for numerical evaluation only.
+
+        Raises:
+            OptionError: ``key`` is not a CasADi entry point of the folder, or the folder
+                was derived without ``--derivatives`` and ``derivatives`` is True.
         """
         import casadi as ca
 
         symbols = self.manifest.casadi_external
         if key not in symbols:
             raise OptionError("key", key, f"choose one of {', '.join(sorted(symbols))}")
+        if derivatives and not hasattr(self.library, "jac_" + symbols[key]):
+            raise OptionError("casadi", key, f"{self.folder} has no CasADi Jacobians: "
+                              f"re-derive with `{self.manifest.command} --derivatives`, or "
+                              "pass derivatives=False for numerical evaluation only")
         return ca.external(symbols[key], str(self.library_path))
 
 
