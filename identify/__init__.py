@@ -10,6 +10,7 @@ _EXPORTS = {
     "Fourier": "excite",
     "IdentModel": "regression",
     "LogError": "errors",
+    "MotionLog": "log",
     "consistent_estimate": "consistent",
     "derivatives": "filtering",
     "ident_model": "regression",
@@ -17,6 +18,8 @@ _EXPORTS = {
     "ols": "estimate",
     "optimize": "excite",
     "random_trajectory": "excite",
+    "read_log": "log",
+    "samples": "log",
     "wls": "estimate",
 }
 
