@@ -20,6 +20,7 @@ import numpy as np
 from .casadi_api import casadi_entry_points
 from .cemit import canonicalize, emit_function
 from .errors import OptionError
+from .forward import ltdl_solve_function
 from .manifest import MANIFEST_FILE, Manifest
 from .regressor import SymbolicModel
 
@@ -198,8 +199,11 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
     for key in keys:
         args, outs = API_ARGS[key]
         part = _PART_OF[key] if derivatives else min(_PART_OF[key], C_PARTS)
-        proto, definition = emit_function(_with_cse(getattr(model, key)), f"{name}_{key}",
-                                          args, outs, docs[key])
+        if key == "forward_dynamics":
+            proto, definition = _forward_dynamics_c(model, name, docs[key])
+        else:
+            proto, definition = emit_function(_with_cse(getattr(model, key)),
+                                              f"{name}_{key}", args, outs, docs[key])
         protos.append(f"/* {docs[key]}; returns 0, or -1 for a NULL pointer. */\n{proto};")
         defs[part].append(definition)
     proto, definition = _batch_entry(name, n, p)  # after NAME_regressor, in its part
@@ -238,6 +242,32 @@ def _part_note(parts: int) -> str:
     return ("/* Compile this file as it is. (With -DARMDYN_PART=1 to "
             f"{parts} only one part of it\n"
             " * is compiled: armdyn's loader builds the parts at the same time.) */\n")
+
+
+def _forward_dynamics_c(model: SymbolicModel, name: str, doc: str) -> tuple[str, str]:
+    """``NAME_forward_dynamics`` composed of ``NAME_mass_matrix``, ``NAME_torque`` (C q̇ + G
+    + friction at v = q̇, a = 0) and the tree-sparse LTDL solve, emitted as a static helper.
+
+    The fused SX expression runs faster (UR5: 3,951 instead of about 5,700 instructions) but
+    compiles in about as long as M and τ together; composed, the default pipeline's compile
+    time does not grow (docs/performance.md, "Forward dynamics").
+    """
+    n = model.nv
+    solve_proto, solve_def = emit_function(_with_cse(ltdl_solve_function(model.tree)),
+                                           f"{name}__ltdl_solve", ["M", "b"], ["x"],
+                                           "x = M^-1 b, M = L^T D L in the tree's sparsity")
+    solve_def = solve_def.replace(f"*/\n{solve_proto}\n", f"*/\nstatic {solve_proto}\n", 1)
+    args = "const double *q, const double *dq, const double *tau, const double *theta"
+    proto = f"int {name}_forward_dynamics({args}, double *ddq)"
+    body = (f"/* {doc} */\n{proto}\n{{\n"
+            f"  double M[{n * n}], zero[{n}], b[{n}];\n  int i;\n"
+            "  if (!q || !dq || !tau || !theta || !ddq) return -1;\n"
+            f"  for (i = 0; i < {n}; ++i) zero[i] = 0.0;\n"
+            f"  if ({name}_mass_matrix(q, theta, M) != 0 ||\n"
+            f"      {name}_torque(q, dq, dq, zero, theta, b) != 0) return -1;\n"
+            f"  for (i = 0; i < {n}; ++i) b[i] = tau[i] - b[i];\n"
+            f"  return {name}__ltdl_solve(M, b, ddq);\n}}\n")
+    return proto, solve_def + "\n" + body
 
 
 def _with_cse(fn: ca.Function) -> ca.Function:

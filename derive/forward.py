@@ -20,6 +20,7 @@ from typing import Literal
 
 import casadi as ca
 
+from .cemit import canonicalize
 from .errors import OptionError
 from .spatial import (
     N_BODY_PARAMS,
@@ -91,6 +92,23 @@ def ltdl_solve(tree: KinematicTree, factor: Factor, B: ca.SX) -> ca.SX:
                 x[k] = x[k] - L[(k, i)] * x[i]
         cols.append(ca.vertcat(*x))
     return ca.horzcat(*cols)
+
+
+def ltdl_solve_function(tree: KinematicTree) -> ca.Function:
+    """``solve(M, b) -> x`` = M⁻¹ b for a numeric M given row-major as n² values.
+
+    Only M's entries of ancestor pairs are read (the tree's sparsity). The generated C's
+    ``NAME_forward_dynamics`` applies it to ``NAME_mass_matrix`` and ``NAME_torque``.
+    """
+    n = tree.nv
+    m = ca.SX.sym("M", n * n)
+    b = ca.SX.sym("b", n)
+    M = ca.SX(n, n)
+    for i in range(n):
+        for j in [i, *_ancestors(tree, i)]:
+            M[i, j] = M[j, i] = m[i * n + j]
+    x = forward_dynamics_ltl(tree, M, b)
+    return ca.Function("solve", [m, b], [x], ["M", "b"], ["x"])
 
 
 def forward_dynamics_ltl(tree: KinematicTree, M: ca.SX, rhs: ca.SX) -> ca.SX:
@@ -190,9 +208,12 @@ def torque_derivatives_function(torque: ca.Function) -> ca.Function:
 
     Args:
         torque: the SX Function ``torque(q, dq, v, a, theta) -> tau``.
+
+    AD runs on τ with its common subexpressions merged first (commutative ones included):
+    a smaller graph gives a smaller derivative (UR5: 5,982 operations instead of 6,369).
     """
     ins = torque.sx_in()
-    tau = torque.call(ins)[0]
+    tau = ca.cse(canonicalize(torque).call(ins))[0]
     n = tau.size1()
     dtau = ca.jacobian(tau, ca.vertcat(*ins[:4]))
     blocks = [ca.densify(dtau[:, k * n:(k + 1) * n]) for k in range(4)]

@@ -67,7 +67,7 @@ def test_c_identifiers_come_only_from_name(derived):
     allowed = {"int", "double", "const", "return", "if", "for", "static", "k", "i", "j", "e",
                "col", "include", "math", "h", "define", "ifndef", "endif", "ifdef", "extern",
                "C", "__cplusplus", "sin", "cos", "q", "dq", "v", "a", "theta", "Y", "M", "G",
-               "tau", "Cv", "ddq", "forward_dynamics",
+               "tau", "Cv", "ddq", "forward_dynamics", "b", "x", "zero",
                # the CasADi entry points' fixed template (derive/casadi_api.py)
                "arg", "res", "iw", "w", "mem", "out", "z", "status", "switch", "case",
                "default", "char", "long", "void", "sz_arg", "sz_res", "sz_iw", "sz_w",
