@@ -52,6 +52,75 @@ def _verify(args: argparse.Namespace) -> int:
     return 0 if report.passed else 1
 
 
+def _friction_kinds(text: str) -> tuple[str, ...]:
+    return tuple(k for k in text.split(",") if k and k != "none")
+
+
+def _identify(args: argparse.Namespace) -> int:
+    from .identify.command import identify
+
+    out, doc = identify(args.log, args.model, args.out, friction=_friction_kinds(args.friction),
+                        cutoff_hz=args.cutoff, validate=args.validate,
+                        inertia=args.inertia_check)
+    verdict = "verifies" if doc["verify"]["passed"] else "FAILS verify"
+    print(f"wrote {out}: {len(doc['base']['names'])} base parameters from "
+          f"{doc['log']['samples']} samples, cond(W_b) {doc['cond']['wls']:.4g}; "
+          f"identified.urdf {verdict}")
+    return 0 if doc["verify"]["passed"] else 1
+
+
+def _excite(args: argparse.Namespace) -> int:
+    from .identify.command import excite
+
+    out, doc = excite(args.model, args.out, harmonics=args.harmonics,
+                      base_hz=args.base_frequency, duration=args.duration, rate_hz=args.rate,
+                      seed=args.seed, margin=args.margin, maxiter=args.iterations,
+                      friction=_friction_kinds(args.friction))
+    print(f"wrote {out}: cond(W_b) {doc['cond']:.4g} (random start {doc['cond_initial']:.4g})")
+    return 0
+
+
+def _add_identify_commands(sub) -> None:
+    model_help = ("a generated folder (standard parameters), a packaged robot (arm3) or a "
+                  "URDF (derived into the cache with --friction)")
+    friction_help = "friction columns for a URDF MODEL (default viscous,coulomb; none for none)"
+    p = sub.add_parser("identify", help="identify dynamic parameters from a motion log",
+                       description="Estimate base parameters (OLS, WLS), friction and a "
+                       "physically consistent body per link from LOG; write DIR/"
+                       "{estimates.json, identified.urdf, report.md, *.png}.")
+    p.add_argument("log", help="CSV (t, q_<joint>, tau_<joint>, optional dq_, ddq_) or .npz "
+                   "(t, q, tau, optional dq, ddq)")
+    p.add_argument("--model", required=True, help=model_help)
+    p.add_argument("--out", required=True, help="output folder (missing, or armdyn's own)")
+    p.add_argument("--friction", default="viscous,coulomb", help=friction_help)
+    p.add_argument("--cutoff", type=float, default=10.0,
+                   help="low-pass cutoff (Hz) when the log has no dq/ddq (default 10)")
+    p.add_argument("--validate", default=None, metavar="LOG",
+                   help="a held-out log: torque prediction errors and validation.png")
+    p.add_argument("--inertia-check", choices=("strict", "warn"), default="strict",
+                   help="for a URDF MODEL: refuse (strict) or keep (warn) impossible inertias")
+    p.set_defaults(func=_identify)
+
+    p = sub.add_parser("excite", help="optimize an excitation trajectory for identification",
+                       description="Fourier excitation minimizing cond(W_b) within the joint "
+                       "limits; write DIR/{excitation.json, trajectory.csv}.")
+    p.add_argument("model", help=model_help)
+    p.add_argument("--out", required=True, help="output folder (missing, or armdyn's own)")
+    p.add_argument("--harmonics", type=int, default=5, help="harmonics per joint (default 5)")
+    p.add_argument("--base-frequency", type=float, default=0.1, metavar="HZ",
+                   help="base frequency in Hz (default 0.1: a 10 s period)")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="seconds sampled into trajectory.csv (default one period)")
+    p.add_argument("--rate", type=float, default=100.0, metavar="HZ",
+                   help="sampling rate of trajectory.csv (default 100)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random start")
+    p.add_argument("--margin", type=float, default=0.1,
+                   help="fraction of each limit kept free (default 0.1)")
+    p.add_argument("--iterations", type=int, default=100, help="SLSQP iterations (default 100)")
+    p.add_argument("--friction", default="viscous,coulomb", help=friction_help)
+    p.set_defaults(func=_excite)
+
+
 COULOMB_WIDTH_HELP = "0.01"
 """``derive.regressor.COULOMB_WIDTH`` as the help shows it (not imported: a fast start)."""
 
@@ -122,6 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     study.add_arguments(p)
     p.set_defaults(func=study.run)
+    _add_identify_commands(sub)
     return parser
 
 

@@ -36,8 +36,9 @@ MARKER_KEY = "armdyn_output"
 SIGNATURE = "armdyn"
 MARKER_FORMAT = 1
 """Version of the signature block (not of the file around it)."""
-KINDS = ("generated", "simulation", "study")
-"""What an output folder holds: ``armdyn derive``, ``simulate`` or ``study`` output."""
+KINDS = ("generated", "simulation", "study", "identification", "excitation")
+"""What an output folder holds: ``armdyn derive``, ``simulate``, ``study``, ``identify`` or
+``excite`` output."""
 _SHOWN = 3  # extra files named in a refusal
 
 

@@ -42,14 +42,14 @@ class MotionLog:
     Attributes:
         path: the file.
         t: (N,) strictly increasing times (s).
-        q, tau: (N, n) positions (rad or m) and torques (N m or N).
+        q, tau: (N, n) positions (rad or m) and torques (N m or N; None for a trajectory).
         dq, ddq: (N, n) velocities and accelerations, or None when the log has none.
     """
 
     path: str
     t: np.ndarray
     q: np.ndarray
-    tau: np.ndarray
+    tau: np.ndarray | None
     dq: np.ndarray | None = None
     ddq: np.ndarray | None = None
 
@@ -74,8 +74,12 @@ class Samples:
     trimmed: int
 
 
-def read_log(path: str | Path, joint_names: list[str] | tuple[str, ...]) -> MotionLog:
+def read_log(path: str | Path, joint_names: list[str] | tuple[str, ...],
+             torques: bool = True) -> MotionLog:
     """Read a CSV or ``.npz`` log of the joints ``joint_names`` (the model's order).
+
+    ``torques=False`` reads a trajectory without τ (``armdyn excite``'s trajectory.csv);
+    its ``tau`` is then None.
 
     Raises:
         LogError: the file cannot be read, a column or array is missing or has the wrong
@@ -85,8 +89,8 @@ def read_log(path: str | Path, joint_names: list[str] | tuple[str, ...]) -> Moti
     path = Path(path)
     if not path.is_file():
         raise LogError(path, "no such file", "give a CSV or .npz motion log")
-    arrays = _read_npz(path, joint_names) if path.suffix == ".npz" else _read_csv(path,
-                                                                                 joint_names)
+    reader = _read_npz if path.suffix == ".npz" else _read_csv
+    arrays = reader(path, joint_names, ("q", "tau") if torques else ("q",))
     if ("dq" in arrays) != ("ddq" in arrays):
         have, lack = ("dq", "ddq") if "dq" in arrays else ("ddq", "dq")
         raise LogError(path, f"has {have} but no {lack}", f"give both {have} and {lack} or "
@@ -100,7 +104,7 @@ def read_log(path: str | Path, joint_names: list[str] | tuple[str, ...]) -> Moti
         raise LogError(path, f"column 't': time does not increase at sample {row} "
                        f"({t[row - 1]!r} then {t[row]!r})", "sort the log by time and drop "
                        "repeated samples")
-    return MotionLog(str(path), t, arrays["q"], arrays["tau"], arrays.get("dq"),
+    return MotionLog(str(path), t, arrays["q"], arrays.get("tau"), arrays.get("dq"),
                      arrays.get("ddq"))
 
 
@@ -112,6 +116,9 @@ def samples(log: MotionLog, cutoff_hz: float = filtering.DEFAULT_CUTOFF_HZ,
         LogError: q̇, q̈ must be estimated but the times are not uniform, the cutoff is not
             below the Nyquist frequency, or too few samples remain after trimming.
     """
+    if log.tau is None:
+        raise LogError(log.path, "has no tau_ columns", "add the measured torques "
+                       "tau_<joint> of every joint")
     if log.dq is not None and log.ddq is not None:
         return Samples(log.t, log.q, log.dq, log.ddq, log.tau, False, None, 0)
     dt = np.diff(log.t)
@@ -150,7 +157,7 @@ def csv_text(joint_names, t: np.ndarray, **signals: np.ndarray) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _read_csv(path: Path, joint_names) -> dict[str, np.ndarray]:
+def _read_csv(path: Path, joint_names, required) -> dict[str, np.ndarray]:
     try:
         with path.open(newline="", encoding="utf-8") as fh:
             rows = list(csv.reader(fh))
@@ -161,14 +168,15 @@ def _read_csv(path: Path, joint_names) -> dict[str, np.ndarray]:
         raise LogError(path, "is empty", "write a header row t,q_<joint>,...,tau_<joint>,...")
     header = [h.strip() for h in rows[0]]
     index = {name: i for i, name in enumerate(header)}
-    wanted = ["t", *(f"{k}_{j}" for k in ("q", "tau") for j in joint_names)]
+    wanted = ["t", *(f"{k}_{j}" for k in required for j in joint_names)]
     missing = [c for c in wanted if c not in index]
     if missing:
         raise LogError(path, f"has no column {missing[0]!r}" + (
             f" (and {len(missing) - 1} more missing)" if len(missing) > 1 else ""),
             f"name the columns t, q_<joint>, tau_<joint> after the model's joints "
             f"({', '.join(joint_names)})")
-    optional = [k for k in ("dq", "ddq") if any(f"{k}_{j}" in index for j in joint_names)]
+    optional = [k for k in KINDS if k not in required
+                and any(f"{k}_{j}" in index for j in joint_names)]
     for k in optional:
         absent = [f"{k}_{j}" for j in joint_names if f"{k}_{j}" not in index]
         if absent:
@@ -190,12 +198,12 @@ def _read_csv(path: Path, joint_names) -> dict[str, np.ndarray]:
                                "number", "fix or drop that sample")
         out[name] = values
     result = {"t": out["t"]}
-    for k in ("q", "tau", *optional):
+    for k in (*required, *optional):
         result[k] = np.column_stack([out[f"{k}_{j}"] for j in joint_names])
     return result
 
 
-def _read_npz(path: Path, joint_names) -> dict[str, np.ndarray]:
+def _read_npz(path: Path, joint_names, required) -> dict[str, np.ndarray]:
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: np.asarray(data[k]) for k in data.files}
@@ -203,7 +211,7 @@ def _read_npz(path: Path, joint_names) -> dict[str, np.ndarray]:
         raise LogError(path, f"cannot be read as .npz ({err})", "save it with numpy.savez "
                        "(arrays t, q, tau)") from err
     n = len(joint_names)
-    for k in ("t", "q", "tau"):
+    for k in ("t", *required):
         if k not in arrays:
             raise LogError(path, f"has no array {k!r}", "save arrays t (N,), q and tau (N, n) "
                            "and optionally dq, ddq")
