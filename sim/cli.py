@@ -13,15 +13,16 @@ import argparse
 import sys
 import time
 
-from .scenario import available
+from .scenario import ROBUST_NAMES, available
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Adds ``--scenario``, ``--out`` and ``--no-figures`` to the ``simulate`` parser."""
-    parser.add_argument("--scenario", default="paper", metavar="NAME|paper|all",
+    parser.add_argument("--scenario", default="paper", metavar="NAME|paper|all|arms",
                         help="a scenario name (" + ", ".join(available()) + "), a .json "
-                        "file, 'paper' (paper-cos and paper-sin) or 'all' (adds the "
-                        "sweeps); default: paper")
+                        "file, 'paper' (paper-cos and paper-sin), 'all' (adds the "
+                        "sweeps) or 'arms' (every law on UR5, Panda, Kinova and Z1 with a "
+                        "20 %% payload); default: paper")
     parser.add_argument("--out", default="out", metavar="DIR",
                         help="output folder, replaced as a whole (default: out)")
     parser.add_argument("--model", default=None, metavar="DIR|URDF",
@@ -80,6 +81,22 @@ def _print_derived(doc: dict) -> None:
         print("\n".join(lines))
 
 
+def summary_line(e: dict) -> str:
+    """One finished or diverged run of a metrics document, named by its own law: the
+    scenario, the law (``fixed`` with its L, ``fuzzy``, ``slotine-li``, ``computed-torque``,
+    ``pd-gravity``), rms_tail per joint (rad) and peak |tau| (N m); rho_hat's final value
+    for Spong's laws only (the baselines have none)."""
+    law = f"fixed L={e['L']:g}" if e["controller"] == "fixed" else e["controller"]
+    head = f"{e['scenario']:<12} {law:<15}"
+    if e["status"] == "diverged":
+        return f"{head} diverged at t = {e['diverged_at']:.4f} s ({e['cause']['cause']})"
+    tail = ", ".join(f"{x:.2e}" for x in e["rms_tail"])
+    line = f"{head} rms_tail [{tail}] rad  peak |tau| {max(e['peak_torque']):.3g} N m"
+    if e["controller"] in ROBUST_NAMES:
+        line += f"  rho_hat_final {e['rho_hat_final']:.3g}"
+    return line
+
+
 def run(args: argparse.Namespace) -> int:
     """Runs ``armdyn simulate``; returns the exit code (errors raise ArmdynError)."""
     from .study import write_study
@@ -94,13 +111,7 @@ def run(args: argparse.Namespace) -> int:
     for e in doc["runs"]:
         if e["sweep"] is not None:
             continue
-        L = "fuzzy" if e["L"] is None else f"L={e['L']:g}"
-        head = f"{e['scenario']:<12} {e['controller']:<6} {L:<8}"
-        if e["status"] == "diverged":
-            print(f"{head} diverged at t = {e['diverged_at']:.4f} s ({e['cause']['cause']})")
-            continue
-        tail = ", ".join(f"{x:.2e}" for x in e["rms_tail"])
-        print(f"{head} rms_tail [{tail}] rad  rho_hat_final {e['rho_hat_final']:.3g}")
+        print(summary_line(e))
     report_divergence(doc)
     bad = len(diverged(doc))
     print(f"wrote {out} ({len(doc['runs'])} runs, {bad} diverged, "

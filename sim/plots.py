@@ -1,10 +1,14 @@
 """Figures like the paper's Figs. 4-9, drawn with matplotlib's Agg backend into PNG bytes.
 
 - ``fig-NAME-errors.png``: joint tracking errors over time, all laws overlaid.
-- ``fig-NAME-adaptation.png``: L(t), rho_hat(t) and eps(t).
+- ``fig-NAME-adaptation.png``: L(t), rho_hat(t) and eps(t) of Spong's laws (fixed and fuzzy
+  L; left out when the scenario runs neither: the baselines have no L, rho_hat or eps).
 - ``fig-NAME-torques.png``: joint torques.
-- ``fig-NAME.png`` for a sweep: RMS error (whole run and tail) against the swept value, the
-  fuzzy law marked (an L sweep shows it as a horizontal line: it has no single L).
+- ``fig-NAME.png`` for a sweep: RMS error (whole run and tail) against the swept value, one
+  marker and line style per law; a law the sweep does not vary (the fuzzy law in an L
+  sweep, the baselines in an L or eps_min sweep) is a horizontal line per joint.
+
+Every law of :data:`sim.scenario.CONTROLLER_NAMES` has a style and a label (:data:`LAWS`).
 
 A diverged run is drawn up to its last logged sample, which is marked with a black x; its
 legend entry says when it diverged and the diagnosed cause. In a sweep figure its value is
@@ -28,9 +32,18 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from .config import Result  # noqa: E402
-from .scenario import RunSpec, Scenario  # noqa: E402
+from .scenario import CONTROLLER_NAMES, ROBUST_NAMES, RunSpec, Scenario  # noqa: E402
 
-_STYLE = {"fixed": {"color": "tab:blue", "ls": "-"}, "fuzzy": {"color": "tab:red", "ls": "--"}}
+LAWS = {
+    "fixed": ("fixed L", {"color": "tab:blue", "ls": "-"}, "o"),
+    "fuzzy": ("fuzzy L", {"color": "tab:red", "ls": "--"}, "s"),
+    "slotine-li": ("Slotine-Li", {"color": "tab:green", "ls": "-."}, "^"),
+    "computed-torque": ("computed torque", {"color": "tab:purple", "ls": ":"}, "D"),
+    "pd-gravity": ("PD + gravity", {"color": "tab:gray", "ls": (0, (5, 1, 1, 1))}, "v"),
+}
+"""Per scenario law name: (label, line style, sweep marker). Fixed and fuzzy L are Spong's
+law; computed torque and PD + gravity use the nominal θ0 (without the payload)."""
+_STYLE = {name: style for name, (_, style, _) in LAWS.items()}
 _FONT = 9
 """Points at the saved size (7 in wide at 110 dpi): axis labels, legends and titles."""
 _SWEEP_AXIS = {"L": "fixed adaptation gain L ((θ units)²/J)", "payload": "unknown tip payload (kg)",
@@ -55,7 +68,7 @@ def _title(text: str, width: int = 80) -> str:
 
 
 def _label(spec: RunSpec, entry: dict | None = None) -> str:
-    name = f"fixed L = {spec.L:g}" if spec.controller == "fixed" else "fuzzy L"
+    name = f"fixed L = {spec.L:g}" if spec.controller == "fixed" else LAWS[spec.controller][0]
     if entry is not None and entry.get("status") == "diverged":
         name += f" (diverged at t = {entry['diverged_at']:.3g} s: {entry['cause']['cause']})"
     return name
@@ -69,7 +82,10 @@ def _plot(ax: Any, t: Any, y: Any, entry: dict, log: bool = False, **style: Any)
 
 
 def _legend_below(fig: Any, handles: list, labels: list[str], ncol: int) -> None:
-    """One legend for the figure, below the axes (it covers no data)."""
+    """One legend for the figure, below the axes (it covers no data), in at most ``ncol``
+    columns and fewer when the labels are long (so that it fits the figure's width)."""
+    widest = max((len(label) for label in labels), default=1)
+    ncol = max(1, min(ncol, 110 // (widest + 6)))
     fig.legend(handles, labels, loc="outside lower center", ncol=ncol, frameon=False)
 
 
@@ -99,6 +115,16 @@ def _time_figures(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> 
     out[f"fig-{sc.name}-errors.png"] = _per_joint(
         results, "error", "e{j} = q{j} - qd{j} (rad)", 0.9, f"{sc.name}: tracking errors ({title})")
 
+    robust = [x for x in results if x[0].controller in ROBUST_NAMES]
+    if robust:
+        out[f"fig-{sc.name}-adaptation.png"] = _adaptation(sc, robust)
+    out[f"fig-{sc.name}-torques.png"] = _per_joint(
+        results, "tau", "tau{j} (N m)", 0.6, f"{sc.name}: joint torques")
+    return out
+
+
+def _adaptation(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> bytes:
+    """L, rho_hat and eps against time for Spong's laws (PNG)."""
     fig, grid = plt.subplots(3, 1, figsize=(7, 7.0), sharex=True, squeeze=False,
                              layout="constrained")
     axes = grid[:, 0]
@@ -114,11 +140,7 @@ def _time_figures(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> 
     fig.suptitle(f"{sc.name}: adaptation gain, bound estimate, boundary layer")
     _legend_below(fig, *axes[0].get_legend_handles_labels(), ncol=len(results))
     axes[-1].set_xlabel("t (s)")
-    out[f"fig-{sc.name}-adaptation.png"] = _png(fig)
-
-    out[f"fig-{sc.name}-torques.png"] = _per_joint(
-        results, "tau", "tau{j} (N m)", 0.6, f"{sc.name}: joint torques")
-    return out
+    return _png(fig)
 
 
 def _sweep_figure(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> dict[str, bytes]:
@@ -131,31 +153,10 @@ def _sweep_figure(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> 
     legend: dict[str, Any] = {}
     for ax, metric in zip(axes, metrics, strict=True):
         top = max((max(e[metric]) for _, _, e in results if e[metric] is not None), default=1.0)
-        for ctrl in ("fixed", "fuzzy"):
-            rows = [(s, e) for s, _, e in results if s.controller == ctrl]
-            if not rows:
-                continue
-            if key == "L" and ctrl == "fuzzy":
-                if rows[0][1]["status"] == "diverged":
-                    ax.plot([], [], "kx", ms=9,
-                            label=f"fuzzy: diverged ({rows[0][1]['cause']['cause']})")
-                    continue
-                for j in range(n):
-                    ax.axhline(rows[0][1][metric][j], color=f"C{j}", ls="--", lw=0.9,
-                               label=f"fuzzy, joint {j + 1}")
-                continue
-            for j in range(n):
-                xs = [s.sweep_value for s, e in rows if e[metric] is not None]
-                ys = [e[metric][j] for s, e in rows if e[metric] is not None]
-                mk = "o" if ctrl == "fixed" else "s"
-                ax.plot(xs, ys, marker=mk, ms=5, color=f"C{j}", ls=_STYLE[ctrl]["ls"], lw=0.9,
-                        label=f"{ctrl}, joint {j + 1}")
-            bad = [(s.sweep_value, e["cause"]["cause"]) for s, e in rows
-                   if e["status"] == "diverged"]
-            if bad:
-                causes = ", ".join(sorted({c for _, c in bad}))
-                ax.plot([v for v, _ in bad], [top] * len(bad), "kx", ms=9,
-                        label=f"{ctrl}: diverged ({causes})")
+        present = [c for c in CONTROLLER_NAMES if any(s.controller == c for s, _, _ in results)]
+        for ctrl in present:
+            _sweep_law(ax, metric, ctrl, [(s, e) for s, _, e in results
+                                               if s.controller == ctrl], n, top)
         if key in ("L",):
             ax.set_xscale("log")
         ax.set_yscale("log")
@@ -167,6 +168,32 @@ def _sweep_figure(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> 
     _legend_below(fig, list(legend.values()), list(legend), ncol=4)
     fig.suptitle(_title(f"{sc.name}: {sc.settings.get('description', '')}", 95))
     return {f"fig-{sc.name}.png": _png(fig)}
+
+
+def _sweep_law(ax: Any, metric: str, ctrl: str, rows: list[tuple[RunSpec, dict]],
+               n: int, top: float) -> None:
+    """One law's curves of a sweep figure: a line per joint over the swept values, or a
+    horizontal line per joint for a law the sweep runs once; diverged runs as x marks."""
+    name, style, marker = LAWS[ctrl]
+    if len(rows) == 1 and rows[0][0].sweep_value is None:  # not varied by this sweep
+        entry = rows[0][1]
+        if entry["status"] == "diverged":
+            ax.plot([], [], "kx", ms=9, label=f"{name}: diverged ({entry['cause']['cause']})")
+            return
+        for j in range(n):
+            ax.axhline(entry[metric][j], color=f"C{j}", ls=style["ls"], lw=0.9,
+                       label=f"{name}, joint {j + 1}")
+        return
+    for j in range(n):
+        xs = [s.sweep_value for s, e in rows if e[metric] is not None]
+        ys = [e[metric][j] for s, e in rows if e[metric] is not None]
+        ax.plot(xs, ys, marker=marker, ms=5, color=f"C{j}", ls=style["ls"], lw=0.9,
+                label=f"{name}, joint {j + 1}")
+    bad = [(s.sweep_value, e["cause"]["cause"]) for s, e in rows if e["status"] == "diverged"]
+    if bad:
+        causes = ", ".join(sorted({c for _, c in bad}))
+        ax.plot([v for v, _ in bad], [top] * len(bad), "kx", ms=9,
+                label=f"{name}: diverged ({causes})")
 
 
 def scenario_figures(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> dict[str, bytes]:

@@ -33,6 +33,9 @@ PAPER = ("paper-cos", "paper-sin")
 """The paper's two scenarios (``--scenario paper``)."""
 SWEEPS = ("sweep-L", "sweep-payload", "sweep-eps")
 """The sweeps that ``--scenario all`` adds."""
+ARMS = ("arms-ur5", "arms-panda", "arms-kinova", "arms-z1")
+"""The paper's question on real arms (``--scenario arms``; not in ``all``, which stays the
+paper's fast study on arm3): every law on four example-robot-data arms."""
 CONTROLLER_NAMES = ("fixed", "fuzzy", "slotine-li", "computed-torque", "pd-gravity")
 """Scenario law names: Spong's law with a fixed or fuzzy L, and the baselines
 (docs/controller.md); RunConfig.controller is ``robust`` for the first two, else the name."""
@@ -109,15 +112,18 @@ def available() -> list[str]:
 
 
 def resolve(name: str) -> list[str]:
-    """Expands ``paper`` and ``all``; checks single names (packaged name or a .json path)."""
+    """Expands ``paper``, ``all`` and ``arms``; checks single names (packaged name or a
+    .json path)."""
     if name == "paper":
         return list(PAPER)
     if name == "all":
         return [*PAPER, *SWEEPS]
+    if name == "arms":
+        return list(ARMS)
     if name.endswith(".json") or name in available():
         return [name]
     raise ScenarioError(name, "--scenario",
-                        f"unknown scenario; use paper, all, a .json file or one of "
+                        f"unknown scenario; use paper, all, arms, a .json file or one of "
                         f"{', '.join(available())}")
 
 

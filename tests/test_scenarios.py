@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 from armdyn.sim.errors import ScenarioError
 from armdyn.sim.metrics import run_metrics
-from armdyn.sim.scenario import PAPER, SWEEPS, available, load_scenario, resolve, runs
+from armdyn.sim.scenario import ARMS, PAPER, SWEEPS, available, load_scenario, resolve, runs
 from armdyn.sim.study import simulate
 
 
 def test_packaged_scenarios_load():
-    assert set(available()) == {*PAPER, *SWEEPS}
-    for name in available():
+    assert set(available()) == {*PAPER, *SWEEPS, *ARMS}  # arms: tests/test_arms.py
+    for name in (*PAPER, *SWEEPS):
         sc = load_scenario(name)
         assert sc.settings["Kd"] == [30.0, 30.0, 30.0] and sc.settings["Lambda"] == [30.0] * 3
     assert resolve("paper") == list(PAPER)

@@ -204,36 +204,44 @@ def test_summary_lists_only_main_runs(capsys, tmp_path):
     assert set(ref[0]) >= KEYS and ref[0]["L"] is None
 
 
+def _check_figure(fig) -> list[str]:
+    """Asserts a figure's axes name their units, its text is >= 8 pt, nothing is cut and
+    its one legend covers no axes; returns the legend's labels."""
+    import re
+
+    from matplotlib.text import Text
+
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    frame = fig.bbox.padded(1.0)
+    axes = fig.get_axes()
+    assert re.search(r"\(.+\)$", axes[-1].get_xlabel()), axes[-1].get_xlabel()
+    for ax in axes:
+        assert re.search(r"\(.+\)$", ax.get_ylabel()), ax.get_ylabel()
+        if ax.get_xlabel():
+            assert re.search(r"\(.+\)$", ax.get_xlabel()), ax.get_xlabel()
+    legends = fig.legends
+    assert len(legends) == 1
+    box = legends[0].get_window_extent(renderer)
+    assert not any(box.overlaps(ax.get_window_extent(renderer)) for ax in axes)
+    for t in fig.findobj(Text):
+        if t.get_visible() and t.get_text().strip():
+            assert t.get_fontsize() >= 8, (t.get_text(), t.get_fontsize())
+    drawn = fig.get_tightbbox(renderer).transformed(fig.dpi_scale_trans)  # px
+    assert frame.contains(drawn.x0, drawn.y0) and frame.contains(drawn.x1, drawn.y1)
+    return [t.get_text() for t in legends[0].get_texts()]
+
+
 def test_figures_have_units_readable_text_and_nothing_cut(monkeypatch):
     """Every figure kind: axes labelled with a unit, text >= 8 pt at the saved size, every
     text inside the image, and the legend off the axes (it hides no data)."""
-    import re
-
     from armdyn.sim import plots
     from armdyn.sim.study import run_study
-    from matplotlib.text import Text
 
     seen: dict[str, int] = {}
 
     def check(fig):
-        fig.canvas.draw()
-        renderer = fig.canvas.get_renderer()
-        frame = fig.bbox.padded(1.0)
-        axes = fig.get_axes()
-        assert re.search(r"\(.+\)$", axes[-1].get_xlabel()), axes[-1].get_xlabel()
-        for ax in axes:
-            assert re.search(r"\(.+\)$", ax.get_ylabel()), ax.get_ylabel()
-            if ax.get_xlabel():
-                assert re.search(r"\(.+\)$", ax.get_xlabel()), ax.get_xlabel()
-        legends = fig.legends
-        assert len(legends) == 1
-        box = legends[0].get_window_extent(renderer)
-        assert not any(box.overlaps(ax.get_window_extent(renderer)) for ax in axes)
-        for t in fig.findobj(Text):
-            if t.get_visible() and t.get_text().strip():
-                assert t.get_fontsize() >= 8, (t.get_text(), t.get_fontsize())
-        drawn = fig.get_tightbbox(renderer).transformed(fig.dpi_scale_trans)  # px
-        assert frame.contains(drawn.x0, drawn.y0) and frame.contains(drawn.x1, drawn.y1)
+        _check_figure(fig)
         title = fig.get_suptitle()
         seen[title.split(":")[0]] = seen.get(title.split(":")[0], 0) + 1
         return b""  # checked, not saved: the saved PNGs are tested above
@@ -242,3 +250,74 @@ def test_figures_have_units_readable_text_and_nothing_cut(monkeypatch):
     files, _ = run_study(["paper-sin", "sweep-L", "sweep-payload", "sweep-eps"], progress=None)
     assert seen == {"paper-sin": 3, "sweep-L": 1, "sweep-payload": 1, "sweep-eps": 1}
     assert sum(f.endswith(".png") for f in files) == 6
+
+
+EVERY_LAW = [
+    {"name": "fixed", "L": 1.0},
+    {"name": "fuzzy", "fuzzy": {"axes": "error-rate", "e_max": 0.02, "de_max": 0.6,
+                                "L_min": 0.1, "L_max": 1.9}},
+    {"name": "slotine-li", "gamma": 10.0}, {"name": "computed-torque"},
+    {"name": "pd-gravity"}]
+LABELS = {"slotine-li": "Slotine-Li", "computed-torque": "computed torque",
+          "pd-gravity": "PD + gravity"}
+
+
+@pytest.mark.parametrize("sweep", [None, "diverged", {"key": "L", "values": [0.3, 100.0]},
+                                   {"key": "payload", "values": [0.0, 5.0]},
+                                   {"key": "eps_min", "values": [1.0, 3.0]}])
+def test_every_law_has_a_style_and_a_label(monkeypatch, tmp_path, sweep):
+    """A scenario listing the baselines beside Spong's laws draws every figure (was a
+    KeyError): each law's own label in the legend, the checks above on each figure (a long
+    "diverged" label too); the adaptation figure shows Spong's laws only (the baselines have
+    no L, rho_hat or eps)."""
+    from armdyn.sim import plots
+    from armdyn.sim.study import run_study
+
+    legends: list[list[str]] = []
+
+    def check(fig):
+        legends.append(_check_figure(fig))
+        return b""
+
+    monkeypatch.setattr(plots, "_png", check)
+    laws = [dict(c) for c in EVERY_LAW]
+    if sweep == "diverged":
+        laws[2]["gamma"] = 1e6  # Slotine-Li far over its sampled limit
+    patch = {"controllers": laws, "t_end": 2.0}
+    if isinstance(sweep, dict):
+        patch["sweep"] = sweep
+    path = _scenario(tmp_path, "every", **patch)
+    files, doc = run_study([str(path)], progress=None)
+    if not isinstance(sweep, dict):
+        assert sorted(f for f in files if f.endswith(".png")) == [
+            "fig-every-adaptation.png", "fig-every-errors.png", "fig-every-torques.png"]
+        want = ["fixed L = 1", "fuzzy L", *LABELS.values()]
+        if sweep == "diverged":
+            e = doc["runs"][2]
+            assert e["status"] == "diverged"
+            want[2] += f" (diverged at t = {e['diverged_at']:.3g} s: {e['cause']['cause']})"
+        assert legends == [want, want[:2], want]  # errors, adaptation, torques
+        return
+    (labels,) = legends
+    for name in ("fixed L", "fuzzy L", *LABELS.values()):
+        hits = [x for x in labels if x.startswith(f"{name}, joint ") or
+                x.startswith(f"{name}: diverged (")]
+        assert hits, (name, labels)
+    if sweep["key"] == "L":  # L = 100 diverges: marked with its cause
+        assert "fixed L: diverged (robust-gain)" in labels
+
+
+def test_summary_names_each_law(capsys, tmp_path):
+    """stdout names each run's own law (a baseline was printed as "fuzzy"); rho_hat only
+    for Spong's laws."""
+    path = _scenario(tmp_path, "every", controllers=EVERY_LAW, t_end=2.0)
+    out = tmp_path / "out"
+    assert main(["simulate", "--scenario", str(path), "--out", str(out), "--no-figures"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()[:-1]
+    laws = [line.split()[1:3] for line in lines]
+    assert laws == [["fixed", "L=1"], ["fuzzy", "rms_tail"], ["slotine-li", "rms_tail"],
+                    ["computed-torque", "rms_tail"], ["pd-gravity", "rms_tail"]], lines
+    assert [("rho_hat_final" in line) for line in lines] == [True, True, False, False, False]
+    doc = json.loads((out / "metrics.json").read_text())
+    for line, e in zip(lines, doc["runs"], strict=True):
+        assert f"peak |tau| {max(e['peak_torque']):.3g} N m" in line

@@ -1,0 +1,66 @@
+"""The `arms` scenario set (issue 9's bars on real arms): every law on UR5, Panda, Kinova
+and Z1 from example-robot-data with a payload of 20 % of the robot's mass at its tool.
+
+Bars: no run diverges; Spong's law with fixed and fuzzy L and Slotine-Li reach rms_tail
+<= 1e-3 rad on every joint; computed torque and PD + gravity (nominal theta) run beside them
+and finish; the settings derived from the robot are in every metrics entry.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from armdyn.sim.metrics import run_metrics
+from armdyn.sim.models import example_robot_urdf
+from armdyn.sim.scenario import ARMS, CONTROLLER_NAMES, load_scenario, resolve, runs
+from armdyn.sim.study import simulate
+
+ADAPTIVE = ("fixed", "fuzzy", "slotine-li")
+BAR = 1e-3
+"""rad, rms_tail on every joint (the paper's bar, issue 9)."""
+URDFS = {"arms-ur5": "ur5_robot.urdf", "arms-panda": "panda.urdf",
+         "arms-kinova": "kinova.urdf", "arms-z1": "z1.urdf"}
+
+
+def _entries(name: str) -> list[dict]:
+    """The metrics entries of one arms scenario, run in this process."""
+    if example_robot_urdf(URDFS[name]) is None:
+        pytest.skip(f"example-robot-data has no {URDFS[name]}")
+    out = []
+    for spec in runs(load_scenario(name)):
+        res, cause = simulate(spec, in_sweep=True)
+        out.append(run_metrics(spec, res, cause))
+    return out
+
+
+def _check_bars(name: str, entries: list[dict]) -> None:
+    assert [e["controller"] for e in entries] == list(CONTROLLER_NAMES), name
+    for e in entries:
+        assert e["status"] == "finished", (name, e["controller"], e["cause"])
+        if e["controller"] in ADAPTIVE:
+            worst = max(e["rms_tail"])
+            assert worst <= BAR, (name, e["controller"], e["rms_tail"])
+    rec = entries[0]["derived"]
+    assert set(rec["derived"]) >= {"Kd", "Lambda", "trajectory", "payload.mass", "eps_min"}
+    p = rec["payload"]
+    assert p["mass"] == pytest.approx(0.2 * p["robot_mass"], rel=0, abs=1e-12)
+    assert rec["sampled_loop"]["stability_scale"] >= rec["sampled_loop"]["margin"]
+    assert all(e["derived"] == rec for e in entries)  # everything else equal
+    json.dumps(entries)  # JSON-ready
+
+
+def test_arms_expands_to_the_four_robots():
+    assert resolve("arms") == list(ARMS) == list(URDFS)
+    assert not set(ARMS) & set(resolve("all"))  # the study stays the fast arm3 set
+    for name in ARMS:
+        s = load_scenario(name).settings
+        assert s["payload"]["mass_fraction"] == 0.2
+        assert [c["name"] for c in s["controllers"]] == list(CONTROLLER_NAMES)
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_arms_meet_the_bars(name):
+    """Each robot in 0.4-1.8 s of CPU (10 s simulated at 2-4 kHz, five laws): quick enough
+    for the quick subset, so a regression of any law or derived setting is caught there."""
+    _check_bars(name, _entries(name))
