@@ -1,0 +1,171 @@
+"""The loader's optimisation level: -O2 against -O3, on run time and on compile time.
+
+Usage (prerequisites in benchmarks/README.md):
+
+    python benchmarks/bench_flags.py [--robots ur5,panda,baxter] [--variants -O2,-O3]
+        [--repeat 3] [--compiles 3] [--no-callgrind]
+
+For each robot (standard parameters) and each variant, the library is built by the loader's
+own code (``compile_library(folder, extra_flags)``: ``CFLAGS`` plus the variant, the last
+``-O`` wins, two halves compiled at once and linked), into a fresh cache each time:
+``--compiles`` builds per variant, alternating, the best wall and CPU (compiler processes'
+user + system) seconds kept. Then its ``regressor``, ``mass_matrix``, ``coriolis`` and
+``torque`` are timed by ``benchmarks/harness.py`` (the driver dlopens the library), variants
+alternating in ABBA order over ``--repeat`` runs, best median kept, and counted with callgrind;
+``objdump`` says whether each function's machine code is the same under both variants.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import resource
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
+
+from armdyn.derive.loader import CFLAGS, compile_library  # noqa: E402
+from armdyn.derive.manifest import Manifest  # noqa: E402
+from armdyn.derive.pipeline import derive  # noqa: E402
+from conftest import example_robot_urdf  # noqa: E402
+
+from benchmarks.harness import HarnessError, run  # noqa: E402
+from benchmarks.machine import machine_line  # noqa: E402
+
+ROBOTS = {"arm3": lambda: ROOT / "urdf" / "arm3.urdf",
+          "ur5": lambda: example_robot_urdf("ur5_robot.urdf"),
+          "panda": lambda: example_robot_urdf("panda.urdf"),
+          "baxter": lambda: example_robot_urdf("baxter.urdf"),
+          "talos": lambda: example_robot_urdf("talos_reduced.urdf")}
+FUNCTIONS = ("regressor", "mass_matrix", "coriolis", "torque")
+
+
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def compile_cost(folder: Path, extra: tuple[str, ...], cache: Path) -> tuple[float, float, int]:
+    """(wall s, compiler CPU s, library bytes) of one loader build into the empty ``cache``."""
+    os.environ["ARMDYN_CACHE"] = str(cache)
+    cpu0, t0 = _children_cpu(), time.perf_counter()
+    lib = compile_library(folder, extra)
+    wall, cpu = time.perf_counter() - t0, _children_cpu() - cpu0
+    size = lib.stat().st_size
+    shutil.rmtree(cache)
+    return wall, cpu, size
+
+
+def study(robot: str, variants: list[str], tmp: Path, repeat: int, compiles: int,
+          callgrind: bool) -> dict[str, dict]:
+    """Per variant: compile costs and the harness's per-function results."""
+    urdf = ROBOTS[robot]()
+    folder = derive(urdf, out=tmp / "gen").folder
+    extras = {v: tuple(v.split()) for v in variants}
+    out: dict[str, dict] = {v: {"wall": [], "cpu": [], "size": 0, "functions": {}}
+                            for v in variants}
+    for k in range(compiles):
+        for v in variants:
+            wall, cpu, size = compile_cost(folder, extras[v], tmp / f"cache-{k}")
+            out[v]["wall"].append(wall)
+            out[v]["cpu"].append(cpu)
+            out[v]["size"] = size
+    os.environ["ARMDYN_CACHE"] = str(tmp / "cache")
+    for r in range(repeat):
+        for v in variants if r % 2 == 0 else variants[::-1]:  # ABBA: no order bias
+            res = run(urdf, folder, callgrind=callgrind and r < 2, functions=FUNCTIONS,
+                      library_flags=extras[v], pinocchio=False)
+            out[v]["library"] = Path(res["library"])
+            for fn in FUNCTIONS:
+                entry = res["functions"][f"armdyn_{fn}"]
+                best = out[v]["functions"].setdefault(fn, {"ns": float("inf")})
+                best["ns"] = min(best["ns"], entry["ns_per_call"])
+                if "instructions_per_call" in entry:
+                    best["instr"] = entry["instructions_per_call"]
+    name = Manifest.read(folder).name
+    for v in variants:
+        out[v]["same_code"] = {fn: _code(out[v]["library"], f"{name}_{fn}")
+                               == _code(out[variants[0]]["library"], f"{name}_{fn}")
+                               for fn in FUNCTIONS}
+    return out
+
+
+def _code(library: Path, symbol: str) -> list[str] | None:
+    """The instructions of ``symbol`` in ``library`` (``objdump -d``), addresses removed."""
+    objdump = shutil.which("objdump")
+    if objdump is None:
+        return None
+    text = subprocess.run([objdump, "-d", "--no-show-raw-insn", str(library)],
+                          capture_output=True, text=True, check=True).stdout
+    body = text.split(f"<{symbol}>:\n", 1)[1].split("\n\n", 1)[0]
+    return [re.sub(r"0x[0-9a-f]+|[0-9a-f]{4,} <[^>]*>", "", line.split(":", 1)[1]).strip()
+            for line in body.splitlines()]
+
+
+def table(results: dict[str, dict[str, dict]], variants: list[str]) -> list[str]:
+    """Markdown rows: per robot, compile costs and each function's ns and instructions."""
+    base, alt = variants[0], variants[-1]
+    lines = [f"| robot | what | {base} | {alt} | {alt} / {base} |", "|---|---|---|---|---|"]
+    for robot, res in results.items():
+        b, a = res[base], res[alt]
+        rows = [("compile wall s (best)", min(b["wall"]), min(a["wall"]), "{:.2f}"),
+                ("compile CPU s (best)", min(b["cpu"]), min(a["cpu"]), "{:.2f}"),
+                ("library KiB", b["size"] / 1024, a["size"] / 1024, "{:.0f}")]
+        for fn in FUNCTIONS:
+            fb, fa = b["functions"][fn], a["functions"][fn]
+            rows.append((f"{fn} ns", fb["ns"], fa["ns"], "{:.1f}"))
+            if "instr" in fb and "instr" in fa:
+                rows.append((f"{fn} instructions", fb["instr"], fa["instr"], "{:,.0f}"))
+        for what, x, y, fmt in rows:
+            lines.append(f"| {robot} | {what} | {fmt.format(x)} | {fmt.format(y)} | "
+                         f"{y / x:.2f}x |")
+        same = [fn for fn, ok in a["same_code"].items() if ok]
+        lines.append(f"| {robot} | identical machine code ({alt} vs {base}) | | | "
+                     f"{', '.join(same) or 'none'} |")
+    return lines
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robots", default="ur5,panda,baxter")
+    parser.add_argument("--variants", default="-O2,-O3",
+                        help="flags appended to the loader's CFLAGS, comma-separated; the "
+                        "first is the baseline (default -O2,-O3)")
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--compiles", type=int, default=3)
+    parser.add_argument("--no-callgrind", action="store_true")
+    argv = sys.argv[1:]
+    for i, arg in enumerate(argv[:-1]):  # argparse would read "-O2,-O3" as an option
+        if arg == "--variants":
+            argv[i:i + 2] = [f"--variants={argv[i + 1]}"]
+            break
+    args = parser.parse_args(argv)
+    variants = args.variants.split(",")
+    results = {}
+    try:
+        with tempfile.TemporaryDirectory(prefix="armdyn-bench-flags-") as tmp_s:
+            for robot in args.robots.split(","):
+                tmp = Path(tmp_s) / robot
+                results[robot] = study(robot, variants, tmp, args.repeat, args.compiles,
+                                       not args.no_callgrind)
+                print(f"{robot}: done", file=sys.stderr)
+    except (HarnessError, KeyError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    print(f"{machine_line()}; loader CFLAGS {' '.join(CFLAGS)} plus the variant; driver "
+          f"-O3 -DNDEBUG; median of 21 blocks, best of {args.repeat} runs (ABBA); "
+          f"compile: best of {args.compiles} builds into an empty cache.\n")
+    print("\n".join(table(results, variants)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
