@@ -36,3 +36,13 @@ def test_python_m_armdyn_and_version(tmp_path):
                           text=True, cwd=tmp_path, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == f"armdyn {armdyn.__version__}"
+
+
+@pytest.mark.parametrize("package", ["armdyn.derive", "armdyn.sim", "armdyn.identify"])
+def test_exports_are_sorted_and_resolve(package):
+    import importlib
+
+    mod = importlib.import_module(package)
+    assert list(mod.__all__) == sorted(mod.__all__)
+    for name in mod.__all__:
+        assert getattr(mod, name) is not None, f"{package}.{name}"
