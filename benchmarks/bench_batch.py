@@ -31,9 +31,8 @@ sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(ROOT))
 
 from armdyn.derive import derive, load  # noqa: E402
-from conftest import example_robot_urdf  # noqa: E402
-
 from benchmarks import harness  # noqa: E402
+from conftest import example_robot_urdf  # noqa: E402
 
 ROBOTS = {"ur5": "ur5_robot.urdf", "panda": "panda.urdf"}
 

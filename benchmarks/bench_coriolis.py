@@ -26,8 +26,6 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
 from armdyn.derive.pipeline import derive  # noqa: E402
-from conftest import example_robot_urdf  # noqa: E402
-
 from benchmarks.bench_regressor import _cpu  # noqa: E402
 from benchmarks.harness import (  # noqa: E402
     CALLGRIND_CALLS,
@@ -35,6 +33,7 @@ from benchmarks.harness import (  # noqa: E402
     instructions_per_call,
     pinocchio_cxx_config,
 )
+from conftest import example_robot_urdf  # noqa: E402
 
 BENCH = Path(__file__).resolve().parent
 ROBOTS = [("arm3", ROOT / "urdf" / "arm3.urdf"), ("ur5", "ur5_robot.urdf"),

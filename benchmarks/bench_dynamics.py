@@ -40,6 +40,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
 import casadi as ca  # noqa: E402
+
 from armdyn.derive.cemit import c_double, emit_function  # noqa: E402
 from armdyn.derive.codegen import _with_cse  # noqa: E402
 from armdyn.derive.loader import load  # noqa: E402
@@ -47,8 +48,6 @@ from armdyn.derive.params import position_range  # noqa: E402
 from armdyn.derive.pipeline import DeriveOptions, derive  # noqa: E402
 from armdyn.derive.regressor import build_model  # noqa: E402
 from armdyn.derive.tree import load_tree  # noqa: E402
-from conftest import example_robot_urdf  # noqa: E402
-
 from benchmarks.bench_regressor import _cpu  # noqa: E402
 from benchmarks.harness import (  # noqa: E402
     CALLGRIND_CALLS,
@@ -57,6 +56,7 @@ from benchmarks.harness import (  # noqa: E402
     instructions_per_call,
     pinocchio_cxx_config,
 )
+from conftest import example_robot_urdf  # noqa: E402
 
 BENCH = Path(__file__).resolve().parent
 ROBOTS = {"arm3": ROOT / "urdf" / "arm3.urdf", "ur5": "ur5_robot.urdf", "panda": "panda.urdf"}

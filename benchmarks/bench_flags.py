@@ -35,10 +35,9 @@ sys.path.insert(0, str(ROOT / "tests"))
 from armdyn.derive.loader import CFLAGS, compile_library  # noqa: E402
 from armdyn.derive.manifest import Manifest  # noqa: E402
 from armdyn.derive.pipeline import derive  # noqa: E402
-from conftest import example_robot_urdf  # noqa: E402
-
 from benchmarks.harness import HarnessError, run  # noqa: E402
 from benchmarks.machine import machine_line  # noqa: E402
+from conftest import example_robot_urdf  # noqa: E402
 
 ROBOTS = {"arm3": lambda: ROOT / "urdf" / "arm3.urdf",
           "ur5": lambda: example_robot_urdf("ur5_robot.urdf"),

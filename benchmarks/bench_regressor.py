@@ -37,11 +37,10 @@ from armdyn.derive.fastcall import binding  # noqa: E402
 from armdyn.derive.loader import compile_library  # noqa: E402
 from armdyn.derive.manifest import Manifest  # noqa: E402
 from armdyn.derive.pipeline import DeriveOptions, derive  # noqa: E402
-from conftest import example_robot_urdf  # noqa: E402
-
 from benchmarks.bench_python import NUMBER, REPEAT, compare  # noqa: E402
 from benchmarks.harness import CALLGRIND_CALLS, PINOCCHIO_PEERS, HarnessError, run  # noqa: E402
 from benchmarks.machine import cpu_model, machine_line  # noqa: E402
+from conftest import example_robot_urdf  # noqa: E402
 
 CASES = [
     ("arm3", ROOT / "urdf" / "arm3.urdf", "standard"),

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 
 import pytest
+
 from armdyn.sim.metrics import run_metrics
 from armdyn.sim.models import example_robot_urdf
 from armdyn.sim.scenario import ARMS, CONTROLLER_NAMES, load_scenario, resolve, runs

@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 import pytest
+
 from armdyn.derive import atomic
 from armdyn.derive.errors import CompilerError, OutputWriteError
 from armdyn.derive.pipeline import SOURCE_URDF, derive, generate_code

@@ -18,10 +18,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from armdyn.derive import errors
-from armdyn.derive.tree import MAX_LINKS, load_tree
 
 from armdyn.cli import main as cli_main
+from armdyn.derive import errors
+from armdyn.derive.tree import MAX_LINKS, load_tree
 
 CORPUS = Path(__file__).resolve().parent / "data" / "bad_urdf"
 EXPECTED: dict[str, dict[str, str]] = json.loads((CORPUS / "expected.json").read_text())

@@ -12,6 +12,7 @@ import json
 
 import numpy as np
 import pytest
+
 from armdyn.derive.errors import OptionError
 from armdyn.sim.baselines import SCALE_FLOOR, ComputedTorque, PDGravity, SlotineLi, scaled_gamma
 from armdyn.sim.config import CONTROLLERS

@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+
 from armdyn.derive.errors import OptionError
 from armdyn.derive.loader import load
 

@@ -15,7 +15,6 @@ sys.path.insert(0, str(ROOT))
 
 from armdyn.derive import load  # noqa: E402
 from armdyn.derive.loader import CFLAGS  # noqa: E402
-
 from benchmarks import bench_regressor, harness  # noqa: E402
 from benchmarks.bench_flags import _code  # noqa: E402
 

@@ -13,6 +13,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
+
 from conftest import ARM3_GENERATED, example_robot_urdf
 
 DRIVER = Path(__file__).resolve().parent / "data" / "c_driver.c"

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from armdyn.derive import cache, fastcall
 from armdyn.derive.errors import CompilerError, GeneratedCodeError
 from armdyn.derive.loader import compile_library

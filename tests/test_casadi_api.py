@@ -10,6 +10,7 @@ import subprocess
 import casadi as ca
 import numpy as np
 import pytest
+
 from armdyn.derive.casadi_api import JACOBIAN_KEYS
 from armdyn.derive.errors import OptionError
 from armdyn.derive.loader import load

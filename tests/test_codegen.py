@@ -8,6 +8,7 @@ import subprocess
 
 import numpy as np
 import pytest
+
 from armdyn.derive.codegen import c_identifier, check_name
 from armdyn.derive.errors import OptionError
 from armdyn.derive.pipeline import SOURCE_URDF, derive, generate_code

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+
 from armdyn.sim.controller import RobustAdaptive, lyapunov
 from armdyn.sim.simloop import run_c
 

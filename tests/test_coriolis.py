@@ -7,6 +7,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
+
 from armdyn.derive import derive
 from armdyn.derive.codegen import _with_cse
 from armdyn.derive.coriolis import coriolis_expression

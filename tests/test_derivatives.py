@@ -17,6 +17,7 @@ import sys
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from armdyn.derive.errors import OptionError
 from armdyn.derive.loader import load
 from armdyn.derive.pipeline import DeriveOptions, derive

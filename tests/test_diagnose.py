@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+
 from armdyn.sim.diagnose import CAUSES, diagnose, sampled_radius
 from armdyn.sim.simloop import run_c
 from armdyn.sim.trajectory import Sinusoids

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from armdyn.derive import eq12
 from armdyn.derive.errors import OptionError
 

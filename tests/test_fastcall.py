@@ -8,6 +8,7 @@ import sys
 
 import numpy as np
 import pytest
+
 from armdyn.derive import fastcall
 from armdyn.derive.errors import OptionError
 from armdyn.derive.loader import load

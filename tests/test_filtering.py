@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from armdyn.derive.errors import OptionError
 from armdyn.identify.filtering import derivatives, lowpass
 

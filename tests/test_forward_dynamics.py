@@ -7,6 +7,8 @@ import importlib.metadata
 
 import numpy as np
 import pytest
+from test_robots import ROBOTS as MORE_ROBOTS
+
 from armdyn.derive.errors import OptionError
 from armdyn.derive.forward import ltdl_factor, ltdl_solve
 from armdyn.derive.loader import load
@@ -16,7 +18,6 @@ from armdyn.derive.regressor import build_model
 from armdyn.derive.tree import load_tree
 from armdyn.derive.verify import random_states
 from conftest import ARM3_URDF
-from test_robots import ROBOTS as MORE_ROBOTS
 
 REL = 1e-9  # the bar: q̈ equal to pin.aba to 1e-9 relative
 

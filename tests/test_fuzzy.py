@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+
 from armdyn.derive.errors import OptionError
 from armdyn.sim import fuzzy
 from armdyn.sim.fuzzy import LABELS, RULES, FuzzyConfig, FuzzyGain, infer

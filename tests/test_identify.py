@@ -10,6 +10,7 @@ import re
 
 import numpy as np
 import pytest
+
 from armdyn.derive import derive, load
 from armdyn.derive.pipeline import DeriveOptions
 from armdyn.identify import consistent_estimate, ident_model, limits_of, ols, random_trajectory, wls

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from armdyn.cli import main
 from armdyn.derive.verify import run_checks
 from armdyn.identify import ident_model, read_log
 from armdyn.identify.consistent import is_physical
@@ -14,8 +16,6 @@ from armdyn.identify.excite import limits_of
 from armdyn.identify.log import csv_text
 from armdyn.identify.source import load_model
 from conftest import example_robot_urdf
-
-from armdyn.cli import main
 
 ARM3 = str(Path(__file__).resolve().parent.parent / "urdf" / "arm3.urdf")
 

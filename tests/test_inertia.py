@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+
 from armdyn.derive.inertia import pack_theta, point_mass_theta, transform_theta
 
 

@@ -8,6 +8,7 @@ import shutil
 
 import numpy as np
 import pytest
+
 from armdyn.derive.errors import CompilerError, GeneratedCodeError, OptionError
 from armdyn.derive.loader import compile_library, load
 from armdyn.derive.manifest import Manifest

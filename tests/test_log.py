@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from armdyn.identify.errors import LogError
 from armdyn.identify.log import csv_text, read_log, samples
 

@@ -8,6 +8,7 @@ import json
 import shutil
 
 import pytest
+
 from armdyn.derive import atomic
 from armdyn.derive.errors import GeneratedCodeError
 from armdyn.derive.loader import load

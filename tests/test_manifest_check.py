@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from armdyn.derive.errors import GeneratedCodeError
 from armdyn.derive.loader import compile_library, edited_files, load
 from armdyn.derive.manifest import Manifest

@@ -6,6 +6,7 @@ import ast
 from pathlib import Path
 
 import pytest
+
 from conftest import ROOT
 
 _SOURCES = sorted(p for folder in ("armdyn", "derive", "identify", "sim", "tests", "benchmarks",

@@ -9,6 +9,7 @@ import sys
 
 import numpy as np
 import pytest
+
 from armdyn.derive.loader import load
 from armdyn.derive.pipeline import DeriveOptions, derive
 from conftest import ROOT, example_robot_urdf

@@ -5,14 +5,14 @@ from __future__ import annotations
 import typing
 
 import pytest
+
+from armdyn.cli import build_parser
 from armdyn.derive import options
 from armdyn.derive.errors import OptionError
 from armdyn.derive.pipeline import DeriveOptions
 from armdyn.derive.regressor import build_model
 from armdyn.derive.tree import INERTIA_CHECKS, load_tree
 from conftest import ARM3_URDF
-
-from armdyn.cli import build_parser
 
 
 @pytest.fixture(scope="module")

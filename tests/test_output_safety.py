@@ -18,6 +18,8 @@ import sys
 from pathlib import Path
 
 import pytest
+
+from armdyn.cli import main
 from armdyn.derive import atomic
 from armdyn.derive.errors import OutputInTheWayError
 from armdyn.derive.manifest import Manifest
@@ -25,8 +27,6 @@ from armdyn.derive.pipeline import derive
 from armdyn.sim import pool as sim_pool
 from armdyn.sim import study as sim_study
 from conftest import ARM3_GENERATED, ARM3_URDF
-
-from armdyn.cli import main
 
 
 def fingerprint(root: Path) -> dict[str, tuple]:

@@ -7,10 +7,9 @@ code from a wheel is tested in test_wheel.py.
 from __future__ import annotations
 
 import pytest
-from armdyn.derive.errors import GeneratedCodeError
-from conftest import ARM3_GENERATED, ARM3_URDF, ROOT
 
 from armdyn.cli import main
+from armdyn.derive.errors import GeneratedCodeError
 from armdyn.packaged import (
     data_root,
     is_checkout,
@@ -19,6 +18,7 @@ from armdyn.packaged import (
     packaged_urdf,
     resolve_target,
 )
+from conftest import ARM3_GENERATED, ARM3_URDF, ROOT
 
 
 def test_checkout_data_is_the_repository():

@@ -6,6 +6,7 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
+
 from armdyn.derive.errors import OptionError
 from armdyn.derive.loader import load
 from armdyn.derive.params import base_parameters
@@ -116,9 +117,8 @@ def test_friction_columns(tmp_path, width):
 
 
 def test_help_shows_the_default_coulomb_width():
-    from armdyn.derive.regressor import COULOMB_WIDTH
-
     from armdyn.cli import COULOMB_WIDTH_HELP
+    from armdyn.derive.regressor import COULOMB_WIDTH
 
     assert float(COULOMB_WIDTH_HELP) == COULOMB_WIDTH
 

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from armdyn.sim.plant import TIP, Plant, loaded_theta, payload_theta
 from armdyn.sim.simloop import run_c
 

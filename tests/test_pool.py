@@ -4,6 +4,7 @@ outcomes whatever the number of workers."""
 from __future__ import annotations
 
 import numpy as np
+
 from armdyn.sim import pool
 from armdyn.sim.scenario import load_scenario, runs
 

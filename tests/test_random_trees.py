@@ -20,11 +20,12 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
 from armdyn.derive.reference import PinocchioReference
 from armdyn.derive.regressor import build_model
 from armdyn.derive.tree import load_tree
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
 EXAMPLES = int(os.environ.get("ARMDYN_HYPOTHESIS_EXAMPLES", 200))
 STATES = 2  # random states per tree

@@ -6,6 +6,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.regressor import build_model, regressor_expression
 from armdyn.derive.tree import load_tree

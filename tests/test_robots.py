@@ -10,6 +10,7 @@ import importlib.metadata
 
 import numpy as np
 import pytest
+
 from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.regressor import build_model
 from armdyn.derive.tree import load_tree

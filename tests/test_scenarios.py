@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+
 from armdyn.sim.errors import ScenarioError
 from armdyn.sim.metrics import run_metrics
 from armdyn.sim.scenario import ARMS, PAPER, SWEEPS, available, load_scenario, resolve, runs

@@ -9,6 +9,7 @@ import shutil
 
 import numpy as np
 import pytest
+
 from armdyn.derive.errors import OptionError
 from armdyn.derive.loader import load
 from armdyn.sim.fuzzy import FuzzyConfig

@@ -6,9 +6,9 @@ import json
 
 import numpy as np
 import pytest
-from armdyn.sim.scenario import load_scenario
 
 from armdyn.cli import main
+from armdyn.sim.scenario import load_scenario
 
 KEYS = {"scenario", "controller", "L", "rms", "rms_tail", "max_abs", "peak_torque",
         "rho_hat_final", "status", "diverged_at", "cause"}

@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT
 
 from armdyn import packaged, study
 from armdyn.cli import main
+from conftest import ROOT
 
 
 def _fresh(root) -> bool:

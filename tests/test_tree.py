@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.tree import load_tree
 

@@ -9,6 +9,8 @@ import math
 
 import numpy as np
 import pytest
+
+from armdyn.cli import main
 from armdyn.derive.loader import load
 from armdyn.sim.config import RunConfig
 from armdyn.sim.derived import design, loaded, payload_theta
@@ -29,8 +31,6 @@ from armdyn.sim.tuning import (
     spong_loop,
     stability_scale,
 )
-
-from armdyn.cli import main
 
 
 def _erd(file_name: str):

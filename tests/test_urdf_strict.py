@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+
+from armdyn.cli import main as cli_main
 from armdyn.derive import errors
 from armdyn.derive._elements import element_findings
 from armdyn.derive._xmlcheck import read_urdf_xml
@@ -23,8 +25,6 @@ from armdyn.derive.pipeline import DeriveOptions, generate_code
 from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.tree import load_tree
 from conftest import ARM3_URDF
-
-from armdyn.cli import main as cli_main
 
 ARM3 = ARM3_URDF.read_text()
 J2_AXIS = '<axis xyz="0 -1 0"/>'  # first occurrence: joint2

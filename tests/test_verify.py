@@ -9,6 +9,7 @@ import subprocess
 import sys
 
 import pytest
+
 from armdyn.derive.verify import CHECKS, format_report, run_checks
 from conftest import ARM3_GENERATED, ARM3_URDF
 

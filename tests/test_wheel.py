@@ -25,9 +25,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT
 
 import armdyn
+from conftest import ROOT
 
 pytestmark = pytest.mark.slow
 
