@@ -2,27 +2,20 @@
 
 A URDF (a ``.urdf`` path, or ``example-robot-data:FILE`` for a robot of the
 example-robot-data package armdyn depends on) is derived with the default options into the
-compile cache, never into the user's tree: ``cache_dir()/derived/KEY/NAME`` with KEY the
-sha256 of the URDF's bytes, armdyn's version and the sources of ``armdyn.derive`` (so a new
-armdyn derives anew). Later runs reuse that folder; ``load`` checks its files against its
-manifest as for any folder. Concurrent first runs derive once, under a ``flock``.
+compile cache, never into the user's tree (:func:`derive.cached.derive_in_cache`).
 A scenario's ``lock`` makes joints fixed (:func:`locked_folder`): a gripper's fingers
 leave the model instead of being held by the controller.
 """
 
 from __future__ import annotations
 
-import contextlib
-import fcntl
-import functools
 import hashlib
 import importlib.metadata
 import os
 from pathlib import Path
 
 from ..derive.cache import cache_dir
-from ..derive.errors import GeneratedCodeError
-from ..derive.manifest import MANIFEST_FILE
+from ..derive.cached import derive_in_cache, source_digest
 
 EXAMPLE_ROBOT_DATA = "example-robot-data:"
 """Prefix of a URDF of the example-robot-data package: ``example-robot-data:panda.urdf``."""
@@ -40,41 +33,13 @@ def example_robot_urdf(file_name: str) -> Path | None:
     return None
 
 
-@functools.lru_cache(maxsize=1)
-def _derive_digest() -> str:
-    """sha256 over the sources of ``armdyn.derive`` and armdyn's version."""
-    from .. import __version__
-
-    h = hashlib.sha256(__version__.encode())
-    root = Path(__file__).resolve().parent.parent / "derive"
-    for path in sorted(root.iterdir()):
-        if path.suffix in (".py", ".c"):
-            h.update(path.name.encode() + b"\0" + path.read_bytes())
-    return h.hexdigest()
-
-
 def derived_folder(urdf: Path) -> Path:
-    """The generated folder of ``urdf`` in the cache, derived now unless already there.
+    """The generated folder of ``urdf`` (default options) in the cache, derived if missing.
 
     Raises:
         URDFError: the URDF cannot be derived (one line naming the file and the element).
     """
-    key = hashlib.sha256(urdf.read_bytes() + _derive_digest().encode()).hexdigest()[:24]
-    parent = cache_dir() / "derived" / key
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-        lock = (parent / ".lock").open("a")
-    except OSError as err:
-        raise GeneratedCodeError(parent, f"cannot be created ({err.strerror}); set "
-                                 "ARMDYN_CACHE to a writable folder") from err
-    with contextlib.closing(lock):
-        fcntl.flock(lock.fileno(), fcntl.LOCK_EX)
-        done = [p for p in parent.iterdir() if (p / MANIFEST_FILE).is_file()]
-        if len(done) == 1:
-            return done[0]
-        from ..derive.pipeline import derive  # imports CasADi: only when deriving
-
-        return derive(urdf, out=parent).folder
+    return derive_in_cache(urdf)
 
 
 def urdf_path(model: str, base: Path) -> Path | None:
@@ -114,7 +79,7 @@ def locked_folder(folder: Path, joints: list[str], where: object) -> Path:
         if mimic is not None and (j.get("name") in joints or mimic.get("joint") in joints):
             j.remove(mimic)
     data = etree.tostring(root, xml_declaration=True, encoding="utf-8")
-    key = hashlib.sha256(data + _derive_digest().encode()).hexdigest()[:24]
+    key = hashlib.sha256(data + source_digest().encode()).hexdigest()[:24]
     edited = cache_dir() / "derived" / f"{key}.urdf"
     edited.parent.mkdir(parents=True, exist_ok=True)
     tmp = edited.with_suffix(f".{os.getpid()}.tmp")
