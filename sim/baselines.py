@@ -20,7 +20,7 @@ import numpy as np
 
 from ..derive.loader import CompiledModel
 from .config import RunConfig
-from .controller import clip, sliding_errors
+from .controller import ControlLaw, clip, sliding_errors
 from .trajectory import Sinusoids
 
 SCALE_SAMPLES = 500
@@ -29,20 +29,11 @@ SCALE_FLOOR = 1e-3
 """Columns of Y weaker than this fraction of the strongest are scaled as if this strong."""
 
 
-class _Law:
+class _Law(ControlLaw):
     """What the loop reads from a law besides its torque: no L, rho_hat or eps (logged 0)."""
 
     rho_hat = 0.0
     eps = 0.0
-
-    def __init__(self, cfg: RunConfig) -> None:
-        self.model = cfg.model
-        self.theta0 = np.ascontiguousarray(cfg.theta0, dtype=float)
-        self.traj = cfg.traj
-        self.Kd = cfg.vec("Kd")
-        self.Lam = cfg.vec("Lam")
-        self.tau_max = None if cfg.tau_max is None else cfg.vec("tau_max")
-        self.dt = cfg.dt
 
     def advance(self, L: float, nw: float) -> None:  # noqa: ARG002 (the loop's interface)
         """Nothing to adapt."""

@@ -44,7 +44,25 @@ def clip(tau: np.ndarray, tau_max: np.ndarray | None) -> np.ndarray:
     return tau if tau_max is None else np.clip(tau, -tau_max, tau_max)
 
 
-class RobustAdaptive:
+class ControlLaw:
+    """What every sampled law of a run reads from its RunConfig.
+
+    Attributes:
+        model, theta0, traj, Kd, Lam, tau_max, dt: as in :class:`sim.config.RunConfig`,
+            vectors as (n,) arrays.
+    """
+
+    def __init__(self, cfg: RunConfig) -> None:
+        self.model = cfg.model
+        self.theta0 = np.ascontiguousarray(cfg.theta0, dtype=float)
+        self.traj = cfg.traj
+        self.Kd = cfg.vec("Kd")
+        self.Lam = cfg.vec("Lam")
+        self.tau_max = None if cfg.tau_max is None else cfg.vec("tau_max")
+        self.dt = cfg.dt
+
+
+class RobustAdaptive(ControlLaw):
     """The sampled controller of one run (the numpy twin of ``control`` in simloop.c).
 
     Args:
@@ -57,13 +75,7 @@ class RobustAdaptive:
     """
 
     def __init__(self, cfg: RunConfig) -> None:
-        self.model = cfg.model
-        self.theta0 = np.ascontiguousarray(cfg.theta0, dtype=float)
-        self.traj = cfg.traj
-        self.Kd = cfg.vec("Kd")
-        self.Lam = cfg.vec("Lam")
-        self.tau_max = None if cfg.tau_max is None else cfg.vec("tau_max")
-        self.dt = cfg.dt
+        super().__init__(cfg)
         self.gain_kind = cfg.gain
         self.L_fixed = float(cfg.L)
         self.fuzzy = FuzzyGain(cfg.fuzzy)
