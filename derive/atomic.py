@@ -253,7 +253,7 @@ def write_folder(target: str | os.PathLike, files: dict[str, str | bytes],
 
 def lock_path(target: str | os.PathLike) -> Path:
     """The lock file of an output path: in the cache, named by the resolved path's sha256."""
-    from .loader import cache_dir  # lazily: the loader reads manifests, which use this module
+    from .cache import cache_dir
 
     key = hashlib.sha256(os.fsencode(_real(Path(target)))).hexdigest()
     return cache_dir() / "locks" / f"{key}.lock"

@@ -20,7 +20,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .cache import cache_dir as cache_dir  # re-exported: derive.atomic imports it from here
 from .cache import compile_cached
 from .errors import GeneratedCodeError, OptionError
 from .fastcall import Signature, bind
