@@ -28,6 +28,8 @@ import stat
 import subprocess
 import sys
 import tempfile
+import time
+import typing
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 
@@ -276,27 +278,45 @@ def _unwritable(entry: Path, err: OSError) -> GeneratedCodeError:
                               "writable folder")
 
 
-def _run_all(commands: list[list[str]], where: Path, hint: str) -> None:
-    """Run compiler commands at the same time; raise CompilerError for the first failure."""
-    procs = []
+def _cores() -> int:
+    """The cores this process may run on."""
     try:
-        for cmd in commands:
-            try:
-                procs.append(subprocess.Popen(cmd, stdout=subprocess.DEVNULL,
-                                              stderr=subprocess.PIPE, text=True))
-            except FileNotFoundError as err:
-                raise CompilerError(where, f"C compiler {compiler()!r} not found; install "
-                                    "gcc or set $CC") from err
-            except OSError as err:
-                raise CompilerError(where, f"C compiler {compiler()!r} cannot be run "
-                                    f"({err.strerror}); install gcc or set $CC") from err
-        results = [(p.communicate()[1], p.returncode) for p in procs]
-    finally:
-        for p in procs:  # an interrupt must not leave compilers running
-            if p.poll() is None:
-                p.kill()
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def _run_all(commands: list[list[str]], where: Path, hint: str) -> None:
+    """Run compiler commands, as many at once as there are cores, started in the given
+    order; raise CompilerError for the first failure (in that order)."""
+    procs: list[tuple[subprocess.Popen, typing.IO[bytes]]] = []
+    with contextlib.ExitStack() as files:
+        try:
+            for cmd in commands:
+                while sum(p.poll() is None for p, _ in procs) >= _cores():
+                    time.sleep(0.005)
+                # stderr to a file, not a pipe: a full pipe would block a waiting compiler
+                err_file = files.enter_context(tempfile.TemporaryFile())
+                try:
+                    procs.append((subprocess.Popen(cmd, stdout=subprocess.DEVNULL,
+                                                   stderr=err_file), err_file))
+                except FileNotFoundError as err:
+                    raise CompilerError(where, f"C compiler {compiler()!r} not found; "
+                                        "install gcc or set $CC") from err
+                except OSError as err:
+                    raise CompilerError(where, f"C compiler {compiler()!r} cannot be run "
+                                        f"({err.strerror}); install gcc or set $CC") from err
+            for p, _ in procs:
                 p.wait()
-    for stderr, code in results:
-        if code != 0:
-            tail = "\n".join(stderr.strip().splitlines()[-5:])
-            raise CompilerError(where, f"{compiler()} failed (exit {code}); {hint}", tail)
+        finally:
+            for p, _ in procs:  # an interrupt must not leave compilers running
+                if p.poll() is None:
+                    p.kill()
+                    p.wait()
+        for p, err_file in procs:
+            if p.returncode != 0:
+                err_file.seek(0)
+                stderr = err_file.read().decode("utf-8", "replace")
+                tail = "\n".join(stderr.strip().splitlines()[-5:])
+                raise CompilerError(where, f"{compiler()} failed (exit {p.returncode}); "
+                                    f"{hint}", tail)

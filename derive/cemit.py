@@ -9,6 +9,8 @@ its output keeps unused parameters and per-element null checks, which fail
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import casadi as ca
 import numpy as np
 
@@ -80,6 +82,113 @@ def emit_function(fn: ca.Function, c_name: str, arg_names: list[str],
     body.append("  return 0;")
     definition = f"/* {doc} */\n{proto}\n{{\n" + "\n".join(body) + "\n}\n"
     return proto, definition
+
+
+@dataclass(frozen=True)
+class Block:
+    """One piece of a function split by :func:`emit_blocks`.
+
+    Attributes:
+        proto: its prototype (no ``;``), external linkage so that gcc does not inline it.
+        definition: its C text.
+        cost: its instruction count (what its compile time grows with).
+    """
+
+    proto: str
+    definition: str
+    cost: int
+
+
+def emit_blocks(fn: ca.Function, c_name: str, arg_names: list[str], out_names: list[str],
+                doc: str, block: int) -> tuple[str, str, list[Block]]:
+    """Print ``fn`` as blocks of at most ``block`` instructions and a function calling them.
+
+    gcc's time on one straight-line function grows faster than its length (its alias
+    walks, dead-store elimination and scheduling look across the whole basic block), so a
+    very large expression compiles much faster as a sequence of functions: each block
+    keeps CasADi's work values in local variables and exchanges only the values that cross
+    a block boundary through a work array ``w`` of the caller (docs/performance.md,
+    "Large trees"). The blocks are ``void c_name__k(...)`` taking only the inputs and
+    outputs they use.
+
+    Returns:
+        The caller's prototype (no ``;``), the caller's definition, and the blocks in call
+        order.
+    """
+    out_pos = [_row_major_positions(fn.sparsity_out(i)) for i in range(fn.n_out())]
+    n_ins = fn.n_instructions()
+    pieces = []
+    for start in range(0, n_ins, block):
+        lines: list[str] = []
+        live_in: set[int] = set()
+        defined: set[int] = set()
+        used: set[str] = set()
+        for k in range(start, min(n_ins, start + block)):
+            line, reads, writes, pointer = _statement(fn, k, arg_names, out_names, out_pos)
+            live_in.update(r for r in reads if r not in defined)
+            defined.update(writes)
+            if pointer:
+                used.add(pointer)
+            lines.append(line)
+        pieces.append((lines, live_in, defined, used, min(n_ins, start + block) - start))
+    live_out: list[set[int]] = [set()] * len(pieces)
+    live = set()
+    for i in reversed(range(len(pieces))):
+        _, live_in, defined, _, _ = pieces[i]
+        live_out[i] = defined & live
+        live = live_in | (live - defined)
+    blocks, calls, any_shared = [], [], False
+    for i, (lines, live_in, defined, used, cost) in enumerate(pieces):
+        ins = [a for a in arg_names if a in used]
+        outs = [o for o in out_names if o in used]
+        shared = ["w"] if live_in or live_out[i] else []
+        any_shared = any_shared or bool(shared)
+        params = ([f"const double *{a}" for a in ins] + [f"double *{s}" for s in shared]
+                  + [f"double *{o}" for o in outs])
+        proto = f"void {c_name}__{i}({', '.join(params) or 'void'})"
+        body = []
+        if defined or live_in:
+            body.append("  double " + ", ".join(f"w{x}" for x in sorted(live_in | defined))
+                        + ";")
+        body += [f"  w{x} = w[{x}];" for x in sorted(live_in)]
+        body += lines
+        body += [f"  w[{x}] = w{x};" for x in sorted(live_out[i])]
+        blocks.append(Block(proto, f"/* {c_name}, block {i} */\n{proto}\n{{\n"
+                            + "\n".join(body) + "\n}\n", cost))
+        calls.append(f"  {c_name}__{i}({', '.join(ins + shared + outs)});")
+    params = [f"const double *{a}" for a in arg_names] + [f"double *{o}" for o in out_names]
+    proto = f"int {c_name}({', '.join(params)})"
+    body = []
+    if any_shared:
+        body.append(f"  double w[{max(fn.sz_w(), 1)}];")
+    checks = " || ".join(f"!{x}" for x in arg_names + out_names)
+    body.append(f"  if ({checks}) return -1;")
+    for i, name in enumerate(out_names):
+        body.extend(_zero_fill(name, out_pos[i], fn.size1_out(i) * fn.size2_out(i)))
+    body += calls
+    body.append("  return 0;")
+    return proto, f"/* {doc} */\n{proto}\n{{\n" + "\n".join(body) + "\n}\n", blocks
+
+
+def _statement(fn: ca.Function, k: int, arg_names: list[str], out_names: list[str],
+               out_pos: list[list[int]]) -> tuple[str, list[int], list[int], str | None]:
+    """Instruction ``k`` as C: (line, work slots read, slots written, argument used)."""
+    op = fn.instruction_id(k)
+    ins = fn.instruction_input(k)
+    outs = fn.instruction_output(k)
+    if op == ca.OP_INPUT:
+        return f"  w{outs[0]} = {arg_names[ins[0]]}[{ins[1]}];", [], [outs[0]], arg_names[ins[0]]
+    if op == ca.OP_OUTPUT:
+        return (f"  {out_names[outs[0]]}[{out_pos[outs[0]][outs[1]]}] = w{ins[0]};",
+                [ins[0]], [], out_names[outs[0]])
+    if op == ca.OP_CONST:
+        return f"  w{outs[0]} = {c_double(fn.instruction_constant(k))};", [], [outs[0]], None
+    if op in _BINARY:
+        expr = _BINARY[op].format(f"w{ins[0]}", f"w{ins[1]}")
+        return f"  w{outs[0]} = {expr};", [ins[0], ins[1]], [outs[0]], None
+    if op in _UNARY:
+        return f"  w{outs[0]} = {_UNARY[op].format(f'w{ins[0]}')};", [ins[0]], [outs[0]], None
+    raise NotImplementedError(f"CasADi operation {op} has no C translation")
 
 
 def _row_major_positions(sp: ca.Sparsity) -> list[int]:

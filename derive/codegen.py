@@ -18,7 +18,7 @@ import casadi as ca
 import numpy as np
 
 from .casadi_api import casadi_entry_points
-from .cemit import canonicalize, emit_function
+from .cemit import Block, canonicalize, emit_blocks, emit_function
 from .errors import OptionError
 from .forward import ltdl_solve_function
 from .manifest import MANIFEST_FILE, Manifest
@@ -196,16 +196,25 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
     parts = C_PARTS_DERIVATIVES if derivatives else C_PARTS
     header = _banner(model, name, command)
     protos, defs = [], {k: [] for k in range(1, parts + 1)}
+    blocks: list[Block] = []
     for key in keys:
         args, outs = API_ARGS[key]
         part = _PART_OF[key] if derivatives else min(_PART_OF[key], C_PARTS)
         if key == "forward_dynamics":
             proto, definition = _forward_dynamics_c(model, name, docs[key])
         else:
-            proto, definition = emit_function(_with_cse(getattr(model, key)),
-                                              f"{name}_{key}", args, outs, docs[key])
+            fn = _with_cse(getattr(model, key))
+            if fn.n_instructions() > SPLIT_INSTRUCTIONS:
+                proto, definition, new_blocks = emit_blocks(fn, f"{name}_{key}", args, outs,
+                                                            docs[key], BLOCK_INSTRUCTIONS)
+                blocks += new_blocks
+            else:
+                proto, definition = emit_function(fn, f"{name}_{key}", args, outs, docs[key])
         protos.append(f"/* {docs[key]}; returns 0, or -1 for a NULL pointer. */\n{proto};")
         defs[part].append(definition)
+    for group in _block_parts(blocks):
+        parts += 1
+        defs[parts] = [b.definition for b in group]
     proto, definition = _batch_entry(name, n, p)  # after NAME_regressor, in its part
     protos.append(f"/* Y for N samples: q, dq, v, a (N, {n}), Y (N, {n}, {p}) row-major; "
                   f"returns 0, or -1 for a NULL pointer (N > 0). */\n{proto};")
@@ -221,7 +230,11 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
                      _output_shape(key, n, p))
                for key in keys if len(API_ARGS[key][1]) == 1}, derivatives=derivatives)
     defs[2].append(casadi_text)
-    c_text = (f"{header}#include <math.h>\n\n#include \"{name}.h\"\n\n{_part_note(parts)}"
+    block_protos = ("/* Blocks of the large functions (external: compiled apart, never "
+                    "inlined). */\n" + "".join(f"{b.proto};\n" for b in blocks) + "\n"
+                    if blocks else "")
+    c_text = (f"{header}#include <math.h>\n\n#include \"{name}.h\"\n\n{block_protos}"
+              f"{_part_note(parts)}"
               + "".join(f"\n#if !defined(ARMDYN_PART) || ARMDYN_PART == {k}\n\n"
                         + "\n".join(defs[k]) + f"\n#endif /* part {k} */\n" for k in defs))
     sources: dict[str, str | bytes] = {f"{name}.h": h_text, f"{name}.c": c_text}
@@ -236,6 +249,29 @@ C_PARTS_DERIVATIVES = 4
 """Function groups with ``--derivatives``: each derivative entry point is a part of its own."""
 _PART_OF = {"regressor": 1, "gravity": 1, "mass_matrix": 2, "coriolis": 1, "torque": 2,
             "forward_dynamics": 2, "torque_derivatives": 3, "forward_dynamics_derivatives": 4}
+
+
+SPLIT_INSTRUCTIONS = 5000
+"""Functions longer than this (in CasADi instructions) are emitted as blocks
+(:func:`derive.cemit.emit_blocks`); arm3, UR5 and Panda stay below it."""
+BLOCK_INSTRUCTIONS = 1000
+"""Instructions per block of a split function (docs/performance.md, "Large trees")."""
+PART_INSTRUCTIONS = 8000
+"""Instructions per extra part holding blocks: parts the loader compiles at the same time."""
+
+
+def _block_parts(blocks: list[Block]) -> list[list[Block]]:
+    """Blocks grouped into parts of about :data:`PART_INSTRUCTIONS` instructions each, in
+    order (a deterministic function of the blocks)."""
+    groups: list[list[Block]] = []
+    cost = PART_INSTRUCTIONS
+    for b in blocks:
+        if cost + b.cost > PART_INSTRUCTIONS:
+            groups.append([])
+            cost = 0
+        groups[-1].append(b)
+        cost += b.cost
+    return groups
 
 
 def _part_note(parts: int) -> str:
