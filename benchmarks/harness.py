@@ -362,11 +362,15 @@ def shipped_library(gen: GeneratedCode, library_flags: Sequence[str] = ()) -> Pa
         raise HarnessError(f"compiling the library of {gen.folder}: {exc}") from exc
 
 
-def library_cflags(library_flags: Sequence[str] = ()) -> list[str]:
-    """The compiler flags of the library: the loader's ``CFLAGS`` and ``library_flags``."""
-    from armdyn.derive.loader import CFLAGS
+def library_cflags(library_flags: Sequence[str] = (),
+                   folder: str | os.PathLike[str] | None = None) -> list[str]:
+    """The compiler flags of the library: the loader's ``CFLAGS``, the optimization level
+    the folder's manifest records (very large files: ``-O1``) and ``library_flags``."""
+    from armdyn.derive.loader import CFLAGS, opt_flags
+    from armdyn.derive.manifest import Manifest
 
-    return [*CFLAGS, *library_flags]
+    recorded = opt_flags(Manifest.read(folder)) if folder is not None else ()
+    return [*CFLAGS, *recorded, *library_flags]
 
 
 # --------------------------------------------------------------------------------------------
@@ -677,7 +681,7 @@ def run(
         "generated": str(gen.folder) if gen else None,
         "flags": flags,
         "library": str(library) if library else None,
-        "library_flags": library_cflags(lib_extra),
+        "library_flags": library_cflags(lib_extra, gen.folder if gen else None),
         "blocks": blocks,
         "block_ms": block_ms,
         "repeat": repeat,

@@ -239,7 +239,7 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
                         + "\n".join(defs[k]) + f"\n#endif /* part {k} */\n" for k in defs))
     sources: dict[str, str | bytes] = {f"{name}.h": h_text, f"{name}.c": c_text}
     manifest = _manifest(model, name, command, urdf_label, options or {}, casadi_symbols,
-                         keys, parts)
+                         keys, parts, split=bool(blocks))
     return GeneratedCode(name=name, sources=sources, manifest=manifest.with_files(sources))
 
 
@@ -254,8 +254,10 @@ _PART_OF = {"regressor": 1, "gravity": 1, "mass_matrix": 2, "coriolis": 1, "torq
 SPLIT_INSTRUCTIONS = 5000
 """Functions longer than this (in CasADi instructions) are emitted as blocks
 (:func:`derive.cemit.emit_blocks`); arm3, UR5 and Panda stay below it."""
-BLOCK_INSTRUCTIONS = 1000
+BLOCK_INSTRUCTIONS = 150
 """Instructions per block of a split function (docs/performance.md, "Large trees")."""
+LARGE_OPT = "-O1"
+"""The optimization level recorded (``c_files["opt"]``) for a file with split functions."""
 PART_INSTRUCTIONS = 8000
 """Instructions per extra part holding blocks: parts the loader compiles at the same time."""
 
@@ -326,7 +328,7 @@ def _banner(model: SymbolicModel, name: str, command: str) -> str:
 
 def _manifest(model: SymbolicModel, name: str, command: str, urdf_label: str,
               options: dict, casadi_symbols: dict[str, str], keys: list[str],
-              parts: int) -> Manifest:
+              parts: int, split: bool = False) -> Manifest:
     tree = model.tree
     n, p = model.nv, model.n_params
     joints = [{"name": b.joint, "type": b.joint_type, "link": b.name,
@@ -366,7 +368,8 @@ def _manifest(model: SymbolicModel, name: str, command: str, urdf_label: str,
                   "coulomb": "tanh(dq / width)" if model.coulomb_width > 0 else "sign(dq)",
                   "columns_per_joint": len(model.friction)} if model.friction else None,
         c_api={key: f"{name}_{key}" for key in keys},
-        c_files={"header": f"{name}.h", "source": f"{name}.c", "parts": parts},
+        c_files={"header": f"{name}.h", "source": f"{name}.c", "parts": parts,
+                 **({"opt": LARGE_OPT} if split else {})},
         layouts=layouts,
         warnings=list(tree.warnings),
         tools=tool_versions(),

@@ -26,6 +26,11 @@ from .fastcall import Signature, bind
 from .manifest import MANIFEST_FILE, Manifest
 
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
+OPT_LEVELS = ("-O1", "-O2")
+"""Optimization levels a manifest may ask for (``c_files["opt"]``, appended to ``CFLAGS``:
+the last ``-O`` wins); derive writes ``-O1`` for very large files (docs/performance.md,
+"Large trees"). Anything else is refused: the manifest is not hashed, so it must not be a
+way to pass arbitrary flags to the compiler."""
 _DERIVATIVE_KEYS = ("torque_derivatives", "forward_dynamics_derivatives")
 """Entry points generated only with ``--derivatives`` (``derive.codegen.DERIVATIVE_KEYS``)."""
 SOURCE_URDF = "source.urdf"
@@ -97,9 +102,27 @@ def _compile(manifest: Manifest, extra_flags: tuple[str, ...] = (),
               "not what derive wrote", file=sys.stderr)
     return compile_cached([folder / manifest.c_files["source"]],
                           [folder / manifest.c_files["header"]], folder,
-                          f"lib{manifest.name}.so", (*CFLAGS, *extra_flags), folder,
+                          f"lib{manifest.name}.so", (*CFLAGS, *opt_flags(manifest),
+                                                     *extra_flags), folder,
                           "regenerate the folder or check the compiler",
                           parts=int(manifest.c_files.get("parts", 1)), digests=digests)
+
+
+def opt_flags(manifest: Manifest) -> tuple[str, ...]:
+    """The optimization level the manifest records for its C (none: ``CFLAGS``'s ``-O2``).
+
+    Raises:
+        GeneratedCodeError: the level is not one of :data:`OPT_LEVELS`.
+    """
+    opt = manifest.c_files.get("opt")
+    if opt is None:
+        return ()
+    if opt not in OPT_LEVELS:
+        raise GeneratedCodeError(Path(manifest.folder) / MANIFEST_FILE,
+                                 f"c_files opt {str(opt)[:20]!r} is not one of "
+                                 f"{', '.join(OPT_LEVELS)} (edited after derive); re-derive "
+                                 f"the folder (`{manifest.command}`)")
+    return (opt,)
 
 
 def compile_library(folder: str | os.PathLike, extra_flags: tuple[str, ...] = ()) -> Path:

@@ -38,8 +38,12 @@ GRAVITY = np.array([0.0, 0.0, -9.81])
 
 MAX_LINKS = 5000
 """Most links (and so joints) accepted; beyond that a file is not a robot arm."""
-MAX_MOVING_JOINTS = 64
-"""Most movable joints accepted; the symbolic model and its C grow like n^2."""
+MAX_MOVING_JOINTS = 128
+"""Most movable joints accepted (TIAGo dual has 101)."""
+MAX_ANCESTOR_PAIRS = 1024
+"""Most (joint, movable ancestor or itself) pairs accepted: the symbolic model, its C and the
+compile grow with this sum of the joints' depths (Talos full 282, TIAGo dual 930, a chain of
+n joints n (n + 1) / 2: at most a chain of 44), docs/robustness.md, "Size and time"."""
 
 _IGNORED_FOR_DYNAMICS = ("link/visual", "link/collision", "material")
 """Elements armdyn does not use; removed before yourdfpy reads the file, so that odd geometry
@@ -228,6 +232,7 @@ def _check_structure(path: object, root) -> None:
     parent_of: dict[str, str] = {}
     children: dict[str, list[str]] = {}
     n_moving = 0
+    moving_child: set[str] = set()
     for j in joints:
         label = f"joint {quote_name(j.get('name'))}"
         jtype = j.get("type")
@@ -262,6 +267,7 @@ def _check_structure(path: object, root) -> None:
         _check_mimic(path, j, label, joint_by_name)
         if jtype in MOVING_TYPES:
             n_moving += 1
+            moving_child.add(child)
             axis = j.find("axis")
             xyz = [1.0, 0.0, 0.0] if axis is None else [float(s) for s in axis.get("xyz").split()]
             if max(abs(x) for x in xyz) < 1e-9:
@@ -275,11 +281,15 @@ def _check_structure(path: object, root) -> None:
         raise URDFStructureError(path, "<robot>", problem,
                                  "connect all links into one tree with a single root")
     reached, stack = {roots[0]}, [roots[0]]
+    depth, pairs = {roots[0]: 0}, 0  # movable joints from the root to each link
     while stack:  # a loop not touching the root leaves its links unreachable from the root
-        for c in children.get(stack.pop(), []):
+        link = stack.pop()
+        for c in children.get(link, []):
             if c not in reached:
                 reached.add(c)
                 stack.append(c)
+                depth[c] = depth[link] + (c in moving_child)
+                pairs += depth[c] if c in moving_child else 0
     for name in links:
         if name not in reached:
             raise URDFStructureError(path, f"link {quote_name(name)}",
@@ -292,6 +302,12 @@ def _check_structure(path: object, root) -> None:
         raise URDFStructureError(path, "<robot>",
                                  f"has {n_moving} movable joints, more than {MAX_MOVING_JOINTS}",
                                  "armdyn's symbolic model grows like n^2; model fewer joints")
+    if pairs > MAX_ANCESTOR_PAIRS:
+        raise URDFStructureError(path, "<robot>",
+                                 f"has {pairs} pairs of a movable joint and a movable ancestor "
+                                 f"(or itself), more than {MAX_ANCESTOR_PAIRS}",
+                                 "armdyn's model and C grow with that number (a chain of n "
+                                 "joints has n (n + 1) / 2); model fewer joints or lock some")
 
 
 def _check_limit(path: object, joint, label: str, jtype: str) -> None:

@@ -248,3 +248,34 @@ def test_long_detached_loop_is_found_fast(tmp_path):
     path.write_text("\n".join(parts) + "</robot>")
     with pytest.raises(errors.URDFStructureError, match="kinematic loop"):
         load_tree(path)
+
+
+def _tree_urdf(path: Path, parents: list[int]) -> Path:
+    """A URDF whose movable joint k (1-based) hangs below link ``parents[k - 1]``."""
+    parts = ['<robot name="t"><link name="l0"/>']
+    for k, parent in enumerate(parents, start=1):
+        parts.append(f'<link name="l{k}"><inertial><mass value="1"/><inertia ixx="0.01" '
+                     'ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>'
+                     f'<joint name="j{k}" type="revolute"><parent link="l{parent}"/>'
+                     f'<child link="l{k}"/><origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>'
+                     '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>')
+    path.write_text("\n".join(parts) + "</robot>")
+    return path
+
+
+@pytest.mark.parametrize(("parents", "refused"), [
+    ([0] * 128, None),                                    # 128 joints on the root: accepted
+    ([0] * 129, "129 movable joints, more than 128"),     # one more joint
+    (list(range(44)), None),                              # a chain of 44: 990 pairs
+    (list(range(45)), "1035 pairs"),                      # a chain of 45: 1035 pairs
+], ids=["star-128", "star-129", "chain-44", "chain-45"])
+def test_size_limits(tmp_path, parents, refused):
+    """Joint count and the sum of depths (what the model's size grows with) are bounded,
+    before any symbolic work: docs/robustness.md, "Size and time"."""
+    path = _tree_urdf(tmp_path / "t.urdf", parents)
+    if refused is None:
+        assert load_tree(path).nv == len(parents)
+        return
+    with pytest.raises(errors.URDFStructureError, match=refused) as info:
+        load_tree(path)
+    _check_message(str(info.value), path, "<robot>")

@@ -1,0 +1,146 @@
+"""Every URDF of example-robot-data that Pinocchio loads, through ``armdyn verify``.
+
+Usage (prerequisites in benchmarks/README.md):
+
+    python benchmarks/bench_zoo.py [--only NAME,...] [--timeout S] [--out FILE]
+
+For each URDF under example-robot-data's ``robots/`` folder that
+``pinocchio.buildModelFromUrdf`` loads (fixed root: floating-base robots count with their
+root fixed, as armdyn models them today), runs ``armdyn verify URDF --json`` in a new
+process with an empty compile cache: derive, compile, load and every check against
+Pinocchio. A URDF refused under ``--inertia-check strict`` because of a placeholder inertia
+is run again with ``--inertia-check warn``. Each row: the file, the joints, the result
+(``verified``, ``verified (warn)``, ``refused: <the one error line>``, or ``FAILED`` for a
+failing check, a traceback, a crash or a timeout) and the wall time. The bar (issue 12):
+at least 95 % verified, the rest refused with one clear line, nothing failed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.metadata
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from benchmarks.machine import machine_line  # noqa: E402
+
+BAR = 0.95
+
+
+def zoo_urdfs() -> list[Path]:
+    """Every ``*.urdf`` under example-robot-data's ``robots/`` folder, sorted by path."""
+    dist = importlib.metadata.distribution("example-robot-data")
+    files = {Path(dist.locate_file(f)) for f in dist.files or []
+             if f.name.endswith(".urdf") and "robots" in f.parts}
+    return sorted(files)
+
+
+def label(path: Path) -> str:
+    """The path below ``robots/`` (two files are named anymal.urdf)."""
+    parts = path.parts
+    return "/".join(parts[len(parts) - parts[::-1].index("robots"):])
+
+
+def pinocchio_joints(path: Path) -> int | None:
+    """Pinocchio's nv for the URDF with a fixed root, or None when it does not load it."""
+    import pinocchio as pin
+
+    try:
+        return int(pin.buildModelFromUrdf(str(path)).nv)
+    except Exception:  # noqa: BLE001 - any failure means "Pinocchio does not load it"
+        return None
+
+
+def verify(path: Path, timeout: float) -> dict:
+    """``armdyn verify URDF --json`` (then with ``--inertia-check warn`` for placeholder
+    inertias) in a new process with an empty compile cache."""
+    start = time.perf_counter()
+    row: dict = {}
+    for inertia in ("strict", "warn"):
+        with tempfile.TemporaryDirectory() as cache:
+            env = {**os.environ, "ARMDYN_CACHE": cache}
+            cmd = [sys.executable, "-m", "armdyn", "verify", str(path), "--json",
+                   "--inertia-check", inertia]
+            try:
+                proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
+                                      env=env, cwd=cache)
+            except subprocess.TimeoutExpired:
+                return {"result": f"FAILED: timeout after {timeout:.0f} s",
+                        "seconds": time.perf_counter() - start}
+        err_lines = [s for s in proc.stderr.splitlines() if not s.startswith("warning:")]
+        if proc.returncode == 0:
+            row = {"result": "verified" if inertia == "strict" else "verified (warn)"}
+            break
+        failed = _failed_checks(proc.stdout)
+        if failed:
+            row = {"result": f"FAILED checks: {', '.join(failed)}"}
+            break
+        if proc.returncode == 2 and len(err_lines) == 1 and "error:" in err_lines[0]:
+            line = err_lines[0].split("error: ", 1)[1].replace(str(path), label(path))
+            row = {"result": f"refused: {line}"}
+            if inertia == "strict" and "--inertia-check warn" in line:
+                continue
+            break
+        tail = (err_lines or proc.stdout.splitlines() or ["no output"])[-1]
+        row = {"result": f"FAILED (exit {proc.returncode}): {tail[:200]}"}
+        break
+    return {**row, "seconds": time.perf_counter() - start}
+
+
+def _failed_checks(stdout: str) -> list[str]:
+    """The ids of the failing checks of a ``--json`` report (empty if it is none)."""
+    try:
+        report = json.loads(stdout)
+    except ValueError:
+        return []
+    return [c["id"] for c in report.get("checks", []) if not c.get("pass")]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", default="", help="comma-separated file names to run")
+    parser.add_argument("--timeout", type=float, default=900.0,
+                        help="seconds per verify process (default 900)")
+    parser.add_argument("--out", default=None, help="also write the table to this file")
+    args = parser.parse_args()
+    only = {s for s in args.only.split(",") if s}
+    rows, skipped = [], []
+    print(machine_line(), flush=True)
+    for path in zoo_urdfs():
+        if only and path.name not in only:
+            continue
+        nv = pinocchio_joints(path)
+        if nv is None:
+            skipped.append(label(path))
+            continue
+        res = verify(path, args.timeout)
+        rows.append((label(path), nv, res["result"], res["seconds"]))
+        print(f"| {rows[-1][0]} | {nv} | {res['result']} | {res['seconds']:.1f} |", flush=True)
+    n_ok = sum(r[2].startswith("verified") for r in rows)
+    n_failed = sum(r[2].startswith("FAILED") for r in rows)
+    lines = ["| URDF (below robots/) | joints (Pinocchio nv) | result | wall s |",
+             "|---|---|---|---|"]
+    lines += [f"| {r[0]} | {r[1]} | {r[2]} | {r[3]:.1f} |" for r in rows]
+    share = n_ok / len(rows) if rows else 0.0
+    lines.append("")
+    lines.append(f"{n_ok} of {len(rows)} verified ({100 * share:.1f} %; bar {100 * BAR:.0f} %), "
+                 f"{len(rows) - n_ok - n_failed} refused with one line, {n_failed} failed; "
+                 f"not loaded by Pinocchio: {', '.join(skipped) or 'none'}. "
+                 f"Load average at the end: {os.getloadavg()[0]:.1f}.")
+    text = "\n".join(lines) + "\n"
+    print(text)
+    if args.out:
+        Path(args.out).write_text(text)
+    return 0 if share >= BAR and n_failed == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
