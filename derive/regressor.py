@@ -16,6 +16,7 @@ import casadi as ca
 import numpy as np
 
 from .coriolis import coriolis_expression
+from .crba import COMPOSITE_M_JOINTS, mass_matrix_expression
 from .forward import (
     FDMethod,
     check_fd_method,
@@ -254,7 +255,8 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
         theta = theta_std = ca.SX.sym("theta", N_BODY_PARAMS * n)
     tau_inertial = torque_expression(tree, q, dq, v, a, theta_std)
     Cv = torque_expression(tree, q, dq, v, zeros, theta_std, with_gravity=False)
-    M = ca.jacobian(tau_inertial, a)
+    M = (mass_matrix_expression(tree, q, theta_std) if n >= COMPOSITE_M_JOINTS
+         else ca.jacobian(tau_inertial, a))  # the same M; see derive.crba
     # Equal to ∂τ/∂v, but one composite-body expression: CSE-friendly and about as cheap as M.
     C = coriolis_expression(tree, q, dq, theta_std)
     G = ca.substitute(tau_inertial, ca.vertcat(dq, v, a), ca.SX.zeros(3 * n))
