@@ -205,7 +205,8 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
         else:
             fn = _with_cse(getattr(model, key))
             if fn.n_instructions() > SPLIT_INSTRUCTIONS:
-                proto, definition, new_blocks = emit_blocks(fn, f"{name}_{key}", args, outs,
+                proto, definition, new_blocks = emit_blocks(_sparse_outputs(fn),
+                                                            f"{name}_{key}", args, outs,
                                                             docs[key], BLOCK_INSTRUCTIONS)
                 blocks += new_blocks
             else:
@@ -260,6 +261,19 @@ LARGE_OPT = "-O1"
 """The optimization level recorded (``c_files["opt"]``) for a file with split functions."""
 PART_INSTRUCTIONS = 8000
 """Instructions per extra part holding blocks: parts the loader compiles at the same time."""
+
+
+def _sparse_outputs(fn: ca.Function) -> ca.Function:
+    """The same Function with its exactly-zero outputs structural (``ca.sparsify``).
+
+    The regressor is dense in CasADi (``SX.zeros``) but Y[j, block i] is 0 unless joint j
+    is an ancestor of body i: Talos full's Y has 19,360 entries, most of them 0, each an
+    output instruction. Structural zeros are written by the caller's zero-fill loops
+    instead (:func:`derive.cemit.emit_blocks`), so the compiler sees far fewer statements.
+    """
+    ins = fn.sx_in()
+    outs = [ca.sparsify(o) for o in fn.call(ins)]
+    return ca.Function(fn.name(), ins, outs, fn.name_in(), fn.name_out())
 
 
 def _block_parts(blocks: list[Block]) -> list[list[Block]]:
