@@ -164,7 +164,8 @@ def emit_blocks(fn: ca.Function, c_name: str, arg_names: list[str], out_names: l
     checks = " || ".join(f"!{x}" for x in arg_names + out_names)
     body.append(f"  if ({checks}) return -1;")
     for i, name in enumerate(out_names):
-        body.extend(_zero_fill(name, out_pos[i], fn.size1_out(i) * fn.size2_out(i)))
+        body.extend(_zero_fill(name, out_pos[i], fn.size1_out(i) * fn.size2_out(i),
+                               unroll=_UNROLL))
     body += calls
     body.append("  return 0;")
     return proto, f"/* {doc} */\n{proto}\n{{\n" + "\n".join(body) + "\n}\n", blocks
@@ -198,8 +199,15 @@ def _row_major_positions(sp: ca.Sparsity) -> list[int]:
     return [r * n_cols + c for r, c in zip(rows, cols, strict=True)]
 
 
-def _zero_fill(name: str, nonzeros: list[int], size: int) -> list[str]:
-    """Statements that zero the structurally zero entries of an output, in runs."""
+_UNROLL = 8
+"""Stores per iteration of the zero-fill loops of split functions: they are compiled at
+-O1, which neither vectorizes a loop nor turns it into ``memset``, so a plain loop costs three
+instructions per entry (Talos reduced's regressor: 70,000 instead of 45,000)."""
+
+
+def _zero_fill(name: str, nonzeros: list[int], size: int, unroll: int = 1) -> list[str]:
+    """Statements that zero the structurally zero entries of an output, in runs; with
+    ``unroll`` > 1 long runs are loops of that many stores per iteration."""
     is_nz = np.zeros(size, dtype=bool)
     is_nz[nonzeros] = True
     lines, k = [], 0
@@ -210,8 +218,14 @@ def _zero_fill(name: str, nonzeros: list[int], size: int) -> list[str]:
         start = k
         while k < size and not is_nz[k]:
             k += 1
-        if k - start <= 2:
+        if k - start <= 2 or (unroll > 1 and k - start < 2 * unroll):
             lines.extend(f"  {name}[{j}] = 0.0;" for j in range(start, k))
+        elif unroll > 1:
+            end = start + (k - start) // unroll * unroll
+            stores = " ".join(f"{name}[k + {u}] = 0.0;" for u in range(unroll))
+            lines.append(f"  {{ int k; for (k = {start}; k < {end}; k += {unroll}) {{ "
+                         f"{stores} }} }}")
+            lines.extend(f"  {name}[{j}] = 0.0;" for j in range(end, k))
         else:
             lines.append(f"  {{ int k; for (k = {start}; k < {k}; ++k) {name}[k] = 0.0; }}")
     return lines
