@@ -44,9 +44,11 @@ def zoo_urdfs() -> list[Path]:
 
 
 def label(path: Path) -> str:
-    """The path below ``robots/`` (two files are named anymal.urdf)."""
+    """The path below example-robot-data's ``robots/`` (two files are named anymal.urdf)."""
     parts = path.parts
-    return "/".join(parts[len(parts) - parts[::-1].index("robots"):])
+    if "example-robot-data" in parts:
+        return "/".join(parts[parts.index("example-robot-data") + 2:])
+    return path.name
 
 
 def pinocchio_joints(path: Path) -> int | None:
