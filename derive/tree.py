@@ -474,10 +474,26 @@ def _build(path: object, sha: str, robot, inertia: str) -> KinematicTree:
             raise URDFValueError(path, f"link {quote_name(b.name)}",
                                  "has inertial parameters or a placement that overflow",
                                  "give masses, inertias and origins in SI units")
+    _massless_subtrees(bodies, thetas, warnings)
     bodies = [_with_theta(b, t) for b, t in zip(bodies, thetas, strict=True)]
     name = robot.name
     return KinematicTree(name=name, path=str(path), sha256=sha, bodies=tuple(bodies),
                          warnings=tuple(warnings))
+
+
+def _massless_subtrees(bodies: list[Body], thetas: list, warnings: list[str]) -> None:
+    """Warn about a movable joint that moves nothing massive: M has a zero row there, so it
+    is singular and q̈ undefined (Pinocchio's aba returns NaN too). Romeo's fingers are so
+    (no <inertial>). Kept, as massless links are: Y, M, C and G stay valid."""
+    massive = [bool(np.any(t != 0.0)) for t in thetas]
+    for i in reversed(range(len(bodies))):
+        if bodies[i].parent >= 0:
+            massive[bodies[i].parent] |= massive[i]
+    for b, m in zip(bodies, massive, strict=True):
+        if not m and (b.parent < 0 or massive[b.parent]):  # the top of a massless subtree
+            warnings.append(f"joint {quote_name(b.joint)} (and any joint below it) moves only "
+                            "massless links, so M is singular and the forward dynamics "
+                            "undefined; give its links <inertial> elements or make it fixed")
 
 
 def _with_theta(body: Body, theta: np.ndarray) -> Body:

@@ -279,3 +279,29 @@ def test_size_limits(tmp_path, parents, refused):
     with pytest.raises(errors.URDFStructureError, match=refused) as info:
         load_tree(path)
     _check_message(str(info.value), path, "<robot>")
+
+
+def test_joint_moving_only_massless_links_is_kept_with_a_warning(tmp_path):
+    """M is singular there (Romeo's fingers): one warning for the top of the massless
+    subtree, the model kept (massless links are accepted on purpose)."""
+    path = _tree_urdf(tmp_path / "t.urdf", [0, 1, 2, 3])
+    text = path.read_text()
+    for k in (3, 4):  # links l3, l4: no <inertial>
+        start = text.index(f'<link name="l{k}">')
+        text = text[:start] + f'<link name="l{k}"/>' + text[text.index("</link>", start) + 7:]
+    path.write_text(text)
+    tree = load_tree(path)
+    notes = [w for w in tree.warnings if "massless" in w]
+    assert len(notes) == 1 and notes[0].startswith("joint 'j3' ") and "singular" in notes[0]
+    M = np.asarray(_mass_matrix_at_zero(tree))
+    assert np.all(M[2:, :] == 0.0) and np.linalg.eigvalsh(M[:2, :2]).min() > 0
+    assert not [w for w in load_tree(_tree_urdf(tmp_path / "u.urdf", [0, 1, 2, 3])).warnings
+                if "massless" in w]
+
+
+def _mass_matrix_at_zero(tree):
+    """M at q = 0 from the symbolic model (rows of joints moving nothing are zero)."""
+    from armdyn.derive.regressor import build_model
+
+    model = build_model(tree)
+    return model.mass_matrix(np.zeros(tree.nv), tree.theta)
