@@ -55,7 +55,7 @@ def main() -> int:
     parser.add_argument("--robots", default="talos_left_arm,talos_reduced,talos_full,tiago_dual")
     args = parser.parse_args()
     print(f"load average (1 min) at the start: {os.getloadavg()[0]:.1f}")
-    print("| robot | joints | pairs | build s | emit s | instructions | C KiB | parts | "
+    print("| robot | joints | pairs | build s | emit s | CSE instructions | C KiB | parts | "
           "compile wall s | compile CPU s |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for name in args.robots.split(","):
