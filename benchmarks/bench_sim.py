@@ -3,7 +3,8 @@
 - arm3, paper-sin: Spong's law (fixed and fuzzy L) and the baselines, the C loop against
   the numpy reference loop (same law, same results);
 - Panda (example-robot-data, 9 joints with the fingers, 90 parameters; derived into a
-  temporary folder): every law in the C loop, and free motion (the plant alone);
+  temporary folder): every law in the C loop with each plant integrator (RK4, semi-implicit
+  Euler), and free motion (the plant alone, RK4);
 - the wall time of ``armdyn simulate --scenario paper`` (figures included).
 
 Times are the best of ``--repeat`` calls of ``sim.simloop.run_c`` (the ctypes call, the log
@@ -33,7 +34,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 from armdyn.derive import derive  # noqa: E402
 from armdyn.derive.loader import load  # noqa: E402
 from armdyn.sim.baselines import scaled_gamma  # noqa: E402
-from armdyn.sim.config import RunConfig  # noqa: E402
+from armdyn.sim.config import INTEGRATORS, RunConfig  # noqa: E402
 from armdyn.sim.plant import loaded_theta  # noqa: E402
 from armdyn.sim.reference import run_reference  # noqa: E402
 from armdyn.sim.scenario import load_scenario, runs  # noqa: E402
@@ -57,7 +58,7 @@ def _time(fn, repeat: int) -> float:
 def _row(label: str, cfg: RunConfig, repeat: int, numpy_too: bool) -> None:
     res = run_c(cfg)  # compile and warm up
     t_c = _time(lambda: run_c(cfg), repeat)
-    text = (f"{label:<34} C loop {t_c * 1e3:6.1f} ms ({cfg.t_end / t_c:5.0f}x real time"
+    text = (f"{label:<42} C loop {t_c * 1e3:6.1f} ms ({cfg.t_end / t_c:5.0f}x real time"
             f", status {res.status})")
     if numpy_too:
         t_py = _time(lambda: run_reference(cfg), 1)
@@ -98,8 +99,13 @@ def _panda(repeat: int) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         cfg = panda_config(Path(tmp))
         print(f"panda: {cfg.n} joints, {cfg.model.n_params} parameters", flush=True)
-        for law in ("none", *LAWS):
-            _row(f"panda/{law}", dataclasses.replace(cfg, controller=law), repeat, False)
+        for integrator in INTEGRATORS:
+            for law in ("none", *LAWS):
+                if law == "none" and integrator != "rk4":
+                    continue  # free motion diverges (falls) under the first-order scheme
+                _row(f"panda/{law}/{integrator}",
+                     dataclasses.replace(cfg, controller=law, integrator=integrator), repeat,
+                     False)
 
 
 def main() -> int:

@@ -23,6 +23,10 @@ EPS_MIN = 0.01
 """Default floor of the boundary layer eps (RunConfig and scenario files alike)."""
 GAINS = ("fixed", "fuzzy")
 """Adaptation gain L: a constant, or the fuzzy controller of Table 1."""
+INTEGRATORS = ("rk4", "semi-implicit-euler")
+"""Plant integrators, in the order of simloop.h's ARMDYN_INT_*: classical RK4 (four
+evaluations of the dynamics per substep; the default) or semi-implicit Euler (one; first
+order, for long sweeps; accuracy measured in docs/controller.md, "Plant integrator")."""
 
 
 @dataclass(frozen=True)
@@ -36,7 +40,8 @@ class RunConfig:
         traj: desired trajectory.
         t_end: horizon, s.
         dt: control period, s (zero-order hold in between).
-        substeps: RK4 steps per control period.
+        substeps: integrator steps per control period.
+        integrator: one of INTEGRATORS.
         q0, dq0: initial state, rad and rad/s.
         controller: one of CONTROLLERS.
         gamma: Slotine-Li's adaptation gains, the diagonal of Gamma: a scalar or (p,), each
@@ -66,6 +71,7 @@ class RunConfig:
     t_end: float = 10.0
     dt: float = 1e-3
     substeps: int = 1
+    integrator: str = "rk4"
     q0: np.ndarray | None = None
     dq0: np.ndarray | None = None
     controller: str = "robust"
@@ -167,10 +173,13 @@ STATUS = {0: "finished", 1: "diverged", 2: "a generated function failed",
 
 def finalize(cfg: RunConfig, q: np.ndarray, dq: np.ndarray, tau: np.ndarray, L: np.ndarray,
              rho: np.ndarray, eps: np.ndarray, status: int,
-             theta_hat: np.ndarray | None = None) -> Result:
-    """Builds a Result from logs of m samples, adding t and the desired trajectory."""
+             theta_hat: np.ndarray | None = None, qd: np.ndarray | None = None,
+             dqd: np.ndarray | None = None) -> Result:
+    """Builds a Result from logs of m samples, adding t and (unless logged as qd, dqd) the
+    desired trajectory."""
     m = q.shape[0]
     t = np.arange(m) * cfg.dt
-    qd, dqd, _ = cfg.traj.sample(t)
+    if qd is None or dqd is None:
+        qd, dqd, _ = cfg.traj.sample(t)
     return Result(t, q, dq, qd, dqd, tau, L, rho, eps, status, theta_hat)
 

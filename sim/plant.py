@@ -1,4 +1,5 @@
-"""The true arm: M(q; theta) ddq = tau - C(q, dq; theta) dq - G(q; theta), integrated by RK4.
+"""The true arm: M(q; theta) ddq = tau - C(q, dq; theta) dq - G(q; theta), integrated by RK4
+(or semi-implicit Euler, ``RunConfig.integrator``).
 
 The dynamics are the generated functions of ``derive`` evaluated with the TRUE parameters
 theta, which differ from the controller's nominal theta0 by an unknown payload at the tip.
@@ -98,6 +99,13 @@ class Plant:
         q_new = q + h / 6.0 * (dq + 2.0 * dq2 + 2.0 * dq3 + dq4)
         dq_new = dq + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
         return q_new, dq_new
+
+    def semi_implicit_euler(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray,
+                            h: float) -> tuple[np.ndarray, np.ndarray]:
+        """One semi-implicit Euler step of length h (s) with tau held: dq += h ddq(q, dq),
+        then q += h dq (the new dq); returns (q, dq) at t + h."""
+        dq_new = dq + h * self.accel(q, dq, tau)
+        return q + h * dq_new, dq_new
 
     def kinetic_energy(self, q: np.ndarray, dq: np.ndarray) -> float:
         """T = 1/2 dq^T M(q) dq, J."""

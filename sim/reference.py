@@ -11,7 +11,7 @@ import numpy as np
 
 from ..derive.errors import OptionError
 from .baselines import LAWS
-from .config import CONTROLLERS, Result, RunConfig, finalize
+from .config import CONTROLLERS, INTEGRATORS, Result, RunConfig, finalize
 from .controller import RobustAdaptive
 from .plant import Plant
 
@@ -49,6 +49,9 @@ def run_reference(cfg: RunConfig) -> Result:
     noise = cfg.noise()
     q, dq = cfg.vec("q0"), cfg.vec("dq0")
     h = cfg.dt / cfg.substeps
+    if cfg.integrator not in INTEGRATORS:
+        raise OptionError("integrator", cfg.integrator, f"use one of {INTEGRATORS}")
+    step = plant.rk4 if cfg.integrator == "rk4" else plant.semi_implicit_euler
     logs = {k: np.zeros((N + 1, n)) for k in ("q", "dq", "tau")}
     logs.update({k: np.zeros(N + 1) for k in ("L", "rho", "eps")})
     status, m = 0, N + 1
@@ -73,7 +76,7 @@ def run_reference(cfg: RunConfig) -> Result:
             break
         try:
             for _ in range(cfg.substeps):
-                q, dq = plant.rk4(q, dq, tau, h)
+                q, dq = step(q, dq, tau, h)
         except (np.linalg.LinAlgError, OptionError):  # NaN or singular M: blown up
             status, m = 3, k + 1
             break

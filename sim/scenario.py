@@ -24,7 +24,7 @@ import numpy as np
 from ..derive.errors import ArmdynError
 from ..derive.loader import CompiledModel, load
 from .baselines import scaled_gamma
-from .config import EPS_MIN, RunConfig
+from .config import EPS_MIN, INTEGRATORS, RunConfig
 from .derived import Design, design, loaded
 from .errors import ScenarioError
 from .fuzzy import FuzzyConfig, is_finite_number
@@ -43,8 +43,8 @@ ROBUST_NAMES = ("fixed", "fuzzy")
 SWEEP_KEYS = ("L", "payload", "eps_min")
 
 _TOP = {"description", "extends", "model", "payload", "trajectory", "initial", "t_end", "dt",
-        "substeps", "Kd", "Lambda", "bandwidth_hz", "rho0", "eps0", "eps_k", "eps_min",
-        "tau_max", "noise", "controllers", "sweep", "q_limit", "dq_limit", "lock"}
+        "substeps", "integrator", "Kd", "Lambda", "bandwidth_hz", "rho0", "eps0", "eps_k",
+        "eps_min", "tau_max", "noise", "controllers", "sweep", "q_limit", "dq_limit", "lock"}
 _REQUIRED = ("model", "trajectory", "t_end", "dt", "controllers")
 _EXCLUSIVE = ({"bandwidth_hz"}, {"Kd", "Lambda"})
 """Gains are derived from a bandwidth or given: a file that sets one drops the other it
@@ -263,6 +263,9 @@ def _validate(path: object, s: dict) -> None:
     sub = s.get("substeps", 1)
     if isinstance(sub, bool) or not isinstance(sub, int) or sub < 1:
         raise ScenarioError(path, "substeps", f"{sub!r} must be an integer >= 1")
+    integ = s.get("integrator", "rk4")
+    if integ not in INTEGRATORS:
+        raise ScenarioError(path, "integrator", f"{integ!r} is not one of {list(INTEGRATORS)}")
     if "bandwidth_hz" in s:
         _num(path, "bandwidth_hz", s["bandwidth_hz"])
     elif "Kd" not in s or "Lambda" not in s:
@@ -481,7 +484,7 @@ def _run_config(sc: Scenario, model: CompiledModel, ctrl: dict, override: dict,
     return RunConfig(
         model=model, theta_true=theta, theta0=model.theta.copy(), traj=traj,
         t_end=float(s["t_end"]), dt=float(s["dt"]), substeps=int(s.get("substeps", 1)),
-        controller=name, gamma=gamma, q0=q0, dq0=dq0,
+        integrator=s.get("integrator", "rk4"), controller=name, gamma=gamma, q0=q0, dq0=dq0,
         Kd=d.Kd.copy(), Lam=d.Lam.copy(), rho0=rho0, eps0=eps0,
         eps_k=float(s.get("eps_k", 1.0)), eps_min=eps_min,
         gain="fixed" if fixed else "fuzzy", L=float(ctrl.get("L", 1.0)),

@@ -17,13 +17,13 @@ import numpy as np
 
 from ..derive.cache import compile_cached
 from ..derive.errors import CompilerError, OptionError
-from .config import CONTROLLERS, GAINS, Result, RunConfig, finalize
+from .config import CONTROLLERS, GAINS, INTEGRATORS, Result, RunConfig, finalize
 from .fuzzy import AXES_MODES, CFuzzy, c_struct
 
 CSRC = Path(__file__).resolve().parent / "csrc"
 SOURCES = ("simloop.c", "fuzzy.c")
 HEADERS = ("simloop.h", "fuzzy.h")
-FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
+FLAGS = ("-std=c99", "-O3", "-fPIC", "-shared")
 
 _D = ctypes.c_double
 _DP = ctypes.POINTER(ctypes.c_double)
@@ -45,7 +45,7 @@ class CSim(ctypes.Structure):
         ("gain", ctypes.c_int), ("L", _D), ("fuzzy", CFuzzy), ("axes", ctypes.c_int),
         ("e_max", _D), ("de_max", _D), ("f_lam", _D), ("L_min", _D), ("L_max", _D),
         ("tau_max", _DP), ("noise", _DP), ("q_limit", _D), ("dq_limit", _D),
-        ("gamma", _DP),
+        ("gamma", _DP), ("integrator", ctypes.c_int),
     ]
 
 
@@ -53,7 +53,7 @@ class CLog(ctypes.Structure):
     """ctypes mirror of ``armdyn_sim_log``."""
 
     _fields_ = [("q", _DP), ("dq", _DP), ("tau", _DP), ("L", _DP), ("rho_hat", _DP),
-                ("eps", _DP), ("theta_hat", _DP)]
+                ("eps", _DP), ("theta_hat", _DP), ("qd", _DP), ("dqd", _DP)]
 
 
 def library_path() -> Path:
@@ -123,6 +123,8 @@ def run_c(cfg: RunConfig) -> Result:
         raise OptionError("controller", cfg.controller, f"use one of {CONTROLLERS}")
     if cfg.gain not in GAINS:
         raise OptionError("gain", cfg.gain, f"use one of {GAINS}")
+    if cfg.integrator not in INTEGRATORS:
+        raise OptionError("integrator", cfg.integrator, f"use one of {INTEGRATORS}")
     n, p, N = cfg.n, cfg.model.n_params, cfg.n_steps
     _check_sizes(cfg, n, p)
     slotine = cfg.controller == "slotine-li"
@@ -147,6 +149,7 @@ def run_c(cfg: RunConfig) -> Result:
     for name, arr in keep.items():
         setattr(s, name, None if arr is None else arr.ctypes.data_as(_DP))
     s.dt, s.substeps, s.n_steps = cfg.dt, cfg.substeps, N
+    s.integrator = INTEGRATORS.index(cfg.integrator)  # the order of ARMDYN_INT_*
     s.controller = CONTROLLERS.index(cfg.controller)  # the order of ARMDYN_CTRL_*
     s.rho0, s.eps0, s.eps_k, s.eps_min = cfg.rho0, cfg.eps0, cfg.eps_k, cfg.eps_min
     s.gain, s.L = GAINS.index(cfg.gain), cfg.L
@@ -155,11 +158,13 @@ def run_c(cfg: RunConfig) -> Result:
     s.axes = AXES_MODES.index(f.axes)
     s.e_max, s.de_max, s.f_lam, s.L_min, s.L_max = f.e_max, f.de_max, f.lam, f.L_min, f.L_max
     s.q_limit, s.dq_limit = cfg.q_limit, cfg.dq_limit
-    out = {k: np.zeros((N + 1, n)) for k in ("q", "dq", "tau")}
-    out.update({k: np.zeros(N + 1) for k in ("L", "rho_hat", "eps")})
-    theta_hat = np.zeros((N + 1, p)) if slotine else None
-    log = CLog(*(out[k].ctypes.data_as(_DP) for k in ("q", "dq", "tau", "L", "rho_hat", "eps")),
-               None if theta_hat is None else theta_hat.ctypes.data_as(_DP))
+    out = {k: np.empty((N + 1, n)) for k in ("q", "dq", "tau", "qd", "dqd")}
+    out.update({k: np.empty(N + 1) for k in ("L", "rho_hat", "eps")})
+    theta_hat = np.empty((N + 1, p)) if slotine else None
+    ptr = {k: v.ctypes.data_as(_DP) for k, v in out.items()}
+    log = CLog(*(ptr[k] for k in ("q", "dq", "tau", "L", "rho_hat", "eps")),
+               None if theta_hat is None else theta_hat.ctypes.data_as(_DP), ptr["qd"],
+               ptr["dqd"])
     done = ctypes.c_long(0)
     status = library().armdyn_sim_run(ctypes.byref(s), ctypes.byref(log), ctypes.byref(done))
     if status == 4:
@@ -168,4 +173,4 @@ def run_c(cfg: RunConfig) -> Result:
     m = done.value
     return finalize(cfg, out["q"][:m], out["dq"][:m], out["tau"][:m], out["L"][:m],
                     out["rho_hat"][:m], out["eps"][:m], status,
-                    None if theta_hat is None else theta_hat[:m])
+                    None if theta_hat is None else theta_hat[:m], out["qd"][:m], out["dqd"][:m])

@@ -28,7 +28,7 @@ def test_paper_runs_differ_only_in_the_law(arm3):
         fixed, fuzzy = runs(load_scenario(name), arm3)
         assert (fixed.controller, fuzzy.controller) == ("fixed", "fuzzy")
         a, b = fixed.config, fuzzy.config
-        for key in ("t_end", "dt", "eps0", "eps_k", "eps_min", "rho0", "substeps"):
+        for key in ("t_end", "dt", "eps0", "eps_k", "eps_min", "rho0", "substeps", "integrator"):
             assert getattr(a, key) == getattr(b, key)
         for key in ("theta_true", "theta0", "Kd", "Lam", "q0", "dq0"):
             np.testing.assert_array_equal(getattr(a, key), getattr(b, key))
@@ -66,6 +66,7 @@ BAD = [
     ({"Lambda": -30}, "Lambda"),
     ({"eps0": 0}, "eps0"),
     ({"substeps": 0}, "substeps"),
+    ({"integrator": "rk45"}, "integrator"),
     ({"controllers": [{"name": "pid", "L": 1}]}, "controllers[0].name"),
     ({"controllers": [{"name": "fixed", "L": -1}]}, "controllers[0].L"),
     ({"controllers": [{"name": "fixed"}]}, "controllers[0].L"),
@@ -287,3 +288,13 @@ def test_eps_min_default_is_one_constant(tmp_path, arm3):
     path.write_text(json.dumps(data))
     spec = runs(load_scenario(str(path)), arm3)[0]
     assert spec.config.eps_min == EPS_MIN == RunConfig.__dataclass_fields__["eps_min"].default
+
+
+def test_integrator_key_reaches_the_run(tmp_path, arm3):
+    data = json.loads(json.dumps(load_scenario("paper-cos").settings))
+    data["integrator"] = "semi-implicit-euler"
+    path = tmp_path / "euler.json"
+    path.write_text(json.dumps(data))
+    assert {spec.config.integrator for spec in runs(load_scenario(str(path)), arm3)} == {
+        "semi-implicit-euler"}
+    assert {spec.config.integrator for spec in runs(load_scenario("paper-cos"), arm3)} == {"rk4"}

@@ -16,7 +16,7 @@ from armdyn.sim.fuzzy import FuzzyConfig
 from armdyn.sim.reference import run_reference
 from armdyn.sim.simloop import run_c
 
-FIELDS = ("q", "dq", "tau", "L", "rho_hat", "eps")
+FIELDS = ("q", "dq", "tau", "L", "rho_hat", "eps", "qd", "dqd")
 
 CASES = {
     "fixed": {},
@@ -26,6 +26,9 @@ CASES = {
     "noise-limits-substeps": {"noise_q": 1e-4, "noise_dq": 1e-3, "seed": 7,
                               "tau_max": np.array([200.0, 400.0, 150.0]), "substeps": 2},
     "free": {"controller": "none", "q0": np.array([0.3, 0.5, -0.4])},
+    "semi-implicit-euler": {"integrator": "semi-implicit-euler", "substeps": 3},
+    "free-semi-implicit-euler": {"controller": "none", "integrator": "semi-implicit-euler",
+                                 "q0": np.array([0.3, 0.5, -0.4])},
 }
 
 
@@ -98,3 +101,37 @@ def test_non_positive_definite_mass_matrix_is_status_3_in_both_loops(paper_confi
     got, ref = run_c(cfg), run_reference(cfg)
     assert got.status == ref.status == 3
     assert len(got.t) == len(ref.t) == 1
+
+
+def test_reference_by_rotation_equals_sin_over_long_runs(paper_config):
+    """The C loop's q_d, dq_d (rotation by w dt, re-anchored every 512 periods) equal
+    c + A sin(w t + phi) and A w cos(w t + phi) computed afresh at every sample."""
+    cfg = paper_config(kind="sin", controller="none", t_end=40.0, q_limit=1e9, dq_limit=1e9)
+    got = run_c(cfg)
+    qd, dqd, _ = cfg.traj.sample(got.t)
+    assert len(got.t) == 40_001
+    np.testing.assert_allclose(got.qd, qd, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(got.dqd, dqd, rtol=0, atol=1e-13)
+
+
+def test_integrators_converge_at_their_order(paper_config):
+    """Against RK4 with 20 substeps: RK4 (one substep) is within 1e-9 rad; semi-implicit
+    Euler is first order (4 substeps cut its error about 4x) and within 1e-3 rad here."""
+    cfg = paper_config(kind="sin", t_end=2.0)
+    ref = run_c(dataclasses.replace(cfg, substeps=20)).q
+
+    def err(integrator, substeps):
+        q = run_c(dataclasses.replace(cfg, integrator=integrator, substeps=substeps)).q
+        return float(np.max(np.abs(q - ref)))
+
+    assert err("rk4", 1) < 1e-9
+    e1, e4 = err("semi-implicit-euler", 1), err("semi-implicit-euler", 4)
+    assert e1 < 1e-3
+    assert 3.0 < e1 / e4 < 5.0
+
+
+@pytest.mark.parametrize("runner", [run_c, run_reference], ids=["c", "numpy"])
+def test_unknown_integrator_is_one_line(paper_config, runner):
+    with pytest.raises(OptionError, match="integrator") as info:
+        runner(paper_config(t_end=0.01, integrator="rk45"))
+    assert "\n" not in str(info.value)

@@ -14,11 +14,15 @@
  *     computed-torq tau = M0 (ddq_d - 2 Lam de - Lam^2 e) + C0 dqm + G0
  *     pd-gravity    tau = G0(qm) - Kd r
  *   clip      tau to +-tau_max
- *   plant     RK4 substeps of M(q) ddq = tau - (C dq + G), tau held (zero-order hold)
+ *   plant     substeps of M(q) ddq = tau - (C dq + G), tau held (zero-order hold): RK4, or
+ *             semi-implicit Euler (dq += h ddq, q += h dq; one evaluation per substep)
  *   update    robust: Eq. 10 rho += dt L |w|;  eps = max(eps_min, eps exp(-k dt))
  *             slotine-li: theta_hat -= dt Gamma w
  * sim/reference.py performs the same operations in the same order; the numpy laws
- * (sim/controller.py, sim/baselines.py) are the reference.
+ * (sim/controller.py, sim/baselines.py) are the reference. One difference: the reference
+ * sinusoids come from sin and cos only every REANCHOR periods, and in between from the
+ * angle-addition rotation by w dt (exact to rounding, ~1e-13 rad over REANCHOR periods;
+ * libm's sincos was 10 % of a Panda run); the numpy loop evaluates sin and cos each time.
  */
 #include "simloop.h"
 
@@ -29,9 +33,13 @@
 size_t armdyn_sim_sizeof(void) { return sizeof(armdyn_sim); }
 size_t armdyn_sim_log_sizeof(void) { return sizeof(armdyn_sim_log); }
 
+/* Periods between exact sin/cos evaluations of the reference (see the top comment). */
+#define REANCHOR 512
+
 typedef struct work {
     double *M, *Y, *bias, *zero, *acc, *inv, *u, *w, *theta_u, *theta_hat;
     double *qs, *dqs, *k_dq[4], *k_ddq[4];
+    double *sn, *cs, *sn_d, *cs_d; /* sin, cos of the reference phases; of w dt */
 } work;
 
 /* In-place Cholesky M = L L^T (lower, row-major) and solve M x = b; b overwritten by x.
@@ -129,6 +137,21 @@ static int rk4(const armdyn_sim *s, work *wk, double *q, double *dq, const doubl
     return ARMDYN_SIM_OK;
 }
 
+/* One semi-implicit Euler step of length h with tau held: dq += h ddq(q, dq), q += h dq. */
+static int semi_implicit_euler(const armdyn_sim *s, work *wk, double *q, double *dq,
+                               const double *tau, double h)
+{
+    int i, st = accel(s, wk, q, dq, tau, wk->k_ddq[0]);
+    if (st != ARMDYN_SIM_OK) {
+        return st;
+    }
+    for (i = 0; i < s->n; ++i) {
+        dq[i] += h * wk->k_ddq[0][i];
+        q[i] += h * dq[i];
+    }
+    return ARMDYN_SIM_OK;
+}
+
 static double norm(int n, const double *x)
 {
     double s = 0.0;
@@ -172,18 +195,49 @@ static double fuzzy_gain(const armdyn_sim *s, const double *e, const double *de,
     return s->L_min + (s->L_max - s->L_min) * armdyn_fuzzy_infer(&s->fuzzy, x1, x2);
 }
 
-/* Reference errors at time t: e = qm - q_d, de = dqm - dq_d, v = dq_d - Lam e,
- * a = ddq_d - Lam de, r = dqm - v; ddqd is ddq_d. Each (n). */
-static void errors(const armdyn_sim *s, double t, const double *qm, const double *dqm,
-                   double *e, double *de, double *v, double *a, double *r, double *ddqd)
+static int has_traj(const armdyn_sim *s)
+{
+    return s->traj_c != NULL && s->traj_A != NULL && s->traj_w != NULL && s->traj_phi != NULL;
+}
+
+/* wk->sn, wk->cs = sin, cos(w t_k + phi) at period k (called for k = 0, 1, 2, ... in order). */
+static void reference_phase(const armdyn_sim *s, work *wk, long k)
+{
+    int i;
+    if (!has_traj(s)) {
+        return;
+    }
+    if (k % REANCHOR == 0) {
+        double t = (double)k * s->dt;
+        for (i = 0; i < s->n; ++i) {
+            double ph = s->traj_w[i] * t + s->traj_phi[i];
+            wk->sn[i] = sin(ph);
+            wk->cs[i] = cos(ph);
+        }
+        return;
+    }
+    for (i = 0; i < s->n; ++i) {
+        double sn = wk->sn[i], cs = wk->cs[i];
+        wk->sn[i] = sn * wk->cs_d[i] + cs * wk->sn_d[i];
+        wk->cs[i] = cs * wk->cs_d[i] - sn * wk->sn_d[i];
+    }
+}
+
+/* Reference errors at the current phase (wk->sn, wk->cs): e = qm - q_d, de = dqm - dq_d,
+ * v = dq_d - Lam e, a = ddq_d - Lam de, r = dqm - v; ddqd is ddq_d; qd, dqd are q_d, dq_d.
+ * Each (n). */
+static void errors(const armdyn_sim *s, const work *wk, const double *qm, const double *dqm,
+                   double *e, double *de, double *v, double *a, double *r, double *qdv,
+                   double *dqdv, double *ddqd)
 {
     int i;
     for (i = 0; i < s->n; ++i) {
-        double ph = s->traj_w[i] * t + s->traj_phi[i];
         double A = s->traj_A[i], w = s->traj_w[i];
-        double qd = s->traj_c[i] + A * sin(ph);
-        double dqd = A * w * cos(ph);
-        ddqd[i] = -A * w * w * sin(ph);
+        double qd = s->traj_c[i] + A * wk->sn[i];
+        double dqd = A * w * wk->cs[i];
+        qdv[i] = qd;
+        dqdv[i] = dqd;
+        ddqd[i] = -A * w * w * wk->sn[i];
         e[i] = qm[i] - qd;
         de[i] = dqm[i] - dqd;
         v[i] = dqd - s->Lam[i] * e[i];
@@ -192,18 +246,27 @@ static void errors(const armdyn_sim *s, double t, const double *qm, const double
     }
 }
 
-/* tau = Y theta - Kd r (Y in wk->Y). */
+/* tau = Y theta - Kd r (Y in wk->Y). Four partial sums per row: one running sum is a chain
+ * of dependent additions (without -ffast-math the compiler may not reorder it), which made
+ * this product a third of a Panda run's control time. */
 static void y_theta_minus_kd_r(const armdyn_sim *s, work *wk, const double *theta,
                                const double *r, double *tau)
 {
     const int n = s->n, p = s->p;
     int i, j;
     for (i = 0; i < n; ++i) {
-        double acc = 0.0;
-        for (j = 0; j < p; ++j) {
-            acc += wk->Y[i * p + j] * theta[j];
+        const double *Yi = wk->Y + i * p;
+        double acc[4] = {0.0, 0.0, 0.0, 0.0};
+        for (j = 0; j + 4 <= p; j += 4) {
+            acc[0] += Yi[j] * theta[j];
+            acc[1] += Yi[j + 1] * theta[j + 1];
+            acc[2] += Yi[j + 2] * theta[j + 2];
+            acc[3] += Yi[j + 3] * theta[j + 3];
         }
-        tau[i] = acc - s->Kd[i] * r[i];
+        for (; j < p; ++j) {
+            acc[0] += Yi[j] * theta[j];
+        }
+        tau[i] = ((acc[0] + acc[1]) + (acc[2] + acc[3])) - s->Kd[i] * r[i];
     }
 }
 
@@ -305,11 +368,12 @@ static int law_pd_gravity(const armdyn_sim *s, work *wk, const double *qm, const
     return ARMDYN_SIM_OK;
 }
 
-/* Sampled control law at time t from the measured state; fills tau (clipped to +-tau_max),
- * and for Spong's law *L_out (the gain) and *nw_out (|Y^T r|), else 0. */
-static int control(const armdyn_sim *s, work *wk, double t, const double *qm,
-                   const double *dqm, double rho, double eps, double *tau, double *L_out,
-                   double *nw_out)
+/* Sampled control law at the current reference phase from the measured state; fills tau
+ * (clipped to +-tau_max), qd and dqd (the reference), and for Spong's law *L_out (the gain)
+ * and *nw_out (|Y^T r|), else 0. */
+static int control(const armdyn_sim *s, work *wk, const double *qm, const double *dqm,
+                   double rho, double eps, double *tau, double *qd, double *dqd,
+                   double *L_out, double *nw_out)
 {
     const int n = s->n;
     double e[64], de[64], v[64], a[64], r[64], ddqd[64];
@@ -317,12 +381,18 @@ static int control(const armdyn_sim *s, work *wk, double t, const double *qm,
     *L_out = 0.0; /* also the logged values when the model fails below */
     *nw_out = 0.0;
     if (s->controller == ARMDYN_CTRL_NONE) {
+        if (has_traj(s)) { /* optional without a law: logged only */
+            errors(s, wk, qm, dqm, e, de, v, a, r, qd, dqd, ddqd);
+        }
         for (i = 0; i < n; ++i) {
             tau[i] = 0.0;
+            if (!has_traj(s)) {
+                qd[i] = dqd[i] = 0.0;
+            }
         }
         return ARMDYN_SIM_OK;
     }
-    errors(s, t, qm, dqm, e, de, v, a, r, ddqd);
+    errors(s, wk, qm, dqm, e, de, v, a, r, qd, dqd, ddqd);
     switch (s->controller) {
     case ARMDYN_CTRL_ROBUST:
         st = law_robust(s, wk, qm, dqm, e, de, v, a, r, rho, eps, tau, L_out, nw_out);
@@ -365,7 +435,8 @@ static int bad_state(const armdyn_sim *s, const double *q, const double *dq,
 static int check_args(const armdyn_sim *s, const armdyn_sim_log *log)
 {
     if (s == NULL || log == NULL || s->n < 1 || s->n > 64 || s->p < 1 || s->n_steps < 0
-        || s->substeps < 1 || !(s->dt > 0.0) || s->regressor == NULL
+        || s->substeps < 1 || !(s->dt > 0.0) || s->integrator < ARMDYN_INT_RK4
+        || s->integrator > ARMDYN_INT_SEMI_IMPLICIT_EULER || s->regressor == NULL
         || s->mass_matrix == NULL || s->torque == NULL || s->theta_true == NULL
         || s->theta0 == NULL || s->q0 == NULL || s->dq0 == NULL || log->q == NULL
         || log->dq == NULL || log->tau == NULL || log->L == NULL || log->rho_hat == NULL
@@ -407,7 +478,7 @@ int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done)
     int n, p, i, j, robust, st = ARMDYN_SIM_OK;
     long k;
     double *buf, *q, *dq, *qm, *dqm, *tau;
-    double rho, eps, L = 0.0, nw = 0.0, h, decay, t;
+    double rho, eps, L = 0.0, nw = 0.0, h, decay, qd[64], dqd[64];
     work wk;
     *done = 0;
     if (check_args(s, log)) {
@@ -415,7 +486,7 @@ int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done)
     }
     n = s->n;
     p = s->p;
-    buf = (double *)calloc((size_t)(n * n + n * p + 4 * p + 21 * n), sizeof(double));
+    buf = (double *)calloc((size_t)(n * n + n * p + 4 * p + 25 * n), sizeof(double));
     if (buf == NULL) {
         return ARMDYN_SIM_NO_MEMORY;
     }
@@ -439,6 +510,14 @@ int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done)
     dq = q + n;
     qm = dq + n;
     dqm = qm + n;
+    wk.sn = dqm + n;
+    wk.cs = wk.sn + n;
+    wk.sn_d = wk.cs + n;
+    wk.cs_d = wk.sn_d + n;
+    for (i = 0; has_traj(s) && i < n; ++i) {
+        wk.sn_d[i] = sin(s->traj_w[i] * s->dt);
+        wk.cs_d[i] = cos(s->traj_w[i] * s->dt);
+    }
     memcpy(q, s->q0, (size_t)n * sizeof(double));
     memcpy(dq, s->dq0, (size_t)n * sizeof(double));
     memcpy(wk.theta_hat, s->theta0, (size_t)p * sizeof(double));
@@ -448,7 +527,6 @@ int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done)
     h = s->dt / s->substeps;
     decay = exp(-s->eps_k * s->dt);
     for (k = 0; k <= s->n_steps; ++k) {
-        t = (double)k * s->dt;
         tau = log->tau + k * n;
         for (i = 0; i < n; ++i) {
             qm[i] = q[i];
@@ -458,7 +536,14 @@ int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done)
                 dqm[i] += s->noise[k * 2 * n + n + i];
             }
         }
-        st = control(s, &wk, t, qm, dqm, rho, eps, tau, &L, &nw);
+        reference_phase(s, &wk, k);
+        st = control(s, &wk, qm, dqm, rho, eps, tau, qd, dqd, &L, &nw);
+        if (log->qd != NULL) {
+            memcpy(log->qd + k * n, qd, (size_t)n * sizeof(double));
+        }
+        if (log->dqd != NULL) {
+            memcpy(log->dqd + k * n, dqd, (size_t)n * sizeof(double));
+        }
         memcpy(log->q + k * n, q, (size_t)n * sizeof(double));
         memcpy(log->dq + k * n, dq, (size_t)n * sizeof(double));
         log->L[k] = L;
@@ -479,7 +564,8 @@ int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done)
             break;
         }
         for (j = 0; j < s->substeps && st == ARMDYN_SIM_OK; ++j) {
-            st = rk4(s, &wk, q, dq, tau, h);
+            st = s->integrator == ARMDYN_INT_RK4 ? rk4(s, &wk, q, dq, tau, h)
+                                                 : semi_implicit_euler(s, &wk, q, dq, tau, h);
         }
         if (st != ARMDYN_SIM_OK) {
             break;

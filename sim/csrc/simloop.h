@@ -1,5 +1,5 @@
 /*
- * armdyn closed-loop simulation in C: the true arm (RK4, true parameters), a control law
+ * armdyn closed-loop simulation in C: the true arm (RK4 or semi-implicit Euler, true parameters), a control law
  * sampled with a zero-order hold, and logging into caller-provided arrays. Laws: Spong's
  * robust adaptive law (adaptation gain L fixed or from the fuzzy controller of Table 1),
  * and the baselines Slotine-Li adaptive control, computed torque and PD plus gravity
@@ -32,6 +32,10 @@ typedef int (*armdyn_torque_fn)(const double *q, const double *dq, const double 
 /** Controller kinds (sim.config.CONTROLLERS maps names to these). */
 enum { ARMDYN_CTRL_NONE = 0, ARMDYN_CTRL_ROBUST = 1, ARMDYN_CTRL_SLOTINE_LI = 2,
        ARMDYN_CTRL_COMPUTED_TORQUE = 3, ARMDYN_CTRL_PD_GRAVITY = 4 };
+/** Plant integrators (sim.config.INTEGRATORS): classical RK4 (four evaluations of the
+ *  dynamics per substep), or semi-implicit (symplectic) Euler (one evaluation:
+ *  dq += h ddq(q, dq), then q += h dq). */
+enum { ARMDYN_INT_RK4 = 0, ARMDYN_INT_SEMI_IMPLICIT_EULER = 1 };
 /** Adaptation gain kinds. */
 enum { ARMDYN_GAIN_FIXED = 0, ARMDYN_GAIN_FUZZY = 1 };
 /** Fuzzy axes modes, in the order of sim.fuzzy.AXES_MODES. */
@@ -52,7 +56,7 @@ typedef struct armdyn_sim {
     const double *theta_true;   /* (p) the plant's parameters */
     const double *theta0;       /* (p) the controller's nominal parameters */
     double dt;                  /* control period, s */
-    int substeps;               /* RK4 steps per control period */
+    int substeps;               /* integrator steps per control period */
     long n_steps;               /* control periods; n_steps + 1 samples are logged */
     const double *traj_c;       /* (n) q_d,i = c_i + A_i sin(w_i t + phi_i) */
     const double *traj_A;       /* (n) */
@@ -77,6 +81,7 @@ typedef struct armdyn_sim {
     double q_limit;             /* divergence: |q_i| > q_limit rad */
     double dq_limit;            /* divergence: |dq_i| > dq_limit rad/s */
     const double *gamma;        /* (p) diagonal of Gamma (Slotine-Li), or NULL for others */
+    int integrator;             /* ARMDYN_INT_* */
 } armdyn_sim;
 
 /** Logs, each with n_steps + 1 rows; sample k is at t_k = k dt, tau[k] is held on
@@ -90,6 +95,8 @@ typedef struct armdyn_sim_log {
     double *rho_hat;  /* (n_steps + 1) */
     double *eps;      /* (n_steps + 1) */
     double *theta_hat; /* (n_steps + 1, p) Slotine-Li's estimate, or NULL (not logged) */
+    double *qd;       /* (n_steps + 1, n) desired trajectory the law used, or NULL */
+    double *dqd;      /* (n_steps + 1, n) or NULL */
 } armdyn_sim_log;
 
 /** sizeof(armdyn_sim), sizeof(armdyn_sim_log), so that a foreign caller can check layouts. */
