@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from .config import STATUS, Result, RunConfig
+from .tuning import spectral_radius
 
 CAUSES = ("stiffness", "robust-gain", "saturation", "joint-limit", "unclassified")
 """Diagnosed causes, in the order that breaks ties between equal onsets."""
@@ -96,16 +97,6 @@ def _loop(law: str, M: np.ndarray, Mhat: np.ndarray, K: np.ndarray, lam: np.ndar
     return np.linalg.solve(M, Mhat * lam + K), np.linalg.solve(M, K * lam)
 
 
-def _radius(D: np.ndarray, B: np.ndarray, dt: float) -> np.ndarray:
-    """Spectral radius of the held-torque error map over one period dt (module docstring)."""
-    n = D.shape[-1]
-    eye = np.broadcast_to(np.eye(n), D.shape)
-    top = np.concatenate([eye - 0.5 * dt * dt * B, dt * eye - 0.5 * dt * dt * D], axis=-1)
-    bottom = np.concatenate([-dt * B, eye - dt * D], axis=-1)
-    A = np.concatenate([top, bottom], axis=-2)
-    return np.max(np.abs(np.linalg.eigvals(A)), axis=-1)
-
-
 def sampled_radius(M: np.ndarray, Mhat: np.ndarray, K: np.ndarray, lam: np.ndarray,
                    dt: float, law: str = "robust") -> np.ndarray:
     """Spectral radius of the sampled error dynamics (above 1: the sampled loop is unstable).
@@ -123,7 +114,7 @@ def sampled_radius(M: np.ndarray, Mhat: np.ndarray, K: np.ndarray, lam: np.ndarr
     """
     D, B = _loop(law, np.asarray(M, float), np.asarray(Mhat, float), np.asarray(K, float),
                  np.asarray(lam, float))
-    return _radius(D, B, float(dt))
+    return np.asarray(spectral_radius(D, B, float(dt)))
 
 
 def _largest_stable(f, hi: float) -> float | None:

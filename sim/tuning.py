@@ -63,16 +63,19 @@ def bandwidth_gains(M0: np.ndarray, bandwidth_hz: float) -> tuple[np.ndarray, np
 
 
 def sampled_matrix(P: np.ndarray, Q: np.ndarray, dt: float) -> np.ndarray:
-    """(2n, 2n) A_d of ë = -P ė - Q e under a zero-order hold of period dt (s)."""
-    n = P.shape[0]
-    eye = np.eye(n)
-    return np.block([[eye - 0.5 * dt * dt * Q, dt * eye - 0.5 * dt * dt * P],
-                     [-dt * Q, eye - dt * P]])
+    """(..., 2n, 2n) A_d of ë = -P ė - Q e under a zero-order hold of period dt (s), for
+    P, Q of shape (..., n, n) (a stack of states at once)."""
+    eye = np.broadcast_to(np.eye(P.shape[-1]), P.shape)
+    top = np.concatenate([eye - 0.5 * dt * dt * Q, dt * eye - 0.5 * dt * dt * P], axis=-1)
+    bottom = np.concatenate([-dt * Q, eye - dt * P], axis=-1)
+    return np.concatenate([top, bottom], axis=-2)
 
 
-def spectral_radius(P: np.ndarray, Q: np.ndarray, dt: float) -> float:
-    """max |z| over the eigenvalues of :func:`sampled_matrix`."""
-    return float(np.max(np.abs(np.linalg.eigvals(sampled_matrix(P, Q, dt)))))
+def spectral_radius(P: np.ndarray, Q: np.ndarray, dt: float) -> float | np.ndarray:
+    """max |z| over the eigenvalues of :func:`sampled_matrix`: a float for (n, n) P and Q,
+    an array (...) for stacks."""
+    radius = np.max(np.abs(np.linalg.eigvals(sampled_matrix(P, Q, dt))), axis=-1)
+    return float(radius) if radius.ndim == 0 else radius
 
 
 def spong_loop(M: np.ndarray, K: np.ndarray, Lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
