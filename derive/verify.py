@@ -22,6 +22,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
+from .codegen import tool_versions
 from .errors import GeneratedCodeError
 from .loader import CompiledModel, edited_files, load
 from .manifest import Manifest
@@ -171,16 +172,21 @@ def run_checks(target: str | os.PathLike, n_states: int = 20, seed: int = 0,
                                      "`armdyn derive`")
         edited = len(edited_files(manifest))  # compiled anyway, with a warning: the
         compiled = load(target, allow_edited=edited > 0)  # other rows show what it changes
-        checks = _checks(urdf, compiled, n_states, seed, folder=target, edited=edited)
+        notes: list[str] = []
+        checks = _checks(urdf, compiled, n_states, seed, folder=target, edited=edited,
+                         notes=notes)
     else:
         with tempfile.TemporaryDirectory(prefix="armdyn-verify-") as tmp:
             manifest = derive(target, out=tmp, options=options)
             checks = _checks(target, load(manifest), n_states, seed)
-    return VerifyReport(str(target), manifest.name, tuple(checks), tuple(manifest.warnings))
+        notes = []
+    return VerifyReport(str(target), manifest.name, tuple(checks),
+                        (*manifest.warnings, *notes))
 
 
 def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,
-            folder: Path | None = None, edited: int = 0) -> list[Check]:
+            folder: Path | None = None, edited: int = 0,
+            notes: list[str] | None = None) -> list[Check]:
     options = DeriveOptions.from_dict(compiled.manifest.options)
     tree = load_tree(urdf, inertia=options.inertia)
     sym = build_symbolic(tree, options)
@@ -193,7 +199,7 @@ def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,
     checks = [*_parser_checks(tree, ref)]
     if folder is not None:
         checks.append(Check("files", float(edited), 0.0))  # error: files that differ
-        checks.append(_staleness(urdf, folder, sym))
+        checks.append(_staleness(urdf, folder, sym, notes if notes is not None else []))
     scale = _torque_scale(ref, states)
     checks += _identity_checks(sym, compiled, ref, states, theta, scale)
     checks += _compiled_vs_casadi(sym, compiled, states, theta, scale)
@@ -226,12 +232,34 @@ def _parser_checks(tree: KinematicTree, ref: PinocchioReference) -> list[Check]:
     ]
 
 
-def _staleness(urdf: Path, folder: Path, sym: SymbolicModel) -> Check:
-    """Regenerate in memory from the folder's URDF: every file must be byte-identical."""
+def toolchain_drift(manifest: Manifest) -> dict[str, tuple[str, str]]:
+    """Libraries that shaped the generated code whose installed version differs from the
+    one recorded in the manifest: name -> (recorded, installed)."""
+    now = tool_versions()
+    return {k: (v, now.get(k, "unknown")) for k, v in sorted(manifest.tools.items())
+            if now.get(k, "unknown") != v}
+
+
+def _staleness(urdf: Path, folder: Path, sym: SymbolicModel, notes: list[str]) -> Check:
+    """Regenerate in memory from the folder's URDF: every file must be byte-identical.
+
+    The bytes are a function of the inputs (the URDF and the options, both signed in the
+    manifest) and of the generator's versions. When the versions differ from the recorded
+    ones (e.g. the packaged arm3 under another CasADi), differing bytes are expected and do
+    not make the folder stale: the check passes, a note says so, and the numerical rows are
+    what verify the code."""
     manifest = Manifest.read(folder)
     code = generate_code(urdf, manifest.name, label=manifest.urdf["path"],
                          options=DeriveOptions.from_dict(manifest.options), model=sym)
     stale = len(stale_files(folder, code))
+    drift = toolchain_drift(manifest)
+    if stale and drift:
+        versions = ", ".join(f"{k} {a} (installed: {b})" for k, (a, b) in drift.items())
+        notes.append(f"{folder}: generated with {versions}; {stale} generated file(s) differ "
+                     "in bytes from what this installation writes, as expected across "
+                     "versions, so the staleness row passes on the signed inputs; run "
+                     "`armdyn derive` to get this installation's files")
+        stale = 0
     return Check("stale", float(stale), 0.0)
 
 

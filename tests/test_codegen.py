@@ -16,12 +16,19 @@ from conftest import ARM3_GENERATED, ARM3_URDF, ROOT
 
 
 def test_committed_arm3_is_not_stale():
-    """Fails when generated/arm3 differs from what `armdyn derive urdf/arm3.urdf` writes."""
+    """Fails when generated/arm3 differs from what `armdyn derive urdf/arm3.urdf` writes.
+    The bytes follow the toolchain too: the message names any version that differs from
+    the one recorded in the manifest (then re-derive, or install that version)."""
+    from armdyn.derive.manifest import Manifest
+    from armdyn.derive.verify import toolchain_drift
+
+    drift = toolchain_drift(Manifest.read(ARM3_GENERATED))
     code = generate_code(ARM3_URDF.relative_to(ROOT), "arm3")
     for fname, content in code.files.items():
         data = content if isinstance(content, bytes) else content.encode()
         assert (ARM3_GENERATED / fname).read_bytes() == data, (
-            f"generated/arm3/{fname} is stale: run `armdyn derive urdf/arm3.urdf`")
+            f"generated/arm3/{fname} is stale: run `armdyn derive urdf/arm3.urdf`"
+            + (f" (recorded -> installed versions: {drift})" if drift else ""))
 
 
 def test_derive_twice_is_byte_identical(tmp_path, robot_urdf):

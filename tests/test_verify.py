@@ -141,3 +141,23 @@ def test_verify_shows_what_reading_the_urdf_warned_about(tmp_path, capsys):
     report = run_checks(bad, n_states=2)
     assert any("<axsi>" in w for w in report.warnings)
     assert "warnings" in report.as_dict()
+
+
+@pytest.mark.parametrize("drift", [False, True], ids=["same-toolchain", "other-casadi"])
+def test_staleness_under_another_toolchain_passes_with_a_note(monkeypatch, drift):
+    """Differing bytes make a folder stale only when the generator's versions are the ones
+    recorded in its manifest; across versions (e.g. the packaged arm3 under another
+    CasADi, measured: casadi 3.7.2 writes 2 files differently) the row passes and a note
+    names the versions. The byte difference is simulated here; the versions are real."""
+    import armdyn.derive.verify as verify
+
+    monkeypatch.setattr(verify, "stale_files", lambda folder, code: ["arm3.c", "arm3.h"])
+    if drift:
+        real = verify.tool_versions()
+        monkeypatch.setattr(verify, "tool_versions", lambda: {**real, "casadi": "0.0.1"})
+    report = run_checks(ARM3_GENERATED, n_states=2)
+    assert report.check("stale").passed is drift
+    notes = [w for w in report.warnings if "differ in bytes" in w]
+    assert len(notes) == int(drift)
+    if drift:
+        assert "casadi 3." in notes[0] and "(installed: 0.0.1)" in notes[0]
