@@ -159,10 +159,19 @@ class Result:
         """(m, n) tracking error q - q_d, rad."""
         return self.q - self.qd
 
-    def arrays(self) -> dict[str, np.ndarray]:
-        """The logs by name (for npz files); ``theta_hat`` only when logged."""
+    def arrays(self, every: int = 1) -> dict[str, np.ndarray]:
+        """The logs by name (for npz files); ``theta_hat`` only when logged.
+
+        Args:
+            every: keep samples 0, every, 2 every, ... and always the last one (the end of
+                the run, or the first bad sample of a diverged run).
+        """
         names = ("t", "q", "dq", "qd", "dqd", "tau", "L", "rho_hat", "eps", "theta_hat")
-        return {k: getattr(self, k) for k in names if getattr(self, k) is not None}
+        m = len(self.t)
+        rows = np.arange(0, m, max(1, int(every)))
+        if m and rows[-1] != m - 1:
+            rows = np.append(rows, m - 1)
+        return {k: getattr(self, k)[rows] for k in names if getattr(self, k) is not None}
 
 
 STATUS = {0: "finished", 1: "diverged", 2: "a generated function failed",

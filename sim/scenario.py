@@ -43,8 +43,9 @@ ROBUST_NAMES = ("fixed", "fuzzy")
 SWEEP_KEYS = ("L", "payload", "eps_min")
 
 _TOP = {"description", "extends", "model", "payload", "trajectory", "initial", "t_end", "dt",
-        "substeps", "integrator", "Kd", "Lambda", "bandwidth_hz", "rho0", "eps0", "eps_k",
-        "eps_min", "tau_max", "noise", "controllers", "sweep", "q_limit", "dq_limit", "lock"}
+        "substeps", "integrator", "save_every", "Kd", "Lambda", "bandwidth_hz", "rho0",
+        "eps0", "eps_k", "eps_min", "tau_max", "noise", "controllers", "sweep", "q_limit",
+        "dq_limit", "lock"}
 _REQUIRED = ("model", "trajectory", "t_end", "dt", "controllers")
 _EXCLUSIVE = ({"bandwidth_hz"}, {"Kd", "Lambda"})
 """Gains are derived from a bandwidth or given: a file that sets one drops the other it
@@ -263,6 +264,10 @@ def _validate(path: object, s: dict) -> None:
     sub = s.get("substeps", 1)
     if isinstance(sub, bool) or not isinstance(sub, int) or sub < 1:
         raise ScenarioError(path, "substeps", f"{sub!r} must be an integer >= 1")
+    every = s.get("save_every", 1)
+    if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+        raise ScenarioError(path, "save_every", f"{every!r} must be an integer >= 1 (keep "
+                            "every k-th sample in the .npz files; 1 keeps all)")
     integ = s.get("integrator", "rk4")
     if integ not in INTEGRATORS:
         raise ScenarioError(path, "integrator", f"{integ!r} is not one of {list(INTEGRATORS)}")

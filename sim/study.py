@@ -128,9 +128,11 @@ def run_study(names: list[str], progress: TextIO | None = sys.stderr,
         for spec in specs:
             res, cause, _ = next(outcomes)
             entry = run_metrics(spec, res, cause)
+            every = int(sc.settings.get("save_every", 1))
+            entry["save_every"] = every
             results.append((spec, res, entry))
             entries.append(entry)
-            files[entry["file"]] = npz_bytes(res.arrays())
+            files[entry["file"]] = npz_bytes(res.arrays(every))
         if figures:
             from .plots import scenario_figures
 

@@ -321,3 +321,28 @@ def test_summary_names_each_law(capsys, tmp_path):
     doc = json.loads((out / "metrics.json").read_text())
     for line, e in zip(lines, doc["runs"], strict=True):
         assert f"peak |tau| {max(e['peak_torque']):.3g} N m" in line
+
+
+def test_save_every_thins_the_npz_and_keeps_the_last_sample(tmp_path, paper_out):
+    """``save_every: k`` keeps samples 0, k, 2k, ... and the last one (here the first bad
+    sample of a diverged run); metrics are those of the full-rate run."""
+    entries = {}
+    for L in (1.0, 30.0):
+        path = _scenario(tmp_path, f"thin-{L:g}", save_every=7,
+                         controllers=[{"name": "fixed", "L": L}])
+        out = tmp_path / f"out-{L:g}"
+        assert main(["simulate", "--scenario", str(path), "--out", str(out), "--jobs", "1"]) == 0
+        (entries[L],) = json.loads((out / "metrics.json").read_text())["runs"]
+        entries[L]["path"] = out / entries[L]["file"]
+    ok, wild = entries[1.0], entries[30.0]
+    assert ok["save_every"] == wild["save_every"] == 7
+    full = next(r for r in json.loads((paper_out / "metrics.json").read_text())["runs"]
+                if r["scenario"] == "paper-cos" and r["controller"] == "fixed")
+    assert ok["rms_tail"] == full["rms_tail"]  # the same run at full rate, L = 1
+    with np.load(ok["path"]) as z, np.load(paper_out / full["file"]) as f:
+        rows = np.r_[np.arange(0, 10001, 7), 10000]
+        np.testing.assert_array_equal(z["q"], f["q"][rows])
+        np.testing.assert_array_equal(z["t"], f["t"][rows])
+    with np.load(wild["path"]) as z:
+        assert wild["status"] == "diverged" and z["t"][-1] == wild["diverged_at"]
+        assert len(z["t"]) - 1 == int(np.ceil(round(wild["diverged_at"] / 1e-3) / 7))
