@@ -19,7 +19,8 @@ def _options(args: argparse.Namespace):
     friction = tuple(k for k in (args.friction or "").split(",") if k and k != "none")
     width = {} if args.coulomb_width is None else {"coulomb_width": args.coulomb_width}
     return DeriveOptions(params=args.params, friction=friction, inertia=args.inertia_check,
-                         strict_urdf=args.strict_urdf, derivatives=args.derivatives, **width)
+                         strict_urdf=args.strict_urdf, derivatives=args.derivatives,
+                         root=args.root, **width)
 
 
 def _derive(args: argparse.Namespace) -> int:
@@ -28,7 +29,9 @@ def _derive(args: argparse.Namespace) -> int:
     manifest = derive(args.urdf, out=args.out, name=args.name, options=_options(args))
     for line in manifest.warnings:
         print(f"warning: {line}", file=sys.stderr)
-    print(f"wrote {manifest.folder}: {manifest.nv} joints, {manifest.n_params} "
+    dofs = (f"{manifest.nv} joints" if manifest.root == "fixed" else
+            f"free-flyer base + {manifest.nv - 6} joints (nq {manifest.nq}, nv {manifest.nv})")
+    print(f"wrote {manifest.folder}: {dofs}, {manifest.n_params} "
           f"{manifest.params} parameters; C API in {manifest.c_files['header']}: "
           + ", ".join(manifest.c_api.values()))
     return 0
@@ -140,6 +143,10 @@ def _add_model_options(p: argparse.ArgumentParser, note: str = "") -> None:
     p.add_argument("--strict-urdf", action="store_true",
                    help="refuse elements URDF parsers skip (misspelled or misplaced, e.g. "
                    "<axsi>) and repeated ones (two <mass>) instead of warning")
+    p.add_argument("--root", choices=("fixed", "free-flyer"), default="fixed",
+                   help="fixed (default): the URDF's root link is bolted to the world (arms); "
+                   "free-flyer: it floats, q = [x y z qx qy qz qw joints] (legged robots, "
+                   "humanoids), as Pinocchio's JointModelFreeFlyer")
     p.add_argument("--derivatives", action="store_true",
                    help="also generate the exact derivatives of torque and forward dynamics "
                    "(NAME_torque_derivatives, NAME_forward_dynamics_derivatives); slower to "

@@ -36,7 +36,7 @@ def c_double(x: float) -> str:
 
 
 def emit_function(fn: ca.Function, c_name: str, arg_names: list[str],
-                  out_names: list[str], doc: str) -> tuple[str, str]:
+                  out_names: list[str], doc: str, prologue: str = "") -> tuple[str, str]:
     """Print a C function computing ``fn``; every output dense and row-major.
 
     Args:
@@ -45,6 +45,8 @@ def emit_function(fn: ca.Function, c_name: str, arg_names: list[str],
         arg_names: C names of the inputs (``const double *``), one per input of ``fn``.
         out_names: C names of the outputs (``double *``), one per output of ``fn``.
         doc: one-line comment placed above the function.
+        prologue: C statements run after the NULL checks, before anything is written
+            (e.g. the free-flyer's quaternion check, which returns a status).
 
     Returns:
         The declaration (prototype without ``;``) and the definition.
@@ -57,6 +59,8 @@ def emit_function(fn: ca.Function, c_name: str, arg_names: list[str],
         body.append("  double " + ", ".join(f"w{k}" for k in range(nw)) + ";")
     checks = " || ".join(f"!{x}" for x in arg_names + out_names)
     body.append(f"  if ({checks}) return -1;")
+    if prologue:
+        body.append(prologue)
     out_pos = [_row_major_positions(fn.sparsity_out(i)) for i in range(fn.n_out())]
     for i, name in enumerate(out_names):
         body.extend(_zero_fill(name, out_pos[i], fn.size1_out(i) * fn.size2_out(i)))

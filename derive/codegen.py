@@ -20,6 +20,7 @@ import numpy as np
 from .casadi_api import casadi_entry_points
 from .cemit import canonicalize, emit_function
 from .errors import OptionError
+from .floating import QUAT_STATUS, quaternion_check_c
 from .forward import ltdl_solve_function
 from .manifest import MANIFEST_FILE, Manifest
 from .regressor import SymbolicModel
@@ -77,12 +78,15 @@ BATCH_KEY = "regressor_batch"
 """The batch entry point: ``NAME_regressor`` over N samples (see :func:`_batch_entry`)."""
 
 
-def _batch_entry(name: str, n: int, p: int) -> tuple[str, str]:
+def _batch_entry(name: str, n: int, p: int, nq: int | None = None) -> tuple[str, str]:
     """Prototype and definition of ``NAME_regressor_batch``, a loop around ``NAME_regressor``.
 
-    Sample k reads ``q + k n`` (likewise dq, v, a: (N, n) row-major) and writes ``Y + k n p``
-    (Y: (N, n, p) row-major, i.e. the N regressors stacked into an (N n, p) matrix).
+    Sample k reads ``q + k nq`` and ``dq + k n`` (likewise v, a: (N, n) row-major) and writes
+    ``Y + k n p`` (Y: (N, n, p) row-major, i.e. the N regressors stacked into an (N n, p)
+    matrix). nq is n unless the base floats.
     """
+    nq = n if nq is None else nq
+    q_at = "q + i" if nq == n else f"q + k * {nq}u"
     proto = (f"int {name}_{BATCH_KEY}(size_t N, const double *q, const double *dq, "
              "const double *v, const double *a, double *Y)")
     definition = (
@@ -92,12 +96,18 @@ def _batch_entry(name: str, n: int, p: int) -> tuple[str, str]:
         "  if (!q || !dq || !v || !a || !Y) return -1;\n"
         "  for (k = 0; k < N; ++k) {\n"
         f"    const size_t i = k * {n}u;\n"
-        f"    if ({name}_regressor(q + i, dq + i, v + i, a + i, Y + i * {p}u)) return -1;\n"
+        + (f"    if ({name}_regressor(q + i, dq + i, v + i, a + i, Y + i * {p}u)) return -1;\n"
+           if nq == n else  # the status tells a bad quaternion from a NULL pointer
+           f"    const int s = {name}_regressor({q_at}, dq + i, v + i, a + i, Y + i * {p}u);\n"
+           "    if (s) return s;\n") +
         "  }\n  return 0;\n}\n")
     return proto, definition
 
 
-def _input_size(arg: str, n: int, p: int) -> int:
+def _input_size(arg: str, n: int, p: int, nq: int | None = None) -> int:
+    """Doubles of one C input: θ has p, q has nq (n unless the base floats), the rest n."""
+    if arg == "q" and nq is not None:
+        return nq
     return p if arg == "theta" else n
 
 
@@ -177,7 +187,8 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
             ``NAME_forward_dynamics_derivatives``.
     """
     command = f"armdyn derive {urdf_label} --name {name}{flags}"
-    n, p = model.nv, model.n_params
+    n, p, nq = model.nv, model.n_params, model.nq
+    floating = model.tree.floating
     docs = {
         "regressor": f"Y(q, dq, v, a): {n}x{p} row-major; Y theta = M a + C v + G",
         "mass_matrix": f"M(q, theta): {n}x{n} row-major",
@@ -199,25 +210,31 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
     for key in keys:
         args, outs = API_ARGS[key]
         part = _PART_OF[key] if derivatives else min(_PART_OF[key], C_PARTS)
+        prologue = quaternion_check_c() if floating and "q" in args else ""
         if key == "forward_dynamics":
-            proto, definition = _forward_dynamics_c(model, name, docs[key])
+            proto, definition = _forward_dynamics_c(model, name, docs[key], prologue)
         else:
             proto, definition = emit_function(_with_cse(getattr(model, key)),
-                                              f"{name}_{key}", args, outs, docs[key])
-        protos.append(f"/* {docs[key]}; returns 0, or -1 for a NULL pointer. */\n{proto};")
+                                              f"{name}_{key}", args, outs, docs[key],
+                                              prologue=prologue)
+        status = (f"returns 0, -1 for a NULL pointer, {QUAT_STATUS} for a base quaternion "
+                  "q[3:7] off unit norm" if prologue else "returns 0, or -1 for a NULL pointer")
+        protos.append(f"/* {docs[key]}; {status}. */\n{proto};")
         defs[part].append(definition)
-    proto, definition = _batch_entry(name, n, p)  # after NAME_regressor, in its part
-    protos.append(f"/* Y for N samples: q, dq, v, a (N, {n}), Y (N, {n}, {p}) row-major; "
+    proto, definition = _batch_entry(name, n, p, nq)  # after NAME_regressor, in its part
+    shapes = f"q (N, {nq}), dq, v, a (N, {n})" if floating else f"q, dq, v, a (N, {n})"
+    protos.append(f"/* Y for N samples: {shapes}, Y (N, {n}, {p}) row-major; "
                   f"returns 0, or -1 for a NULL pointer (N > 0). */\n{proto};")
     defs[_PART_OF["regressor"]].append(definition)
     guard = f"{name.upper()}_ARMDYN_H"
     h_text = (f"{header}#ifndef {guard}\n#define {guard}\n\n"
-              f"#define {name.upper()}_NQ {n}\n#define {name.upper()}_NP {p}\n\n"
+              f"#define {name.upper()}_NQ {nq}\n#define {name.upper()}_NV {n}\n"
+              f"#define {name.upper()}_NP {p}\n\n"
               "#include <stddef.h>\n\n"
               "#ifdef __cplusplus\nextern \"C\" {\n#endif\n\n" + "\n\n".join(protos) +
               "\n\n#ifdef __cplusplus\n}\n#endif\n\n#endif\n")
     casadi_text, casadi_symbols = casadi_entry_points(
-        name, {key: (API_ARGS[key][0], [_input_size(a, n, p) for a in API_ARGS[key][0]],
+        name, {key: (API_ARGS[key][0], [_input_size(a, n, p, nq) for a in API_ARGS[key][0]],
                      _output_shape(key, n, p))
                for key in keys if len(API_ARGS[key][1]) == 1}, derivatives=derivatives)
     defs[2].append(casadi_text)
@@ -244,7 +261,8 @@ def _part_note(parts: int) -> str:
             " * is compiled: armdyn's loader builds the parts at the same time.) */\n")
 
 
-def _forward_dynamics_c(model: SymbolicModel, name: str, doc: str) -> tuple[str, str]:
+def _forward_dynamics_c(model: SymbolicModel, name: str, doc: str,
+                        prologue: str = "") -> tuple[str, str]:
     """``NAME_forward_dynamics`` composed of ``NAME_mass_matrix``, ``NAME_torque`` (C q̇ + G
     + friction at v = q̇, a = 0) and the tree-sparse LTDL solve, emitted as a static helper.
 
@@ -262,6 +280,7 @@ def _forward_dynamics_c(model: SymbolicModel, name: str, doc: str) -> tuple[str,
     body = (f"/* {doc} */\n{proto}\n{{\n"
             f"  double M[{n * n}], zero[{n}], b[{n}];\n  int i;\n"
             "  if (!q || !dq || !tau || !theta || !ddq) return -1;\n"
+            + (f"{prologue}\n" if prologue else "") +
             f"  for (i = 0; i < {n}; ++i) zero[i] = 0.0;\n"
             f"  if ({name}_mass_matrix(q, theta, M) != 0 ||\n"
             f"      {name}_torque(q, dq, dq, zero, theta, b) != 0) return -1;\n"
@@ -284,8 +303,16 @@ def _banner(model: SymbolicModel, name: str, command: str) -> str:
     return ("/* Generated by armdyn; do not edit. Regenerate with:\n"
             f" *   {sanitize_comment(command)}\n"
             f" * Input URDF sha256: {model.tree.sha256}\n"
-            f" * Model {name}: {model.nv} joints, {model.n_params} {model.params} parameters"
+            f" * Model {name}: {_dofs(model)}, {model.n_params} {model.params} parameters"
             f"{friction}.\n */\n")
+
+
+def _dofs(model: SymbolicModel) -> str:
+    """``3 joints``, or ``free-flyer base + 12 joints`` (nq 19, nv 18)."""
+    if not model.tree.floating:
+        return f"{model.nv} joints"
+    return (f"free-flyer base + {len(model.tree.joint_bodies)} joints (nq {model.nq}, "
+            f"nv {model.nv})")
 
 
 def _manifest(model: SymbolicModel, name: str, command: str, urdf_label: str,
@@ -298,12 +325,18 @@ def _manifest(model: SymbolicModel, name: str, command: str, urdf_label: str,
                "lower": b.lower, "upper": b.upper, "velocity": b.velocity, "effort": b.effort,
                "mimic": b.mimic} for b in tree.bodies]
     layouts: dict = {key: _layout(key, n, p) for key in keys}
-    layouts.update({arg: [_input_size(arg, n, p)]
+    nq = model.nq
+    layouts.update({arg: [_input_size(arg, n, p, nq)]
                     for arg in ("q", "dq", "v", "a", "tau", "theta")})
     layouts[BATCH_KEY] = {
         "symbol": f"{name}_{BATCH_KEY}", "shape": ["N", n, p], "order": "row-major",
         "inputs": ["N", "q", "dq", "v", "a"], "input_shape": ["N", n],
         "note": "size_t N samples; sample k reads q + k*nv and writes Y + k*nv*n_params"}
+    if tree.floating:
+        layouts[BATCH_KEY].update(
+            q_shape=["N", nq],
+            note="size_t N samples; sample k reads q + k*nq, dq + k*nv (v, a alike) and "
+                 "writes Y + k*nv*n_params")
     return Manifest(
         name=name,
         robot_name=tree.name,
@@ -335,6 +368,8 @@ def _manifest(model: SymbolicModel, name: str, command: str, urdf_label: str,
         warnings=list(tree.warnings),
         tools=tool_versions(),
         casadi_external=casadi_symbols,
+        root=tree.root,
+        nq=nq,
     )
 
 

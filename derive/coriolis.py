@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import casadi as ca
 
+from .joints import body_axes, body_pose, joint_motion
 from .spatial import (
     N_BODY_PARAMS,
     add,
@@ -36,8 +37,6 @@ from .spatial import (
     inertia_rate,
     inertia_times,
     inertia_to_parent,
-    joint_transform,
-    motion_axis,
     motion_to_child,
     scale,
 )
@@ -45,11 +44,16 @@ from .tree import KinematicTree
 
 
 def coriolis_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, theta: ca.SX) -> ca.SX:
-    """C(q, q̇) as an (n, n) SX matrix, Christoffel-consistent, linear in θ.
+    """C(q, q̇) as an (nv, nv) SX matrix, linear in θ; Ṁ − 2C is skew.
+
+    Christoffel-consistent (C(q, x) y = C(q, y) x) for a fixed base; with a free-flyer base
+    (whose velocity is a twist in its own frame, not the rate of a coordinate) it is
+    Pinocchio's ``computeCoriolisMatrix``, which is not. The base's six unit motions are
+    columns like the joints' (Ψ̇ = V × S for each).
 
     Args:
         tree: the robot.
-        q, dq: (n, 1) SX columns of joint positions (rad or m) and velocities.
+        q: (nq, 1) SX configuration; dq: (nv, 1) SX velocities.
         theta: (10 n, 1) SX standard inertial parameters, body after body.
     """
     n = tree.nv
@@ -57,19 +61,19 @@ def coriolis_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, theta: ca.SX) 
     poses, S, Sdot, comp, rate, momentum = [], [], [], [], [], []
     V = []
     for i, body in enumerate(tree.bodies):
-        R, p = joint_transform(body.placement, body.axis, body.joint_type, q[i])
-        S_i = motion_axis(body.axis, body.joint_type)
+        R, p = body_pose(tree, i, q)
+        S_i = body_axes(tree, i)
         V_p = (zero, zero) if body.parent < 0 else V[body.parent]
-        V_i = add(motion_to_child(R, p, V_p), scale(S_i, dq[i]))
+        V_i = add(motion_to_child(R, p, V_p), joint_motion(S_i, dq, tree.v_index(i)))
         I_i = inertia(theta[N_BODY_PARAMS * i:N_BODY_PARAMS * (i + 1)])
         poses.append((R, p))
         S.append(S_i)
         V.append(V_i)
-        Sdot.append(cross_motion(V_i, S_i))
+        Sdot.append([cross_motion(V_i, s) for s in S_i])
         comp.append(I_i)
         rate.append(inertia_rate(I_i, V_i))
         momentum.append(inertia_times(I_i, V_i))
-    for i in reversed(range(n)):
+    for i in reversed(range(len(tree.bodies))):
         parent = tree.bodies[i].parent
         if parent >= 0:
             R, p = poses[i]
@@ -77,17 +81,22 @@ def coriolis_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, theta: ca.SX) 
             rate[parent] = inertia_add(rate[parent], inertia_to_parent(R, p, rate[i]))
             momentum[parent] = add(momentum[parent], force_to_parent(R, p, momentum[i]))
     C = ca.SX.zeros(n, n)
-    for j in range(n):
-        half_DS = scale(inertia_times(rate[j], S[j]), 0.5)
-        half_Sxh = scale(cross_force(S[j], momentum[j]), 0.5)
-        G = inertia_times(comp[j], S[j])
-        H = (half_DS[0] - half_Sxh[0], half_DS[1] - half_Sxh[1])
-        F = add(inertia_times(comp[j], Sdot[j]), half_DS, half_Sxh)
-        C[j, j] = dot(G, Sdot[j]) + dot(H, S[j])
-        child, k = j, tree.bodies[j].parent
-        while k >= 0:
-            G, H, F = (force_to_parent(*poses[child], f) for f in (G, H, F))
-            C[j, k] = dot(G, Sdot[k]) + dot(H, S[k])
-            C[k, j] = dot(F, S[k])
-            child, k = k, tree.bodies[k].parent
+    for j in range(len(tree.bodies)):
+        vj = tree.v_index(j)
+        for c, s_c in enumerate(S[j]):
+            half_DS = scale(inertia_times(rate[j], s_c), 0.5)
+            half_Sxh = scale(cross_force(s_c, momentum[j]), 0.5)
+            G = inertia_times(comp[j], s_c)
+            H = (half_DS[0] - half_Sxh[0], half_DS[1] - half_Sxh[1])
+            F = add(inertia_times(comp[j], Sdot[j][c]), half_DS, half_Sxh)
+            for d, s_d in enumerate(S[j]):  # the joint's own block (1 x 1, or the base's 6 x 6)
+                C[vj + c, vj + d] = dot(G, Sdot[j][d]) + dot(H, s_d)
+            child, k = j, tree.bodies[j].parent
+            while k >= 0:
+                G, H, F = (force_to_parent(*poses[child], f) for f in (G, H, F))
+                vk = tree.v_index(k)
+                for d, s_d in enumerate(S[k]):
+                    C[vj + c, vk + d] = dot(G, Sdot[k][d]) + dot(H, s_d)
+                    C[vk + d, vj + c] = dot(F, s_d)
+                child, k = k, tree.bodies[k].parent
     return C

@@ -153,9 +153,15 @@ def _checked(sig: Signature, args: tuple, out) -> tuple[list[np.ndarray], list[n
     return xs, outs
 
 
-def _status_error(sig: Signature, status: int, where: object) -> ArmdynError:
+def _status_error(sig: Signature, status: int, where: object,
+                  q: np.ndarray | None = None) -> ArmdynError:
     from .errors import GeneratedCodeError
+    from .floating import QUAT_STATUS, quaternion_problem
 
+    if status == QUAT_STATUS and q is not None:
+        problem = quaternion_problem(q) or "the base quaternion q[3:7] is not of unit norm"
+        return OptionError("q", f"{sig.name}: {problem}",
+                           "pass a unit quaternion (x, y, z, w): divide it by its norm")
     return GeneratedCodeError(where, f"{sig.name} returned {status}; regenerate the folder "
                               "with `armdyn derive`")
 
@@ -180,7 +186,7 @@ def bind(fn: ctypes._CFuncPtr, sig: Signature, where: object) -> Callable:
         xs, outs = _checked(sig, args, out)
         status = fn(*(a.ctypes.data for a in (*xs, *outs)))
         if status != 0:
-            raise _status_error(sig, status, where)
+            raise _status_error(sig, status, where, xs[0] if sig.inputs[0] == "q" else None)
         return outs[0] if len(outs) == 1 else tuple(outs)
 
     call_ctypes.__name__ = sig.name

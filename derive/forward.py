@@ -48,11 +48,13 @@ def check_fd_method(value: object) -> FDMethod:
 
 
 def _ancestors(tree: KinematicTree, k: int) -> list[int]:
-    """Ancestors of joint k, nearest first."""
-    out, i = [], tree.bodies[k].parent
+    """Ancestors of velocity coordinate k in M's sparsity (``tree.dof_parents``), nearest
+    first."""
+    parents = tree.dof_parents
+    out, i = [], parents[k]
     while i >= 0:
         out.append(i)
-        i = tree.bodies[i].parent
+        i = parents[i]
     return out
 
 

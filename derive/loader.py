@@ -23,6 +23,7 @@ import numpy as np
 from .cache import compile_cached
 from .errors import GeneratedCodeError, OptionError
 from .fastcall import Signature, bind
+from .floating import QUAT_STATUS, quaternion_problem
 from .manifest import MANIFEST_FILE, Manifest
 
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
@@ -126,7 +127,10 @@ class CompiledModel:
         base_map: (r, 10 n) K with θ_base = K θ_standard, or None for standard parameters
             (friction parameters, if any, follow the r base ones in θ).
         standard_theta: (10 n,) standard parameters of the URDF.
-        nv, n_params: n joints (degrees of freedom), p parameters.
+        nv, n_params: velocity coordinates (degrees of freedom), p parameters.
+        nq: configuration coordinates (size of q): nv, or nv + 1 with a free-flyer base
+            (q = [x, y, z, qx, qy, qz, qw, joints]; the quaternion of unit norm).
+        root: ``fixed`` or ``free-flyer``.
         library: the loaded ctypes library (its C functions are ``library.NAME_*``).
 
     Args:
@@ -146,6 +150,8 @@ class CompiledModel:
         self.folder = Path(folder)
         self.manifest = Manifest.read(self.folder)
         self.nv = self.manifest.nv
+        self.nq = self.manifest.nq
+        self.root = self.manifest.root
         self.n_params = self.manifest.n_params
         self.theta = np.array(self.manifest.theta, dtype=float)
         self.param_names = list(self.manifest.param_names)
@@ -227,9 +233,11 @@ class CompiledModel:
                 arr = np.ascontiguousarray(x, dtype=float)
             except (TypeError, ValueError) as err:
                 raise OptionError(what, type(x).__name__, "pass an (N, n) array") from err
-            if arr.ndim != 2 or arr.shape[1] != n or (xs and arr.shape != xs[0].shape):
+            width = self.nq if what == "q" else n
+            if arr.ndim != 2 or arr.shape[1] != width or (xs and arr.shape[0] != xs[0].shape[0]):
+                want = f"q (N, {self.nq}), dq, v, a (N, {n})" if self.nq != n else f"(N, {n})"
                 raise OptionError(what, f"array of shape {arr.shape}",
-                                  f"pass (N, {n}) arrays, the same N for q, dq, v and a")
+                                  f"pass {want} arrays, the same N for q, dq, v and a")
             if not np.all(np.isfinite(arr)):
                 raise OptionError(what, "non-finite values", "pass finite numbers")
             xs.append(arr)
@@ -243,6 +251,11 @@ class CompiledModel:
                               f"{getattr(out, 'shape', '')}", "pass a writeable C-contiguous "
                               f"float64 array of shape {(N, n, p)} or {(N * n, p)}")
         status = call(N, *(x.ctypes.data for x in xs), out.ctypes.data)
+        if status == QUAT_STATUS:
+            bad = next((k for k in range(N) if quaternion_problem(xs[0][k])), 0)
+            problem = quaternion_problem(xs[0][bad]) or "the base quaternion is not of unit norm"
+            raise OptionError("q", f"regressor_batch sample {bad}: {problem}",
+                              "pass unit quaternions (x, y, z, w): divide each by its norm")
         if status != 0:
             raise GeneratedCodeError(self.folder, f"regressor_batch returned {status}; "
                                      "regenerate the folder with `armdyn derive`")

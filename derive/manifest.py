@@ -50,6 +50,10 @@ class Manifest:
         warnings: what the URDF reader warned about.
         tools: library -> version.
         casadi_external: entry point -> CasADi external symbol.
+        root: ``fixed`` or ``free-flyer`` (a manifest written before roots existed reads
+            as ``fixed``).
+        nq: configuration coordinates: nv, or nv + 1 with a free-flyer base (q = [x, y, z,
+            qx, qy, qz, qw, joints]); read as nv when absent.
         files: every other file of the folder -> sha256 of its bytes.
         folder: the folder it was read from or written to (not stored in the file).
     """
@@ -76,8 +80,15 @@ class Manifest:
     warnings: list[str]
     tools: dict[str, str]
     casadi_external: dict[str, str]
+    root: str = "fixed"
+    nq: int = -1
     files: dict[str, str] = field(default_factory=dict)
     folder: Path | None = field(default=None, compare=False)
+
+    def __post_init__(self) -> None:
+        """nq defaults to nv (a fixed base)."""
+        if self.nq < 0:
+            object.__setattr__(self, "nq", self.nv)
 
     @property
     def joint_names(self) -> list[str]:
@@ -130,15 +141,20 @@ class Manifest:
             raise GeneratedCodeError(path, f"lacks a valid {MARKER_KEY} block (armdyn's "
                                      f"signature and file list); {_REGENERATE}")
         fields = [f for f in dataclasses.fields(cls) if f.name not in ("files", "folder")]
-        missing = [f.name for f in fields if f.name not in doc]
+        missing = [f.name for f in fields if f.name not in doc and f.name not in _OPTIONAL]
         if missing:
             raise GeneratedCodeError(path, f"lacks {', '.join(missing)} (edited, or written "
                                      f"by another version); {_REGENERATE}")
-        wrong = [f.name for f in fields if not _typed(doc[f.name], _TYPES[f.name])]
+        wrong = [f.name for f in fields
+                 if f.name in doc and not _typed(doc[f.name], _TYPES[f.name])]
         if wrong:
             raise GeneratedCodeError(path, f"has {', '.join(wrong)} of the wrong type "
                                      f"(edited?); {_REGENERATE}")
-        return cls(**{f.name: doc[f.name] for f in fields}, files=files, folder=folder)
+        if doc.get("root", "fixed") not in ("fixed", "free-flyer"):
+            raise GeneratedCodeError(path, f"has root {doc['root']!r}, not fixed or "
+                                     f"free-flyer (edited?); {_REGENERATE}")
+        return cls(**{f.name: doc[f.name] for f in fields if f.name in doc}, files=files,
+                   folder=folder)
 
     @classmethod
     def read(cls, folder: str | os.PathLike) -> Manifest:
@@ -182,8 +198,10 @@ _TYPES: dict[str, type | tuple[type, ...]] = {
     "theta": list, "standard_param_names": list, "standard_theta": list,
     "base": (dict, type(None)), "friction": (dict, type(None)), "c_api": dict,
     "c_files": dict, "layouts": dict, "warnings": list, "tools": dict,
-    "casadi_external": dict,
+    "casadi_external": dict, "root": str, "nq": int,
 }
+_OPTIONAL = ("root", "nq")
+"""Keys added after format 2 was fixed: absent in older manifests, read with defaults."""
 
 
 def _typed(value: object, kind: type | tuple[type, ...]) -> bool:

@@ -19,10 +19,13 @@ FrictionKind = Literal["viscous", "coulomb"]
 """Friction columns per joint: f_v q̇ and f_c tanh(q̇ / W) (or sign)."""
 InertiaCheck = Literal["strict", "warn"]
 """``strict`` refuses link inertias no rigid body has; ``warn`` keeps them with a warning."""
+RootKind = Literal["fixed", "free-flyer"]
+"""``fixed``: the URDF's root link is the world; ``free-flyer``: it floats (6 dof)."""
 
 PARAMS_KINDS: tuple[str, ...] = get_args(ParamsKind)
 FRICTION_KINDS: tuple[str, ...] = get_args(FrictionKind)
 INERTIA_CHECKS: tuple[str, ...] = get_args(InertiaCheck)
+ROOT_KINDS: tuple[str, ...] = get_args(RootKind)
 
 
 def _choices(values: tuple[str, ...]) -> str:
@@ -48,6 +51,17 @@ def check_inertia(value: object, option: str = "inertia") -> InertiaCheck:
     """
     if value not in INERTIA_CHECKS:
         raise OptionError(option, value, f"choose {_choices(INERTIA_CHECKS)}")
+    return value  # type: ignore[return-value]
+
+
+def check_root(value: object, option: str = "root") -> RootKind:
+    """``value`` if it is a :data:`RootKind`.
+
+    Raises:
+        OptionError: naming ``option``, the value and the choices.
+    """
+    if value not in ROOT_KINDS:
+        raise OptionError(option, value, f"choose {_choices(ROOT_KINDS)}")
     return value  # type: ignore[return-value]
 
 

@@ -10,6 +10,7 @@ rounding (the classic regrouping rules on decimal URDF geometry) are recorded ex
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -28,9 +29,13 @@ _MAX_DENOMINATOR = 100_000
 
 
 def position_range(tree: KinematicTree) -> tuple[np.ndarray, np.ndarray]:
-    """(n,) lower and upper joint positions for random states: the limits, else ±π."""
-    lo = np.array([b.lower if b.lower is not None else -np.pi for b in tree.bodies])
-    hi = np.array([b.upper if b.upper is not None else np.pi for b in tree.bodies])
+    """(n,) lower and upper joint positions for random states: the limits, else ±π.
+
+    Joints only: a free-flyer base has no range (:func:`derive.floating.random_configurations`).
+    """
+    joints = [tree.bodies[i] for i in tree.joint_bodies]
+    lo = np.array([b.lower if b.lower is not None else -np.pi for b in joints])
+    hi = np.array([b.upper if b.upper is not None else np.pi for b in joints])
     return lo, hi
 
 
@@ -61,22 +66,29 @@ class BaseParameters:
 
 def base_parameters(regressor: ca.Function, n: int, param_names: list[str],
                     q_range: tuple[np.ndarray, np.ndarray], seed: int = 0,
-                    n_states: int = N_STATES, rank_tol: float = RANK_TOL) -> BaseParameters:
+                    n_states: int = N_STATES, rank_tol: float = RANK_TOL,
+                    sample_q: Callable[[np.random.Generator, int], np.ndarray] | None = None
+                    ) -> BaseParameters:
     """Find the base parameters of a regressor numerically.
 
     Args:
         regressor: ``regressor(q, dq, v, a) -> Y`` (n, p).
-        n: number of joints.
+        n: number of velocity coordinates (joints, + 6 for a free-flyer base).
         param_names: (p,) names of the standard parameters.
         q_range: lower and upper (n,) bounds of the random joint positions.
         seed: seed of the random states.
         n_states: number of states stacked.
         rank_tol: relative rank tolerance on the pivots of R.
+        sample_q: ``sample_q(rng, count) -> (count, nq)`` configurations, instead of
+            uniform ones within ``q_range`` (a free-flyer base needs unit quaternions).
     """
     rng = np.random.default_rng(seed)
     lo, hi = q_range
     mapped = regressor.map(n_states)
-    q = rng.uniform(lo[:, None], hi[:, None], (n, n_states))
+    if sample_q is None:
+        q = rng.uniform(lo[:, None], hi[:, None], (n, n_states))
+    else:
+        q = np.asarray(sample_q(rng, n_states)).T
     dq, v, a = (rng.uniform(-2.0, 2.0, (n, n_states)) for _ in range(3))
     Y = np.asarray(mapped(q, dq, v, a))  # (n, p * n_states), blocks side by side
     p = len(param_names)

@@ -10,18 +10,20 @@ from pathlib import Path
 
 from .atomic import ensure_replaceable, write_folder
 from .codegen import GeneratedCode, c_identifier, check_name, generate
-from .errors import URDFSyntaxError
+from .errors import OptionError, URDFSyntaxError
 from .loader import compile_library
 from .manifest import MANIFEST_FILE, Manifest
 from .options import (
     FrictionKind,
     InertiaCheck,
     ParamsKind,
+    RootKind,
     check_coulomb_width,
     check_flag,
     check_friction,
     check_inertia,
     check_params,
+    check_root,
 )
 from .regressor import COULOMB_WIDTH, SymbolicModel, build_model
 from .tree import KinematicTree, load_tree
@@ -53,6 +55,9 @@ class DeriveOptions:
         strict_urdf: reject misspelled, misplaced and repeated URDF elements instead of
             warning. A reading option, not a property of the model: it is left out of
             :meth:`as_dict` and :meth:`command_flags`, so it never changes generated files.
+        root: ``fixed`` (the URDF's root link is the world) or ``free-flyer`` (it floats:
+            nq = n + 7, nv = n + 6, Pinocchio's ``JointModelFreeFlyer``; docs/derive.md,
+            "Floating base"). Not with ``derivatives`` yet.
     """
 
     params: ParamsKind = "standard"
@@ -61,6 +66,7 @@ class DeriveOptions:
     inertia: InertiaCheck = "strict"
     strict_urdf: bool = False
     derivatives: bool = False
+    root: RootKind = "fixed"
 
     def __post_init__(self) -> None:
         """Checks every field (OptionError names the command-line flag) and normalizes
@@ -71,6 +77,12 @@ class DeriveOptions:
                            check_coulomb_width(self.coulomb_width, "--coulomb-width"))
         check_inertia(self.inertia, "--inertia-check")
         check_flag(self.derivatives, "--derivatives")
+        check_root(self.root, "--root")
+        if self.derivatives and self.root != "fixed":
+            raise OptionError("--derivatives", "with --root free-flyer",
+                              "derive a free-flyer model without --derivatives (its "
+                              "derivatives with respect to the quaternion are not generated "
+                              "yet)")
 
     def command_flags(self) -> str:
         """The options as command-line flags (empty for the defaults)."""
@@ -83,19 +95,22 @@ class DeriveOptions:
             flags += f" --inertia-check {self.inertia}"
         if self.derivatives:
             flags += " --derivatives"
+        if self.root != "fixed":
+            flags += f" --root {self.root}"
         return flags
 
     def as_dict(self) -> dict:
         """JSON form, as recorded in the manifest."""
         return {"params": self.params, "friction": list(self.friction),
                 "coulomb_width": self.coulomb_width, "inertia": self.inertia,
-                "derivatives": self.derivatives}
+                "derivatives": self.derivatives, "root": self.root}
 
     @classmethod
     def from_dict(cls, d: dict) -> DeriveOptions:
         """Inverse of :meth:`as_dict`."""
         return cls(d["params"], tuple(d["friction"]), float(d["coulomb_width"]),
-                   d.get("inertia", "strict"), derivatives=d.get("derivatives", False))
+                   d.get("inertia", "strict"), derivatives=d.get("derivatives", False),
+                   root=d.get("root", "fixed"))
 
 
 def build_symbolic(tree: KinematicTree, options: DeriveOptions) -> SymbolicModel:
@@ -121,7 +136,8 @@ def generate_code(urdf: str | os.PathLike, name: str | None = None,
     if name is not None:
         check_name(name)  # before reading the URDF: a bad option costs nothing
     if model is None:
-        tree = load_tree(urdf, inertia=options.inertia, strict_urdf=options.strict_urdf)
+        tree = load_tree(urdf, inertia=options.inertia, strict_urdf=options.strict_urdf,
+                         root=options.root)
         model = build_symbolic(tree, options)
     tree = model.tree
     name = name if name is not None else c_identifier(tree.name)
@@ -169,7 +185,8 @@ def derive(urdf: str | os.PathLike, out: str | os.PathLike = "generated",
     if name is not None:
         check_name(name)
         ensure_replaceable(Path(out) / name, MANIFEST_FILE)  # before reading the URDF
-    tree = load_tree(urdf, inertia=options.inertia, strict_urdf=options.strict_urdf)
+    tree = load_tree(urdf, inertia=options.inertia, strict_urdf=options.strict_urdf,
+                         root=options.root)
     if name is None:
         name = c_identifier(tree.name)
         ensure_replaceable(Path(out) / name, MANIFEST_FILE)  # before building the model

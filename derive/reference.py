@@ -19,10 +19,12 @@ from .errors import URDFStructureError
 class PinocchioReference:
     """A Pinocchio model and data with the dynamics armdyn checks against.
 
-    Every method takes armdyn's q (one coordinate per joint) and converts it.
+    Every method takes armdyn's q (one coordinate per joint, after the free-flyer's 7 if
+    the base floats) and converts it.
 
     Attributes:
-        model: ``pin.Model`` built from the URDF (fixed base).
+        model: ``pin.Model`` built from the URDF (fixed base, or with Pinocchio's
+            ``JointModelFreeFlyer`` root).
         data: its ``pin.Data``.
     """
 
@@ -30,23 +32,35 @@ class PinocchioReference:
     data: pin.Data
 
     @property
+    def floating(self) -> bool:
+        """Whether joint 1 is a free-flyer."""
+        return self.model.njoints > 1 and self.model.joints[1].shortname() == \
+            "JointModelFreeFlyer"
+
+    @property
     def n_joints(self) -> int:
-        """Number of joints n (= nv; a continuous joint has 2 position coordinates)."""
+        """Number of joints n, the free-flyer counted once (a continuous joint has 2 position
+        coordinates)."""
         return self.model.njoints - 1
 
     def config(self, q: np.ndarray) -> np.ndarray:
         """Pinocchio's configuration for armdyn's q (one angle or length per joint).
 
-        A continuous joint is (cos q_i, sin q_i) in Pinocchio (a unit complex number).
+        A continuous joint is (cos q_i, sin q_i) in Pinocchio (a unit complex number); a
+        free-flyer's 7 coordinates are the same in both.
         """
         q = np.asarray(q, dtype=float)
         out = np.zeros(self.model.nq)
+        shift = 1 if self.floating else 0  # armdyn's q index of a joint = idx_v + shift
         for i in range(1, self.model.njoints):
             jm = self.model.joints[i]
-            if jm.nq == 2:
-                out[jm.idx_q:jm.idx_q + 2] = np.cos(q[jm.idx_v]), np.sin(q[jm.idx_v])
+            if jm.nq == 7:
+                out[jm.idx_q:jm.idx_q + 7] = q[0:7]
+            elif jm.nq == 2:
+                k = jm.idx_v + shift
+                out[jm.idx_q:jm.idx_q + 2] = np.cos(q[k]), np.sin(q[k])
             else:
-                out[jm.idx_q] = q[jm.idx_v]
+                out[jm.idx_q] = q[jm.idx_v + shift]
         return out
 
     @property
@@ -101,14 +115,21 @@ class PinocchioReference:
         return int(self.model.parents[i + 1]) - 1
 
 
-def pinocchio_reference(urdf: str | os.PathLike) -> PinocchioReference:
+def pinocchio_reference(urdf: str | os.PathLike, root: str = "fixed") -> PinocchioReference:
     """Build Pinocchio's model of a URDF.
+
+    Args:
+        root: ``fixed``, or ``free-flyer`` for ``buildModelFromUrdf(urdf,
+            JointModelFreeFlyer())``.
 
     Raises:
         URDFStructureError: Pinocchio's parser refuses the file.
     """
     try:
-        model = pin.buildModelFromUrdf(str(urdf))
+        if root == "free-flyer":
+            model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+        else:
+            model = pin.buildModelFromUrdf(str(urdf))
     except (RuntimeError, ValueError) as err:
         raise URDFStructureError(urdf, "<robot>", "Pinocchio's parser refuses it",
                                  "check the file against the URDF specification") from err

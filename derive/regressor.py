@@ -16,6 +16,8 @@ import casadi as ca
 import numpy as np
 
 from .coriolis import coriolis_expression
+from .errors import OptionError
+from .floating import FREE_FLYER, random_configurations
 from .forward import (
     FDMethod,
     check_fd_method,
@@ -24,6 +26,7 @@ from .forward import (
     forward_dynamics_ltl,
     torque_derivatives_function,
 )
+from .joints import body_axes, body_pose, joint_motion
 from .options import (
     FrictionKind,
     ParamsKind,
@@ -38,8 +41,6 @@ from .spatial import (
     body_force,
     cross_motion,
     force_to_parent,
-    joint_transform,
-    motion_axis,
     motion_to_child,
     scale,
 )
@@ -90,8 +91,13 @@ class SymbolicModel:
 
     @property
     def nv(self) -> int:
-        """Number of joints n."""
+        """Number of velocity coordinates: n joints (+ 6 with a free-flyer base)."""
         return self.tree.nv
+
+    @property
+    def nq(self) -> int:
+        """Number of configuration coordinates (nv, or nv + 1 with a free-flyer base)."""
+        return self.tree.nq
 
     @property
     def n_params(self) -> int:
@@ -126,20 +132,26 @@ class SymbolicModel:
 
 def _forward(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX, a: ca.SX,
              with_gravity: bool = True):
-    """Forward pass: poses (R, p) and V, V^r, A^r of every body, body coordinates."""
+    """Forward pass: poses (R, p) and V, V^r, A^r of every body, body coordinates.
+
+    A^r_i = X_i A^r_λ + S_i a_i + V^r_i × S_i q̇_i (= J a + J̇ v in body coordinates). For the
+    free-flyer the last term is 0: its S is constant in its frame and the world is still.
+    """
     zero = ca.SX.zeros(3, 1)
     gravity = (zero, ca.SX(-tree.gravity) if with_gravity else zero)
     poses, V, Vr, Ar = [], [], [], []
     for i, body in enumerate(tree.bodies):
-        R, p = joint_transform(body.placement, body.axis, body.joint_type, q[i])
-        S = motion_axis(body.axis, body.joint_type)
+        R, p = body_pose(tree, i, q)
+        axes, k = body_axes(tree, i), tree.v_index(i)
         if body.parent < 0:
             Vp, Vrp, Arp = (zero, zero), (zero, zero), gravity
         else:
             Vp, Vrp, Arp = V[body.parent], Vr[body.parent], Ar[body.parent]
-        Vi = add(motion_to_child(R, p, Vp), scale(S, dq[i]))
-        Vri = add(motion_to_child(R, p, Vrp), scale(S, v[i]))
-        Ari = add(motion_to_child(R, p, Arp), scale(S, a[i]), cross_motion(Vri, scale(S, dq[i])))
+        Vi = add(motion_to_child(R, p, Vp), joint_motion(axes, dq, k))
+        Vri = add(motion_to_child(R, p, Vrp), joint_motion(axes, v, k))
+        Ari = add(motion_to_child(R, p, Arp), joint_motion(axes, a, k))
+        if body.joint_type != FREE_FLYER:
+            Ari = add(Ari, cross_motion(Vri, scale(axes[0], dq[k])))
         poses.append((R, p))
         V.append(Vi)
         Vr.append(Vri)
@@ -147,32 +159,28 @@ def _forward(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX, a: ca.SX,
     return poses, V, Vr, Ar
 
 
-def _axis(tree: KinematicTree, j: int):
-    return motion_axis(tree.bodies[j].axis, tree.bodies[j].joint_type)
-
-
 def regressor_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX,
                          a: ca.SX) -> ca.SX:
-    """Y(q, q̇, v, a) as an SX matrix of shape (n, 10 n).
+    """Y(q, q̇, v, a) as an SX matrix of shape (nv, 10 n) for n bodies.
 
     Args:
         tree: the robot.
-        q, dq, v, a: (n, 1) SX columns: positions (rad or m), velocities, reference
-            velocities and reference accelerations.
+        q: (nq, 1) SX configuration (rad or m; the free-flyer's 7 coordinates first).
+        dq, v, a: (nv, 1) SX velocities, reference velocities and reference accelerations.
     """
-    n = tree.nv
+    nb = len(tree.bodies)
     poses, V, Vr, Ar = _forward(tree, q, dq, v, a)
-    Y = ca.SX.zeros(n, N_BODY_PARAMS * n)
+    Y = ca.SX.zeros(tree.nv, N_BODY_PARAMS * nb)
     pi = ca.SX.sym("pi", N_BODY_PARAMS)
-    for i in range(n):
+    for i in range(nb):
         n_i, f_i = body_force(pi, V[i], Vr[i], Ar[i])
         K = ca.jacobian(ca.vertcat(n_i, f_i), pi)  # (6, 10), exact: f is linear in π
         force = (K[0:3, :], K[3:6, :])
         j = i
+        cols = slice(N_BODY_PARAMS * i, N_BODY_PARAMS * (i + 1))
         while j >= 0:
-            Sj = _axis(tree, j)
-            cols = slice(N_BODY_PARAMS * i, N_BODY_PARAMS * (i + 1))
-            Y[j, cols] = Sj[0].T @ force[0] + Sj[1].T @ force[1]
+            for c, Sj in enumerate(body_axes(tree, j)):
+                Y[tree.v_index(j) + c, cols] = Sj[0].T @ force[0] + Sj[1].T @ force[1]
             force = force_to_parent(*poses[j], force)
             j = tree.bodies[j].parent
     return Y
@@ -180,33 +188,39 @@ def regressor_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX,
 
 def torque_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX, a: ca.SX,
                       theta: ca.SX, with_gravity: bool = True) -> ca.SX:
-    """τ = Y θ as an (n, 1) SX column, by the O(n) recursion (not by forming Y).
+    """τ = Y θ as an (nv, 1) SX column, by the O(n) recursion (not by forming Y).
 
     Args:
         theta: (10 n, 1) SX parameters, body after body.
         with_gravity: False drops G, giving M a + C v.
     """
-    n = tree.nv
+    nb = len(tree.bodies)
     poses, V, Vr, Ar = _forward(tree, q, dq, v, a, with_gravity)
     forces = [body_force(theta[N_BODY_PARAMS * i:N_BODY_PARAMS * (i + 1)], V[i], Vr[i], Ar[i])
-              for i in range(n)]
-    tau = ca.SX.zeros(n, 1)
-    for i in reversed(range(n)):
-        S = _axis(tree, i)
-        tau[i] = S[0].T @ forces[i][0] + S[1].T @ forces[i][1]
+              for i in range(nb)]
+    tau = ca.SX.zeros(tree.nv, 1)
+    for i in reversed(range(nb)):
+        for c, S in enumerate(body_axes(tree, i)):
+            tau[tree.v_index(i) + c] = S[0].T @ forces[i][0] + S[1].T @ forces[i][1]
         parent = tree.bodies[i].parent
         if parent >= 0:
             forces[parent] = add(forces[parent], force_to_parent(*poses[i], forces[i]))
     return tau
 
 
-def friction_columns(dq: ca.SX, kinds: tuple[str, ...], width: float) -> ca.SX:
-    """(n, len(kinds) n) friction regressor: per joint, one column per kind, joint-major."""
-    n = dq.size1()
-    F = ca.SX.zeros(n, len(kinds) * n)
-    for i in range(n):
+def friction_columns(dq: ca.SX, kinds: tuple[str, ...], width: float,
+                     rows: list[int] | None = None) -> ca.SX:
+    """(nv, len(kinds) m) friction regressor: per joint, one column per kind, joint-major.
+
+    Args:
+        rows: the m velocity coordinates that have friction (default: all); the free-flyer
+            base's six have none.
+    """
+    rows = list(range(dq.size1())) if rows is None else rows
+    F = ca.SX.zeros(dq.size1(), len(kinds) * len(rows))
+    for m, i in enumerate(rows):
         for k, kind in enumerate(kinds):
-            F[i, len(kinds) * i + k] = dq[i] if kind == "viscous" else (
+            F[i, len(kinds) * m + k] = dq[i] if kind == "viscous" else (
                 ca.tanh(dq[i] / width) if width > 0 else ca.sign(dq[i]))
     return F
 
@@ -233,25 +247,31 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
     fd_method = check_fd_method(fd_method)
     friction = check_friction(friction)
     coulomb_width = check_coulomb_width(coulomb_width)
-    n = tree.nv
-    q, dq, v, a = (ca.SX.sym(s, n) for s in ("q", "dq", "v", "a"))
+    if fd_method == "aba" and tree.floating:
+        raise OptionError("fd_method", fd_method, "the articulated-body form has no "
+                          "free-flyer root yet; use ltl")
+    n, nb = tree.nv, len(tree.bodies)
+    q = ca.SX.sym("q", tree.nq)
+    dq, v, a = (ca.SX.sym(s, n) for s in ("dq", "v", "a"))
     zeros = ca.SX.zeros(n)
     Y = regressor_expression(tree, q, dq, v, a)
     theta0, names = tree.theta, list(tree.param_names)
     base = None
     if params == "base":
         base = base_parameters(ca.Function("Y", [q, dq, v, a], [Y]), n, names,
-                               position_range(tree), seed=seed)
+                               position_range(tree), seed=seed,
+                               sample_q=(lambda rng, count: random_configurations(
+                                   tree, rng, count)) if tree.floating else None)
         cols = list(base.columns)
         Y = Y[:, cols]
         theta0, names = base.K @ theta0, list(base.names)
         theta = ca.SX.sym("theta", Y.size2())
         # Y_b θ_b = Y E θ_b with E θ_b the standard vector holding θ_b at the kept columns:
         # M, C, G and τ keep the O(n) recursion instead of forming Y_b θ_b.
-        theta_std = ca.SX.zeros(N_BODY_PARAMS * n)
+        theta_std = ca.SX.zeros(N_BODY_PARAMS * nb)
         theta_std[cols] = theta
     else:
-        theta = theta_std = ca.SX.sym("theta", N_BODY_PARAMS * n)
+        theta = theta_std = ca.SX.sym("theta", N_BODY_PARAMS * nb)
     tau_inertial = torque_expression(tree, q, dq, v, a, theta_std)
     Cv = torque_expression(tree, q, dq, v, zeros, theta_std, with_gravity=False)
     M = ca.jacobian(tau_inertial, a)
@@ -259,14 +279,15 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
     C = coriolis_expression(tree, q, dq, theta_std)
     G = ca.substitute(tau_inertial, ca.vertcat(dq, v, a), ca.SX.zeros(3 * n))
     if friction:
-        F = friction_columns(dq, friction, coulomb_width)
+        F = friction_columns(dq, friction, coulomb_width,
+                             [tree.v_index(i) for i in tree.joint_bodies])
         theta_f = ca.SX.sym("theta_f", F.size2())
         tau = tau_inertial + F @ theta_f
         Y = ca.horzcat(Y, F)
         theta = ca.vertcat(theta, theta_f)
         theta0 = np.concatenate([theta0, _urdf_friction(tree, friction)])
-        names += [f"{b.joint}.{'fv' if k == 'viscous' else 'fc'}" for b in tree.bodies
-                  for k in friction]
+        names += [f"{tree.bodies[i].joint}.{'fv' if k == 'viscous' else 'fc'}"
+                  for i in tree.joint_bodies for k in friction]
     else:
         tau = tau_inertial
     tau_in = ca.SX.sym("tau", n)
@@ -298,5 +319,5 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
 
 def _urdf_friction(tree: KinematicTree, kinds: tuple[str, ...]) -> np.ndarray:
     """Friction parameters from the URDF's ``<dynamics damping friction>`` (0 if absent)."""
-    return np.array([b.damping if k == "viscous" else b.friction
-                     for b in tree.bodies for k in kinds], dtype=float)
+    return np.array([tree.bodies[i].damping if k == "viscous" else tree.bodies[i].friction
+                     for i in tree.joint_bodies for k in kinds], dtype=float)

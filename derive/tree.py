@@ -9,6 +9,7 @@ and every array of armdyn line up with Pinocchio's.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import io
 import os
@@ -28,7 +29,9 @@ from .errors import (
     URDFStructureError,
     URDFValueError,
 )
+from .floating import FREE_FLYER, NQ_FREE_FLYER, NV_FREE_FLYER, ROOT_JOINT
 from .inertia import pack_theta, transform_theta
+from .options import RootKind, check_root
 
 MOVING_TYPES = ("revolute", "continuous", "prismatic")
 PARAM_SUFFIXES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
@@ -53,11 +56,12 @@ class Body:
     Attributes:
         name: the URDF child link's name.
         joint: the URDF joint's name.
-        joint_type: ``revolute``, ``continuous`` or ``prismatic``.
-        parent: index of the parent body, -1 for the fixed base.
+        joint_type: ``revolute``, ``continuous``, ``prismatic``, or ``free-flyer`` for the
+            floating base (body 0 under ``--root free-flyer``: the URDF's root link).
+        parent: index of the parent body, -1 for the world (the fixed base).
         placement: (4, 4) homogeneous transform from the parent body frame to this body's
             frame at q = 0 (fixed joints in between composed in).
-        axis: (3,) unit joint axis in this body's frame.
+        axis: (3,) unit joint axis in this body's frame (zeros for the free-flyer).
         theta: (10,) standard parameters [m, m c, I_o] about the body origin, body frame
             (kg, kg m, kg m^2).
         lower, upper, velocity, effort: joint limits (rad or m, rad/s or m/s, N m or N);
@@ -87,6 +91,10 @@ class Body:
 class KinematicTree:
     """A robot as armdyn models it: moving bodies in q order and gravity.
 
+    Each body has one degree of freedom, except the free-flyer base (body 0 when ``root``
+    is ``free-flyer``), which has 7 configuration and 6 velocity coordinates, first in q and
+    in q̇ (:mod:`derive.floating`).
+
     Attributes:
         name: the robot's name in the URDF.
         path: the URDF file as given.
@@ -94,6 +102,7 @@ class KinematicTree:
         bodies: the moving bodies, in q order.
         gravity: (3,) gravity in the base frame (m/s^2).
         warnings: one-line notes for the user (e.g. mimic joints kept independent).
+        root: ``fixed`` or ``free-flyer``.
     """
 
     name: str
@@ -102,11 +111,57 @@ class KinematicTree:
     bodies: tuple[Body, ...]
     gravity: np.ndarray = field(default_factory=lambda: GRAVITY.copy())
     warnings: tuple[str, ...] = ()
+    root: RootKind = "fixed"
+
+    @property
+    def floating(self) -> bool:
+        """Whether body 0 is a free-flyer base."""
+        return self.root == FREE_FLYER
 
     @property
     def nv(self) -> int:
-        """Number of joints n."""
-        return len(self.bodies)
+        """Number of velocity coordinates (degrees of freedom): n joints, + 6 floating."""
+        return len(self.bodies) + (NV_FREE_FLYER - 1 if self.floating else 0)
+
+    @property
+    def nq(self) -> int:
+        """Number of configuration coordinates: n joints, + 7 floating."""
+        return len(self.bodies) + (NQ_FREE_FLYER - 1 if self.floating else 0)
+
+    @property
+    def joint_bodies(self) -> list[int]:
+        """Indices of the bodies of 1-dof joints (all but the free-flyer base)."""
+        return [i for i, b in enumerate(self.bodies) if b.joint_type != FREE_FLYER]
+
+    def v_index(self, i: int) -> int:
+        """First index of body i's coordinates in q̇ (and in τ, v, a)."""
+        return i + (NV_FREE_FLYER - 1 if self.floating and i > 0 else 0)
+
+    def q_index(self, i: int) -> int:
+        """First index of body i's coordinates in q."""
+        return i + (NQ_FREE_FLYER - 1 if self.floating and i > 0 else 0)
+
+    def body_nv(self, i: int) -> int:
+        """Velocity coordinates of body i's joint: 6 for the free-flyer, else 1."""
+        return NV_FREE_FLYER if self.bodies[i].joint_type == FREE_FLYER else 1
+
+    @functools.cached_property
+    def dof_parents(self) -> list[int]:
+        """Parent of each velocity coordinate in M's sparsity (-1: none), length nv.
+
+        A 1-dof joint's parent is the last coordinate of its parent body; the base's six
+        form a chain (its 6x6 block of M is dense), so that M's tree-sparse factorization
+        (:mod:`derive.forward`) needs no fill-in.
+        """
+        out = []
+        for i, b in enumerate(self.bodies):
+            first = self.v_index(i)
+            if b.parent < 0:
+                out.append(-1)
+            else:
+                out.append(self.v_index(b.parent) + self.body_nv(b.parent) - 1)
+            out.extend(range(first, first + self.body_nv(i) - 1))
+        return out
 
     @property
     def joint_names(self) -> list[str]:
@@ -130,7 +185,7 @@ INERTIA_NOISE = 1e-12
 
 
 def load_tree(path: str | os.PathLike, inertia: str = "strict",
-              strict_urdf: bool = False) -> KinematicTree:
+              strict_urdf: bool = False, root: RootKind = "fixed") -> KinematicTree:
     """Read a URDF into a validated kinematic tree.
 
     Args:
@@ -141,6 +196,9 @@ def load_tree(path: str | os.PathLike, inertia: str = "strict",
             does (vendor files have such placeholders).
         strict_urdf: reject elements that URDF parsers skip (misspelled or misplaced, e.g.
             ``<axsi>``) and repeated ones (two ``<mass>``) instead of warning about them.
+        root: ``fixed`` (the root link is the world: arms bolted down) or ``free-flyer``
+            (the root link floats, attached by Pinocchio's 6-dof ``root_joint``: legged
+            robots, humanoids); see docs/derive.md, "Floating base".
 
     Returns:
         The tree, bodies in Pinocchio's joint order.
@@ -150,13 +208,14 @@ def load_tree(path: str | os.PathLike, inertia: str = "strict",
     """
     if inertia not in INERTIA_CHECKS:
         raise OptionError("--inertia-check", inertia, "choose strict or warn")
+    root_kind = check_root(root, "--root")
     data, root = read_urdf_xml(path)
     _check_size(path, root)
     findings = element_findings(root)
     if strict_urdf and findings:
         raise findings[0].error(path)
     try:
-        tree = _load(path, data, root, inertia)
+        tree = _load(path, data, root, inertia, root_kind)
     except URDFError as err:
         owner = err.element.split(" <")[0]  # joint 'j2', link 'l1' or <robot>
         near = [f for f in findings if f.element == owner or f.element.startswith(owner + " ")]
@@ -176,8 +235,9 @@ def _with_note(err: URDFError, finding: ElementFinding) -> URDFError:
     return noted
 
 
-def _load(path: str | os.PathLike, data: bytes, root, inertia: str) -> KinematicTree:
-    _check_structure(path, root)
+def _load(path: str | os.PathLike, data: bytes, root, inertia: str,
+          root_kind: str = "fixed") -> KinematicTree:
+    _check_structure(path, root, floating=root_kind == FREE_FLYER)
     for xpath in _IGNORED_FOR_DYNAMICS:
         for el in root.findall(xpath):
             el.getparent().remove(el)
@@ -190,7 +250,7 @@ def _load(path: str | os.PathLike, data: bytes, root, inertia: str) -> Kinematic
     except Exception as err:  # yourdfpy raises bare TypeErrors/ValueErrors on odd input
         raise URDFStructureError(path, "<robot>", f"yourdfpy cannot read it ({type(err).__name__})",
                                  "check the file against the URDF specification") from err
-    tree = _build(path, hashlib.sha256(data).hexdigest(), urdf.robot, inertia)
+    tree = _build(path, hashlib.sha256(data).hexdigest(), urdf.robot, inertia, root_kind)
     if unnamed:
         note = f"<robot> has no name; armdyn uses the file's, {quote_name(root.get('name'))}"
         tree = replace(tree, warnings=(note, *tree.warnings))
@@ -204,7 +264,7 @@ def _check_size(path: object, root) -> None:
                                  "armdyn models robot arms; split the description")
 
 
-def _check_structure(path: object, root) -> None:
+def _check_structure(path: object, root, floating: bool = False) -> None:
     """Names unique, joints point at existing links, one root, no loops, known types.
 
     Every check is linear in the number of links and joints, so large files stay fast.
@@ -285,7 +345,7 @@ def _check_structure(path: object, root) -> None:
             raise URDFStructureError(path, f"link {quote_name(name)}",
                                      "is on a kinematic loop not connected to the root",
                                      "a URDF must be a tree; remove one joint of the loop")
-    if n_moving == 0:
+    if n_moving == 0 and not floating:
         raise URDFStructureError(path, "<robot>", "has no movable joint",
                                  "add a revolute, continuous or prismatic joint")
     if n_moving > MAX_MOVING_JOINTS:
@@ -402,7 +462,8 @@ def _massless_problem(m: float, ic: np.ndarray) -> tuple[str, str] | None:
     return None
 
 
-def _build(path: object, sha: str, robot, inertia: str) -> KinematicTree:
+def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed"
+           ) -> KinematicTree:
     links = {link.name: link for link in robot.links}
     children: dict[str, list] = {}
     child_links = set()
@@ -419,7 +480,11 @@ def _build(path: object, sha: str, robot, inertia: str) -> KinematicTree:
     def kids(link_name: str):
         return iter(sorted(children.get(link_name, []), key=lambda jj: jj.name.encode()))
 
-    stack = [(kids(root), -1, np.eye(4))]
+    if root_kind == FREE_FLYER:  # the root link floats: body 0, Pinocchio's root_joint
+        bodies.append(Body(name=root, joint=ROOT_JOINT, joint_type=FREE_FLYER, parent=-1,
+                           placement=np.eye(4), axis=np.zeros(3), theta=np.zeros(10)))
+        thetas.append(_link_theta(path, links[root], inertia, warnings))
+    stack = [(kids(root), len(bodies) - 1, np.eye(4))]
     while stack:
         it, body, T_body_link = stack[-1]
         j = next(it, None)
@@ -461,7 +526,7 @@ def _build(path: object, sha: str, robot, inertia: str) -> KinematicTree:
     bodies = [_with_theta(b, t) for b, t in zip(bodies, thetas, strict=True)]
     name = robot.name
     return KinematicTree(name=name, path=str(path), sha256=sha, bodies=tuple(bodies),
-                         warnings=tuple(warnings))
+                         warnings=tuple(warnings), root=root_kind)
 
 
 def _with_theta(body: Body, theta: np.ndarray) -> Body:

@@ -24,6 +24,7 @@ import pinocchio as pin
 
 from .codegen import tool_versions
 from .errors import GeneratedCodeError
+from .floating import configuration_rate, random_configurations
 from .loader import CompiledModel, edited_files, load
 from .manifest import Manifest
 from .params import position_range
@@ -142,10 +143,17 @@ class VerifyReport:
 
 
 def random_states(tree: KinematicTree, n_states: int, seed: int) -> list[tuple[np.ndarray, ...]]:
-    """Seeded random (q, q̇, v, a): q within limits (±π where unbounded), the rest in ±2."""
+    """Seeded random (q, q̇, v, a): q within limits (±π where unbounded), the rest in ±2.
+
+    A free-flyer base gets a position within ±1 m and a random unit quaternion
+    (:func:`derive.floating.random_configurations`).
+    """
     rng = np.random.default_rng(seed)
-    lo, hi = position_range(tree)
     n = tree.nv
+    if tree.floating:
+        return [(random_configurations(tree, rng, 1)[0],
+                 *(rng.uniform(-2.0, 2.0, n) for _ in range(3))) for _ in range(n_states)]
+    lo, hi = position_range(tree)
     return [(rng.uniform(lo, hi), *(rng.uniform(-2.0, 2.0, n) for _ in range(3)))
             for _ in range(n_states)]
 
@@ -188,12 +196,12 @@ def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,
             folder: Path | None = None, edited: int = 0,
             notes: list[str] | None = None) -> list[Check]:
     options = DeriveOptions.from_dict(compiled.manifest.options)
-    tree = load_tree(urdf, inertia=options.inertia)
+    tree = load_tree(urdf, inertia=options.inertia, root=options.root)
     sym = build_symbolic(tree, options)
-    ref = pinocchio_reference(urdf)
+    ref = pinocchio_reference(urdf, options.root)
     states = random_states(tree, n_states, seed)
     theta = sym.theta.copy()
-    n_f = len(sym.friction) * tree.nv
+    n_f = len(sym.friction) * len(tree.joint_bodies)
     if n_f:  # URDF friction is often zero: check the columns with non-zero coefficients
         theta[len(theta) - n_f:] = np.random.default_rng(seed + 2).uniform(0.1, 1.0, n_f)
     checks = [*_parser_checks(tree, ref)]
@@ -265,10 +273,13 @@ def _staleness(urdf: Path, folder: Path, sym: SymbolicModel, notes: list[str]) -
 
 def _identity_checks(sym: SymbolicModel, compiled: CompiledModel, ref: PinocchioReference,
                      states, theta: np.ndarray, scale: float) -> list[Check]:
-    q_s = ca.SX.sym("q", sym.nv)
+    floating = sym.tree.floating
+    q_s = ca.SX.sym("q", sym.nq)
     dq_s = ca.SX.sym("dq", sym.nv)
     M_s = sym.mass_matrix(q_s, theta)
-    mdot = ca.Function("mdot", [q_s, dq_s], [ca.jtimes(ca.vec(M_s), q_s, dq_s)])
+    # Ṁ along the motion: q's rate is q̇ for joints, (R v, ½ quat ⊗ ω) for a free-flyer base
+    rate = configuration_rate(q_s, dq_s, len(sym.tree.joint_bodies)) if floating else dq_s
+    mdot = ca.Function("mdot", [q_s, dq_s], [ca.jtimes(ca.vec(M_s), q_s, rate)])
     sym_err, pd_min, skew_err, chr_err, sl_err, rnea_err = ([] for _ in range(6))
     rng = np.random.default_rng(1)
     for q, dq, v, a in states:
@@ -287,7 +298,7 @@ def _identity_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
         sl_err.append(np.abs(Y @ theta - ref.slotine_li(q, dq, v, a) - tau_f).max())
         rnea_err.append(np.abs(compiled.regressor(q, dq, dq, a) @ theta
                                - ref.rnea(q, dq, a) - tau_f).max())
-    return [
+    rows = [
         Check("m_symmetric", _worst(sym_err) / scale, TOL_IDENTITY),
         Check("m_positive_definite", -min(pd_min) / scale, 0.0),
         Check("skew", _worst(skew_err) / scale, TOL_IDENTITY),
@@ -295,17 +306,28 @@ def _identity_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
         Check("yt_vs_pinocchio", _worst(sl_err) / scale, TOL_IDENTITY),
         Check("yt_vs_rnea", _worst(rnea_err) / scale, TOL_IDENTITY),
     ]
+    # A floating base's C (Pinocchio's, base twist in the base frame) is not symmetric in
+    # its two velocity arguments: there is no Christoffel row to check.
+    return [r for r in rows if not (floating and r.id == "christoffel")]
+
+
+def _joint_rows(sym: SymbolicModel) -> np.ndarray:
+    """Velocity coordinates with friction: the joints' (not a free-flyer base's six)."""
+    return np.array([sym.tree.v_index(i) for i in sym.tree.joint_bodies], dtype=int)
 
 
 def _friction(sym: SymbolicModel, dq: np.ndarray, theta: np.ndarray) -> np.ndarray:
     """Friction torques by numpy, independent of the generated columns (N m or N)."""
     kinds = sym.friction
+    out = np.zeros_like(dq)
     if not kinds:
-        return np.zeros_like(dq)
-    tf = theta[len(theta) - len(kinds) * len(dq):].reshape(len(dq), len(kinds))
-    w = sym.coulomb_width
-    basis = {"viscous": dq, "coulomb": np.tanh(dq / w) if w > 0 else np.sign(dq)}
-    return sum(tf[:, k] * basis[kind] for k, kind in enumerate(kinds))
+        return out
+    rows = _joint_rows(sym)
+    tf = theta[len(theta) - len(kinds) * len(rows):].reshape(len(rows), len(kinds))
+    w, x = sym.coulomb_width, dq[rows]
+    basis = {"viscous": x, "coulomb": np.tanh(x / w) if w > 0 else np.sign(x)}
+    out[rows] = sum(tf[:, k] * basis[kind] for k, kind in enumerate(kinds))
+    return out
 
 
 def _compiled_vs_casadi(sym: SymbolicModel, compiled: CompiledModel, states,
@@ -364,6 +386,8 @@ def _dynamics_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
         ddq_ref = ref.aba(q, dq, tau - f)
         fd_err.append(np.abs(compiled.forward_dynamics(q, dq, tau, theta) - ddq_ref).max())
         fd_ref.append(np.abs(ddq_ref).max())
+        if sym.tree.floating:  # no derivatives of a free-flyer model yet (docs/derive.md)
+            continue
         d_q, d_dq, d_v, d_a = dtau(q, dq, dq, a)
         r_q, r_v, r_a = _rnea_derivatives(ref, q, dq, a)
         r_v = r_v + np.diag(_friction_slope(sym, dq, theta))
@@ -376,8 +400,11 @@ def _dynamics_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
         fdd_err.append(max(np.abs(ddq - ddq_ref).max() / max(1.0, np.abs(ddq_ref).max()),
                            *(np.abs(x - y).max() / max(1.0, np.abs(y).max())
                              for x, y in ((f_q, a_q), (f_dq, a_v), (f_tau, a_tau)))))
+    fd_row = Check("fd_vs_aba", _worst(fd_err) / max(1.0, max(fd_ref)), TOL_IDENTITY)
+    if sym.tree.floating:
+        return [fd_row]
     return [
-        Check("fd_vs_aba", _worst(fd_err) / max(1.0, max(fd_ref)), TOL_IDENTITY),
+        fd_row,
         Check("dtau_vs_pinocchio", _worst(td_err) / max(1.0, max(td_ref)), TOL_IDENTITY),
         Check("dddq_vs_pinocchio", _worst(fdd_err), TOL_IDENTITY),
     ]
@@ -401,13 +428,16 @@ def _aba_derivatives(ref: PinocchioReference, q, dq, tau):
 def _friction_slope(sym: SymbolicModel, dq: np.ndarray, theta: np.ndarray) -> np.ndarray:
     """∂(friction torque)_i/∂q̇_i by numpy (the friction matrix is diagonal)."""
     kinds = sym.friction
+    out = np.zeros_like(dq)
     if not kinds:
-        return np.zeros_like(dq)
-    tf = theta[len(theta) - len(kinds) * len(dq):].reshape(len(dq), len(kinds))
-    w = sym.coulomb_width
-    slope = {"viscous": np.ones_like(dq),
-             "coulomb": (1.0 - np.tanh(dq / w) ** 2) / w if w > 0 else np.zeros_like(dq)}
-    return sum(tf[:, k] * slope[kind] for k, kind in enumerate(kinds))
+        return out
+    rows = _joint_rows(sym)
+    tf = theta[len(theta) - len(kinds) * len(rows):].reshape(len(rows), len(kinds))
+    w, x = sym.coulomb_width, dq[rows]
+    slope = {"viscous": np.ones_like(x),
+             "coulomb": (1.0 - np.tanh(x / w) ** 2) / w if w > 0 else np.zeros_like(x)}
+    out[rows] = sum(tf[:, k] * slope[kind] for k, kind in enumerate(kinds))
+    return out
 
 
 def format_report(report: VerifyReport, as_json: bool = False) -> str:

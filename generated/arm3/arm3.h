@@ -7,6 +7,7 @@
 #define ARM3_ARMDYN_H
 
 #define ARM3_NQ 3
+#define ARM3_NV 3
 #define ARM3_NP 30
 
 #include <stddef.h>
