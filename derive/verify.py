@@ -52,6 +52,7 @@ CHECKS: dict[str, str] = {
     "stale": "generated files match the URDF (not stale)",
     "m_symmetric": "M symmetric",
     "m_positive_definite": "M positive definite (error: -min eigenvalue)",
+    "m_vs_crba": "M = pin.crba",
     "skew": "Mdot - 2C skew-symmetric (Mdot by AD of M)",
     "christoffel": "C(q,x)y = C(q,y)x (Christoffel-consistent)",
     "yt_vs_pinocchio": "Y theta = M a + C v + G (Pinocchio crba, Coriolis, gravity)",
@@ -280,12 +281,14 @@ def _identity_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
     # Ṁ along the motion: q's rate is q̇ for joints, (R v, ½ quat ⊗ ω) for a free-flyer base
     rate = configuration_rate(q_s, dq_s, len(sym.tree.joint_bodies)) if floating else dq_s
     mdot = ca.Function("mdot", [q_s, dq_s], [ca.jtimes(ca.vec(M_s), q_s, rate)])
-    sym_err, pd_min, skew_err, chr_err, sl_err, rnea_err = ([] for _ in range(6))
+    sym_err, pd_min, skew_err, chr_err, sl_err, rnea_err, crba_err = ([] for _ in range(7))
     rng = np.random.default_rng(1)
     for q, dq, v, a in states:
         M = compiled.mass_matrix(q, theta)
         sym_err.append(np.abs(M - M.T).max())
         pd_min.append(np.linalg.eigvalsh(0.5 * (M + M.T)).min())
+        M_ref = ref.mass_matrix(q)
+        crba_err.append(np.abs(M - M_ref).max() / max(1.0, np.abs(M_ref).max()))
         C = compiled.coriolis(q, dq, theta)
         Md = np.asarray(mdot(q, dq)).reshape(sym.nv, sym.nv, order="F")
         N = Md - 2 * C
@@ -301,6 +304,7 @@ def _identity_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
     rows = [
         Check("m_symmetric", _worst(sym_err) / scale, TOL_IDENTITY),
         Check("m_positive_definite", -min(pd_min) / scale, 0.0),
+        Check("m_vs_crba", _worst(crba_err), TOL_IDENTITY),
         Check("skew", _worst(skew_err) / scale, TOL_IDENTITY),
         Check("christoffel", _worst(chr_err) / scale, TOL_IDENTITY),
         Check("yt_vs_pinocchio", _worst(sl_err) / scale, TOL_IDENTITY),
@@ -384,8 +388,11 @@ def _dynamics_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
         f = _friction(sym, dq, theta)
         tau = ref.rnea(q, dq, a) + f
         ddq_ref = ref.aba(q, dq, tau - f)
-        fd_err.append(np.abs(compiled.forward_dynamics(q, dq, tau, theta) - ddq_ref).max())
-        fd_ref.append(np.abs(ddq_ref).max())
+        # compared through M (the backward error, in N m): a q̈ error of cond(M) ε is all
+        # any solver can promise, and cond(M) reaches 1e11 on iCub's light hands
+        ddq_got = compiled.forward_dynamics(q, dq, tau, theta)
+        fd_err.append(np.abs(ref.mass_matrix(q) @ (ddq_got - ddq_ref)).max())
+        fd_ref.append(np.abs(tau - f).max())
         if sym.tree.floating:  # no derivatives of a free-flyer model yet (docs/derive.md)
             continue
         d_q, d_dq, d_v, d_a = dtau(q, dq, dq, a)

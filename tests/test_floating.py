@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ctypes
 import json
+import shutil
 import subprocess
 import sys
 
@@ -90,8 +91,8 @@ def test_free_flyer_matches_pinocchio(key, file_name, tmp_path_factory):
                 - model.mass_matrix(pin.integrate(pm, q, -h * dq))) / (2 * h)
         N = Mdot - 2 * model.coriolis(q, dq)
         assert np.abs(N + N.T).max() / max(1.0, np.abs(M).max()) <= FD_TOL
-        ddq = pin.aba(pm, pd, q, dq, tau)
-        assert _rel(model.forward_dynamics(q, dq, tau), ddq) <= TOL
+        ddq = pin.aba(pm, pd, q, dq, tau)  # compared through M: cond(M) is 1.3e11 on iCub
+        assert _rel(M @ model.forward_dynamics(q, dq, tau), M @ ddq) <= TOL
 
 
 @pytest.mark.parametrize(("key", "file_name"), FLOATING_ROBOTS)
@@ -101,9 +102,9 @@ def test_verify_passes_on_a_free_flyer_folder(key, file_name, tmp_path_factory):
     assert report.passed, format_report(report)
     ids = [c.id for c in report.checks]
     assert "christoffel" not in ids  # no such identity with the base twist in the base frame
-    for check_id in ("skew", "yt_vs_pinocchio", "yt_vs_rnea", "fd_vs_aba", "stale"):
+    for check_id in ("m_vs_crba", "skew", "yt_vs_pinocchio", "yt_vs_rnea", "fd_vs_aba", "stale"):
         assert check_id in ids
-    for check_id in ("yt_vs_pinocchio", "yt_vs_rnea", "skew"):
+    for check_id in ("m_vs_crba", "yt_vs_pinocchio", "yt_vs_rnea", "skew"):
         assert report.check(check_id).error <= TOL
 
 
@@ -272,3 +273,14 @@ def test_verify_flags_an_arm_floated_by_mistake():
     report = run_checks(ARM3_URDF, n_states=3, options=DeriveOptions(root="free-flyer"))
     assert not report.check("m_positive_definite").passed
     assert report.check("yt_vs_pinocchio").passed  # the model is Pinocchio's, just singular
+
+
+def test_the_free_flyer_c_compiles_without_warnings(small_floating, tmp_path):
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        pytest.skip("gcc is not installed")
+    name = json.loads((small_floating / "manifest.json").read_text())["name"]
+    proc = subprocess.run([gcc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-c",
+                           str(small_floating / f"{name}.c"), "-o", str(tmp_path / "x.o")],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr

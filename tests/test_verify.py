@@ -15,7 +15,7 @@ from conftest import ARM3_GENERATED, ARM3_URDF
 
 STABLE_IDS = (  # the ids callers and docs/derive.md rely on: renaming one breaks them
     "parsers.joints", "parsers.theta", "parsers.placements", "files", "stale", "m_symmetric",
-    "m_positive_definite", "skew", "christoffel", "yt_vs_pinocchio", "yt_vs_rnea",
+    "m_positive_definite", "m_vs_crba", "skew", "christoffel", "yt_vs_pinocchio", "yt_vs_rnea",
     "compiled.regressor", "compiled.mass_matrix", "compiled.coriolis", "compiled.gravity",
     "compiled.torque", "compiled.forward_dynamics", "fd_vs_aba", "dtau_vs_pinocchio",
     "dddq_vs_pinocchio",
