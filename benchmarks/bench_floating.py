@@ -3,7 +3,7 @@
 Usage:
 
     python benchmarks/bench_floating.py [--robots solo12,anymal,go1,talos_full,icub]
-                                        [--states 20]
+                                        [--states 20] [--root free-flyer|fixed]
 
 For each robot of example-robot-data, in a fresh compile cache: the symbolic build
 (``load_tree`` + ``build_model``), the C emission (``generate_code``), the compile check and
@@ -29,7 +29,8 @@ from conftest import example_robot_urdf  # noqa: E402
 
 ROBOTS = {"solo12": "solo12.urdf", "anymal": "anymal.urdf", "go1": "go1.urdf",
           "talos_full": "talos_full_v2.urdf", "icub": "icub.urdf"}
-ROWS = ("m_positive_definite", "m_vs_crba", "skew", "yt_vs_pinocchio", "yt_vs_rnea", "fd_vs_aba")
+ROWS = ("m_positive_definite", "m_vs_crba", "skew", "yt_vs_pinocchio", "yt_vs_rnea",
+        "fd_vs_aba")
 
 
 def _load() -> str:
@@ -40,6 +41,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", default=",".join(ROBOTS))
     parser.add_argument("--states", type=int, default=20)
+    parser.add_argument("--root", default="free-flyer", choices=("free-flyer", "fixed"),
+                        help="fixed: the same robots bolted down, for the time ratio")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["ARMDYN_CACHE"] = str(Path(tmp) / "cache")
@@ -53,11 +56,11 @@ def main() -> int:
         print(f"load average (1, 5, 15 min) at the start: {_load()} ({os.cpu_count()} cores)")
         print(f"{'robot':<11} {'nq':>3} {'nv':>3} {'build s':>8} {'emit s':>7} {'cc s':>6} "
               f"{'total s':>8} {'verify s':>9}  " + "  ".join(f"{r:>19}" for r in ROWS))
-        options = DeriveOptions(root="free-flyer", inertia="warn")
+        options = DeriveOptions(root=args.root, inertia="warn")
         for key in args.robots.split(","):
             urdf = example_robot_urdf(ROBOTS[key])
             t0 = time.perf_counter()
-            tree = load_tree(urdf, inertia="warn", root="free-flyer")
+            tree = load_tree(urdf, inertia="warn", root=args.root)
             sym = build_symbolic(tree, options)
             t1 = time.perf_counter()
             code = generate_code(urdf, key, options=options, model=sym)
