@@ -13,6 +13,7 @@ from pathlib import Path
 from ..derive.cached import derive_in_cache
 from ..derive.loader import CompiledModel, load
 from ..derive.pipeline import DeriveOptions
+from .errors import ModelError
 
 DEFAULT_FRICTION = ("viscous", "coulomb")
 """Friction columns a URDF model is derived with."""
@@ -35,6 +36,10 @@ def load_model(model: str | Path, friction: tuple[str, ...] = DEFAULT_FRICTION,
 
     path = resolve_target(model)
     if path.is_dir():
-        return load(path)
+        compiled = load(path)
+        if compiled.root != "fixed":
+            raise ModelError(path, "has a free-flyer base", "identification handles "
+                             "fixed-base arms for now: derive it without --root")
+        return compiled
     options = DeriveOptions(friction=tuple(friction), inertia=inertia)
     return load(derive_in_cache(path, options))

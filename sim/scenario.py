@@ -516,6 +516,9 @@ def runs(sc: Scenario, model: CompiledModel | None = None) -> list[RunSpec]:
     """
     if model is None:
         model = load(sc.settings["model"])
+    if getattr(model, "root", "fixed") != "fixed":
+        raise ScenarioError(sc.path, "model", f"{model.folder} has a free-flyer base; the "
+                            "simulator drives fixed-base arms: derive it without --root")
     for key, value, positive in _joint_vectors(sc.settings):
         _vec3(sc.path, key, value, model.nv, positive=positive)
     d = design(sc.path, sc.settings, model)

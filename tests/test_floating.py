@@ -284,3 +284,16 @@ def test_the_free_flyer_c_compiles_without_warnings(small_floating, tmp_path):
                            str(small_floating / f"{name}.c"), "-o", str(tmp_path / "x.o")],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_simulate_and_identify_refuse_a_free_flyer_folder(small_floating):
+    """They drive fixed-base arms: a floating folder gets one clear line, not a size error."""
+    from armdyn.identify.errors import ModelError
+    from armdyn.identify.source import load_model
+    from armdyn.sim.errors import ScenarioError
+    from armdyn.sim.scenario import load_scenario, runs
+
+    with pytest.raises(ModelError, match="free-flyer base"):
+        load_model(small_floating)
+    with pytest.raises(ScenarioError, match="free-flyer base.*without --root"):
+        runs(load_scenario("paper-cos"), load(small_floating))
