@@ -178,9 +178,11 @@ def test_a_fixed_manifest_without_root_reads_as_fixed(tmp_path):
     assert (m.root, m.nq, m.nv) == ("fixed", 3, 3)
 
 
+@pytest.mark.parametrize("binding", ["extension", "ctypes"])
 @pytest.mark.parametrize("scale", [0.0, 0.999, 1.001, float("nan")],
                          ids=["zero", "short", "long", "nan"])
-def test_a_quaternion_off_unit_norm_is_refused(small_floating, scale):
+def test_a_quaternion_off_unit_norm_is_refused(small_floating, scale, binding, monkeypatch):
+    monkeypatch.setenv("ARMDYN_BINDING", binding)
     model = load(small_floating)
     q = np.zeros(model.nq)
     q[6] = 1.0  # identity
