@@ -83,7 +83,8 @@ def _excite(args: argparse.Namespace) -> int:
 def _add_identify_commands(sub) -> None:
     model_help = ("a generated folder (standard parameters), a packaged robot (arm3) or a "
                   "URDF (derived into the cache with --friction)")
-    friction_help = "friction columns for a URDF MODEL (default viscous,coulomb; none for none)"
+    friction_help = ("joint columns for a URDF MODEL: viscous, coulomb, armature (default "
+                     "viscous,coulomb; none for none)")
     p = sub.add_parser("identify", help="identify dynamic parameters from a motion log",
                        description="Estimate base parameters (OLS, WLS), friction and a "
                        "physically consistent body per link from LOG; write DIR/"
@@ -130,7 +131,8 @@ def _add_model_options(p: argparse.ArgumentParser, note: str = "") -> None:
                    help="standard: 10 per body (Pinocchio's order); base: the minimal "
                    "identifiable combinations" + note)
     p.add_argument("--friction", default="", metavar="KINDS",
-                   help="friction columns per joint: viscous, coulomb or viscous,coulomb")
+                   help="joint columns: viscous, coulomb, armature (comma-separated, e.g. "
+                   "viscous,coulomb; armature: reflected rotor inertia, --params standard)")
     p.add_argument("--coulomb-width", type=float, default=None, metavar="W",
                    help=f"Coulomb columns use tanh(dq / W) (default {COULOMB_WIDTH_HELP} "
                    "rad/s); 0 gives the exact sign")

@@ -143,12 +143,14 @@ def _inertia6(pi: ca.SX) -> ca.SX:
 
 
 def forward_dynamics_aba(tree: KinematicTree, q: ca.SX, dq: ca.SX, tau: ca.SX,
-                         theta: ca.SX) -> ca.SX:
+                         theta: ca.SX, armature: ca.SX | None = None) -> ca.SX:
     """q̈ by the articulated-body algorithm; ``tau`` is the torque net of friction.
 
     Args:
         q, dq, tau: (n, 1) SX joint positions, velocities, torques.
         theta: (10 n, 1) SX standard inertial parameters.
+        armature: (n, 1) SX reflected rotor inertias added to each joint's D (as
+            Pinocchio's ``aba`` does with ``model.armature``), or None.
     """
     n = tree.nv
     X, S, c, IA, pA, V = [], [], [], [], [], []
@@ -169,7 +171,7 @@ def forward_dynamics_aba(tree: KinematicTree, q: ca.SX, dq: ca.SX, tau: ca.SX,
     U, D, u = [None] * n, [None] * n, [None] * n
     for i in reversed(range(n)):
         U[i] = IA[i] @ S[i]
-        D[i] = S[i].T @ U[i]
+        D[i] = S[i].T @ U[i] if armature is None else S[i].T @ U[i] + armature[i]
         u[i] = tau[i] - S[i].T @ pA[i]
         parent = tree.bodies[i].parent
         if parent >= 0:

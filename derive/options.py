@@ -15,8 +15,10 @@ from .errors import OptionError
 
 ParamsKind = Literal["standard", "base"]
 """``standard``: 10 per body, Pinocchio's order; ``base``: the identifiable combinations."""
-FrictionKind = Literal["viscous", "coulomb"]
-"""Friction columns per joint: f_v q̇ and f_c tanh(q̇ / W) (or sign)."""
+FrictionKind = Literal["viscous", "coulomb", "armature"]
+"""Joint-space columns per joint: friction f_v q̇ and f_c tanh(q̇ / W) (or sign), and
+armature I_a a (reflected rotor inertia: adds I_a to M's diagonal, like Pinocchio's
+``model.armature``)."""
 InertiaCheck = Literal["strict", "warn"]
 """``strict`` refuses link inertias no rigid body has; ``warn`` keeps them with a warning."""
 

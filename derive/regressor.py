@@ -16,6 +16,7 @@ import casadi as ca
 import numpy as np
 
 from .coriolis import coriolis_expression
+from .errors import OptionError
 from .forward import (
     FDMethod,
     check_fd_method,
@@ -53,7 +54,8 @@ COULOMB_WIDTH = 0.01
 class SymbolicModel:
     """The symbolic dynamics of one robot, each quantity paired with a named Function.
 
-    θ is [inertial parameters (standard 10 per body, or base), friction per joint].
+    θ is [inertial parameters (standard 10 per body, or base), friction (and armature) per
+    joint].
 
     Attributes:
         tree: the kinematic tree it was built from.
@@ -70,7 +72,8 @@ class SymbolicModel:
         theta: (p,) the URDF's parameters in this model's parameterization.
         param_names: (p,) their names.
         base: the standard-to-base map, or None for standard parameters.
-        friction: friction kinds, each one column per joint (``viscous``, ``coulomb``).
+        friction: joint-space column kinds, each one column per joint (``viscous``,
+            ``coulomb``, ``armature``).
         coulomb_width: width of the smooth Coulomb sign (0: exact sign).
     """
 
@@ -200,15 +203,27 @@ def torque_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX, a: ca.
     return tau
 
 
-def friction_columns(dq: ca.SX, kinds: tuple[str, ...], width: float) -> ca.SX:
-    """(n, len(kinds) n) friction regressor: per joint, one column per kind, joint-major."""
+def friction_columns(dq: ca.SX, kinds: tuple[str, ...], width: float,
+                     a: ca.SX | None = None) -> ca.SX:
+    """(n, len(kinds) n) joint-space regressor: per joint, one column per kind, joint-major.
+
+    ``viscous`` q̇_i, ``coulomb`` tanh(q̇_i / width) (sign if width is 0), ``armature`` a_i
+    (the reference acceleration: I_a,i a_i, so M gains I_a on its diagonal).
+    """
     n = dq.size1()
     F = ca.SX.zeros(n, len(kinds) * n)
     for i in range(n):
         for k, kind in enumerate(kinds):
-            F[i, len(kinds) * i + k] = dq[i] if kind == "viscous" else (
-                ca.tanh(dq[i] / width) if width > 0 else ca.sign(dq[i]))
+            if kind == "armature":
+                F[i, len(kinds) * i + k] = a[i]
+            else:
+                F[i, len(kinds) * i + k] = dq[i] if kind == "viscous" else (
+                    ca.tanh(dq[i] / width) if width > 0 else ca.sign(dq[i]))
     return F
+
+
+_COLUMN_NAMES = {"viscous": "fv", "coulomb": "fc", "armature": "Ia"}
+"""Parameter name suffix of each joint-space column kind (``JOINT.fv`` etc.)."""
 
 
 def build_model(tree: KinematicTree, params: ParamsKind = "standard",
@@ -219,7 +234,8 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
     Args:
         tree: the robot, from :func:`derive.tree.load_tree`.
         params: ``standard`` (10 per body) or ``base`` (identifiable combinations).
-        friction: friction kinds to append, from ``viscous``, ``coulomb``.
+        friction: joint-space column kinds to append, from ``viscous``, ``coulomb``,
+            ``armature``.
         coulomb_width: width of the smooth Coulomb sign in rad/s (0: exact sign).
         seed: seed of the random states that identify the base parameters.
         fd_method: the form of q̈: ``ltl`` (M's sparse factorization, the default) or ``aba``
@@ -227,12 +243,17 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
 
     Raises:
         OptionError: ``params``, ``friction``, ``coulomb_width`` or ``fd_method`` is not one
-            of the choices.
+            of the choices, or ``armature`` is asked with base parameters.
     """
     params = check_params(params)
     fd_method = check_fd_method(fd_method)
     friction = check_friction(friction)
     coulomb_width = check_coulomb_width(coulomb_width)
+    if params == "base" and "armature" in friction:
+        raise OptionError("--friction", ",".join(friction), "armature needs --params "
+                          "standard: the first joint's armature column is collinear with "
+                          "its body's inertia about the axis, so the base parameters must be "
+                          "found with it (armdyn identify does)")
     n = tree.nv
     q, dq, v, a = (ca.SX.sym(s, n) for s in ("q", "dq", "v", "a"))
     zeros = ca.SX.zeros(n)
@@ -258,15 +279,18 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
     # Equal to ∂τ/∂v, but one composite-body expression: CSE-friendly and about as cheap as M.
     C = coriolis_expression(tree, q, dq, theta_std)
     G = ca.substitute(tau_inertial, ca.vertcat(dq, v, a), ca.SX.zeros(3 * n))
+    armature = None
     if friction:
-        F = friction_columns(dq, friction, coulomb_width)
+        F = friction_columns(dq, friction, coulomb_width, a)
         theta_f = ca.SX.sym("theta_f", F.size2())
         tau = tau_inertial + F @ theta_f
         Y = ca.horzcat(Y, F)
         theta = ca.vertcat(theta, theta_f)
         theta0 = np.concatenate([theta0, _urdf_friction(tree, friction)])
-        names += [f"{b.joint}.{'fv' if k == 'viscous' else 'fc'}" for b in tree.bodies
-                  for k in friction]
+        names += [f"{b.joint}.{_COLUMN_NAMES[k]}" for b in tree.bodies for k in friction]
+        if "armature" in friction:  # I_a a: M = ∂τ/∂a gains I_a on its diagonal
+            armature = theta_f[friction.index("armature")::len(friction)]
+            M = M + ca.diag(armature)
     else:
         tau = tau_inertial
     tau_in = ca.SX.sym("tau", n)
@@ -274,8 +298,8 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
     if fd_method == "ltl":
         ddq = forward_dynamics_ltl(tree, M, tau_in - bias)
     else:
-        tau_net = tau_in - (tau - tau_inertial)
-        ddq = forward_dynamics_aba(tree, q, dq, tau_net, theta_std)
+        tau_net = tau_in - ca.substitute(tau - tau_inertial, a, zeros)  # friction at q̇
+        ddq = forward_dynamics_aba(tree, q, dq, tau_net, theta_std, armature)
     return SymbolicModel(
         tree=tree,
         regressor=ca.Function("regressor", [q, dq, v, a], [Y],
@@ -297,6 +321,7 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
 
 
 def _urdf_friction(tree: KinematicTree, kinds: tuple[str, ...]) -> np.ndarray:
-    """Friction parameters from the URDF's ``<dynamics damping friction>`` (0 if absent)."""
-    return np.array([b.damping if k == "viscous" else b.friction
+    """Friction parameters from the URDF's ``<dynamics damping friction>`` (0 if absent);
+    armature 0 (URDF has no element for it)."""
+    return np.array([0.0 if k == "armature" else b.damping if k == "viscous" else b.friction
                      for b in tree.bodies for k in kinds], dtype=float)

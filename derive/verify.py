@@ -190,6 +190,11 @@ def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,
     n_f = len(sym.friction) * tree.nv
     if n_f:  # URDF friction is often zero: check the columns with non-zero coefficients
         theta[len(theta) - n_f:] = np.random.default_rng(seed + 2).uniform(0.1, 1.0, n_f)
+    if "armature" in sym.friction:  # Pinocchio's armature: crba, rnea, aba and derivatives
+        kinds = len(sym.friction)
+        ref.model.armature = theta[len(theta) - n_f:].reshape(-1, kinds)[
+            :, sym.friction.index("armature")].copy()
+        ref.data = ref.model.createData()
     checks = [*_parser_checks(tree, ref)]
     if folder is not None:
         checks.append(Check("files", float(edited), 0.0))  # error: files that differ
@@ -276,7 +281,8 @@ def _friction(sym: SymbolicModel, dq: np.ndarray, theta: np.ndarray) -> np.ndarr
         return np.zeros_like(dq)
     tf = theta[len(theta) - len(kinds) * len(dq):].reshape(len(dq), len(kinds))
     w = sym.coulomb_width
-    basis = {"viscous": dq, "coulomb": np.tanh(dq / w) if w > 0 else np.sign(dq)}
+    basis = {"viscous": dq, "coulomb": np.tanh(dq / w) if w > 0 else np.sign(dq),
+             "armature": np.zeros_like(dq)}  # I_a a: in Pinocchio's model.armature
     return sum(tf[:, k] * basis[kind] for k, kind in enumerate(kinds))
 
 
@@ -378,7 +384,8 @@ def _friction_slope(sym: SymbolicModel, dq: np.ndarray, theta: np.ndarray) -> np
     tf = theta[len(theta) - len(kinds) * len(dq):].reshape(len(dq), len(kinds))
     w = sym.coulomb_width
     slope = {"viscous": np.ones_like(dq),
-             "coulomb": (1.0 - np.tanh(dq / w) ** 2) / w if w > 0 else np.zeros_like(dq)}
+             "coulomb": (1.0 - np.tanh(dq / w) ** 2) / w if w > 0 else np.zeros_like(dq),
+             "armature": np.zeros_like(dq)}
     return sum(tf[:, k] * slope[kind] for k, kind in enumerate(kinds))
 
 

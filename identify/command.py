@@ -20,7 +20,7 @@ from .estimate import ols, wls
 from .excite import limits_of, optimize
 from .filtering import DEFAULT_CUTOFF_HZ
 from .log import csv_text, read_log, samples
-from .regression import ident_model
+from .regression import armature_estimates, ident_model
 from .source import DEFAULT_FRICTION, load_model
 from .urdf_out import body_of, identified_urdf
 
@@ -35,7 +35,8 @@ def identify(log: str | Path, model: str | Path, out: str | Path, *,
     """Identify ``model``'s parameters from ``log`` and write ``out``.
 
     Writes ``estimates.json`` (OLS/WLS base parameters with σ, friction and offsets among
-    them, residuals, cond(W_b), the consistent standard parameters and bodies, the verify
+    them, each joint's armature with its WLS σ when the model has armature columns,
+    residuals, cond(W_b), the consistent standard parameters and bodies, the verify
     result), ``identified.urdf``, ``report.md``, ``torque.png``, ``residual.png`` and, with
     ``validate`` (a held-out log), ``validation.png``.
 
@@ -119,6 +120,7 @@ def _estimates_doc(im, s, log, first, second, cons, pred, checked) -> dict:
         "friction": {j: {p: cons.theta[list(im.names).index(f"{j}.{p}")]
                          for p in ("fv", "fc", "offset") if f"{j}.{p}" in im.names}
                      for j in joints},
+        "armature": armature_estimates(im, second, cons.theta),
         "verify": {"passed": checked.passed,
                    "failed": [c.id for c in checked.checks if not c.passed]},
         "units": "SI: kg, m, kg m^2, N m (N) per rad/s (m/s); base parameters are "

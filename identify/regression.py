@@ -1,8 +1,8 @@
 """The identification regressor: the model's Y (standard parameters, friction) plus an
 offset column per joint, stacked over samples, and its base parameters.
 
-θ_full = [10 n standard inertial parameters, friction per joint (the model's kinds,
-joint-major), one torque offset per joint (N m or N)]. τ = W_full θ_full. The base
+θ_full = [10 n standard inertial parameters, friction and armature per joint (the model's
+kinds, joint-major), one torque offset per joint (N m or N)]. τ = W_full θ_full. The base
 parameters are θ_b = K θ_full with W_b = W_full[:, columns] (:func:`base_map`, from
 :func:`armdyn.derive.params.base_parameters` on the model's own compiled regressor).
 """
@@ -16,6 +16,7 @@ import numpy as np
 from ..derive.loader import CompiledModel
 from ..derive.params import base_parameters
 from .errors import ModelError
+from .estimate import Estimate
 
 
 @dataclass(frozen=True)
@@ -57,6 +58,36 @@ class IdentModel:
     def stack_base(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
         """W_b (N n, r): the base columns of :meth:`stack`."""
         return self.stack(q, dq, ddq)[:, list(self.columns)]
+
+
+def armature_estimates(im: IdentModel, est: Estimate, theta_full: np.ndarray) -> dict:
+    """Each joint's armature I_a (kg m² or kg) from a base-parameter estimate, if separable.
+
+    I_a,j is separable when one base parameter is I_a,j alone (a row of K equal to the unit
+    vector of ``JOINT.Ia``): its OLS/WLS value and σ are reported. Otherwise its column is
+    a combination of inertial ones (the first joint's: its body's inertia about the fixed
+    axis; the second's too when its axis is perpendicular to the first and meets it) and
+    only the base parameters it enters are named. ``consistent`` is I_a,j of ``theta_full``
+    (the physically consistent θ_full, which splits a combination by the URDF prior).
+
+    Returns:
+        {joint: {"separable", "base" (names), "value", "std" (None unless separable),
+        "consistent"}}; {} without armature columns.
+    """
+    out = {}
+    for joint in im.model.joint_names:
+        name = f"{joint}.Ia"
+        if name not in im.names:
+            continue
+        col = im.names.index(name)
+        rows = np.flatnonzero(im.K[:, col])
+        alone = (len(rows) == 1 and np.count_nonzero(im.K[rows[0]]) == 1
+                 and im.K[rows[0], col] == 1.0)
+        out[joint] = {"separable": bool(alone), "base": [im.base_names[r] for r in rows],
+                      "value": float(est.theta[rows[0]]) if alone else None,
+                      "std": float(est.std[rows[0]]) if alone else None,
+                      "consistent": float(theta_full[col])}
+    return out
 
 
 def ident_model(model: CompiledModel, seed: int = 0) -> IdentModel:

@@ -76,6 +76,15 @@ def report_md(doc: dict, figures: list[str]) -> str:
     for i, name in enumerate(b["names"]):
         lines.append(f"| `{name}` | {b['ols'][i]:.6g} | {b['wls'][i]:.6g} | "
                      f"{b['wls_std'][i]:.3g} | {b['consistent'][i]:.6g} |")
+    if doc.get("armature"):
+        lines += ["", "## Armature (reflected rotor inertia, kg m² or kg)", "",
+                  "| joint | WLS | σ (WLS) | consistent | base parameters it enters |",
+                  "|---|---|---|---|---|"]
+        for joint, arm in doc["armature"].items():
+            wls_value, std = (f"{arm['value']:.6g}", f"{arm['std']:.3g}") if arm["separable"] \
+                else ("not separable", "")
+            lines.append(f"| {joint} | {wls_value} | {std} | {arm['consistent']:.6g} | "
+                         + ", ".join(f"`{b}`" for b in arm["base"]) + " |")
     lines += ["", "## Consistent bodies (link frame, inertia about the COM)", "",
               "| link | mass (kg) | COM (m) | Ixx, Ixy, Ixz, Iyy, Iyz, Izz (kg m²) |",
               "|---|---|---|---|"]

@@ -5,8 +5,10 @@ the consistent estimate: mass, ``<origin xyz>`` = the COM in the link frame, ``r
 and the inertia about the COM in the link frame. Links merged into that body through
 fixed joints lose their ``<inertial>``: the estimate is of the merged body. Each movable
 joint's ``<dynamics>`` gets ``damping`` (viscous) and ``friction`` (Coulomb) from the
-estimate when the model has those columns. Everything else of the file is kept.
-Numbers are written with ``repr`` (round-trip exact).
+estimate when the model has those columns; an armature estimate, which URDF cannot hold
+(``<dynamics>`` has damping and friction only; MJCF's ``armature`` and Drake's
+``drake:rotor_inertia`` are not URDF), goes into a comment in the joint. Everything else
+of the file is kept. Numbers are written with ``repr`` (round-trip exact).
 """
 
 from __future__ import annotations
@@ -57,6 +59,11 @@ def identified_urdf(im: IdentModel, theta: np.ndarray) -> bytes:
                 dyn = etree.SubElement(el, "dynamics")
             for attr, value in values.items():
                 dyn.set(attr, repr(float(value)))
+        if f"{j['name']}.Ia" in names:  # URDF has no armature element: a comment says it
+            value = theta[names.index(f"{j['name']}.Ia")]
+            by_joint[j["name"]].append(etree.Comment(
+                f" armdyn identify: armature (reflected rotor inertia) {float(value)!r} "
+                "kg m^2 (kg); URDF has no element for it, see estimates.json "))
     return etree.tostring(root, xml_declaration=True, encoding="utf-8") + b"\n"
 
 

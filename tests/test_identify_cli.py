@@ -140,3 +140,37 @@ def test_identify_end_to_end_ur5_filtered(tmp_path):
     # measured 0.2-3.9x the torque noise: the estimated q-dot errs near velocity reversals,
     # where the smooth Coulomb column tanh(q-dot / 0.01) is steep (docs/identification.md)
     assert np.all(np.array(doc["residual_rms"]["wls"]) <= 5.0 * sigma)
+
+
+def test_identify_with_armature_arm3(tmp_path):
+    """--friction viscous,coulomb,armature: joint3's armature is estimated within 3σ; joint1's
+    and joint2's enter inertial base parameters (tests/test_armature.py) and are named."""
+    kinds = "viscous,coulomb,armature"
+    exc, _ = _excite(tmp_path, ARM3, "--duration", "30")
+    im = ident_model(load_model(ARM3, tuple(kinds.split(","))))
+    n, names = im.nv, list(im.names)
+    rng = np.random.default_rng(4)
+    theta = im.theta_urdf.copy()
+    for j, joint in enumerate(im.model.joint_names):
+        for p, value in (("fv", 0.5), ("fc", 0.8), ("Ia", 0.2 + 0.1 * j)):
+            theta[names.index(f"{joint}.{p}")] = value * rng.uniform(0.5, 1.5)
+    data = read_log(exc / "trajectory.csv", im.model.joint_names, torques=False)
+    tau = (im.stack(data.q, data.dq, data.ddq) @ theta).reshape(-1, n)
+    sigma = 0.01 * np.sqrt(np.mean(tau ** 2, axis=0))
+    tau = tau + sigma * rng.standard_normal(tau.shape)
+    log = tmp_path / "log.csv"
+    log.write_text(csv_text(im.model.joint_names, data.t, q=data.q, dq=data.dq, ddq=data.ddq,
+                            tau=tau))
+    out = tmp_path / "ident"
+    assert main(["identify", str(log), "--model", ARM3, "--out", str(out),
+                 "--friction", kinds]) == 0
+    doc = json.loads((out / "estimates.json").read_text())
+    arm = doc["armature"]
+    assert [arm[j]["separable"] for j in ("joint1", "joint2", "joint3")] == [False, False, True]
+    truth = theta[names.index("joint3.Ia")]
+    assert abs(arm["joint3"]["value"] - truth) <= 3 * arm["joint3"]["std"]
+    assert arm["joint3"]["std"] < 0.05 * truth  # informative, not a wide σ that passes
+    assert all(arm[j]["consistent"] >= 0 for j in arm) and doc["verify"]["passed"]
+    urdf = (out / "identified.urdf").read_text()
+    assert urdf.count("armature (reflected rotor inertia)") == n
+    assert "## Armature" in (out / "report.md").read_text()
