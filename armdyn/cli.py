@@ -75,8 +75,12 @@ def _excite(args: argparse.Namespace) -> int:
     out, doc = excite(args.model, args.out, harmonics=args.harmonics,
                       base_hz=args.base_frequency, duration=args.duration, rate_hz=args.rate,
                       seed=args.seed, margin=args.margin, maxiter=args.iterations,
-                      friction=_friction_kinds(args.friction))
+                      starts=args.starts, friction=_friction_kinds(args.friction))
     print(f"wrote {out}: cond(W_b) {doc['cond']:.4g} (random start {doc['cond_initial']:.4g})")
+    if doc["violation"] > 0:  # e.g. gravity alone exceeds an effort limit at q0
+        print(f"error: {out}: the trajectory exceeds a limit by {doc['violation']:.3g}; "
+              "lower --margin or check the URDF's limits", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -117,7 +121,10 @@ def _add_identify_commands(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the random start")
     p.add_argument("--margin", type=float, default=0.1,
                    help="fraction of each limit kept free (default 0.1)")
-    p.add_argument("--iterations", type=int, default=100, help="SLSQP iterations (default 100)")
+    p.add_argument("--iterations", type=int, default=100,
+                   help="SLSQP iterations per start (default 100)")
+    p.add_argument("--starts", type=int, default=1,
+                   help="random starts (seeds SEED, SEED+1, ...); the best is kept (default 1)")
     p.add_argument("--friction", default="viscous,coulomb", help=friction_help)
     p.set_defaults(func=_excite)
 

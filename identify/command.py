@@ -130,18 +130,19 @@ def _estimates_doc(im, s, log, first, second, cons, pred, checked) -> dict:
 
 def excite(model: str | Path, out: str | Path, *, harmonics: int = 5, base_hz: float = 0.1,
            duration: float | None = None, rate_hz: float = 100.0, seed: int = 0,
-           margin: float = 0.1, maxiter: int = 100,
+           margin: float = 0.1, maxiter: int = 100, starts: int = 1,
            friction: tuple[str, ...] = DEFAULT_FRICTION) -> tuple[Path, dict]:
     """Optimize an excitation trajectory for ``model`` and write ``out``.
 
-    Writes ``excitation.json`` (coefficients, limits with margins, cond(W_b) achieved and
-    of the random start) and ``trajectory.csv`` (t, q_, dq_, ddq_ columns at ``rate_hz``
+    Writes ``excitation.json`` (coefficients, limits with margins (effort limits on the
+    nominal torques), cond(W_b) achieved and of the random start, of every start with
+    ``starts`` > 1) and ``trajectory.csv`` (t, q_, dq_, ddq_ columns at ``rate_hz``
     over ``duration`` s, default one period; the log format of ``armdyn identify`` once a
     user adds measured ``tau_<joint>`` columns).
 
     Raises:
         OutputInTheWayError: ``out`` may not be replaced (checked first).
-        OptionError: a bad harmonics, frequency, duration, rate or margin.
+        OptionError: a bad harmonics, frequency, duration, rate, margin or starts.
     """
     from ..derive.errors import OptionError
 
@@ -156,16 +157,20 @@ def excite(model: str | Path, out: str | Path, *, harmonics: int = 5, base_hz: f
     im = ident_model(cm, seed=seed)
     limits = limits_of(im, margin)
     t = np.arange(int(round(duration * rate_hz)) + 1) / rate_hz
-    ex = optimize(im, limits, base_hz, harmonics, seed=seed, sample_t=t, maxiter=maxiter)
+    ex = optimize(im, limits, base_hz, harmonics, seed=seed, sample_t=t, maxiter=maxiter,
+                  starts=starts)
     q, dq, ddq = ex.trajectory.sample(t)
     joints = list(cm.joint_names)
     doc = {"model": {"name": cm.manifest.name, "folder": str(cm.folder)},
            "joints": joints, "seed": seed, "duration": duration, "rate_hz": rate_hz,
            "margin": margin, "trajectory": ex.trajectory.to_dict(),
            "cond": ex.cond, "cond_initial": ex.cond_initial,
+           "cond_starts": list(ex.cond_starts), "cond_results": list(ex.cond_results),
            "criterion": "log cond(W_b) over one period (columns unscaled)",
            "limits": {"lower": limits.lo.tolist(), "upper": limits.hi.tolist(),
-                      "velocity": limits.vel.tolist(), "acceleration": limits.acc.tolist()},
+                      "velocity": limits.vel.tolist(), "acceleration": limits.acc.tolist(),
+                      "effort": [x if np.isfinite(x) else None for x in limits.effort]},
+           "effort_torques": "nominal: the model's own (URDF) parameters",
            "violation": ex.violation, "optimizer": {"success": ex.success,
                                                     "message": ex.message}}
     files = {"trajectory.csv": csv_text(joints, t, q=q, dq=dq, ddq=ddq)}

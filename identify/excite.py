@@ -5,11 +5,13 @@ Joint j follows (Swevers et al. 1997), with ω = 2π f_base and H harmonics,
     q_j(t) = q0_j + Σ_l a_jl / (l ω) sin(l ω t) - b_jl / (l ω) cos(l ω t),
 
 so q, q̇ and q̈ are linear in x = (q0, a, b) and periodic. x minimizes log cond(W_b), the
-base regressor stacked over one period, with ``scipy.optimize.minimize`` (SLSQP) subject to
-the position, velocity and acceleration limits (margins applied) as linear constraints on
-a grid of the period. A seeded random start, shrunk onto the limits, is the initial guess;
-after the solve the trajectory is checked on the sampled times and shrunk about q0 if any
-sample exceeds a limit, so that every sample respects every limit.
+base regressor stacked over one period, with ``scipy.optimize.minimize`` (SLSQP, exact
+gradients: :mod:`identify.sensitivity`) subject to the position, velocity and acceleration
+limits (margins applied) as linear constraints on a grid of the period and the effort
+limits of the nominal (URDF) torques as nonlinear ones. Seeded random starts, shrunk onto
+the limits, are the initial guesses; after the solve the trajectory is checked on the
+sampled times and shrunk about q0 if any sample exceeds a limit, so that every sample
+respects every limit.
 """
 
 from __future__ import annotations
@@ -68,17 +70,23 @@ class Fourier:
 
 @dataclass(frozen=True)
 class Limits:
-    """Per-joint limits with margins applied: positions (lo, hi), |q̇| ≤ vel, |q̈| ≤ acc."""
+    """Per-joint limits with margins applied: positions (lo, hi), |q̇| ≤ vel, |q̈| ≤ acc and
+    |τ| ≤ effort (N m or N; inf where the URDF gives none) for the nominal torques."""
 
     lo: np.ndarray
     hi: np.ndarray
     vel: np.ndarray
     acc: np.ndarray
+    effort: np.ndarray | None = None
 
-    def violation(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> float:
-        """Largest excess over any limit (≤ 0 when all hold)."""
-        return float(max(np.max(q - self.hi), np.max(self.lo - q),
-                         np.max(np.abs(dq) - self.vel), np.max(np.abs(ddq) - self.acc)))
+    def violation(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray,
+                  tau: np.ndarray | None = None) -> float:
+        """Largest excess over any limit (≤ 0 when all hold); τ (N, n) if given."""
+        worst = max(np.max(q - self.hi), np.max(self.lo - q),
+                    np.max(np.abs(dq) - self.vel), np.max(np.abs(ddq) - self.acc))
+        if tau is not None and self.effort is not None:
+            worst = max(worst, np.max(np.abs(tau) - self.effort))
+        return float(worst)
 
 
 def limits_of(im: IdentModel, margin: float = 0.1,
@@ -92,8 +100,9 @@ def limits_of(im: IdentModel, margin: float = 0.1,
     lo, hi = np.maximum(lo, -2 * np.pi), np.minimum(hi, 2 * np.pi)
     span = hi - lo
     vel = np.array([j["velocity"] or DEFAULT_VELOCITY for j in joints], dtype=float)
+    effort = np.array([j.get("effort") or np.inf for j in joints], dtype=float)
     return Limits(lo + margin * span / 2, hi - margin * span / 2, (1 - margin) * vel,
-                  np.full(len(joints), (1 - margin) * acceleration))
+                  np.full(len(joints), (1 - margin) * acceleration), (1 - margin) * effort)
 
 
 @dataclass(frozen=True)
@@ -103,9 +112,12 @@ class Excitation:
     Attributes:
         trajectory: the Fourier trajectory.
         cond: cond(W_b) over one period (the grid of the optimization).
-        cond_initial: the same for the random start.
-        violation: largest excess over a limit on the sampled times (≤ 0).
-        success, message: the optimizer's status.
+        cond_initial: the same for the random start the result came from.
+        violation: largest excess over a limit on the sampled times (≤ 0), effort
+            included (nominal torques).
+        success, message: the optimizer's status (of the kept start).
+        cond_starts: cond(W_b) of every random start, and ``cond_results`` of every
+            optimized one (a multi-start keeps the best).
     """
 
     trajectory: Fourier
@@ -114,10 +126,12 @@ class Excitation:
     violation: float
     success: bool
     message: str
+    cond_starts: tuple[float, ...] = ()
+    cond_results: tuple[float, ...] = ()
 
 
 def _basis(base_hz: float, H: int, t: np.ndarray):
-    """Matrices (N, H) giving q - q0, q̇, q̈ of one joint from its (a, b)."""
+    """Matrices (N, 2H) giving q - q0, q̇, q̈ of one joint from its (a, b)."""
     w = 2 * np.pi * base_hz * np.arange(1, H + 1)
     s, c = np.sin(np.outer(t, w)), np.cos(np.outer(t, w))
     return (np.hstack([s / w, -c / w]), np.hstack([c, s]), np.hstack([-s * w, c * w]))
@@ -133,10 +147,15 @@ def cond_wb(im: IdentModel, traj: Fourier, t: np.ndarray) -> float:
     return float(s[0] / s[-1]) if s[-1] > 0 else np.inf
 
 
+def nominal_torque(im: IdentModel, traj: Fourier, t: np.ndarray) -> np.ndarray:
+    """(N, n) torques of the model's own (URDF) parameters along ``traj`` at ``t``."""
+    return (im.stack(*traj.sample(t)) @ im.theta_urdf).reshape(len(t), im.nv)
+
+
 def random_trajectory(im: IdentModel, limits: Limits, base_hz: float = 0.1,
                       harmonics: int = 5, seed: int = 0, grid: int = 120) -> Fourier:
-    """The seeded random start of :func:`optimize`: coefficients uniform in [-1, 1], then
-    scaled about the middle of the position range until a limit is reached on the grid."""
+    """A seeded random start: q0 mid-range, coefficients uniform in [-1, 1], then scaled
+    about q0 until a position, velocity or acceleration limit is reached on the grid."""
     n, H = im.nv, harmonics
     t = np.arange(grid) / (grid * base_hz)
     mid = 0.5 * (limits.lo + limits.hi)
@@ -145,49 +164,133 @@ def random_trajectory(im: IdentModel, limits: Limits, base_hz: float = 0.1,
     return Fourier(base_hz, q0.copy(), a.copy(), b.copy())
 
 
+class _Problem:
+    """log cond(W_b) and the nominal torques on a grid, with exact gradients (AD + SVD)."""
+
+    def __init__(self, im: IdentModel, limits: Limits, base_hz: float, H: int,
+                 t: np.ndarray) -> None:
+        from .sensitivity import Sensitivity
+
+        self.im, self.limits, self.base_hz, self.H, self.t = im, limits, base_hz, H, t
+        self.n, self.N = im.nv, len(t)
+        self.bases = _basis(base_hz, H, t)
+        self.sens = Sensitivity(im.model)
+        self.P = self.sens.n_params  # Y's columns; the offsets follow in W_full
+        self.cols = np.asarray(im.columns)
+
+    def traj(self, x: np.ndarray) -> Fourier:
+        q0, a, b = _split(x, self.n, self.H)
+        return Fourier(self.base_hz, q0.copy(), a.copy(), b.copy())
+
+    def _chain(self, gq: np.ndarray, gv: np.ndarray, ga: np.ndarray,
+               per_sample: bool = False) -> np.ndarray:
+        """∂/∂x from derivatives along the samples' (q, q̇, q̈): (N, n) ones of a scalar
+        summed over the samples, or (N, m, n) ones of m outputs per sample (per_sample)."""
+        Bq, Bv, Ba = self.bases
+        spec = "kmi,kl->kmil" if per_sample else "ki,kl->il"
+        ab = (np.einsum(spec, gq, Bq) + np.einsum(spec, gv, Bv)
+              + np.einsum(spec, ga, Ba))  # (..., n, 2H)
+        H, lead = self.H, ab.shape[:-2]
+        return np.concatenate([gq if per_sample else gq.sum(axis=0),
+                               ab[..., :H].reshape(*lead, -1),
+                               ab[..., H:].reshape(*lead, -1)], axis=-1)
+
+    def log_cond(self, x: np.ndarray) -> tuple[float, np.ndarray]:
+        """(log cond(W_b), its gradient): dσ = uᵀ dW v for the extreme singular pairs."""
+        q, dq, ddq = self.traj(x).sample(self.t)
+        U, S, Vt = np.linalg.svd(self.im.stack_base(q, dq, ddq), full_matrices=False)
+        if not S[-1] > 0:
+            return 1e3, np.zeros_like(x)
+        grad = np.zeros_like(x)
+        for k, sign in ((0, 1.0), (-1, -1.0)):
+            w = np.zeros(self.P + self.n)
+            w[self.cols] = Vt[k]
+            g = self.sens.bilinear(q, dq, ddq, U[:, k].reshape(self.N, self.n), w[:self.P])
+            grad += sign * self._chain(*g) / S[k]
+        return float(np.log(S[0] / S[-1])), grad
+
+    def effort(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(slack ≥ 0 where |τ| ≤ effort, its Jacobian) on the joints with an effort limit:
+        2 N m rows, m those joints."""
+        q, dq, ddq = self.traj(x).sample(self.t)
+        tau = nominal_torque(self.im, self.traj(x), self.t)  # (N, n)
+        J = self.sens.torque_jacobian(q, dq, ddq)  # (N, n, 3 n)
+        n, has = self.n, np.isfinite(self.limits.effort)
+        D = self._chain(*(J[:, has, k * n:(k + 1) * n] for k in range(3)), per_sample=True)
+        eff = self.limits.effort[None, has]
+        slack = np.concatenate([(eff - tau[:, has]).ravel(), (eff + tau[:, has]).ravel()])
+        D = D.reshape(-1, D.shape[-1])
+        return slack, np.vstack([-D, D])
+
+
 def optimize(im: IdentModel, limits: Limits, base_hz: float = 0.1, harmonics: int = 5,
              seed: int = 0, grid: int = 120, sample_t: np.ndarray | None = None,
-             maxiter: int = 100) -> Excitation:
+             maxiter: int = 100, starts: int = 1) -> Excitation:
     """Minimize log cond(W_b) over one period subject to ``limits`` on a grid.
+
+    SLSQP with the exact gradient of log cond (σ's derivative uᵀ dW v, dW by AD of the
+    symbolic regressor) and, where the URDF gives efforts, the nominal torques' effort
+    limits as nonlinear constraints with their exact Jacobian; position, velocity and
+    acceleration limits are linear. ``starts`` random starts (seeds ``seed``, ``seed + 1``,
+    ...); the best result is kept.
 
     Args:
         im: the identification model.
         limits: from :func:`limits_of`.
         base_hz, harmonics: f_base (Hz) and H.
-        seed: seed of the random start (the result is deterministic for it).
+        seed: seed of the first random start (the result is deterministic for it).
         grid: points per period for W_b and the constraints.
         sample_t: times the result must respect every limit at (default: the grid).
-        maxiter: SLSQP iterations.
+        maxiter: SLSQP iterations per start.
+        starts: random starts.
     """
     if base_hz <= 0 or harmonics < 1 or grid < 2 * harmonics + 2:
         raise OptionError("--harmonics", harmonics, "give base_hz > 0, harmonics >= 1 and a "
                           "grid of more than 2 harmonics + 1 points")
+    if starts < 1:
+        raise OptionError("--starts", starts, "give at least 1 start")
     n, H = im.nv, harmonics
     t = np.arange(grid) / (grid * base_hz)
-    Bq, Bv, Ba = _basis(base_hz, H, t)
-    start = random_trajectory(im, limits, base_hz, harmonics, seed, grid)
-    x = np.concatenate([start.q0, start.a.ravel(), start.b.ravel()])
-
-    def traj(x: np.ndarray) -> Fourier:
-        q0, a, b = _split(x, n, H)
-        return Fourier(base_hz, q0.copy(), a.copy(), b.copy())
-
-    def cost(x: np.ndarray) -> float:
-        c = cond_wb(im, traj(x), t)
-        return float(np.log(c)) if np.isfinite(c) else 1e3
-
-    A, ub = _constraints(n, H, (Bq, Bv, Ba), limits)
-    cons = {"type": "ineq", "fun": lambda x: ub - A @ x, "jac": lambda x: -A}
-    c0 = cond_wb(im, traj(x), t)
-    sol = scipy.optimize.minimize(cost, x, method="SLSQP", constraints=[cons],
-                                  options={"maxiter": maxiter, "ftol": 1e-6})
-    best = sol.x if sol.fun <= cost(x) else x
+    prob = _Problem(im, limits, base_hz, H, t)
+    A, ub = _constraints(n, H, prob.bases, limits)
+    cons = [{"type": "ineq", "fun": lambda x: ub - A @ x, "jac": lambda x: -A}]
+    if limits.effort is not None and np.any(np.isfinite(limits.effort)):
+        cons.append({"type": "ineq", "fun": lambda x: prob.effort(x)[0],
+                     "jac": lambda x: prob.effort(x)[1]})
     times = t if sample_t is None else np.asarray(sample_t, dtype=float)
-    best = _shrunk(best, n, H, limits, _basis(base_hz, H, times), best[:n])
-    result = traj(best)
-    return Excitation(result, cond_wb(im, result, t), c0,
-                      limits.violation(*result.sample(times)), bool(sol.success),
-                      str(sol.message))
+    runs = []
+    for k in range(starts):
+        start = random_trajectory(im, limits, base_hz, harmonics, seed + k, grid)
+        x0 = np.concatenate([start.q0, start.a.ravel(), start.b.ravel()])
+        sol = scipy.optimize.minimize(prob.log_cond, x0, jac=True, method="SLSQP",
+                                      constraints=cons,
+                                      options={"maxiter": maxiter, "ftol": 1e-9})
+        best = sol.x if sol.fun <= prob.log_cond(x0)[0] else x0
+        best = _within(im, best, n, H, limits, base_hz, times)
+        result = prob.traj(best)
+        q, dq, ddq = result.sample(times)
+        excess = limits.violation(q, dq, ddq, nominal_torque(im, result, times))
+        runs.append((cond_wb(im, result, t), cond_wb(im, start, t), result, sol, excess))
+    # the best conditioned run among those within every limit (else the least violating)
+    cond, cond0, result, sol, excess = min(runs, key=lambda r: (max(r[4], 0.0), r[0]))
+    return Excitation(result, cond, cond0, excess, bool(sol.success), str(sol.message),
+                      tuple(r[1] for r in runs), tuple(r[0] for r in runs))
+
+
+def _within(im: IdentModel, x: np.ndarray, n: int, H: int, limits: Limits, base_hz: float,
+            times: np.ndarray) -> np.ndarray:
+    """x shrunk about q0 until every sampled time respects the kinematic limits (exactly,
+    they are linear) and the nominal torques' effort limits (by steps of 2 %)."""
+    x = _shrunk(x, n, H, limits, _basis(base_hz, H, times), x[:n])
+    if limits.effort is None:
+        return x
+    for _ in range(200):
+        q0, a, b = _split(x, n, H)
+        tau = nominal_torque(im, Fourier(base_hz, q0, a, b), times)
+        if np.all(np.abs(tau) <= limits.effort):
+            break
+        x = np.concatenate([x[:n], 0.98 * x[n:]])
+    return x
 
 
 def _constraints(n: int, H: int, bases, limits: Limits) -> tuple[np.ndarray, np.ndarray]:
