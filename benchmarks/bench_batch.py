@@ -9,6 +9,11 @@ Three ways to build W (N n, p) for N UR5 samples, in the same run:
   times N, i.e. without even storing the results (a lower bound for the loop);
 - a Python loop over ``pinocchio.computeJointTorqueRegressor`` writing into W.
 
+Two rows that do not write the dense W, for what bounds the time: armdyn's batch call in
+chunks of 2048 samples into one reused buffer (cache-resident: the evaluation cost without
+the memory traffic of a 288 MB W), and ``identify.normal.normal_equations`` (the chunked
+per-joint W_bᵀW_b, W_bᵀτ that WLS needs; numpy's BLAS for the products).
+
 Bars (issue 11): armdyn <= 0.25x the C++ loop and <= 0.01x the Python loop.
 
     python benchmarks/bench_batch.py [--samples 100000] [--robot ur5] [--json]
@@ -18,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import tempfile
 import time
@@ -31,6 +37,8 @@ sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(ROOT))
 
 from armdyn.derive import derive, load  # noqa: E402
+from armdyn.identify import ident_model  # noqa: E402
+from armdyn.identify.normal import CHUNK, normal_equations  # noqa: E402
 from benchmarks import harness  # noqa: E402
 from conftest import example_robot_urdf  # noqa: E402
 
@@ -65,6 +73,18 @@ def bench(robot: str, samples: int, folder: Path, repeat: int = 5) -> dict:
             W_pin[k * n:(k + 1) * n] = pin.computeJointTorqueRegressor(pm, pd, q[k], dq[k], a[k])
 
     t_python = _best_s(python_loop, 1)
+    chunk = CHUNK
+    buf = np.empty((chunk, n, p))
+
+    def chunked() -> None:
+        for s in range(0, samples, chunk):
+            e = min(samples, s + chunk)
+            model.regressor_batch(q[s:e], dq[s:e], dq[s:e], a[s:e], out=buf[:e - s])
+
+    t_chunked = _best_s(chunked, repeat)
+    im = ident_model(model)
+    tau = rng.standard_normal((samples, n))
+    t_normal = _best_s(lambda: normal_equations(im, q, dq, a, tau, chunk), repeat)
     worst = float(np.max(np.abs(W - W_pin)) / max(1.0, float(np.max(np.abs(W_pin)))))
 
     binary = harness.build_pinocchio_bench([*harness.DEFAULT_OPT.split(), "-DNDEBUG"],
@@ -74,9 +94,13 @@ def bench(robot: str, samples: int, folder: Path, repeat: int = 5) -> dict:
     t_cxx = run["regressor"]["ns_per_call"] * 1e-9 * samples
     return {"robot": robot, "samples": samples, "nv": n, "n_params": p,
             "armdyn_batch_s": t_armdyn, "pinocchio_cxx_loop_s": t_cxx,
-            "pinocchio_python_loop_s": t_python,
+            "pinocchio_python_loop_s": t_python, "armdyn_chunked_no_W_s": t_chunked,
+            "normal_equations_s": t_normal, "base_columns": len(im.columns),
             "ratio_vs_cxx": t_armdyn / t_cxx, "ratio_vs_python": t_armdyn / t_python,
-            "max_rel_difference_W": worst}
+            "max_rel_difference_W": worst, "load_average": os.getloadavg()[0],
+            "ratio_chunked_vs_cxx": t_chunked / t_cxx,
+            "ratio_chunked_vs_python": t_chunked / t_python,
+            "ratio_normal_vs_cxx": t_normal / t_cxx}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -98,6 +122,12 @@ def main(argv: list[str] | None = None) -> int:
           f"   ratio {r['ratio_vs_cxx']:.3f} (bar <= 0.25)")
     print(f"  Python loop, pin.computeJointTorque.. {r['pinocchio_python_loop_s'] * 1e3:9.1f} ms"
           f"   ratio {r['ratio_vs_python']:.4f} (bar <= 0.01)")
+    print(f"  armdyn in {CHUNK}-sample chunks, no W   {r['armdyn_chunked_no_W_s'] * 1e3:9.1f} ms"
+          f"   ratio {r['ratio_chunked_vs_cxx']:.3f} vs C++, "
+          f"{r['ratio_chunked_vs_python']:.4f} vs Python")
+    print(f"  normal equations (W_b^T W_b per joint) {r['normal_equations_s'] * 1e3:9.1f} ms"
+          f"   ratio {r['ratio_normal_vs_cxx']:.3f} vs C++")
+    print(f"  load average {r['load_average']:.2f} (2 cores)")
     return 0
 
 
