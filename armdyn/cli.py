@@ -77,10 +77,6 @@ def _excite(args: argparse.Namespace) -> int:
                       seed=args.seed, margin=args.margin, maxiter=args.iterations,
                       starts=args.starts, friction=_friction_kinds(args.friction))
     print(f"wrote {out}: cond(W_b) {doc['cond']:.4g} (random start {doc['cond_initial']:.4g})")
-    if doc["violation"] > 0:  # e.g. gravity alone exceeds an effort limit at q0
-        print(f"error: {out}: the trajectory exceeds a limit by {doc['violation']:.3g}; "
-              "lower --margin or check the URDF's limits", file=sys.stderr)
-        return 1
     return 0
 
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..derive.atomic import MARKER_KEY, ensure_replaceable, output_marker, write_folder
 from .consistent import consistent_estimate
-from .errors import LogError
+from .errors import LogError, ModelError
 from .estimate import ols, wls
 from .excite import limits_of, optimize
 from .filtering import DEFAULT_CUTOFF_HZ
@@ -143,6 +143,7 @@ def excite(model: str | Path, out: str | Path, *, harmonics: int = 5, base_hz: f
     Raises:
         OutputInTheWayError: ``out`` may not be replaced (checked first).
         OptionError: a bad harmonics, frequency, duration, rate, margin or starts.
+        ModelError: no trajectory respects every limit (nothing is written).
     """
     from ..derive.errors import OptionError
 
@@ -159,6 +160,10 @@ def excite(model: str | Path, out: str | Path, *, harmonics: int = 5, base_hz: f
     t = np.arange(int(round(duration * rate_hz)) + 1) / rate_hz
     ex = optimize(im, limits, base_hz, harmonics, seed=seed, sample_t=t, maxiter=maxiter,
                   starts=starts)
+    if ex.violation > 0:  # e.g. gravity alone exceeds an effort limit: nothing is written
+        raise ModelError(model, f"has no excitation within its limits (the best exceeds one "
+                         f"by {ex.violation:.3g})", "check the URDF's effort and velocity "
+                         "limits, or lower --margin")
     q, dq, ddq = ex.trajectory.sample(t)
     joints = list(cm.joint_names)
     doc = {"model": {"name": cm.manifest.name, "folder": str(cm.folder)},

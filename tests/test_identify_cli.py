@@ -174,3 +174,15 @@ def test_identify_with_armature_arm3(tmp_path):
     urdf = (out / "identified.urdf").read_text()
     assert urdf.count("armature (reflected rotor inertia)") == n
     assert "## Armature" in (out / "report.md").read_text()
+
+
+def test_excite_refuses_limits_it_cannot_meet(tmp_path, capsys):
+    """Efforts of 1 N m: gravity alone exceeds them; one line, nothing written."""
+    urdf = tmp_path / "weak.urdf"
+    urdf.write_text(Path(ARM3).read_text().replace('effort="500"', 'effort="1"'))
+    out = tmp_path / "exc"
+    assert main(["excite", str(urdf), "--out", str(out), "--harmonics", "2",
+                 "--iterations", "3"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "no excitation within its limits" in err
+    assert str(urdf) in err and not out.exists()
