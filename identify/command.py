@@ -16,10 +16,10 @@ import numpy as np
 from ..derive.atomic import MARKER_KEY, ensure_replaceable, output_marker, write_folder
 from .consistent import consistent_estimate
 from .errors import LogError, ModelError
-from .estimate import ols, wls
 from .excite import limits_of, optimize
 from .filtering import DEFAULT_CUTOFF_HZ
 from .log import csv_text, read_log, samples
+from .normal import embed, normal_equations, ols_normal, predict, weighted_factor, wls_normal
 from .regression import armature_estimates, ident_model
 from .source import DEFAULT_FRICTION, load_model
 from .urdf_out import body_of, identified_urdf
@@ -55,21 +55,26 @@ def identify(log: str | Path, model: str | Path, out: str | Path, *,
     im = ident_model(cm)
     n, joints = im.nv, list(cm.joint_names)
     s = samples(read_log(log, joints), cutoff_hz)
-    W = im.stack(s.q, s.dq, s.ddq)
-    W_b, tau = W[:, list(im.columns)], s.tau.ravel()
-    if W_b.shape[0] < 2 * W_b.shape[1]:
-        raise LogError(log, f"has {len(s.t)} usable samples for {W_b.shape[1]} base "
-                       "parameters", "log a longer motion")
-    first, second = ols(W_b, tau, n), wls(W_b, tau, n)
+    r = len(im.columns)
+    if len(s.t) * n < 2 * r:
+        raise LogError(log, f"has {len(s.t)} usable samples for {r} base parameters",
+                       "log a longer motion")
+    ne = normal_equations(im, s.q, s.dq, s.ddq, s.tau)  # W_b is never held whole
+    try:
+        first, second = ols_normal(ne), wls_normal(ne)
+        factor = weighted_factor(ne, 1.0 / second.sigma)
+    except np.linalg.LinAlgError as err:
+        raise LogError(log, "does not excite every base parameter (W_b is singular)",
+                       "log a richer motion, e.g. from `armdyn excite`") from err
     with np.errstate(over="ignore", invalid="ignore"):  # the solver's rejected trial steps
-        cons = consistent_estimate(im, W_b, tau, np.tile(1.0 / second.sigma, len(s.t)))
+        cons = consistent_estimate(im, factor=factor)
     urdf = identified_urdf(im, cons.theta)
     with tempfile.TemporaryDirectory(prefix="armdyn-identify-") as tmp:
         path = Path(tmp) / "identified.urdf"
         path.write_bytes(urdf)
         checked = run_checks(path)
-    pred = {"WLS": (W_b @ second.theta).reshape(-1, n),
-            "consistent": (W @ cons.theta).reshape(-1, n)}
+    pred = {"WLS": predict(im, s.q, s.dq, s.ddq, embed(im, second.theta)),
+            "consistent": predict(im, s.q, s.dq, s.ddq, cons.theta)}
     doc = _estimates_doc(im, s, log, first, second, cons, pred, checked)
     files = {"identified.urdf": urdf,
              "torque.png": report.torque_figure(s.t, s.tau, pred, joints,
@@ -77,9 +82,8 @@ def identify(log: str | Path, model: str | Path, out: str | Path, *,
              "residual.png": report.residual_figure(s.tau - pred["WLS"], joints)}
     if validate is not None:
         v = samples(read_log(validate, joints), cutoff_hz)
-        Wv = im.stack(v.q, v.dq, v.ddq)
-        vpred = {"WLS": (Wv[:, list(im.columns)] @ second.theta).reshape(-1, n),
-                 "consistent": (Wv @ cons.theta).reshape(-1, n)}
+        vpred = {"WLS": predict(im, v.q, v.dq, v.ddq, embed(im, second.theta)),
+                 "consistent": predict(im, v.q, v.dq, v.ddq, cons.theta)}
         doc["validation"] = {"path": str(validate), "samples": len(v.t), **{
             f"rms_{k.lower()}": np.sqrt(np.mean((v.tau - p) ** 2, axis=0)).tolist()
             for k, p in vpred.items()}}

@@ -96,9 +96,11 @@ class ConsistentEstimate:
     nfev: int
 
 
-def consistent_estimate(im: IdentModel, W_b: np.ndarray, tau: np.ndarray,
-                        weights: np.ndarray | None = None,
-                        prior: np.ndarray | None = None) -> ConsistentEstimate:
+def consistent_estimate(im: IdentModel, W_b: np.ndarray | None = None,
+                        tau: np.ndarray | None = None, weights: np.ndarray | None = None,
+                        prior: np.ndarray | None = None, *,
+                        factor: tuple[np.ndarray, np.ndarray] | None = None
+                        ) -> ConsistentEstimate:
     """Fit a physically consistent θ_full to τ ≈ W_b K θ_full.
 
     Args:
@@ -107,11 +109,16 @@ def consistent_estimate(im: IdentModel, W_b: np.ndarray, tau: np.ndarray,
         tau: (N n,) torques.
         weights: (N n,) row weights (e.g. 1 / σ_joint of WLS); None for 1.
         prior: (P,) θ_full the unseen directions are pulled to; default the URDF's.
+        factor: instead of W_b, tau and weights: (R (r, r), y (r,)) with RᵀR = W_bᵀW_b and
+            Rᵀy = W_bᵀτ on the weighted rows (:func:`identify.normal.weighted_factor`).
     """
     n, ns = im.nv, im.n_standard
-    w = np.ones(len(tau)) if weights is None else np.asarray(weights, dtype=float)
-    Q, R = np.linalg.qr(W_b * w[:, None])
-    y = Q.T @ (tau * w)
+    if factor is None:
+        w = np.ones(len(tau)) if weights is None else np.asarray(weights, dtype=float)
+        Q, R = np.linalg.qr(W_b * w[:, None])
+        y = Q.T @ (tau * w)
+    else:
+        R, y = factor
     prior = im.theta_urdf if prior is None else np.asarray(prior, dtype=float)
     s_min = float(np.linalg.svd(R, compute_uv=False)[-1])
     body_scale = np.array([max(prior[10 * b], 1e-2) for b in range(n)])

@@ -1,4 +1,5 @@
-"""Least squares from normal equations accumulated in chunks: W_b is never held whole.
+"""Least squares from normal equations accumulated in chunks: W_b is never held whole
+(``armdyn identify`` works this way).
 
 For N samples the stacked W_b is (N n, r): 10⁶ UR5 samples are 2.6 GB. WLS needs only,
 per joint j, G_j = W_jᵀ W_j (r, r), b_j = W_jᵀ τ_j (r,) and τ_jᵀ τ_j, W_j the rows of
@@ -82,6 +83,17 @@ def _rss(ne: NormalEquations, theta: np.ndarray) -> np.ndarray:
     return ne.tt - 2 * ne.b @ theta + np.einsum("r,jrs,s->j", theta, ne.G, theta)
 
 
+def ols_normal(ne: NormalEquations) -> Estimate:
+    """:func:`identify.estimate.ols` from normal equations."""
+    n, r, N = ne.G.shape[0], ne.G.shape[1], ne.N
+    theta, inv, cond = _solve(ne.G.sum(0), ne.b.sum(0))
+    rss = np.maximum(_rss(ne, theta), 0.0)
+    sigma2 = float(np.sum(rss) / max(N * n - r, 1))
+    cov = sigma2 * inv
+    return Estimate("ols", theta, np.sqrt(np.diag(cov)), cov, np.sqrt(rss / N), cond,
+                    np.full(n, np.sqrt(sigma2)))
+
+
 def wls_normal(ne: NormalEquations) -> Estimate:
     """:func:`identify.estimate.wls` from normal equations (same θ, σ, cond, residuals)."""
     n, r, N = ne.G.shape[0], ne.G.shape[1], ne.N
@@ -93,3 +105,31 @@ def wls_normal(ne: NormalEquations) -> Estimate:
     rss = np.maximum(_rss(ne, theta), 0.0)
     cov = float(np.sum(rss * w2) / max(N * n - r, 1)) * inv
     return Estimate("wls", theta, np.sqrt(np.diag(cov)), cov, np.sqrt(rss / N), cond, sigma)
+
+
+def weighted_factor(ne: NormalEquations, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(R, y) with RᵀR = Σ_j w_j² G_j and Rᵀy = Σ_j w_j² b_j, ``weights`` (n,) per joint:
+    the R and Qᵀτ of a QR of the weighted W_b (up to row signs), for the consistent fit."""
+    w2 = np.asarray(weights, dtype=float) ** 2
+    R = scipy.linalg.cholesky(np.einsum("j,jrs->rs", w2, ne.G), lower=False)
+    return R, scipy.linalg.solve_triangular(R, w2 @ ne.b, trans="T")
+
+
+def predict(im: IdentModel, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray,
+            theta_full: np.ndarray, chunk: int = CHUNK) -> np.ndarray:
+    """(N, n) torques W_full θ_full, assembled chunk by chunk (W is never held whole)."""
+    n, N, p = im.nv, len(q), im.model.n_params
+    out = np.empty((N, n))
+    buf = np.empty((min(chunk, N), n, p))
+    for s in range(0, N, chunk):
+        e = min(N, s + chunk)
+        Y = im.model.regressor_batch(q[s:e], dq[s:e], dq[s:e], ddq[s:e], out=buf[:e - s])
+        out[s:e] = Y @ theta_full[:p] + theta_full[p:]
+    return out
+
+
+def embed(im: IdentModel, theta_base: np.ndarray) -> np.ndarray:
+    """θ_full with θ_b at the base columns and 0 elsewhere: W_full embed(θ_b) = W_b θ_b."""
+    theta = np.zeros(len(im.names))
+    theta[list(im.columns)] = theta_base
+    return theta

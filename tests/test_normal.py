@@ -5,8 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from armdyn.identify import ident_model, limits_of, random_trajectory, wls
-from armdyn.identify.normal import normal_equations, wls_normal
+from armdyn.identify import consistent_estimate, ident_model, limits_of, ols, random_trajectory, wls
+from armdyn.identify.normal import (
+    embed,
+    normal_equations,
+    ols_normal,
+    predict,
+    weighted_factor,
+    wls_normal,
+)
 from armdyn.identify.source import load_model
 from conftest import ARM3_URDF
 
@@ -32,3 +39,41 @@ def test_wls_from_normal_equations_matches_dense(chunk):
     np.testing.assert_allclose(got.residual_rms, dense.residual_rms, rtol=1e-6, atol=0)
     np.testing.assert_allclose(got.cond, dense.cond, rtol=1e-6, atol=0)
     np.testing.assert_allclose(got.sigma, [0.05, 0.5, 0.2], rtol=0.1, atol=0)
+
+
+def test_ols_factor_and_predictions_match_dense():
+    im = ident_model(load_model(ARM3_URDF))
+    traj = random_trajectory(im, limits_of(im), harmonics=3, seed=6)
+    q, dq, ddq = traj.sample(np.arange(0, 15, 0.01))
+    rng = np.random.default_rng(10)
+    theta = im.theta_urdf.copy()
+    theta[im.n_standard:] = rng.uniform(0.1, 0.9, len(theta) - im.n_standard)
+    W = im.stack(q, dq, ddq)
+    tau = (W @ theta).reshape(-1, im.nv) + 0.1 * rng.standard_normal((len(q), im.nv))
+    ne = normal_equations(im, q, dq, ddq, tau, chunk=300)
+    W_b = W[:, list(im.columns)]
+    dense, got = ols(W_b, tau.ravel(), im.nv), ols_normal(ne)
+    scale = np.abs(dense.theta).max()
+    np.testing.assert_allclose(got.theta, dense.theta, rtol=0, atol=1e-8 * scale)
+    np.testing.assert_allclose(got.std, dense.std, rtol=1e-6, atol=0)
+    np.testing.assert_allclose(got.cond, dense.cond, rtol=1e-6, atol=0)
+    np.testing.assert_allclose(predict(im, q, dq, ddq, theta, chunk=300),
+                               (W @ theta).reshape(-1, im.nv), rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(predict(im, q, dq, ddq, embed(im, dense.theta)),
+                               (W_b @ dense.theta).reshape(-1, im.nv), rtol=0,
+                               atol=1e-12 * scale)
+    # the consistent fit's data term from the factor equals the weighted torque residual
+    # of all samples up to a constant, for any θ (checked at the truth and a perturbation)
+    w = 1.0 / wls(W_b, tau.ravel(), im.nv).sigma
+    R, y = weighted_factor(ne, w)
+    Ww, tw = W_b * np.tile(w, len(q))[:, None], tau.ravel() * np.tile(w, len(q))
+    np.testing.assert_allclose(R.T @ R, Ww.T @ Ww, rtol=0, atol=1e-9 * np.abs(Ww.T @ Ww).max())
+    const = tw @ tw - y @ y
+    for th in (theta, theta + rng.normal(0, 0.05, theta.shape)):
+        data = np.sum((R @ (im.K @ th) - y) ** 2)
+        full = np.sum((Ww @ (im.K @ th) - tw) ** 2)
+        np.testing.assert_allclose(data + const, full, rtol=1e-8, atol=0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        cons = consistent_estimate(im, factor=(R, y))
+    assert np.all(np.isfinite(cons.theta)) and cons.cost <= 0.5 * np.sum(
+        (R @ (im.K @ theta) - y) ** 2) * 1.0001  # at least as good as the truth
