@@ -186,3 +186,19 @@ def test_excite_refuses_limits_it_cannot_meet(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "no excitation within its limits" in err
     assert str(urdf) in err and not out.exists()
+
+
+def test_identify_unexciting_log_is_one_line(tmp_path, capsys):
+    """Only joint1 moves: W_b is singular; one line, nothing written."""
+    t = np.arange(0, 10, 0.01)
+    q = np.column_stack([np.sin(t), np.full_like(t, 0.3), np.full_like(t, -0.2)])
+    dq = np.column_stack([np.cos(t), np.zeros_like(t), np.zeros_like(t)])
+    ddq = np.column_stack([-np.sin(t), np.zeros_like(t), np.zeros_like(t)])
+    log = tmp_path / "still.csv"
+    tau = np.random.default_rng(0).standard_normal(q.shape)
+    log.write_text(csv_text(["joint1", "joint2", "joint3"], t, q=q, dq=dq, ddq=ddq, tau=tau))
+    out = tmp_path / "o"
+    assert main(["identify", str(log), "--model", ARM3, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "does not excite every base parameter" in err
+    assert not out.exists()
