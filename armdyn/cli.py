@@ -78,7 +78,7 @@ def _excite(args: argparse.Namespace) -> int:
     out, doc = excite(args.model, args.out, harmonics=args.harmonics,
                       base_hz=args.base_frequency, duration=args.duration, rate_hz=args.rate,
                       seed=args.seed, margin=args.margin, maxiter=args.iterations,
-                      friction=_friction_kinds(args.friction))
+                      starts=args.starts, friction=_friction_kinds(args.friction))
     print(f"wrote {out}: cond(W_b) {doc['cond']:.4g} (random start {doc['cond_initial']:.4g})")
     return 0
 
@@ -86,7 +86,8 @@ def _excite(args: argparse.Namespace) -> int:
 def _add_identify_commands(sub) -> None:
     model_help = ("a generated folder (standard parameters), a packaged robot (arm3) or a "
                   "URDF (derived into the cache with --friction)")
-    friction_help = "friction columns for a URDF MODEL (default viscous,coulomb; none for none)"
+    friction_help = ("joint columns for a URDF MODEL: viscous, coulomb, armature (default "
+                     "viscous,coulomb; none for none)")
     p = sub.add_parser("identify", help="identify dynamic parameters from a motion log",
                        description="Estimate base parameters (OLS, WLS), friction and a "
                        "physically consistent body per link from LOG; write DIR/"
@@ -119,7 +120,10 @@ def _add_identify_commands(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the random start")
     p.add_argument("--margin", type=float, default=0.1,
                    help="fraction of each limit kept free (default 0.1)")
-    p.add_argument("--iterations", type=int, default=100, help="SLSQP iterations (default 100)")
+    p.add_argument("--iterations", type=int, default=100,
+                   help="SLSQP iterations per start (default 100)")
+    p.add_argument("--starts", type=int, default=1,
+                   help="random starts (seeds SEED, SEED+1, ...); the best is kept (default 1)")
     p.add_argument("--friction", default="viscous,coulomb", help=friction_help)
     p.set_defaults(func=_excite)
 
@@ -133,7 +137,8 @@ def _add_model_options(p: argparse.ArgumentParser, note: str = "") -> None:
                    help="standard: 10 per body (Pinocchio's order); base: the minimal "
                    "identifiable combinations" + note)
     p.add_argument("--friction", default="", metavar="KINDS",
-                   help="friction columns per joint: viscous, coulomb or viscous,coulomb")
+                   help="joint columns: viscous, coulomb, armature (comma-separated, e.g. "
+                   "viscous,coulomb; armature: reflected rotor inertia, --params standard)")
     p.add_argument("--coulomb-width", type=float, default=None, metavar="W",
                    help=f"Coulomb columns use tanh(dq / W) (default {COULOMB_WIDTH_HELP} "
                    "rad/s); 0 gives the exact sign")

@@ -54,7 +54,8 @@ COULOMB_WIDTH = 0.01
 class SymbolicModel:
     """The symbolic dynamics of one robot, each quantity paired with a named Function.
 
-    θ is [inertial parameters (standard 10 per body, or base), friction per joint].
+    θ is [inertial parameters (standard 10 per body, or base), friction (and armature) per
+    joint].
 
     Attributes:
         tree: the kinematic tree it was built from.
@@ -71,7 +72,8 @@ class SymbolicModel:
         theta: (p,) the URDF's parameters in this model's parameterization.
         param_names: (p,) their names.
         base: the standard-to-base map, or None for standard parameters.
-        friction: friction kinds, each one column per joint (``viscous``, ``coulomb``).
+        friction: joint-space column kinds, each one column per joint (``viscous``,
+            ``coulomb``, ``armature``).
         coulomb_width: width of the smooth Coulomb sign (0: exact sign).
     """
 
@@ -209,20 +211,31 @@ def torque_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX, a: ca.
 
 
 def friction_columns(dq: ca.SX, kinds: tuple[str, ...], width: float,
-                     rows: list[int] | None = None) -> ca.SX:
-    """(nv, len(kinds) m) friction regressor: per joint, one column per kind, joint-major.
+                     rows: list[int] | None = None, a: ca.SX | None = None) -> ca.SX:
+    """(nv, len(kinds) m) joint-space regressor: per joint, one column per kind, joint-major.
+
+    ``viscous`` q̇_i, ``coulomb`` tanh(q̇_i / width) (sign if width is 0), ``armature`` a_i
+    (the reference acceleration: I_a,i a_i, so M gains I_a on its diagonal).
 
     Args:
-        rows: the m velocity coordinates that have friction (default: all); the free-flyer
-            base's six have none.
+        rows: the m velocity coordinates that have these columns (default: all); the
+            free-flyer base's six have none.
+        a: (nv,) the acceleration argument (needed for ``armature``).
     """
     rows = list(range(dq.size1())) if rows is None else rows
     F = ca.SX.zeros(dq.size1(), len(kinds) * len(rows))
     for m, i in enumerate(rows):
         for k, kind in enumerate(kinds):
-            F[i, len(kinds) * m + k] = dq[i] if kind == "viscous" else (
-                ca.tanh(dq[i] / width) if width > 0 else ca.sign(dq[i]))
+            if kind == "armature":
+                F[i, len(kinds) * m + k] = a[i]
+            else:
+                F[i, len(kinds) * m + k] = dq[i] if kind == "viscous" else (
+                    ca.tanh(dq[i] / width) if width > 0 else ca.sign(dq[i]))
     return F
+
+
+_COLUMN_NAMES = {"viscous": "fv", "coulomb": "fc", "armature": "Ia"}
+"""Parameter name suffix of each joint-space column kind (``JOINT.fv`` etc.)."""
 
 
 def build_model(tree: KinematicTree, params: ParamsKind = "standard",
@@ -233,7 +246,8 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
     Args:
         tree: the robot, from :func:`derive.tree.load_tree`.
         params: ``standard`` (10 per body) or ``base`` (identifiable combinations).
-        friction: friction kinds to append, from ``viscous``, ``coulomb``.
+        friction: joint-space column kinds to append, from ``viscous``, ``coulomb``,
+            ``armature``.
         coulomb_width: width of the smooth Coulomb sign in rad/s (0: exact sign).
         seed: seed of the random states that identify the base parameters.
         fd_method: the form of q̈: ``ltl`` (M's sparse factorization, the default) or ``aba``
@@ -241,7 +255,7 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
 
     Raises:
         OptionError: ``params``, ``friction``, ``coulomb_width`` or ``fd_method`` is not one
-            of the choices.
+            of the choices, or ``armature`` is asked with base parameters.
     """
     params = check_params(params)
     fd_method = check_fd_method(fd_method)
@@ -250,6 +264,11 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
     if fd_method == "aba" and tree.floating:
         raise OptionError("fd_method", fd_method, "the articulated-body form has no "
                           "free-flyer root yet; use ltl")
+    if params == "base" and "armature" in friction:
+        raise OptionError("--friction", ",".join(friction), "armature needs --params "
+                          "standard: the first joint's armature column is collinear with "
+                          "its body's inertia about the axis, so the base parameters must be "
+                          "found with it (armdyn identify does)")
     n, nb = tree.nv, len(tree.bodies)
     q = ca.SX.sym("q", tree.nq)
     dq, v, a = (ca.SX.sym(s, n) for s in ("dq", "v", "a"))
@@ -278,16 +297,22 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
     # Equal to ∂τ/∂v, but one composite-body expression: CSE-friendly and about as cheap as M.
     C = coriolis_expression(tree, q, dq, theta_std)
     G = ca.substitute(tau_inertial, ca.vertcat(dq, v, a), ca.SX.zeros(3 * n))
+    armature = None
     if friction:
-        F = friction_columns(dq, friction, coulomb_width,
-                             [tree.v_index(i) for i in tree.joint_bodies])
+        rows = [tree.v_index(i) for i in tree.joint_bodies]
+        F = friction_columns(dq, friction, coulomb_width, rows, a)
         theta_f = ca.SX.sym("theta_f", F.size2())
         tau = tau_inertial + F @ theta_f
         Y = ca.horzcat(Y, F)
         theta = ca.vertcat(theta, theta_f)
         theta0 = np.concatenate([theta0, _urdf_friction(tree, friction)])
-        names += [f"{tree.bodies[i].joint}.{'fv' if k == 'viscous' else 'fc'}"
+        names += [f"{tree.bodies[i].joint}.{_COLUMN_NAMES[k]}"
                   for i in tree.joint_bodies for k in friction]
+        if "armature" in friction:  # I_a a: M = ∂τ/∂a gains I_a on its diagonal
+            armature = theta_f[friction.index("armature")::len(friction)]
+            diag = ca.SX.zeros(n)
+            diag[rows] = armature
+            M = M + ca.diag(diag)
     else:
         tau = tau_inertial
     tau_in = ca.SX.sym("tau", n)
@@ -295,8 +320,8 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
     if fd_method == "ltl":
         ddq = forward_dynamics_ltl(tree, M, tau_in - bias)
     else:
-        tau_net = tau_in - (tau - tau_inertial)
-        ddq = forward_dynamics_aba(tree, q, dq, tau_net, theta_std)
+        tau_net = tau_in - ca.substitute(tau - tau_inertial, a, zeros)  # friction at q̇
+        ddq = forward_dynamics_aba(tree, q, dq, tau_net, theta_std, armature)
     return SymbolicModel(
         tree=tree,
         regressor=ca.Function("regressor", [q, dq, v, a], [Y],
@@ -318,6 +343,8 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
 
 
 def _urdf_friction(tree: KinematicTree, kinds: tuple[str, ...]) -> np.ndarray:
-    """Friction parameters from the URDF's ``<dynamics damping friction>`` (0 if absent)."""
-    return np.array([tree.bodies[i].damping if k == "viscous" else tree.bodies[i].friction
-                     for i in tree.joint_bodies for k in kinds], dtype=float)
+    """Friction parameters from the URDF's ``<dynamics damping friction>`` (0 if absent);
+    armature 0 (URDF has no element for it)."""
+    return np.array([0.0 if k == "armature" else tree.bodies[i].damping if k == "viscous"
+                     else tree.bodies[i].friction for i in tree.joint_bodies for k in kinds],
+                    dtype=float)

@@ -205,6 +205,13 @@ def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,
     n_f = len(sym.friction) * len(tree.joint_bodies)
     if n_f:  # URDF friction is often zero: check the columns with non-zero coefficients
         theta[len(theta) - n_f:] = np.random.default_rng(seed + 2).uniform(0.1, 1.0, n_f)
+    if "armature" in sym.friction:  # Pinocchio's armature: crba, rnea, aba and derivatives
+        kinds = len(sym.friction)
+        armature = np.zeros(ref.model.nv)  # the free-flyer base's six have none
+        armature[_joint_rows(sym)] = theta[len(theta) - n_f:].reshape(-1, kinds)[
+            :, sym.friction.index("armature")]
+        ref.model.armature = armature
+        ref.data = ref.model.createData()
     checks = [*_parser_checks(tree, ref)]
     if folder is not None:
         checks.append(Check("files", float(edited), 0.0))  # error: files that differ
@@ -329,7 +336,8 @@ def _friction(sym: SymbolicModel, dq: np.ndarray, theta: np.ndarray) -> np.ndarr
     rows = _joint_rows(sym)
     tf = theta[len(theta) - len(kinds) * len(rows):].reshape(len(rows), len(kinds))
     w, x = sym.coulomb_width, dq[rows]
-    basis = {"viscous": x, "coulomb": np.tanh(x / w) if w > 0 else np.sign(x)}
+    basis = {"viscous": x, "coulomb": np.tanh(x / w) if w > 0 else np.sign(x),
+             "armature": np.zeros_like(x)}  # I_a a: in Pinocchio's model.armature
     out[rows] = sum(tf[:, k] * basis[kind] for k, kind in enumerate(kinds))
     return out
 
@@ -442,7 +450,8 @@ def _friction_slope(sym: SymbolicModel, dq: np.ndarray, theta: np.ndarray) -> np
     tf = theta[len(theta) - len(kinds) * len(rows):].reshape(len(rows), len(kinds))
     w, x = sym.coulomb_width, dq[rows]
     slope = {"viscous": np.ones_like(x),
-             "coulomb": (1.0 - np.tanh(x / w) ** 2) / w if w > 0 else np.zeros_like(x)}
+             "coulomb": (1.0 - np.tanh(x / w) ** 2) / w if w > 0 else np.zeros_like(x),
+             "armature": np.zeros_like(x)}
     out[rows] = sum(tf[:, k] * slope[kind] for k, kind in enumerate(kinds))
     return out
 

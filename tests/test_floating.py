@@ -299,3 +299,14 @@ def test_simulate_and_identify_refuse_a_free_flyer_folder(small_floating):
         load_model(small_floating)
     with pytest.raises(ScenarioError, match="free-flyer base.*without --root"):
         runs(load_scenario("paper-cos"), load(small_floating))
+
+
+def test_armature_with_a_floating_base_matches_pinocchio():
+    """Armature columns act on the joints only: Pinocchio's model.armature has zeros on the
+    base's six velocities, and verify (which sets it) passes, M = crba included."""
+    from armdyn.derive.verify import run_checks
+
+    options = DeriveOptions(root="free-flyer", friction=("viscous", "armature"))
+    report = run_checks(example_robot_urdf("TwoDofs.urdf"), n_states=4, options=options)
+    assert report.passed, [c for c in report.checks if not c.passed]
+    assert report.check("m_vs_crba").error <= 1e-12
