@@ -38,7 +38,7 @@ def c_double(x: float) -> str:
 
 
 def emit_function(fn: ca.Function, c_name: str, arg_names: list[str],
-                  out_names: list[str], doc: str) -> tuple[str, str]:
+                  out_names: list[str], doc: str, prologue: str = "") -> tuple[str, str]:
     """Print a C function computing ``fn``; every output dense and row-major.
 
     Args:
@@ -47,6 +47,8 @@ def emit_function(fn: ca.Function, c_name: str, arg_names: list[str],
         arg_names: C names of the inputs (``const double *``), one per input of ``fn``.
         out_names: C names of the outputs (``double *``), one per output of ``fn``.
         doc: one-line comment placed above the function.
+        prologue: C statements run after the NULL checks, before anything is written
+            (e.g. the free-flyer's quaternion check, which returns a status).
 
     Returns:
         The declaration (prototype without ``;``) and the definition.
@@ -59,6 +61,8 @@ def emit_function(fn: ca.Function, c_name: str, arg_names: list[str],
         body.append("  double " + ", ".join(f"w{k}" for k in range(nw)) + ";")
     checks = " || ".join(f"!{x}" for x in arg_names + out_names)
     body.append(f"  if ({checks}) return -1;")
+    if prologue:
+        body.append(prologue)
     out_pos = [_row_major_positions(fn.sparsity_out(i)) for i in range(fn.n_out())]
     for i, name in enumerate(out_names):
         body.extend(_zero_fill(name, out_pos[i], fn.size1_out(i) * fn.size2_out(i)))
@@ -100,7 +104,7 @@ class Block:
 
 
 def emit_blocks(fn: ca.Function, c_name: str, arg_names: list[str], out_names: list[str],
-                doc: str, block: int) -> tuple[str, str, list[Block]]:
+                doc: str, block: int, prologue: str = "") -> tuple[str, str, list[Block]]:
     """Print ``fn`` as blocks of at most ``block`` instructions and a function calling them.
 
     gcc's time on one straight-line function grows faster than its length (its alias
@@ -110,6 +114,8 @@ def emit_blocks(fn: ca.Function, c_name: str, arg_names: list[str], out_names: l
     a block boundary through a work array ``w`` of the caller (docs/performance.md,
     "Large trees"). The blocks are ``void c_name__k(...)`` taking only the inputs and
     outputs they use.
+
+    ``prologue`` is run by the caller after its NULL checks, as in :func:`emit_function`.
 
     Returns:
         The caller's prototype (no ``;``), the caller's definition, and the blocks in call
@@ -163,6 +169,8 @@ def emit_blocks(fn: ca.Function, c_name: str, arg_names: list[str], out_names: l
         body.append(f"  double w[{max(fn.sz_w(), 1)}];")
     checks = " || ".join(f"!{x}" for x in arg_names + out_names)
     body.append(f"  if ({checks}) return -1;")
+    if prologue:
+        body.append(prologue)
     for i, name in enumerate(out_names):
         body.extend(_zero_fill(name, out_pos[i], fn.size1_out(i) * fn.size2_out(i),
                                unroll=_UNROLL))

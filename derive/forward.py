@@ -48,11 +48,13 @@ def check_fd_method(value: object) -> FDMethod:
 
 
 def _ancestors(tree: KinematicTree, k: int) -> list[int]:
-    """Ancestors of joint k, nearest first."""
-    out, i = [], tree.bodies[k].parent
+    """Ancestors of velocity coordinate k in M's sparsity (``tree.dof_parents``), nearest
+    first."""
+    parents = tree.dof_parents
+    out, i = [], parents[k]
     while i >= 0:
         out.append(i)
-        i = tree.bodies[i].parent
+        i = parents[i]
     return out
 
 
@@ -143,12 +145,14 @@ def _inertia6(pi: ca.SX) -> ca.SX:
 
 
 def forward_dynamics_aba(tree: KinematicTree, q: ca.SX, dq: ca.SX, tau: ca.SX,
-                         theta: ca.SX) -> ca.SX:
+                         theta: ca.SX, armature: ca.SX | None = None) -> ca.SX:
     """q̈ by the articulated-body algorithm; ``tau`` is the torque net of friction.
 
     Args:
         q, dq, tau: (n, 1) SX joint positions, velocities, torques.
         theta: (10 n, 1) SX standard inertial parameters.
+        armature: (n, 1) SX reflected rotor inertias added to each joint's D (as
+            Pinocchio's ``aba`` does with ``model.armature``), or None.
     """
     n = tree.nv
     X, S, c, IA, pA, V = [], [], [], [], [], []
@@ -169,7 +173,7 @@ def forward_dynamics_aba(tree: KinematicTree, q: ca.SX, dq: ca.SX, tau: ca.SX,
     U, D, u = [None] * n, [None] * n, [None] * n
     for i in reversed(range(n)):
         U[i] = IA[i] @ S[i]
-        D[i] = S[i].T @ U[i]
+        D[i] = S[i].T @ U[i] if armature is None else S[i].T @ U[i] + armature[i]
         u[i] = tau[i] - S[i].T @ pA[i]
         parent = tree.bodies[i].parent
         if parent >= 0:

@@ -15,12 +15,12 @@ import numpy as np
 
 from ..derive.atomic import MARKER_KEY, ensure_replaceable, output_marker, write_folder
 from .consistent import consistent_estimate
-from .errors import LogError
-from .estimate import ols, wls
+from .errors import LogError, ModelError
 from .excite import limits_of, optimize
 from .filtering import DEFAULT_CUTOFF_HZ
 from .log import csv_text, read_log, samples
-from .regression import ident_model
+from .normal import embed, normal_equations, ols_normal, predict, weighted_factor, wls_normal
+from .regression import armature_estimates, ident_model
 from .source import DEFAULT_FRICTION, load_model
 from .urdf_out import body_of, identified_urdf
 
@@ -35,7 +35,8 @@ def identify(log: str | Path, model: str | Path, out: str | Path, *,
     """Identify ``model``'s parameters from ``log`` and write ``out``.
 
     Writes ``estimates.json`` (OLS/WLS base parameters with σ, friction and offsets among
-    them, residuals, cond(W_b), the consistent standard parameters and bodies, the verify
+    them, each joint's armature with its WLS σ when the model has armature columns,
+    residuals, cond(W_b), the consistent standard parameters and bodies, the verify
     result), ``identified.urdf``, ``report.md``, ``torque.png``, ``residual.png`` and, with
     ``validate`` (a held-out log), ``validation.png``.
 
@@ -54,21 +55,26 @@ def identify(log: str | Path, model: str | Path, out: str | Path, *,
     im = ident_model(cm)
     n, joints = im.nv, list(cm.joint_names)
     s = samples(read_log(log, joints), cutoff_hz)
-    W = im.stack(s.q, s.dq, s.ddq)
-    W_b, tau = W[:, list(im.columns)], s.tau.ravel()
-    if W_b.shape[0] < 2 * W_b.shape[1]:
-        raise LogError(log, f"has {len(s.t)} usable samples for {W_b.shape[1]} base "
-                       "parameters", "log a longer motion")
-    first, second = ols(W_b, tau, n), wls(W_b, tau, n)
+    r = len(im.columns)
+    if len(s.t) * n < 2 * r:
+        raise LogError(log, f"has {len(s.t)} usable samples for {r} base parameters",
+                       "log a longer motion")
+    ne = normal_equations(im, s.q, s.dq, s.ddq, s.tau)  # W_b is never held whole
+    try:
+        first, second = ols_normal(ne), wls_normal(ne)
+        factor = weighted_factor(ne, 1.0 / second.sigma)
+    except np.linalg.LinAlgError as err:
+        raise LogError(log, "does not excite every base parameter (W_b is singular)",
+                       "log a richer motion, e.g. from `armdyn excite`") from err
     with np.errstate(over="ignore", invalid="ignore"):  # the solver's rejected trial steps
-        cons = consistent_estimate(im, W_b, tau, np.tile(1.0 / second.sigma, len(s.t)))
+        cons = consistent_estimate(im, factor=factor)
     urdf = identified_urdf(im, cons.theta)
     with tempfile.TemporaryDirectory(prefix="armdyn-identify-") as tmp:
         path = Path(tmp) / "identified.urdf"
         path.write_bytes(urdf)
         checked = run_checks(path)
-    pred = {"WLS": (W_b @ second.theta).reshape(-1, n),
-            "consistent": (W @ cons.theta).reshape(-1, n)}
+    pred = {"WLS": predict(im, s.q, s.dq, s.ddq, embed(im, second.theta)),
+            "consistent": predict(im, s.q, s.dq, s.ddq, cons.theta)}
     doc = _estimates_doc(im, s, log, first, second, cons, pred, checked)
     files = {"identified.urdf": urdf,
              "torque.png": report.torque_figure(s.t, s.tau, pred, joints,
@@ -76,9 +82,8 @@ def identify(log: str | Path, model: str | Path, out: str | Path, *,
              "residual.png": report.residual_figure(s.tau - pred["WLS"], joints)}
     if validate is not None:
         v = samples(read_log(validate, joints), cutoff_hz)
-        Wv = im.stack(v.q, v.dq, v.ddq)
-        vpred = {"WLS": (Wv[:, list(im.columns)] @ second.theta).reshape(-1, n),
-                 "consistent": (Wv @ cons.theta).reshape(-1, n)}
+        vpred = {"WLS": predict(im, v.q, v.dq, v.ddq, embed(im, second.theta)),
+                 "consistent": predict(im, v.q, v.dq, v.ddq, cons.theta)}
         doc["validation"] = {"path": str(validate), "samples": len(v.t), **{
             f"rms_{k.lower()}": np.sqrt(np.mean((v.tau - p) ** 2, axis=0)).tolist()
             for k, p in vpred.items()}}
@@ -119,6 +124,7 @@ def _estimates_doc(im, s, log, first, second, cons, pred, checked) -> dict:
         "friction": {j: {p: cons.theta[list(im.names).index(f"{j}.{p}")]
                          for p in ("fv", "fc", "offset") if f"{j}.{p}" in im.names}
                      for j in joints},
+        "armature": armature_estimates(im, second, cons.theta),
         "verify": {"passed": checked.passed,
                    "failed": [c.id for c in checked.checks if not c.passed]},
         "units": "SI: kg, m, kg m^2, N m (N) per rad/s (m/s); base parameters are "
@@ -128,18 +134,20 @@ def _estimates_doc(im, s, log, first, second, cons, pred, checked) -> dict:
 
 def excite(model: str | Path, out: str | Path, *, harmonics: int = 5, base_hz: float = 0.1,
            duration: float | None = None, rate_hz: float = 100.0, seed: int = 0,
-           margin: float = 0.1, maxiter: int = 100,
+           margin: float = 0.1, maxiter: int = 100, starts: int = 1,
            friction: tuple[str, ...] = DEFAULT_FRICTION) -> tuple[Path, dict]:
     """Optimize an excitation trajectory for ``model`` and write ``out``.
 
-    Writes ``excitation.json`` (coefficients, limits with margins, cond(W_b) achieved and
-    of the random start) and ``trajectory.csv`` (t, q_, dq_, ddq_ columns at ``rate_hz``
+    Writes ``excitation.json`` (coefficients, limits with margins (effort limits on the
+    nominal torques), cond(W_b) achieved and of the random start, of every start with
+    ``starts`` > 1) and ``trajectory.csv`` (t, q_, dq_, ddq_ columns at ``rate_hz``
     over ``duration`` s, default one period; the log format of ``armdyn identify`` once a
     user adds measured ``tau_<joint>`` columns).
 
     Raises:
         OutputInTheWayError: ``out`` may not be replaced (checked first).
-        OptionError: a bad harmonics, frequency, duration, rate or margin.
+        OptionError: a bad harmonics, frequency, duration, rate, margin or starts.
+        ModelError: no trajectory respects every limit (nothing is written).
     """
     from ..derive.errors import OptionError
 
@@ -154,16 +162,24 @@ def excite(model: str | Path, out: str | Path, *, harmonics: int = 5, base_hz: f
     im = ident_model(cm, seed=seed)
     limits = limits_of(im, margin)
     t = np.arange(int(round(duration * rate_hz)) + 1) / rate_hz
-    ex = optimize(im, limits, base_hz, harmonics, seed=seed, sample_t=t, maxiter=maxiter)
+    ex = optimize(im, limits, base_hz, harmonics, seed=seed, sample_t=t, maxiter=maxiter,
+                  starts=starts)
+    if ex.violation > 0:  # e.g. gravity alone exceeds an effort limit: nothing is written
+        raise ModelError(model, f"has no excitation within its limits (the best exceeds one "
+                         f"by {ex.violation:.3g})", "check the URDF's effort and velocity "
+                         "limits, or lower --margin")
     q, dq, ddq = ex.trajectory.sample(t)
     joints = list(cm.joint_names)
     doc = {"model": {"name": cm.manifest.name, "folder": str(cm.folder)},
            "joints": joints, "seed": seed, "duration": duration, "rate_hz": rate_hz,
            "margin": margin, "trajectory": ex.trajectory.to_dict(),
            "cond": ex.cond, "cond_initial": ex.cond_initial,
+           "cond_starts": list(ex.cond_starts), "cond_results": list(ex.cond_results),
            "criterion": "log cond(W_b) over one period (columns unscaled)",
            "limits": {"lower": limits.lo.tolist(), "upper": limits.hi.tolist(),
-                      "velocity": limits.vel.tolist(), "acceleration": limits.acc.tolist()},
+                      "velocity": limits.vel.tolist(), "acceleration": limits.acc.tolist(),
+                      "effort": [x if np.isfinite(x) else None for x in limits.effort]},
+           "effort_torques": "nominal: the model's own (URDF) parameters",
            "violation": ex.violation, "optimizer": {"success": ex.success,
                                                     "message": ex.message}}
     files = {"trajectory.csv": csv_text(joints, t, q=q, dq=dq, ddq=ddq)}

@@ -23,6 +23,10 @@ EPS_MIN = 0.01
 """Default floor of the boundary layer eps (RunConfig and scenario files alike)."""
 GAINS = ("fixed", "fuzzy")
 """Adaptation gain L: a constant, or the fuzzy controller of Table 1."""
+INTEGRATORS = ("rk4", "semi-implicit-euler")
+"""Plant integrators, in the order of simloop.h's ARMDYN_INT_*: classical RK4 (four
+evaluations of the dynamics per substep; the default) or semi-implicit Euler (one; first
+order, for long sweeps; accuracy measured in docs/controller.md, "Plant integrator")."""
 
 
 @dataclass(frozen=True)
@@ -36,7 +40,8 @@ class RunConfig:
         traj: desired trajectory.
         t_end: horizon, s.
         dt: control period, s (zero-order hold in between).
-        substeps: RK4 steps per control period.
+        substeps: integrator steps per control period.
+        integrator: one of INTEGRATORS.
         q0, dq0: initial state, rad and rad/s.
         controller: one of CONTROLLERS.
         gamma: Slotine-Li's adaptation gains, the diagonal of Gamma: a scalar or (p,), each
@@ -66,6 +71,7 @@ class RunConfig:
     t_end: float = 10.0
     dt: float = 1e-3
     substeps: int = 1
+    integrator: str = "rk4"
     q0: np.ndarray | None = None
     dq0: np.ndarray | None = None
     controller: str = "robust"
@@ -153,10 +159,19 @@ class Result:
         """(m, n) tracking error q - q_d, rad."""
         return self.q - self.qd
 
-    def arrays(self) -> dict[str, np.ndarray]:
-        """The logs by name (for npz files); ``theta_hat`` only when logged."""
+    def arrays(self, every: int = 1) -> dict[str, np.ndarray]:
+        """The logs by name (for npz files); ``theta_hat`` only when logged.
+
+        Args:
+            every: keep samples 0, every, 2 every, ... and always the last one (the end of
+                the run, or the first bad sample of a diverged run).
+        """
         names = ("t", "q", "dq", "qd", "dqd", "tau", "L", "rho_hat", "eps", "theta_hat")
-        return {k: getattr(self, k) for k in names if getattr(self, k) is not None}
+        m = len(self.t)
+        rows = np.arange(0, m, max(1, int(every)))
+        if m and rows[-1] != m - 1:
+            rows = np.append(rows, m - 1)
+        return {k: getattr(self, k)[rows] for k in names if getattr(self, k) is not None}
 
 
 STATUS = {0: "finished", 1: "diverged", 2: "a generated function failed",
@@ -167,10 +182,13 @@ STATUS = {0: "finished", 1: "diverged", 2: "a generated function failed",
 
 def finalize(cfg: RunConfig, q: np.ndarray, dq: np.ndarray, tau: np.ndarray, L: np.ndarray,
              rho: np.ndarray, eps: np.ndarray, status: int,
-             theta_hat: np.ndarray | None = None) -> Result:
-    """Builds a Result from logs of m samples, adding t and the desired trajectory."""
+             theta_hat: np.ndarray | None = None, qd: np.ndarray | None = None,
+             dqd: np.ndarray | None = None) -> Result:
+    """Builds a Result from logs of m samples, adding t and (unless logged as qd, dqd) the
+    desired trajectory."""
     m = q.shape[0]
     t = np.arange(m) * cfg.dt
-    qd, dqd, _ = cfg.traj.sample(t)
+    if qd is None or dqd is None:
+        qd, dqd, _ = cfg.traj.sample(t)
     return Result(t, q, dq, qd, dqd, tau, L, rho, eps, status, theta_hat)
 
