@@ -6,10 +6,11 @@ Usage (prerequisites in benchmarks/README.md):
 
 For each URDF under example-robot-data's ``robots/`` folder that
 ``pinocchio.buildModelFromUrdf`` loads (fixed root: floating-base robots count with their
-root fixed, as armdyn models them today), runs ``armdyn verify URDF --json`` in a new
+root fixed, ``--root fixed``, the default), runs ``armdyn verify URDF --json`` in a new
 process with an empty compile cache: derive, compile, load and every check against
 Pinocchio. A URDF refused under ``--inertia-check strict`` because of a placeholder inertia
-is run again with ``--inertia-check warn``. Each row: the file, the joints, the result
+is run again with ``--inertia-check warn``; one refused for having no movable joint (a
+free-flying body alone) again with ``--root free-flyer``. Each row: the file, the joints, the result
 (``verified``, ``verified (warn)``, ``refused: <the one error line>``, or ``FAILED`` for a
 failing check, a traceback, a crash or a timeout) and the wall time. The bar (issue 12):
 at least 95 % verified, the rest refused with one clear line, nothing failed.
@@ -62,15 +63,21 @@ def pinocchio_joints(path: Path) -> int | None:
 
 
 def verify(path: Path, timeout: float) -> dict:
-    """``armdyn verify URDF --json`` (then with ``--inertia-check warn`` for placeholder
-    inertias) in a new process with an empty compile cache."""
+    """``armdyn verify URDF --json`` in a new process with an empty compile cache; again with
+    ``--inertia-check warn`` for placeholder inertias, and with ``--root free-flyer`` for a
+    file without a movable joint (a free-flying body alone, e.g. a quadrotor)."""
     start = time.perf_counter()
     row: dict = {}
-    for inertia in ("strict", "warn"):
+    attempts = [("strict", "fixed"), ("warn", "fixed"), ("strict", "free-flyer"),
+                ("warn", "free-flyer")]
+    k = 0
+    while k < len(attempts):
+        inertia, root = attempts[k]
+        k += 1
         with tempfile.TemporaryDirectory() as cache:
             env = {**os.environ, "ARMDYN_CACHE": cache}
             cmd = [sys.executable, "-m", "armdyn", "verify", str(path), "--json",
-                   "--inertia-check", inertia]
+                   "--inertia-check", inertia, "--root", root]
             try:
                 proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
                                       env=env, cwd=cache)
@@ -79,7 +86,9 @@ def verify(path: Path, timeout: float) -> dict:
                         "seconds": time.perf_counter() - start}
         err_lines = [s for s in proc.stderr.splitlines() if not s.startswith("warning:")]
         if proc.returncode == 0:
-            row = {"result": "verified" if inertia == "strict" else "verified (warn)"}
+            notes = [n for n, on in (("warn", inertia == "warn"),
+                                     ("free-flyer", root == "free-flyer")) if on]
+            row = {"result": "verified" + (f" ({', '.join(notes)})" if notes else "")}
             break
         failed = _failed_checks(proc.stdout)
         if failed:
@@ -89,6 +98,9 @@ def verify(path: Path, timeout: float) -> dict:
             line = err_lines[0].split("error: ", 1)[1].replace(str(path), label(path))
             row = {"result": f"refused: {line}"}
             if inertia == "strict" and "--inertia-check warn" in line:
+                continue  # the same root with warn
+            if root == "fixed" and "has no movable joint" in line:
+                k = 2  # free-flyer, strict then warn
                 continue
             break
         tail = (err_lines or proc.stdout.splitlines() or ["no output"])[-1]

@@ -412,8 +412,14 @@ def _dynamics_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
         ddq, f_q, f_dq, f_tau = dddq(q, dq, tau)
         a_q, a_v, a_tau = _aba_derivatives(ref, q, dq, tau - f)
         a_v = a_v - a_tau @ np.diag(_friction_slope(sym, dq, theta))
-        fdd_err.append(max(np.abs(ddq - ddq_ref).max() / max(1.0, np.abs(ddq_ref).max()),
-                           *(np.abs(x - y).max() / max(1.0, np.abs(y).max())
+        # through M too, as fd_vs_aba (normwise backward errors): ∂q̈/∂x = −M⁻¹ ∂τ/∂x, so
+        # M (got − ref) is compared with |M| |ref|; a forward error of cond(M) ε is all any
+        # solver can promise (iCub: cond(M) 6e7, forward errors 1.3e-9)
+        M_ref = ref.mass_matrix(q)
+        m_norm = np.abs(M_ref).max()
+        fdd_err.append(max(np.abs(M_ref @ (ddq - ddq_ref)).max()
+                           / max(1.0, np.abs(tau - f).max()),
+                           *(np.abs(M_ref @ (x - y)).max() / max(1.0, m_norm * np.abs(y).max())
                              for x, y in ((f_q, a_q), (f_dq, a_v), (f_tau, a_tau)))))
     fd_row = Check("fd_vs_aba", _worst(fd_err) / max(1.0, max(fd_ref)), TOL_IDENTITY)
     if sym.tree.floating:
