@@ -9,7 +9,9 @@ fewer operations than that Jacobian (which repeats the body-force algebra per co
 after CSE, Talos full (44 joints) 8,147 instructions instead of 25,020 and Panda 1,041
 instead of 3,122 (docs/performance.md, "Large trees").
 
-Used from :data:`COMPOSITE_M_JOINTS` joints on: the smaller arms keep M = ∂τ/∂a, so that
+Used from :data:`COMPOSITE_M_JOINTS` joints on, fixed base only (a free-flyer root keeps
+∂τ/∂a: its 6-dof root joint is not one of :func:`joint_transform`'s); the smaller arms keep
+M = ∂τ/∂a, so that
 their generated code (``generated/arm3``, the README's speed table and issue 13's comparison
 of C with M) stays as it was; switching them too is a decision of its own.
 """
