@@ -278,7 +278,12 @@ BLOCK_INSTRUCTIONS = 150
 LARGE_OPT = "-O1"
 """The optimization level recorded (``c_files["opt"]``) for a file with split functions."""
 PART_INSTRUCTIONS = 8000
-"""Instructions per extra part holding blocks: parts the loader compiles at the same time."""
+"""Least instructions per extra part holding blocks (parts compile at the same time)."""
+MAX_BLOCK_PARTS = 6
+"""At most about this many extra parts: each compiler run also preprocesses and parses the
+whole file, so TIAGo dual's 27 parts of 8,000 instructions cost 29.2 s of compiler CPU and
+its 7 larger ones 24.3 s (Talos full: the same with 11 or 7 parts). A constant, not the
+machine's cores: the generated file must not depend on the machine."""
 
 
 def _sparse_outputs(fn: ca.Function) -> ca.Function:
@@ -295,12 +300,13 @@ def _sparse_outputs(fn: ca.Function) -> ca.Function:
 
 
 def _block_parts(blocks: list[Block]) -> list[list[Block]]:
-    """Blocks grouped into parts of about :data:`PART_INSTRUCTIONS` instructions each, in
-    order (a deterministic function of the blocks)."""
+    """Blocks grouped in order into parts of at least :data:`PART_INSTRUCTIONS` instructions,
+    about :data:`MAX_BLOCK_PARTS` parts at most (a deterministic function of the blocks)."""
+    size = max(PART_INSTRUCTIONS, -(-sum(b.cost for b in blocks) // MAX_BLOCK_PARTS))
     groups: list[list[Block]] = []
-    cost = PART_INSTRUCTIONS
+    cost = size
     for b in blocks:
-        if cost + b.cost > PART_INSTRUCTIONS:
+        if cost + b.cost > size:
             groups.append([])
             cost = 0
         groups[-1].append(b)
