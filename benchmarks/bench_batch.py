@@ -3,7 +3,9 @@
 Three ways to build W (N n, p) for N UR5 samples, in the same run:
 
 - armdyn: ``model.regressor_batch(q, dq, v, a)``, one call into the generated
-  ``NAME_regressor_batch`` (a C loop around ``NAME_regressor``);
+  ``NAME_regressor_batch`` (a C loop around ``NAME_regressor``) on one thread, then split
+  over the available cores (``threads=None``), for the standard W and for the base W_b of
+  a ``--params base`` model (the columns identification solves for);
 - a C++ loop over ``pinocchio::computeJointTorqueRegressor``: the per-call time of
   benchmarks/pinocchio_regressor.cpp (built by benchmarks/harness.py against the pin wheel)
   times N, i.e. without even storing the results (a lower bound for the loop);
@@ -37,6 +39,8 @@ sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(ROOT))
 
 from armdyn.derive import derive, load  # noqa: E402
+from armdyn.derive.loader import _batch_threads  # noqa: E402
+from armdyn.derive.pipeline import DeriveOptions  # noqa: E402
 from armdyn.identify import ident_model  # noqa: E402
 from armdyn.identify.normal import CHUNK, normal_equations  # noqa: E402
 from benchmarks import harness  # noqa: E402
@@ -62,7 +66,15 @@ def bench(robot: str, samples: int, folder: Path, repeat: int = 5) -> dict:
     rng = np.random.default_rng(0)
     q, dq, a = (rng.uniform(-1.0, 1.0, (samples, n)) for _ in range(3))
     W = np.empty((samples * n, p))
-    t_armdyn = _best_s(lambda: model.regressor_batch(q, dq, dq, a, out=W), repeat)
+    t_armdyn = _best_s(lambda: model.regressor_batch(q, dq, dq, a, out=W, threads=1), repeat)
+    threads = _batch_threads(None, samples)
+    t_threads = _best_s(lambda: model.regressor_batch(q, dq, dq, a, out=W, threads=threads),
+                        repeat)
+    base = load(derive(urdf, out=folder / "base", options=DeriveOptions(params="base")))
+    W_b = np.empty((samples * n, base.n_params))
+    t_base = _best_s(lambda: base.regressor_batch(q, dq, dq, a, out=W_b, threads=1), repeat)
+    t_base_threads = _best_s(
+        lambda: base.regressor_batch(q, dq, dq, a, out=W_b, threads=threads), repeat)
 
     pm = pin.buildModelFromUrdf(str(urdf))
     pd = pm.createData()
@@ -93,7 +105,12 @@ def bench(robot: str, samples: int, folder: Path, repeat: int = 5) -> dict:
                             "Pinocchio benchmark")
     t_cxx = run["regressor"]["ns_per_call"] * 1e-9 * samples
     return {"robot": robot, "samples": samples, "nv": n, "n_params": p,
-            "armdyn_batch_s": t_armdyn, "pinocchio_cxx_loop_s": t_cxx,
+            "armdyn_batch_s": t_armdyn, "pinocchio_cxx_loop_s": t_cxx, "threads": threads,
+            "armdyn_batch_threads_s": t_threads, "base_n_params": base.n_params,
+            "armdyn_base_batch_s": t_base, "armdyn_base_batch_threads_s": t_base_threads,
+            "ratio_threads_vs_cxx": t_threads / t_cxx, "ratio_base_vs_cxx": t_base / t_cxx,
+            "ratio_base_threads_vs_cxx": t_base_threads / t_cxx,
+            "ratio_base_threads_vs_python": t_base_threads / t_python,
             "pinocchio_python_loop_s": t_python, "armdyn_chunked_no_W_s": t_chunked,
             "normal_equations_s": t_normal, "base_columns": len(im.columns),
             "ratio_vs_cxx": t_armdyn / t_cxx, "ratio_vs_python": t_armdyn / t_python,
@@ -117,16 +134,28 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     print(f"W for {r['samples']} {r['robot']} samples ({r['samples'] * r['nv']} x "
           f"{r['n_params']}); W agrees with Pinocchio's to {r['max_rel_difference_W']:.1e}")
-    print(f"  armdyn regressor_batch               {r['armdyn_batch_s'] * 1e3:9.1f} ms")
-    print(f"  C++ loop, computeJointTorqueRegressor {r['pinocchio_cxx_loop_s'] * 1e3:9.1f} ms"
-          f"   ratio {r['ratio_vs_cxx']:.3f} (bar <= 0.25)")
-    print(f"  Python loop, pin.computeJointTorque.. {r['pinocchio_python_loop_s'] * 1e3:9.1f} ms"
-          f"   ratio {r['ratio_vs_python']:.4f} (bar <= 0.01)")
-    print(f"  armdyn in {CHUNK}-sample chunks, no W   {r['armdyn_chunked_no_W_s'] * 1e3:9.1f} ms"
-          f"   ratio {r['ratio_chunked_vs_cxx']:.3f} vs C++, "
-          f"{r['ratio_chunked_vs_python']:.4f} vs Python")
-    print(f"  normal equations (W_b^T W_b per joint) {r['normal_equations_s'] * 1e3:9.1f} ms"
-          f"   ratio {r['ratio_normal_vs_cxx']:.3f} vs C++")
+    rows = [
+        ("C++ loop, computeJointTorqueRegressor", r["pinocchio_cxx_loop_s"],
+         "the per-call time x N, results not stored: a lower bound"),
+        ("armdyn regressor_batch, 1 thread", r["armdyn_batch_s"],
+         f"ratio {r['ratio_vs_cxx']:.3f} vs C++ (bar <= 0.25), "
+         f"{r['ratio_vs_python']:.4f} vs Python (bar <= 0.01)"),
+        (f"armdyn regressor_batch, {r['threads']} threads", r["armdyn_batch_threads_s"],
+         f"ratio {r['ratio_threads_vs_cxx']:.3f} vs C++"),
+        (f"base W_b ({r['base_n_params']} columns), 1 thread", r["armdyn_base_batch_s"],
+         f"ratio {r['ratio_base_vs_cxx']:.3f} vs C++"),
+        (f"base W_b, {r['threads']} threads", r["armdyn_base_batch_threads_s"],
+         f"ratio {r['ratio_base_threads_vs_cxx']:.3f} vs C++, "
+         f"{r['ratio_base_threads_vs_python']:.4f} vs Python"),
+        ("Python loop, pin.computeJointTorqueRegressor", r["pinocchio_python_loop_s"], ""),
+        (f"armdyn in {CHUNK}-sample chunks, no W", r["armdyn_chunked_no_W_s"],
+         f"ratio {r['ratio_chunked_vs_cxx']:.3f} vs C++, "
+         f"{r['ratio_chunked_vs_python']:.4f} vs Python"),
+        ("normal equations (W_b^T W_b per joint)", r["normal_equations_s"],
+         f"ratio {r['ratio_normal_vs_cxx']:.3f} vs C++"),
+    ]
+    for label, seconds, note in rows:
+        print(f"  {label:<46} {seconds * 1e3:9.1f} ms   {note}")
     print(f"  load average {r['load_average']:.2f} (2 cores)")
     return 0
 

@@ -214,16 +214,20 @@ class CompiledModel:
         """G(q) as an (n,) array (N m or N)."""
         return self._calls["gravity"](q, theta, out=out)
 
-    def regressor_batch(self, q, dq, v, a, *, out: np.ndarray | None = None) -> np.ndarray:
-        """Y for N samples in one C call (``NAME_regressor_batch``): an (N, n, p) array.
+    def regressor_batch(self, q, dq, v, a, *, out: np.ndarray | None = None,
+                        threads: int | None = None) -> np.ndarray:
+        """Y for N samples in C (``NAME_regressor_batch``): an (N, n, p) array.
 
         Args:
             q, dq, v, a: (N, n) arrays, row k one sample.
             out: a writeable C-contiguous float64 array of shape (N, n, p) or (N n, p).
+            threads: the samples are split in this many contiguous blocks, one C call each,
+                run at once (the calls release the GIL). None: one per available core, at
+                most one per :data:`BATCH_BLOCK` samples. The result does not depend on it.
 
         Returns:
             ``out`` or a new (N, n, p) array; ``.reshape(-1, p)`` is the stacked (N n, p)
-            W of identification, without a copy.
+            W of identification, without a copy. After an error its content is undefined.
         """
         call = self.__dict__.get("_batch_call") or self._bind_batch()
         n, p = self.nv, self.n_params
@@ -250,7 +254,7 @@ class CompiledModel:
             raise OptionError("out", f"{getattr(out, 'dtype', type(out).__name__)} "
                               f"{getattr(out, 'shape', '')}", "pass a writeable C-contiguous "
                               f"float64 array of shape {(N, n, p)} or {(N * n, p)}")
-        status = call(N, *(x.ctypes.data for x in xs), out.ctypes.data)
+        status = _run_blocks(call, N, xs, out, _batch_threads(threads, N), n * p)
         if status == QUAT_STATUS:
             bad = next((k for k in range(N) if quaternion_problem(xs[0][k])), 0)
             problem = quaternion_problem(xs[0][bad]) or "the base quaternion is not of unit norm"
@@ -348,3 +352,38 @@ def load(folder: str | os.PathLike | Manifest, allow_edited: bool = False) -> Co
     """
     return CompiledModel(folder, allow_edited=allow_edited)
 
+
+BATCH_BLOCK = 16384
+"""Samples per thread below which :meth:`CompiledModel.regressor_batch` uses fewer threads
+(a thread costs ~0.1 ms to start; a block of this size takes a few ms)."""
+
+
+def _batch_threads(threads: int | None, N: int) -> int:
+    if threads is None:
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (
+            os.cpu_count() or 1)
+        return max(1, min(cores, N // BATCH_BLOCK))
+    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+        raise OptionError("threads", repr(threads), "pass an integer >= 1, or None for the "
+                          "available cores")
+    return max(1, min(threads, N))
+
+
+def _run_blocks(call, N: int, xs: list[np.ndarray], out: np.ndarray, threads: int,
+                row: int) -> int:
+    """``call`` on ``threads`` contiguous blocks of the N samples; the first non-zero status
+    (0 if none). ``row``: outputs per sample."""
+    if threads == 1:
+        return call(N, *(x.ctypes.data for x in xs), out.ctypes.data)
+    from concurrent.futures import ThreadPoolExecutor
+
+    bounds = np.linspace(0, N, threads + 1).astype(int)
+
+    def block(k: int) -> int:
+        lo, hi = int(bounds[k]), int(bounds[k + 1])
+        return call(hi - lo, *(x.ctypes.data + lo * x.strides[0] for x in xs),
+                    out.ctypes.data + lo * row * out.itemsize)
+
+    with ThreadPoolExecutor(threads) as pool:
+        statuses = list(pool.map(block, range(threads)))
+    return next((s for s in statuses if s != 0), 0)

@@ -62,3 +62,25 @@ def test_batch_refuses_a_bad_out(arm3, rng):
         arm3.regressor_batch(*xs, out=np.empty((5, 30, 3)))
     with pytest.raises(OptionError, match="^out"):
         arm3.regressor_batch(*xs, out=np.empty((5, 3, 30), dtype=np.float32))
+
+
+@pytest.mark.parametrize("threads", [1, 2, 3, 7, None], ids=lambda t: f"threads={t}")
+def test_threaded_blocks_equal_one_call(arm3, rng, threads):
+    """Blocks of uneven size on several threads write the same bytes as one call, into a
+    fresh array and into a strided-offset out= alike; each block is the per-sample C."""
+    xs = _states(rng, 40_001, 3)
+    one = arm3.regressor_batch(*xs, threads=1)
+    got = arm3.regressor_batch(*xs, threads=threads)
+    np.testing.assert_array_equal(got, one)
+    out = np.full((40_001 * 3, 30), np.nan)
+    assert arm3.regressor_batch(*xs, out=out, threads=threads) is out
+    np.testing.assert_array_equal(out.reshape(one.shape), one)
+    for k in (0, 13_333, 13_334, 40_000):  # block edges for 3 threads
+        np.testing.assert_array_equal(one[k], arm3.regressor(*(x[k] for x in xs)))
+
+
+@pytest.mark.parametrize("threads", [0, -1, 1.5, True, "2"])
+def test_bad_thread_counts_are_one_line(arm3, rng, threads):
+    with pytest.raises(OptionError, match="^threads") as info:
+        arm3.regressor_batch(*_states(rng, 5, 3), threads=threads)
+    assert "\n" not in str(info.value)

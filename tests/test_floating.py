@@ -310,3 +310,12 @@ def test_armature_with_a_floating_base_matches_pinocchio():
     report = run_checks(example_robot_urdf("TwoDofs.urdf"), n_states=4, options=options)
     assert report.passed, [c for c in report.checks if not c.passed]
     assert report.check("m_vs_crba").error <= 1e-12
+
+
+def test_a_bad_quaternion_in_a_later_thread_block_is_named(small_floating):
+    model = load(small_floating)
+    q = np.zeros((9, model.nq))
+    q[:, 6] = 1.0
+    q[7, 3:7] = [0.5, 0.0, 0.0, 0.5]  # squared norm 0.5, in the third of three blocks
+    with pytest.raises(OptionError, match="regressor_batch sample 7"):
+        model.regressor_batch(q, *[np.zeros((9, model.nv))] * 3, threads=3)
