@@ -71,9 +71,12 @@ def phi_of_theta(theta: np.ndarray) -> np.ndarray:
                      U[0, 2], U[0, 3], U[1, 3], U[2, 3]])
 
 
-def is_physical(theta: np.ndarray, tol: float = 0.0) -> bool:
-    """Whether one body's (10,) θ has J ⪰ -tol (and m > 0)."""
-    return bool(theta[0] > 0 and np.linalg.eigvalsh(pseudo_inertia(theta)).min() >= -tol)
+def is_physical(theta: np.ndarray, rtol: float = 1e-12) -> bool:
+    """Whether one body's (10,) θ has m > 0 and J ⪰ 0 up to rounding: its smallest
+    eigenvalue ≥ −rtol × its largest. (A fit that drives a body to the boundary, e.g. a
+    thin rod, leaves eigenvalues of order −1e-16 × the largest from rounding alone.)"""
+    eig = np.linalg.eigvalsh(pseudo_inertia(theta))
+    return bool(theta[0] > 0 and eig[0] >= -rtol * abs(eig[-1]))
 
 
 @dataclass(frozen=True)
