@@ -18,7 +18,7 @@ import casadi as ca
 import numpy as np
 
 from .casadi_api import casadi_entry_points
-from .cemit import canonicalize, emit_function
+from .cemit import Block, canonicalize, emit_blocks, emit_function
 from .errors import OptionError
 from .floating import QUAT_STATUS, quaternion_check_c
 from .forward import ltdl_solve_function
@@ -207,6 +207,7 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
     parts = C_PARTS_DERIVATIVES if derivatives else C_PARTS
     header = _banner(model, name, command)
     protos, defs = [], {k: [] for k in range(1, parts + 1)}
+    blocks: list[Block] = []
     for key in keys:
         args, outs = API_ARGS[key]
         part = _PART_OF[key] if derivatives else min(_PART_OF[key], C_PARTS)
@@ -214,13 +215,23 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
         if key == "forward_dynamics":
             proto, definition = _forward_dynamics_c(model, name, docs[key], prologue)
         else:
-            proto, definition = emit_function(_with_cse(getattr(model, key)),
-                                              f"{name}_{key}", args, outs, docs[key],
-                                              prologue=prologue)
+            fn = _with_cse(getattr(model, key))
+            if fn.n_instructions() > SPLIT_INSTRUCTIONS:
+                proto, definition, new_blocks = emit_blocks(_sparse_outputs(fn),
+                                                            f"{name}_{key}", args, outs,
+                                                            docs[key], BLOCK_INSTRUCTIONS,
+                                                            prologue=prologue)
+                blocks += new_blocks
+            else:
+                proto, definition = emit_function(fn, f"{name}_{key}", args, outs, docs[key],
+                                                  prologue=prologue)
         status = (f"returns 0, -1 for a NULL pointer, {QUAT_STATUS} for a base quaternion "
                   "q[3:7] off unit norm" if prologue else "returns 0, or -1 for a NULL pointer")
         protos.append(f"/* {docs[key]}; {status}. */\n{proto};")
         defs[part].append(definition)
+    for group in _block_parts(blocks):
+        parts += 1
+        defs[parts] = [b.definition for b in group]
     proto, definition = _batch_entry(name, n, p, nq)  # after NAME_regressor, in its part
     shapes = f"q (N, {nq}), dq, v, a (N, {n})" if floating else f"q, dq, v, a (N, {n})"
     protos.append(f"/* Y for N samples: {shapes}, Y (N, {n}, {p}) row-major; "
@@ -238,12 +249,16 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
                      _output_shape(key, n, p))
                for key in keys if len(API_ARGS[key][1]) == 1}, derivatives=derivatives)
     defs[2].append(casadi_text)
-    c_text = (f"{header}#include <math.h>\n\n#include \"{name}.h\"\n\n{_part_note(parts)}"
+    block_protos = ("/* Blocks of the large functions (external: compiled apart, never "
+                    "inlined). */\n" + "".join(f"{b.proto};\n" for b in blocks) + "\n"
+                    if blocks else "")
+    c_text = (f"{header}#include <math.h>\n\n#include \"{name}.h\"\n\n{block_protos}"
+              f"{_part_note(parts)}"
               + "".join(f"\n#if !defined(ARMDYN_PART) || ARMDYN_PART == {k}\n\n"
                         + "\n".join(defs[k]) + f"\n#endif /* part {k} */\n" for k in defs))
     sources: dict[str, str | bytes] = {f"{name}.h": h_text, f"{name}.c": c_text}
     manifest = _manifest(model, name, command, urdf_label, options or {}, casadi_symbols,
-                         keys, parts)
+                         keys, parts, split=bool(blocks))
     return GeneratedCode(name=name, sources=sources, manifest=manifest.with_files(sources))
 
 
@@ -253,6 +268,50 @@ C_PARTS_DERIVATIVES = 4
 """Function groups with ``--derivatives``: each derivative entry point is a part of its own."""
 _PART_OF = {"regressor": 1, "gravity": 1, "mass_matrix": 2, "coriolis": 1, "torque": 2,
             "forward_dynamics": 2, "torque_derivatives": 3, "forward_dynamics_derivatives": 4}
+
+
+SPLIT_INSTRUCTIONS = 5000
+"""Functions longer than this (in CasADi instructions) are emitted as blocks
+(:func:`derive.cemit.emit_blocks`); arm3, UR5 and Panda stay below it."""
+BLOCK_INSTRUCTIONS = 150
+"""Instructions per block of a split function (docs/performance.md, "Large trees")."""
+LARGE_OPT = "-O1"
+"""The optimization level recorded (``c_files["opt"]``) for a file with split functions."""
+PART_INSTRUCTIONS = 8000
+"""Least instructions per extra part holding blocks (parts compile at the same time)."""
+MAX_BLOCK_PARTS = 6
+"""At most about this many extra parts: each compiler run also preprocesses and parses the
+whole file, so TIAGo dual's 27 parts of 8,000 instructions cost 29.2 s of compiler CPU and
+its 7 larger ones 24.3 s (Talos full: the same with 11 or 7 parts). A constant, not the
+machine's cores: the generated file must not depend on the machine."""
+
+
+def _sparse_outputs(fn: ca.Function) -> ca.Function:
+    """The same Function with its exactly-zero outputs structural (``ca.sparsify``).
+
+    The regressor is dense in CasADi (``SX.zeros``) but Y[j, block i] is 0 unless joint j
+    is an ancestor of body i: Talos full's Y has 19,360 entries, most of them 0, each an
+    output instruction. Structural zeros are written by the caller's zero-fill loops
+    instead (:func:`derive.cemit.emit_blocks`), so the compiler sees far fewer statements.
+    """
+    ins = fn.sx_in()
+    outs = [ca.sparsify(o) for o in fn.call(ins)]
+    return ca.Function(fn.name(), ins, outs, fn.name_in(), fn.name_out())
+
+
+def _block_parts(blocks: list[Block]) -> list[list[Block]]:
+    """Blocks grouped in order into parts of at least :data:`PART_INSTRUCTIONS` instructions,
+    about :data:`MAX_BLOCK_PARTS` parts at most (a deterministic function of the blocks)."""
+    size = max(PART_INSTRUCTIONS, -(-sum(b.cost for b in blocks) // MAX_BLOCK_PARTS))
+    groups: list[list[Block]] = []
+    cost = size
+    for b in blocks:
+        if cost + b.cost > size:
+            groups.append([])
+            cost = 0
+        groups[-1].append(b)
+        cost += b.cost
+    return groups
 
 
 def _part_note(parts: int) -> str:
@@ -317,7 +376,7 @@ def _dofs(model: SymbolicModel) -> str:
 
 def _manifest(model: SymbolicModel, name: str, command: str, urdf_label: str,
               options: dict, casadi_symbols: dict[str, str], keys: list[str],
-              parts: int) -> Manifest:
+              parts: int, split: bool = False) -> Manifest:
     tree = model.tree
     n, p = model.nv, model.n_params
     joints = [{"name": b.joint, "type": b.joint_type, "link": b.name,
@@ -363,7 +422,8 @@ def _manifest(model: SymbolicModel, name: str, command: str, urdf_label: str,
                   "coulomb": "tanh(dq / width)" if model.coulomb_width > 0 else "sign(dq)",
                   "columns_per_joint": len(model.friction)} if model.friction else None,
         c_api={key: f"{name}_{key}" for key in keys},
-        c_files={"header": f"{name}.h", "source": f"{name}.c", "parts": parts},
+        c_files={"header": f"{name}.h", "source": f"{name}.c", "parts": parts,
+                 **({"opt": LARGE_OPT} if split else {})},
         layouts=layouts,
         warnings=list(tree.warnings),
         tools=tool_versions(),

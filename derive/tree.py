@@ -41,8 +41,12 @@ GRAVITY = np.array([0.0, 0.0, -9.81])
 
 MAX_LINKS = 5000
 """Most links (and so joints) accepted; beyond that a file is not a robot arm."""
-MAX_MOVING_JOINTS = 64
-"""Most movable joints accepted; the symbolic model and its C grow like n^2."""
+MAX_MOVING_JOINTS = 128
+"""Most movable joints accepted (TIAGo dual has 101)."""
+MAX_ANCESTOR_PAIRS = 1024
+"""Most (joint, movable ancestor or itself) pairs accepted: the symbolic model, its C and the
+compile grow with this sum of the joints' depths (Talos full 282, TIAGo dual 930, a chain of
+n joints n (n + 1) / 2: at most a chain of 44), docs/robustness.md, "Size and time"."""
 
 _IGNORED_FOR_DYNAMICS = ("link/visual", "link/collision", "material")
 """Elements armdyn does not use; removed before yourdfpy reads the file, so that odd geometry
@@ -288,6 +292,7 @@ def _check_structure(path: object, root, floating: bool = False) -> None:
     parent_of: dict[str, str] = {}
     children: dict[str, list[str]] = {}
     n_moving = 0
+    moving_child: set[str] = set()
     for j in joints:
         label = f"joint {quote_name(j.get('name'))}"
         jtype = j.get("type")
@@ -322,6 +327,7 @@ def _check_structure(path: object, root, floating: bool = False) -> None:
         _check_mimic(path, j, label, joint_by_name)
         if jtype in MOVING_TYPES:
             n_moving += 1
+            moving_child.add(child)
             axis = j.find("axis")
             xyz = [1.0, 0.0, 0.0] if axis is None else [float(s) for s in axis.get("xyz").split()]
             if max(abs(x) for x in xyz) < 1e-9:
@@ -335,11 +341,15 @@ def _check_structure(path: object, root, floating: bool = False) -> None:
         raise URDFStructureError(path, "<robot>", problem,
                                  "connect all links into one tree with a single root")
     reached, stack = {roots[0]}, [roots[0]]
+    depth, pairs = {roots[0]: 0}, 0  # movable joints from the root to each link
     while stack:  # a loop not touching the root leaves its links unreachable from the root
-        for c in children.get(stack.pop(), []):
+        link = stack.pop()
+        for c in children.get(link, []):
             if c not in reached:
                 reached.add(c)
                 stack.append(c)
+                depth[c] = depth[link] + (c in moving_child)
+                pairs += depth[c] if c in moving_child else 0
     for name in links:
         if name not in reached:
             raise URDFStructureError(path, f"link {quote_name(name)}",
@@ -352,6 +362,12 @@ def _check_structure(path: object, root, floating: bool = False) -> None:
         raise URDFStructureError(path, "<robot>",
                                  f"has {n_moving} movable joints, more than {MAX_MOVING_JOINTS}",
                                  "armdyn's symbolic model grows like n^2; model fewer joints")
+    if pairs > MAX_ANCESTOR_PAIRS:
+        raise URDFStructureError(path, "<robot>",
+                                 f"has {pairs} pairs of a movable joint and a movable ancestor "
+                                 f"(or itself), more than {MAX_ANCESTOR_PAIRS}",
+                                 "armdyn's model and C grow with that number (a chain of n "
+                                 "joints has n (n + 1) / 2); model fewer joints or lock some")
 
 
 def _check_limit(path: object, joint, label: str, jtype: str) -> None:
@@ -523,10 +539,26 @@ def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed"
             raise URDFValueError(path, f"link {quote_name(b.name)}",
                                  "has inertial parameters or a placement that overflow",
                                  "give masses, inertias and origins in SI units")
+    _massless_subtrees(bodies, thetas, warnings)
     bodies = [_with_theta(b, t) for b, t in zip(bodies, thetas, strict=True)]
     name = robot.name
     return KinematicTree(name=name, path=str(path), sha256=sha, bodies=tuple(bodies),
                          warnings=tuple(warnings), root=root_kind)
+
+
+def _massless_subtrees(bodies: list[Body], thetas: list, warnings: list[str]) -> None:
+    """Warn about a movable joint that moves nothing massive: M has a zero row there, so it
+    is singular and q̈ undefined (Pinocchio's aba returns NaN too). Romeo's fingers are so
+    (no <inertial>). Kept, as massless links are: Y, M, C and G stay valid."""
+    massive = [bool(np.any(t != 0.0)) for t in thetas]
+    for i in reversed(range(len(bodies))):
+        if bodies[i].parent >= 0:
+            massive[bodies[i].parent] |= massive[i]
+    for b, m in zip(bodies, massive, strict=True):
+        if not m and (b.parent < 0 or massive[b.parent]):  # the top of a massless subtree
+            warnings.append(f"joint {quote_name(b.joint)} (and any joint below it) moves only "
+                            "massless links, so M is singular and the forward dynamics "
+                            "undefined; give its links <inertial> elements or make it fixed")
 
 
 def _with_theta(body: Body, theta: np.ndarray) -> Body:
