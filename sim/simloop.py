@@ -158,9 +158,9 @@ def run_c(cfg: RunConfig) -> Result:
     s.axes = AXES_MODES.index(f.axes)
     s.e_max, s.de_max, s.f_lam, s.L_min, s.L_max = f.e_max, f.de_max, f.lam, f.L_min, f.L_max
     s.q_limit, s.dq_limit = cfg.q_limit, cfg.dq_limit
-    out = {k: np.empty((N + 1, n)) for k in ("q", "dq", "tau", "qd", "dqd")}
-    out.update({k: np.empty(N + 1) for k in ("L", "rho_hat", "eps")})
-    theta_hat = np.empty((N + 1, p)) if slotine else None
+    out = {k: np.zeros((N + 1, n)) for k in ("q", "dq", "tau", "qd", "dqd")}
+    out.update({k: np.zeros(N + 1) for k in ("L", "rho_hat", "eps")})
+    theta_hat = np.zeros((N + 1, p)) if slotine else None
     ptr = {k: v.ctypes.data_as(_DP) for k, v in out.items()}
     log = CLog(*(ptr[k] for k in ("q", "dq", "tau", "L", "rho_hat", "eps")),
                None if theta_hat is None else theta_hat.ctypes.data_as(_DP), ptr["qd"],
