@@ -21,7 +21,7 @@ from typing import Literal
 import casadi as ca
 
 from .cemit import canonicalize
-from .errors import OptionError
+from .options import check_choice
 from .spatial import (
     N_BODY_PARAMS,
     inertia,
@@ -42,9 +42,7 @@ def check_fd_method(value: object) -> FDMethod:
     Raises:
         OptionError: naming ``fd_method``, the value and the choices.
     """
-    if value not in FD_METHODS:
-        raise OptionError("fd_method", value, "choose ltl or aba")
-    return value  # type: ignore[return-value]
+    return check_choice(value, FD_METHODS, "fd_method")  # type: ignore[return-value]
 
 
 def _ancestors(tree: KinematicTree, k: int) -> list[int]:

@@ -34,15 +34,20 @@ def _choices(values: tuple[str, ...]) -> str:
     return ", ".join(values[:-1]) + " or " + values[-1]
 
 
+def check_choice(value: object, choices: tuple[str, ...], option: str) -> str:
+    """``value`` if it is one of ``choices``, else an OptionError naming them."""
+    if value not in choices:
+        raise OptionError(option, value, f"choose {_choices(choices)}")
+    return value  # type: ignore[return-value]
+
+
 def check_params(value: object, option: str = "params") -> ParamsKind:
     """``value`` if it is a :data:`ParamsKind`.
 
     Raises:
         OptionError: naming ``option``, the value and the choices.
     """
-    if value not in PARAMS_KINDS:
-        raise OptionError(option, value, f"choose {_choices(PARAMS_KINDS)}")
-    return value  # type: ignore[return-value]
+    return check_choice(value, PARAMS_KINDS, option)  # type: ignore[return-value]
 
 
 def check_inertia(value: object, option: str = "inertia") -> InertiaCheck:
@@ -51,9 +56,7 @@ def check_inertia(value: object, option: str = "inertia") -> InertiaCheck:
     Raises:
         OptionError: naming ``option``, the value and the choices.
     """
-    if value not in INERTIA_CHECKS:
-        raise OptionError(option, value, f"choose {_choices(INERTIA_CHECKS)}")
-    return value  # type: ignore[return-value]
+    return check_choice(value, INERTIA_CHECKS, option)  # type: ignore[return-value]
 
 
 def check_root(value: object, option: str = "root") -> RootKind:
@@ -62,9 +65,7 @@ def check_root(value: object, option: str = "root") -> RootKind:
     Raises:
         OptionError: naming ``option``, the value and the choices.
     """
-    if value not in ROOT_KINDS:
-        raise OptionError(option, value, f"choose {_choices(ROOT_KINDS)}")
-    return value  # type: ignore[return-value]
+    return check_choice(value, ROOT_KINDS, option)  # type: ignore[return-value]
 
 
 def check_friction(kinds: Iterable[str], option: str = "friction") -> tuple[FrictionKind, ...]:

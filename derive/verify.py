@@ -327,19 +327,26 @@ def _joint_rows(sym: SymbolicModel) -> np.ndarray:
     return np.array([sym.tree.v_index(i) for i in sym.tree.joint_bodies], dtype=int)
 
 
-def _friction(sym: SymbolicModel, dq: np.ndarray, theta: np.ndarray) -> np.ndarray:
-    """Friction torques by numpy, independent of the generated columns (N m or N)."""
+def _joint_space(sym: SymbolicModel, dq: np.ndarray, theta: np.ndarray,
+                 basis: dict[str, np.ndarray]) -> np.ndarray:
+    """Σ_kind θ_kind · basis[kind] on the joints' rows (zero on a free-flyer base's six), by
+    numpy, independent of the generated columns; ``basis`` is evaluated at q̇ of those rows."""
     kinds = sym.friction
     out = np.zeros_like(dq)
     if not kinds:
         return out
     rows = _joint_rows(sym)
     tf = theta[len(theta) - len(kinds) * len(rows):].reshape(len(rows), len(kinds))
-    w, x = sym.coulomb_width, dq[rows]
-    basis = {"viscous": x, "coulomb": np.tanh(x / w) if w > 0 else np.sign(x),
-             "armature": np.zeros_like(x)}  # I_a a: in Pinocchio's model.armature
     out[rows] = sum(tf[:, k] * basis[kind] for k, kind in enumerate(kinds))
     return out
+
+
+def _friction(sym: SymbolicModel, dq: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """Friction torques (N m or N); the armature's I_a a is in Pinocchio's model.armature."""
+    w, x = sym.coulomb_width, dq[_joint_rows(sym)]
+    return _joint_space(sym, dq, theta, {
+        "viscous": x, "coulomb": np.tanh(x / w) if w > 0 else np.sign(x),
+        "armature": np.zeros_like(x)})
 
 
 def _compiled_vs_casadi(sym: SymbolicModel, compiled: CompiledModel, states,
@@ -447,19 +454,12 @@ def _aba_derivatives(ref: PinocchioReference, q, dq, tau):
 
 
 def _friction_slope(sym: SymbolicModel, dq: np.ndarray, theta: np.ndarray) -> np.ndarray:
-    """∂(friction torque)_i/∂q̇_i by numpy (the friction matrix is diagonal)."""
-    kinds = sym.friction
-    out = np.zeros_like(dq)
-    if not kinds:
-        return out
-    rows = _joint_rows(sym)
-    tf = theta[len(theta) - len(kinds) * len(rows):].reshape(len(rows), len(kinds))
-    w, x = sym.coulomb_width, dq[rows]
-    slope = {"viscous": np.ones_like(x),
-             "coulomb": (1.0 - np.tanh(x / w) ** 2) / w if w > 0 else np.zeros_like(x),
-             "armature": np.zeros_like(x)}
-    out[rows] = sum(tf[:, k] * slope[kind] for k, kind in enumerate(kinds))
-    return out
+    """∂(friction torque)_i/∂q̇_i (the friction matrix is diagonal)."""
+    w, x = sym.coulomb_width, dq[_joint_rows(sym)]
+    return _joint_space(sym, dq, theta, {
+        "viscous": np.ones_like(x),
+        "coulomb": (1.0 - np.tanh(x / w) ** 2) / w if w > 0 else np.zeros_like(x),
+        "armature": np.zeros_like(x)})
 
 
 def format_report(report: VerifyReport, as_json: bool = False) -> str:
