@@ -380,19 +380,16 @@ static int control(const armdyn_sim *s, work *wk, const double *qm, const double
     int i, st = ARMDYN_SIM_OK;
     *L_out = 0.0; /* also the logged values when the model fails below */
     *nw_out = 0.0;
+    if (has_traj(s)) { /* always, but for free motion (no law) where it is optional */
+        errors(s, wk, qm, dqm, e, de, v, a, r, qd, dqd, ddqd);
+    } else {
+        memset(qd, 0, (size_t)n * sizeof(double));
+        memset(dqd, 0, (size_t)n * sizeof(double));
+    }
     if (s->controller == ARMDYN_CTRL_NONE) {
-        if (has_traj(s)) { /* optional without a law: logged only */
-            errors(s, wk, qm, dqm, e, de, v, a, r, qd, dqd, ddqd);
-        }
-        for (i = 0; i < n; ++i) {
-            tau[i] = 0.0;
-            if (!has_traj(s)) {
-                qd[i] = dqd[i] = 0.0;
-            }
-        }
+        memset(tau, 0, (size_t)n * sizeof(double));
         return ARMDYN_SIM_OK;
     }
-    errors(s, wk, qm, dqm, e, de, v, a, r, qd, dqd, ddqd);
     switch (s->controller) {
     case ARMDYN_CTRL_ROBUST:
         st = law_robust(s, wk, qm, dqm, e, de, v, a, r, rho, eps, tau, L_out, nw_out);
