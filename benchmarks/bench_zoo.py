@@ -11,7 +11,8 @@ process with an empty compile cache: derive, compile, load and every check again
 Pinocchio. A URDF refused under ``--inertia-check strict`` because of a placeholder inertia
 is run again with ``--inertia-check warn``; one refused for having no movable joint (a
 free-flying body alone) again with ``--root free-flyer``. Each row: the file, the joints, the result
-(``verified``, ``verified (warn)``, ``refused: <the one error line>``, or ``FAILED`` for a
+(``verified``, ``verified (warn)``, ``verified (n/a: ...)`` when checks of q̈ do not apply
+because joints move only massless links, ``refused: <the one error line>``, or ``FAILED`` for a
 failing check, a traceback, a crash or a timeout) and the wall time. The bar (issue 12):
 at least 95 % verified, the rest refused with one clear line, nothing failed.
 """
@@ -86,8 +87,10 @@ def verify(path: Path, timeout: float) -> dict:
                         "seconds": time.perf_counter() - start}
         err_lines = [s for s in proc.stderr.splitlines() if not s.startswith("warning:")]
         if proc.returncode == 0:
+            n_a = _not_applicable(proc.stdout)
             notes = [n for n, on in (("warn", inertia == "warn"),
-                                     ("free-flyer", root == "free-flyer")) if on]
+                                     ("free-flyer", root == "free-flyer"),
+                                     (f"n/a: {', '.join(n_a)}", bool(n_a))) if on]
             row = {"result": "verified" + (f" ({', '.join(notes)})" if notes else "")}
             break
         failed = _failed_checks(proc.stdout)
@@ -107,6 +110,15 @@ def verify(path: Path, timeout: float) -> dict:
         row = {"result": f"FAILED (exit {proc.returncode}): {tail[:200]}"}
         break
     return {**row, "seconds": time.perf_counter() - start}
+
+
+def _not_applicable(stdout: str) -> list[str]:
+    """The ids of the checks a ``--json`` report says do not apply (M singular by design)."""
+    try:
+        report = json.loads(stdout)
+    except ValueError:
+        return []
+    return [c["id"] for c in report.get("checks", []) if c.get("skipped")]
 
 
 def _failed_checks(stdout: str) -> list[str]:

@@ -539,31 +539,41 @@ def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed"
             raise URDFValueError(path, f"link {quote_name(b.name)}",
                                  "has inertial parameters or a placement that overflow",
                                  "give masses, inertias and origins in SI units")
-    _massless_subtrees(bodies, thetas, warnings)
     bodies = [_with_theta(b, t) for b, t in zip(bodies, thetas, strict=True)]
+    _massless_subtrees(bodies, warnings)
     name = robot.name
     return KinematicTree(name=name, path=str(path), sha256=sha, bodies=tuple(bodies),
                          warnings=tuple(warnings), root=root_kind)
 
 
-def _massless_subtrees(bodies: list[Body], thetas: list, warnings: list[str]) -> None:
-    """Warn about a movable joint that moves nothing massive: M has a zero row there, so it
-    is singular and q̈ undefined (Pinocchio's aba returns NaN too). Romeo's fingers are so
-    (no <inertial>). Kept, as massless links are: Y, M, C and G stay valid."""
-    massive = [bool(np.any(t != 0.0)) for t in thetas]
+def massless_bodies(bodies: tuple[Body, ...] | list[Body]) -> list[int]:
+    """Bodies whose joint moves only massless links (the body and all below it have θ = 0).
+
+    M(q) has zero rows and columns there, so it is singular and q̈ undefined (Pinocchio's
+    ``aba`` returns NaN too); Y, M, C and G stay valid.
+    """
+    massive = [bool(np.any(b.theta != 0.0)) for b in bodies]
     for i in reversed(range(len(bodies))):
         if bodies[i].parent >= 0:
             massive[bodies[i].parent] |= massive[i]
-    for b, m in zip(bodies, massive, strict=True):
-        if not m and (b.parent < 0 or massive[b.parent]):  # the top of a massless subtree
-            warnings.append(f"joint {quote_name(b.joint)} (and any joint below it) moves only "
-                            "massless links, so M is singular and the forward dynamics "
-                            "undefined; give its links <inertial> elements or make it fixed")
+    return [i for i, m in enumerate(massive) if not m]
+
+
+def _massless_subtrees(bodies: list[Body], warnings: list[str]) -> None:
+    """Warn at the top joint of each massless subtree (Romeo's fingers have no <inertial>);
+    kept, as massless links are (docs/zoo.md)."""
+    light = set(massless_bodies(bodies))
+    for i in sorted(light):
+        if bodies[i].parent < 0 or bodies[i].parent not in light:
+            warnings.append(f"joint {quote_name(bodies[i].joint)} (and any joint below it) "
+                            "moves only massless links, so M is singular and the forward "
+                            "dynamics undefined; give its links <inertial> elements or make "
+                            "it fixed")
 
 
 def _with_theta(body: Body, theta: np.ndarray) -> Body:
     return replace(body, theta=theta)
 
 
-__all__ = ["Body", "KinematicTree", "URDFError", "load_tree"]
+__all__ = ["Body", "KinematicTree", "URDFError", "load_tree", "massless_bodies"]
 

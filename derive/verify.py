@@ -15,7 +15,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import casadi as ca
@@ -38,7 +38,7 @@ from .pipeline import (
 )
 from .reference import PinocchioReference, pinocchio_reference
 from .regressor import SymbolicModel
-from .tree import KinematicTree, load_tree
+from .tree import KinematicTree, load_tree, massless_bodies
 
 TOL_IDENTITY = 1e-9
 """Tolerance of every identity, relative to the torque scale."""
@@ -80,11 +80,14 @@ class Check:
         id: the stable id, a key of :data:`CHECKS`.
         error: the worst error (relative, see the module docstring; NaN or inf fails).
         tol: the tolerance.
+        skipped: why the check does not apply to this model (then it is not run and does
+            not fail), or "" when it was run.
     """
 
     id: str
     error: float
     tol: float
+    skipped: str = ""
 
     @property
     def label(self) -> str:
@@ -93,13 +96,15 @@ class Check:
 
     @property
     def passed(self) -> bool:
-        """Whether the worst error is within the tolerance (NaN fails)."""
-        return bool(self.error <= self.tol)
+        """Whether the worst error is within the tolerance (NaN fails), or the check does not
+        apply."""
+        return bool(self.skipped) or bool(self.error <= self.tol)
 
     def as_dict(self) -> dict:
-        """JSON row: ``{"id", "check" (the label), "error", "tol", "pass"}``."""
+        """JSON row: ``{"id", "check" (the label), "error", "tol", "pass", "skipped"}``
+        (``skipped``: the reason the check does not apply, or null)."""
         return {"id": self.id, "check": self.label, "error": self.error, "tol": self.tol,
-                "pass": self.passed}
+                "pass": self.passed, "skipped": self.skipped or None}
 
 
 @dataclass(frozen=True)
@@ -217,10 +222,36 @@ def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,
         checks.append(Check("files", float(edited), 0.0))  # error: files that differ
         checks.append(_staleness(urdf, folder, sym, notes if notes is not None else []))
     scale = _torque_scale(ref, states)
-    checks += _identity_checks(sym, compiled, ref, states, theta, scale)
+    light = _massless_coordinates(tree)
+    checks += _identity_checks(sym, compiled, ref, states, theta, scale, light)
     checks += _compiled_vs_casadi(sym, compiled, states, theta, scale)
     checks += _dynamics_checks(sym, compiled, ref, states, theta)
+    if light.size:  # q̈ does not exist: no reference to compare the forward dynamics with
+        why = _singular_reason(tree)
+        checks = [replace(c, error=float("nan"), skipped=why) if c.id in _NEEDS_INVERSE else c
+                  for c in checks]
     return checks
+
+
+_NEEDS_INVERSE = ("compiled.forward_dynamics", "fd_vs_aba", "dddq_vs_pinocchio")
+"""Checks of q̈ = M⁻¹(...), which do not apply when M is singular by construction."""
+
+
+def _massless_coordinates(tree: KinematicTree) -> np.ndarray:
+    """Velocity coordinates of joints that move only massless links (M's zero rows)."""
+    light = massless_bodies(tree.bodies)
+    width = [6 if tree.floating and i == 0 else 1 for i in light]
+    return np.array([tree.v_index(i) + k for i, w in zip(light, width, strict=True)
+                     for k in range(w)], dtype=int)
+
+
+def _singular_reason(tree: KinematicTree) -> str:
+    light = massless_bodies(tree.bodies)
+    names = [tree.bodies[i].joint for i in light]
+    shown = ", ".join(repr(x) for x in names[:3]) + (f" and {len(names) - 3} more"
+                                                     if len(names) > 3 else "")
+    return (f"M is singular: {len(names)} joint(s) ({shown}) move only massless links, so "
+            "q̈ is undefined (Pinocchio's aba gives NaN too)")
 
 
 def _torque_scale(ref: PinocchioReference, states) -> float:
@@ -280,7 +311,10 @@ def _staleness(urdf: Path, folder: Path, sym: SymbolicModel, notes: list[str]) -
 
 
 def _identity_checks(sym: SymbolicModel, compiled: CompiledModel, ref: PinocchioReference,
-                     states, theta: np.ndarray, scale: float) -> list[Check]:
+                     states, theta: np.ndarray, scale: float,
+                     light: np.ndarray) -> list[Check]:
+    """The identities; with massless joints (``light``: their coordinates), M is checked
+    positive definite on the other coordinates and exactly zero on theirs."""
     floating = sym.tree.floating
     q_s = ca.SX.sym("q", sym.nq)
     dq_s = ca.SX.sym("dq", sym.nv)
@@ -293,7 +327,7 @@ def _identity_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
     for q, dq, v, a in states:
         M = compiled.mass_matrix(q, theta)
         sym_err.append(np.abs(M - M.T).max())
-        pd_min.append(np.linalg.eigvalsh(0.5 * (M + M.T)).min())
+        pd_min.append(_pd_margin(M, light))
         M_ref = ref.mass_matrix(q)
         crba_err.append(np.abs(M - M_ref).max() / max(1.0, np.abs(M_ref).max()))
         C = compiled.coriolis(q, dq, theta)
@@ -320,6 +354,15 @@ def _identity_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
     # A floating base's C (Pinocchio's, base twist in the base frame) is not symmetric in
     # its two velocity arguments: there is no Christoffel row to check.
     return [r for r in rows if not (floating and r.id == "christoffel")]
+
+
+def _pd_margin(M: np.ndarray, light: np.ndarray) -> float:
+    """min eigenvalue of M's symmetric part off the ``light`` coordinates, less the largest
+    entry in their rows and columns (which must be zero): negative means not as it must be."""
+    keep = np.setdiff1d(np.arange(len(M)), light)
+    S = 0.5 * (M + M.T)
+    off = np.abs(M[light]).max() + np.abs(M[:, light]).max() if light.size else 0.0
+    return float(np.linalg.eigvalsh(S[np.ix_(keep, keep)]).min() - off)
 
 
 def _joint_rows(sym: SymbolicModel) -> np.ndarray:
@@ -469,8 +512,19 @@ def format_report(report: VerifyReport, as_json: bool = False) -> str:
     width = max(len(c.label) for c in report.checks)
     lines = [f"armdyn verify {report.target} ({report.name})",
              f"{'check':<{width}}  {'worst error':>11}  {'tolerance':>9}  pass"]
+    skipped = [c for c in report.checks if c.skipped]
     for c in report.checks:
-        lines.append(f"{c.label:<{width}}  {c.error:11.3e}  {c.tol:9.1e}  "
-                     f"{'yes' if c.passed else 'NO'}")
-    lines.append("all checks passed" if report.passed else "SOME CHECKS FAILED")
+        if c.skipped:
+            lines.append(f"{c.label:<{width}}  {'n/a':>11}  {c.tol:9.1e}  n/a")
+        else:
+            lines.append(f"{c.label:<{width}}  {c.error:11.3e}  {c.tol:9.1e}  "
+                         f"{'yes' if c.passed else 'NO'}")
+    for reason in dict.fromkeys(c.skipped for c in skipped):
+        ids = ", ".join(c.id for c in skipped if c.skipped == reason)
+        lines.append(f"not applicable ({ids}): {reason}")
+    if not report.passed:
+        lines.append("SOME CHECKS FAILED")
+    else:
+        lines.append("all checks passed" if not skipped else
+                     f"all applicable checks passed ({len(skipped)} not applicable)")
     return "\n".join(lines)

@@ -71,6 +71,57 @@ def test_verify_handles_continuous_joints(tmp_path):
     assert report.passed, format_report(report)
 
 
+def _massless_finger(tmp_path):
+    """arm3 with a finger link without <inertial> on a revolute joint: M singular (Romeo)."""
+    text = ARM3_URDF.read_text()
+    last = text.rfind("</joint>") + len("</joint>")
+    child = re.findall(r'<child link="([^"]+)"', text)[-1]
+    finger = (f'<link name="finger"/><joint name="finger_joint" type="revolute">'
+              f'<parent link="{child}"/><child link="finger"/><origin xyz="0 0 0.05"/>'
+              '<axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'
+              "</joint>")
+    path = tmp_path / "arm3_finger.urdf"
+    path.write_text(text[:last] + finger + text[last:])
+    return path
+
+
+def test_massless_joint_makes_the_inverse_checks_not_applicable(tmp_path):
+    """A joint moving only massless links gives M a zero row: the checks of q̈ do not apply
+    (Pinocchio's aba is NaN too) and say why; every other check runs and passes, and M is
+    still checked: positive definite on the other joints, exactly zero on the finger's."""
+    report = run_checks(_massless_finger(tmp_path), n_states=4)
+    skipped = {c.id for c in report.checks if c.skipped}
+    assert skipped == {"compiled.forward_dynamics", "fd_vs_aba", "dddq_vs_pinocchio"}
+    assert all("'finger_joint'" in c.skipped and "singular" in c.skipped
+               for c in report.checks if c.skipped)
+    assert report.passed, format_report(report)
+    ran = [c for c in report.checks if not c.skipped]
+    assert len(ran) == len(STABLE_IDS) - 2 - 3  # a URDF: no "files", "stale"
+    assert all(c.error <= c.tol for c in ran)
+    assert report.check("m_positive_definite").error < 0  # a margin, not a tie at zero
+    text = format_report(report)
+    assert "all applicable checks passed (3 not applicable)" in text
+    assert "not applicable (compiled.forward_dynamics, fd_vs_aba, dddq_vs_pinocchio)" in text
+    rows = {r["id"]: r for r in report.as_dict()["checks"]}
+    assert rows["fd_vs_aba"]["skipped"] and rows["m_vs_crba"]["skipped"] is None
+
+
+def test_a_massless_joint_does_not_hide_a_singular_mass_matrix(tmp_path):
+    """The zero rows are tested, not assumed: the positive-definiteness margin is the smallest
+    eigenvalue off the massless joints less their largest entry in M."""
+    import numpy as np
+
+    from armdyn.derive.verify import _pd_margin
+
+    M = np.diag([2.0, 1.0, 0.0])
+    light = np.array([2])
+    np.testing.assert_allclose(_pd_margin(M, light), 1.0, rtol=0, atol=1e-15)
+    M[2, 0] = M[0, 2] = 1e-3  # the finger's row is not zero: the margin drops by 2e-3
+    np.testing.assert_allclose(_pd_margin(M, light), 1.0 - 2e-3, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(_pd_margin(np.diag([2.0, -1.0, 0.0]), light), -1.0, rtol=0,
+                               atol=1e-15)
+
+
 def test_bad_manifest_is_one_clear_error(tmp_path, capsys):
     from armdyn.cli import main
 
