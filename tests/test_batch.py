@@ -84,3 +84,24 @@ def test_bad_thread_counts_are_one_line(arm3, rng, threads):
     with pytest.raises(OptionError, match="^threads") as info:
         arm3.regressor_batch(*_states(rng, 5, 3), threads=threads)
     assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("offset", [0, 8], ids=["aligned-16", "aligned-8"])
+def test_streamed_batch_equals_per_sample_calls(arm3, rng, offset):
+    """Above STREAM_MIN_DOUBLES the C writes W with streaming stores from a stack buffer:
+    the same bits as one NAME_regressor call per sample, into a buffer aligned to 16 bytes
+    or only to 8 (the copy's first element then goes by a plain store)."""
+    from armdyn.derive.codegen import STREAM_MIN_DOUBLES
+
+    n, p = 3, 30
+    N = STREAM_MIN_DOUBLES // (n * p) + 3
+    xs = _states(rng, N, n)
+    raw = np.full(N * n * p * 8 + 16, 0xFF, dtype=np.uint8)  # NaN bytes where not written
+    start = (-raw.ctypes.data) % 16 + offset
+    out = raw[start:start + N * n * p * 8].view(np.float64).reshape(N, n, p)
+    assert out.ctypes.data % 16 == offset % 16
+    arm3.regressor_batch(*xs, out=out, threads=1)
+    for k in (0, 1, N // 2, N - 1):
+        np.testing.assert_array_equal(out[k], arm3.regressor(*(x[k] for x in xs)))
+    below = arm3.regressor_batch(*(x[:N - 3] for x in xs), threads=1)  # not streamed
+    np.testing.assert_array_equal(out[:N - 3], below)

@@ -83,7 +83,11 @@ def test_c_identifiers_come_only_from_name(derived):
                # the two halves the loader compiles at once
                "defined", "ARMDYN_PART",
                # the batch entry point NAME_regressor_batch(size_t N, ...)
-               "N", "size_t", "stddef"}
+               "N", "size_t", "stddef",
+               # its streaming copy of a W larger than the caches (SSE2 intrinsics)
+               "stdint", "string", "emmintrin", "__SSE2__", "_mm_stream_pd", "_mm_loadu_pd",
+               "_mm_sfence", "uintptr_t", "memcpy", "sizeof", "dst", "src", "m", "y", "s",
+               "else"}
     foreign = {s for s in idents - allowed if not s.startswith((m["name"], m["name"].upper()))
                and not re.fullmatch(r"w\d+", s)}
     assert not foreign

@@ -4,6 +4,11 @@
  * Model arm3: 3 joints, 30 standard parameters.
  */
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "arm3.h"
 
@@ -804,12 +809,37 @@ int arm3_gravity(const double *q, const double *theta, double *G)
   return 0;
 }
 
+/* dst[0..m) = src[0..m) with streaming stores (no read-for-ownership of dst). */
+static void arm3__stream(double *dst, const double *src, size_t m)
+{
+#if defined(__SSE2__)
+  size_t j = 0;
+  if (((uintptr_t)dst & 15u) != 0) { dst[0] = src[0]; j = 1; }
+  for (; j + 2 <= m; j += 2) _mm_stream_pd(dst + j, _mm_loadu_pd(src + j));
+  for (; j < m; ++j) dst[j] = src[j];
+#else
+  memcpy(dst, src, m * sizeof(double));
+#endif
+}
+
 /* Y(q, dq, v, a) for N samples: inputs (N, 3), Y (N, 3, 30), row-major. */
 int arm3_regressor_batch(size_t N, const double *q, const double *dq, const double *v, const double *a, double *Y)
 {
   size_t k;
   if (N == 0) return 0;
   if (!q || !dq || !v || !a || !Y) return -1;
+  if (N > 1048576u / 90u) { /* larger than the caches: stream */
+    double y[90];
+    for (k = 0; k < N; ++k) {
+      const size_t i = k * 3u;
+      if (arm3_regressor(q + i, dq + i, v + i, a + i, y)) return -1;
+      arm3__stream(Y + i * 30u, y, 90u);
+    }
+#if defined(__SSE2__)
+    _mm_sfence();
+#endif
+    return 0;
+  }
   for (k = 0; k < N; ++k) {
     const size_t i = k * 3u;
     if (arm3_regressor(q + i, dq + i, v + i, a + i, Y + i * 30u)) return -1;
