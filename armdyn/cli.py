@@ -20,7 +20,7 @@ def _options(args: argparse.Namespace):
     width = {} if args.coulomb_width is None else {"coulomb_width": args.coulomb_width}
     return DeriveOptions(params=args.params, friction=friction, inertia=args.inertia_check,
                          strict_urdf=args.strict_urdf, derivatives=args.derivatives,
-                         root=args.root, **width)
+                         root=args.root, mimic=args.mimic, **width)
 
 
 def _derive(args: argparse.Namespace) -> int:
@@ -31,6 +31,8 @@ def _derive(args: argparse.Namespace) -> int:
         print(f"warning: {line}", file=sys.stderr)
     dofs = (f"{manifest.nv} joints" if manifest.root == "fixed" else
             f"free-flyer base + {manifest.nv - 6} joints (nq {manifest.nq}, nv {manifest.nv})")
+    if manifest.mimic is not None:
+        dofs += f" ({len(manifest.mimic['couplings'])} mimic joint(s) coupled to their leaders)"
     print(f"wrote {manifest.folder}: {dofs}, {manifest.n_params} "
           f"{manifest.params} parameters; C API in {manifest.c_files['header']}: "
           + ", ".join(manifest.c_api.values()))
@@ -152,6 +154,10 @@ def _add_model_options(p: argparse.ArgumentParser, note: str = "") -> None:
                    help="fixed (default): the URDF's root link is bolted to the world (arms); "
                    "free-flyer: it floats, q = [x y z qx qy qz qw joints] (legged robots, "
                    "humanoids), as Pinocchio's JointModelFreeFlyer")
+    p.add_argument("--mimic", choices=("independent", "couple"), default="independent",
+                   help="independent (default): a <mimic> joint keeps its own coordinate; "
+                   "couple: it follows its leader (q = multiplier q_leader + offset) and the "
+                   "coordinates are the independent joints only, as Pinocchio's mimic model")
     p.add_argument("--derivatives", action="store_true",
                    help="also generate the exact derivatives of torque and forward dynamics "
                    "(NAME_torque_derivatives, NAME_forward_dynamics_derivatives); slower to "

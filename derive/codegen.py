@@ -330,7 +330,7 @@ def _forward_dynamics_c(model: SymbolicModel, name: str, doc: str,
     time does not grow (docs/performance.md, "Forward dynamics").
     """
     n = model.nv
-    solve_proto, solve_def = emit_function(_with_cse(ltdl_solve_function(model.tree)),
+    solve_proto, solve_def = emit_function(_with_cse(ltdl_solve_function(model.sparsity)),
                                            f"{name}__ltdl_solve", ["M", "b"], ["x"],
                                            "x = M^-1 b, M = L^T D L in the tree's sparsity")
     solve_def = solve_def.replace(f"*/\n{solve_proto}\n", f"*/\nstatic {solve_proto}\n", 1)
@@ -367,7 +367,10 @@ def _banner(model: SymbolicModel, name: str, command: str) -> str:
 
 
 def _dofs(model: SymbolicModel) -> str:
-    """``3 joints``, or ``free-flyer base + 12 joints`` (nq 19, nv 18)."""
+    """``3 joints``, ``free-flyer base + 12 joints`` (nq 19, nv 18), or ``8 joints (1
+    mimic joint coupled)``."""
+    if model.coupling is not None:
+        return f"{model.nv} joints ({len(model.coupling.followers)} mimic joint(s) coupled)"
     if not model.tree.floating:
         return f"{model.nv} joints"
     return (f"free-flyer base + {len(model.tree.joint_bodies)} joints (nq {model.nq}, "
@@ -382,7 +385,7 @@ def _manifest(model: SymbolicModel, name: str, command: str, urdf_label: str,
     joints = [{"name": b.joint, "type": b.joint_type, "link": b.name,
                "parent": tree.bodies[b.parent].joint if b.parent >= 0 else None,
                "lower": b.lower, "upper": b.upper, "velocity": b.velocity, "effort": b.effort,
-               "mimic": b.mimic} for b in tree.bodies]
+               "mimic": b.mimic} for b in (tree.bodies[i] for i in _coordinate_bodies(model))]
     layouts: dict = {key: _layout(key, n, p) for key in keys}
     nq = model.nq
     layouts.update({arg: [_input_size(arg, n, p, nq)]
@@ -430,7 +433,16 @@ def _manifest(model: SymbolicModel, name: str, command: str, urdf_label: str,
         casadi_external=casadi_symbols,
         root=tree.root,
         nq=nq,
+        mimic=None if model.coupling is None else model.coupling.as_dict(tree),
     )
+
+
+def _coordinate_bodies(model: SymbolicModel) -> list[int]:
+    """The tree's bodies listed as the manifest's joints: every body (the free-flyer base
+    too), or the independent ones with coupled mimic joints."""
+    if model.coupling is None:
+        return list(range(len(model.tree.bodies)))
+    return list(model.coupling.independent)
 
 
 _LAYOUT_NOTES = {

@@ -54,6 +54,10 @@ class Manifest:
             as ``fixed``).
         nq: configuration coordinates: nv, or nv + 1 with a free-flyer base (q = [x, y, z,
             qx, qy, qz, qw, joints]); read as nv when absent.
+        mimic: with ``--mimic couple`` and mimic joints, the coupling (``couplings``: per
+            follower its leader, multiplier and offset; ``full_joints``, ``G``, ``offset``:
+            q_full = G q + offset); ``joints`` then lists the independent joints only. None
+            (and absent from the file) otherwise.
         files: every other file of the folder -> sha256 of its bytes.
         folder: the folder it was read from or written to (not stored in the file).
     """
@@ -82,6 +86,7 @@ class Manifest:
     casadi_external: dict[str, str]
     root: str = "fixed"
     nq: int = -1
+    mimic: dict[str, Any] | None = None
     files: dict[str, str] = field(default_factory=dict)
     folder: Path | None = field(default=None, compare=False)
 
@@ -115,7 +120,8 @@ class Manifest:
         doc: dict[str, Any] = {"format": FORMAT}
         doc[MARKER_KEY] = {**output_marker("generated", {}), "files": dict(self.files)}
         for f in dataclasses.fields(self):
-            if f.name not in ("files", "folder"):
+            if f.name not in ("files", "folder") and not (f.name == "mimic" and
+                                                          self.mimic is None):
                 doc[f.name] = getattr(self, f.name)
         return doc
 
@@ -198,9 +204,9 @@ _TYPES: dict[str, type | tuple[type, ...]] = {
     "theta": list, "standard_param_names": list, "standard_theta": list,
     "base": (dict, type(None)), "friction": (dict, type(None)), "c_api": dict,
     "c_files": dict, "layouts": dict, "warnings": list, "tools": dict,
-    "casadi_external": dict, "root": str, "nq": int,
+    "casadi_external": dict, "root": str, "nq": int, "mimic": (dict, type(None)),
 }
-_OPTIONAL = ("root", "nq")
+_OPTIONAL = ("root", "nq", "mimic")
 """Keys added after format 2 was fixed: absent in older manifests, read with defaults."""
 
 

@@ -23,11 +23,15 @@ InertiaCheck = Literal["strict", "warn"]
 """``strict`` refuses link inertias no rigid body has; ``warn`` keeps them with a warning."""
 RootKind = Literal["fixed", "free-flyer"]
 """``fixed``: the URDF's root link is the world; ``free-flyer``: it floats (6 dof)."""
+MimicKind = Literal["independent", "couple"]
+"""``independent``: a ``<mimic>`` joint keeps its own coordinate (with a warning);
+``couple``: it follows its leader, q_f = m q_l + o, and only the leaders are coordinates."""
 
 PARAMS_KINDS: tuple[str, ...] = get_args(ParamsKind)
 FRICTION_KINDS: tuple[str, ...] = get_args(FrictionKind)
 INERTIA_CHECKS: tuple[str, ...] = get_args(InertiaCheck)
 ROOT_KINDS: tuple[str, ...] = get_args(RootKind)
+MIMIC_KINDS: tuple[str, ...] = get_args(MimicKind)
 
 
 def _choices(values: tuple[str, ...]) -> str:
@@ -66,6 +70,15 @@ def check_root(value: object, option: str = "root") -> RootKind:
         OptionError: naming ``option``, the value and the choices.
     """
     return check_choice(value, ROOT_KINDS, option)  # type: ignore[return-value]
+
+
+def check_mimic(value: object, option: str = "mimic") -> MimicKind:
+    """``value`` if it is a :data:`MimicKind`.
+
+    Raises:
+        OptionError: naming ``option``, the value and the choices.
+    """
+    return check_choice(value, MIMIC_KINDS, option)  # type: ignore[return-value]
 
 
 def check_friction(kinds: Iterable[str], option: str = "friction") -> tuple[FrictionKind, ...]:

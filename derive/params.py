@@ -31,9 +31,11 @@ _MAX_DENOMINATOR = 100_000
 def position_range(tree: KinematicTree) -> tuple[np.ndarray, np.ndarray]:
     """(n,) lower and upper joint positions for random states: the limits, else ±π.
 
-    Joints only: a free-flyer base has no range (:func:`derive.floating.random_configurations`).
+    Joints only: a free-flyer base has no range (:func:`derive.floating.random_configurations`);
+    with coupled mimic joints, the independent joints' (the leaders' limits).
     """
-    joints = [tree.bodies[i] for i in tree.joint_bodies]
+    cp = tree.coupling
+    joints = [tree.bodies[i] for i in (tree.joint_bodies if cp is None else cp.independent)]
     lo = np.array([b.lower if b.lower is not None else -np.pi for b in joints])
     hi = np.array([b.upper if b.upper is not None else np.pi for b in joints])
     return lo, hi

@@ -16,12 +16,14 @@ from .manifest import MANIFEST_FILE, Manifest
 from .options import (
     FrictionKind,
     InertiaCheck,
+    MimicKind,
     ParamsKind,
     RootKind,
     check_coulomb_width,
     check_flag,
     check_friction,
     check_inertia,
+    check_mimic,
     check_params,
     check_root,
 )
@@ -58,6 +60,11 @@ class DeriveOptions:
         root: ``fixed`` (the URDF's root link is the world) or ``free-flyer`` (it floats:
             nq = n + 7, nv = n + 6, Pinocchio's ``JointModelFreeFlyer``; docs/derive.md,
             "Floating base"). Not with ``derivatives`` yet.
+        mimic: ``independent`` (a ``<mimic>`` joint keeps its own coordinate, with a
+            warning) or ``couple`` (it follows its leader, q_f = m q_l + o: the entry points
+            take the independent joints only; docs/derive.md, "Mimic joints"). Not with
+            ``root`` free-flyer yet. Recorded (as_dict, command_flags) only when ``couple``,
+            so that a default folder's files do not change.
     """
 
     params: ParamsKind = "standard"
@@ -67,6 +74,7 @@ class DeriveOptions:
     strict_urdf: bool = False
     derivatives: bool = False
     root: RootKind = "fixed"
+    mimic: MimicKind = "independent"
 
     def __post_init__(self) -> None:
         """Checks every field (OptionError names the command-line flag) and normalizes
@@ -78,6 +86,11 @@ class DeriveOptions:
         check_inertia(self.inertia, "--inertia-check")
         check_flag(self.derivatives, "--derivatives")
         check_root(self.root, "--root")
+        check_mimic(self.mimic, "--mimic")
+        if self.mimic == "couple" and self.root != "fixed":
+            raise OptionError("--mimic", "couple with --root free-flyer",
+                              "derive a free-flyer model with --mimic independent (coupled "
+                              "mimic joints under a floating base are not supported yet)")
         if self.derivatives and self.root != "fixed":
             raise OptionError("--derivatives", "with --root free-flyer",
                               "derive a free-flyer model without --derivatives (its "
@@ -97,20 +110,23 @@ class DeriveOptions:
             flags += " --derivatives"
         if self.root != "fixed":
             flags += f" --root {self.root}"
+        if self.mimic != "independent":
+            flags += f" --mimic {self.mimic}"
         return flags
 
     def as_dict(self) -> dict:
-        """JSON form, as recorded in the manifest."""
+        """JSON form, as recorded in the manifest (``mimic`` only when not the default)."""
         return {"params": self.params, "friction": list(self.friction),
                 "coulomb_width": self.coulomb_width, "inertia": self.inertia,
-                "derivatives": self.derivatives, "root": self.root}
+                "derivatives": self.derivatives, "root": self.root,
+                **({"mimic": self.mimic} if self.mimic != "independent" else {})}
 
     @classmethod
     def from_dict(cls, d: dict) -> DeriveOptions:
         """Inverse of :meth:`as_dict`."""
         return cls(d["params"], tuple(d["friction"]), float(d["coulomb_width"]),
                    d.get("inertia", "strict"), derivatives=d.get("derivatives", False),
-                   root=d.get("root", "fixed"))
+                   root=d.get("root", "fixed"), mimic=d.get("mimic", "independent"))
 
 
 def build_symbolic(tree: KinematicTree, options: DeriveOptions) -> SymbolicModel:
@@ -137,7 +153,7 @@ def generate_code(urdf: str | os.PathLike, name: str | None = None,
         check_name(name)  # before reading the URDF: a bad option costs nothing
     if model is None:
         tree = load_tree(urdf, inertia=options.inertia, strict_urdf=options.strict_urdf,
-                         root=options.root)
+                         root=options.root, mimic=options.mimic)
         model = build_symbolic(tree, options)
     tree = model.tree
     name = name if name is not None else c_identifier(tree.name)
@@ -186,7 +202,7 @@ def derive(urdf: str | os.PathLike, out: str | os.PathLike = "generated",
         check_name(name)
         ensure_replaceable(Path(out) / name, MANIFEST_FILE)  # before reading the URDF
     tree = load_tree(urdf, inertia=options.inertia, strict_urdf=options.strict_urdf,
-                         root=options.root)
+                         root=options.root, mimic=options.mimic)
     if name is None:
         name = c_identifier(tree.name)
         ensure_replaceable(Path(out) / name, MANIFEST_FILE)  # before building the model

@@ -134,3 +134,117 @@ def pinocchio_reference(urdf: str | os.PathLike, root: str = "fixed") -> Pinocch
         raise URDFStructureError(urdf, "<robot>", "Pinocchio's parser refuses it",
                                  "check the file against the URDF specification") from err
     return PinocchioReference(model, model.createData())
+
+
+@dataclass
+class CoupledReference(PinocchioReference):
+    """Pinocchio's reference for coupled mimic joints (``--mimic couple``), two routes.
+
+    ``model``/``data`` are Pinocchio's full model (every joint a coordinate: the parser
+    checks compare it with armdyn's full tree), and the dynamics methods take the reduced
+    coordinates and apply the chain rule to it: M_r = Gᵀ M(G q + o) G, τ_r = Gᵀ τ, ...
+    (:mod:`derive.mimic`). ``mimic_model`` is Pinocchio's own mimic model,
+    ``buildModelFromUrdf(path, mimic=True)``, checked by :meth:`mimic_rnea` and
+    :meth:`mimic_crba`; None where Pinocchio cannot build it (it refuses a chain of mimics).
+
+    Attributes:
+        coupling: the :class:`derive.mimic.Coupling`.
+        armature: (n_r,) reflected rotor inertias of the reduced coordinates (kg m²).
+        mimic_model: Pinocchio's mimic model, or None.
+        mimic_problem: why Pinocchio cannot build it (one phrase), or None.
+    """
+
+    coupling: object = None
+    armature: np.ndarray | None = None
+    mimic_model: pin.Model | None = None
+    mimic_problem: str | None = None
+
+    def _full(self, q, dq=None, ddq=None):
+        cp = self.coupling
+        return (cp.full(q, position=True), *(cp.full(x) for x in (dq, ddq) if x is not None))
+
+    def _armature(self) -> np.ndarray:
+        return np.zeros(self.coupling.nv) if self.armature is None else self.armature
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """M_r(q_r) = Gᵀ M G (+ armature) (n_r, n_r)."""
+        return self.coupling.congruence(super().mass_matrix(*self._full(q))) + np.diag(
+            self._armature())
+
+    def coriolis(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """C_r = Gᵀ C(G q + o, G q̇) G (n_r, n_r)."""
+        return self.coupling.congruence(super().coriolis(*self._full(q, dq)))
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """g_r = Gᵀ g(G q + o) (n_r,)."""
+        return self.coupling.project(super().gravity(*self._full(q)))
+
+    def rnea(self, q, dq, ddq) -> np.ndarray:
+        """τ_r = Gᵀ rnea(G q + o, G q̇, G q̈) (+ armature q̈) (n_r,)."""
+        return self.coupling.project(super().rnea(*self._full(q, dq, ddq))) + \
+            self._armature() * np.asarray(ddq)
+
+    def aba(self, q, dq, tau) -> np.ndarray:
+        """q̈_r = M_r⁻¹ (τ_r − Gᵀ rnea(G q + o, G q̇, 0)) (n_r,)."""
+        return np.linalg.solve(self.mass_matrix(q), tau - self.rnea(q, dq, np.zeros_like(dq)))
+
+    def rnea_derivatives(self, q, dq, ddq):
+        """(∂τ_r/∂q_r, ∂τ_r/∂q̇_r, M_r) by the chain rule on ``computeRNEADerivatives``."""
+        qf, dqf, ddqf = self._full(q, dq, ddq)
+        pin.computeRNEADerivatives(self.model, self.data, self.config(qf), dqf, ddqf)
+        cp = self.coupling
+        return (cp.congruence(self.data.dtau_dq), cp.congruence(self.data.dtau_dv),
+                self.mass_matrix(q))
+
+    def aba_derivatives(self, q, dq, tau):
+        """(∂q̈_r/∂q_r, ∂q̈_r/∂q̇_r, M_r⁻¹): −M_r⁻¹ ∂τ_r/∂x at q̈_r (Pinocchio's own route)."""
+        ddq = self.aba(q, dq, tau)
+        d_q, d_v, M = self.rnea_derivatives(q, dq, ddq)
+        Minv = np.linalg.inv(M)
+        return -Minv @ d_q, -Minv @ d_v, Minv
+
+    def _mimic_config(self, q: np.ndarray) -> np.ndarray:
+        """The mimic model's configuration of q_r (its mimic joints have no coordinate)."""
+        model = self.mimic_model
+        out = np.zeros(model.nq)
+        for i in range(1, model.njoints):
+            jm = model.joints[i]
+            if jm.nq == 2:
+                out[jm.idx_q:jm.idx_q + 2] = np.cos(q[jm.idx_v]), np.sin(q[jm.idx_v])
+            elif jm.nq == 1:
+                out[jm.idx_q] = q[jm.idx_v]
+        return out
+
+    def mimic_rnea(self, q, dq, ddq) -> np.ndarray:
+        """``pin.rnea`` of Pinocchio's mimic model (n_r,): it returns the reduced Gᵀ τ."""
+        data = self.mimic_model.createData()
+        return pin.rnea(self.mimic_model, data, self._mimic_config(q), dq, ddq).copy()
+
+    def mimic_crba(self, q) -> np.ndarray:
+        """``pin.crba`` of Pinocchio's mimic model (n_r, n_r), symmetrized. A new Data per
+        call: Pinocchio 4.1's crba of a mimic model is wrong on a Data used before."""
+        data = self.mimic_model.createData()
+        M = pin.crba(self.mimic_model, data, self._mimic_config(q))
+        return np.triu(M) + np.triu(M, 1).T
+
+
+def coupled_reference(urdf: str | os.PathLike, coupling) -> CoupledReference:
+    """Pinocchio's full and mimic models of a URDF with coupled mimic joints.
+
+    Raises:
+        URDFStructureError: Pinocchio's parser refuses the file (as a full model).
+    """
+    full = pinocchio_reference(urdf)
+    mimic_model, problem = None, None
+    try:
+        mimic_model = pin.buildModelFromUrdf(str(urdf), mimic=True)
+    except (RuntimeError, ValueError) as err:
+        chained = [f.joint for f in coupling.followers if f.mimics != f.leader]
+        problem = (f"buildModelFromUrdf(mimic=True) refuses a joint that mimics a mimic "
+                   f"joint ({chained[0]!r})" if chained else
+                   f"buildModelFromUrdf(mimic=True) raises {type(err).__name__}")
+    if mimic_model is not None and mimic_model.nv != coupling.nv:
+        mimic_model, problem = None, (f"its mimic model has {mimic_model.nv} velocity "
+                                      f"coordinates, armdyn's {coupling.nv}")
+    return CoupledReference(full.model, full.data, coupling=coupling, mimic_model=mimic_model,
+                            mimic_problem=problem)

@@ -93,14 +93,40 @@ class SymbolicModel:
     coulomb_width: float = COULOMB_WIDTH
 
     @property
+    def coupling(self):
+        """The mimic coupling q = G q_r + o (``--mimic couple``), or None."""
+        return self.tree.coupling
+
+    @property
     def nv(self) -> int:
-        """Number of velocity coordinates: n joints (+ 6 with a free-flyer base)."""
-        return self.tree.nv
+        """Number of velocity coordinates: n joints (+ 6 with a free-flyer base; n_r, the
+        independent joints, with coupled mimic joints)."""
+        return self.tree.nv if self.coupling is None else self.coupling.nv
 
     @property
     def nq(self) -> int:
         """Number of configuration coordinates (nv, or nv + 1 with a free-flyer base)."""
-        return self.tree.nq
+        return self.tree.nq if self.coupling is None else self.coupling.nv
+
+    @property
+    def joint_bodies(self) -> list[int]:
+        """Tree bodies of the 1-dof joints that are coordinates (friction columns, limits,
+        the manifest's joints): all but a free-flyer base and coupled mimic joints."""
+        return self.tree.joint_bodies if self.coupling is None else list(
+            self.coupling.independent)
+
+    @property
+    def joint_rows(self) -> list[int]:
+        """Velocity coordinate of each of :attr:`joint_bodies`."""
+        if self.coupling is None:
+            return [self.tree.v_index(i) for i in self.tree.joint_bodies]
+        return list(range(self.coupling.nv))
+
+    @property
+    def sparsity(self):
+        """What M's sparse factorization reads (``nv``, ``dof_parents``): the tree, or the
+        coupling's elimination tree of M_r."""
+        return self.tree if self.coupling is None else self.coupling
 
     @property
     def n_params(self) -> int:
@@ -128,7 +154,7 @@ class SymbolicModel:
         q̈ (n,) and ∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂τ (= M⁻¹), each (n, n), as −M⁻¹ ∂τ/∂x at a = q̈,
         v = q̇ with M's sparse factorization (:mod:`derive.forward`).
         """
-        return forward_dynamics_derivatives_function(self.tree, self.mass_matrix,
+        return forward_dynamics_derivatives_function(self.sparsity, self.mass_matrix,
                                                      self.forward_dynamics,
                                                      self.torque_derivatives)
 
@@ -265,16 +291,28 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
     if fd_method == "aba" and tree.floating:
         raise OptionError("fd_method", fd_method, "the articulated-body form has no "
                           "free-flyer root yet; use ltl")
+    cp = tree.coupling
+    if fd_method == "aba" and cp is not None:
+        raise OptionError("fd_method", fd_method, "the articulated-body form has no coupled "
+                          "mimic joints; use ltl")
     if params == "base" and "armature" in friction:
         raise OptionError("--friction", ",".join(friction), "armature needs --params "
                           "standard: the first joint's armature column is collinear with "
                           "its body's inertia about the axis, so the base parameters must be "
                           "found with it (armdyn identify does)")
-    n, nb = tree.nv, len(tree.bodies)
-    q = ca.SX.sym("q", tree.nq)
+    nb = len(tree.bodies)
+    n, nq = (tree.nv, tree.nq) if cp is None else (cp.nv, cp.nv)
+    q = ca.SX.sym("q", nq)
     dq, v, a = (ca.SX.sym(s, n) for s in ("dq", "v", "a"))
     zeros = ca.SX.zeros(n)
-    Y = regressor_expression(tree, q, dq, v, a)
+    if cp is None:
+        qf, dqf, vf, af, af0 = q, dq, v, a, zeros
+        project = congruence = _same
+    else:  # the full tree's coordinates of the reduced ones: q = G q_r + o, ...
+        qf, dqf, vf, af = cp.full(q, position=True), cp.full(dq), cp.full(v), cp.full(a)
+        af0 = ca.SX.zeros(tree.nv)
+        project, congruence = cp.project, cp.congruence
+    Y = project(regressor_expression(tree, qf, dqf, vf, af))
     theta0, names = tree.theta, list(tree.param_names)
     base = None
     if params == "base":
@@ -292,17 +330,18 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
         theta_std[cols] = theta
     else:
         theta = theta_std = ca.SX.sym("theta", N_BODY_PARAMS * nb)
-    tau_inertial = torque_expression(tree, q, dq, v, a, theta_std)
-    Cv = torque_expression(tree, q, dq, v, zeros, theta_std, with_gravity=False)
-    M = (mass_matrix_expression(tree, q, theta_std)
-         if n >= COMPOSITE_M_JOINTS and not tree.floating  # the same M; see derive.crba
+    tau_inertial = project(torque_expression(tree, qf, dqf, vf, af, theta_std))
+    Cv = project(torque_expression(tree, qf, dqf, vf, af0, theta_std, with_gravity=False))
+    M = (congruence(mass_matrix_expression(tree, qf, theta_std))
+         if tree.nv >= COMPOSITE_M_JOINTS and not tree.floating  # the same M; see derive.crba
          else ca.jacobian(tau_inertial, a))
     # Equal to ∂τ/∂v, but one composite-body expression: CSE-friendly and about as cheap as M.
-    C = coriolis_expression(tree, q, dq, theta_std)
+    C = congruence(coriolis_expression(tree, qf, dqf, theta_std))
     G = ca.substitute(tau_inertial, ca.vertcat(dq, v, a), ca.SX.zeros(3 * n))
     armature = None
     if friction:
-        rows = [tree.v_index(i) for i in tree.joint_bodies]
+        joints = tree.joint_bodies if cp is None else list(cp.independent)
+        rows = [tree.v_index(i) for i in joints] if cp is None else list(range(n))
         F = friction_columns(dq, friction, coulomb_width, rows, a)
         theta_f = ca.SX.sym("theta_f", F.size2())
         tau = tau_inertial + F @ theta_f
@@ -310,7 +349,7 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
         theta = ca.vertcat(theta, theta_f)
         theta0 = np.concatenate([theta0, _urdf_friction(tree, friction)])
         names += [f"{tree.bodies[i].joint}.{_COLUMN_NAMES[k]}"
-                  for i in tree.joint_bodies for k in friction]
+                  for i in joints for k in friction]
         if "armature" in friction:  # I_a a: M = ∂τ/∂a gains I_a on its diagonal
             armature = theta_f[friction.index("armature")::len(friction)]
             diag = ca.SX.zeros(n)
@@ -321,7 +360,7 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
     tau_in = ca.SX.sym("tau", n)
     bias = ca.substitute(tau, ca.vertcat(v, a), ca.vertcat(dq, zeros))  # C q̇ + G + F θ_f
     if fd_method == "ltl":
-        ddq = forward_dynamics_ltl(tree, M, tau_in - bias)
+        ddq = forward_dynamics_ltl(tree if cp is None else cp, M, tau_in - bias)
     else:
         tau_net = tau_in - ca.substitute(tau - tau_inertial, a, zeros)  # friction at q̇
         ddq = forward_dynamics_aba(tree, q, dq, tau_net, theta_std, armature)
@@ -345,9 +384,29 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
     )
 
 
+def _same(x: ca.SX) -> ca.SX:
+    return x
+
+
 def _urdf_friction(tree: KinematicTree, kinds: tuple[str, ...]) -> np.ndarray:
     """Friction parameters from the URDF's ``<dynamics damping friction>`` (0 if absent);
-    armature 0 (URDF has no element for it)."""
-    return np.array([0.0 if k == "armature" else tree.bodies[i].damping if k == "viscous"
-                     else tree.bodies[i].friction for i in tree.joint_bodies for k in kinds],
-                    dtype=float)
+    armature 0 (URDF has no element for it).
+
+    With coupled mimic joints each independent joint's values include its followers',
+    reflected through q̇_f = m q̇_l: damping m² d_f, Coulomb |m| f_f (exact for the sign;
+    for tanh(q̇ / W) the follower's width is W / |m|), docs/derive.md, "Mimic joints".
+    """
+    cp = tree.coupling
+    if cp is None:
+        return np.array([0.0 if k == "armature" else tree.bodies[i].damping if k == "viscous"
+                         else tree.bodies[i].friction for i in tree.joint_bodies
+                         for k in kinds], dtype=float)
+    out = []
+    for c, i in enumerate(cp.independent):
+        shared = [(1.0, tree.bodies[i])] + [(f.multiplier, tree.bodies[f.body])
+                                            for f in cp.followers if cp.G[f.body, c] != 0.0]
+        for k in kinds:
+            out.append(0.0 if k == "armature" else
+                       sum(m * m * b.damping for m, b in shared) if k == "viscous" else
+                       sum(abs(m) * b.friction for m, b in shared))
+    return np.array(out, dtype=float)

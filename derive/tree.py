@@ -31,7 +31,7 @@ from .errors import (
 )
 from .floating import FREE_FLYER, NQ_FREE_FLYER, NV_FREE_FLYER, ROOT_JOINT
 from .inertia import pack_theta, transform_theta
-from .options import RootKind, check_root
+from .options import MimicKind, RootKind, check_mimic, check_root
 
 MOVING_TYPES = ("revolute", "continuous", "prismatic")
 PARAM_SUFFIXES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
@@ -71,6 +71,8 @@ class Body:
         lower, upper, velocity, effort: joint limits (rad or m, rad/s or m/s, N m or N);
             None where the URDF gives none.
         mimic: name of the mimicked joint, or None.
+        mimic_multiplier, mimic_offset: the ``<mimic multiplier offset>`` of a mimic joint,
+            q = multiplier q_mimicked + offset (1 and 0 where absent, as in urdfdom).
         damping, friction: the URDF's ``<dynamics damping friction>`` (viscous N m s/rad and
             Coulomb N m, or N s/m and N), 0 where absent.
     """
@@ -89,6 +91,8 @@ class Body:
     mimic: str | None = None
     damping: float = 0.0
     friction: float = 0.0
+    mimic_multiplier: float = 1.0
+    mimic_offset: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -107,6 +111,8 @@ class KinematicTree:
         gravity: (3,) gravity in the base frame (m/s^2).
         warnings: one-line notes for the user (e.g. mimic joints kept independent).
         root: ``fixed`` or ``free-flyer``.
+        mimic: ``independent`` (every movable joint is a coordinate) or ``couple`` (mimic
+            joints follow their leaders: :attr:`coupling`).
     """
 
     name: str
@@ -116,6 +122,17 @@ class KinematicTree:
     gravity: np.ndarray = field(default_factory=lambda: GRAVITY.copy())
     warnings: tuple[str, ...] = ()
     root: RootKind = "fixed"
+    mimic: MimicKind = "independent"
+
+    @functools.cached_property
+    def coupling(self):
+        """The :class:`derive.mimic.Coupling` of a ``couple`` tree with mimic joints (the
+        generalized coordinates are then the independent joints only), else None."""
+        if self.mimic != "couple" or not any(b.mimic for b in self.bodies):
+            return None
+        from .mimic import coupling_of
+
+        return coupling_of(self)
 
     @property
     def floating(self) -> bool:
@@ -189,7 +206,8 @@ INERTIA_NOISE = 1e-12
 
 
 def load_tree(path: str | os.PathLike, inertia: str = "strict",
-              strict_urdf: bool = False, root: RootKind = "fixed") -> KinematicTree:
+              strict_urdf: bool = False, root: RootKind = "fixed",
+              mimic: MimicKind = "independent") -> KinematicTree:
     """Read a URDF into a validated kinematic tree.
 
     Args:
@@ -203,6 +221,8 @@ def load_tree(path: str | os.PathLike, inertia: str = "strict",
         root: ``fixed`` (the root link is the world: arms bolted down) or ``free-flyer``
             (the root link floats, attached by Pinocchio's 6-dof ``root_joint``: legged
             robots, humanoids); see docs/derive.md, "Floating base".
+        mimic: ``independent`` (a mimic joint stays a joint of its own, with a warning) or
+            ``couple`` (it follows its leader; docs/derive.md, "Mimic joints").
 
     Returns:
         The tree, bodies in Pinocchio's joint order.
@@ -213,13 +233,18 @@ def load_tree(path: str | os.PathLike, inertia: str = "strict",
     if inertia not in INERTIA_CHECKS:
         raise OptionError("--inertia-check", inertia, "choose strict or warn")
     root_kind = check_root(root, "--root")
+    mimic_kind = check_mimic(mimic, "--mimic")
+    if mimic_kind == "couple" and root_kind == FREE_FLYER:
+        raise OptionError("--mimic", "couple with --root free-flyer",
+                          "derive a free-flyer model with --mimic independent (coupled mimic "
+                          "joints under a floating base are not supported yet)")
     data, root = read_urdf_xml(path)
     _check_size(path, root)
     findings = element_findings(root)
     if strict_urdf and findings:
         raise findings[0].error(path)
     try:
-        tree = _load(path, data, root, inertia, root_kind)
+        tree = _load(path, data, root, inertia, root_kind, mimic_kind)
     except URDFError as err:
         owner = err.element.split(" <")[0]  # joint 'j2', link 'l1' or <robot>
         near = [f for f in findings if f.element == owner or f.element.startswith(owner + " ")]
@@ -240,7 +265,7 @@ def _with_note(err: URDFError, finding: ElementFinding) -> URDFError:
 
 
 def _load(path: str | os.PathLike, data: bytes, root, inertia: str,
-          root_kind: str = "fixed") -> KinematicTree:
+          root_kind: str = "fixed", mimic_kind: str = "independent") -> KinematicTree:
     _check_structure(path, root, floating=root_kind == FREE_FLYER)
     for xpath in _IGNORED_FOR_DYNAMICS:
         for el in root.findall(xpath):
@@ -254,7 +279,8 @@ def _load(path: str | os.PathLike, data: bytes, root, inertia: str,
     except Exception as err:  # yourdfpy raises bare TypeErrors/ValueErrors on odd input
         raise URDFStructureError(path, "<robot>", f"yourdfpy cannot read it ({type(err).__name__})",
                                  "check the file against the URDF specification") from err
-    tree = _build(path, hashlib.sha256(data).hexdigest(), urdf.robot, inertia, root_kind)
+    tree = _build(path, hashlib.sha256(data).hexdigest(), urdf.robot, inertia, root_kind,
+                  mimic_kind)
     if unnamed:
         note = f"<robot> has no name; armdyn uses the file's, {quote_name(root.get('name'))}"
         tree = replace(tree, warnings=(note, *tree.warnings))
@@ -478,8 +504,8 @@ def _massless_problem(m: float, ic: np.ndarray) -> tuple[str, str] | None:
     return None
 
 
-def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed"
-           ) -> KinematicTree:
+def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed",
+           mimic_kind: str = "independent") -> KinematicTree:
     links = {link.name: link for link in robot.links}
     children: dict[str, list] = {}
     child_links = set()
@@ -487,6 +513,8 @@ def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed"
         children.setdefault(j.parent, []).append(j)
         child_links.add(j.child)
     root = next(name for name in links if name not in child_links)
+    if mimic_kind == "couple":
+        _check_couplable(path, robot.joints)
     bodies: list[Body] = []
     thetas: list[np.ndarray] = []
     warnings: list[str] = []
@@ -518,7 +546,7 @@ def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed"
         axis = axis / np.abs(axis).max()
         lim = j.limit
         mimic = j.mimic.joint if j.mimic is not None else None
-        if mimic is not None:
+        if mimic is not None and mimic_kind != "couple":
             warnings.append(f"joint {quote_name(j.name)} mimics {quote_name(mimic)}; "
                             "armdyn keeps it as an independent joint, as Pinocchio does")
         bodies.append(Body(
@@ -529,6 +557,8 @@ def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed"
             velocity=None if lim is None else lim.velocity,
             effort=None if lim is None else lim.effort,
             mimic=mimic,
+            mimic_multiplier=_mimic_value(j.mimic, "multiplier", 1.0),
+            mimic_offset=_mimic_value(j.mimic, "offset", 0.0),
             damping=float(getattr(j.dynamics, "damping", None) or 0.0),
             friction=float(getattr(j.dynamics, "friction", None) or 0.0)))
         thetas.append(_link_theta(path, links[j.child], inertia, warnings))
@@ -543,7 +573,33 @@ def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed"
     bodies = [_with_theta(b, t) for b, t in zip(bodies, thetas, strict=True)]
     name = robot.name
     return KinematicTree(name=name, path=str(path), sha256=sha, bodies=tuple(bodies),
-                         warnings=tuple(warnings), root=root_kind)
+                         warnings=tuple(warnings), root=root_kind, mimic=mimic_kind)
+
+
+def _mimic_value(mimic, attr: str, default: float) -> float:
+    """A ``<mimic>`` attribute as a float, ``default`` without ``<mimic>`` or the attribute."""
+    value = None if mimic is None else getattr(mimic, attr, None)
+    return default if value is None else float(value)
+
+
+def _check_couplable(path: object, joints) -> None:
+    """Under ``--mimic couple`` a mimic joint and the joint it mimics must both be movable:
+    a fixed joint has no coordinate to follow or to be coupled."""
+    types = {j.name: j.type for j in joints}
+    for j in sorted(joints, key=lambda jj: jj.name.encode()):
+        if j.mimic is None:
+            continue
+        label = f"joint {quote_name(j.name)} <mimic>"
+        if j.type not in MOVING_TYPES:
+            raise UnsupportedJointError(path, label, f"is on a {j.type} joint, which has no "
+                                        "coordinate to couple",
+                                        "remove <mimic> or derive with --mimic independent")
+        target = j.mimic.joint
+        if types.get(target) not in MOVING_TYPES:
+            raise UnsupportedJointError(path, label, f"mimics {quote_name(target)}, a "
+                                        f"{types.get(target)} joint, which has no coordinate "
+                                        "to follow", f"make {quote_name(target)} movable, "
+                                        "remove <mimic>, or derive with --mimic independent")
 
 
 def _massless_subtrees(bodies: list[Body], thetas: list, warnings: list[str]) -> None:

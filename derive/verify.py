@@ -36,7 +36,12 @@ from .pipeline import (
     generate_code,
     stale_files,
 )
-from .reference import PinocchioReference, pinocchio_reference
+from .reference import (
+    CoupledReference,
+    PinocchioReference,
+    coupled_reference,
+    pinocchio_reference,
+)
 from .regressor import SymbolicModel
 from .tree import KinematicTree, load_tree
 
@@ -57,6 +62,8 @@ CHECKS: dict[str, str] = {
     "christoffel": "C(q,x)y = C(q,y)x (Christoffel-consistent)",
     "yt_vs_pinocchio": "Y theta = M a + C v + G (Pinocchio crba, Coriolis, gravity)",
     "yt_vs_rnea": "Y(q,dq,dq,ddq) theta = pin.rnea",
+    "mimic.rnea": "Y(q,dq,dq,ddq) theta = pin.rnea of Pinocchio's mimic model",
+    "mimic.crba": "M = pin.crba of Pinocchio's mimic model",
     "compiled.regressor": "compiled C = CasADi: regressor",
     "compiled.mass_matrix": "compiled C = CasADi: mass_matrix",
     "compiled.coriolis": "compiled C = CasADi: coriolis",
@@ -69,7 +76,10 @@ CHECKS: dict[str, str] = {
 }
 """Check id -> display label, in report order; ``files`` and ``stale`` only for a generated
 folder. The derivative rows check the compiled C of a folder derived with ``--derivatives``,
-else the CasADi Functions of the same graph."""
+else the CasADi Functions of the same graph. With ``--mimic couple`` the Pinocchio rows use
+the chain rule on Pinocchio's full model (:class:`derive.reference.CoupledReference`) and the
+``mimic.*`` rows Pinocchio's own mimic model (absent, with a note, where Pinocchio cannot
+build it)."""
 
 
 @dataclass(frozen=True)
@@ -150,7 +160,7 @@ def random_states(tree: KinematicTree, n_states: int, seed: int) -> list[tuple[n
     (:func:`derive.floating.random_configurations`).
     """
     rng = np.random.default_rng(seed)
-    n = tree.nv
+    n = tree.nv if tree.coupling is None else tree.coupling.nv  # coupled: independent only
     if tree.floating:
         return [(random_configurations(tree, rng, 1)[0],
                  *(rng.uniform(-2.0, 2.0, n) for _ in range(3))) for _ in range(n_states)]
@@ -185,10 +195,10 @@ def run_checks(target: str | os.PathLike, n_states: int = 20, seed: int = 0,
         checks = _checks(urdf, compiled, n_states, seed, folder=target, edited=edited,
                          notes=notes)
     else:
+        notes = []
         with tempfile.TemporaryDirectory(prefix="armdyn-verify-") as tmp:
             manifest = derive(target, out=tmp, options=options)
-            checks = _checks(target, load(manifest), n_states, seed)
-        notes = []
+            checks = _checks(target, load(manifest), n_states, seed, notes=notes)
     return VerifyReport(str(target), manifest.name, tuple(checks),
                         (*manifest.warnings, *notes))
 
@@ -197,27 +207,41 @@ def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,
             folder: Path | None = None, edited: int = 0,
             notes: list[str] | None = None) -> list[Check]:
     options = DeriveOptions.from_dict(compiled.manifest.options)
-    tree = load_tree(urdf, inertia=options.inertia, root=options.root)
+    tree = load_tree(urdf, inertia=options.inertia, root=options.root, mimic=options.mimic)
     sym = build_symbolic(tree, options)
-    ref = pinocchio_reference(urdf, options.root)
+    if tree.coupling is None:
+        ref = pinocchio_reference(urdf, options.root)
+    else:
+        ref = coupled_reference(urdf, tree.coupling)
+        if ref.mimic_model is None and notes is not None:
+            notes.append(f"{urdf}: Pinocchio cannot build its mimic model ({ref.mimic_problem}); "
+                         "the coupled model is checked by the chain rule on Pinocchio's full "
+                         "model only")
     states = random_states(tree, n_states, seed)
     theta = sym.theta.copy()
-    n_f = len(sym.friction) * len(tree.joint_bodies)
+    n_f = len(sym.friction) * len(sym.joint_bodies)
     if n_f:  # URDF friction is often zero: check the columns with non-zero coefficients
         theta[len(theta) - n_f:] = np.random.default_rng(seed + 2).uniform(0.1, 1.0, n_f)
     if "armature" in sym.friction:  # Pinocchio's armature: crba, rnea, aba and derivatives
         kinds = len(sym.friction)
-        armature = np.zeros(ref.model.nv)  # the free-flyer base's six have none
+        armature = np.zeros(sym.nv)  # the free-flyer base's six have none
         armature[_joint_rows(sym)] = theta[len(theta) - n_f:].reshape(-1, kinds)[
             :, sym.friction.index("armature")]
-        ref.model.armature = armature
-        ref.data = ref.model.createData()
+        if isinstance(ref, CoupledReference):  # on the reduced coordinates
+            ref.armature = armature
+            if ref.mimic_model is not None:
+                ref.mimic_model.armature = armature
+        else:
+            ref.model.armature = armature
+            ref.data = ref.model.createData()
     checks = [*_parser_checks(tree, ref)]
     if folder is not None:
         checks.append(Check("files", float(edited), 0.0))  # error: files that differ
         checks.append(_staleness(urdf, folder, sym, notes if notes is not None else []))
     scale = _torque_scale(ref, states)
     checks += _identity_checks(sym, compiled, ref, states, theta, scale)
+    if isinstance(ref, CoupledReference) and ref.mimic_model is not None:
+        checks += _mimic_checks(sym, compiled, ref, states, theta, scale)
     checks += _compiled_vs_casadi(sym, compiled, states, theta, scale)
     checks += _dynamics_checks(sym, compiled, ref, states, theta)
     return checks
@@ -322,9 +346,25 @@ def _identity_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
     return [r for r in rows if not (floating and r.id == "christoffel")]
 
 
+def _mimic_checks(sym: SymbolicModel, compiled: CompiledModel, ref: CoupledReference,
+                  states, theta: np.ndarray, scale: float) -> list[Check]:
+    """The coupled model against Pinocchio's own mimic model: rnea (which returns the reduced
+    τ_r = Gᵀ τ) and crba (M_r = Gᵀ M G)."""
+    rnea_err, crba_err = [], []
+    for q, dq, _v, a in states:
+        tau_f = _friction(sym, dq, theta)
+        rnea_err.append(np.abs(compiled.regressor(q, dq, dq, a) @ theta
+                               - ref.mimic_rnea(q, dq, a) - tau_f).max())
+        M_ref = ref.mimic_crba(q)
+        crba_err.append(np.abs(compiled.mass_matrix(q, theta) - M_ref).max()
+                        / max(1.0, np.abs(M_ref).max()))
+    return [Check("mimic.rnea", _worst(rnea_err) / scale, TOL_IDENTITY),
+            Check("mimic.crba", _worst(crba_err), TOL_IDENTITY)]
+
+
 def _joint_rows(sym: SymbolicModel) -> np.ndarray:
     """Velocity coordinates with friction: the joints' (not a free-flyer base's six)."""
-    return np.array([sym.tree.v_index(i) for i in sym.tree.joint_bodies], dtype=int)
+    return np.array(sym.joint_rows, dtype=int)
 
 
 def _joint_space(sym: SymbolicModel, dq: np.ndarray, theta: np.ndarray,
@@ -440,14 +480,19 @@ def _dynamics_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
 
 def _rnea_derivatives(ref: PinocchioReference, q, dq, ddq):
     """(∂τ/∂q, ∂τ/∂q̇, M) by ``computeRNEADerivatives``, in the tangent space (a continuous
-    joint's angle)."""
+    joint's angle); by the chain rule for coupled mimic joints."""
+    if isinstance(ref, CoupledReference):
+        return ref.rnea_derivatives(q, dq, ddq)
     pin.computeRNEADerivatives(ref.model, ref.data, ref.config(q), dq, ddq)
     M = ref.data.M
     return ref.data.dtau_dq.copy(), ref.data.dtau_dv.copy(), np.triu(M) + np.triu(M, 1).T
 
 
 def _aba_derivatives(ref: PinocchioReference, q, dq, tau):
-    """(∂q̈/∂q, ∂q̈/∂q̇, M⁻¹) by ``computeABADerivatives`` (Minv: upper triangle filled)."""
+    """(∂q̈/∂q, ∂q̈/∂q̇, M⁻¹) by ``computeABADerivatives`` (Minv: upper triangle filled); by
+    the chain rule for coupled mimic joints."""
+    if isinstance(ref, CoupledReference):
+        return ref.aba_derivatives(q, dq, tau)
     pin.computeABADerivatives(ref.model, ref.data, ref.config(q), dq, tau)
     Minv = ref.data.Minv
     return ref.data.ddq_dq.copy(), ref.data.ddq_dv.copy(), np.triu(Minv) + np.triu(Minv, 1).T
