@@ -27,8 +27,8 @@ class Sensitivity:
         from ..derive.tree import load_tree
 
         options = DeriveOptions.from_dict(model.manifest.options)
-        sym = build_symbolic(load_tree(model.folder / SOURCE_URDF, inertia=options.inertia),
-                             options)
+        sym = build_symbolic(load_tree(model.folder / SOURCE_URDF, inertia=options.inertia,
+                                       mimic=options.mimic), options)
         n, P = sym.nv, sym.n_params
         q, dq, a = (ca.SX.sym(s, n) for s in ("q", "dq", "a"))
         u, w = ca.SX.sym("u", n), ca.SX.sym("w", P)

@@ -40,6 +40,9 @@ def load_model(model: str | Path, friction: tuple[str, ...] = DEFAULT_FRICTION,
         if compiled.root != "fixed":
             raise ModelError(path, "has a free-flyer base", "identification handles "
                              "fixed-base arms for now: derive it without --root")
+        if compiled.manifest.mimic is not None:
+            raise ModelError(path, "couples mimic joints (--mimic couple)", "identification "
+                             "maps one body per joint for now: derive it without --mimic")
         return compiled
     options = DeriveOptions(friction=tuple(friction), inertia=inertia)
     return load(derive_in_cache(path, options))

@@ -519,6 +519,9 @@ def runs(sc: Scenario, model: CompiledModel | None = None) -> list[RunSpec]:
     if getattr(model, "root", "fixed") != "fixed":
         raise ScenarioError(sc.path, "model", f"{model.folder} has a free-flyer base; the "
                             "simulator drives fixed-base arms: derive it without --root")
+    if getattr(model.manifest, "mimic", None) is not None:
+        raise ScenarioError(sc.path, "model", f"{model.folder} couples mimic joints; the "
+                            "simulator maps one body per joint: derive it without --mimic")
     for key, value, positive in _joint_vectors(sc.settings):
         _vec3(sc.path, key, value, model.nv, positive=positive)
     d = design(sc.path, sc.settings, model)

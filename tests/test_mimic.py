@@ -348,3 +348,18 @@ def test_casadi_functions_take_the_reduced_sizes(urdfs):
     assert sym.mass_matrix.size_out(0) == (8, 8)
     d = sym.torque_derivatives(*(ca.DM.zeros(8) for _ in range(4)), sym.theta)
     assert all(x.shape == (8, 8) for x in d)
+
+
+def test_simulate_and_identify_refuse_a_coupled_folder(urdfs, tmp_path):
+    """They map one body per joint: a coupled folder gets one clear line."""
+    from armdyn.identify.errors import ModelError
+    from armdyn.identify.source import load_model
+
+    folder = derive(urdfs["offset"], out=tmp_path, options=DeriveOptions(mimic="couple")).folder
+    with pytest.raises(ModelError, match="couples mimic joints.*without --mimic"):
+        load_model(folder)
+    from armdyn.sim.errors import ScenarioError
+    from armdyn.sim.scenario import load_scenario, runs
+
+    with pytest.raises(ScenarioError, match="couples mimic joints.*without --mimic"):
+        runs(load_scenario("paper-cos"), load(folder))
