@@ -83,9 +83,11 @@ def test_the_literal_types_and_their_values_are_one_list():
     hints = typing.get_type_hints(DeriveOptions)
     assert typing.get_args(hints["params"]) == options.PARAMS_KINDS == ("standard", "base")
     assert typing.get_args(hints["inertia"]) == options.INERTIA_CHECKS == INERTIA_CHECKS
+    assert typing.get_args(hints["mimic"]) == options.MIMIC_KINDS == ("independent", "couple")
     assert typing.get_args(typing.get_args(hints["friction"])[0]) == options.FRICTION_KINDS
     sub = build_parser()._subparsers._group_actions[0].choices  # the CLI offers the same
     for cmd in ("derive", "verify"):
         acts = {a.dest: a for a in sub[cmd]._actions}
         assert tuple(acts["params"].choices) == options.PARAMS_KINDS
         assert tuple(acts["inertia_check"].choices) == options.INERTIA_CHECKS
+        assert tuple(acts["mimic"].choices) == options.MIMIC_KINDS

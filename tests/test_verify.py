@@ -16,15 +16,16 @@ from conftest import ARM3_GENERATED, ARM3_URDF
 STABLE_IDS = (  # the ids callers and docs/derive.md rely on: renaming one breaks them
     "parsers.joints", "parsers.theta", "parsers.placements", "files", "stale", "m_symmetric",
     "m_positive_definite", "m_vs_crba", "skew", "christoffel", "yt_vs_pinocchio", "yt_vs_rnea",
-    "compiled.regressor", "compiled.mass_matrix", "compiled.coriolis", "compiled.gravity",
-    "compiled.torque", "compiled.forward_dynamics", "fd_vs_aba", "dtau_vs_pinocchio",
-    "dddq_vs_pinocchio",
+    "mimic.rnea", "mimic.crba", "compiled.regressor", "compiled.mass_matrix",
+    "compiled.coriolis", "compiled.gravity", "compiled.torque", "compiled.forward_dynamics",
+    "fd_vs_aba", "dtau_vs_pinocchio", "dddq_vs_pinocchio",
 )
 
 
 def test_verify_passes_on_every_robot(derived):
     report = run_checks(derived, n_states=10)
-    assert tuple(c.id for c in report.checks) == STABLE_IDS
+    assert tuple(c.id for c in report.checks) == tuple(  # the mimic rows: --mimic couple only
+        i for i in STABLE_IDS if not i.startswith("mimic."))
     assert report.passed, format_report(report)
     for key in ("yt_vs_pinocchio", "yt_vs_rnea"):
         assert report.check(key).error <= 1e-9
@@ -58,7 +59,8 @@ def test_json_rows_carry_ids_and_labels():
                            "--json", "--states", "2"], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)
-    assert [r["id"] for r in doc["checks"]] == list(STABLE_IDS)
+    assert [r["id"] for r in doc["checks"]] == [i for i in STABLE_IDS
+                                                if not i.startswith("mimic.")]
     assert all(r["check"] == CHECKS[r["id"]] and r["pass"] is True for r in doc["checks"])
     assert doc["passed"] is True and doc["name"] == "arm3"
 
