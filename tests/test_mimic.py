@@ -94,7 +94,9 @@ def urdfs(tmp_path_factory):
     """The small robots' URDF files, and the chain resolved by hand into one mimic."""
     folder = tmp_path_factory.mktemp("mimic")
     texts = {"offset": _arm(), "chain": _arm(j4_mimic=("j3", 2.0, -0.3)),
-             "chain_resolved": _arm(j4_mimic=("j2", -1.0, -0.1)), "branch": _branch()}
+             "chain_resolved": _arm(j4_mimic=("j2", -1.0, -0.1)), "branch": _branch(),
+             "continuous": _arm().replace('"j2" type="revolute"', '"j2" type="continuous"')
+             .replace('"j3" type="revolute"', '"j3" type="continuous"')}
     paths = {}
     for key, text in texts.items():
         paths[key] = folder / f"{key}.urdf"
@@ -252,10 +254,11 @@ def test_follower_friction_reflects_onto_its_leader(urdfs):
                                rtol=0, atol=1e-15)
 
 
-@pytest.mark.parametrize("key", ["offset", "panda"])
+@pytest.mark.parametrize("key", ["offset", "continuous", "panda"])
 def test_verify_checks_a_coupled_model_against_pinocchios_mimic_model(key, urdfs):
     """The bar: Panda's finger in couple mode matches Pinocchio's mimic model (and the
-    small arm with offset, friction and armature)."""
+    small arm with offset, friction and armature; a continuous joint following a continuous
+    one, which Pinocchio stores as (cos, sin))."""
     options = DeriveOptions(mimic="couple", friction=("viscous", "coulomb", "armature"))
     report = run_checks(urdfs[key], n_states=5, options=options)
     assert report.check("mimic.rnea").passed and report.check("mimic.crba").passed
@@ -363,3 +366,12 @@ def test_simulate_and_identify_refuse_a_coupled_folder(urdfs, tmp_path):
 
     with pytest.raises(ScenarioError, match="couples mimic joints.*without --mimic"):
         runs(load_scenario("paper-cos"), load(folder))
+
+
+def test_the_cache_key_tells_the_modes_apart(urdfs):
+    from armdyn.derive.cached import derive_in_cache
+
+    coupled = derive_in_cache(urdfs["offset"], DeriveOptions(mimic="couple"))
+    independent = derive_in_cache(urdfs["offset"])
+    assert coupled != independent
+    assert (load(coupled).nv, load(independent).nv) == (4, 5)
