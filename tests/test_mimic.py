@@ -69,6 +69,16 @@ def _arm(j4_mimic=None, j3_mimic=("j2", -0.5, 0.1), j4_type="revolute") -> str:
         ["l0", "l1", "l2", "l3", "l4"])
 
 
+def _reversed() -> str:
+    """jA mimics jB2 (multiplier 0.7, offset 0.05), a joint that comes after it in q."""
+    return _robot("reversed", [
+        _joint("j0", "base", "l0"), _joint("jA", "l0", "la", axis="0 1 0",
+                                           mimic=("jB2", 0.7, 0.05)),
+        _joint("jA2", "la", "la2"), _joint("jB", "l0", "lb", axis="1 0 0"),
+        _joint("jB2", "lb", "lb2", axis="0 1 0")],
+        ["l0", "la", "la2", "lb", "lb2"])
+
+
 def _branch() -> str:
     """Two branches off l0: jA -> jA2 and jB -> jB2, with jB2 mimicking jA (multiplier 1.5,
     offset -0.2): M_r couples jA with jB, which are not ancestors of each other."""
@@ -87,6 +97,9 @@ _O_CHAIN = np.array([0, 0, 0, 0.1, 2 * 0.1 - 0.3])  # q4 = 2 q3 - 0.3 = -q2 - 0.
 _G_BRANCH = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1],
                       [0, 1.5, 0, 0.0]])
 _O_BRANCH = np.array([0, 0, 0, 0, -0.2])
+_G_REVERSED = np.array([[1, 0, 0, 0], [0, 0, 0, 0.7], [0, 1, 0, 0], [0, 0, 1, 0],
+                        [0, 0, 0, 1.0]])
+_O_REVERSED = np.array([0, 0.05, 0, 0, 0])
 
 
 @pytest.fixture(scope="module")
@@ -95,6 +108,7 @@ def urdfs(tmp_path_factory):
     folder = tmp_path_factory.mktemp("mimic")
     texts = {"offset": _arm(), "chain": _arm(j4_mimic=("j3", 2.0, -0.3)),
              "chain_resolved": _arm(j4_mimic=("j2", -1.0, -0.1)), "branch": _branch(),
+             "reversed": _reversed(),
              "continuous": _arm().replace('"j2" type="revolute"', '"j2" type="continuous"')
              .replace('"j3" type="revolute"', '"j3" type="continuous"')}
     paths = {}
@@ -114,7 +128,8 @@ def _panda_map() -> tuple[np.ndarray, np.ndarray]:
 
 def _maps(key: str):
     return {"offset": (_G_ARM, _O_ARM), "chain": (_G_CHAIN, _O_CHAIN),
-            "branch": (_G_BRANCH, _O_BRANCH)}.get(key) or _panda_map()
+            "branch": (_G_BRANCH, _O_BRANCH),
+            "reversed": (_G_REVERSED, _O_REVERSED)}.get(key) or _panda_map()
 
 
 def _sym(M: np.ndarray) -> np.ndarray:
@@ -154,10 +169,11 @@ def test_coupled_model_matches_pinocchios_mimic_model(key, urdfs, rng):
         np.testing.assert_allclose(ddq, a, rtol=0, atol=1e-8)
 
 
-@pytest.mark.parametrize("key", ["offset", "chain", "branch", "panda"])
+@pytest.mark.parametrize("key", ["offset", "chain", "branch", "reversed", "panda"])
 def test_coupled_model_is_the_chain_rule_on_the_full_model(key, urdfs, rng):
-    """Y_r = Gᵀ Y(G q + o, G q̇, G v, G a), M_r = Gᵀ M G, C_r = Gᵀ C G with armdyn's full
-    (independent) model and Pinocchio's full computeCoriolisMatrix."""
+    """Y_r = Gᵀ Y(G q + o, G q̇, G v, G a), M_r = Gᵀ M G, C_r = Gᵀ C G, τ_r and q̈_r with
+    armdyn's full (independent) model and Pinocchio's full model (computeCoriolisMatrix...).
+    ``reversed``: a follower before its leader, which Pinocchio's mimic model refuses."""
     G, o = _maps(key)
     coupled = build_model(load_tree(urdfs[key], mimic="couple"))
     full = build_model(load_tree(urdfs[key]))
@@ -175,6 +191,11 @@ def test_coupled_model_is_the_chain_rule_on_the_full_model(key, urdfs, rng):
         assert _rel(coupled.coriolis(q, dq, theta), C_ref) < TOL
         tau_ref = G.T @ pin.rnea(model, model.createData(), qf, dqf, af)
         assert _rel(coupled.torque(q, dq, dq, a, theta), tau_ref) < TOL
+        # q̈_r for τ_r = v solves M_r q̈_r = τ_r − Gᵀ rnea(q, q̇, 0): through M (backward error)
+        M_ref = G.T @ _sym(pin.crba(model, model.createData(), qf)) @ G
+        bias = G.T @ pin.rnea(model, model.createData(), qf, dqf, np.zeros_like(qf))
+        ddq = np.asarray(coupled.forward_dynamics(q, dq, v, theta)).ravel()
+        assert _rel(M_ref @ ddq, v - bias) < TOL
 
 
 def test_a_chain_of_mimics_resolves_to_the_root_leader(urdfs, rng):
