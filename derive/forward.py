@@ -60,7 +60,9 @@ def ltdl_factor(tree: KinematicTree, M: ca.SX) -> Factor:
     """M = Lᵀ D L by eliminating from the leaves (Featherstone 2005, "LTDL"); no fill-in.
 
     Args:
-        tree: the robot; bodies are numbered so that a parent precedes its children.
+        tree: the robot; bodies are numbered so that a parent precedes its children. Only
+            its ``nv`` and ``dof_parents`` are read, so a :class:`derive.mimic.Coupling`
+            (M_r's elimination tree, ``--mimic couple``) serves as well.
         M: (n, n) SX mass matrix (symmetric, positive definite).
     """
     n = tree.nv

@@ -41,7 +41,8 @@ def test_every_field_is_a_key_and_back():
     manifest = Manifest.read(ARM3_GENERATED)
     doc = manifest.to_dict()
     fields = {f.name for f in dataclasses.fields(Manifest)} - {"files", "folder"}
-    assert set(doc) == fields | {"format", atomic.MARKER_KEY}
+    # mimic: a key only with coupled mimic joints (so a default folder's bytes are unchanged)
+    assert set(doc) == fields - {"mimic"} | {"format", atomic.MARKER_KEY}
     again = Manifest.from_dict(json.loads(json.dumps(doc)))
     assert again == manifest and again.folder is None
 

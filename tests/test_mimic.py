@@ -396,3 +396,12 @@ def test_the_cache_key_tells_the_modes_apart(urdfs):
     independent = derive_in_cache(urdfs["offset"])
     assert coupled != independent
     assert (load(coupled).nv, load(independent).nv) == (4, 5)
+
+
+def test_a_coupled_manifest_reads_back(urdfs, tmp_path):
+    from armdyn.derive.manifest import Manifest
+
+    folder = derive(urdfs["offset"], out=tmp_path, options=DeriveOptions(mimic="couple")).folder
+    manifest = Manifest.read(folder)
+    assert manifest.mimic["couplings"][0]["follower"] == "j3"
+    assert Manifest.from_dict(json.loads(manifest.to_json())) == manifest
