@@ -405,3 +405,13 @@ def test_a_coupled_manifest_reads_back(urdfs, tmp_path):
     manifest = Manifest.read(folder)
     assert manifest.mimic["couplings"][0]["follower"] == "j3"
     assert Manifest.from_dict(json.loads(manifest.to_json())) == manifest
+
+
+def test_derivatives_of_a_coupled_model_are_the_chain_rule(urdfs):
+    """--derivatives: the compiled ∂τ/∂(q, q̇, v, a) and ∂q̈/∂(q, q̇, τ) on the reduced
+    coordinates against Gᵀ computeRNEADerivatives G (verify's derivative rows)."""
+    report = run_checks(urdfs["offset"], n_states=3,
+                        options=DeriveOptions(mimic="couple", derivatives=True,
+                                              friction=("viscous",)))
+    assert report.check("dtau_vs_pinocchio").passed and report.check("dddq_vs_pinocchio").passed
+    assert report.passed
