@@ -185,8 +185,13 @@ class CoupledReference(PinocchioReference):
             self._armature() * np.asarray(ddq)
 
     def aba(self, q, dq, tau) -> np.ndarray:
-        """q̈_r = M_r⁻¹ (τ_r − Gᵀ rnea(G q + o, G q̇, 0)) (n_r,)."""
-        return np.linalg.solve(self.mass_matrix(q), tau - self.rnea(q, dq, np.zeros_like(dq)))
+        """q̈_r = M_r⁻¹ (τ_r − Gᵀ rnea(G q + o, G q̇, 0)) (n_r,); NaN where M_r is singular
+        (massless subtrees), as ``pin.aba`` gives."""
+        try:
+            return np.linalg.solve(self.mass_matrix(q),
+                                   tau - self.rnea(q, dq, np.zeros_like(dq)))
+        except np.linalg.LinAlgError:
+            return np.full(len(dq), np.nan)
 
     def rnea_derivatives(self, q, dq, ddq):
         """(∂τ_r/∂q_r, ∂τ_r/∂q̇_r, M_r) by the chain rule on ``computeRNEADerivatives``."""
@@ -200,7 +205,10 @@ class CoupledReference(PinocchioReference):
         """(∂q̈_r/∂q_r, ∂q̈_r/∂q̇_r, M_r⁻¹): −M_r⁻¹ ∂τ_r/∂x at q̈_r (Pinocchio's own route)."""
         ddq = self.aba(q, dq, tau)
         d_q, d_v, M = self.rnea_derivatives(q, dq, ddq)
-        Minv = np.linalg.inv(M)
+        try:
+            Minv = np.linalg.inv(M)
+        except np.linalg.LinAlgError:  # singular M_r: NaN, as computeABADerivatives gives
+            Minv = np.full_like(M, np.nan)
         return -Minv @ d_q, -Minv @ d_v, Minv
 
     def _mimic_config(self, q: np.ndarray) -> np.ndarray:
@@ -240,9 +248,11 @@ def coupled_reference(urdf: str | os.PathLike, coupling) -> CoupledReference:
         mimic_model = pin.buildModelFromUrdf(str(urdf), mimic=True)
     except (RuntimeError, ValueError) as err:
         chained = [f.joint for f in coupling.followers if f.mimics != f.leader]
+        lines = [s.strip() for s in str(err).splitlines() if s.strip()]
+        said = f": {lines[-1][:120]}" if lines else ""
         problem = (f"buildModelFromUrdf(mimic=True) refuses a joint that mimics a mimic "
                    f"joint ({chained[0]!r})" if chained else
-                   f"buildModelFromUrdf(mimic=True) raises {type(err).__name__}")
+                   f"buildModelFromUrdf(mimic=True) raises {type(err).__name__}{said}")
     if mimic_model is not None and mimic_model.nv != coupling.nv:
         mimic_model, problem = None, (f"its mimic model has {mimic_model.nv} velocity "
                                       f"coordinates, armdyn's {coupling.nv}")

@@ -513,11 +513,11 @@ def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed"
         children.setdefault(j.parent, []).append(j)
         child_links.add(j.child)
     root = next(name for name in links if name not in child_links)
-    if mimic_kind == "couple":
-        _check_couplable(path, robot.joints)
     bodies: list[Body] = []
     thetas: list[np.ndarray] = []
     warnings: list[str] = []
+    if mimic_kind == "couple":
+        _check_couplable(path, robot.joints, warnings)
 
     # Depth first, children by joint name (Pinocchio's order), with an explicit stack: a long
     # chain of fixed joints must not hit Python's recursion limit.
@@ -582,18 +582,19 @@ def _mimic_value(mimic, attr: str, default: float) -> float:
     return default if value is None else float(value)
 
 
-def _check_couplable(path: object, joints) -> None:
-    """Under ``--mimic couple`` a mimic joint and the joint it mimics must both be movable:
-    a fixed joint has no coordinate to follow or to be coupled."""
+def _check_couplable(path: object, joints, warnings: list[str]) -> None:
+    """Under ``--mimic couple`` the joint a movable mimic joint follows must be movable (a
+    fixed joint has no coordinate to follow). A ``<mimic>`` on a fixed joint couples nothing:
+    it is ignored with a warning, as Pinocchio's mimic model ignores it (Talos' grippers)."""
     types = {j.name: j.type for j in joints}
     for j in sorted(joints, key=lambda jj: jj.name.encode()):
         if j.mimic is None:
             continue
         label = f"joint {quote_name(j.name)} <mimic>"
         if j.type not in MOVING_TYPES:
-            raise UnsupportedJointError(path, label, f"is on a {j.type} joint, which has no "
-                                        "coordinate to couple",
-                                        "remove <mimic> or derive with --mimic independent")
+            warnings.append(f"joint {quote_name(j.name)} is {j.type}; its <mimic> of "
+                            f"{quote_name(j.mimic.joint)} is ignored, as Pinocchio does")
+            continue
         target = j.mimic.joint
         if types.get(target) not in MOVING_TYPES:
             raise UnsupportedJointError(path, label, f"mimics {quote_name(target)}, a "

@@ -324,17 +324,13 @@ def test_bad_options_are_refused():
                     fd_method="aba")
 
 
-@pytest.mark.parametrize(("text", "match"), [
-    pytest.param(_arm(j3_mimic=None, j4_mimic=("j3", 1, 0)).replace(
-        '"j3" type="revolute"', '"j3" type="fixed"'), "mimics 'j3', a fixed joint",
-        id="leader_fixed"),
-    pytest.param(_arm(j4_type="fixed", j4_mimic=("j1", 1, 0)), "is on a fixed joint",
-                 id="follower_fixed"),
-])
-def test_a_coupling_that_cannot_be_expressed_is_one_line(text, match, tmp_path):
+def test_a_coupling_that_cannot_be_expressed_is_one_line(tmp_path):
+    """A movable joint that mimics a fixed one has nothing to follow: refused, naming both."""
+    text = _arm(j3_mimic=None, j4_mimic=("j3", 1, 0)).replace('"j3" type="revolute"',
+                                                              '"j3" type="fixed"')
     urdf = tmp_path / "bad.urdf"
     urdf.write_text(text)
-    with pytest.raises(URDFError, match=match):
+    with pytest.raises(URDFError, match="joint 'j4' <mimic>: mimics 'j3', a fixed joint"):
         load_tree(urdf, mimic="couple")
     load_tree(urdf)  # independent: as before (the mimic is kept, with a warning)
     proc = subprocess.run([sys.executable, "-m", "armdyn.cli", "derive", str(urdf),
@@ -344,6 +340,22 @@ def test_a_coupling_that_cannot_be_expressed_is_one_line(text, match, tmp_path):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "bad.urdf" in lines[0] and "--mimic independent" in lines[0]
     assert not (tmp_path / "gen").exists()
+
+
+def test_a_mimic_on_a_fixed_joint_is_ignored_with_a_warning(urdfs, tmp_path, rng):
+    """Talos' grippers have fixed joints with <mimic>: nothing to couple, so ignored (one
+    warning line), as Pinocchio's mimic model ignores it; the rest is coupled."""
+    urdf = tmp_path / "fixed_follower.urdf"
+    urdf.write_text(_arm(j4_type="fixed", j4_mimic=("j1", 1, 0)))
+    tree = load_tree(urdf, mimic="couple")
+    assert len(tree.warnings) == 1 and "'j4' is fixed; its <mimic> of 'j1' is ignored" in \
+        tree.warnings[0]
+    sym = build_model(tree)
+    model = pin.buildModelFromUrdf(str(urdf), mimic=True)
+    assert sym.nv == model.nv == 3
+    for q, dq, _v, a in _states(rng, 3, 3):
+        tau = pin.rnea(model, model.createData(), q, dq, a)
+        assert _rel(np.asarray(sym.regressor(q, dq, dq, a)) @ sym.theta, tau) < TOL
 
 
 def test_cli_derive_and_verify_panda_coupled(tmp_path):
