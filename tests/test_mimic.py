@@ -231,6 +231,9 @@ def test_the_generated_c_takes_the_reduced_vectors(urdfs, tmp_path, rng):
     compiled = load(manifest.folder)
     assert (compiled.nv, compiled.nq) == (4, 4)
     assert compiled.joint_names == ["j0", "j1", "j2", "j4"]
+    full = {j["name"]: j for j in derive(urdfs["offset"], out=tmp_path / "full").joints}
+    for j in compiled.manifest.joints:  # the reduced joints' limits: their own (the leaders')
+        assert all(j[k] == full[j["name"]][k] for k in ("lower", "upper", "velocity", "effort"))
     doc = json.loads((manifest.folder / "manifest.json").read_text())
     assert doc["options"]["mimic"] == "couple" and "--mimic couple" in doc["command"]
     assert doc["mimic"]["couplings"] == [{"follower": "j3", "leader": "j2", "multiplier": -0.5,
