@@ -12,6 +12,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import io
+import math
 import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -21,7 +22,7 @@ import yourdfpy
 from lxml import etree
 
 from ._elements import ElementFinding, element_findings
-from ._xmlcheck import quote_name, read_urdf_xml
+from ._xmlcheck import MAX_MAGNITUDE, quote_name, read_urdf_xml
 from .errors import (
     OptionError,
     UnsupportedJointError,
@@ -572,8 +573,24 @@ def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed"
     _massless_subtrees(bodies, thetas, warnings)
     bodies = [_with_theta(b, t) for b, t in zip(bodies, thetas, strict=True)]
     name = robot.name
-    return KinematicTree(name=name, path=str(path), sha256=sha, bodies=tuple(bodies),
+    tree = KinematicTree(name=name, path=str(path), sha256=sha, bodies=tuple(bodies),
                          warnings=tuple(warnings), root=root_kind, mimic=mimic_kind)
+    if tree.coupling is not None:
+        _check_coupling(path, tree.coupling)
+    return tree
+
+
+def _check_coupling(path: object, coupling) -> None:
+    """Each follower's resolved map q = m q_leader + o within ±MAX_MAGNITUDE (a chain of
+    mimics multiplies its multipliers: 1e200 twice would overflow M_r to inf)."""
+    for f in coupling.followers:
+        if not all(math.isfinite(x) and abs(x) <= MAX_MAGNITUDE
+                   for x in (f.multiplier, f.offset)):
+            raise URDFValueError(path, f"joint {quote_name(f.joint)} <mimic>",
+                                 f"resolves to q = {f.multiplier:g} q_{f.leader} + "
+                                 f"{f.offset:g}, beyond ±{MAX_MAGNITUDE:g}",
+                                 "give the multiplier and offset of a real coupling (or "
+                                 "derive with --mimic independent)")
 
 
 def _mimic_value(mimic, attr: str, default: float) -> float:

@@ -345,6 +345,14 @@ def test_a_coupling_that_cannot_be_expressed_is_one_line(tmp_path):
     assert not (tmp_path / "gen").exists()
 
 
+def test_a_chain_that_multiplies_beyond_the_bound_is_refused(tmp_path):
+    urdf = tmp_path / "huge.urdf"
+    urdf.write_text(_arm(j3_mimic=("j2", 1e8, 0), j4_mimic=("j3", 1e8, 0)))
+    with pytest.raises(URDFError, match=r"joint 'j4' <mimic>: resolves to q = 1e\+16 q_j2"):
+        load_tree(urdf, mimic="couple")
+    load_tree(urdf)  # each multiplier alone is within the bound
+
+
 def test_a_mimic_on_a_fixed_joint_is_ignored_with_a_warning(urdfs, tmp_path, rng):
     """Talos' grippers have fixed joints with <mimic>: nothing to couple, so ignored (one
     warning line), as Pinocchio's mimic model ignores it; the rest is coupled."""
