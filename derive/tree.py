@@ -12,6 +12,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import io
+import math
 import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -21,7 +22,7 @@ import yourdfpy
 from lxml import etree
 
 from ._elements import ElementFinding, element_findings
-from ._xmlcheck import quote_name, read_urdf_xml
+from ._xmlcheck import MAX_MAGNITUDE, quote_name, read_urdf_xml
 from .errors import (
     OptionError,
     UnsupportedJointError,
@@ -31,7 +32,7 @@ from .errors import (
 )
 from .floating import FREE_FLYER, NQ_FREE_FLYER, NV_FREE_FLYER, ROOT_JOINT
 from .inertia import pack_theta, transform_theta
-from .options import RootKind, check_root
+from .options import MimicKind, RootKind, check_mimic, check_root
 
 MOVING_TYPES = ("revolute", "continuous", "prismatic")
 PARAM_SUFFIXES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
@@ -71,6 +72,8 @@ class Body:
         lower, upper, velocity, effort: joint limits (rad or m, rad/s or m/s, N m or N);
             None where the URDF gives none.
         mimic: name of the mimicked joint, or None.
+        mimic_multiplier, mimic_offset: the ``<mimic multiplier offset>`` of a mimic joint,
+            q = multiplier q_mimicked + offset (1 and 0 where absent, as in urdfdom).
         damping, friction: the URDF's ``<dynamics damping friction>`` (viscous N m s/rad and
             Coulomb N m, or N s/m and N), 0 where absent.
     """
@@ -89,6 +92,8 @@ class Body:
     mimic: str | None = None
     damping: float = 0.0
     friction: float = 0.0
+    mimic_multiplier: float = 1.0
+    mimic_offset: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -107,6 +112,8 @@ class KinematicTree:
         gravity: (3,) gravity in the base frame (m/s^2).
         warnings: one-line notes for the user (e.g. mimic joints kept independent).
         root: ``fixed`` or ``free-flyer``.
+        mimic: ``independent`` (every movable joint is a coordinate) or ``couple`` (mimic
+            joints follow their leaders: :attr:`coupling`).
     """
 
     name: str
@@ -116,6 +123,17 @@ class KinematicTree:
     gravity: np.ndarray = field(default_factory=lambda: GRAVITY.copy())
     warnings: tuple[str, ...] = ()
     root: RootKind = "fixed"
+    mimic: MimicKind = "independent"
+
+    @functools.cached_property
+    def coupling(self):
+        """The :class:`derive.mimic.Coupling` of a ``couple`` tree with mimic joints (the
+        generalized coordinates are then the independent joints only), else None."""
+        if self.mimic != "couple" or not any(b.mimic for b in self.bodies):
+            return None
+        from .mimic import coupling_of
+
+        return coupling_of(self)
 
     @property
     def floating(self) -> bool:
@@ -189,7 +207,8 @@ INERTIA_NOISE = 1e-12
 
 
 def load_tree(path: str | os.PathLike, inertia: str = "strict",
-              strict_urdf: bool = False, root: RootKind = "fixed") -> KinematicTree:
+              strict_urdf: bool = False, root: RootKind = "fixed",
+              mimic: MimicKind = "independent") -> KinematicTree:
     """Read a URDF into a validated kinematic tree.
 
     Args:
@@ -203,6 +222,8 @@ def load_tree(path: str | os.PathLike, inertia: str = "strict",
         root: ``fixed`` (the root link is the world: arms bolted down) or ``free-flyer``
             (the root link floats, attached by Pinocchio's 6-dof ``root_joint``: legged
             robots, humanoids); see docs/derive.md, "Floating base".
+        mimic: ``independent`` (a mimic joint stays a joint of its own, with a warning) or
+            ``couple`` (it follows its leader; docs/derive.md, "Mimic joints").
 
     Returns:
         The tree, bodies in Pinocchio's joint order.
@@ -213,13 +234,18 @@ def load_tree(path: str | os.PathLike, inertia: str = "strict",
     if inertia not in INERTIA_CHECKS:
         raise OptionError("--inertia-check", inertia, "choose strict or warn")
     root_kind = check_root(root, "--root")
+    mimic_kind = check_mimic(mimic, "--mimic")
+    if mimic_kind == "couple" and root_kind == FREE_FLYER:
+        raise OptionError("--mimic", "couple with --root free-flyer",
+                          "derive a free-flyer model with --mimic independent (coupled mimic "
+                          "joints under a floating base are not supported yet)")
     data, root = read_urdf_xml(path)
     _check_size(path, root)
     findings = element_findings(root)
     if strict_urdf and findings:
         raise findings[0].error(path)
     try:
-        tree = _load(path, data, root, inertia, root_kind)
+        tree = _load(path, data, root, inertia, root_kind, mimic_kind)
     except URDFError as err:
         owner = err.element.split(" <")[0]  # joint 'j2', link 'l1' or <robot>
         near = [f for f in findings if f.element == owner or f.element.startswith(owner + " ")]
@@ -240,7 +266,7 @@ def _with_note(err: URDFError, finding: ElementFinding) -> URDFError:
 
 
 def _load(path: str | os.PathLike, data: bytes, root, inertia: str,
-          root_kind: str = "fixed") -> KinematicTree:
+          root_kind: str = "fixed", mimic_kind: str = "independent") -> KinematicTree:
     _check_structure(path, root, floating=root_kind == FREE_FLYER)
     for xpath in _IGNORED_FOR_DYNAMICS:
         for el in root.findall(xpath):
@@ -254,7 +280,8 @@ def _load(path: str | os.PathLike, data: bytes, root, inertia: str,
     except Exception as err:  # yourdfpy raises bare TypeErrors/ValueErrors on odd input
         raise URDFStructureError(path, "<robot>", f"yourdfpy cannot read it ({type(err).__name__})",
                                  "check the file against the URDF specification") from err
-    tree = _build(path, hashlib.sha256(data).hexdigest(), urdf.robot, inertia, root_kind)
+    tree = _build(path, hashlib.sha256(data).hexdigest(), urdf.robot, inertia, root_kind,
+                  mimic_kind)
     if unnamed:
         note = f"<robot> has no name; armdyn uses the file's, {quote_name(root.get('name'))}"
         tree = replace(tree, warnings=(note, *tree.warnings))
@@ -478,8 +505,8 @@ def _massless_problem(m: float, ic: np.ndarray) -> tuple[str, str] | None:
     return None
 
 
-def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed"
-           ) -> KinematicTree:
+def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed",
+           mimic_kind: str = "independent") -> KinematicTree:
     links = {link.name: link for link in robot.links}
     children: dict[str, list] = {}
     child_links = set()
@@ -490,6 +517,8 @@ def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed"
     bodies: list[Body] = []
     thetas: list[np.ndarray] = []
     warnings: list[str] = []
+    if mimic_kind == "couple":
+        _check_couplable(path, robot.joints, warnings)
 
     # Depth first, children by joint name (Pinocchio's order), with an explicit stack: a long
     # chain of fixed joints must not hit Python's recursion limit.
@@ -518,7 +547,7 @@ def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed"
         axis = axis / np.abs(axis).max()
         lim = j.limit
         mimic = j.mimic.joint if j.mimic is not None else None
-        if mimic is not None:
+        if mimic is not None and mimic_kind != "couple":
             warnings.append(f"joint {quote_name(j.name)} mimics {quote_name(mimic)}; "
                             "armdyn keeps it as an independent joint, as Pinocchio does")
         bodies.append(Body(
@@ -529,6 +558,8 @@ def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed"
             velocity=None if lim is None else lim.velocity,
             effort=None if lim is None else lim.effort,
             mimic=mimic,
+            mimic_multiplier=_mimic_value(j.mimic, "multiplier", 1.0),
+            mimic_offset=_mimic_value(j.mimic, "offset", 0.0),
             damping=float(getattr(j.dynamics, "damping", None) or 0.0),
             friction=float(getattr(j.dynamics, "friction", None) or 0.0)))
         thetas.append(_link_theta(path, links[j.child], inertia, warnings))
@@ -542,8 +573,51 @@ def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed"
     bodies = [_with_theta(b, t) for b, t in zip(bodies, thetas, strict=True)]
     _massless_subtrees(bodies, warnings)
     name = robot.name
-    return KinematicTree(name=name, path=str(path), sha256=sha, bodies=tuple(bodies),
-                         warnings=tuple(warnings), root=root_kind)
+    tree = KinematicTree(name=name, path=str(path), sha256=sha, bodies=tuple(bodies),
+                         warnings=tuple(warnings), root=root_kind, mimic=mimic_kind)
+    if tree.coupling is not None:
+        _check_coupling(path, tree.coupling)
+    return tree
+
+
+def _check_coupling(path: object, coupling) -> None:
+    """Each follower's resolved map q = m q_leader + o within ±MAX_MAGNITUDE (a chain of
+    mimics multiplies its multipliers: 1e200 twice would overflow M_r to inf)."""
+    for f in coupling.followers:
+        if not all(math.isfinite(x) and abs(x) <= MAX_MAGNITUDE
+                   for x in (f.multiplier, f.offset)):
+            raise URDFValueError(path, f"joint {quote_name(f.joint)} <mimic>",
+                                 f"resolves to q = {f.multiplier:g} q_{f.leader} + "
+                                 f"{f.offset:g}, beyond ±{MAX_MAGNITUDE:g}",
+                                 "give the multiplier and offset of a real coupling (or "
+                                 "derive with --mimic independent)")
+
+
+def _mimic_value(mimic, attr: str, default: float) -> float:
+    """A ``<mimic>`` attribute as a float, ``default`` without ``<mimic>`` or the attribute."""
+    value = None if mimic is None else getattr(mimic, attr, None)
+    return default if value is None else float(value)
+
+
+def _check_couplable(path: object, joints, warnings: list[str]) -> None:
+    """Under ``--mimic couple`` the joint a movable mimic joint follows must be movable (a
+    fixed joint has no coordinate to follow). A ``<mimic>`` on a fixed joint couples nothing:
+    it is ignored with a warning, as Pinocchio's mimic model ignores it (Talos' grippers)."""
+    types = {j.name: j.type for j in joints}
+    for j in sorted(joints, key=lambda jj: jj.name.encode()):
+        if j.mimic is None:
+            continue
+        label = f"joint {quote_name(j.name)} <mimic>"
+        if j.type not in MOVING_TYPES:
+            warnings.append(f"joint {quote_name(j.name)} is {j.type}; its <mimic> of "
+                            f"{quote_name(j.mimic.joint)} is ignored, as Pinocchio does")
+            continue
+        target = j.mimic.joint
+        if types.get(target) not in MOVING_TYPES:
+            raise UnsupportedJointError(path, label, f"mimics {quote_name(target)}, a "
+                                        f"{types.get(target)} joint, which has no coordinate "
+                                        "to follow", f"make {quote_name(target)} movable, "
+                                        "remove <mimic>, or derive with --mimic independent")
 
 
 def massless_bodies(bodies: tuple[Body, ...] | list[Body]) -> list[int]:
