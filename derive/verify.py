@@ -392,7 +392,8 @@ def _pd_margin(M: np.ndarray, light: np.ndarray) -> float:
     keep = np.setdiff1d(np.arange(len(M)), light)
     S = 0.5 * (M + M.T)
     off = np.abs(M[light]).max() + np.abs(M[:, light]).max() if light.size else 0.0
-    return float(np.linalg.eigvalsh(S[np.ix_(keep, keep)]).min() - off)
+    low = float(np.linalg.eigvalsh(S[np.ix_(keep, keep)]).min()) if keep.size else 0.0
+    return low - off  # nothing massive at all: M must be exactly zero
 
 
 def _mimic_checks(sym: SymbolicModel, compiled: CompiledModel, ref: CoupledReference,

@@ -108,6 +108,25 @@ def test_massless_joint_makes_the_inverse_checks_not_applicable(tmp_path):
     assert rows["fd_vs_aba"]["skipped"] and rows["m_vs_crba"]["skipped"] is None
 
 
+def test_a_robot_without_any_inertial_verifies_its_regressor(tmp_path):
+    """A kinematics-only URDF (no <inertial> at all: what identification may start from):
+    M = 0, checked as such; the rows of q̈ do not apply; no crash."""
+    path = tmp_path / "bare.urdf"
+    path.write_text('<robot name="bare"><link name="l0"/><link name="l1"/><link name="l2"/>'
+                    '<joint name="j1" type="revolute"><parent link="l0"/><child link="l1"/>'
+                    '<origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>'
+                    '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+                    '<joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>'
+                    '<origin xyz="0.2 0 0"/><axis xyz="0 1 0"/>'
+                    '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>')
+    report = run_checks(path, n_states=2)
+    assert report.passed, format_report(report)
+    assert {c.id for c in report.checks if c.skipped} == {
+        "compiled.forward_dynamics", "fd_vs_aba", "dddq_vs_pinocchio"}
+    assert report.check("m_positive_definite").error == 0.0  # M is exactly zero
+    assert "2 joint(s) ('j1', 'j2')" in report.check("fd_vs_aba").skipped
+
+
 def test_a_massless_joint_does_not_hide_a_singular_mass_matrix(tmp_path):
     """The zero rows are tested, not assumed: the positive-definiteness margin is the smallest
     eigenvalue off the massless joints less their largest entry in M."""
