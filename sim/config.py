@@ -52,6 +52,9 @@ class RunConfig:
         eps0: initial boundary layer (units of theta times N m ... see docs/controller.md).
         eps_k: decay rate k of eps, 1/s.
         eps_min: floor of eps (>= 0; 0 reproduces the unfloored law; default EPS_MIN).
+        layer_room: the layer guard of Spong's law, 1/s (0: off; > 0: each sample uses
+            eps >= rho_hat^2 |L0^-1 Y|_F^2 / layer_room, M0(q) = L0 L0^T the nominal M;
+            ``sim.tuning.layer_room`` derives it, docs/controller.md).
         gain: one of GAINS.
         L: the fixed adaptation gain (used when gain == "fixed").
         fuzzy: the fuzzy gain's configuration (used when gain == "fuzzy").
@@ -82,6 +85,7 @@ class RunConfig:
     eps0: float = 1.0
     eps_k: float = 1.0
     eps_min: float = EPS_MIN
+    layer_room: float = 0.0
     gain: str = "fixed"
     L: float = 1.0
     fuzzy: FuzzyConfig = field(default_factory=FuzzyConfig)

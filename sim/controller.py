@@ -6,6 +6,8 @@ With q~ = q - q_d (Eq. 6, dots restored, see docs/controller.md):
     tau = Y(q, dq, v, a) (theta0 + u) - K_D r                               (Eq. 7)
     u = -rho_hat w / |w|          if rho_hat |w| > eps,  w = Y^T r          (Eq. 9)
       = -(rho_hat^2 / eps) w      otherwise
+    (layer guard, optional: the sample uses eps >= rho_hat^2 |L0^-1 Y|_F^2 / room,
+     M0(q) = L0 L0^T, so that the layer's gain keeps the sampled loop stable)
     d rho_hat / dt = L |w|,   d eps / dt = -k eps  (floored at eps_min)    (Eq. 10)
 
 rho_hat and eps are controller states, updated once per control period (rho_hat by the
@@ -18,6 +20,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import scipy.linalg
 
 from .config import RunConfig
 from .fuzzy import FuzzyGain
@@ -71,7 +74,9 @@ class RobustAdaptive(ControlLaw):
 
     Attributes:
         rho_hat: current bound estimate.
-        eps: current boundary layer.
+        eps: current boundary layer (the state of Eq. 10).
+        eps_used: the boundary layer the last sample used: eps, or the layer guard's floor
+            when that was larger.
     """
 
     def __init__(self, cfg: RunConfig) -> None:
@@ -83,6 +88,8 @@ class RobustAdaptive(ControlLaw):
         self.decay = math.exp(-cfg.eps_k * cfg.dt)
         self.rho_hat = float(cfg.rho0)
         self.eps = float(cfg.eps0)
+        self.eps_used = self.eps
+        self.layer_room = float(cfg.layer_room)
 
     def errors(self, t: float, q: np.ndarray, dq: np.ndarray) -> dict[str, np.ndarray]:
         """e = q - q_d, de = dq - dq_d, v, a, r of Eq. 6 at time t (s); each (n,)."""
@@ -92,9 +99,20 @@ class RobustAdaptive(ControlLaw):
         """The adaptation gain L at this sample."""
         return self.fuzzy(e, de) if self.gain_kind == "fuzzy" else self.L_fixed
 
-    def robust_term(self, w: np.ndarray) -> np.ndarray:
-        """u of Eq. 9 for w = Y^T r, with the current rho_hat and eps; (p,)."""
-        rho, eps = self.rho_hat, self.eps
+    def guarded_eps(self, q: np.ndarray, Y: np.ndarray) -> float:
+        """The boundary layer this sample uses: eps, or with the layer guard on at least
+        rho_hat^2 |L0^-1 Y|_F^2 / layer_room (M0(q) = L0 L0^T, the nominal mass matrix)."""
+        if self.layer_room <= 0.0:
+            return self.eps
+        L0 = np.linalg.cholesky(self.model.mass_matrix(q, self.theta0))
+        Z = scipy.linalg.solve_triangular(L0, Y, lower=True)
+        return max(self.eps, self.rho_hat ** 2 * float(np.sum(Z * Z)) / self.layer_room)
+
+    def robust_term(self, w: np.ndarray, eps: float | None = None) -> np.ndarray:
+        """u of Eq. 9 for w = Y^T r, with the current rho_hat and ``eps`` (default: the
+        current eps); (p,)."""
+        rho = self.rho_hat
+        eps = self.eps if eps is None else eps
         nw = math.sqrt(float(np.sum(w * w)))
         if rho * nw > eps:
             return -rho * (w / nw)
@@ -118,7 +136,8 @@ class RobustAdaptive(ControlLaw):
         w = Y.T @ s["r"]
         nw = math.sqrt(float(np.sum(w * w)))
         L = self.gain(s["e"], s["de"])
-        u = self.robust_term(w)
+        self.eps_used = self.guarded_eps(q, Y)
+        u = self.robust_term(w, self.eps_used)
         tau = Y @ (self.theta0 + u) - self.Kd * s["r"]
         return clip(tau, self.tau_max), L, nw
 

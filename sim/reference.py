@@ -64,7 +64,7 @@ def run_reference(cfg: RunConfig) -> Result:
             tau, L, nw, rho, eps = np.zeros(n), 0.0, 0.0, 0.0, 0.0
         else:
             tau, L, nw = ctrl.control(t, qm, dqm)
-            rho, eps = ctrl.rho_hat, ctrl.eps
+            rho, eps = ctrl.rho_hat, getattr(ctrl, "eps_used", ctrl.eps)
         logs["q"][k], logs["dq"][k], logs["tau"][k] = q, dq, tau
         logs["L"][k], logs["rho"][k], logs["eps"][k] = L, rho, eps
         if theta_hat is not None:

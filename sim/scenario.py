@@ -28,6 +28,7 @@ from .config import EPS_MIN, INTEGRATORS, RunConfig
 from .derived import Design, design, loaded
 from .errors import ScenarioError
 from .fuzzy import FuzzyConfig, is_finite_number
+from .tuning import layer_room
 
 PAPER = ("paper-cos", "paper-sin")
 """The paper's two scenarios (``--scenario paper``)."""
@@ -45,7 +46,7 @@ SWEEP_KEYS = ("L", "payload", "eps_min")
 _TOP = {"description", "extends", "model", "payload", "trajectory", "initial", "t_end", "dt",
         "substeps", "integrator", "save_every", "Kd", "Lambda", "bandwidth_hz", "rho0",
         "eps0", "eps_k", "eps_min", "tau_max", "noise", "controllers", "sweep", "q_limit",
-        "dq_limit", "lock"}
+        "dq_limit", "lock", "layer_guard"}
 _REQUIRED = ("model", "trajectory", "t_end", "dt", "controllers")
 _EXCLUSIVE = ({"bandwidth_hz"}, {"Kd", "Lambda"})
 """Gains are derived from a bandwidth or given: a file that sets one drops the other it
@@ -289,6 +290,8 @@ def _validate(path: object, s: dict) -> None:
     if is_finite_number(s.get("eps_min", EPS_MIN)) and s.get("eps_min", EPS_MIN) > s.get(
             "eps0", 1.0):
         raise ScenarioError(path, "eps_min", "must not exceed eps0")
+    if not isinstance(s.get("layer_guard", False), bool):
+        raise ScenarioError(path, "layer_guard", f"{s['layer_guard']!r}: give true or false")
     if s.get("tau_max") is not None:
         _vec3(path, "tau_max", s["tau_max"], n)
     _validate_payload(path, s.get("payload", {}))
@@ -478,6 +481,7 @@ def _run_config(sc: Scenario, model: CompiledModel, ctrl: dict, override: dict,
     n = model.nv
     traj, q0, dq0 = d.traj, d.q0, d.dq0
     theta, rho0, eps0, eps_min, record = loaded(sc.path, s, model, d)
+    room = layer_room(d.loop, d.Lam) if s.get("layer_guard", False) else 0.0
     noise = s.get("noise", {})
     fixed = ctrl["name"] == "fixed"
     name = "robust" if ctrl["name"] in ROBUST_NAMES else ctrl["name"]
@@ -492,6 +496,7 @@ def _run_config(sc: Scenario, model: CompiledModel, ctrl: dict, override: dict,
         integrator=s.get("integrator", "rk4"), controller=name, gamma=gamma, q0=q0, dq0=dq0,
         Kd=d.Kd.copy(), Lam=d.Lam.copy(), rho0=rho0, eps0=eps0,
         eps_k=float(s.get("eps_k", 1.0)), eps_min=eps_min,
+        layer_room=room,
         gain="fixed" if fixed else "fuzzy", L=float(ctrl.get("L", 1.0)),
         fuzzy=FuzzyConfig(**ctrl.get("fuzzy", {})),
         tau_max=None if s.get("tau_max") is None else np.asarray(
@@ -499,7 +504,7 @@ def _run_config(sc: Scenario, model: CompiledModel, ctrl: dict, override: dict,
         noise_q=float(noise.get("q", 0.0)), noise_dq=float(noise.get("dq", 0.0)),
         seed=int(noise.get("seed", 0)), q_limit=float(s.get("q_limit", 10.0)),
         dq_limit=float(s.get("dq_limit", 100.0)), label=f"{sc.name}/{ctrl['name']}",
-        derived={**d.record, **record})
+        derived={**d.record, **record, "layer_room": room})
 
 
 def runs(sc: Scenario, model: CompiledModel | None = None) -> list[RunSpec]:

@@ -45,7 +45,7 @@ class CSim(ctypes.Structure):
         ("gain", ctypes.c_int), ("L", _D), ("fuzzy", CFuzzy), ("axes", ctypes.c_int),
         ("e_max", _D), ("de_max", _D), ("f_lam", _D), ("L_min", _D), ("L_max", _D),
         ("tau_max", _DP), ("noise", _DP), ("q_limit", _D), ("dq_limit", _D),
-        ("gamma", _DP), ("integrator", ctypes.c_int),
+        ("gamma", _DP), ("integrator", ctypes.c_int), ("layer_room", _D),
     ]
 
 
@@ -152,6 +152,7 @@ def run_c(cfg: RunConfig) -> Result:
     s.integrator = INTEGRATORS.index(cfg.integrator)  # the order of ARMDYN_INT_*
     s.controller = CONTROLLERS.index(cfg.controller)  # the order of ARMDYN_CTRL_*
     s.rho0, s.eps0, s.eps_k, s.eps_min = cfg.rho0, cfg.eps0, cfg.eps_k, cfg.eps_min
+    s.layer_room = cfg.layer_room
     s.gain, s.L = GAINS.index(cfg.gain), cfg.L
     f = cfg.fuzzy
     s.fuzzy = c_struct()

@@ -220,6 +220,24 @@ def layer_gain_limit(model: CompiledModel, Kd: np.ndarray, Lam: np.ndarray, dt: 
     return best
 
 
+def layer_room(loop: SampledLoop, Lam: np.ndarray) -> float:
+    """The layer guard's room, 1/s: 2 / (dt · margin) − max Λ − κ_max.
+
+    Inside the boundary layer Spong's law adds γ Y Yᵀ (γ = ρ̂²/ε) to K_D. With
+    M0 = L0 L0ᵀ, Weyl's inequality gives κ_max(K_D + γ Y Yᵀ, M0) ≤ κ_max(K_D, M0) +
+    γ ‖L0⁻¹ Y‖₂² ≤ κ_K + γ ‖L0⁻¹ Y‖_F², and for Λ = λ I the loop keeps s* ≥ margin while
+    dt (λ + κ) ≤ 2 / margin (:func:`stability_scale`). So a sample whose
+    γ ‖L0⁻¹ Y‖_F² ≤ room keeps the margin, with κ_K the largest over the reference
+    (``loop.kappa``). For a Λ that is not uniform this uses max Λ, an approximation.
+
+    Returns:
+        room > 0, or 0 when the gains alone use the whole margin (the guard then turns the
+        robust term off).
+    """
+    room = 2.0 / (loop.dt * loop.margin) - float(np.max(Lam)) - loop.kappa[1]
+    return max(room, 0.0)
+
+
 # ---------------------------------------------------------------- reference from limits
 
 DEFAULT_HALF_RANGE = math.pi

@@ -65,3 +65,26 @@ def test_arms_meet_the_bars(name):
     """Each robot in 0.4-1.8 s of CPU (10 s simulated at 2-4 kHz, five laws): quick enough
     for the quick subset, so a regression of any law or derived setting is caught there."""
     _check_bars(name, _entries(name))
+
+
+def test_a_known_bound_needs_the_layer_guard():
+    """ρ̂(0) = ρ (`rho0: "bound"`) on Panda: the boundary layer's gain leaves the sampled
+    limit within milliseconds (Y grows with Λ ė), unless the layer guard floors ε at every
+    sample; with it the run finishes and tracks within the bar (docs/controller.md)."""
+    from armdyn.sim.scenario import Scenario
+
+    if example_robot_urdf("panda.urdf") is None:
+        pytest.skip("example-robot-data has no panda.urdf")
+    base = load_scenario("arms-panda")
+    fixed = [c for c in base.settings["controllers"] if c["name"] == "fixed"]
+    out = {}
+    for guard in (False, True):
+        s = {**base.settings, "rho0": "bound", "t_end": 1.0, "layer_guard": guard,
+             "controllers": fixed}
+        (spec,) = runs(Scenario(base.name, base.path, s))
+        res, cause = simulate(spec, in_sweep=True)
+        out[guard] = run_metrics(spec, res, cause)
+    assert out[False]["status"] == "diverged" and out[False]["derived"]["layer_room"] == 0.0
+    assert out[True]["status"] == "finished", out[True]["cause"]
+    assert out[True]["derived"]["layer_room"] > 0.0
+    assert max(out[True]["rms_tail"]) <= BAR

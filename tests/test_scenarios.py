@@ -102,6 +102,7 @@ BAD = [
     ({"eps_min": "auto"}, "eps_min"),
     ({"initial": "moving"}, "initial"),
     ({"lock": "panda_finger_joint1"}, "lock"),
+    ({"layer_guard": "yes"}, "layer_guard"),
 ]
 
 

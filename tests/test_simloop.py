@@ -135,3 +135,41 @@ def test_unknown_integrator_is_one_line(paper_config, runner):
     with pytest.raises(OptionError, match="integrator") as info:
         runner(paper_config(t_end=0.01, integrator="rk45"))
     assert "\n" not in str(info.value)
+
+
+def test_layer_guard_is_the_same_in_both_loops_and_floors_eps(paper_config):
+    """With the layer guard, eps used at a sample is max(the Eq. 10 state, rho_hat^2
+    trace(Y^T M0^-1 Y) / room), recomputed here from the logs by a dense solve (the loops
+    use a Cholesky factor); it binds on part of this run, and C equals numpy."""
+    from armdyn.sim.controller import sliding_errors
+
+    cfg = paper_config(kind="sin", t_end=0.3, rho0=10.0, layer_room=8000.0,
+                       q0=np.array([0.05, -0.05, 0.1]))
+    got, ref = run_c(cfg), run_reference(cfg)
+    assert got.status == ref.status == 0
+    for name in FIELDS:
+        a, b = getattr(got, name), getattr(ref, name)
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-9 * (1.0 + np.max(np.abs(b))),
+                                   err_msg=name)
+    t = np.arange(got.q.shape[0]) * cfg.dt
+    state = np.maximum(cfg.eps0 * np.exp(-cfg.eps_k * t), cfg.eps_min)
+    floor = np.empty_like(state)
+    for k in range(len(t)):
+        s = sliding_errors(cfg.traj, cfg.vec("Lam"), t[k], got.q[k], got.dq[k])
+        Y = cfg.model.regressor(got.q[k], got.dq[k], s["v"], s["a"])
+        M0 = cfg.model.mass_matrix(got.q[k], cfg.theta0)
+        floor[k] = got.rho_hat[k] ** 2 * np.trace(Y.T @ np.linalg.solve(M0, Y)) / 8000.0
+    np.testing.assert_allclose(got.eps, np.maximum(state, floor), rtol=1e-9, atol=0)
+    binds = floor > state
+    assert 0.05 < binds.mean() < 0.95  # a test of both branches
+
+
+def test_layer_guard_off_is_the_plain_law(paper_config):
+    """layer_room = 0 (the default) leaves Spong's law as it was, bit for bit."""
+    cfg = paper_config(kind="sin", t_end=0.2, rho0=10.0)
+    a, b = run_c(cfg), run_c(dataclasses.replace(cfg, layer_room=0.0))
+    for name in FIELDS:
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    t = np.arange(a.q.shape[0]) * cfg.dt
+    np.testing.assert_allclose(a.eps, np.maximum(cfg.eps0 * np.exp(-cfg.eps_k * t),
+                                                 cfg.eps_min), rtol=1e-12, atol=0)

@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 from armdyn.cli import main
 from armdyn.derive.loader import load
@@ -434,3 +435,32 @@ def test_locked_joints_leave_the_model(tmp_path, panda, rng):
     bad = _scenario(tmp_path, "bad", lock=["panda_joint9"])
     with pytest.raises(ScenarioError, match=r"lock\[0\]: 'panda_joint9' is no movable joint"):
         load_scenario(str(bad), model=str(panda.folder))
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_layer_room_keeps_the_margin_at_the_guarded_gain(seed):
+    """The layer guard's bound (Weyl): with γ = room / ‖L0⁻¹ Y‖_F², K_D + γ Y Yᵀ keeps
+    s* ≥ the margin, by stability_scale's generalized eigenvalues (another route than the
+    bound); and the gain is not wasted: 1.5 γ loses it, for a Y of rank one."""
+    from armdyn.sim.tuning import MARGIN, SampledLoop, layer_room, stability_scale
+
+    rng = np.random.default_rng(seed)
+    n, dt, lam = 5, 1e-3, 40.0
+    A = rng.standard_normal((n, n))
+    M = A @ A.T + 0.05 * np.eye(n)
+    Kd = rng.uniform(1.0, 20.0, n)
+    kappa = scipy.linalg.eigh(np.diag(Kd), M, eigvals_only=True)
+    loop = SampledLoop(dt, stability_scale(M, np.diag(Kd), np.full(n, lam), dt), 0.0,
+                       (float(kappa[0]), float(kappa[-1])))
+    room = layer_room(loop, np.full(n, lam))
+    assert room > 0
+    for Y in (rng.standard_normal((n, 12)), np.outer(rng.standard_normal(n), np.ones(3))):
+        L0 = np.linalg.cholesky(M)
+        gamma = room / float(np.sum(np.linalg.solve(L0, Y) ** 2))
+        s = stability_scale(M, np.diag(Kd) + gamma * Y @ Y.T, np.full(n, lam), dt)
+        assert s >= MARGIN * (1 - 1e-9)
+    # rank one: ‖·‖_F = ‖·‖₂, so κ(K_D + 1.5 γ Y Yᵀ) ≥ 1.5 room > room + κ_K, the most the
+    # margin allows, whenever κ_K < room / 2
+    assert kappa[-1] < 0.5 * room
+    s_over = stability_scale(M, np.diag(Kd) + 1.5 * gamma * Y @ Y.T, np.full(n, lam), dt)
+    assert s_over < MARGIN

@@ -16,6 +16,9 @@
  *   clip      tau to +-tau_max
  *   plant     substeps of M(q) ddq = tau - (C dq + G), tau held (zero-order hold): RK4, or
  *             semi-implicit Euler (dq += h ddq, q += h dq; one evaluation per substep)
+ *             layer guard (optional): the law uses max(eps, rho^2 |L0^-1 Y|_F^2 / room),
+ *             M0 = L0 L0^T the nominal M(q), so that the boundary layer's gain
+ *             (rho^2 / eps) Y Y^T keeps the sampled loop stable (docs/controller.md)
  *   update    robust: Eq. 10 rho += dt L |w|;  eps = max(eps_min, eps exp(-k dt))
  *             slotine-li: theta_hat -= dt Gamma w
  * sim/reference.py performs the same operations in the same order; the numpy laws
@@ -42,9 +45,10 @@ typedef struct work {
     double *sn, *cs, *sn_d, *cs_d; /* sin, cos of the reference phases; of w dt */
 } work;
 
-/* In-place Cholesky M = L L^T (lower, row-major) and solve M x = b; b overwritten by x.
- * inv (n) receives 1 / diag(L): multiplying by it is cheaper than dividing. */
-static int chol_solve(int n, double *M, double *b, double *inv)
+/* In-place Cholesky M = L L^T (lower triangle, row-major; the upper one is left as it
+ * was). inv (n) receives 1 / diag(L): multiplying by it is cheaper than dividing.
+ * Returns 1 when M is not positive definite. */
+static int chol_factor(int n, double *M, double *inv)
 {
     int i, j, k;
     for (j = 0; j < n; ++j) {
@@ -67,6 +71,16 @@ static int chol_solve(int n, double *M, double *b, double *inv)
             }
             Mi[j] = s * inv[j];
         }
+    }
+    return 0;
+}
+
+/* In-place Cholesky of M and solve M x = b; b overwritten by x (see chol_factor). */
+static int chol_solve(int n, double *M, double *b, double *inv)
+{
+    int i, k;
+    if (chol_factor(n, M, inv)) {
+        return 1;
     }
     for (i = 0; i < n; ++i) {
         const double *Mi = M + i * n;
@@ -287,11 +301,40 @@ static void y_transpose_r(const armdyn_sim *s, work *wk, const double *r)
     }
 }
 
-/* Spong's law (Eq. 7, 9), as sim.controller.RobustAdaptive.control. */
+/* |L0^-1 Y|_F^2 with M0(qm) = L0 L0^T the nominal mass matrix (Y in wk->Y): column by
+ * column forward substitution; wk->M, wk->inv and wk->acc are scratch here. */
+static int whitened_norm2(const armdyn_sim *s, work *wk, const double *qm, double *out)
+{
+    const int n = s->n, p = s->p;
+    double *z = wk->acc, sum = 0.0;
+    int i, j, k;
+    if (s->mass_matrix(qm, s->theta0, wk->M) != 0) {
+        return ARMDYN_SIM_MODEL_ERROR;
+    }
+    if (chol_factor(n, wk->M, wk->inv)) {
+        return ARMDYN_SIM_NOT_PD;
+    }
+    for (j = 0; j < p; ++j) {
+        for (i = 0; i < n; ++i) {
+            const double *Li = wk->M + i * n;
+            double t = wk->Y[i * p + j];
+            for (k = 0; k < i; ++k) {
+                t -= Li[k] * z[k];
+            }
+            z[i] = t * wk->inv[i];
+            sum += z[i] * z[i];
+        }
+    }
+    *out = sum;
+    return ARMDYN_SIM_OK;
+}
+
+/* Spong's law (Eq. 7, 9), as sim.controller.RobustAdaptive.control; *eps_used is eps, or
+ * the layer guard's floor when that is larger. */
 static int law_robust(const armdyn_sim *s, work *wk, const double *qm, const double *dqm,
                       const double *e, const double *de, const double *v, const double *a,
                       const double *r, double rho, double eps, double *tau, double *L_out,
-                      double *nw_out)
+                      double *nw_out, double *eps_used)
 {
     const int p = s->p;
     double tmp[64];
@@ -300,6 +343,17 @@ static int law_robust(const armdyn_sim *s, work *wk, const double *qm, const dou
     if (s->regressor(qm, dqm, v, a, wk->Y) != 0) {
         return ARMDYN_SIM_MODEL_ERROR;
     }
+    if (s->layer_room > 0.0) {
+        double z2;
+        int st = whitened_norm2(s, wk, qm, &z2);
+        if (st != ARMDYN_SIM_OK) {
+            return st;
+        }
+        if (rho * rho * z2 / s->layer_room > eps) {
+            eps = rho * rho * z2 / s->layer_room;
+        }
+    }
+    *eps_used = eps;
     y_transpose_r(s, wk, r);
     nw = norm(p, wk->w);
     *L_out = s->gain == ARMDYN_GAIN_FUZZY ? fuzzy_gain(s, e, de, tmp) : s->L;
@@ -373,13 +427,14 @@ static int law_pd_gravity(const armdyn_sim *s, work *wk, const double *qm, const
  * and *nw_out (|Y^T r|), else 0. */
 static int control(const armdyn_sim *s, work *wk, const double *qm, const double *dqm,
                    double rho, double eps, double *tau, double *qd, double *dqd,
-                   double *L_out, double *nw_out)
+                   double *L_out, double *nw_out, double *eps_used)
 {
     const int n = s->n;
     double e[64], de[64], v[64], a[64], r[64], ddqd[64];
     int i, st = ARMDYN_SIM_OK;
     *L_out = 0.0; /* also the logged values when the model fails below */
     *nw_out = 0.0;
+    *eps_used = eps;
     if (has_traj(s)) { /* always, but for free motion (no law) where it is optional */
         errors(s, wk, qm, dqm, e, de, v, a, r, qd, dqd, ddqd);
     } else {
@@ -392,7 +447,8 @@ static int control(const armdyn_sim *s, work *wk, const double *qm, const double
     }
     switch (s->controller) {
     case ARMDYN_CTRL_ROBUST:
-        st = law_robust(s, wk, qm, dqm, e, de, v, a, r, rho, eps, tau, L_out, nw_out);
+        st = law_robust(s, wk, qm, dqm, e, de, v, a, r, rho, eps, tau, L_out, nw_out,
+                        eps_used);
         break;
     case ARMDYN_CTRL_SLOTINE_LI:
         st = law_slotine_li(s, wk, qm, dqm, v, a, r, tau);
@@ -448,7 +504,8 @@ static int check_args(const armdyn_sim *s, const armdyn_sim_log *log)
             || s->traj_w == NULL || s->traj_phi == NULL)) {
         return 1;
     }
-    if (s->controller == ARMDYN_CTRL_ROBUST && !(s->eps_min >= 0.0)) {
+    if (s->controller == ARMDYN_CTRL_ROBUST
+        && (!(s->eps_min >= 0.0) || !(s->layer_room >= 0.0) || !isfinite(s->layer_room))) {
         return 1;
     }
     if (s->controller == ARMDYN_CTRL_SLOTINE_LI) {
@@ -475,7 +532,7 @@ int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done)
     int n, p, i, j, robust, st = ARMDYN_SIM_OK;
     long k;
     double *buf, *q, *dq, *qm, *dqm, *tau;
-    double rho, eps, L = 0.0, nw = 0.0, h, decay, qd[64], dqd[64];
+    double rho, eps, eps_used = 0.0, L = 0.0, nw = 0.0, h, decay, qd[64], dqd[64];
     work wk;
     *done = 0;
     if (check_args(s, log)) {
@@ -534,7 +591,7 @@ int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done)
             }
         }
         reference_phase(s, &wk, k);
-        st = control(s, &wk, qm, dqm, rho, eps, tau, qd, dqd, &L, &nw);
+        st = control(s, &wk, qm, dqm, rho, eps, tau, qd, dqd, &L, &nw, &eps_used);
         if (log->qd != NULL) {
             memcpy(log->qd + k * n, qd, (size_t)n * sizeof(double));
         }
@@ -545,7 +602,7 @@ int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done)
         memcpy(log->dq + k * n, dq, (size_t)n * sizeof(double));
         log->L[k] = L;
         log->rho_hat[k] = rho;
-        log->eps[k] = eps;
+        log->eps[k] = eps_used;
         if (log->theta_hat != NULL) {
             memcpy(log->theta_hat + k * p, wk.theta_hat, (size_t)p * sizeof(double));
         }

@@ -82,11 +82,15 @@ typedef struct armdyn_sim {
     double dq_limit;            /* divergence: |dq_i| > dq_limit rad/s */
     const double *gamma;        /* (p) diagonal of Gamma (Slotine-Li), or NULL for others */
     int integrator;             /* ARMDYN_INT_* */
+    double layer_room;          /* > 0: the layer guard of Spong's law, eps used at a sample
+                                   >= rho_hat^2 |L0^-1 Y|_F^2 / layer_room with M0 = L0 L0^T
+                                   the nominal M(q) (docs/controller.md); 0: off */
 } armdyn_sim;
 
 /** Logs, each with n_steps + 1 rows; sample k is at t_k = k dt, tau[k] is held on
  *  [t_k, t_k+1), L[k], rho_hat[k], eps[k], theta_hat[k] are the values used at t_k
- *  (L, rho_hat and eps are 0 for the laws that have none). */
+ *  (L, rho_hat and eps are 0 for the laws that have none; eps is the guarded one when the
+ *  layer guard raised it). */
 typedef struct armdyn_sim_log {
     double *q;        /* (n_steps + 1, n) true state */
     double *dq;       /* (n_steps + 1, n) */
