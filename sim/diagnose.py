@@ -15,11 +15,13 @@ apart, each with the time it first showed (its onset); the earliest onset is the
   dt·λmax(M⁻¹(K_D + M̂Λ)) ≳ 2.
 - ``robust-gain``: the same radius above 1 only with the robust term's gain added to K,
   ``K = K_D + g Y Yᵀ``, where g = ρ̂²/ε inside the boundary layer and ρ̂/‖Yᵀr‖ outside
-  (the gain the sampled law applied), and ρ̂ running away: at the divergence it is more
-  than :data:`RUNAWAY` times both its value at the onset and the true bound ‖θ − θ0‖.
-  Beyond its sampled limit alone the robust term only chatters with a bounded amplitude
-  (the paper's converged runs spend half their samples there, docs/controller.md); it
-  diverges when the chatter feeds ρ̂ (ρ̂̇ = L‖Yᵀr‖) and the amplitude ρ̂‖Y‖ grows with it.
+  (the gain the sampled law applied), and the chatter's amplitude ρ̂‖Y‖_F growing: at the
+  divergence more than :data:`RUNAWAY` times its value at the onset, through ρ̂ (ρ̂ running
+  away, above RUNAWAY times both its onset value and the true bound ‖θ − θ0‖) or through Y
+  (a = q̈_d − Λė grows with the error: a run started at ρ̂ = ρ diverges so within
+  milliseconds, ρ̂ unchanged). Beyond its sampled limit alone the robust term only chatters
+  with a bounded amplitude (the paper's converged runs spend half their samples there,
+  docs/controller.md); it diverges when the amplitude grows.
 - ``saturation``: from the onset on, at least half (:data:`SUSTAINED`) of the samples hold
   some joint's torque at ``tau_max``.
 - ``joint-limit``: none of the above; the loop was stable and unsaturated when ``|q|`` or
@@ -204,6 +206,12 @@ def _runaway(cfg: RunConfig, res: Result, j: int) -> bool:
     return bool(end > RUNAWAY * max(res.rho_hat[j], cfg.rho_true()))
 
 
+def _amplitude_grew(res: Result, lin: _Linearized, i: int) -> bool:
+    """ρ̂‖Y‖_F at the last linearized sample above RUNAWAY times its value at sample i."""
+    amp = res.rho_hat[lin.idx] * np.sqrt(np.trace(lin.YYt, axis1=1, axis2=2))
+    return bool(amp[-1] > RUNAWAY * amp[i] > 0.0)
+
+
 def _vec(x: np.ndarray) -> str:
     return "[" + ", ".join(f"{v:.3g}" for v in np.ravel(x)) + "]"
 
@@ -246,14 +254,25 @@ def _robust(cfg: RunConfig, res: Result, lin: _Linearized, i: int, t: float) -> 
     onset = float(res.t[j])
     gain = "fuzzy.L_max" if cfg.gain == "fuzzy" else "L"
     eps = float(res.rho_hat[j] ** 2 / g_lim) if g_lim > 0 else None
+    if _runaway(cfg, res, j):
+        why = (f"rho_hat ran away to {res.rho_hat[-1]:.3g} (true bound {cfg.rho_true():.3g}); "
+               f"lower {gain} (rho_hat grows as {gain}*|Y^T r|)")
+    else:
+        amp = np.sqrt(np.trace(lin.YYt, axis1=1, axis2=2))
+        why = (f"|Y|_F grew {amp[-1] / amp[i]:.3g}x with rho_hat near {res.rho_hat[j]:.3g} "
+               f"(Y's a = ddq_d - Lambda de grows with the error); lower rho0")
     return Diagnosis(
         "robust-gain", t, onset, None, g / g_lim if g_lim > 0 else None, 1.0,
         f"robust gain over its sampled limit from t = {onset:.4f} s: rho_hat^2/eps = {g:.3g} "
         f"> {g_lim:.3g} (rho_hat = {res.rho_hat[j]:.3g}, eps = {res.eps[j]:.3g}), and "
-        f"rho_hat ran away to {res.rho_hat[-1]:.3g} (true bound {cfg.rho_true():.3g}); lower "
-        f"{gain} (rho_hat grows as {gain}*|Y^T r|), raise eps_min"
-        + ("" if eps is None else f" (>= {eps:.3g} at that rho_hat)") + ", or shorten dt",
-        {gain: None, "eps_min": eps, "dt": None})
+        f"{why}, raise eps_min"
+        + ("" if eps is None else f" (>= {eps:.3g} at that rho_hat)")
+        + (", or shorten dt" if cfg.layer_room > 0 else
+           ', shorten dt, or set "layer_guard": true (eps floored at the sampled limit at '
+           'every sample)'),
+        {gain: None, "eps_min": eps, "dt": None,
+         **({} if _runaway(cfg, res, j) else {"rho0": None}),
+         **({} if cfg.layer_room > 0 else {"layer_guard": True})})
 
 
 def _saturation(cfg: RunConfig, res: Result) -> tuple[int, int, float] | None:
@@ -311,7 +330,8 @@ def diagnose(cfg: RunConfig, res: Result) -> Diagnosis:
         i_kd, i_rob = _onset(lin.r_kd > _UNSTABLE), _onset(lin.r_rob > _UNSTABLE)
         if i_kd is not None:
             onsets["stiffness"] = float(res.t[lin.idx[i_kd]])
-        if i_rob is not None and _runaway(cfg, res, int(lin.idx[i_rob])):
+        if i_rob is not None and (_runaway(cfg, res, int(lin.idx[i_rob]))
+                                  or _amplitude_grew(res, lin, i_rob)):
             onsets["robust-gain"] = float(res.t[lin.idx[i_rob]])
     sat = _saturation(cfg, res)
     if sat is not None:

@@ -85,6 +85,9 @@ def test_a_known_bound_needs_the_layer_guard():
         res, cause = simulate(spec, in_sweep=True)
         out[guard] = run_metrics(spec, res, cause)
     assert out[False]["status"] == "diverged" and out[False]["derived"]["layer_room"] == 0.0
+    cause = out[False]["cause"]  # diagnosed as what it is, though rho_hat did not run away
+    assert cause["cause"] == "robust-gain" and cause["onset"] < 0.01, cause
+    assert "|Y|_F grew" in cause["message"] and cause["settings"]["layer_guard"] is True
     assert out[True]["status"] == "finished", out[True]["cause"]
     assert out[True]["derived"]["layer_room"] > 0.0
     assert max(out[True]["rms_tail"]) <= BAR
