@@ -102,7 +102,7 @@ class RobustAdaptive(ControlLaw):
     def guarded_eps(self, q: np.ndarray, Y: np.ndarray) -> float:
         """The boundary layer this sample uses: eps, or with the layer guard on at least
         rho_hat^2 |L0^-1 Y|_F^2 / layer_room (M0(q) = L0 L0^T, the nominal mass matrix)."""
-        if self.layer_room <= 0.0:
+        if self.layer_room <= 0.0 or self.rho_hat == 0.0:  # the floor would be 0
             return self.eps
         L0 = np.linalg.cholesky(self.model.mass_matrix(q, self.theta0))
         Z = scipy.linalg.solve_triangular(L0, Y, lower=True)

@@ -343,7 +343,7 @@ static int law_robust(const armdyn_sim *s, work *wk, const double *qm, const dou
     if (s->regressor(qm, dqm, v, a, wk->Y) != 0) {
         return ARMDYN_SIM_MODEL_ERROR;
     }
-    if (s->layer_room > 0.0) {
+    if (s->layer_room > 0.0 && rho > 0.0) { /* at rho_hat = 0 the floor is 0 */
         double z2;
         int st = whitened_norm2(s, wk, qm, &z2);
         if (st != ARMDYN_SIM_OK) {
