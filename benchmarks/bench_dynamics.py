@@ -149,8 +149,8 @@ def _build_pinocchio() -> Path:
     cfg = pinocchio_cxx_config()
     source = BENCH / "pinocchio_dynamics.cpp"
     cmd_flags = [*FLAGS, *cfg.flags()]
-    key = hashlib.sha256(json.dumps([source.read_text(), cmd_flags, cfg.link_flags()])
-                         .encode()).hexdigest()[:16]
+    key = hashlib.sha256(json.dumps([source.read_text(), (BENCH / "bench_blocks.h").read_text(),
+                                     cmd_flags, cfg.link_flags()]).encode()).hexdigest()[:16]
     exe = default_build_dir() / f"pinocchio_dynamics-{key}"
     if not exe.is_file():
         exe.parent.mkdir(parents=True, exist_ok=True)

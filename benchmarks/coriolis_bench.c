@@ -19,11 +19,7 @@
  */
 #define _POSIX_C_SOURCE 199309L
 
-#include <stdint.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-#include <time.h>
+#include "bench_blocks.h"
 
 #if !defined(CORIOLIS) || !defined(MASS_MATRIX) || !defined(NQ) || !defined(NP)
 #error "compile with -DCORIOLIS=... -DMASS_MATRIX=... -DNQ=n -DNP=p -include NAME.h"
@@ -32,115 +28,39 @@
 #define SETS 16
 #define PI 3.14159265358979323846
 
-static volatile double g_sink;
-static double g_acc;
+static const char *const NAMES[] = {"coriolis", "mass_matrix"};
 static double g_q[SETS][NQ], g_dq[SETS][NQ], g_theta[NP], g_out[NQ * NQ];
-static uint64_t g_rng;
-
-static double uniform(double lo, double hi)
-{
-    g_rng ^= g_rng >> 12;
-    g_rng ^= g_rng << 25;
-    g_rng ^= g_rng >> 27;
-    return lo + (hi - lo) * ((double)((g_rng * UINT64_C(2685821657736338717)) >> 11)
-                             * (1.0 / 9007199254740992.0));
-}
 
 static void call(int which, long i)
 {
     const int s = (int)(i & (SETS - 1));
     const int status = which ? MASS_MATRIX(g_q[s], g_theta, g_out)
                              : CORIOLIS(g_q[s], g_dq[s], g_theta, g_out);
-    g_acc += g_out[NQ * NQ - 1] + (double)status;
-}
-
-static double now_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
-}
-
-static double block(int which, long calls)
-{
-    const double t0 = now_ns();
-    for (long i = 0; i < calls; ++i) call(which, i);
-    g_sink = g_acc;
-    return (now_ns() - t0) / (double)calls;
-}
-
-static int cmp(const void *a, const void *b)
-{
-    const double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-static void die(const char *msg)
-{
-    fprintf(stderr, "coriolis_bench: %s\n", msg);
-    exit(2);
+    bench_acc += g_out[NQ * NQ - 1] + (double)status;
 }
 
 int main(int argc, char **argv)
 {
-    int blocks = 21, fixed = -1;
-    double block_ms = 20.0;
-    unsigned long seed = 42;
-    long fixed_calls = 0;
-    for (int i = 1; i < argc; ++i) {
-        if (strcmp(argv[i], "--fixed") == 0 && i + 2 < argc) {
-            fixed = strcmp(argv[i + 1], "mass_matrix") == 0 ? 1
-                    : strcmp(argv[i + 1], "coriolis") == 0 ? 0 : -2;
-            fixed_calls = atol(argv[i + 2]);
-            i += 2;
-        } else if (i + 1 >= argc) {
-            die("missing value or unknown option");
-        } else if (strcmp(argv[i], "--blocks") == 0) {
-            blocks = atoi(argv[++i]);
-        } else if (strcmp(argv[i], "--block-ms") == 0) {
-            block_ms = atof(argv[++i]);
-        } else if (strcmp(argv[i], "--seed") == 0) {
-            seed = strtoul(argv[++i], NULL, 10);
-        } else {
-            die("unknown option");
-        }
-    }
-    if (fixed == -2) die("--fixed takes coriolis or mass_matrix");
-    if (blocks < 1 || block_ms <= 0.0) die("--blocks must be >= 1 and --block-ms > 0");
-    g_rng = UINT64_C(0x9E3779B97F4A7C15) ^ (uint64_t)seed;
+    struct bench_options o;
+    bench_parse(argc, argv, 1, "coriolis_bench", &o);
+    const int fixed = o.fixed ? bench_find(o.fixed, 2, NAMES) : -1;
+    if (o.fixed && fixed < 0)
+        bench_die("coriolis_bench", "--fixed takes coriolis or mass_matrix", NULL);
+    bench_seed(o.seed);
     for (int s = 0; s < SETS; ++s)
         for (int j = 0; j < NQ; ++j) {
-            g_q[s][j] = uniform(-PI, PI);
-            g_dq[s][j] = uniform(-1.0, 1.0);
+            g_q[s][j] = bench_uniform(-PI, PI);
+            g_dq[s][j] = bench_uniform(-1.0, 1.0);
         }
-    for (int j = 0; j < NP; ++j) g_theta[j] = uniform(0.1, 1.0);
+    for (int j = 0; j < NP; ++j) g_theta[j] = bench_uniform(0.1, 1.0);
 
     if (fixed >= 0) {
-        for (long i = 0; i < fixed_calls; ++i) call(fixed, i);
-        g_sink = g_acc;
-        printf("{\"mode\": \"fixed\", \"calls\": %ld}\n", fixed_calls);
+        bench_fixed(call, fixed, o.fixed_calls);
+        printf("{\"mode\": \"fixed\", \"calls\": %ld}\n", o.fixed_calls);
         return 0;
     }
-    long calls[2];
-    for (int w = 0; w < 2; ++w) { /* calibrate: a block of about block_ms */
-        long c = 1;
-        while (block(w, c) * (double)c < block_ms * 1e6 / 8.0 && c < (1L << 40)) c *= 2;
-        calls[w] = (long)(block_ms * 1e6 / block(w, c));
-        if (calls[w] < 1) calls[w] = 1;
-    }
-    double *t = malloc(2 * (size_t)blocks * sizeof *t);
-    if (!t) die("out of memory");
-    for (int b = 0; b < blocks; ++b)
-        for (int w = 0; w < 2; ++w) t[w * blocks + b] = block(w, calls[w]);
     printf("{\"nq\": %d, \"np\": %d", NQ, NP);
-    for (int w = 0; w < 2; ++w) {
-        double *s = t + w * blocks;
-        qsort(s, (size_t)blocks, sizeof *s, cmp);
-        printf(", \"%s\": {\"ns_per_call\": %.3f, \"ns_per_call_min\": %.3f, "
-               "\"ns_per_call_max\": %.3f}", w ? "mass_matrix" : "coriolis", s[blocks / 2], s[0],
-               s[blocks - 1]);
-    }
-    printf(", \"checksum\": %.17g}\n", g_acc);
-    free(t);
+    bench_timing(call, 2, NAMES, &o, "coriolis_bench");
+    printf(", \"checksum\": %.17g}\n", bench_acc);
     return 0;
 }

@@ -19,11 +19,7 @@
  */
 #define _POSIX_C_SOURCE 199309L
 
-#include <stdint.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-#include <time.h>
+#include "bench_blocks.h"
 
 #if !defined(NQ) || !defined(NP)
 #error "compile with -DNQ=n -DNP=p"
@@ -43,120 +39,44 @@ extern const struct kernel KERNELS[];
 extern const int N_KERNELS;
 extern const double THETA[NP], Q_LO[NQ], Q_HI[NQ];
 
-static volatile double g_sink;
-static double g_acc;
 static double g_q[SETS][NQ], g_dq[SETS][NQ], g_x[SETS][NQ], g_y[SETS][NQ];
 static double g_out[4][MAX_OUT];
 static double *const g_outs[4] = {g_out[0], g_out[1], g_out[2], g_out[3]};
-static uint64_t g_rng;
-
-static double uniform(double lo, double hi)
-{
-    g_rng ^= g_rng >> 12;
-    g_rng ^= g_rng << 25;
-    g_rng ^= g_rng >> 27;
-    return lo + (hi - lo) * ((double)((g_rng * UINT64_C(2685821657736338717)) >> 11)
-                             * (1.0 / 9007199254740992.0));
-}
 
 static void call(int which, long i)
 {
     const int s = (int)(i & (SETS - 1));
     const struct kernel *k = &KERNELS[which];
     const int status = k->fn(g_q[s], g_dq[s], g_x[s], g_y[s], THETA, g_outs);
-    g_acc += g_out[k->n_out - 1][NQ - 1] + (double)status;
-}
-
-static double now_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
-}
-
-static double block(int which, long calls)
-{
-    const double t0 = now_ns();
-    for (long i = 0; i < calls; ++i) call(which, i);
-    g_sink = g_acc;
-    return (now_ns() - t0) / (double)calls;
-}
-
-static int cmp(const void *a, const void *b)
-{
-    const double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-static void die(const char *msg)
-{
-    fprintf(stderr, "dynamics_bench: %s\n", msg);
-    exit(2);
+    bench_acc += g_out[k->n_out - 1][NQ - 1] + (double)status;
 }
 
 int main(int argc, char **argv)
 {
-    int blocks = 21, fixed = -1;
-    double block_ms = 20.0;
-    unsigned long seed = 42;
-    long fixed_calls = 0;
-    for (int i = 1; i < argc; ++i) {
-        if (strcmp(argv[i], "--fixed") == 0 && i + 2 < argc) {
-            fixed = -2;
-            for (int k = 0; k < N_KERNELS; ++k)
-                if (strcmp(argv[i + 1], KERNELS[k].name) == 0) fixed = k;
-            fixed_calls = atol(argv[i + 2]);
-            i += 2;
-        } else if (i + 1 >= argc) {
-            die("missing value or unknown option");
-        } else if (strcmp(argv[i], "--blocks") == 0) {
-            blocks = atoi(argv[++i]);
-        } else if (strcmp(argv[i], "--block-ms") == 0) {
-            block_ms = atof(argv[++i]);
-        } else if (strcmp(argv[i], "--seed") == 0) {
-            seed = strtoul(argv[++i], NULL, 10);
-        } else {
-            die("unknown option");
-        }
-    }
-    if (fixed == -2) die("--fixed takes a kernel's label");
-    if (blocks < 1 || block_ms <= 0.0) die("--blocks must be >= 1 and --block-ms > 0");
-    g_rng = UINT64_C(0x9E3779B97F4A7C15) ^ (uint64_t)seed;
+    struct bench_options o;
+    bench_parse(argc, argv, 1, "dynamics_bench", &o);
+    const char **names = malloc((size_t)N_KERNELS * sizeof *names);
+    if (!names) bench_die("dynamics_bench", "out of memory", NULL);
+    for (int k = 0; k < N_KERNELS; ++k) names[k] = KERNELS[k].name;
+    const int fixed = o.fixed ? bench_find(o.fixed, N_KERNELS, names) : -1;
+    if (o.fixed && fixed < 0) bench_die("dynamics_bench", "--fixed takes a kernel's label", NULL);
+    bench_seed(o.seed);
     for (int s = 0; s < SETS; ++s)
         for (int j = 0; j < NQ; ++j) {
-            g_q[s][j] = uniform(Q_LO[j], Q_HI[j]);
-            g_dq[s][j] = uniform(-1.0, 1.0);
-            g_x[s][j] = uniform(-1.0, 1.0);
-            g_y[s][j] = uniform(-1.0, 1.0);
+            g_q[s][j] = bench_uniform(Q_LO[j], Q_HI[j]);
+            g_dq[s][j] = bench_uniform(-1.0, 1.0);
+            g_x[s][j] = bench_uniform(-1.0, 1.0);
+            g_y[s][j] = bench_uniform(-1.0, 1.0);
         }
 
     if (fixed >= 0) {
-        for (long i = 0; i < fixed_calls; ++i) call(fixed, i);
-        g_sink = g_acc;
-        printf("{\"mode\": \"fixed\", \"calls\": %ld}\n", fixed_calls);
+        bench_fixed(call, fixed, o.fixed_calls);
+        printf("{\"mode\": \"fixed\", \"calls\": %ld}\n", o.fixed_calls);
         return 0;
     }
-    long *calls = malloc((size_t)N_KERNELS * sizeof *calls);
-    double *t = malloc((size_t)N_KERNELS * (size_t)blocks * sizeof *t);
-    if (!calls || !t) die("out of memory");
-    for (int w = 0; w < N_KERNELS; ++w) { /* calibrate: a block of about block_ms */
-        long c = 1;
-        while (block(w, c) * (double)c < block_ms * 1e6 / 8.0 && c < (1L << 40)) c *= 2;
-        calls[w] = (long)(block_ms * 1e6 / block(w, c));
-        if (calls[w] < 1) calls[w] = 1;
-    }
-    for (int b = 0; b < blocks; ++b)
-        for (int w = 0; w < N_KERNELS; ++w) t[w * blocks + b] = block(w, calls[w]);
     printf("{\"nq\": %d, \"np\": %d", NQ, NP);
-    for (int w = 0; w < N_KERNELS; ++w) {
-        double *s = t + w * blocks;
-        qsort(s, (size_t)blocks, sizeof *s, cmp);
-        printf(", \"%s\": {\"ns_per_call\": %.3f, \"ns_per_call_min\": %.3f, "
-               "\"ns_per_call_max\": %.3f}", KERNELS[w].name, s[blocks / 2], s[0],
-               s[blocks - 1]);
-    }
-    printf(", \"checksum\": %.17g}\n", g_acc);
-    free(calls);
-    free(t);
+    bench_timing(call, N_KERNELS, names, &o, "dynamics_bench");
+    printf(", \"checksum\": %.17g}\n", bench_acc);
+    free(names);
     return 0;
 }

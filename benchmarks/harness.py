@@ -450,7 +450,8 @@ def build_library_bench(opt_flags: Sequence[str], build_dir: Path, rebuild: bool
         _compile([cc, *opt_flags, str(LIBRARY_DRIVER), "-ldl", "-o", str(output)], output,
                  LIBRARY_DRIVER.name)
 
-    key = [_compiler_id(cc), *opt_flags, LIBRARY_DRIVER.read_text()]
+    key = [_compiler_id(cc), *opt_flags, LIBRARY_DRIVER.read_text(),
+           (BENCH_DIR / "bench_blocks.h").read_text()]  # the driver's shared header too
     return _cached_build(build_dir, "library_bench", key, build, rebuild)
 
 

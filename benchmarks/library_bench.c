@@ -23,11 +23,8 @@
 #define _POSIX_C_SOURCE 200809L
 
 #include <dlfcn.h>
-#include <stdint.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-#include <time.h>
+
+#include "bench_blocks.h"
 
 #define SETS 16 /* power of two */
 #define MAX_FUNCS 5
@@ -49,26 +46,14 @@ struct func {
     size_t out_size;
 };
 
-static volatile double g_sink;
-static double g_acc;
 static int g_nv, g_np;
 static double *g_in[SETS][4]; /* [set][q, dq, v, a] */
 static double *g_theta, *g_out;
-static uint64_t g_rng;
+static struct func g_funcs[MAX_FUNCS];
 
 static void die(const char *msg, const char *arg)
 {
-    fprintf(stderr, "library_bench: %s%s\n", msg, arg ? arg : "");
-    exit(2);
-}
-
-static double uniform(double lo, double hi)
-{
-    g_rng ^= g_rng >> 12;
-    g_rng ^= g_rng << 25;
-    g_rng ^= g_rng >> 27;
-    return lo + (hi - lo) * ((double)((g_rng * UINT64_C(2685821657736338717)) >> 11)
-                             * (1.0 / 9007199254740992.0));
+    bench_die("library_bench", msg, arg);
 }
 
 static double *alloc(size_t n)
@@ -78,8 +63,9 @@ static double *alloc(size_t n)
     return p;
 }
 
-static void call(const struct func *f, long i)
+static void call(int which, long i)
 {
+    const struct func *f = &g_funcs[which];
     double *const *in = g_in[i & (SETS - 1)];
     int status = 0;
     switch (f->kind) {
@@ -90,28 +76,7 @@ static void call(const struct func *f, long i)
     case TORQUE: status = ((torque_fn)f->fn)(in[0], in[1], in[2], in[3], g_theta, g_out); break;
     }
     if (status != 0) die("an entry point returned non-zero: ", KINDS[f->kind]);
-    g_acc += g_out[f->out_size - 1];
-}
-
-static double now_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
-}
-
-static double block(const struct func *f, long calls)
-{
-    const double t0 = now_ns();
-    for (long i = 0; i < calls; ++i) call(f, i);
-    g_sink = g_acc;
-    return (now_ns() - t0) / (double)calls;
-}
-
-static int cmp(const void *a, const void *b)
-{
-    const double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
+    bench_acc += g_out[f->out_size - 1];
 }
 
 /* Parse FUNCS and resolve NAME_<func> in the library. */
@@ -139,80 +104,41 @@ static int resolve(void *lib, const char *name, char *list, struct func *funcs)
 int main(int argc, char **argv)
 {
     if (argc < 6) die("usage: library_bench LIB NAME NV NP FUNCS [options]", NULL);
-    int blocks = 21;
-    double block_ms = 20.0;
-    unsigned long seed = 42;
-    const char *fixed = NULL;
-    long fixed_calls = 0;
-    for (int i = 6; i < argc; ++i) {
-        if (strcmp(argv[i], "--fixed") == 0 && i + 2 < argc) {
-            fixed = argv[i + 1];
-            fixed_calls = atol(argv[i + 2]);
-            i += 2;
-        } else if (i + 1 >= argc) {
-            die("missing value or unknown option: ", argv[i]);
-        } else if (strcmp(argv[i], "--blocks") == 0) {
-            blocks = atoi(argv[++i]);
-        } else if (strcmp(argv[i], "--block-ms") == 0) {
-            block_ms = atof(argv[++i]);
-        } else if (strcmp(argv[i], "--seed") == 0) {
-            seed = strtoul(argv[++i], NULL, 10);
-        } else {
-            die("unknown option: ", argv[i]);
-        }
-    }
+    struct bench_options o;
+    bench_parse(argc, argv, 6, "library_bench", &o);
     g_nv = atoi(argv[3]);
     g_np = atoi(argv[4]);
     if (g_nv < 1 || g_np < 1) die("NV and NP must be >= 1", NULL);
-    if (blocks < 1 || block_ms <= 0.0) die("--blocks must be >= 1 and --block-ms > 0", NULL);
 
     void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
     if (!lib) die("cannot open the library: ", dlerror());
-    struct func funcs[MAX_FUNCS];
-    const int n = resolve(lib, argv[2], argv[5], funcs);
+    const int n = resolve(lib, argv[2], argv[5], g_funcs);
+    const char *names[MAX_FUNCS];
+    for (int w = 0; w < n; ++w) names[w] = KINDS[g_funcs[w].kind];
 
-    g_rng = UINT64_C(0x9E3779B97F4A7C15) ^ (uint64_t)seed;
-    if (g_rng == 0) g_rng = 1;
+    bench_seed(o.seed);
     for (int s = 0; s < SETS; ++s)
         for (int k = 0; k < 4; ++k) {
             g_in[s][k] = alloc((size_t)g_nv);
             for (int j = 0; j < g_nv; ++j)
-                g_in[s][k][j] = k == 0 ? uniform(-PI, PI) : uniform(-1.0, 1.0);
+                g_in[s][k][j] = k == 0 ? bench_uniform(-PI, PI) : bench_uniform(-1.0, 1.0);
         }
     g_theta = alloc((size_t)g_np);
-    for (int j = 0; j < g_np; ++j) g_theta[j] = uniform(0.1, 1.0);
+    for (int j = 0; j < g_np; ++j) g_theta[j] = bench_uniform(0.1, 1.0);
     g_out = alloc((size_t)g_nv * (size_t)(g_np > g_nv ? g_np : g_nv));
-    for (int w = 0; w < n; ++w) call(&funcs[w], 0); /* the same start-up in every mode */
+    for (int w = 0; w < n; ++w) call(w, 0); /* the same start-up in every mode */
 
-    if (fixed) {
-        int w = 0;
-        while (w < n && strcmp(KINDS[funcs[w].kind], fixed) != 0) ++w;
-        if (w == n) die("--fixed takes one of FUNCS, not ", fixed);
-        for (long i = 0; i < fixed_calls; ++i) call(&funcs[w], i);
-        g_sink = g_acc;
-        printf("{\"mode\": \"fixed\", \"function\": \"%s\", \"calls\": %ld}\n", fixed,
-               fixed_calls);
+    if (o.fixed) {
+        const int w = bench_find(o.fixed, n, names);
+        if (w < 0) die("--fixed takes one of FUNCS, not ", o.fixed);
+        bench_fixed(call, w, o.fixed_calls);
+        printf("{\"mode\": \"fixed\", \"function\": \"%s\", \"calls\": %ld}\n", o.fixed,
+               o.fixed_calls);
         return 0;
     }
-    long calls[MAX_FUNCS];
-    for (int w = 0; w < n; ++w) { /* calibrate: a block of about block_ms */
-        long c = 1;
-        while (block(&funcs[w], c) * (double)c < block_ms * 1e6 / 8.0 && c < (1L << 40)) c *= 2;
-        calls[w] = (long)(block_ms * 1e6 / block(&funcs[w], c));
-        if (calls[w] < 1) calls[w] = 1;
-    }
-    double *t = alloc((size_t)n * (size_t)blocks);
-    for (int b = 0; b < blocks; ++b)
-        for (int w = 0; w < n; ++w) t[w * blocks + b] = block(&funcs[w], calls[w]);
     printf("{\"tool\": \"armdyn\", \"nv\": %d, \"n_params\": %d, \"mode\": \"timing\", "
-           "\"blocks\": %d, \"block_ms\": %.3f", g_nv, g_np, blocks, block_ms);
-    for (int w = 0; w < n; ++w) {
-        double *s = t + w * blocks;
-        qsort(s, (size_t)blocks, sizeof *s, cmp);
-        printf(", \"%s\": {\"calls_per_block\": %ld, \"ns_per_call\": %.3f, "
-               "\"ns_per_call_min\": %.3f, \"ns_per_call_max\": %.3f}",
-               KINDS[funcs[w].kind], calls[w], s[blocks / 2], s[0], s[blocks - 1]);
-    }
-    printf(", \"checksum\": %.17g}\n", g_acc);
+           "\"blocks\": %d, \"block_ms\": %.3f", g_nv, g_np, o.blocks, o.block_ms);
+    bench_timing(call, n, names, &o, "library_bench");
+    printf(", \"checksum\": %.17g}\n", bench_acc);
     return 0;
 }

@@ -21,14 +21,11 @@
 #include <pinocchio/algorithm/rnea-derivatives.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 
-#include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
-#include <cstring>
 #include <string>
 #include <vector>
+
+#include "bench_blocks.h"
 
 namespace
 {
@@ -36,106 +33,57 @@ namespace
   constexpr int kLabels = 5;
   const char * const kNames[kLabels] = {"aba", "rnea_derivatives", "aba_derivatives", "crba",
                                         "rnea"};
-  volatile double g_sink = 0.0;
-  double g_acc = 0.0;
-
-  [[noreturn]] void die(const std::string & message)
-  {
-    std::fprintf(stderr, "pinocchio_dynamics: %s\n", message.c_str());
-    std::exit(2);
-  }
+  const char * const kUsage = "usage: pinocchio_dynamics URDF [--blocks B] [--block-ms T] "
+                              "[--seed S] [--fixed aba|rnea_derivatives|aba_derivatives|crba|rnea N]";
 
   struct Bench
   {
     pinocchio::Model model;
     pinocchio::Data data;
     std::vector<Eigen::VectorXd> q, v, a, tau;
+  } g_bench;
 
-    void call(int which, long i)
-    {
-      const long s = i & (kSets - 1);
-      const int n = model.nv - 1;
-      switch (which)
-      {
-      case 0:
-        g_acc += pinocchio::aba(model, data, q[s], v[s], tau[s])(n);
-        break;
-      case 1:
-        pinocchio::computeRNEADerivatives(model, data, q[s], v[s], a[s]);
-        g_acc += data.dtau_dq(n, 0) + data.dtau_dv(n, 0);
-        break;
-      case 2:
-        pinocchio::computeABADerivatives(model, data, q[s], v[s], tau[s]);
-        g_acc += data.ddq_dq(n, 0) + data.ddq_dv(n, 0) + data.Minv(0, n);
-        break;
-      case 3:
-        g_acc += pinocchio::crba(model, data, q[s])(0, n);
-        break;
-      default:
-        g_acc += pinocchio::rnea(model, data, q[s], v[s], a[s])(n);
-      }
-    }
-
-    double block(int which, long calls)
-    {
-      const auto t0 = std::chrono::steady_clock::now();
-      for (long i = 0; i < calls; ++i)
-        call(which, i);
-      g_sink = g_acc;
-      const std::chrono::duration<double, std::nano> dt = std::chrono::steady_clock::now() - t0;
-      return dt.count() / static_cast<double>(calls);
-    }
-  };
-
-  int label_index(const std::string & name)
+  void call(int which, long i)
   {
-    for (int k = 0; k < kLabels; ++k)
-      if (name == kNames[k])
-        return k;
-    return -2;
+    Bench & b = g_bench;
+    const long s = i & (kSets - 1);
+    const int n = b.model.nv - 1;
+    switch (which)
+    {
+    case 0:
+      bench_acc += pinocchio::aba(b.model, b.data, b.q[s], b.v[s], b.tau[s])(n);
+      break;
+    case 1:
+      pinocchio::computeRNEADerivatives(b.model, b.data, b.q[s], b.v[s], b.a[s]);
+      bench_acc += b.data.dtau_dq(n, 0) + b.data.dtau_dv(n, 0);
+      break;
+    case 2:
+      pinocchio::computeABADerivatives(b.model, b.data, b.q[s], b.v[s], b.tau[s]);
+      bench_acc += b.data.ddq_dq(n, 0) + b.data.ddq_dv(n, 0) + b.data.Minv(0, n);
+      break;
+    case 3:
+      bench_acc += pinocchio::crba(b.model, b.data, b.q[s])(0, n);
+      break;
+    default:
+      bench_acc += pinocchio::rnea(b.model, b.data, b.q[s], b.v[s], b.a[s])(n);
+    }
   }
 } // namespace
 
 int main(int argc, char ** argv)
 {
-  const char * usage = "usage: pinocchio_dynamics URDF [--blocks B] [--block-ms T] [--seed S] "
-                       "[--fixed aba|rnea_derivatives|aba_derivatives|crba|rnea N]";
-  std::string urdf;
-  int blocks = 21, fixed = -1;
-  double block_ms = 20.0;
-  unsigned seed = 42;
-  long fixed_calls = 0;
-  for (int i = 1; i < argc; ++i)
-  {
-    const std::string arg = argv[i];
-    if (arg == "--fixed" && i + 2 < argc)
-    {
-      fixed = label_index(argv[i + 1]);
-      fixed_calls = std::atol(argv[i + 2]);
-      i += 2;
-    }
-    else if ((arg == "--blocks" || arg == "--block-ms" || arg == "--seed") && i + 1 < argc)
-    {
-      const char * val = argv[++i];
-      if (arg == "--blocks")
-        blocks = std::atoi(val);
-      else if (arg == "--block-ms")
-        block_ms = std::atof(val);
-      else
-        seed = static_cast<unsigned>(std::strtoul(val, nullptr, 10));
-    }
-    else if (!arg.empty() && arg[0] != '-' && urdf.empty())
-      urdf = arg;
-    else
-      die(usage);
-  }
-  if (urdf.empty() || fixed == -2 || blocks < 1 || block_ms <= 0.0)
-    die(usage);
+  if (argc < 2 || argv[1][0] == '-')
+    bench_die("pinocchio_dynamics", kUsage, nullptr);
+  bench_options o;
+  bench_parse(argc, argv, 2, "pinocchio_dynamics", &o);
+  const int fixed = o.fixed ? bench_find(o.fixed, kLabels, kNames) : -1;
+  if (o.fixed && fixed < 0)
+    bench_die("pinocchio_dynamics", kUsage, nullptr);
 
-  Bench b;
-  pinocchio::urdf::buildModel(urdf, b.model);
+  Bench & b = g_bench;
+  pinocchio::urdf::buildModel(argv[1], b.model);
   b.data = pinocchio::Data(b.model);
-  std::srand(seed);
+  std::srand(static_cast<unsigned>(o.seed));
   const Eigen::VectorXd lower = b.model.lowerPositionLimit.cwiseMax(-M_PI);
   const Eigen::VectorXd upper = b.model.upperPositionLimit.cwiseMin(M_PI);
   for (long s = 0; s < kSets; ++s)
@@ -148,32 +96,12 @@ int main(int argc, char ** argv)
 
   if (fixed >= 0)
   {
-    for (long i = 0; i < fixed_calls; ++i)
-      b.call(fixed, i);
-    g_sink = g_acc;
-    std::printf("{\"mode\": \"fixed\", \"calls\": %ld}\n", fixed_calls);
+    bench_fixed(call, fixed, o.fixed_calls);
+    std::printf("{\"mode\": \"fixed\", \"calls\": %ld}\n", o.fixed_calls);
     return 0;
   }
-  long calls[kLabels];
-  for (int w = 0; w < kLabels; ++w)
-  {
-    long c = 1;
-    while (b.block(w, c) * static_cast<double>(c) < block_ms * 1e6 / 8.0 && c < (1L << 40))
-      c *= 2;
-    calls[w] = std::max(1L, static_cast<long>(block_ms * 1e6 / b.block(w, c)));
-  }
-  std::vector<double> t[kLabels];
-  for (int k = 0; k < blocks; ++k)
-    for (int w = 0; w < kLabels; ++w)
-      t[w].push_back(b.block(w, calls[w]));
   std::printf("{\"nq\": %d, \"nv\": %d", b.model.nq, b.model.nv);
-  for (int w = 0; w < kLabels; ++w)
-  {
-    std::sort(t[w].begin(), t[w].end());
-    std::printf(", \"%s\": {\"ns_per_call\": %.3f, \"ns_per_call_min\": %.3f, "
-                "\"ns_per_call_max\": %.3f}",
-                kNames[w], t[w][blocks / 2], t[w][0], t[w][blocks - 1]);
-  }
-  std::printf(", \"checksum\": %.17g}\n", g_acc);
+  bench_timing(call, kLabels, kNames, &o, "pinocchio_dynamics");
+  std::printf(", \"checksum\": %.17g}\n", bench_acc);
   return 0;
 }
