@@ -14,7 +14,8 @@ For each robot (standard parameters, derived with ``--derivatives``), in the sam
   ``pinocchio::computeABADerivatives``;
 - the candidates behind the choices (docs/performance.md, "Forward dynamics"): q̈ by M's sparse
   LTDL factorization (``fd_ltl``) or by articulated bodies (``fd_aba``), and the FD derivatives
-  by plain AD of the q̈ expression (``fdd_ad``) instead of −M⁻¹ ∂τ/∂x.
+  by plain AD of the q̈ expression (``fdd_ad``) instead of −M⁻¹ ∂τ/∂x, and the torque
+  derivatives by CasADi's AD of the whole τ (``tdd_ad``) instead of the structured recursion.
 
 ns per call: median of 21 blocks, all kernels of one binary in alternating blocks, best of
 ``--repeat`` runs; instructions per call by callgrind ((count(N2) − count(N1)) / (N2 − N1)).
@@ -43,6 +44,7 @@ import casadi as ca  # noqa: E402
 
 from armdyn.derive.cemit import c_double, emit_function  # noqa: E402
 from armdyn.derive.codegen import _with_cse  # noqa: E402
+from armdyn.derive.forward import torque_derivatives_function  # noqa: E402
 from armdyn.derive.loader import load  # noqa: E402
 from armdyn.derive.params import position_range  # noqa: E402
 from armdyn.derive.pipeline import DeriveOptions, derive  # noqa: E402
@@ -74,7 +76,8 @@ SHIPPED = {
 }
 VERSUS = {"forward_dynamics": "aba", "torque_derivatives": "rnea_derivatives",
           "forward_dynamics_derivatives": "aba_derivatives", "fd_ltl": "aba", "fd_aba": "aba",
-          "fdd_ad": "aba_derivatives", "mass_matrix": "crba", "torque": "rnea"}
+          "fdd_ad": "aba_derivatives", "tdd_ad": "rnea_derivatives",
+          "mass_matrix": "crba", "torque": "rnea"}
 
 
 def _cc(cmd: list[str]) -> None:
@@ -94,6 +97,11 @@ def _candidates(urdf: Path) -> tuple[list[str], dict[str, tuple[str, int]]]:
     fns = {"fd_ltl": (ltl.forward_dynamics, 1), "fd_aba": (aba.forward_dynamics, 1),
            "fdd_ad": (plain, 4)}
     defs, calls = [], {}
+    # the AD of the whole τ that NAME_torque_derivatives was before the structured recursion
+    defs.append(emit_function(_with_cse(torque_derivatives_function(ltl.torque)), "bench_tdd_ad",
+                              ["q", "dq", "v", "a", "theta"], [f"o{k}" for k in range(4)],
+                              "tdd_ad")[1])
+    calls["tdd_ad"] = ("bench_tdd_ad(q, dq, x, y, theta, out[0], out[1], out[2], out[3])", 4)
     for label, (fn, n_out) in fns.items():
         outs = [f"o{k}" for k in range(n_out)]
         defs.append(emit_function(_with_cse(fn), f"bench_{label}", ["q", "dq", "tau", "theta"],
@@ -210,7 +218,8 @@ def _main() -> int:
             load(folder)
             t2 = time.perf_counter()
             exe = _build_armdyn(folder, tmp, not args.no_candidates, path)
-            labels = [*SHIPPED, *([] if args.no_candidates else ["fd_ltl", "fd_aba", "fdd_ad"])]
+            labels = [*SHIPPED, *([] if args.no_candidates else
+                                  ["fd_ltl", "fd_aba", "fdd_ad", "tdd_ad"])]
             arm = _measure([str(exe)], labels, args.repeat, not args.no_callgrind)
             pin = _measure([str(pin_exe), str(path)], PIN_LABELS, args.repeat,
                            not args.no_callgrind)

@@ -10,6 +10,7 @@ so the expression grows like n² (not exponentially, as an expanded Lagrangian w
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import casadi as ca
@@ -45,6 +46,7 @@ from .spatial import (
     motion_to_child,
     scale,
 )
+from .torque_jacobians import torque_jacobians_expression
 from .tree import KinematicTree
 
 COULOMB_WIDTH = 0.01
@@ -76,6 +78,9 @@ class SymbolicModel:
         friction: joint-space column kinds, each one column per joint (``viscous``,
             ``coulomb``, ``armature``).
         coulomb_width: width of the smooth Coulomb sign (0: exact sign).
+        torque_jacobians: builds (inputs, [∂τ/∂q, ∂τ/∂q̇, ∂τ/∂v, ∂τ/∂a]) by the structured
+            world-frame recursion (:mod:`derive.torque_jacobians`) on call; None (a
+            free-flyer base or coupled mimic joints): CasADi's AD of τ instead.
     """
 
     tree: KinematicTree
@@ -91,6 +96,7 @@ class SymbolicModel:
     base: BaseParameters | None = None
     friction: tuple[str, ...] = ()
     coulomb_width: float = COULOMB_WIDTH
+    torque_jacobians: Callable[[], tuple[list[ca.SX], list[ca.SX]]] | None = None
 
     @property
     def coupling(self):
@@ -142,10 +148,17 @@ class SymbolicModel:
     def torque_derivatives(self) -> ca.Function:
         """``torque_derivatives(q, dq, v, a, theta) -> (dtau_dq, dtau_ddq, dtau_dv, dtau_da)``.
 
-        Each (n, n): ∂τ/∂q, ∂τ/∂q̇, ∂τ/∂v (= C), ∂τ/∂a (= M) of τ = Y θ, exact (CasADi's AD,
-        friction included); ∂τ/∂θ is Y itself (``regressor``).
+        Each (n, n): ∂τ/∂q, ∂τ/∂q̇, ∂τ/∂v (= C), ∂τ/∂a (= M) of τ = Y θ, exact (friction
+        included): the structured recursion of :mod:`derive.torque_jacobians` for a fixed
+        base with independent joints, CasADi's AD of τ otherwise; ∂τ/∂θ is Y itself
+        (``regressor``).
         """
-        return torque_derivatives_function(self.torque)
+        if self.torque_jacobians is None:
+            return torque_derivatives_function(self.torque)
+        ins, blocks = self.torque_jacobians()
+        return ca.Function("torque_derivatives", ins, ca.cse([ca.densify(b) for b in blocks]),
+                           self.torque.name_in(),
+                           ["dtau_dq", "dtau_ddq", "dtau_dv", "dtau_da"])
 
     @functools.cached_property
     def forward_dynamics_derivatives(self) -> ca.Function:
@@ -357,6 +370,15 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
             M = M + ca.diag(diag)
     else:
         tau = tau_inertial
+    jacobians = None
+    if cp is None and not tree.floating:
+        def jacobians() -> tuple[list[ca.SX], list[ca.SX]]:
+            out = torque_jacobians_expression(tree, q, dq, v, a, theta_std)
+            d_dq, d_a = out["ddq"], out["da"]
+            if friction:  # F θ_f: its slope in q̇, and I_a on M's diagonal
+                d_dq = d_dq + ca.jacobian(tau - tau_inertial, dq)
+                d_a = d_a + ca.jacobian(tau - tau_inertial, a)
+            return [q, dq, v, a, theta], [out["dq"], d_dq, out["dv"], d_a]
     tau_in = ca.SX.sym("tau", n)
     bias = ca.substitute(tau, ca.vertcat(v, a), ca.vertcat(dq, zeros))  # C q̇ + G + F θ_f
     if fd_method == "ltl":
@@ -380,7 +402,7 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
         forward_dynamics=ca.Function("forward_dynamics", [q, dq, tau_in, theta], [ddq],
                                      ["q", "dq", "tau", "theta"], ["ddq"]),
         theta=np.asarray(theta0, dtype=float), param_names=tuple(names), base=base,
-        friction=friction, coulomb_width=coulomb_width,
+        friction=friction, coulomb_width=coulomb_width, torque_jacobians=jacobians,
     )
 
 

@@ -1,0 +1,101 @@
+"""derive/torque_jacobians.py: the structured world-frame ∂τ/∂(q, q̇, v, a) that
+``SymbolicModel.torque_derivatives`` uses (fixed base) equals CasADi's AD of the whole τ (the
+route it replaced, still used for a free-flyer base), Pinocchio's computeRNEADerivatives and
+Coriolis matrix, at seeded random states; with base parameters, friction and armature."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from armdyn.derive.errors import OptionError
+from armdyn.derive.forward import torque_derivatives_function
+from armdyn.derive.reference import pinocchio_reference
+from armdyn.derive.regressor import build_model
+from armdyn.derive.torque_jacobians import torque_jacobians_expression
+from armdyn.derive.tree import load_tree
+from armdyn.derive.verify import random_states
+from conftest import ARM3_URDF, example_robot_urdf
+
+REL = 1e-9  # relative to the largest entry: both sides are exact, rounding is ~1e-15
+ROBOTS = ["arm3", "ur5", "panda"]
+VARIANTS = {"standard": {}, "base": {"params": "base"},
+            "friction": {"friction": ("viscous", "coulomb")},
+            "armature": {"friction": ("viscous", "armature")}}
+
+
+def _urdf(robot: str):
+    return ARM3_URDF if robot == "arm3" else example_robot_urdf(
+        "panda.urdf" if robot == "panda" else "ur5_robot.urdf")
+
+
+def _close(got, want) -> None:
+    want = np.asarray(want, dtype=float)
+    np.testing.assert_allclose(np.asarray(got, dtype=float), want, rtol=0,
+                               atol=REL * max(1.0, np.abs(want).max()))
+
+
+def _theta(model, rng) -> np.ndarray:
+    """The URDF's θ with random positive friction (and armature) values."""
+    theta = model.theta.copy()
+    n_f = len(model.friction) * model.nv
+    if n_f:
+        theta[-n_f:] = rng.uniform(0.1, 1.0, n_f)
+    return theta
+
+
+@pytest.mark.parametrize("variant", sorted(VARIANTS), ids=sorted(VARIANTS))
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_equals_ad_of_the_whole_torque(robot, variant):
+    """Every block at v ≠ q̇ against AD of τ, and the structured route is the one used."""
+    tree = load_tree(_urdf(robot))
+    model = build_model(tree, **VARIANTS[variant])
+    assert model.torque_jacobians is not None
+    ad = torque_derivatives_function(model.torque)
+    theta = _theta(model, np.random.default_rng(30))
+    for q, dq, v, a in random_states(tree, 5, seed=31):
+        got = model.torque_derivatives(q, dq, v, a, theta)
+        for g, w in zip(got, ad(q, dq, v, a, theta), strict=True):
+            _close(g.full(), w.full())
+
+
+@pytest.mark.parametrize("params", ["standard", "base"])
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_equals_pinocchio(robot, params):
+    """At v = q̇: ∂τ/∂q = dtau_dq, ∂τ/∂q̇ + ∂τ/∂v = dtau_dv, ∂τ/∂a = M; ∂τ/∂v = C for v ≠ q̇."""
+    tree = load_tree(_urdf(robot))
+    model = build_model(tree, params=params)
+    ref = pinocchio_reference(_urdf(robot))
+    for q, dq, v, a in random_states(tree, 5, seed=32):
+        d_q, d_dq, d_v, d_a = (x.full() for x in model.torque_derivatives(q, dq, dq, a,
+                                                                          model.theta))
+        pin.computeRNEADerivatives(ref.model, ref.data, ref.config(q), dq, a)
+        M = ref.data.M
+        _close(d_q, ref.data.dtau_dq)
+        _close(d_dq + d_v, ref.data.dtau_dv)
+        _close(d_a, np.triu(M) + np.triu(M, 1).T)
+        _close(model.torque_derivatives(q, dq, v, a, model.theta)[2].full(),
+               ref.coriolis(q, dq))
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_recursion_torque_equals_regressor_torque(robot):
+    """The world-frame recursion's own τ is the regressor's τ (standard parameters)."""
+    tree = load_tree(_urdf(robot))
+    model = build_model(tree)
+    ins = model.torque.sx_in()
+    tau = ca.Function("tau", ins, [torque_jacobians_expression(tree, *ins)["tau"]])
+    for q, dq, v, a in random_states(tree, 4, seed=33):
+        _close(tau(q, dq, v, a, model.theta).full().ravel(),
+               model.torque(q, dq, v, a, model.theta).full().ravel())
+
+
+def test_free_flyer_falls_back_to_ad():
+    tree = load_tree(ARM3_URDF, root="free-flyer")
+    model = build_model(tree)
+    assert model.torque_jacobians is None
+    q, dq, v, a, theta = model.torque.sx_in()
+    with pytest.raises(OptionError, match="fixed base"):
+        torque_jacobians_expression(tree, q, dq, v, a, theta)
