@@ -15,7 +15,9 @@ For each robot (standard parameters, derived with ``--derivatives``), in the sam
 - the candidates behind the choices (docs/performance.md, "Forward dynamics"): q̈ by M's sparse
   LTDL factorization (``fd_ltl``) or by articulated bodies (``fd_aba``), and the FD derivatives
   by plain AD of the q̈ expression (``fdd_ad``) instead of −M⁻¹ ∂τ/∂x, and the torque
-  derivatives by CasADi's AD of the whole τ (``tdd_ad``) instead of the structured recursion.
+  derivatives by CasADi's AD of the whole τ (``tdd_ad``) and by the structured recursion
+  (``tdd_structured``), each unsplit (the shipped one is the smaller, split into blocks when
+  large: docs/performance.md, "Exact derivatives").
 
 ns per call: median of 21 blocks, all kernels of one binary in alternating blocks, best of
 ``--repeat`` runs; instructions per call by callgrind ((count(N2) − count(N1)) / (N2 − N1)).
@@ -77,7 +79,7 @@ SHIPPED = {
 VERSUS = {"forward_dynamics": "aba", "torque_derivatives": "rnea_derivatives",
           "forward_dynamics_derivatives": "aba_derivatives", "fd_ltl": "aba", "fd_aba": "aba",
           "fdd_ad": "aba_derivatives", "tdd_ad": "rnea_derivatives",
-          "mass_matrix": "crba", "torque": "rnea"}
+          "tdd_structured": "rnea_derivatives", "mass_matrix": "crba", "torque": "rnea"}
 
 
 def _cc(cmd: list[str]) -> None:
@@ -97,11 +99,14 @@ def _candidates(urdf: Path) -> tuple[list[str], dict[str, tuple[str, int]]]:
     fns = {"fd_ltl": (ltl.forward_dynamics, 1), "fd_aba": (aba.forward_dynamics, 1),
            "fdd_ad": (plain, 4)}
     defs, calls = [], {}
-    # the AD of the whole τ that NAME_torque_derivatives was before the structured recursion
-    defs.append(emit_function(_with_cse(torque_derivatives_function(ltl.torque)), "bench_tdd_ad",
-                              ["q", "dq", "v", "a", "theta"], [f"o{k}" for k in range(4)],
-                              "tdd_ad")[1])
-    calls["tdd_ad"] = ("bench_tdd_ad(q, dq, x, y, theta, out[0], out[1], out[2], out[3])", 4)
+    # the two routes of NAME_torque_derivatives (it ships the one of fewer SX operations, split
+    # into blocks from codegen.SPLIT_INSTRUCTIONS on), each here as one function
+    tdd = {"tdd_ad": torque_derivatives_function(ltl.torque),
+           "tdd_structured": ltl.structured_torque_derivatives}
+    for label, fn in tdd.items():
+        defs.append(emit_function(_with_cse(fn), f"bench_{label}", ["q", "dq", "v", "a", "theta"],
+                                  [f"o{k}" for k in range(4)], label)[1])
+        calls[label] = (f"bench_{label}(q, dq, x, y, theta, out[0], out[1], out[2], out[3])", 4)
     for label, (fn, n_out) in fns.items():
         outs = [f"o{k}" for k in range(n_out)]
         defs.append(emit_function(_with_cse(fn), f"bench_{label}", ["q", "dq", "tau", "theta"],
@@ -219,7 +224,7 @@ def _main() -> int:
             t2 = time.perf_counter()
             exe = _build_armdyn(folder, tmp, not args.no_candidates, path)
             labels = [*SHIPPED, *([] if args.no_candidates else
-                                  ["fd_ltl", "fd_aba", "fdd_ad", "tdd_ad"])]
+                                  ["fd_ltl", "fd_aba", "fdd_ad", "tdd_ad", "tdd_structured"])]
             arm = _measure([str(exe)], labels, args.repeat, not args.no_callgrind)
             pin = _measure([str(pin_exe), str(path)], PIN_LABELS, args.repeat,
                            not args.no_callgrind)

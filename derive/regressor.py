@@ -149,12 +149,23 @@ class SymbolicModel:
         """``torque_derivatives(q, dq, v, a, theta) -> (dtau_dq, dtau_ddq, dtau_dv, dtau_da)``.
 
         Each (n, n): ∂τ/∂q, ∂τ/∂q̇, ∂τ/∂v (= C), ∂τ/∂a (= M) of τ = Y θ, exact (friction
-        included): the structured recursion of :mod:`derive.torque_jacobians` for a fixed
-        base with independent joints, CasADi's AD of τ otherwise; ∂τ/∂θ is Y itself
-        (``regressor``).
+        included); ∂τ/∂θ is Y itself (``regressor``). Of CasADi's AD of τ and
+        :attr:`structured_torque_derivatives`, the one with fewer SX operations (the
+        structured one on Panda, AD on arm3 and UR5: docs/performance.md, "Exact
+        derivatives").
         """
+        ad = torque_derivatives_function(self.torque)
+        structured = self.structured_torque_derivatives
+        if structured is not None and structured.n_instructions() < ad.n_instructions():
+            return structured
+        return ad
+
+    @functools.cached_property
+    def structured_torque_derivatives(self) -> ca.Function | None:
+        """:attr:`torque_derivatives` by the world-frame recursion of
+        :mod:`derive.torque_jacobians` (fixed base, independent joints; else None)."""
         if self.torque_jacobians is None:
-            return torque_derivatives_function(self.torque)
+            return None
         ins, blocks = self.torque_jacobians()
         return ca.Function("torque_derivatives", ins, ca.cse([ca.densify(b) for b in blocks]),
                            self.torque.name_in(),

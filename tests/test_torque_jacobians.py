@@ -49,14 +49,13 @@ def _theta(model, rng) -> np.ndarray:
 @pytest.mark.parametrize("variant", sorted(VARIANTS), ids=sorted(VARIANTS))
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_equals_ad_of_the_whole_torque(robot, variant):
-    """Every block at v ≠ q̇ against AD of τ, and the structured route is the one used."""
+    """Every block at v ≠ q̇ against AD of τ."""
     tree = load_tree(_urdf(robot))
     model = build_model(tree, **VARIANTS[variant])
-    assert model.torque_jacobians is not None
     ad = torque_derivatives_function(model.torque)
     theta = _theta(model, np.random.default_rng(30))
     for q, dq, v, a in random_states(tree, 5, seed=31):
-        got = model.torque_derivatives(q, dq, v, a, theta)
+        got = model.structured_torque_derivatives(q, dq, v, a, theta)
         for g, w in zip(got, ad(q, dq, v, a, theta), strict=True):
             _close(g.full(), w.full())
 
@@ -69,15 +68,14 @@ def test_equals_pinocchio(robot, params):
     model = build_model(tree, params=params)
     ref = pinocchio_reference(_urdf(robot))
     for q, dq, v, a in random_states(tree, 5, seed=32):
-        d_q, d_dq, d_v, d_a = (x.full() for x in model.torque_derivatives(q, dq, dq, a,
-                                                                          model.theta))
+        fn = model.structured_torque_derivatives
+        d_q, d_dq, d_v, d_a = (x.full() for x in fn(q, dq, dq, a, model.theta))
         pin.computeRNEADerivatives(ref.model, ref.data, ref.config(q), dq, a)
         M = ref.data.M
         _close(d_q, ref.data.dtau_dq)
         _close(d_dq + d_v, ref.data.dtau_dv)
         _close(d_a, np.triu(M) + np.triu(M, 1).T)
-        _close(model.torque_derivatives(q, dq, v, a, model.theta)[2].full(),
-               ref.coriolis(q, dq))
+        _close(fn(q, dq, v, a, model.theta)[2].full(), ref.coriolis(q, dq))
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
@@ -92,10 +90,21 @@ def test_recursion_torque_equals_regressor_torque(robot):
                model.torque(q, dq, v, a, model.theta).full().ravel())
 
 
+@pytest.mark.parametrize(("robot", "structured"), [("arm3", False), ("ur5", False),
+                                                   ("panda", True)])
+def test_torque_derivatives_is_the_smaller_graph(robot, structured):
+    model = build_model(load_tree(_urdf(robot)))
+    ad = torque_derivatives_function(model.torque)
+    chosen = model.torque_derivatives
+    assert (chosen.n_instructions() < ad.n_instructions()) == structured
+    assert chosen.n_instructions() == min(ad.n_instructions(),
+                                          model.structured_torque_derivatives.n_instructions())
+
+
 def test_free_flyer_falls_back_to_ad():
     tree = load_tree(ARM3_URDF, root="free-flyer")
     model = build_model(tree)
-    assert model.torque_jacobians is None
+    assert model.structured_torque_derivatives is None
     q, dq, v, a, theta = model.torque.sx_in()
     with pytest.raises(OptionError, match="fixed base"):
         torque_jacobians_expression(tree, q, dq, v, a, theta)
