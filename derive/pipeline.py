@@ -52,8 +52,9 @@ class DeriveOptions:
         inertia: ``strict`` rejects physically impossible link inertias, ``warn`` keeps
             them with a warning (see :func:`derive.tree.load_tree`).
         derivatives: also generate ``NAME_torque_derivatives`` and
-            ``NAME_forward_dynamics_derivatives`` (exact, by CasADi's AD); they multiply the
-            compile time (docs/performance.md), so they are asked for.
+            ``NAME_forward_dynamics_derivatives`` (exact: CasADi's AD of τ or the structured
+            recursion of :mod:`derive.torque_jacobians`, whichever is smaller); they multiply
+            the compile time (docs/performance.md), so they are asked for.
         strict_urdf: reject misspelled, misplaced and repeated URDF elements instead of
             warning. A reading option, not a property of the model: it is left out of
             :meth:`as_dict` and :meth:`command_flags`, so it never changes generated files.
