@@ -1,7 +1,8 @@
 """derive/torque_jacobians.py: the structured world-frame ∂τ/∂(q, q̇, v, a) that
 ``SymbolicModel.torque_derivatives`` uses (fixed base) equals CasADi's AD of the whole τ (the
 route it replaced, still used for a free-flyer base), Pinocchio's computeRNEADerivatives and
-Coriolis matrix, at seeded random states; with base parameters, friction and armature."""
+Coriolis matrix, at seeded random states; with base parameters, friction and armature, and on
+random trees (test_random_trees's strategy)."""
 
 from __future__ import annotations
 
@@ -9,10 +10,13 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from test_random_trees import trees
 
 from armdyn.derive.errors import OptionError
 from armdyn.derive.forward import torque_derivatives_function
-from armdyn.derive.reference import pinocchio_reference
+from armdyn.derive.reference import PinocchioReference, pinocchio_reference
 from armdyn.derive.regressor import build_model
 from armdyn.derive.torque_jacobians import torque_jacobians_expression
 from armdyn.derive.tree import load_tree
@@ -108,3 +112,32 @@ def test_free_flyer_falls_back_to_ad():
     q, dq, v, a, theta = model.torque.sx_in()
     with pytest.raises(OptionError, match="fixed base"):
         torque_jacobians_expression(tree, q, dq, v, a, theta)
+
+
+@pytest.fixture(scope="module")
+def urdf_path(tmp_path_factory):
+    return tmp_path_factory.mktemp("random_trees") / "tree.urdf"
+
+
+@settings(max_examples=25, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(tree_text=trees(), seed=st.integers(0, 2**32 - 1))
+def test_random_trees_equal_pinocchio_and_ad(urdf_path, tree_text, seed):
+    """Serial and branched trees of revolute, continuous, prismatic and fixed joints, massless
+    links included (test_random_trees's strategy)."""
+    urdf_path.write_text(tree_text[0])
+    tree = load_tree(urdf_path)
+    model = build_model(tree)
+    fn, ad = model.structured_torque_derivatives, torque_derivatives_function(model.torque)
+    pmodel = pin.buildModelFromUrdf(str(urdf_path))
+    ref = PinocchioReference(pmodel, pmodel.createData())
+    rng = np.random.default_rng(seed)
+    for _ in range(2):
+        q, dq, v, a = (rng.uniform(-2, 2, tree.nv) for _ in range(4))
+        for g, w in zip(fn(q, dq, v, a, model.theta), ad(q, dq, v, a, model.theta),
+                        strict=True):
+            _close(g.full(), w.full())
+        d_q, d_dq, d_v, _ = (x.full() for x in fn(q, dq, dq, a, model.theta))
+        pin.computeRNEADerivatives(ref.model, ref.data, ref.config(q), dq, a)
+        _close(d_q, ref.data.dtau_dq)
+        _close(d_dq + d_v, ref.data.dtau_dv)
