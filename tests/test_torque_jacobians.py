@@ -1,6 +1,6 @@
-"""derive/torque_jacobians.py: the structured world-frame ∂τ/∂(q, q̇, v, a) that
-``SymbolicModel.torque_derivatives`` uses (fixed base) equals CasADi's AD of the whole τ (the
-route it replaced, still used for a free-flyer base), Pinocchio's computeRNEADerivatives and
+"""derive/torque_jacobians.py: the structured world-frame ∂τ/∂(q, q̇, v, a)
+(``SymbolicModel.structured_torque_derivatives``, shipped when smaller than AD) equals
+CasADi's AD of the whole τ (the other route), Pinocchio's computeRNEADerivatives and
 Coriolis matrix, at seeded random states; with base parameters, friction and armature, and on
 random trees (test_random_trees's strategy)."""
 
