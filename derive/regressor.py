@@ -151,8 +151,7 @@ class SymbolicModel:
         Each (n, n): ∂τ/∂q, ∂τ/∂q̇, ∂τ/∂v (= C), ∂τ/∂a (= M) of τ = Y θ, exact (friction
         included); ∂τ/∂θ is Y itself (``regressor``). Of CasADi's AD of τ and
         :attr:`structured_torque_derivatives`, the one with fewer SX operations (the
-        structured one on Panda, AD on arm3 and UR5: docs/performance.md, "Exact
-        derivatives").
+        structured one on arm3, UR5 and Panda: docs/performance.md, "Exact derivatives").
         """
         ad = torque_derivatives_function(self.torque)
         structured = self.structured_torque_derivatives

@@ -1,4 +1,4 @@
-"""Structured ∂τ/∂(q, q̇, v, a) of the Slotine–Li torque τ = M a + C(q, q̇) v + G, world frame.
+"""Structured ∂τ/∂(q, q̇, v, a) of the Slotine–Li torque τ = M a + C(q, q̇) v + G, one frame.
 
 Everything a joint j moves turns rigidly about its world axis u = S_j when q_j changes, so
 the derivative of any world quantity x of a body below j is u × x (its Lie derivative) plus a
@@ -18,7 +18,9 @@ composites I^c, D^c, D^{r,c}, h^c = Σ I V, h^{r,c} = Σ I V^r (plain sums: one 
     ∂τ_k/∂q_j = −S_k · ρ^c_k(j)                 for j = k or an ancestor of k,
     ∂τ_k/∂q_j = S_k · (u_j ×* F_j − ρ^c_j(j))    for k an ancestor of j,
 
-and 0 for unrelated joints. The same composites give M, C(q, q̇) = ∂τ/∂v and C(q, v) (the
+and 0 for unrelated joints. "World" is any one frame: the value of each formula does not
+depend on it, and the root body's own frame (when the tree has one root) is the cheapest.
+The same composites give M, C(q, q̇) = ∂τ/∂v and C(q, v) (the
 inertial ∂τ/∂q̇) by the composite-body formulas of :mod:`derive.coriolis`, with no frame
 changes: O(n) composites and O(n²) dot products of spatial vectors. Fixed base, 1-dof joints
 only (a free-flyer base or coupled mimic joints keep CasADi's AD of τ, derive.forward).
@@ -82,11 +84,20 @@ def torque_jacobians_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.
                           "independent joints only")
     nb = len(tree.bodies)
     zero = ca.SX.zeros(3, 1)
-    root = ((zero, zero), (zero, zero), (zero, ca.SX(-tree.gravity)))
+    gravity = ca.SX(-tree.gravity)
+    # The formulas are dot products of vectors built by frame-covariant operations, so any
+    # one frame gives the same numbers. With one root body, its frame: its joint's rotation
+    # then enters through gravity only, not through every other body's pose (UR5 3,955
+    # operations instead of 6,321 in the base frame; a frame further down the chain is worse
+    # on arm3 and UR5, docs/performance.md).
+    own_frame = [i for i, b in enumerate(tree.bodies) if b.parent < 0] == [0]
+    if own_frame:
+        gravity = body_pose(tree, 0, q)[0].T @ gravity
+    root = ((zero, zero), (zero, zero), (zero, gravity))
     pose, S, V, Vr, Ar, Sd, Sdr = [], [], [], [], [], [], []
     comp, rate, rate_r, mom, mom_r, force = [], [], [], [], [], []
     for i, body in enumerate(tree.bodies):
-        R, p = body_pose(tree, i, q)
+        R, p = (ca.SX.eye(3), zero) if own_frame and i == 0 else body_pose(tree, i, q)
         if body.parent >= 0:
             Rp, pp = pose[body.parent]
             R, p = Rp @ R, pp + Rp @ p

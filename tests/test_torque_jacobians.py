@@ -94,7 +94,7 @@ def test_recursion_torque_equals_regressor_torque(robot):
                model.torque(q, dq, v, a, model.theta).full().ravel())
 
 
-@pytest.mark.parametrize(("robot", "structured"), [("arm3", False), ("ur5", False),
+@pytest.mark.parametrize(("robot", "structured"), [("arm3", True), ("ur5", True),
                                                    ("panda", True)])
 def test_torque_derivatives_is_the_smaller_graph(robot, structured):
     model = build_model(load_tree(_urdf(robot)))
