@@ -14,7 +14,10 @@ For each robot (standard parameters, derived with ``--derivatives``), in the sam
   ``pinocchio::computeABADerivatives``;
 - the candidates behind the choices (docs/performance.md, "Forward dynamics"): q̈ by M's sparse
   LTDL factorization (``fd_ltl``) or by articulated bodies (``fd_aba``), and the FD derivatives
-  by plain AD of the q̈ expression (``fdd_ad``) instead of −M⁻¹ ∂τ/∂x.
+  by plain AD of the q̈ expression (``fdd_ad``) instead of −M⁻¹ ∂τ/∂x, and the torque
+  derivatives by CasADi's AD of the whole τ (``tdd_ad``) and by the structured recursion
+  (``tdd_structured``), each unsplit (the shipped one is the smaller, split into blocks when
+  large: docs/performance.md, "Exact derivatives").
 
 ns per call: median of 21 blocks, all kernels of one binary in alternating blocks, best of
 ``--repeat`` runs; instructions per call by callgrind ((count(N2) − count(N1)) / (N2 − N1)).
@@ -43,6 +46,7 @@ import casadi as ca  # noqa: E402
 
 from armdyn.derive.cemit import c_double, emit_function  # noqa: E402
 from armdyn.derive.codegen import _with_cse  # noqa: E402
+from armdyn.derive.forward import torque_derivatives_function  # noqa: E402
 from armdyn.derive.loader import load  # noqa: E402
 from armdyn.derive.params import position_range  # noqa: E402
 from armdyn.derive.pipeline import DeriveOptions, derive  # noqa: E402
@@ -74,7 +78,8 @@ SHIPPED = {
 }
 VERSUS = {"forward_dynamics": "aba", "torque_derivatives": "rnea_derivatives",
           "forward_dynamics_derivatives": "aba_derivatives", "fd_ltl": "aba", "fd_aba": "aba",
-          "fdd_ad": "aba_derivatives", "mass_matrix": "crba", "torque": "rnea"}
+          "fdd_ad": "aba_derivatives", "tdd_ad": "rnea_derivatives",
+          "tdd_structured": "rnea_derivatives", "mass_matrix": "crba", "torque": "rnea"}
 
 
 def _cc(cmd: list[str]) -> None:
@@ -94,6 +99,14 @@ def _candidates(urdf: Path) -> tuple[list[str], dict[str, tuple[str, int]]]:
     fns = {"fd_ltl": (ltl.forward_dynamics, 1), "fd_aba": (aba.forward_dynamics, 1),
            "fdd_ad": (plain, 4)}
     defs, calls = [], {}
+    # the two routes of NAME_torque_derivatives (it ships the one of fewer SX operations, split
+    # into blocks from codegen.SPLIT_INSTRUCTIONS on), each here as one function
+    tdd = {"tdd_ad": torque_derivatives_function(ltl.torque),
+           "tdd_structured": ltl.structured_torque_derivatives}
+    for label, fn in tdd.items():
+        defs.append(emit_function(_with_cse(fn), f"bench_{label}", ["q", "dq", "v", "a", "theta"],
+                                  [f"o{k}" for k in range(4)], label)[1])
+        calls[label] = (f"bench_{label}(q, dq, x, y, theta, out[0], out[1], out[2], out[3])", 4)
     for label, (fn, n_out) in fns.items():
         outs = [f"o{k}" for k in range(n_out)]
         defs.append(emit_function(_with_cse(fn), f"bench_{label}", ["q", "dq", "tau", "theta"],
@@ -210,7 +223,8 @@ def _main() -> int:
             load(folder)
             t2 = time.perf_counter()
             exe = _build_armdyn(folder, tmp, not args.no_candidates, path)
-            labels = [*SHIPPED, *([] if args.no_candidates else ["fd_ltl", "fd_aba", "fdd_ad"])]
+            labels = [*SHIPPED, *([] if args.no_candidates else
+                                  ["fd_ltl", "fd_aba", "fdd_ad", "tdd_ad", "tdd_structured"])]
             arm = _measure([str(exe)], labels, args.repeat, not args.no_callgrind)
             pin = _measure([str(pin_exe), str(path)], PIN_LABELS, args.repeat,
                            not args.no_callgrind)
