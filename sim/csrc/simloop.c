@@ -8,6 +8,9 @@
  *   Eq. 6     v = dq_d - Lam e, a = ddq_d - Lam de, r = dqm - v
  *   law       one of (Y = Y(qm, dqm, v, a), w = Y^T r, theta0 the nominal parameters)
  *     robust        gain L fixed, or L_min + (L_max - L_min) fuzzy(x1(e, de), x2(e, de))
+ *                   layer guard (optional): eps here is max(eps, rho^2 |L0^-1 Y|_F^2 /
+ *                   room), M0 = L0 L0^T the nominal M(q), so that the boundary layer's
+ *                   gain (rho^2 / eps) Y Y^T keeps the sampled loop stable (controller.md)
  *                   Eq. 9  u = -rho w / |w| if rho |w| > eps, else -(rho^2 / eps) w
  *                   Eq. 7  tau = Y (theta0 + u) - Kd r
  *     slotine-li    tau = Y theta_hat - Kd r
@@ -16,9 +19,6 @@
  *   clip      tau to +-tau_max
  *   plant     substeps of M(q) ddq = tau - (C dq + G), tau held (zero-order hold): RK4, or
  *             semi-implicit Euler (dq += h ddq, q += h dq; one evaluation per substep)
- *             layer guard (optional): the law uses max(eps, rho^2 |L0^-1 Y|_F^2 / room),
- *             M0 = L0 L0^T the nominal M(q), so that the boundary layer's gain
- *             (rho^2 / eps) Y Y^T keeps the sampled loop stable (docs/controller.md)
  *   update    robust: Eq. 10 rho += dt L |w|;  eps = max(eps_min, eps exp(-k dt))
  *             slotine-li: theta_hat -= dt Gamma w
  * sim/reference.py performs the same operations in the same order; the numpy laws
