@@ -87,13 +87,13 @@ def verify(path: Path, timeout: float) -> dict:
                         "seconds": time.perf_counter() - start}
         err_lines = [s for s in proc.stderr.splitlines() if not s.startswith("warning:")]
         if proc.returncode == 0:
-            n_a = _not_applicable(proc.stdout)
+            n_a = _check_ids(proc.stdout, "skipped")
             notes = [n for n, on in (("warn", inertia == "warn"),
                                      ("free-flyer", root == "free-flyer"),
                                      (f"n/a: {', '.join(n_a)}", bool(n_a))) if on]
             row = {"result": "verified" + (f" ({', '.join(notes)})" if notes else "")}
             break
-        failed = _failed_checks(proc.stdout)
+        failed = _check_ids(proc.stdout, "failed")
         if failed:
             row = {"result": f"FAILED checks: {', '.join(failed)}"}
             break
@@ -112,22 +112,15 @@ def verify(path: Path, timeout: float) -> dict:
     return {**row, "seconds": time.perf_counter() - start}
 
 
-def _not_applicable(stdout: str) -> list[str]:
-    """The ids of the checks a ``--json`` report says do not apply (M singular by design)."""
+def _check_ids(stdout: str, which: str) -> list[str]:
+    """The ids of a ``--json`` report's checks that failed (``which="failed"``) or do not
+    apply (``"skipped"``: M singular by design); empty if the output is no report."""
     try:
         report = json.loads(stdout)
     except ValueError:
         return []
-    return [c["id"] for c in report.get("checks", []) if c.get("skipped")]
-
-
-def _failed_checks(stdout: str) -> list[str]:
-    """The ids of the failing checks of a ``--json`` report (empty if it is none)."""
-    try:
-        report = json.loads(stdout)
-    except ValueError:
-        return []
-    return [c["id"] for c in report.get("checks", []) if not c.get("pass")]
+    return [c["id"] for c in report.get("checks", [])
+            if (c.get("skipped") if which == "skipped" else not c.get("pass"))]
 
 
 def main() -> int:
