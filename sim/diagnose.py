@@ -206,9 +206,14 @@ def _runaway(cfg: RunConfig, res: Result, j: int) -> bool:
     return bool(end > RUNAWAY * max(res.rho_hat[j], cfg.rho_true()))
 
 
+def _y_norms(lin: _Linearized) -> np.ndarray:
+    """‖Y‖_F at each linearized sample (the square root of trace(Y Yᵀ))."""
+    return np.sqrt(np.trace(lin.YYt, axis1=1, axis2=2))
+
+
 def _amplitude_grew(res: Result, lin: _Linearized, i: int) -> bool:
     """ρ̂‖Y‖_F at the last linearized sample above RUNAWAY times its value at sample i."""
-    amp = res.rho_hat[lin.idx] * np.sqrt(np.trace(lin.YYt, axis1=1, axis2=2))
+    amp = res.rho_hat[lin.idx] * _y_norms(lin)
     return bool(amp[-1] > RUNAWAY * amp[i] > 0.0)
 
 
@@ -254,11 +259,12 @@ def _robust(cfg: RunConfig, res: Result, lin: _Linearized, i: int, t: float) -> 
     onset = float(res.t[j])
     gain = "fuzzy.L_max" if cfg.gain == "fuzzy" else "L"
     eps = float(res.rho_hat[j] ** 2 / g_lim) if g_lim > 0 else None
-    if _runaway(cfg, res, j):
+    ran_away = _runaway(cfg, res, j)
+    if ran_away:
         why = (f"rho_hat ran away to {res.rho_hat[-1]:.3g} (true bound {cfg.rho_true():.3g}); "
                f"lower {gain} (rho_hat grows as {gain}*|Y^T r|)")
     else:
-        amp = np.sqrt(np.trace(lin.YYt, axis1=1, axis2=2))
+        amp = _y_norms(lin)
         why = (f"|Y|_F grew {amp[-1] / amp[i]:.3g}x with rho_hat near {res.rho_hat[j]:.3g} "
                f"(Y's a = ddq_d - Lambda de grows with the error); lower rho0")
     return Diagnosis(
@@ -271,7 +277,7 @@ def _robust(cfg: RunConfig, res: Result, lin: _Linearized, i: int, t: float) -> 
            ', shorten dt, or set "layer_guard": true (eps floored at the sampled limit at '
            'every sample)'),
         {gain: None, "eps_min": eps, "dt": None,
-         **({} if _runaway(cfg, res, j) else {"rho0": None}),
+         **({} if ran_away else {"rho0": None}),
          **({} if cfg.layer_room > 0 else {"layer_guard": True})})
 
 
