@@ -20,7 +20,8 @@ def _options(args: argparse.Namespace):
     width = {} if args.coulomb_width is None else {"coulomb_width": args.coulomb_width}
     return DeriveOptions(params=args.params, friction=friction, inertia=args.inertia_check,
                          strict_urdf=args.strict_urdf, derivatives=args.derivatives,
-                         root=args.root, mimic=args.mimic, **width)
+                         root=args.root, mimic=args.mimic,
+                         regressor_form=args.regressor_form, **width)
 
 
 def _derive(args: argparse.Namespace) -> int:
@@ -162,6 +163,11 @@ def _add_model_options(p: argparse.ArgumentParser, note: str = "") -> None:
                    help="also generate the exact derivatives of torque and forward dynamics "
                    "(NAME_torque_derivatives, NAME_forward_dynamics_derivatives); slower to "
                    "compile")
+    p.add_argument("--regressor-form", choices=("auto", "unrolled", "loops"), default="auto",
+                   help="how NAME_regressor is emitted: auto (default) loops over the tree's "
+                   "(ancestor, body) pairs where unrolled code would be too large for the "
+                   "instruction cache (humanoids), else unrolled; loops needs a fixed base "
+                   "and standard parameters")
 
 
 def build_parser() -> argparse.ArgumentParser:

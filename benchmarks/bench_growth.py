@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 from armdyn.derive import cache, codegen  # noqa: E402
-from armdyn.derive.loader import CFLAGS, opt_flags  # noqa: E402
+from armdyn.derive.loader import compile_flags  # noqa: E402
 from armdyn.derive.pipeline import DeriveOptions, build_symbolic  # noqa: E402
 from armdyn.derive.tree import load_tree  # noqa: E402
 from conftest import example_robot_urdf  # noqa: E402
@@ -76,12 +76,11 @@ def main() -> int:
             for fname, content in code.sources.items():
                 (folder / fname).write_text(content)
             os.environ["ARMDYN_CACHE"] = str(Path(tmp) / "cache")
-            opt = code.manifest.c_files.get("opt")
-            flags = (*CFLAGS, *((opt,) if opt else ()))
-            assert opt is None or opt_flags(code.manifest) == (opt,)
+            flags, part_flags = compile_flags(code.manifest)
             c0, w0 = _cpu(), time.perf_counter()
             cache.compile_cached([folder / "robot.c"], [folder / "robot.h"], folder,
-                                 "librobot.so", flags, folder, "", parts=parts)
+                                 "librobot.so", flags, folder, "", parts=parts,
+                                 part_flags=part_flags)
             wall, cpu = time.perf_counter() - w0, _cpu() - c0
         print(f"| {name} | {tree.nv} | {_pairs(tree)} | {t1 - t0:.2f} | {t2 - t1:.2f} | "
               f"{n_instr:,} | {len(text) // 1024:,} | {parts} | {wall:.1f} | {cpu:.1f} |",

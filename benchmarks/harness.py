@@ -366,11 +366,15 @@ def library_cflags(library_flags: Sequence[str] = (),
                    folder: str | os.PathLike[str] | None = None) -> list[str]:
     """The compiler flags of the library: the loader's ``CFLAGS``, the optimization level
     the folder's manifest records (very large files: ``-O1``) and ``library_flags``."""
-    from armdyn.derive.loader import CFLAGS, opt_flags
+    from armdyn.derive.loader import CFLAGS, compile_flags
     from armdyn.derive.manifest import Manifest
 
-    recorded = opt_flags(Manifest.read(folder)) if folder is not None else ()
-    return [*CFLAGS, *recorded, *library_flags]
+    if folder is None:
+        return [*CFLAGS, *library_flags]
+    flags, part_flags = compile_flags(Manifest.read(folder), tuple(library_flags))
+    parts = sorted(part_flags)
+    return [*flags, *([f"(parts {parts[0]}-{parts[-1]}: {' '.join(part_flags[parts[0]])})"]
+                      if parts else [])]
 
 
 # --------------------------------------------------------------------------------------------

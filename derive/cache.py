@@ -63,7 +63,8 @@ def clear_cache() -> None:
 
 def compile_cached(sources: Sequence[Path], headers: Sequence[Path], include: Path,
                    lib_name: str, flags: tuple[str, ...], where: Path, hint: str,
-                   parts: int = 1, digests: Mapping[Path, str] | None = None) -> Path:
+                   parts: int = 1, digests: Mapping[Path, str] | None = None,
+                   part_flags: Mapping[int, tuple[str, ...]] | None = None) -> Path:
     """Compile C sources into a verified shared library in the cache, keyed by their hash.
 
     Args:
@@ -78,6 +79,7 @@ def compile_cached(sources: Sequence[Path], headers: Sequence[Path], include: Pa
             and the objects are linked: the cores share a large file's compile time.
         digests: sha256 (hex) of sources or headers the caller has just read and checked
             (e.g. against a manifest); those files are not read again for the key.
+        part_flags: flags appended for some parts only (part -> flags; with ``parts`` > 1).
 
     Returns:
         The library's path, checked against its build record; compiled only when no intact
@@ -87,7 +89,8 @@ def compile_cached(sources: Sequence[Path], headers: Sequence[Path], include: Pa
         CompilerError: the compiler is missing or fails.
         GeneratedCodeError: a source is missing, or the cache cannot be written.
     """
-    key = _key(sources, headers, flags, parts, digests or {})
+    part_flags = dict(sorted((part_flags or {}).items()))
+    key = _key(sources, headers, flags, parts, digests or {}, part_flags)
     entry = cache_dir() / key
     lib = entry / lib_name
     if _problem(lib, key) is None:  # the hot path: one stat, one small read, one hash
@@ -102,17 +105,19 @@ def compile_cached(sources: Sequence[Path], headers: Sequence[Path], include: Pa
                 _discard(lib)
                 _discard(_record_path(lib))
             _remove_leftovers(entry, lib_name)
-            _build(lib, key, list(sources), include, flags, where, hint, parts)
+            _build(lib, key, list(sources), include, flags, where, hint, parts, part_flags)
         except OSError as err:
             raise _unwritable(entry, err) from err
     return lib
 
 
 def _key(sources: Sequence[Path], headers: Sequence[Path], flags: tuple[str, ...],
-         parts: int, digests: Mapping[Path, str]) -> str:
+         parts: int, digests: Mapping[Path, str],
+         part_flags: Mapping[int, tuple[str, ...]] | None = None) -> str:
     """sha256 of the format, the command and each file's name and sha256, cut to 32 digits."""
+    per_part = [f"part{k}:{' '.join(v)}" for k, v in (part_flags or {}).items()]
     digest = hashlib.sha256(" ".join((f"armdyn-cache-{CACHE_FORMAT}", compiler(), *flags,
-                                      f"parts={parts}")).encode())
+                                      f"parts={parts}", *per_part)).encode())
     for f in (*sources, *headers):
         sha = digests.get(f)
         if sha is None:
@@ -245,15 +250,17 @@ def _write_file(path: Path, data: bytes) -> None:
 
 
 def _build(lib: Path, key: str, sources: list[Path], include: Path, flags: tuple[str, ...],
-           where: Path, hint: str, parts: int) -> None:
+           where: Path, hint: str, parts: int,
+           part_flags: Mapping[int, tuple[str, ...]] | None = None) -> None:
     """Compile into temporary files beside ``lib``, then rename library and record in."""
     fd, tmp = tempfile.mkstemp(prefix=f".{lib.name}.", suffix=".tmp", dir=lib.parent)
     os.close(fd)
     record_tmp = f"{tmp}{RECORD_SUFFIX}"
     objects = [f"{tmp}.{k}.o" for k in range(len(sources) * parts)] if parts > 1 else []
     if parts > 1:
-        steps = [[[compiler(), *flags, "-c", f"-DARMDYN_PART={part}", f"-I{include}",
-                   str(src), "-o", objects[i * parts + part - 1]]
+        extra = part_flags or {}
+        steps = [[[compiler(), *flags, *extra.get(part, ()), "-c", f"-DARMDYN_PART={part}",
+                   f"-I{include}", str(src), "-o", objects[i * parts + part - 1]]
                   for i, src in enumerate(sources) for part in range(1, parts + 1)],
                  [[compiler(), *flags, *objects, "-o", tmp, "-lm"]]]
     else:

@@ -17,12 +17,14 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from . import regressor_loops
 from .casadi_api import casadi_entry_points
 from .cemit import Block, canonicalize, emit_blocks, emit_function
 from .errors import OptionError
 from .floating import QUAT_STATUS, quaternion_check_c
 from .forward import ltdl_solve_function
 from .manifest import MANIFEST_FILE, Manifest
+from .options import check_regressor_form
 from .regressor import SymbolicModel
 
 _C_KEYWORDS = frozenset((
@@ -210,7 +212,8 @@ def tool_versions() -> dict[str, str]:
 
 
 def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
-             options: dict | None = None, derivatives: bool = False) -> GeneratedCode:
+             options: dict | None = None, derivatives: bool = False,
+             regressor_form: str = "auto") -> GeneratedCode:
     """Generate the C sources and the manifest of a symbolic model.
 
     Args:
@@ -222,6 +225,10 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
         options: the derive options as recorded in the manifest.
         derivatives: also emit ``NAME_torque_derivatives`` and
             ``NAME_forward_dynamics_derivatives``.
+        regressor_form: ``auto``, ``unrolled`` or ``loops`` (:func:`regressor_loops_chosen`).
+
+    Raises:
+        OptionError: ``regressor_form`` is ``loops`` for a model the loop form cannot serve.
     """
     command = f"armdyn derive {urdf_label} --name {name}{flags}"
     n, p, nq = model.nv, model.n_params, model.nq
@@ -241,6 +248,7 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
                                         "row-major; ddq_dtau = M^-1",
     }
     keys = api_keys(derivatives)
+    loops = regressor_loops_chosen(model, regressor_form)
     parts = C_PARTS_DERIVATIVES if derivatives else C_PARTS
     header = _banner(model, name, command)
     protos, defs = [], {k: [] for k in range(1, parts + 1)}
@@ -251,6 +259,9 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
         prologue = quaternion_check_c() if floating and "q" in args else ""
         if key == "forward_dynamics":
             proto, definition = _forward_dynamics_c(model, name, docs[key], prologue)
+        elif key == "regressor" and loops:
+            proto, definition, new_blocks = _regressor_loops_c(model, name, docs[key])
+            blocks += new_blocks
         else:
             fn = _with_cse(getattr(model, key))
             if fn.n_instructions() > SPLIT_INSTRUCTIONS:
@@ -297,7 +308,8 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
                         + "\n".join(defs[k]) + f"\n#endif /* part {k} */\n" for k in defs))
     sources: dict[str, str | bytes] = {f"{name}.h": h_text, f"{name}.c": c_text}
     manifest = _manifest(model, name, command, urdf_label, options or {}, casadi_symbols,
-                         keys, parts, split=bool(blocks))
+                         keys, parts, split=bool(blocks), loops=loops,
+                         base_parts=C_PARTS_DERIVATIVES if derivatives else C_PARTS)
     return GeneratedCode(name=name, sources=sources, manifest=manifest.with_files(sources))
 
 
@@ -309,6 +321,9 @@ _PART_OF = {"regressor": 1, "gravity": 1, "mass_matrix": 2, "coriolis": 1, "torq
             "forward_dynamics": 2, "torque_derivatives": 3, "forward_dynamics_derivatives": 4}
 
 
+LOOP_INSTRUCTIONS = 10000
+"""``--regressor-form auto`` emits the regressor as loops above this many CasADi instructions
+of its unrolled form (docs/performance.md, "Regressor loops")."""
 SPLIT_INSTRUCTIONS = 5000
 """Functions longer than this (in CasADi instructions) are emitted as blocks
 (:func:`derive.cemit.emit_blocks`); arm3, UR5 and Panda stay below it."""
@@ -323,6 +338,46 @@ MAX_BLOCK_PARTS = 6
 whole file, so TIAGo dual's 27 parts of 8,000 instructions cost 29.2 s of compiler CPU and
 its 7 larger ones 24.3 s (Talos full: the same with 11 or 7 parts). A constant, not the
 machine's cores: the generated file must not depend on the machine."""
+
+
+def regressor_loops_chosen(model: SymbolicModel, form: str = "auto") -> bool:
+    """Whether ``NAME_regressor`` is emitted as loops (:mod:`derive.regressor_loops`).
+
+    ``auto``: where the loop form applies and the unrolled regressor has more than
+    :data:`LOOP_INSTRUCTIONS` CasADi instructions.
+
+    Raises:
+        OptionError: ``form`` is not a choice, or ``loops`` for a model it cannot serve.
+    """
+    form = check_regressor_form(form, "--regressor-form")
+    if form == "unrolled":
+        return False
+    fits = regressor_loops.applies(model.tree, model.params, model.coupling is not None)
+    if form == "loops" and not fits:
+        raise OptionError("--regressor-form", form, "the loop form serves fixed-base trees "
+                          "with standard parameters and independent joints; use auto or "
+                          "unrolled")
+    return fits and (form == "loops"
+                     or model.regressor.n_instructions() > LOOP_INSTRUCTIONS)
+
+
+def _regressor_loops_c(model: SymbolicModel, name: str,
+                       doc: str) -> tuple[str, str, list[Block]]:
+    """``NAME_regressor`` as loops: the symbolic per-body part (blocks if long) and the C
+    kernel over the pairs."""
+    fn = _with_cse(regressor_loops.bodies_function(model.tree))
+    c_name = f"{name}__rl_bodies"
+    args, outs = ["q", "dq", "v", "a"], ["B"]
+    note = "per body: pose in the parent's frame and body regressor (NAME_regressor's loops)"
+    blocks: list[Block] = []
+    if fn.n_instructions() > SPLIT_INSTRUCTIONS:
+        _, bodies, blocks = emit_blocks(_sparse_outputs(fn), c_name, args, outs, note,
+                                        BLOCK_INSTRUCTIONS)
+    else:
+        _, bodies = emit_function(fn, c_name, args, outs, note)
+    proto, kernel = regressor_loops.kernel_c(model.tree, name, doc, c_name, model.friction,
+                                             model.coulomb_width)
+    return proto, f"{bodies}\n{kernel}", blocks
 
 
 def _sparse_outputs(fn: ca.Function) -> ca.Function:
@@ -418,7 +473,8 @@ def _dofs(model: SymbolicModel) -> str:
 
 def _manifest(model: SymbolicModel, name: str, command: str, urdf_label: str,
               options: dict, casadi_symbols: dict[str, str], keys: list[str],
-              parts: int, split: bool = False) -> Manifest:
+              parts: int, split: bool = False, loops: bool = False,
+              base_parts: int = C_PARTS) -> Manifest:
     tree = model.tree
     n, p = model.nv, model.n_params
     joints = [{"name": b.joint, "type": b.joint_type, "link": b.name,
@@ -465,7 +521,10 @@ def _manifest(model: SymbolicModel, name: str, command: str, urdf_label: str,
                   "columns_per_joint": len(model.friction)} if model.friction else None,
         c_api={key: f"{name}_{key}" for key in keys},
         c_files={"header": f"{name}.h", "source": f"{name}.c", "parts": parts,
-                 **({"opt": LARGE_OPT} if split else {})},
+                 **({"opt": LARGE_OPT} if split else {}),
+                 # the loops' kernel (part 1) at the default -O2; the blocks at LARGE_OPT
+                 **({"opt_from_part": base_parts + 1} if split and loops else {}),
+                 **({"regressor": "loops"} if loops else {})},
         layouts=layouts,
         warnings=list(tree.warnings),
         tools=tool_versions(),

@@ -101,12 +101,49 @@ def _compile(manifest: Manifest, extra_flags: tuple[str, ...] = (),
         print(f"armdyn: warning: {folder}: {', '.join(problems)} {verb} from what derive "
               f"recorded in {MANIFEST_FILE}; compiled anyway (allow_edited): the results are "
               "not what derive wrote", file=sys.stderr)
+    flags, part_flags = compile_flags(manifest, extra_flags)
     return compile_cached([folder / manifest.c_files["source"]],
                           [folder / manifest.c_files["header"]], folder,
-                          f"lib{manifest.name}.so", (*CFLAGS, *opt_flags(manifest),
-                                                     *extra_flags), folder,
+                          f"lib{manifest.name}.so", flags, folder,
                           "regenerate the folder or check the compiler",
-                          parts=int(manifest.c_files.get("parts", 1)), digests=digests)
+                          parts=int(manifest.c_files.get("parts", 1)), digests=digests,
+                          part_flags=part_flags)
+
+
+def compile_flags(manifest: Manifest, extra_flags: tuple[str, ...] = ()
+                  ) -> tuple[tuple[str, ...], dict[int, tuple[str, ...]]]:
+    """The compiler flags of a folder's library: for every part, and appended for some parts.
+
+    ``CFLAGS``, the recorded optimization level (:func:`opt_flags`) and ``extra_flags``; with
+    ``opt_from_part`` the level goes to the parts from that one on (the blocks), the others
+    keep -O2 (the regressor's loops).
+
+    Raises:
+        GeneratedCodeError: ``opt`` or ``opt_from_part`` is not one derive writes.
+    """
+    parts = int(manifest.c_files.get("parts", 1))
+    opt, first = opt_flags(manifest), _opt_from_part(manifest, parts)
+    if first is None:
+        return (*CFLAGS, *opt, *extra_flags), {}
+    return (*CFLAGS, *extra_flags), {k: (*opt, *extra_flags) for k in range(first, parts + 1)}
+
+
+def _opt_from_part(manifest: Manifest, parts: int) -> int | None:
+    """The first part that ``c_files["opt"]`` applies to (``opt_from_part``; the parts
+    before it keep ``CFLAGS``' -O2), or None: every part.
+
+    Raises:
+        GeneratedCodeError: not an integer between 2 and ``parts``.
+    """
+    first = manifest.c_files.get("opt_from_part")
+    if first is None:
+        return None
+    if isinstance(first, bool) or not isinstance(first, int) or not 2 <= first <= parts:
+        raise GeneratedCodeError(Path(manifest.folder) / MANIFEST_FILE,
+                                 f"c_files opt_from_part {str(first)[:20]!r} is not a part "
+                                 f"from 2 to {parts} (edited after derive); re-derive the "
+                                 f"folder (`{manifest.command}`)")
+    return first
 
 
 def opt_flags(manifest: Manifest) -> tuple[str, ...]:

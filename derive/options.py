@@ -23,6 +23,10 @@ InertiaCheck = Literal["strict", "warn"]
 """``strict`` refuses link inertias no rigid body has; ``warn`` keeps them with a warning."""
 RootKind = Literal["fixed", "free-flyer"]
 """``fixed``: the URDF's root link is the world; ``free-flyer``: it floats (6 dof)."""
+RegressorForm = Literal["auto", "unrolled", "loops"]
+"""How ``NAME_regressor`` is emitted: ``unrolled`` straight-line code; ``loops`` a C loop over
+the tree's (ancestor, body) pairs (:mod:`derive.regressor_loops`; fixed base, standard
+parameters); ``auto`` loops where the unrolled code would be split into blocks."""
 MimicKind = Literal["independent", "couple"]
 """``independent``: a ``<mimic>`` joint keeps its own coordinate (with a warning);
 ``couple``: it follows its leader, q_f = m q_l + o, and only the leaders are coordinates."""
@@ -32,6 +36,7 @@ FRICTION_KINDS: tuple[str, ...] = get_args(FrictionKind)
 INERTIA_CHECKS: tuple[str, ...] = get_args(InertiaCheck)
 ROOT_KINDS: tuple[str, ...] = get_args(RootKind)
 MIMIC_KINDS: tuple[str, ...] = get_args(MimicKind)
+REGRESSOR_FORMS: tuple[str, ...] = get_args(RegressorForm)
 
 
 def _choices(values: tuple[str, ...]) -> str:
@@ -79,6 +84,15 @@ def check_mimic(value: object, option: str = "mimic") -> MimicKind:
         OptionError: naming ``option``, the value and the choices.
     """
     return check_choice(value, MIMIC_KINDS, option)  # type: ignore[return-value]
+
+
+def check_regressor_form(value: object, option: str = "regressor_form") -> RegressorForm:
+    """``value`` if it is a :data:`RegressorForm`.
+
+    Raises:
+        OptionError: naming ``option``, the value and the choices.
+    """
+    return check_choice(value, REGRESSOR_FORMS, option)  # type: ignore[return-value]
 
 
 def check_friction(kinds: Iterable[str], option: str = "friction") -> tuple[FrictionKind, ...]:

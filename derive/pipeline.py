@@ -18,6 +18,7 @@ from .options import (
     InertiaCheck,
     MimicKind,
     ParamsKind,
+    RegressorForm,
     RootKind,
     check_coulomb_width,
     check_flag,
@@ -25,6 +26,7 @@ from .options import (
     check_inertia,
     check_mimic,
     check_params,
+    check_regressor_form,
     check_root,
 )
 from .regressor import COULOMB_WIDTH, SymbolicModel, build_model
@@ -66,6 +68,9 @@ class DeriveOptions:
             take the independent joints only; docs/derive.md, "Mimic joints"). Not with
             ``root`` free-flyer yet. Recorded (as_dict, command_flags) only when ``couple``,
             so that a default folder's files do not change.
+        regressor_form: ``auto`` (default), ``unrolled`` or ``loops``: how
+            ``NAME_regressor`` is emitted (:mod:`derive.regressor_loops`; docs/performance.md,
+            "Regressor loops"). Recorded only when not ``auto``.
     """
 
     params: ParamsKind = "standard"
@@ -76,6 +81,7 @@ class DeriveOptions:
     derivatives: bool = False
     root: RootKind = "fixed"
     mimic: MimicKind = "independent"
+    regressor_form: RegressorForm = "auto"
 
     def __post_init__(self) -> None:
         """Checks every field (OptionError names the command-line flag) and normalizes
@@ -88,6 +94,7 @@ class DeriveOptions:
         check_flag(self.derivatives, "--derivatives")
         check_root(self.root, "--root")
         check_mimic(self.mimic, "--mimic")
+        check_regressor_form(self.regressor_form, "--regressor-form")
         if self.mimic == "couple" and self.root != "fixed":
             raise OptionError("--mimic", "couple with --root free-flyer",
                               "derive a free-flyer model with --mimic independent (coupled "
@@ -113,21 +120,27 @@ class DeriveOptions:
             flags += f" --root {self.root}"
         if self.mimic != "independent":
             flags += f" --mimic {self.mimic}"
+        if self.regressor_form != "auto":
+            flags += f" --regressor-form {self.regressor_form}"
         return flags
 
     def as_dict(self) -> dict:
-        """JSON form, as recorded in the manifest (``mimic`` only when not the default)."""
+        """JSON form, as recorded in the manifest (``mimic`` and ``regressor_form`` only when
+        not the default)."""
         return {"params": self.params, "friction": list(self.friction),
                 "coulomb_width": self.coulomb_width, "inertia": self.inertia,
                 "derivatives": self.derivatives, "root": self.root,
-                **({"mimic": self.mimic} if self.mimic != "independent" else {})}
+                **({"mimic": self.mimic} if self.mimic != "independent" else {}),
+                **({"regressor_form": self.regressor_form}
+                   if self.regressor_form != "auto" else {})}
 
     @classmethod
     def from_dict(cls, d: dict) -> DeriveOptions:
         """Inverse of :meth:`as_dict`."""
         return cls(d["params"], tuple(d["friction"]), float(d["coulomb_width"]),
                    d.get("inertia", "strict"), derivatives=d.get("derivatives", False),
-                   root=d.get("root", "fixed"), mimic=d.get("mimic", "independent"))
+                   root=d.get("root", "fixed"), mimic=d.get("mimic", "independent"),
+                   regressor_form=d.get("regressor_form", "auto"))
 
 
 def build_symbolic(tree: KinematicTree, options: DeriveOptions) -> SymbolicModel:
@@ -159,7 +172,8 @@ def generate_code(urdf: str | os.PathLike, name: str | None = None,
     tree = model.tree
     name = name if name is not None else c_identifier(tree.name)
     code = generate(model, name, label or urdf_label(urdf), options.command_flags(),
-                    options.as_dict(), derivatives=options.derivatives)
+                    options.as_dict(), derivatives=options.derivatives,
+                    regressor_form=options.regressor_form)
     source = Path(urdf).read_bytes()
     if hashlib.sha256(source).hexdigest() != tree.sha256:
         raise URDFSyntaxError(urdf, "file", "changed while it was read", "run derive again")

@@ -1,0 +1,190 @@
+"""The loop form of NAME_regressor (derive/regressor_loops.py) against the unrolled form and
+Pinocchio, on the test robots, with friction, on prismatic joints and on a humanoid tree."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from armdyn.derive import derive
+from armdyn.derive.codegen import regressor_loops_chosen
+from armdyn.derive.errors import GeneratedCodeError, OptionError
+from armdyn.derive.loader import load
+from armdyn.derive.pipeline import DeriveOptions
+from armdyn.derive.reference import pinocchio_reference
+from armdyn.derive.regressor import build_model
+from armdyn.derive.regressor_loops import applies, bodies_function
+from armdyn.derive.tree import load_tree
+from conftest import example_robot_urdf
+
+PRISMATIC_URDF = """<?xml version="1.0"?>
+<robot name="slider">
+  <link name="base"/>
+  <link name="cart"><inertial><origin xyz="0.1 -0.05 0.02" rpy="0.3 0.1 -0.2"/>
+    <mass value="2.5"/><inertia ixx="0.02" ixy="0.001" ixz="-0.002" iyy="0.03" iyz="0.0015"
+    izz="0.025"/></inertial></link>
+  <link name="arm"><inertial><origin xyz="0.0 0.2 0.1" rpy="0 0 0"/>
+    <mass value="1.2"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.012" iyz="0"
+    izz="0.008"/></inertial></link>
+  <link name="lift"><inertial><origin xyz="0.05 0 0" rpy="0 0 0"/>
+    <mass value="0.7"/><inertia ixx="0.004" ixy="0" ixz="0" iyy="0.005" iyz="0"
+    izz="0.006"/></inertial></link>
+  <link name="tip"><inertial><origin xyz="0 0 0.03" rpy="0 0 0"/>
+    <mass value="0.3"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0"
+    izz="0.0015"/></inertial></link>
+  <joint name="slide" type="prismatic"><parent link="base"/><child link="cart"/>
+    <origin xyz="0.1 0.2 0.3" rpy="0.2 -0.4 0.6"/><axis xyz="0.6 0.0 0.8"/>
+    <limit lower="-1" upper="1" effort="100" velocity="1"/></joint>
+  <joint name="turn" type="revolute"><parent link="cart"/><child link="arm"/>
+    <origin xyz="0 0.1 0.05" rpy="0 0.5 0"/><axis xyz="0 0.6 -0.8"/>
+    <limit lower="-3" upper="3" effort="10" velocity="2"/></joint>
+  <joint name="raise" type="prismatic"><parent link="arm"/><child link="lift"/>
+    <origin xyz="0 0.3 0" rpy="0.1 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-0.5" upper="0.5" effort="50" velocity="1"/></joint>
+  <joint name="side" type="continuous"><parent link="cart"/><child link="tip"/>
+    <origin xyz="0.2 0 0" rpy="0 0 0.3"/><axis xyz="1 0 0"/></joint>
+</robot>
+"""
+
+
+def _states(rng, n: int, count: int = 4):
+    """Random (q, dq, v, a), v != dq, each (n,)."""
+    return [tuple(rng.uniform(-1.5, 1.5, n) for _ in range(4)) for _ in range(count)]
+
+
+def _derive_both(urdf, out, **options):
+    """The unrolled and the loop folder of one URDF with the same options."""
+    unrolled = derive(urdf, out=out / "unrolled",
+                      options=DeriveOptions(regressor_form="unrolled", **options)).folder
+    loops = derive(urdf, out=out / "loops",
+                   options=DeriveOptions(regressor_form="loops", **options)).folder
+    return load(unrolled), load(loops), loops
+
+
+@pytest.mark.parametrize("friction", [(), ("viscous", "coulomb", "armature")],
+                         ids=["inertial", "friction+armature"])
+def test_loops_equal_unrolled_and_pinocchio(robot_urdf, tmp_path, rng, friction):
+    unrolled, loops, folder = _derive_both(robot_urdf, tmp_path, friction=friction)
+    manifest = json.loads((folder / "manifest.json").read_text())
+    assert manifest["c_files"]["regressor"] == "loops"
+    assert manifest["options"]["regressor_form"] == "loops"
+    ref = pinocchio_reference(robot_urdf)
+    n = unrolled.nv
+    theta = unrolled.theta[:10 * n]
+    for q, dq, v, a in _states(rng, n):
+        Y_loop = loops.regressor(q, dq, v, a)
+        Y_ref = unrolled.regressor(q, dq, v, a)
+        scale = 1 + np.abs(Y_ref).max()
+        np.testing.assert_allclose(Y_loop, Y_ref, rtol=0, atol=1e-13 * scale)
+        tau = ref.slotine_li(q, dq, v, a)  # M a + C v + G, Pinocchio's crba and Coriolis
+        np.testing.assert_allclose(Y_loop[:, :10 * n] @ theta, tau, rtol=0,
+                                   atol=1e-9 * (1 + np.abs(tau).max()))
+    if friction:  # the joint-space columns: q̇, tanh(q̇ / W), a per joint
+        q, dq, v, a = _states(rng, n, 1)[0]
+        F = loops.regressor(q, dq, v, a)[:, 10 * n:]
+        width = manifest["friction"]["coulomb_width"]
+        np.testing.assert_allclose(F[np.arange(n), 3 * np.arange(n)], dq, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(F[np.arange(n), 3 * np.arange(n) + 1], np.tanh(dq / width),
+                                   rtol=0, atol=1e-15)
+        np.testing.assert_allclose(F[np.arange(n), 3 * np.arange(n) + 2], a, rtol=0,
+                                   atol=1e-15)
+        assert np.count_nonzero(F) <= 3 * n
+
+
+def test_loops_on_prismatic_and_branched_tree(tmp_path, rng):
+    urdf = tmp_path / "slider.urdf"
+    urdf.write_text(PRISMATIC_URDF)
+    unrolled, loops, _ = _derive_both(urdf, tmp_path, friction=("coulomb",),
+                                      coulomb_width=0.0)
+    ref = pinocchio_reference(urdf)
+    for q, dq, _, a in _states(rng, 4):
+        Y = loops.regressor(q, dq, dq, a)
+        np.testing.assert_allclose(Y, unrolled.regressor(q, dq, dq, a), rtol=0, atol=1e-13)
+        # Y(q, q̇, q̇, q̈) θ is inverse dynamics, plus the exact-sign Coulomb column
+        rnea = ref.rnea(q, dq, a)
+        np.testing.assert_allclose(Y[:, :40] @ unrolled.theta[:40], rnea, rtol=0, atol=1e-11)
+        np.testing.assert_array_equal(Y[np.arange(4), 40 + np.arange(4)], np.sign(dq))
+
+
+def test_loops_batch_equals_single_calls(tmp_path, rng):
+    urdf = example_robot_urdf("ur5_robot.urdf")
+    folder = derive(urdf, out=tmp_path,
+                    options=DeriveOptions(regressor_form="loops")).folder
+    model = load(folder)
+    q, dq, v, a = (rng.uniform(-2, 2, (7, model.nv)) for _ in range(4))
+    W = model.regressor_batch(q, dq, v, a)
+    for k in range(7):
+        np.testing.assert_array_equal(W[k], model.regressor(q[k], dq[k], v[k], a[k]))
+
+
+def test_bodies_function_pose_and_body_regressor(rng):
+    """B's pose and K per body: K π_j is the body force of derive.spatial.body_force."""
+    tree = load_tree(example_robot_urdf("panda.urdf"))
+    fn = bodies_function(tree)
+    n = tree.nv
+    q, dq, v, a = (rng.uniform(-1, 1, n) for _ in range(4))
+    B = np.array(fn(q, dq, v, a)).ravel().reshape(n, -1)
+    for j in range(n):
+        R = B[j, :9].reshape(3, 3)
+        np.testing.assert_allclose(R @ R.T, np.eye(3), rtol=0, atol=1e-14)
+        K = B[j, 12:].reshape(6, 10)
+        np.testing.assert_array_equal(K[:3, 0], 0.0)  # what the kernel skips
+        np.testing.assert_array_equal(K[3:, 4:], 0.0)
+
+
+def test_auto_chooses_loops_for_humanoids_only():
+    panda = build_model(load_tree(example_robot_urdf("panda.urdf")))
+    assert not regressor_loops_chosen(panda, "auto")
+    assert regressor_loops_chosen(panda, "loops")
+    talos = build_model(load_tree(example_robot_urdf("talos_reduced.urdf")))
+    assert regressor_loops_chosen(talos, "auto")
+    assert not regressor_loops_chosen(talos, "unrolled")
+
+
+@pytest.mark.parametrize("case", ["base", "free-flyer"])
+def test_loops_refused_where_they_do_not_apply(case):
+    tree = load_tree(example_robot_urdf("ur5_robot.urdf"),
+                     root="free-flyer" if case == "free-flyer" else "fixed")
+    model = build_model(tree, params="base" if case == "base" else "standard")
+    assert not applies(tree, model.params, False)
+    assert not regressor_loops_chosen(model, "auto")
+    with pytest.raises(OptionError, match="--regressor-form.*fixed-base"):
+        regressor_loops_chosen(model, "loops")
+
+
+def test_loops_need_depth_first_order():
+    tree = load_tree(example_robot_urdf("panda.urdf"))
+    assert applies(tree, "standard", False)
+
+    def with_parents(parents: dict[int, int]):
+        return dataclasses.replace(tree, bodies=tuple(
+            dataclasses.replace(b, parent=parents.get(k, b.parent))
+            for k, b in enumerate(tree.bodies)))
+
+    # 1 and 2 siblings under 0, 3 under 2: still depth-first
+    assert applies(with_parents({2: 0}), "standard", False)
+    # 3 under 1 after 1's sibling 2: the per-level storage would read 2's values for 1's
+    assert not applies(with_parents({2: 0, 3: 1}), "standard", False)
+
+
+def test_regressor_form_option_is_checked_and_recorded():
+    with pytest.raises(OptionError, match="--regressor-form"):
+        DeriveOptions(regressor_form="rolled")
+    opts = DeriveOptions(regressor_form="loops")
+    assert opts.command_flags() == " --regressor-form loops"
+    assert DeriveOptions.from_dict(opts.as_dict()) == opts
+    assert "regressor_form" not in DeriveOptions().as_dict()  # defaults leave files alone
+
+
+def test_opt_from_part_is_validated(tmp_path):
+    urdf = example_robot_urdf("ur5_robot.urdf")
+    folder = derive(urdf, out=tmp_path).folder
+    path = folder / "manifest.json"
+    manifest = json.loads(path.read_text())
+    manifest["c_files"]["opt_from_part"] = 7
+    path.write_text(json.dumps(manifest))
+    with pytest.raises(GeneratedCodeError, match="opt_from_part"):
+        load(folder)
