@@ -166,8 +166,8 @@ def _add_model_options(p: argparse.ArgumentParser, note: str = "") -> None:
     p.add_argument("--regressor-form", choices=("auto", "unrolled", "loops"), default="auto",
                    help="how NAME_regressor is emitted: auto (default) loops over the tree's "
                    "(ancestor, body) pairs where unrolled code would be too large for the "
-                   "instruction cache (humanoids), else unrolled; loops needs a fixed base "
-                   "and standard parameters")
+                   "instruction cache (humanoids), else unrolled; loops needs independent "
+                   "mimic joints")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -3,13 +3,15 @@
 Usage:
 
     python benchmarks/bench_loops.py [--robots panda,baxter,talos_reduced,talos_full]
-        [--repeat 3] [--callgrind]
+        [--repeat 3] [--callgrind] [--params standard|base]
 
 For each example-robot-data robot: derive it twice into a temporary folder (unrolled and
 loops; wall time of each derive and the C file's size), then time ``NAME_regressor`` of each
 library with ``benchmarks/harness.py`` (median ns per call, best of ``--repeat`` runs, the
 library exactly as ``load()`` builds it) beside Pinocchio's ``computeJointTorqueRegressor``
-in the same run. Prints the ratios against Pinocchio: issue 12's bar is loops <= 0.25x at
+in the same run (with ``--params base``, Y_b against Pinocchio's standard Y, as
+bench_regressor.py does). Fixed base only: the harness's Pinocchio driver has no free-flyer.
+Prints the ratios against Pinocchio: issue 12's bar is loops <= 0.25x at
 32 and 44 joints (Talos reduced and full). The load average is printed at the start and the
 end; times on a shared machine wander, ratios much less.
 """
@@ -46,11 +48,12 @@ def main() -> int:
     parser.add_argument("--robots", default="panda,baxter,talos_reduced,talos_full")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--callgrind", action="store_true")
+    parser.add_argument("--params", choices=("standard", "base"), default="standard")
     args = parser.parse_args()
     from armdyn.derive import DeriveOptions, derive
 
     print(machine_line())
-    print(f"load average at start: {_load()}")
+    print(f"load average at start: {_load()}; --params {args.params}")
     print("\n| robot | joints | form | derive s | C KiB | regressor ns | Pinocchio ns | ratio |"
           + (" instr | Pinocchio instr |" if args.callgrind else ""))
     print("|---|---|---|---|---|---|---|---|" + ("---|---|" if args.callgrind else ""))
@@ -60,7 +63,7 @@ def main() -> int:
             for form in FORMS:
                 t0 = time.perf_counter()
                 manifest = derive(urdf, out=Path(tmp) / f"{key}-{form}", options=DeriveOptions(
-                    regressor_form=form, inertia="warn"))
+                    regressor_form=form, inertia="warn", params=args.params))
                 seconds = time.perf_counter() - t0
                 size = (manifest.folder / f"{manifest.name}.c").stat().st_size
                 result = run(urdf, manifest.folder, callgrind=args.callgrind,

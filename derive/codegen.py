@@ -352,11 +352,10 @@ def regressor_loops_chosen(model: SymbolicModel, form: str = "auto") -> bool:
     form = check_regressor_form(form, "--regressor-form")
     if form == "unrolled":
         return False
-    fits = regressor_loops.applies(model.tree, model.params, model.coupling is not None)
+    fits = regressor_loops.applies(model.tree, model.coupling is not None)
     if form == "loops" and not fits:
-        raise OptionError("--regressor-form", form, "the loop form serves fixed-base trees "
-                          "with standard parameters and independent joints; use auto or "
-                          "unrolled")
+        raise OptionError("--regressor-form", form, "the loop form needs independent mimic "
+                          "joints (their coupled Y is projected); use auto or unrolled")
     return fits and (form == "loops"
                      or model.regressor.n_instructions() > LOOP_INSTRUCTIONS)
 
@@ -375,8 +374,10 @@ def _regressor_loops_c(model: SymbolicModel, name: str,
                                         BLOCK_INSTRUCTIONS)
     else:
         _, bodies = emit_function(fn, c_name, args, outs, note)
-    proto, kernel = regressor_loops.kernel_c(model.tree, name, doc, c_name, model.friction,
-                                             model.coulomb_width)
+    proto, kernel = regressor_loops.kernel_c(
+        model.tree, name, doc, c_name, model.friction, model.coulomb_width,
+        columns=None if model.base is None else list(model.base.columns),
+        prologue=quaternion_check_c() if model.tree.floating else "")
     return proto, f"{bodies}\n{kernel}", blocks
 
 

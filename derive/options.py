@@ -25,8 +25,8 @@ RootKind = Literal["fixed", "free-flyer"]
 """``fixed``: the URDF's root link is the world; ``free-flyer``: it floats (6 dof)."""
 RegressorForm = Literal["auto", "unrolled", "loops"]
 """How ``NAME_regressor`` is emitted: ``unrolled`` straight-line code; ``loops`` a C loop over
-the tree's (ancestor, body) pairs (:mod:`derive.regressor_loops`; fixed base, standard
-parameters); ``auto`` loops where the unrolled code would be split into blocks."""
+the tree's (ancestor, body) pairs (:mod:`derive.regressor_loops`; not with coupled mimic
+joints); ``auto`` loops where the unrolled code would be too large for the instruction cache."""
 MimicKind = Literal["independent", "couple"]
 """``independent``: a ``<mimic>`` joint keeps its own coordinate (with a warning);
 ``couple``: it follows its leader, q_f = m q_l + o, and only the leaders are coordinates."""

@@ -15,33 +15,29 @@ j and a movable ancestor-or-self i, Y[i, 10 j : 10 j + 10] = S_iᵀ ⁱX_j* K_j,
    by carrying K up; the same numbers to rounding).
 
 Joint-space columns (viscous, Coulomb, armature) follow, as
-:func:`derive.regressor.friction_columns`. It serves fixed-base trees in depth-first order
-with standard parameters and independent joints (:func:`applies`); the others keep the
-unrolled form.
+:func:`derive.regressor.friction_columns`; with base parameters the kept columns of each
+block are stored (Y_b = Y[:, columns]); a free-flyer base is a body with six unit motions.
+Coupled mimic joints keep the unrolled form (:func:`applies`): their Y is projected.
 """
 
 from __future__ import annotations
 
 import casadi as ca
+import numpy as np
 
 from .cemit import c_double
-from .spatial import N_BODY_PARAMS, _clean, body_force
+from .spatial import N_BODY_PARAMS, body_force
 from .tree import KinematicTree
 
-FORMS = ("auto", "unrolled", "loops")
-"""``--regressor-form`` choices: ``auto`` picks loops for the trees whose unrolled regressor
-would be split into blocks (codegen.SPLIT_INSTRUCTIONS)."""
 BODY_VALUES = 9 + 3 + 6 * N_BODY_PARAMS
 """Values per body that :func:`bodies_function` returns: R (3 × 3, row-major), p (3), K
 (6 × 10, row-major)."""
 
 
-def applies(tree: KinematicTree, params: str, mimic_coupled: bool) -> bool:
-    """Whether the loop form can serve this model (fixed base, 1-dof joints in depth-first
-    order, standard parameters, no coupled mimic joints)."""
-    return (not tree.floating and params == "standard" and not mimic_coupled
-            and all(b.joint_type in ("revolute", "continuous", "prismatic")
-                    for b in tree.bodies) and _depth_first(tree))
+def applies(tree: KinematicTree, mimic_coupled: bool) -> bool:
+    """Whether the loop form can serve this tree: bodies in depth-first order (every tree
+    :func:`derive.tree.load_tree` builds) and no coupled mimic joints (their Y is projected)."""
+    return not mimic_coupled and _depth_first(tree)
 
 
 def _depth_first(tree: KinematicTree) -> bool:
@@ -62,8 +58,8 @@ def bodies_function(tree: KinematicTree) -> ca.Function:
     parent's frame and its body regressor K (6 × 10 row-major), :data:`BODY_VALUES` each."""
     from .regressor import _forward  # regressor imports this module
 
-    n = tree.nv
-    q, dq, v, a = (ca.SX.sym(s, n) for s in ("q", "dq", "v", "a"))
+    q = ca.SX.sym("q", tree.nq)
+    dq, v, a = (ca.SX.sym(s, tree.nv) for s in ("dq", "v", "a"))
     poses, V, Vr, Ar = _forward(tree, q, dq, v, a)
     pi = ca.SX.sym("pi", N_BODY_PARAMS)
     out = []
@@ -77,7 +73,8 @@ def bodies_function(tree: KinematicTree) -> ca.Function:
 
 
 def kernel_c(tree: KinematicTree, name: str, doc: str, bodies_c_name: str,
-             friction: tuple[str, ...] = (), coulomb_width: float = 0.01) -> tuple[str, str]:
+             friction: tuple[str, ...] = (), coulomb_width: float = 0.01,
+             columns: list[int] | None = None, prologue: str = "") -> tuple[str, str]:
     """The declaration and definition of ``NAME_regressor`` in loop form.
 
     Args:
@@ -86,28 +83,52 @@ def kernel_c(tree: KinematicTree, name: str, doc: str, bodies_c_name: str,
         doc: one-line comment placed above the function.
         bodies_c_name: the C function that computes :func:`bodies_function`
             (``int f(q, dq, v, a, B)``), emitted apart.
-        friction: joint-space column kinds appended after the 10 n inertial columns.
+        friction: joint-space column kinds appended after the inertial columns, one group
+            per 1-dof joint (none for a free-flyer base).
         coulomb_width: width of the smooth Coulomb sign (0: exact sign).
+        columns: with base parameters, the standard columns kept (``BaseParameters.columns``,
+            in order); None: all 10 n.
+        prologue: C statements run after the NULL checks (the free-flyer's quaternion check).
 
     Returns:
         (prototype without ``;``, definition with its tables).
     """
+    from .joints import body_axes
+
     bodies = tree.bodies
-    nb = len(bodies)
-    p = N_BODY_PARAMS * nb + len(friction) * nb
-    depth: list[int] = []
+    nb, nv = len(bodies), tree.nv
+    n_inertial = N_BODY_PARAMS * nb if columns is None else len(columns)
+    joints = tree.joint_bodies
+    p = n_inertial + len(friction) * len(joints)
+    nax = [tree.body_nv(i) for i in range(nb)]
+    level: list[int] = []
     for b in bodies:
-        depth.append(1 if b.parent < 0 else depth[b.parent] + 1)
+        level.append(0 if b.parent < 0 else level[b.parent] + nax[b.parent])
     pre = f"{name}__rl"
-    axes = [[0.0, 0.0, 0.0, *_clean(b.axis)] if b.joint_type == "prismatic"
-            else [*_clean(b.axis), 0.0, 0.0, 0.0] for b in bodies]
+    axes = [[float(x) for x in np.array(ca.DM(ca.vertcat(*S))).ravel()]
+            for i in range(nb) for S in body_axes(tree, i)]
     tables = (_table("int", f"{pre}_parent", [b.parent for b in bodies])
+              + _table("int", f"{pre}_nax", nax)
+              + _table("int", f"{pre}_vfirst", [tree.v_index(i) for i in range(nb)])
               + _table("double", f"{pre}_axis", axes))
+    if columns is None:
+        store = _STORE_STANDARD.format(NP=p)
+    else:
+        where = [-1] * (N_BODY_PARAMS * nb)
+        for k, c in enumerate(columns):
+            where[c] = k
+        tables += _table("int", f"{pre}_column", where)
+        store = _STORE_BASE.format(NP=p, pre=pre)
     proto = (f"int {name}_regressor(const double *q, const double *dq, const double *v, "
              "const double *a, double *Y)")
-    body = _KERNEL.format(proto=proto, pre=pre, PRE=pre.upper(), NB=nb, NP=p, MAXD=max(depth),
-                          NBV=BODY_VALUES, bodies=bodies_c_name,
-                          friction=_friction_c(friction, coulomb_width, nb, p))
+    maxd = max(lv + k for lv, k in zip(level, nax, strict=True))
+    body = _KERNEL.format(proto=proto, pre=pre, PRE=pre.upper(), NB=nb, NV=nv, NP=p,
+                          MAXD=maxd, NBV=BODY_VALUES,
+                          bodies=bodies_c_name, store=store,
+                          prologue=prologue + "\n" if prologue else "",
+                          friction=_friction_c(friction, coulomb_width,
+                                               [tree.v_index(i) for i in joints],
+                                               n_inertial, p, pre))
     definition = (f"/* {doc} (a loop over the tree's (ancestor, body) pairs) */\n"
                   f"int {bodies_c_name}(const double *q, const double *dq, const double *v, "
                   f"const double *a, double *B);\n{tables}{body}")
@@ -122,20 +143,25 @@ def _table(ctype: str, name: str, rows: list[list[float]] | list[float]) -> str:
     return f"static const {ctype} {name}[] = {{{vals}}};\n"
 
 
-def _friction_c(kinds: tuple[str, ...], width: float, nb: int, p: int) -> str:
+def _friction_c(kinds: tuple[str, ...], width: float, rows: list[int], offset: int, p: int,
+                pre: str) -> str:
+    """Joint-space columns: joint m (velocity coordinate rows[m]) has kinds' columns at
+    offset + len(kinds) m + k, as :func:`derive.regressor.friction_columns`."""
     if not kinds:
         return ""
-    lines = [f"  for (j = 0; j < {nb}; ++j) {{",
-             f"    double *F = Y + j * {p} + {N_BODY_PARAMS * nb} + {len(kinds)} * j;"]
+    lines = [_table("int", f"{pre}_frow", rows).replace("static const", "  static const"),
+             f"  for (j = 0; j < {len(rows)}; ++j) {{",
+             f"    const int i = {pre}_frow[j];",
+             f"    double *F = Y + i * {p} + {offset} + {len(kinds)} * j;"]
     for k, kind in enumerate(kinds):
         if kind == "viscous":
-            expr = "dq[j]"
+            expr = "dq[i]"
         elif kind == "armature":
-            expr = "a[j]"
+            expr = "a[i]"
         elif width > 0:
-            expr = f"tanh(dq[j] / {c_double(width)})"
+            expr = f"tanh(dq[i] / {c_double(width)})"
         else:
-            expr = "(double)((dq[j] > 0.0) - (dq[j] < 0.0))"
+            expr = "(double)((dq[i] > 0.0) - (dq[i] < 0.0))"
         lines.append(f"    F[{k}] = {expr};")
     lines.append("  }")
     return "\n".join(lines) + "\n"
@@ -144,6 +170,28 @@ def _friction_c(kinds: tuple[str, ...], width: float, nb: int, p: int) -> str:
 # The kernel. Motion vectors are 6 doubles (angular, linear), body coordinates. K's rows
 # 0-2 (moment) are 0 in column 0 and its rows 3-5 (force) are 0 in columns 4-9, which the
 # pair products skip.
+_STORE_STANDARD = """      double *out = Y + row[t] * {NP} + 10 * j;
+      for (c = 0; c < 4; ++c) {{ /* K[c], K[10 + c], K[20 + c] are 0 for c = 0 */
+        out[c] = x0 * K[c] + x1 * K[10 + c] + x2 * K[20 + c]
+                 + x3 * K[30 + c] + x4 * K[40 + c] + x5 * K[50 + c];
+      }}
+      for (c = 4; c < 10; ++c) {{
+        out[c] = x0 * K[c] + x1 * K[10 + c] + x2 * K[20 + c];
+      }}
+"""
+_STORE_BASE = """      double *out = Y + row[t] * {NP}, blk[10];
+      const int *col = {pre}_column + 10 * j;
+      for (c = 0; c < 4; ++c) {{
+        blk[c] = x0 * K[c] + x1 * K[10 + c] + x2 * K[20 + c]
+                 + x3 * K[30 + c] + x4 * K[40 + c] + x5 * K[50 + c];
+      }}
+      for (c = 4; c < 10; ++c) {{
+        blk[c] = x0 * K[c] + x1 * K[10 + c] + x2 * K[20 + c];
+      }}
+      for (c = 0; c < 10; ++c) {{ /* the base columns kept (regressor_loops.kernel_c) */
+        if (col[c] >= 0) out[col[c]] = blk[c];
+      }}
+"""
 _KERNEL = r"""
 /* out = motion vector m from parent to child coordinates; the child's pose is (R, p). A
  * macro: -O1 inlines no function. */
@@ -162,36 +210,32 @@ _KERNEL = r"""
 
 {proto}
 {{
-  /* B: per body its pose and K ({bodies}). S[d][t]: the axis of the path's t-th body in
-   * the frame of its d-th (bodies come depth-first, so the path holds every ancestor). */
+  /* B: per body its pose and K ({bodies}). A body at level d (the velocity coordinates of
+   * its ancestors) keeps in S[d][t] the unit motion of the path's t-th coordinate in its
+   * frame, t < d + its own; row[t] is that coordinate. Bodies come depth-first, so the
+   * parent's S[level] is intact when a child is reached. */
   double B[{NB} * {NBV}], S[{MAXD}][{MAXD}][6];
-  int level[{NB}], path[{MAXD}];
+  int level[{NB}], row[{MAXD}];
   int j, t, r, c;
   if (!q || !dq || !v || !a || !Y) return -1;
-  {bodies}(q, dq, v, a, B);
-  memset(Y, 0, sizeof(double) * {NB} * {NP});
+{prologue}  {bodies}(q, dq, v, a, B);
+  memset(Y, 0, sizeof(double) * {NV} * {NP});
   for (j = 0; j < {NB}; ++j) {{
     const int par = {pre}_parent[j];
-    const int d = par < 0 ? 0 : level[par] + 1;
+    const int d = par < 0 ? 0 : level[par] + {pre}_nax[par], m = {pre}_nax[j];
     const double *R = B + {NBV} * j, *P = R + 9, *K = R + 12;
     level[j] = d;
-    path[d] = j;
     for (t = 0; t < d; ++t) {{
-      {PRE}_TO_CHILD(R, P, S[d - 1][t], S[d][t]);
+      {PRE}_TO_CHILD(R, P, S[level[par]][t], S[d][t]);
     }}
-    for (r = 0; r < 6; ++r) S[d][d][r] = {pre}_axis[j][r];
-    for (t = 0; t <= d; ++t) {{
+    for (c = 0; c < m; ++c) {{
+      row[d + c] = {pre}_vfirst[j] + c;
+      for (r = 0; r < 6; ++r) S[d][d + c][r] = {pre}_axis[{pre}_vfirst[j] + c][r];
+    }}
+    for (t = 0; t < d + m; ++t) {{
       const double *x = S[d][t];
-      double *out = Y + path[t] * {NP} + 10 * j;
       const double x0 = x[0], x1 = x[1], x2 = x[2], x3 = x[3], x4 = x[4], x5 = x[5];
-      for (c = 0; c < 4; ++c) {{ /* K[c], K[10 + c], K[20 + c] are 0 for c = 0 */
-        out[c] = x0 * K[c] + x1 * K[10 + c] + x2 * K[20 + c]
-                 + x3 * K[30 + c] + x4 * K[40 + c] + x5 * K[50 + c];
-      }}
-      for (c = 4; c < 10; ++c) {{
-        out[c] = x0 * K[c] + x1 * K[10 + c] + x2 * K[20 + c];
-      }}
-    }}
+{store}    }}
   }}
 {friction}  return 0;
 }}

@@ -1,8 +1,10 @@
 """The loop form of NAME_regressor (derive/regressor_loops.py) against the unrolled form and
-Pinocchio, on the test robots, with friction, on prismatic joints and on a humanoid tree."""
+Pinocchio: the test robots, friction and armature, prismatic joints, base parameters, a
+free-flyer root."""
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import json
 
@@ -12,6 +14,7 @@ import pytest
 from armdyn.derive import derive
 from armdyn.derive.codegen import regressor_loops_chosen
 from armdyn.derive.errors import GeneratedCodeError, OptionError
+from armdyn.derive.floating import QUAT_STATUS, QUAT_TOL, random_configurations
 from armdyn.derive.loader import load
 from armdyn.derive.pipeline import DeriveOptions
 from armdyn.derive.reference import pinocchio_reference
@@ -144,20 +147,54 @@ def test_auto_chooses_loops_for_humanoids_only():
     assert not regressor_loops_chosen(talos, "unrolled")
 
 
-@pytest.mark.parametrize("case", ["base", "free-flyer"])
-def test_loops_refused_where_they_do_not_apply(case):
-    tree = load_tree(example_robot_urdf("ur5_robot.urdf"),
-                     root="free-flyer" if case == "free-flyer" else "fixed")
-    model = build_model(tree, params="base" if case == "base" else "standard")
-    assert not applies(tree, model.params, False)
+@pytest.mark.parametrize("robot,options", [
+    ("ur5_robot.urdf", {"params": "base", "friction": ("viscous", "coulomb")}),
+    ("panda.urdf", {"params": "base"}),
+    ("solo12.urdf", {"root": "free-flyer", "friction": ("viscous", "armature")}),
+    ("solo12.urdf", {"root": "free-flyer", "params": "base"}),
+], ids=["ur5-base-friction", "panda-base", "solo12-free-flyer-friction", "solo12-free-flyer-base"])
+def test_loops_with_base_parameters_and_free_flyer(tmp_path, rng, robot, options):
+    """Y_b = Y[:, columns] stored per block; a free-flyer root is a body of six motions."""
+    urdf = example_robot_urdf(robot)
+    unrolled, loops, folder = _derive_both(urdf, tmp_path, **options)
+    assert json.loads((folder / "manifest.json").read_text())["c_files"]["regressor"] == "loops"
+    tree = load_tree(urdf, root=options.get("root", "fixed"))
+    for q in random_configurations(tree, rng, 4):
+        dq, v, a = (rng.uniform(-1.5, 1.5, unrolled.nv) for _ in range(3))
+        Y = unrolled.regressor(q, dq, v, a)
+        np.testing.assert_allclose(loops.regressor(q, dq, v, a), Y, rtol=0,
+                                   atol=1e-13 * (1 + np.abs(Y).max()))
+
+
+def test_loops_check_the_base_quaternion_in_c(tmp_path):
+    urdf = example_robot_urdf("solo12.urdf")
+    model = load(derive(urdf, out=tmp_path, options=DeriveOptions(
+        root="free-flyer", regressor_form="loops")).folder)
+    fn = getattr(model.library, model.manifest.c_api["regressor"])
+    fn.argtypes = [ctypes.c_void_p] * 5
+    fn.restype = ctypes.c_int
+    Y = np.full((model.nv, model.n_params), 7.0)
+    q, zeros = np.zeros(model.nq), np.zeros(model.nv)
+    q[6] = 1.0 + 2 * QUAT_TOL
+    args = [q.ctypes.data] + [zeros.ctypes.data] * 3 + [Y.ctypes.data]
+    assert fn(*args) == QUAT_STATUS
+    assert np.all(Y == 7.0)  # nothing written
+    q[6] = 1.0
+    assert fn(*args) == 0
+
+
+def test_loops_refused_for_coupled_mimic_joints():
+    tree = load_tree(example_robot_urdf("panda.urdf"), mimic="couple")
+    model = build_model(tree)
+    assert not applies(tree, True)
     assert not regressor_loops_chosen(model, "auto")
-    with pytest.raises(OptionError, match="--regressor-form.*fixed-base"):
+    with pytest.raises(OptionError, match="--regressor-form.*mimic"):
         regressor_loops_chosen(model, "loops")
 
 
 def test_loops_need_depth_first_order():
     tree = load_tree(example_robot_urdf("panda.urdf"))
-    assert applies(tree, "standard", False)
+    assert applies(tree, False)
 
     def with_parents(parents: dict[int, int]):
         return dataclasses.replace(tree, bodies=tuple(
@@ -165,9 +202,9 @@ def test_loops_need_depth_first_order():
             for k, b in enumerate(tree.bodies)))
 
     # 1 and 2 siblings under 0, 3 under 2: still depth-first
-    assert applies(with_parents({2: 0}), "standard", False)
+    assert applies(with_parents({2: 0}), False)
     # 3 under 1 after 1's sibling 2: the per-level storage would read 2's values for 1's
-    assert not applies(with_parents({2: 0, 3: 1}), "standard", False)
+    assert not applies(with_parents({2: 0, 3: 1}), False)
 
 
 def test_regressor_form_option_is_checked_and_recorded():
