@@ -15,7 +15,7 @@ from armdyn.derive import derive
 from armdyn.derive.codegen import regressor_loops_chosen
 from armdyn.derive.errors import GeneratedCodeError, OptionError
 from armdyn.derive.floating import QUAT_STATUS, QUAT_TOL, random_configurations
-from armdyn.derive.loader import load
+from armdyn.derive.loader import CFLAGS, compile_flags, load
 from armdyn.derive.pipeline import DeriveOptions
 from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.regressor import build_model
@@ -225,3 +225,16 @@ def test_opt_from_part_is_validated(tmp_path):
     path.write_text(json.dumps(manifest))
     with pytest.raises(GeneratedCodeError, match="opt_from_part"):
         load(folder)
+
+
+def test_compile_flags_keep_the_loop_parts_at_o2(tmp_path):
+    """With opt_from_part the recorded -O1 goes to the block parts only; without it (the
+    folders of before), to every part."""
+    manifest = derive(example_robot_urdf("ur5_robot.urdf"), out=tmp_path)
+    split = dataclasses.replace(manifest, c_files={**manifest.c_files, "parts": 5,
+                                                   "opt": "-O1", "opt_from_part": 3})
+    flags, per_part = compile_flags(split, ("-g",))
+    assert flags == (*CFLAGS, "-g") and "-O1" not in flags
+    assert per_part == {3: ("-O1", "-g"), 4: ("-O1", "-g"), 5: ("-O1", "-g")}
+    old = dataclasses.replace(manifest, c_files={**manifest.c_files, "parts": 5, "opt": "-O1"})
+    assert compile_flags(old) == ((*CFLAGS, "-O1"), {})
