@@ -8,7 +8,8 @@ Usage (prerequisites in benchmarks/README.md):
 For each robot (standard parameters, derived with ``--derivatives``), in the same run:
 
 - ``NAME_forward_dynamics`` against ``pinocchio::aba``;
-- ``NAME_torque_derivatives`` (∂τ/∂q, ∂τ/∂q̇, ∂τ/∂v, ∂τ/∂a) against
+- ``NAME_torque_derivatives`` (∂τ/∂q, ∂τ/∂q̇, ∂τ/∂v, ∂τ/∂a, v ≠ q̇) and
+  ``NAME_rnea_derivatives`` (∂τ/∂q, ∂τ/∂q̇, M at v = q̇: the same outputs) against
   ``pinocchio::computeRNEADerivatives`` (∂τ/∂q, ∂τ/∂v, M);
 - ``NAME_forward_dynamics_derivatives`` (q̈, ∂q̈/∂q, ∂q̈/∂q̇, M⁻¹) against
   ``pinocchio::computeABADerivatives``;
@@ -16,8 +17,8 @@ For each robot (standard parameters, derived with ``--derivatives``), in the sam
   LTDL factorization (``fd_ltl``) or by articulated bodies (``fd_aba``), and the FD derivatives
   by plain AD of the q̈ expression (``fdd_ad``) instead of −M⁻¹ ∂τ/∂x, and the torque
   derivatives by CasADi's AD of the whole τ (``tdd_ad``) and by the structured recursion
-  (``tdd_structured``), each unsplit (the shipped one is the smaller, split into blocks when
-  large: docs/performance.md, "Exact derivatives").
+  (``tdd_structured``), each unsplit (the shipped one is the smaller, split into blocks above
+  ``codegen.DERIVATIVE_SPLIT_INSTRUCTIONS``: docs/performance.md, "Exact derivatives").
 
 ns per call: median of 21 blocks, all kernels of one binary in alternating blocks, best of
 ``--repeat`` runs; instructions per call by callgrind ((count(N2) − count(N1)) / (N2 − N1)).
@@ -71,12 +72,14 @@ SHIPPED = {
     "forward_dynamics": ("{n}_forward_dynamics(q, dq, x, theta, out[0])", 1),
     "torque_derivatives": ("{n}_torque_derivatives(q, dq, x, y, theta, out[0], out[1], "
                            "out[2], out[3])", 4),
+    "rnea_derivatives": ("{n}_rnea_derivatives(q, dq, y, theta, out[0], out[1], out[2])", 3),
     "forward_dynamics_derivatives": ("{n}_forward_dynamics_derivatives(q, dq, x, theta, "
                                      "out[0], out[1], out[2], out[3])", 4),
     "mass_matrix": ("{n}_mass_matrix(q, theta, out[0])", 1),
     "torque": ("{n}_torque(q, dq, x, y, theta, out[0])", 1),
 }
 VERSUS = {"forward_dynamics": "aba", "torque_derivatives": "rnea_derivatives",
+          "rnea_derivatives": "rnea_derivatives",
           "forward_dynamics_derivatives": "aba_derivatives", "fd_ltl": "aba", "fd_aba": "aba",
           "fdd_ad": "aba_derivatives", "tdd_ad": "rnea_derivatives",
           "tdd_structured": "rnea_derivatives", "mass_matrix": "crba", "torque": "rnea"}

@@ -44,11 +44,12 @@ API_ARGS = {
     "forward_dynamics": (["q", "dq", "tau", "theta"], ["ddq"]),
     "torque_derivatives": (["q", "dq", "v", "a", "theta"],
                            ["dtau_dq", "dtau_ddq", "dtau_dv", "dtau_da"]),
+    "rnea_derivatives": (["q", "dq", "ddq", "theta"], ["dtau_dq", "dtau_ddq", "M"]),
     "forward_dynamics_derivatives": (["q", "dq", "tau", "theta"],
                                      ["ddq", "ddq_dq", "ddq_ddq", "ddq_dtau"]),
 }
 """C arguments of each entry point: inputs (``const double *``), outputs (``double *``)."""
-DERIVATIVE_KEYS = ("torque_derivatives", "forward_dynamics_derivatives")
+DERIVATIVE_KEYS = ("torque_derivatives", "rnea_derivatives", "forward_dynamics_derivatives")
 """Entry points generated only with ``--derivatives``."""
 
 
@@ -65,6 +66,8 @@ def _output_shapes(key: str, n: int, p: int) -> list[tuple[int, ...]]:
         return [(n, n)]
     if key == "torque_derivatives":
         return [(n, n)] * 4
+    if key == "rnea_derivatives":
+        return [(n, n)] * 3
     if key == "forward_dynamics_derivatives":
         return [(n,)] + [(n, n)] * 3
     return [(n,)]
@@ -244,6 +247,8 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
         "torque_derivatives": f"d tau / d(q, dq, v, a) of tau = Y theta, each {n}x{n} "
                               "row-major; dtau_dv = C, dtau_da = M, d tau / d theta = Y "
                               "(the regressor)",
+        "rnea_derivatives": f"d tau / dq, d tau / d dq and M = d tau / d ddq of tau = "
+                            f"rnea(q, dq, ddq) + friction (v = dq), each {n}x{n} row-major",
         "forward_dynamics_derivatives": f"ddq ({n}) and d ddq / d(q, dq, tau), each {n}x{n} "
                                         "row-major; ddq_dtau = M^-1",
     }
@@ -264,7 +269,9 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
             blocks += new_blocks
         else:
             fn = _with_cse(getattr(model, key))
-            if fn.n_instructions() > SPLIT_INSTRUCTIONS:
+            limit = (DERIVATIVE_SPLIT_INSTRUCTIONS if key in DERIVATIVE_KEYS
+                     else SPLIT_INSTRUCTIONS)
+            if fn.n_instructions() > limit:
                 proto, definition, new_blocks = emit_blocks(_sparse_outputs(fn),
                                                             f"{name}_{key}", args, outs,
                                                             docs[key], BLOCK_INSTRUCTIONS,
@@ -315,10 +322,11 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
 
 C_PARTS = 2
 """Function groups of the generated C file; ``derive.load`` compiles them in parallel."""
-C_PARTS_DERIVATIVES = 4
+C_PARTS_DERIVATIVES = 5
 """Function groups with ``--derivatives``: each derivative entry point is a part of its own."""
 _PART_OF = {"regressor": 1, "gravity": 1, "mass_matrix": 2, "coriolis": 1, "torque": 2,
-            "forward_dynamics": 2, "torque_derivatives": 3, "forward_dynamics_derivatives": 4}
+            "forward_dynamics": 2, "torque_derivatives": 3, "forward_dynamics_derivatives": 4,
+            "rnea_derivatives": 5}
 
 
 LOOP_INSTRUCTIONS = 10000
@@ -327,6 +335,10 @@ of its unrolled form (docs/performance.md, "Regressor loops")."""
 SPLIT_INSTRUCTIONS = 5000
 """Functions longer than this (in CasADi instructions) are emitted as blocks
 (:func:`derive.cemit.emit_blocks`); arm3, UR5 and Panda stay below it."""
+DERIVATIVE_SPLIT_INSTRUCTIONS = 15000
+"""The split threshold of the ``--derivatives`` entry points: asked for, they may cost
+compile time for speed; Panda's (6,889–13,861 instructions) stay whole functions, 10–35 %
+faster than in blocks (docs/performance.md, "Exact derivatives")."""
 BLOCK_INSTRUCTIONS = 150
 """Instructions per block of a split function (docs/performance.md, "Large trees")."""
 LARGE_OPT = "-O1"
@@ -417,7 +429,8 @@ def _part_note(parts: int) -> str:
 
 def _forward_dynamics_c(model: SymbolicModel, name: str, doc: str,
                         prologue: str = "") -> tuple[str, str]:
-    """``NAME_forward_dynamics`` composed of ``NAME_mass_matrix``, ``NAME_torque`` (C q̇ + G
+    """``NAME_forward_dynamics`` composed of M (``NAME_mass_matrix``, or a static composite-body
+    M where that is ∂τ/∂a: ``SymbolicModel.factored_mass_matrix``), ``NAME_torque`` (C q̇ + G
     + friction at v = q̇, a = 0) and the tree-sparse LTDL solve, emitted as a static helper.
 
     The fused SX expression runs faster (UR5: 3,951 instead of about 5,700 instructions) but
@@ -429,6 +442,14 @@ def _forward_dynamics_c(model: SymbolicModel, name: str, doc: str,
                                            f"{name}__ltdl_solve", ["M", "b"], ["x"],
                                            "x = M^-1 b, M = L^T D L in the tree's sparsity")
     solve_def = solve_def.replace(f"*/\n{solve_proto}\n", f"*/\nstatic {solve_proto}\n", 1)
+    mass = f"{name}_mass_matrix"
+    if model.factored_mass_matrix is not None:  # composite bodies: Panda 1,041 against 3,122
+        mass = f"{name}__factored_mass_matrix"
+        m_proto, m_def = emit_function(_with_cse(model.factored_mass_matrix), mass,
+                                       ["q", "theta"], ["M"], "M(q, theta) by composite "
+                                       "rigid bodies, for the forward dynamics")
+        solve_def = m_def.replace(f"*/\n{m_proto}\n", f"*/\nstatic {m_proto}\n", 1) + \
+            "\n" + solve_def
     args = "const double *q, const double *dq, const double *tau, const double *theta"
     proto = f"int {name}_forward_dynamics({args}, double *ddq)"
     body = (f"/* {doc} */\n{proto}\n{{\n"
@@ -436,7 +457,7 @@ def _forward_dynamics_c(model: SymbolicModel, name: str, doc: str,
             "  if (!q || !dq || !tau || !theta || !ddq) return -1;\n"
             + (f"{prologue}\n" if prologue else "") +
             f"  for (i = 0; i < {n}; ++i) zero[i] = 0.0;\n"
-            f"  if ({name}_mass_matrix(q, theta, M) != 0 ||\n"
+            f"  if ({mass}(q, theta, M) != 0 ||\n"
             f"      {name}_torque(q, dq, dq, zero, theta, b) != 0) return -1;\n"
             f"  for (i = 0; i < {n}; ++i) b[i] = tau[i] - b[i];\n"
             f"  return {name}__ltdl_solve(M, b, ddq);\n}}\n")
@@ -486,6 +507,8 @@ def _manifest(model: SymbolicModel, name: str, command: str, urdf_label: str,
     nq = model.nq
     layouts.update({arg: [_input_size(arg, n, p, nq)]
                     for arg in ("q", "dq", "v", "a", "tau", "theta")})
+    if "rnea_derivatives" in keys:
+        layouts["ddq"] = [n]
     layouts[BATCH_KEY] = {
         "symbol": f"{name}_{BATCH_KEY}", "shape": ["N", n, p], "order": "row-major",
         "inputs": ["N", "q", "dq", "v", "a"], "input_shape": ["N", n],
@@ -548,6 +571,9 @@ _LAYOUT_NOTES = {
     "torque_derivatives": "row-major n x n blocks: dtau_dq[i*n+j] = d tau_i / d q_j, ... "
                           "(dtau_ddq: d/d dq; dtau_dv = C; dtau_da = M); d tau / d theta is "
                           "Y, the regressor",
+    "rnea_derivatives": "row-major n x n blocks dtau_dq[i*n+j] = d tau_i / d q_j, dtau_ddq "
+                        "(d/d dq at v = dq: the whole velocity derivative), M; tau = rnea(q, "
+                        "dq, ddq) + friction, Pinocchio's computeRNEADerivatives",
     "forward_dynamics_derivatives": "ddq, then row-major n x n blocks ddq_dq[i*n+j] = "
                                     "d ddq_i / d q_j, ddq_ddq (d/d dq), ddq_dtau = M^-1",
 }

@@ -32,7 +32,7 @@ OPT_LEVELS = ("-O1", "-O2")
 the last ``-O`` wins); derive writes ``-O1`` for very large files (docs/performance.md,
 "Large trees"). Anything else is refused: the manifest is not hashed, so it must not be a
 way to pass arbitrary flags to the compiler."""
-_DERIVATIVE_KEYS = ("torque_derivatives", "forward_dynamics_derivatives")
+_DERIVATIVE_KEYS = ("torque_derivatives", "rnea_derivatives", "forward_dynamics_derivatives")
 """Entry points generated only with ``--derivatives`` (``derive.codegen.DERIVATIVE_KEYS``)."""
 SOURCE_URDF = "source.urdf"
 """The URDF's copy in a generated folder (``derive.pipeline.SOURCE_URDF``, which imports us)."""
@@ -354,6 +354,19 @@ class CompiledModel:
             OptionError: the folder was derived without ``--derivatives``.
         """
         return self._call("torque_derivatives")(q, dq, v, a, theta, out=out)
+
+    def rnea_derivatives(self, q, dq, ddq, theta=None, *, out=None
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(∂τ/∂q, ∂τ/∂q̇, M) of τ = rnea(q, q̇, q̈) + friction, each (n, n): Pinocchio's
+        ``computeRNEADerivatives`` (v = q̇, so ∂τ/∂q̇ is the whole velocity derivative).
+
+        Needs a folder derived with ``--derivatives``; ``out`` is a tuple of three (n, n)
+        arrays.
+
+        Raises:
+            OptionError: the folder was derived without ``--derivatives``.
+        """
+        return self._call("rnea_derivatives")(q, dq, ddq, theta, out=out)
 
     def forward_dynamics_derivatives(self, q, dq, tau, theta=None, *, out=None
                                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

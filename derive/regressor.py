@@ -70,8 +70,9 @@ class SymbolicModel:
         velocity_product: ``velocity_product(q, dq, v, theta) -> Cv`` = C(q, q̇) v (n,).
         forward_dynamics: ``forward_dynamics(q, dq, tau, theta) -> ddq`` =
             M⁻¹ (τ − C q̇ − G − F θ_f) (n,), rad/s² or m/s².
-        torque_derivatives, forward_dynamics_derivatives: see the properties (built on
-            first use: they cost symbolic work that generating C without them does not need).
+        torque_derivatives, rnea_derivatives, forward_dynamics_derivatives: see the
+            properties (built on first use: they cost symbolic work that generating C without
+            them does not need).
         theta: (p,) the URDF's parameters in this model's parameterization.
         param_names: (p,) their names.
         base: the standard-to-base map, or None for standard parameters.
@@ -81,6 +82,11 @@ class SymbolicModel:
         torque_jacobians: builds (inputs, [∂τ/∂q, ∂τ/∂q̇, ∂τ/∂v, ∂τ/∂a]) by the structured
             world-frame recursion (:mod:`derive.torque_jacobians`) on call; None (a
             free-flyer base or coupled mimic joints): CasADi's AD of τ instead.
+        factored_mass_matrix: ``(q, theta) -> M``, the M that :attr:`forward_dynamics`, its
+            derivatives and the C ``NAME_forward_dynamics`` factor where it is not
+            ``mass_matrix``'s expression: composite bodies on a fixed base below
+            ``COMPOSITE_M_JOINTS``, where ``mass_matrix`` keeps ∂τ/∂a (:mod:`derive.crba`);
+            None: ``mass_matrix`` itself.
     """
 
     tree: KinematicTree
@@ -97,6 +103,7 @@ class SymbolicModel:
     friction: tuple[str, ...] = ()
     coulomb_width: float = COULOMB_WIDTH
     torque_jacobians: Callable[[], tuple[list[ca.SX], list[ca.SX]]] | None = None
+    factored_mass_matrix: ca.Function | None = None
 
     @property
     def coupling(self):
@@ -160,6 +167,22 @@ class SymbolicModel:
         return ad
 
     @functools.cached_property
+    def rnea_derivatives(self) -> ca.Function:
+        """``rnea_derivatives(q, dq, ddq, theta) -> (dtau_dq, dtau_ddq, M)``, each (n, n).
+
+        Pinocchio's ``computeRNEADerivatives``: τ = rnea(q, q̇, q̈) + friction, i.e.
+        Y(q, q̇, q̇, q̈) θ, and its Jacobians ∂τ/∂q, ∂τ/∂q̇ (the whole velocity derivative,
+        ∂τ/∂q̇ + ∂τ/∂v of :attr:`torque_derivatives` at v = q̇) and ∂τ/∂q̈ = M. The case
+        of optimal control (v = q̇ always): a third fewer operations than the general form
+        (docs/performance.md, "Exact derivatives").
+        """
+        q, dq, v, a, theta = self.torque_derivatives.sx_in()
+        d_q, d_dq, d_v, d_a = self.torque_derivatives.call([q, dq, dq, a, theta])
+        return ca.Function("rnea_derivatives", [q, dq, a, theta],
+                           ca.cse([ca.densify(x) for x in (d_q, d_dq + d_v, d_a)]),
+                           ["q", "dq", "ddq", "theta"], ["dtau_dq", "dtau_ddq", "M"])
+
+    @functools.cached_property
     def structured_torque_derivatives(self) -> ca.Function | None:
         """:attr:`torque_derivatives` by the world-frame recursion of
         :mod:`derive.torque_jacobians` (fixed base, independent joints; else None)."""
@@ -177,7 +200,9 @@ class SymbolicModel:
         q̈ (n,) and ∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂τ (= M⁻¹), each (n, n), as −M⁻¹ ∂τ/∂x at a = q̈,
         v = q̇ with M's sparse factorization (:mod:`derive.forward`).
         """
-        return forward_dynamics_derivatives_function(self.sparsity, self.mass_matrix,
+        mass = (self.mass_matrix if self.factored_mass_matrix is None
+                else self.factored_mass_matrix)
+        return forward_dynamics_derivatives_function(self.sparsity, mass,
                                                      self.forward_dynamics,
                                                      self.torque_derivatives)
 
@@ -355,9 +380,13 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
         theta = theta_std = ca.SX.sym("theta", N_BODY_PARAMS * nb)
     tau_inertial = project(torque_expression(tree, qf, dqf, vf, af, theta_std))
     Cv = project(torque_expression(tree, qf, dqf, vf, af0, theta_std, with_gravity=False))
-    M = (congruence(mass_matrix_expression(tree, qf, theta_std))
-         if tree.nv >= COMPOSITE_M_JOINTS and not tree.floating  # the same M; see derive.crba
-         else ca.jacobian(tau_inertial, a))
+    # the same M; see derive.crba. Composite bodies are the cheaper M (Panda: 1,041 against
+    # 3,122 operations), which q̈ and its derivatives factor on every tree with a fixed base;
+    # the generated NAME_mass_matrix keeps ∂τ/∂a below COMPOSITE_M_JOINTS (derive.crba)
+    M_crba = None if tree.floating else congruence(mass_matrix_expression(tree, qf, theta_std))
+    M = M_crba if tree.nv >= COMPOSITE_M_JOINTS and M_crba is not None else ca.jacobian(
+        tau_inertial, a)
+    M_fd = M if M_crba is None else M_crba
     # Equal to ∂τ/∂v, but one composite-body expression: CSE-friendly and about as cheap as M.
     C = congruence(coriolis_expression(tree, qf, dqf, theta_std))
     G = ca.substitute(tau_inertial, ca.vertcat(dq, v, a), ca.SX.zeros(3 * n))
@@ -378,6 +407,7 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
             diag = ca.SX.zeros(n)
             diag[rows] = armature
             M = M + ca.diag(diag)
+            M_fd = M_fd + ca.diag(diag)
     else:
         tau = tau_inertial
     jacobians = None
@@ -392,7 +422,7 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
     tau_in = ca.SX.sym("tau", n)
     bias = ca.substitute(tau, ca.vertcat(v, a), ca.vertcat(dq, zeros))  # C q̇ + G + F θ_f
     if fd_method == "ltl":
-        ddq = forward_dynamics_ltl(tree if cp is None else cp, M, tau_in - bias)
+        ddq = forward_dynamics_ltl(tree if cp is None else cp, M_fd, tau_in - bias)
     else:
         tau_net = tau_in - ca.substitute(tau - tau_inertial, a, zeros)  # friction at q̇
         ddq = forward_dynamics_aba(tree, q, dq, tau_net, theta_std, armature)
@@ -413,6 +443,8 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
                                      ["q", "dq", "tau", "theta"], ["ddq"]),
         theta=np.asarray(theta0, dtype=float), param_names=tuple(names), base=base,
         friction=friction, coulomb_width=coulomb_width, torque_jacobians=jacobians,
+        factored_mass_matrix=None if M_fd is M else ca.Function(
+            "factored_mass_matrix", [q, theta], [ca.densify(M_fd)], ["q", "theta"], ["M"]),
     )
 
 

@@ -72,6 +72,7 @@ CHECKS: dict[str, str] = {
     "compiled.forward_dynamics": "compiled C = CasADi: forward_dynamics",
     "fd_vs_aba": "forward dynamics = pin.aba",
     "dtau_vs_pinocchio": "dtau/d(q,dq,v,a) = pin.computeRNEADerivatives (v = dq)",
+    "rnea_derivatives_vs_pinocchio": "rnea_derivatives = pin.computeRNEADerivatives",
     "dddq_vs_pinocchio": "dddq/d(q,dq,tau) = pin.computeABADerivatives",
 }
 """Check id -> display label, in report order; ``files`` and ``stale`` only for a generated
@@ -488,7 +489,9 @@ def _dynamics_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
         ddq, *rest = sym.forward_dynamics_derivatives(q, dq, tau, theta)
         return (ddq.full().ravel(), *(x.full() for x in rest))
 
-    fd_err, fd_ref, td_err, td_ref, fdd_err = ([] for _ in range(5))
+    has_rnea = "rnea_derivatives" in compiled.manifest.c_api
+
+    fd_err, fd_ref, td_err, td_ref, fdd_err, rd_err = ([] for _ in range(6))
     for q, dq, _v, a in states:
         f = _friction(sym, dq, theta)
         tau = ref.rnea(q, dq, a) + f
@@ -506,6 +509,11 @@ def _dynamics_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
         td_err.append(max(np.abs(d_q - r_q).max(), np.abs(d_dq + d_v - r_v).max(),
                           np.abs(d_a - r_a).max()))
         td_ref.append(max(np.abs(r).max() for r in (r_q, r_v, r_a)))
+        # without --derivatives its graph is dtau's at v = q̇: no second symbolic build
+        rnea_d = (compiled.rnea_derivatives(q, dq, a, theta) if has_rnea
+                  else (d_q, d_dq + d_v, d_a))
+        rd_err.append(max(np.abs(x - r).max()
+                          for x, r in zip(rnea_d, (r_q, r_v, r_a), strict=True)))
         ddq, f_q, f_dq, f_tau = dddq(q, dq, tau)
         a_q, a_v, a_tau = _aba_derivatives(ref, q, dq, tau - f)
         a_v = a_v - a_tau @ np.diag(_friction_slope(sym, dq, theta))
@@ -524,6 +532,8 @@ def _dynamics_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
     return [
         fd_row,
         Check("dtau_vs_pinocchio", _worst(td_err) / max(1.0, max(td_ref)), TOL_IDENTITY),
+        Check("rnea_derivatives_vs_pinocchio", _worst(rd_err) / max(1.0, max(td_ref)),
+              TOL_IDENTITY),
         Check("dddq_vs_pinocchio", _worst(fdd_err), TOL_IDENTITY),
     ]
 

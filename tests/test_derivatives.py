@@ -1,6 +1,7 @@
-"""Exact derivatives: ``NAME_torque_derivatives`` and ``NAME_forward_dynamics_derivatives``
-against Pinocchio's ``computeRNEADerivatives`` / ``computeABADerivatives`` and central finite
-differences of the generated C, at seeded random states.
+"""Exact derivatives: ``NAME_torque_derivatives``, ``NAME_rnea_derivatives`` and
+``NAME_forward_dynamics_derivatives`` against Pinocchio's ``computeRNEADerivatives`` /
+``computeABADerivatives`` and central finite differences of the generated C, at seeded random
+states.
 
 Finite differences: central, h = 1e-6. Their error is the truncation h²/6 |f'''| (about 1e-13
 for these smooth trigonometric functions) plus the rounding ε |f| / h (about 2e-10 |f| with
@@ -93,6 +94,8 @@ def test_torque_derivatives_equal_pinocchio(robot, tmp_root):
         _close(d_q, r_q, PIN_REL)
         _close(d_dq + d_v, r_v, PIN_REL)
         _close(d_a, r_a, PIN_REL)
+        for got, want in zip(model.rnea_derivatives(q, dq, a), (r_q, r_v, r_a), strict=True):
+            _close(got, want, PIN_REL)  # NAME_rnea_derivatives: Pinocchio's triple itself
         _, _, d_v, _ = model.torque_derivatives(q, dq, v, a)
         _close(d_v, ref.coriolis(q, dq), PIN_REL)
 
@@ -128,6 +131,14 @@ def test_derivatives_equal_central_differences(robot, tmp_root):
                 return model.torque(*[x if j == k else args[j] for j in range(4)], theta)
 
             _close(block, _jacobian(tau_of, args[k]), FD_REL)
+        # rnea_derivatives: τ(q, q̇, q̇, q̈), so q̇ moves v too
+        rnea_args = [q, dq, a]
+        for k, block in enumerate(model.rnea_derivatives(q, dq, a, theta)):
+            def rnea_of(x, k=k, rnea_args=rnea_args):
+                q_, dq_, a_ = [x if j == k else rnea_args[j] for j in range(3)]
+                return model.torque(q_, dq_, dq_, a_, theta)
+
+            _close(block, _jacobian(rnea_of, rnea_args[k]), FD_REL)
         tau = rng.uniform(-5.0, 5.0, model.nv)
         ddq, *blocks = model.forward_dynamics_derivatives(q, dq, tau, theta)
         fargs = [q, dq, tau]
@@ -205,6 +216,7 @@ def test_without_derivatives_the_loader_names_the_option(derived):
     model = load(derived)
     n = model.nv
     for call in (lambda: model.torque_derivatives(*np.zeros((4, n))),
+                 lambda: model.rnea_derivatives(*np.zeros((3, n))),
                  lambda: model.forward_dynamics_derivatives(*np.zeros((3, n)))):
         with pytest.raises(OptionError, match="--derivatives"):
             call()
@@ -218,12 +230,15 @@ def test_manifest_layouts_of_several_outputs(tmp_root):
     assert [o["name"] for o in layout["outputs"]] == ["ddq", "ddq_dq", "ddq_ddq", "ddq_dtau"]
     assert manifest.output_shapes("forward_dynamics_derivatives") == [(n,)] + [(n, n)] * 3
     assert manifest.output_shapes("torque_derivatives") == [(n, n)] * 4
+    assert manifest.output_shapes("rnea_derivatives") == [(n, n)] * 3
+    assert manifest.layouts["rnea_derivatives"]["inputs"] == ["q", "dq", "ddq", "theta"]
+    assert manifest.layouts["ddq"] == [n]
     assert "regressor" in manifest.layouts["torque_derivatives"]["note"]  # dτ/dθ is Y
     assert manifest.layouts["forward_dynamics"]["shape"] == [n]
     assert manifest.layouts["tau"] == [n]
     assert manifest.options["derivatives"] is True
     assert manifest.command.endswith(" --derivatives")
-    assert manifest.c_files["parts"] == 4
+    assert manifest.c_files["parts"] == 5
     out = tuple(np.empty(s) for s in manifest.output_shapes("torque_derivatives"))
     model = _model("arm3", tmp_root)
     got = model.torque_derivatives(*np.ones((4, n)), out=out)

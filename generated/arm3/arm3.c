@@ -1322,6 +1322,112 @@ int arm3_torque(const double *q, const double *dq, const double *v, const double
   return 0;
 }
 
+/* M(q, theta) by composite rigid bodies, for the forward dynamics */
+static int arm3__factored_mass_matrix(const double *q, const double *theta, double *M)
+{
+  double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16;
+  if (!q || !theta || !M) return -1;
+  w0 = theta[9];
+  w1 = q[1];
+  w2 = sin(w1);
+  w3 = theta[14];
+  w4 = q[2];
+  w5 = cos(w4);
+  w6 = theta[24];
+  w7 = w5 * w6;
+  w4 = sin(w4);
+  w8 = theta[27];
+  w9 = w4 * w8;
+  w7 = w7 - w9;
+  w10 = w7 * w5;
+  w8 = w5 * w8;
+  w11 = theta[29];
+  w12 = w4 * w11;
+  w12 = w8 - w12;
+  w13 = w12 * w4;
+  w10 = w10 - w13;
+  w13 = theta[21];
+  w14 = w5 * w13;
+  w15 = theta[23];
+  w16 = w4 * w15;
+  w14 = w14 - w16;
+  w10 = w10 - w14;
+  w10 = w10 - w14;
+  w16 = 2.0 * w14;
+  w10 = w10 + w16;
+  w3 = w3 + w10;
+  w3 = w2 * w3;
+  w1 = cos(w1);
+  w10 = theta[17];
+  w7 = w7 * w4;
+  w12 = w12 * w5;
+  w7 = w7 + w12;
+  w13 = w4 * w13;
+  w15 = w5 * w15;
+  w13 = w13 + w15;
+  w7 = w7 - w13;
+  w10 = w10 + w7;
+  w7 = w1 * w10;
+  w3 = w3 + w7;
+  w3 = w3 * w2;
+  w10 = w2 * w10;
+  w7 = theta[19];
+  w6 = w4 * w6;
+  w6 = w6 + w8;
+  w6 = w6 * w4;
+  w11 = w5 * w11;
+  w9 = w9 + w11;
+  w9 = w9 * w5;
+  w6 = w6 + w9;
+  w6 = w6 + w16;
+  w9 = theta[20];
+  w6 = w6 + w9;
+  w7 = w7 + w6;
+  w7 = w1 * w7;
+  w10 = w10 + w7;
+  w10 = w10 * w1;
+  w3 = w3 + w10;
+  w0 = w0 + w3;
+  M[0] = w0;
+  w0 = theta[15];
+  w3 = theta[25];
+  w10 = w5 * w3;
+  w7 = theta[28];
+  w6 = w4 * w7;
+  w11 = w10 - w6;
+  w8 = theta[22];
+  w11 = w11 - w8;
+  w0 = w0 + w11;
+  w0 = w2 * w0;
+  w11 = theta[18];
+  w3 = w3 * w4;
+  w7 = w7 * w5;
+  w3 = w3 + w7;
+  w11 = w11 + w3;
+  w11 = w1 * w11;
+  w0 = w0 + w11;
+  w0 = -w0;
+  M[3] = w0;
+  w6 = w6 - w10;
+  w2 = w2 * w6;
+  w1 = w1 * w3;
+  w2 = w2 - w1;
+  M[6] = w2;
+  M[1] = w0;
+  w0 = theta[16];
+  w1 = theta[26];
+  w16 = w1 + w16;
+  w16 = w16 + w9;
+  w0 = w0 + w16;
+  M[4] = w0;
+  w14 = w1 + w14;
+  M[7] = w14;
+  M[2] = w2;
+  M[5] = w14;
+  M[8] = w1;
+  return 0;
+}
+
 /* x = M^-1 b, M = L^T D L in the tree's sparsity */
 static int arm3__ltdl_solve(const double *M, const double *b, double *x)
 {
@@ -1375,7 +1481,7 @@ int arm3_forward_dynamics(const double *q, const double *dq, const double *tau, 
   int i;
   if (!q || !dq || !tau || !theta || !ddq) return -1;
   for (i = 0; i < 3; ++i) zero[i] = 0.0;
-  if (arm3_mass_matrix(q, theta, M) != 0 ||
+  if (arm3__factored_mass_matrix(q, theta, M) != 0 ||
       arm3_torque(q, dq, dq, zero, theta, b) != 0) return -1;
   for (i = 0; i < 3; ++i) b[i] = tau[i] - b[i];
   return arm3__ltdl_solve(M, b, ddq);
