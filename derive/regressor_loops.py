@@ -26,6 +26,8 @@ import casadi as ca
 import numpy as np
 
 from .cemit import c_double
+from .joints import body_axes
+from .regressor import _forward
 from .spatial import N_BODY_PARAMS, body_force
 from .tree import KinematicTree
 
@@ -56,8 +58,6 @@ def _depth_first(tree: KinematicTree) -> bool:
 def bodies_function(tree: KinematicTree) -> ca.Function:
     """``bodies(q, dq, v, a) -> B``: per body, in q order, its pose (R row-major, p) in the
     parent's frame and its body regressor K (6 × 10 row-major), :data:`BODY_VALUES` each."""
-    from .regressor import _forward  # regressor imports this module
-
     q = ca.SX.sym("q", tree.nq)
     dq, v, a = (ca.SX.sym(s, tree.nv) for s in ("dq", "v", "a"))
     poses, V, Vr, Ar = _forward(tree, q, dq, v, a)
@@ -93,8 +93,6 @@ def kernel_c(tree: KinematicTree, name: str, doc: str, bodies_c_name: str,
     Returns:
         (prototype without ``;``, definition with its tables).
     """
-    from .joints import body_axes
-
     bodies = tree.bodies
     nb, nv = len(bodies), tree.nv
     n_inertial = N_BODY_PARAMS * nb if columns is None else len(columns)
