@@ -99,6 +99,10 @@ class DeriveOptions:
             raise OptionError("--mimic", "couple with --root free-flyer",
                               "derive a free-flyer model with --mimic independent (coupled "
                               "mimic joints under a floating base are not supported yet)")
+        if self.regressor_form == "loops" and self.mimic == "couple":
+            raise OptionError("--regressor-form", "loops with --mimic couple",
+                              "use --regressor-form auto or unrolled (the coupled regressor is "
+                              "a projection of the full one, emitted unrolled)")
         if self.derivatives and self.root != "fixed":
             raise OptionError("--derivatives", "with --root free-flyer",
                               "derive a free-flyer model without --derivatives (its "

@@ -210,6 +210,8 @@ def test_loops_need_depth_first_order():
 def test_regressor_form_option_is_checked_and_recorded():
     with pytest.raises(OptionError, match="--regressor-form"):
         DeriveOptions(regressor_form="rolled")
+    with pytest.raises(OptionError, match="--regressor-form.*--mimic couple"):
+        DeriveOptions(regressor_form="loops", mimic="couple")  # refused before any work
     opts = DeriveOptions(regressor_form="loops")
     assert opts.command_flags() == " --regressor-form loops"
     assert DeriveOptions.from_dict(opts.as_dict()) == opts
