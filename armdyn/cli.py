@@ -161,8 +161,8 @@ def _add_model_options(p: argparse.ArgumentParser, note: str = "") -> None:
                    "coordinates are the independent joints only, as Pinocchio's mimic model")
     p.add_argument("--derivatives", action="store_true",
                    help="also generate the exact derivatives of torque and forward dynamics "
-                   "(NAME_torque_derivatives, NAME_forward_dynamics_derivatives); slower to "
-                   "compile")
+                   "(NAME_torque_derivatives, NAME_rnea_derivatives, "
+                   "NAME_forward_dynamics_derivatives); slower to compile")
     p.add_argument("--regressor-form", choices=("auto", "unrolled", "loops"), default="auto",
                    help="how NAME_regressor is emitted: auto (default) loops over the tree's "
                    "(ancestor, body) pairs where unrolled code would be too large for the "

@@ -226,7 +226,7 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
             absolute path), recorded in the manifest and in the regeneration command.
         flags: the derive options as command-line flags, for the regeneration command.
         options: the derive options as recorded in the manifest.
-        derivatives: also emit ``NAME_torque_derivatives`` and
+        derivatives: also emit ``NAME_torque_derivatives``, ``NAME_rnea_derivatives`` and
             ``NAME_forward_dynamics_derivatives``.
         regressor_form: ``auto``, ``unrolled`` or ``loops`` (:func:`regressor_loops_chosen`).
 

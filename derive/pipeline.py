@@ -53,8 +53,8 @@ class DeriveOptions:
             Coulomb columns; 0 gives the exact sign.
         inertia: ``strict`` rejects physically impossible link inertias, ``warn`` keeps
             them with a warning (see :func:`derive.tree.load_tree`).
-        derivatives: also generate ``NAME_torque_derivatives`` and
-            ``NAME_forward_dynamics_derivatives`` (exact: CasADi's AD of τ or the structured
+        derivatives: also generate ``NAME_torque_derivatives``, ``NAME_rnea_derivatives``
+            and ``NAME_forward_dynamics_derivatives`` (exact: CasADi's AD of τ or the structured
             recursion of :mod:`derive.torque_jacobians`, whichever is smaller); they multiply
             the compile time (docs/performance.md), so they are asked for.
         strict_urdf: reject misspelled, misplaced and repeated URDF elements instead of
