@@ -11,6 +11,7 @@ import sys
 from collections.abc import Sequence
 
 from .derive.errors import ArmdynError
+from .derive.options import REGRESSOR_FORMS
 
 
 def _options(args: argparse.Namespace):
@@ -163,7 +164,7 @@ def _add_model_options(p: argparse.ArgumentParser, note: str = "") -> None:
                    help="also generate the exact derivatives of torque and forward dynamics "
                    "(NAME_torque_derivatives, NAME_rnea_derivatives, "
                    "NAME_forward_dynamics_derivatives); slower to compile")
-    p.add_argument("--regressor-form", choices=("auto", "unrolled", "loops"), default="auto",
+    p.add_argument("--regressor-form", choices=REGRESSOR_FORMS, default="auto",
                    help="how NAME_regressor is emitted: auto (default) loops over the tree's "
                    "(ancestor, body) pairs where unrolled code would be too large for the "
                    "instruction cache (humanoids), else unrolled; loops needs independent "

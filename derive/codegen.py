@@ -268,18 +268,12 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
             proto, definition, new_blocks = _regressor_loops_c(model, name, docs[key])
             blocks += new_blocks
         else:
-            fn = _with_cse(getattr(model, key))
             limit = (DERIVATIVE_SPLIT_INSTRUCTIONS if key in DERIVATIVE_KEYS
                      else SPLIT_INSTRUCTIONS)
-            if fn.n_instructions() > limit:
-                proto, definition, new_blocks = emit_blocks(_sparse_outputs(fn),
-                                                            f"{name}_{key}", args, outs,
-                                                            docs[key], BLOCK_INSTRUCTIONS,
-                                                            prologue=prologue)
-                blocks += new_blocks
-            else:
-                proto, definition = emit_function(fn, f"{name}_{key}", args, outs, docs[key],
-                                                  prologue=prologue)
+            proto, definition, new_blocks = _emit(_with_cse(getattr(model, key)),
+                                                  f"{name}_{key}", args, outs, docs[key],
+                                                  limit, prologue)
+            blocks += new_blocks
         status = (f"returns 0, -1 for a NULL pointer, {QUAT_STATUS} for a base quaternion "
                   "q[3:7] off unit norm" if prologue else "returns 0, or -1 for a NULL pointer")
         protos.append(f"/* {docs[key]}; {status}. */\n{proto};")
@@ -376,21 +370,31 @@ def _regressor_loops_c(model: SymbolicModel, name: str,
                        doc: str) -> tuple[str, str, list[Block]]:
     """``NAME_regressor`` as loops: the symbolic per-body part (blocks if long) and the C
     kernel over the pairs."""
-    fn = _with_cse(regressor_loops.bodies_function(model.tree))
     c_name = f"{name}__rl_bodies"
-    args, outs = ["q", "dq", "v", "a"], ["B"]
-    note = "per body: pose in the parent's frame and body regressor (NAME_regressor's loops)"
-    blocks: list[Block] = []
-    if fn.n_instructions() > SPLIT_INSTRUCTIONS:
-        _, bodies, blocks = emit_blocks(_sparse_outputs(fn), c_name, args, outs, note,
-                                        BLOCK_INSTRUCTIONS)
-    else:
-        _, bodies = emit_function(fn, c_name, args, outs, note)
+    _, bodies, blocks = _emit(
+        _with_cse(regressor_loops.bodies_function(model.tree)), c_name, ["q", "dq", "v", "a"],
+        ["B"], "per body: pose in the parent's frame and body regressor (NAME_regressor's "
+        "loops)", SPLIT_INSTRUCTIONS)
     proto, kernel = regressor_loops.kernel_c(
         model.tree, name, doc, c_name, model.friction, model.coulomb_width,
         columns=None if model.base is None else list(model.base.columns),
         prologue=quaternion_check_c() if model.tree.floating else "")
     return proto, f"{bodies}\n{kernel}", blocks
+
+
+def _emit(fn: ca.Function, c_name: str, args: list[str], outs: list[str], doc: str,
+          limit: int, prologue: str = "") -> tuple[str, str, list[Block]]:
+    """(prototype, definition, blocks) of ``fn``: one function, or blocks above ``limit``
+    CasADi instructions (``Large trees``)."""
+    if fn.n_instructions() > limit:
+        return emit_blocks(_sparse_outputs(fn), c_name, args, outs, doc, BLOCK_INSTRUCTIONS,
+                           prologue=prologue)
+    return (*emit_function(fn, c_name, args, outs, doc, prologue=prologue), [])
+
+
+def _static(proto: str, definition: str) -> str:
+    """An emitted definition made ``static`` (a helper of one entry point, not exported)."""
+    return definition.replace(f"*/\n{proto}\n", f"*/\nstatic {proto}\n", 1)
 
 
 def _sparse_outputs(fn: ca.Function) -> ca.Function:
@@ -441,15 +445,14 @@ def _forward_dynamics_c(model: SymbolicModel, name: str, doc: str,
     solve_proto, solve_def = emit_function(_with_cse(ltdl_solve_function(model.sparsity)),
                                            f"{name}__ltdl_solve", ["M", "b"], ["x"],
                                            "x = M^-1 b, M = L^T D L in the tree's sparsity")
-    solve_def = solve_def.replace(f"*/\n{solve_proto}\n", f"*/\nstatic {solve_proto}\n", 1)
+    solve_def = _static(solve_proto, solve_def)
     mass = f"{name}_mass_matrix"
     if model.factored_mass_matrix is not None:  # composite bodies: Panda 1,041 against 3,122
         mass = f"{name}__factored_mass_matrix"
         m_proto, m_def = emit_function(_with_cse(model.factored_mass_matrix), mass,
                                        ["q", "theta"], ["M"], "M(q, theta) by composite "
                                        "rigid bodies, for the forward dynamics")
-        solve_def = m_def.replace(f"*/\n{m_proto}\n", f"*/\nstatic {m_proto}\n", 1) + \
-            "\n" + solve_def
+        solve_def = _static(m_proto, m_def) + "\n" + solve_def
     args = "const double *q, const double *dq, const double *tau, const double *theta"
     proto = f"int {name}_forward_dynamics({args}, double *ddq)"
     body = (f"/* {doc} */\n{proto}\n{{\n"

@@ -168,24 +168,20 @@ def _friction_c(kinds: tuple[str, ...], width: float, rows: list[int], offset: i
 # The kernel. Motion vectors are 6 doubles (angular, linear), body coordinates. K's rows
 # 0-2 (moment) are 0 in column 0 and its rows 3-5 (force) are 0 in columns 4-9, which the
 # pair products skip.
-_STORE_STANDARD = """      double *out = Y + row[t] * {NP} + 10 * j;
-      for (c = 0; c < 4; ++c) {{ /* K[c], K[10 + c], K[20 + c] are 0 for c = 0 */
-        out[c] = x0 * K[c] + x1 * K[10 + c] + x2 * K[20 + c]
+_PRODUCT = """      for (c = 0; c < 4; ++c) {{{{ /* K[c], K[10 + c], K[20 + c] are 0 for c = 0 */
+        {dst}[c] = x0 * K[c] + x1 * K[10 + c] + x2 * K[20 + c]
                  + x3 * K[30 + c] + x4 * K[40 + c] + x5 * K[50 + c];
-      }}
-      for (c = 4; c < 10; ++c) {{
-        out[c] = x0 * K[c] + x1 * K[10 + c] + x2 * K[20 + c];
-      }}
+      }}}}
+      for (c = 4; c < 10; ++c) {{{{
+        {dst}[c] = x0 * K[c] + x1 * K[10 + c] + x2 * K[20 + c];
+      }}}}
 """
+"""The block ʲS_iᵀ K_j into ``dst`` (a template of templates: ``{{{{`` is one brace in C)."""
+_STORE_STANDARD = """      double *out = Y + row[t] * {NP} + 10 * j;
+""" + _PRODUCT.format(dst="out")
 _STORE_BASE = """      double *out = Y + row[t] * {NP}, blk[10];
       const int *col = {pre}_column + 10 * j;
-      for (c = 0; c < 4; ++c) {{
-        blk[c] = x0 * K[c] + x1 * K[10 + c] + x2 * K[20 + c]
-                 + x3 * K[30 + c] + x4 * K[40 + c] + x5 * K[50 + c];
-      }}
-      for (c = 4; c < 10; ++c) {{
-        blk[c] = x0 * K[c] + x1 * K[10 + c] + x2 * K[20 + c];
-      }}
+""" + _PRODUCT.format(dst="blk") + """\
       for (c = 0; c < 10; ++c) {{ /* the base columns kept (regressor_loops.kernel_c) */
         if (col[c] >= 0) out[col[c]] = blk[c];
       }}
