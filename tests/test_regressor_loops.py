@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from armdyn.derive import derive
-from armdyn.derive.codegen import regressor_loops_chosen
+from armdyn.derive.codegen import generate, regressor_loops_chosen
 from armdyn.derive.errors import GeneratedCodeError, OptionError
 from armdyn.derive.floating import QUAT_STATUS, QUAT_TOL, random_configurations
 from armdyn.derive.loader import CFLAGS, compile_flags, load
@@ -145,6 +145,10 @@ def test_auto_chooses_loops_for_humanoids_only():
     talos = build_model(load_tree(example_robot_urdf("talos_reduced.urdf")))
     assert regressor_loops_chosen(talos, "auto")
     assert not regressor_loops_chosen(talos, "unrolled")
+    # its blocks (the other entry points, the per-body part) at -O1, the loop's part 1 at -O2
+    c_files = generate(talos, "talos", "talos_reduced.urdf").manifest.c_files
+    assert c_files["regressor"] == "loops" and c_files["opt"] == "-O1"
+    assert c_files["opt_from_part"] == 3 and c_files["parts"] > 3
 
 
 @pytest.mark.parametrize("robot,options", [
