@@ -4,7 +4,8 @@
   the numpy reference loop (same law, same results);
 - Panda (example-robot-data, 9 joints with the fingers, 90 parameters; derived into a
   temporary folder): every law in the C loop with each plant integrator (RK4, semi-implicit
-  Euler), and free motion (the plant alone, RK4);
+  Euler), free motion (the plant alone, RK4), and the two adaptive laws with Y formed by
+  ``NAME_regressor`` (the path without ``NAME_regressor_transpose``) against the default;
 - the wall time of ``armdyn simulate --scenario paper`` (figures included).
 
 Times are the best of ``--repeat`` calls of ``sim.simloop.run_c`` (the ctypes call, the log
@@ -106,6 +107,13 @@ def _panda(repeat: int) -> None:
                 _row(f"panda/{law}/{integrator}",
                      dataclasses.replace(cfg, controller=law, integrator=integrator), repeat,
                      False)
+        for law in LAWS[:2]:  # the same runs with Y formed (a folder without Y^T r in O(n))
+            run = dataclasses.replace(cfg, controller=law, integrator="semi-implicit-euler")
+            fast = _time(lambda run=run: run_c(run), repeat)
+            full = _time(lambda run=run: run_c(run, without=("regressor_transpose",)), repeat)
+            print(f"panda/{law}/semi-implicit-euler with Y formed: {full * 1e3:6.1f} ms; "
+                  f"the O(n) NAME_regressor_transpose + NAME_torque take {fast / full:.2f}x "
+                  "of that", flush=True)
 
 
 def main() -> int:

@@ -16,6 +16,7 @@ _EXPORTS = {
     "GeneratedCodeError": "errors",
     "KinematicTree": "tree",
     "Manifest": "manifest",
+    "NotPositiveDefiniteError": "errors",
     "OptionError": "errors",
     "OutputInTheWayError": "errors",
     "OutputWriteError": "errors",

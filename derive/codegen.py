@@ -22,7 +22,7 @@ from .casadi_api import casadi_entry_points
 from .cemit import Block, canonicalize, emit_blocks, emit_function
 from .errors import OptionError
 from .floating import QUAT_STATUS, quaternion_check_c
-from .forward import ltdl_solve_function
+from .forward import NOT_PD_STATUS, ltdl_solve_function
 from .manifest import MANIFEST_FILE, Manifest
 from .options import check_regressor_form
 from .regressor import SymbolicModel
@@ -41,6 +41,7 @@ API_ARGS = {
     "coriolis": (["q", "dq", "theta"], ["C"]),
     "gravity": (["q", "theta"], ["G"]),
     "torque": (["q", "dq", "v", "a", "theta"], ["tau"]),
+    "regressor_transpose": (["q", "dq", "v", "a", "r"], ["Ytr"]),
     "forward_dynamics": (["q", "dq", "tau", "theta"], ["ddq"]),
     "torque_derivatives": (["q", "dq", "v", "a", "theta"],
                            ["dtau_dq", "dtau_ddq", "dtau_dv", "dtau_da"]),
@@ -62,6 +63,8 @@ def _output_shapes(key: str, n: int, p: int) -> list[tuple[int, ...]]:
     """Shape of each output of an entry point: a vector is (n,), a matrix (rows, cols)."""
     if key == "regressor":
         return [(n, p)]
+    if key == "regressor_transpose":
+        return [(p,)]
     if key in ("mass_matrix", "coriolis"):
         return [(n, n)]
     if key == "torque_derivatives":
@@ -242,6 +245,8 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
         "coriolis": f"C(q, dq, theta): {n}x{n} row-major, Christoffel-consistent",
         "gravity": f"G(q, theta): {n}",
         "torque": f"tau = M a + C v + G = Y theta: {n}, without forming Y",
+        "regressor_transpose": f"Y(q, dq, v, a)^T r: {p}, without forming Y (the "
+                               "adaptation signal of Spong's and Slotine-Li's laws)",
         "forward_dynamics": f"ddq = M^-1 (tau - C dq - G - friction): {n}; M factored "
                             "M = L^T D L in the tree's sparsity",
         "torque_derivatives": f"d tau / d(q, dq, v, a) of tau = Y theta, each {n}x{n} "
@@ -276,6 +281,8 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
             blocks += new_blocks
         status = (f"returns 0, -1 for a NULL pointer, {QUAT_STATUS} for a base quaternion "
                   "q[3:7] off unit norm" if prologue else "returns 0, or -1 for a NULL pointer")
+        if key == "forward_dynamics":
+            status += f", {NOT_PD_STATUS} for an M(q, theta) not positive definite"
         protos.append(f"/* {docs[key]}; {status}. */\n{proto};")
         defs[part].append(definition)
     for group in _block_parts(blocks):
@@ -319,8 +326,8 @@ C_PARTS = 2
 C_PARTS_DERIVATIVES = 5
 """Function groups with ``--derivatives``: each derivative entry point is a part of its own."""
 _PART_OF = {"regressor": 1, "gravity": 1, "mass_matrix": 2, "coriolis": 1, "torque": 2,
-            "forward_dynamics": 2, "torque_derivatives": 3, "forward_dynamics_derivatives": 4,
-            "rnea_derivatives": 5}
+            "regressor_transpose": 2, "forward_dynamics": 2, "torque_derivatives": 3,
+            "forward_dynamics_derivatives": 4, "rnea_derivatives": 5}
 
 
 LOOP_INSTRUCTIONS = 10000
@@ -443,8 +450,9 @@ def _forward_dynamics_c(model: SymbolicModel, name: str, doc: str,
     """
     n = model.nv
     solve_proto, solve_def = emit_function(_with_cse(ltdl_solve_function(model.sparsity)),
-                                           f"{name}__ltdl_solve", ["M", "b"], ["x"],
-                                           "x = M^-1 b, M = L^T D L in the tree's sparsity")
+                                           f"{name}__ltdl_solve", ["M", "b"], ["x", "D"],
+                                           "x = M^-1 b, M = L^T D L in the tree's sparsity; "
+                                           "D the pivots")
     solve_def = _static(solve_proto, solve_def)
     mass = f"{name}_mass_matrix"
     if model.factored_mass_matrix is not None:  # composite bodies: Panda 1,041 against 3,122
@@ -456,14 +464,17 @@ def _forward_dynamics_c(model: SymbolicModel, name: str, doc: str,
     args = "const double *q, const double *dq, const double *tau, const double *theta"
     proto = f"int {name}_forward_dynamics({args}, double *ddq)"
     body = (f"/* {doc} */\n{proto}\n{{\n"
-            f"  double M[{n * n}], zero[{n}], b[{n}];\n  int i;\n"
+            f"  double M[{n * n}], zero[{n}], b[{n}], x[{n}], D[{n}];\n  int i;\n"
             "  if (!q || !dq || !tau || !theta || !ddq) return -1;\n"
             + (f"{prologue}\n" if prologue else "") +
             f"  for (i = 0; i < {n}; ++i) zero[i] = 0.0;\n"
             f"  if ({mass}(q, theta, M) != 0 ||\n"
             f"      {name}_torque(q, dq, dq, zero, theta, b) != 0) return -1;\n"
             f"  for (i = 0; i < {n}; ++i) b[i] = tau[i] - b[i];\n"
-            f"  return {name}__ltdl_solve(M, b, ddq);\n}}\n")
+            f"  if ({name}__ltdl_solve(M, b, x, D) != 0) return -1;\n"
+            "  /* M not positive definite (a NaN pivot too): no q-double-dot */\n"
+            f"  for (i = 0; i < {n}; ++i) if (!(D[i] > 0.0)) return {NOT_PD_STATUS};\n"
+            f"  for (i = 0; i < {n}; ++i) ddq[i] = x[i];\n  return 0;\n}}\n")
     return proto, solve_def + "\n" + body
 
 
@@ -509,7 +520,7 @@ def _manifest(model: SymbolicModel, name: str, command: str, urdf_label: str,
     layouts: dict = {key: _layout(key, n, p) for key in keys}
     nq = model.nq
     layouts.update({arg: [_input_size(arg, n, p, nq)]
-                    for arg in ("q", "dq", "v", "a", "tau", "theta")})
+                    for arg in ("q", "dq", "v", "a", "r", "tau", "theta")})
     if "rnea_derivatives" in keys:
         layouts["ddq"] = [n]
     layouts[BATCH_KEY] = {

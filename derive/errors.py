@@ -102,6 +102,16 @@ class OptionError(ArmdynError):
         super().__init__(f"{option}={value!r}: {hint}")
 
 
+class NotPositiveDefiniteError(OptionError):
+    """M(q; θ) is not positive definite, so there is no q̈: θ is not physically consistent,
+    or joints move only massless links (``NAME_forward_dynamics`` returned −3)."""
+
+    def __init__(self, entry_point: str) -> None:
+        super().__init__("theta", f"{entry_point}: M(q; theta) is not positive definite",
+                         "pass physically consistent parameters (positive masses and "
+                         "inertias; no massless subtree)")
+
+
 class GeneratedCodeError(ArmdynError):
     """A generated-code folder is missing, incomplete, stale or fails to compile."""
 

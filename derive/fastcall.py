@@ -155,13 +155,16 @@ def _checked(sig: Signature, args: tuple, out) -> tuple[list[np.ndarray], list[n
 
 def _status_error(sig: Signature, status: int, where: object,
                   q: np.ndarray | None = None) -> ArmdynError:
-    from .errors import GeneratedCodeError
+    from .errors import GeneratedCodeError, NotPositiveDefiniteError
     from .floating import QUAT_STATUS, quaternion_problem
+    from .forward import NOT_PD_STATUS
 
     if status == QUAT_STATUS and q is not None:
         problem = quaternion_problem(q) or "the base quaternion q[3:7] is not of unit norm"
         return OptionError("q", f"{sig.name}: {problem}",
                            "pass a unit quaternion (x, y, z, w): divide it by its norm")
+    if status == NOT_PD_STATUS and "theta" in sig.inputs:
+        return NotPositiveDefiniteError(sig.name)
     return GeneratedCodeError(where, f"{sig.name} returned {status}; regenerate the folder "
                               "with `armdyn derive`")
 

@@ -96,11 +96,19 @@ def ltdl_solve(tree: KinematicTree, factor: Factor, B: ca.SX) -> ca.SX:
     return ca.horzcat(*cols)
 
 
+NOT_PD_STATUS = -3
+"""What the generated ``NAME_forward_dynamics`` returns when a pivot of M = Lᵀ D L is not
+> 0: M(q; θ) is not positive definite (θ not physically consistent, or a massless subtree),
+so there is no q̈ (ddq untouched)."""
+
+
 def ltdl_solve_function(tree: KinematicTree) -> ca.Function:
-    """``solve(M, b) -> x`` = M⁻¹ b for a numeric M given row-major as n² values.
+    """``solve(M, b) -> (x, D)``: x = M⁻¹ b for a numeric M given row-major as n² values, and
+    the pivots D (n) of M = Lᵀ D L (all > 0 exactly when M is positive definite).
 
     Only M's entries of ancestor pairs are read (the tree's sparsity). The generated C's
-    ``NAME_forward_dynamics`` applies it to ``NAME_mass_matrix`` and ``NAME_torque``.
+    ``NAME_forward_dynamics`` applies it to ``NAME_mass_matrix`` and ``NAME_torque`` and
+    checks the pivots (:data:`NOT_PD_STATUS`).
     """
     n = tree.nv
     m = ca.SX.sym("M", n * n)
@@ -109,8 +117,9 @@ def ltdl_solve_function(tree: KinematicTree) -> ca.Function:
     for i in range(n):
         for j in [i, *_ancestors(tree, i)]:
             M[i, j] = M[j, i] = m[i * n + j]
-    x = forward_dynamics_ltl(tree, M, b)
-    return ca.Function("solve", [m, b], [x], ["M", "b"], ["x"])
+    factor = ltdl_factor(tree, M)
+    return ca.Function("solve", [m, b], [ltdl_solve(tree, factor, b), ca.vertcat(*factor[1])],
+                       ["M", "b"], ["x", "D"])
 
 
 def forward_dynamics_ltl(tree: KinematicTree, M: ca.SX, rhs: ca.SX) -> ca.SX:

@@ -270,6 +270,11 @@ class CompiledModel:
         """τ = M a + C v + G = Y θ as an (n,) array, by the O(n) recursion."""
         return self._calls["torque"](q, dq, v, a, theta, out=out)
 
+    def regressor_transpose(self, q, dq, v, a, r, *,
+                            out: np.ndarray | None = None) -> np.ndarray:
+        """Y(q, q̇, v, a)ᵀ r as a (p,) array, in O(n) without forming Y."""
+        return self._call("regressor_transpose")(q, dq, v, a, r, out=out)
+
     def gravity(self, q, theta=None, *, out: np.ndarray | None = None) -> np.ndarray:
         """G(q) as an (n,) array (N m or N)."""
         return self._calls["gravity"](q, theta, out=out)

@@ -152,6 +152,22 @@ class SymbolicModel:
         return "standard" if self.base is None else "base"
 
     @functools.cached_property
+    def regressor_transpose(self) -> ca.Function:
+        """``regressor_transpose(q, dq, v, a, r) -> Ytr`` = Y(q, q̇, v, a)ᵀ r, (p,).
+
+        The adaptation signal of Spong's and Slotine–Li's laws (r: (n,) the sliding
+        variable) in O(n), never forming Y: τ = Y θ is linear in θ, so Yᵀ r = ∇_θ (rᵀ τ),
+        and CasADi's reverse mode through the O(n) recursion of :attr:`torque` carries r
+        down the tree once (Panda: 1,701 SX operations against 4,694 for Y alone;
+        docs/performance.md, "Closed loop"). θ drops out exactly.
+        """
+        q, dq, v, a, theta = self.torque.sx_in()
+        r = ca.SX.sym("r", self.nv)
+        ytr = ca.gradient(ca.dot(r, self.torque(q, dq, v, a, theta)), theta)
+        return ca.Function("regressor_transpose", [q, dq, v, a, r], [ca.densify(ytr)],
+                           ["q", "dq", "v", "a", "r"], ["Ytr"])
+
+    @functools.cached_property
     def torque_derivatives(self) -> ca.Function:
         """``torque_derivatives(q, dq, v, a, theta) -> (dtau_dq, dtau_ddq, dtau_dv, dtau_da)``.
 

@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from .codegen import tool_versions
-from .errors import GeneratedCodeError
+from .errors import GeneratedCodeError, NotPositiveDefiniteError
 from .floating import configuration_rate, random_configurations
 from .loader import CompiledModel, edited_files, load
 from .manifest import Manifest
@@ -70,6 +70,7 @@ CHECKS: dict[str, str] = {
     "compiled.gravity": "compiled C = CasADi: gravity",
     "compiled.torque": "compiled C = CasADi: torque",
     "compiled.forward_dynamics": "compiled C = CasADi: forward_dynamics",
+    "compiled.regressor_transpose": "compiled C: regressor_transpose = Y^T r (Y compiled)",
     "fd_vs_aba": "forward dynamics = pin.aba",
     "dtau_vs_pinocchio": "dtau/d(q,dq,v,a) = pin.computeRNEADerivatives (v = dq)",
     "rnea_derivatives_vs_pinocchio": "rnea_derivatives = pin.computeRNEADerivatives",
@@ -452,7 +453,7 @@ def _compiled_vs_casadi(sym: SymbolicModel, compiled: CompiledModel, states,
             "coriolis": (compiled.coriolis(q, dq, theta), sym.coriolis(q, dq, theta)),
             "gravity": (compiled.gravity(q, theta), sym.gravity(q, theta)),
             "torque": (compiled.torque(q, dq, v, a, theta), sym.torque(q, dq, v, a, theta)),
-            "forward_dynamics": (compiled.forward_dynamics(q, dq, v, theta),
+            "forward_dynamics": (_compiled_ddq(compiled, q, dq, v, theta),
                                  sym.forward_dynamics(q, dq, v, theta).full()),
         }
         ddq_scale = max(ddq_scale, float(np.abs(pairs["forward_dynamics"][1]).max()))
@@ -465,7 +466,31 @@ def _compiled_vs_casadi(sym: SymbolicModel, compiled: CompiledModel, states,
              for k in ("mass_matrix", "coriolis", "gravity", "torque")]
     rows.append(Check("compiled.forward_dynamics", _worst(errs["forward_dynamics"]) / ddq_scale,
                       TOL_IDENTITY))
+    rows.append(_regressor_transpose_check(compiled, states))
     return rows
+
+
+def _compiled_ddq(compiled: CompiledModel, q, dq, tau, theta) -> np.ndarray:
+    """The compiled q̈, or NaN (the row fails, or is not applicable with massless links)
+    where the C reports M not positive definite."""
+    try:
+        return compiled.forward_dynamics(q, dq, tau, theta)
+    except NotPositiveDefiniteError:
+        return np.full(compiled.nv, np.nan)
+
+
+def _regressor_transpose_check(compiled: CompiledModel, states) -> Check:
+    """``NAME_regressor_transpose`` (reverse AD of the O(n) torque recursion) against the
+    compiled Y (the regressor recursion) times r = a, relative to max(1, |Yᵀ r|)."""
+    if "regressor_transpose" not in compiled.manifest.c_api:
+        return Check("compiled.regressor_transpose", 0.0, TOL_IDENTITY,
+                     f"not generated; re-derive with `{compiled.manifest.command}`")
+    errs, big = [], 1.0
+    for q, dq, v, a in states:
+        want = compiled.regressor(q, dq, v, a).T @ a
+        errs.append(float(np.abs(compiled.regressor_transpose(q, dq, v, a, a) - want).max()))
+        big = max(big, float(np.abs(want).max()))
+    return Check("compiled.regressor_transpose", _worst(errs) / big, TOL_IDENTITY)
 
 
 def _dynamics_checks(sym: SymbolicModel, compiled: CompiledModel, ref: PinocchioReference,
@@ -498,7 +523,7 @@ def _dynamics_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
         ddq_ref = ref.aba(q, dq, tau - f)
         # compared through M (the backward error, in N m): a q̈ error of cond(M) ε is all
         # any solver can promise, and cond(M) reaches 1e11 on iCub's light hands
-        ddq_got = compiled.forward_dynamics(q, dq, tau, theta)
+        ddq_got = _compiled_ddq(compiled, q, dq, tau, theta)
         fd_err.append(np.abs(ref.mass_matrix(q) @ (ddq_got - ddq_ref)).max())
         fd_ref.append(np.abs(tau - f).max())
         if sym.tree.floating:  # no derivatives of a free-flyer model yet (docs/derive.md)

@@ -1,8 +1,9 @@
 """The closed loop in C (sim/csrc/simloop.c), called once per run through ctypes.
 
 The loop calls the generated dynamics through function pointers taken from the model's
-loaded library (``NAME_regressor``, ``NAME_mass_matrix``, ``NAME_torque`` as listed in the
-manifest's ``c_api``), so one compiled loop serves every generated model. The loop library
+loaded library (``NAME_regressor``, ``NAME_regressor_transpose``, ``NAME_mass_matrix``,
+``NAME_torque``, ``NAME_forward_dynamics`` as listed in the manifest's ``c_api``), so one
+compiled loop serves every generated model. The loop library
 (simloop.c + fuzzy.c) is compiled with gcc -O2 once and cached under
 ``derive.cache.cache_dir()``, keyed by the hash of its sources and flags.
 """
@@ -35,7 +36,8 @@ class CSim(ctypes.Structure):
     _fields_ = [
         ("n", ctypes.c_int), ("p", ctypes.c_int),
         ("regressor", ctypes.c_void_p), ("mass_matrix", ctypes.c_void_p),
-        ("torque", ctypes.c_void_p),
+        ("torque", ctypes.c_void_p), ("forward_dynamics", ctypes.c_void_p),
+        ("regressor_transpose", ctypes.c_void_p),
         ("theta_true", _DP), ("theta0", _DP),
         ("dt", _D), ("substeps", ctypes.c_int), ("n_steps", ctypes.c_long),
         ("traj_c", _DP), ("traj_A", _DP), ("traj_w", _DP), ("traj_phi", _DP),
@@ -78,8 +80,16 @@ def library() -> ctypes.CDLL:
     return lib
 
 
-def _fn_pointer(cfg: RunConfig, key: str) -> int:
-    symbol = cfg.model.manifest.c_api[key]
+OPTIONAL_ENTRY_POINTS = ("regressor_transpose",)
+"""Entry points the loop works without (a folder derived before they existed): without
+``NAME_regressor_transpose`` the adaptive laws form Y and multiply."""
+
+
+def _fn_pointer(cfg: RunConfig, key: str) -> int | None:
+    """Address of entry point ``key`` in the model's library; None if it has none."""
+    symbol = cfg.model.manifest.c_api.get(key)
+    if symbol is None:
+        return None
     return ctypes.cast(getattr(cfg.model.library, symbol), ctypes.c_void_p).value
 
 
@@ -104,11 +114,13 @@ def _check_sizes(cfg: RunConfig, n: int, p: int) -> None:
                               "parameters)")
 
 
-def run_c(cfg: RunConfig) -> Result:
+def run_c(cfg: RunConfig, without: tuple[str, ...] = ()) -> Result:
     """Simulates one run in C.
 
     Args:
         cfg: the run.
+        without: entry points of :data:`OPTIONAL_ENTRY_POINTS` not to use (the loop's path
+            for older folders, to compare against: tests and benchmarks/bench_sim.py).
 
     Returns:
         The logs (same fields and meaning as :func:`sim.reference.run_reference`).
@@ -121,6 +133,8 @@ def run_c(cfg: RunConfig) -> Result:
     """
     if cfg.controller not in CONTROLLERS:
         raise OptionError("controller", cfg.controller, f"use one of {CONTROLLERS}")
+    if not set(without) <= set(OPTIONAL_ENTRY_POINTS):
+        raise OptionError("without", without, f"use entry points of {OPTIONAL_ENTRY_POINTS}")
     if cfg.gain not in GAINS:
         raise OptionError("gain", cfg.gain, f"use one of {GAINS}")
     if cfg.integrator not in INTEGRATORS:
@@ -146,6 +160,9 @@ def run_c(cfg: RunConfig) -> Result:
     s.regressor = _fn_pointer(cfg, "regressor")
     s.mass_matrix = _fn_pointer(cfg, "mass_matrix")
     s.torque = _fn_pointer(cfg, "torque")
+    s.forward_dynamics = _fn_pointer(cfg, "forward_dynamics")
+    s.regressor_transpose = (None if "regressor_transpose" in without
+                             else _fn_pointer(cfg, "regressor_transpose"))  # None: Y path
     for name, arr in keep.items():
         setattr(s, name, None if arr is None else arr.ctypes.data_as(_DP))
     s.dt, s.substeps, s.n_steps = cfg.dt, cfg.substeps, N

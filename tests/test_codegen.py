@@ -58,9 +58,12 @@ def test_manifest_contents(derived):
     assert len(m["joints"]) == n and {"name", "lower", "upper"} <= set(m["joints"][0])
     assert m["c_api"] == {k: f"{m['name']}_{k}" for k in
                           ("regressor", "mass_matrix", "coriolis", "gravity", "torque",
-                           "forward_dynamics")}
+                           "regressor_transpose", "forward_dynamics")}
     assert m["layouts"]["regressor"] == {"shape": [n, p], "order": "row-major",
                                          "inputs": ["q", "dq", "v", "a"]}
+    assert m["layouts"]["regressor_transpose"] == {"shape": [p], "order": "row-major",
+                                                   "inputs": ["q", "dq", "v", "a", "r"]}
+    assert m["layouts"]["r"] == [n]
     assert set(m["tools"]) >= {"casadi", "yourdfpy", "numpy"}
     assert (derived / SOURCE_URDF).is_file()
 
@@ -75,7 +78,8 @@ def test_c_identifiers_come_only_from_name(derived):
     allowed = {"int", "double", "const", "return", "if", "for", "static", "k", "i", "j", "e",
                "col", "include", "math", "h", "define", "ifndef", "endif", "ifdef", "extern",
                "C", "__cplusplus", "sin", "cos", "q", "dq", "v", "a", "theta", "Y", "M", "G",
-               "tau", "Cv", "ddq", "forward_dynamics", "b", "x", "zero",
+               "tau", "Cv", "ddq", "forward_dynamics", "b", "x", "zero", "D",
+               "regressor_transpose", "r", "Ytr",
                # the CasADi entry points' fixed template (derive/casadi_api.py)
                "arg", "res", "iw", "w", "mem", "out", "z", "status", "switch", "case",
                "default", "char", "long", "void", "sz_arg", "sz_res", "sz_iw", "sz_w",

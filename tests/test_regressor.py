@@ -71,6 +71,26 @@ def test_torque_and_velocity_product_match_regressor(models):
                                    rtol=0, atol=1e-12)
 
 
+def test_regressor_transpose_equals_pinocchio_and_the_regressor(models):
+    """Yᵀ r by reverse AD of the torque recursion: against Pinocchio's joint-torque regressor
+    at v = q̇ and against the regressor recursion at v ≠ q̇; θ drops out, and it costs about
+    one torque recursion, O(n) (Panda 1,701 SX operations, τ 1,760, Y 4,694)."""
+    tree, sym, ref = models
+    rng = np.random.default_rng(21)
+    for q, dq, v, a in random_states(tree, 5, seed=22):
+        r = rng.uniform(-1.0, 1.0, tree.nv)
+        got = np.asarray(sym.regressor_transpose(q, dq, v, a, r)).ravel()
+        Y = np.asarray(sym.regressor(q, dq, v, a))
+        np.testing.assert_allclose(got, Y.T @ r, rtol=0, atol=1e-12 * max(1.0, np.abs(Y).max()))
+        Y_pin = pin.computeJointTorqueRegressor(ref.model, ref.data, q, dq, a)
+        np.testing.assert_allclose(np.asarray(sym.regressor_transpose(q, dq, dq, a, r)).ravel(),
+                                   Y_pin.T @ r, rtol=0,
+                                   atol=1e-11 * max(1.0, np.abs(Y_pin).max()))
+    assert sym.regressor_transpose.name_in() == ["q", "dq", "v", "a", "r"]
+    assert not sym.regressor_transpose.has_free()
+    assert sym.regressor_transpose.n_instructions() < 1.2 * sym.torque.n_instructions()
+
+
 def test_functions_have_named_inputs_and_outputs(models):
     _tree, sym, _ref = models
     assert sym.regressor.name_in() == ["q", "dq", "v", "a"]

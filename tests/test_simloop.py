@@ -173,3 +173,19 @@ def test_layer_guard_off_is_the_plain_law(paper_config):
     t = np.arange(a.q.shape[0]) * cfg.dt
     np.testing.assert_allclose(a.eps, np.maximum(cfg.eps0 * np.exp(-cfg.eps_k * t),
                                                  cfg.eps_min), rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize("law", ["robust", "slotine-li"])
+def test_o_n_adaptation_signal_equals_the_regressor_path(paper_config, law):
+    """Y^T r and Y theta from NAME_regressor_transpose and NAME_torque (the default) give the
+    run that Y from NAME_regressor gives (the path of a folder derived before the O(n) entry
+    point existed, and of the layer guard)."""
+    cfg = paper_config(kind="sin", t_end=0.5, controller=law, gamma=1e-3,
+                       q0=np.array([0.05, -0.05, 0.1]))
+    fast, slow = run_c(cfg), run_c(cfg, without=("regressor_transpose",))
+    assert fast.status == slow.status == 0
+    for name in FIELDS:
+        a, b = getattr(fast, name), getattr(slow, name)
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-10 * (1.0 + np.max(np.abs(b))),
+                                   err_msg=name)
+    assert np.max(np.abs(fast.tau - slow.tau)) > 0.0  # two routes, not one run twice

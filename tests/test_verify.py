@@ -18,7 +18,8 @@ STABLE_IDS = (  # the ids callers and docs/derive.md rely on: renaming one break
     "m_positive_definite", "m_vs_crba", "skew", "christoffel", "yt_vs_pinocchio", "yt_vs_rnea",
     "mimic.rnea", "mimic.crba", "compiled.regressor", "compiled.mass_matrix",
     "compiled.coriolis", "compiled.gravity", "compiled.torque", "compiled.forward_dynamics",
-    "fd_vs_aba", "dtau_vs_pinocchio", "rnea_derivatives_vs_pinocchio", "dddq_vs_pinocchio",
+    "compiled.regressor_transpose", "fd_vs_aba", "dtau_vs_pinocchio",
+    "rnea_derivatives_vs_pinocchio", "dddq_vs_pinocchio",
 )
 
 

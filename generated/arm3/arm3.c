@@ -1322,6 +1322,329 @@ int arm3_torque(const double *q, const double *dq, const double *v, const double
   return 0;
 }
 
+/* Y(q, dq, v, a)^T r: 30, without forming Y (the adaptation signal of Spong's and Slotine-Li's laws) */
+int arm3_regressor_transpose(const double *q, const double *dq, const double *v, const double *a, const double *r, double *Ytr)
+{
+  double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28;
+  if (!q || !dq || !v || !a || !r || !Ytr) return -1;
+  w0 = 0.0;
+  Ytr[0] = w0;
+  Ytr[1] = w0;
+  Ytr[2] = w0;
+  Ytr[3] = w0;
+  Ytr[4] = w0;
+  Ytr[5] = w0;
+  Ytr[6] = w0;
+  Ytr[7] = w0;
+  Ytr[8] = w0;
+  w1 = a[0];
+  w2 = r[0];
+  w3 = w1 * w2;
+  Ytr[9] = w3;
+  Ytr[10] = w0;
+  w0 = 9.81;
+  w3 = q[1];
+  w4 = cos(w3);
+  w5 = w0 * w4;
+  w6 = r[1];
+  w7 = w5 * w6;
+  Ytr[11] = w7;
+  w3 = sin(w3);
+  w7 = w3 * w2;
+  w8 = w5 * w7;
+  w0 = w0 * w3;
+  w2 = w4 * w2;
+  w9 = w0 * w2;
+  w8 = w8 - w9;
+  Ytr[12] = w8;
+  w8 = w0 * w6;
+  w8 = -w8;
+  Ytr[13] = w8;
+  w8 = 0.5;
+  w9 = dq[0];
+  w10 = w3 * w9;
+  w11 = v[1];
+  w12 = w10 * w11;
+  w13 = dq[1];
+  w14 = v[0];
+  w15 = w3 * w14;
+  w16 = w13 * w15;
+  w17 = w12 + w16;
+  w17 = w8 * w17;
+  w18 = w17 * w2;
+  w14 = w4 * w14;
+  w19 = w10 * w14;
+  w9 = w4 * w9;
+  w20 = w9 * w15;
+  w21 = w19 + w20;
+  w21 = w8 * w21;
+  w22 = w21 * w6;
+  w23 = w18 - w22;
+  w3 = w3 * w1;
+  w24 = w14 * w13;
+  w3 = w3 + w24;
+  w25 = w9 * w11;
+  w26 = w25 - w24;
+  w26 = w8 * w26;
+  w26 = w3 + w26;
+  w27 = w26 * w7;
+  w23 = w23 + w27;
+  Ytr[14] = w23;
+  w24 = w24 + w25;
+  w24 = w8 * w24;
+  w25 = w24 * w6;
+  w23 = w26 * w6;
+  w25 = w25 - w23;
+  w23 = w13 * w11;
+  w27 = w23 * w2;
+  w25 = w25 - w27;
+  w27 = w10 * w15;
+  w28 = w27 * w2;
+  w25 = w25 + w28;
+  w28 = w21 * w7;
+  w25 = w25 - w28;
+  w20 = w20 - w19;
+  w20 = w8 * w20;
+  w19 = a[1];
+  w20 = w20 - w19;
+  w28 = w20 * w7;
+  w25 = w25 + w28;
+  Ytr[15] = w25;
+  w25 = w24 * w7;
+  w28 = w20 * w6;
+  w28 = w28 + w18;
+  w28 = w25 - w28;
+  Ytr[16] = w28;
+  w27 = w27 * w6;
+  w28 = w9 * w14;
+  w18 = w28 * w6;
+  w27 = w27 - w18;
+  w24 = w24 * w2;
+  w27 = w27 + w24;
+  w26 = w26 * w2;
+  w27 = w27 + w26;
+  w26 = w17 * w7;
+  w27 = w27 - w26;
+  w4 = w4 * w1;
+  w4 = w4 - w16;
+  w16 = w16 - w12;
+  w16 = w8 * w16;
+  w16 = w4 + w16;
+  w12 = w16 * w7;
+  w27 = w27 + w12;
+  Ytr[17] = w27;
+  w21 = w21 * w2;
+  w17 = w17 * w6;
+  w27 = w16 * w6;
+  w17 = w17 + w27;
+  w21 = w21 - w17;
+  w20 = w20 * w2;
+  w21 = w21 + w20;
+  w28 = w28 * w7;
+  w21 = w21 - w28;
+  w23 = w23 * w7;
+  w21 = w21 + w23;
+  Ytr[18] = w21;
+  w16 = w16 * w2;
+  w22 = w22 + w16;
+  w22 = w22 - w25;
+  Ytr[19] = w22;
+  w22 = q[2];
+  w25 = cos(w22);
+  w5 = w5 + w19;
+  w16 = w25 * w5;
+  w22 = sin(w22);
+  w21 = w22 * w0;
+  w16 = w16 - w21;
+  w21 = w22 * w11;
+  w23 = dq[2];
+  w28 = w21 * w23;
+  w16 = w16 - w28;
+  w28 = w25 * w10;
+  w20 = w22 * w9;
+  w28 = w28 + w20;
+  w20 = w28 * w14;
+  w13 = w13 + w23;
+  w17 = w13 * w21;
+  w20 = w20 + w17;
+  w16 = w16 + w20;
+  w20 = w25 * w6;
+  w17 = w16 * w20;
+  w0 = w25 * w0;
+  w5 = w22 * w5;
+  w0 = w0 + w5;
+  w5 = w25 * w11;
+  w27 = w5 * w23;
+  w0 = w0 + w27;
+  w27 = w13 * w5;
+  w9 = w25 * w9;
+  w10 = w22 * w10;
+  w9 = w9 - w10;
+  w10 = w9 * w14;
+  w27 = w27 + w10;
+  w0 = w0 - w27;
+  w27 = w22 * w6;
+  w10 = w0 * w27;
+  w17 = w17 + w10;
+  w21 = w9 * w21;
+  w5 = w28 * w5;
+  w21 = w21 - w5;
+  w21 = w4 + w21;
+  w5 = w21 * w2;
+  w17 = w17 + w5;
+  Ytr[20] = w17;
+  w17 = a[2];
+  w19 = w19 + w17;
+  w17 = w19 * w20;
+  w5 = w25 * w14;
+  w10 = w22 * w15;
+  w5 = w5 - w10;
+  w10 = w28 * w20;
+  w12 = w9 * w27;
+  w10 = w10 - w12;
+  w12 = w5 * w10;
+  w17 = w17 + w12;
+  w12 = r[2];
+  w12 = w12 + w6;
+  w6 = w16 * w12;
+  w17 = w17 + w6;
+  w6 = v[2];
+  w11 = w11 + w6;
+  w6 = w13 * w27;
+  w1 = w28 * w2;
+  w6 = w6 + w1;
+  w1 = w11 * w6;
+  w17 = w17 - w1;
+  w1 = w25 * w4;
+  w26 = w22 * w3;
+  w1 = w1 - w26;
+  w15 = w25 * w15;
+  w14 = w22 * w14;
+  w15 = w15 + w14;
+  w14 = w15 * w23;
+  w1 = w1 - w14;
+  w14 = w1 * w2;
+  w17 = w17 + w14;
+  w14 = w25 * w2;
+  w26 = w22 * w7;
+  w14 = w14 - w26;
+  w26 = w21 * w14;
+  w17 = w17 + w26;
+  Ytr[21] = w17;
+  w3 = w25 * w3;
+  w4 = w22 * w4;
+  w3 = w3 + w4;
+  w23 = w5 * w23;
+  w3 = w3 + w23;
+  w23 = w3 * w20;
+  w4 = w1 * w27;
+  w23 = w23 - w4;
+  w6 = w15 * w6;
+  w23 = w23 - w6;
+  w20 = w13 * w20;
+  w6 = w9 * w2;
+  w20 = w20 + w6;
+  w6 = w5 * w20;
+  w23 = w23 - w6;
+  w6 = w0 * w14;
+  w23 = w23 - w6;
+  w22 = w22 * w2;
+  w25 = w25 * w7;
+  w22 = w22 + w25;
+  w16 = w16 * w22;
+  w23 = w23 + w16;
+  Ytr[22] = w23;
+  w10 = w15 * w10;
+  w27 = w19 * w27;
+  w10 = w10 + w27;
+  w0 = w0 * w12;
+  w10 = w10 + w0;
+  w20 = w11 * w20;
+  w10 = w10 + w20;
+  w2 = w3 * w2;
+  w10 = w10 + w2;
+  w21 = w21 * w22;
+  w10 = w10 + w21;
+  w10 = -w10;
+  Ytr[23] = w10;
+  w10 = w28 * w11;
+  w21 = w13 * w15;
+  w2 = w10 + w21;
+  w2 = w8 * w2;
+  w20 = w2 * w14;
+  w0 = w28 * w5;
+  w27 = w9 * w15;
+  w23 = w0 + w27;
+  w23 = w8 * w23;
+  w16 = w23 * w12;
+  w25 = w20 - w16;
+  w7 = w9 * w11;
+  w6 = w13 * w5;
+  w4 = w7 - w6;
+  w4 = w8 * w4;
+  w3 = w3 + w4;
+  w4 = w3 * w22;
+  w25 = w25 + w4;
+  Ytr[24] = w25;
+  w6 = w6 + w7;
+  w6 = w8 * w6;
+  w7 = w6 * w12;
+  w25 = w3 * w12;
+  w7 = w7 - w25;
+  w13 = w13 * w11;
+  w11 = w13 * w14;
+  w7 = w7 - w11;
+  w28 = w28 * w15;
+  w15 = w28 * w14;
+  w7 = w7 + w15;
+  w15 = w23 * w22;
+  w7 = w7 - w15;
+  w27 = w27 - w0;
+  w27 = w8 * w27;
+  w27 = w27 - w19;
+  w19 = w27 * w22;
+  w7 = w7 + w19;
+  Ytr[25] = w7;
+  w7 = w6 * w22;
+  w19 = w27 * w12;
+  w19 = w19 + w20;
+  w19 = w7 - w19;
+  Ytr[26] = w19;
+  w28 = w28 * w12;
+  w9 = w9 * w5;
+  w5 = w9 * w12;
+  w28 = w28 - w5;
+  w6 = w6 * w14;
+  w28 = w28 + w6;
+  w3 = w3 * w14;
+  w28 = w28 + w3;
+  w3 = w2 * w22;
+  w28 = w28 - w3;
+  w21 = w21 - w10;
+  w8 = w8 * w21;
+  w1 = w1 + w8;
+  w8 = w1 * w22;
+  w28 = w28 + w8;
+  Ytr[27] = w28;
+  w23 = w23 * w14;
+  w2 = w2 * w12;
+  w12 = w1 * w12;
+  w2 = w2 + w12;
+  w23 = w23 - w2;
+  w27 = w27 * w14;
+  w23 = w23 + w27;
+  w9 = w9 * w22;
+  w23 = w23 - w9;
+  w13 = w13 * w22;
+  w23 = w23 + w13;
+  Ytr[28] = w23;
+  w1 = w1 * w14;
+  w16 = w16 + w1;
+  w16 = w16 - w7;
+  Ytr[29] = w16;
+  return 0;
+}
+
 /* M(q, theta) by composite rigid bodies, for the forward dynamics */
 static int arm3__factored_mass_matrix(const double *q, const double *theta, double *M)
 {
@@ -1428,11 +1751,11 @@ static int arm3__factored_mass_matrix(const double *q, const double *theta, doub
   return 0;
 }
 
-/* x = M^-1 b, M = L^T D L in the tree's sparsity */
-static int arm3__ltdl_solve(const double *M, const double *b, double *x)
+/* x = M^-1 b, M = L^T D L in the tree's sparsity; D the pivots */
+static int arm3__ltdl_solve(const double *M, const double *b, double *x, double *D)
 {
   double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10;
-  if (!M || !b || !x) return -1;
+  if (!M || !b || !x || !D) return -1;
   w0 = b[0];
   w1 = M[6];
   w2 = M[8];
@@ -1471,20 +1794,27 @@ static int arm3__ltdl_solve(const double *M, const double *b, double *x)
   w3 = w3 * w0;
   w4 = w4 - w3;
   x[2] = w4;
+  D[0] = w10;
+  D[1] = w8;
+  D[2] = w2;
   return 0;
 }
 
 /* ddq = M^-1 (tau - C dq - G - friction): 3; M factored M = L^T D L in the tree's sparsity */
 int arm3_forward_dynamics(const double *q, const double *dq, const double *tau, const double *theta, double *ddq)
 {
-  double M[9], zero[3], b[3];
+  double M[9], zero[3], b[3], x[3], D[3];
   int i;
   if (!q || !dq || !tau || !theta || !ddq) return -1;
   for (i = 0; i < 3; ++i) zero[i] = 0.0;
   if (arm3__factored_mass_matrix(q, theta, M) != 0 ||
       arm3_torque(q, dq, dq, zero, theta, b) != 0) return -1;
   for (i = 0; i < 3; ++i) b[i] = tau[i] - b[i];
-  return arm3__ltdl_solve(M, b, ddq);
+  if (arm3__ltdl_solve(M, b, x, D) != 0) return -1;
+  /* M not positive definite (a NaN pivot too): no q-double-dot */
+  for (i = 0; i < 3; ++i) if (!(D[i] > 0.0)) return -3;
+  for (i = 0; i < 3; ++i) ddq[i] = x[i];
+  return 0;
 }
 
 /* CasADi external entry points (see derive/casadi_api.py). */
@@ -1717,6 +2047,56 @@ const char *arm3_torque_casadi_name_in(long long int i)
 }
 const char *arm3_torque_casadi_name_out(long long int i) { return i == 0 ? "torque" : 0; }
 int arm3_torque_casadi_work(long long int *sz_arg, long long int *sz_res, long long int *sz_iw, long long int *sz_w)
+{
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 33;
+  return 0;
+}
+
+/* casadi.external("arm3_regressor_transpose_casadi", library): regressor_transpose with CasADi's calling convention. */
+int arm3_regressor_transpose_casadi(const double **arg, double **res, long long int *iw, double *w, int mem)
+{
+  double *out = w, *z = w + 30;
+  int i, k, status;
+  (void)iw;
+  (void)mem;
+  for (i = 0; i < 3; ++i) z[i] = 0.0;
+  status = arm3_regressor_transpose(arg[0] ? arg[0] : z, arg[1] ? arg[1] : z, arg[2] ? arg[2] : z, arg[3] ? arg[3] : z, arg[4] ? arg[4] : z, out);
+  if (status != 0) return status;
+  if (res[0])
+    for (i = 0; i < 30; ++i)
+      for (k = 0; k < 1; ++k) res[0][k * 30 + i] = out[i * 1 + k];
+  return 0;
+}
+long long int arm3_regressor_transpose_casadi_n_in(void) { return 5; }
+long long int arm3_regressor_transpose_casadi_n_out(void) { return 1; }
+const long long int *arm3_regressor_transpose_casadi_sparsity_in(long long int i)
+{
+  switch (i) {
+    case 0: return arm3__sp_3x1;
+    case 1: return arm3__sp_3x1;
+    case 2: return arm3__sp_3x1;
+    case 3: return arm3__sp_3x1;
+    case 4: return arm3__sp_3x1;
+    default: return 0;
+  }
+}
+const long long int *arm3_regressor_transpose_casadi_sparsity_out(long long int i) { return i == 0 ? arm3__sp_30x1 : 0; }
+const char *arm3_regressor_transpose_casadi_name_in(long long int i)
+{
+  switch (i) {
+    case 0: return "q";
+    case 1: return "dq";
+    case 2: return "v";
+    case 3: return "a";
+    case 4: return "r";
+    default: return 0;
+  }
+}
+const char *arm3_regressor_transpose_casadi_name_out(long long int i) { return i == 0 ? "regressor_transpose" : 0; }
+int arm3_regressor_transpose_casadi_work(long long int *sz_arg, long long int *sz_res, long long int *sz_iw, long long int *sz_w)
 {
   if (sz_arg) *sz_arg = 5;
   if (sz_res) *sz_res = 1;

@@ -31,7 +31,10 @@ int arm3_gravity(const double *q, const double *theta, double *G);
 /* tau = M a + C v + G = Y theta: 3, without forming Y; returns 0, or -1 for a NULL pointer. */
 int arm3_torque(const double *q, const double *dq, const double *v, const double *a, const double *theta, double *tau);
 
-/* ddq = M^-1 (tau - C dq - G - friction): 3; M factored M = L^T D L in the tree's sparsity; returns 0, or -1 for a NULL pointer. */
+/* Y(q, dq, v, a)^T r: 30, without forming Y (the adaptation signal of Spong's and Slotine-Li's laws); returns 0, or -1 for a NULL pointer. */
+int arm3_regressor_transpose(const double *q, const double *dq, const double *v, const double *a, const double *r, double *Ytr);
+
+/* ddq = M^-1 (tau - C dq - G - friction): 3; M factored M = L^T D L in the tree's sparsity; returns 0, or -1 for a NULL pointer, -3 for an M(q, theta) not positive definite. */
 int arm3_forward_dynamics(const double *q, const double *dq, const double *tau, const double *theta, double *ddq);
 
 /* Y for N samples: q, dq, v, a (N, 3), Y (N, 3, 30) row-major; returns 0, or -1 for a NULL pointer (N > 0). */

@@ -6,7 +6,9 @@
  *   reference q_d, dq_d, ddq_d at t_k (sinusoids)
  *   errors    e = qm - q_d, de = dqm - dq_d
  *   Eq. 6     v = dq_d - Lam e, a = ddq_d - Lam de, r = dqm - v
- *   law       one of (Y = Y(qm, dqm, v, a), w = Y^T r, theta0 the nominal parameters)
+ *   law       one of (Y = Y(qm, dqm, v, a), w = Y^T r, theta0 the nominal parameters;
+ *             w and Y theta come from the O(n) NAME_regressor_transpose and NAME_torque,
+ *             and Y itself only where the layer guard needs it, see adaptation_signal)
  *     robust        gain L fixed, or L_min + (L_max - L_min) fuzzy(x1(e, de), x2(e, de))
  *                   layer guard (optional): eps here is max(eps, rho^2 |L0^-1 Y|_F^2 /
  *                   room), M0 = L0 L0^T the nominal M(q), so that the boundary layer's
@@ -17,7 +19,9 @@
  *     computed-torq tau = M0 (ddq_d - 2 Lam de - Lam^2 e) + C0 dqm + G0
  *     pd-gravity    tau = G0(qm) - Kd r
  *   clip      tau to +-tau_max
- *   plant     substeps of M(q) ddq = tau - (C dq + G), tau held (zero-order hold): RK4, or
+ *   plant     substeps of M(q) ddq = tau - (C dq + G), tau held (zero-order hold), ddq from
+ *             NAME_forward_dynamics (its sparse L^T D L factorization; a pivot <= 0 is
+ *             status NOT_PD; sim/plant.py's numpy twin solves by Cholesky): RK4, or
  *             semi-implicit Euler (dq += h ddq, q += h dq; one evaluation per substep)
  *   update    robust: Eq. 10 rho += dt L |w|;  eps = max(eps_min, eps exp(-k dt))
  *             slotine-li: theta_hat -= dt Gamma w
@@ -40,7 +44,7 @@ size_t armdyn_sim_log_sizeof(void) { return sizeof(armdyn_sim_log); }
 #define REANCHOR 512
 
 typedef struct work {
-    double *M, *Y, *bias, *zero, *acc, *inv, *u, *w, *theta_u, *theta_hat;
+    double *M, *Y, *zero, *acc, *inv, *u, *w, *theta_u, *theta_hat;
     double *qs, *dqs, *k_dq[4], *k_ddq[4];
     double *sn, *cs, *sn_d, *cs_d; /* sin, cos of the reference phases; of w dt */
 } work;
@@ -75,46 +79,15 @@ static int chol_factor(int n, double *M, double *inv)
     return 0;
 }
 
-/* In-place Cholesky of M and solve M x = b; b overwritten by x (see chol_factor). */
-static int chol_solve(int n, double *M, double *b, double *inv)
-{
-    int i, k;
-    if (chol_factor(n, M, inv)) {
-        return 1;
-    }
-    for (i = 0; i < n; ++i) {
-        const double *Mi = M + i * n;
-        double s = b[i];
-        for (k = 0; k < i; ++k) {
-            s -= Mi[k] * b[k];
-        }
-        b[i] = s * inv[i];
-    }
-    for (i = n - 1; i >= 0; --i) {
-        double s = b[i];
-        for (k = i + 1; k < n; ++k) {
-            s -= M[k * n + i] * b[k];
-        }
-        b[i] = s * inv[i];
-    }
-    return 0;
-}
-
 /* ddq = M(q)^-1 (tau - C(q, dq) dq - G(q)) with the true parameters. */
-static int accel(const armdyn_sim *s, work *wk, const double *q, const double *dq,
-                 const double *tau, double *ddq)
+static int accel(const armdyn_sim *s, const double *q, const double *dq, const double *tau,
+                 double *ddq)
 {
-    int i;
-    if (s->torque(q, dq, dq, wk->zero, s->theta_true, wk->bias) != 0) {
-        return ARMDYN_SIM_MODEL_ERROR;
+    int st = s->forward_dynamics(q, dq, tau, s->theta_true, ddq);
+    if (st == ARMDYN_FD_NOT_PD) {
+        return ARMDYN_SIM_NOT_PD;
     }
-    if (s->mass_matrix(q, s->theta_true, wk->M) != 0) {
-        return ARMDYN_SIM_MODEL_ERROR;
-    }
-    for (i = 0; i < s->n; ++i) {
-        ddq[i] = tau[i] - wk->bias[i];
-    }
-    return chol_solve(s->n, wk->M, ddq, wk->inv) ? ARMDYN_SIM_NOT_PD : ARMDYN_SIM_OK;
+    return st != 0 ? ARMDYN_SIM_MODEL_ERROR : ARMDYN_SIM_OK;
 }
 
 /* One RK4 step of length h with tau held. */
@@ -137,7 +110,7 @@ static int rk4(const armdyn_sim *s, work *wk, double *q, double *dq, const doubl
             }
         }
         memcpy(wk->k_dq[j], wk->dqs, (size_t)n * sizeof(double));
-        st = accel(s, wk, wk->qs, wk->dqs, tau, wk->k_ddq[j]);
+        st = accel(s, wk->qs, wk->dqs, tau, wk->k_ddq[j]);
         if (st != ARMDYN_SIM_OK) {
             return st;
         }
@@ -155,7 +128,7 @@ static int rk4(const armdyn_sim *s, work *wk, double *q, double *dq, const doubl
 static int semi_implicit_euler(const armdyn_sim *s, work *wk, double *q, double *dq,
                                const double *tau, double h)
 {
-    int i, st = accel(s, wk, q, dq, tau, wk->k_ddq[0]);
+    int i, st = accel(s, q, dq, tau, wk->k_ddq[0]);
     if (st != ARMDYN_SIM_OK) {
         return st;
     }
@@ -301,6 +274,45 @@ static void y_transpose_r(const armdyn_sim *s, work *wk, const double *r)
     }
 }
 
+/* wk->w = Y(qm, dqm, v, a)^T r. With need_y (or a model without NAME_regressor_transpose)
+ * Y is formed in wk->Y and *have_y set; else the O(n) entry point (Panda: a fifth of the
+ * instructions of Y and the product; docs/performance.md, "Closed loop"). */
+static int adaptation_signal(const armdyn_sim *s, work *wk, const double *qm,
+                             const double *dqm, const double *v, const double *a,
+                             const double *r, int need_y, int *have_y)
+{
+    *have_y = need_y || s->regressor_transpose == NULL;
+    if (!*have_y) {
+        return s->regressor_transpose(qm, dqm, v, a, r, wk->w) != 0 ? ARMDYN_SIM_MODEL_ERROR
+                                                                   : ARMDYN_SIM_OK;
+    }
+    if (s->regressor(qm, dqm, v, a, wk->Y) != 0) {
+        return ARMDYN_SIM_MODEL_ERROR;
+    }
+    y_transpose_r(s, wk, r);
+    return ARMDYN_SIM_OK;
+}
+
+/* tau = Y(qm, dqm, v, a) theta - Kd r: the product with the Y in wk->Y (have_y), else the
+ * O(n) recursion NAME_torque (the same number to rounding). */
+static int adaptive_torque(const armdyn_sim *s, work *wk, const double *qm,
+                           const double *dqm, const double *v, const double *a,
+                           const double *theta, const double *r, int have_y, double *tau)
+{
+    int i;
+    if (have_y) {
+        y_theta_minus_kd_r(s, wk, theta, r, tau);
+        return ARMDYN_SIM_OK;
+    }
+    if (s->torque(qm, dqm, v, a, theta, tau) != 0) {
+        return ARMDYN_SIM_MODEL_ERROR;
+    }
+    for (i = 0; i < s->n; ++i) {
+        tau[i] -= s->Kd[i] * r[i];
+    }
+    return ARMDYN_SIM_OK;
+}
+
 /* |L0^-1 Y|_F^2 with M0(qm) = L0 L0^T the nominal mass matrix (Y in wk->Y): column by
  * column forward substitution; wk->M, wk->inv and wk->acc are scratch here. */
 static int whitened_norm2(const armdyn_sim *s, work *wk, const double *qm, double *out)
@@ -339,13 +351,15 @@ static int law_robust(const armdyn_sim *s, work *wk, const double *qm, const dou
     const int p = s->p;
     double tmp[64];
     double nw;
-    int j;
-    if (s->regressor(qm, dqm, v, a, wk->Y) != 0) {
-        return ARMDYN_SIM_MODEL_ERROR;
+    int j, have_y;
+    const int guard = s->layer_room > 0.0 && rho > 0.0; /* at rho_hat = 0 the floor is 0 */
+    int st = adaptation_signal(s, wk, qm, dqm, v, a, r, guard, &have_y);
+    if (st != ARMDYN_SIM_OK) {
+        return st;
     }
-    if (s->layer_room > 0.0 && rho > 0.0) { /* at rho_hat = 0 the floor is 0 */
+    if (guard) {
         double z2;
-        int st = whitened_norm2(s, wk, qm, &z2);
+        st = whitened_norm2(s, wk, qm, &z2);
         if (st != ARMDYN_SIM_OK) {
             return st;
         }
@@ -354,7 +368,6 @@ static int law_robust(const armdyn_sim *s, work *wk, const double *qm, const dou
         }
     }
     *eps_used = eps;
-    y_transpose_r(s, wk, r);
     nw = norm(p, wk->w);
     *L_out = s->gain == ARMDYN_GAIN_FUZZY ? fuzzy_gain(s, e, de, tmp) : s->L;
     *nw_out = nw;
@@ -375,8 +388,7 @@ static int law_robust(const armdyn_sim *s, work *wk, const double *qm, const dou
     for (j = 0; j < p; ++j) {
         wk->theta_u[j] = s->theta0[j] + wk->u[j];
     }
-    y_theta_minus_kd_r(s, wk, wk->theta_u, r, tau);
-    return ARMDYN_SIM_OK;
+    return adaptive_torque(s, wk, qm, dqm, v, a, wk->theta_u, r, have_y, tau);
 }
 
 /* Slotine-Li: tau = Y(q, dq, v, a) theta_hat - Kd r; w = Y^T r drives the update
@@ -385,12 +397,11 @@ static int law_slotine_li(const armdyn_sim *s, work *wk, const double *qm,
                           const double *dqm, const double *v, const double *a,
                           const double *r, double *tau)
 {
-    if (s->regressor(qm, dqm, v, a, wk->Y) != 0) {
-        return ARMDYN_SIM_MODEL_ERROR;
+    int have_y, st = adaptation_signal(s, wk, qm, dqm, v, a, r, 0, &have_y);
+    if (st != ARMDYN_SIM_OK) {
+        return st;
     }
-    y_transpose_r(s, wk, r);
-    y_theta_minus_kd_r(s, wk, wk->theta_hat, r, tau);
-    return ARMDYN_SIM_OK;
+    return adaptive_torque(s, wk, qm, dqm, v, a, wk->theta_hat, r, have_y, tau);
 }
 
 /* Computed torque: tau = M0 (ddq_d - 2 Lam de - Lam^2 e) + C0 dq + G0, one recursion
@@ -490,7 +501,8 @@ static int check_args(const armdyn_sim *s, const armdyn_sim_log *log)
     if (s == NULL || log == NULL || s->n < 1 || s->n > 64 || s->p < 1 || s->n_steps < 0
         || s->substeps < 1 || !(s->dt > 0.0) || s->integrator < ARMDYN_INT_RK4
         || s->integrator > ARMDYN_INT_SEMI_IMPLICIT_EULER || s->regressor == NULL
-        || s->mass_matrix == NULL || s->torque == NULL || s->theta_true == NULL
+        || s->mass_matrix == NULL || s->torque == NULL || s->forward_dynamics == NULL
+        || s->theta_true == NULL
         || s->theta0 == NULL || s->q0 == NULL || s->dq0 == NULL || log->q == NULL
         || log->dq == NULL || log->tau == NULL || log->L == NULL || log->rho_hat == NULL
         || log->eps == NULL) {
@@ -540,7 +552,7 @@ int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done)
     }
     n = s->n;
     p = s->p;
-    buf = (double *)calloc((size_t)(n * n + n * p + 4 * p + 25 * n), sizeof(double));
+    buf = (double *)calloc((size_t)(n * n + n * p + 4 * p + 24 * n), sizeof(double));
     if (buf == NULL) {
         return ARMDYN_SIM_NO_MEMORY;
     }
@@ -550,8 +562,7 @@ int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done)
     wk.u = wk.w + p;
     wk.theta_u = wk.u + p;
     wk.theta_hat = wk.theta_u + p;
-    wk.bias = wk.theta_hat + p;
-    wk.zero = wk.bias + n;
+    wk.zero = wk.theta_hat + p;
     wk.acc = wk.zero + n;
     wk.inv = wk.acc + n;
     wk.qs = wk.inv + n;

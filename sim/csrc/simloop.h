@@ -6,7 +6,8 @@
  * compensation with the nominal parameters (docs/controller.md, "Baselines").
  *
  * The dynamics come from an armdyn-generated library through function pointers
- * (NAME_regressor, NAME_mass_matrix, NAME_torque), so one compiled loop serves every model.
+ * (NAME_regressor, NAME_regressor_transpose, NAME_mass_matrix, NAME_torque,
+ * NAME_forward_dynamics), so one compiled loop serves every model.
  * The Python side is sim/simloop.py; sim/reference.py is the same loop in numpy.
  */
 #ifndef ARMDYN_SIMLOOP_H
@@ -23,6 +24,16 @@ extern "C" {
 /** Y(q, dq, v, a), row-major (n, p). Returns 0 on success. */
 typedef int (*armdyn_regressor_fn)(const double *q, const double *dq, const double *v,
                                    const double *a, double *Y);
+/** w = Y(q, dq, v, a)^T r, (p), in O(n) without forming Y. */
+typedef int (*armdyn_regressor_transpose_fn)(const double *q, const double *dq,
+                                             const double *v, const double *a,
+                                             const double *r, double *w);
+/** ddq = M(q)^-1 (tau - C(q, dq) dq - G(q)); returns 0, -3 (ARMDYN_FD_NOT_PD) when M(q; theta)
+ *  is not positive definite, another non-zero value on other failures. */
+typedef int (*armdyn_forward_dynamics_fn)(const double *q, const double *dq,
+                                          const double *tau, const double *theta,
+                                          double *ddq);
+enum { ARMDYN_FD_NOT_PD = -3 };
 /** M(q; theta), row-major (n, n). */
 typedef int (*armdyn_mass_fn)(const double *q, const double *theta, double *M);
 /** tau = M a + C(q, dq) v + G (the O(n) recursion). */
@@ -53,6 +64,9 @@ typedef struct armdyn_sim {
     armdyn_regressor_fn regressor;
     armdyn_mass_fn mass_matrix;
     armdyn_torque_fn torque;
+    armdyn_forward_dynamics_fn forward_dynamics; /* the plant */
+    armdyn_regressor_transpose_fn regressor_transpose; /* or NULL (a folder derived before
+                                   it existed): Y^T r and Y theta from NAME_regressor */
     const double *theta_true;   /* (p) the plant's parameters */
     const double *theta0;       /* (p) the controller's nominal parameters */
     double dt;                  /* control period, s */
