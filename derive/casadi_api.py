@@ -22,7 +22,8 @@ entry points (``NAME_torque_derivatives``, ``NAME_forward_dynamics_derivatives``
 - gravity, mass_matrix, coriolis: τ is affine in a and v, so G = τ(q, 0, 0, 0),
   M e_j = τ(q, 0, 0, e_j) − G and C e_j = τ(q, q̇, e_j, 0) − τ(q, q̇, 0, 0), and likewise
   their derivatives (∂/∂θ: the same with Y);
-- regressor: τ is linear in θ, so column k of Y is τ(q, q̇, v, a; θ = e_k).
+- regressor: τ is linear in θ, so column k of Y is τ(q, q̇, v, a; θ = e_k);
+- regressor_transpose: row k of ∂(Yᵀ r)/∂x is rᵀ ∂τ/∂x at θ = e_k, and ∂(Yᵀ r)/∂r = Yᵀ.
 
 No new symbolic code: the Jacobians cost nothing at compile time beyond the derivative entry
 points themselves. They have no second derivatives (no ``jac_jac_...``): ipopt over them
@@ -35,7 +36,7 @@ CASADI_INT = "long long int"
 """CasADi's default ``casadi_int``."""
 
 JACOBIAN_KEYS = ("coriolis", "forward_dynamics", "gravity", "mass_matrix", "regressor",
-                 "torque")
+                 "regressor_transpose", "torque")
 """Entry points that get ``jac_NAME_key_casadi`` when the derivative entry points exist."""
 
 
@@ -171,13 +172,14 @@ _USES = {
     "torque": ("z", "D", "Y"), "forward_dynamics": ("z", "D", "Y", "T", "ddq"),
     "gravity": ("z", "D", "Y"), "mass_matrix": ("z", "e", "D0", "D", "Y0", "Y"),
     "coriolis": ("z", "e", "D0", "D", "Y0", "Y"), "regressor": ("z", "t", "D"),
+    "regressor_transpose": ("z", "t", "D", "Y", "W"),
 }
 """Work arrays each ``jac_`` entry point uses (:func:`_jacobian`)."""
 
 
 def _jacobian_work(n: int, p: int) -> int:
     """Doubles of work of every ``jac_`` entry point (see :func:`_jacobian`'s layout)."""
-    return max(n, p) + n + p + 8 * n * n + 3 * n * p + n
+    return max(n, p) + n + p + 8 * n * n + 3 * n * p + n + 5 * n * p
 
 
 def _jacobian(name: str, key: str, fn: str, ins: list[str], n: int, p: int) -> str:
@@ -250,18 +252,39 @@ def _jacobian(name: str, key: str, fn: str, ins: list[str], n: int, p: int) -> s
     t[j] = 0.0;
   }}
 """
+    elif key == "regressor_transpose":
+        body = f"""\
+  for (j = 0; j < {p}; ++j) {{ /* row j of d(Y^T r)/dx is r^T d tau/dx at theta = e_j */
+    t[j] = 1.0;
+    if ((status = {td}(q, dq, v, a, t, {d})) != 0) return status;
+    for (k = 0; k < 4; ++k)
+      for (c = 0; c < {n}; ++c) {{
+        double s = 0.0;
+        for (i = 0; i < {n}; ++i) s += r[i] * D[k * {nn} + i * {n} + c];
+        W[k * {np_} + j * {n} + c] = s;
+      }}
+    t[j] = 0.0;
+  }}
+  for (k = 0; k < 4; ++k) {put}(res[k], {p}, 0, W + k * {np_}, 0, {p}, {n});
+  if (res[4]) {{ /* d(Y^T r)/dr = Y^T */
+    if ((status = {reg}(q, dq, v, a, Y)) != 0) return status;
+    for (i = 0; i < {n}; ++i)
+      for (j = 0; j < {p}; ++j) W[{4 * np_} + j * {n} + i] = Y[i * {p} + j];
+    {put}(res[4], {p}, 0, W + {4 * np_}, 0, {p}, {n});
+  }}
+"""
     else:  # pragma: no cover - JACOBIAN_KEYS lists the keys above
         raise ValueError(f"no Jacobian composition for {key}")
     z_len = max(n, p)
     layout = [("z", z_len), ("e", n), ("t", p), ("D0", 4 * nn), ("D", 4 * nn), ("Y0", np_),
-              ("Y", np_), ("T", np_), ("ddq", n)]
+              ("Y", np_), ("T", np_), ("ddq", n), ("W", 5 * np_)]
     pointers, offset = [], 0
     for var, size in layout:
         if var in _USES[key]:
             pointers.append(f"*{var} = w + {offset}")
         offset += size
     loops = {"torque": "k", "forward_dynamics": "j, k", "gravity": "", "mass_matrix": "j",
-             "coriolis": "j", "regressor": "j, k"}[key]
+             "coriolis": "j", "regressor": "j, k", "regressor_transpose": "j, k, c"}[key]
     decl = f"  int i, {loops + ', ' if loops else ''}status;\n"
     zero_fill = f"  for (i = 0; i < {z_len + n + p}; ++i) w[i] = 0.0; /* z, e and t */\n"
     return (f"/* CasADi's Jacobian of {key} (derive/casadi_api.py): dense blocks "
