@@ -158,7 +158,7 @@ class SymbolicModel:
         The adaptation signal of Spong's and Slotine–Li's laws (r: (n,) the sliding
         variable) in O(n), never forming Y: τ = Y θ is linear in θ, so Yᵀ r = ∇_θ (rᵀ τ),
         and CasADi's reverse mode through the O(n) recursion of :attr:`torque` carries r
-        down the tree once (Panda: 1,701 SX operations against 4,694 for Y alone;
+        down the tree once (Panda: 1,701 SX operations against 4,694 for Y alone, before CSE;
         docs/performance.md, "Closed loop"). θ drops out exactly.
         """
         q, dq, v, a, theta = self.torque.sx_in()

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..derive.cache import compile_cached
-from ..derive.errors import CompilerError, OptionError
+from ..derive.errors import CompilerError, GeneratedCodeError, OptionError
 from .config import CONTROLLERS, GAINS, INTEGRATORS, Result, RunConfig, finalize
 from .fuzzy import AXES_MODES, CFuzzy, c_struct
 
@@ -86,9 +86,18 @@ OPTIONAL_ENTRY_POINTS = ("regressor_transpose",)
 
 
 def _fn_pointer(cfg: RunConfig, key: str) -> int | None:
-    """Address of entry point ``key`` in the model's library; None if it has none."""
-    symbol = cfg.model.manifest.c_api.get(key)
+    """Address of entry point ``key`` in the model's library; None for an optional one the
+    folder lacks.
+
+    Raises:
+        GeneratedCodeError: the folder lacks a required one (derived by an older armdyn).
+    """
+    manifest = cfg.model.manifest
+    symbol = manifest.c_api.get(key)
     if symbol is None:
+        if key not in OPTIONAL_ENTRY_POINTS:
+            raise GeneratedCodeError(cfg.model.folder, f"has no NAME_{key}, which the "
+                                     f"simulator needs; re-derive with `{manifest.command}`")
         return None
     return ctypes.cast(getattr(cfg.model.library, symbol), ctypes.c_void_p).value
 
@@ -130,6 +139,7 @@ def run_c(cfg: RunConfig, without: tuple[str, ...] = ()) -> Result:
             size (theta_true, theta0 and gamma: model.n_params; q0, dq0, Kd, Lam, tau_max
             and the trajectory's: model.nv), a gamma is negative or not finite, or C rejected
             the arguments.
+        GeneratedCodeError: the folder lacks an entry point the loop needs (re-derive it).
     """
     if cfg.controller not in CONTROLLERS:
         raise OptionError("controller", cfg.controller, f"use one of {CONTROLLERS}")

@@ -189,3 +189,19 @@ def test_o_n_adaptation_signal_equals_the_regressor_path(paper_config, law):
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-10 * (1.0 + np.max(np.abs(b))),
                                    err_msg=name)
     assert np.max(np.abs(fast.tau - slow.tau)) > 0.0  # two routes, not one run twice
+
+
+def test_a_folder_without_forward_dynamics_is_one_clear_error(tmp_path, paper_config, arm3):
+    """A folder derived before NAME_forward_dynamics existed: the loop needs it for its
+    plant, so run_c names the folder and the command that re-derives it."""
+    from armdyn.derive.errors import GeneratedCodeError
+
+    dst = tmp_path / "arm3"
+    shutil.copytree(arm3.folder, dst)
+    manifest = json.loads((dst / "manifest.json").read_text(encoding="utf-8"))
+    del manifest["c_api"]["forward_dynamics"]
+    (dst / "manifest.json").write_text(json.dumps(manifest), encoding="utf-8")
+    cfg = dataclasses.replace(paper_config(t_end=0.01), model=load(dst))
+    with pytest.raises(GeneratedCodeError, match="forward_dynamics.*armdyn derive") as info:
+        run_c(cfg)
+    assert "\n" not in str(info.value)

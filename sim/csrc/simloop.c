@@ -275,8 +275,8 @@ static void y_transpose_r(const armdyn_sim *s, work *wk, const double *r)
 }
 
 /* wk->w = Y(qm, dqm, v, a)^T r. With need_y (or a model without NAME_regressor_transpose)
- * Y is formed in wk->Y and *have_y set; else the O(n) entry point (Panda: a fifth of the
- * instructions of Y and the product; docs/performance.md, "Closed loop"). */
+ * Y is formed in wk->Y and *have_y set; else the O(n) entry point (Panda: 1,527 operations
+ * against 4,035 for Y before its n x p products; docs/performance.md, "Closed loop"). */
 static int adaptation_signal(const armdyn_sim *s, work *wk, const double *qm,
                              const double *dqm, const double *v, const double *a,
                              const double *r, int need_y, int *have_y)
