@@ -445,10 +445,12 @@ def _compiled_vs_casadi(sym: SymbolicModel, compiled: CompiledModel, states,
                         theta: np.ndarray, scale: float) -> list[Check]:
     errs: dict[str, list[float]] = {k: [] for k in ("regressor", "mass_matrix", "coriolis",
                                                     "gravity", "torque", "forward_dynamics")}
-    ddq_scale = 1.0
+    has_ytr = "regressor_transpose" in compiled.manifest.c_api
+    ddq_scale, ymax, ytr_errs, ytr_max = 1.0, 1.0, [], 1.0
     for q, dq, v, a in states:
+        Y = compiled.regressor(q, dq, v, a)
         pairs = {
-            "regressor": (compiled.regressor(q, dq, v, a), sym.regressor(q, dq, v, a)),
+            "regressor": (Y, sym.regressor(q, dq, v, a)),
             "mass_matrix": (compiled.mass_matrix(q, theta), sym.mass_matrix(q, theta)),
             "coriolis": (compiled.coriolis(q, dq, theta), sym.coriolis(q, dq, theta)),
             "gravity": (compiled.gravity(q, theta), sym.gravity(q, theta)),
@@ -457,16 +459,24 @@ def _compiled_vs_casadi(sym: SymbolicModel, compiled: CompiledModel, states,
                                  sym.forward_dynamics(q, dq, v, theta).full()),
         }
         ddq_scale = max(ddq_scale, float(np.abs(pairs["forward_dynamics"][1]).max()))
+        ymax = max(ymax, float(np.abs(Y).max()))
         for key, (got, want) in pairs.items():
             want = np.asarray(want).reshape(got.shape)
             errs[key].append(float(np.abs(got - want).max()))
-    ymax = max(1.0, max(np.abs(compiled.regressor(*s)).max() for s in states))
+        if has_ytr:  # NAME_regressor_transpose (reverse AD of τ) against Yᵀ r, r = a
+            want = Y.T @ a
+            ytr_errs.append(float(np.abs(compiled.regressor_transpose(q, dq, v, a, a)
+                                         - want).max()))
+            ytr_max = max(ytr_max, float(np.abs(want).max()))
     rows = [Check("compiled.regressor", _worst(errs["regressor"]) / ymax, TOL_IDENTITY)]
     rows += [Check(f"compiled.{k}", _worst(errs[k]) / scale, TOL_IDENTITY)
              for k in ("mass_matrix", "coriolis", "gravity", "torque")]
     rows.append(Check("compiled.forward_dynamics", _worst(errs["forward_dynamics"]) / ddq_scale,
                       TOL_IDENTITY))
-    rows.append(_regressor_transpose_check(compiled, states))
+    rows.append(Check("compiled.regressor_transpose", _worst(ytr_errs) / ytr_max, TOL_IDENTITY)
+                if has_ytr else
+                Check("compiled.regressor_transpose", 0.0, TOL_IDENTITY,
+                      f"not generated; re-derive with `{compiled.manifest.command}`"))
     return rows
 
 
@@ -477,20 +487,6 @@ def _compiled_ddq(compiled: CompiledModel, q, dq, tau, theta) -> np.ndarray:
         return compiled.forward_dynamics(q, dq, tau, theta)
     except NotPositiveDefiniteError:
         return np.full(compiled.nv, np.nan)
-
-
-def _regressor_transpose_check(compiled: CompiledModel, states) -> Check:
-    """``NAME_regressor_transpose`` (reverse AD of the O(n) torque recursion) against the
-    compiled Y (the regressor recursion) times r = a, relative to max(1, |Yᵀ r|)."""
-    if "regressor_transpose" not in compiled.manifest.c_api:
-        return Check("compiled.regressor_transpose", 0.0, TOL_IDENTITY,
-                     f"not generated; re-derive with `{compiled.manifest.command}`")
-    errs, big = [], 1.0
-    for q, dq, v, a in states:
-        want = compiled.regressor(q, dq, v, a).T @ a
-        errs.append(float(np.abs(compiled.regressor_transpose(q, dq, v, a, a) - want).max()))
-        big = max(big, float(np.abs(want).max()))
-    return Check("compiled.regressor_transpose", _worst(errs) / big, TOL_IDENTITY)
 
 
 def _dynamics_checks(sym: SymbolicModel, compiled: CompiledModel, ref: PinocchioReference,

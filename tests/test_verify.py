@@ -234,3 +234,33 @@ def test_staleness_under_another_toolchain_passes_with_a_note(monkeypatch, drift
     assert len(notes) == int(drift)
     if drift:
         assert "casadi 3." in notes[0] and "(installed: 0.0.1)" in notes[0]
+
+
+def test_a_wrong_regressor_transpose_fails_its_row(arm3):
+    """The row compares NAME_regressor_transpose with Yᵀ r of the compiled Y: an error of
+    1e-6 in one entry (a thousand times the tolerance) fails it; the right one passes."""
+    import numpy as np
+
+    from armdyn.derive import verify
+    from armdyn.derive.regressor import build_model
+    from armdyn.derive.tree import load_tree
+
+    tree = load_tree(ARM3_URDF)
+    sym, states = build_model(tree), verify.random_states(tree, 3, seed=1)
+
+    class Off:  # the compiled model, one entry of Yᵀ r off by 1e-6
+        def __getattr__(self, key):
+            return getattr(arm3, key)
+
+        def regressor_transpose(self, *args):
+            out = arm3.regressor_transpose(*args)
+            out[4] += 1e-6
+            return out
+
+    def row(model):
+        rows = verify._compiled_vs_casadi(sym, model, states, sym.theta, 1.0)
+        return next(c for c in rows if c.id == "compiled.regressor_transpose")
+
+    assert row(arm3).passed and not row(arm3).skipped
+    assert not row(Off()).passed
+    assert np.isfinite(row(Off()).error)
