@@ -113,3 +113,11 @@ def test_the_two_halves_link_to_the_whole(tmp_path, monkeypatch):
         outs.append(list(M))
     assert outs[0] == outs[1]
     assert not list((tmp_path / "cache").rglob("*.o"))  # the objects are removed
+
+
+def test_the_loaders_derivative_keys_mirror_codegens():
+    """The loader keeps its own copy (importing codegen would import CasADi at load time);
+    a missing key would name the wrong fix in its "not generated" error."""
+    from armdyn.derive import codegen, loader
+
+    assert loader._DERIVATIVE_KEYS == codegen.DERIVATIVE_KEYS
