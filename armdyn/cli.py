@@ -12,6 +12,7 @@ from collections.abc import Sequence
 
 from .derive.errors import ArmdynError
 from .derive.options import REGRESSOR_FORMS
+from .sim.cli import add_force_option
 
 
 def _options(args: argparse.Namespace):
@@ -20,7 +21,8 @@ def _options(args: argparse.Namespace):
     friction = tuple(k for k in (args.friction or "").split(",") if k and k != "none")
     width = {} if args.coulomb_width is None else {"coulomb_width": args.coulomb_width}
     return DeriveOptions(params=args.params, friction=friction, inertia=args.inertia_check,
-                         strict_urdf=args.strict_urdf, derivatives=args.derivatives,
+                         strict_urdf=args.strict_urdf, lenient_urdf=args.lenient_urdf,
+                         derivatives=args.derivatives,
                          root=args.root, mimic=args.mimic,
                          regressor_form=args.regressor_form, **width)
 
@@ -28,8 +30,9 @@ def _options(args: argparse.Namespace):
 def _derive(args: argparse.Namespace) -> int:
     from .derive.pipeline import derive
 
-    manifest = derive(args.urdf, out=args.out, name=args.name, options=_options(args))
-    for line in manifest.warnings:
+    manifest = derive(args.urdf, out=args.out, name=args.name, options=_options(args),
+                      force=args.force)
+    for line in manifest.urdf_warnings:
         print(f"warning: {line}", file=sys.stderr)
     dofs = (f"{manifest.nv} joints" if manifest.root == "fixed" else
             f"free-flyer base + {manifest.nv - 6} joints (nq {manifest.nq}, nv {manifest.nv})")
@@ -68,10 +71,12 @@ def _identify(args: argparse.Namespace) -> int:
 
     out, doc = identify(args.log, args.model, args.out, friction=_friction_kinds(args.friction),
                         cutoff_hz=args.cutoff, validate=args.validate,
-                        inertia=args.inertia_check)
+                        inertia=args.inertia_check, force=args.force)
+    for line in doc["warnings"]:
+        print(f"warning: {line}", file=sys.stderr)
     verdict = "verifies" if doc["verify"]["passed"] else "FAILS verify"
     print(f"wrote {out}: {len(doc['base']['names'])} base parameters from "
-          f"{doc['log']['samples']} samples, cond(W_b) {doc['cond']['wls']:.4g}; "
+          f"{doc['log']['samples']} samples, cond(W_b) {doc['cond']:.4g}; "
           f"identified.urdf {verdict}")
     return 0 if doc["verify"]["passed"] else 1
 
@@ -82,8 +87,10 @@ def _excite(args: argparse.Namespace) -> int:
     out, doc = excite(args.model, args.out, harmonics=args.harmonics,
                       base_hz=args.base_frequency, duration=args.duration, rate_hz=args.rate,
                       seed=args.seed, margin=args.margin, maxiter=args.iterations,
-                      starts=args.starts, friction=_friction_kinds(args.friction))
-    print(f"wrote {out}: cond(W_b) {doc['cond']:.4g} (random start {doc['cond_initial']:.4g})")
+                      starts=args.starts, friction=_friction_kinds(args.friction),
+                      force=args.force)
+    print(f"wrote {out}: cond(W_b) {doc['cond']:.4g} at its samples (optimized on its grid: "
+          f"{doc['cond_grid']:.4g}, random start {doc['cond_initial']:.4g})")
     return 0
 
 
@@ -107,6 +114,7 @@ def _add_identify_commands(sub) -> None:
                    help="a held-out log: torque prediction errors and validation.png")
     p.add_argument("--inertia-check", choices=("strict", "warn"), default="strict",
                    help="for a URDF MODEL: refuse (strict) or keep (warn) impossible inertias")
+    add_force_option(p)
     p.set_defaults(func=_identify)
 
     p = sub.add_parser("excite", help="optimize an excitation trajectory for identification",
@@ -129,6 +137,7 @@ def _add_identify_commands(sub) -> None:
     p.add_argument("--starts", type=int, default=1,
                    help="random starts (seeds SEED, SEED+1, ...); the best is kept (default 1)")
     p.add_argument("--friction", default="viscous,coulomb", help=friction_help)
+    add_force_option(p)
     p.set_defaults(func=_excite)
 
 
@@ -149,9 +158,14 @@ def _add_model_options(p: argparse.ArgumentParser, note: str = "") -> None:
     p.add_argument("--inertia-check", choices=("strict", "warn"), default="strict",
                    help="strict (default): refuse link inertias no rigid body has; warn: keep "
                    "them with a warning, as Pinocchio does")
-    p.add_argument("--strict-urdf", action="store_true",
-                   help="refuse elements URDF parsers skip (misspelled or misplaced, e.g. "
-                   "<axsi>) and repeated ones (two <mass>) instead of warning")
+    urdf_check = p.add_mutually_exclusive_group()
+    urdf_check.add_argument("--strict-urdf", action="store_true",
+                            help="refuse every element URDF parsers skip (misspelled or "
+                            "misplaced) and repeated ones (two <mass>) instead of noting them")
+    urdf_check.add_argument("--lenient-urdf", action="store_true",
+                            help="only warn about a misspelled element that decides the "
+                            "dynamics (<axsi> for <axis>, <inertail> for <inertial>), an "
+                            "error by default: the model then takes the default")
     p.add_argument("--root", choices=("fixed", "free-flyer"), default="fixed",
                    help="fixed (default): the URDF's root link is bolted to the world (arms); "
                    "free-flyer: it floats, q = [x y z qx qy qz qw joints] (legged robots, "
@@ -188,6 +202,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--name", default=None,
                    help="C identifier for the model (default: the robot's name)")
     _add_model_options(p)
+    p.add_argument("--force", action="store_true",
+                   help="replace OUT/NAME even if it holds another robot or files changed "
+                   "since armdyn wrote them (never a folder armdyn did not write)")
     p.set_defaults(func=_derive)
 
     p = sub.add_parser("verify", help="check dynamics identities and the generated code",

@@ -54,8 +54,11 @@ def _verify_or_none(folder: Path):
     return report if report.check(STALE).passed else None
 
 
-def _fresh_model(stack: contextlib.ExitStack) -> tuple[Path, Any, str]:
-    """The folder of an up-to-date arm3, its verify report, and what was done (one line)."""
+def _fresh_model(stack: contextlib.ExitStack, force: bool = False) -> tuple[Path, Any, str]:
+    """The folder of an up-to-date arm3, its verify report, and what was done (one line).
+
+    In a checkout a stale ``generated/arm3`` is derived in place, as ``armdyn derive`` would
+    (refused if a file in it was edited, unless ``force``)."""
     from .derive.pipeline import derive
     from .derive.verify import run_checks
 
@@ -66,7 +69,7 @@ def _fresh_model(stack: contextlib.ExitStack) -> tuple[Path, Any, str]:
         return folder, report, f"generated/{name} is up to date"
     urdf, label = packaged.packaged_urdf(name), f"urdf/{name}.urdf"
     if packaged.is_checkout():
-        derive(urdf, out=folder.parent, name=name, label=label)
+        derive(urdf, out=folder.parent, name=name, label=label, force=force)
         note = f"derived generated/{name}"
     else:  # site-packages is not ours to write: a private copy for this run
         tmp = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="armdyn-study-")))
@@ -85,9 +88,10 @@ def run(args: argparse.Namespace) -> int:
     from .sim.study import diverged, ensure_output, exit_code, run_study, write_outputs
 
     out = Path(args.out)
-    ensure_output(out)  # refuses what armdyn did not write, before any derive or simulation
+    force = getattr(args, "force", False)
+    ensure_output(out, force)  # refuses what armdyn did not write, before any derive or run
     with contextlib.ExitStack() as stack:
-        folder, report, note = _fresh_model(stack)
+        folder, report, note = _fresh_model(stack, force)
         print(f"[1/4] {note}")
         table = format_report(report)
         print("[2/4] verify\n" + table)
@@ -98,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
         files, doc = run_study(resolve("all"), progress=sys.stderr, figures=True,
                                models=stand_in, jobs=sim_cli.jobs(args))
     files["report.md"] = report_markdown(table, doc, files, note)
-    write_outputs(out, files, doc, kind="study")  # metrics.json signs report.md too
+    write_outputs(out, files, doc, kind="study", force=force)  # metrics.json signs report.md
     sim_cli.report_divergence(doc)
     print(f"[4/4] wrote {out}: report.md, metrics.json, {len(doc['runs'])} runs "
           f"({len(diverged(doc))} diverged)")

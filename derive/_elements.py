@@ -4,8 +4,13 @@ URDF parsers (urdfdom, yourdfpy) look up the children they know by name and skip
 other element, so ``<axsi>`` for ``<axis>`` silently gives the default axis. This module
 compares a file's elements with the URDF specification (ROS wiki urdf/XML, and urdfdom's
 ``model.cpp``, ``link.cpp``, ``joint.cpp``) plus the extensions vendor files use, and
-describes each difference as an :class:`ElementFinding`: a warning line, or under
-``--strict-urdf`` an error.
+describes each difference as an :class:`ElementFinding`: a note, or an error.
+
+A near-miss of an element that decides the dynamics (``<axsi>`` for ``<axis>``,
+``<inertail>`` for ``<inertial>``: :data:`DYNAMICS`) is an error by default, since the model
+would silently take a default; ``--lenient-urdf`` makes it a warning. Every other finding
+(vendor extensions such as ``<joint_properties>``, a misspelled ``<visual>`` child, a
+repeated element) is a note, and an error under ``--strict-urdf``.
 """
 
 from __future__ import annotations
@@ -13,7 +18,6 @@ from __future__ import annotations
 import difflib
 from collections import Counter
 from dataclasses import dataclass
-from pathlib import Path
 
 from lxml import etree
 
@@ -74,6 +78,9 @@ _DEFAULTS = {
 }
 """What a model silently gets when the element meant is absent."""
 
+DYNAMICS = frozenset({*_DEFAULTS, ("joint", "parent"), ("joint", "child")})
+"""(parent, child) pairs that decide the dynamics: a near-miss of one is an error by default."""
+
 
 @dataclass(frozen=True)
 class ElementFinding:
@@ -86,6 +93,9 @@ class ElementFinding:
         tag: the element's tag (the repeated tag for a duplicate).
         suggestion: the likely intended tag, or None.
         count: how often ``tag`` appears (2 or more for a duplicate, else 1).
+        line: the element's line in the file (None if unknown).
+        decides_dynamics: a near-miss of an element in :data:`DYNAMICS` (an error unless
+            ``--lenient-urdf``).
     """
 
     element: str
@@ -94,16 +104,30 @@ class ElementFinding:
     tag: str
     suggestion: str | None = None
     count: int = 1
+    line: int | None = None
+    decides_dynamics: bool = False
 
-    def warning(self, path: object) -> str:
-        """The one-line warning, naming the file by its name."""
-        return f"{Path(str(path)).name}: {self.element}: {self.problem}; {self.effect}"
+    @property
+    def where(self) -> str:
+        """The element and its line: ``joint 'j2' <axsi> (line 23)``."""
+        return self.element if self.line is None else f"{self.element} (line {self.line})"
 
-    def error(self, path: object) -> URDFError:
-        """The error that ``--strict-urdf`` raises instead of the warning."""
+    def warning(self) -> str:
+        """The one-line note. It names no file: the same URDF gives the same text wherever
+        it lies (the manifest records it; the command line prefixes the file)."""
+        return f"{self.where}: {self.problem}; {self.effect}"
+
+    def error(self, path: object, strict: bool = False) -> URDFError:
+        """The error raised instead of the note: by default for :attr:`decides_dynamics`,
+        for every finding under ``--strict-urdf`` (``strict``)."""
         if self.count > 1:
-            return DuplicateElementError(path, self.element, self.problem, self.tag, self.count)
-        return UnknownElementError(path, self.element, self.problem, self.tag, self.suggestion)
+            return DuplicateElementError(path, self.where, self.problem, self.tag, self.count)
+        other = ("or derive without --strict-urdf" if not self.decides_dynamics else
+                 "or derive with --lenient-urdf" + (" instead of --strict-urdf" if strict
+                                                    else "") +
+                 " to keep it as a warning (the model then takes the default)")
+        return UnknownElementError(path, self.where, self.problem, self.tag, self.suggestion,
+                                   other)
 
 
 def element_findings(root: etree._Element) -> list[ElementFinding]:
@@ -122,23 +146,26 @@ def element_findings(root: etree._Element) -> list[ElementFinding]:
         odd = [c for c in kids if c.tag not in allowed]
         if odd:
             present = {c.tag for c in kids}
-            findings += [_unknown(_label(el), parent, c.tag, allowed, present) for c in odd]
+            findings += [_unknown(_label(el), parent, c, allowed, present) for c in odd]
         if parent in SINGLE:
             for tag, n in Counter(c.tag for c in kids).items():
                 if n > 1 and tag in SINGLE[parent]:
+                    second = [c for c in kids if c.tag == tag][1]
                     findings.append(ElementFinding(
                         _label(el), f"has {n} <{tag}> elements",
-                        "armdyn uses the first, as urdfdom does", tag, count=n))
+                        "armdyn uses the first, as urdfdom does", tag, count=n,
+                        line=second.sourceline))
         stack += [c for c in reversed(kids) if c.tag in allowed and c.tag not in OPAQUE]
     return findings
 
 
-def _unknown(label: str, parent: str, tag: str, allowed: frozenset[str],
+def _unknown(label: str, parent: str, el: etree._Element, allowed: frozenset[str],
              present: set[str]) -> ElementFinding:
+    tag, line = el.tag, el.sourceline
     where = f"{label} <{tag}>"
     if parent in _LEAVES:
         return ElementFinding(where, f"is inside <{parent}>, which has no child elements",
-                              "it is ignored", tag)
+                              "it is ignored", tag, line=line)
     guess = difflib.get_close_matches(tag.lower(), sorted(allowed), n=1, cutoff=0.6)
     suggestion = guess[0] if guess else None
     known = tag in CHILDREN or tag in _LEAVES or tag in OPAQUE
@@ -151,7 +178,10 @@ def _unknown(label: str, parent: str, tag: str, allowed: frozenset[str],
         effect = "it is ignored (Gazebo reads it only inside <gazebo reference=...>)"
     if suggestion is not None and suggestion not in present and (parent, suggestion) in _DEFAULTS:
         effect += f", so {_DEFAULTS[parent, suggestion]}"
-    return ElementFinding(where, problem, effect, tag, suggestion)
+    near_miss = (suggestion is not None and not known and suggestion not in present
+                 and (parent, suggestion) in DYNAMICS)
+    return ElementFinding(where, problem, effect, tag, suggestion, line=line,
+                          decides_dynamics=near_miss)
 
 
 def _label(el: etree._Element) -> str:

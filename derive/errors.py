@@ -7,6 +7,15 @@ The command-line interface prints ``str(err)`` and exits with ``err.exit_code``.
 from __future__ import annotations
 
 
+def plain(value: object) -> object:
+    """A numpy scalar as the Python number it holds (``0.08``, never ``np.float64(0.08)``
+    in a message); anything else unchanged."""
+    item = getattr(value, "item", None)
+    if type(value).__module__ == "numpy" and getattr(value, "ndim", None) == 0 and item:
+        return item()
+    return value
+
+
 class ArmdynError(Exception):
     """Base class of every error armdyn raises on purpose (user errors)."""
 
@@ -44,7 +53,9 @@ class URDFStructureError(URDFError):
 class UnknownElementError(URDFStructureError):
     """An element a URDF parser would skip: misspelled (``<axsi>``) or misplaced.
 
-    Raised under ``--strict-urdf`` only; otherwise the same text is a warning.
+    Raised by default for a near-miss of an element that decides the dynamics (``<axsi>``,
+    ``<inertail>``), where ``--lenient-urdf`` makes it a warning; for any other such element
+    under ``--strict-urdf`` only.
 
     Attributes:
         tag: the element's tag, e.g. ``axsi``.
@@ -52,12 +63,13 @@ class UnknownElementError(URDFStructureError):
     """
 
     def __init__(self, path: object, element: str, problem: str, tag: str,
-                 suggestion: str | None = None) -> None:
+                 suggestion: str | None = None,
+                 other: str = "or derive without --strict-urdf") -> None:
         self.tag = tag
         self.suggestion = suggestion
         fix = (f"rename it <{suggestion}>" if suggestion is not None
                else "remove it or move it where URDF reads it")
-        super().__init__(path, element, problem, f"{fix}, or derive without --strict-urdf")
+        super().__init__(path, element, problem, f"{fix}, {other}")
 
 
 class DuplicateElementError(URDFStructureError):
@@ -83,6 +95,19 @@ class URDFValueError(URDFError):
     """A number is missing, not a number, non-finite or physically impossible."""
 
 
+class ImpossibleInertiaError(URDFValueError):
+    """Link inertias that no rigid body has (``--inertia-check strict``), all named at once.
+
+    Attributes:
+        links: the offending links' names, in the tree's order.
+    """
+
+    def __init__(self, path: object, links: tuple[str, ...], element: str, problem: str,
+                 hint: str) -> None:
+        self.links = tuple(links)
+        super().__init__(path, element, problem, hint)
+
+
 class UnsupportedJointError(URDFError):
     """A joint type that armdyn cannot model (floating, planar, unknown)."""
 
@@ -99,7 +124,7 @@ class OptionError(ArmdynError):
         self.option = option
         self.value = value
         self.hint = hint
-        super().__init__(f"{option}={value!r}: {hint}")
+        super().__init__(f"{option}={plain(value)!r}: {hint}")
 
 
 class NotPositiveDefiniteError(OptionError):
@@ -137,7 +162,7 @@ class OutputWriteError(GeneratedCodeError):
 
 
 class OutputInTheWayError(OutputWriteError):
-    """Something that armdyn did not write is where an output folder should go.
+    """Something that armdyn may not replace is where an output folder should go.
 
     Raised before any work starts (and again right before the swap); nothing is changed.
 
@@ -146,10 +171,16 @@ class OutputInTheWayError(OutputWriteError):
         obstacle: what is in the way, e.g. ``a regular file`` or ``a folder armdyn did not
             write (no manifest.json with armdyn's signature)``.
         extra: for an armdyn folder holding other files, their names (sorted).
+        changed: for an armdyn folder, the files whose content differs from what armdyn
+            wrote (sorted): the user's now, replaced only with ``--force``.
     """
 
-    def __init__(self, path: object, obstacle: str, extra: tuple[str, ...] = ()) -> None:
+    MOVE_AWAY = ("armdyn replaces only folders it wrote itself, so nothing was changed: move "
+                 "it away or choose another --out")
+
+    def __init__(self, path: object, obstacle: str, extra: tuple[str, ...] = (),
+                 changed: tuple[str, ...] = (), hint: str = MOVE_AWAY) -> None:
         self.obstacle = obstacle
         self.extra = tuple(extra)
-        super().__init__(path, f"{obstacle}; armdyn replaces only folders it wrote itself, "
-                         "so nothing was changed: move it away or choose another --out")
+        self.changed = tuple(changed)
+        super().__init__(path, f"{obstacle}; {hint}")

@@ -47,7 +47,8 @@ class Manifest:
         c_files: ``{"header", "source", "parts"}``.
         layouts: per entry point its inputs, order and either ``shape`` (one output) or
             ``outputs`` (a list of ``{"name", "shape"}``); per input name its size.
-        warnings: what the URDF reader warned about.
+        warnings: what the URDF reader noted, one line each, naming no file (see
+            :attr:`urdf_warnings`).
         tools: library -> version.
         casadi_external: entry point -> CasADi external symbol.
         root: ``fixed`` or ``free-flyer`` (a manifest written before roots existed reads
@@ -94,6 +95,13 @@ class Manifest:
         """nq defaults to nv (a fixed base)."""
         if self.nq < 0:
             object.__setattr__(self, "nq", self.nv)
+
+    @property
+    def urdf_warnings(self) -> list[str]:
+        """:attr:`warnings` as the user reads them, each prefixed with the URDF's path as
+        given to derive (the recorded lines name no file, so that they depend only on the
+        URDF's content)."""
+        return [f"{self.urdf['path']}: {w}" for w in self.warnings]
 
     @property
     def joint_names(self) -> list[str]:

@@ -8,7 +8,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from .atomic import ensure_replaceable, write_folder
+from .atomic import Identity, claim, ensure_replaceable, write_folder
 from .codegen import GeneratedCode, c_identifier, check_name, generate
 from .errors import OptionError, URDFSyntaxError
 from .loader import compile_library
@@ -57,9 +57,11 @@ class DeriveOptions:
             and ``NAME_forward_dynamics_derivatives`` (exact: CasADi's AD of τ or the structured
             recursion of :mod:`derive.torque_jacobians`, whichever is smaller); they multiply
             the compile time (docs/performance.md), so they are asked for.
-        strict_urdf: reject misspelled, misplaced and repeated URDF elements instead of
-            warning. A reading option, not a property of the model: it is left out of
+        strict_urdf: reject every misspelled, misplaced and repeated URDF element instead
+            of noting it. A reading option, not a property of the model: it is left out of
             :meth:`as_dict` and :meth:`command_flags`, so it never changes generated files.
+        lenient_urdf: only warn about a near-miss of an element that decides the dynamics
+            (``<axsi>``), an error by default; a reading option like ``strict_urdf``.
         root: ``fixed`` (the URDF's root link is the world) or ``free-flyer`` (it floats:
             nq = n + 7, nv = n + 6, Pinocchio's ``JointModelFreeFlyer``; docs/derive.md,
             "Floating base"). Not with ``derivatives`` yet.
@@ -79,6 +81,7 @@ class DeriveOptions:
     inertia: InertiaCheck = "strict"
     strict_urdf: bool = False
     derivatives: bool = False
+    lenient_urdf: bool = False
     root: RootKind = "fixed"
     mimic: MimicKind = "independent"
     regressor_form: RegressorForm = "auto"
@@ -92,6 +95,10 @@ class DeriveOptions:
                            check_coulomb_width(self.coulomb_width, "--coulomb-width"))
         check_inertia(self.inertia, "--inertia-check")
         check_flag(self.derivatives, "--derivatives")
+        check_flag(self.strict_urdf, "--strict-urdf")
+        check_flag(self.lenient_urdf, "--lenient-urdf")
+        if self.strict_urdf and self.lenient_urdf:
+            raise OptionError("--lenient-urdf", "with --strict-urdf", "choose one of the two")
         check_root(self.root, "--root")
         check_mimic(self.mimic, "--mimic")
         check_regressor_form(self.regressor_form, "--regressor-form")
@@ -147,6 +154,12 @@ class DeriveOptions:
                    regressor_form=d.get("regressor_form", "auto"))
 
 
+def read_tree(urdf: str | os.PathLike, options: DeriveOptions) -> KinematicTree:
+    """The URDF's kinematic tree, read with the options' checks."""
+    return load_tree(urdf, inertia=options.inertia, strict_urdf=options.strict_urdf,
+                     root=options.root, mimic=options.mimic, lenient_urdf=options.lenient_urdf)
+
+
 def build_symbolic(tree: KinematicTree, options: DeriveOptions) -> SymbolicModel:
     """The symbolic model of a tree with the given options."""
     return build_model(tree, params=options.params, friction=options.friction,
@@ -170,8 +183,7 @@ def generate_code(urdf: str | os.PathLike, name: str | None = None,
     if name is not None:
         check_name(name)  # before reading the URDF: a bad option costs nothing
     if model is None:
-        tree = load_tree(urdf, inertia=options.inertia, strict_urdf=options.strict_urdf,
-                         root=options.root, mimic=options.mimic)
+        tree = read_tree(urdf, options)
         model = build_symbolic(tree, options)
     tree = model.tree
     name = name if name is not None else c_identifier(tree.name)
@@ -197,11 +209,14 @@ def stale_files(folder: str | os.PathLike, code: GeneratedCode) -> list[str]:
 
 def derive(urdf: str | os.PathLike, out: str | os.PathLike = "generated",
            name: str | None = None, options: DeriveOptions | None = None,
-           label: str | None = None) -> Manifest:
+           label: str | None = None, force: bool = False) -> Manifest:
     """Write ``out/NAME/`` for a URDF, compiling the C before it replaces anything.
 
-    ``out/NAME`` must be missing or a folder armdyn generated with nothing else in it
-    (:func:`derive.atomic.ensure_replaceable`); that is checked before the model is built.
+    ``out/NAME`` must be missing, an empty folder or a folder armdyn generated, unchanged,
+    for the same robot (:func:`same_robot`) with nothing else in it
+    (:func:`derive.atomic.claim`); that is checked before the model is built, and the folder
+    is held from that check to the swap, so that concurrent derives cannot overwrite each
+    other's robot unseen.
 
     Args:
         urdf: the URDF file.
@@ -209,6 +224,8 @@ def derive(urdf: str | os.PathLike, out: str | os.PathLike = "generated",
         name: C identifier; default from the robot's name.
         options: parameterization and friction (default: standard, none).
         label: how the files name the URDF; default :func:`urdf_label` of ``urdf``.
+        force: replace an armdyn folder of another robot, or with files changed since
+            armdyn wrote them (never a foreign folder).
 
     Returns:
         The manifest written, with ``folder`` the generated folder ``out/NAME``.
@@ -219,14 +236,36 @@ def derive(urdf: str | os.PathLike, out: str | os.PathLike = "generated",
     options = options or DeriveOptions()
     if name is not None:
         check_name(name)
-        ensure_replaceable(Path(out) / name, MANIFEST_FILE)  # before reading the URDF
-    tree = load_tree(urdf, inertia=options.inertia, strict_urdf=options.strict_urdf,
-                         root=options.root, mimic=options.mimic)
-    if name is None:
-        name = c_identifier(tree.name)
-        ensure_replaceable(Path(out) / name, MANIFEST_FILE)  # before building the model
-    code = generate_code(urdf, name, label=label, options=options,
-                         model=build_symbolic(tree, options))
-    folder = write_folder(Path(out) / code.name, code.files, check=compile_library,
-                          marker=MANIFEST_FILE)
+        ensure_replaceable(Path(out) / name, MANIFEST_FILE, force=force)  # before the URDF
+    tree = read_tree(urdf, options)
+    name = name if name is not None else c_identifier(tree.name)
+    label = label or urdf_label(urdf)
+    target = Path(out) / name
+    with claim(target, MANIFEST_FILE, force=force, identity=same_robot(tree, label)) as held:
+        code = generate_code(urdf, name, label=label, options=options,
+                             model=build_symbolic(tree, options))
+        folder = write_folder(target, code.files, check=compile_library, marker=MANIFEST_FILE,
+                              held=held)
     return dataclasses.replace(code.manifest, folder=folder)
+
+
+def same_robot(tree: KinematicTree, label: str) -> Identity:
+    """The test of a generated folder in the way of ``tree``'s: it may be replaced when it
+    is the same robot derived again, with the same robot name from a URDF of the same
+    label (the robot edited: joints added or renamed) or with the same robot name and
+    joints (the URDF moved). The manifest records no absolute path (generated files do not
+    depend on where they were made), so the label, as :func:`urdf_label` gives it, stands
+    for the path."""
+    def identity(doc: dict) -> tuple[str, str] | None:
+        urdf = doc.get("urdf") if isinstance(doc.get("urdf"), dict) else {}
+        mimic = doc.get("mimic") if isinstance(doc.get("mimic"), dict) else {}
+        joints = mimic.get("full_joints") or [j.get("name") for j in doc.get("joints", [])
+                                              if isinstance(j, dict)]
+        if doc.get("robot_name") == tree.name and (urdf.get("path") == label
+                                                   or set(joints) == set(tree.joint_names)):
+            return None
+        return (f"holds another robot, {doc.get('robot_name')!r} with {len(joints)} joints "
+                f"(from {urdf.get('path')}), not {tree.name!r} with {len(tree.bodies)} "
+                f"(from {label})", "nothing was changed: derive with --name NAME to write it "
+                "beside, or with --force to replace it")
+    return identity

@@ -126,14 +126,28 @@ def pinocchio_reference(urdf: str | os.PathLike, root: str = "fixed") -> Pinocch
         URDFStructureError: Pinocchio's parser refuses the file.
     """
     try:
-        if root == "free-flyer":
-            model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
-        else:
-            model = pin.buildModelFromUrdf(str(urdf))
+        model = _pinocchio_model(urdf, pin.JointModelFreeFlyer() if root == "free-flyer"
+                                 else None)
     except (RuntimeError, ValueError) as err:
         raise URDFStructureError(urdf, "<robot>", "Pinocchio's parser refuses it",
                                  "check the file against the URDF specification") from err
     return PinocchioReference(model, model.createData())
+
+
+def _pinocchio_model(urdf: str | os.PathLike, root_joint=None, mimic: bool = False) -> pin.Model:
+    """``buildModelFromUrdf``; for a ``<robot>`` without a name (which urdfdom refuses and
+    armdyn reads with a warning) the same XML with a name, through ``buildModelFromXML``:
+    a name does not change the dynamics."""
+    from lxml import etree
+
+    from ._xmlcheck import read_urdf_xml
+
+    args = () if root_joint is None else (root_joint,)
+    _, xml = read_urdf_xml(urdf)
+    if xml.get("name"):
+        return pin.buildModelFromUrdf(str(urdf), *args, mimic=mimic)
+    xml.set("name", "robot")
+    return pin.buildModelFromXML(etree.tostring(xml, encoding="unicode"), *args, mimic=mimic)
 
 
 @dataclass
@@ -245,7 +259,7 @@ def coupled_reference(urdf: str | os.PathLike, coupling) -> CoupledReference:
     full = pinocchio_reference(urdf)
     mimic_model, problem = None, None
     try:
-        mimic_model = pin.buildModelFromUrdf(str(urdf), mimic=True)
+        mimic_model = _pinocchio_model(urdf, mimic=True)
     except (RuntimeError, ValueError) as err:
         chained = [f.joint for f in coupling.followers if f.mimics != f.leader]
         lines = [s.strip() for s in str(err).splitlines() if s.strip()]

@@ -24,6 +24,7 @@ from lxml import etree
 from ._elements import ElementFinding, element_findings
 from ._xmlcheck import MAX_MAGNITUDE, quote_name, read_urdf_xml
 from .errors import (
+    ImpossibleInertiaError,
     OptionError,
     UnsupportedJointError,
     URDFError,
@@ -208,7 +209,8 @@ INERTIA_NOISE = 1e-12
 
 def load_tree(path: str | os.PathLike, inertia: str = "strict",
               strict_urdf: bool = False, root: RootKind = "fixed",
-              mimic: MimicKind = "independent") -> KinematicTree:
+              mimic: MimicKind = "independent", lenient_urdf: bool = False,
+              label: str | os.PathLike | None = None) -> KinematicTree:
     """Read a URDF into a validated kinematic tree.
 
     Args:
@@ -217,8 +219,14 @@ def load_tree(path: str | os.PathLike, inertia: str = "strict",
             positive semi-definite, breaking the triangle inequality, or non-zero on a link
             of mass 0); ``warn`` accepts it with one warning line per link, as Pinocchio
             does (vendor files have such placeholders).
-        strict_urdf: reject elements that URDF parsers skip (misspelled or misplaced, e.g.
-            ``<axsi>``) and repeated ones (two ``<mass>``) instead of warning about them.
+        strict_urdf: reject every element that URDF parsers skip (misspelled or misplaced)
+            and repeated ones (two ``<mass>``) instead of noting them.
+        lenient_urdf: only warn about a near-miss of an element that decides the dynamics
+            (``<axsi>``, ``<inertail>``), which is otherwise an error (the model would take
+            the default silently); not with ``strict_urdf``.
+        label: the file's name as the user gave it (default ``path``): a ``<robot>`` without
+            a name takes its stem, so that a copy of the file (a folder's ``source.urdf``)
+            gives the same model.
         root: ``fixed`` (the root link is the world: arms bolted down) or ``free-flyer``
             (the root link floats, attached by Pinocchio's 6-dof ``root_joint``: legged
             robots, humanoids); see docs/derive.md, "Floating base".
@@ -239,20 +247,24 @@ def load_tree(path: str | os.PathLike, inertia: str = "strict",
         raise OptionError("--mimic", "couple with --root free-flyer",
                           "derive a free-flyer model with --mimic independent (coupled mimic "
                           "joints under a floating base are not supported yet)")
+    if strict_urdf and lenient_urdf:
+        raise OptionError("--lenient-urdf", "with --strict-urdf", "choose one of the two")
     data, root = read_urdf_xml(path)
     _check_size(path, root)
     findings = element_findings(root)
-    if strict_urdf and findings:
-        raise findings[0].error(path)
+    refused = [f for f in findings if strict_urdf or (f.decides_dynamics and not lenient_urdf)]
+    if refused:
+        raise refused[0].error(path, strict_urdf)
     try:
-        tree = _load(path, data, root, inertia, root_kind, mimic_kind)
+        tree = _load(path, data, root, inertia, root_kind, mimic_kind,
+                     Path(str(label if label is not None else path)).stem)
     except URDFError as err:
         owner = err.element.split(" <")[0]  # joint 'j2', link 'l1' or <robot>
         near = [f for f in findings if f.element == owner or f.element.startswith(owner + " ")]
         if not near:
             raise
         raise _with_note(err, near[0]) from err
-    notes = tuple(f.warning(path) for f in findings)
+    notes = tuple(f.warning() for f in findings)
     return replace(tree, warnings=(*notes, *tree.warnings))
 
 
@@ -261,19 +273,19 @@ def _with_note(err: URDFError, finding: ElementFinding) -> URDFError:
     noted = type(err).__new__(type(err))
     noted.__dict__.update(err.__dict__)
     URDFError.__init__(noted, err.path, err.element, err.problem,
-                       f"{err.hint} (note: {finding.element} {finding.problem})")
+                       f"{err.hint} (note: {finding.where} {finding.problem})")
     return noted
 
 
-def _load(path: str | os.PathLike, data: bytes, root, inertia: str,
-          root_kind: str = "fixed", mimic_kind: str = "independent") -> KinematicTree:
+def _load(path: str | os.PathLike, data: bytes, root, inertia: str, root_kind: str,
+          mimic_kind: str, stem: str) -> KinematicTree:
     _check_structure(path, root, floating=root_kind == FREE_FLYER)
     for xpath in _IGNORED_FOR_DYNAMICS:
         for el in root.findall(xpath):
             el.getparent().remove(el)
     unnamed = not root.get("name")
     if unnamed:  # required by the specification, but vendor files omit it; so does Pinocchio
-        root.set("name", Path(str(path)).stem or "robot")
+        root.set("name", stem or "robot")
     try:
         urdf = yourdfpy.URDF.load(io.BytesIO(etree.tostring(root)), build_scene_graph=False,
                                   load_meshes=False, load_collision_meshes=False)
@@ -459,8 +471,10 @@ def _origin(origin) -> np.ndarray:
     return np.eye(4) if origin is None else np.asarray(origin, dtype=float)
 
 
-def _link_theta(path: object, link, inertia: str, warnings: list[str]) -> np.ndarray:
-    """Standard parameters of a URDF link about its own frame."""
+def _link_theta(path: object, link, inertia: str, warnings: list[str],
+                impossible: list[tuple[str, str, str]]) -> np.ndarray:
+    """Standard parameters of a URDF link about its own frame; under ``strict`` an impossible
+    inertia is appended to ``impossible`` as (link, problem, hint), raised once for all."""
     inertial = link.inertial
     if inertial is None:
         return np.zeros(10)
@@ -472,8 +486,8 @@ def _link_theta(path: object, link, inertia: str, warnings: list[str]) -> np.nda
     problem = _inertia_problem(ic) or _massless_problem(m, ic)
     if problem is not None:
         if inertia == "strict":
-            raise URDFValueError(path, f"{label} <inertia>", problem[0],
-                                 f"{problem[1]} (or derive with --inertia-check warn)")
+            impossible.append((link.name, *problem))
+            return np.zeros(10)
         warnings.append(f"link {quote_name(link.name)}: the inertia {problem[0]}; kept as "
                         "given (--inertia-check warn)")
     T = _origin(inertial.origin)
@@ -517,6 +531,7 @@ def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed"
     bodies: list[Body] = []
     thetas: list[np.ndarray] = []
     warnings: list[str] = []
+    impossible: list[tuple[str, str, str]] = []
     if mimic_kind == "couple":
         _check_couplable(path, robot.joints, warnings)
 
@@ -528,7 +543,7 @@ def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed"
     if root_kind == FREE_FLYER:  # the root link floats: body 0, Pinocchio's root_joint
         bodies.append(Body(name=root, joint=ROOT_JOINT, joint_type=FREE_FLYER, parent=-1,
                            placement=np.eye(4), axis=np.zeros(3), theta=np.zeros(10)))
-        thetas.append(_link_theta(path, links[root], inertia, warnings))
+        thetas.append(_link_theta(path, links[root], inertia, warnings, impossible))
     stack = [(kids(root), len(bodies) - 1, np.eye(4))]
     while stack:
         it, body, T_body_link = stack[-1]
@@ -539,7 +554,7 @@ def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed"
         T_joint = T_body_link @ _origin(j.origin)
         if j.type == "fixed":
             if body >= 0:
-                link_theta = _link_theta(path, links[j.child], inertia, warnings)
+                link_theta = _link_theta(path, links[j.child], inertia, warnings, impossible)
                 thetas[body] += transform_theta(link_theta, T_joint)
             stack.append((kids(j.child), body, T_joint))
             continue
@@ -562,9 +577,11 @@ def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed"
             mimic_offset=_mimic_value(j.mimic, "offset", 0.0),
             damping=float(getattr(j.dynamics, "damping", None) or 0.0),
             friction=float(getattr(j.dynamics, "friction", None) or 0.0)))
-        thetas.append(_link_theta(path, links[j.child], inertia, warnings))
+        thetas.append(_link_theta(path, links[j.child], inertia, warnings, impossible))
         stack.append((kids(j.child), len(bodies) - 1, np.eye(4)))
 
+    if impossible:
+        raise _impossible_inertia(path, impossible)
     for b, t in zip(bodies, thetas, strict=True):
         if not (np.all(np.isfinite(t)) and np.all(np.isfinite(b.placement))):
             raise URDFValueError(path, f"link {quote_name(b.name)}",
@@ -572,6 +589,7 @@ def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed"
                                  "give masses, inertias and origins in SI units")
     bodies = [_with_theta(b, t) for b, t in zip(bodies, thetas, strict=True)]
     _massless_subtrees(bodies, warnings)
+    _massless_links(bodies, warnings)
     name = robot.name
     tree = KinematicTree(name=name, path=str(path), sha256=sha, bodies=tuple(bodies),
                          warnings=tuple(warnings), root=root_kind, mimic=mimic_kind)
@@ -643,6 +661,40 @@ def _massless_subtrees(bodies: list[Body], warnings: list[str]) -> None:
                             "moves only massless links, so M is singular and the forward "
                             "dynamics undefined; give its links <inertial> elements or make "
                             "it fixed")
+
+
+def _impossible_inertia(path: object,
+                        links: list[tuple[str, str, str]]) -> ImpossibleInertiaError:
+    """One error naming every link whose inertia no rigid body has: (link, problem, hint)."""
+    warn = "or derive with --inertia-check warn"
+    names = tuple(name for name, _, _ in links)
+    if len(links) == 1:
+        name, problem, hint = links[0]
+        return ImpossibleInertiaError(path, names, f"link {quote_name(name)} <inertial> "
+                                      "<inertia>", problem, f"{hint} ({warn})")
+    hints = "; ".join(dict.fromkeys(h for _, _, h in links))
+    return ImpossibleInertiaError(
+        path, names, f"{len(links)} links' <inertial> <inertia>",
+        ", ".join(f"{quote_name(n)} {p}" for n, p, _ in links), f"{hints} ({warn})")
+
+
+def _massless_links(bodies: list[Body], warnings: list[str]) -> None:
+    """One note naming the links without mass that carry massive links below them (an
+    ``<inertial>`` forgotten, or a massless link between two joints on purpose): the model
+    is well defined, but a missing mass changes it silently."""
+    light = set(massless_bodies(bodies))
+    names = [b.name for i, b in enumerate(bodies) if b.theta[0] == 0 and i not in light]
+    if names:
+        shown = ", ".join(quote_name(x) for x in names[:_SHOWN_LINKS]) + (
+            f" and {len(names) - _SHOWN_LINKS} more" if len(names) > _SHOWN_LINKS else "")
+        warnings.append(f"link{'s' if len(names) > 1 else ''} {shown} "
+                        f"{'have' if len(names) > 1 else 'has'} no mass but carr"
+                        f"{'y' if len(names) > 1 else 'ies'} links with mass; give "
+                        f"{'them' if len(names) > 1 else 'it'} an <inertial> if that is not "
+                        "meant")
+
+
+_SHOWN_LINKS = 5
 
 
 def _with_theta(body: Body, theta: np.ndarray) -> Body:

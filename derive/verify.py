@@ -207,14 +207,17 @@ def run_checks(target: str | os.PathLike, n_states: int = 20, seed: int = 0,
             manifest = derive(target, out=tmp, options=options)
             checks = _checks(target, load(manifest), n_states, seed, notes=notes)
     return VerifyReport(str(target), manifest.name, tuple(checks),
-                        (*manifest.warnings, *notes))
+                        (*manifest.urdf_warnings, *notes))
 
 
 def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,
             folder: Path | None = None, edited: int = 0,
             notes: list[str] | None = None) -> list[Check]:
     options = DeriveOptions.from_dict(compiled.manifest.options)
-    tree = load_tree(urdf, inertia=options.inertia, root=options.root, mimic=options.mimic)
+    # lenient: the URDF has passed derive's reading checks already (a folder's, with its
+    # own options); what it noted is in the manifest's warnings
+    tree = load_tree(urdf, inertia=options.inertia, root=options.root, mimic=options.mimic,
+                     lenient_urdf=True, label=compiled.manifest.urdf["path"])
     sym = build_symbolic(tree, options)
     if tree.coupling is None:
         ref = pinocchio_reference(urdf, options.root)

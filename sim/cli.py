@@ -49,9 +49,17 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
                         help="run the simulations on N processes (1: in this process; "
                         "default: one per core when the runs would take more than 2 s in "
                         "process, judged by the first run); the output does not depend on it")
+    add_force_option(parser)
     parser.add_argument("--fail-on-diverge", action="store_true",
                         help="exit with code 3 when a run diverged (the output is written "
                         "all the same); without it the exit code is 0")
+
+
+def add_force_option(parser: argparse.ArgumentParser) -> None:
+    """Adds ``--force`` (every command that writes an output folder)."""
+    parser.add_argument("--force", action="store_true",
+                        help="replace an armdyn output folder even if files in it were "
+                        "changed since armdyn wrote them (never a folder armdyn did not write)")
 
 
 def jobs(args: argparse.Namespace) -> int | None:
@@ -106,7 +114,8 @@ def run(args: argparse.Namespace) -> int:
 
     out, doc = write_study([args.scenario], args.out, progress=sys.stderr,
                            figures=not args.no_figures, jobs=jobs(args),
-                           model=getattr(args, "model", None))
+                           model=getattr(args, "model", None),
+                           force=getattr(args, "force", False))
     _print_derived(doc)
     for e in doc["runs"]:
         if e["sweep"] is not None:

@@ -184,25 +184,26 @@ def output_files(files: Mapping[str, bytes | str], doc: dict[str, Any],
 
 
 def write_outputs(out: str | Path, files: Mapping[str, bytes | str], doc: dict[str, Any],
-                  kind: str = "simulation") -> Path:
+                  kind: str = "simulation", force: bool = False) -> Path:
     """Writes :func:`output_files` to ``out`` all at once; returns ``out``.
 
     Raises:
         OutputInTheWayError: ``out`` is not missing and not a folder armdyn wrote with
             only its files (call :func:`ensure_output` before running anything).
     """
-    return write_folder(out, output_files(files, doc, kind), marker=METRICS)
+    return write_folder(out, output_files(files, doc, kind), marker=METRICS, force=force)
 
 
-def ensure_output(out: str | Path) -> None:
+def ensure_output(out: str | Path, force: bool = False) -> None:
     """Refuses ``out`` before any simulation if armdyn may not replace it (see
-    :func:`derive.atomic.ensure_replaceable`)."""
-    ensure_replaceable(out, METRICS)
+    :func:`derive.atomic.ensure_replaceable`; ``force``: even with files changed since
+    armdyn wrote them)."""
+    ensure_replaceable(out, METRICS, force=force)
 
 
 def write_study(names: list[str], out: str | Path, progress: TextIO | None = sys.stderr,
                 figures: bool = True, jobs: int | None = 1,
-                model: str | None = None) -> tuple[Path, dict[str, Any]]:
+                model: str | None = None, force: bool = False) -> tuple[Path, dict[str, Any]]:
     """Runs scenarios (names as for ``--scenario``, expanded by :func:`resolve`) into ``out``.
 
     ``out`` is checked first (:func:`ensure_output`): nothing runs if it is in the way.
@@ -212,9 +213,9 @@ def write_study(names: list[str], out: str | Path, progress: TextIO | None = sys
     Returns:
         (the output folder, the metrics document).
     """
-    ensure_output(out)
+    ensure_output(out, force)
     expanded: list[str] = []
     for n in names:
         expanded.extend(x for x in resolve(n) if x not in expanded)
     files, doc = run_study(expanded, progress, figures, jobs=jobs, model=model)
-    return write_outputs(out, files, doc), doc
+    return write_outputs(out, files, doc, force=force), doc

@@ -172,7 +172,10 @@ def _consistent(folder: Path) -> str:
 
 
 @pytest.mark.slow
-def test_two_derives_at_once_end_consistent(tmp_path):
+def test_two_derives_at_once_take_turns(tmp_path):
+    """Two derives of the same robot into one folder: the second holds off until the first
+    has swapped its folder in (the target is held from the check to the rename), then
+    replaces it; neither sees the other's half-done work."""
     a = tmp_path / "a.urdf"
     b = tmp_path / "b.urdf"
     text = ARM3_URDF.read_text()
@@ -184,16 +187,39 @@ def test_two_derives_at_once_end_consistent(tmp_path):
     cache = tmp_path / "cache"
     procs = [start_derive(urdf, out, "robot", slow_cc(tmp_path / f"cc{k}", marker, 1.0), cache)
              for k, (urdf, marker) in enumerate(zip((a, b), markers, strict=True))]
-    for m, p in zip(markers, procs, strict=True):
-        wait_for(m, p)  # both are in their compile checks at the same time
     for p in procs:
-        _, err = p.communicate(timeout=60)
+        _, err = p.communicate(timeout=120)
         assert p.returncode == 0, err
+    starts = sorted(m.stat().st_mtime for m in markers)
+    assert starts[1] - starts[0] >= 0.9  # the compiles (1 s each) did not overlap
     sha = _consistent(out / "robot")
     winner = a if sha == hashlib.sha256(a.read_bytes()).hexdigest() else b
     expected = generate_code(winner, "robot").files
     got = snapshot(out / "robot")
     assert got == {k: v if isinstance(v, bytes) else v.encode() for k, v in expected.items()}
+    assert leftovers(out, "robot") == []
+
+
+@pytest.mark.slow
+def test_two_derives_of_different_robots_at_once_one_is_refused(tmp_path):
+    """Two robots, one ``--out``/``--name``, started together: one writes its folder, the
+    other is refused in one line once it sees the first's robot (before, both exited 0
+    and the folder silently held whichever finished last)."""
+    a, b = tmp_path / "a.urdf", tmp_path / "b.urdf"
+    text = ARM3_URDF.read_text()
+    a.write_text(text)
+    b.write_text(text.replace('<robot name="arm3">', '<robot name="other_arm">'))
+    out = tmp_path / "out"
+    markers = [tmp_path / "ma", tmp_path / "mb"]
+    procs = [start_derive(urdf, out, "robot", slow_cc(tmp_path / f"cc{k}", marker, 1.0),
+                          tmp_path / "cache")
+             for k, (urdf, marker) in enumerate(zip((a, b), markers, strict=True))]
+    results = [(p.returncode, err) for p in procs for _, err in [p.communicate(timeout=120)]]
+    assert sorted(code for code, _ in results) == [0, 2], results
+    loser = next(err for code, err in results if code == 2).splitlines()
+    assert len(loser) == 1 and "holds another robot" in loser[0] and "--name" in loser[0]
+    winner = (a, b)[[code for code, _ in results].index(0)]
+    assert _consistent(out / "robot") == hashlib.sha256(winner.read_bytes()).hexdigest()
     assert leftovers(out, "robot") == []
 
 

@@ -299,6 +299,43 @@ def test_joint_moving_only_massless_links_is_kept_with_a_warning(tmp_path):
                 if "massless" in w]
 
 
+def test_massless_link_in_the_middle_of_a_chain_is_noted(tmp_path):
+    """An <inertial> forgotten between two joints: the model is well defined (nothing below
+    is massless), so one note naming the links is all that tells."""
+    path = _tree_urdf(tmp_path / "t.urdf", [0, 1, 2, 3])
+    text = path.read_text()
+    for k in (1, 2):
+        start = text.index(f'<link name="l{k}">')
+        text = text[:start] + f'<link name="l{k}"/>' + text[text.index("</link>", start) + 7:]
+    path.write_text(text)
+    assert load_tree(path).warnings == (
+        "links 'l1', 'l2' have no mass but carry links with mass; give them an <inertial> if "
+        "that is not meant",)
+    assert load_tree(_tree_urdf(tmp_path / "u.urdf", [0, 1, 2, 3])).warnings == ()
+
+
+def test_strict_inertia_check_names_every_impossible_link(tmp_path):
+    path = _tree_urdf(tmp_path / "t.urdf", [0, 1, 2, 3])
+    text = path.read_text()
+    for k, bad in ((1, 'ixx="-0.01"'), (3, 'izz="0.05"')):  # not PSD; triangle violated
+        start = text.index(f'<link name="l{k}">')
+        link = text[start:text.index("</link>", start)]
+        old = 'ixx="0.01"' if k == 1 else 'izz="0.01"'
+        text = text.replace(link, link.replace(old, bad))
+    path.write_text(text)
+    with pytest.raises(errors.ImpossibleInertiaError) as info:
+        load_tree(path)
+    err = info.value
+    assert err.links == ("l1", "l3") and isinstance(err, errors.URDFValueError)
+    assert str(err) == (
+        f"{path}: 2 links' <inertial> <inertia>: 'l1' is not positive semi-definite, 'l3' "
+        "violates the triangle inequality of principal moments; check the signs of ixy, ixz, "
+        "iyz and the diagonal; no rigid body has these moments; recompute the inertia (or "
+        "derive with --inertia-check warn)")
+    kept = load_tree(path, inertia="warn").warnings
+    assert [w.split(":")[0] for w in kept] == ["link 'l1'", "link 'l3'"]
+
+
 def _mass_matrix_at_zero(tree):
     """M at q = 0 from the symbolic model (rows of joints moving nothing are zero)."""
     from armdyn.derive.regressor import build_model

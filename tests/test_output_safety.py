@@ -105,9 +105,6 @@ def build(case: str, target: Path, armdyn_folder) -> tuple[Path, str]:
         return target, "socket"
     if case == "foreign folder":
         return _user_folder(target), "did not write"
-    if case == "empty folder":
-        target.mkdir()
-        return target, "empty folder"
     if case == "armdyn folder with an extra file":
         (armdyn_folder(target) / "my_controller.c").write_text("int main(void) { return 0; }\n")
         return target, "my_controller.c"
@@ -125,7 +122,7 @@ def build(case: str, target: Path, armdyn_folder) -> tuple[Path, str]:
 
 
 CASES = ["regular file", "symlink to a user folder", "dangling symlink", "fifo", "socket",
-         "foreign folder", "empty folder", "armdyn folder with an extra file",
+         "foreign folder", "armdyn folder with an extra file",
          "armdyn folder with a listed name as a folder", "parent is a file"]
 
 
@@ -301,3 +298,108 @@ def test_write_folder_wants_a_marker_listing_every_file(tree):
     with pytest.raises(ValueError, match="missing or not JSON"):
         atomic.write_folder(tree / "out", {"a.txt": "x"}, marker="metrics.json")
     assert os.listdir(tree) == []
+
+
+# ------------------------------------------------------------------ empty folders, changed
+# files, markers of another kind, another robot
+
+
+@pytest.mark.parametrize("marker", sorted(atomic.MARKER_KINDS))
+def test_an_empty_folder_is_a_valid_output(marker, tree):
+    (tree / "empty").mkdir()
+    atomic.ensure_replaceable(tree / "empty", marker)  # nothing can be lost: no refusal
+
+
+def test_derive_into_an_empty_folder(tree):
+    (tree / "gen" / "arm3").mkdir(parents=True)
+    assert derive(ARM3_URDF, out=tree / "gen", name="arm3").folder == tree / "gen" / "arm3"
+    assert Manifest.read(tree / "gen" / "arm3").name == "arm3"
+
+
+def _armdyn_identification(path: Path) -> Path:
+    files = {"report.md": "# Identification\n", "identified.urdf": ARM3_URDF.read_bytes()}
+    files["estimates.json"] = json.dumps(
+        {atomic.MARKER_KEY: atomic.output_marker("identification", files)}) + "\n"
+    return atomic.write_folder(path, files, marker="estimates.json")
+
+
+KINDS = {"generated": (_armdyn_generated, "manifest.json", "arm3.c"),
+         "simulation": (_armdyn_simulation, sim_study.METRICS, "run.npz"),
+         "identification": (_armdyn_identification, "estimates.json", "report.md")}
+
+
+@pytest.mark.parametrize("kind", sorted(KINDS))
+def test_a_changed_file_is_the_users(kind, tree):
+    make, marker, name = KINDS[kind]
+    target = make(tree / "out")
+    with (target / name).open("ab") as fh:
+        fh.write(b"\n% my edit\n")
+    before = fingerprint(tree)
+    with pytest.raises(OutputInTheWayError) as info:
+        atomic.ensure_replaceable(target, marker)
+    assert info.value.changed == (name,) and f"whose {name} changed" in str(info.value)
+    assert "--force" in str(info.value) and "nothing was changed" in str(info.value)
+    assert fingerprint(tree) == before
+    atomic.ensure_replaceable(target, marker, force=True)  # those who mean it
+
+
+def test_derive_refuses_an_edited_folder_and_force_replaces_it(tree, capsys):
+    target = _armdyn_generated(tree / "gen" / "arm3")
+    (target / "arm3.c").write_text((target / "arm3.c").read_text() + "/* tuned by hand */\n")
+    argv = ["derive", str(ARM3_URDF), "--out", str(target.parent), "--name", "arm3"]
+    refused(capsys, argv, tree, str(target), "arm3.c changed")
+    assert main([*argv, "--force"]) == 0
+    assert "tuned by hand" not in (target / "arm3.c").read_text()
+    atomic.ensure_replaceable(target, "manifest.json")  # armdyn's own, unchanged, again
+
+
+def test_simulate_refuses_an_edited_run_before_running(tree, capsys, no_simulation):
+    target = _armdyn_simulation(tree / "out")
+    (target / "run.npz").write_bytes(b"my analysis")
+    refused(capsys, ["simulate", "--scenario", "paper-cos", "--no-figures", "--out",
+                     str(target)], tree, str(target), "run.npz changed")
+
+
+@pytest.mark.parametrize("field, value", [("signature", "other-tool"), ("kind", "excitation"),
+                                          ("format", 99)], ids=["signature", "kind", "format"])
+@pytest.mark.parametrize("kind", sorted(KINDS))
+def test_a_marker_block_of_another_signature_kind_or_format_is_foreign(kind, field, value,
+                                                                       tree):
+    make, marker, _ = KINDS[kind]
+    target = make(tree / "out")
+    doc = json.loads((target / marker).read_text())
+    doc[atomic.MARKER_KEY][field] = value
+    (target / marker).write_text(json.dumps(doc))
+    before = fingerprint(tree)
+    with pytest.raises(OutputInTheWayError, match=f"no {marker} with armdyn's signature"):
+        atomic.ensure_replaceable(target, marker)
+    assert fingerprint(tree) == before
+
+
+def test_derive_refuses_another_robot_of_the_same_name(tree, capsys):
+    """pybullet's r2d2 and cartpole are both ``<robot name="physics">``: the same folder."""
+    two = ARM3_URDF.read_text().replace('<robot name="arm3">', '<robot name="physics">')
+    first, second = tree / "r2d2.urdf", tree / "cartpole.urdf"
+    first.write_text(two)
+    second.write_text(two.replace('name="joint3"', 'name="slider"').replace(
+        'joint="joint3"', 'joint="slider"'))
+    assert main(["derive", str(first), "--out", "gen"]) == 0
+    capsys.readouterr()
+    refused(capsys, ["derive", str(second), "--out", "gen"], tree, "gen/physics",
+            "holds another robot")
+    assert main(["derive", str(second), "--out", "gen", "--name", "cartpole"]) == 0
+    assert main(["derive", str(second), "--out", "gen", "--force"]) == 0
+    assert Manifest.read(tree / "gen" / "physics").joint_names[-1] == "slider"
+
+
+def test_derive_replaces_the_same_robot_edited_or_moved(tree):
+    urdf = tree / "arm.urdf"
+    urdf.write_text(ARM3_URDF.read_text())
+    derive(urdf, out=tree / "gen", name="arm")
+    urdf.write_text(ARM3_URDF.read_text().replace('name="joint3"', 'name="elbow"').replace(
+        'joint="joint3"', 'joint="elbow"'))  # same file, a joint renamed
+    assert derive(urdf, out=tree / "gen", name="arm").joint_names[-1] == "elbow"
+    (tree / "moved").mkdir()
+    moved = tree / "moved" / "copy.urdf"
+    moved.write_text(urdf.read_text())  # another file, the same robot and joints
+    assert derive(moved, out=tree / "gen", name="arm").urdf["path"] == "copy.urdf"

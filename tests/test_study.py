@@ -107,7 +107,15 @@ def test_checkout_study_derives_a_stale_folder_in_place(tmp_path, monkeypatch, c
     monkeypatch.setattr(packaged, "is_checkout", lambda: True)
     _one_scenario(monkeypatch)
     monkeypatch.chdir(tmp_path)
-    assert main(["study", "--out", str(tmp_path / "out")]) == 0
+    argv = ["study", "--out", str(tmp_path / "out")]
+    if state == "edited":  # a file edited by hand is the user's: replaced only with --force
+        before = _snapshot(root)
+        assert main(argv) == 2
+        err = capsys.readouterr().err.splitlines()
+        assert err[-1].startswith("armdyn study: error: ") and "arm3.c changed" in err[-1]
+        assert _snapshot(root) == before and not (tmp_path / "out").exists()
+        argv.append("--force")
+    assert main(argv) == 0
     assert "[1/4] derived generated/arm3" in capsys.readouterr().out
     for f in (ROOT / "generated" / "arm3").iterdir():
         assert (root / "generated" / "arm3" / f.name).read_bytes() == f.read_bytes()

@@ -1,14 +1,16 @@
-"""Misspelled, misplaced and repeated URDF elements: a warning each, an error under strict.
+"""Misspelled, misplaced and repeated URDF elements: an error for a near-miss of an element
+that decides the dynamics, a note for the others, every one an error under strict.
 
 Every case is arm3.urdf with one text substitution, written into a temporary folder. Where
 the misspelled element is optional the model silently takes a default (urdfdom, and so
-Pinocchio, skip the element the same way): the tests show that the warning is the only
-sign of it.
+Pinocchio, skip the element the same way): the tests show that, under ``--lenient-urdf``,
+the warning is the only sign of it, which is why it is an error by default.
 """
 
 from __future__ import annotations
 
 import importlib.metadata
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -91,9 +93,22 @@ FAILING = {
 }
 
 
+NEAR_MISSES = set(CASES) - UNCHANGED
+"""Cases refused by default: exactly those whose model would silently differ."""
+
+
 def test_every_case_either_changes_the_model_or_not():
     assert {case for case, spec in CASES.items() if spec[4] is None} == UNCHANGED
     assert len(CASES) + len(FAILING) >= 10
+
+
+def _line(path: Path, tag: str, old: str, nth: int = 0) -> int:
+    """The 1-based line of the ``nth`` ``<tag`` (0: the first) from where ``_write`` put its
+    new text for ``old``."""
+    text = path.read_text()
+    starts = [m.start() for m in re.finditer(f"<{tag}[\\s/>]", text)
+              if m.start() >= ARM3.index(old)]
+    return text[:starts[nth]].count("\n") + 1
 
 
 def _write(tmp_path: Path, name: str, old: str, new: str) -> Path:
@@ -115,14 +130,36 @@ def arm3_tree():
     return load_tree(ARM3_URDF)
 
 
+@pytest.mark.parametrize("case", sorted(NEAR_MISSES))
+def test_near_miss_of_a_dynamics_element_is_an_error(case, tmp_path):
+    old, new, element, suggestion, _ = CASES[case]
+    path = _write(tmp_path, case, old, new)
+    tag = element.rsplit("<", 1)[1][:-1]
+    with pytest.raises(errors.UnknownElementError) as info:
+        load_tree(path)
+    err = info.value
+    where = f"{element} (line {_line(path, tag, old)})"
+    assert err.element == where and err.suggestion == suggestion
+    assert str(err).startswith(f"{path}: {where}: is not a URDF element (did you mean "
+                               f"<{suggestion}>?); rename it <{suggestion}>, or derive with "
+                               "--lenient-urdf to keep it as a warning")
+    assert "\n" not in str(err)
+
+
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_misspelled_element_warns_once(case, tmp_path, arm3_tree):
     old, new, element, suggestion, default = CASES[case]
     path = _write(tmp_path, case, old, new)
-    tree = load_tree(path)
-    assert len(tree.warnings) == 1, tree.warnings
+    if case not in NEAR_MISSES:
+        assert load_tree(path).warnings == load_tree(path, lenient_urdf=True).warnings
+    tree = load_tree(path, lenient_urdf=True)
+    massless = "link 'link1' has no mass but carries links with mass"  # link1 lost <inertial>
+    assert [w for w in tree.warnings if w.startswith(massless)] == (
+        [tree.warnings[1]] if case == "link_interial" else [])
+    assert len(tree.warnings) == 1 + (case == "link_interial"), tree.warnings
     line = tree.warnings[0]
-    assert "\n" not in line and line.startswith(f"{path.name}: {element}: ")
+    tag = element.rsplit("<", 1)[1][:-1]
+    assert "\n" not in line and line.startswith(f"{element} (line {_line(path, tag, old)}): ")
     if suggestion is not None:
         assert f"(did you mean <{suggestion}>?)" in line
     assert "it is ignored" in line
@@ -143,9 +180,13 @@ def test_strict_urdf_refuses_misspelled_element(case, tmp_path):
         load_tree(path, strict_urdf=True)
     err = info.value
     assert isinstance(err, errors.URDFStructureError)
-    assert err.element == element and err.suggestion == suggestion
-    assert str(err).startswith(f"{path}: {element}: ") and "\n" not in str(err)
-    assert "without --strict-urdf" in err.hint
+    tag = element.rsplit("<", 1)[1][:-1]
+    where = f"{element} (line {_line(path, tag, old)})"
+    assert err.element == where and err.suggestion == suggestion
+    assert str(err).startswith(f"{path}: {where}: ") and "\n" not in str(err)
+    assert err.hint.endswith("--lenient-urdf instead of --strict-urdf to keep it as a warning "
+                             "(the model then takes the default)" if case in NEAR_MISSES
+                             else "without --strict-urdf")
     if suggestion is not None:
         assert f"rename it <{suggestion}>" in err.hint
 
@@ -155,12 +196,14 @@ def test_missing_required_element_error_names_the_misspelling(case, tmp_path):
     old, new, element, suggestion, cls = FAILING[case]
     path = _write(tmp_path, case, old, new)
     with pytest.raises(cls) as info:
-        load_tree(path)
-    assert type(info.value) is cls
-    assert f"(note: {element} is not a URDF element (did you mean <{suggestion}>?))" in str(
-        info.value)
-    with pytest.raises(errors.UnknownElementError, match=f"did you mean <{suggestion}>"):
-        load_tree(path, strict_urdf=True)
+        load_tree(path, lenient_urdf=True)
+    assert isinstance(info.value, cls)  # the note keeps the error's class
+    tag = element.rsplit("<", 1)[1][:-1]
+    assert (f"(note: {element} (line {_line(path, tag, old)}) is not a URDF element (did you mean "
+            f"<{suggestion}>?))") in str(info.value)
+    for kwargs in ({}, {"strict_urdf": True}):  # by default, the misspelling is the error
+        with pytest.raises(errors.UnknownElementError, match=f"did you mean <{suggestion}>"):
+            load_tree(path, **kwargs)
 
 
 def test_unrelated_error_gets_no_note(tmp_path):
@@ -177,14 +220,14 @@ def test_misspelled_joint_under_robot_explains_no_movable_joint(tmp_path):
                     'type="continuous"><parent link="a"/><child link="b"/></jiont></robot>')
     with pytest.raises(errors.URDFStructureError) as info:
         load_tree(path)
-    assert str(info.value).endswith("(note: <robot> <jiont> is not a URDF element (did you "
-                                    "mean <joint>?))")
+    assert str(info.value).endswith("(note: <robot> <jiont> (line 1) is not a URDF element "
+                                    "(did you mean <joint>?))")
 
 
 def test_axsi_is_silent_for_pinocchio_too(tmp_path, arm3_tree):
     """The warning is all that tells: Pinocchio also takes x, so verify's checks agree."""
     path = _write(tmp_path, "axsi", J2_AXIS, '<axsi xyz="0 -1 0"/>')
-    tree = load_tree(path)
+    tree = load_tree(path, lenient_urdf=True)
     np.testing.assert_array_equal(tree.bodies[1].axis, [1.0, 0.0, 0.0])
     np.testing.assert_array_equal(arm3_tree.bodies[1].axis, [0.0, -1.0, 0.0])
     assert pin.buildModelFromUrdf(str(path)).joints[2].shortname() == "JointModelRX"
@@ -194,7 +237,8 @@ def test_axsi_is_silent_for_pinocchio_too(tmp_path, arm3_tree):
 
 def test_misspelled_dynamics_drops_the_damping(tmp_path):
     good = load_tree(_write(tmp_path, "good", J2_AXIS, J2_AXIS + '<dynamics damping="0.5"/>'))
-    bad = load_tree(_write(tmp_path, "bad", J2_AXIS, J2_AXIS + '<dynamcis damping="0.5"/>'))
+    bad = load_tree(_write(tmp_path, "bad", J2_AXIS, J2_AXIS + '<dynamcis damping="0.5"/>'),
+                    lenient_urdf=True)
     assert (good.bodies[1].damping, bad.bodies[1].damping) == (0.5, 0.0)
 
 
@@ -202,7 +246,7 @@ def test_misspelled_inertial_children_change_theta_like_pinocchio(tmp_path, arm3
     for case in ("inertial_orgin", "inertial_inertai", "link_interial"):
         old, new, *_ = CASES[case]
         path = _write(tmp_path, case, old, new)
-        tree = load_tree(path)
+        tree = load_tree(path, lenient_urdf=True)
         assert np.abs(tree.theta - arm3_tree.theta).max() > 0.1, case
         np.testing.assert_allclose(tree.theta, pinocchio_reference(path).theta, rtol=0,
                                    atol=1e-12)
@@ -210,6 +254,8 @@ def test_misspelled_inertial_children_change_theta_like_pinocchio(tmp_path, arm3
 
 # ---------------------------------------------------------------- zero mass, inertia 0.1
 
+MASSLESS_LINK1 = ("link 'link1' has no mass but carries links with mass; give it an <inertial> "
+                  "if that is not meant")
 ZERO_MASS = (L1_MASS + "\n      " + L1_INERTIA_FULL,
              '<mass value="0"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>')
 
@@ -223,7 +269,7 @@ def test_zero_mass_with_inertia_refused_or_kept(tmp_path):
     assert "--inertia-check warn" in str(info.value)
     tree = load_tree(path, inertia="warn")
     assert tree.warnings == ("link 'link1': the inertia is non-zero on a link of mass 0; "
-                             "kept as given (--inertia-check warn)",)
+                             "kept as given (--inertia-check warn)", MASSLESS_LINK1)
     np.testing.assert_allclose(tree.theta[10:20], [0, 0, 0, 0, 0.1, 0, 0.1, 0, 0, 0.1],
                                rtol=0, atol=1e-15)
     np.testing.assert_allclose(tree.theta, pinocchio_reference(path).theta, rtol=0, atol=1e-12)
@@ -233,7 +279,7 @@ def test_zero_mass_with_rounding_noise_inertia_is_accepted(tmp_path):
     noise = ('<mass value="0"/><inertia ixx="1e-13" ixy="0" ixz="0" iyy="1e-13" iyz="0" '
              'izz="1e-13"/>')
     tree = load_tree(_write(tmp_path, "noise", ZERO_MASS[0], noise))
-    assert tree.warnings == ()
+    assert tree.warnings == (MASSLESS_LINK1,)  # a massless link between two joints
 
 
 # ---------------------------------------------------------------- repeated elements
@@ -263,7 +309,8 @@ def test_repeated_element_warns_and_the_first_is_used(case, tmp_path):
     old, new, element, tag, first_only = DUPLICATES[case]
     path = _write(tmp_path, case, old, new)
     tree = load_tree(path)
-    assert tree.warnings == (f"{path.name}: {element}: has 2 <{tag}> elements; armdyn uses "
+    line = _line(path, tag, old, nth=1)
+    assert tree.warnings == (f"{element} (line {line}): has 2 <{tag}> elements; armdyn uses "
                              "the first, as urdfdom does",)
     if first_only is not None:  # the same file with the first of the two only
         single = load_tree(_write(tmp_path, case + "_single", old, first_only))
@@ -271,7 +318,8 @@ def test_repeated_element_warns_and_the_first_is_used(case, tmp_path):
     np.testing.assert_allclose(tree.theta, pinocchio_reference(path).theta, rtol=0, atol=1e-12)
     with pytest.raises(errors.DuplicateElementError) as info:
         load_tree(path, strict_urdf=True)
-    assert (info.value.element, info.value.tag, info.value.count) == (element, tag, 2)
+    assert (info.value.element, info.value.tag, info.value.count) == (
+        f"{element} (line {line})", tag, 2)
 
 
 def test_first_mass_wins_by_value(tmp_path):
@@ -349,11 +397,20 @@ def test_example_robot_data_has_no_false_findings():
 # ---------------------------------------------------------------- options and command line
 
 
-def test_strict_urdf_is_a_reading_option_only(tmp_path):
-    options = DeriveOptions(strict_urdf=True)
+@pytest.mark.parametrize("flag", ["strict_urdf", "lenient_urdf"])
+def test_strict_and_lenient_urdf_are_reading_options_only(flag):
+    options = DeriveOptions(**{flag: True})
     assert options.as_dict() == DeriveOptions().as_dict()
     assert options.command_flags() == ""
     assert generate_code(ARM3_URDF, options=options).files == generate_code(ARM3_URDF).files
+
+
+def test_strict_and_lenient_urdf_exclude_each_other(capsys):
+    with pytest.raises(errors.OptionError, match="--lenient-urdf"):
+        DeriveOptions(strict_urdf=True, lenient_urdf=True)
+    with pytest.raises(SystemExit):
+        cli_main(["derive", str(ARM3_URDF), "--strict-urdf", "--lenient-urdf"])
+    assert "not allowed with argument" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("case", sorted(CASES) + sorted(FAILING))
@@ -365,20 +422,32 @@ def test_cli_strict_urdf_exits_2_with_one_line(case, tmp_path, capsys):
     captured = capsys.readouterr()
     lines = captured.err.splitlines()
     assert captured.out == "" and len(lines) == 1, captured.err
-    assert lines[0].startswith(f"armdyn derive: error: {path}: {element}: ")
+    assert lines[0].startswith(f"armdyn derive: error: {path}: {element}")
     assert not out.exists()
 
 
-def test_cli_warns_without_strict_and_verify_refuses_with_it(tmp_path, capsys):
+def test_cli_refuses_a_near_miss_and_warns_with_lenient(tmp_path, capsys):
     path = _write(tmp_path, "axsi", J2_AXIS, '<axsi xyz="0 -1 0"/>')
     out = tmp_path / "out"
-    assert cli_main(["derive", str(path), "--out", str(out)]) == 0
+    line = _line(path, "axsi", J2_AXIS)
+    assert cli_main(["derive", str(path), "--out", str(out)]) == 2
+    assert capsys.readouterr().err.splitlines() == [
+        f"armdyn derive: error: {path}: joint 'joint2' <axsi> (line {line}): is not a URDF "
+        "element (did you mean <axis>?); rename it <axis>, or derive with --lenient-urdf to "
+        "keep it as a warning (the model then takes the default)"]
+    assert not out.exists()
+    assert cli_main(["derive", str(path), "--out", str(out), "--lenient-urdf"]) == 0
     err = capsys.readouterr().err.splitlines()
-    assert err == ["warning: axsi.urdf: joint 'joint2' <axsi>: is not a URDF element (did you "
-                   "mean <axis>?); it is ignored, so the axis defaults to (1, 0, 0)"]
-    assert cli_main(["verify", str(path), "--strict-urdf", "--states", "1"]) == 2
-    lines = capsys.readouterr().err.splitlines()
-    assert len(lines) == 1 and lines[0].startswith("armdyn verify: error: ")
+    assert err == [f"warning: {path.name}: joint 'joint2' <axsi> (line {line}): is not a URDF "
+                   "element (did you mean <axis>?); it is ignored, so the axis defaults to "
+                   "(1, 0, 0)"]
+    folder = out / "arm3"
+    assert cli_main(["verify", str(folder), "--states", "1"]) == 0  # not stale, no refusal
+    assert capsys.readouterr().err.splitlines() == err
+    for flags in ([], ["--strict-urdf"]):
+        assert cli_main(["verify", str(path), *flags, "--states", "1"]) == 2
+        lines = capsys.readouterr().err.splitlines()
+        assert len(lines) == 1 and lines[0].startswith("armdyn verify: error: ")
 
 
 def test_cli_process_strict_urdf(tmp_path):
@@ -388,7 +457,8 @@ def test_cli_process_strict_urdf(tmp_path):
                           text=True, timeout=60)
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr.splitlines() == [
-        f"armdyn derive: error: {path}: link 'link1' <inertial> <inertai>: is not a URDF "
-        "element (did you mean <inertia>?); rename it <inertia>, or derive without "
-        "--strict-urdf"]
+        f"armdyn derive: error: {path}: link 'link1' <inertial> <inertai> (line "
+        f"{_line(path, 'inertai', L1_INERTIA)}): is not a URDF element (did you mean <inertia>?); rename "
+        "it <inertia>, or derive with --lenient-urdf instead of --strict-urdf to keep it as a "
+        "warning (the model then takes the default)"]
     assert not (tmp_path / "out").exists()

@@ -10,6 +10,7 @@ import sys
 
 import pytest
 
+from armdyn.derive.pipeline import DeriveOptions
 from armdyn.derive.verify import CHECKS, format_report, run_checks
 from conftest import ARM3_GENERATED, ARM3_URDF
 
@@ -207,13 +208,61 @@ def test_verify_shows_what_reading_the_urdf_warned_about(tmp_path, capsys):
     bad = tmp_path / "axsi.urdf"
     bad.write_text(text.replace("<axis", "<axsi", 1))
     assert "<axsi" in bad.read_text()
-    code = main(["verify", str(bad), "--states", "2"])
+    code = main(["verify", str(bad), "--states", "2", "--lenient-urdf"])
     err = capsys.readouterr().err.splitlines()
     assert code == 0  # the model is consistent; the warning says it may not be the intended one
     assert [line for line in err if "<axsi>" in line and "did you mean <axis>" in line]
-    report = run_checks(bad, n_states=2)
-    assert any("<axsi>" in w for w in report.warnings)
+    report = run_checks(bad, n_states=2, options=DeriveOptions(lenient_urdf=True))
+    assert any(w.startswith("axsi.urdf: joint 'joint1' <axsi>") for w in report.warnings)
     assert "warnings" in report.as_dict()
+
+
+_ARM3 = ARM3_URDF.read_text()
+WARNING_URDFS = {
+    # id -> (old text, new text, derive flags, a phrase of the warning)
+    "vendor-element": ('<axis xyz="0 -1 0"/>', '<axis xyz="0 -1 0"/><joint_properties '
+                       'damping="0.1" friction="0"/>', [], "<joint_properties>"),
+    "misplaced-element": ('<link name="tip"/>', '<link name="tip"><calibration rising="0"/>'
+                          '</link>', [], "is not allowed in <link>"),
+    "gazebo-property": ('<link name="tip"/>', '<link name="tip"><mu1>0.2</mu1></link>', [],
+                        "Gazebo property"),
+    "repeated-element": ('<mass value="5.0"/>', '<mass value="5.0"/><mass value="6.0"/>', [],
+                         "has 2 <mass> elements"),
+    "near-miss-lenient": ('<axis xyz="0 -1 0"/>', '<axsi xyz="0 -1 0"/>', ["--lenient-urdf"],
+                          "did you mean <axis>"),
+    "unnamed-robot": ('<robot name="arm3">', "<robot>", [], "has no name"),
+    "impossible-inertia-kept": ('iyy="1.25" iyz="0" izz="1.25"', 'iyy="0.1" iyz="0" izz="1.25"',
+                                ["--inertia-check", "warn"], "triangle inequality"),
+    "massless-link": ('<mass value="5.0"/>\n      <inertia ixx="0" ixy="0" ixz="0" '
+                      'iyy="0.4166666666666667" iyz="0" izz="0.4166666666666667"/>',
+                      '<mass value="0"/>', [], "has no mass but carries"),
+    "massless-subtree": ('<mass value="15.0"/>\n      <inertia ixx="0" ixy="0" ixz="0" '
+                         'iyy="1.25" iyz="0" izz="1.25"/>', '<mass value="0"/>', [],
+                         "moves only massless links"),
+    "mimic-kept-independent": ('<child link="link2"/>', '<child link="link2"/><mimic '
+                               'joint="joint2"/>', [], "mimics 'joint2'"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(WARNING_URDFS))
+def test_a_folder_is_not_stale_right_after_a_derive_that_warned(case, tmp_path, capsys):
+    """The warnings recorded in the manifest name no file, so verify's re-derivation from
+    the folder's source.urdf gives the same bytes as the derive from the user's file."""
+    from armdyn.cli import main
+
+    old, new, flags, phrase = WARNING_URDFS[case]
+    assert old in _ARM3, case
+    (tmp_path / "robots").mkdir()
+    urdf = tmp_path / "robots" / "my_robot.urdf"
+    urdf.write_text(_ARM3.replace(old, new, 1))
+    assert main(["derive", str(urdf), "--out", str(tmp_path / "gen"), "--name", "mine",
+                 *flags]) == 0
+    warned = [w for w in capsys.readouterr().err.splitlines() if phrase in w]
+    assert warned and all(w.startswith("warning: my_robot.urdf: ") for w in warned), warned
+    report = run_checks(tmp_path / "gen" / "mine", n_states=2)
+    assert report.check("stale").passed and report.check("files").passed
+    assert report.passed, format_report(report)
+    assert [w for w in report.warnings if phrase in w] == [w[len("warning: "):] for w in warned]
 
 
 @pytest.mark.parametrize("drift", [False, True], ids=["same-toolchain", "other-casadi"])
