@@ -146,8 +146,6 @@ def _default_urdf() -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     """Derive (or load) UR5, solve, print the result; returns the exit status."""
-    from armdyn.derive import DeriveOptions, build_model, derive, load, load_tree
-
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--urdf", type=Path, help="default: example-robot-data's UR5")
     parser.add_argument("--model", type=Path, help="a folder derived with --derivatives")
@@ -156,10 +154,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--symbolic", action="store_true",
                         help="the symbolic CasADi graph with ipopt's exact Hessian")
     args = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory(prefix="armdyn-ur5-") as out:  # nothing left behind
+        return _run(args, out)
+
+
+def _run(args: argparse.Namespace, out: str) -> int:
+    from armdyn.derive import DeriveOptions, build_model, derive, load, load_tree
+
     if args.model is not None:
         model = load(args.model)
     else:
-        out = tempfile.mkdtemp(prefix="armdyn-ur5-")
         model = load(derive(args.urdf or _default_urdf(), out=out,
                             options=DeriveOptions(derivatives=True)))
     lim = limits(model.manifest)
@@ -178,7 +182,6 @@ def main(argv: list[str] | None = None) -> int:
     print("peak |dq| / velocity limit per joint:",
           np.array2string(np.abs(sol.dq).max(axis=0) / lim["velocity"], precision=2))
     return 0 if sol.status == "Solve_Succeeded" else 1
-
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -16,11 +16,19 @@ import numpy as np
 from ..derive.atomic import MARKER_KEY, ensure_replaceable, output_marker, write_folder
 from .consistent import consistent_estimate
 from .errors import LogError, ModelError
-from .excite import limits_of, optimize
+from .excite import cond_wb, limits_of, optimize
 from .filtering import DEFAULT_CUTOFF_HZ
 from .log import csv_text, read_log, samples
-from .normal import embed, normal_equations, ols_normal, predict, weighted_factor, wls_normal
-from .regression import armature_estimates, ident_model
+from .normal import (
+    cond_normal,
+    embed,
+    normal_equations,
+    ols_normal,
+    predict,
+    weighted_factor,
+    wls_normal,
+)
+from .regression import COND_DEFINITION, armature_estimates, ident_model
 from .source import DEFAULT_FRICTION, load_model
 from .urdf_out import body_of, identified_urdf
 
@@ -31,7 +39,7 @@ EXCITATION = "excitation.json"
 def identify(log: str | Path, model: str | Path, out: str | Path, *,
              friction: tuple[str, ...] = DEFAULT_FRICTION,
              cutoff_hz: float = DEFAULT_CUTOFF_HZ, validate: str | Path | None = None,
-             inertia: str = "strict") -> tuple[Path, dict]:
+             inertia: str = "strict", force: bool = False) -> tuple[Path, dict]:
     """Identify ``model``'s parameters from ``log`` and write ``out``.
 
     Writes ``estimates.json`` (OLS/WLS base parameters with σ, friction and offsets among
@@ -50,7 +58,7 @@ def identify(log: str | Path, model: str | Path, out: str | Path, *,
     from ..derive.verify import run_checks
     from . import report
 
-    ensure_replaceable(out, ESTIMATES)
+    ensure_replaceable(out, ESTIMATES, force=force)
     cm = load_model(model, friction, inertia)
     im = ident_model(cm)
     n, joints = im.nv, list(cm.joint_names)
@@ -75,7 +83,7 @@ def identify(log: str | Path, model: str | Path, out: str | Path, *,
         checked = run_checks(path)
     pred = {"WLS": predict(im, s.q, s.dq, s.ddq, embed(im, second.theta)),
             "consistent": predict(im, s.q, s.dq, s.ddq, cons.theta)}
-    doc = _estimates_doc(im, s, log, first, second, cons, pred, checked)
+    doc = _estimates_doc(im, s, log, first, second, cons, pred, checked, cond_normal(ne))
     files = {"identified.urdf": urdf,
              "torque.png": report.torque_figure(s.t, s.tau, pred, joints,
                                                 "identification log: measured and predicted"),
@@ -92,10 +100,10 @@ def identify(log: str | Path, model: str | Path, out: str | Path, *,
     files["report.md"] = report.report_md(doc, [f for f in files if f.endswith(".png")])
     files[ESTIMATES] = json.dumps({MARKER_KEY: output_marker("identification", files), **doc},
                                   indent=2) + "\n"
-    return write_folder(out, files, marker=ESTIMATES), doc
+    return write_folder(out, files, marker=ESTIMATES, force=force), doc
 
 
-def _estimates_doc(im, s, log, first, second, cons, pred, checked) -> dict:
+def _estimates_doc(im, s, log, first, second, cons, pred, checked, cond: float) -> dict:
     joints = list(im.model.joint_names)
     bodies = {}
     for b, j in enumerate(im.model.manifest.joints):
@@ -115,12 +123,18 @@ def _estimates_doc(im, s, log, first, second, cons, pred, checked) -> dict:
         "base": {"names": list(im.base_names), "ols": first.theta.tolist(),
                  "ols_std": first.std.tolist(), "wls": second.theta.tolist(),
                  "wls_std": second.std.tolist(), "consistent": cons.theta_base.tolist()},
-        "cond": {"ols": first.cond, "wls": second.cond},
+        "cond": cond, "cond_definition": COND_DEFINITION,
         "residual_rms": {"ols": first.residual_rms.tolist(), **rms},
-        "noise_sigma": second.sigma.tolist(),
+        "noise_sigma": second.noise.tolist(),
+        "wls_weights_sigma": second.sigma.tolist(),
         "consistent": {"names": list(im.names), "theta": cons.theta.tolist(),
-                       "success": cons.success, "message": cons.message, "cost": cons.cost,
+                       "success": cons.success, "converged": cons.success,
+                       "message": cons.message, "cost": cons.cost, "nfev": cons.nfev,
                        "bodies": bodies},
+        "warnings": [] if cons.success else [
+            f"the consistent estimate did not converge ({cons.message}, {cons.nfev} "
+            "evaluations): identified.urdf holds where the solver stopped; compare its "
+            "residuals with WLS's in report.md"],
         "friction": {j: {p: cons.theta[list(im.names).index(f"{j}.{p}")]
                          for p in ("fv", "fc", "offset") if f"{j}.{p}" in im.names}
                      for j in joints},
@@ -135,7 +149,8 @@ def _estimates_doc(im, s, log, first, second, cons, pred, checked) -> dict:
 def excite(model: str | Path, out: str | Path, *, harmonics: int = 5, base_hz: float = 0.1,
            duration: float | None = None, rate_hz: float = 100.0, seed: int = 0,
            margin: float = 0.1, maxiter: int = 100, starts: int = 1,
-           friction: tuple[str, ...] = DEFAULT_FRICTION) -> tuple[Path, dict]:
+           friction: tuple[str, ...] = DEFAULT_FRICTION,
+           force: bool = False) -> tuple[Path, dict]:
     """Optimize an excitation trajectory for ``model`` and write ``out``.
 
     Writes ``excitation.json`` (coefficients, limits with margins (effort limits on the
@@ -151,7 +166,7 @@ def excite(model: str | Path, out: str | Path, *, harmonics: int = 5, base_hz: f
     """
     from ..derive.errors import OptionError
 
-    ensure_replaceable(out, EXCITATION)
+    ensure_replaceable(out, EXCITATION, force=force)
     for flag, value in (("--base-frequency", base_hz), ("--rate", rate_hz)):
         if not value > 0:
             raise OptionError(flag, value, "give a positive frequency in Hz")
@@ -169,13 +184,16 @@ def excite(model: str | Path, out: str | Path, *, harmonics: int = 5, base_hz: f
                          f"by {ex.violation:.3g})", "check the URDF's effort and velocity "
                          "limits, or lower --margin")
     q, dq, ddq = ex.trajectory.sample(t)
+    cond = cond_wb(im, ex.trajectory, t)  # at the samples written: what identify will see
     joints = list(cm.joint_names)
     doc = {"model": {"name": cm.manifest.name, "folder": str(cm.folder)},
            "joints": joints, "seed": seed, "duration": duration, "rate_hz": rate_hz,
            "margin": margin, "trajectory": ex.trajectory.to_dict(),
-           "cond": ex.cond, "cond_initial": ex.cond_initial,
+           "cond": cond, "cond_definition": COND_DEFINITION,
+           "cond_grid": ex.cond, "cond_initial": ex.cond_initial,
            "cond_starts": list(ex.cond_starts), "cond_results": list(ex.cond_results),
-           "criterion": "log cond(W_b) over one period (columns unscaled)",
+           "criterion": "minimize log cond(W_b) on a grid of one period (cond_grid; "
+                        "cond_initial, cond_starts, cond_results on the same grid)",
            "limits": {"lower": limits.lo.tolist(), "upper": limits.hi.tolist(),
                       "velocity": limits.vel.tolist(), "acceleration": limits.acc.tolist(),
                       "effort": [x if np.isfinite(x) else None for x in limits.effort]},
@@ -185,4 +203,4 @@ def excite(model: str | Path, out: str | Path, *, harmonics: int = 5, base_hz: f
     files = {"trajectory.csv": csv_text(joints, t, q=q, dq=dq, ddq=ddq)}
     files[EXCITATION] = json.dumps({MARKER_KEY: output_marker("excitation", files), **doc},
                                    indent=2) + "\n"
-    return write_folder(out, files, marker=EXCITATION), doc
+    return write_folder(out, files, marker=EXCITATION, force=force), doc

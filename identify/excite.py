@@ -142,7 +142,8 @@ def _split(x: np.ndarray, n: int, H: int) -> tuple[np.ndarray, np.ndarray, np.nd
 
 
 def cond_wb(im: IdentModel, traj: Fourier, t: np.ndarray) -> float:
-    """cond(W_b) of the base regressor stacked over times ``t``."""
+    """cond(W_b) of the base regressor stacked over times ``t``
+    (:data:`identify.regression.COND_DEFINITION`)."""
     s = np.linalg.svd(im.stack_base(*traj.sample(t)), compute_uv=False)
     return float(s[0] / s[-1]) if s[-1] > 0 else np.inf
 

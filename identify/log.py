@@ -5,7 +5,8 @@ Two formats, with columns named after the model's joints (``model.joint_names``)
 - CSV with a header row: ``t`` (s), then ``q_<joint>`` (rad or m) and ``tau_<joint>``
   (N m or N) for every joint, optionally ``dq_<joint>`` and ``ddq_<joint>`` for every
   joint. Column order is free; other columns are ignored (a misspelled joint shows as a
-  missing column).
+  missing column). Fields are separated by commas, semicolons or tabs (the header's
+  separator is used); numbers use a decimal point.
 - ``.npz`` with arrays ``t`` (N,), ``q`` and ``tau`` (N, n), optionally ``dq`` and ``ddq``
   (N, n), columns in the model's joint order; an optional ``joint_names`` (n,) array must
   equal the model's.
@@ -15,6 +16,10 @@ forwards and backwards (``filtering.py``) and q differentiated; the filter's sta
 distorts both ends, so ``ceil(TRIM_CYCLES fs / cutoff)`` samples (0.4 s at 10 Hz) are
 dropped at each end: measured on a noise-free sinusoid at 1 kHz, the q̈ error is 3 % of
 its amplitude at 2 / cutoff from an end and 0.006 % at 4 / cutoff (tests/test_filtering.py).
+
+Errors name a sample one way: by its line in a CSV file (counted from 1, the header
+included, as an editor shows it) and its sample index (from 0, as in the arrays); in an
+``.npz`` by its sample index.
 """
 
 from __future__ import annotations
@@ -44,6 +49,7 @@ class MotionLog:
         t: (N,) strictly increasing times (s).
         q, tau: (N, n) positions (rad or m) and torques (N m or N; None for a trajectory).
         dq, ddq: (N, n) velocities and accelerations, or None when the log has none.
+        lines: (N,) each sample's line in a CSV file, or None for an ``.npz``.
     """
 
     path: str
@@ -52,6 +58,21 @@ class MotionLog:
     tau: np.ndarray | None
     dq: np.ndarray | None = None
     ddq: np.ndarray | None = None
+    lines: np.ndarray | None = None
+
+    def where(self, k: int) -> str:
+        """Sample ``k`` as errors name it: ``line 12 (sample 10)`` or ``sample 10``."""
+        return where(self.lines, k)
+
+
+def where(lines: np.ndarray | None, k: int) -> str:
+    """Sample ``k`` of a log with CSV ``lines`` (None for an ``.npz``), as errors name it."""
+    return f"sample {k}" if lines is None else f"line {int(lines[k])} (sample {k})"
+
+
+def _num(x: float) -> str:
+    """A number as a user wrote it: shortest round-trip decimal, never a numpy repr."""
+    return repr(float(x))
 
 
 @dataclass(frozen=True)
@@ -96,16 +117,17 @@ def read_log(path: str | Path, joint_names: list[str] | tuple[str, ...],
         raise LogError(path, f"has {have} but no {lack}", f"give both {have} and {lack} or "
                        "neither (then both are estimated by filtering)")
     t = arrays["t"]
+    lines = arrays.get("lines")
     if len(t) < 2:
         raise LogError(path, f"has {len(t)} sample(s)", "log at least a few periods of motion")
     step = np.diff(t)
     if not np.all(step > 0):
-        row = int(np.argmax(~(step > 0))) + 1
-        raise LogError(path, f"column 't': time does not increase at sample {row} "
-                       f"({t[row - 1]!r} then {t[row]!r})", "sort the log by time and drop "
-                       "repeated samples")
+        k = int(np.argmax(~(step > 0))) + 1
+        raise LogError(path, f"column 't', {where(lines, k)}: time does not increase "
+                       f"({_num(t[k - 1])} then {_num(t[k])})", "sort the log by time and "
+                       "drop repeated samples")
     return MotionLog(str(path), t, arrays["q"], arrays.get("tau"), arrays.get("dq"),
-                     arrays.get("ddq"))
+                     arrays.get("ddq"), lines)
 
 
 def samples(log: MotionLog, cutoff_hz: float = filtering.DEFAULT_CUTOFF_HZ,
@@ -157,10 +179,20 @@ def csv_text(joint_names, t: np.ndarray, **signals: np.ndarray) -> str:
     return "\n".join(lines) + "\n"
 
 
+_SEPARATORS = (",", ";", "\t")
+
+
 def _read_csv(path: Path, joint_names, required) -> dict[str, np.ndarray]:
     try:
         with path.open(newline="", encoding="utf-8") as fh:
-            rows = list(csv.reader(fh))
+            first = fh.readline()
+            sep = max(_SEPARATORS, key=first.count)
+            fh.seek(0)
+            reader = csv.reader(fh, delimiter=sep)
+            rows, lines = [], []
+            for row in reader:
+                rows.append(row)
+                lines.append(reader.line_num)
     except (OSError, UnicodeDecodeError, csv.Error) as err:
         raise LogError(path, f"cannot be read as CSV ({err})", "give a UTF-8 CSV file with "
                        "a header row") from err
@@ -170,6 +202,10 @@ def _read_csv(path: Path, joint_names, required) -> dict[str, np.ndarray]:
     index = {name: i for i, name in enumerate(header)}
     wanted = ["t", *(f"{k}_{j}" for k in required for j in joint_names)]
     missing = [c for c in wanted if c not in index]
+    if missing and len(header) == 1:
+        raise LogError(path, f"line 1: the header {_shown(header[0])} is one column",
+                       "separate the columns by commas, semicolons or tabs (t,q_<joint>,...,"
+                       "tau_<joint>,...)")
     if missing:
         raise LogError(path, f"has no column {missing[0]!r}" + (
             f" (and {len(missing) - 1} more missing)" if len(missing) > 1 else ""),
@@ -182,8 +218,9 @@ def _read_csv(path: Path, joint_names, required) -> dict[str, np.ndarray]:
         if absent:
             raise LogError(path, f"has some {k}_ columns but not {absent[0]!r}",
                            f"give {k}_<joint> for every joint or for none")
-    body = [r for r in rows[1:] if any(cell.strip() for cell in r)]
-    out: dict[str, np.ndarray] = {}
+    keep = [r for r in range(1, len(rows)) if any(cell.strip() for cell in rows[r])]
+    body = [rows[r] for r in keep]
+    out: dict[str, np.ndarray] = {"lines": np.array([lines[r] for r in keep], dtype=int)}
     for name in wanted + [f"{k}_{j}" for k in optional for j in joint_names]:
         col = index[name]
         values = np.empty(len(body))
@@ -194,13 +231,28 @@ def _read_csv(path: Path, joint_names, required) -> dict[str, np.ndarray]:
             except ValueError:
                 values[r] = np.nan
             if not np.isfinite(values[r]):
-                raise LogError(path, f"column {name!r}, row {r + 2}: {cell!r} is not a finite "
-                               "number", "fix or drop that sample")
+                comma = sep != "," and "," in cell and _is_number(cell.replace(",", "."))
+                raise LogError(path, f"column {name!r}, {where(out['lines'], r)}: "
+                               f"{_shown(cell)} is not a finite number",
+                               "write numbers with a decimal point (0.5, not 0,5)" if comma
+                               else "fix or drop that sample")
         out[name] = values
-    result = {"t": out["t"]}
+    result = {"t": out["t"], "lines": out["lines"]}
     for k in (*required, *optional):
         result[k] = np.column_stack([out[f"{k}_{j}"] for j in joint_names])
     return result
+
+
+def _shown(cell: str) -> str:
+    return repr(cell if len(cell) <= 40 else cell[:40] + "...")
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def _read_npz(path: Path, joint_names, required) -> dict[str, np.ndarray]:

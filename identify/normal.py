@@ -5,9 +5,8 @@ For N samples the stacked W_b is (N n, r): 10⁶ UR5 samples are 2.6 GB. WLS nee
 per joint j, G_j = W_jᵀ W_j (r, r), b_j = W_jᵀ τ_j (r,) and τ_jᵀ τ_j, W_j the rows of
 joint j. :func:`normal_equations` accumulates them over chunks of ``chunk`` samples (the
 regressor written into one reused, cache-sized buffer); :func:`wls_normal` gives the same
-estimate as :func:`identify.estimate.wls` from them (the condition number of the scaled
-W_b is √cond of the scaled Gram matrix; forming WᵀW squares the condition number, fine
-for the cond(W_b) ≲ 10⁴ of an excitation: relative rounding ~10⁻⁸).
+estimate as :func:`identify.estimate.wls` from them (forming WᵀW squares the condition
+number, fine for the cond(W_b) ≲ 10⁴ of an excitation: relative rounding ~10⁻⁸).
 """
 
 from __future__ import annotations
@@ -17,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .estimate import Estimate
+from .estimate import Estimate, joint_noise
 from .regression import IdentModel
 
 CHUNK = 2048
@@ -66,16 +65,22 @@ def _row_structure(im: IdentModel, cols: np.ndarray, states: int = 16) -> list[n
     return [np.flatnonzero(full[j] > 0) for j in range(n)]
 
 
-def _solve(G: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-    """(θ, G⁻¹, cond of the column-scaled W) by Cholesky of the scaled Gram matrix."""
+def _solve(G: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(θ, G⁻¹) by Cholesky of the column-scaled Gram matrix."""
     scale = np.sqrt(np.diag(G))
     scale[scale == 0] = 1.0
     Gs = G / np.outer(scale, scale)
     c = scipy.linalg.cho_factor(Gs)
     theta = scipy.linalg.cho_solve(c, b / scale) / scale
     inv = scipy.linalg.cho_solve(c, np.eye(len(b))) / np.outer(scale, scale)
-    ev = np.linalg.eigvalsh(Gs)
-    return theta, inv, float(np.sqrt(ev[-1] / ev[0]))
+    return theta, inv
+
+
+def cond_normal(ne: NormalEquations) -> float:
+    """cond(W_b) of the accumulated samples (:data:`identify.regression.COND_DEFINITION`):
+    √(λ_max / λ_min) of the unweighted, unscaled Gram matrix Σ_j W_jᵀ W_j."""
+    ev = np.linalg.eigvalsh(ne.G.sum(0))
+    return float(np.sqrt(ev[-1] / ev[0])) if ev[0] > 0 else float("inf")
 
 
 def _rss(ne: NormalEquations, theta: np.ndarray) -> np.ndarray:
@@ -86,25 +91,26 @@ def _rss(ne: NormalEquations, theta: np.ndarray) -> np.ndarray:
 def ols_normal(ne: NormalEquations) -> Estimate:
     """:func:`identify.estimate.ols` from normal equations."""
     n, r, N = ne.G.shape[0], ne.G.shape[1], ne.N
-    theta, inv, cond = _solve(ne.G.sum(0), ne.b.sum(0))
+    theta, inv = _solve(ne.G.sum(0), ne.b.sum(0))
     rss = np.maximum(_rss(ne, theta), 0.0)
     sigma2 = float(np.sum(rss) / max(N * n - r, 1))
     cov = sigma2 * inv
-    return Estimate("ols", theta, np.sqrt(np.diag(cov)), cov, np.sqrt(rss / N), cond,
-                    np.full(n, np.sqrt(sigma2)))
+    return Estimate("ols", theta, np.sqrt(np.diag(cov)), cov, np.sqrt(rss / N),
+                    np.full(n, np.sqrt(sigma2)), joint_noise(rss, N, r))
 
 
 def wls_normal(ne: NormalEquations) -> Estimate:
     """:func:`identify.estimate.wls` from normal equations (same θ, σ, cond, residuals)."""
     n, r, N = ne.G.shape[0], ne.G.shape[1], ne.N
-    theta, _, _ = _solve(ne.G.sum(0), ne.b.sum(0))
-    sigma = np.sqrt(np.maximum(_rss(ne, theta), 0.0) / max(N - r / n, 1.0))
+    theta, _ = _solve(ne.G.sum(0), ne.b.sum(0))
+    sigma = joint_noise(_rss(ne, theta), N, r)
     sigma = np.where(sigma > 0, sigma, max(float(sigma.max()), 1e-300))
     w2 = 1.0 / sigma ** 2
-    theta, inv, cond = _solve(np.einsum("j,jrs->rs", w2, ne.G), w2 @ ne.b)
+    theta, inv = _solve(np.einsum("j,jrs->rs", w2, ne.G), w2 @ ne.b)
     rss = np.maximum(_rss(ne, theta), 0.0)
     cov = float(np.sum(rss * w2) / max(N * n - r, 1)) * inv
-    return Estimate("wls", theta, np.sqrt(np.diag(cov)), cov, np.sqrt(rss / N), cond, sigma)
+    return Estimate("wls", theta, np.sqrt(np.diag(cov)), cov, np.sqrt(rss / N), sigma,
+                    joint_noise(rss, N, r))
 
 
 def weighted_factor(ne: NormalEquations, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

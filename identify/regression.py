@@ -18,6 +18,11 @@ from ..derive.params import base_parameters
 from .errors import ModelError
 from .estimate import Estimate
 
+COND_DEFINITION = ("cond(W_b) = sigma_max / sigma_min of the base regressor stacked over the "
+                   "samples: rows unweighted, columns unscaled, friction and offset columns "
+                   "included")
+"""The one condition number that ``armdyn excite`` and ``armdyn identify`` report."""
+
 
 @dataclass(frozen=True)
 class IdentModel:

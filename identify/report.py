@@ -54,13 +54,14 @@ def report_md(doc: dict, figures: list[str]) -> str:
              + (f", q̇ and q̈ estimated (zero-phase Butterworth, cutoff "
                 f"{doc['log']['cutoff_hz']:g} Hz, {doc['log']['trimmed']} samples dropped at "
                 "each end)" if doc["log"]["filtered"] else ", q̇ and q̈ as logged") + ".", "",
-             f"cond(W_b): OLS {doc['cond']['ols']:.4g}, WLS {doc['cond']['wls']:.4g}. "
+             f"cond(W_b) {doc['cond']:.4g} ({doc['cond_definition']}). "
              f"Consistent estimate: {doc['consistent']['message']} "
              f"(success: {doc['consistent']['success']}). `armdyn verify identified.urdf`: "
              + ("passed." if doc["verify"]["passed"] else
                 f"FAILED ({', '.join(doc['verify']['failed'])})."), "",
              "## Residual RMS per joint (N m)", "",
-             "| joint | OLS | WLS | consistent | noise σ (WLS) |", "|---|---|---|---|---|"]
+             "| joint | OLS | WLS | consistent | noise σ (WLS residuals) |",
+             "|---|---|---|---|---|"]
     for j, name in enumerate(doc["joints"]):
         r = doc["residual_rms"]
         lines.append(f"| {name} | {r['ols'][j]:.4g} | {r['wls'][j]:.4g} | "

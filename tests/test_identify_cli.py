@@ -67,8 +67,8 @@ def test_excite_is_deterministic_and_within_limits(tmp_path):
     assert doc["cond"] < doc["cond_initial"] and doc["violation"] <= 0
 
 
-def test_identify_end_to_end_arm3(tmp_path):
-    exc, _ = _excite(tmp_path, ARM3, "--duration", "30")
+def test_identify_end_to_end_arm3(tmp_path, capsys):
+    exc, exc_doc = _excite(tmp_path, ARM3, "--duration", "30")
     log, im, theta, sigma = _synthetic_log(tmp_path / "log.csv", ARM3, exc / "trajectory.csv")
     held_exc = tmp_path / "held"  # a second trajectory, held out for torque prediction
     assert main(["excite", ARM3, "--out", str(held_exc), "--harmonics", "3", "--iterations",
@@ -76,9 +76,21 @@ def test_identify_end_to_end_arm3(tmp_path):
     held, _, _, held_sigma = _synthetic_log(tmp_path / "held.csv", ARM3,
                                             held_exc / "trajectory.csv", seed=1)
     out = tmp_path / "ident"
+    capsys.readouterr()
     assert main(["identify", str(log), "--model", ARM3, "--out", str(out),
                  "--validate", str(held)]) == 0
     doc = json.loads((out / "estimates.json").read_text())
+    # one condition number, one definition: identify's on the log of excite's trajectory
+    # (q, dq, ddq as written) is excite's, to rounding
+    assert doc["cond_definition"] == exc_doc["cond_definition"]
+    np.testing.assert_allclose(doc["cond"], exc_doc["cond"], rtol=1e-6, atol=0)
+    assert f"cond(W_b) {doc['cond']:.4g};" in capsys.readouterr().out
+    report_md = (out / "report.md").read_text()
+    assert f"cond(W_b) {doc['cond']:.4g} ({doc['cond_definition']})" in report_md
+    for j, name in enumerate(doc["joints"]):  # the report's noise column is the WLS one
+        assert f" | {doc['noise_sigma'][j]:.4g} |" in next(
+            line for line in report_md.splitlines() if line.startswith(f"| {name} |"))
+    assert len(doc["warnings"]) == (0 if doc["consistent"]["converged"] else 1)
     assert sorted(p.name for p in out.iterdir()) == sorted(
         ["estimates.json", "identified.urdf", "report.md", "residual.png", "torque.png",
          "validation.png"])
@@ -100,6 +112,32 @@ def test_identify_end_to_end_arm3(tmp_path):
     ns, n = im.n_standard, im.nv
     np.testing.assert_allclose(back.theta_urdf[ns:ns + 2 * n], cons[ns:ns + 2 * n],
                                rtol=1e-12, atol=0)  # <dynamics damping friction>
+
+
+def test_identify_says_when_the_consistent_estimate_did_not_converge(tmp_path, capsys,
+                                                                   monkeypatch):
+    import dataclasses
+
+    import armdyn.identify.command as command
+
+    real = command.consistent_estimate
+
+    def capped(*args, **kwargs):  # what the solver's evaluation limit gives
+        return dataclasses.replace(real(*args, **kwargs), success=False,
+                                   message="The maximum number of function evaluations is "
+                                   "exceeded.")
+
+    monkeypatch.setattr(command, "consistent_estimate", capped)
+    exc, _ = _excite(tmp_path, ARM3, "--duration", "20")
+    log, *_ = _synthetic_log(tmp_path / "log.csv", ARM3, exc / "trajectory.csv")
+    capsys.readouterr()
+    out = tmp_path / "ident"
+    assert main(["identify", str(log), "--model", ARM3, "--out", str(out)]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("warning: the consistent estimate did not "
+                                               "converge (The maximum number"), err
+    doc = json.loads((out / "estimates.json").read_text())
+    assert doc["consistent"]["converged"] is False and doc["warnings"] == [err[0][9:]]
 
 
 def test_identify_refuses_a_foreign_out_before_any_work(tmp_path, capsys):

@@ -52,11 +52,21 @@ def test_npz_log(tmp_path):
 @pytest.mark.parametrize("text, match", [
     ("t,q_shoulder,q_elbow,tau_shoulder\n0,1,2,3\n", "no column 'tau_elbow'"),
     ("t,q_shoulder,q_elbow,tau_shoulder,tau_elbow\n0,1,2,3,4\n0.1,1,nan,3,4\n",
-     "column 'q_elbow', row 3: 'nan' is not a finite number"),
+     r"column 'q_elbow', line 3 \(sample 1\): 'nan' is not a finite number"),
     ("t,q_shoulder,q_elbow,tau_shoulder,tau_elbow\n0,1,2,3,4\n0.1,1,x,3,4\n",
-     "column 'q_elbow', row 3: 'x'"),
+     r"column 'q_elbow', line 3 \(sample 1\): 'x'"),
     ("t,q_shoulder,q_elbow,tau_shoulder,tau_elbow\n0,1,2,3,4\n0,1,2,3,4\n",
-     "column 't': time does not increase at sample 1"),
+     r"column 't', line 3 \(sample 1\): time does not increase \(0.0 then 0.0\)"),
+    ("t,q_shoulder,q_elbow,tau_shoulder,tau_elbow\n0,1,2,3,4\n\n\n0.08,1,2,3,4\n0.08,1,2,3,4\n",
+     r"column 't', line 6 \(sample 2\): time does not increase \(0.08 then 0.08\)"),
+    ("t,q_shoulder,q_elbow,tau_shoulder,tau_elbow\n0,1,2,3,4\n\n0.1,1,x,3,4\n",
+     r"column 'q_elbow', line 4 \(sample 1\): 'x'"),
+    ("t q_shoulder q_elbow tau_shoulder\n0 1 2 3\n",
+     "line 1: the header 't q_shoulder q_elbow tau_shoulder' is one column; separate the "
+     "columns by commas, semicolons or tabs"),
+    ("t;q_shoulder;q_elbow;tau_shoulder;tau_elbow\n0;1;2;3;4\n0,1;1;2;3;4\n",
+     r"column 't', line 3 \(sample 1\): '0,1' is not a finite number; write numbers with a "
+     r"decimal point \(0.5, not 0,5\)"),
     ("t,q_shoulder,q_elbow,tau_shoulder,tau_elbow,dq_shoulder\n0,1,2,3,4,5\n0.1,1,2,3,4,5\n",
      "some dq_ columns but not 'dq_elbow'"),
     ("t,q_shoulder,q_elbow,tau_shoulder,tau_elbow,dq_shoulder,dq_elbow\n0,1,2,3,4,5,6\n"
@@ -69,6 +79,18 @@ def test_csv_errors_name_file_and_column(tmp_path, text, match):
     with pytest.raises(LogError, match=match) as info:
         read_log(path, JOINTS)
     assert str(path) in str(info.value) and "\n" not in str(info.value)
+    assert "np." not in str(info.value)  # plain numbers, never numpy reprs
+
+
+@pytest.mark.parametrize("sep", [";", "\t"], ids=["semicolon", "tab"])
+def test_csv_with_semicolons_or_tabs_is_read(tmp_path, sep):
+    t, q, dq, ddq, tau = _signals(30)
+    path = tmp_path / "log.csv"
+    path.write_text(csv_text(JOINTS, t, q=q, tau=tau).replace(",", sep))
+    log = read_log(path, JOINTS)
+    np.testing.assert_array_equal(log.q, q)
+    np.testing.assert_array_equal(log.tau, tau)
+    np.testing.assert_array_equal(log.lines, np.arange(2, 32))
 
 
 @pytest.mark.parametrize("arrays, match", [

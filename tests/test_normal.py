@@ -7,6 +7,7 @@ import pytest
 
 from armdyn.identify import consistent_estimate, ident_model, limits_of, ols, random_trajectory, wls
 from armdyn.identify.normal import (
+    cond_normal,
     embed,
     normal_equations,
     ols_normal,
@@ -15,7 +16,7 @@ from armdyn.identify.normal import (
     wls_normal,
 )
 from armdyn.identify.source import load_model
-from conftest import ARM3_URDF
+from conftest import ARM3_URDF, example_robot_urdf
 
 
 @pytest.mark.parametrize("chunk", [37, 5000], ids=["chunks", "one-chunk"])
@@ -37,8 +38,29 @@ def test_wls_from_normal_equations_matches_dense(chunk):
     np.testing.assert_allclose(got.std, dense.std, rtol=1e-6, atol=0)
     np.testing.assert_allclose(got.sigma, dense.sigma, rtol=1e-8, atol=0)
     np.testing.assert_allclose(got.residual_rms, dense.residual_rms, rtol=1e-6, atol=0)
-    np.testing.assert_allclose(got.cond, dense.cond, rtol=1e-6, atol=0)
+    np.testing.assert_allclose(got.noise, dense.noise, rtol=1e-6, atol=0)
     np.testing.assert_allclose(got.sigma, [0.05, 0.5, 0.2], rtol=0.1, atol=0)
+
+
+@pytest.mark.parametrize("robot, truth", [
+    ("arm3", [0.5, 0.02, 0.005]),
+    ("ur5", [0.3, 0.3, 0.1, 0.01, 0.005, 0.002]),
+])
+def test_wls_noise_is_the_known_per_joint_noise(robot, truth):
+    """Noise σ per joint from the WLS residuals matches the noise put in; the OLS residuals
+    (the weights) overstate it on the quiet joints, whose fit the noisy joints spoil."""
+    urdf = ARM3_URDF if robot == "arm3" else example_robot_urdf("ur5_robot.urdf")
+    im = ident_model(load_model(urdf))
+    q, dq, ddq = random_trajectory(im, limits_of(im), harmonics=3, seed=5).sample(
+        np.arange(0, 20, 0.01))
+    rng = np.random.default_rng(9)
+    theta = im.theta_urdf.copy()
+    theta[im.n_standard:] = rng.uniform(0.1, 0.9, len(theta) - im.n_standard)
+    tau = (im.stack(q, dq, ddq) @ theta).reshape(-1, im.nv)
+    tau += np.asarray(truth) * rng.standard_normal(tau.shape)
+    est = wls_normal(normal_equations(im, q, dq, ddq, tau))
+    np.testing.assert_allclose(est.noise, truth, rtol=0.05, atol=0)
+    assert np.max(est.sigma / truth) > 1.5  # what the report showed before
 
 
 def test_ols_factor_and_predictions_match_dense():
@@ -56,7 +78,8 @@ def test_ols_factor_and_predictions_match_dense():
     scale = np.abs(dense.theta).max()
     np.testing.assert_allclose(got.theta, dense.theta, rtol=0, atol=1e-8 * scale)
     np.testing.assert_allclose(got.std, dense.std, rtol=1e-6, atol=0)
-    np.testing.assert_allclose(got.cond, dense.cond, rtol=1e-6, atol=0)
+    np.testing.assert_allclose(got.noise, dense.noise, rtol=1e-6, atol=0)
+    np.testing.assert_allclose(cond_normal(ne), np.linalg.cond(W_b), rtol=1e-6, atol=0)
     np.testing.assert_allclose(predict(im, q, dq, ddq, theta, chunk=300),
                                (W @ theta).reshape(-1, im.nv), rtol=0, atol=1e-12 * scale)
     np.testing.assert_allclose(predict(im, q, dq, ddq, embed(im, dense.theta)),

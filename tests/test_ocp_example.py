@@ -77,3 +77,14 @@ def test_min_effort_motion_converges_and_the_dynamics_hold(example, ur5):
     assert np.all(np.abs(sol.tau) <= lim["effort"] * (1 + slack))
     # the velocity limit is active: the bounds shaped the motion, not only held by chance
     assert np.max(np.abs(sol.dq) / lim["velocity"]) > 0.99
+
+
+def test_example_leaves_nothing_in_the_temporary_folder(example, tmp_path, monkeypatch,
+                                                         capsys):
+    """It derives UR5 into a temporary folder of its own and removes it when done."""
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    example.main(["--knots", "6", "--horizon", "1.0"])
+    assert "iterations" in capsys.readouterr().out
+    assert list(tmp_path.iterdir()) == []
