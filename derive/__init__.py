@@ -12,6 +12,7 @@ _EXPORTS = {
     "CompilerError": "errors",
     "DeriveOptions": "pipeline",
     "DuplicateElementError": "errors",
+    "DynamicsError": "errors",
     "GeneratedCode": "codegen",
     "GeneratedCodeError": "errors",
     "KinematicTree": "tree",

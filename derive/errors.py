@@ -127,14 +127,24 @@ class OptionError(ArmdynError):
         super().__init__(f"{option}={plain(value)!r}: {hint}")
 
 
-class NotPositiveDefiniteError(OptionError):
+class DynamicsError(ArmdynError):
+    """The dynamics have no answer at the given state and parameters (not a bad option:
+    a simulation that reaches such a state has blown up)."""
+
+
+class NotPositiveDefiniteError(DynamicsError):
     """M(q; θ) is not positive definite, so there is no q̈: θ is not physically consistent,
-    or joints move only massless links (``NAME_forward_dynamics`` returned −3)."""
+    or joints move only massless links (``NAME_forward_dynamics`` returned −3).
+
+    Attributes:
+        entry_point: the function that found it.
+    """
 
     def __init__(self, entry_point: str) -> None:
-        super().__init__("theta", f"{entry_point}: M(q; theta) is not positive definite",
-                         "pass physically consistent parameters (positive masses and "
-                         "inertias; no massless subtree)")
+        self.entry_point = entry_point
+        super().__init__(f"theta: {entry_point}: M(q; theta) is not positive definite; pass "
+                         "physically consistent parameters (positive masses and inertias; "
+                         "no massless subtree)")
 
 
 class GeneratedCodeError(ArmdynError):

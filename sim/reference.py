@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..derive.errors import OptionError
+from ..derive.errors import DynamicsError, OptionError
 from .baselines import LAWS
 from .config import CONTROLLERS, INTEGRATORS, Result, RunConfig, finalize
 from .controller import RobustAdaptive
@@ -77,7 +77,7 @@ def run_reference(cfg: RunConfig) -> Result:
         try:
             for _ in range(cfg.substeps):
                 q, dq = step(q, dq, tau, h)
-        except (np.linalg.LinAlgError, OptionError):  # NaN or singular M: blown up
+        except (np.linalg.LinAlgError, DynamicsError):  # NaN or singular M: blown up
             status, m = 3, k + 1
             break
         if ctrl is not None:

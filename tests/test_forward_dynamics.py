@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from test_robots import ROBOTS as MORE_ROBOTS
 
-from armdyn.derive.errors import NotPositiveDefiniteError, OptionError
+from armdyn.derive.errors import DynamicsError, NotPositiveDefiniteError, OptionError
 from armdyn.derive.forward import ltdl_factor, ltdl_solve
 from armdyn.derive.loader import load
 from armdyn.derive.pipeline import DeriveOptions, derive
@@ -134,11 +134,13 @@ def test_out_and_bad_input(derived):
 
 def test_not_positive_definite_mass_matrix_is_refused(derived):
     """θ = −θ₀ makes M = −M₀: the C returns NOT_PD_STATUS (its factorization's first pivot
-    is negative), reported as one OptionError naming theta, and out= is left untouched."""
+    is negative), reported as one DynamicsError naming theta (not an OptionError: the
+    state, not an option, is at fault), and out= is left untouched."""
     model = load(derived)
     n = model.nv
     out = np.full(n, 7.0)
     with pytest.raises(NotPositiveDefiniteError, match="theta.*not positive definite") as info:
         model.forward_dynamics(np.zeros(n), np.zeros(n), np.ones(n), -model.theta, out=out)
-    assert "\n" not in str(info.value)
+    assert "\n" not in str(info.value) and not isinstance(info.value, OptionError)
+    assert isinstance(info.value, DynamicsError) and info.value.entry_point == "forward_dynamics"
     np.testing.assert_array_equal(out, np.full(n, 7.0))
