@@ -458,7 +458,7 @@ def test_cli_process_strict_urdf(tmp_path):
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr.splitlines() == [
         f"armdyn derive: error: {path}: link 'link1' <inertial> <inertai> (line "
-        f"{_line(path, 'inertai', L1_INERTIA)}): is not a URDF element (did you mean <inertia>?); rename "
-        "it <inertia>, or derive with --lenient-urdf instead of --strict-urdf to keep it as a "
-        "warning (the model then takes the default)"]
+        f"{_line(path, 'inertai', L1_INERTIA)}): is not a URDF element (did you mean "
+        "<inertia>?); rename it <inertia>, or derive with --lenient-urdf instead of "
+        "--strict-urdf to keep it as a warning (the model then takes the default)"]
     assert not (tmp_path / "out").exists()
