@@ -13,7 +13,8 @@ import argparse
 import sys
 import time
 
-from .scenario import ROBUST_NAMES, available
+from .law_names import ROBUST_NAMES
+from .scenario import available
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

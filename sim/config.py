@@ -7,26 +7,22 @@ RunConfig and return a Result with the same fields, so they can be compared arra
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any, Literal, get_args
 
 import numpy as np
 
 from ..derive.loader import CompiledModel
 from .fuzzy import FuzzyConfig
+from .law_names import Controller, GainSource
 from .trajectory import Sinusoids
 
-CONTROLLERS = ("none", "robust", "slotine-li", "computed-torque", "pd-gravity")
-"""Control laws, in the order of simloop.h's ARMDYN_CTRL_*: ``none``: tau = 0 (free motion);
-``robust``: Spong's law (Eq. 7, 9, 10); ``slotine-li``: Slotine-Li adaptive control;
-``computed-torque`` and ``pd-gravity``: the non-adaptive baselines with theta0
-(docs/controller.md, "Baselines")."""
 EPS_MIN = 0.01
 """Default floor of the boundary layer eps (RunConfig and scenario files alike)."""
-GAINS = ("fixed", "fuzzy")
-"""Adaptation gain L: a constant, or the fuzzy controller of Table 1."""
-INTEGRATORS = ("rk4", "semi-implicit-euler")
-"""Plant integrators, in the order of simloop.h's ARMDYN_INT_*: classical RK4 (four
+Integrator = Literal["rk4", "semi-implicit-euler"]
+"""A plant integrator, in the order of simloop.h's ARMDYN_INT_*: classical RK4 (four
 evaluations of the dynamics per substep; the default) or semi-implicit Euler (one; first
 order, for long sweeps; accuracy measured in docs/controller.md, "Plant integrator")."""
+INTEGRATORS: tuple[Integrator, ...] = get_args(Integrator)
 
 
 @dataclass(frozen=True)
@@ -41,9 +37,9 @@ class RunConfig:
         t_end: horizon, s.
         dt: control period, s (zero-order hold in between).
         substeps: integrator steps per control period.
-        integrator: one of INTEGRATORS.
+        integrator: the plant's integrator.
         q0, dq0: initial state, rad and rad/s.
-        controller: one of CONTROLLERS.
+        controller: the law (:data:`sim.law_names.Controller`).
         gamma: Slotine-Li's adaptation gains, the diagonal of Gamma: a scalar or (p,), each
             in (its parameter's unit)^2 / J (see ``sim.baselines.scaled_gamma``).
         Kd: diagonal of K_D, N m s/rad.
@@ -55,7 +51,7 @@ class RunConfig:
         layer_room: the layer guard of Spong's law, 1/s (0: off; > 0: each sample uses
             eps >= rho_hat^2 |L0^-1 Y|_F^2 / layer_room, M0(q) = L0 L0^T the nominal M;
             ``sim.tuning.layer_room`` derives it, docs/controller.md).
-        gain: one of GAINS.
+        gain: Spong's adaptation gain, a constant or fuzzy (:data:`sim.law_names.GainSource`).
         L: the fixed adaptation gain (used when gain == "fixed").
         fuzzy: the fuzzy gain's configuration (used when gain == "fuzzy").
         tau_max: torque limits, N m, or None.
@@ -74,10 +70,10 @@ class RunConfig:
     t_end: float = 10.0
     dt: float = 1e-3
     substeps: int = 1
-    integrator: str = "rk4"
+    integrator: Integrator = "rk4"
     q0: np.ndarray | None = None
     dq0: np.ndarray | None = None
-    controller: str = "robust"
+    controller: Controller = "robust"
     gamma: float | np.ndarray = 0.0
     Kd: np.ndarray | None = None
     Lam: np.ndarray | None = None
@@ -86,7 +82,7 @@ class RunConfig:
     eps_k: float = 1.0
     eps_min: float = EPS_MIN
     layer_room: float = 0.0
-    gain: str = "fixed"
+    gain: GainSource = "fixed"
     L: float = 1.0
     fuzzy: FuzzyConfig = field(default_factory=FuzzyConfig)
     tau_max: np.ndarray | None = None
@@ -96,7 +92,7 @@ class RunConfig:
     q_limit: float = 10.0
     dq_limit: float = 100.0
     label: str = "run"
-    derived: dict | None = field(default=None, compare=False)
+    derived: dict[str, Any] | None = field(default=None, compare=False)
 
     @property
     def n(self) -> int:

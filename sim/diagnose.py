@@ -109,7 +109,7 @@ def sampled_radius(M: np.ndarray, Mhat: np.ndarray, K: np.ndarray, lam: np.ndarr
         K: (..., n, n) velocity-error gain on r (K_D, plus g Y Yᵀ for the robust term), N m s.
         lam: (n,) diagonal of Λ, 1/s.
         dt: control period, s.
-        law: the controller (``sim.config.CONTROLLERS``): which D and B (module docstring).
+        law: the controller (``sim.law_names.Controller``): which D and B (module docstring).
 
     Returns:
         (...) radii.

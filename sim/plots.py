@@ -8,7 +8,7 @@
   marker and line style per law; a law the sweep does not vary (the fuzzy law in an L
   sweep, the baselines in an L or eps_min sweep) is a horizontal line per joint.
 
-Every law of :data:`sim.scenario.CONTROLLER_NAMES` has a style and a label (:data:`LAWS`).
+Every law of :data:`sim.law_names.CONTROLLER_NAMES` has a style and a label (:data:`LAWS`).
 
 A diverged run is drawn up to its last logged sample, which is marked with a black x; its
 legend entry says when it diverged and the diagnosed cause. In a sweep figure its value is
@@ -32,7 +32,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from .config import Result  # noqa: E402
-from .scenario import CONTROLLER_NAMES, ROBUST_NAMES, RunSpec, Scenario  # noqa: E402
+from .law_names import CONTROLLER_NAMES, ROBUST_NAMES  # noqa: E402
+from .scenario import RunSpec, Scenario  # noqa: E402
 
 LAWS = {
     "fixed": ("fixed L", {"color": "tab:blue", "ls": "-"}, "o"),

@@ -11,8 +11,9 @@ import numpy as np
 
 from ..derive.errors import DynamicsError, OptionError
 from .baselines import LAWS
-from .config import CONTROLLERS, INTEGRATORS, Result, RunConfig, finalize
+from .config import INTEGRATORS, Result, RunConfig, finalize
 from .controller import RobustAdaptive
+from .law_names import CONTROLLERS
 from .plant import Plant
 
 

@@ -28,6 +28,7 @@ from .config import EPS_MIN, INTEGRATORS, RunConfig
 from .derived import Design, design, loaded
 from .errors import ScenarioError
 from .fuzzy import FuzzyConfig, is_finite_number
+from .law_names import CONTROLLER_NAMES, ROBUST_NAMES, loop_law
 from .tuning import layer_room
 
 PAPER = ("paper-cos", "paper-sin")
@@ -37,10 +38,6 @@ SWEEPS = ("sweep-L", "sweep-payload", "sweep-eps")
 ARMS = ("arms-ur5", "arms-panda", "arms-kinova", "arms-z1")
 """The paper's question on real arms (``--scenario arms``; not in ``all``, which stays the
 paper's fast study on arm3): every law on four example-robot-data arms."""
-CONTROLLER_NAMES = ("fixed", "fuzzy", "slotine-li", "computed-torque", "pd-gravity")
-"""Scenario law names: Spong's law with a fixed or fuzzy L, and the baselines
-(docs/controller.md); RunConfig.controller is ``robust`` for the first two, else the name."""
-ROBUST_NAMES = ("fixed", "fuzzy")
 SWEEP_KEYS = ("L", "payload", "eps_min")
 
 _TOP = {"description", "extends", "model", "payload", "trajectory", "initial", "t_end", "dt",
@@ -483,8 +480,7 @@ def _run_config(sc: Scenario, model: CompiledModel, ctrl: dict, override: dict,
     theta, rho0, eps0, eps_min, record = loaded(sc.path, s, model, d)
     room = layer_room(d.loop, d.Lam) if s.get("layer_guard", False) else 0.0
     noise = s.get("noise", {})
-    fixed = ctrl["name"] == "fixed"
-    name = "robust" if ctrl["name"] in ROBUST_NAMES else ctrl["name"]
+    name, gain = loop_law(ctrl["name"])
     gamma: float | np.ndarray = 0.0
     if name == "slotine-li":
         g = ctrl["gamma"]
@@ -497,7 +493,7 @@ def _run_config(sc: Scenario, model: CompiledModel, ctrl: dict, override: dict,
         Kd=d.Kd.copy(), Lam=d.Lam.copy(), rho0=rho0, eps0=eps0,
         eps_k=float(s.get("eps_k", 1.0)), eps_min=eps_min,
         layer_room=room,
-        gain="fixed" if fixed else "fuzzy", L=float(ctrl.get("L", 1.0)),
+        gain=gain, L=float(ctrl.get("L", 1.0)),
         fuzzy=FuzzyConfig(**ctrl.get("fuzzy", {})),
         tau_max=None if s.get("tau_max") is None else np.asarray(
             _vec3(sc.path, "tau_max", s["tau_max"], n)),

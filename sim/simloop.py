@@ -18,8 +18,9 @@ import numpy as np
 
 from ..derive.cache import compile_cached
 from ..derive.errors import CompilerError, GeneratedCodeError, OptionError
-from .config import CONTROLLERS, GAINS, INTEGRATORS, Result, RunConfig, finalize
+from .config import INTEGRATORS, Result, RunConfig, finalize
 from .fuzzy import AXES_MODES, CFuzzy, c_struct
+from .law_names import CONTROLLERS, GAINS
 
 CSRC = Path(__file__).resolve().parent / "csrc"
 SOURCES = ("simloop.c", "fuzzy.c")

@@ -12,9 +12,10 @@ import json
 
 import pytest
 
+from armdyn.sim.law_names import CONTROLLER_NAMES
 from armdyn.sim.metrics import run_metrics
 from armdyn.sim.models import example_robot_urdf
-from armdyn.sim.scenario import ARMS, CONTROLLER_NAMES, load_scenario, resolve, runs
+from armdyn.sim.scenario import ARMS, load_scenario, resolve, runs
 from armdyn.sim.study import simulate
 
 ADAPTIVE = ("fixed", "fuzzy", "slotine-li")

@@ -15,8 +15,8 @@ import pytest
 
 from armdyn.derive.errors import OptionError
 from armdyn.sim.baselines import SCALE_FLOOR, ComputedTorque, PDGravity, SlotineLi, scaled_gamma
-from armdyn.sim.config import CONTROLLERS
 from armdyn.sim.errors import ScenarioError
+from armdyn.sim.law_names import CONTROLLERS
 from armdyn.sim.reference import run_reference
 from armdyn.sim.scenario import load_scenario, runs
 from armdyn.sim.simloop import run_c
