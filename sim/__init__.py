@@ -17,6 +17,7 @@ _EXPORTS = {
     "RunSpec": "scenario",
     "Scenario": "scenario",
     "ScenarioError": "errors",
+    "ScenarioSettings": "scenario_settings",
     "Sinusoids": "trajectory",
     "SlotineLi": "baselines",
     "WorkerError": "errors",

@@ -5,20 +5,26 @@ gains) into arrays and checks the sampled loop before anything runs; :func:`load
 adds what depends on the payload (true θ, the bound ρ, ρ̂(0), the layer floor, the effort
 check). Every value used is recorded (``record``), JSON-ready, for metrics.json and the
 printed summary. The math is in :mod:`sim.tuning` and :mod:`sim.payload`.
+
+The settings are a :class:`sim.scenario_settings.ScenarioSettings`, or the JSON object of a
+scenario (then parsed here, with the same checks).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from ..derive.loader import CompiledModel
 from .config import EPS_MIN
 from .errors import ScenarioError
+from .parse_settings import parse_payload, parse_settings
 from .payload import add_to_body, link_placements, payload_block, robot_mass, tool_body
+from .scenario_settings import PerJoint, ScenarioSettings
 from .trajectory import Sinusoids
 from .tuning import (
     MARGIN,
@@ -31,12 +37,19 @@ from .tuning import (
     sampled_loop,
 )
 
+Settings = ScenarioSettings | Mapping[str, Any]
+"""Typed settings, or a scenario's JSON object."""
 
-def _vec(value: object, n: int) -> np.ndarray:
+
+def _typed(path: object, s: Settings) -> ScenarioSettings:
+    return s if isinstance(s, ScenarioSettings) else parse_settings(path, s)
+
+
+def _vec(value: PerJoint, n: int) -> np.ndarray:
     return np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
 
 
-def _list(x: np.ndarray) -> list[float]:
+def _list(x: np.ndarray | tuple[float, ...]) -> list[float]:
     return [float(v) for v in np.asarray(x).ravel()]
 
 
@@ -63,42 +76,40 @@ class Design:
     record: dict[str, Any] = field(default_factory=dict)
 
 
-def reference(path: object, s: dict, model: CompiledModel) -> tuple[Sinusoids, dict]:
+def reference(path: object, s: Settings, model: CompiledModel) -> tuple[Sinusoids, dict]:
     """The reference of settings ``s``: given amplitudes, or from the joint limits."""
-    n, tr = model.nv, s["trajectory"]
-    if "fraction" not in tr:
-        base = Sinusoids.paper(tr["kind"], 1.0, n, float(tr.get("omega", 1.0)))
-        traj = Sinusoids(_vec(tr.get("offset", 0.0), n), _vec(tr["amplitude"], n),
+    n, tr = model.nv, _typed(path, s).trajectory
+    if tr.fraction is None:
+        base = Sinusoids.paper(tr.kind, 1.0, n, tr.omega)
+        # parse_settings: without fraction, an amplitude and a numeric offset are given
+        traj = Sinusoids(_vec(cast(PerJoint, tr.offset), n), _vec(cast(PerJoint, tr.amplitude), n),
                          base.w, base.phi)
         return traj, {"source": "given"}
     joints = [JointRoom.from_manifest(j) for j in model.manifest.joints]
     names = [j.name for j in joints]
-    for i, name in enumerate(tr.get("hold", [])):
+    for i, name in enumerate(tr.hold):
         if name not in names:
             raise ScenarioError(path, f"trajectory.hold[{i}]", f"{name!r} is no joint of the "
                                 f"model; its joints are {', '.join(names)}")
-    offset = tr.get("offset", "middle")
-    c = None if offset == "middle" else _vec(offset, n)
+    c = None if tr.offset == "middle" else _vec(tr.offset, n)
     if c is not None:
         for i, (j, ci) in enumerate(zip(joints, c, strict=True)):
             if j.lower is not None and j.upper is not None and not j.lower <= ci <= j.upper:
                 raise ScenarioError(path, "trajectory.offset", f"joint {j.name!r} (entry {i}) "
                                     f"at {ci:g} is outside its range [{j.lower:g}, "
                                     f"{j.upper:g}]; give an offset inside it or 'middle'")
-    traj = reference_from_limits(joints, tr["kind"], float(tr["fraction"]),
-                                 float(tr.get("omega", 1.0)),
-                                 float(tr.get("velocity_fraction", 0.5)), c,
-                                 tuple(tr.get("hold", ())))
-    return traj, {"source": "joint limits", "fraction": float(tr["fraction"]),
-                  "velocity_fraction": float(tr.get("velocity_fraction", 0.5)),
+    traj = reference_from_limits(joints, tr.kind, tr.fraction, tr.omega, tr.velocity_fraction,
+                                 c, tr.hold)
+    return traj, {"source": "joint limits", "fraction": tr.fraction,
+                  "velocity_fraction": tr.velocity_fraction,
                   "omega": float(traj.w[0]), "offset": _list(traj.c),
-                  "amplitude": _list(traj.A), "hold": list(tr.get("hold", []))}
+                  "amplitude": _list(traj.A), "hold": list(tr.hold)}
 
 
-def initial_state(s: dict, traj: Sinusoids, n: int) -> tuple[np.ndarray, np.ndarray]:
+def initial_state(s: ScenarioSettings, traj: Sinusoids, n: int) -> tuple[np.ndarray, np.ndarray]:
     """q0, dq0 of ``initial``: on-trajectory (at rest at q_d(0)), matched (q_d(0), q̇_d(0)),
     rest-at-zero, or given."""
-    init = s.get("initial", "on-trajectory")
+    init = s.initial
     qd, dqd, _ = traj(0.0)
     if init == "on-trajectory":
         return qd, np.zeros(n)
@@ -106,10 +117,10 @@ def initial_state(s: dict, traj: Sinusoids, n: int) -> tuple[np.ndarray, np.ndar
         return qd, dqd
     if init == "rest-at-zero":
         return np.zeros(n), np.zeros(n)
-    return _vec(init.get("q", 0.0), n), _vec(init.get("dq", 0.0), n)
+    return _vec(init.q, n), _vec(init.dq, n)
 
 
-def design(path: object, s: dict, model: CompiledModel) -> Design:
+def design(path: object, s: Settings, model: CompiledModel) -> Design:
     """The shared settings of scenario settings ``s`` on ``model``, checked.
 
     Raises:
@@ -117,40 +128,43 @@ def design(path: object, s: dict, model: CompiledModel) -> Design:
             is not stable with the margin at ``dt`` (the message names the bandwidth or the
             gain factor and the dt that would pass).
     """
-    n, dt = model.nv, float(s["dt"])
+    s = _typed(path, s)
+    n, dt = model.nv, s.dt
     traj, rec_traj = reference(path, s, model)
     q0, dq0 = initial_state(s, traj, n)
-    if "bandwidth_hz" in s:
-        Kd, Lam = bandwidth_gains(model.mass_matrix(q0), float(s["bandwidth_hz"]))
-        gains = {"source": "bandwidth_hz", "bandwidth_hz": float(s["bandwidth_hz"])}
+    gains: dict[str, Any]
+    if s.bandwidth_hz is not None:
+        Kd, Lam = bandwidth_gains(model.mass_matrix(q0), s.bandwidth_hz)
+        gains = {"source": "bandwidth_hz", "bandwidth_hz": s.bandwidth_hz}
         derived = ["Kd", "Lambda"]
     else:
-        Kd, Lam = _vec(s["Kd"], n), _vec(s["Lambda"], n)
+        # parse_settings: without bandwidth_hz, both Kd and Lambda are given
+        Kd, Lam = _vec(cast(PerJoint, s.Kd), n), _vec(cast(PerJoint, s.Lambda), n)
         gains = {"source": "given"}
         derived = []
     if rec_traj["source"] != "given":
         derived.append("trajectory")
     gains.update({"Kd": _list(Kd), "Lambda": _list(Lam)})
-    loop = sampled_loop(model, Kd, Lam, dt, traj, float(s["t_end"]), q0)
+    loop = sampled_loop(model, Kd, Lam, dt, traj, s.t_end, q0)
     if not loop.ok:
         raise _unstable(path, s, loop)
     gamma = None
-    if s.get("eps_min") == "derived":
-        gamma = layer_gain_limit(model, Kd, Lam, dt, traj, float(s["t_end"]))
+    if s.eps_min == "derived":
+        gamma = layer_gain_limit(model, Kd, Lam, dt, traj, s.t_end)
     record = {"robot": model.manifest.robot_name, "nv": n, "n_params": model.n_params,
               "gains": gains, "sampled_loop": loop.as_dict(), "trajectory": rec_traj,
               "initial": {"q": _list(q0), "dq": _list(dq0)}, "derived": derived}
     return Design(traj, q0, dq0, Kd, Lam, loop, gamma, record)
 
 
-def _unstable(path: object, s: dict, loop: SampledLoop) -> ScenarioError:
+def _unstable(path: object, s: ScenarioSettings, loop: SampledLoop) -> ScenarioError:
     where = "at the initial state" if loop.t_worst < 0 else f"at t = {loop.t_worst:.3g} s"
     why = (f"the sampled loop is unstable or too close to it at dt = {loop.dt:g} s: "
            f"dt (Lambda + K_D/M) reaches {2.0 / loop.scale:.3g} {where} of the reference "
            f"(a zero-order hold needs < 2, armdyn asks <= {2.0 / loop.margin:.3g}; "
            f"K_D/M up to {loop.kappa[1]:.3g} 1/s on the lightest direction of M)")
-    if "bandwidth_hz" in s:
-        fix = f"lower bandwidth_hz to {float(s['bandwidth_hz']) * loop.gain_factor:.3g}"
+    if s.bandwidth_hz is not None:
+        fix = f"lower bandwidth_hz to {s.bandwidth_hz * loop.gain_factor:.3g}"
         key = "bandwidth_hz"
     else:
         fix = (f"scale Kd and Lambda by {loop.gain_factor:.3g} (or give bandwidth_hz "
@@ -159,33 +173,31 @@ def _unstable(path: object, s: dict, loop: SampledLoop) -> ScenarioError:
     return ScenarioError(path, key, f"{why}; {fix} or dt to {loop.dt_max:.3g} s")
 
 
-def payload_theta(path: object, s: dict, model: CompiledModel) -> tuple[np.ndarray, dict]:
-    """The true θ of settings ``s`` (the arm with its payload) and a record of the payload."""
-    p = s.get("payload", {})
-    if "mass_fraction" in p:
-        mass = float(p["mass_fraction"]) * robot_mass(model)
-    else:
-        mass = float(p.get("mass", 0.0))
-    if "link" in p:
+def payload_theta(path: object, s: Settings,
+                  model: CompiledModel) -> tuple[np.ndarray, dict[str, Any]]:
+    """The true θ of settings ``s`` (the arm with its payload) and a record of the payload
+    (``s`` may be a JSON object with ``payload`` alone)."""
+    p = s.payload if isinstance(s, ScenarioSettings) else parse_payload(path, s.get("payload", {}))
+    mass = p.mass if p.mass_fraction is None else p.mass_fraction * robot_mass(model)
+    if p.link is not None:
         places = link_placements(model)
-        if p["link"] not in places:
-            raise ScenarioError(path, "payload.link", f"{p['link']!r} is no link moved by "
+        if p.link not in places:
+            raise ScenarioError(path, "payload.link", f"{p.link!r} is no link moved by "
                                 f"the model's joints; use one of {', '.join(places)}")
-        place = places[p["link"]]
+        place = places[p.link]
         link, body, T = place.link, place.body, place.T
     else:
         body = tool_body(model)
         link, T = model.manifest.joints[body]["link"], np.eye(4)
-    point = p.get("point", (0.0, 0.0, 0.0))
-    block = payload_block(mass, point, T, p.get("inertia"))
+    block = payload_block(mass, p.point, T, p.inertia)
     theta = add_to_body(model, body, block)
     return theta, {"mass": mass, "robot_mass": robot_mass(model), "link": link,
-                   "body": model.manifest.joints[body]["link"], "point": _list(point),
-                   "inertia": None if p.get("inertia") is None else _list(p["inertia"])}
+                   "body": model.manifest.joints[body]["link"], "point": _list(p.point),
+                   "inertia": None if p.inertia is None else _list(p.inertia)}
 
 
-def loaded(path: object, s: dict, model: CompiledModel,
-           d: Design) -> tuple[np.ndarray, float, float, float, dict]:
+def loaded(path: object, s: Settings, model: CompiledModel,
+           d: Design) -> tuple[np.ndarray, float, float, float, dict[str, Any]]:
     """The payload-dependent settings of ``s``: (θ_true, ρ̂(0), ε0, ε_min, record).
 
     ρ = ‖θ_true − θ0‖ in the model's parameterization: the bound the law needs (ρ ≥ ‖θ̃‖,
@@ -194,10 +206,11 @@ def loaded(path: object, s: dict, model: CompiledModel,
     the sampled limit over the margin, ε_min = MARGIN ρ² / γ_max (then ε0 is raised to the
     floor if below it).
     """
+    s = _typed(path, s)
     theta, rec_payload = payload_theta(path, s, model)
     diff = theta - model.theta
     rho = float(np.linalg.norm(diff))
-    t_end = float(s["t_end"])
+    t_end = s.t_end
     warnings = []
     need = nominal_torque_peak(model, theta, d.traj, t_end)
     effort = [j.effort for j in map(JointRoom.from_manifest, model.manifest.joints)]
@@ -207,19 +220,19 @@ def loaded(path: object, s: dict, model: CompiledModel,
             warnings.append(f"joint {j['name']!r} needs {x:.3g} along the reference, above its "
                             f"effort limit {e:.3g} (torques are not limited unless tau_max "
                             "is given); lower the payload or the trajectory")
-    p = s.get("payload", {})
-    derived = [k for k, yes in (("payload.mass", "mass_fraction" in p),
-                                ("payload.link", "link" not in p and rec_payload["mass"] > 0),
-                                ("rho0", s.get("rho0") == "bound"),
-                                ("eps_min", s.get("eps_min") == "derived")) if yes]
-    rho0 = rho if s.get("rho0") == "bound" else float(s.get("rho0", 0.0))
-    eps0 = float(s.get("eps0", 1.0))
-    if s.get("eps_min") == "derived":
+    p = s.payload
+    derived = [k for k, yes in (("payload.mass", p.mass_fraction is not None),
+                                ("payload.link", p.link is None and rec_payload["mass"] > 0),
+                                ("rho0", s.rho0 == "bound"),
+                                ("eps_min", s.eps_min == "derived")) if yes]
+    rho0 = rho if s.rho0 == "bound" else s.rho0
+    eps0 = s.eps0
+    if s.eps_min == "derived":
         g = d.gamma_max
         eps_min = EPS_MIN if rho == 0.0 or g is None or math.isinf(g) else MARGIN * rho**2 / g
         eps0 = max(eps0, eps_min)
     else:
-        eps_min = float(s.get("eps_min", EPS_MIN))
+        eps_min = s.eps_min
     payload_torque = nominal_torque_peak(model, diff, d.traj, t_end) if rho else np.zeros(
         model.nv)
     record = {"payload": rec_payload, "rho": rho, "payload_torque": _list(payload_torque),

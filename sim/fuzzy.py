@@ -23,6 +23,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import TypeGuard
 
 import numpy as np
 
@@ -172,7 +173,7 @@ def infer(x1: float, x2: float, rules: Rules = RULES) -> float:
     return _centroid(alpha)
 
 
-def is_finite_number(value: object) -> bool:
+def is_finite_number(value: object) -> TypeGuard[float]:
     """True for a finite real number (int, float or a numpy scalar; not a bool).
 
     The one number check of the simulator's settings (fuzzy settings, scenario files).

@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import importlib.metadata
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 from ..derive.cache import cache_dir
@@ -52,7 +53,52 @@ def urdf_path(model: str, base: Path) -> Path | None:
     return None
 
 
-def locked_folder(folder: Path, joints: list[str], where: object) -> Path:
+def model_folder(where: object, model: object, base: Path | None = None) -> Path:
+    """A scenario's ``model`` as a generated folder.
+
+    Args:
+        where: the scenario file, or ``--model`` (named in errors).
+        model: a generated folder or a ``.urdf`` file relative to ``base`` (default: the
+            scenario file's folder), ``example-robot-data:FILE.urdf``, or a name without a
+            ``/`` that is no folder there (``arm3``): a robot shipped with armdyn
+            (:func:`armdyn.packaged.packaged_robots`). A URDF is derived into the cache
+            (:func:`derived_folder`).
+
+    Raises:
+        ScenarioError: ``model`` names no URDF, generated folder or packaged robot.
+        URDFError: the URDF cannot be derived.
+    """
+    from ..packaged import packaged_generated, packaged_robots
+    from .errors import ScenarioError
+    from .parse_settings import MODEL_HINT
+
+    if not isinstance(model, str) or not model:
+        raise ScenarioError(where, "model", MODEL_HINT)
+    key = "model" if where != "--model" else "value"
+    base = Path(str(where)).resolve().parent if base is None else base
+    urdf = urdf_path(model, base)
+    if model.startswith(EXAMPLE_ROBOT_DATA) and urdf is None:
+        raise ScenarioError(where, key, f"{model!r}: the installed example-robot-data has no "
+                            "such URDF; give the file name of one of its robots, e.g. "
+                            "example-robot-data:ur5_robot.urdf")
+    if urdf is not None:
+        if not urdf.is_file():
+            raise ScenarioError(where, key, f"{model!r}: no URDF file at {urdf}")
+        return derived_folder(urdf)
+    candidate = Path(model)
+    if not candidate.is_absolute():
+        candidate = base / model
+    if "/" not in model and not candidate.exists() and model in packaged_robots():
+        return packaged_generated(model)
+    if not (candidate / "manifest.json").is_file():
+        raise ScenarioError(where, key, f"{model!r}: no generated folder at {candidate}; give "
+                            "a URDF, derive one with `armdyn derive URDF --out DIR` and give "
+                            "its DIR/NAME, or name a packaged robot "
+                            f"({', '.join(packaged_robots())})")
+    return candidate
+
+
+def locked_folder(folder: Path, joints: Sequence[str], where: object) -> Path:
     """The model of ``folder``'s URDF with ``joints`` made fixed at q = 0, in the cache.
 
     The generated folder's ``source.urdf`` is edited (each named joint's type set to

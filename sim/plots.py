@@ -34,6 +34,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from .config import Result  # noqa: E402
 from .law_names import CONTROLLER_NAMES, ROBUST_NAMES  # noqa: E402
 from .scenario import RunSpec, Scenario  # noqa: E402
+from .scenario_settings import SweepKey  # noqa: E402
 
 LAWS = {
     "fixed": ("fixed L", {"color": "tab:blue", "ls": "-"}, "o"),
@@ -111,7 +112,8 @@ def _per_joint(results: list[tuple[RunSpec, Result, dict]], field: str, ylabel: 
 
 
 def _time_figures(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> dict[str, bytes]:
-    title = sc.settings.get("description", sc.name).split(":")[0]
+    about = sc.parsed.description
+    title = (sc.name if about is None else about).split(":")[0]
     out = {}
     out[f"fig-{sc.name}-errors.png"] = _per_joint(
         results, "error", "e{j} = q{j} - qd{j} (rad)", 0.9, f"{sc.name}: tracking errors ({title})")
@@ -144,8 +146,8 @@ def _adaptation(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> by
     return _png(fig)
 
 
-def _sweep_figure(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> dict[str, bytes]:
-    key = sc.sweep["key"]
+def _sweep_figure(sc: Scenario, key: SweepKey,
+                  results: list[tuple[RunSpec, Result, dict]]) -> dict[str, bytes]:
     n = results[0][1].q.shape[1]
     metrics = ("rms", "rms_tail") if key != "eps_min" else ("rms_tail", "chatter")
     fig, grid = plt.subplots(len(metrics), 1, figsize=(7, 6.4), squeeze=False,
@@ -167,7 +169,7 @@ def _sweep_figure(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> 
         for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
             legend.setdefault(label, handle)
     _legend_below(fig, list(legend.values()), list(legend), ncol=4)
-    fig.suptitle(_title(f"{sc.name}: {sc.settings.get('description', '')}", 95))
+    fig.suptitle(_title(f"{sc.name}: {sc.parsed.description or ''}", 95))
     return {f"fig-{sc.name}.png": _png(fig)}
 
 
@@ -201,4 +203,4 @@ def scenario_figures(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) 
     """PNG files (name -> bytes) for one scenario's runs (spec, logs, metrics entry)."""
     if sc.sweep is None:
         return _time_figures(sc, results)
-    return _sweep_figure(sc, results)
+    return _sweep_figure(sc, sc.sweep.key, results)

@@ -5,14 +5,14 @@ themselves); ``"extends": "OTHER"`` starts from another scenario's settings and 
 top-level keys. ``"controllers"`` lists the laws to run with everything else equal, and an
 optional ``"sweep": {"key": "L" | "payload" | "eps_min", "values": [...]}`` repeats the runs
 over one setting (a law that does not use the swept setting runs once, for reference: an
-L sweep varies the fixed-L law only, an eps_min sweep Spong's two laws only). Validation is
-strict: an unknown key, a non-finite or non-positive gain, step or horizon, or an unknown
-controller raises :class:`sim.errors.ScenarioError` naming the
-file and the key.
+L sweep varies the fixed-L law only, an eps_min sweep Spong's two laws only). The settings
+are typed and checked by :mod:`sim.scenario_settings`; an invalid file raises
+:class:`sim.errors.ScenarioError` naming the file and the key.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass, field
 from importlib import resources
@@ -21,14 +21,22 @@ from typing import Any
 
 import numpy as np
 
-from ..derive.errors import ArmdynError
 from ..derive.loader import CompiledModel, load
 from .baselines import scaled_gamma
-from .config import EPS_MIN, INTEGRATORS, RunConfig
+from .config import RunConfig
 from .derived import Design, design, loaded
 from .errors import ScenarioError
-from .fuzzy import FuzzyConfig, is_finite_number
-from .law_names import CONTROLLER_NAMES, ROBUST_NAMES, loop_law
+from .law_names import ROBUST_NAMES, ControllerName, loop_law
+from .parse_settings import gamma_values, parse_settings, per_joint
+from .scenario_settings import (
+    KEYS,
+    ControllerSettings,
+    GivenInitial,
+    PerJoint,
+    ScenarioSettings,
+    SweepKey,
+    SweepSettings,
+)
 from .tuning import layer_room
 
 PAPER = ("paper-cos", "paper-sin")
@@ -38,20 +46,10 @@ SWEEPS = ("sweep-L", "sweep-payload", "sweep-eps")
 ARMS = ("arms-ur5", "arms-panda", "arms-kinova", "arms-z1")
 """The paper's question on real arms (``--scenario arms``; not in ``all``, which stays the
 paper's fast study on arm3): every law on four example-robot-data arms."""
-SWEEP_KEYS = ("L", "payload", "eps_min")
 
-_TOP = {"description", "extends", "model", "payload", "trajectory", "initial", "t_end", "dt",
-        "substeps", "integrator", "save_every", "Kd", "Lambda", "bandwidth_hz", "rho0",
-        "eps0", "eps_k", "eps_min", "tau_max", "noise", "controllers", "sweep", "q_limit",
-        "dq_limit", "lock", "layer_guard"}
-_REQUIRED = ("model", "trajectory", "t_end", "dt", "controllers")
 _EXCLUSIVE = ({"bandwidth_hz"}, {"Kd", "Lambda"})
 """Gains are derived from a bandwidth or given: a file that sets one drops the other it
 inherits."""
-_PAYLOAD_KEYS = {"mass", "mass_fraction", "link", "point", "inertia"}
-_TRAJECTORY_KEYS = {"kind", "amplitude", "omega", "offset", "fraction", "velocity_fraction",
-                    "hold"}
-_FUZZY_KEYS = {"axes", "e_max", "de_max", "lam", "L_min", "L_max"}
 
 
 @dataclass(frozen=True)
@@ -61,17 +59,23 @@ class Scenario:
     Attributes:
         name: the file's stem, e.g. ``paper-cos``.
         path: the file.
-        settings: the merged, validated settings (``extends`` resolved).
+        settings: the merged JSON object (``extends`` resolved, ``model`` a generated
+            folder), as a file would hold it.
+        parsed: ``settings`` typed (parsed when the Scenario is made).
     """
 
     name: str
     path: str
     settings: dict[str, Any]
+    parsed: ScenarioSettings = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "parsed", parse_settings(self.path, self.settings))
 
     @property
-    def sweep(self) -> dict[str, Any] | None:
+    def sweep(self) -> SweepSettings | None:
         """The sweep, or None."""
-        return self.settings.get("sweep")
+        return self.parsed.sweep
 
 
 @dataclass(frozen=True)
@@ -80,7 +84,7 @@ class RunSpec:
 
     Attributes:
         scenario: the scenario's name.
-        controller: one of CONTROLLER_NAMES.
+        controller: the scenario's law.
         L: the fixed gain, or None for the fuzzy law.
         sweep_key, sweep_value: the swept setting and its value, or None outside a sweep;
             an L sweep's fuzzy reference run has sweep_key "L" and sweep_value None (it has
@@ -89,9 +93,9 @@ class RunSpec:
     """
 
     scenario: str
-    controller: str
+    controller: ControllerName
     L: float | None
-    sweep_key: str | None
+    sweep_key: SweepKey | None
     sweep_value: float | None
     config: RunConfig = field(repr=False)
 
@@ -126,7 +130,7 @@ def resolve(name: str) -> list[str]:
                         f"{', '.join(available())}")
 
 
-def _read(name: str, where: str) -> tuple[Path | str, dict]:
+def _read(name: str, where: str) -> tuple[Path | str, dict[str, Any]]:
     if name.endswith(".json"):
         path: Path | str = Path(name)
         try:
@@ -165,10 +169,12 @@ def load_scenario(name: str, _chain: tuple[str, ...] = (), *,
         ScenarioError: the file is missing, not JSON, or a key or value is invalid.
         URDFError: the model is a URDF that cannot be derived.
     """
+    from .models import locked_folder, model_folder
+
     path, data = _read(name, _chain[-1] if _chain else name)
-    unknown = sorted(set(data) - _TOP)
+    unknown = sorted(set(data) - KEYS)
     if unknown:
-        raise ScenarioError(path, unknown[0], f"unknown key; allowed keys are {sorted(_TOP)}")
+        raise ScenarioError(path, unknown[0], f"unknown key; allowed keys are {sorted(KEYS)}")
     settings: dict[str, Any] = {}
     if "extends" in data:
         parent = data["extends"]
@@ -190,317 +196,62 @@ def load_scenario(name: str, _chain: tuple[str, ...] = (), *,
     if model is not None:
         settings["model"] = model
     stem = Path(str(path)).name.removesuffix(".json")
-    _validate(path, settings)
+    lock = parse_settings(path, settings).lock  # every check, before the model is resolved
     if model is not None:  # the command line's, relative to the working folder
-        settings["model"] = str(_model_path("--model", model, Path.cwd()))
+        settings["model"] = str(model_folder("--model", model, Path.cwd()))
     elif "model" in data:  # resolved against the file that names it, not a parent it extends
-        settings["model"] = str(_model_path(path, data["model"]))
-    if settings.get("lock") and (model is not None or "model" in data or "lock" in data):
-        from .models import locked_folder
-
-        settings["model"] = str(locked_folder(Path(settings["model"]), settings["lock"], path))
+        settings["model"] = str(model_folder(path, data["model"]))
+    if lock and (model is not None or "model" in data or "lock" in data):
+        settings["model"] = str(locked_folder(Path(settings["model"]), lock, path))
     return Scenario(stem, str(path), settings)
 
 
-def _num(path: object, key: str, value: object, *, positive: bool = True,
-         allow_zero: bool = False) -> float:
-    if not is_finite_number(value):
-        raise ScenarioError(path, key, f"{value!r} must be a finite number")
-    if positive and not (value > 0 or (allow_zero and value == 0)):
-        raise ScenarioError(path, key, f"{value!r} must be {'>= 0' if allow_zero else '> 0'}")
-    return float(value)
-
-
-def _vec3(path: object, key: str, value: object, n: int | None, **kw: bool) -> list[float]:
-    """A scalar or a list of n numbers as n floats; n = None (joint count not yet known)
-    checks the entries of a non-empty list of any length."""
-    if isinstance(value, list):
-        if n is None and not value:
-            raise ScenarioError(path, key, "must have one entry per joint")
-        if n is not None and len(value) != n:
-            raise ScenarioError(path, key, f"has {len(value)} entries but the model has {n} "
-                                f"joints (give one per joint, or a scalar)")
-        return [_num(path, f"{key}[{i}]", v, **kw) for i, v in enumerate(value)]
-    return [_num(path, key, value, **kw)] * (1 if n is None else n)
-
-
-def _joint_vectors(s: dict) -> list[tuple[str, object, bool]]:
-    """The per-joint settings of s present in it: (key, value, positive)."""
-    tr, init = s.get("trajectory", {}), s.get("initial")
-    out = [(k, s[k], True) for k in ("Kd", "Lambda") if k in s]
-    if s.get("tau_max") is not None:
-        out.append(("tau_max", s["tau_max"], True))
-    if "amplitude" in tr:
-        out.append(("trajectory.amplitude", tr["amplitude"], False))
-    if tr.get("offset", 0.0) != "middle":
-        out.append(("trajectory.offset", tr.get("offset", 0.0), False))
-    if isinstance(init, dict):
-        out += [(f"initial.{k}", init.get(k, 0.0), False) for k in ("q", "dq")]
+def _joint_vectors(s: ScenarioSettings) -> list[tuple[str, PerJoint]]:
+    """The per-joint settings of s that it gives: (key, value)."""
+    tr, init = s.trajectory, s.initial
+    out = [(k, v) for k, v in (("Kd", s.Kd), ("Lambda", s.Lambda), ("tau_max", s.tau_max),
+                               ("trajectory.amplitude", tr.amplitude)) if v is not None]
+    if tr.offset != "middle":
+        out.append(("trajectory.offset", tr.offset))
+    if isinstance(init, GivenInitial):
+        out += [("initial.q", init.q), ("initial.dq", init.dq)]
     return out
 
 
-def _keys(path: object, key: str, value: object, allowed: set[str]) -> dict:
-    if not isinstance(value, dict):
-        raise ScenarioError(path, key, f"must be an object with keys {sorted(allowed)}")
-    bad = sorted(set(value) - allowed)
-    if bad:
-        raise ScenarioError(path, f"{key}.{bad[0]}", f"unknown key; allowed: {sorted(allowed)}")
-    return value
-
-
-def _validate(path: object, s: dict) -> None:
-    for key in _REQUIRED:
-        if key not in s:
-            raise ScenarioError(path, key, "is missing")
-    if not isinstance(s["model"], str):
-        raise ScenarioError(path, "model", _MODEL_HINT)
-    n = None  # the joint count is the model's: runs() checks the lengths
-    for key in ("t_end", "dt"):
-        _num(path, key, s[key])
-    if s["dt"] > s["t_end"]:
-        raise ScenarioError(path, "dt", "must not exceed t_end")
-    sub = s.get("substeps", 1)
-    if isinstance(sub, bool) or not isinstance(sub, int) or sub < 1:
-        raise ScenarioError(path, "substeps", f"{sub!r} must be an integer >= 1")
-    every = s.get("save_every", 1)
-    if isinstance(every, bool) or not isinstance(every, int) or every < 1:
-        raise ScenarioError(path, "save_every", f"{every!r} must be an integer >= 1 (keep "
-                            "every k-th sample in the .npz files; 1 keeps all)")
-    integ = s.get("integrator", "rk4")
-    if integ not in INTEGRATORS:
-        raise ScenarioError(path, "integrator", f"{integ!r} is not one of {list(INTEGRATORS)}")
-    if "bandwidth_hz" in s:
-        _num(path, "bandwidth_hz", s["bandwidth_hz"])
-    elif "Kd" not in s or "Lambda" not in s:
-        raise ScenarioError(path, "Lambda" if "Kd" in s else "Kd", "is missing: give Kd "
-                            "and Lambda, or bandwidth_hz to derive them from the robot")
-    for key in ("Kd", "Lambda"):
-        if key in s:
-            _vec3(path, key, s[key], n)
-    for key, zero, word in (("rho0", True, "bound"), ("eps0", False, None),
-                            ("eps_k", False, None), ("eps_min", True, "derived"),
-                            ("q_limit", False, None), ("dq_limit", False, None)):
-        if key in s and not (word is not None and s[key] == word):
-            if word is not None and isinstance(s[key], str):
-                raise ScenarioError(path, key, f"{s[key]!r}: give a number or {word!r}")
-            _num(path, key, s[key], allow_zero=zero)
-    if is_finite_number(s.get("eps_min", EPS_MIN)) and s.get("eps_min", EPS_MIN) > s.get(
-            "eps0", 1.0):
-        raise ScenarioError(path, "eps_min", "must not exceed eps0")
-    if not isinstance(s.get("layer_guard", False), bool):
-        raise ScenarioError(path, "layer_guard", f"{s['layer_guard']!r}: give true or false")
-    if s.get("tau_max") is not None:
-        _vec3(path, "tau_max", s["tau_max"], n)
-    _validate_payload(path, s.get("payload", {}))
-    _validate_trajectory(path, s["trajectory"])
-    lock = s.get("lock", [])
-    if not isinstance(lock, list) or not all(isinstance(j, str) and j for j in lock):
-        raise ScenarioError(path, "lock", "must be a list of joint names (made fixed at q = 0)")
-    init = s.get("initial", "on-trajectory")
-    if isinstance(init, dict):
-        _keys(path, "initial", init, {"q", "dq"})
-        for k in ("q", "dq"):
-            _vec3(path, f"initial.{k}", init.get(k, 0.0), n, positive=False)
-    elif init not in INITIAL:
-        raise ScenarioError(path, "initial", f"{init!r}: use {', '.join(INITIAL)} or "
-                            '{"q": [...], "dq": [...]}')
-    noise = _keys(path, "noise", s.get("noise", {}), {"q", "dq", "seed"})
-    for k in ("q", "dq"):
-        if k in noise:
-            _num(path, f"noise.{k}", noise[k], allow_zero=True)
-    seed = noise.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ScenarioError(path, "noise.seed", f"{seed!r} must be an integer >= 0")
-    _validate_controllers(path, s["controllers"])
-    if "sweep" in s:
-        sw = _keys(path, "sweep", s["sweep"], {"key", "values"})
-        if sw.get("key") not in SWEEP_KEYS:
-            raise ScenarioError(path, "sweep.key", f"{sw.get('key')!r}: use one of {SWEEP_KEYS}")
-        vals = sw.get("values")
-        if not isinstance(vals, list) or not vals:
-            raise ScenarioError(path, "sweep.values", "must be a non-empty list of numbers")
-        for i, v in enumerate(vals):
-            _num(path, f"sweep.values[{i}]", v, allow_zero=sw["key"] != "L")
-            if sw["key"] == "eps_min" and v > s.get("eps0", 1.0):
-                raise ScenarioError(path, f"sweep.values[{i}]", "eps_min must not exceed eps0")
-
-
-INITIAL = ("on-trajectory", "matched", "rest-at-zero")
-"""At rest at q_d(0); at q_d(0) with q̇_d(0); at rest at q = 0."""
-
-
-def _validate_payload(path: object, value: object) -> None:
-    p = _keys(path, "payload", value, _PAYLOAD_KEYS)
-    if "mass" in p and "mass_fraction" in p:
-        raise ScenarioError(path, "payload.mass_fraction", "give mass (kg) or mass_fraction "
-                            "(of the robot's moving mass), not both")
-    for key in ("mass", "mass_fraction"):
-        if key in p:
-            _num(path, f"payload.{key}", p[key], allow_zero=True)
-    if "link" in p and (not isinstance(p["link"], str) or not p["link"]):
-        raise ScenarioError(path, "payload.link", "must be the name of a URDF link")
-    if "point" in p:
-        _vec3(path, "payload.point", p["point"], 3, positive=False)
-    if "inertia" in p:
-        ic = _vec3(path, "payload.inertia", p["inertia"], 6, positive=False)
-        ixx, ixy, ixz, iyy, iyz, izz = ic
-        eig = np.linalg.eigvalsh([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
-        if eig[0] < -1e-12 or 2.0 * eig[-1] > eig.sum() + 1e-12:
-            raise ScenarioError(path, "payload.inertia", "is no rigid body's inertia (give "
-                                "[ixx, ixy, ixz, iyy, iyz, izz] about the payload's centre, "
-                                "positive semi-definite, with the triangle inequality)")
-
-
-def _validate_trajectory(path: object, value: object) -> None:
-    tr = _keys(path, "trajectory", value, _TRAJECTORY_KEYS)
-    if tr.get("kind") not in ("cos", "sin"):
-        raise ScenarioError(path, "trajectory.kind", f"{tr.get('kind')!r}: use cos or sin")
-    _num(path, "trajectory.omega", tr.get("omega", 1.0))
-    if "fraction" not in tr:
-        for key in ("velocity_fraction", "hold"):
-            if key in tr:
-                raise ScenarioError(path, f"trajectory.{key}", "only a reference from the "
-                                    "joint limits (trajectory.fraction) takes it")
-        _vec3(path, "trajectory.amplitude", tr.get("amplitude"), None, positive=False)
-        _vec3(path, "trajectory.offset", tr.get("offset", 0.0), None, positive=False)
-        return
-    if "amplitude" in tr:
-        raise ScenarioError(path, "trajectory.amplitude", "give amplitude (rad) or fraction "
-                            "(of each joint's range), not both")
-    for key in ("fraction", "velocity_fraction"):
-        v = _num(path, f"trajectory.{key}", tr.get(key, 0.5))
-        if v > 1.0:
-            raise ScenarioError(path, f"trajectory.{key}", f"{v!r} must be <= 1 (a fraction "
-                                "of the joint's limit)")
-    if tr.get("offset", "middle") != "middle":
-        _vec3(path, "trajectory.offset", tr["offset"], None, positive=False)
-    hold = tr.get("hold", [])
-    if not isinstance(hold, list) or not all(isinstance(h, str) for h in hold):
-        raise ScenarioError(path, "trajectory.hold", "must be a list of joint names")
-
-
-def _validate_controllers(path: object, ctrls: object) -> None:
-    if not isinstance(ctrls, list) or not ctrls:
-        raise ScenarioError(path, "controllers", "must be a non-empty list")
-    seen = set()
-    for i, c in enumerate(ctrls):
-        key = f"controllers[{i}]"
-        _keys(path, key, c, {"name", "L", "fuzzy", "gamma"})
-        name = c.get("name")
-        if name not in CONTROLLER_NAMES:
-            raise ScenarioError(path, f"{key}.name", f"{name!r}: unknown controller; use one "
-                                f"of {', '.join(CONTROLLER_NAMES)}")
-        if name in seen:
-            raise ScenarioError(path, f"{key}.name", f"{name!r} is listed twice")
-        seen.add(name)
-        if name == "fixed":
-            if "L" not in c:
-                raise ScenarioError(path, f"{key}.L", "is missing (the fixed adaptation gain)")
-            _num(path, f"{key}.L", c["L"])
-        elif "L" in c:
-            raise ScenarioError(path, f"{key}.L", "only the fixed law takes L; use fuzzy.L_min "
-                                "and fuzzy.L_max")
-        if name == "slotine-li":
-            _validate_gamma(path, f"{key}.gamma", c.get("gamma"), None)
-        elif "gamma" in c:
-            raise ScenarioError(path, f"{key}.gamma", "only the slotine-li law takes gamma")
-        if "fuzzy" in c:
-            if name != "fuzzy":
-                raise ScenarioError(path, f"{key}.fuzzy", "only the fuzzy law takes settings")
-            fz = _keys(path, f"{key}.fuzzy", c["fuzzy"], _FUZZY_KEYS)
-            try:
-                FuzzyConfig(**fz)
-            except ArmdynError as err:
-                raise ScenarioError(path, f"{key}.fuzzy", str(err)) from err
-
-
-def _validate_gamma(path: object, key: str, value: object, p: int | None) -> None:
-    """Slotine-Li's gamma: a stiffness (N m/rad, scaled per parameter by
-    sim.baselines.scaled_gamma) or one gain per parameter (p = None: length unchecked)."""
-    if value is None:
-        raise ScenarioError(path, key, "is missing: give a stiffness in N m/rad (e.g. 1000; "
-                            "Gamma is scaled per parameter) or one gain per parameter")
-    if isinstance(value, list):
-        if not value or (p is not None and len(value) != p):
-            raise ScenarioError(path, key, f"has {len(value)} entries but the model has "
-                                f"{p} parameters (give one per parameter, or a stiffness)")
-        for i, v in enumerate(value):
-            _num(path, f"{key}[{i}]", v, allow_zero=True)
-    else:
-        _num(path, key, value, allow_zero=True)
-
-
-_MODEL_HINT = ("must name a generated folder or a URDF (relative to the scenario file), "
-               "example-robot-data:FILE.urdf, or a packaged robot such as arm3")
-
-
-def _model_path(path: object, model: object, base: Path | None = None) -> Path:
-    """A scenario's ``model`` as a generated folder.
-
-    ``model`` is a generated folder or a ``.urdf`` file relative to ``base`` (default: the
-    scenario file's folder), ``example-robot-data:FILE.urdf``, or a name without a ``/``
-    that is no folder there (``arm3``): a robot shipped with armdyn
-    (:func:`armdyn.packaged.packaged_robots`). A URDF is derived into the cache
-    (:func:`sim.models.derived_folder`).
-    """
-    from ..packaged import packaged_generated, packaged_robots
-    from .models import EXAMPLE_ROBOT_DATA, derived_folder, urdf_path
-
-    if not isinstance(model, str) or not model:
-        raise ScenarioError(path, "model", _MODEL_HINT)
-    key = "model" if path != "--model" else "value"
-    base = Path(str(path)).resolve().parent if base is None else base
-    urdf = urdf_path(model, base)
-    if model.startswith(EXAMPLE_ROBOT_DATA) and urdf is None:
-        raise ScenarioError(path, key, f"{model!r}: the installed example-robot-data has no "
-                            "such URDF; give the file name of one of its robots, e.g. "
-                            "example-robot-data:ur5_robot.urdf")
-    if urdf is not None:
-        if not urdf.is_file():
-            raise ScenarioError(path, key, f"{model!r}: no URDF file at {urdf}")
-        return derived_folder(urdf)
-    candidate = Path(model)
-    if not candidate.is_absolute():
-        candidate = base / model
-    if "/" not in model and not candidate.exists() and model in packaged_robots():
-        return packaged_generated(model)
-    if not (candidate / "manifest.json").is_file():
-        raise ScenarioError(path, key, f"{model!r}: no generated folder at {candidate}; give "
-                            "a URDF, derive one with `armdyn derive URDF --out DIR` and give "
-                            "its DIR/NAME, or name a packaged robot "
-                            f"({', '.join(packaged_robots())})")
-    return candidate
-
-
-def _run_config(sc: Scenario, model: CompiledModel, ctrl: dict, override: dict,
-                d: Design) -> RunConfig:
-    s = {**sc.settings, **override}
-    n = model.nv
-    traj, q0, dq0 = d.traj, d.q0, d.dq0
+def _run_config(sc: Scenario, model: CompiledModel, ctrl: ControllerSettings,
+                s: ScenarioSettings, d: Design) -> RunConfig:
+    """The run of law ``ctrl`` with settings ``s`` (the scenario's, or a sweep's point)."""
     theta, rho0, eps0, eps_min, record = loaded(sc.path, s, model, d)
-    room = layer_room(d.loop, d.Lam) if s.get("layer_guard", False) else 0.0
-    noise = s.get("noise", {})
-    name, gain = loop_law(ctrl["name"])
+    room = layer_room(d.loop, d.Lam) if s.layer_guard else 0.0
+    name, gain = loop_law(ctrl.name)
     gamma: float | np.ndarray = 0.0
     if name == "slotine-li":
-        g = ctrl["gamma"]
-        gamma = (np.asarray(g, float) if isinstance(g, list)
-                 else scaled_gamma(model, traj, float(s["t_end"]), float(g)))
+        g = ctrl.gamma
+        gamma = (np.asarray(g, float) if isinstance(g, tuple)
+                 else scaled_gamma(model, d.traj, s.t_end, g))
     return RunConfig(
-        model=model, theta_true=theta, theta0=model.theta.copy(), traj=traj,
-        t_end=float(s["t_end"]), dt=float(s["dt"]), substeps=int(s.get("substeps", 1)),
-        integrator=s.get("integrator", "rk4"), controller=name, gamma=gamma, q0=q0, dq0=dq0,
-        Kd=d.Kd.copy(), Lam=d.Lam.copy(), rho0=rho0, eps0=eps0,
-        eps_k=float(s.get("eps_k", 1.0)), eps_min=eps_min,
-        layer_room=room,
-        gain=gain, L=float(ctrl.get("L", 1.0)),
-        fuzzy=FuzzyConfig(**ctrl.get("fuzzy", {})),
-        tau_max=None if s.get("tau_max") is None else np.asarray(
-            _vec3(sc.path, "tau_max", s["tau_max"], n)),
-        noise_q=float(noise.get("q", 0.0)), noise_dq=float(noise.get("dq", 0.0)),
-        seed=int(noise.get("seed", 0)), q_limit=float(s.get("q_limit", 10.0)),
-        dq_limit=float(s.get("dq_limit", 100.0)), label=f"{sc.name}/{ctrl['name']}",
+        model=model, theta_true=theta, theta0=model.theta.copy(), traj=d.traj,
+        t_end=s.t_end, dt=s.dt, substeps=s.substeps, integrator=s.integrator,
+        controller=name, gamma=gamma, q0=d.q0, dq0=d.dq0,
+        Kd=d.Kd.copy(), Lam=d.Lam.copy(), rho0=rho0, eps0=eps0, eps_k=s.eps_k,
+        eps_min=eps_min, layer_room=room, gain=gain, L=1.0 if ctrl.L is None else ctrl.L,
+        fuzzy=ctrl.fuzzy,
+        tau_max=None if s.tau_max is None else per_joint(sc.path, "tau_max", s.tau_max,
+                                                         model.nv),
+        noise_q=s.noise.q, noise_dq=s.noise.dq, seed=s.noise.seed, q_limit=s.q_limit,
+        dq_limit=s.dq_limit, label=f"{sc.name}/{ctrl.name}",
         derived={**d.record, **record, "layer_room": room})
+
+
+def _swept(s: ScenarioSettings, ctrl: ControllerSettings, key: SweepKey,
+           v: float) -> tuple[ControllerSettings, ScenarioSettings]:
+    """The law and the settings at sweep point ``key`` = ``v``."""
+    if key == "L":
+        return dataclasses.replace(ctrl, L=v), s
+    if key == "payload":  # kg, in place of a mass_fraction
+        return ctrl, dataclasses.replace(s, payload=dataclasses.replace(
+            s.payload, mass=v, mass_fraction=None))
+    return ctrl, dataclasses.replace(s, eps_min=v)
 
 
 def runs(sc: Scenario, model: CompiledModel | None = None) -> list[RunSpec]:
@@ -515,40 +266,32 @@ def runs(sc: Scenario, model: CompiledModel | None = None) -> list[RunSpec]:
             joint or link name is not the model's, or the sampled loop would not be stable
             (:func:`sim.derived.design`).
     """
+    s = sc.parsed
     if model is None:
-        model = load(sc.settings["model"])
+        model = load(s.model)
     if getattr(model, "root", "fixed") != "fixed":
         raise ScenarioError(sc.path, "model", f"{model.folder} has a free-flyer base; the "
                             "simulator drives fixed-base arms: derive it without --root")
     if getattr(model.manifest, "mimic", None) is not None:
         raise ScenarioError(sc.path, "model", f"{model.folder} couples mimic joints; the "
                             "simulator maps one body per joint: derive it without --mimic")
-    for key, value, positive in _joint_vectors(sc.settings):
-        _vec3(sc.path, key, value, model.nv, positive=positive)
-    d = design(sc.path, sc.settings, model)
-    for i, c in enumerate(sc.settings["controllers"]):
-        if c["name"] == "slotine-li":
-            _validate_gamma(sc.path, f"controllers[{i}].gamma", c["gamma"], model.n_params)
+    for key, value in _joint_vectors(s):
+        per_joint(sc.path, key, value, model.nv)
+    d = design(sc.path, s, model)
+    for i, c in enumerate(s.controllers):
+        if c.name == "slotine-li":
+            gamma_values(sc.path, f"controllers[{i}].gamma", c.gamma, model.n_params)
     out: list[RunSpec] = []
-    sw = sc.sweep
-    for ctrl in sc.settings["controllers"]:
-        L = float(ctrl["L"]) if ctrl["name"] == "fixed" else None
-        if sw is None or (sw["key"] == "L" and ctrl["name"] != "fixed") or (
-                sw["key"] == "eps_min" and ctrl["name"] not in ROBUST_NAMES):
-            out.append(RunSpec(sc.name, ctrl["name"], L, None if sw is None else sw["key"],
-                               None, _run_config(sc, model, ctrl, {}, d)))
+    sw = s.sweep
+    for ctrl in s.controllers:
+        L = ctrl.L if ctrl.name == "fixed" else None
+        if sw is None or (sw.key == "L" and ctrl.name != "fixed") or (
+                sw.key == "eps_min" and ctrl.name not in ROBUST_NAMES):
+            out.append(RunSpec(sc.name, ctrl.name, L, None if sw is None else sw.key,
+                               None, _run_config(sc, model, ctrl, s, d)))
             continue
-        for v in sw["values"]:
-            v = float(v)
-            if sw["key"] == "L":
-                c, over = {**ctrl, "L": v}, {}
-            elif sw["key"] == "payload":  # kg, in place of a mass_fraction
-                pay = {k: x for k, x in sc.settings.get("payload", {}).items()
-                       if k != "mass_fraction"}
-                c, over = ctrl, {"payload": {**pay, "mass": v}}
-            else:
-                c, over = ctrl, {"eps_min": v}
-            cfg = _run_config(sc, model, c, over, d)
-            out.append(RunSpec(sc.name, ctrl["name"], cfg.L if L is not None else None,
-                               sw["key"], v, cfg))
+        for v in sw.values:
+            cfg = _run_config(sc, model, *_swept(s, ctrl, sw.key, v), d)
+            out.append(RunSpec(sc.name, ctrl.name, cfg.L if L is not None else None,
+                               sw.key, v, cfg))
     return out

@@ -109,7 +109,7 @@ def run_study(names: list[str], progress: TextIO | None = sys.stderr,
     models = dict(models or {})
     planned: list[tuple[Scenario, list[RunSpec]]] = []
     for sc in scenarios:
-        key = sc.settings["model"]
+        key = sc.parsed.model
         if key not in models:
             models[key] = load(key)
         planned.append((sc, runs(sc, models[key])))
@@ -128,7 +128,7 @@ def run_study(names: list[str], progress: TextIO | None = sys.stderr,
         for spec in specs:
             res, cause, _ = next(outcomes)
             entry = run_metrics(spec, res, cause)
-            every = int(sc.settings.get("save_every", 1))
+            every = sc.parsed.save_every
             entry["save_every"] = every
             results.append((spec, res, entry))
             entries.append(entry)
