@@ -10,6 +10,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from .derive.entry_points import derivative_keys
 from .derive.errors import ArmdynError
 from .derive.options import REGRESSOR_FORMS
 from .sim.cli import add_force_option
@@ -176,8 +177,8 @@ def _add_model_options(p: argparse.ArgumentParser, note: str = "") -> None:
                    "coordinates are the independent joints only, as Pinocchio's mimic model")
     p.add_argument("--derivatives", action="store_true",
                    help="also generate the exact derivatives of torque and forward dynamics "
-                   "(NAME_torque_derivatives, NAME_rnea_derivatives, "
-                   "NAME_forward_dynamics_derivatives); slower to compile")
+                   f"({', '.join(f'NAME_{k}' for k in derivative_keys())}); slower to "
+                   "compile")
     p.add_argument("--regressor-form", choices=REGRESSOR_FORMS, default="auto",
                    help="how NAME_regressor is emitted: auto (default) loops over the tree's "
                    "(ancestor, body) pairs where unrolled code would be too large for the "

@@ -18,7 +18,7 @@ For each robot (standard parameters, derived with ``--derivatives``), in the sam
   by plain AD of the q̈ expression (``fdd_ad``) instead of −M⁻¹ ∂τ/∂x, and the torque
   derivatives by CasADi's AD of the whole τ (``tdd_ad``) and by the structured recursion
   (``tdd_structured``), each unsplit (the shipped one is the smaller, split into blocks above
-  ``codegen.DERIVATIVE_SPLIT_INSTRUCTIONS``: docs/performance.md, "Exact derivatives").
+  ``cemit.DERIVATIVE_SPLIT_INSTRUCTIONS``: docs/performance.md, "Exact derivatives").
 
 ns per call: median of 21 blocks, all kernels of one binary in alternating blocks, best of
 ``--repeat`` runs; instructions per call by callgrind ((count(N2) − count(N1)) / (N2 − N1)).
@@ -46,7 +46,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 import casadi as ca  # noqa: E402
 
 from armdyn.derive.cemit import c_double, emit_function  # noqa: E402
-from armdyn.derive.codegen import _with_cse  # noqa: E402
+from armdyn.derive.cemit import with_cse as _with_cse  # noqa: E402
 from armdyn.derive.forward import torque_derivatives_function  # noqa: E402
 from armdyn.derive.loader import load  # noqa: E402
 from armdyn.derive.params import position_range  # noqa: E402
@@ -103,7 +103,7 @@ def _candidates(urdf: Path) -> tuple[list[str], dict[str, tuple[str, int]]]:
            "fdd_ad": (plain, 4)}
     defs, calls = [], {}
     # the two routes of NAME_torque_derivatives (it ships the one of fewer SX operations, split
-    # into blocks from codegen.SPLIT_INSTRUCTIONS on), each here as one function
+    # into blocks from cemit.SPLIT_INSTRUCTIONS on), each here as one function
     tdd = {"tdd_ad": torque_derivatives_function(ltl.torque),
            "tdd_structured": ltl.structured_torque_derivatives}
     for label, fn in tdd.items():

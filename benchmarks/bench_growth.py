@@ -26,7 +26,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-from armdyn.derive import cache, codegen  # noqa: E402
+from armdyn.derive import cache, cemit, codegen  # noqa: E402
 from armdyn.derive.loader import compile_flags  # noqa: E402
 from armdyn.derive.pipeline import DeriveOptions, build_symbolic  # noqa: E402
 from armdyn.derive.tree import load_tree  # noqa: E402
@@ -67,7 +67,7 @@ def main() -> int:
         code = codegen.generate(model, "robot", f"{name}.urdf", options=options.as_dict())
         t2 = time.perf_counter()
         text = code.sources["robot.c"]
-        n_instr = sum(codegen._with_cse(getattr(model, k)).n_instructions()
+        n_instr = sum(cemit.with_cse(getattr(model, k)).n_instructions()
                       for k in ("regressor", "mass_matrix", "coriolis", "gravity", "torque"))
         parts = code.manifest.c_files["parts"]
         with tempfile.TemporaryDirectory() as tmp:

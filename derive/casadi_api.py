@@ -35,21 +35,16 @@ from __future__ import annotations
 CASADI_INT = "long long int"
 """CasADi's default ``casadi_int``."""
 
-JACOBIAN_KEYS = ("coriolis", "forward_dynamics", "gravity", "mass_matrix", "regressor",
-                 "regressor_transpose", "torque")
-"""Entry points that get ``jac_NAME_key_casadi`` when the derivative entry points exist."""
-
-
 def casadi_entry_points(name: str, shapes: dict[str, tuple[list[str], list[int], tuple]],
-                        derivatives: bool = False) -> tuple[str, dict[str, str]]:
+                        jacobians: set[str] = frozenset()) -> tuple[str, dict[str, str]]:
     """C definitions of the CasADi entry points.
 
     Args:
         name: the model's C identifier.
         shapes: key -> (input names, input lengths, (rows, cols) of the output).
-        derivatives: the C holds ``NAME_torque_derivatives`` and
-            ``NAME_forward_dynamics_derivatives``: emit the ``jac_`` entry points too
-            (``shapes`` must then hold ``torque``).
+        jacobians: keys that also get ``jac_`` entry points (the registry's ``jacobian``
+            rows, when the C holds the derivative entry points; ``shapes`` must then hold
+            ``torque``).
 
     Returns:
         The C text and the map key -> CasADi function name.
@@ -84,7 +79,7 @@ int {fn}(const double **arg, double **res, {ci} *iw, double *w, int mem)
 }}
 """ + _queries(fn, ins, [sparsities[(n, 1)] for n in lengths], [out_name],
                [sparsities[(rows, cols)]], rows * cols + zeros))
-        if derivatives and key in JACOBIAN_KEYS:
+        if key in jacobians:
             n_v, n_p = shapes["torque"][1][0], shapes["torque"][1][-1]
             numel = rows * cols
             jac_dims = [(numel, n) for n in lengths]
@@ -273,7 +268,7 @@ def _jacobian(name: str, key: str, fn: str, ins: list[str], n: int, p: int) -> s
     {put}(res[4], {p}, 0, W + {4 * np_}, 0, {p}, {n});
   }}
 """
-    else:  # pragma: no cover - JACOBIAN_KEYS lists the keys above
+    else:  # pragma: no cover - the registry's jacobian rows are the keys above
         raise ValueError(f"no Jacobian composition for {key}")
     z_len = max(n, p)
     layout = [("z", z_len), ("e", n), ("t", p), ("D0", 4 * nn), ("D", 4 * nn), ("Y0", np_),

@@ -282,3 +282,52 @@ def _apply(op, key, ins, i_args, slot, fn: ca.Function, k: int) -> ca.SX:
         return ca.SX(fn.instruction_constant(k))
     args = [slot[w][1] for w in i_args[: 2 if op in _BINARY else 1]]
     return ca.SX.binary(op, *args) if op in _BINARY else ca.SX.unary(op, args[0])
+
+
+SPLIT_INSTRUCTIONS = 5000
+"""Functions longer than this (in CasADi instructions) are emitted as blocks
+(:func:`emit_blocks`); arm3, UR5 and Panda stay below it."""
+DERIVATIVE_SPLIT_INSTRUCTIONS = 15000
+"""The split threshold of the ``--derivatives`` entry points: asked for, they may cost
+compile time for speed; Panda's (6,889–13,861 instructions) stay whole functions, 10–35 %
+faster than in blocks (docs/performance.md, "Exact derivatives")."""
+BLOCK_INSTRUCTIONS = 150
+"""Instructions per block of a split function (docs/performance.md, "Large trees")."""
+
+
+def emit(fn: ca.Function, c_name: str, args: list[str], outs: list[str], doc: str,
+         limit: int = SPLIT_INSTRUCTIONS, prologue: str = "") -> tuple[str, str, list[Block]]:
+    """(prototype, definition, blocks) of ``fn``: one function, or blocks above ``limit``
+    CasADi instructions (docs/performance.md, "Large trees")."""
+    if fn.n_instructions() > limit:
+        return emit_blocks(sparse_outputs(fn), c_name, args, outs, doc, BLOCK_INSTRUCTIONS,
+                           prologue=prologue)
+    return (*emit_function(fn, c_name, args, outs, doc, prologue=prologue), [])
+
+
+def static(proto: str, definition: str) -> str:
+    """An emitted definition made ``static`` (a helper of one entry point, not exported)."""
+    return definition.replace(f"*/\n{proto}\n", f"*/\nstatic {proto}\n", 1)
+
+
+def sparse_outputs(fn: ca.Function) -> ca.Function:
+    """The same Function with its exactly-zero outputs structural (``ca.sparsify``).
+
+    The regressor is dense in CasADi (``SX.zeros``) but Y[j, block i] is 0 unless joint j
+    is an ancestor of body i: Talos full's Y has 19,360 entries, most of them 0, each an
+    output instruction. Structural zeros are written by the caller's zero-fill loops
+    instead (:func:`emit_blocks`), so the compiler sees far fewer statements.
+    """
+    ins = fn.sx_in()
+    outs = [ca.sparsify(o) for o in fn.call(ins)]
+    return ca.Function(fn.name(), ins, outs, fn.name_in(), fn.name_out())
+
+
+def with_cse(fn: ca.Function) -> ca.Function:
+    """The same Function with common subexpressions eliminated, commutative ones included
+    (:func:`canonicalize` between two passes of CasADi's ``cse``)."""
+    def cse(f: ca.Function) -> ca.Function:
+        ins = f.sx_in()
+        return ca.Function(f.name(), ins, ca.cse(f.call(ins)), f.name_in(), f.name_out())
+
+    return cse(canonicalize(cse(fn)))

@@ -169,6 +169,28 @@ def _status_error(sig: Signature, status: int, where: object,
                               "with `armdyn derive`")
 
 
+def _positional(sig: Signature, args: tuple, named: dict) -> tuple:
+    """``args`` with the inputs given by name put in their places, as Python would (None
+    for a defaulted input, e.g. ``theta=None``, takes its default)."""
+    missing = object()
+    given: list = [*args, *([missing] * (len(sig.inputs) - len(args)))]
+    for key, value in named.items():
+        if key not in sig.inputs:
+            raise TypeError(f"{sig.name}() got an unexpected keyword argument {key!r}")
+        k = sig.inputs.index(key)
+        if k < len(args):
+            raise TypeError(f"{sig.name}() got multiple values for argument {key!r}")
+        given[k] = value
+    while given and given[-1] is missing:
+        given.pop()
+    for k, x in enumerate(given):
+        if x is missing:
+            if k < sig.n_required:
+                raise TypeError(f"{sig.name}() missing argument {sig.inputs[k]!r}")
+            given[k] = None
+    return tuple(given)
+
+
 def bind(fn: ctypes._CFuncPtr, sig: Signature, where: object) -> Callable:
     """A callable ``f(*inputs, out=None)`` for the C function ``fn`` of signature ``sig``.
 
@@ -185,7 +207,9 @@ def bind(fn: ctypes._CFuncPtr, sig: Signature, where: object) -> Callable:
     fn.argtypes = [ctypes.c_void_p] * n_args
     fn.restype = ctypes.c_int
 
-    def call_ctypes(*args, out=None):
+    def call_ctypes(*args, out=None, **named):
+        if named:  # inputs by name (model.mass_matrix(q, theta=...)): the C path is positional
+            args = _positional(sig, args, named)
         xs, outs = _checked(sig, args, out)
         status = fn(*(a.ctypes.data for a in (*xs, *outs)))
         if status != 0:

@@ -16,11 +16,14 @@ import hashlib
 import os
 import stat
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from .cache import compile_cached
+from .entry_points import lookup
 from .errors import GeneratedCodeError, OptionError
 from .fastcall import Signature, bind
 from .floating import QUAT_STATUS, quaternion_problem
@@ -32,8 +35,6 @@ OPT_LEVELS = ("-O1", "-O2")
 the last ``-O`` wins); derive writes ``-O1`` for very large files (docs/performance.md,
 "Large trees"). Anything else is refused: the manifest is not hashed, so it must not be a
 way to pass arbitrary flags to the compiler."""
-_DERIVATIVE_KEYS = ("torque_derivatives", "rnea_derivatives", "forward_dynamics_derivatives")
-"""Entry points generated only with ``--derivatives`` (``derive.codegen.DERIVATIVE_KEYS``)."""
 SOURCE_URDF = "source.urdf"
 """The URDF's copy in a generated folder (``derive.pipeline.SOURCE_URDF``, which imports us)."""
 
@@ -192,6 +193,12 @@ class CompiledModel:
             (q = [x, y, z, qx, qy, qz, qw, joints]; the quaternion of unit norm).
         root: ``fixed`` or ``free-flyer``.
         library: the loaded ctypes library (its C functions are ``library.NAME_*``).
+        <key>: each entry point of :data:`derive.entry_points.ENTRY_POINTS` the folder has
+            (``model.regressor(q, dq, v, a)``, ``model.mass_matrix(q, theta=None)``, ...):
+            its inputs in order (see ``ENTRY_POINTS[k].summary`` for what it returns; a
+            trailing ``theta`` defaults to the URDF's), ``out=`` an array (a tuple of them
+            for several outputs) written in place. :meth:`regressor_batch` and
+            :meth:`casadi` are methods of their own.
 
     Args:
         folder: the generated folder.
@@ -229,6 +236,8 @@ class CompiledModel:
                                      "manifest names; regenerate it with `armdyn derive`") from err
         self._calls = {key: bind(fn, self._signature(key), self.folder)
                        for key, fn in functions.items()}
+        # model.<key> is the binding itself, found in the instance's dict (no method call)
+        self.__dict__.update(self._calls)
 
     def _signature(self, key: str) -> Signature:
         """Inputs and output shapes of entry point ``key``, from the manifest's layouts."""
@@ -238,46 +247,39 @@ class CompiledModel:
         defaults = [self.theta] if inputs[-1] == "theta" else []
         return Signature(key, inputs, sizes, self.manifest.output_shapes(key), defaults)
 
-    def _call(self, key: str):
+    def _call(self, key: str) -> Callable[..., Any]:
         """The binding of entry point ``key``; a clear error if the folder lacks it."""
         try:
             return self._calls[key]
         except KeyError:
-            flag = " --derivatives" if key in _DERIVATIVE_KEYS else ""
+            ep = lookup(key)
+            flag = " --derivatives" if ep is not None and ep.derivatives else ""
             raise OptionError(key, f"not generated in {self.folder}",
                               f"re-derive with `{self.manifest.command}{flag}`") from None
 
+    def __getattr__(self, key: str) -> Callable[..., Any]:
+        """``model.<key>(...)``: the entry point ``key`` of :mod:`derive.entry_points`
+        (an attribute of the instance; this runs only for one the folder lacks).
+
+        Each is one call into the binding of :mod:`derive.fastcall`: inputs are checked
+        there (sizes, finite values) with the same one-line OptionError whatever the
+        binding; a trailing ``theta`` defaults to the URDF's; ``out=`` takes a preallocated
+        float64 array of the output's shape (a tuple of them for several outputs), so a
+        loop allocates nothing.
+
+        Raises:
+            OptionError: ``key`` is an entry point this folder was derived without.
+            AttributeError: ``key`` is no entry point.
+        """
+        if key.startswith("_") or lookup(key) is None:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {key!r}")
+        return self._call(key)
+
+    def __dir__(self) -> list[str]:
+        return sorted({*super().__dir__(), *self._calls})
+
     def __repr__(self) -> str:
         return f"CompiledModel({str(self.folder)!r}, nv={self.nv}, n_params={self.n_params})"
-
-    # Each method is one call into the binding of derive.fastcall: inputs are checked there
-    # (sizes, finite values) with the same one-line OptionError whatever the binding; out=
-    # takes a preallocated float64 array of the output's shape, so a loop allocates nothing.
-
-    def regressor(self, q, dq, v, a, *, out: np.ndarray | None = None) -> np.ndarray:
-        """Y(q, q̇, v, a) as an (n, p) array; Y θ = M a + C v + G."""
-        return self._calls["regressor"](q, dq, v, a, out=out)
-
-    def mass_matrix(self, q, theta=None, *, out: np.ndarray | None = None) -> np.ndarray:
-        """M(q) as an (n, n) array; θ defaults to the URDF's."""
-        return self._calls["mass_matrix"](q, theta, out=out)
-
-    def coriolis(self, q, dq, theta=None, *, out: np.ndarray | None = None) -> np.ndarray:
-        """Christoffel-consistent C(q, q̇) as an (n, n) array."""
-        return self._calls["coriolis"](q, dq, theta, out=out)
-
-    def torque(self, q, dq, v, a, theta=None, *, out: np.ndarray | None = None) -> np.ndarray:
-        """τ = M a + C v + G = Y θ as an (n,) array, by the O(n) recursion."""
-        return self._calls["torque"](q, dq, v, a, theta, out=out)
-
-    def regressor_transpose(self, q, dq, v, a, r, *,
-                            out: np.ndarray | None = None) -> np.ndarray:
-        """Y(q, q̇, v, a)ᵀ r as a (p,) array, in O(n) without forming Y."""
-        return self._call("regressor_transpose")(q, dq, v, a, r, out=out)
-
-    def gravity(self, q, theta=None, *, out: np.ndarray | None = None) -> np.ndarray:
-        """G(q) as an (n,) array (N m or N)."""
-        return self._calls["gravity"](q, theta, out=out)
 
     def regressor_batch(self, q, dq, v, a, *, out: np.ndarray | None = None,
                         threads: int | None = None) -> np.ndarray:
@@ -342,47 +344,6 @@ class CompiledModel:
         fn.restype = ctypes.c_int
         self._batch_call = fn
         return fn
-
-    def forward_dynamics(self, q, dq, tau, theta=None, *,
-                         out: np.ndarray | None = None) -> np.ndarray:
-        """q̈ = M⁻¹ (τ − C q̇ − G − friction) as an (n,) array (rad/s² or m/s²)."""
-        return self._call("forward_dynamics")(q, dq, tau, theta, out=out)
-
-    def torque_derivatives(self, q, dq, v, a, theta=None, *, out=None
-                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(∂τ/∂q, ∂τ/∂q̇, ∂τ/∂v, ∂τ/∂a) of τ = Y(q, q̇, v, a) θ, each (n, n).
-
-        ∂τ/∂v is C and ∂τ/∂a is M; ∂τ/∂θ is Y (:meth:`regressor`). Needs a folder derived
-        with ``--derivatives``; ``out`` is a tuple of four (n, n) arrays.
-
-        Raises:
-            OptionError: the folder was derived without ``--derivatives``.
-        """
-        return self._call("torque_derivatives")(q, dq, v, a, theta, out=out)
-
-    def rnea_derivatives(self, q, dq, ddq, theta=None, *, out=None
-                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(∂τ/∂q, ∂τ/∂q̇, M) of τ = rnea(q, q̇, q̈) + friction, each (n, n): Pinocchio's
-        ``computeRNEADerivatives`` (v = q̇, so ∂τ/∂q̇ is the whole velocity derivative).
-
-        Needs a folder derived with ``--derivatives``; ``out`` is a tuple of three (n, n)
-        arrays.
-
-        Raises:
-            OptionError: the folder was derived without ``--derivatives``.
-        """
-        return self._call("rnea_derivatives")(q, dq, ddq, theta, out=out)
-
-    def forward_dynamics_derivatives(self, q, dq, tau, theta=None, *, out=None
-                                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(q̈, ∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂τ): q̈ (n,) and three (n, n) arrays; ∂q̈/∂τ = M⁻¹.
-
-        Needs a folder derived with ``--derivatives``; ``out`` is a tuple of the four arrays.
-
-        Raises:
-            OptionError: the folder was derived without ``--derivatives``.
-        """
-        return self._call("forward_dynamics_derivatives")(q, dq, tau, theta, out=out)
 
     def casadi(self, key: str, *, derivatives: bool = True):
         """The compiled ``key`` as a ``casadi.Function`` with exact Jacobians.

@@ -53,10 +53,10 @@ class DeriveOptions:
             Coulomb columns; 0 gives the exact sign.
         inertia: ``strict`` rejects physically impossible link inertias, ``warn`` keeps
             them with a warning (see :func:`derive.tree.load_tree`).
-        derivatives: also generate ``NAME_torque_derivatives``, ``NAME_rnea_derivatives``
-            and ``NAME_forward_dynamics_derivatives`` (exact: CasADi's AD of τ or the structured
-            recursion of :mod:`derive.torque_jacobians`, whichever is smaller); they multiply
-            the compile time (docs/performance.md), so they are asked for.
+        derivatives: also generate the registry's derivative entry points
+            (:func:`derive.entry_points.derivative_keys`; exact: CasADi's AD of τ or the
+            structured recursion of :mod:`derive.torque_jacobians`, whichever is smaller);
+            they multiply the compile time (docs/performance.md), so they are asked for.
         strict_urdf: reject every misspelled, misplaced and repeated URDF element instead
             of noting it. A reading option, not a property of the model: it is left out of
             :meth:`as_dict` and :meth:`command_flags`, so it never changes generated files.

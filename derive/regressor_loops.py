@@ -15,7 +15,7 @@ j and a movable ancestor-or-self i, Y[i, 10 j : 10 j + 10] = S_iᵀ ⁱX_j* K_j,
    by carrying K up; the same numbers to rounding).
 
 Joint-space columns (viscous, Coulomb, armature) follow, as
-:func:`derive.regressor.friction_columns`; with base parameters the kept columns of each
+:func:`derive.recursion.friction_columns`; with base parameters the kept columns of each
 block are stored (Y_b = Y[:, columns]); a free-flyer base is a body with six unit motions.
 Coupled mimic joints keep the unrolled form (:func:`applies`): their Y is projected.
 """
@@ -27,7 +27,7 @@ import numpy as np
 
 from .cemit import c_double
 from .joints import body_axes
-from .regressor import _forward
+from .recursion import forward_pass
 from .spatial import N_BODY_PARAMS, body_force
 from .tree import KinematicTree
 
@@ -60,7 +60,7 @@ def bodies_function(tree: KinematicTree) -> ca.Function:
     parent's frame and its body regressor K (6 × 10 row-major), :data:`BODY_VALUES` each."""
     q = ca.SX.sym("q", tree.nq)
     dq, v, a = (ca.SX.sym(s, tree.nv) for s in ("dq", "v", "a"))
-    poses, V, Vr, Ar = _forward(tree, q, dq, v, a)
+    poses, V, Vr, Ar = forward_pass(tree, q, dq, v, a)
     pi = ca.SX.sym("pi", N_BODY_PARAMS)
     out = []
     for i in range(len(tree.bodies)):
@@ -74,8 +74,9 @@ def bodies_function(tree: KinematicTree) -> ca.Function:
 
 def kernel_c(tree: KinematicTree, name: str, doc: str, bodies_c_name: str,
              friction: tuple[str, ...] = (), coulomb_width: float = 0.01,
-             columns: list[int] | None = None, prologue: str = "") -> tuple[str, str]:
-    """The declaration and definition of ``NAME_regressor`` in loop form.
+             columns: list[int] | None = None, prologue: str = "", *,
+             key: str) -> tuple[str, str]:
+    """The declaration and definition of ``NAME_<key>``, the regressor, in loop form.
 
     Args:
         tree: a tree for which :func:`applies` holds.
@@ -117,7 +118,7 @@ def kernel_c(tree: KinematicTree, name: str, doc: str, bodies_c_name: str,
             where[c] = k
         tables += _table("int", f"{pre}_column", where)
         store = _STORE_BASE.format(NP=p, pre=pre)
-    proto = (f"int {name}_regressor(const double *q, const double *dq, const double *v, "
+    proto = (f"int {name}_{key}(const double *q, const double *dq, const double *v, "
              "const double *a, double *Y)")
     maxd = max(lv + k for lv, k in zip(level, nax, strict=True))
     body = _KERNEL.format(proto=proto, pre=pre, PRE=pre.upper(), NB=nb, NV=nv, NP=p,
@@ -144,7 +145,7 @@ def _table(ctype: str, name: str, rows: list[list[float]] | list[float]) -> str:
 def _friction_c(kinds: tuple[str, ...], width: float, rows: list[int], offset: int, p: int,
                 pre: str) -> str:
     """Joint-space columns: joint m (velocity coordinate rows[m]) has kinds' columns at
-    offset + len(kinds) m + k, as :func:`derive.regressor.friction_columns`."""
+    offset + len(kinds) m + k, as :func:`derive.recursion.friction_columns`."""
     if not kinds:
         return ""
     lines = [_table("int", f"{pre}_frow", rows).replace("static const", "  static const"),

@@ -22,11 +22,12 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from .codegen import tool_versions
+from . import entry_points as registry
 from .errors import GeneratedCodeError, NotPositiveDefiniteError
 from .floating import configuration_rate, random_configurations
 from .loader import CompiledModel, edited_files, load
 from .manifest import Manifest
+from .manifest_of import tool_versions
 from .params import position_range
 from .pipeline import (
     SOURCE_URDF,
@@ -49,6 +50,15 @@ TOL_IDENTITY = 1e-9
 """Tolerance of every identity, relative to the torque scale."""
 
 
+def _compiled_label(check_id: str) -> str:
+    """The label of a ``compiled.<key>`` row, from the registry."""
+    ep = registry.lookup(check_id.split(".", 1)[1])
+    if ep is not None and ep.check == "adjoint":
+        return f"compiled C: {ep.key} = Y^T r (Y compiled)"
+    return f"compiled C = CasADi: {check_id.split('.', 1)[1]}"
+
+
+
 CHECKS: dict[str, str] = {
     "parsers.joints": "parsers: joint names, order and parents",
     "parsers.theta": "parsers: inertial parameters theta",
@@ -64,13 +74,8 @@ CHECKS: dict[str, str] = {
     "yt_vs_rnea": "Y(q,dq,dq,ddq) theta = pin.rnea",
     "mimic.rnea": "Y(q,dq,dq,ddq) theta = pin.rnea of Pinocchio's mimic model",
     "mimic.crba": "M = pin.crba of Pinocchio's mimic model",
-    "compiled.regressor": "compiled C = CasADi: regressor",
-    "compiled.mass_matrix": "compiled C = CasADi: mass_matrix",
-    "compiled.coriolis": "compiled C = CasADi: coriolis",
-    "compiled.gravity": "compiled C = CasADi: gravity",
-    "compiled.torque": "compiled C = CasADi: torque",
-    "compiled.forward_dynamics": "compiled C = CasADi: forward_dynamics",
-    "compiled.regressor_transpose": "compiled C: regressor_transpose = Y^T r (Y compiled)",
+    **{f"compiled.{ep.key}": _compiled_label(f"compiled.{ep.key}")
+       for ep in registry.ENTRY_POINTS if ep.check is not None},
     "fd_vs_aba": "forward dynamics = pin.aba",
     "dtau_vs_pinocchio": "dtau/d(q,dq,v,a) = pin.computeRNEADerivatives (v = dq)",
     "rnea_derivatives_vs_pinocchio": "rnea_derivatives = pin.computeRNEADerivatives",
@@ -104,7 +109,7 @@ class Check:
     @property
     def label(self) -> str:
         """The display label."""
-        return CHECKS[self.id]
+        return CHECKS.get(self.id) or _compiled_label(self.id)
 
     @property
     def passed(self) -> bool:
@@ -257,12 +262,15 @@ def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,
     checks += _dynamics_checks(sym, compiled, ref, states, theta)
     if light.size:  # q̈ does not exist: no reference to compare the forward dynamics with
         why = _singular_reason(tree, light)
-        checks = [replace(c, error=float("nan"), skipped=why) if c.id in _NEEDS_INVERSE else c
+        inverse = (*_NEEDS_INVERSE, f"compiled.{registry.emitted_as('forward_dynamics').key}")
+        checks = [replace(c, error=float("nan"), skipped=why) if c.id in inverse else c
                   for c in checks]
     return checks
 
 
-_NEEDS_INVERSE = ("compiled.forward_dynamics", "fd_vs_aba", "dddq_vs_pinocchio")
+_NEEDS_INVERSE = ("fd_vs_aba", "dddq_vs_pinocchio")
+"""Checks of q̈ = M⁻¹(...), which do not apply when M is singular by construction (and the
+compiled forward dynamics' own row)."""
 """Checks of q̈ = M⁻¹(...), which do not apply when M is singular by construction."""
 
 
@@ -444,52 +452,46 @@ def _friction(sym: SymbolicModel, dq: np.ndarray, theta: np.ndarray) -> np.ndarr
         "armature": np.zeros_like(x)})
 
 
+_STATE_INPUT = {"q": 0, "dq": 1, "v": 2, "a": 3, "tau": 2, "r": 3, "ddq": 3}
+"""Which entry of a random state (q, q̇, v, a) each registry input takes."""
+
+
 def _compiled_vs_casadi(sym: SymbolicModel, compiled: CompiledModel, states,
                         theta: np.ndarray, scale: float) -> list[Check]:
-    errs: dict[str, list[float]] = {k: [] for k in ("regressor", "mass_matrix", "coriolis",
-                                                    "gravity", "torque", "forward_dynamics")}
-    has_ytr = "regressor_transpose" in compiled.manifest.c_api
-    ddq_scale, ymax, ytr_errs, ytr_max = 1.0, 1.0, [], 1.0
-    for q, dq, v, a in states:
-        Y = compiled.regressor(q, dq, v, a)
-        pairs = {
-            "regressor": (Y, sym.regressor(q, dq, v, a)),
-            "mass_matrix": (compiled.mass_matrix(q, theta), sym.mass_matrix(q, theta)),
-            "coriolis": (compiled.coriolis(q, dq, theta), sym.coriolis(q, dq, theta)),
-            "gravity": (compiled.gravity(q, theta), sym.gravity(q, theta)),
-            "torque": (compiled.torque(q, dq, v, a, theta), sym.torque(q, dq, v, a, theta)),
-            "forward_dynamics": (_compiled_ddq(compiled, q, dq, v, theta),
-                                 sym.forward_dynamics(q, dq, v, theta).full()),
-        }
-        ddq_scale = max(ddq_scale, float(np.abs(pairs["forward_dynamics"][1]).max()))
-        ymax = max(ymax, float(np.abs(Y).max()))
-        for key, (got, want) in pairs.items():
-            want = np.asarray(want).reshape(got.shape)
-            errs[key].append(float(np.abs(got - want).max()))
-        if has_ytr:  # NAME_regressor_transpose (reverse AD of τ) against Yᵀ r, r = a
-            want = Y.T @ a
-            ytr_errs.append(float(np.abs(compiled.regressor_transpose(q, dq, v, a, a)
-                                         - want).max()))
-            ytr_max = max(ytr_max, float(np.abs(want).max()))
-    rows = [Check("compiled.regressor", _worst(errs["regressor"]) / ymax, TOL_IDENTITY)]
-    rows += [Check(f"compiled.{k}", _worst(errs[k]) / scale, TOL_IDENTITY)
-             for k in ("mass_matrix", "coriolis", "gravity", "torque")]
-    rows.append(Check("compiled.forward_dynamics", _worst(errs["forward_dynamics"]) / ddq_scale,
-                      TOL_IDENTITY))
-    rows.append(Check("compiled.regressor_transpose", _worst(ytr_errs) / ytr_max, TOL_IDENTITY)
-                if has_ytr else
-                Check("compiled.regressor_transpose", 0.0, TOL_IDENTITY,
-                      f"not generated; re-derive with `{compiled.manifest.command}`"))
+    """The ``compiled.<key>`` rows: each registry entry point with a ``check``, compiled C
+    against the CasADi Function it was emitted from, or (``adjoint``) Yᵀ r against the
+    compiled regressor's transpose."""
+    regressor = registry.emitted_as("regressor").key
+    rows = []
+    for ep in registry.ENTRY_POINTS:
+        if ep.check is None:
+            continue
+        if ep.key not in compiled.manifest.c_api:
+            rows.append(Check(f"compiled.{ep.key}", 0.0, TOL_IDENTITY,
+                              f"not generated; re-derive with `{compiled.manifest.command}`"))
+            continue
+        errs, ref_max = [], 1.0
+        for state in states:
+            args = [theta if x == "theta" else state[_STATE_INPUT[x]] for x in ep.inputs]
+            got = _compiled(compiled, ep.key, args)
+            if ep.check == "adjoint":
+                want = _compiled(compiled, regressor, list(state)).T @ args[-1]
+            else:
+                want = np.asarray(getattr(sym, ep.key)(*args)).reshape(got.shape)
+            errs.append(float(np.abs(got - want).max()))
+            ref_max = max(ref_max, float(np.abs(want).max()))
+        rows.append(Check(f"compiled.{ep.key}", _worst(errs) / (
+            scale if ep.scale == "torque" else ref_max), TOL_IDENTITY))
     return rows
 
 
-def _compiled_ddq(compiled: CompiledModel, q, dq, tau, theta) -> np.ndarray:
-    """The compiled q̈, or NaN (the row fails, or is not applicable with massless links)
-    where the C reports M not positive definite."""
+def _compiled(compiled: CompiledModel, key: str, args: list) -> np.ndarray:
+    """The compiled entry point's value, or NaN (the row fails, or is not applicable with
+    massless links) where the C reports M not positive definite."""
     try:
-        return compiled.forward_dynamics(q, dq, tau, theta)
+        return np.asarray(getattr(compiled, key)(*args))
     except NotPositiveDefiniteError:
-        return np.full(compiled.nv, np.nan)
+        return np.full(compiled.manifest.output_shapes(key)[0], np.nan)
 
 
 def _dynamics_checks(sym: SymbolicModel, compiled: CompiledModel, ref: PinocchioReference,
@@ -500,20 +502,19 @@ def _dynamics_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
     parameters: the same dynamics) and gets the torque net of friction; errors are relative
     to the largest reference entry (at least 1).
     """
-    has_derivatives = "torque_derivatives" in compiled.manifest.c_api
+    fd, dtau_key, rnea_key, dddq_key = (registry.checked_by(row).key for row in (
+        "fd_vs_aba", "dtau_vs_pinocchio", "rnea_derivatives_vs_pinocchio", "dddq_vs_pinocchio"))
 
-    def dtau(q, dq, v, a):
-        if has_derivatives:
-            return compiled.torque_derivatives(q, dq, v, a, theta)
-        return tuple(x.full() for x in sym.torque_derivatives(q, dq, v, a, theta))
+    def entry(key: str, *args):
+        """The compiled entry point, or (a folder without --derivatives) the CasADi
+        Function of the same graph."""
+        if key in compiled.manifest.c_api:
+            return getattr(compiled, key)(*args, theta)
+        out = getattr(sym, key)(*args, theta)
+        return tuple(np.asarray(x.full()).reshape(x.shape if x.shape[1] > 1 else (-1,))
+                     for x in out)
 
-    def dddq(q, dq, tau):
-        if has_derivatives:
-            return compiled.forward_dynamics_derivatives(q, dq, tau, theta)
-        ddq, *rest = sym.forward_dynamics_derivatives(q, dq, tau, theta)
-        return (ddq.full().ravel(), *(x.full() for x in rest))
-
-    has_rnea = "rnea_derivatives" in compiled.manifest.c_api
+    has_rnea = rnea_key in compiled.manifest.c_api
 
     fd_err, fd_ref, td_err, td_ref, fdd_err, rd_err = ([] for _ in range(6))
     for q, dq, _v, a in states:
@@ -522,23 +523,22 @@ def _dynamics_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
         ddq_ref = ref.aba(q, dq, tau - f)
         # compared through M (the backward error, in N m): a q̈ error of cond(M) ε is all
         # any solver can promise, and cond(M) reaches 1e11 on iCub's light hands
-        ddq_got = _compiled_ddq(compiled, q, dq, tau, theta)
+        ddq_got = _compiled(compiled, fd, [q, dq, tau, theta])
         fd_err.append(np.abs(ref.mass_matrix(q) @ (ddq_got - ddq_ref)).max())
         fd_ref.append(np.abs(tau - f).max())
         if sym.tree.floating:  # no derivatives of a free-flyer model yet (docs/derive.md)
             continue
-        d_q, d_dq, d_v, d_a = dtau(q, dq, dq, a)
+        d_q, d_dq, d_v, d_a = entry(dtau_key, q, dq, dq, a)
         r_q, r_v, r_a = _rnea_derivatives(ref, q, dq, a)
         r_v = r_v + np.diag(_friction_slope(sym, dq, theta))
         td_err.append(max(np.abs(d_q - r_q).max(), np.abs(d_dq + d_v - r_v).max(),
                           np.abs(d_a - r_a).max()))
         td_ref.append(max(np.abs(r).max() for r in (r_q, r_v, r_a)))
         # without --derivatives its graph is dtau's at v = q̇: no second symbolic build
-        rnea_d = (compiled.rnea_derivatives(q, dq, a, theta) if has_rnea
-                  else (d_q, d_dq + d_v, d_a))
+        rnea_d = (entry(rnea_key, q, dq, a) if has_rnea else (d_q, d_dq + d_v, d_a))
         rd_err.append(max(np.abs(x - r).max()
                           for x, r in zip(rnea_d, (r_q, r_v, r_a), strict=True)))
-        ddq, f_q, f_dq, f_tau = dddq(q, dq, tau)
+        ddq, f_q, f_dq, f_tau = entry(dddq_key, q, dq, tau)
         a_q, a_v, a_tau = _aba_derivatives(ref, q, dq, tau - f)
         a_v = a_v - a_tau @ np.diag(_friction_slope(sym, dq, theta))
         # through M too, as fd_vs_aba (normwise backward errors): ∂q̈/∂x = −M⁻¹ ∂τ/∂x, so

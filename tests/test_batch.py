@@ -91,7 +91,7 @@ def test_streamed_batch_equals_per_sample_calls(arm3, rng, offset):
     """Above STREAM_MIN_DOUBLES the C writes W with streaming stores from a stack buffer:
     the same bits as one NAME_regressor call per sample, into a buffer aligned to 16 bytes
     or only to 8 (the copy's first element then goes by a plain store)."""
-    from armdyn.derive.codegen import STREAM_MIN_DOUBLES
+    from armdyn.derive.batch_c import STREAM_MIN_DOUBLES
 
     n, p = 3, 30
     N = STREAM_MIN_DOUBLES // (n * p) + 3

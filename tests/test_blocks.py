@@ -9,7 +9,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from armdyn.derive import codegen
+from armdyn.derive import cemit, codegen
 from armdyn.derive.errors import GeneratedCodeError
 from armdyn.derive.loader import load
 from armdyn.derive.pipeline import derive
@@ -29,8 +29,8 @@ def ur5_split(tmp_path_factory):
     urdf = example_robot_urdf("ur5_robot.urdf")
     plain = derive(urdf, out=root / "plain").folder
     mp = pytest.MonkeyPatch()
-    mp.setattr(codegen, "SPLIT_INSTRUCTIONS", 300)
-    mp.setattr(codegen, "BLOCK_INSTRUCTIONS", 97)
+    mp.setattr(cemit, "SPLIT_INSTRUCTIONS", 300)
+    mp.setattr(cemit, "BLOCK_INSTRUCTIONS", 97)
     mp.setattr(codegen, "PART_INSTRUCTIONS", 1000)
     try:
         split = derive(urdf, out=root / "split").folder

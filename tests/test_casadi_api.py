@@ -11,13 +11,15 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from armdyn.derive.casadi_api import JACOBIAN_KEYS
+from armdyn.derive.entry_points import ENTRY_POINTS
 from armdyn.derive.errors import OptionError
 from armdyn.derive.loader import load
 from armdyn.derive.pipeline import DeriveOptions, build_symbolic, derive
 from armdyn.derive.tree import load_tree
 from armdyn.derive.verify import random_states
 from conftest import ARM3_URDF, example_robot_urdf
+
+JACOBIAN_KEYS = sorted(ep.key for ep in ENTRY_POINTS if ep.jacobian)
 
 VARIANTS = {  # robot -> (URDF, options): standard, base + friction, a 6-joint arm, Panda
     "arm3": (lambda: ARM3_URDF, {}),

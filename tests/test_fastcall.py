@@ -137,8 +137,16 @@ def test_bad_theta_and_out_are_refused(model, ctypes_model, rng, binding):
 def test_wrong_argument_count_is_one_clear_error(model):
     with pytest.raises(OptionError, match="pass 4: q, dq, v, a"):
         model._calls["regressor"](np.zeros(3))
-    with pytest.raises(TypeError):
-        model.regressor(np.zeros(3))  # the Python method's own signature
+    with pytest.raises(OptionError, match="pass 4: q, dq, v, a"):
+        model.regressor(np.zeros(3))  # model.<key> is the binding itself
+    with pytest.raises(TypeError, match="unexpected keyword argument 'thetaa'"):
+        model.mass_matrix(np.zeros(3), thetaa=np.ones(30))
+    with pytest.raises(TypeError, match="multiple values for argument 'q'"):
+        model.mass_matrix(np.zeros(3), q=np.zeros(3))
+    np.testing.assert_array_equal(model.mass_matrix(np.zeros(3), theta=model.theta),
+                                  model.mass_matrix(np.zeros(3)))
+    np.testing.assert_array_equal(model.mass_matrix(np.zeros(3), theta=None),
+                                  model.mass_matrix(np.zeros(3), model.theta))
 
 
 def test_a_missing_python_header_falls_back_to_ctypes(tmp_path):

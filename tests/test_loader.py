@@ -115,9 +115,13 @@ def test_the_two_halves_link_to_the_whole(tmp_path, monkeypatch):
     assert not list((tmp_path / "cache").rglob("*.o"))  # the objects are removed
 
 
-def test_the_loaders_derivative_keys_mirror_codegens():
-    """The loader keeps its own copy (importing codegen would import CasADi at load time);
-    a missing key would name the wrong fix in its "not generated" error."""
-    from armdyn.derive import codegen, loader
+def test_a_missing_derivative_entry_point_names_the_flag(arm3):
+    """The "not generated" error of a registry row that needs ``--derivatives`` says so;
+    a key that is no entry point is an ordinary AttributeError."""
+    from armdyn.derive.entry_points import derivative_keys
 
-    assert loader._DERIVATIVE_KEYS == codegen.DERIVATIVE_KEYS
+    for key in derivative_keys():
+        with pytest.raises(OptionError, match=f"{key}.*not generated.*--derivatives"):
+            getattr(arm3, key)
+    with pytest.raises(AttributeError, match="no attribute 'regressr'"):
+        arm3.regressr  # noqa: B018

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from armdyn.derive import derive
-from armdyn.derive.codegen import generate, regressor_loops_chosen
+from armdyn.derive.codegen import generate
+from armdyn.derive.composed_c import regressor_loops_chosen
 from armdyn.derive.errors import GeneratedCodeError, OptionError
 from armdyn.derive.floating import QUAT_STATUS, QUAT_TOL, random_configurations
 from armdyn.derive.loader import CFLAGS, compile_flags, load

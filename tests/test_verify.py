@@ -15,11 +15,12 @@ from armdyn.derive.verify import CHECKS, format_report, run_checks
 from conftest import ARM3_GENERATED, ARM3_URDF
 
 STABLE_IDS = (  # the ids callers and docs/derive.md rely on: renaming one breaks them
+    # (in report order: the compiled.* rows in the entry-point registry's order)
     "parsers.joints", "parsers.theta", "parsers.placements", "files", "stale", "m_symmetric",
     "m_positive_definite", "m_vs_crba", "skew", "christoffel", "yt_vs_pinocchio", "yt_vs_rnea",
     "mimic.rnea", "mimic.crba", "compiled.regressor", "compiled.mass_matrix",
-    "compiled.coriolis", "compiled.gravity", "compiled.torque", "compiled.forward_dynamics",
-    "compiled.regressor_transpose", "fd_vs_aba", "dtau_vs_pinocchio",
+    "compiled.coriolis", "compiled.gravity", "compiled.torque", "compiled.regressor_transpose",
+    "compiled.forward_dynamics", "fd_vs_aba", "dtau_vs_pinocchio",
     "rnea_derivatives_vs_pinocchio", "dddq_vs_pinocchio",
 )
 
