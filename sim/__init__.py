@@ -14,6 +14,7 @@ _EXPORTS = {
     "Result": "config",
     "RobustAdaptive": "controller",
     "RunConfig": "config",
+    "RunMetrics": "metrics",
     "RunSpec": "scenario",
     "Scenario": "scenario",
     "ScenarioError": "errors",

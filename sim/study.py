@@ -32,7 +32,7 @@ from ..derive.loader import CompiledModel, load
 from .config import Result
 from .diagnose import Diagnosis
 from .errors import DivergenceError
-from .metrics import run_metrics
+from .metrics import MetricsDocument, RunMetrics, run_record
 from .pool import Outcome, run_many, run_one
 from .scenario import RunSpec, Scenario, load_scenario, resolve, runs
 
@@ -122,22 +122,20 @@ def run_study(names: list[str], progress: TextIO | None = sys.stderr,
 
     outcomes = iter(run_many([f[3] for f in flat], jobs, report))
     files: dict[str, bytes | str] = {}
-    entries: list[dict[str, Any]] = []
+    records: list[RunMetrics] = []
     for sc, specs in planned:
         results: list[tuple[RunSpec, Result, dict[str, Any]]] = []
         for spec in specs:
             res, cause, _ = next(outcomes)
-            entry = run_metrics(spec, res, cause)
-            every = sc.parsed.save_every
-            entry["save_every"] = every
-            results.append((spec, res, entry))
-            entries.append(entry)
-            files[entry["file"]] = npz_bytes(res.arrays(every))
+            record = run_record(spec, res, cause, sc.parsed.save_every)
+            results.append((spec, res, record.to_dict()))
+            records.append(record)
+            files[record.file] = npz_bytes(res.arrays(record.save_every))
         if figures:
             from .plots import scenario_figures
 
             files.update(scenario_figures(sc, results))
-    doc = {"runs": entries}
+    doc = MetricsDocument(tuple(records)).to_dict()
     files["metrics.json"] = json.dumps(doc, indent=2) + "\n"
     return files, doc
 
