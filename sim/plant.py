@@ -74,14 +74,17 @@ class Plant:
         return self.model.torque(q, dq, dq, self._zero, self.theta)
 
     def accel(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """ddq = M^-1 (tau - C dq - G), (n,) rad/s^2, by Cholesky like the C loop.
+        """ddq = M^-1 (tau - C dq - G), (n,) rad/s^2, by numpy's Cholesky of M.
+
+        The C loop takes ddq from the generated ``NAME_forward_dynamics`` (a sparse LᵀDL
+        factorization of M) instead, so the two loops check each other through two solvers.
 
         Raises:
             numpy.linalg.LinAlgError: M is not positive definite (the C loop's status 3).
         """
         M = self.model.mass_matrix(q, self.theta)
         C = np.linalg.cholesky(M)  # LinAlgError unless M is (numerically) positive definite
-        if not np.all(np.diag(C) > 0.0):  # NaN in M: C's chol_solve rejects it too
+        if not np.all(np.diag(C) > 0.0):  # NaN in M: NAME_forward_dynamics's pivots too
             raise np.linalg.LinAlgError("mass matrix is not positive definite")
         y = np.linalg.solve(C, tau - self.bias(q, dq))
         return np.linalg.solve(C.T, y)

@@ -1,8 +1,15 @@
 """The closed loop in plain Python/numpy: the reference for the C loop (sim/csrc/simloop.c).
 
-Same operations in the same order as the C loop, but every dynamics evaluation goes
-through the ctypes wrappers of :class:`derive.loader.CompiledModel` and every vector
-operation through numpy. Used by the tests (C loop == this loop) and by the benchmark.
+The C loop's steps per control period, in its order (measure, law, log, bounds check, the
+plant's substeps, the adaptation's update), computed another way: the laws form
+Y(q, q̇, v, a) and multiply (the C takes Yᵀr and Yθ from the O(n) ``NAME_regressor_transpose``
+and ``NAME_torque``, and Y only for the layer guard or a folder without the former), the
+plant solves for q̈ by numpy's Cholesky of M (the C calls ``NAME_forward_dynamics``, a
+sparse LᵀDL factorization), and the reference is sin and cos at every sample (the C
+re-anchors it every REANCHOR periods). Every dynamics evaluation goes through the ctypes
+wrappers of :class:`derive.loader.CompiledModel` and every vector operation through numpy.
+So the two loops agree to rounding, not bit for bit: the tests compare them to 1e-9 of
+each log's scale; the benchmark times them.
 """
 
 from __future__ import annotations

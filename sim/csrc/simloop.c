@@ -25,11 +25,13 @@
  *             semi-implicit Euler (dq += h ddq, q += h dq; one evaluation per substep)
  *   update    robust: Eq. 10 rho += dt L |w|;  eps = max(eps_min, eps exp(-k dt))
  *             slotine-li: theta_hat -= dt Gamma w
- * sim/reference.py performs the same operations in the same order; the numpy laws
- * (sim/controller.py, sim/baselines.py) are the reference. One difference: the reference
- * sinusoids come from sin and cos only every REANCHOR periods, and in between from the
- * angle-addition rotation by w dt (exact to rounding, ~1e-13 rad over REANCHOR periods;
- * libm's sincos was 10 % of a Panda run); the numpy loop evaluates sin and cos each time.
+ * sim/reference.py takes the same steps in the same order and is the reference, with the
+ * numpy laws (sim/controller.py, sim/baselines.py); it forms Y where this file uses the
+ * O(n) entry points, and solves for ddq by numpy's Cholesky. One more difference: the
+ * reference sinusoids come from sin and cos only every REANCHOR periods, and in between
+ * from the angle-addition rotation by w dt (exact to rounding, ~1e-13 rad over REANCHOR
+ * periods; libm's sincos was 10 % of a Panda run); the numpy loop evaluates sin and cos
+ * each time.
  */
 #include "simloop.h"
 
