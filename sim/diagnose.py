@@ -344,18 +344,21 @@ def diagnose(cfg: RunConfig, res: Result) -> Diagnosis:
         onsets["saturation"] = float(res.t[sat[0]])
     if onsets:
         cause = min(onsets, key=lambda c: (onsets[c], CAUSES.index(c)))
-        if cause == "stiffness":
+        # each onset was set with what its diagnosis reads (lin and the index, or sat)
+        if cause == "stiffness" and lin is not None and i_kd is not None:
             return _stiffness(cfg, res, lin, i_kd, t)
-        if cause == "robust-gain":
+        if cause == "robust-gain" and lin is not None and i_rob is not None:
             return _robust(cfg, res, lin, i_rob, t)
-        k, j, share = sat
-        lim = cfg.vec("tau_max")[j]
-        return Diagnosis(
-            "saturation", t, onsets[cause], j, share, SUSTAINED,
-            f"torque saturated from t = {onsets[cause]:.4f} s: joint {j + 1} held at tau_max "
-            f"= {lim:g} N m in {100 * share:.0f} % of the samples until the divergence; raise "
-            f"tau_max[{j}] or ask less of it (smaller trajectory.amplitude or omega, lighter "
-            "payload)", {"tau_max": None, "trajectory.amplitude": None})
+        if sat is not None:  # the cause is saturation
+            _, j, share = sat
+            lim = cfg.vec("tau_max")[j]
+            return Diagnosis(
+                "saturation", t, onsets[cause], j, share, SUSTAINED,
+                f"torque saturated from t = {onsets[cause]:.4f} s: joint {j + 1} held at "
+                f"tau_max = {lim:g} N m in {100 * share:.0f} % of the samples until the "
+                f"divergence; raise tau_max[{j}] or ask less of it (smaller "
+                "trajectory.amplitude or omega, lighter payload)",
+                {"tau_max": None, "trajectory.amplitude": None})
     limit = _joint_limit(cfg, res, t)
     if limit is not None:
         return limit

@@ -30,7 +30,7 @@ def example_robot_urdf(file_name: str) -> Path | None:
         return None
     for f in dist.files or []:
         if f.name == file_name and "robots" in f.parts:
-            return Path(dist.locate_file(f))
+            return Path(str(dist.locate_file(f)))
     return None
 
 

@@ -32,11 +32,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from .config import Result  # noqa: E402
-from .law_names import CONTROLLER_NAMES, ROBUST_NAMES  # noqa: E402
+from .law_names import CONTROLLER_NAMES, ROBUST_NAMES, ControllerName  # noqa: E402
 from .scenario import RunSpec, Scenario  # noqa: E402
 from .scenario_settings import SweepKey  # noqa: E402
 
-LAWS = {
+LAWS: dict[ControllerName, tuple[str, dict[str, Any], str]] = {
     "fixed": ("fixed L", {"color": "tab:blue", "ls": "-"}, "o"),
     "fuzzy": ("fuzzy L", {"color": "tab:red", "ls": "--"}, "s"),
     "slotine-li": ("Slotine-Li", {"color": "tab:green", "ls": "-."}, "^"),
@@ -106,7 +106,8 @@ def _per_joint(results: list[tuple[RunSpec, Result, dict]], field: str, ylabel: 
         ax.set_ylabel(ylabel.format(j=j + 1))
         ax.grid(alpha=0.3)
     fig.suptitle(_title(title))
-    _legend_below(fig, *axes[0].get_legend_handles_labels(), ncol=len(results))
+    handles, labels = axes[0].get_legend_handles_labels()
+    _legend_below(fig, handles, labels, ncol=len(results))
     axes[-1].set_xlabel("t (s)")
     return _png(fig)
 
@@ -141,7 +142,8 @@ def _adaptation(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> by
         ax.set_ylabel(name)
         ax.grid(alpha=0.3)
     fig.suptitle(f"{sc.name}: adaptation gain, bound estimate, boundary layer")
-    _legend_below(fig, *axes[0].get_legend_handles_labels(), ncol=len(results))
+    handles, labels = axes[0].get_legend_handles_labels()
+    _legend_below(fig, handles, labels, ncol=len(results))
     axes[-1].set_xlabel("t (s)")
     return _png(fig)
 
@@ -173,7 +175,7 @@ def _sweep_figure(sc: Scenario, key: SweepKey,
     return {f"fig-{sc.name}.png": _png(fig)}
 
 
-def _sweep_law(ax: Any, metric: str, ctrl: str, rows: list[tuple[RunSpec, dict]],
+def _sweep_law(ax: Any, metric: str, ctrl: ControllerName, rows: list[tuple[RunSpec, dict]],
                n: int, top: float) -> None:
     """One law's curves of a sweep figure: a line per joint over the swept values, or a
     horizontal line per joint for a law the sweep runs once; diverged runs as x marks."""

@@ -69,7 +69,7 @@ def _work(task: tuple[str, RunSpec]) -> Outcome | WorkerError:
 def _strip(spec: RunSpec) -> tuple[str, RunSpec]:
     cfg = spec.config
     return str(cfg.model.folder), dataclasses.replace(
-        spec, config=dataclasses.replace(cfg, model=None))
+        spec, config=dataclasses.replace(cfg, model=None))  # type: ignore[arg-type]  # _work loads it
 
 
 def run_many(specs: Sequence[RunSpec], jobs: int | None = 1,

@@ -60,7 +60,7 @@ def run_reference(cfg: RunConfig) -> Result:
     if cfg.integrator not in INTEGRATORS:
         raise OptionError("integrator", cfg.integrator, f"use one of {INTEGRATORS}")
     step = plant.rk4 if cfg.integrator == "rk4" else plant.semi_implicit_euler
-    logs = {k: np.zeros((N + 1, n)) for k in ("q", "dq", "tau")}
+    logs: dict[str, np.ndarray] = {k: np.zeros((N + 1, n)) for k in ("q", "dq", "tau")}
     logs.update({k: np.zeros(N + 1) for k in ("L", "rho", "eps")})
     status, m = 0, N + 1
     for k in range(N + 1):

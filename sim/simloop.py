@@ -109,9 +109,9 @@ def _arr(x: np.ndarray | None) -> np.ndarray | None:
 
 def _check_sizes(cfg: RunConfig, n: int, p: int) -> None:
     """Raises OptionError unless every array handed to C has the size C reads from it."""
-    sizes = {"theta_true": (cfg.theta_true, p), "theta0": (cfg.theta0, p),
-             "traj.c": (cfg.traj.c, n), "traj.A": (cfg.traj.A, n), "traj.w": (cfg.traj.w, n),
-             "traj.phi": (cfg.traj.phi, n)}
+    sizes: dict[str, tuple[object, int]] = {
+        "theta_true": (cfg.theta_true, p), "theta0": (cfg.theta0, p), "traj.c": (cfg.traj.c, n),
+        "traj.A": (cfg.traj.A, n), "traj.w": (cfg.traj.w, n), "traj.phi": (cfg.traj.phi, n)}
     sizes.update({k: (getattr(cfg, k), n) for k in ("q0", "dq0", "Kd", "Lam", "tau_max")
                   if getattr(cfg, k) is not None and np.ndim(getattr(cfg, k)) != 0})
     if cfg.controller == "slotine-li" and np.ndim(cfg.gamma) != 0:
@@ -187,7 +187,7 @@ def run_c(cfg: RunConfig, without: tuple[str, ...] = ()) -> Result:
     s.axes = AXES_MODES.index(f.axes)
     s.e_max, s.de_max, s.f_lam, s.L_min, s.L_max = f.e_max, f.de_max, f.lam, f.L_min, f.L_max
     s.q_limit, s.dq_limit = cfg.q_limit, cfg.dq_limit
-    out = {k: np.zeros((N + 1, n)) for k in ("q", "dq", "tau", "qd", "dqd")}
+    out: dict[str, np.ndarray] = {k: np.zeros((N + 1, n)) for k in ("q", "dq", "tau", "qd", "dqd")}
     out.update({k: np.zeros(N + 1) for k in ("L", "rho_hat", "eps")})
     theta_hat = np.zeros((N + 1, p)) if slotine else None
     ptr = {k: v.ctypes.data_as(_DP) for k, v in out.items()}
