@@ -38,9 +38,9 @@ def _derive(args: argparse.Namespace) -> int:
     dofs = (f"{manifest.nv} joints" if manifest.root == "fixed" else
             f"free-flyer base + {manifest.nv - 6} joints (nq {manifest.nq}, nv {manifest.nv})")
     if manifest.mimic is not None:
-        dofs += f" ({len(manifest.mimic['couplings'])} mimic joint(s) coupled to their leaders)"
+        dofs += f" ({len(manifest.mimic.couplings)} mimic joint(s) coupled to their leaders)"
     print(f"wrote {manifest.folder}: {dofs}, {manifest.n_params} "
-          f"{manifest.params} parameters; C API in {manifest.c_files['header']}: "
+          f"{manifest.params} parameters; C API in {manifest.c_files.header}: "
           + ", ".join(manifest.c_api.values()))
     return 0
 
@@ -143,7 +143,7 @@ def _add_identify_commands(sub) -> None:
 
 
 COULOMB_WIDTH_HELP = "0.01"
-"""``derive.regressor.COULOMB_WIDTH`` as the help shows it (not imported: a fast start)."""
+"""``derive.options.COULOMB_WIDTH`` as the help shows it (not imported: a fast start)."""
 
 
 def _add_model_options(p: argparse.ArgumentParser, note: str = "") -> None:

@@ -64,12 +64,12 @@ def main() -> int:
         t0 = time.perf_counter()
         model = build_symbolic(tree, options)
         t1 = time.perf_counter()
-        code = codegen.generate(model, "robot", f"{name}.urdf", options=options.as_dict())
+        code = codegen.generate(model, "robot", f"{name}.urdf", options)
         t2 = time.perf_counter()
         text = code.sources["robot.c"]
         n_instr = sum(cemit.with_cse(getattr(model, k)).n_instructions()
                       for k in ("regressor", "mass_matrix", "coriolis", "gravity", "torque"))
-        parts = code.manifest.c_files["parts"]
+        parts = code.manifest.c_files.parts
         with tempfile.TemporaryDirectory() as tmp:
             folder = Path(tmp) / "robot"
             folder.mkdir()

@@ -27,7 +27,9 @@ from .errors import OptionError
 from .floating import QUAT_STATUS, quaternion_check_c
 from .forward import NOT_PD_STATUS
 from .manifest import MANIFEST_FILE, Manifest
+from .manifest_fields import CFiles
 from .manifest_of import manifest_of
+from .options import DeriveOptions
 from .regressor import SymbolicModel
 
 _C_KEYWORDS = frozenset((
@@ -88,32 +90,31 @@ def sanitize_comment(text: str) -> str:
     return safe.replace("*/", "__")[:120]
 
 
-def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
-             options: dict | None = None, derivatives: bool = False,
-             regressor_form: str = "auto",
+def generate(model: SymbolicModel, name: str, urdf_label: str,
+             options: DeriveOptions | None = None,
              registry: Sequence[EntryPoint] | None = None) -> GeneratedCode:
     """Generate the C sources and the manifest of a symbolic model.
 
     Args:
-        model: from :func:`derive.regressor.build_model`.
+        model: from :func:`derive.regressor.build_model` with these options.
         name: C identifier used as prefix of every symbol and as file stem.
         urdf_label: the URDF as the user named it (relative path or file name, never an
             absolute path), recorded in the manifest and in the regeneration command.
-        flags: the derive options as command-line flags, for the regeneration command.
-        options: the derive options as recorded in the manifest.
-        derivatives: also emit the entry points of the registry that need
-            ``--derivatives``.
-        regressor_form: ``auto``, ``unrolled`` or ``loops`` (:func:`regressor_loops_chosen`).
+        options: the derive options, recorded in the manifest and the regeneration command;
+            ``derivatives`` adds the registry's derivative entry points, ``regressor_form``
+            decides the regressor's form (:func:`regressor_loops_chosen`).
         registry: the entry points (default :data:`derive.entry_points.ENTRY_POINTS`).
 
     Raises:
         OptionError: ``regressor_form`` is ``loops`` for a model the loop form cannot serve.
     """
-    command = f"armdyn derive {urdf_label} --name {name}{flags}"
+    options = options or DeriveOptions()
+    derivatives = options.derivatives
+    command = f"armdyn derive {urdf_label} --name {name}{options.command_flags()}"
     n, p, nq = model.nv, model.n_params, model.nq
     floating = model.tree.floating
     eps = entry_points(derivatives, registry)
-    loops = regressor_loops_chosen(model, regressor_form)
+    loops = regressor_loops_chosen(model, options.regressor_form)
     parts = C_PARTS_DERIVATIVES if derivatives else C_PARTS
     header = _banner(model, name, command)
     protos, defs = [], {k: [] for k in range(1, parts + 1)}
@@ -176,13 +177,11 @@ def generate(model: SymbolicModel, name: str, urdf_label: str, flags: str = "",
     sources: dict[str, str | bytes] = {f"{name}.h": h_text, f"{name}.c": c_text}
     split = bool(blocks)
     base_parts = C_PARTS_DERIVATIVES if derivatives else C_PARTS
-    c_files = {"header": f"{name}.h", "source": f"{name}.c", "parts": parts,
-               **({"opt": LARGE_OPT} if split else {}),
-               # the loops' kernel (part 1) at the default -O2; the blocks at LARGE_OPT
-               **({"opt_from_part": base_parts + 1} if split and loops else {}),
-               **({"regressor": "loops"} if loops else {})}
-    manifest = manifest_of(model, name, command, urdf_label, options or {}, casadi_symbols,
-                           eps, c_files)
+    c_files = CFiles(f"{name}.h", f"{name}.c", parts, LARGE_OPT if split else None,
+                     # the loops' kernel (part 1) at the default -O2; the blocks at LARGE_OPT
+                     base_parts + 1 if split and loops else None, "loops" if loops else None)
+    manifest = manifest_of(model, name, command, urdf_label, options, casadi_symbols, eps,
+                           c_files)
     return GeneratedCode(name=name, sources=sources, manifest=manifest.with_files(sources))
 
 

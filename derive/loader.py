@@ -22,21 +22,18 @@ from typing import Any
 
 import numpy as np
 
+from .batch_c import BATCH_KEY
 from .cache import compile_cached
 from .entry_points import lookup
 from .errors import GeneratedCodeError, OptionError
 from .fastcall import Signature, bind
 from .floating import QUAT_STATUS, quaternion_problem
-from .manifest import MANIFEST_FILE, Manifest
+from .manifest import MANIFEST_FILE, SOURCE_URDF, Manifest
 
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
-OPT_LEVELS = ("-O1", "-O2")
-"""Optimization levels a manifest may ask for (``c_files["opt"]``, appended to ``CFLAGS``:
-the last ``-O`` wins); derive writes ``-O1`` for very large files (docs/performance.md,
-"Large trees"). Anything else is refused: the manifest is not hashed, so it must not be a
-way to pass arbitrary flags to the compiler."""
-SOURCE_URDF = "source.urdf"
-"""The URDF's copy in a generated folder (``derive.pipeline.SOURCE_URDF``, which imports us)."""
+"""The loader's flags; a manifest may append an optimization level of
+:data:`derive.manifest_fields.OPT_LEVELS` (the last ``-O`` wins): derive writes ``-O1`` for
+very large files (docs/performance.md, "Large trees")."""
 
 
 def edited_files(manifest: Manifest) -> dict[str, str]:
@@ -59,7 +56,7 @@ def _checked_files(manifest: Manifest) -> tuple[dict[str, str], dict[Path, str]]
     folder = Path(manifest.folder)
     problems: dict[str, str] = {}
     digests: dict[Path, str] = {}
-    for name in (manifest.c_files["source"], manifest.c_files["header"]):
+    for name in (manifest.c_files.source, manifest.c_files.header):
         if name not in manifest.files:
             problems[name] = f"is not in the file list of {MANIFEST_FILE}"
     for name, recorded in sorted(manifest.files.items()):
@@ -81,7 +78,7 @@ def _checked_files(manifest: Manifest) -> tuple[dict[str, str], dict[Path, str]]
                               "(edited after derive)")
         else:
             digests[path] = sha
-    urdf_sha = manifest.urdf.get("sha256")
+    urdf_sha = manifest.urdf.sha256
     if SOURCE_URDF in manifest.files and urdf_sha != manifest.files[SOURCE_URDF]:
         problems[MANIFEST_FILE] = (f"records a URDF sha256 that is not the one of its "
                                    f"{SOURCE_URDF} (edited after derive)")
@@ -103,11 +100,11 @@ def _compile(manifest: Manifest, extra_flags: tuple[str, ...] = (),
               f"recorded in {MANIFEST_FILE}; compiled anyway (allow_edited): the results are "
               "not what derive wrote", file=sys.stderr)
     flags, part_flags = compile_flags(manifest, extra_flags)
-    return compile_cached([folder / manifest.c_files["source"]],
-                          [folder / manifest.c_files["header"]], folder,
+    return compile_cached([folder / manifest.c_files.source],
+                          [folder / manifest.c_files.header], folder,
                           f"lib{manifest.name}.so", flags, folder,
                           "regenerate the folder or check the compiler",
-                          parts=int(manifest.c_files.get("parts", 1)), digests=digests,
+                          parts=manifest.c_files.parts, digests=digests,
                           part_flags=part_flags)
 
 
@@ -117,51 +114,20 @@ def compile_flags(manifest: Manifest, extra_flags: tuple[str, ...] = ()
 
     ``CFLAGS``, the recorded optimization level (:func:`opt_flags`) and ``extra_flags``; with
     ``opt_from_part`` the level goes to the parts from that one on (the blocks), the others
-    keep -O2 (the regressor's loops).
-
-    Raises:
-        GeneratedCodeError: ``opt`` or ``opt_from_part`` is not one derive writes.
+    keep -O2 (the regressor's loops). The manifest checked both when it was read
+    (:class:`derive.manifest_fields.CFiles`: a level of ``OPT_LEVELS``, a part that exists).
     """
-    parts = int(manifest.c_files.get("parts", 1))
-    opt, first = opt_flags(manifest), _opt_from_part(manifest, parts)
-    if first is None:
+    c = manifest.c_files
+    opt = opt_flags(manifest)
+    if c.opt_from_part is None:
         return (*CFLAGS, *opt, *extra_flags), {}
-    return (*CFLAGS, *extra_flags), {k: (*opt, *extra_flags) for k in range(first, parts + 1)}
-
-
-def _opt_from_part(manifest: Manifest, parts: int) -> int | None:
-    """The first part that ``c_files["opt"]`` applies to (``opt_from_part``; the parts
-    before it keep ``CFLAGS``' -O2), or None: every part.
-
-    Raises:
-        GeneratedCodeError: not an integer between 2 and ``parts``.
-    """
-    first = manifest.c_files.get("opt_from_part")
-    if first is None:
-        return None
-    if isinstance(first, bool) or not isinstance(first, int) or not 2 <= first <= parts:
-        raise GeneratedCodeError(Path(manifest.folder) / MANIFEST_FILE,
-                                 f"c_files opt_from_part {str(first)[:20]!r} is not a part "
-                                 f"from 2 to {parts} (edited after derive); re-derive the "
-                                 f"folder (`{manifest.command}`)")
-    return first
+    return (*CFLAGS, *extra_flags), {k: (*opt, *extra_flags)
+                                     for k in range(c.opt_from_part, c.parts + 1)}
 
 
 def opt_flags(manifest: Manifest) -> tuple[str, ...]:
-    """The optimization level the manifest records for its C (none: ``CFLAGS``'s ``-O2``).
-
-    Raises:
-        GeneratedCodeError: the level is not one of :data:`OPT_LEVELS`.
-    """
-    opt = manifest.c_files.get("opt")
-    if opt is None:
-        return ()
-    if opt not in OPT_LEVELS:
-        raise GeneratedCodeError(Path(manifest.folder) / MANIFEST_FILE,
-                                 f"c_files opt {str(opt)[:20]!r} is not one of "
-                                 f"{', '.join(OPT_LEVELS)} (edited after derive); re-derive "
-                                 f"the folder (`{manifest.command}`)")
-    return (opt,)
+    """The optimization level the manifest records for its C (none: ``CFLAGS``'s ``-O2``)."""
+    return () if manifest.c_files.opt is None else (manifest.c_files.opt,)
 
 
 def compile_library(folder: str | os.PathLike, extra_flags: tuple[str, ...] = ()) -> Path:
@@ -224,7 +190,7 @@ class CompiledModel:
         self.param_names = list(self.manifest.param_names)
         self.joint_names = self.manifest.joint_names
         base = self.manifest.base
-        self.base_map = None if base is None else np.array(base["K"], dtype=float)
+        self.base_map = None if base is None else np.array(base.K, dtype=float)
         self.standard_theta = np.array(self.manifest.standard_theta, dtype=float)
         self.library_path = _compile(self.manifest, allow_edited=allow_edited)
         try:
@@ -239,11 +205,16 @@ class CompiledModel:
         # model.<key> is the binding itself, found in the instance's dict (no method call)
         self.__dict__.update(self._calls)
 
+    @property
+    def source_urdf(self) -> Path:
+        """The folder's copy of the URDF it was derived from."""
+        return self.folder / SOURCE_URDF
+
     def _signature(self, key: str) -> Signature:
         """Inputs and output shapes of entry point ``key``, from the manifest's layouts."""
-        layout = self.manifest.layouts[key]
-        inputs = list(layout["inputs"])
-        sizes = [int(self.manifest.layouts[arg][0]) for arg in inputs]
+        layout = self.manifest.layouts.entries[key]
+        inputs = list(layout.inputs)
+        sizes = [self.manifest.layouts.inputs[arg] for arg in inputs]
         defaults = [self.theta] if inputs[-1] == "theta" else []
         return Signature(key, inputs, sizes, self.manifest.output_shapes(key), defaults)
 
@@ -335,7 +306,7 @@ class CompiledModel:
     def _bind_batch(self):
         """The ctypes function of ``NAME_regressor_batch`` (one call per batch: its overhead
         of a few µs is nothing next to N samples, so no extension type is needed)."""
-        layout = self.manifest.layouts.get("regressor_batch")
+        layout = self.manifest.layouts.batch.get(BATCH_KEY)
         fn = getattr(self.library, str(layout.get("symbol", "")), None) if layout else None
         if fn is None:
             raise GeneratedCodeError(self.folder, "has no regressor_batch entry point (derived "

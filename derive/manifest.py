@@ -16,9 +16,22 @@ from pathlib import Path
 from typing import Any
 
 from .atomic import MARKER_KEY, marker_files, output_marker
-from .errors import GeneratedCodeError
+from .errors import GeneratedCodeError, OptionError
+from .manifest_fields import (
+    BaseMap,
+    CFiles,
+    FrictionColumns,
+    Joint,
+    Layouts,
+    Limits,
+    MimicMap,
+    UrdfSource,
+)
+from .options import DeriveOptions
 
 MANIFEST_FILE = "manifest.json"
+SOURCE_URDF = "source.urdf"
+"""The URDF's bytes, kept in the generated folder so that it can be verified alone."""
 FORMAT = 2
 """Format of the manifest written and read by this version (1: before the file list)."""
 
@@ -32,21 +45,23 @@ class Manifest:
     Attributes:
         name: the C identifier; files ``NAME.c``, ``NAME.h``, symbols ``NAME_*``.
         robot_name: the URDF's ``<robot name>``.
-        urdf: ``{"path": as the user named it, "sha256": of its bytes}``.
+        urdf: the URDF's label (as the user named it) and sha256 (:class:`UrdfSource`).
         command: the ``armdyn derive`` command that regenerates the folder.
         nv, n_params: joints (degrees of freedom) and parameters.
         params: ``standard``, ``base`` (or another label for hand-written code).
-        options: the derive options (``DeriveOptions.as_dict``).
+        options: the derive options (:class:`derive.options.DeriveOptions`).
         gravity: (3,) gravity vector in m/s².
-        joints: per joint in q order: name, type, link, parent, limits, mimic.
+        joints: per joint in q order (:class:`Joint`: name, type, link, parent, limits,
+            mimic).
         param_names, theta: names and values (p,) of the parameters of the URDF.
         standard_param_names, standard_theta: the 10 n standard ones.
-        base: for base parameters, columns, K (θ_b = K θ) and its exact form; else None.
-        friction: kinds, Coulomb width and columns per joint; None without friction.
+        base: for base parameters, the columns and K (θ_b = K θ) (:class:`BaseMap`); None.
+        friction: kinds, Coulomb width and columns per joint (:class:`FrictionColumns`);
+            None without friction.
         c_api: entry point -> C symbol.
-        c_files: ``{"header", "source", "parts"}``.
-        layouts: per entry point its inputs, order and either ``shape`` (one output) or
-            ``outputs`` (a list of ``{"name", "shape"}``); per input name its size.
+        c_files: the C files and how they compile (:class:`CFiles`).
+        layouts: per entry point its inputs and output shapes, per input its size
+            (:class:`Layouts`).
         warnings: what the URDF reader noted, one line each, naming no file (see
             :attr:`urdf_warnings`).
         tools: library -> version.
@@ -55,39 +70,39 @@ class Manifest:
             as ``fixed``).
         nq: configuration coordinates: nv, or nv + 1 with a free-flyer base (q = [x, y, z,
             qx, qy, qz, qw, joints]); read as nv when absent.
-        mimic: with ``--mimic couple`` and mimic joints, the coupling (``couplings``: per
-            follower its leader, multiplier and offset; ``full_joints``, ``G``, ``offset``:
-            q_full = G q + offset); ``joints`` then lists the independent joints only. None
-            (and absent from the file) otherwise.
+        mimic: with ``--mimic couple`` and mimic joints, the coupling (:class:`MimicMap`:
+            per follower its leader, multiplier and offset; q_full = G q + offset);
+            ``joints`` then lists the independent joints only. None (and absent from the
+            file) otherwise.
         files: every other file of the folder -> sha256 of its bytes.
         folder: the folder it was read from or written to (not stored in the file).
     """
 
     name: str
     robot_name: str
-    urdf: dict[str, str]
+    urdf: UrdfSource
     command: str
     nv: int
     n_params: int
     params: str
-    options: dict[str, Any]
+    options: DeriveOptions
     gravity: list[float]
-    joints: list[dict[str, Any]]
+    joints: tuple[Joint, ...]
     param_names: list[str]
     theta: list[float]
     standard_param_names: list[str]
     standard_theta: list[float]
-    base: dict[str, Any] | None
-    friction: dict[str, Any] | None
+    base: BaseMap | None
+    friction: FrictionColumns | None
     c_api: dict[str, str]
-    c_files: dict[str, Any]
-    layouts: dict[str, Any]
+    c_files: CFiles
+    layouts: Layouts
     warnings: list[str]
     tools: dict[str, str]
     casadi_external: dict[str, str]
     root: str = "fixed"
     nq: int = -1
-    mimic: dict[str, Any] | None = None
+    mimic: MimicMap | None = None
     files: dict[str, str] = field(default_factory=dict)
     folder: Path | None = field(default=None, compare=False)
 
@@ -101,12 +116,17 @@ class Manifest:
         """:attr:`warnings` as the user reads them, each prefixed with the URDF's path as
         given to derive (the recorded lines name no file, so that they depend only on the
         URDF's content)."""
-        return [f"{self.urdf['path']}: {w}" for w in self.warnings]
+        return [f"{self.urdf.path}: {w}" for w in self.warnings]
 
     @property
     def joint_names(self) -> list[str]:
         """Joint names in q order."""
-        return [j["name"] for j in self.joints]
+        return [j.name for j in self.joints]
+
+    @property
+    def limits(self) -> list[Limits]:
+        """Each joint's limits, with the defaults of :class:`Limits`."""
+        return [j.limits for j in self.joints]
 
     def output_shapes(self, key: str) -> list[tuple[int, ...]]:
         """Shapes of the outputs of entry point ``key``, in C argument order.
@@ -114,10 +134,7 @@ class Manifest:
         Raises:
             KeyError: the folder has no entry point ``key``.
         """
-        layout = self.layouts[key]
-        if "outputs" in layout:
-            return [tuple(int(d) for d in o["shape"]) for o in layout["outputs"]]
-        return [tuple(int(d) for d in layout["shape"])]
+        return self.layouts.entries[key].shapes
 
     def with_files(self, files: dict[str, str | bytes]) -> Manifest:
         """This manifest listing ``files`` (every file of the folder but the manifest)."""
@@ -130,7 +147,7 @@ class Manifest:
         for f in dataclasses.fields(self):
             if f.name not in ("files", "folder") and not (f.name == "mimic" and
                                                           self.mimic is None):
-                doc[f.name] = getattr(self, f.name)
+                doc[f.name] = _to_json(getattr(self, f.name))
         return doc
 
     def to_json(self) -> str:
@@ -167,8 +184,12 @@ class Manifest:
         if doc.get("root", "fixed") not in ("fixed", "free-flyer"):
             raise GeneratedCodeError(path, f"has root {doc['root']!r}, not fixed or "
                                      f"free-flyer (edited?); {_REGENERATE}")
-        return cls(**{f.name: doc[f.name] for f in fields if f.name in doc}, files=files,
-                   folder=folder)
+        try:
+            values = {f.name: _PARSE.get(f.name, _same)(doc[f.name]) for f in fields
+                      if f.name in doc}
+        except (ValueError, OptionError) as err:
+            raise GeneratedCodeError(path, f"has {err} (edited?); {_REGENERATE}") from err
+        return cls(**values, files=files, folder=folder)
 
     @classmethod
     def read(cls, folder: str | os.PathLike) -> Manifest:
@@ -218,6 +239,36 @@ _OPTIONAL = ("root", "nq", "mimic")
 """Keys added after format 2 was fixed: absent in older manifests, read with defaults."""
 
 
+def _same(value: Any) -> Any:
+    return value
+
+
+def _joints(doc: list) -> tuple[Joint, ...]:
+    return tuple(Joint.from_json(j, f"joint {k}") for k, j in enumerate(doc))
+
+
+def _optional(parse):
+    return lambda doc: None if doc is None else parse(doc)
+
+
+_PARSE = {
+    "urdf": UrdfSource.from_json, "options": DeriveOptions.from_dict, "joints": _joints,
+    "base": _optional(BaseMap.from_json), "friction": _optional(FrictionColumns.from_json),
+    "c_files": CFiles.from_json, "layouts": Layouts.from_json,
+    "mimic": _optional(MimicMap.from_json),
+}
+"""Fields read into records (the others are JSON values as they are)."""
+
+
+def _to_json(value: Any) -> Any:
+    """A field as JSON: records by their ``to_json``, the options by ``as_dict``."""
+    if isinstance(value, DeriveOptions):
+        return value.as_dict()
+    if isinstance(value, tuple) and value and isinstance(value[0], Joint):
+        return [j.to_json() for j in value]
+    return value.to_json() if hasattr(value, "to_json") else value
+
+
 def _typed(value: object, kind: type | tuple[type, ...]) -> bool:
     return isinstance(value, kind) and not (kind is int and isinstance(value, bool))
 
@@ -227,10 +278,10 @@ def legacy_files(doc: object, entries: list[str]) -> set[str] | None:
 
     Format 1 recorded no file list. Such a folder counts as armdyn's (so that re-deriving
     replaces it once) only when it holds exactly ``NAME.c``, ``NAME.h``, ``manifest.json``
-    and ``source.urdf`` with NAME from the manifest; otherwise None.
+    and :data:`SOURCE_URDF` with NAME from the manifest; otherwise None.
     """
     if not (isinstance(doc, dict) and doc.get("format") == 1 and MARKER_KEY not in doc
             and isinstance(doc.get("name"), str)):
         return None
-    files = {f"{doc['name']}.c", f"{doc['name']}.h", "source.urdf"}
+    files = {f"{doc['name']}.c", f"{doc['name']}.h", SOURCE_URDF}
     return files if set(entries) == files | {MANIFEST_FILE} else None

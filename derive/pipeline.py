@@ -5,35 +5,16 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import os
-from dataclasses import dataclass
 from pathlib import Path
 
 from .atomic import Identity, claim, ensure_replaceable, write_folder
 from .codegen import GeneratedCode, c_identifier, check_name, generate
-from .errors import OptionError, URDFSyntaxError
+from .errors import URDFSyntaxError
 from .loader import compile_library
-from .manifest import MANIFEST_FILE, Manifest
-from .options import (
-    FrictionKind,
-    InertiaCheck,
-    MimicKind,
-    ParamsKind,
-    RegressorForm,
-    RootKind,
-    check_coulomb_width,
-    check_flag,
-    check_friction,
-    check_inertia,
-    check_mimic,
-    check_params,
-    check_regressor_form,
-    check_root,
-)
-from .regressor import COULOMB_WIDTH, SymbolicModel, build_model
+from .manifest import MANIFEST_FILE, SOURCE_URDF, Manifest
+from .options import DeriveOptions
+from .regressor import SymbolicModel, build_model
 from .tree import KinematicTree, load_tree
-
-SOURCE_URDF = "source.urdf"
-"""The URDF's bytes, kept in the generated folder so that it can be verified alone."""
 
 
 def urdf_label(urdf: str | os.PathLike) -> str:
@@ -42,122 +23,20 @@ def urdf_label(urdf: str | os.PathLike) -> str:
     return path.name if path.is_absolute() else Path(os.path.normpath(path)).as_posix()
 
 
-@dataclass(frozen=True)
-class DeriveOptions:
-    """What the generated regressor contains.
-
-    Attributes:
-        params: ``standard`` (10 per body, Pinocchio's order) or ``base`` (minimal).
-        friction: friction kinds appended per joint, from ``viscous``, ``coulomb``.
-        coulomb_width: width in rad/s (or m/s) of the smooth sign tanh(q̇ / width) of the
-            Coulomb columns; 0 gives the exact sign.
-        inertia: ``strict`` rejects physically impossible link inertias, ``warn`` keeps
-            them with a warning (see :func:`derive.tree.load_tree`).
-        derivatives: also generate the registry's derivative entry points
-            (:func:`derive.entry_points.derivative_keys`; exact: CasADi's AD of τ or the
-            structured recursion of :mod:`derive.torque_jacobians`, whichever is smaller);
-            they multiply the compile time (docs/performance.md), so they are asked for.
-        strict_urdf: reject every misspelled, misplaced and repeated URDF element instead
-            of noting it. A reading option, not a property of the model: it is left out of
-            :meth:`as_dict` and :meth:`command_flags`, so it never changes generated files.
-        lenient_urdf: only warn about a near-miss of an element that decides the dynamics
-            (``<axsi>``), an error by default; a reading option like ``strict_urdf``.
-        root: ``fixed`` (the URDF's root link is the world) or ``free-flyer`` (it floats:
-            nq = n + 7, nv = n + 6, Pinocchio's ``JointModelFreeFlyer``; docs/derive.md,
-            "Floating base"). Not with ``derivatives`` yet.
-        mimic: ``independent`` (a ``<mimic>`` joint keeps its own coordinate, with a
-            warning) or ``couple`` (it follows its leader, q_f = m q_l + o: the entry points
-            take the independent joints only; docs/derive.md, "Mimic joints"). Not with
-            ``root`` free-flyer yet. Recorded (as_dict, command_flags) only when ``couple``,
-            so that a default folder's files do not change.
-        regressor_form: ``auto`` (default), ``unrolled`` or ``loops``: how
-            ``NAME_regressor`` is emitted (:mod:`derive.regressor_loops`; docs/performance.md,
-            "Regressor loops"). Recorded only when not ``auto``.
-    """
-
-    params: ParamsKind = "standard"
-    friction: tuple[FrictionKind, ...] = ()
-    coulomb_width: float = COULOMB_WIDTH
-    inertia: InertiaCheck = "strict"
-    strict_urdf: bool = False
-    derivatives: bool = False
-    lenient_urdf: bool = False
-    root: RootKind = "fixed"
-    mimic: MimicKind = "independent"
-    regressor_form: RegressorForm = "auto"
-
-    def __post_init__(self) -> None:
-        """Checks every field (OptionError names the command-line flag) and normalizes
-        ``friction`` to a tuple and ``coulomb_width`` to a float."""
-        check_params(self.params, "--params")
-        object.__setattr__(self, "friction", check_friction(self.friction, "--friction"))
-        object.__setattr__(self, "coulomb_width",
-                           check_coulomb_width(self.coulomb_width, "--coulomb-width"))
-        check_inertia(self.inertia, "--inertia-check")
-        check_flag(self.derivatives, "--derivatives")
-        check_flag(self.strict_urdf, "--strict-urdf")
-        check_flag(self.lenient_urdf, "--lenient-urdf")
-        if self.strict_urdf and self.lenient_urdf:
-            raise OptionError("--lenient-urdf", "with --strict-urdf", "choose one of the two")
-        check_root(self.root, "--root")
-        check_mimic(self.mimic, "--mimic")
-        check_regressor_form(self.regressor_form, "--regressor-form")
-        if self.mimic == "couple" and self.root != "fixed":
-            raise OptionError("--mimic", "couple with --root free-flyer",
-                              "derive a free-flyer model with --mimic independent (coupled "
-                              "mimic joints under a floating base are not supported yet)")
-        if self.regressor_form == "loops" and self.mimic == "couple":
-            raise OptionError("--regressor-form", "loops with --mimic couple",
-                              "use --regressor-form auto or unrolled (the coupled regressor is "
-                              "a projection of the full one, emitted unrolled)")
-        if self.derivatives and self.root != "fixed":
-            raise OptionError("--derivatives", "with --root free-flyer",
-                              "derive a free-flyer model without --derivatives (its "
-                              "derivatives with respect to the quaternion are not generated "
-                              "yet)")
-
-    def command_flags(self) -> str:
-        """The options as command-line flags (empty for the defaults)."""
-        flags = "" if self.params == "standard" else f" --params {self.params}"
-        if self.friction:
-            flags += f" --friction {','.join(self.friction)}"
-            if "coulomb" in self.friction and self.coulomb_width != COULOMB_WIDTH:
-                flags += f" --coulomb-width {self.coulomb_width!r}"
-        if self.inertia != "strict":
-            flags += f" --inertia-check {self.inertia}"
-        if self.derivatives:
-            flags += " --derivatives"
-        if self.root != "fixed":
-            flags += f" --root {self.root}"
-        if self.mimic != "independent":
-            flags += f" --mimic {self.mimic}"
-        if self.regressor_form != "auto":
-            flags += f" --regressor-form {self.regressor_form}"
-        return flags
-
-    def as_dict(self) -> dict:
-        """JSON form, as recorded in the manifest (``mimic`` and ``regressor_form`` only when
-        not the default)."""
-        return {"params": self.params, "friction": list(self.friction),
-                "coulomb_width": self.coulomb_width, "inertia": self.inertia,
-                "derivatives": self.derivatives, "root": self.root,
-                **({"mimic": self.mimic} if self.mimic != "independent" else {}),
-                **({"regressor_form": self.regressor_form}
-                   if self.regressor_form != "auto" else {})}
-
-    @classmethod
-    def from_dict(cls, d: dict) -> DeriveOptions:
-        """Inverse of :meth:`as_dict`."""
-        return cls(d["params"], tuple(d["friction"]), float(d["coulomb_width"]),
-                   d.get("inertia", "strict"), derivatives=d.get("derivatives", False),
-                   root=d.get("root", "fixed"), mimic=d.get("mimic", "independent"),
-                   regressor_form=d.get("regressor_form", "auto"))
+def read_tree(urdf: str | os.PathLike, options: DeriveOptions,
+              label: str | None = None) -> KinematicTree:
+    """The URDF's kinematic tree, read with the options' checks (``label``: how the user
+    named the file, see :func:`derive.tree.load_tree`)."""
+    return load_tree(urdf, options, label=label)
 
 
-def read_tree(urdf: str | os.PathLike, options: DeriveOptions) -> KinematicTree:
-    """The URDF's kinematic tree, read with the options' checks."""
-    return load_tree(urdf, inertia=options.inertia, strict_urdf=options.strict_urdf,
-                     root=options.root, mimic=options.mimic, lenient_urdf=options.lenient_urdf)
+def folder_model(manifest: Manifest, urdf: str | os.PathLike | None = None) -> SymbolicModel:
+    """The symbolic model a generated folder was emitted from: its URDF (default its
+    ``source.urdf``) read as derive read it (leniently: the folder was accepted then; its
+    notes are in the manifest) with the manifest's options and label."""
+    urdf = Path(manifest.folder) / SOURCE_URDF if urdf is None else urdf
+    options = dataclasses.replace(manifest.options, strict_urdf=False, lenient_urdf=True)
+    return build_symbolic(read_tree(urdf, options, label=manifest.urdf.path), options)
 
 
 def build_symbolic(tree: KinematicTree, options: DeriveOptions) -> SymbolicModel:
@@ -187,9 +66,7 @@ def generate_code(urdf: str | os.PathLike, name: str | None = None,
         model = build_symbolic(tree, options)
     tree = model.tree
     name = name if name is not None else c_identifier(tree.name)
-    code = generate(model, name, label or urdf_label(urdf), options.command_flags(),
-                    options.as_dict(), derivatives=options.derivatives,
-                    regressor_form=options.regressor_form)
+    code = generate(model, name, label or urdf_label(urdf), options)
     source = Path(urdf).read_bytes()
     if hashlib.sha256(source).hexdigest() != tree.sha256:
         raise URDFSyntaxError(urdf, "file", "changed while it was read", "run derive again")

@@ -28,6 +28,7 @@ from .forward import (
     torque_derivatives_function,
 )
 from .options import (
+    COULOMB_WIDTH,
     FrictionKind,
     ParamsKind,
     check_coulomb_width,
@@ -48,9 +49,6 @@ from .spatial import (
 )
 from .torque_jacobians import torque_jacobians_expression
 from .tree import KinematicTree
-
-COULOMB_WIDTH = 0.01
-"""Default width (rad/s or m/s) of the smooth Coulomb sign tanh(q̇ / width); 0 is exact sign."""
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,7 @@ import math
 import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yourdfpy
@@ -25,7 +26,6 @@ from ._elements import ElementFinding, element_findings
 from ._xmlcheck import MAX_MAGNITUDE, quote_name, read_urdf_xml
 from .errors import (
     ImpossibleInertiaError,
-    OptionError,
     UnsupportedJointError,
     URDFError,
     URDFStructureError,
@@ -33,7 +33,7 @@ from .errors import (
 )
 from .floating import FREE_FLYER, NQ_FREE_FLYER, NV_FREE_FLYER, ROOT_JOINT
 from .inertia import pack_theta, transform_theta
-from .options import MimicKind, RootKind, check_mimic, check_root
+from .options import DeriveOptions, MimicKind, RootKind
 
 MOVING_TYPES = ("revolute", "continuous", "prismatic")
 PARAM_SUFFIXES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
@@ -202,53 +202,41 @@ class KinematicTree:
         return [f"{b.name}.{s}" for b in self.bodies for s in PARAM_SUFFIXES]
 
 
-INERTIA_CHECKS = ("strict", "warn")
 INERTIA_NOISE = 1e-12
 """kg m^2: violations below this (rounding noise of a zero inertia) are no violations."""
 
 
-def load_tree(path: str | os.PathLike, inertia: str = "strict",
-              strict_urdf: bool = False, root: RootKind = "fixed",
-              mimic: MimicKind = "independent", lenient_urdf: bool = False,
-              label: str | os.PathLike | None = None) -> KinematicTree:
+def load_tree(path: str | os.PathLike, options: DeriveOptions | None = None, *,
+              label: str | os.PathLike | None = None, **choices: Any) -> KinematicTree:
     """Read a URDF into a validated kinematic tree.
 
     Args:
         path: the URDF file.
-        inertia: ``strict`` rejects a rotational inertia that no rigid body has (not
-            positive semi-definite, breaking the triangle inequality, or non-zero on a link
-            of mass 0); ``warn`` accepts it with one warning line per link, as Pinocchio
-            does (vendor files have such placeholders).
-        strict_urdf: reject every element that URDF parsers skip (misspelled or misplaced)
-            and repeated ones (two ``<mass>``) instead of noting them.
-        lenient_urdf: only warn about a near-miss of an element that decides the dynamics
-            (``<axsi>``, ``<inertail>``), which is otherwise an error (the model would take
-            the default silently); not with ``strict_urdf``.
+        options: how to read it (:class:`derive.options.DeriveOptions`): ``inertia``
+            (``strict`` rejects a rotational inertia that no rigid body has; ``warn`` accepts
+            it with one warning line per link, as Pinocchio does), ``strict_urdf`` (reject
+            every element URDF parsers skip), ``lenient_urdf`` (only warn about a near-miss
+            of an element that decides the dynamics, otherwise an error), ``root``
+            (``fixed``, or ``free-flyer``: the root link floats, docs/derive.md, "Floating
+            base") and ``mimic`` (``independent`` or ``couple``: docs/derive.md, "Mimic
+            joints"). Without it, ``choices`` are its fields (``inertia="warn"``, ...).
         label: the file's name as the user gave it (default ``path``): a ``<robot>`` without
             a name takes its stem, so that a copy of the file (a folder's ``source.urdf``)
             gives the same model.
-        root: ``fixed`` (the root link is the world: arms bolted down) or ``free-flyer``
-            (the root link floats, attached by Pinocchio's 6-dof ``root_joint``: legged
-            robots, humanoids); see docs/derive.md, "Floating base".
-        mimic: ``independent`` (a mimic joint stays a joint of its own, with a warning) or
-            ``couple`` (it follows its leader; docs/derive.md, "Mimic joints").
 
     Returns:
         The tree, bodies in Pinocchio's joint order.
 
     Raises:
         URDFError: for every file armdyn cannot use, with the element and a fix.
+        OptionError: a bad choice (checked by ``DeriveOptions``, the one place of the rules).
     """
-    if inertia not in INERTIA_CHECKS:
-        raise OptionError("--inertia-check", inertia, "choose strict or warn")
-    root_kind = check_root(root, "--root")
-    mimic_kind = check_mimic(mimic, "--mimic")
-    if mimic_kind == "couple" and root_kind == FREE_FLYER:
-        raise OptionError("--mimic", "couple with --root free-flyer",
-                          "derive a free-flyer model with --mimic independent (coupled mimic "
-                          "joints under a floating base are not supported yet)")
-    if strict_urdf and lenient_urdf:
-        raise OptionError("--lenient-urdf", "with --strict-urdf", "choose one of the two")
+    if options is None:
+        options = DeriveOptions(**choices)
+    elif choices:
+        raise TypeError("load_tree takes options or its fields, not both")
+    strict_urdf, lenient_urdf = options.strict_urdf, options.lenient_urdf
+    inertia, root_kind, mimic_kind = options.inertia, options.root, options.mimic
     data, root = read_urdf_xml(path)
     _check_size(path, root)
     findings = element_findings(root)

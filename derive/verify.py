@@ -32,8 +32,8 @@ from .params import position_range
 from .pipeline import (
     SOURCE_URDF,
     DeriveOptions,
-    build_symbolic,
     derive,
+    folder_model,
     generate_code,
     stale_files,
 )
@@ -44,7 +44,7 @@ from .reference import (
     pinocchio_reference,
 )
 from .regressor import SymbolicModel
-from .tree import KinematicTree, load_tree, massless_bodies
+from .tree import KinematicTree, massless_bodies
 
 TOL_IDENTITY = 1e-9
 """Tolerance of every identity, relative to the torque scale."""
@@ -218,12 +218,9 @@ def run_checks(target: str | os.PathLike, n_states: int = 20, seed: int = 0,
 def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,
             folder: Path | None = None, edited: int = 0,
             notes: list[str] | None = None) -> list[Check]:
-    options = DeriveOptions.from_dict(compiled.manifest.options)
-    # lenient: the URDF has passed derive's reading checks already (a folder's, with its
-    # own options); what it noted is in the manifest's warnings
-    tree = load_tree(urdf, inertia=options.inertia, root=options.root, mimic=options.mimic,
-                     lenient_urdf=True, label=compiled.manifest.urdf["path"])
-    sym = build_symbolic(tree, options)
+    options = compiled.manifest.options
+    sym = folder_model(compiled.manifest, urdf)  # read as derive read it
+    tree = sym.tree
     if tree.coupling is None:
         ref = pinocchio_reference(urdf, options.root)
     else:
@@ -339,8 +336,8 @@ def _staleness(urdf: Path, folder: Path, sym: SymbolicModel, notes: list[str]) -
     not make the folder stale: the check passes, a note says so, and the numerical rows are
     what verify the code."""
     manifest = Manifest.read(folder)
-    code = generate_code(urdf, manifest.name, label=manifest.urdf["path"],
-                         options=DeriveOptions.from_dict(manifest.options), model=sym)
+    code = generate_code(urdf, manifest.name, label=manifest.urdf.path,
+                         options=manifest.options, model=sym)
     stale = len(stale_files(folder, code))
     drift = toolchain_drift(manifest)
     if stale and drift:

@@ -61,12 +61,14 @@ class Solution:
 def limits(manifest) -> dict[str, np.ndarray]:
     """The URDF's joint limits from a generated folder's manifest: lower, upper (rad),
     velocity (rad/s), effort (N m), each (n,); a missing limit is ±inf."""
-    def column(key: str, default: float) -> np.ndarray:
-        return np.array([default if j[key] is None else float(j[key])
-                         for j in manifest.joints])
+    def column(values, default: float) -> np.ndarray:
+        return np.array([default if x is None else x for x in values], dtype=float)
 
-    return {"lower": column("lower", -np.inf), "upper": column("upper", np.inf),
-            "velocity": column("velocity", np.inf), "effort": column("effort", np.inf)}
+    lims = manifest.limits
+    return {"lower": column((x.lower for x in lims), -np.inf),
+            "upper": column((x.upper for x in lims), np.inf),
+            "velocity": column((x.velocity for x in lims), np.inf),
+            "effort": column((x.effort for x in lims), np.inf)}
 
 
 def rk4(fd, q, dq, tau, h: float):
@@ -159,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args: argparse.Namespace, out: str) -> int:
-    from armdyn.derive import DeriveOptions, build_model, derive, load, load_tree
+    from armdyn.derive import DeriveOptions, derive, folder_model, load
 
     if args.model is not None:
         model = load(args.model)
@@ -167,10 +169,8 @@ def _run(args: argparse.Namespace, out: str) -> int:
         model = load(derive(args.urdf or _default_urdf(), out=out,
                             options=DeriveOptions(derivatives=True)))
     lim = limits(model.manifest)
-    if args.symbolic:
-        o = DeriveOptions.from_dict(model.manifest.options)  # the folder's own options
-        fd = build_model(load_tree(Path(model.folder) / "source.urdf"), params=o.params,
-                         friction=o.friction, coulomb_width=o.coulomb_width).forward_dynamics
+    if args.symbolic:  # the folder's own URDF and options
+        fd = folder_model(model.manifest).forward_dynamics
     else:
         fd = model.casadi("forward_dynamics")
     sol = solve_min_effort(fd, model.theta, lim, Q_START, Q_GOAL, args.horizon, args.knots,

@@ -108,14 +108,14 @@ def _estimates_doc(im, s, log, first, second, cons, pred, checked, cond: float) 
     bodies = {}
     for b, j in enumerate(im.model.manifest.joints):
         m, c, ic = body_of(cons.theta[10 * b:10 * b + 10])
-        bodies[j["link"]] = {"mass": m, "com": c.tolist(),
+        bodies[j.link] = {"mass": m, "com": c.tolist(),
                              "inertia": [ic[0, 0], ic[0, 1], ic[0, 2], ic[1, 1], ic[1, 2],
                                          ic[2, 2]]}
     rms = {k.lower(): np.sqrt(np.mean((s.tau - p) ** 2, axis=0)).tolist()
            for k, p in pred.items()}
     return {
         "model": {"name": im.model.manifest.name, "folder": str(im.model.folder),
-                  "friction": list(im.model.manifest.friction.get("kinds", []))
+                  "friction": list(im.model.manifest.friction.kinds)
                   if im.model.manifest.friction else []},
         "log": {"path": str(log), "samples": len(s.t), "filtered": s.filtered,
                 "cutoff_hz": s.cutoff_hz, "trimmed": s.trimmed},

@@ -94,13 +94,12 @@ def limits_of(im: IdentModel, margin: float = 0.1,
     """The manifest's joint limits shrunk by ``margin`` (a fraction of the range/limit)."""
     if not 0 <= margin < 0.5:
         raise OptionError("--margin", margin, "give a fraction in [0, 0.5)")
-    joints = im.model.manifest.joints
-    lo = np.array([j["lower"] if j["lower"] is not None else -np.pi for j in joints])
-    hi = np.array([j["upper"] if j["upper"] is not None else np.pi for j in joints])
+    joints = im.model.manifest.limits
+    lo, hi = np.array([lim.range for lim in joints]).T
     lo, hi = np.maximum(lo, -2 * np.pi), np.minimum(hi, 2 * np.pi)
     span = hi - lo
-    vel = np.array([j["velocity"] or DEFAULT_VELOCITY for j in joints], dtype=float)
-    effort = np.array([j.get("effort") or np.inf for j in joints], dtype=float)
+    vel = np.array([lim.velocity or DEFAULT_VELOCITY for lim in joints], dtype=float)
+    effort = np.array([lim.effort or np.inf for lim in joints], dtype=float)
     return Limits(lo + margin * span / 2, hi - margin * span / 2, (1 - margin) * vel,
                   np.full(len(joints), (1 - margin) * acceleration), (1 - margin) * effort)
 

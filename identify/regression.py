@@ -108,9 +108,8 @@ def ident_model(model: CompiledModel, seed: int = 0) -> IdentModel:
                          "derive the URDF with --params standard (friction as wanted)")
     names = (*model.param_names, *(f"{j}.offset" for j in model.joint_names))
     theta = np.concatenate([model.theta, np.zeros(n)])
-    lo = np.array([j["lower"] if j["lower"] is not None else -np.pi for j in model.manifest.joints])
-    hi = np.array([j["upper"] if j["upper"] is not None else np.pi for j in model.manifest.joints])
-    lo, hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)
+    lo, hi = np.array([lim.range for lim in model.manifest.limits]).T
+    lo, hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)  # one turn suffices to sample
     base = base_parameters(_FullRegressor(model), n, list(names), (lo, hi), seed=seed)
     return IdentModel(model=model, names=names, theta_urdf=theta, columns=base.columns,
                       K=base.K, base_names=base.names)

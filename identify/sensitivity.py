@@ -23,12 +23,9 @@ class Sensitivity:
     """AD of the regressor of one generated model (built once, evaluated per batch)."""
 
     def __init__(self, model: CompiledModel) -> None:
-        from ..derive.pipeline import SOURCE_URDF, DeriveOptions, build_symbolic
-        from ..derive.tree import load_tree
+        from ..derive.pipeline import folder_model
 
-        options = DeriveOptions.from_dict(model.manifest.options)
-        sym = build_symbolic(load_tree(model.folder / SOURCE_URDF, inertia=options.inertia,
-                                       mimic=options.mimic), options)
+        sym = folder_model(model.manifest)
         n, P = sym.nv, sym.n_params
         q, dq, a = (ca.SX.sym(s, n) for s in ("q", "dq", "a"))
         u, w = ca.SX.sym("u", n), ca.SX.sym("w", P)

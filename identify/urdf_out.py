@@ -31,9 +31,9 @@ def body_of(theta: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
 
 def identified_urdf(im: IdentModel, theta: np.ndarray) -> bytes:
     """The URDF bytes of the model's ``source.urdf`` with θ_full ``theta`` (consistent)."""
-    _, root = read_urdf_xml(im.model.folder / "source.urdf")
+    _, root = read_urdf_xml(im.model.source_urdf)
     joints = im.model.manifest.joints
-    bodies = {j["link"] for j in joints}
+    bodies = {j.link for j in joints}
     parent_joint = {j.find("child").get("link"): j for j in root.findall("joint")}
     links = {link.get("name"): link for link in root.findall("link")}
     for name, link in links.items():  # fixed descendants of a body: merged into it
@@ -45,23 +45,23 @@ def identified_urdf(im: IdentModel, theta: np.ndarray) -> bytes:
             for el in link.findall("inertial"):
                 link.remove(el)
     for b, j in enumerate(joints):
-        _set_inertial(links[j["link"]], theta[10 * b:10 * b + 10])
+        _set_inertial(links[j.link], theta[10 * b:10 * b + 10])
     names = list(im.names)
     by_joint = {el.get("name"): el for el in root.findall("joint")}
     for j in joints:
-        values = {attr: theta[names.index(f"{j['name']}.{p}")]
+        values = {attr: theta[names.index(f"{j.name}.{p}")]
                   for attr, p in (("damping", "fv"), ("friction", "fc"))
-                  if f"{j['name']}.{p}" in names}
+                  if f"{j.name}.{p}" in names}
         if values:
-            el = by_joint[j["name"]]
+            el = by_joint[j.name]
             dyn = el.find("dynamics")
             if dyn is None:
                 dyn = etree.SubElement(el, "dynamics")
             for attr, value in values.items():
                 dyn.set(attr, repr(float(value)))
-        if f"{j['name']}.Ia" in names:  # URDF has no armature element: a comment says it
-            value = theta[names.index(f"{j['name']}.Ia")]
-            by_joint[j["name"]].append(etree.Comment(
+        if f"{j.name}.Ia" in names:  # URDF has no armature element: a comment says it
+            value = theta[names.index(f"{j.name}.Ia")]
+            by_joint[j.name].append(etree.Comment(
                 f" armdyn identify: armature (reflected rotor inertia) {float(value)!r} "
                 "kg m^2 (kg); URDF has no element for it, see estimates.json "))
     return etree.tostring(root, xml_declaration=True, encoding="utf-8") + b"\n"

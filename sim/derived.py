@@ -188,11 +188,11 @@ def payload_theta(path: object, s: Settings,
         link, body, T = place.link, place.body, place.T
     else:
         body = tool_body(model)
-        link, T = model.manifest.joints[body]["link"], np.eye(4)
+        link, T = model.manifest.joints[body].link, np.eye(4)
     block = payload_block(mass, p.point, T, p.inertia)
     theta = add_to_body(model, body, block)
     return theta, {"mass": mass, "robot_mass": robot_mass(model), "link": link,
-                   "body": model.manifest.joints[body]["link"], "point": _list(p.point),
+                   "body": model.manifest.joints[body].link, "point": _list(p.point),
                    "inertia": None if p.inertia is None else _list(p.inertia)}
 
 
@@ -217,7 +217,7 @@ def loaded(path: object, s: Settings, model: CompiledModel,
     use = [None if e is None else float(x / e) for x, e in zip(need, effort, strict=True)]
     for j, u, x, e in zip(model.manifest.joints, use, need, effort, strict=True):
         if u is not None and u > 1.0:
-            warnings.append(f"joint {j['name']!r} needs {x:.3g} along the reference, above its "
+            warnings.append(f"joint {j.name!r} needs {x:.3g} along the reference, above its "
                             f"effort limit {e:.3g} (torques are not limited unless tau_max "
                             "is given); lower the payload or the trajectory")
     p = s.payload

@@ -74,7 +74,7 @@ def link_placements(model: CompiledModel) -> dict[str, Placement]:
         parent = j.find("parent")
         if child is not None and parent is not None:
             joints[child.get("link")] = (j, parent.get("link"))
-    body_of = {b["link"]: i for i, b in enumerate(model.manifest.joints)}
+    body_of = {b.link: i for i, b in enumerate(model.manifest.joints)}
     out: dict[str, Placement] = {}
     for link in joints:
         T, cur = np.eye(4), link
@@ -94,8 +94,8 @@ def link_placements(model: CompiledModel) -> dict[str, Placement]:
 def tool_body(model: CompiledModel) -> int:
     """The body of the tool: the deepest body on the path of every leaf body."""
     joints = model.manifest.joints
-    parents = {j["name"]: j["parent"] for j in joints}
-    index = {j["name"]: i for i, j in enumerate(joints)}
+    parents = {j.name: j.parent for j in joints}
+    index = {j.name: i for i, j in enumerate(joints)}
     has_child = {p for p in parents.values() if p is not None}
     leaves = [name for name in parents if name not in has_child]
 

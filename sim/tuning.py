@@ -27,6 +27,7 @@ import numpy as np
 import scipy.linalg
 
 from ..derive.loader import CompiledModel
+from ..derive.manifest_fields import Joint
 from .trajectory import Sinusoids
 
 MARGIN = 1.5
@@ -255,13 +256,11 @@ class JointRoom:
     effort: float | None
 
     @classmethod
-    def from_manifest(cls, joint: dict) -> JointRoom:
-        """From a manifest joint entry; a velocity or effort of 0 means none given."""
-        def pos(x: object) -> float | None:
-            return float(x) if x is not None and float(x) > 0.0 else None
-
-        return cls(joint["name"], joint.get("lower"), joint.get("upper"),
-                   pos(joint.get("velocity")), pos(joint.get("effort")))
+    def from_manifest(cls, joint: Joint) -> JointRoom:
+        """From a manifest joint (its :attr:`Joint.limits`: a velocity or effort of 0 means
+        none given)."""
+        lim = joint.limits
+        return cls(joint.name, lim.lower, lim.upper, lim.velocity, lim.effort)
 
     @property
     def middle(self) -> float:

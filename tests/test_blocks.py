@@ -91,7 +91,7 @@ def test_talos_full_end_to_end(tmp_path):
     """Talos full (44 joints): derived with the defaults, loaded, against Pinocchio."""
     urdf = example_robot_urdf("talos_full_v2.urdf")
     manifest = derive(urdf, out=tmp_path, name="talos")
-    assert manifest.nv == 44 and manifest.c_files["opt"] == "-O1"
+    assert manifest.nv == 44 and manifest.c_files.opt == "-O1"
     model = load(manifest)
     ref = pinocchio_reference(urdf)
     for q, dq, _, a in random_states(load_tree(urdf), 3, seed=3):

@@ -48,7 +48,7 @@ def with_derivatives(request, tmp_path_factory):
 def _inputs(model, key: str, rng) -> list[np.ndarray]:
     """Random inputs of entry point ``key``, θ the URDF's (perturbed: derivatives in θ)."""
     n = model.nv
-    names = model.manifest.layouts[key]["inputs"]
+    names = list(model.manifest.layouts.entries[key].inputs)
     theta = model.theta * (1 + 0.1 * rng.uniform(-1, 1, model.n_params))
     return [theta if s == "theta" else rng.uniform(-1.5, 1.5, n) for s in names]
 

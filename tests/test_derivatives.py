@@ -12,6 +12,7 @@ entry (an error of order 1) fails. Complex steps are not available: the C takes 
 from __future__ import annotations
 
 import importlib.metadata
+import json
 import subprocess
 import sys
 
@@ -226,19 +227,23 @@ def test_without_derivatives_the_loader_names_the_option(derived):
 def test_manifest_layouts_of_several_outputs(tmp_root):
     manifest = _model("arm3", tmp_root).manifest
     n = manifest.nv
-    layout = manifest.layouts["forward_dynamics_derivatives"]
-    assert [o["name"] for o in layout["outputs"]] == ["ddq", "ddq_dq", "ddq_ddq", "ddq_dtau"]
+    layout = manifest.layouts.entries["forward_dynamics_derivatives"]
+    assert [name for name, _ in layout.outputs] == ["ddq", "ddq_dq", "ddq_ddq", "ddq_dtau"]
     assert manifest.output_shapes("forward_dynamics_derivatives") == [(n,)] + [(n, n)] * 3
     assert manifest.output_shapes("torque_derivatives") == [(n, n)] * 4
     assert manifest.output_shapes("rnea_derivatives") == [(n, n)] * 3
-    assert manifest.layouts["rnea_derivatives"]["inputs"] == ["q", "dq", "ddq", "theta"]
-    assert manifest.layouts["ddq"] == [n]
-    assert "regressor" in manifest.layouts["torque_derivatives"]["note"]  # dτ/dθ is Y
-    assert manifest.layouts["forward_dynamics"]["shape"] == [n]
-    assert manifest.layouts["tau"] == [n]
-    assert manifest.options["derivatives"] is True
+    assert manifest.layouts.entries["rnea_derivatives"].inputs == ("q", "dq", "ddq", "theta")
+    assert manifest.layouts.inputs["ddq"] == n
+    assert "regressor" in manifest.layouts.entries["torque_derivatives"].note  # dτ/dθ is Y
+    assert manifest.layouts.entries["forward_dynamics"].shapes == [(n,)]
+    assert manifest.layouts.inputs["tau"] == n
+    assert manifest.options.derivatives is True
     assert manifest.command.endswith(" --derivatives")
-    assert manifest.c_files["parts"] == 5
+    assert manifest.c_files.parts == 5
+    doc = json.loads((manifest.folder / "manifest.json").read_text())  # as written
+    assert doc["layouts"]["ddq"] == [n] and doc["layouts"]["forward_dynamics"]["shape"] == [n]
+    assert [o["name"] for o in doc["layouts"]["forward_dynamics_derivatives"]["outputs"]] == [
+        "ddq", "ddq_dq", "ddq_ddq", "ddq_dtau"]
     out = tuple(np.empty(s) for s in manifest.output_shapes("torque_derivatives"))
     model = _model("arm3", tmp_root)
     got = model.torque_derivatives(*np.ones((4, n)), out=out)

@@ -46,7 +46,7 @@ def test_a_new_entry_point_is_one_row_plus_its_symbolic_definition(tmp_path, mon
         in (folder / "ur5.h").read_text()
     model = load(folder)
     assert model.manifest.c_api["bias"] == "ur5_bias"
-    assert model.manifest.layouts["bias"]["shape"] == [6]
+    assert model.manifest.layouts.entries["bias"].shapes == [(6,)]
     ref = pin.buildModelFromUrdf(str(urdf))
     data = ref.createData()
     rng = np.random.default_rng(7)
@@ -118,7 +118,7 @@ def test_the_arm3_record_is_the_committed_folder():
 
 def test_registry_fields_reach_the_manifest(arm3):
     for ep in (ep for ep in ENTRY_POINTS if not ep.derivatives):
-        layout = arm3.manifest.layouts[ep.key]
-        assert layout["inputs"] == list(ep.inputs)
+        layout = arm3.manifest.layouts.entries[ep.key]
+        assert layout.inputs == ep.inputs
         assert arm3.manifest.output_shapes(ep.key) == ep.output_shapes(3, 30)
     assert dataclasses.is_dataclass(ENTRY_POINTS[0])

@@ -173,4 +173,4 @@ def test_hostile_file_name_stays_out_of_the_code(tmp_path, monkeypatch):
         assert text.isascii()
         for piece in ("*/ird", '#include "x"', "\\ ", "ü", "\nname"):
             assert piece not in text, (fname, piece)
-    assert code.manifest.urdf["path"] == urdf.as_posix()
+    assert code.manifest.urdf.path == urdf.as_posix()

@@ -62,8 +62,8 @@ def test_excite_is_deterministic_and_within_limits(tmp_path):
     assert np.all(log.q <= lim.hi) and np.all(log.q >= lim.lo)
     assert np.all(np.abs(log.dq) <= lim.vel) and np.all(np.abs(log.ddq) <= lim.acc)
     joints = im.model.manifest.joints  # and the URDF's own limits, independently
-    assert np.all(log.q <= [j["upper"] for j in joints])
-    assert np.all(np.abs(log.dq) <= [j["velocity"] for j in joints])
+    assert np.all(log.q <= [j.upper for j in joints])
+    assert np.all(np.abs(log.dq) <= [j.velocity for j in joints])
     assert doc["cond"] < doc["cond_initial"] and doc["violation"] <= 0
 
 

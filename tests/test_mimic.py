@@ -231,9 +231,9 @@ def test_the_generated_c_takes_the_reduced_vectors(urdfs, tmp_path, rng):
     compiled = load(manifest.folder)
     assert (compiled.nv, compiled.nq) == (4, 4)
     assert compiled.joint_names == ["j0", "j1", "j2", "j4"]
-    full = {j["name"]: j for j in derive(urdfs["offset"], out=tmp_path / "full").joints}
+    full = {j.name: j for j in derive(urdfs["offset"], out=tmp_path / "full").joints}
     for j in compiled.manifest.joints:  # the reduced joints' limits: their own (the leaders')
-        assert all(j[k] == full[j["name"]][k] for k in ("lower", "upper", "velocity", "effort"))
+        assert j.limits == full[j.name].limits
     doc = json.loads((manifest.folder / "manifest.json").read_text())
     assert doc["options"]["mimic"] == "couple" and "--mimic couple" in doc["command"]
     assert doc["mimic"]["couplings"] == [{"follower": "j3", "leader": "j2", "multiplier": -0.5,
@@ -426,7 +426,7 @@ def test_a_coupled_manifest_reads_back(urdfs, tmp_path):
 
     folder = derive(urdfs["offset"], out=tmp_path, options=DeriveOptions(mimic="couple")).folder
     manifest = Manifest.read(folder)
-    assert manifest.mimic["couplings"][0]["follower"] == "j3"
+    assert manifest.mimic.couplings[0].follower == "j3"
     assert Manifest.from_dict(json.loads(manifest.to_json())) == manifest
 
 

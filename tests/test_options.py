@@ -11,7 +11,7 @@ from armdyn.derive import options
 from armdyn.derive.errors import OptionError
 from armdyn.derive.pipeline import DeriveOptions
 from armdyn.derive.regressor import build_model
-from armdyn.derive.tree import INERTIA_CHECKS, load_tree
+from armdyn.derive.tree import load_tree
 from conftest import ARM3_URDF
 
 
@@ -82,7 +82,7 @@ def test_derive_options_normalize_friction_and_width():
 def test_the_literal_types_and_their_values_are_one_list():
     hints = typing.get_type_hints(DeriveOptions)
     assert typing.get_args(hints["params"]) == options.PARAMS_KINDS == ("standard", "base")
-    assert typing.get_args(hints["inertia"]) == options.INERTIA_CHECKS == INERTIA_CHECKS
+    assert typing.get_args(hints["inertia"]) == options.INERTIA_CHECKS == ("strict", "warn")
     assert typing.get_args(hints["mimic"]) == options.MIMIC_KINDS == ("independent", "couple")
     assert typing.get_args(typing.get_args(hints["friction"])[0]) == options.FRICTION_KINDS
     sub = build_parser()._subparsers._group_actions[0].choices  # the CLI offers the same

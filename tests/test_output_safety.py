@@ -402,4 +402,4 @@ def test_derive_replaces_the_same_robot_edited_or_moved(tree):
     (tree / "moved").mkdir()
     moved = tree / "moved" / "copy.urdf"
     moved.write_text(urdf.read_text())  # another file, the same robot and joints
-    assert derive(moved, out=tree / "gen", name="arm").urdf["path"] == "copy.urdf"
+    assert derive(moved, out=tree / "gen", name="arm").urdf.path == "copy.urdf"

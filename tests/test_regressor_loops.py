@@ -148,8 +148,8 @@ def test_auto_chooses_loops_for_humanoids_only():
     assert not regressor_loops_chosen(talos, "unrolled")
     # its blocks (the other entry points, the per-body part) at -O1, the loop's part 1 at -O2
     c_files = generate(talos, "talos", "talos_reduced.urdf").manifest.c_files
-    assert c_files["regressor"] == "loops" and c_files["opt"] == "-O1"
-    assert c_files["opt_from_part"] == 3 and c_files["parts"] > 3
+    assert c_files.regressor == "loops" and c_files.opt == "-O1"
+    assert c_files.opt_from_part == 3 and c_files.parts > 3
 
 
 @pytest.mark.parametrize("robot,options", [
@@ -238,10 +238,11 @@ def test_compile_flags_keep_the_loop_parts_at_o2(tmp_path):
     """With opt_from_part the recorded -O1 goes to the block parts only; without it (the
     folders of before), to every part."""
     manifest = derive(example_robot_urdf("ur5_robot.urdf"), out=tmp_path)
-    split = dataclasses.replace(manifest, c_files={**manifest.c_files, "parts": 5,
-                                                   "opt": "-O1", "opt_from_part": 3})
+    split = dataclasses.replace(manifest, c_files=dataclasses.replace(
+        manifest.c_files, parts=5, opt="-O1", opt_from_part=3))
     flags, per_part = compile_flags(split, ("-g",))
     assert flags == (*CFLAGS, "-g") and "-O1" not in flags
     assert per_part == {3: ("-O1", "-g"), 4: ("-O1", "-g"), 5: ("-O1", "-g")}
-    old = dataclasses.replace(manifest, c_files={**manifest.c_files, "parts": 5, "opt": "-O1"})
+    old = dataclasses.replace(manifest, c_files=dataclasses.replace(manifest.c_files, parts=5,
+                                                                    opt="-O1"))
     assert compile_flags(old) == ((*CFLAGS, "-O1"), {})

@@ -300,7 +300,7 @@ def test_payload_at_a_link_against_pinocchio(tmp_path, ur5, panda, rng, robot, l
     if link is not None:
         pay["link"] = link
     theta, rec = payload_theta("s.json", {"payload": pay}, model)
-    carrier = link or model.manifest.joints[tool_body(model)]["link"]
+    carrier = link or model.manifest.joints[tool_body(model)].link
     assert rec["link"] == carrier
     assert rec["mass"] == pytest.approx(0.2 * robot_kg, rel=1e-12)
     edited = _with_payload(urdf, carrier, rec["mass"], point, [0.0, 0.0, 0.0], inertia)
@@ -312,8 +312,8 @@ def test_payload_at_a_link_against_pinocchio(tmp_path, ur5, panda, rng, robot, l
 
 
 def test_tool_is_the_body_that_carries_every_leaf(ur5, panda, arm3):
-    assert ur5.manifest.joints[tool_body(ur5)]["link"] == "wrist_3_link"
-    assert panda.manifest.joints[tool_body(panda)]["link"] == "panda_link7"  # both fingers
+    assert ur5.manifest.joints[tool_body(ur5)].link == "wrist_3_link"
+    assert panda.manifest.joints[tool_body(panda)].link == "panda_link7"  # both fingers
     assert tool_body(arm3) == arm3.nv - 1
 
 
