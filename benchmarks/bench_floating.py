@@ -46,7 +46,7 @@ def main() -> int:
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["ARMDYN_CACHE"] = str(Path(tmp) / "cache")
-        from armdyn.derive.atomic import write_folder
+        from armdyn.atomic_write import write_folder
         from armdyn.derive.loader import compile_library
         from armdyn.derive.manifest import MANIFEST_FILE
         from armdyn.derive.pipeline import DeriveOptions, build_symbolic, generate_code

@@ -35,13 +35,11 @@ _EXPORTS = {
     "derive": "pipeline",
     "edited_files": "loader",
     "folder_model": "pipeline",
-    "ensure_replaceable": "atomic",
     "generate_code": "pipeline",
     "load": "loader",
     "load_tree": "tree",
     "pinocchio_reference": "reference",
     "run_checks": "verify",
-    "write_folder": "atomic",
 }
 
 __all__ = sorted(_EXPORTS)

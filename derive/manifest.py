@@ -3,7 +3,7 @@
 ``DIR/NAME/manifest.json`` records what the generated C computes (joints, parameters, θ,
 layouts, C symbols), where it came from (URDF path and sha256, the command, tool versions)
 and, in its ``armdyn_output`` block, armdyn's signature and the sha256 of every other file
-of the folder (see :mod:`derive.atomic`). This module is the only code that knows its keys.
+of the folder (see :mod:`armdyn.outputs`). This module is the only code that knows its keys.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .atomic import MARKER_KEY, marker_files, output_marker
+from ..outputs import MARKER_KEY, marker_files, output_marker
 from .errors import GeneratedCodeError, OptionError
 from .manifest_fields import (
     BaseMap,

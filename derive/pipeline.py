@@ -7,11 +7,12 @@ import hashlib
 import os
 from pathlib import Path
 
-from .atomic import Identity, claim, ensure_replaceable, write_folder
+from ..atomic_write import write_folder
+from ..outputs import Identity, claim, ensure_replaceable
 from .codegen import GeneratedCode, c_identifier, check_name, generate
 from .errors import URDFSyntaxError
 from .loader import compile_library
-from .manifest import MANIFEST_FILE, SOURCE_URDF, Manifest
+from .manifest import MANIFEST_FILE, SOURCE_URDF, Manifest, legacy_files
 from .options import DeriveOptions
 from .regressor import SymbolicModel, build_model
 from .tree import KinematicTree, load_tree
@@ -91,7 +92,7 @@ def derive(urdf: str | os.PathLike, out: str | os.PathLike = "generated",
 
     ``out/NAME`` must be missing, an empty folder or a folder armdyn generated, unchanged,
     for the same robot (:func:`same_robot`) with nothing else in it
-    (:func:`derive.atomic.claim`); that is checked before the model is built, and the folder
+    (:func:`armdyn.outputs.claim`); that is checked before the model is built, and the folder
     is held from that check to the swap, so that concurrent derives cannot overwrite each
     other's robot unseen.
 
@@ -113,12 +114,14 @@ def derive(urdf: str | os.PathLike, out: str | os.PathLike = "generated",
     options = options or DeriveOptions()
     if name is not None:
         check_name(name)
-        ensure_replaceable(Path(out) / name, MANIFEST_FILE, force=force)  # before the URDF
+        ensure_replaceable(Path(out) / name, MANIFEST_FILE, force=force,
+                           legacy=legacy_files)  # before reading the URDF
     tree = read_tree(urdf, options)
     name = name if name is not None else c_identifier(tree.name)
     label = label or urdf_label(urdf)
     target = Path(out) / name
-    with claim(target, MANIFEST_FILE, force=force, identity=same_robot(tree, label)) as held:
+    with claim(target, MANIFEST_FILE, force=force, identity=same_robot(tree, label),
+               legacy=legacy_files) as held:
         code = generate_code(urdf, name, label=label, options=options,
                              model=build_symbolic(tree, options))
         folder = write_folder(target, code.files, check=compile_library, marker=MANIFEST_FILE,

@@ -1,6 +1,6 @@
 """``armdyn identify`` and ``armdyn excite``: the whole runs and their output folders.
 
-Both write all-or-nothing folders (``derive.atomic.write_folder``) whose signed marker
+Both write all-or-nothing folders (``armdyn.atomic_write.write_folder``) whose signed marker
 lists the other files: ``estimates.json`` (kind ``identification``) and
 ``excitation.json`` (kind ``excitation``). A foreign ``--out`` is refused before any work.
 """
@@ -13,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..derive.atomic import MARKER_KEY, ensure_replaceable, output_marker, write_folder
+from ..atomic_write import write_folder
+from ..outputs import MARKER_KEY, ensure_replaceable, output_marker
 from .consistent import consistent_estimate
 from .errors import LogError, ModelError
 from .excite import cond_wb, limits_of, optimize

@@ -1,7 +1,7 @@
 """Run scenarios and write their outputs (npz trajectories, metrics.json, figures) atomically.
 
 The whole output folder is assembled in memory and written by
-:func:`derive.atomic.write_folder` (a temporary sibling folder, renamed into place), so an
+:func:`armdyn.atomic_write.write_folder` (a temporary sibling folder, renamed into place), so an
 error or an interrupt leaves no half-written output; ``metrics.json`` carries armdyn's
 signature and the sha256 of every other file, so that only such a folder is ever replaced.
 Files are byte-for-byte reproducible: the C loop is deterministic, npz members carry a
@@ -27,8 +27,9 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from ..derive.atomic import MARKER_KEY, ensure_replaceable, output_marker, write_folder
+from ..atomic_write import write_folder
 from ..derive.loader import CompiledModel, load
+from ..outputs import MARKER_KEY, ensure_replaceable, output_marker
 from .config import Result
 from .diagnose import Diagnosis
 from .errors import DivergenceError
@@ -194,7 +195,7 @@ def write_outputs(out: str | Path, files: Mapping[str, bytes | str], doc: dict[s
 
 def ensure_output(out: str | Path, force: bool = False) -> None:
     """Refuses ``out`` before any simulation if armdyn may not replace it (see
-    :func:`derive.atomic.ensure_replaceable`; ``force``: even with files changed since
+    :func:`armdyn.outputs.ensure_replaceable`; ``force``: even with files changed since
     armdyn wrote them)."""
     ensure_replaceable(out, METRICS, force=force)
 

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from armdyn.derive import atomic
+from armdyn import atomic_write, outputs
 from armdyn.derive.errors import CompilerError, OutputWriteError
 from armdyn.derive.pipeline import SOURCE_URDF, derive, generate_code
 from conftest import ARM3_URDF
@@ -124,7 +124,7 @@ def test_interrupt_at_each_step_keeps_previous_output(fail_at, previous, monkeyp
     """KeyboardInterrupt while writing files, while checking, between the two renames."""
     target, before = previous
     files = {"arm3.c": "int x;\n", "arm3.h": "\n"}
-    files["manifest.json"] = json.dumps({atomic.MARKER_KEY: atomic.output_marker(
+    files["manifest.json"] = json.dumps({outputs.MARKER_KEY: outputs.output_marker(
         "generated", files)})
     check = None
     if fail_at == "write":
@@ -150,9 +150,9 @@ def test_interrupt_at_each_step_keeps_previous_output(fail_at, previous, monkeyp
             if len(calls) == 2:  # target moved aside, new folder not yet in place
                 raise KeyboardInterrupt
             real_rename(src, dst)
-        monkeypatch.setattr(atomic.os, "rename", rename)
+        monkeypatch.setattr(atomic_write.os, "rename", rename)
     with pytest.raises((KeyboardInterrupt, TypeError)):
-        atomic.write_folder(target, files, check=check, marker="manifest.json")
+        atomic_write.write_folder(target, files, check=check, marker="manifest.json")
     monkeypatch.undo()
     assert snapshot(target) == before
     assert leftovers(target.parent, "arm3") == []
@@ -225,7 +225,7 @@ def test_two_derives_of_different_robots_at_once_one_is_refused(tmp_path):
 
 def test_signal_in_a_critical_step_is_deferred():
     reached = []
-    with pytest.raises(KeyboardInterrupt), atomic._signals_deferred() as pending:
+    with pytest.raises(KeyboardInterrupt), atomic_write._signals_deferred() as pending:
         os.kill(os.getpid(), signal.SIGINT)
         deadline = time.monotonic() + 2
         while not pending() and time.monotonic() < deadline:
@@ -249,7 +249,7 @@ def test_lock_file_symlink_is_not_followed(previous, tmp_path, monkeypatch):
     monkeypatch.setenv("ARMDYN_CACHE", str(tmp_path / "cache"))
     victim = tmp_path / "victim.txt"
     victim.write_text("keep me")
-    lock = atomic.lock_path(target)
+    lock = outputs.lock_path(target)
     assert lock.is_relative_to(tmp_path / "cache" / "locks")
     lock.parent.mkdir(parents=True, exist_ok=True)
     lock.symlink_to(victim)

@@ -9,7 +9,7 @@ import shutil
 
 import pytest
 
-from armdyn.derive import atomic
+from armdyn import outputs
 from armdyn.derive.errors import GeneratedCodeError
 from armdyn.derive.loader import load
 from armdyn.derive.manifest import FORMAT, MANIFEST_FILE, Manifest, legacy_files
@@ -27,7 +27,7 @@ def test_committed_manifest_reads_and_writes_back_byte_identical():
 def test_file_list_is_the_sha256_of_every_other_file():
     doc = json.loads((ARM3_GENERATED / MANIFEST_FILE).read_text())
     assert doc["format"] == FORMAT == 2
-    block = doc[atomic.MARKER_KEY]
+    block = doc[outputs.MARKER_KEY]
     assert {k: block[k] for k in ("signature", "kind", "format")} == {
         "signature": "armdyn", "kind": "generated", "format": 1}
     others = sorted(p.name for p in ARM3_GENERATED.iterdir() if p.name != MANIFEST_FILE)
@@ -42,7 +42,7 @@ def test_every_field_is_a_key_and_back():
     doc = manifest.to_dict()
     fields = {f.name for f in dataclasses.fields(Manifest)} - {"files", "folder"}
     # mimic: a key only with coupled mimic joints (so a default folder's bytes are unchanged)
-    assert set(doc) == fields - {"mimic"} | {"format", atomic.MARKER_KEY}
+    assert set(doc) == fields - {"mimic"} | {"format", outputs.MARKER_KEY}
     again = Manifest.from_dict(json.loads(json.dumps(doc)))
     assert again == manifest and again.folder is None
 
@@ -80,10 +80,10 @@ def _set(key, value):
     (lambda doc: "[1, 2]", "is not a JSON object"),
     (_set("format", 1), "has manifest format 1, this armdyn reads format 2"),
     (_drop("format"), "has manifest format None"),
-    (_drop(atomic.MARKER_KEY), "lacks a valid armdyn_output block"),
-    (_set(atomic.MARKER_KEY, {"signature": "someone", "kind": "generated", "format": 1,
+    (_drop(outputs.MARKER_KEY), "lacks a valid armdyn_output block"),
+    (_set(outputs.MARKER_KEY, {"signature": "someone", "kind": "generated", "format": 1,
                               "files": {}}), "lacks a valid armdyn_output block"),
-    (_set(atomic.MARKER_KEY, {"signature": "armdyn", "kind": "simulation", "format": 1,
+    (_set(outputs.MARKER_KEY, {"signature": "armdyn", "kind": "simulation", "format": 1,
                               "files": {}}), "lacks a valid armdyn_output block"),
     (_drop("options"), "lacks options"),
     (_drop("theta"), "lacks theta"),

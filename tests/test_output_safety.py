@@ -19,8 +19,8 @@ from pathlib import Path
 
 import pytest
 
+from armdyn import atomic_write, outputs
 from armdyn.cli import main
-from armdyn.derive import atomic
 from armdyn.derive.errors import OutputInTheWayError
 from armdyn.derive.manifest import Manifest
 from armdyn.derive.pipeline import derive
@@ -78,7 +78,7 @@ def _legacy(path: Path) -> Path:
     """A generated folder as manifest format 1 wrote it (no signature block)."""
     _armdyn_generated(path)
     doc = json.loads((path / "manifest.json").read_text())
-    doc.pop(atomic.MARKER_KEY)
+    doc.pop(outputs.MARKER_KEY)
     doc["format"] = 1
     (path / "manifest.json").write_text(json.dumps(doc, indent=2) + "\n")
     return path
@@ -111,7 +111,7 @@ def build(case: str, target: Path, armdyn_folder) -> tuple[Path, str]:
     if case == "armdyn folder with a listed name as a folder":
         folder = armdyn_folder(target)
         listed = sorted(json.loads(next(folder.glob("*.json")).read_text())
-                        [atomic.MARKER_KEY]["files"])[0]
+                        [outputs.MARKER_KEY]["files"])[0]
         (folder / listed).unlink()
         (folder / listed).mkdir()
         return target, listed
@@ -209,14 +209,14 @@ def test_refusal_names_only_the_first_extra_files(tree):
     for k in range(5):
         (target / f"extra{k}.txt").write_text("x")
     with pytest.raises(OutputInTheWayError) as info:
-        atomic.ensure_replaceable(target, sim_study.METRICS)
+        outputs.ensure_replaceable(target, sim_study.METRICS)
     assert info.value.extra == tuple(f"extra{k}.txt" for k in range(5))
     assert "extra0.txt, extra1.txt, extra2.txt and 2 more" in str(info.value)
 
 
 def test_special_file_types_are_named():
-    assert atomic._type_name(stat.S_IFCHR) == "a character device"
-    assert atomic._type_name(stat.S_IFBLK) == "a block device"
+    assert outputs._type_name(stat.S_IFCHR) == "a character device"
+    assert outputs._type_name(stat.S_IFBLK) == "a block device"
 
 
 def test_refusal_through_a_subprocess(tree):
@@ -253,7 +253,7 @@ def test_derive_replaces_its_own_folder_and_leaves_nothing_beside_it(tree, tmp_p
     assert sorted(p.name for p in (tree / "gen" / "arm3").iterdir()) == [
         "arm3.c", "arm3.h", "manifest.json", "source.urdf"]
     locks = list((tmp_path / "cache" / "locks").iterdir())
-    assert [p.name for p in locks] == [atomic.lock_path(tree / "gen" / "arm3").name]
+    assert [p.name for p in locks] == [outputs.lock_path(tree / "gen" / "arm3").name]
 
 
 def test_derive_replaces_a_legacy_folder_once(tree):
@@ -271,10 +271,10 @@ def test_simulate_twice_into_the_same_folder(tree, capsys):
     assert {p.name: p.read_bytes() for p in (tree / "out").iterdir()} == first
     assert sorted(os.listdir(tree)) == ["out"]
     doc = json.loads(first["metrics.json"])
-    listed = doc[atomic.MARKER_KEY]["files"]
+    listed = doc[outputs.MARKER_KEY]["files"]
     assert listed == {n: hashlib.sha256(b).hexdigest() for n, b in first.items()
                       if n != "metrics.json"}
-    assert doc[atomic.MARKER_KEY]["kind"] == "simulation"
+    assert doc[outputs.MARKER_KEY]["kind"] == "simulation"
 
 
 def test_a_folder_appearing_during_the_work_is_refused_at_the_swap(tree):
@@ -286,7 +286,7 @@ def test_a_folder_appearing_during_the_work_is_refused_at_the_swap(tree):
 
     files = sim_study.output_files({"run.npz": b"x"}, {"runs": []})
     with pytest.raises(OutputInTheWayError, match="did not write"):
-        atomic.write_folder(target, files, check=plant, marker=sim_study.METRICS)
+        atomic_write.write_folder(target, files, check=plant, marker=sim_study.METRICS)
     assert sorted(os.listdir(target)) == ["sub", "thesis.tex"]
     assert os.listdir(tree) == ["out"]  # the temporary folder is gone
 
@@ -294,9 +294,9 @@ def test_a_folder_appearing_during_the_work_is_refused_at_the_swap(tree):
 def test_write_folder_wants_a_marker_listing_every_file(tree):
     files = sim_study.output_files({"run.npz": b"x"}, {"runs": []})
     with pytest.raises(ValueError, match="does not list"):
-        atomic.write_folder(tree / "out", {**files, "stray.txt": "x"}, marker="metrics.json")
+        atomic_write.write_folder(tree / "out", {**files, "stray.txt": "x"}, marker="metrics.json")
     with pytest.raises(ValueError, match="missing or not JSON"):
-        atomic.write_folder(tree / "out", {"a.txt": "x"}, marker="metrics.json")
+        atomic_write.write_folder(tree / "out", {"a.txt": "x"}, marker="metrics.json")
     assert os.listdir(tree) == []
 
 
@@ -304,10 +304,10 @@ def test_write_folder_wants_a_marker_listing_every_file(tree):
 # files, markers of another kind, another robot
 
 
-@pytest.mark.parametrize("marker", sorted(atomic.MARKER_KINDS))
+@pytest.mark.parametrize("marker", sorted(outputs.MARKER_KINDS))
 def test_an_empty_folder_is_a_valid_output(marker, tree):
     (tree / "empty").mkdir()
-    atomic.ensure_replaceable(tree / "empty", marker)  # nothing can be lost: no refusal
+    outputs.ensure_replaceable(tree / "empty", marker)  # nothing can be lost: no refusal
 
 
 def test_derive_into_an_empty_folder(tree):
@@ -319,8 +319,8 @@ def test_derive_into_an_empty_folder(tree):
 def _armdyn_identification(path: Path) -> Path:
     files = {"report.md": "# Identification\n", "identified.urdf": ARM3_URDF.read_bytes()}
     files["estimates.json"] = json.dumps(
-        {atomic.MARKER_KEY: atomic.output_marker("identification", files)}) + "\n"
-    return atomic.write_folder(path, files, marker="estimates.json")
+        {outputs.MARKER_KEY: outputs.output_marker("identification", files)}) + "\n"
+    return atomic_write.write_folder(path, files, marker="estimates.json")
 
 
 KINDS = {"generated": (_armdyn_generated, "manifest.json", "arm3.c"),
@@ -336,11 +336,11 @@ def test_a_changed_file_is_the_users(kind, tree):
         fh.write(b"\n% my edit\n")
     before = fingerprint(tree)
     with pytest.raises(OutputInTheWayError) as info:
-        atomic.ensure_replaceable(target, marker)
+        outputs.ensure_replaceable(target, marker)
     assert info.value.changed == (name,) and f"whose {name} changed" in str(info.value)
     assert "--force" in str(info.value) and "nothing was changed" in str(info.value)
     assert fingerprint(tree) == before
-    atomic.ensure_replaceable(target, marker, force=True)  # those who mean it
+    outputs.ensure_replaceable(target, marker, force=True)  # those who mean it
 
 
 def test_derive_refuses_an_edited_folder_and_force_replaces_it(tree, capsys):
@@ -350,7 +350,7 @@ def test_derive_refuses_an_edited_folder_and_force_replaces_it(tree, capsys):
     refused(capsys, argv, tree, str(target), "arm3.c changed")
     assert main([*argv, "--force"]) == 0
     assert "tuned by hand" not in (target / "arm3.c").read_text()
-    atomic.ensure_replaceable(target, "manifest.json")  # armdyn's own, unchanged, again
+    outputs.ensure_replaceable(target, "manifest.json")  # armdyn's own, unchanged, again
 
 
 def test_simulate_refuses_an_edited_run_before_running(tree, capsys, no_simulation):
@@ -368,11 +368,11 @@ def test_a_marker_block_of_another_signature_kind_or_format_is_foreign(kind, fie
     make, marker, _ = KINDS[kind]
     target = make(tree / "out")
     doc = json.loads((target / marker).read_text())
-    doc[atomic.MARKER_KEY][field] = value
+    doc[outputs.MARKER_KEY][field] = value
     (target / marker).write_text(json.dumps(doc))
     before = fingerprint(tree)
     with pytest.raises(OutputInTheWayError, match=f"no {marker} with armdyn's signature"):
-        atomic.ensure_replaceable(target, marker)
+        outputs.ensure_replaceable(target, marker)
     assert fingerprint(tree) == before
 
 
