@@ -50,7 +50,7 @@ def main() -> int:
         from armdyn.derive.loader import compile_library
         from armdyn.derive.manifest import MANIFEST_FILE
         from armdyn.derive.pipeline import DeriveOptions, build_symbolic, generate_code
-        from armdyn.derive.tree import load_tree
+        from armdyn.derive.reader import load_tree
         from armdyn.derive.verify import run_checks
 
         print(f"load average (1, 5, 15 min) at the start: {_load()} ({os.cpu_count()} cores)")

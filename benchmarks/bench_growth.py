@@ -29,7 +29,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 from armdyn.derive import cache, cemit, codegen  # noqa: E402
 from armdyn.derive.loader import compile_flags  # noqa: E402
 from armdyn.derive.pipeline import DeriveOptions, build_symbolic  # noqa: E402
-from armdyn.derive.tree import load_tree  # noqa: E402
+from armdyn.derive.reader import load_tree  # noqa: E402
 from conftest import example_robot_urdf  # noqa: E402
 
 FILES = {"panda": "panda.urdf", "talos_left_arm": "talos_left_arm.urdf",

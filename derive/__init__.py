@@ -37,7 +37,7 @@ _EXPORTS = {
     "folder_model": "pipeline",
     "generate_code": "pipeline",
     "load": "loader",
-    "load_tree": "tree",
+    "load_tree": "reader",
     "pinocchio_reference": "reference",
     "run_checks": "verify",
 }

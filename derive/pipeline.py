@@ -14,8 +14,9 @@ from .errors import URDFSyntaxError
 from .loader import compile_library
 from .manifest import MANIFEST_FILE, SOURCE_URDF, Manifest, legacy_files
 from .options import DeriveOptions
+from .reader import load_tree
 from .regressor import SymbolicModel, build_model
-from .tree import KinematicTree, load_tree
+from .tree import KinematicTree
 
 
 def urdf_label(urdf: str | os.PathLike) -> str:

@@ -15,9 +15,9 @@ from armdyn.derive import derive, load
 from armdyn.derive.errors import OptionError
 from armdyn.derive.params import base_parameters, position_range
 from armdyn.derive.pipeline import DeriveOptions
+from armdyn.derive.reader import load_tree
 from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.regressor import build_model
-from armdyn.derive.tree import load_tree
 from armdyn.derive.verify import run_checks
 from armdyn.identify import ident_model, ols
 from armdyn.identify.regression import armature_estimates

@@ -21,7 +21,8 @@ import pytest
 
 from armdyn.cli import main as cli_main
 from armdyn.derive import errors
-from armdyn.derive.tree import MAX_LINKS, load_tree
+from armdyn.derive.reader import load_tree
+from armdyn.derive.tree import MAX_LINKS
 
 CORPUS = Path(__file__).resolve().parent / "data" / "bad_urdf"
 EXPECTED: dict[str, dict[str, str]] = json.loads((CORPUS / "expected.json").read_text())

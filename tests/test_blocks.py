@@ -13,8 +13,8 @@ from armdyn.derive import cemit, codegen
 from armdyn.derive.errors import GeneratedCodeError
 from armdyn.derive.loader import load
 from armdyn.derive.pipeline import derive
+from armdyn.derive.reader import load_tree
 from armdyn.derive.reference import pinocchio_reference
-from armdyn.derive.tree import load_tree
 from armdyn.derive.verify import random_states
 from conftest import example_robot_urdf
 

@@ -15,7 +15,7 @@ from armdyn.derive.entry_points import ENTRY_POINTS
 from armdyn.derive.errors import OptionError
 from armdyn.derive.loader import load
 from armdyn.derive.pipeline import DeriveOptions, build_symbolic, derive
-from armdyn.derive.tree import load_tree
+from armdyn.derive.reader import load_tree
 from armdyn.derive.verify import random_states
 from conftest import ARM3_URDF, example_robot_urdf
 

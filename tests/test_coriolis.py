@@ -13,10 +13,10 @@ from armdyn.derive.cemit import with_cse as _with_cse
 from armdyn.derive.coriolis import coriolis_expression
 from armdyn.derive.loader import load
 from armdyn.derive.pipeline import DeriveOptions
+from armdyn.derive.reader import load_tree
 from armdyn.derive.recursion import torque_expression
 from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.regressor import build_model
-from armdyn.derive.tree import load_tree
 from armdyn.derive.verify import random_states
 from conftest import ARM3_URDF, example_robot_urdf
 

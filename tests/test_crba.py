@@ -8,10 +8,10 @@ import pytest
 
 from armdyn.derive.cemit import with_cse as _with_cse
 from armdyn.derive.crba import COMPOSITE_M_JOINTS, mass_matrix_expression
+from armdyn.derive.reader import load_tree
 from armdyn.derive.recursion import torque_expression
 from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.regressor import build_model
-from armdyn.derive.tree import load_tree
 from armdyn.derive.verify import random_states
 from conftest import ARM3_URDF, example_robot_urdf
 

@@ -23,9 +23,9 @@ import pytest
 from armdyn.derive.errors import OptionError
 from armdyn.derive.loader import load
 from armdyn.derive.pipeline import DeriveOptions, derive
+from armdyn.derive.reader import load_tree
 from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.regressor import build_model
-from armdyn.derive.tree import load_tree
 from armdyn.derive.verify import random_states
 from conftest import ARM3_URDF, ROOT, example_robot_urdf
 

@@ -13,9 +13,9 @@ from armdyn.derive.errors import DynamicsError, NotPositiveDefiniteError, Option
 from armdyn.derive.forward import ltdl_factor, ltdl_solve
 from armdyn.derive.loader import load
 from armdyn.derive.pipeline import DeriveOptions, derive
+from armdyn.derive.reader import load_tree
 from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.regressor import build_model
-from armdyn.derive.tree import load_tree
 from armdyn.derive.verify import random_states
 from conftest import ARM3_URDF
 

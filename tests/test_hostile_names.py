@@ -20,7 +20,7 @@ from armdyn.cli import main as cli_main
 from armdyn.derive.codegen import c_identifier, check_name
 from armdyn.derive.errors import OptionError
 from armdyn.derive.pipeline import derive
-from armdyn.derive.tree import load_tree
+from armdyn.derive.reader import load_tree
 
 STRICT = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
 C_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")

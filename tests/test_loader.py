@@ -12,8 +12,8 @@ import pytest
 from armdyn.derive.errors import CompilerError, GeneratedCodeError, OptionError
 from armdyn.derive.loader import compile_library, load
 from armdyn.derive.manifest import Manifest
+from armdyn.derive.reader import load_tree
 from armdyn.derive.reference import pinocchio_reference
-from armdyn.derive.tree import load_tree
 from armdyn.derive.verify import random_states
 from conftest import ARM3_GENERATED
 

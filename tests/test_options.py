@@ -10,8 +10,8 @@ from armdyn.cli import build_parser
 from armdyn.derive import options
 from armdyn.derive.errors import OptionError
 from armdyn.derive.pipeline import DeriveOptions
+from armdyn.derive.reader import load_tree
 from armdyn.derive.regressor import build_model
-from armdyn.derive.tree import load_tree
 from conftest import ARM3_URDF
 
 

@@ -11,9 +11,9 @@ from armdyn.derive.errors import OptionError
 from armdyn.derive.loader import load
 from armdyn.derive.params import base_parameters
 from armdyn.derive.pipeline import DeriveOptions, derive
+from armdyn.derive.reader import load_tree
 from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.regressor import build_model
-from armdyn.derive.tree import load_tree
 from armdyn.derive.verify import random_states, run_checks
 
 EXPECTED_RANK = {"arm3.urdf": 15, "ur5_robot.urdf": 36}

@@ -23,9 +23,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from armdyn.derive.reader import load_tree
 from armdyn.derive.reference import PinocchioReference
 from armdyn.derive.regressor import build_model
-from armdyn.derive.tree import load_tree
 
 EXAMPLES = int(os.environ.get("ARMDYN_HYPOTHESIS_EXAMPLES", 200))
 STATES = 2  # random states per tree

@@ -7,10 +7,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from armdyn.derive.reader import load_tree
 from armdyn.derive.recursion import regressor_expression
 from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.regressor import build_model
-from armdyn.derive.tree import load_tree
 from armdyn.derive.verify import random_states
 
 

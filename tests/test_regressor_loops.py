@@ -18,10 +18,10 @@ from armdyn.derive.errors import GeneratedCodeError, OptionError
 from armdyn.derive.floating import QUAT_STATUS, QUAT_TOL, random_configurations
 from armdyn.derive.loader import CFLAGS, compile_flags, load
 from armdyn.derive.pipeline import DeriveOptions
+from armdyn.derive.reader import load_tree
 from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.regressor import build_model
 from armdyn.derive.regressor_loops import applies, bodies_function
-from armdyn.derive.tree import load_tree
 from conftest import example_robot_urdf
 
 PRISMATIC_URDF = """<?xml version="1.0"?>

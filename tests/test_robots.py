@@ -11,9 +11,9 @@ import importlib.metadata
 import numpy as np
 import pytest
 
+from armdyn.derive.reader import load_tree
 from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.regressor import build_model
-from armdyn.derive.tree import load_tree
 from armdyn.derive.verify import random_states
 
 ROBOTS = ["baxter_description/urdf/baxter.urdf",

@@ -16,10 +16,10 @@ from test_random_trees import trees
 
 from armdyn.derive.errors import OptionError
 from armdyn.derive.forward import torque_derivatives_function
+from armdyn.derive.reader import load_tree
 from armdyn.derive.reference import PinocchioReference, pinocchio_reference
 from armdyn.derive.regressor import build_model
 from armdyn.derive.torque_jacobians import torque_jacobians_expression
-from armdyn.derive.tree import load_tree
 from armdyn.derive.verify import random_states
 from conftest import ARM3_URDF, example_robot_urdf
 

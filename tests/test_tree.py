@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from armdyn.derive.reader import load_tree
 from armdyn.derive.reference import pinocchio_reference
-from armdyn.derive.tree import load_tree
 
 
 def test_tree_matches_pinocchio(robot_urdf):

@@ -24,8 +24,8 @@ from armdyn.derive import errors
 from armdyn.derive._elements import element_findings
 from armdyn.derive._xmlcheck import read_urdf_xml
 from armdyn.derive.pipeline import DeriveOptions, generate_code
+from armdyn.derive.reader import load_tree
 from armdyn.derive.reference import pinocchio_reference
-from armdyn.derive.tree import load_tree
 from conftest import ARM3_URDF
 
 ARM3 = ARM3_URDF.read_text()

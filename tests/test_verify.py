@@ -293,7 +293,7 @@ def test_a_wrong_regressor_transpose_fails_its_row(arm3):
 
     from armdyn.derive import verify
     from armdyn.derive.regressor import build_model
-    from armdyn.derive.tree import load_tree
+    from armdyn.derive.reader import load_tree
 
     tree = load_tree(ARM3_URDF)
     sym, states = build_model(tree), verify.random_states(tree, 3, seed=1)
