@@ -46,7 +46,8 @@ def _derive(args: argparse.Namespace) -> int:
 
 
 def _verify(args: argparse.Namespace) -> int:
-    from .derive.verify import format_report, run_checks
+    from .derive.verify import run_checks
+    from .derive.verify_report import format_report
 
     if args.states < 1:
         from .derive.errors import OptionError

@@ -82,7 +82,7 @@ def _fresh_model(stack: contextlib.ExitStack, force: bool = False) -> tuple[Path
 def run(args: argparse.Namespace) -> int:
     """Runs the study; returns the exit code (user errors raise ArmdynError)."""
     from .derive.loader import load
-    from .derive.verify import format_report
+    from .derive.verify_report import format_report
     from .sim import cli as sim_cli
     from .sim.scenario import resolve
     from .sim.study import diverged, ensure_output, exit_code, run_study, write_outputs

@@ -29,7 +29,7 @@ _EXPORTS = {
     "URDFValueError": "errors",
     "UnknownElementError": "errors",
     "UnsupportedJointError": "errors",
-    "VerifyReport": "verify",
+    "VerifyReport": "verify_report",
     "build_model": "regressor",
     "c_identifier": "codegen",
     "derive": "pipeline",

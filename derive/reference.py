@@ -106,6 +106,27 @@ class PinocchioReference:
         """Forward dynamics q̈(q, q̇, τ) (n,)."""
         return pin.aba(self.model, self.data, self.config(q), dq, tau).copy()
 
+    def rnea_derivatives(self, q, dq, ddq) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(∂τ/∂q, ∂τ/∂q̇, M) by ``computeRNEADerivatives``, in the tangent space (a
+        continuous joint's angle); M symmetrized (Pinocchio fills its upper triangle)."""
+        pin.computeRNEADerivatives(self.model, self.data, self.config(q), dq, ddq)
+        M = self.data.M
+        return (self.data.dtau_dq.copy(), self.data.dtau_dv.copy(),
+                np.triu(M) + np.triu(M, 1).T)
+
+    def aba_derivatives(self, q, dq, tau) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(∂q̈/∂q, ∂q̈/∂q̇, M⁻¹) by ``computeABADerivatives`` (Minv symmetrized)."""
+        pin.computeABADerivatives(self.model, self.data, self.config(q), dq, tau)
+        Minv = self.data.Minv
+        return (self.data.ddq_dq.copy(), self.data.ddq_dv.copy(),
+                np.triu(Minv) + np.triu(Minv, 1).T)
+
+    def set_armature(self, armature: np.ndarray) -> None:
+        """Pinocchio's ``model.armature`` (reflected rotor inertias, (nv,)): crba, rnea, aba
+        and their derivatives include it."""
+        self.model.armature = armature
+        self.data = self.model.createData()
+
     def joint_placement(self, i: int) -> np.ndarray:
         """(4, 4) placement of joint i (0-based) in its parent joint's frame."""
         return self.model.jointPlacements[i + 1].homogeneous.copy()
@@ -224,6 +245,12 @@ class CoupledReference(PinocchioReference):
         except np.linalg.LinAlgError:  # singular M_r: NaN, as computeABADerivatives gives
             Minv = np.full_like(M, np.nan)
         return -Minv @ d_q, -Minv @ d_v, Minv
+
+    def set_armature(self, armature: np.ndarray) -> None:
+        """Armature on the reduced coordinates, in the chain rule and the mimic model."""
+        self.armature = armature
+        if self.mimic_model is not None:
+            self.mimic_model.armature = armature
 
     def _mimic_config(self, q: np.ndarray) -> np.ndarray:
         """The mimic model's configuration of q_r (its mimic joints have no coordinate)."""

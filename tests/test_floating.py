@@ -19,7 +19,8 @@ import pytest
 
 from armdyn.derive import DeriveOptions, OptionError, build_model, derive, load, load_tree
 from armdyn.derive.floating import QUAT_STATUS, QUAT_TOL, random_configurations
-from armdyn.derive.verify import format_report, run_checks
+from armdyn.derive.verify import run_checks
+from armdyn.derive.verify_report import format_report
 from conftest import ARM3_URDF, example_robot_urdf
 
 TOL = 1e-9

@@ -155,10 +155,10 @@ def test_installed_study_never_writes_into_the_package(tmp_path, monkeypatch, ca
 
 
 def test_staleness_is_decided_by_the_check_id_not_its_label(tmp_path, monkeypatch):
-    from armdyn.derive import verify
+    from armdyn.derive import verify_report
 
     root = _data_root(tmp_path, "edited")
-    monkeypatch.setitem(verify.CHECKS, "stale", "a reworded label")
+    monkeypatch.setitem(verify_report.CHECKS, "stale", "a reworded label")
     assert study._verify_or_none(root / "generated" / "arm3") is None
     fresh = study._verify_or_none(_derived(tmp_path / "fresh"))
     assert fresh is not None and fresh.check("stale").label == "a reworded label"

@@ -11,7 +11,8 @@ import sys
 import pytest
 
 from armdyn.derive.pipeline import DeriveOptions
-from armdyn.derive.verify import CHECKS, format_report, run_checks
+from armdyn.derive.verify import run_checks
+from armdyn.derive.verify_report import CHECKS, format_report
 from conftest import ARM3_GENERATED, ARM3_URDF
 
 STABLE_IDS = (  # the ids callers and docs/derive.md rely on: renaming one breaks them
@@ -292,8 +293,8 @@ def test_a_wrong_regressor_transpose_fails_its_row(arm3):
     import numpy as np
 
     from armdyn.derive import verify
-    from armdyn.derive.regressor import build_model
     from armdyn.derive.reader import load_tree
+    from armdyn.derive.regressor import build_model
 
     tree = load_tree(ARM3_URDF)
     sym, states = build_model(tree), verify.random_states(tree, 3, seed=1)
