@@ -33,7 +33,7 @@ _EXPORTS = {
     "build_model": "regressor",
     "c_identifier": "codegen",
     "derive": "pipeline",
-    "edited_files": "loader",
+    "edited_files": "library",
     "folder_model": "pipeline",
     "generate_code": "pipeline",
     "load": "loader",

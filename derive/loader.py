@@ -1,21 +1,16 @@
-"""Compile generated C once, cache it, and call it from Python (:mod:`derive.fastcall`).
+"""A generated folder, compiled once (:mod:`derive.library`) and callable from Python
+(:mod:`derive.fastcall`).
 
 The shared library lives in a cache outside the generated folder (:mod:`derive.cache`),
 keyed by the hash of the sources and the compile command: ``$ARMDYN_CACHE``, else
-``$XDG_CACHE_HOME/armdyn``, else ``~/.cache/armdyn``.
-
-Nothing is compiled or opened unverified: before each load, every file that the manifest
-lists (``NAME.c``, ``NAME.h``, ``source.urdf``) must have the sha256 that derive recorded
-(:func:`edited_files`), and the cache checks its library against its build record.
+``$XDG_CACHE_HOME/armdyn``, else ``~/.cache/armdyn``. Nothing is opened unverified
+(:func:`derive.library.edited_files`).
 """
 
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import os
-import stat
-import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -23,123 +18,12 @@ from typing import Any
 import numpy as np
 
 from .batch_c import BATCH_KEY
-from .cache import compile_cached
 from .entry_points import lookup
 from .errors import GeneratedCodeError, OptionError
 from .fastcall import Signature, bind
 from .floating import QUAT_STATUS, quaternion_problem
-from .manifest import MANIFEST_FILE, SOURCE_URDF, Manifest
-
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
-"""The loader's flags; a manifest may append an optimization level of
-:data:`derive.manifest_fields.OPT_LEVELS` (the last ``-O`` wins): derive writes ``-O1`` for
-very large files (docs/performance.md, "Large trees")."""
-
-
-def edited_files(manifest: Manifest) -> dict[str, str]:
-    """Files of a generated folder that differ from what derive wrote.
-
-    Checks every file the manifest lists against its recorded sha256, that the C source
-    and header are listed, and that the URDF's recorded sha256 agrees with the list.
-
-    Args:
-        manifest: the folder's manifest (``Manifest.read``; ``folder`` set).
-
-    Returns:
-        File name -> what is wrong with it, in file-name order; empty when all match.
-    """
-    return _checked_files(manifest)[0]
-
-
-def _checked_files(manifest: Manifest) -> tuple[dict[str, str], dict[Path, str]]:
-    """(problems as in :func:`edited_files`, path -> sha256 of the files that match)."""
-    folder = Path(manifest.folder)
-    problems: dict[str, str] = {}
-    digests: dict[Path, str] = {}
-    for name in (manifest.c_files.source, manifest.c_files.header):
-        if name not in manifest.files:
-            problems[name] = f"is not in the file list of {MANIFEST_FILE}"
-    for name, recorded in sorted(manifest.files.items()):
-        path = folder / name
-        try:
-            mode = os.lstat(path).st_mode
-            if not stat.S_ISREG(mode):
-                problems[name] = "is not a regular file"
-                continue
-            sha = hashlib.sha256(path.read_bytes()).hexdigest()
-        except FileNotFoundError:
-            problems[name] = f"is missing (listed in {MANIFEST_FILE})"
-            continue
-        except OSError as err:
-            problems[name] = f"cannot be read ({err.strerror})"
-            continue
-        if sha != recorded:
-            problems[name] = (f"differs from the sha256 that derive recorded in {MANIFEST_FILE} "
-                              "(edited after derive)")
-        else:
-            digests[path] = sha
-    urdf_sha = manifest.urdf.sha256
-    if SOURCE_URDF in manifest.files and urdf_sha != manifest.files[SOURCE_URDF]:
-        problems[MANIFEST_FILE] = (f"records a URDF sha256 that is not the one of its "
-                                   f"{SOURCE_URDF} (edited after derive)")
-    return dict(sorted(problems.items())), digests
-
-
-def _compile(manifest: Manifest, extra_flags: tuple[str, ...] = (),
-             allow_edited: bool = False) -> Path:
-    folder = Path(manifest.folder)
-    problems, digests = _checked_files(manifest)
-    if problems and not allow_edited:
-        name, problem = next(iter(problems.items()))
-        more = f" ({len(problems) - 1} more files differ too)" if len(problems) > 1 else ""
-        raise GeneratedCodeError(folder / name, f"{problem}{more}; re-derive the folder "
-                                 f"(`{manifest.command}`) or restore the file")
-    if problems:
-        verb = "differs" if len(problems) == 1 else "differ"
-        print(f"armdyn: warning: {folder}: {', '.join(problems)} {verb} from what derive "
-              f"recorded in {MANIFEST_FILE}; compiled anyway (allow_edited): the results are "
-              "not what derive wrote", file=sys.stderr)
-    flags, part_flags = compile_flags(manifest, extra_flags)
-    return compile_cached([folder / manifest.c_files.source],
-                          [folder / manifest.c_files.header], folder,
-                          f"lib{manifest.name}.so", flags, folder,
-                          "regenerate the folder or check the compiler",
-                          parts=manifest.c_files.parts, digests=digests,
-                          part_flags=part_flags)
-
-
-def compile_flags(manifest: Manifest, extra_flags: tuple[str, ...] = ()
-                  ) -> tuple[tuple[str, ...], dict[int, tuple[str, ...]]]:
-    """The compiler flags of a folder's library: for every part, and appended for some parts.
-
-    ``CFLAGS``, the recorded optimization level (:func:`opt_flags`) and ``extra_flags``; with
-    ``opt_from_part`` the level goes to the parts from that one on (the blocks), the others
-    keep -O2 (the regressor's loops). The manifest checked both when it was read
-    (:class:`derive.manifest_fields.CFiles`: a level of ``OPT_LEVELS``, a part that exists).
-    """
-    c = manifest.c_files
-    opt = opt_flags(manifest)
-    if c.opt_from_part is None:
-        return (*CFLAGS, *opt, *extra_flags), {}
-    return (*CFLAGS, *extra_flags), {k: (*opt, *extra_flags)
-                                     for k in range(c.opt_from_part, c.parts + 1)}
-
-
-def opt_flags(manifest: Manifest) -> tuple[str, ...]:
-    """The optimization level the manifest records for its C (none: ``CFLAGS``'s ``-O2``)."""
-    return () if manifest.c_files.opt is None else (manifest.c_files.opt,)
-
-
-def compile_library(folder: str | os.PathLike, extra_flags: tuple[str, ...] = ()) -> Path:
-    """Compile a generated folder into a cached shared library.
-
-    Raises:
-        GeneratedCodeError: a file differs from the manifest (:func:`edited_files`).
-
-    Returns:
-        The path of the shared library; compiled only when not already cached.
-    """
-    return _compile(Manifest.read(folder), extra_flags)
+from .library import CFLAGS, compile_flags, compile_folder, compile_library, edited_files
+from .manifest import SOURCE_URDF, Manifest
 
 
 class CompiledModel:
@@ -192,7 +76,7 @@ class CompiledModel:
         base = self.manifest.base
         self.base_map = None if base is None else np.array(base.K, dtype=float)
         self.standard_theta = np.array(self.manifest.standard_theta, dtype=float)
-        self.library_path = _compile(self.manifest, allow_edited=allow_edited)
+        self.library_path = compile_folder(self.manifest, allow_edited=allow_edited)
         try:
             self.library = ctypes.CDLL(str(self.library_path))
             functions = {key: getattr(self.library, symbol)
@@ -397,3 +281,7 @@ def _run_blocks(call, N: int, xs: list[np.ndarray], out: np.ndarray, threads: in
     with ThreadPoolExecutor(threads) as pool:
         statuses = list(pool.map(block, range(threads)))
     return next((s for s in statuses if s != 0), 0)
+
+
+__all__ = ["CFLAGS", "CompiledModel", "compile_flags", "compile_library", "edited_files",
+           "load"]

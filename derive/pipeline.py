@@ -11,7 +11,7 @@ from ..atomic_write import write_folder
 from ..outputs import Identity, claim, ensure_replaceable
 from .codegen import GeneratedCode, c_identifier, check_name, generate
 from .errors import URDFSyntaxError
-from .loader import compile_library
+from .library import compile_library
 from .manifest import MANIFEST_FILE, SOURCE_URDF, Manifest, legacy_files
 from .options import DeriveOptions
 from .reader import load_tree

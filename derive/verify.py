@@ -23,7 +23,8 @@ import numpy as np
 from . import entry_points as registry
 from .errors import GeneratedCodeError, NotPositiveDefiniteError
 from .floating import configuration_rate, random_configurations
-from .loader import CompiledModel, edited_files, load
+from .library import edited_files
+from .loader import CompiledModel, load
 from .manifest import Manifest
 from .manifest_of import tool_versions
 from .params import position_range

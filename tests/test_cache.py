@@ -23,7 +23,7 @@ import pytest
 
 from armdyn.derive import cache, fastcall
 from armdyn.derive.errors import CompilerError, GeneratedCodeError
-from armdyn.derive.loader import compile_library
+from armdyn.derive.library import compile_library
 from armdyn.derive.reference import pinocchio_reference
 from conftest import ARM3_GENERATED, ARM3_URDF
 

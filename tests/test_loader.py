@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from armdyn.derive.errors import CompilerError, GeneratedCodeError, OptionError
-from armdyn.derive.loader import compile_library, load
+from armdyn.derive.library import compile_library
+from armdyn.derive.loader import load
 from armdyn.derive.manifest import Manifest
 from armdyn.derive.reader import load_tree
 from armdyn.derive.reference import pinocchio_reference

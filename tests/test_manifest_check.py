@@ -19,7 +19,8 @@ import numpy as np
 import pytest
 
 from armdyn.derive.errors import GeneratedCodeError
-from armdyn.derive.loader import compile_library, edited_files, load
+from armdyn.derive.library import compile_library, edited_files
+from armdyn.derive.loader import load
 from armdyn.derive.manifest import Manifest
 from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.verify import run_checks
