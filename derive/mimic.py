@@ -20,14 +20,31 @@ C_r stays Christoffel-consistent (Ṁ_r − 2 C_r = Gᵀ (Ṁ − 2C) G is skew)
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import casadi as ca
 import numpy as np
 
-if TYPE_CHECKING:
-    from .tree import KinematicTree
+
+class _Body(Protocol):
+    joint: str
+    parent: int
+    mimic: str | None
+    mimic_multiplier: float
+    mimic_offset: float
+
+
+class _Tree(Protocol):
+    """What this module reads of a :class:`derive.tree.KinematicTree` (which holds a
+    :class:`Coupling`: the tree module imports this one, not the other way round)."""
+
+    @property
+    def bodies(self) -> Sequence[_Body]: ...
+
+    @property
+    def joint_names(self) -> list[str]: ...
 
 
 @dataclass(frozen=True)
@@ -101,7 +118,7 @@ class Coupling:
             return ca.mtimes(self.project(X), ca.sparsify(ca.DM(self.G)))
         return self.G.T @ np.asarray(X, dtype=float) @ self.G
 
-    def as_dict(self, tree: KinematicTree) -> dict:
+    def as_dict(self, tree: _Tree) -> dict:
         """The manifest's ``mimic`` record: the couplings and the map q = G q_r + o."""
         return {"mode": "couple",
                 "couplings": [f.as_dict() for f in self.followers],
@@ -112,7 +129,7 @@ class Coupling:
                         "tau = G^T tau_full; the entry points take the reduced vectors"}
 
 
-def coupling_of(tree: KinematicTree) -> Coupling:
+def coupling_of(tree: _Tree) -> Coupling:
     """The coupling of a fixed-base tree whose mimic joints follow their leaders.
 
     The tree's loader has checked that every mimic names an existing movable joint and that
@@ -141,7 +158,7 @@ def coupling_of(tree: KinematicTree) -> Coupling:
     return Coupling(independent, tuple(followers), G, offset, _elimination_tree(tree, G))
 
 
-def _elimination_tree(tree: KinematicTree, G: np.ndarray) -> list[int]:
+def _elimination_tree(tree: _Tree, G: np.ndarray) -> list[int]:
     """Parents of M_r = Gᵀ M G's coordinates such that eliminating from the last coordinate
     to the first (:func:`derive.forward.ltdl_factor`) fills in only ancestor pairs.
 

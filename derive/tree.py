@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .floating import FREE_FLYER, NQ_FREE_FLYER, NV_FREE_FLYER
+from .mimic import Coupling, coupling_of
 from .options import MimicKind, RootKind
 
 MOVING_TYPES = ("revolute", "continuous", "prismatic")
@@ -104,13 +105,11 @@ class KinematicTree:
     mimic: MimicKind = "independent"
 
     @functools.cached_property
-    def coupling(self):
+    def coupling(self) -> Coupling | None:
         """The :class:`derive.mimic.Coupling` of a ``couple`` tree with mimic joints (the
         generalized coordinates are then the independent joints only), else None."""
         if self.mimic != "couple" or not any(b.mimic for b in self.bodies):
             return None
-        from .mimic import coupling_of
-
         return coupling_of(self)
 
     @property
