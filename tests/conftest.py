@@ -2,31 +2,12 @@
 
 from __future__ import annotations
 
-import importlib.metadata
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-ARM3_URDF = ROOT / "urdf" / "arm3.urdf"
-ARM3_GENERATED = ROOT / "generated" / "arm3"
-
-
-def example_robot_urdf(file_name: str) -> Path:
-    """A URDF shipped by example-robot-data, found through the installed distribution."""
-    dist = importlib.metadata.distribution("example-robot-data")
-    matches = [f for f in dist.files or [] if f.name == file_name and "robots" in f.parts]
-    if not matches:
-        pytest.skip(f"example-robot-data has no {file_name}")
-    return Path(dist.locate_file(matches[0]))
-
-
-ROBOTS = {
-    "arm3": lambda: ARM3_URDF,
-    "ur5": lambda: example_robot_urdf("ur5_robot.urdf"),
-    "panda": lambda: example_robot_urdf("panda.urdf"),
-}
+from helpers import ROBOTS, ROOT
 
 
 @pytest.fixture(scope="session", params=sorted(ROBOTS), ids=sorted(ROBOTS))

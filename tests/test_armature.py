@@ -21,7 +21,7 @@ from armdyn.derive.regressor import build_model
 from armdyn.derive.verify import run_checks
 from armdyn.identify import ident_model, ols
 from armdyn.identify.regression import armature_estimates
-from conftest import ARM3_URDF, example_robot_urdf
+from helpers import ARM3_URDF, example_robot_urdf
 
 KINDS = ("viscous", "armature")
 ROBOTS = {"arm3": lambda: ARM3_URDF, "ur5": lambda: example_robot_urdf("ur5_robot.urdf")}

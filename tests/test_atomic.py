@@ -24,7 +24,7 @@ import pytest
 from armdyn import atomic_write, outputs
 from armdyn.derive.errors import CompilerError, OutputWriteError
 from armdyn.derive.pipeline import SOURCE_URDF, derive, generate_code
-from conftest import ARM3_URDF
+from helpers import ARM3_URDF
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc is not installed")
 

@@ -21,7 +21,7 @@ from armdyn.sim.reference import run_reference
 from armdyn.sim.scenario import load_scenario, runs
 from armdyn.sim.simloop import run_c
 from armdyn.sim.trajectory import Sinusoids
-from conftest import ARM3_URDF
+from helpers import ARM3_URDF
 
 BASELINES = ("slotine-li", "computed-torque", "pd-gravity")
 FIELDS = ("q", "dq", "tau", "L", "rho_hat", "eps")

@@ -16,7 +16,7 @@ from armdyn.derive.pipeline import derive
 from armdyn.derive.reader import load_tree
 from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.verify import random_states
-from conftest import example_robot_urdf
+from helpers import example_robot_urdf
 
 STRICT = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
 

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ARM3_GENERATED, example_robot_urdf
+from helpers import ARM3_GENERATED, example_robot_urdf
 
 DRIVER = Path(__file__).resolve().parent / "data" / "c_driver.c"
 STRICT = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")

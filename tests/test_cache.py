@@ -25,7 +25,7 @@ from armdyn.derive import cache, fastcall
 from armdyn.derive.errors import CompilerError, GeneratedCodeError
 from armdyn.derive.library import compile_library
 from armdyn.derive.reference import pinocchio_reference
-from conftest import ARM3_GENERATED, ARM3_URDF
+from helpers import ARM3_GENERATED, ARM3_URDF
 
 LIB = "libarm3.so"
 _CHILD = """

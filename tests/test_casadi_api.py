@@ -17,7 +17,7 @@ from armdyn.derive.loader import load
 from armdyn.derive.pipeline import DeriveOptions, build_symbolic, derive
 from armdyn.derive.reader import load_tree
 from armdyn.derive.verify import random_states
-from conftest import ARM3_URDF, example_robot_urdf
+from helpers import ARM3_URDF, example_robot_urdf
 
 JACOBIAN_KEYS = sorted(ep.key for ep in ENTRY_POINTS if ep.jacobian)
 
@@ -80,7 +80,7 @@ def test_casadi_external_equals_the_plain_api(derived, robot_urdf):
 
 
 def test_casadi_external_inside_an_expression_with_zero_inputs():
-    from conftest import ARM3_GENERATED
+    from helpers import ARM3_GENERATED
 
     model = load(ARM3_GENERATED)
     f = model.casadi("regressor", derivatives=False)
@@ -95,7 +95,7 @@ def test_casadi_external_inside_an_expression_with_zero_inputs():
 
 
 def test_casadi_without_derivatives_is_refused_with_the_fix():
-    from conftest import ARM3_GENERATED
+    from helpers import ARM3_GENERATED
 
     model = load(ARM3_GENERATED)  # derived without --derivatives
     with pytest.raises(OptionError, match="--derivatives") as err:

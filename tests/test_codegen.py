@@ -12,7 +12,7 @@ import pytest
 from armdyn.derive.codegen import c_identifier, check_name
 from armdyn.derive.errors import OptionError
 from armdyn.derive.pipeline import SOURCE_URDF, derive, generate_code
-from conftest import ARM3_GENERATED, ARM3_URDF, ROOT
+from helpers import ARM3_GENERATED, ARM3_URDF, ROOT
 
 
 def test_committed_arm3_is_not_stale():

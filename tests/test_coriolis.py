@@ -18,7 +18,7 @@ from armdyn.derive.recursion import torque_expression
 from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.regressor import build_model
 from armdyn.derive.verify import random_states
-from conftest import ARM3_URDF, example_robot_urdf
+from helpers import ARM3_URDF, example_robot_urdf
 
 REL = 1e-9  # the bar, relative to the matrix's scale
 

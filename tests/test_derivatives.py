@@ -27,7 +27,7 @@ from armdyn.derive.reader import load_tree
 from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.regressor import build_model
 from armdyn.derive.verify import random_states
-from conftest import ARM3_URDF, ROOT, example_robot_urdf
+from helpers import ARM3_URDF, ROOT, example_robot_urdf
 
 H = 1e-6
 FD_REL = 1e-6  # finite differences, relative to the largest entry (module docstring)

@@ -20,7 +20,7 @@ from armdyn.derive.manifest_of import tool_versions
 from armdyn.derive.pipeline import DeriveOptions, derive, generate_code
 from armdyn.derive.regressor import SymbolicModel
 from armdyn.derive.verify import run_checks
-from conftest import ARM3_URDF, ROOT, example_robot_urdf
+from helpers import ARM3_URDF, ROOT, example_robot_urdf
 
 BIAS = EntryPoint("bias", ("q", "dq", "theta"), (Output("h", ("n",)),),
                   "h = C(q, dq) dq + G(q): {n}", "C(q, q̇) q̇ + G(q) as an (n,) array.", part=1)

@@ -12,7 +12,7 @@ import pytest
 from armdyn.identify import ident_model, limits_of, optimize, random_trajectory
 from armdyn.identify.excite import _Problem, nominal_torque
 from armdyn.identify.source import load_model
-from conftest import ARM3_URDF
+from helpers import ARM3_URDF
 
 H, BASE_HZ, GRID = 3, 0.1, 60
 

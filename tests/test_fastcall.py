@@ -12,7 +12,7 @@ import pytest
 from armdyn.derive import fastcall
 from armdyn.derive.errors import OptionError
 from armdyn.derive.loader import load
-from conftest import ARM3_GENERATED
+from helpers import ARM3_GENERATED
 
 CALLS = {  # entry point -> (inputs without θ, has θ)
     "regressor": (("q", "dq", "v", "a"), False),

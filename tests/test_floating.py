@@ -21,7 +21,7 @@ from armdyn.derive import DeriveOptions, OptionError, build_model, derive, load,
 from armdyn.derive.floating import QUAT_STATUS, QUAT_TOL, random_configurations
 from armdyn.derive.verify import run_checks
 from armdyn.derive.verify_report import format_report
-from conftest import ARM3_URDF, example_robot_urdf
+from helpers import ARM3_URDF, example_robot_urdf
 
 TOL = 1e-9
 """Relative tolerance of every identity (relative to the largest reference entry)."""

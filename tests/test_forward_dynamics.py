@@ -17,7 +17,7 @@ from armdyn.derive.reader import load_tree
 from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.regressor import build_model
 from armdyn.derive.verify import random_states
-from conftest import ARM3_URDF
+from helpers import ARM3_URDF
 
 REL = 1e-9  # the bar: q̈ equal to pin.aba to 1e-9 relative
 

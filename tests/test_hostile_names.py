@@ -127,7 +127,7 @@ BAD_NAMES = ["1abc", "a-b", "int", "", "x" * 200, "a b", "ü", "__x", "a;b", "a\
 
 @pytest.mark.parametrize("name", BAD_NAMES, ids=lambda s: repr(s[:12]))
 def test_bad_name_is_an_option_error(name, tmp_path):
-    from conftest import ARM3_URDF
+    from helpers import ARM3_URDF
 
     with pytest.raises(OptionError) as info:
         derive(ARM3_URDF, out=tmp_path / "out", name=name)
@@ -137,7 +137,7 @@ def test_bad_name_is_an_option_error(name, tmp_path):
 
 @pytest.mark.parametrize("name", BAD_NAMES, ids=lambda s: repr(s[:12]))
 def test_bad_name_cli(name, tmp_path, capsys):
-    from conftest import ARM3_URDF
+    from helpers import ARM3_URDF
 
     out = tmp_path / "out"
     assert cli_main(["derive", str(ARM3_URDF), "--out", str(out), "--name", name]) != 0
@@ -147,7 +147,7 @@ def test_bad_name_cli(name, tmp_path, capsys):
 
 
 def test_bad_name_cli_process(tmp_path):
-    from conftest import ARM3_URDF
+    from helpers import ARM3_URDF
 
     out = tmp_path / "out"
     proc = subprocess.run([sys.executable, "-m", "armdyn.cli", "derive", str(ARM3_URDF),

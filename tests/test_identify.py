@@ -15,7 +15,7 @@ from armdyn.derive import derive, load
 from armdyn.derive.pipeline import DeriveOptions
 from armdyn.identify import consistent_estimate, ident_model, limits_of, ols, random_trajectory, wls
 from armdyn.identify.consistent import is_physical, phi_of_theta, theta_of_phi
-from conftest import example_robot_urdf
+from helpers import example_robot_urdf
 
 FRICTION = DeriveOptions(friction=("viscous", "coulomb"))
 

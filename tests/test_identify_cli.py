@@ -15,7 +15,7 @@ from armdyn.identify.consistent import is_physical
 from armdyn.identify.excite import limits_of
 from armdyn.identify.log import csv_text
 from armdyn.identify.source import load_model
-from conftest import example_robot_urdf
+from helpers import example_robot_urdf
 
 ARM3 = str(Path(__file__).resolve().parent.parent / "urdf" / "arm3.urdf")
 

@@ -16,7 +16,7 @@ from armdyn.derive.manifest import Manifest
 from armdyn.derive.reader import load_tree
 from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.verify import random_states
-from conftest import ARM3_GENERATED
+from helpers import ARM3_GENERATED
 
 
 def test_compiled_functions_equal_pinocchio(derived, robot_urdf):

@@ -14,7 +14,7 @@ from armdyn.derive.errors import GeneratedCodeError
 from armdyn.derive.loader import load
 from armdyn.derive.manifest import FORMAT, MANIFEST_FILE, Manifest, legacy_files
 from armdyn.derive.pipeline import generate_code
-from conftest import ARM3_GENERATED, ARM3_URDF, ROOT
+from helpers import ARM3_GENERATED, ARM3_URDF, ROOT
 
 
 def test_committed_manifest_reads_and_writes_back_byte_identical():

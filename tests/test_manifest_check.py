@@ -24,7 +24,7 @@ from armdyn.derive.loader import load
 from armdyn.derive.manifest import Manifest
 from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.verify import run_checks
-from conftest import ARM3_GENERATED, ARM3_URDF
+from helpers import ARM3_GENERATED, ARM3_URDF
 
 
 @pytest.fixture(scope="module")

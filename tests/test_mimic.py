@@ -28,7 +28,7 @@ from armdyn.derive import (
 )
 from armdyn.derive.pipeline import build_symbolic
 from armdyn.derive.verify import run_checks
-from conftest import ARM3_URDF, example_robot_urdf
+from helpers import ARM3_URDF, example_robot_urdf
 
 TOL = 1e-9
 """Relative tolerance (to the largest reference entry, at least 1)."""

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT
+from helpers import ROOT
 
 _SOURCES = sorted(p for folder in ("armdyn", "derive", "identify", "sim", "tests", "benchmarks",
                                    "examples")

@@ -16,7 +16,7 @@ from armdyn.identify.normal import (
     wls_normal,
 )
 from armdyn.identify.source import load_model
-from conftest import ARM3_URDF, example_robot_urdf
+from helpers import ARM3_URDF, example_robot_urdf
 
 
 @pytest.mark.parametrize("chunk", [37, 5000], ids=["chunks", "one-chunk"])

@@ -12,7 +12,7 @@ import pytest
 
 from armdyn.derive.loader import load
 from armdyn.derive.pipeline import DeriveOptions, derive
-from conftest import ROOT, example_robot_urdf
+from helpers import ROOT, example_robot_urdf
 
 KNOTS, HORIZON = 20, 1.5  # s; h = 75 ms
 

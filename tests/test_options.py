@@ -12,7 +12,7 @@ from armdyn.derive.errors import OptionError
 from armdyn.derive.pipeline import DeriveOptions
 from armdyn.derive.reader import load_tree
 from armdyn.derive.regressor import build_model
-from conftest import ARM3_URDF
+from helpers import ARM3_URDF
 
 
 @pytest.fixture(scope="module")

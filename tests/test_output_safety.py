@@ -26,7 +26,7 @@ from armdyn.derive.manifest import Manifest
 from armdyn.derive.pipeline import derive
 from armdyn.sim import pool as sim_pool
 from armdyn.sim import study as sim_study
-from conftest import ARM3_GENERATED, ARM3_URDF
+from helpers import ARM3_GENERATED, ARM3_URDF
 
 
 def fingerprint(root: Path) -> dict[str, tuple]:

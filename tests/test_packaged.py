@@ -18,7 +18,7 @@ from armdyn.packaged import (
     packaged_urdf,
     resolve_target,
 )
-from conftest import ARM3_GENERATED, ARM3_URDF, ROOT
+from helpers import ARM3_GENERATED, ARM3_URDF, ROOT
 
 
 def test_checkout_data_is_the_repository():

@@ -149,7 +149,7 @@ def test_paper_lumped_parameters_from_the_arm3_base_set():
 
 
 def test_friction_parameters_default_to_the_urdf_dynamics(tmp_path):
-    from conftest import ARM3_URDF
+    from helpers import ARM3_URDF
 
     text = ARM3_URDF.read_text().replace(
         '<axis xyz="0 -1 0"/>', '<axis xyz="0 -1 0"/><dynamics damping="0.5" friction="0.25"/>')

@@ -23,7 +23,7 @@ from armdyn.derive.reader import load_tree
 from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.regressor import build_model
 from armdyn.derive.regressor_loops import applies, bodies_function
-from conftest import example_robot_urdf
+from helpers import example_robot_urdf
 
 PRISMATIC_URDF = """<?xml version="1.0"?>
 <robot name="slider">

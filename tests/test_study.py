@@ -12,7 +12,7 @@ import pytest
 
 from armdyn import packaged, study
 from armdyn.cli import main
-from conftest import ROOT
+from helpers import ROOT
 
 
 def _fresh(root) -> bool:

@@ -21,7 +21,7 @@ from armdyn.derive.reference import PinocchioReference, pinocchio_reference
 from armdyn.derive.regressor import build_model
 from armdyn.derive.torque_jacobians import torque_jacobians_expression
 from armdyn.derive.verify import random_states
-from conftest import ARM3_URDF, example_robot_urdf
+from helpers import ARM3_URDF, example_robot_urdf
 
 REL = 1e-9  # relative to the largest entry: both sides are exact, rounding is ~1e-15
 ROBOTS = ["arm3", "ur5", "panda"]

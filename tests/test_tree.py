@@ -35,7 +35,7 @@ def test_arm3_matches_table2():
 
 
 def test_panda_mimic_is_kept_independent_with_one_warning(tmp_path):
-    from conftest import example_robot_urdf
+    from helpers import example_robot_urdf
 
     tree = load_tree(example_robot_urdf("panda.urdf"))
     assert tree.nv == 9

@@ -26,7 +26,7 @@ from armdyn.derive._xmlcheck import read_urdf_xml
 from armdyn.derive.pipeline import DeriveOptions, generate_code
 from armdyn.derive.reader import load_tree
 from armdyn.derive.reference import pinocchio_reference
-from conftest import ARM3_URDF
+from helpers import ARM3_URDF
 
 ARM3 = ARM3_URDF.read_text()
 J2_AXIS = '<axis xyz="0 -1 0"/>'  # first occurrence: joint2

@@ -13,7 +13,7 @@ import pytest
 from armdyn.derive.pipeline import DeriveOptions
 from armdyn.derive.verify import run_checks
 from armdyn.derive.verify_report import CHECKS, format_report
-from conftest import ARM3_GENERATED, ARM3_URDF
+from helpers import ARM3_GENERATED, ARM3_URDF
 
 STABLE_IDS = (  # the ids callers and docs/derive.md rely on: renaming one breaks them
     # (in report order: the compiled.* rows in the entry-point registry's order)
@@ -43,7 +43,7 @@ def test_check_ids_are_stable_unique_and_snake_case():
 
 
 def test_check_ids_are_listed_in_the_docs():
-    from conftest import ROOT
+    from helpers import ROOT
 
     doc = (ROOT / "docs" / "derive.md").read_text()
     for key in CHECKS:

@@ -8,7 +8,7 @@ import pytest
 
 from armdyn.derive.reference import PinocchioReference
 from armdyn.derive.verify import run_checks
-from conftest import ARM3_GENERATED
+from helpers import ARM3_GENERATED
 
 
 @pytest.mark.parametrize("block", [0, 1, 2])

@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 
 import armdyn
-from conftest import ROOT
+from helpers import ROOT
 
 pytestmark = pytest.mark.slow
 

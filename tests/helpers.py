@@ -1,0 +1,34 @@
+"""Shared paths and robots of the tests (fixtures built on them are in conftest.py).
+
+Tests import these by name (``from helpers import ARM3_URDF``); pytest puts this folder on
+``sys.path`` as it does for conftest.py.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from armdyn.sim.models import example_robot_urdf as _installed_urdf
+
+ROOT = Path(__file__).resolve().parents[1]
+ARM3_URDF = ROOT / "urdf" / "arm3.urdf"
+ARM3_GENERATED = ROOT / "generated" / "arm3"
+
+
+def example_robot_urdf(file_name: str) -> Path:
+    """A URDF of the installed example-robot-data (``armdyn.sim.models.example_robot_urdf``);
+    the test is skipped, saying so, when the installed version has no such file."""
+    path = _installed_urdf(file_name)
+    if path is None:
+        pytest.skip(f"example-robot-data has no {file_name}")
+    return path
+
+
+ROBOTS = {
+    "arm3": lambda: ARM3_URDF,
+    "ur5": lambda: example_robot_urdf("ur5_robot.urdf"),
+    "panda": lambda: example_robot_urdf("panda.urdf"),
+}
+"""The robots most tests run on, by id."""
