@@ -6,8 +6,8 @@ Three ways to build W (N n, p) for N UR5 samples, in the same run:
   ``NAME_regressor_batch`` (a C loop around ``NAME_regressor``) on one thread, then split
   over the available cores (``threads=None``), for the standard W and for the base W_b of
   a ``--params base`` model (the columns identification solves for);
-- a C++ loop over ``pinocchio::computeJointTorqueRegressor``: the per-call time of
-  benchmarks/pinocchio_regressor.cpp (built by benchmarks/harness.py against the pin wheel)
+- a C++ loop over ``pinocchio::computeJointTorqueRegressor``: the per-call time that
+  benchmarks/harness.py measures (benchmarks/pinocchio_bench.cpp, against the pin wheel)
   times N, i.e. without even storing the results (a lower bound for the loop);
 - a Python loop over ``pinocchio.computeJointTorqueRegressor`` writing into W.
 
@@ -43,8 +43,9 @@ from armdyn.derive.loader import _batch_threads  # noqa: E402
 from armdyn.derive.pipeline import DeriveOptions  # noqa: E402
 from armdyn.identify import ident_model  # noqa: E402
 from armdyn.identify.normal import CHUNK, normal_equations  # noqa: E402
-from benchmarks import harness  # noqa: E402
-from conftest import example_robot_urdf  # noqa: E402
+from benchmarks.harness import run  # noqa: E402
+from benchmarks.timing import HEADLINE  # noqa: E402
+from helpers import example_robot_urdf  # noqa: E402
 
 ROBOTS = {"ur5": "ur5_robot.urdf", "panda": "panda.urdf"}
 
@@ -99,11 +100,8 @@ def bench(robot: str, samples: int, folder: Path, repeat: int = 5) -> dict:
     t_normal = _best_s(lambda: normal_equations(im, q, dq, a, tau, chunk), repeat)
     worst = float(np.max(np.abs(W - W_pin)) / max(1.0, float(np.max(np.abs(W_pin)))))
 
-    binary = harness.build_pinocchio_bench([*harness.DEFAULT_OPT.split(), "-DNDEBUG"],
-                                           harness.default_build_dir())
-    run = harness._run_json([binary, urdf, "--blocks", "11", "--block-ms", "20"],
-                            "Pinocchio benchmark")
-    t_cxx = run["regressor"]["ns_per_call"] * 1e-9 * samples
+    cxx = run(urdf, None, callgrind=False, functions=("regressor",), blocks=21)
+    t_cxx = cxx["functions"]["pinocchio_regressor"][HEADLINE] * 1e-9 * samples
     return {"robot": robot, "samples": samples, "nv": n, "n_params": p,
             "armdyn_batch_s": t_armdyn, "pinocchio_cxx_loop_s": t_cxx, "threads": threads,
             "armdyn_batch_threads_s": t_threads, "base_n_params": base.n_params,

@@ -27,7 +27,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-from conftest import example_robot_urdf  # noqa: E402
+from helpers import example_robot_urdf  # noqa: E402
 
 _LOAD = "import sys; from armdyn import derive; derive.load(sys.argv[1])"
 

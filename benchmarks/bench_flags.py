@@ -10,15 +10,15 @@ own code (``compile_library(folder, extra_flags)``: ``CFLAGS`` plus the variant,
 ``-O`` wins, two halves compiled at once and linked), into a fresh cache each time:
 ``--compiles`` builds per variant, alternating, the best wall and CPU (compiler processes'
 user + system) seconds kept. Then its ``regressor``, ``mass_matrix``, ``coriolis`` and
-``torque`` are timed by ``benchmarks/harness.py`` (the driver dlopens the library), variants
-alternating in ABBA order over ``--repeat`` runs, best median kept, and counted with callgrind;
-``objdump`` says whether each function's machine code is the same under both variants.
+``torque`` are timed with ``benchmarks/harness.py``'s ``measure``: every variant's library
+opened by one driver process, all the functions of all variants in alternating blocks, the
+fastest block of ``--repeat`` runs, and counted with callgrind; ``objdump`` says whether each
+function's machine code is the same under both variants.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import re
 import resource
 import shutil
@@ -26,6 +26,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -33,11 +34,15 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
 from armdyn.derive.loader import CFLAGS, compile_library  # noqa: E402
-from armdyn.derive.manifest import Manifest  # noqa: E402
 from armdyn.derive.pipeline import derive  # noqa: E402
-from benchmarks.harness import HarnessError, run  # noqa: E402
+from benchmarks.build import scratch_cache  # noqa: E402
+from benchmarks.errors import HarnessError  # noqa: E402
+from benchmarks.generated import load_generated, shipped_library  # noqa: E402
+from benchmarks.harness import measure  # noqa: E402
+from benchmarks.kernels import entry_point_kernel  # noqa: E402
 from benchmarks.machine import machine_line  # noqa: E402
-from conftest import example_robot_urdf  # noqa: E402
+from benchmarks.timing import DEFAULT_BLOCKS, HEADLINE  # noqa: E402
+from helpers import example_robot_urdf  # noqa: E402
 
 ROBOTS = {"arm3": lambda: ROOT / "urdf" / "arm3.urdf",
           "ur5": lambda: example_robot_urdf("ur5_robot.urdf"),
@@ -54,11 +59,11 @@ def _children_cpu() -> float:
 
 def compile_cost(folder: Path, extra: tuple[str, ...], cache: Path) -> tuple[float, float, int]:
     """(wall s, compiler CPU s, library bytes) of one loader build into the empty ``cache``."""
-    os.environ["ARMDYN_CACHE"] = str(cache)
-    cpu0, t0 = _children_cpu(), time.perf_counter()
-    lib = compile_library(folder, extra)
-    wall, cpu = time.perf_counter() - t0, _children_cpu() - cpu0
-    size = lib.stat().st_size
+    with scratch_cache(cache):
+        cpu0, t0 = _children_cpu(), time.perf_counter()
+        lib = compile_library(folder, extra)
+        wall, cpu = time.perf_counter() - t0, _children_cpu() - cpu0
+        size = lib.stat().st_size
     shutil.rmtree(cache)
     return wall, cpu, size
 
@@ -77,19 +82,21 @@ def study(robot: str, variants: list[str], tmp: Path, repeat: int, compiles: int
             out[v]["wall"].append(wall)
             out[v]["cpu"].append(cpu)
             out[v]["size"] = size
-    os.environ["ARMDYN_CACHE"] = str(tmp / "cache")
-    for r in range(repeat):
-        for v in variants if r % 2 == 0 else variants[::-1]:  # ABBA: no order bias
-            res = run(urdf, folder, callgrind=callgrind and r < 2, functions=FUNCTIONS,
-                      library_flags=extras[v], pinocchio=False)
-            out[v]["library"] = Path(res["library"])
-            for fn in FUNCTIONS:
-                entry = res["functions"][f"armdyn_{fn}"]
-                best = out[v]["functions"].setdefault(fn, {"ns": float("inf")})
-                best["ns"] = min(best["ns"], entry["ns_per_call"])
-                if "instructions_per_call" in entry:
-                    best["instr"] = entry["instructions_per_call"]
-    name = Manifest.read(folder).name
+    gen = load_generated(folder)
+    timed = []
+    for i, v in enumerate(variants):  # labels v0_regressor, v1_regressor, ...
+        out[v]["library"] = shipped_library(gen, extras[v])
+        timed += [replace(entry_point_kernel(gen, fn, out[v]["library"]), label=f"v{i}_{fn}")
+                  for fn in FUNCTIONS]
+    res = measure(timed, nv=gen.nv, nq=gen.nq, n_params=gen.n_params, theta=gen.theta,
+                  callgrind=callgrind, repeat=repeat)
+    for i, v in enumerate(variants):
+        for fn in FUNCTIONS:
+            entry = res["functions"][f"v{i}_{fn}"]
+            out[v]["functions"][fn] = {"ns": entry[HEADLINE]}
+            if "instructions_per_call" in entry:
+                out[v]["functions"][fn]["instr"] = entry["instructions_per_call"]
+    name = gen.name
     for v in variants:
         out[v]["same_code"] = {fn: _code(out[v]["library"], f"{name}_{fn}")
                                == _code(out[variants[0]]["library"], f"{name}_{fn}")
@@ -160,7 +167,8 @@ def main() -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     print(f"{machine_line()}; loader CFLAGS {' '.join(CFLAGS)} plus the variant; driver "
-          f"-O3 -DNDEBUG; median of 21 blocks, best of {args.repeat} runs (ABBA); "
+          f"-O3 -DNDEBUG; one process per robot, every variant's functions in "
+          f"{DEFAULT_BLOCKS} alternating blocks, the fastest block of {args.repeat} runs; "
           f"compile: best of {args.compiles} builds into an empty cache.\n")
     print("\n".join(table(results, variants)))
     return 0

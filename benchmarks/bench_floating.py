@@ -25,7 +25,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-from conftest import example_robot_urdf  # noqa: E402
+from helpers import example_robot_urdf  # noqa: E402
 
 ROBOTS = {"solo12": "solo12.urdf", "anymal": "anymal.urdf", "go1": "go1.urdf",
           "talos_full": "talos_full_v2.urdf", "icub": "icub.urdf"}

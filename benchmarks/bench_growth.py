@@ -30,7 +30,7 @@ from armdyn.derive import cache, cemit, codegen  # noqa: E402
 from armdyn.derive.loader import compile_flags  # noqa: E402
 from armdyn.derive.pipeline import DeriveOptions, build_symbolic  # noqa: E402
 from armdyn.derive.reader import load_tree  # noqa: E402
-from conftest import example_robot_urdf  # noqa: E402
+from helpers import example_robot_urdf  # noqa: E402
 
 FILES = {"panda": "panda.urdf", "talos_left_arm": "talos_left_arm.urdf",
          "baxter": "baxter.urdf", "talos_reduced": "talos_reduced.urdf",

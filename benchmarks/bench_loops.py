@@ -7,9 +7,9 @@ Usage:
 
 For each example-robot-data robot: derive it twice into a temporary folder (unrolled and
 loops; wall time of each derive and the C file's size), then time ``NAME_regressor`` of each
-library with ``benchmarks/harness.py`` (median ns per call, best of ``--repeat`` runs, the
-library exactly as ``load()`` builds it) beside Pinocchio's ``computeJointTorqueRegressor``
-in the same run (with ``--params base``, Y_b against Pinocchio's standard Y, as
+library with ``benchmarks/harness.py`` (the library exactly as ``load()`` builds it) and
+Pinocchio's ``computeJointTorqueRegressor`` in one process, in alternating blocks, the fastest
+block of ``--repeat`` runs (with ``--params base``, Y_b against Pinocchio's standard Y, as
 bench_regressor.py does). Fixed base only: the harness's Pinocchio driver has no free-flyer.
 Prints the ratios against Pinocchio: issue 12's bar is loops <= 0.25x at
 32 and 44 joints (Talos reduced and full). The load average is printed at the start and the
@@ -31,7 +31,8 @@ sys.path.insert(0, str(ROOT))
 
 from benchmarks.harness import run  # noqa: E402
 from benchmarks.machine import machine_line  # noqa: E402
-from conftest import example_robot_urdf  # noqa: E402
+from benchmarks.timing import HEADLINE  # noqa: E402
+from helpers import example_robot_urdf  # noqa: E402
 
 ROBOTS = {"panda": "panda.urdf", "baxter": "baxter.urdf", "pr2": "pr2.urdf",
           "talos_reduced": "talos_reduced.urdf", "talos_full": "talos_full_v2.urdf",
@@ -70,9 +71,9 @@ def main() -> int:
                              functions=("regressor",), repeat=args.repeat)
                 ours = result["functions"]["armdyn_regressor"]
                 pin = result["functions"]["pinocchio_regressor"]
-                ratio = ours["ns_per_call"] / pin["ns_per_call"]
+                ratio = ours[HEADLINE] / pin[HEADLINE]
                 line = (f"| {key} | {manifest.nv} | {form} | {seconds:.1f} | {size // 1024:,} | "
-                        f"{ours['ns_per_call']:,.0f} | {pin['ns_per_call']:,.0f} | "
+                        f"{ours[HEADLINE]:,.0f} | {pin[HEADLINE]:,.0f} | "
                         f"{ratio:.3f}x |")
                 if args.callgrind:
                     line += (f" {ours.get('instructions_per_call', 0):,.0f} | "

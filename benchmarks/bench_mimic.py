@@ -7,8 +7,9 @@ Usage:
 For each example-robot-data robot with mimic joints: derive it twice into a temporary
 folder (``--mimic independent`` and ``couple``; wall time of each derive, the C file's
 size), then time the compiled entry points of both libraries with ``benchmarks/harness.py``
-in one run (median ns per call; with callgrind, instructions per call), beside Pinocchio's
-``computeJointTorqueRegressor`` and ``rnea`` of its full model as the same-run reference.
+(the fastest block; with callgrind, instructions per call): the independent model's in one
+process with their Pinocchio peers on its full model (``computeJointTorqueRegressor``,
+``crba``, ``rnea``, alternating blocks), the coupled model's in a second.
 Times are wall-clock on a shared machine (the load average is printed at the start and the
 end): compare the ratios, and the instruction counts, which do not wander.
 """
@@ -27,7 +28,8 @@ sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.harness import run  # noqa: E402
-from conftest import example_robot_urdf  # noqa: E402
+from benchmarks.timing import HEADLINE  # noqa: E402
+from helpers import example_robot_urdf  # noqa: E402
 
 ROBOTS = {"panda": "panda.urdf", "pr2": "pr2.urdf", "tiago_pro": "tiago_pro.urdf"}
 FUNCTIONS = ("regressor", "mass_matrix", "torque")
@@ -72,14 +74,14 @@ def main() -> int:
                 b = timed["couple"]["functions"].get(f"armdyn_{fn}")
                 if a is None or b is None:
                     continue
-                print(f"{fn + ' ns':24}{a['ns_per_call']:14.1f}{b['ns_per_call']:14.1f}"
-                      f"{b['ns_per_call'] / a['ns_per_call']:15.2f}")
+                print(f"{fn + ' ns':24}{a[HEADLINE]:14.1f}{b[HEADLINE]:14.1f}"
+                      f"{b[HEADLINE] / a[HEADLINE]:15.2f}")
                 ia, ib = a.get("instructions_per_call"), b.get("instructions_per_call")
                 if ia and ib:
                     print(f"{fn + ' instr':24}{ia:14.0f}{ib:14.0f}{ib / ia:15.2f}")
             for label in ("pinocchio_regressor", "pinocchio_rnea"):
                 if label in pin:
-                    print(f"{label + ' ns (full)':24}{pin[label]['ns_per_call']:14.1f}")
+                    print(f"{label + ' ns (full)':24}{pin[label][HEADLINE]:14.1f}")
     print(f"\nload average at end: {_load()}")
     return 0
 

@@ -32,7 +32,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 from armdyn.derive import derive, load  # noqa: E402
 from armdyn.derive.loader import CFLAGS  # noqa: E402
 from benchmarks.machine import machine_line  # noqa: E402
-from conftest import example_robot_urdf  # noqa: E402
+from helpers import example_robot_urdf  # noqa: E402
 
 ROBOTS = {"arm3": lambda: ROOT / "urdf" / "arm3.urdf",
           "ur5": lambda: example_robot_urdf("ur5_robot.urdf"),

@@ -8,9 +8,10 @@ Usage (prerequisites in benchmarks/README.md):
 For arm3 (standard and base parameters, plus the hand-written closed form of the corrected
 Eq. 12 as the floor), UR5 (standard, base) and Panda (standard): the library exactly as
 ``armdyn.derive.load`` builds it (``loader.CFLAGS``; the harness's driver dlopens the file
-``compile_library`` returns) against Pinocchio's C++ (``-O3`` driver, the wheel's library):
-time per call (median of blocks, best of 3 runs) and callgrind instructions of
-``NAME_regressor``, ``_torque``, ``_mass_matrix`` and ``_coriolis``; the same calls from
+``compile_library`` returns) against Pinocchio's C++ (the wheel's library), in one process per
+robot, the two in alternating blocks (``benchmarks/harness.py``: the fastest block of 3 runs'
+blocks) and callgrind instructions of ``NAME_regressor``, ``_torque``, ``_mass_matrix`` and
+``_coriolis`` against their registry peers; the same calls from
 Python in one process (``benchmarks/bench_python.py``: ``model.regressor`` ... against
 ``pin.computeJointTorqueRegressor`` ...); derive and compile time and C size. Writes the
 tables to ``--out``; ``--readme`` also replaces them in README.md, between the markers
@@ -36,11 +37,17 @@ from armdyn.derive import load  # noqa: E402
 from armdyn.derive.fastcall import binding  # noqa: E402
 from armdyn.derive.loader import compile_library  # noqa: E402
 from armdyn.derive.manifest import Manifest  # noqa: E402
+from armdyn.derive.manifest_fields import CFiles, Layouts  # noqa: E402
 from armdyn.derive.pipeline import DeriveOptions, derive  # noqa: E402
 from benchmarks.bench_python import NUMBER, REPEAT, compare  # noqa: E402
-from benchmarks.harness import CALLGRIND_CALLS, PINOCCHIO_PEERS, HarnessError, run  # noqa: E402
+from benchmarks.build import cxx_compiler, scratch_cache  # noqa: E402
+from benchmarks.callgrind import CALLGRIND_CALLS  # noqa: E402
+from benchmarks.errors import HarnessError  # noqa: E402
+from benchmarks.harness import method, run  # noqa: E402
+from benchmarks.kernels import PINOCCHIO_FUNCTIONS, peer  # noqa: E402
 from benchmarks.machine import cpu_model, machine_line  # noqa: E402
-from conftest import example_robot_urdf  # noqa: E402
+from benchmarks.timing import HEADLINE  # noqa: E402
+from helpers import example_robot_urdf  # noqa: E402
 
 CASES = [
     ("arm3", ROOT / "urdf" / "arm3.urdf", "standard"),
@@ -66,14 +73,15 @@ def _lumped_folder(tmp: Path) -> Path:
     for fname, data in sources.items():
         (folder / fname).write_bytes(data)
     arm3 = Manifest.read(ROOT / "generated" / "arm3")
-    layouts = {"regressor": {**arm3.layouts["regressor"], "shape": [3, 6]},
-               **{k: arm3.layouts[k] for k in ("q", "dq", "v", "a")}}
+    layouts = Layouts(entries={"regressor": dataclasses.replace(
+        arm3.layouts.entries["regressor"], outputs=(("", (3, 6)),))},
+        inputs={k: arm3.layouts.inputs[k] for k in ("q", "dq", "v", "a")})
     dataclasses.replace(
         arm3, name="arm3_lumped", command="hand-written: benchmarks/arm3_lumped.c",
         n_params=6, params="lumped Eq. 12", param_names=list(LUMPED_NAMES),
         theta=[float(x) for x in lumped_params()], base=None, friction=None,
         c_api={"regressor": "arm3_lumped_regressor"},
-        c_files={"header": "arm3_lumped.h", "source": "arm3_lumped.c", "parts": 1},
+        c_files=CFiles("arm3_lumped.h", "arm3_lumped.c"),
         layouts=layouts, casadi_external={}).with_files(sources).write(folder)
     return folder
 
@@ -85,23 +93,21 @@ def _derive_cost(urdf: Path, params: str, tmp: Path) -> tuple[float, float, int]
     emptied; ``compile_library`` rebuilds the library (the compile time, as ``load`` pays it on
     a cold cache); a second derive, whose compile check now hits the cache, is the derive time.
     """
-    os.environ["ARMDYN_CACHE"] = str(tmp / f"cache-{urdf.stem}-{params}")
     options = DeriveOptions(params=params)
-    folder = derive(urdf, out=tmp / f"gen-{params}", options=options).folder
-    shutil.rmtree(os.environ["ARMDYN_CACHE"])
-    t0 = time.perf_counter()
-    compile_library(folder)
-    compile_s = time.perf_counter() - t0
-    t1 = time.perf_counter()
-    derive(urdf, out=tmp / f"again-{params}", options=options)
-    derive_s = time.perf_counter() - t1
+    with scratch_cache(tmp / f"cache-{urdf.stem}-{params}") as cache:
+        folder = derive(urdf, out=tmp / f"gen-{params}", options=options).folder
+        shutil.rmtree(cache)
+        t0 = time.perf_counter()
+        compile_library(folder)
+        compile_s = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        derive(urdf, out=tmp / f"again-{params}", options=options)
+        derive_s = time.perf_counter() - t1
     size = sum(p.stat().st_size for p in folder.glob("*.c"))
     return derive_s, compile_s, size
 
 
 FUNCTIONS = ("regressor", "torque", "mass_matrix", "coriolis")
-PIN_NAMES = {"regressor": "computeJointTorqueRegressor", "torque": "rnea", "mass_matrix": "crba",
-             "coriolis": "computeCoriolisMatrix"}
 BEGIN, END = "<!-- speed-table:begin -->", "<!-- speed-table:end -->"
 
 
@@ -163,11 +169,11 @@ def _measure(callgrind: bool) -> str:
                     repeat=3)
     res0 = rows[0][2]
     n1, n2 = CALLGRIND_CALLS
-    lines = [f"Measured {machine_line()}, Pinocchio {res0['pinocchio']['pinocchio_version']}. "
-             f"armdyn: the library `derive.load` opens, `cc {' '.join(res0['library_flags'])}` "
-             f"(two halves, linked), called through its pointer by a driver; Pinocchio: its "
-             f"wheel's library, driver `g++ {' '.join(res0['flags'])}`. C: median of 21 blocks "
-             f"of ~20 ms, best of 3 runs"
+    lines = [f"Measured {machine_line()}, Pinocchio {res0['pinocchio']['version']}. "
+             f"armdyn: the library `derive.load` opens, "
+             f"`{res0['compilers']['cc']} {' '.join(res0['library_flags'])}` (two halves, "
+             f"linked), called through its pointer by the driver; Pinocchio: its wheel's "
+             f"library; driver `{cxx_compiler()} {' '.join(res0['flags'])}`. C: {method(res0)}"
              + (f"; instructions by callgrind ((count({n2}) - count({n1})) / {n2 - n1})"
                 if callgrind else "")
              + f". Python: best of {REPEAT} × {NUMBER:,} calls (timeit), same process, "
@@ -200,17 +206,18 @@ def _row(robot: str, params: str, res: dict, py: tuple[float, float] | None) -> 
     ia, ip = fa.get("instructions_per_call"), fp.get("instructions_per_call")
     instr = f"{ia:.0f} | {ip:.0f} | {ia / ip:.3f}x" if ia and ip else "- | - | -"
     pys = f"{py[0]:.2f} | {py[1]:.2f} | {py[0] / py[1]:.2f}x" if py else "- | - | -"
-    return (f"| {robot} | {params} | {fa['shape']} | {fa['ns_per_call']:.1f} | "
-            f"{fp['ns_per_call']:.1f} | {fa['ns_per_call'] / fp['ns_per_call']:.3f}x | {instr} "
+    return (f"| {robot} | {params} | {fa['shape']} | {fa[HEADLINE]:.1f} | "
+            f"{fp[HEADLINE]:.1f} | {fa[HEADLINE] / fp[HEADLINE]:.3f}x | {instr} "
             f"| {pys} |")
 
 
 def _entry_row(robot: str, fn: str, res: dict, py: tuple[float, float]) -> str:
-    a, p = res["functions"][f"armdyn_{fn}"], res["functions"][PINOCCHIO_PEERS[fn]]
+    label = peer(fn) or ""
+    a, p = res["functions"][f"armdyn_{fn}"], res["functions"][label]
     ratio = res["ratios"][fn]
     instr = ratio.get("instructions_per_call")
-    return (f"| {robot} | `{fn}` | `{PIN_NAMES[fn]}` | {a['ns_per_call']:.0f} | "
-            f"{p['ns_per_call']:.0f} | {ratio['ns_per_call']:.3f}x | "
+    return (f"| {robot} | `{fn}` | `{PINOCCHIO_FUNCTIONS[label]}` | {a[HEADLINE]:.0f} | "
+            f"{p[HEADLINE]:.0f} | {ratio[HEADLINE]:.3f}x | "
             + (f"{instr:.3f}x" if instr else "-")
             + f" | {py[0]:.2f} | {py[1]:.2f} | {py[0] / py[1]:.2f}x |")
 
@@ -219,15 +226,15 @@ def _bars(rows: list, python: dict) -> list[str]:
     """The bars of issues 4 and 13, with this run's numbers."""
     def c_ratio(robot: str, params: str) -> float:
         res = next(r[2] for r in rows if r[0] == robot and r[1] == params)
-        return res["ratios"]["regressor"]["ns_per_call"]
+        return res["ratios"]["regressor"][HEADLINE]
 
     def mark(value: float, bar: float) -> str:
         return f"{value:.3g}×, {'met' if value <= bar else 'NOT met'}"
 
     ur5_py = python["ur5"][1]
     panda = python["panda"][0]["functions"]
-    c_over_m = panda["armdyn_coriolis"]["ns_per_call"] / panda["armdyn_mass_matrix"]["ns_per_call"]
-    py_bars = [(fn, bar, ur5_py[fn][0] / ur5_py[fn][1], PIN_NAMES[fn])
+    c_over_m = panda["armdyn_coriolis"][HEADLINE] / panda["armdyn_mass_matrix"][HEADLINE]
+    py_bars = [(fn, bar, ur5_py[fn][0] / ur5_py[fn][1], PINOCCHIO_FUNCTIONS[peer(fn) or ""])
                for fn, bar in (("regressor", 0.5), ("torque", 1.0), ("mass_matrix", 1.0))]
     gen_s, cc_s = next((r[4], r[5]) for r in rows if r[0] == "panda")
     return [
@@ -239,8 +246,8 @@ def _bars(rows: list, python: dict) -> list[str]:
         + ", ".join(f"`{fn}` ≤ {bar:g}× `pin.{pin_fn}` ({mark(value, bar)})"
                     for fn, bar, value, pin_fn in py_bars)
         + f"; in C, Panda: `panda_coriolis` ≤ 2× `panda_mass_matrix` ({mark(c_over_m, 2.0)}, "
-        f"{panda['armdyn_coriolis']['ns_per_call']:.0f} vs "
-        f"{panda['armdyn_mass_matrix']['ns_per_call']:.0f} ns)."]
+        f"{panda['armdyn_coriolis'][HEADLINE]:.0f} vs "
+        f"{panda['armdyn_mass_matrix'][HEADLINE]:.0f} ns)."]
 
 
 def _cpu() -> str:

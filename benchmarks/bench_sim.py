@@ -41,7 +41,7 @@ from armdyn.sim.reference import run_reference  # noqa: E402
 from armdyn.sim.scenario import load_scenario, runs  # noqa: E402
 from armdyn.sim.simloop import run_c  # noqa: E402
 from armdyn.sim.trajectory import Sinusoids  # noqa: E402
-from conftest import example_robot_urdf  # noqa: E402
+from helpers import example_robot_urdf  # noqa: E402
 
 LAWS = ("robust", "slotine-li", "computed-torque", "pd-gravity")
 

@@ -1,8 +1,10 @@
-"""benchmarks/harness.py times the library that derive.load opens; the README table's plumbing."""
+"""benchmarks/harness.py times the library that derive.load opens: one build layer (armdyn's
+compile cache), one timing layer (bench_timing.h), the entry points from the registry."""
 
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -13,13 +15,16 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from armdyn.derive import load  # noqa: E402
+from armdyn.derive import entry_points as registry  # noqa: E402
+from armdyn.derive.cache import RECORD_SUFFIX  # noqa: E402
 from armdyn.derive.loader import CFLAGS  # noqa: E402
-from benchmarks import bench_regressor, harness  # noqa: E402
+from benchmarks import bench_regressor, build, harness, kernels, timing  # noqa: E402
 from benchmarks.bench_flags import _code  # noqa: E402
+from benchmarks.errors import HarnessError  # noqa: E402
+from benchmarks.generated import load_generated  # noqa: E402
 
 ARM3 = ROOT / "generated" / "arm3"
-ALL = ("regressor", "mass_matrix", "coriolis", "gravity", "torque")
+ARM3_URDF = ROOT / "urdf" / "arm3.urdf"
 
 
 @pytest.fixture()
@@ -28,56 +33,180 @@ def cache(tmp_path, monkeypatch) -> Path:
     return tmp_path / "cache"
 
 
-def _quick(tmp_path: Path, **kwargs) -> dict:
-    return harness.run(ROOT / "urdf" / "arm3.urdf", ARM3, callgrind=False, pinocchio=False,
-                       blocks=1, block_ms=0.5, build_dir=tmp_path / "bench", **kwargs)
+def _arm3_keys() -> list[str]:
+    return list(load_generated(ARM3).entry_points)
 
 
-def test_harness_times_the_file_load_opens(tmp_path, cache):
-    res = _quick(tmp_path, functions=ALL)
+def _quick(**kwargs) -> dict:
+    return harness.run(ARM3_URDF, ARM3, callgrind=False, pinocchio=False, blocks=3,
+                       block_ms=0.5, **kwargs)
+
+
+def test_harness_times_the_file_load_opens(cache):
+    from armdyn.derive import load
+
+    keys = _arm3_keys()
+    assert {"regressor", "torque", "forward_dynamics"} <= set(keys)
+    res = _quick(functions=keys)
     model = load(ARM3)
     assert res["library"] == str(model.library_path)
     assert res["library_flags"] == list(CFLAGS)
-    for fn in ALL:
-        entry = res["functions"][f"armdyn_{fn}"]
-        assert entry["name"] == f"armdyn arm3_{fn}"
-        assert entry["ns_per_call"] > 0
+    for key in keys:
+        entry = res["functions"][f"armdyn_{key}"]
+        assert entry["name"] == f"armdyn arm3_{key}"
+        assert entry["ns_per_call_min"] <= entry["ns_per_call"] <= entry["ns_per_call_max"]
+        assert entry["blocks"] == 3 and entry["ns_per_call_min"] > 0
+        row = registry.lookup(key)
+        assert tuple(entry["shape"]) == row.output_shapes(3, model.n_params)[0]
     assert res["functions"]["armdyn_regressor"]["shape"] == [3, model.n_params]
+    assert res["ratios"] == {}  # no Pinocchio, no ratio
+    # one build layer: the driver is an entry of armdyn's compile cache, with a build record
+    driver = Path(res["driver"])
+    assert driver.is_relative_to(cache)
+    assert driver.with_name(driver.name + RECORD_SUFFIX).is_file()
 
 
-def test_library_flags_build_another_library_through_the_loader(tmp_path, cache):
-    default = _quick(tmp_path)
-    o3 = _quick(tmp_path, library_flags="-O3")
+def test_library_flags_build_another_library_through_the_loader(cache):
+    default = _quick()
+    o3 = _quick(library_flags="-O3")
     assert o3["library_flags"] == [*CFLAGS, "-O3"]
     assert o3["library"] != default["library"]
     assert Path(o3["library"]).is_relative_to(cache)
     if shutil.which("objdump") is None:
         pytest.skip("objdump not installed")
     # docs/performance.md: the entry points are the same machine code at -O2 and -O3
-    for fn in ALL:
+    for fn in ("regressor", "mass_matrix", "coriolis", "gravity", "torque"):
         code = _code(Path(default["library"]), f"arm3_{fn}")
         assert code and code == _code(Path(o3["library"]), f"arm3_{fn}")
 
 
-def test_driver_fixed_mode_and_bad_input(tmp_path, cache):
-    driver = harness.build_library_bench(["-O2"], tmp_path / "bench")
+def test_a_damaged_driver_is_rebuilt_before_it_runs(cache, capfd):
+    driver = build.library_driver()
+    good = driver.read_bytes()
+    driver.write_bytes(good[: len(good) // 2])  # truncated: its build record disagrees
+    again = build.library_driver()
+    assert again == driver and again.read_bytes() == good
+    assert "rebuilding it" in capfd.readouterr().err
+
+
+def test_c_is_built_by_the_library_compiler(monkeypatch):
+    monkeypatch.delenv("CC", raising=False)
+    monkeypatch.delenv("CXX", raising=False)
+    assert (build.c_compiler(), build.cxx_compiler()) == ("cc", "c++")
+    monkeypatch.setenv("CC", "gcc")
+    monkeypatch.setenv("CXX", "clang++")
+    assert (build.c_compiler(), build.cxx_compiler()) == ("gcc", "clang++")
+
+
+def _plan(lib: str, *extra: str) -> list[str]:
+    return ["--nv", "3", "--np", "30", "--library", lib,
+            "--kernel", "armdyn_regressor", "arm3_regressor", "q,dq,v,a", "90",
+            "--kernel", "armdyn_torque", "arm3_torque", "q,dq,v,a,theta", "3", *extra]
+
+
+def test_driver_timing_fixed_mode_and_bad_input(cache):
+    from armdyn.derive import load
+
+    driver = str(build.library_driver())
     lib = str(load(ARM3).library_path)
-    ok = subprocess.run([driver, lib, "arm3", "3", "30", "regressor,torque", "--fixed",
-                         "torque", "5"], capture_output=True, text=True, check=True)
-    assert json.loads(ok.stdout) == {"mode": "fixed", "function": "torque", "calls": 5}
-    bad = subprocess.run([driver, lib, "arm3", "3", "30", "regressor,inertia"],
-                         capture_output=True, text=True)
-    assert bad.returncode == 2
-    assert bad.stderr == "library_bench: unknown function: inertia\n"
-    missing = subprocess.run([driver, lib, "arm4", "3", "30", "regressor"],
-                             capture_output=True, text=True)
-    assert missing.returncode == 2
-    assert missing.stderr == "library_bench: symbol not in the library: arm4_regressor\n"
+    out = subprocess.run([driver, *_plan(lib, "--blocks", "5", "--block-ms", "0.2")],
+                         capture_output=True, text=True, check=True).stdout
+    res = json.loads(out)
+    assert res["driver"] == "library_bench" and res["mode"] == "timing"
+    assert res["sizes"] == {"nq": 3, "nv": 3, "np": 30}
+    assert list(res["kernels"]) == ["armdyn_regressor", "armdyn_torque"]  # argv order
+    for entry in res["kernels"].values():
+        assert len(entry["block_ns"]) == 5
+        assert entry["ns_per_call"] == sorted(entry["block_ns"])[2]
+        assert entry["ns_per_call_min"] == min(entry["block_ns"])
+    ok = subprocess.run([driver, *_plan(lib, "--fixed", "armdyn_torque", "5")],
+                        capture_output=True, text=True, check=True)
+    fixed = json.loads(ok.stdout)
+    assert {k: fixed[k] for k in ("mode", "kernel", "calls")} == {
+        "mode": "fixed", "kernel": "armdyn_torque", "calls": 5}
+    for argv, message in [
+        ([*_plan(lib)[:9], "q,dq,w,a", "90"], "unknown input in q,dq,w,a"),
+        ([*_plan(lib)[:8], "arm4_regressor", "q,dq,v,a", "90"],
+         "symbol not in the library: arm4_regressor"),
+        ([*_plan(lib), "--inertia"], "unknown option: --inertia"),
+        ([*_plan(lib), "--fixed", "armdyn_gravity", "5"],
+         "--fixed takes the label of a kernel, not armdyn_gravity"),
+        (["--kernel", "x", "arm3_torque", "q", "3"], "--kernel before any --library: x"),
+    ]:
+        bad = subprocess.run([driver, *argv], capture_output=True, text=True)
+        assert (bad.returncode, bad.stderr) == (2, f"library_bench: {message}\n"), argv
 
 
-def test_unknown_entry_point_is_refused(tmp_path, cache):
-    with pytest.raises(harness.HarnessError, match="unknown entry point 'inertia'"):
-        _quick(tmp_path, functions=("inertia",))
+def test_kernels_come_from_the_registry(cache, tmp_path):
+    gen = load_generated(ARM3)
+    lib = tmp_path / "libarm3.so"
+    for key in gen.entry_points:
+        row = registry.lookup(key)
+        k = kernels.entry_point_kernel(gen, key, lib)
+        assert (k.label, k.symbol, k.inputs) == (f"armdyn_{key}", f"arm3_{key}", row.inputs)
+        sizes = [a * (b[0] if b else 1) for a, *b in row.output_shapes(3, gen.n_params)]
+        assert list(k.outputs) == sizes
+        assert kernels.peer(key) == row.pinocchio
+        if row.pinocchio is not None:
+            assert row.pinocchio in kernels.PINOCCHIO_FUNCTIONS
+    argv = kernels.plan_argv([kernels.entry_point_kernel(gen, "torque", lib),
+                              kernels.pinocchio_kernel("pinocchio_rnea"),
+                              kernels.entry_point_kernel(gen, "gravity", lib)],
+                             nv=3, nq=3, n_params=30, theta=[0.5] * 30)
+    assert argv[:6] == ["--nv", "3", "--nq", "3", "--np", "30"]
+    assert argv[6:8] == ["--theta", ",".join(["0.5"] * 30)]
+    assert argv[8:] == ["--library", str(lib), "--kernel", "armdyn_torque", "arm3_torque",
+                        "q,dq,v,a,theta", "3", "--pinocchio", "pinocchio_rnea",
+                        "--kernel", "armdyn_gravity", "arm3_gravity", "q,theta", "3"]
+    with pytest.raises(HarnessError, match="no kernel 'pinocchio_inertia'"):
+        kernels.pinocchio_kernel("pinocchio_inertia")
+
+
+def test_statistics_pool_the_blocks_of_all_runs():
+    runs = [{"kernels": {"k": {"calls_per_block": 10, "ns_per_call": 2.0,
+                               "block_ns": [3.0, 1.0, 2.0]}}},
+            {"kernels": {"k": {"calls_per_block": 12, "ns_per_call": 5.0,
+                               "block_ns": [5.0, 4.0, 6.0]}}}]
+    assert timing.kernel_stats(runs, "k") == {
+        "ns_per_call": 3.5, "ns_per_call_min": 1.0, "ns_per_call_max": 6.0, "blocks": 6,
+        "calls_per_block": 10, "run_medians": [2.0, 5.0]}
+    a = {"ns_per_call": 2.0, "ns_per_call_min": 1.0, "instructions_per_call": 30.0}
+    b = {"ns_per_call": 8.0, "ns_per_call_min": 5.0}  # no instruction count: no such ratio
+    assert timing.ratio(a, b) == {"ns_per_call_min": 0.2, "ns_per_call": 0.25}
+
+
+def test_unknown_entry_point_is_refused(cache):
+    with pytest.raises(HarnessError, match="unknown entry point 'inertia'"):
+        _quick(functions=("inertia",))
+
+
+@pytest.mark.slow
+def test_pinocchio_and_armdyn_alternate_in_one_process():
+    """A registry row with a Pinocchio peer gets a ratio; one without (gravity) is timed only.
+
+    In the session's compile cache ($ARMDYN_CACHE): the C++ driver takes a minute to build.
+    """
+    try:
+        build.pinocchio_driver()
+    except HarnessError as exc:  # no C++ compiler, Eigen or urdfdom headers here
+        pytest.skip(str(exc))
+    res = harness.run(ARM3_URDF, ARM3, callgrind=shutil.which("valgrind") is not None,
+                      functions=("regressor", "gravity", "mass_matrix"), blocks=3,
+                      block_ms=0.5)
+    assert Path(res["driver"]).name == "pinocchio_bench"
+    assert list(res["functions"]) == ["armdyn_regressor", "pinocchio_regressor",
+                                      "armdyn_mass_matrix", "pinocchio_crba", "armdyn_gravity"]
+    assert set(res["ratios"]) == {"regressor", "mass_matrix"}
+    one = res["timing_runs"][0]
+    assert set(one["kernels"]) == set(res["functions"])  # one process timed them all
+    assert res["pinocchio"]["nv"] == 3 and res["pinocchio"]["regressor_shape"] == [3, 30]
+    assert res["functions"]["pinocchio_crba"]["shape"] == [3, 3]
+    f, ratio = res["functions"], res["ratios"]["regressor"]
+    for key in (timing.HEADLINE, "ns_per_call"):  # the fastest blocks, and the medians
+        assert ratio[key] == f["armdyn_regressor"][key] / f["pinocchio_regressor"][key]
+    if "instructions_per_call" in ratio:
+        assert 0 < ratio["instructions_per_call"] < 1
+    assert harness.format_table(res).count("ratio armdyn") == 2
 
 
 def test_write_readme_replaces_only_the_marked_block(tmp_path):
@@ -90,3 +219,9 @@ def test_write_readme_replaces_only_the_marked_block(tmp_path):
     assert bench_regressor._has_markers(readme.read_text())
     assert not bench_regressor._has_markers("no markers")
     assert not bench_regressor._has_markers(f"{bench_regressor.END}\n{bench_regressor.BEGIN}")
+
+
+def test_scratch_cache_restores_the_users_cache(tmp_path, cache):
+    with build.scratch_cache(tmp_path / "scratch") as scratch:
+        assert os.environ["ARMDYN_CACHE"] == str(scratch)
+    assert os.environ["ARMDYN_CACHE"] == str(cache)
