@@ -20,6 +20,7 @@ from armdyn.derive.cache import RECORD_SUFFIX  # noqa: E402
 from armdyn.derive.loader import CFLAGS  # noqa: E402
 from benchmarks import bench_regressor, build, harness, kernels, timing  # noqa: E402
 from benchmarks.bench_flags import _code  # noqa: E402
+from benchmarks.cxx_config import pinocchio_cxx_config  # noqa: E402
 from benchmarks.errors import HarnessError  # noqa: E402
 from benchmarks.generated import load_generated  # noqa: E402
 
@@ -187,9 +188,11 @@ def test_pinocchio_and_armdyn_alternate_in_one_process():
     In the session's compile cache ($ARMDYN_CACHE): the C++ driver takes a minute to build.
     """
     try:
-        build.pinocchio_driver()
-    except HarnessError as exc:  # no C++ compiler, Eigen or urdfdom headers here
+        pinocchio_cxx_config()
+    except HarnessError as exc:  # no Eigen or urdfdom headers here: say how to install them
         pytest.skip(str(exc))
+    if shutil.which(build.cxx_compiler()) is None:
+        pytest.skip(f"no C++ compiler {build.cxx_compiler()!r}")
     res = harness.run(ARM3_URDF, ARM3, callgrind=shutil.which("valgrind") is not None,
                       functions=("regressor", "gravity", "mass_matrix"), blocks=3,
                       block_ms=0.5)
