@@ -141,7 +141,7 @@ def _read(name: str, where: str) -> tuple[Path | str, dict[str, Any]]:
         if name not in available():
             raise ScenarioError(where, "extends" if where != name else "--scenario",
                                 f"unknown scenario {name!r}; use one of {', '.join(available())}")
-        res = resources.files("armdyn.sim").joinpath("scenarios", f"{name}.json")
+        res = resources.files("armdyn.sim").joinpath("scenarios").joinpath(f"{name}.json")
         path, text = str(res), res.read_text(encoding="utf-8")
     try:
         data = json.loads(text)
