@@ -9,17 +9,17 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from types import ModuleType
 
 from .derive.entry_points import derivative_keys
 from .derive.errors import ArmdynError
-from .derive.options import REGRESSOR_FORMS
+from .derive.options import REGRESSOR_FORMS, DeriveOptions, check_friction
 from .sim.cli import add_force_option
 
 
-def _options(args: argparse.Namespace):
-    from .derive.pipeline import DeriveOptions
-
-    friction = tuple(k for k in (args.friction or "").split(",") if k and k != "none")
+def _options(args: argparse.Namespace) -> DeriveOptions:
+    friction = check_friction((k for k in (args.friction or "").split(",") if k and k != "none"),
+                              "--friction")
     width = {} if args.coulomb_width is None else {"coulomb_width": args.coulomb_width}
     return DeriveOptions(params=args.params, friction=friction, inertia=args.inertia_check,
                          strict_urdf=args.strict_urdf, lenient_urdf=args.lenient_urdf,
@@ -219,6 +219,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model_options(p, " (for a URDF target; a folder records its own)")
     p.set_defaults(func=_verify)
 
+    sim_cli: ModuleType | None
     try:
         from .sim import cli as sim_cli
     except ImportError:  # the simulator is optional for derive and verify

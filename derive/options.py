@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Literal, get_args
+from typing import Any, Literal, SupportsFloat, SupportsIndex, TypeVar, get_args
 
 from .errors import OptionError
 
@@ -35,23 +35,27 @@ MimicKind = Literal["independent", "couple"]
 COULOMB_WIDTH = 0.01
 """Default width (rad/s or m/s) of the smooth Coulomb sign tanh(q̇ / width); 0 is exact sign."""
 
-PARAMS_KINDS: tuple[str, ...] = get_args(ParamsKind)
-FRICTION_KINDS: tuple[str, ...] = get_args(FrictionKind)
-INERTIA_CHECKS: tuple[str, ...] = get_args(InertiaCheck)
-ROOT_KINDS: tuple[str, ...] = get_args(RootKind)
-MIMIC_KINDS: tuple[str, ...] = get_args(MimicKind)
-REGRESSOR_FORMS: tuple[str, ...] = get_args(RegressorForm)
+PARAMS_KINDS: tuple[ParamsKind, ...] = get_args(ParamsKind)
+FRICTION_KINDS: tuple[FrictionKind, ...] = get_args(FrictionKind)
+INERTIA_CHECKS: tuple[InertiaCheck, ...] = get_args(InertiaCheck)
+ROOT_KINDS: tuple[RootKind, ...] = get_args(RootKind)
+MIMIC_KINDS: tuple[MimicKind, ...] = get_args(MimicKind)
+REGRESSOR_FORMS: tuple[RegressorForm, ...] = get_args(RegressorForm)
+
+_Choice = TypeVar("_Choice", bound=str)
 
 
 def _choices(values: tuple[str, ...]) -> str:
     return ", ".join(values[:-1]) + " or " + values[-1]
 
 
-def check_choice(value: object, choices: tuple[str, ...], option: str) -> str:
-    """``value`` if it is one of ``choices``, else an OptionError naming them."""
-    if value not in choices:
-        raise OptionError(option, value, f"choose {_choices(choices)}")
-    return value  # type: ignore[return-value]
+def check_choice(value: object, choices: tuple[_Choice, ...], option: str) -> _Choice:
+    """``value`` (as the equal choice) if it is one of ``choices``, else an OptionError
+    naming them."""
+    for choice in choices:
+        if value == choice:
+            return choice
+    raise OptionError(option, value, f"choose {_choices(choices)}")
 
 
 def check_params(value: object, option: str = "params") -> ParamsKind:
@@ -60,7 +64,7 @@ def check_params(value: object, option: str = "params") -> ParamsKind:
     Raises:
         OptionError: naming ``option``, the value and the choices.
     """
-    return check_choice(value, PARAMS_KINDS, option)  # type: ignore[return-value]
+    return check_choice(value, PARAMS_KINDS, option)
 
 
 def check_inertia(value: object, option: str = "inertia") -> InertiaCheck:
@@ -69,7 +73,7 @@ def check_inertia(value: object, option: str = "inertia") -> InertiaCheck:
     Raises:
         OptionError: naming ``option``, the value and the choices.
     """
-    return check_choice(value, INERTIA_CHECKS, option)  # type: ignore[return-value]
+    return check_choice(value, INERTIA_CHECKS, option)
 
 
 def check_root(value: object, option: str = "root") -> RootKind:
@@ -78,7 +82,7 @@ def check_root(value: object, option: str = "root") -> RootKind:
     Raises:
         OptionError: naming ``option``, the value and the choices.
     """
-    return check_choice(value, ROOT_KINDS, option)  # type: ignore[return-value]
+    return check_choice(value, ROOT_KINDS, option)
 
 
 def check_mimic(value: object, option: str = "mimic") -> MimicKind:
@@ -87,7 +91,7 @@ def check_mimic(value: object, option: str = "mimic") -> MimicKind:
     Raises:
         OptionError: naming ``option``, the value and the choices.
     """
-    return check_choice(value, MIMIC_KINDS, option)  # type: ignore[return-value]
+    return check_choice(value, MIMIC_KINDS, option)
 
 
 def check_regressor_form(value: object, option: str = "regressor_form") -> RegressorForm:
@@ -96,7 +100,7 @@ def check_regressor_form(value: object, option: str = "regressor_form") -> Regre
     Raises:
         OptionError: naming ``option``, the value and the choices.
     """
-    return check_choice(value, REGRESSOR_FORMS, option)  # type: ignore[return-value]
+    return check_choice(value, REGRESSOR_FORMS, option)
 
 
 def check_friction(kinds: Iterable[str], option: str = "friction") -> tuple[FrictionKind, ...]:
@@ -118,13 +122,15 @@ def check_friction(kinds: Iterable[str], option: str = "friction") -> tuple[Fric
         raise OptionError(option, kinds, "give a tuple of kinds from "
                           f"{_choices(FRICTION_KINDS)}") from err
     shown = ",".join(map(str, kinds))
+    checked: list[FrictionKind] = []
     for kind in kinds:
         if kind not in FRICTION_KINDS:
             raise OptionError(option, shown, f"{kind!r} is no friction kind; give kinds from "
                               f"{_choices(FRICTION_KINDS)}")
-    if len(set(kinds)) != len(kinds):
+        checked.append(kind)
+    if len(set(checked)) != len(checked):
         raise OptionError(option, shown, "name each kind once")
-    return kinds  # type: ignore[return-value]
+    return tuple(checked)
 
 
 def check_coulomb_width(value: object, option: str = "coulomb_width") -> float:
@@ -134,7 +140,9 @@ def check_coulomb_width(value: object, option: str = "coulomb_width") -> float:
         OptionError: not a number, non-finite or negative.
     """
     try:
-        width = float(value)  # type: ignore[arg-type]
+        if not isinstance(value, (SupportsFloat, SupportsIndex, str, bytes, bytearray)):
+            raise TypeError(f"{type(value).__name__} is not a number")
+        width = float(value)
     except (TypeError, ValueError) as err:
         raise OptionError(option, value, "give a finite width >= 0 (0: exact sign)") from err
     if isinstance(value, bool) or not (math.isfinite(width) and width >= 0):
@@ -246,7 +254,7 @@ class DeriveOptions:
             flags += f" --regressor-form {self.regressor_form}"
         return flags
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, object]:
         """JSON form, as recorded in the manifest (``mimic`` and ``regressor_form`` only when
         not the default)."""
         return {"params": self.params, "friction": list(self.friction),
@@ -257,7 +265,7 @@ class DeriveOptions:
                    if self.regressor_form != "auto" else {})}
 
     @classmethod
-    def from_dict(cls, d: dict) -> DeriveOptions:
+    def from_dict(cls, d: dict[str, Any]) -> DeriveOptions:
         """Inverse of :meth:`as_dict`."""
         return cls(d["params"], tuple(d["friction"]), float(d["coulomb_width"]),
                    d.get("inertia", "strict"), derivatives=d.get("derivatives", False),

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ..derive.cached import derive_in_cache
 from ..derive.loader import CompiledModel, load
-from ..derive.pipeline import DeriveOptions
+from ..derive.options import DeriveOptions, check_friction, check_inertia
 from .errors import ModelError
 
 DEFAULT_FRICTION = ("viscous", "coulomb")
@@ -44,5 +44,6 @@ def load_model(model: str | Path, friction: tuple[str, ...] = DEFAULT_FRICTION,
             raise ModelError(path, "couples mimic joints (--mimic couple)", "identification "
                              "maps one body per joint for now: derive it without --mimic")
         return compiled
-    options = DeriveOptions(friction=tuple(friction), inertia=inertia)
+    options = DeriveOptions(friction=check_friction(friction, "--friction"),
+                            inertia=check_inertia(inertia, "--inertia-check"))
     return load(derive_in_cache(path, options))
