@@ -50,8 +50,8 @@ def _sigterm_as_exit() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def write_folder(target: str | os.PathLike, files: dict[str, str | bytes],
-                 check: Callable[[Path], None] | None = None, *, marker: str,
+def write_folder(target: str | os.PathLike[str], files: dict[str, str | bytes],
+                 check: Callable[[Path], object] | None = None, *, marker: str,
                  force: bool = False, held: Claim | None = None) -> Path:
     """Atomically replace folder ``target`` with exactly ``files``, if armdyn may.
 

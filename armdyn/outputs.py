@@ -111,7 +111,7 @@ class Claim:
             raise OutputInTheWayError(self.target, *found)
 
 
-def ensure_replaceable(target: str | os.PathLike, marker: str, *, force: bool = False,
+def ensure_replaceable(target: str | os.PathLike[str], marker: str, *, force: bool = False,
                        identity: Identity | None = None, legacy: Legacy | None = None) -> None:
     """Refuse, before any work, an output path that armdyn may not replace.
 
@@ -133,7 +133,7 @@ def ensure_replaceable(target: str | os.PathLike, marker: str, *, force: bool = 
 
 
 @contextlib.contextmanager
-def claim(target: str | os.PathLike, marker: str, *, force: bool = False,
+def claim(target: str | os.PathLike[str], marker: str, *, force: bool = False,
           identity: Identity | None = None, legacy: Legacy | None = None) -> Iterator[Claim]:
     """Hold ``target`` for a writer from the check to the swap: :func:`ensure_replaceable`
     under the output's lock, which :func:`write_folder` given the claim keeps until its
@@ -319,7 +319,7 @@ def lock_file(target: Path) -> Path:
     return lock
 
 
-def lock_path(target: str | os.PathLike) -> Path:
+def lock_path(target: str | os.PathLike[str]) -> Path:
     """The lock file of an output path: in the cache, named by the resolved path's sha256."""
     key = hashlib.sha256(os.fsencode(real_path(Path(target)))).hexdigest()
     return cache_dir() / "locks" / f"{key}.lock"

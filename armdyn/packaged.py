@@ -47,7 +47,7 @@ def packaged_robots() -> list[str]:
     return sorted(p.name for p in gen.iterdir() if (p / "manifest.json").is_file())
 
 
-def resolve_target(target: str | os.PathLike) -> Path:
+def resolve_target(target: str | os.PathLike[str]) -> Path:
     """A verify target: an existing file or folder, else the packaged robot of that name.
 
     Raises:

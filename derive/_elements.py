@@ -140,15 +140,15 @@ def element_findings(root: etree._Element) -> list[ElementFinding]:
     stack = [root]
     while stack:
         el = stack.pop()
-        parent = el.tag
+        parent = _tag(el)
         allowed = CHILDREN.get(parent, frozenset())
         kids = [c for c in el if isinstance(c.tag, str) and c.tag[:1] != "{"]
         odd = [c for c in kids if c.tag not in allowed]
         if odd:
-            present = {c.tag for c in kids}
+            present = {_tag(c) for c in kids}
             findings += [_unknown(_label(el), parent, c, allowed, present) for c in odd]
         if parent in SINGLE:
-            for tag, n in Counter(c.tag for c in kids).items():
+            for tag, n in Counter(_tag(c) for c in kids).items():
                 if n > 1 and tag in SINGLE[parent]:
                     second = [c for c in kids if c.tag == tag][1]
                     findings.append(ElementFinding(
@@ -161,7 +161,7 @@ def element_findings(root: etree._Element) -> list[ElementFinding]:
 
 def _unknown(label: str, parent: str, el: etree._Element, allowed: frozenset[str],
              present: set[str]) -> ElementFinding:
-    tag, line = el.tag, el.sourceline
+    tag, line = _tag(el), el.sourceline
     where = f"{label} <{tag}>"
     if parent in _LEAVES:
         return ElementFinding(where, f"is inside <{parent}>, which has no child elements",
@@ -187,9 +187,15 @@ def _unknown(label: str, parent: str, el: etree._Element, allowed: frozenset[str
 def _label(el: etree._Element) -> str:
     """``link 'l1' <inertial>``: the nearest link or joint, then the tags down to ``el``."""
     tags: list[str] = []
-    while el is not None and el.tag not in ("link", "joint", "robot"):
-        tags.append(f"<{el.tag}>")
-        el = el.getparent()
-    head = "<robot>" if el is None or el.tag == "robot" else (
-        f"{el.tag} {quote_name(el.get('name'))}")
+    node: etree._Element | None = el
+    while node is not None and node.tag not in ("link", "joint", "robot"):
+        tags.append(f"<{_tag(node)}>")
+        node = node.getparent()
+    head = "<robot>" if node is None or node.tag == "robot" else (
+        f"{_tag(node)} {quote_name(node.get('name'))}")
     return " ".join([head, *reversed(tags)])
+
+
+def _tag(el: etree._Element) -> str:
+    """An element's tag: a str for the parsed elements looked at here (lxml types it wider)."""
+    return el.tag if isinstance(el.tag, str) else str(el.tag)

@@ -31,7 +31,7 @@ _DTD_MARKERS = tuple(m.encode(enc) for m in ("<!DOCTYPE", "<!ENTITY")
                      for enc in ("utf-8", "utf-16-le", "utf-16-be", "utf-32-le", "utf-32-be"))
 
 
-def read_urdf_xml(path: str | os.PathLike) -> tuple[bytes, etree._Element]:
+def read_urdf_xml(path: str | os.PathLike[str]) -> tuple[bytes, etree._Element]:
     """Read and parse a URDF file safely.
 
     Args:
@@ -118,7 +118,7 @@ def _reject_dtd(path: object, cause: BaseException | None = None) -> None:
 
 def element_label(el: etree._Element) -> str:
     """A short label for an element: ``joint 'elbow' <axis>``, quoting at most 60 chars."""
-    owner = el
+    owner: etree._Element | None = el
     while owner is not None and _tag(owner) not in ("link", "joint"):
         owner = owner.getparent()
     if owner is None:
@@ -195,7 +195,8 @@ def _check_numbers(path: object, root: etree._Element) -> None:
     for tag, attr, count, bounded in _NUMERIC:
         for el in root.iter(tag):
             if (tag, attr) in _REQUIRED and el.get(attr) is None:
-                if tag == "axis" and el.getparent() is not None and _tag(el.getparent()) != "joint":
+                parent = el.getparent()
+                if tag == "axis" and parent is not None and _tag(parent) != "joint":
                     continue
                 raise URDFValueError(path, f"{element_label(el)} {attr}", "is missing",
                                      f"add {attr}=\"...\"")

@@ -296,7 +296,7 @@ def _cores() -> int:
 def _run_all(commands: list[list[str]], where: Path, hint: str) -> None:
     """Run compiler commands, as many at once as there are cores, started in the given
     order; raise CompilerError for the first failure (in that order)."""
-    procs: list[tuple[subprocess.Popen, typing.IO[bytes]]] = []
+    procs: list[tuple[subprocess.Popen[bytes], typing.IO[bytes]]] = []
     with contextlib.ExitStack() as files:
         try:
             for cmd in commands:
@@ -320,10 +320,10 @@ def _run_all(commands: list[list[str]], where: Path, hint: str) -> None:
                 if p.poll() is None:
                     p.kill()
                     p.wait()
-        for p, err_file in procs:
+        for p, err_out in procs:
             if p.returncode != 0:
-                err_file.seek(0)
-                stderr = err_file.read().decode("utf-8", "replace")
+                err_out.seek(0)
+                stderr = err_out.read().decode("utf-8", "replace")
                 tail = "\n".join(stderr.strip().splitlines()[-5:])
                 raise CompilerError(where, f"{compiler()} failed (exit {p.returncode}); "
                                     f"{hint}", tail)

@@ -20,6 +20,7 @@ from pathlib import Path
 from .cache import cache_dir
 from .errors import GeneratedCodeError
 from .manifest import MANIFEST_FILE
+from .options import DeriveOptions
 
 
 @functools.lru_cache(maxsize=1)
@@ -34,18 +35,18 @@ def source_digest() -> str:
     return h.hexdigest()
 
 
-def derive_in_cache(urdf: str | Path, options=None) -> Path:
+def derive_in_cache(urdf: str | Path, options: DeriveOptions | None = None) -> Path:
     """The generated folder of ``urdf`` with ``options`` in the cache, derived if missing.
 
     Args:
         urdf: the URDF file.
-        options: a :class:`derive.pipeline.DeriveOptions` (default: standard parameters).
+        options: a :class:`derive.options.DeriveOptions` (default: standard parameters).
 
     Raises:
         GeneratedCodeError: the URDF cannot be read, or the cache cannot be written.
         URDFError: the URDF cannot be derived (one line naming the file and the element).
     """
-    from .pipeline import DeriveOptions, derive  # imports CasADi: only when deriving
+    from .pipeline import derive  # imports CasADi: only when deriving
 
     urdf = Path(urdf)
     options = options or DeriveOptions()
@@ -68,4 +69,4 @@ def derive_in_cache(urdf: str | Path, options=None) -> Path:
         done = [p for p in parent.iterdir() if (p / MANIFEST_FILE).is_file()]
         if len(done) == 1:
             return done[0]
-        return derive(urdf, out=parent, options=options).folder
+        return derive(urdf, out=parent, options=options).folder_path

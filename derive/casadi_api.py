@@ -32,11 +32,14 @@ uses ``hessian_approximation="limited-memory"``.
 
 from __future__ import annotations
 
+from collections.abc import Set as AbstractSet
+
 CASADI_INT = "long long int"
 """CasADi's default ``casadi_int``."""
 
-def casadi_entry_points(name: str, shapes: dict[str, tuple[list[str], list[int], tuple]],
-                        jacobians: set[str] = frozenset()) -> tuple[str, dict[str, str]]:
+def casadi_entry_points(name: str,
+                        shapes: dict[str, tuple[list[str], list[int], tuple[int, int]]],
+                        jacobians: AbstractSet[str] = frozenset()) -> tuple[str, dict[str, str]]:
     """C definitions of the CasADi entry points.
 
     Args:

@@ -138,7 +138,7 @@ def emit_blocks(fn: ca.Function, c_name: str, arg_names: list[str], out_names: l
             lines.append(line)
         pieces.append((lines, live_in, defined, used, min(n_ins, start + block) - start))
     live_out: list[set[int]] = [set()] * len(pieces)
-    live = set()
+    live: set[int] = set()
     for i in reversed(range(len(pieces))):
         _, live_in, defined, _, _ = pieces[i]
         live_out[i] = defined & live
@@ -218,7 +218,8 @@ def _zero_fill(name: str, nonzeros: list[int], size: int, unroll: int = 1) -> li
     ``unroll`` > 1 long runs are loops of that many stores per iteration."""
     is_nz = np.zeros(size, dtype=bool)
     is_nz[nonzeros] = True
-    lines, k = [], 0
+    lines: list[str] = []
+    k = 0
     while k < size:
         if is_nz[k]:
             k += 1
@@ -251,7 +252,7 @@ def canonicalize(fn: ca.Function) -> ca.Function:
     """
     ins = fn.sx_in()
     slot: dict[int, tuple[int, ca.SX]] = {}  # work slot -> (value number, expression)
-    table: dict[tuple, tuple[int, ca.SX]] = {}
+    table: dict[tuple[object, ...], tuple[int, ca.SX]] = {}
     outs = [ca.SX.zeros(fn.sparsity_out(i)) for i in range(fn.n_out())]
     for k in range(fn.n_instructions()):
         op = fn.instruction_id(k)
@@ -260,6 +261,7 @@ def canonicalize(fn: ca.Function) -> ca.Function:
         if op == ca.OP_OUTPUT:
             outs[o_args[0]].nz[o_args[1]] = slot[i_args[0]][1]
             continue
+        key: tuple[object, ...]
         if op == ca.OP_INPUT:
             key = ("in", i_args[0], i_args[1])
         elif op == ca.OP_CONST:
@@ -275,7 +277,8 @@ def canonicalize(fn: ca.Function) -> ca.Function:
     return ca.Function(fn.name(), ins, outs, fn.name_in(), fn.name_out())
 
 
-def _apply(op, key, ins, i_args, slot, fn: ca.Function, k: int) -> ca.SX:
+def _apply(op: int, key: tuple[object, ...], ins: list[ca.SX], i_args: list[int],
+           slot: dict[int, tuple[int, ca.SX]], fn: ca.Function, k: int) -> ca.SX:
     if op == ca.OP_INPUT:
         return ins[i_args[0]].nz[i_args[1]]
     if op == ca.OP_CONST:

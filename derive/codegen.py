@@ -117,7 +117,8 @@ def generate(model: SymbolicModel, name: str, urdf_label: str,
     loops = regressor_loops_chosen(model, options.regressor_form)
     parts = C_PARTS_DERIVATIVES if derivatives else C_PARTS
     header = _banner(model, name, command)
-    protos, defs = [], {k: [] for k in range(1, parts + 1)}
+    protos: list[str] = []
+    defs: dict[int, list[str]] = {k: [] for k in range(1, parts + 1)}
     blocks: list[Block] = []
     batch_part = 1
     for ep in eps:

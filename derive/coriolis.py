@@ -27,6 +27,7 @@ import casadi as ca
 from .joints import body_axes, body_pose, joint_motion
 from .spatial import (
     N_BODY_PARAMS,
+    Pair,
     add,
     cross_force,
     cross_motion,
@@ -59,7 +60,7 @@ def coriolis_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, theta: ca.SX) 
     n = tree.nv
     zero = ca.SX.zeros(3, 1)
     poses, S, Sdot, comp, rate, momentum = [], [], [], [], [], []
-    V = []
+    V: list[Pair] = []
     for i, body in enumerate(tree.bodies):
         R, p = body_pose(tree, i, q)
         S_i = body_axes(tree, i)

@@ -25,17 +25,21 @@ import importlib.util
 import os
 import sys
 import sysconfig
+from _ctypes import CFuncPtr
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from types import ModuleType
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .errors import ArmdynError, OptionError
 
 BINDINGS = ("extension", "ctypes")
 _SOURCE = Path(__file__).resolve().parent / "_fastcall.c"
 _MODULE = "armdyn_fastcall"
-_extension_module = None
+_extension_module: ModuleType | None = None
 _extension_error: str | None = None
 
 
@@ -76,13 +80,16 @@ def fallback_reason() -> str | None:
     return _extension_error
 
 
-def _extension():
+def _extension() -> ModuleType | None:
     """The compiled extension module, or None when it cannot be built here."""
     global _extension_module, _extension_error
     if _extension_module is not None or _extension_error is not None:
         return _extension_module
     try:
-        spec = importlib.util.spec_from_file_location(_MODULE, extension_path())
+        path = extension_path()
+        spec = importlib.util.spec_from_file_location(_MODULE, path)
+        if spec is None or spec.loader is None:
+            raise ImportError(f"{path} cannot be imported as an extension module")
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
     except (ArmdynError, ImportError, OSError) as err:
@@ -105,7 +112,7 @@ class Signature:
 
     def __init__(self, name: str, inputs: Sequence[str], in_sizes: Sequence[int],
                  out_shapes: Sequence[tuple[int, ...]],
-                 defaults: Sequence[np.ndarray] = ()) -> None:
+                 defaults: Sequence[NDArray[np.float64]] = ()) -> None:
         self.name = name
         self.inputs = tuple(inputs)
         self.in_sizes = tuple(int(s) for s in in_sizes)
@@ -118,14 +125,19 @@ class Signature:
         return len(self.inputs) - len(self.defaults)
 
 
-def _checked(sig: Signature, args: tuple, out) -> tuple[list[np.ndarray], list[np.ndarray]]:
+Out = NDArray[np.float64] | Sequence[NDArray[np.float64]] | None
+"""An entry point's ``out=``: its output array, or one per output."""
+
+
+def _checked(sig: Signature, args: tuple[object, ...],
+             out: Out) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]]]:
     """Inputs as contiguous float64 arrays and the outputs, or the one-line error."""
     if not sig.n_required <= len(args) <= len(sig.inputs):
         want = (f"{sig.n_required} to {len(sig.inputs)}" if sig.defaults
                 else f"{len(sig.inputs)}")
         raise OptionError(sig.name, f"{len(args)} arguments",
                           f"pass {want}: {', '.join(sig.inputs)}")
-    xs = []
+    xs: list[NDArray[np.float64]] = []
     for i, (what, size) in enumerate(zip(sig.inputs, sig.in_sizes, strict=True)):
         x = args[i] if i < len(args) else None
         if x is None and i >= sig.n_required:
@@ -144,17 +156,19 @@ def _checked(sig: Signature, args: tuple, out) -> tuple[list[np.ndarray], list[n
     outs = [out] if len(sig.out_shapes) == 1 else list(out)
     if len(outs) != len(sig.out_shapes):
         raise OptionError("out", f"{len(outs)} arrays", f"pass {len(sig.out_shapes)}")
+    checked: list[NDArray[np.float64]] = []
     for o, shape in zip(outs, sig.out_shapes, strict=True):
         if not (isinstance(o, np.ndarray) and o.dtype == np.float64 and o.shape == shape
                 and o.flags.c_contiguous and o.flags.writeable and o.flags.aligned):
             raise OptionError("out", f"{getattr(o, 'dtype', type(o).__name__)} "
                               f"{getattr(o, 'shape', '')}",
                               f"pass a writeable C-contiguous float64 array of shape {shape}")
-    return xs, outs
+        checked.append(o)
+    return xs, checked
 
 
 def _status_error(sig: Signature, status: int, where: object,
-                  q: np.ndarray | None = None) -> ArmdynError:
+                  q: NDArray[np.float64] | None = None) -> ArmdynError:
     from .errors import GeneratedCodeError, NotPositiveDefiniteError
     from .floating import QUAT_STATUS, quaternion_problem
     from .forward import NOT_PD_STATUS
@@ -169,11 +183,12 @@ def _status_error(sig: Signature, status: int, where: object,
                               "with `armdyn derive`")
 
 
-def _positional(sig: Signature, args: tuple, named: dict) -> tuple:
+def _positional(sig: Signature, args: tuple[object, ...],
+                named: dict[str, object]) -> tuple[object, ...]:
     """``args`` with the inputs given by name put in their places, as Python would (None
     for a defaulted input, e.g. ``theta=None``, takes its default)."""
     missing = object()
-    given: list = [*args, *([missing] * (len(sig.inputs) - len(args)))]
+    given: list[object] = [*args, *([missing] * (len(sig.inputs) - len(args)))]
     for key, value in named.items():
         if key not in sig.inputs:
             raise TypeError(f"{sig.name}() got an unexpected keyword argument {key!r}")
@@ -191,7 +206,7 @@ def _positional(sig: Signature, args: tuple, named: dict) -> tuple:
     return tuple(given)
 
 
-def bind(fn: ctypes._CFuncPtr, sig: Signature, where: object) -> Callable:
+def bind(fn: CFuncPtr, sig: Signature, where: object) -> Callable[..., Any]:
     """A callable ``f(*inputs, out=None)`` for the C function ``fn`` of signature ``sig``.
 
     Args:
@@ -207,7 +222,8 @@ def bind(fn: ctypes._CFuncPtr, sig: Signature, where: object) -> Callable:
     fn.argtypes = [ctypes.c_void_p] * n_args
     fn.restype = ctypes.c_int
 
-    def call_ctypes(*args, out=None, **named):
+    def call_ctypes(*args: object, out: Out = None,
+                    **named: object) -> NDArray[np.float64] | tuple[NDArray[np.float64], ...]:
         if named:  # inputs by name (model.mass_matrix(q, theta=...)): the C path is positional
             args = _positional(sig, args, named)
         xs, outs = _checked(sig, args, out)
@@ -217,10 +233,13 @@ def bind(fn: ctypes._CFuncPtr, sig: Signature, where: object) -> Callable:
         return outs[0] if len(outs) == 1 else tuple(outs)
 
     call_ctypes.__name__ = sig.name
-    if binding() == "ctypes":
+    extension = None if binding() == "ctypes" else _extension()
+    if extension is None:
         return call_ctypes
     address = ctypes.cast(fn, ctypes.c_void_p).value
     # Inputs the C checks do not take (lists, other dtypes, bad sizes, non-finite values, a
     # bad out=) go to call_ctypes: it converts, or raises the one-line error.
-    return _extension().Entry(address, sig.in_sizes, sig.out_shapes, sig.defaults,
-                              call_ctypes, f"{sig.name}({', '.join(sig.inputs)}, out=None)")
+    entry: Callable[..., Any] = extension.Entry(
+        address, sig.in_sizes, sig.out_shapes, sig.defaults, call_ctypes,
+        f"{sig.name}({', '.join(sig.inputs)}, out=None)")
+    return entry

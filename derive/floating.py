@@ -17,8 +17,14 @@ norm by rounding gives the rotation it represents; one further from unit norm th
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, overload
+
 import casadi as ca
 import numpy as np
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:  # tree imports this module
+    from .tree import KinematicTree
 
 FREE_FLYER = "free-flyer"
 """``Body.joint_type`` of the floating base (and the ``--root`` choice)."""
@@ -65,45 +71,57 @@ def free_flyer_axes() -> list[tuple[ca.SX, ca.SX]]:
     return [(zero, u) for u in units] + [(u, zero) for u in units]
 
 
-def random_quaternions(rng: np.random.Generator, count: int) -> np.ndarray:
+def random_quaternions(rng: np.random.Generator, count: int) -> NDArray[np.float64]:
     """(count, 4) unit quaternions (x, y, z, w), uniform on the rotations."""
     quat = rng.normal(size=(count, 4))
-    return quat / np.linalg.norm(quat, axis=1, keepdims=True)
+    norm: NDArray[np.float64] = np.linalg.norm(quat, axis=1, keepdims=True)
+    return quat / norm
 
 
-def random_base(rng: np.random.Generator, count: int) -> np.ndarray:
+def random_base(rng: np.random.Generator, count: int) -> NDArray[np.float64]:
     """(count, 7) random base configurations: position within ±1 m, a unit quaternion."""
     pos = rng.uniform(-BASE_POSITION_RANGE, BASE_POSITION_RANGE, (count, 3))
     return np.hstack([pos, random_quaternions(rng, count)])
 
 
-def configuration_rate(q: np.ndarray | ca.SX, v: np.ndarray | ca.SX, n_joints: int):
+@overload
+def configuration_rate(q: ca.SX, v: ca.SX, n_joints: int) -> ca.SX: ...
+@overload
+def configuration_rate(q: NDArray[np.float64], v: NDArray[np.float64],
+                       n_joints: int) -> NDArray[np.float64]: ...
+def configuration_rate(q: NDArray[np.float64] | ca.SX, v: NDArray[np.float64] | ca.SX,
+                       n_joints: int) -> NDArray[np.float64] | ca.SX:
     """q̇ (nq,) of a free-flyer model moving with velocity v (nv,).
 
     ṗ = R v_lin, quaṫ = ½ quat ⊗ (ω, 0), the joints' rates are their velocities. Works on
     numpy arrays and on CasADi SX (for Ṁ by AD).
     """
-    sx = isinstance(q, ca.SX) or isinstance(v, ca.SX)
+    if isinstance(q, ca.SX) or isinstance(v, ca.SX):
+        return _configuration_rate_sx(ca.SX(q), ca.SX(v), n_joints)
     quat, lin, w = q[3:7], v[0:3], v[3:6]
     xyz, qw = quat[0:3], quat[3]
-    if sx:
-        R = quaternion_rotation(quat)
-        dquat_v = 0.5 * (qw * w + ca.cross(xyz, w))
-        dquat_w = -0.5 * ca.dot(xyz, w)
-        return ca.vertcat(R @ lin, dquat_v, dquat_w, v[6:6 + n_joints])
     R = _rotation_numpy(np.asarray(quat, dtype=float))
     dquat = np.concatenate([0.5 * (qw * w + np.cross(xyz, w)), [-0.5 * np.dot(xyz, w)]])
     return np.concatenate([R @ lin, dquat, v[6:6 + n_joints]])
 
 
-def _rotation_numpy(quat: np.ndarray) -> np.ndarray:
+def _configuration_rate_sx(q: ca.SX, v: ca.SX, n_joints: int) -> ca.SX:
+    quat, lin, w = q[3:7], v[0:3], v[3:6]
+    xyz, qw = quat[0:3], quat[3]
+    R = quaternion_rotation(quat)
+    dquat_v = 0.5 * (qw * w + ca.cross(xyz, w))
+    dquat_w = -0.5 * ca.dot(xyz, w)
+    return ca.vertcat(R @ lin, dquat_v, dquat_w, v[6:6 + n_joints])
+
+
+def _rotation_numpy(quat: NDArray[np.float64]) -> NDArray[np.float64]:
     x, y, z, w = quat / np.linalg.norm(quat)
     return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
                      [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
-def quaternion_problem(q: np.ndarray) -> str | None:
+def quaternion_problem(q: NDArray[np.float64]) -> str | None:
     """Why q's base quaternion is refused (one phrase), or None if it is within tolerance."""
     quat = np.asarray(q, dtype=float).reshape(-1)[QUAT_SLICE]
     norm2 = float(quat @ quat)
@@ -120,7 +138,8 @@ def quaternion_check_c(arg: str = "q") -> str:
             "  /* base quaternion not of unit norm */")
 
 
-def random_configurations(tree, rng: np.random.Generator, count: int) -> np.ndarray:
+def random_configurations(tree: KinematicTree, rng: np.random.Generator,
+                          count: int) -> NDArray[np.float64]:
     """(count, nq) random configurations of a tree: the base by :func:`random_base` (if
     it floats), each joint uniform within its limits (±π where it has none)."""
     joints = [b for b in tree.bodies if b.joint_type != FREE_FLYER]

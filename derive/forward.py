@@ -16,7 +16,7 @@ The derivatives follow Pinocchio's route: with a = q̈ and v = q̇,
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, Protocol
 
 import casadi as ca
 
@@ -31,9 +31,20 @@ from .spatial import (
 from .tree import KinematicTree
 
 FDMethod = Literal["ltl", "aba"]
-FD_METHODS: tuple[str, ...] = ("ltl", "aba")
+FD_METHODS: tuple[FDMethod, ...] = ("ltl", "aba")
 Factor = tuple[dict[tuple[int, int], ca.SX], list[ca.SX]]
 """(L, D) of M = Lᵀ D L: L[(k, i)] for i an ancestor of k, D the pivots."""
+
+
+class TreeSparsity(Protocol):
+    """What M's sparse factorization reads: a :class:`derive.tree.KinematicTree`, or the
+    :class:`derive.mimic.Coupling` of coupled mimic joints (M_r's elimination tree)."""
+
+    @property
+    def nv(self) -> int: ...
+
+    @property
+    def dof_parents(self) -> list[int]: ...
 
 
 def check_fd_method(value: object) -> FDMethod:
@@ -42,10 +53,10 @@ def check_fd_method(value: object) -> FDMethod:
     Raises:
         OptionError: naming ``fd_method``, the value and the choices.
     """
-    return check_choice(value, FD_METHODS, "fd_method")  # type: ignore[return-value]
+    return check_choice(value, FD_METHODS, "fd_method")
 
 
-def _ancestors(tree: KinematicTree, k: int) -> list[int]:
+def _ancestors(tree: TreeSparsity, k: int) -> list[int]:
     """Ancestors of velocity coordinate k in M's sparsity (``tree.dof_parents``), nearest
     first."""
     parents = tree.dof_parents
@@ -56,7 +67,7 @@ def _ancestors(tree: KinematicTree, k: int) -> list[int]:
     return out
 
 
-def ltdl_factor(tree: KinematicTree, M: ca.SX) -> Factor:
+def ltdl_factor(tree: TreeSparsity, M: ca.SX) -> Factor:
     """M = Lᵀ D L by eliminating from the leaves (Featherstone 2005, "LTDL"); no fill-in.
 
     Args:
@@ -78,7 +89,7 @@ def ltdl_factor(tree: KinematicTree, M: ca.SX) -> Factor:
     return L, [H[(k, k)] for k in range(n)]
 
 
-def ltdl_solve(tree: KinematicTree, factor: Factor, B: ca.SX) -> ca.SX:
+def ltdl_solve(tree: TreeSparsity, factor: Factor, B: ca.SX) -> ca.SX:
     """X = M⁻¹ B for the factor of :func:`ltdl_factor`; B is (n, k), solved column by column."""
     L, D = factor
     n = tree.nv
@@ -102,7 +113,7 @@ NOT_PD_STATUS = -3
 so there is no q̈ (ddq untouched)."""
 
 
-def ltdl_solve_function(tree: KinematicTree) -> ca.Function:
+def ltdl_solve_function(tree: TreeSparsity) -> ca.Function:
     """``solve(M, b) -> (x, D)``: x = M⁻¹ b for a numeric M given row-major as n² values, and
     the pivots D (n) of M = Lᵀ D L (all > 0 exactly when M is positive definite).
 
@@ -122,7 +133,7 @@ def ltdl_solve_function(tree: KinematicTree) -> ca.Function:
                        ["M", "b"], ["x", "D"])
 
 
-def forward_dynamics_ltl(tree: KinematicTree, M: ca.SX, rhs: ca.SX) -> ca.SX:
+def forward_dynamics_ltl(tree: TreeSparsity, M: ca.SX, rhs: ca.SX) -> ca.SX:
     """q̈ = M⁻¹ rhs by the sparse factorization; rhs = τ − C q̇ − G − F θ_f (n, 1)."""
     return ltdl_solve(tree, ltdl_factor(tree, M), rhs)
 
@@ -164,7 +175,12 @@ def forward_dynamics_aba(tree: KinematicTree, q: ca.SX, dq: ca.SX, tau: ca.SX,
             Pinocchio's ``aba`` does with ``model.armature``), or None.
     """
     n = tree.nv
-    X, S, c, IA, pA, V = [], [], [], [], [], []
+    X: list[ca.SX] = []
+    S: list[ca.SX] = []
+    c: list[ca.SX] = []
+    IA: list[ca.SX] = []
+    pA: list[ca.SX] = []
+    V: list[ca.SX] = []
     for i, body in enumerate(tree.bodies):
         R, p = joint_transform(body.placement, body.axis, body.joint_type, q[i])
         Xi = _motion_transform(R, p)
@@ -179,7 +195,9 @@ def forward_dynamics_aba(tree: KinematicTree, q: ca.SX, dq: ca.SX, tau: ca.SX,
         c.append(_crm(Vi) @ vj)
         IA.append(Ii)
         pA.append(-_crm(Vi).T @ (Ii @ Vi))  # v ×* I v, with ×* = −(×)ᵀ
-    U, D, u = [None] * n, [None] * n, [None] * n
+    U: dict[int, ca.SX] = {}
+    D: dict[int, ca.SX] = {}
+    u: dict[int, ca.SX] = {}
     for i in reversed(range(n)):
         U[i] = IA[i] @ S[i]
         D[i] = S[i].T @ U[i] if armature is None else S[i].T @ U[i] + armature[i]
@@ -191,7 +209,7 @@ def forward_dynamics_aba(tree: KinematicTree, q: ca.SX, dq: ca.SX, tau: ca.SX,
             IA[parent] = IA[parent] + X[i].T @ Ia @ X[i]
             pA[parent] = pA[parent] + X[i].T @ pa
     base = ca.vertcat(ca.SX.zeros(3, 1), ca.SX(-tree.gravity))
-    A = [None] * n
+    A: dict[int, ca.SX] = {}
     ddq = ca.SX.zeros(n, 1)
     for i, body in enumerate(tree.bodies):
         ap = X[i] @ (base if body.parent < 0 else A[body.parent]) + c[i]
@@ -200,7 +218,7 @@ def forward_dynamics_aba(tree: KinematicTree, q: ca.SX, dq: ca.SX, tau: ca.SX,
     return ddq
 
 
-def forward_dynamics_derivatives(tree: KinematicTree, M: ca.SX, dtau_dq: ca.SX,
+def forward_dynamics_derivatives(tree: TreeSparsity, M: ca.SX, dtau_dq: ca.SX,
                                  dtau_ddq: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
     """(∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂τ) from ∂τ/∂q and ∂τ/∂q̇ of inverse dynamics at a = q̈, v = q̇.
 
@@ -234,7 +252,7 @@ def torque_derivatives_function(torque: ca.Function) -> ca.Function:
                        ["dtau_dq", "dtau_ddq", "dtau_dv", "dtau_da"])
 
 
-def forward_dynamics_derivatives_function(tree: KinematicTree, mass_matrix: ca.Function,
+def forward_dynamics_derivatives_function(tree: TreeSparsity, mass_matrix: ca.Function,
                                           forward_dynamics: ca.Function,
                                           torque_derivatives: ca.Function) -> ca.Function:
     """``forward_dynamics_derivatives(q, dq, tau, theta) -> (ddq, ddq_dq, ddq_ddq, ddq_dtau)``.

@@ -7,15 +7,16 @@ the frame's origin, in the frame's axes: Pinocchio's ``Inertia.toDynamicParamete
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
 
 
-def pack_theta(m: float, h: np.ndarray, i_o: np.ndarray) -> np.ndarray:
+def pack_theta(m: float, h: NDArray[np.float64], i_o: NDArray[np.float64]) -> NDArray[np.float64]:
     """(10,) θ from mass m (kg), first moment h = m c (3,) and inertia about the origin (3, 3)."""
     return np.array([m, h[0], h[1], h[2], i_o[0, 0], i_o[0, 1], i_o[1, 1],
                      i_o[0, 2], i_o[1, 2], i_o[2, 2]])
 
 
-def transform_theta(theta: np.ndarray, T: np.ndarray) -> np.ndarray:
+def transform_theta(theta: NDArray[np.float64], T: NDArray[np.float64]) -> NDArray[np.float64]:
     """Express a body's (10,) parameters, given in a child frame, in a parent frame.
 
     Args:
@@ -35,7 +36,7 @@ def transform_theta(theta: np.ndarray, T: np.ndarray) -> np.ndarray:
     return pack_theta(m, h_rot + m * p, i_new)
 
 
-def point_mass_theta(mass: float, point: np.ndarray) -> np.ndarray:
+def point_mass_theta(mass: float, point: NDArray[np.float64]) -> NDArray[np.float64]:
     """(10,) θ of a point mass (kg) at ``point`` (3,, m) of a frame."""
     p = np.asarray(point, dtype=float)
     return pack_theta(mass, mass * p, mass * (p @ p * np.eye(3) - np.outer(p, p)))

@@ -41,7 +41,7 @@ def edited_files(manifest: Manifest) -> dict[str, str]:
 
 def _checked_files(manifest: Manifest) -> tuple[dict[str, str], dict[Path, str]]:
     """(problems as in :func:`edited_files`, path -> sha256 of the files that match)."""
-    folder = Path(manifest.folder)
+    folder = manifest.folder_path
     problems: dict[str, str] = {}
     digests: dict[Path, str] = {}
     for name in (manifest.c_files.source, manifest.c_files.header):
@@ -78,7 +78,7 @@ def compile_folder(manifest: Manifest, extra_flags: tuple[str, ...] = (),
     """The cached library of a read manifest's folder (see :func:`compile_library`); with
     ``allow_edited`` files that differ from the manifest are compiled anyway, with a warning
     line."""
-    folder = Path(manifest.folder)
+    folder = manifest.folder_path
     problems, digests = _checked_files(manifest)
     if problems and not allow_edited:
         name, problem = next(iter(problems.items()))
@@ -121,7 +121,7 @@ def opt_flags(manifest: Manifest) -> tuple[str, ...]:
     return () if manifest.c_files.opt is None else (manifest.c_files.opt,)
 
 
-def compile_library(folder: str | os.PathLike, extra_flags: tuple[str, ...] = ()) -> Path:
+def compile_library(folder: str | os.PathLike[str], extra_flags: tuple[str, ...] = ()) -> Path:
     """Compile a generated folder into a cached shared library.
 
     Raises:

@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import ctypes
 import os
+from _ctypes import CFuncPtr
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from .batch_c import BATCH_KEY
 from .entry_points import lookup
@@ -24,6 +26,9 @@ from .fastcall import Signature, bind
 from .floating import QUAT_STATUS, quaternion_problem
 from .library import CFLAGS, compile_flags, compile_folder, compile_library, edited_files
 from .manifest import SOURCE_URDF, Manifest
+
+if TYPE_CHECKING:  # CasADi is imported only by CompiledModel.casadi: loading stays quick
+    import casadi as ca
 
 
 class CompiledModel:
@@ -61,9 +66,10 @@ class CompiledModel:
             (:func:`edited_files`); the message names the file.
     """
 
-    def __init__(self, folder: str | os.PathLike | Manifest, allow_edited: bool = False) -> None:
+    def __init__(self, folder: str | os.PathLike[str] | Manifest,
+                 allow_edited: bool = False) -> None:
         if isinstance(folder, Manifest):  # e.g. load(derive(urdf))
-            folder = folder.folder
+            folder = folder.folder_path
         self.folder = Path(folder)
         self.manifest = Manifest.read(self.folder)
         self.nv = self.manifest.nv
@@ -136,8 +142,9 @@ class CompiledModel:
     def __repr__(self) -> str:
         return f"CompiledModel({str(self.folder)!r}, nv={self.nv}, n_params={self.n_params})"
 
-    def regressor_batch(self, q, dq, v, a, *, out: np.ndarray | None = None,
-                        threads: int | None = None) -> np.ndarray:
+    def regressor_batch(self, q: ArrayLike, dq: ArrayLike, v: ArrayLike, a: ArrayLike, *,
+                        out: NDArray[np.float64] | None = None,
+                        threads: int | None = None) -> NDArray[np.float64]:
         """Y for N samples in C (``NAME_regressor_batch``): an (N, n, p) array.
 
         Args:
@@ -153,7 +160,7 @@ class CompiledModel:
         """
         call = self.__dict__.get("_batch_call") or self._bind_batch()
         n, p = self.nv, self.n_params
-        xs = []
+        xs: list[NDArray[np.float64]] = []
         for what, x in zip(("q", "dq", "v", "a"), (q, dq, v, a), strict=True):
             try:
                 arr = np.ascontiguousarray(x, dtype=float)
@@ -187,11 +194,12 @@ class CompiledModel:
                                      "regenerate the folder with `armdyn derive`")
         return out
 
-    def _bind_batch(self):
+    def _bind_batch(self) -> Callable[..., int]:
         """The ctypes function of ``NAME_regressor_batch`` (one call per batch: its overhead
         of a few µs is nothing next to N samples, so no extension type is needed)."""
         layout = self.manifest.layouts.batch.get(BATCH_KEY)
-        fn = getattr(self.library, str(layout.get("symbol", "")), None) if layout else None
+        fn: CFuncPtr | None = (getattr(self.library, str(layout.get("symbol", "")), None)
+                               if layout else None)
         if fn is None:
             raise GeneratedCodeError(self.folder, "has no regressor_batch entry point (derived "
                                      "by an older armdyn); regenerate it with `armdyn derive`")
@@ -200,7 +208,7 @@ class CompiledModel:
         self._batch_call = fn
         return fn
 
-    def casadi(self, key: str, *, derivatives: bool = True):
+    def casadi(self, key: str, *, derivatives: bool = True) -> ca.Function:
         """The compiled ``key`` as a ``casadi.Function`` with exact Jacobians.
 
         ``casadi.external`` on the same library: ``regressor``, ``mass_matrix``,
@@ -233,7 +241,7 @@ class CompiledModel:
         return ca.external(symbols[key], str(self.library_path))
 
 
-def load(folder: str | os.PathLike | Manifest, allow_edited: bool = False) -> CompiledModel:
+def load(folder: str | os.PathLike[str] | Manifest, allow_edited: bool = False) -> CompiledModel:
     """Check, compile (once, cached) and load a folder written by ``armdyn derive``.
 
     Every file must match the sha256 in the manifest and the cached library its build
@@ -263,8 +271,8 @@ def _batch_threads(threads: int | None, N: int) -> int:
     return max(1, min(threads, N))
 
 
-def _run_blocks(call, N: int, xs: list[np.ndarray], out: np.ndarray, threads: int,
-                row: int) -> int:
+def _run_blocks(call: Callable[..., int], N: int, xs: list[NDArray[np.float64]],
+                out: NDArray[np.float64], threads: int, row: int) -> int:
     """``call`` on ``threads`` contiguous blocks of the N samples; the first non-zero status
     (0 if none). ``row``: outputs per sample."""
     if threads == 1:

@@ -11,9 +11,10 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from ..outputs import MARKER_KEY, marker_files, output_marker
 from .errors import GeneratedCodeError, OptionError
@@ -112,6 +113,17 @@ class Manifest:
             object.__setattr__(self, "nq", self.nv)
 
     @property
+    def folder_path(self) -> Path:
+        """:attr:`folder`, which every manifest read from or written to a folder has.
+
+        Raises:
+            TypeError: the manifest was made in memory (``folder`` is None).
+        """
+        if self.folder is None:
+            raise TypeError(f"the manifest of {self.name!r} has no folder")
+        return self.folder
+
+    @property
     def urdf_warnings(self) -> list[str]:
         """:attr:`warnings` as the user reads them, each prefixed with the URDF's path as
         given to derive (the recorded lines name no file, so that they depend only on the
@@ -155,7 +167,7 @@ class Manifest:
         return json.dumps(self.to_dict(), indent=2) + "\n"
 
     @classmethod
-    def from_dict(cls, doc: object, path: str | os.PathLike = MANIFEST_FILE,
+    def from_dict(cls, doc: object, path: str | os.PathLike[str] = MANIFEST_FILE,
                   folder: Path | None = None) -> Manifest:
         """Check a parsed manifest; ``path`` is named in errors.
 
@@ -192,7 +204,7 @@ class Manifest:
         return cls(**values, files=files, folder=folder)
 
     @classmethod
-    def read(cls, folder: str | os.PathLike) -> Manifest:
+    def read(cls, folder: str | os.PathLike[str]) -> Manifest:
         """Read and check ``folder/manifest.json``.
 
         Raises:
@@ -216,7 +228,7 @@ class Manifest:
                                      f"{_REGENERATE}") from err
         return cls.from_dict(doc, path, folder)
 
-    def write(self, folder: str | os.PathLike) -> Path:
+    def write(self, folder: str | os.PathLike[str]) -> Path:
         """Write ``folder/manifest.json`` as it is (no atomic swap: for hand-made folders).
 
         Returns:
@@ -243,15 +255,18 @@ def _same(value: Any) -> Any:
     return value
 
 
-def _joints(doc: list) -> tuple[Joint, ...]:
+def _joints(doc: list[Any]) -> tuple[Joint, ...]:
     return tuple(Joint.from_json(j, f"joint {k}") for k, j in enumerate(doc))
 
 
-def _optional(parse):
+_T = TypeVar("_T")
+
+
+def _optional(parse: Callable[[Any], _T]) -> Callable[[Any], _T | None]:
     return lambda doc: None if doc is None else parse(doc)
 
 
-_PARSE = {
+_PARSE: dict[str, Callable[[Any], Any]] = {
     "urdf": UrdfSource.from_json, "options": DeriveOptions.from_dict, "joints": _joints,
     "base": _optional(BaseMap.from_json), "friction": _optional(FrictionColumns.from_json),
     "c_files": CFiles.from_json, "layouts": Layouts.from_json,

@@ -117,11 +117,12 @@ class Joint:
     @classmethod
     def from_json(cls, doc: object, what: str = "joint") -> Joint:
         d = _object(doc, what)
-        return cls(_text(d.get("name"), f"{what} name"), _text(d.get("type"), f"{what} type"),
-                   _text(d.get("link"), f"{what} link"),
-                   _optional_text(d.get("parent"), f"{what} parent"),
-                   *(_optional_number(d.get(k), f"{what} {k}")
-                     for k in ("lower", "upper", "velocity", "effort")),
+        name, kind = _text(d.get("name"), f"{what} name"), _text(d.get("type"), f"{what} type")
+        link = _text(d.get("link"), f"{what} link")
+        parent = _optional_text(d.get("parent"), f"{what} parent")
+        lower, upper, velocity, effort = (_optional_number(d.get(k), f"{what} {k}")
+                                          for k in ("lower", "upper", "velocity", "effort"))
+        return cls(name, kind, link, parent, lower, upper, velocity, effort,
                    mimic=_optional_text(d.get("mimic"), f"{what} mimic"))
 
     def to_json(self) -> dict[str, Any]:

@@ -22,18 +22,28 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol, overload
 
 import casadi as ca
 import numpy as np
+from numpy.typing import NDArray
 
 
 class _Body(Protocol):
-    joint: str
-    parent: int
-    mimic: str | None
-    mimic_multiplier: float
-    mimic_offset: float
+    @property
+    def joint(self) -> str: ...
+
+    @property
+    def parent(self) -> int: ...
+
+    @property
+    def mimic(self) -> str | None: ...
+
+    @property
+    def mimic_multiplier(self) -> float: ...
+
+    @property
+    def mimic_offset(self) -> float: ...
 
 
 class _Tree(Protocol):
@@ -67,7 +77,7 @@ class Follower:
     mimics: str
     body: int
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, Any]:
         """The manifest's record: follower, leader, multiplier, offset (and the direct mimic)."""
         return {"follower": self.joint, "leader": self.leader,
                 "multiplier": self.multiplier, "offset": self.offset, "mimics": self.mimics}
@@ -89,8 +99,8 @@ class Coupling:
 
     independent: tuple[int, ...]
     followers: tuple[Follower, ...]
-    G: np.ndarray
-    offset: np.ndarray
+    G: NDArray[np.float64]
+    offset: NDArray[np.float64]
     dof_parents: list[int]
 
     @property
@@ -98,27 +108,42 @@ class Coupling:
         """n_r, the number of reduced coordinates."""
         return len(self.independent)
 
-    def full(self, x: ca.SX | np.ndarray, position: bool = False):
+    @overload
+    def full(self, x: ca.SX, position: bool = False) -> ca.SX: ...
+    @overload
+    def full(self, x: NDArray[np.float64], position: bool = False) -> NDArray[np.float64]: ...
+    def full(self, x: ca.SX | NDArray[np.float64],
+             position: bool = False) -> ca.SX | NDArray[np.float64]:
         """G x (+ o for a position): full coordinates of reduced ones, SX or numpy (n_r,)."""
         if isinstance(x, ca.SX):
-            out = ca.mtimes(ca.sparsify(ca.DM(self.G)), x)
-            return out + ca.DM(self.offset) if position else out
-        out = self.G @ np.asarray(x, dtype=float)
+            sx = ca.mtimes(ca.sparsify(ca.DM(self.G)), x)
+            return sx + ca.DM(self.offset) if position else sx
+        out = self.G @ np.asarray(x, dtype=np.float64)
         return out + self.offset if position else out
 
-    def project(self, X: ca.SX | np.ndarray):
+    @overload
+    def project(self, X: ca.SX) -> ca.SX: ...
+    @overload
+    def project(self, X: NDArray[np.float64]) -> NDArray[np.float64]: ...
+    def project(self, X: ca.SX | NDArray[np.float64]) -> ca.SX | NDArray[np.float64]:
         """Gᵀ X: full-coordinate rows (forces, regressor rows) onto the reduced ones."""
         if isinstance(X, ca.SX):
             return ca.mtimes(ca.sparsify(ca.DM(self.G.T)), X)
-        return self.G.T @ np.asarray(X, dtype=float)
+        out: NDArray[np.float64] = self.G.T @ np.asarray(X, dtype=np.float64)
+        return out
 
-    def congruence(self, X: ca.SX | np.ndarray):
+    @overload
+    def congruence(self, X: ca.SX) -> ca.SX: ...
+    @overload
+    def congruence(self, X: NDArray[np.float64]) -> NDArray[np.float64]: ...
+    def congruence(self, X: ca.SX | NDArray[np.float64]) -> ca.SX | NDArray[np.float64]:
         """Gᵀ X G of an (n, n) matrix (M, C)."""
         if isinstance(X, ca.SX):
             return ca.mtimes(self.project(X), ca.sparsify(ca.DM(self.G)))
-        return self.G.T @ np.asarray(X, dtype=float) @ self.G
+        out: NDArray[np.float64] = self.G.T @ np.asarray(X, dtype=np.float64) @ self.G
+        return out
 
-    def as_dict(self, tree: _Tree) -> dict:
+    def as_dict(self, tree: _Tree) -> dict[str, Any]:
         """The manifest's ``mimic`` record: the couplings and the map q = G q_r + o."""
         return {"mode": "couple",
                 "couplings": [f.as_dict() for f in self.followers],
@@ -136,14 +161,15 @@ def coupling_of(tree: _Tree) -> Coupling:
     no chain of mimics is a cycle.
     """
     index = {b.joint: i for i, b in enumerate(tree.bodies)}
-    followers = []
+    followers: list[Follower] = []
     for i, b in enumerate(tree.bodies):
         if b.mimic is None:
             continue
         m, o, j = b.mimic_multiplier, b.mimic_offset, index[b.mimic]
-        while tree.bodies[j].mimic is not None:  # q_j = m_j q_k + o_j, so q_i = m m_j q_k + ...
-            nxt = tree.bodies[j]
+        nxt = tree.bodies[j]
+        while nxt.mimic is not None:  # q_j = m_j q_k + o_j, so q_i = m m_j q_k + ...
             m, o, j = m * nxt.mimic_multiplier, m * nxt.mimic_offset + o, index[nxt.mimic]
+            nxt = tree.bodies[j]
         followers.append(Follower(b.joint, tree.bodies[j].joint, float(m), float(o), b.mimic, i))
     leaders = {f.body: index[f.leader] for f in followers}
     independent = tuple(i for i in range(len(tree.bodies)) if i not in leaders)
@@ -158,7 +184,7 @@ def coupling_of(tree: _Tree) -> Coupling:
     return Coupling(independent, tuple(followers), G, offset, _elimination_tree(tree, G))
 
 
-def _elimination_tree(tree: _Tree, G: np.ndarray) -> list[int]:
+def _elimination_tree(tree: _Tree, G: NDArray[np.float64]) -> list[int]:
     """Parents of M_r = Gᵀ M G's coordinates such that eliminating from the last coordinate
     to the first (:func:`derive.forward.ltdl_factor`) fills in only ancestor pairs.
 

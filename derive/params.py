@@ -17,6 +17,7 @@ from fractions import Fraction
 import casadi as ca
 import numpy as np
 import scipy.linalg
+from numpy.typing import NDArray
 
 from .tree import KinematicTree
 
@@ -26,9 +27,11 @@ RANK_TOL = 1e-9
 N_STATES = 60
 """Random states stacked to identify the base parameters."""
 _MAX_DENOMINATOR = 100_000
+Sampler = Callable[[np.random.Generator, int], NDArray[np.float64]]
+"""``sample_q(rng, count) -> (count, nq)`` random configurations."""
 
 
-def position_range(tree: KinematicTree) -> tuple[np.ndarray, np.ndarray]:
+def position_range(tree: KinematicTree) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(n,) lower and upper joint positions for random states: the limits, else ±π.
 
     Joints only: a free-flyer base has no range (:func:`derive.floating.random_configurations`);
@@ -55,7 +58,7 @@ class BaseParameters:
     """
 
     columns: tuple[int, ...]
-    K: np.ndarray
+    K: NDArray[np.float64]
     K_exact: tuple[tuple[str, ...], ...]
     names: tuple[str, ...]
     rank_tol: float
@@ -67,10 +70,9 @@ class BaseParameters:
 
 
 def base_parameters(regressor: ca.Function, n: int, param_names: list[str],
-                    q_range: tuple[np.ndarray, np.ndarray], seed: int = 0,
+                    q_range: tuple[NDArray[np.float64], NDArray[np.float64]], seed: int = 0,
                     n_states: int = N_STATES, rank_tol: float = RANK_TOL,
-                    sample_q: Callable[[np.random.Generator, int], np.ndarray] | None = None
-                    ) -> BaseParameters:
+                    sample_q: Sampler | None = None) -> BaseParameters:
     """Find the base parameters of a regressor numerically.
 
     Args:

@@ -6,6 +6,7 @@ import dataclasses
 import hashlib
 import os
 from pathlib import Path
+from typing import Any
 
 from ..atomic_write import write_folder
 from ..outputs import Identity, claim, ensure_replaceable
@@ -19,24 +20,24 @@ from .regressor import SymbolicModel, build_model
 from .tree import KinematicTree
 
 
-def urdf_label(urdf: str | os.PathLike) -> str:
+def urdf_label(urdf: str | os.PathLike[str]) -> str:
     """How generated files name their URDF: a relative path as given, never an absolute one."""
     path = Path(urdf)
     return path.name if path.is_absolute() else Path(os.path.normpath(path)).as_posix()
 
 
-def read_tree(urdf: str | os.PathLike, options: DeriveOptions,
+def read_tree(urdf: str | os.PathLike[str], options: DeriveOptions,
               label: str | None = None) -> KinematicTree:
     """The URDF's kinematic tree, read with the options' checks (``label``: how the user
     named the file, see :func:`derive.tree.load_tree`)."""
     return load_tree(urdf, options, label=label)
 
 
-def folder_model(manifest: Manifest, urdf: str | os.PathLike | None = None) -> SymbolicModel:
+def folder_model(manifest: Manifest, urdf: str | os.PathLike[str] | None = None) -> SymbolicModel:
     """The symbolic model a generated folder was emitted from: its URDF (default its
     ``source.urdf``) read as derive read it (leniently: the folder was accepted then; its
     notes are in the manifest) with the manifest's options and label."""
-    urdf = Path(manifest.folder) / SOURCE_URDF if urdf is None else urdf
+    urdf = manifest.folder_path / SOURCE_URDF if urdf is None else urdf
     options = dataclasses.replace(manifest.options, strict_urdf=False, lenient_urdf=True)
     return build_symbolic(read_tree(urdf, options, label=manifest.urdf.path), options)
 
@@ -47,7 +48,7 @@ def build_symbolic(tree: KinematicTree, options: DeriveOptions) -> SymbolicModel
                        coulomb_width=options.coulomb_width)
 
 
-def generate_code(urdf: str | os.PathLike, name: str | None = None,
+def generate_code(urdf: str | os.PathLike[str], name: str | None = None,
                   label: str | None = None, options: DeriveOptions | None = None,
                   model: SymbolicModel | None = None) -> GeneratedCode:
     """Generate the files of a URDF in memory.
@@ -75,7 +76,7 @@ def generate_code(urdf: str | os.PathLike, name: str | None = None,
     return code.with_file(SOURCE_URDF, source)
 
 
-def stale_files(folder: str | os.PathLike, code: GeneratedCode) -> list[str]:
+def stale_files(folder: str | os.PathLike[str], code: GeneratedCode) -> list[str]:
     """Files of ``code`` that ``folder`` lacks or holds with other bytes."""
     folder = Path(folder)
     stale = []
@@ -86,7 +87,7 @@ def stale_files(folder: str | os.PathLike, code: GeneratedCode) -> list[str]:
     return stale
 
 
-def derive(urdf: str | os.PathLike, out: str | os.PathLike = "generated",
+def derive(urdf: str | os.PathLike[str], out: str | os.PathLike[str] = "generated",
            name: str | None = None, options: DeriveOptions | None = None,
            label: str | None = None, force: bool = False) -> Manifest:
     """Write ``out/NAME/`` for a URDF, compiling the C before it replaces anything.
@@ -137,9 +138,10 @@ def same_robot(tree: KinematicTree, label: str) -> Identity:
     joints (the URDF moved). The manifest records no absolute path (generated files do not
     depend on where they were made), so the label, as :func:`urdf_label` gives it, stands
     for the path."""
-    def identity(doc: dict) -> tuple[str, str] | None:
-        urdf = doc.get("urdf") if isinstance(doc.get("urdf"), dict) else {}
-        mimic = doc.get("mimic") if isinstance(doc.get("mimic"), dict) else {}
+    def identity(doc: dict[str, Any]) -> tuple[str, str] | None:
+        urdf, mimic = doc.get("urdf"), doc.get("mimic")
+        urdf = urdf if isinstance(urdf, dict) else {}
+        mimic = mimic if isinstance(mimic, dict) else {}
         joints = mimic.get("full_joints") or [j.get("name") for j in doc.get("joints", [])
                                               if isinstance(j, dict)]
         if doc.get("robot_name") == tree.name and (urdf.get("path") == label

@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import io
 import os
+from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -17,6 +18,7 @@ from typing import Any
 import numpy as np
 import yourdfpy
 from lxml import etree
+from numpy.typing import NDArray
 
 from ._elements import ElementFinding, element_findings
 from ._xmlcheck import quote_name, read_urdf_xml
@@ -27,7 +29,7 @@ from .errors import (
 )
 from .floating import FREE_FLYER, ROOT_JOINT
 from .inertia import pack_theta, transform_theta
-from .options import DeriveOptions
+from .options import DeriveOptions, InertiaCheck, MimicKind, RootKind
 from .tree import (
     Body,
     KinematicTree,
@@ -48,8 +50,8 @@ _IGNORED_FOR_DYNAMICS = ("link/visual", "link/collision", "material")
 or colors (which yourdfpy parses strictly) cannot stop a derive."""
 
 
-def load_tree(path: str | os.PathLike, options: DeriveOptions | None = None, *,
-              label: str | os.PathLike | None = None, **choices: Any) -> KinematicTree:
+def load_tree(path: str | os.PathLike[str], options: DeriveOptions | None = None, *,
+              label: str | os.PathLike[str] | None = None, **choices: Any) -> KinematicTree:
     """Read a URDF into a validated kinematic tree.
 
     Args:
@@ -107,12 +109,15 @@ def _with_note(err: URDFError, finding: ElementFinding) -> URDFError:
     return noted
 
 
-def _load(path: str | os.PathLike, data: bytes, root, inertia: str, root_kind: str,
-          mimic_kind: str, stem: str) -> KinematicTree:
+def _load(path: str | os.PathLike[str], data: bytes, root: etree._Element,
+          inertia: InertiaCheck, root_kind: RootKind, mimic_kind: MimicKind,
+          stem: str) -> KinematicTree:
     check_structure(path, root, floating=root_kind == FREE_FLYER)
     for xpath in _IGNORED_FOR_DYNAMICS:
         for el in root.findall(xpath):
-            el.getparent().remove(el)
+            parent = el.getparent()
+            if parent is not None:  # always: the path has a parent step
+                parent.remove(el)
     unnamed = not root.get("name")
     if unnamed:  # required by the specification, but vendor files omit it; so does Pinocchio
         root.set("name", stem or "robot")
@@ -130,12 +135,12 @@ def _load(path: str | os.PathLike, data: bytes, root, inertia: str, root_kind: s
     return tree
 
 
-def _origin(origin) -> np.ndarray:
+def _origin(origin: NDArray[np.float64] | None) -> NDArray[np.float64]:
     return np.eye(4) if origin is None else np.asarray(origin, dtype=float)
 
 
-def _link_theta(path: object, link, inertia: str, warnings: list[str],
-                impossible: list[tuple[str, str, str]]) -> np.ndarray:
+def _link_theta(path: object, link: yourdfpy.Link, inertia: InertiaCheck, warnings: list[str],
+                impossible: list[tuple[str, str, str]]) -> NDArray[np.float64]:
     """Standard parameters of a URDF link about its own frame; under ``strict`` an impossible
     inertia is appended to ``impossible`` as (link, problem, hint), raised once for all."""
     inertial = link.inertial
@@ -159,17 +164,17 @@ def _link_theta(path: object, link, inertia: str, warnings: list[str],
     return pack_theta(m, m * c, i_origin)
 
 
-def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed",
-           mimic_kind: str = "independent") -> KinematicTree:
+def _build(path: object, sha: str, robot: yourdfpy.Robot, inertia: InertiaCheck,
+           root_kind: RootKind = "fixed", mimic_kind: MimicKind = "independent") -> KinematicTree:
     links = {link.name: link for link in robot.links}
-    children: dict[str, list] = {}
+    children: dict[str, list[yourdfpy.Joint]] = {}
     child_links = set()
     for j in robot.joints:
         children.setdefault(j.parent, []).append(j)
         child_links.add(j.child)
     root = next(name for name in links if name not in child_links)
     bodies: list[Body] = []
-    thetas: list[np.ndarray] = []
+    thetas: list[NDArray[np.float64]] = []
     warnings: list[str] = []
     impossible: list[tuple[str, str, str]] = []
     if mimic_kind == "couple":
@@ -177,7 +182,7 @@ def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed"
 
     # Depth first, children by joint name (Pinocchio's order), with an explicit stack: a long
     # chain of fixed joints must not hit Python's recursion limit.
-    def kids(link_name: str):
+    def kids(link_name: str) -> Iterator[yourdfpy.Joint]:
         return iter(sorted(children.get(link_name, []), key=lambda jj: jj.name.encode()))
 
     if root_kind == FREE_FLYER:  # the root link floats: body 0, Pinocchio's root_joint
@@ -238,7 +243,7 @@ def _build(path: object, sha: str, robot, inertia: str, root_kind: str = "fixed"
     return tree
 
 
-def _mimic_value(mimic, attr: str, default: float) -> float:
+def _mimic_value(mimic: yourdfpy.Mimic | None, attr: str, default: float) -> float:
     """A ``<mimic>`` attribute as a float, ``default`` without ``<mimic>`` or the attribute."""
     value = None if mimic is None else getattr(mimic, attr, None)
     return default if value is None else float(value)
@@ -275,7 +280,7 @@ def _massless_links(bodies: list[Body], warnings: list[str]) -> None:
 _SHOWN_LINKS = 5
 
 
-def _with_theta(body: Body, theta: np.ndarray) -> Body:
+def _with_theta(body: Body, theta: NDArray[np.float64]) -> Body:
     return replace(body, theta=theta)
 
 

@@ -12,11 +12,14 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
+from numpy.typing import NDArray
 
 from .floating import FREE_FLYER
 from .joints import body_axes, body_pose, joint_motion
 from .spatial import (
     N_BODY_PARAMS,
+    Pair,
+    Pose,
     add,
     body_force,
     cross_motion,
@@ -28,7 +31,8 @@ from .tree import KinematicTree
 
 
 def forward_pass(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX, a: ca.SX,
-             with_gravity: bool = True):
+                 with_gravity: bool = True
+                 ) -> tuple[list[Pose], list[Pair], list[Pair], list[Pair]]:
     """Forward pass: poses (R, p) and V, V^r, A^r of every body, body coordinates.
 
     A^r_i = X_i A^r_λ + S_i a_i + V^r_i × S_i q̇_i (= J a + J̇ v in body coordinates). For the
@@ -36,7 +40,10 @@ def forward_pass(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX, a: ca.SX,
     """
     zero = ca.SX.zeros(3, 1)
     gravity = (zero, ca.SX(-tree.gravity) if with_gravity else zero)
-    poses, V, Vr, Ar = [], [], [], []
+    poses: list[Pose] = []
+    V: list[Pair] = []
+    Vr: list[Pair] = []
+    Ar: list[Pair] = []
     for i, body in enumerate(tree.bodies):
         R, p = body_pose(tree, i, q)
         axes, k = body_axes(tree, i), tree.v_index(i)
@@ -122,6 +129,8 @@ def friction_columns(dq: ca.SX, kinds: tuple[str, ...], width: float,
     for m, i in enumerate(rows):
         for k, kind in enumerate(kinds):
             if kind == "armature":
+                if a is None:
+                    raise ValueError("armature columns need the acceleration argument a")
                 F[i, len(kinds) * m + k] = a[i]
             else:
                 F[i, len(kinds) * m + k] = dq[i] if kind == "viscous" else (
@@ -133,7 +142,7 @@ COLUMN_NAMES = {"viscous": "fv", "coulomb": "fc", "armature": "Ia"}
 """Parameter name suffix of each joint-space column kind (``JOINT.fv`` etc.)."""
 
 
-def urdf_friction(tree: KinematicTree, kinds: tuple[str, ...]) -> np.ndarray:
+def urdf_friction(tree: KinematicTree, kinds: tuple[str, ...]) -> NDArray[np.float64]:
     """Friction parameters from the URDF's ``<dynamics damping friction>`` (0 if absent);
     armature 0 (URDF has no element for it).
 
@@ -146,7 +155,7 @@ def urdf_friction(tree: KinematicTree, kinds: tuple[str, ...]) -> np.ndarray:
         return np.array([0.0 if k == "armature" else tree.bodies[i].damping if k == "viscous"
                          else tree.bodies[i].friction for i in tree.joint_bodies
                          for k in kinds], dtype=float)
-    out = []
+    out: list[float] = []
     for c, i in enumerate(cp.independent):
         shared = [(1.0, tree.bodies[i])] + [(f.multiplier, tree.bodies[f.body])
                                             for f in cp.followers if cp.G[f.body, c] != 0.0]

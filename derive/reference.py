@@ -8,11 +8,28 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+from typing import Any, cast
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import NDArray
 
 from .errors import URDFStructureError
+from .mimic import Coupling
+
+FloatArray = NDArray[np.float64]
+
+
+def _copy(x: Any) -> FloatArray:
+    """A copy of an array Pinocchio returns (its bindings are untyped)."""
+    out: FloatArray = x.copy()
+    return out
+
+
+def _symmetrized(M: Any) -> FloatArray:
+    """The symmetric matrix of which Pinocchio filled the upper triangle."""
+    out: FloatArray = np.triu(M) + np.triu(M, 1).T
+    return out
 
 
 @dataclass
@@ -34,16 +51,16 @@ class PinocchioReference:
     @property
     def floating(self) -> bool:
         """Whether joint 1 is a free-flyer."""
-        return self.model.njoints > 1 and self.model.joints[1].shortname() == \
-            "JointModelFreeFlyer"
+        return bool(self.model.njoints > 1 and self.model.joints[1].shortname() ==
+                    "JointModelFreeFlyer")
 
     @property
     def n_joints(self) -> int:
         """Number of joints n, the free-flyer counted once (a continuous joint has 2 position
         coordinates)."""
-        return self.model.njoints - 1
+        return int(self.model.njoints) - 1
 
-    def config(self, q: np.ndarray) -> np.ndarray:
+    def config(self, q: FloatArray) -> FloatArray:
         """Pinocchio's configuration for armdyn's q (one angle or length per joint).
 
         A continuous joint is (cos q_i, sin q_i) in Pinocchio (a unit complex number); a
@@ -69,74 +86,74 @@ class PinocchioReference:
         return list(self.model.names)[1:]
 
     @property
-    def theta(self) -> np.ndarray:
+    def theta(self) -> FloatArray:
         """(10 n,) standard parameters, from ``Inertia.toDynamicParameters``."""
         return np.concatenate([self.model.inertias[i].toDynamicParameters()
                                for i in range(1, self.model.njoints)])
 
-    def set_theta(self, theta: np.ndarray) -> None:
+    def set_theta(self, theta: FloatArray) -> None:
         """Replace the bodies' inertias by (10 n,) standard parameters."""
         for i in range(1, self.model.njoints):
             self.model.inertias[i] = pin.Inertia.FromDynamicParameters(
                 np.asarray(theta[10 * (i - 1):10 * i], dtype=float))
         self.data = self.model.createData()
 
-    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+    def mass_matrix(self, q: FloatArray) -> FloatArray:
         """M(q) (n, n), symmetrized (``crba`` fills the upper triangle)."""
-        M = pin.crba(self.model, self.data, self.config(q))
-        return np.triu(M) + np.triu(M, 1).T
+        return _symmetrized(pin.crba(self.model, self.data, self.config(q)))
 
-    def coriolis(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    def coriolis(self, q: FloatArray, dq: FloatArray) -> FloatArray:
         """Christoffel-consistent C(q, q̇) (n, n)."""
-        return pin.computeCoriolisMatrix(self.model, self.data, self.config(q), dq).copy()
+        return _copy(pin.computeCoriolisMatrix(self.model, self.data, self.config(q), dq))
 
-    def gravity(self, q: np.ndarray) -> np.ndarray:
+    def gravity(self, q: FloatArray) -> FloatArray:
         """G(q) (n,)."""
-        return pin.computeGeneralizedGravity(self.model, self.data, self.config(q)).copy()
+        return _copy(pin.computeGeneralizedGravity(self.model, self.data, self.config(q)))
 
-    def slotine_li(self, q, dq, v, a) -> np.ndarray:
+    def slotine_li(self, q: FloatArray, dq: FloatArray, v: FloatArray,
+                   a: FloatArray) -> FloatArray:
         """M(q) a + C(q, q̇) v + G(q) (n,)."""
         return self.mass_matrix(q) @ a + self.coriolis(q, dq) @ v + self.gravity(q)
 
-    def rnea(self, q, dq, ddq) -> np.ndarray:
+    def rnea(self, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray:
         """Inverse dynamics τ(q, q̇, q̈) (n,)."""
-        return pin.rnea(self.model, self.data, self.config(q), dq, ddq).copy()
+        return _copy(pin.rnea(self.model, self.data, self.config(q), dq, ddq))
 
-    def aba(self, q, dq, tau) -> np.ndarray:
+    def aba(self, q: FloatArray, dq: FloatArray, tau: FloatArray) -> FloatArray:
         """Forward dynamics q̈(q, q̇, τ) (n,)."""
-        return pin.aba(self.model, self.data, self.config(q), dq, tau).copy()
+        return _copy(pin.aba(self.model, self.data, self.config(q), dq, tau))
 
-    def rnea_derivatives(self, q, dq, ddq) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def rnea_derivatives(self, q: FloatArray, dq: FloatArray,
+                         ddq: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(∂τ/∂q, ∂τ/∂q̇, M) by ``computeRNEADerivatives``, in the tangent space (a
         continuous joint's angle); M symmetrized (Pinocchio fills its upper triangle)."""
         pin.computeRNEADerivatives(self.model, self.data, self.config(q), dq, ddq)
-        M = self.data.M
-        return (self.data.dtau_dq.copy(), self.data.dtau_dv.copy(),
-                np.triu(M) + np.triu(M, 1).T)
+        return (_copy(self.data.dtau_dq), _copy(self.data.dtau_dv),
+                _symmetrized(self.data.M))
 
-    def aba_derivatives(self, q, dq, tau) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def aba_derivatives(self, q: FloatArray, dq: FloatArray,
+                        tau: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(∂q̈/∂q, ∂q̈/∂q̇, M⁻¹) by ``computeABADerivatives`` (Minv symmetrized)."""
         pin.computeABADerivatives(self.model, self.data, self.config(q), dq, tau)
-        Minv = self.data.Minv
-        return (self.data.ddq_dq.copy(), self.data.ddq_dv.copy(),
-                np.triu(Minv) + np.triu(Minv, 1).T)
+        return (_copy(self.data.ddq_dq), _copy(self.data.ddq_dv),
+                _symmetrized(self.data.Minv))
 
-    def set_armature(self, armature: np.ndarray) -> None:
+    def set_armature(self, armature: FloatArray) -> None:
         """Pinocchio's ``model.armature`` (reflected rotor inertias, (nv,)): crba, rnea, aba
         and their derivatives include it."""
         self.model.armature = armature
         self.data = self.model.createData()
 
-    def joint_placement(self, i: int) -> np.ndarray:
+    def joint_placement(self, i: int) -> FloatArray:
         """(4, 4) placement of joint i (0-based) in its parent joint's frame."""
-        return self.model.jointPlacements[i + 1].homogeneous.copy()
+        return _copy(self.model.jointPlacements[i + 1].homogeneous)
 
     def joint_parent(self, i: int) -> int:
         """Index (0-based) of joint i's parent, -1 for the base."""
         return int(self.model.parents[i + 1]) - 1
 
 
-def pinocchio_reference(urdf: str | os.PathLike, root: str = "fixed") -> PinocchioReference:
+def pinocchio_reference(urdf: str | os.PathLike[str], root: str = "fixed") -> PinocchioReference:
     """Build Pinocchio's model of a URDF.
 
     Args:
@@ -155,7 +172,8 @@ def pinocchio_reference(urdf: str | os.PathLike, root: str = "fixed") -> Pinocch
     return PinocchioReference(model, model.createData())
 
 
-def _pinocchio_model(urdf: str | os.PathLike, root_joint=None, mimic: bool = False) -> pin.Model:
+def _pinocchio_model(urdf: str | os.PathLike[str], root_joint: pin.JointModel | None = None,
+                     mimic: bool = False) -> pin.Model:
     """``buildModelFromUrdf``; for a ``<robot>`` without a name (which urdfdom refuses and
     armdyn reads with a warning) the same XML with a name, through ``buildModelFromXML``:
     a name does not change the dynamics."""
@@ -189,46 +207,48 @@ class CoupledReference(PinocchioReference):
         mimic_problem: why Pinocchio cannot build it (one phrase), or None.
     """
 
-    coupling: object = None
-    armature: np.ndarray | None = None
+    coupling: Coupling
+    armature: FloatArray | None = None
     mimic_model: pin.Model | None = None
     mimic_problem: str | None = None
 
-    def _full(self, q, dq=None, ddq=None):
+    def _full(self, q: FloatArray, dq: FloatArray | None = None,
+              ddq: FloatArray | None = None) -> tuple[FloatArray, ...]:
         cp = self.coupling
         return (cp.full(q, position=True), *(cp.full(x) for x in (dq, ddq) if x is not None))
 
-    def _armature(self) -> np.ndarray:
+    def _armature(self) -> FloatArray:
         return np.zeros(self.coupling.nv) if self.armature is None else self.armature
 
-    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+    def mass_matrix(self, q: FloatArray) -> FloatArray:
         """M_r(q_r) = Gᵀ M G (+ armature) (n_r, n_r)."""
         return self.coupling.congruence(super().mass_matrix(*self._full(q))) + np.diag(
             self._armature())
 
-    def coriolis(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    def coriolis(self, q: FloatArray, dq: FloatArray) -> FloatArray:
         """C_r = Gᵀ C(G q + o, G q̇) G (n_r, n_r)."""
         return self.coupling.congruence(super().coriolis(*self._full(q, dq)))
 
-    def gravity(self, q: np.ndarray) -> np.ndarray:
+    def gravity(self, q: FloatArray) -> FloatArray:
         """g_r = Gᵀ g(G q + o) (n_r,)."""
         return self.coupling.project(super().gravity(*self._full(q)))
 
-    def rnea(self, q, dq, ddq) -> np.ndarray:
+    def rnea(self, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray:
         """τ_r = Gᵀ rnea(G q + o, G q̇, G q̈) (+ armature q̈) (n_r,)."""
         return self.coupling.project(super().rnea(*self._full(q, dq, ddq))) + \
             self._armature() * np.asarray(ddq)
 
-    def aba(self, q, dq, tau) -> np.ndarray:
+    def aba(self, q: FloatArray, dq: FloatArray, tau: FloatArray) -> FloatArray:
         """q̈_r = M_r⁻¹ (τ_r − Gᵀ rnea(G q + o, G q̇, 0)) (n_r,); NaN where M_r is singular
         (massless subtrees), as ``pin.aba`` gives."""
-        try:
-            return np.linalg.solve(self.mass_matrix(q),
-                                   tau - self.rnea(q, dq, np.zeros_like(dq)))
+        try:  # (numpy's stubs type linalg results of float64 arrays as floating)
+            return cast(FloatArray, np.linalg.solve(self.mass_matrix(q),
+                                                    tau - self.rnea(q, dq, np.zeros_like(dq))))
         except np.linalg.LinAlgError:
             return np.full(len(dq), np.nan)
 
-    def rnea_derivatives(self, q, dq, ddq):
+    def rnea_derivatives(self, q: FloatArray, dq: FloatArray,
+                         ddq: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(∂τ_r/∂q_r, ∂τ_r/∂q̇_r, M_r) by the chain rule on ``computeRNEADerivatives``."""
         qf, dqf, ddqf = self._full(q, dq, ddq)
         pin.computeRNEADerivatives(self.model, self.data, self.config(qf), dqf, ddqf)
@@ -236,25 +256,32 @@ class CoupledReference(PinocchioReference):
         return (cp.congruence(self.data.dtau_dq), cp.congruence(self.data.dtau_dv),
                 self.mass_matrix(q))
 
-    def aba_derivatives(self, q, dq, tau):
+    def aba_derivatives(self, q: FloatArray, dq: FloatArray,
+                        tau: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(∂q̈_r/∂q_r, ∂q̈_r/∂q̇_r, M_r⁻¹): −M_r⁻¹ ∂τ_r/∂x at q̈_r (Pinocchio's own route)."""
         ddq = self.aba(q, dq, tau)
         d_q, d_v, M = self.rnea_derivatives(q, dq, ddq)
         try:
-            Minv = np.linalg.inv(M)
+            Minv = cast(FloatArray, np.linalg.inv(M))  # float64, as for aba
         except np.linalg.LinAlgError:  # singular M_r: NaN, as computeABADerivatives gives
             Minv = np.full_like(M, np.nan)
         return -Minv @ d_q, -Minv @ d_v, Minv
 
-    def set_armature(self, armature: np.ndarray) -> None:
+    def set_armature(self, armature: FloatArray) -> None:
         """Armature on the reduced coordinates, in the chain rule and the mimic model."""
         self.armature = armature
         if self.mimic_model is not None:
             self.mimic_model.armature = armature
 
-    def _mimic_config(self, q: np.ndarray) -> np.ndarray:
+    def _mimic(self) -> pin.Model:
+        """Pinocchio's mimic model (:meth:`mimic_rnea` and :meth:`mimic_crba` need it)."""
+        if self.mimic_model is None:
+            raise ValueError(f"Pinocchio has no mimic model here: {self.mimic_problem}")
+        return self.mimic_model
+
+    def _mimic_config(self, q: FloatArray) -> FloatArray:
         """The mimic model's configuration of q_r (its mimic joints have no coordinate)."""
-        model = self.mimic_model
+        model = self._mimic()
         out = np.zeros(model.nq)
         for i in range(1, model.njoints):
             jm = model.joints[i]
@@ -264,27 +291,27 @@ class CoupledReference(PinocchioReference):
                 out[jm.idx_q] = q[jm.idx_v]
         return out
 
-    def mimic_rnea(self, q, dq, ddq) -> np.ndarray:
+    def mimic_rnea(self, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray:
         """``pin.rnea`` of Pinocchio's mimic model (n_r,): it returns the reduced Gᵀ τ."""
-        data = self.mimic_model.createData()
-        return pin.rnea(self.mimic_model, data, self._mimic_config(q), dq, ddq).copy()
+        model = self._mimic()
+        return _copy(pin.rnea(model, model.createData(), self._mimic_config(q), dq, ddq))
 
-    def mimic_crba(self, q) -> np.ndarray:
+    def mimic_crba(self, q: FloatArray) -> FloatArray:
         """``pin.crba`` of Pinocchio's mimic model (n_r, n_r), symmetrized. A new Data per
         call: Pinocchio 4.1's crba of a mimic model is wrong on a Data used before."""
-        data = self.mimic_model.createData()
-        M = pin.crba(self.mimic_model, data, self._mimic_config(q))
-        return np.triu(M) + np.triu(M, 1).T
+        model = self._mimic()
+        return _symmetrized(pin.crba(model, model.createData(), self._mimic_config(q)))
 
 
-def coupled_reference(urdf: str | os.PathLike, coupling) -> CoupledReference:
+def coupled_reference(urdf: str | os.PathLike[str], coupling: Coupling) -> CoupledReference:
     """Pinocchio's full and mimic models of a URDF with coupled mimic joints.
 
     Raises:
         URDFStructureError: Pinocchio's parser refuses the file (as a full model).
     """
     full = pinocchio_reference(urdf)
-    mimic_model, problem = None, None
+    mimic_model: pin.Model | None = None
+    problem: str | None = None
     try:
         mimic_model = _pinocchio_model(urdf, mimic=True)
     except (RuntimeError, ValueError) as err:
@@ -295,7 +322,8 @@ def coupled_reference(urdf: str | os.PathLike, coupling) -> CoupledReference:
                    f"joint ({chained[0]!r})" if chained else
                    f"buildModelFromUrdf(mimic=True) raises {type(err).__name__}{said}")
     if mimic_model is not None and mimic_model.nv != coupling.nv:
-        mimic_model, problem = None, (f"its mimic model has {mimic_model.nv} velocity "
-                                      f"coordinates, armdyn's {coupling.nv}")
+        problem = (f"its mimic model has {mimic_model.nv} velocity coordinates, armdyn's "
+                   f"{coupling.nv}")
+        mimic_model = None
     return CoupledReference(full.model, full.data, coupling=coupling, mimic_model=mimic_model,
                             mimic_problem=problem)

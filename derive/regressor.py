@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+from numpy.typing import NDArray
 
 from .coriolis import coriolis_expression
 from .crba import COMPOSITE_M_JOINTS, mass_matrix_expression
@@ -20,6 +21,7 @@ from .errors import OptionError
 from .floating import random_configurations
 from .forward import (
     FDMethod,
+    TreeSparsity,
     check_fd_method,
     forward_dynamics_aba,
     forward_dynamics_derivatives_function,
@@ -27,6 +29,7 @@ from .forward import (
     ltdl_solve_function,
     torque_derivatives_function,
 )
+from .mimic import Coupling
 from .options import (
     COULOMB_WIDTH,
     FrictionKind,
@@ -95,7 +98,7 @@ class SymbolicModel:
     torque: ca.Function
     velocity_product: ca.Function
     forward_dynamics: ca.Function
-    theta: np.ndarray
+    theta: NDArray[np.float64]
     param_names: tuple[str, ...]
     base: BaseParameters | None = None
     friction: tuple[str, ...] = ()
@@ -104,7 +107,7 @@ class SymbolicModel:
     factored_mass_matrix: ca.Function | None = None
 
     @property
-    def coupling(self):
+    def coupling(self) -> Coupling | None:
         """The mimic coupling q = G q_r + o (``--mimic couple``), or None."""
         return self.tree.coupling
 
@@ -134,7 +137,7 @@ class SymbolicModel:
         return list(range(self.coupling.nv))
 
     @property
-    def sparsity(self):
+    def sparsity(self) -> TreeSparsity:
         """What M's sparse factorization reads (``nv``, ``dof_parents``): the tree, or the
         coupling's elimination tree of M_r."""
         return self.tree if self.coupling is None else self.coupling
@@ -275,6 +278,8 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
     q = ca.SX.sym("q", nq)
     dq, v, a = (ca.SX.sym(s, n) for s in ("dq", "v", "a"))
     zeros = ca.SX.zeros(n)
+    project: Callable[[ca.SX], ca.SX]
+    congruence: Callable[[ca.SX], ca.SX]
     if cp is None:
         qf, dqf, vf, af, af0 = q, dq, v, a, zeros
         project = congruence = _same

@@ -22,6 +22,8 @@ Coupled mimic joints keep the unrolled form (:func:`applies`): their Y is projec
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import casadi as ca
 import numpy as np
 
@@ -109,7 +111,7 @@ def kernel_c(tree: KinematicTree, name: str, doc: str, bodies_c_name: str,
     tables = (_table("int", f"{pre}_parent", [b.parent for b in bodies])
               + _table("int", f"{pre}_nax", nax)
               + _table("int", f"{pre}_vfirst", [tree.v_index(i) for i in range(nb)])
-              + _table("double", f"{pre}_axis", axes))
+              + _matrix_table("double", f"{pre}_axis", axes))
     if columns is None:
         store = _STORE_STANDARD.format(NP=p)
     else:
@@ -134,12 +136,16 @@ def kernel_c(tree: KinematicTree, name: str, doc: str, bodies_c_name: str,
     return proto, definition
 
 
-def _table(ctype: str, name: str, rows: list[list[float]] | list[float]) -> str:
-    if rows and isinstance(rows[0], list):
-        inner = ",\n    ".join("{" + ", ".join(c_double(x) for x in r) + "}" for r in rows)
-        return f"static const {ctype} {name}[][{len(rows[0])}] = {{\n    {inner}\n}};\n"
-    vals = ", ".join(str(int(x)) if ctype == "int" else c_double(x) for x in rows)
+def _table(ctype: str, name: str, values: Sequence[float]) -> str:
+    vals = ", ".join(str(int(x)) if ctype == "int" else c_double(x) for x in values)
     return f"static const {ctype} {name}[] = {{{vals}}};\n"
+
+
+def _matrix_table(ctype: str, name: str, rows: Sequence[Sequence[float]]) -> str:
+    if not rows:
+        return _table(ctype, name, [])
+    inner = ",\n    ".join("{" + ", ".join(c_double(x) for x in r) + "}" for r in rows)
+    return f"static const {ctype} {name}[][{len(rows[0])}] = {{\n    {inner}\n}};\n"
 
 
 def _friction_c(kinds: tuple[str, ...], width: float, rows: list[int], offset: int, p: int,

@@ -7,10 +7,15 @@ the expression graph small; SX folds the structural zeros of a URDF's constants 
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import casadi as ca
 import numpy as np
+from numpy.typing import NDArray
 
 Pair = tuple[ca.SX, ca.SX]
+Pose = tuple[ca.SX, ca.SX]
+"""A body's pose (R, p) in its parent's frame: rotation (3, 3) and position (3, 1)."""
 N_BODY_PARAMS = 10
 """Standard parameters per body: [m, m c (3), Ixx, Ixy, Iyy, Ixz, Iyz, Izz]."""
 Inertia = tuple[ca.SX, ca.SX, ca.SX]
@@ -48,7 +53,7 @@ def add(*terms: Pair) -> Pair:
     return sum((t[0] for t in terms[1:]), terms[0][0]), sum((t[1] for t in terms[1:]), terms[0][1])
 
 
-def scale(m: Pair, s: ca.SX) -> Pair:
+def scale(m: Pair, s: ca.SX | float) -> Pair:
     """A spatial vector times a scalar."""
     return m[0] * s, m[1] * s
 
@@ -151,7 +156,7 @@ def inertia_to_parent(R: ca.SX, p: ca.SX, inert: Inertia) -> Inertia:
     return mass, hr if massless else hr + mass * p, _symmetric(entry)
 
 
-def _symmetric(entry) -> ca.SX:
+def _symmetric(entry: Callable[[int, int], ca.SX]) -> ca.SX:
     """The symmetric 3×3 SX with entries entry(i, j), each computed once (i ≤ j)."""
     out = ca.SX(3, 3)
     for i in range(3):
@@ -166,7 +171,7 @@ def _skew(w: ca.SX) -> ca.SX:
                       ca.horzcat(-w[1], w[0], 0))
 
 
-def joint_transform(placement: np.ndarray, axis: np.ndarray, joint_type: str,
+def joint_transform(placement: NDArray[np.float64], axis: NDArray[np.float64], joint_type: str,
                     q: ca.SX) -> tuple[ca.SX, ca.SX]:
     """Pose (R, p) of a body in its parent's frame, for joint value q.
 
@@ -184,7 +189,7 @@ def joint_transform(placement: np.ndarray, axis: np.ndarray, joint_type: str,
     return R0 @ _rotation(k, q), p0
 
 
-def _rotation(k: np.ndarray, q: ca.SX) -> ca.SX:
+def _rotation(k: NDArray[np.float64], q: ca.SX) -> ca.SX:
     """Rotation about unit axis k, R = c I + s [k]x + (1 - c) k kᵀ.
 
     Entries are assembled term by term so that an axis-aligned k gives exactly c, ±s, 0
@@ -205,7 +210,7 @@ def _rotation(k: np.ndarray, q: ca.SX) -> ca.SX:
     return R
 
 
-def _clean(a: np.ndarray, tol: float = 1e-15) -> np.ndarray:
+def _clean(a: NDArray[np.float64], tol: float = 1e-15) -> NDArray[np.float64]:
     """Round URDF numbers within ``tol`` of 0 or ±1 to exact values, so SX folds them."""
     a = np.array(a, dtype=float)
     for target in (0.0, 1.0, -1.0):
@@ -213,7 +218,7 @@ def _clean(a: np.ndarray, tol: float = 1e-15) -> np.ndarray:
     return a
 
 
-def motion_axis(axis: np.ndarray, joint_type: str) -> Pair:
+def motion_axis(axis: NDArray[np.float64], joint_type: str) -> Pair:
     """Joint motion subspace S (a unit motion vector) in the body frame."""
     k = ca.SX(_clean(axis))
     zero = ca.SX.zeros(3, 1)

@@ -34,7 +34,9 @@ from .errors import OptionError
 from .joints import body_axes, body_pose
 from .spatial import (
     N_BODY_PARAMS,
+    Inertia,
     Pair,
+    Pose,
     add,
     cross3,
     cross_force,
@@ -50,12 +52,12 @@ from .spatial import (
 from .tree import KinematicTree
 
 
-def _bbar(rate, momentum: Pair, x: Pair) -> Pair:
+def _bbar(rate: Inertia, momentum: Pair, x: Pair) -> Pair:
     """B̄ x = ½ D x + ½ x ×* h (module docstring) of a composite rate D and momentum h."""
     return scale(add(inertia_times(rate, x), cross_force(x, momentum)), 0.5)
 
 
-def _bbar_t(rate, momentum: Pair, s: Pair) -> Pair:
+def _bbar_t(rate: Inertia, momentum: Pair, s: Pair) -> Pair:
     """B̄ᵀ s = ½ D s − ½ s ×* h, so that s · (B̄ x) = (B̄ᵀ s) · x."""
     return scale(add(inertia_times(rate, s), scale(cross_force(s, momentum), -1.0)), 0.5)
 
@@ -94,8 +96,19 @@ def torque_jacobians_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.
     if own_frame:
         gravity = body_pose(tree, 0, q)[0].T @ gravity
     root = ((zero, zero), (zero, zero), (zero, gravity))
-    pose, S, V, Vr, Ar, Sd, Sdr = [], [], [], [], [], [], []
-    comp, rate, rate_r, mom, mom_r, force = [], [], [], [], [], []
+    pose: list[Pose] = []
+    S: list[Pair] = []
+    V: list[Pair] = []
+    Vr: list[Pair] = []
+    Ar: list[Pair] = []
+    Sd: list[Pair] = []
+    Sdr: list[Pair] = []
+    comp: list[Inertia] = []
+    rate: list[Inertia] = []
+    rate_r: list[Inertia] = []
+    mom: list[Pair] = []
+    mom_r: list[Pair] = []
+    force: list[Pair] = []
     for i, body in enumerate(tree.bodies):
         R, p = (ca.SX.eye(3), zero) if own_frame and i == 0 else body_pose(tree, i, q)
         if body.parent >= 0:

@@ -13,6 +13,7 @@ import functools
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .floating import FREE_FLYER, NQ_FREE_FLYER, NV_FREE_FLYER
 from .mimic import Coupling, coupling_of
@@ -61,9 +62,9 @@ class Body:
     joint: str
     joint_type: str
     parent: int
-    placement: np.ndarray
-    axis: np.ndarray
-    theta: np.ndarray
+    placement: NDArray[np.float64]
+    axis: NDArray[np.float64]
+    theta: NDArray[np.float64]
     lower: float | None = None
     upper: float | None = None
     velocity: float | None = None
@@ -99,7 +100,7 @@ class KinematicTree:
     path: str
     sha256: str
     bodies: tuple[Body, ...]
-    gravity: np.ndarray = field(default_factory=lambda: GRAVITY.copy())
+    gravity: NDArray[np.float64] = field(default_factory=lambda: GRAVITY.copy())
     warnings: tuple[str, ...] = ()
     root: RootKind = "fixed"
     mimic: MimicKind = "independent"
@@ -168,7 +169,7 @@ class KinematicTree:
         return [b.joint for b in self.bodies]
 
     @property
-    def theta(self) -> np.ndarray:
+    def theta(self) -> NDArray[np.float64]:
         """(10 n,) standard parameters of the URDF, body after body."""
         return np.concatenate([b.theta for b in self.bodies])
 

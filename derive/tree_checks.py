@@ -4,8 +4,12 @@ file, the element and the fix): size, structure, limits, mimic joints, inertias.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import Protocol
 
 import numpy as np
+from lxml import etree
+from numpy.typing import NDArray
 
 from ._xmlcheck import MAX_MAGNITUDE, quote_name
 from .errors import (
@@ -14,6 +18,7 @@ from .errors import (
     URDFStructureError,
     URDFValueError,
 )
+from .mimic import Coupling
 from .tree import (
     MAX_ANCESTOR_PAIRS,
     MAX_LINKS,
@@ -22,21 +27,33 @@ from .tree import (
 )
 
 
-def check_size(path: object, root) -> None:
+class _Mimic(Protocol):
+    joint: str
+
+
+class _Joint(Protocol):
+    """What :func:`check_couplable` reads of a parsed URDF joint (yourdfpy's)."""
+
+    name: str
+    type: str
+    mimic: _Mimic | None
+
+
+def check_size(path: object, root: etree._Element) -> None:
     """At most MAX_LINKS links and joints: checked first, so later checks stay fast."""
     if len(root.findall("link")) > MAX_LINKS or len(root.findall("joint")) > MAX_LINKS:
         raise URDFStructureError(path, "<robot>", f"has more than {MAX_LINKS} links or joints",
                                  "armdyn models robot arms; split the description")
 
 
-def check_structure(path: object, root, floating: bool = False) -> None:
+def check_structure(path: object, root: etree._Element, floating: bool = False) -> None:
     """Names unique, joints point at existing links, one root, no loops, known types.
 
     Every check is linear in the number of links and joints, so large files stay fast.
     """
-    links = [el.get("name") for el in root.findall("link")]
+    link_names = [el.get("name") for el in root.findall("link")]
     joints = root.findall("joint")
-    for kind, names in (("link", links), ("joint", [j.get("name") for j in joints])):
+    for kind, names in (("link", link_names), ("joint", [j.get("name") for j in joints])):
         seen: set[str] = set()
         for n in names:
             if n is None or n == "":
@@ -46,6 +63,7 @@ def check_structure(path: object, root, floating: bool = False) -> None:
                 raise URDFStructureError(path, f"{kind} {quote_name(n)}", "is defined twice",
                                          f"rename one of the two {kind}s")
             seen.add(n)
+    links = [n for n in link_names if n]  # all of them: each has a name, checked above
     if not links:
         raise URDFStructureError(path, "<robot>", "has no <link>", "add the robot's links")
     link_set = set(links)
@@ -63,6 +81,7 @@ def check_structure(path: object, root, floating: bool = False) -> None:
         if jtype not in (*MOVING_TYPES, "fixed"):
             raise UnsupportedJointError(path, label, f"unknown type {quote_name(jtype)}",
                                         "use revolute, continuous, prismatic or fixed")
+        ends: dict[str, str] = {}
         for end in ("parent", "child"):
             el = j.find(end)
             name = None if el is None else el.get("link")
@@ -73,7 +92,8 @@ def check_structure(path: object, root, floating: bool = False) -> None:
                 raise URDFStructureError(path, label,
                                          f"{end} link {quote_name(name)} does not exist",
                                          "define that link or fix the name")
-        child, parent = j.find("child").get("link"), j.find("parent").get("link")
+            ends[end] = name
+        child, parent = ends["child"], ends["parent"]
         if child == parent:
             raise URDFStructureError(path, label, f"connects link {quote_name(child)} to itself",
                                      "a joint's parent and child must be different links")
@@ -90,7 +110,8 @@ def check_structure(path: object, root, floating: bool = False) -> None:
             n_moving += 1
             moving_child.add(child)
             axis = j.find("axis")
-            xyz = [1.0, 0.0, 0.0] if axis is None else [float(s) for s in axis.get("xyz").split()]
+            text = None if axis is None else axis.get("xyz")  # required in <axis> (_xmlcheck)
+            xyz = [1.0, 0.0, 0.0] if text is None else [float(s) for s in text.split()]
             if max(abs(x) for x in xyz) < 1e-9:
                 raise URDFValueError(path, f"{label} <axis xyz>", "is the zero vector",
                                      "give a non-zero axis")
@@ -131,7 +152,7 @@ def check_structure(path: object, root, floating: bool = False) -> None:
                                  "joints has n (n + 1) / 2); model fewer joints or lock some")
 
 
-def _check_limit(path: object, joint, label: str, jtype: str) -> None:
+def _check_limit(path: object, joint: etree._Element, label: str, jtype: str) -> None:
     """The URDF specification's <limit> rules, which Pinocchio's parser (urdfdom) enforces."""
     limit = joint.find("limit")
     if limit is None:
@@ -166,7 +187,8 @@ def _is_ancestor(link: str, of: str, parent_of: dict[str, str]) -> bool:
     return False
 
 
-def _check_mimic(path: object, joint, label: str, joint_by_name: dict) -> None:
+def _check_mimic(path: object, joint: etree._Element, label: str,
+                 joint_by_name: dict[str | None, etree._Element]) -> None:
     """A mimic names another existing joint, and following mimics never comes back."""
     mimic = joint.find("mimic")
     if mimic is None:
@@ -193,7 +215,7 @@ INERTIA_NOISE = 1e-12
 """kg m^2: violations below this (rounding noise of a zero inertia) are no violations."""
 
 
-def inertia_problem(ic: np.ndarray) -> tuple[str, str] | None:
+def inertia_problem(ic: NDArray[np.float64]) -> tuple[str, str] | None:
     """Why a rotational inertia about the COM is impossible (problem, hint), or None."""
     scale = max(float(np.abs(ic).max()), 1e-300)
     eig = np.linalg.eigvalsh(0.5 * (ic + ic.T))
@@ -208,7 +230,7 @@ def inertia_problem(ic: np.ndarray) -> tuple[str, str] | None:
     return None
 
 
-def massless_problem(m: float, ic: np.ndarray) -> tuple[str, str] | None:
+def massless_problem(m: float, ic: NDArray[np.float64]) -> tuple[str, str] | None:
     """A rotational inertia on a link of mass 0 (no rigid body), beyond rounding noise."""
     if m == 0 and float(np.abs(ic).max()) > INERTIA_NOISE:
         return ("is non-zero on a link of mass 0",
@@ -216,7 +238,7 @@ def massless_problem(m: float, ic: np.ndarray) -> tuple[str, str] | None:
     return None
 
 
-def check_coupling(path: object, coupling) -> None:
+def check_coupling(path: object, coupling: Coupling) -> None:
     """Each follower's resolved map q = m q_leader + o within ±MAX_MAGNITUDE (a chain of
     mimics multiplies its multipliers: 1e200 twice would overflow M_r to inf)."""
     for f in coupling.followers:
@@ -229,7 +251,7 @@ def check_coupling(path: object, coupling) -> None:
                                  "derive with --mimic independent)")
 
 
-def check_couplable(path: object, joints, warnings: list[str]) -> None:
+def check_couplable(path: object, joints: Sequence[_Joint], warnings: list[str]) -> None:
     """Under ``--mimic couple`` the joint a movable mimic joint follows must be movable (a
     fixed joint has no coordinate to follow). A ``<mimic>`` on a fixed joint couples nothing:
     it is ignored with a warning, as Pinocchio's mimic model ignores it (Talos' grippers)."""

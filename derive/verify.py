@@ -14,28 +14,24 @@ from __future__ import annotations
 
 import os
 import tempfile
+from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
+from numpy.typing import NDArray
 
 from . import entry_points as registry
 from .errors import GeneratedCodeError, NotPositiveDefiniteError
 from .floating import configuration_rate, random_configurations
 from .library import edited_files
 from .loader import CompiledModel, load
-from .manifest import Manifest
+from .manifest import SOURCE_URDF, Manifest
 from .manifest_of import tool_versions
+from .options import DeriveOptions
 from .params import position_range
-from .pipeline import (
-    SOURCE_URDF,
-    DeriveOptions,
-    derive,
-    folder_model,
-    generate_code,
-    stale_files,
-)
+from .pipeline import derive, folder_model, generate_code, stale_files
 from .reference import (
     CoupledReference,
     PinocchioReference,
@@ -49,8 +45,13 @@ from .verify_report import Check, VerifyReport
 TOL_IDENTITY = 1e-9
 """Tolerance of every identity, relative to the torque scale."""
 
+FloatArray = NDArray[np.float64]
+Indices = NDArray[np.int_]
+State = tuple[FloatArray, ...]
+"""A random state (q, q̇, v, a)."""
 
-def random_states(tree: KinematicTree, n_states: int, seed: int) -> list[tuple[np.ndarray, ...]]:
+
+def random_states(tree: KinematicTree, n_states: int, seed: int) -> list[State]:
     """Seeded random (q, q̇, v, a): q within limits (±π where unbounded), the rest in ±2.
 
     A free-flyer base gets a position within ±1 m and a random unit quaternion
@@ -66,7 +67,7 @@ def random_states(tree: KinematicTree, n_states: int, seed: int) -> list[tuple[n
             for _ in range(n_states)]
 
 
-def run_checks(target: str | os.PathLike, n_states: int = 20, seed: int = 0,
+def run_checks(target: str | os.PathLike[str], n_states: int = 20, seed: int = 0,
                options: DeriveOptions | None = None) -> VerifyReport:
     """Run every check on a URDF or a generated folder.
 
@@ -150,7 +151,7 @@ compiled forward dynamics' own row)."""
 """Checks of q̈ = M⁻¹(...), which do not apply when M is singular by construction."""
 
 
-def _massless_coordinates(tree: KinematicTree) -> np.ndarray:
+def _massless_coordinates(tree: KinematicTree) -> Indices:
     """Velocity coordinates of joints that move only massless links (M's zero rows); with
     coupled mimics, the reduced coordinates all of whose joints do (M_r = Gᵀ M G)."""
     light = massless_bodies(tree.bodies)
@@ -163,7 +164,7 @@ def _massless_coordinates(tree: KinematicTree) -> np.ndarray:
                      if set(np.flatnonzero(G[:, k])) <= set(full)], dtype=int)
 
 
-def _singular_reason(tree: KinematicTree, light: np.ndarray) -> str:
+def _singular_reason(tree: KinematicTree, light: Indices) -> str:
     names = ([tree.bodies[i].joint for i in massless_bodies(tree.bodies)]
              if tree.coupling is None else
              [tree.bodies[tree.coupling.independent[k]].joint for k in light])
@@ -173,13 +174,13 @@ def _singular_reason(tree: KinematicTree, light: np.ndarray) -> str:
             "q̈ is undefined (Pinocchio's aba gives NaN too)")
 
 
-def _torque_scale(ref: PinocchioReference, states) -> float:
+def _torque_scale(ref: PinocchioReference, states: Sequence[State]) -> float:
     terms = [np.abs(t).max() for q, dq, v, a in states
              for t in (ref.mass_matrix(q) @ a, ref.coriolis(q, dq) @ v, ref.gravity(q))]
     return max(max(terms), 1e-12)
 
 
-def _worst(values) -> float:
+def _worst(values: Sequence[float]) -> float:
     return float(max(values)) if values else 0.0
 
 
@@ -230,8 +231,8 @@ def _staleness(urdf: Path, folder: Path, sym: SymbolicModel, notes: list[str]) -
 
 
 def _identity_checks(sym: SymbolicModel, compiled: CompiledModel, ref: PinocchioReference,
-                     states, theta: np.ndarray, scale: float,
-                     light: np.ndarray) -> list[Check]:
+                     states: Sequence[State], theta: FloatArray, scale: float,
+                     light: Indices) -> list[Check]:
     """The identities; with massless joints (``light``: their coordinates), M is checked
     positive definite on the other coordinates and exactly zero on theirs."""
     floating = sym.tree.floating
@@ -275,7 +276,7 @@ def _identity_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
     return [r for r in rows if not (floating and r.id == "christoffel")]
 
 
-def _pd_margin(M: np.ndarray, light: np.ndarray) -> float:
+def _pd_margin(M: FloatArray, light: Indices) -> float:
     """min eigenvalue of M's symmetric part off the ``light`` coordinates, less the largest
     entry in their rows and columns (which must be zero): negative means not as it must be."""
     keep = np.setdiff1d(np.arange(len(M)), light)
@@ -286,7 +287,7 @@ def _pd_margin(M: np.ndarray, light: np.ndarray) -> float:
 
 
 def _mimic_checks(sym: SymbolicModel, compiled: CompiledModel, ref: CoupledReference,
-                  states, theta: np.ndarray, scale: float) -> list[Check]:
+                  states: Sequence[State], theta: FloatArray, scale: float) -> list[Check]:
     """The coupled model against Pinocchio's own mimic model: rnea (which returns the reduced
     τ_r = Gᵀ τ) and crba (M_r = Gᵀ M G)."""
     rnea_err, crba_err = [], []
@@ -301,13 +302,13 @@ def _mimic_checks(sym: SymbolicModel, compiled: CompiledModel, ref: CoupledRefer
             Check("mimic.crba", _worst(crba_err), TOL_IDENTITY)]
 
 
-def _joint_rows(sym: SymbolicModel) -> np.ndarray:
+def _joint_rows(sym: SymbolicModel) -> Indices:
     """Velocity coordinates with friction: the joints' (not a free-flyer base's six)."""
     return np.array(sym.joint_rows, dtype=int)
 
 
-def _joint_space(sym: SymbolicModel, dq: np.ndarray, theta: np.ndarray,
-                 basis: dict[str, np.ndarray]) -> np.ndarray:
+def _joint_space(sym: SymbolicModel, dq: FloatArray, theta: FloatArray,
+                 basis: dict[str, FloatArray]) -> FloatArray:
     """Σ_kind θ_kind · basis[kind] on the joints' rows (zero on a free-flyer base's six), by
     numpy, independent of the generated columns; ``basis`` is evaluated at q̇ of those rows."""
     kinds = sym.friction
@@ -320,7 +321,7 @@ def _joint_space(sym: SymbolicModel, dq: np.ndarray, theta: np.ndarray,
     return out
 
 
-def _friction(sym: SymbolicModel, dq: np.ndarray, theta: np.ndarray) -> np.ndarray:
+def _friction(sym: SymbolicModel, dq: FloatArray, theta: FloatArray) -> FloatArray:
     """Friction torques (N m or N); the armature's I_a a is in Pinocchio's model.armature."""
     w, x = sym.coulomb_width, dq[_joint_rows(sym)]
     return _joint_space(sym, dq, theta, {
@@ -332,8 +333,8 @@ _STATE_INPUT = {"q": 0, "dq": 1, "v": 2, "a": 3, "tau": 2, "r": 3, "ddq": 3}
 """Which entry of a random state (q, q̇, v, a) each registry input takes."""
 
 
-def _compiled_vs_casadi(sym: SymbolicModel, compiled: CompiledModel, states,
-                        theta: np.ndarray, scale: float) -> list[Check]:
+def _compiled_vs_casadi(sym: SymbolicModel, compiled: CompiledModel, states: Sequence[State],
+                        theta: FloatArray, scale: float) -> list[Check]:
     """The ``compiled.<key>`` rows: each registry entry point with a ``check``, compiled C
     against the CasADi Function it was emitted from, or (``adjoint``) Yᵀ r against the
     compiled regressor's transpose."""
@@ -361,7 +362,7 @@ def _compiled_vs_casadi(sym: SymbolicModel, compiled: CompiledModel, states,
     return rows
 
 
-def _compiled(compiled: CompiledModel, key: str, args: list) -> np.ndarray:
+def _compiled(compiled: CompiledModel, key: str, args: list[FloatArray]) -> FloatArray:
     """The compiled entry point's value, or NaN (the row fails, or is not applicable with
     massless links) where the C reports M not positive definite."""
     try:
@@ -371,7 +372,7 @@ def _compiled(compiled: CompiledModel, key: str, args: list) -> np.ndarray:
 
 
 def _dynamics_checks(sym: SymbolicModel, compiled: CompiledModel, ref: PinocchioReference,
-                     states, theta: np.ndarray) -> list[Check]:
+                     states: Sequence[State], theta: FloatArray) -> list[Check]:
     """q̈ and the derivatives against Pinocchio at τ = rnea(q, q̇, a) + friction (v = q̇).
 
     Pinocchio has the URDF's inertias (θ's inertial part is theirs, or K θ for base
@@ -381,11 +382,12 @@ def _dynamics_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
     fd, dtau_key, rnea_key, dddq_key = (registry.checked_by(row).key for row in (
         "fd_vs_aba", "dtau_vs_pinocchio", "rnea_derivatives_vs_pinocchio", "dddq_vs_pinocchio"))
 
-    def entry(key: str, *args):
+    def entry(key: str, *args: FloatArray) -> tuple[FloatArray, ...]:
         """The compiled entry point, or (a folder without --derivatives) the CasADi
         Function of the same graph."""
         if key in compiled.manifest.c_api:
-            return getattr(compiled, key)(*args, theta)
+            outs: tuple[FloatArray, ...] = getattr(compiled, key)(*args, theta)
+            return outs
         out = getattr(sym, key)(*args, theta)
         return tuple(np.asarray(x.full()).reshape(x.shape if x.shape[1] > 1 else (-1,))
                      for x in out)
@@ -438,7 +440,7 @@ def _dynamics_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
     ]
 
 
-def _friction_slope(sym: SymbolicModel, dq: np.ndarray, theta: np.ndarray) -> np.ndarray:
+def _friction_slope(sym: SymbolicModel, dq: FloatArray, theta: FloatArray) -> FloatArray:
     """∂(friction torque)_i/∂q̇_i (the friction matrix is diagonal)."""
     w, x = sym.coulomb_width, dq[_joint_rows(sym)]
     return _joint_space(sym, dq, theta, {

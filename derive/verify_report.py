@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
+from typing import Any
 
 from . import entry_points as registry
 
@@ -76,7 +77,7 @@ class Check:
         apply."""
         return bool(self.skipped) or bool(self.error <= self.tol)
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, Any]:
         """JSON row: ``{"id", "check" (the label), "error", "tol", "pass", "skipped"}``
         (``skipped``: the reason the check does not apply, or null)."""
         return {"id": self.id, "check": self.label, "error": self.error, "tol": self.tol,
@@ -117,7 +118,7 @@ class VerifyReport:
         raise KeyError(f"no check {check_id!r} in this report; it has "
                        f"{', '.join(c.id for c in self.checks)}")
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, Any]:
         """JSON form: ``{"target", "name", "checks": [Check.as_dict()], "warnings", "passed"}``."""
         return {"target": self.target, "name": self.name,
                 "checks": [c.as_dict() for c in self.checks], "warnings": list(self.warnings),
