@@ -25,11 +25,10 @@ from dataclasses import dataclass, fields
 from typing import NamedTuple
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from .arrays import FloatArray
 from .errors import OptionError
-
-FloatArray = NDArray[np.float64]
 
 LUMPED_NAMES: tuple[str, ...] = (
     "P1 = I1",

@@ -32,8 +32,8 @@ from types import ModuleType
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from .arrays import FloatArray
 from .errors import ArmdynError, OptionError
 
 BINDINGS = ("extension", "ctypes")
@@ -112,7 +112,7 @@ class Signature:
 
     def __init__(self, name: str, inputs: Sequence[str], in_sizes: Sequence[int],
                  out_shapes: Sequence[tuple[int, ...]],
-                 defaults: Sequence[NDArray[np.float64]] = ()) -> None:
+                 defaults: Sequence[FloatArray] = ()) -> None:
         self.name = name
         self.inputs = tuple(inputs)
         self.in_sizes = tuple(int(s) for s in in_sizes)
@@ -125,19 +125,19 @@ class Signature:
         return len(self.inputs) - len(self.defaults)
 
 
-Out = NDArray[np.float64] | Sequence[NDArray[np.float64]] | None
+Out = FloatArray | Sequence[FloatArray] | None
 """An entry point's ``out=``: its output array, or one per output."""
 
 
 def _checked(sig: Signature, args: tuple[object, ...],
-             out: Out) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]]]:
+             out: Out) -> tuple[list[FloatArray], list[FloatArray]]:
     """Inputs as contiguous float64 arrays and the outputs, or the one-line error."""
     if not sig.n_required <= len(args) <= len(sig.inputs):
         want = (f"{sig.n_required} to {len(sig.inputs)}" if sig.defaults
                 else f"{len(sig.inputs)}")
         raise OptionError(sig.name, f"{len(args)} arguments",
                           f"pass {want}: {', '.join(sig.inputs)}")
-    xs: list[NDArray[np.float64]] = []
+    xs: list[FloatArray] = []
     for i, (what, size) in enumerate(zip(sig.inputs, sig.in_sizes, strict=True)):
         x = args[i] if i < len(args) else None
         if x is None and i >= sig.n_required:
@@ -156,7 +156,7 @@ def _checked(sig: Signature, args: tuple[object, ...],
     outs = [out] if len(sig.out_shapes) == 1 else list(out)
     if len(outs) != len(sig.out_shapes):
         raise OptionError("out", f"{len(outs)} arrays", f"pass {len(sig.out_shapes)}")
-    checked: list[NDArray[np.float64]] = []
+    checked: list[FloatArray] = []
     for o, shape in zip(outs, sig.out_shapes, strict=True):
         if not (isinstance(o, np.ndarray) and o.dtype == np.float64 and o.shape == shape
                 and o.flags.c_contiguous and o.flags.writeable and o.flags.aligned):
@@ -168,7 +168,7 @@ def _checked(sig: Signature, args: tuple[object, ...],
 
 
 def _status_error(sig: Signature, status: int, where: object,
-                  q: NDArray[np.float64] | None = None) -> ArmdynError:
+                  q: FloatArray | None = None) -> ArmdynError:
     from .errors import GeneratedCodeError, NotPositiveDefiniteError
     from .floating import QUAT_STATUS, quaternion_problem
     from .forward import NOT_PD_STATUS
@@ -223,7 +223,7 @@ def bind(fn: CFuncPtr, sig: Signature, where: object) -> Callable[..., Any]:
     fn.restype = ctypes.c_int
 
     def call_ctypes(*args: object, out: Out = None,
-                    **named: object) -> NDArray[np.float64] | tuple[NDArray[np.float64], ...]:
+                    **named: object) -> FloatArray | tuple[FloatArray, ...]:
         if named:  # inputs by name (model.mass_matrix(q, theta=...)): the C path is positional
             args = _positional(sig, args, named)
         xs, outs = _checked(sig, args, out)

@@ -21,7 +21,8 @@ from typing import TYPE_CHECKING, overload
 
 import casadi as ca
 import numpy as np
-from numpy.typing import NDArray
+
+from .arrays import FloatArray
 
 if TYPE_CHECKING:  # tree imports this module
     from .tree import KinematicTree
@@ -71,14 +72,14 @@ def free_flyer_axes() -> list[tuple[ca.SX, ca.SX]]:
     return [(zero, u) for u in units] + [(u, zero) for u in units]
 
 
-def random_quaternions(rng: np.random.Generator, count: int) -> NDArray[np.float64]:
+def random_quaternions(rng: np.random.Generator, count: int) -> FloatArray:
     """(count, 4) unit quaternions (x, y, z, w), uniform on the rotations."""
     quat = rng.normal(size=(count, 4))
-    norm: NDArray[np.float64] = np.linalg.norm(quat, axis=1, keepdims=True)
+    norm: FloatArray = np.linalg.norm(quat, axis=1, keepdims=True)
     return quat / norm
 
 
-def random_base(rng: np.random.Generator, count: int) -> NDArray[np.float64]:
+def random_base(rng: np.random.Generator, count: int) -> FloatArray:
     """(count, 7) random base configurations: position within ±1 m, a unit quaternion."""
     pos = rng.uniform(-BASE_POSITION_RANGE, BASE_POSITION_RANGE, (count, 3))
     return np.hstack([pos, random_quaternions(rng, count)])
@@ -87,10 +88,10 @@ def random_base(rng: np.random.Generator, count: int) -> NDArray[np.float64]:
 @overload
 def configuration_rate(q: ca.SX, v: ca.SX, n_joints: int) -> ca.SX: ...
 @overload
-def configuration_rate(q: NDArray[np.float64], v: NDArray[np.float64],
-                       n_joints: int) -> NDArray[np.float64]: ...
-def configuration_rate(q: NDArray[np.float64] | ca.SX, v: NDArray[np.float64] | ca.SX,
-                       n_joints: int) -> NDArray[np.float64] | ca.SX:
+def configuration_rate(q: FloatArray, v: FloatArray,
+                       n_joints: int) -> FloatArray: ...
+def configuration_rate(q: FloatArray | ca.SX, v: FloatArray | ca.SX,
+                       n_joints: int) -> FloatArray | ca.SX:
     """q̇ (nq,) of a free-flyer model moving with velocity v (nv,).
 
     ṗ = R v_lin, quaṫ = ½ quat ⊗ (ω, 0), the joints' rates are their velocities. Works on
@@ -114,14 +115,14 @@ def _configuration_rate_sx(q: ca.SX, v: ca.SX, n_joints: int) -> ca.SX:
     return ca.vertcat(R @ lin, dquat_v, dquat_w, v[6:6 + n_joints])
 
 
-def _rotation_numpy(quat: NDArray[np.float64]) -> NDArray[np.float64]:
+def _rotation_numpy(quat: FloatArray) -> FloatArray:
     x, y, z, w = quat / np.linalg.norm(quat)
     return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
                      [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
-def quaternion_problem(q: NDArray[np.float64]) -> str | None:
+def quaternion_problem(q: FloatArray) -> str | None:
     """Why q's base quaternion is refused (one phrase), or None if it is within tolerance."""
     quat = np.asarray(q, dtype=float).reshape(-1)[QUAT_SLICE]
     norm2 = float(quat @ quat)
@@ -139,7 +140,7 @@ def quaternion_check_c(arg: str = "q") -> str:
 
 
 def random_configurations(tree: KinematicTree, rng: np.random.Generator,
-                          count: int) -> NDArray[np.float64]:
+                          count: int) -> FloatArray:
     """(count, nq) random configurations of a tree: the base by :func:`random_base` (if
     it floats), each joint uniform within its limits (±π where it has none)."""
     joints = [b for b in tree.bodies if b.joint_type != FREE_FLYER]

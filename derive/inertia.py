@@ -7,16 +7,17 @@ the frame's origin, in the frame's axes: Pinocchio's ``Inertia.toDynamicParamete
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
+
+from .arrays import FloatArray
 
 
-def pack_theta(m: float, h: NDArray[np.float64], i_o: NDArray[np.float64]) -> NDArray[np.float64]:
+def pack_theta(m: float, h: FloatArray, i_o: FloatArray) -> FloatArray:
     """(10,) θ from mass m (kg), first moment h = m c (3,) and inertia about the origin (3, 3)."""
     return np.array([m, h[0], h[1], h[2], i_o[0, 0], i_o[0, 1], i_o[1, 1],
                      i_o[0, 2], i_o[1, 2], i_o[2, 2]])
 
 
-def transform_theta(theta: NDArray[np.float64], T: NDArray[np.float64]) -> NDArray[np.float64]:
+def transform_theta(theta: FloatArray, T: FloatArray) -> FloatArray:
     """Express a body's (10,) parameters, given in a child frame, in a parent frame.
 
     Args:
@@ -36,7 +37,7 @@ def transform_theta(theta: NDArray[np.float64], T: NDArray[np.float64]) -> NDArr
     return pack_theta(m, h_rot + m * p, i_new)
 
 
-def point_mass_theta(mass: float, point: NDArray[np.float64]) -> NDArray[np.float64]:
+def point_mass_theta(mass: float, point: FloatArray) -> FloatArray:
     """(10,) θ of a point mass (kg) at ``point`` (3,, m) of a frame."""
     p = np.asarray(point, dtype=float)
     return pack_theta(mass, mass * p, mass * (p @ p * np.eye(3) - np.outer(p, p)))

@@ -17,8 +17,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from .arrays import FloatArray
 from .batch_c import BATCH_KEY
 from .entry_points import lookup
 from .errors import GeneratedCodeError, OptionError
@@ -143,8 +144,8 @@ class CompiledModel:
         return f"CompiledModel({str(self.folder)!r}, nv={self.nv}, n_params={self.n_params})"
 
     def regressor_batch(self, q: ArrayLike, dq: ArrayLike, v: ArrayLike, a: ArrayLike, *,
-                        out: NDArray[np.float64] | None = None,
-                        threads: int | None = None) -> NDArray[np.float64]:
+                        out: FloatArray | None = None,
+                        threads: int | None = None) -> FloatArray:
         """Y for N samples in C (``NAME_regressor_batch``): an (N, n, p) array.
 
         Args:
@@ -160,7 +161,7 @@ class CompiledModel:
         """
         call = self.__dict__.get("_batch_call") or self._bind_batch()
         n, p = self.nv, self.n_params
-        xs: list[NDArray[np.float64]] = []
+        xs: list[FloatArray] = []
         for what, x in zip(("q", "dq", "v", "a"), (q, dq, v, a), strict=True):
             try:
                 arr = np.ascontiguousarray(x, dtype=float)
@@ -271,8 +272,8 @@ def _batch_threads(threads: int | None, N: int) -> int:
     return max(1, min(threads, N))
 
 
-def _run_blocks(call: Callable[..., int], N: int, xs: list[NDArray[np.float64]],
-                out: NDArray[np.float64], threads: int, row: int) -> int:
+def _run_blocks(call: Callable[..., int], N: int, xs: list[FloatArray],
+                out: FloatArray, threads: int, row: int) -> int:
     """``call`` on ``threads`` contiguous blocks of the N samples; the first non-zero status
     (0 if none). ``row``: outputs per sample."""
     if threads == 1:

@@ -26,7 +26,8 @@ from typing import Any, Protocol, overload
 
 import casadi as ca
 import numpy as np
-from numpy.typing import NDArray
+
+from .arrays import FloatArray
 
 
 class _Body(Protocol):
@@ -99,8 +100,8 @@ class Coupling:
 
     independent: tuple[int, ...]
     followers: tuple[Follower, ...]
-    G: NDArray[np.float64]
-    offset: NDArray[np.float64]
+    G: FloatArray
+    offset: FloatArray
     dof_parents: list[int]
 
     @property
@@ -111,9 +112,9 @@ class Coupling:
     @overload
     def full(self, x: ca.SX, position: bool = False) -> ca.SX: ...
     @overload
-    def full(self, x: NDArray[np.float64], position: bool = False) -> NDArray[np.float64]: ...
-    def full(self, x: ca.SX | NDArray[np.float64],
-             position: bool = False) -> ca.SX | NDArray[np.float64]:
+    def full(self, x: FloatArray, position: bool = False) -> FloatArray: ...
+    def full(self, x: ca.SX | FloatArray,
+             position: bool = False) -> ca.SX | FloatArray:
         """G x (+ o for a position): full coordinates of reduced ones, SX or numpy (n_r,)."""
         if isinstance(x, ca.SX):
             sx = ca.mtimes(ca.sparsify(ca.DM(self.G)), x)
@@ -124,23 +125,23 @@ class Coupling:
     @overload
     def project(self, X: ca.SX) -> ca.SX: ...
     @overload
-    def project(self, X: NDArray[np.float64]) -> NDArray[np.float64]: ...
-    def project(self, X: ca.SX | NDArray[np.float64]) -> ca.SX | NDArray[np.float64]:
+    def project(self, X: FloatArray) -> FloatArray: ...
+    def project(self, X: ca.SX | FloatArray) -> ca.SX | FloatArray:
         """Gᵀ X: full-coordinate rows (forces, regressor rows) onto the reduced ones."""
         if isinstance(X, ca.SX):
             return ca.mtimes(ca.sparsify(ca.DM(self.G.T)), X)
-        out: NDArray[np.float64] = self.G.T @ np.asarray(X, dtype=np.float64)
+        out: FloatArray = self.G.T @ np.asarray(X, dtype=np.float64)
         return out
 
     @overload
     def congruence(self, X: ca.SX) -> ca.SX: ...
     @overload
-    def congruence(self, X: NDArray[np.float64]) -> NDArray[np.float64]: ...
-    def congruence(self, X: ca.SX | NDArray[np.float64]) -> ca.SX | NDArray[np.float64]:
+    def congruence(self, X: FloatArray) -> FloatArray: ...
+    def congruence(self, X: ca.SX | FloatArray) -> ca.SX | FloatArray:
         """Gᵀ X G of an (n, n) matrix (M, C)."""
         if isinstance(X, ca.SX):
             return ca.mtimes(self.project(X), ca.sparsify(ca.DM(self.G)))
-        out: NDArray[np.float64] = self.G.T @ np.asarray(X, dtype=np.float64) @ self.G
+        out: FloatArray = self.G.T @ np.asarray(X, dtype=np.float64) @ self.G
         return out
 
     def as_dict(self, tree: _Tree) -> dict[str, Any]:
@@ -184,7 +185,7 @@ def coupling_of(tree: _Tree) -> Coupling:
     return Coupling(independent, tuple(followers), G, offset, _elimination_tree(tree, G))
 
 
-def _elimination_tree(tree: _Tree, G: NDArray[np.float64]) -> list[int]:
+def _elimination_tree(tree: _Tree, G: FloatArray) -> list[int]:
     """Parents of M_r = Gᵀ M G's coordinates such that eliminating from the last coordinate
     to the first (:func:`derive.forward.ltdl_factor`) fills in only ancestor pairs.
 

@@ -17,8 +17,8 @@ from fractions import Fraction
 import casadi as ca
 import numpy as np
 import scipy.linalg
-from numpy.typing import NDArray
 
+from .arrays import FloatArray
 from .tree import KinematicTree
 
 RANK_TOL = 1e-9
@@ -27,11 +27,11 @@ RANK_TOL = 1e-9
 N_STATES = 60
 """Random states stacked to identify the base parameters."""
 _MAX_DENOMINATOR = 100_000
-Sampler = Callable[[np.random.Generator, int], NDArray[np.float64]]
+Sampler = Callable[[np.random.Generator, int], FloatArray]
 """``sample_q(rng, count) -> (count, nq)`` random configurations."""
 
 
-def position_range(tree: KinematicTree) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def position_range(tree: KinematicTree) -> tuple[FloatArray, FloatArray]:
     """(n,) lower and upper joint positions for random states: the limits, else ±π.
 
     Joints only: a free-flyer base has no range (:func:`derive.floating.random_configurations`);
@@ -58,7 +58,7 @@ class BaseParameters:
     """
 
     columns: tuple[int, ...]
-    K: NDArray[np.float64]
+    K: FloatArray
     K_exact: tuple[tuple[str, ...], ...]
     names: tuple[str, ...]
     rank_tol: float
@@ -70,7 +70,7 @@ class BaseParameters:
 
 
 def base_parameters(regressor: ca.Function, n: int, param_names: list[str],
-                    q_range: tuple[NDArray[np.float64], NDArray[np.float64]], seed: int = 0,
+                    q_range: tuple[FloatArray, FloatArray], seed: int = 0,
                     n_states: int = N_STATES, rank_tol: float = RANK_TOL,
                     sample_q: Sampler | None = None) -> BaseParameters:
     """Find the base parameters of a regressor numerically.

@@ -18,10 +18,10 @@ from typing import Any
 import numpy as np
 import yourdfpy
 from lxml import etree
-from numpy.typing import NDArray
 
 from ._elements import ElementFinding, element_findings
 from ._xmlcheck import quote_name, read_urdf_xml
+from .arrays import FloatArray
 from .errors import (
     URDFError,
     URDFStructureError,
@@ -135,12 +135,12 @@ def _load(path: str | os.PathLike[str], data: bytes, root: etree._Element,
     return tree
 
 
-def _origin(origin: NDArray[np.float64] | None) -> NDArray[np.float64]:
+def _origin(origin: FloatArray | None) -> FloatArray:
     return np.eye(4) if origin is None else np.asarray(origin, dtype=float)
 
 
 def _link_theta(path: object, link: yourdfpy.Link, inertia: InertiaCheck, warnings: list[str],
-                impossible: list[tuple[str, str, str]]) -> NDArray[np.float64]:
+                impossible: list[tuple[str, str, str]]) -> FloatArray:
     """Standard parameters of a URDF link about its own frame; under ``strict`` an impossible
     inertia is appended to ``impossible`` as (link, problem, hint), raised once for all."""
     inertial = link.inertial
@@ -174,7 +174,7 @@ def _build(path: object, sha: str, robot: yourdfpy.Robot, inertia: InertiaCheck,
         child_links.add(j.child)
     root = next(name for name in links if name not in child_links)
     bodies: list[Body] = []
-    thetas: list[NDArray[np.float64]] = []
+    thetas: list[FloatArray] = []
     warnings: list[str] = []
     impossible: list[tuple[str, str, str]] = []
     if mimic_kind == "couple":
@@ -280,7 +280,7 @@ def _massless_links(bodies: list[Body], warnings: list[str]) -> None:
 _SHOWN_LINKS = 5
 
 
-def _with_theta(body: Body, theta: NDArray[np.float64]) -> Body:
+def _with_theta(body: Body, theta: FloatArray) -> Body:
     return replace(body, theta=theta)
 
 

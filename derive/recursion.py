@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
-from numpy.typing import NDArray
 
+from .arrays import FloatArray
 from .floating import FREE_FLYER
 from .joints import body_axes, body_pose, joint_motion
 from .spatial import (
@@ -142,7 +142,7 @@ COLUMN_NAMES = {"viscous": "fv", "coulomb": "fc", "armature": "Ia"}
 """Parameter name suffix of each joint-space column kind (``JOINT.fv`` etc.)."""
 
 
-def urdf_friction(tree: KinematicTree, kinds: tuple[str, ...]) -> NDArray[np.float64]:
+def urdf_friction(tree: KinematicTree, kinds: tuple[str, ...]) -> FloatArray:
     """Friction parameters from the URDF's ``<dynamics damping friction>`` (0 if absent);
     armature 0 (URDF has no element for it).
 

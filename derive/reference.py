@@ -12,12 +12,10 @@ from typing import Any, cast
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import NDArray
 
+from .arrays import FloatArray
 from .errors import URDFStructureError
 from .mimic import Coupling
-
-FloatArray = NDArray[np.float64]
 
 
 def _copy(x: Any) -> FloatArray:

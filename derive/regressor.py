@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-from numpy.typing import NDArray
 
+from .arrays import FloatArray
 from .coriolis import coriolis_expression
 from .crba import COMPOSITE_M_JOINTS, mass_matrix_expression
 from .errors import OptionError
@@ -98,7 +98,7 @@ class SymbolicModel:
     torque: ca.Function
     velocity_product: ca.Function
     forward_dynamics: ca.Function
-    theta: NDArray[np.float64]
+    theta: FloatArray
     param_names: tuple[str, ...]
     base: BaseParameters | None = None
     friction: tuple[str, ...] = ()

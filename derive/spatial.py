@@ -11,7 +11,8 @@ from collections.abc import Callable
 
 import casadi as ca
 import numpy as np
-from numpy.typing import NDArray
+
+from .arrays import FloatArray
 
 Pair = tuple[ca.SX, ca.SX]
 Pose = tuple[ca.SX, ca.SX]
@@ -171,7 +172,7 @@ def _skew(w: ca.SX) -> ca.SX:
                       ca.horzcat(-w[1], w[0], 0))
 
 
-def joint_transform(placement: NDArray[np.float64], axis: NDArray[np.float64], joint_type: str,
+def joint_transform(placement: FloatArray, axis: FloatArray, joint_type: str,
                     q: ca.SX) -> tuple[ca.SX, ca.SX]:
     """Pose (R, p) of a body in its parent's frame, for joint value q.
 
@@ -189,7 +190,7 @@ def joint_transform(placement: NDArray[np.float64], axis: NDArray[np.float64], j
     return R0 @ _rotation(k, q), p0
 
 
-def _rotation(k: NDArray[np.float64], q: ca.SX) -> ca.SX:
+def _rotation(k: FloatArray, q: ca.SX) -> ca.SX:
     """Rotation about unit axis k, R = c I + s [k]x + (1 - c) k kᵀ.
 
     Entries are assembled term by term so that an axis-aligned k gives exactly c, ±s, 0
@@ -210,7 +211,7 @@ def _rotation(k: NDArray[np.float64], q: ca.SX) -> ca.SX:
     return R
 
 
-def _clean(a: NDArray[np.float64], tol: float = 1e-15) -> NDArray[np.float64]:
+def _clean(a: FloatArray, tol: float = 1e-15) -> FloatArray:
     """Round URDF numbers within ``tol`` of 0 or ±1 to exact values, so SX folds them."""
     a = np.array(a, dtype=float)
     for target in (0.0, 1.0, -1.0):
@@ -218,7 +219,7 @@ def _clean(a: NDArray[np.float64], tol: float = 1e-15) -> NDArray[np.float64]:
     return a
 
 
-def motion_axis(axis: NDArray[np.float64], joint_type: str) -> Pair:
+def motion_axis(axis: FloatArray, joint_type: str) -> Pair:
     """Joint motion subspace S (a unit motion vector) in the body frame."""
     k = ca.SX(_clean(axis))
     zero = ca.SX.zeros(3, 1)

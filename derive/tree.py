@@ -13,8 +13,8 @@ import functools
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import NDArray
 
+from .arrays import FloatArray
 from .floating import FREE_FLYER, NQ_FREE_FLYER, NV_FREE_FLYER
 from .mimic import Coupling, coupling_of
 from .options import MimicKind, RootKind
@@ -62,9 +62,9 @@ class Body:
     joint: str
     joint_type: str
     parent: int
-    placement: NDArray[np.float64]
-    axis: NDArray[np.float64]
-    theta: NDArray[np.float64]
+    placement: FloatArray
+    axis: FloatArray
+    theta: FloatArray
     lower: float | None = None
     upper: float | None = None
     velocity: float | None = None
@@ -100,7 +100,7 @@ class KinematicTree:
     path: str
     sha256: str
     bodies: tuple[Body, ...]
-    gravity: NDArray[np.float64] = field(default_factory=lambda: GRAVITY.copy())
+    gravity: FloatArray = field(default_factory=lambda: GRAVITY.copy())
     warnings: tuple[str, ...] = ()
     root: RootKind = "fixed"
     mimic: MimicKind = "independent"
@@ -169,7 +169,7 @@ class KinematicTree:
         return [b.joint for b in self.bodies]
 
     @property
-    def theta(self) -> NDArray[np.float64]:
+    def theta(self) -> FloatArray:
         """(10 n,) standard parameters of the URDF, body after body."""
         return np.concatenate([b.theta for b in self.bodies])
 

@@ -9,9 +9,9 @@ from typing import Protocol
 
 import numpy as np
 from lxml import etree
-from numpy.typing import NDArray
 
 from ._xmlcheck import MAX_MAGNITUDE, quote_name
+from .arrays import FloatArray
 from .errors import (
     ImpossibleInertiaError,
     UnsupportedJointError,
@@ -215,7 +215,7 @@ INERTIA_NOISE = 1e-12
 """kg m^2: violations below this (rounding noise of a zero inertia) are no violations."""
 
 
-def inertia_problem(ic: NDArray[np.float64]) -> tuple[str, str] | None:
+def inertia_problem(ic: FloatArray) -> tuple[str, str] | None:
     """Why a rotational inertia about the COM is impossible (problem, hint), or None."""
     scale = max(float(np.abs(ic).max()), 1e-300)
     eig = np.linalg.eigvalsh(0.5 * (ic + ic.T))
@@ -230,7 +230,7 @@ def inertia_problem(ic: NDArray[np.float64]) -> tuple[str, str] | None:
     return None
 
 
-def massless_problem(m: float, ic: NDArray[np.float64]) -> tuple[str, str] | None:
+def massless_problem(m: float, ic: FloatArray) -> tuple[str, str] | None:
     """A rotational inertia on a link of mass 0 (no rigid body), beyond rounding noise."""
     if m == 0 and float(np.abs(ic).max()) > INERTIA_NOISE:
         return ("is non-zero on a link of mass 0",

@@ -20,9 +20,9 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
-from numpy.typing import NDArray
 
 from . import entry_points as registry
+from .arrays import FloatArray, IndexArray
 from .errors import GeneratedCodeError, NotPositiveDefiniteError
 from .floating import configuration_rate, random_configurations
 from .library import edited_files
@@ -45,8 +45,6 @@ from .verify_report import Check, VerifyReport
 TOL_IDENTITY = 1e-9
 """Tolerance of every identity, relative to the torque scale."""
 
-FloatArray = NDArray[np.float64]
-Indices = NDArray[np.int_]
 State = tuple[FloatArray, ...]
 """A random state (q, q̇, v, a)."""
 
@@ -151,7 +149,7 @@ compiled forward dynamics' own row)."""
 """Checks of q̈ = M⁻¹(...), which do not apply when M is singular by construction."""
 
 
-def _massless_coordinates(tree: KinematicTree) -> Indices:
+def _massless_coordinates(tree: KinematicTree) -> IndexArray:
     """Velocity coordinates of joints that move only massless links (M's zero rows); with
     coupled mimics, the reduced coordinates all of whose joints do (M_r = Gᵀ M G)."""
     light = massless_bodies(tree.bodies)
@@ -164,7 +162,7 @@ def _massless_coordinates(tree: KinematicTree) -> Indices:
                      if set(np.flatnonzero(G[:, k])) <= set(full)], dtype=int)
 
 
-def _singular_reason(tree: KinematicTree, light: Indices) -> str:
+def _singular_reason(tree: KinematicTree, light: IndexArray) -> str:
     names = ([tree.bodies[i].joint for i in massless_bodies(tree.bodies)]
              if tree.coupling is None else
              [tree.bodies[tree.coupling.independent[k]].joint for k in light])
@@ -232,7 +230,7 @@ def _staleness(urdf: Path, folder: Path, sym: SymbolicModel, notes: list[str]) -
 
 def _identity_checks(sym: SymbolicModel, compiled: CompiledModel, ref: PinocchioReference,
                      states: Sequence[State], theta: FloatArray, scale: float,
-                     light: Indices) -> list[Check]:
+                     light: IndexArray) -> list[Check]:
     """The identities; with massless joints (``light``: their coordinates), M is checked
     positive definite on the other coordinates and exactly zero on theirs."""
     floating = sym.tree.floating
@@ -276,7 +274,7 @@ def _identity_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
     return [r for r in rows if not (floating and r.id == "christoffel")]
 
 
-def _pd_margin(M: FloatArray, light: Indices) -> float:
+def _pd_margin(M: FloatArray, light: IndexArray) -> float:
     """min eigenvalue of M's symmetric part off the ``light`` coordinates, less the largest
     entry in their rows and columns (which must be zero): negative means not as it must be."""
     keep = np.setdiff1d(np.arange(len(M)), light)
@@ -302,7 +300,7 @@ def _mimic_checks(sym: SymbolicModel, compiled: CompiledModel, ref: CoupledRefer
             Check("mimic.crba", _worst(crba_err), TOL_IDENTITY)]
 
 
-def _joint_rows(sym: SymbolicModel) -> Indices:
+def _joint_rows(sym: SymbolicModel) -> IndexArray:
     """Velocity coordinates with friction: the joints' (not a free-flyer base's six)."""
     return np.array(sym.joint_rows, dtype=int)
 
