@@ -13,8 +13,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
+from typing import Any, Protocol
 
-import casadi as ca
 import numpy as np
 import scipy.linalg
 
@@ -29,6 +29,13 @@ N_STATES = 60
 _MAX_DENOMINATOR = 100_000
 Sampler = Callable[[np.random.Generator, int], FloatArray]
 """``sample_q(rng, count) -> (count, nq)`` random configurations."""
+
+
+class MappableRegressor(Protocol):
+    """What :func:`base_parameters` calls: ``regressor.map(N)(q, dq, v, a)`` on (n, N)
+    inputs gives the N regressors side by side (a CasADi Function, or identify's W_full)."""
+
+    def map(self, n: int, /) -> Callable[..., Any]: ...
 
 
 def position_range(tree: KinematicTree) -> tuple[FloatArray, FloatArray]:
@@ -69,7 +76,7 @@ class BaseParameters:
         return len(self.columns)
 
 
-def base_parameters(regressor: ca.Function, n: int, param_names: list[str],
+def base_parameters(regressor: MappableRegressor, n: int, param_names: list[str],
                     q_range: tuple[FloatArray, FloatArray], seed: int = 0,
                     n_states: int = N_STATES, rank_tol: float = RANK_TOL,
                     sample_q: Sampler | None = None) -> BaseParameters:

@@ -9,11 +9,14 @@ the same closed loop from θ0 = URDF (the payload unknown) and from θ0 = identi
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..derive.arrays import FloatArray
 from ..derive.loader import CompiledModel
+from ..sim.config import RunConfig
 from .consistent import consistent_estimate
 from .estimate import wls
 from .excite import limits_of, optimize
@@ -42,9 +45,9 @@ class StartComparison:
     theta_error: dict[str, float]
 
 
-def identified_theta(model: CompiledModel, theta_true: np.ndarray, seed: int = 0,
+def identified_theta(model: CompiledModel, theta_true: FloatArray, seed: int = 0,
                      noise: float = 0.01, duration: float = 30.0, rate_hz: float = 100.0,
-                     harmonics: int = 3, iterations: int = 30) -> np.ndarray:
+                     harmonics: int = 3, iterations: int = 30) -> FloatArray:
     """θ0 (n_params,) identified from a synthetic log of the arm with ``theta_true``.
 
     An excitation trajectory of ``model``'s limits (seed ``seed``), τ = W θ_true plus
@@ -66,8 +69,9 @@ def identified_theta(model: CompiledModel, theta_true: np.ndarray, seed: int = 0
     return cons.theta[:P]
 
 
-def compare_starts(model: CompiledModel, theta_true: np.ndarray, theta_identified: np.ndarray,
-                   config, laws: tuple[str, ...] = LAWS) -> list[StartComparison]:
+def compare_starts(model: CompiledModel, theta_true: FloatArray, theta_identified: FloatArray,
+                   config: Callable[[str, FloatArray], RunConfig],
+                   laws: tuple[str, ...] = LAWS) -> list[StartComparison]:
     """Run each law from θ0 = ``model.theta`` (URDF) and θ0 = ``theta_identified``.
 
     Args:
@@ -80,9 +84,12 @@ def compare_starts(model: CompiledModel, theta_true: np.ndarray, theta_identifie
     """
     from ..sim.simloop import run_c
 
-    out = []
+    out: list[StartComparison] = []
     for law in laws:
-        rms, tail, peak, err = {}, {}, {}, {}
+        rms: dict[str, float] = {}
+        tail: dict[str, float] = {}
+        peak: dict[str, float] = {}
+        err: dict[str, float] = {}
         for key, theta0 in (("urdf", model.theta), ("identified", theta_identified)):
             res = run_c(config(law, np.asarray(theta0, dtype=float)))
             e = res.error

@@ -10,16 +10,20 @@ from __future__ import annotations
 import json
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ..atomic_write import write_folder
+from ..derive.arrays import FloatArray
+from ..derive.verify_report import VerifyReport
 from ..outputs import MARKER_KEY, ensure_replaceable, output_marker
-from .consistent import consistent_estimate
+from .consistent import ConsistentEstimate, consistent_estimate
 from .errors import LogError, ModelError
+from .estimate import Estimate
 from .excite import cond_wb, limits_of, optimize
 from .filtering import DEFAULT_CUTOFF_HZ
-from .log import csv_text, read_log, samples
+from .log import Samples, csv_text, read_log, samples
 from .normal import (
     cond_normal,
     embed,
@@ -29,7 +33,7 @@ from .normal import (
     weighted_factor,
     wls_normal,
 )
-from .regression import COND_DEFINITION, armature_estimates, ident_model
+from .regression import COND_DEFINITION, IdentModel, armature_estimates, ident_model
 from .source import DEFAULT_FRICTION, load_model
 from .urdf_out import body_of, identified_urdf
 
@@ -40,7 +44,7 @@ EXCITATION = "excitation.json"
 def identify(log: str | Path, model: str | Path, out: str | Path, *,
              friction: tuple[str, ...] = DEFAULT_FRICTION,
              cutoff_hz: float = DEFAULT_CUTOFF_HZ, validate: str | Path | None = None,
-             inertia: str = "strict", force: bool = False) -> tuple[Path, dict]:
+             inertia: str = "strict", force: bool = False) -> tuple[Path, dict[str, Any]]:
     """Identify ``model``'s parameters from ``log`` and write ``out``.
 
     Writes ``estimates.json`` (OLS/WLS base parameters with σ, friction and offsets among
@@ -85,7 +89,7 @@ def identify(log: str | Path, model: str | Path, out: str | Path, *,
     pred = {"WLS": predict(im, s.q, s.dq, s.ddq, embed(im, second.theta)),
             "consistent": predict(im, s.q, s.dq, s.ddq, cons.theta)}
     doc = _estimates_doc(im, s, log, first, second, cons, pred, checked, cond_normal(ne))
-    files = {"identified.urdf": urdf,
+    files: dict[str, str | bytes] = {"identified.urdf": urdf,
              "torque.png": report.torque_figure(s.t, s.tau, pred, joints,
                                                 "identification log: measured and predicted"),
              "residual.png": report.residual_figure(s.tau - pred["WLS"], joints)}
@@ -104,9 +108,11 @@ def identify(log: str | Path, model: str | Path, out: str | Path, *,
     return write_folder(out, files, marker=ESTIMATES, force=force), doc
 
 
-def _estimates_doc(im, s, log, first, second, cons, pred, checked, cond: float) -> dict:
+def _estimates_doc(im: IdentModel, s: Samples, log: str | Path, first: Estimate,
+                   second: Estimate, cons: ConsistentEstimate, pred: dict[str, FloatArray],
+                   checked: VerifyReport, cond: float) -> dict[str, Any]:
     joints = list(im.model.joint_names)
-    bodies = {}
+    bodies: dict[str, dict[str, Any]] = {}
     for b, j in enumerate(im.model.manifest.joints):
         m, c, ic = body_of(cons.theta[10 * b:10 * b + 10])
         bodies[j.link] = {"mass": m, "com": c.tolist(),
@@ -151,7 +157,7 @@ def excite(model: str | Path, out: str | Path, *, harmonics: int = 5, base_hz: f
            duration: float | None = None, rate_hz: float = 100.0, seed: int = 0,
            margin: float = 0.1, maxiter: int = 100, starts: int = 1,
            friction: tuple[str, ...] = DEFAULT_FRICTION,
-           force: bool = False) -> tuple[Path, dict]:
+           force: bool = False) -> tuple[Path, dict[str, Any]]:
     """Optimize an excitation trajectory for ``model`` and write ``out``.
 
     Writes ``excitation.json`` (coefficients, limits with margins (effort limits on the
@@ -197,11 +203,12 @@ def excite(model: str | Path, out: str | Path, *, harmonics: int = 5, base_hz: f
                         "cond_initial, cond_starts, cond_results on the same grid)",
            "limits": {"lower": limits.lo.tolist(), "upper": limits.hi.tolist(),
                       "velocity": limits.vel.tolist(), "acceleration": limits.acc.tolist(),
-                      "effort": [x if np.isfinite(x) else None for x in limits.effort]},
+                      "effort": None if limits.effort is None else
+                      [x if np.isfinite(x) else None for x in limits.effort]},
            "effort_torques": "nominal: the model's own (URDF) parameters",
            "violation": ex.violation, "optimizer": {"success": ex.success,
                                                     "message": ex.message}}
-    files = {"trajectory.csv": csv_text(joints, t, q=q, dq=dq, ddq=ddq)}
+    files: dict[str, str | bytes] = {"trajectory.csv": csv_text(joints, t, q=q, dq=dq, ddq=ddq)}
     files[EXCITATION] = json.dumps({MARKER_KEY: output_marker("excitation", files), **doc},
                                    indent=2) + "\n"
     return write_folder(out, files, marker=EXCITATION, force=force), doc

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.optimize
 
+from ..derive.arrays import FloatArray
 from .regression import IdentModel
 
 PRIOR_WEIGHT = 1e-3
@@ -29,7 +30,7 @@ MIN_EIG = 1e-9
 """Smallest eigenvalue (kg m², kg) a starting pseudo-inertia is lifted to."""
 
 
-def pseudo_inertia(theta: np.ndarray) -> np.ndarray:
+def pseudo_inertia(theta: FloatArray) -> FloatArray:
     """(4, 4) J of one body's (10,) standard parameters."""
     m, h = theta[0], theta[1:4]
     i_o = np.array([[theta[4], theta[5], theta[7]], [theta[5], theta[6], theta[8]],
@@ -41,7 +42,7 @@ def pseudo_inertia(theta: np.ndarray) -> np.ndarray:
     return J
 
 
-def theta_of_pseudo(J: np.ndarray) -> np.ndarray:
+def theta_of_pseudo(J: FloatArray) -> FloatArray:
     """(10,) standard parameters of a (4, 4) pseudo-inertia."""
     S = J[:3, :3]
     i_o = np.trace(S) * np.eye(3) - S
@@ -49,7 +50,7 @@ def theta_of_pseudo(J: np.ndarray) -> np.ndarray:
                      i_o[2, 2]])
 
 
-def theta_of_phi(phi: np.ndarray) -> np.ndarray:
+def theta_of_phi(phi: FloatArray) -> FloatArray:
     """(10,) θ of one body's log-Cholesky parameters φ = (α, d1, d2, d3, s12, s23, s13, t)."""
     a, d1, d2, d3, s12, s23, s13, t1, t2, t3 = phi
     U = np.exp(a) * np.array([[np.exp(d1), s12, s13, t1], [0.0, np.exp(d2), s23, t2],
@@ -57,7 +58,7 @@ def theta_of_phi(phi: np.ndarray) -> np.ndarray:
     return theta_of_pseudo(U @ U.T)
 
 
-def phi_of_theta(theta: np.ndarray) -> np.ndarray:
+def phi_of_theta(theta: FloatArray) -> FloatArray:
     """φ of the nearest body with J ⪰ MIN_EIG (eigenvalues lifted) to a body's θ."""
     J = pseudo_inertia(theta)
     w, V = np.linalg.eigh(J)
@@ -71,7 +72,7 @@ def phi_of_theta(theta: np.ndarray) -> np.ndarray:
                      U[0, 2], U[0, 3], U[1, 3], U[2, 3]])
 
 
-def is_physical(theta: np.ndarray, rtol: float = 1e-12) -> bool:
+def is_physical(theta: FloatArray, rtol: float = 1e-12) -> bool:
     """Whether one body's (10,) θ has m > 0 and J ⪰ 0 up to rounding: its smallest
     eigenvalue ≥ −rtol × its largest. (A fit that drives a body to the boundary, e.g. a
     thin rod, leaves eigenvalues of order −1e-16 × the largest from rounding alone.)"""
@@ -91,18 +92,18 @@ class ConsistentEstimate:
         nfev: residual evaluations.
     """
 
-    theta: np.ndarray
-    theta_base: np.ndarray
+    theta: FloatArray
+    theta_base: FloatArray
     cost: float
     success: bool
     message: str
     nfev: int
 
 
-def consistent_estimate(im: IdentModel, W_b: np.ndarray | None = None,
-                        tau: np.ndarray | None = None, weights: np.ndarray | None = None,
-                        prior: np.ndarray | None = None, *,
-                        factor: tuple[np.ndarray, np.ndarray] | None = None
+def consistent_estimate(im: IdentModel, W_b: FloatArray | None = None,
+                        tau: FloatArray | None = None, weights: FloatArray | None = None,
+                        prior: FloatArray | None = None, *,
+                        factor: tuple[FloatArray, FloatArray] | None = None
                         ) -> ConsistentEstimate:
     """Fit a physically consistent θ_full to τ ≈ W_b K θ_full.
 
@@ -117,6 +118,8 @@ def consistent_estimate(im: IdentModel, W_b: np.ndarray | None = None,
     """
     n, ns = im.nv, im.n_standard
     if factor is None:
+        if W_b is None or tau is None:
+            raise TypeError("consistent_estimate takes W_b and tau, or factor")
         w = np.ones(len(tau)) if weights is None else np.asarray(weights, dtype=float)
         Q, R = np.linalg.qr(W_b * w[:, None])
         y = Q.T @ (tau * w)
@@ -129,20 +132,20 @@ def consistent_estimate(im: IdentModel, W_b: np.ndarray | None = None,
     P = len(im.names)
     friction = np.arange(ns, P - n)  # viscous and Coulomb: physical ones are >= 0
 
-    def unpack(x: np.ndarray) -> np.ndarray:
+    def unpack(x: FloatArray) -> FloatArray:
         theta = np.empty(P)
         for b in range(n):
             theta[10 * b:10 * b + 10] = theta_of_phi(x[10 * b:10 * b + 10])
         theta[ns:] = x[ns:]
         return theta
 
-    def residual(x: np.ndarray) -> np.ndarray:
+    def residual(x: FloatArray) -> FloatArray:
         theta = unpack(x)
         return np.concatenate([R @ (im.K @ theta) - y, reg * (theta[:ns] - prior[:ns])])
 
     RK = R @ im.K
 
-    def jacobian(x: np.ndarray) -> np.ndarray:
+    def jacobian(x: FloatArray) -> FloatArray:
         dtheta = np.zeros((P, P))  # block diagonal: body b's θ depends on its φ only
         for b in range(n):
             sl = slice(10 * b, 10 * b + 10)
@@ -164,7 +167,7 @@ def consistent_estimate(im: IdentModel, W_b: np.ndarray | None = None,
                               str(sol.message), int(sol.nfev))
 
 
-def _dtheta_dphi(phi: np.ndarray, step: float = 1e-6) -> np.ndarray:
+def _dtheta_dphi(phi: FloatArray, step: float = 1e-6) -> FloatArray:
     """(10, 10) ∂θ/∂φ of one body by central differences (θ(φ) is a smooth polynomial-exp)."""
     out = np.empty((10, 10))
     for k in range(10):

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from ..derive.arrays import FloatArray
+
 
 @dataclass(frozen=True)
 class Estimate:
@@ -31,15 +33,15 @@ class Estimate:
     """
 
     method: str
-    theta: np.ndarray
-    std: np.ndarray
-    cov: np.ndarray
-    residual_rms: np.ndarray
-    sigma: np.ndarray
-    noise: np.ndarray
+    theta: FloatArray
+    std: FloatArray
+    cov: FloatArray
+    residual_rms: FloatArray
+    sigma: FloatArray
+    noise: FloatArray
 
 
-def _solve(W: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _solve(W: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray]:
     """(θ, (WᵀW)⁻¹) by QR of W with columns scaled to unit norm."""
     scale = np.linalg.norm(W, axis=0)
     scale[scale == 0] = 1.0
@@ -50,14 +52,14 @@ def _solve(W: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return theta, inv
 
 
-def joint_noise(rss: np.ndarray, N: int, r: int) -> np.ndarray:
+def joint_noise(rss: FloatArray, N: int, r: int) -> FloatArray:
     """(n,) per-joint noise σ from residual sums of squares ``rss`` (n,) over N samples with
     r parameters fitted (r / n degrees of freedom charged to each joint)."""
     n = len(rss)
     return np.sqrt(np.maximum(rss, 0.0) / max(N - r / n, 1.0))
 
 
-def ols(W: np.ndarray, tau: np.ndarray, n: int) -> Estimate:
+def ols(W: FloatArray, tau: FloatArray, n: int) -> Estimate:
     """Ordinary least squares on stacked rows W (N n, r), τ (N n,), n joints."""
     theta, inv = _solve(W, tau)
     res = (tau - W @ theta).reshape(-1, n)
@@ -69,7 +71,7 @@ def ols(W: np.ndarray, tau: np.ndarray, n: int) -> Estimate:
                     joint_noise(np.sum(res ** 2, 0), len(res), W.shape[1]))
 
 
-def wls(W: np.ndarray, tau: np.ndarray, n: int) -> Estimate:
+def wls(W: FloatArray, tau: FloatArray, n: int) -> Estimate:
     """Weighted least squares: OLS, then rows of joint j weighted by 1 / σ_j."""
     first = ols(W, tau, n)
     N = W.shape[0] // n

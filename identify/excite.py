@@ -17,10 +17,12 @@ respects every limit.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.optimize
 
+from ..derive.arrays import FloatArray
 from ..derive.errors import OptionError
 from .regression import IdentModel
 
@@ -28,6 +30,8 @@ DEFAULT_ACCELERATION = 8.0
 """rad/s² (m/s²) limit where none is given: URDF has no acceleration limits."""
 DEFAULT_VELOCITY = 2.0
 """rad/s (m/s) where the URDF gives no velocity limit."""
+Bases = tuple[FloatArray, FloatArray, FloatArray]
+"""(N, 2H) matrices giving q - q0, q̇, q̈ of one joint from its (a, b) (:func:`_basis`)."""
 
 
 @dataclass(frozen=True)
@@ -41,16 +45,16 @@ class Fourier:
     """
 
     base_hz: float
-    q0: np.ndarray
-    a: np.ndarray
-    b: np.ndarray
+    q0: FloatArray
+    a: FloatArray
+    b: FloatArray
 
     @property
     def period(self) -> float:
         """Seconds."""
         return 1.0 / self.base_hz
 
-    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def sample(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(q, q̇, q̈), each (N, n), at times ``t`` (N,) in seconds."""
         H = self.a.shape[1]
         w = 2 * np.pi * self.base_hz * np.arange(1, H + 1)  # (H,)
@@ -60,7 +64,7 @@ class Fourier:
         ddq = (-s * w) @ self.a.T + (c * w) @ self.b.T
         return q, dq, ddq
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """JSON-ready coefficients."""
         return {"base_hz": self.base_hz, "harmonics": int(self.a.shape[1]),
                 "q0": self.q0.tolist(), "a": self.a.tolist(), "b": self.b.tolist(),
@@ -73,14 +77,14 @@ class Limits:
     """Per-joint limits with margins applied: positions (lo, hi), |q̇| ≤ vel, |q̈| ≤ acc and
     |τ| ≤ effort (N m or N; inf where the URDF gives none) for the nominal torques."""
 
-    lo: np.ndarray
-    hi: np.ndarray
-    vel: np.ndarray
-    acc: np.ndarray
-    effort: np.ndarray | None = None
+    lo: FloatArray
+    hi: FloatArray
+    vel: FloatArray
+    acc: FloatArray
+    effort: FloatArray | None = None
 
-    def violation(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray,
-                  tau: np.ndarray | None = None) -> float:
+    def violation(self, q: FloatArray, dq: FloatArray, ddq: FloatArray,
+                  tau: FloatArray | None = None) -> float:
         """Largest excess over any limit (≤ 0 when all hold); τ (N, n) if given."""
         worst = max(np.max(q - self.hi), np.max(self.lo - q),
                     np.max(np.abs(dq) - self.vel), np.max(np.abs(ddq) - self.acc))
@@ -129,25 +133,25 @@ class Excitation:
     cond_results: tuple[float, ...] = ()
 
 
-def _basis(base_hz: float, H: int, t: np.ndarray):
+def _basis(base_hz: float, H: int, t: FloatArray) -> Bases:
     """Matrices (N, 2H) giving q - q0, q̇, q̈ of one joint from its (a, b)."""
     w = 2 * np.pi * base_hz * np.arange(1, H + 1)
     s, c = np.sin(np.outer(t, w)), np.cos(np.outer(t, w))
     return (np.hstack([s / w, -c / w]), np.hstack([c, s]), np.hstack([-s * w, c * w]))
 
 
-def _split(x: np.ndarray, n: int, H: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _split(x: FloatArray, n: int, H: int) -> tuple[FloatArray, FloatArray, FloatArray]:
     return x[:n], x[n:n + n * H].reshape(n, H), x[n + n * H:].reshape(n, H)
 
 
-def cond_wb(im: IdentModel, traj: Fourier, t: np.ndarray) -> float:
+def cond_wb(im: IdentModel, traj: Fourier, t: FloatArray) -> float:
     """cond(W_b) of the base regressor stacked over times ``t``
     (:data:`identify.regression.COND_DEFINITION`)."""
     s = np.linalg.svd(im.stack_base(*traj.sample(t)), compute_uv=False)
     return float(s[0] / s[-1]) if s[-1] > 0 else np.inf
 
 
-def nominal_torque(im: IdentModel, traj: Fourier, t: np.ndarray) -> np.ndarray:
+def nominal_torque(im: IdentModel, traj: Fourier, t: FloatArray) -> FloatArray:
     """(N, n) torques of the model's own (URDF) parameters along ``traj`` at ``t``."""
     return (im.stack(*traj.sample(t)) @ im.theta_urdf).reshape(len(t), im.nv)
 
@@ -168,7 +172,7 @@ class _Problem:
     """log cond(W_b) and the nominal torques on a grid, with exact gradients (AD + SVD)."""
 
     def __init__(self, im: IdentModel, limits: Limits, base_hz: float, H: int,
-                 t: np.ndarray) -> None:
+                 t: FloatArray) -> None:
         from .sensitivity import Sensitivity
 
         self.im, self.limits, self.base_hz, self.H, self.t = im, limits, base_hz, H, t
@@ -178,12 +182,12 @@ class _Problem:
         self.P = self.sens.n_params  # Y's columns; the offsets follow in W_full
         self.cols = np.asarray(im.columns)
 
-    def traj(self, x: np.ndarray) -> Fourier:
+    def traj(self, x: FloatArray) -> Fourier:
         q0, a, b = _split(x, self.n, self.H)
         return Fourier(self.base_hz, q0.copy(), a.copy(), b.copy())
 
-    def _chain(self, gq: np.ndarray, gv: np.ndarray, ga: np.ndarray,
-               per_sample: bool = False) -> np.ndarray:
+    def _chain(self, gq: FloatArray, gv: FloatArray, ga: FloatArray,
+               per_sample: bool = False) -> FloatArray:
         """∂/∂x from derivatives along the samples' (q, q̇, q̈): (N, n) ones of a scalar
         summed over the samples, or (N, m, n) ones of m outputs per sample (per_sample)."""
         Bq, Bv, Ba = self.bases
@@ -195,7 +199,7 @@ class _Problem:
                                ab[..., :H].reshape(*lead, -1),
                                ab[..., H:].reshape(*lead, -1)], axis=-1)
 
-    def log_cond(self, x: np.ndarray) -> tuple[float, np.ndarray]:
+    def log_cond(self, x: FloatArray) -> tuple[float, FloatArray]:
         """(log cond(W_b), its gradient): dσ = uᵀ dW v for the extreme singular pairs."""
         q, dq, ddq = self.traj(x).sample(self.t)
         U, S, Vt = np.linalg.svd(self.im.stack_base(q, dq, ddq), full_matrices=False)
@@ -209,22 +213,26 @@ class _Problem:
             grad += sign * self._chain(*g) / S[k]
         return float(np.log(S[0] / S[-1])), grad
 
-    def effort(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def effort(self, x: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(slack ≥ 0 where |τ| ≤ effort, its Jacobian) on the joints with an effort limit:
         2 N m rows, m those joints."""
         q, dq, ddq = self.traj(x).sample(self.t)
         tau = nominal_torque(self.im, self.traj(x), self.t)  # (N, n)
         J = self.sens.torque_jacobian(q, dq, ddq)  # (N, n, 3 n)
-        n, has = self.n, np.isfinite(self.limits.effort)
-        D = self._chain(*(J[:, has, k * n:(k + 1) * n] for k in range(3)), per_sample=True)
-        eff = self.limits.effort[None, has]
+        effort = self.limits.effort
+        if effort is None:  # optimize adds the effort constraints only with effort limits
+            raise ValueError("the limits have no effort limits")
+        n, has = self.n, np.isfinite(effort)
+        gq, gv, ga = (J[:, has, k * n:(k + 1) * n] for k in range(3))
+        D = self._chain(gq, gv, ga, per_sample=True)
+        eff = effort[None, has]
         slack = np.concatenate([(eff - tau[:, has]).ravel(), (eff + tau[:, has]).ravel()])
         D = D.reshape(-1, D.shape[-1])
         return slack, np.vstack([-D, D])
 
 
 def optimize(im: IdentModel, limits: Limits, base_hz: float = 0.1, harmonics: int = 5,
-             seed: int = 0, grid: int = 120, sample_t: np.ndarray | None = None,
+             seed: int = 0, grid: int = 120, sample_t: FloatArray | None = None,
              maxiter: int = 100, starts: int = 1) -> Excitation:
     """Minimize log cond(W_b) over one period subject to ``limits`` on a grid.
 
@@ -253,7 +261,8 @@ def optimize(im: IdentModel, limits: Limits, base_hz: float = 0.1, harmonics: in
     t = np.arange(grid) / (grid * base_hz)
     prob = _Problem(im, limits, base_hz, H, t)
     A, ub = _constraints(n, H, prob.bases, limits)
-    cons = [{"type": "ineq", "fun": lambda x: ub - A @ x, "jac": lambda x: -A}]
+    # Any: scipy-stubs type a constraint's "fun" as scalar-valued; SLSQP takes vectors
+    cons: list[Any] = [{"type": "ineq", "fun": lambda x: ub - A @ x, "jac": lambda x: -A}]
     if limits.effort is not None and np.any(np.isfinite(limits.effort)):
         cons.append({"type": "ineq", "fun": lambda x: prob.effort(x)[0],
                      "jac": lambda x: prob.effort(x)[1]})
@@ -277,8 +286,8 @@ def optimize(im: IdentModel, limits: Limits, base_hz: float = 0.1, harmonics: in
                       tuple(r[1] for r in runs), tuple(r[0] for r in runs))
 
 
-def _within(im: IdentModel, x: np.ndarray, n: int, H: int, limits: Limits, base_hz: float,
-            times: np.ndarray) -> np.ndarray:
+def _within(im: IdentModel, x: FloatArray, n: int, H: int, limits: Limits, base_hz: float,
+            times: FloatArray) -> FloatArray:
     """x shrunk about q0 until every sampled time respects the kinematic limits (exactly,
     they are linear) and the nominal torques' effort limits (by steps of 2 %)."""
     x = _shrunk(x, n, H, limits, _basis(base_hz, H, times), x[:n])
@@ -293,7 +302,7 @@ def _within(im: IdentModel, x: np.ndarray, n: int, H: int, limits: Limits, base_
     return x
 
 
-def _constraints(n: int, H: int, bases, limits: Limits) -> tuple[np.ndarray, np.ndarray]:
+def _constraints(n: int, H: int, bases: Bases, limits: Limits) -> tuple[FloatArray, FloatArray]:
     """A x ≤ ub for lo ≤ q ≤ hi, |q̇| ≤ vel, |q̈| ≤ acc on the grid."""
     Bq, Bv, Ba = bases
     N = Bq.shape[0]
@@ -312,7 +321,8 @@ def _constraints(n: int, H: int, bases, limits: Limits) -> tuple[np.ndarray, np.
     return np.vstack(rows), np.concatenate(ub)
 
 
-def _shrunk(x: np.ndarray, n: int, H: int, limits: Limits, bases, q0: np.ndarray) -> np.ndarray:
+def _shrunk(x: FloatArray, n: int, H: int, limits: Limits, bases: Bases,
+            q0: FloatArray) -> FloatArray:
     """x with its oscillation scaled about ``q0`` so that every limit holds on the bases."""
     Bq, Bv, Ba = bases
     _, a, b = _split(x, n, H)

@@ -14,14 +14,15 @@ from __future__ import annotations
 import numpy as np
 import scipy.signal
 
+from ..derive.arrays import FloatArray
 from ..derive.errors import OptionError
 
 DEFAULT_CUTOFF_HZ = 10.0
 DEFAULT_ORDER = 4
 
 
-def lowpass(t: np.ndarray, x: np.ndarray, cutoff_hz: float = DEFAULT_CUTOFF_HZ,
-            order: int = DEFAULT_ORDER) -> np.ndarray:
+def lowpass(t: FloatArray, x: FloatArray, cutoff_hz: float = DEFAULT_CUTOFF_HZ,
+            order: int = DEFAULT_ORDER) -> FloatArray:
     """Zero-phase Butterworth low-pass of (N, k) samples ``x`` at uniform times ``t`` (s)."""
     dt = _step(t)
     nyquist = 0.5 / dt
@@ -32,8 +33,8 @@ def lowpass(t: np.ndarray, x: np.ndarray, cutoff_hz: float = DEFAULT_CUTOFF_HZ,
     return scipy.signal.sosfiltfilt(sos, x, axis=0)
 
 
-def derivatives(t: np.ndarray, q: np.ndarray, cutoff_hz: float = DEFAULT_CUTOFF_HZ,
-                order: int = DEFAULT_ORDER) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def derivatives(t: FloatArray, q: FloatArray, cutoff_hz: float = DEFAULT_CUTOFF_HZ,
+                order: int = DEFAULT_ORDER) -> tuple[FloatArray, FloatArray, FloatArray]:
     """(filtered q, q̇, q̈), each (N, n), from (N, n) positions at uniform times (s)."""
     qf = lowpass(t, q, cutoff_hz, order)
     dt = _step(t)
@@ -42,7 +43,7 @@ def derivatives(t: np.ndarray, q: np.ndarray, cutoff_hz: float = DEFAULT_CUTOFF_
     return qf, dq, ddq
 
 
-def _step(t: np.ndarray) -> float:
+def _step(t: FloatArray) -> float:
     dt = np.diff(t)
     if dt.size == 0 or not np.all(dt > 0):
         raise OptionError("t", "not increasing", "give strictly increasing sample times")

@@ -26,11 +26,15 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
+from ..derive.arrays import FloatArray, IndexArray
 from . import filtering
 from .errors import LogError
 
@@ -53,19 +57,19 @@ class MotionLog:
     """
 
     path: str
-    t: np.ndarray
-    q: np.ndarray
-    tau: np.ndarray | None
-    dq: np.ndarray | None = None
-    ddq: np.ndarray | None = None
-    lines: np.ndarray | None = None
+    t: FloatArray
+    q: FloatArray
+    tau: FloatArray | None
+    dq: FloatArray | None = None
+    ddq: FloatArray | None = None
+    lines: IndexArray | None = None
 
     def where(self, k: int) -> str:
         """Sample ``k`` as errors name it: ``line 12 (sample 10)`` or ``sample 10``."""
         return where(self.lines, k)
 
 
-def where(lines: np.ndarray | None, k: int) -> str:
+def where(lines: IndexArray | None, k: int) -> str:
     """Sample ``k`` of a log with CSV ``lines`` (None for an ``.npz``), as errors name it."""
     return f"sample {k}" if lines is None else f"line {int(lines[k])} (sample {k})"
 
@@ -85,11 +89,11 @@ class Samples:
         trimmed: samples dropped at each end.
     """
 
-    t: np.ndarray
-    q: np.ndarray
-    dq: np.ndarray
-    ddq: np.ndarray
-    tau: np.ndarray
+    t: FloatArray
+    q: FloatArray
+    dq: FloatArray
+    ddq: FloatArray
+    tau: FloatArray
     filtered: bool
     cutoff_hz: float | None
     trimmed: int
@@ -162,7 +166,7 @@ def samples(log: MotionLog, cutoff_hz: float = filtering.DEFAULT_CUTOFF_HZ,
     return Samples(log.t[keep], q[keep], dq[keep], ddq[keep], tau[keep], True, cutoff_hz, trim)
 
 
-def csv_text(joint_names, t: np.ndarray, **signals: np.ndarray) -> str:
+def csv_text(joint_names: Sequence[str], t: FloatArray, **signals: FloatArray) -> str:
     """CSV text of a log in the format :func:`read_log` reads.
 
     Args:
@@ -182,14 +186,16 @@ def csv_text(joint_names, t: np.ndarray, **signals: np.ndarray) -> str:
 _SEPARATORS = (",", ";", "\t")
 
 
-def _read_csv(path: Path, joint_names, required) -> dict[str, np.ndarray]:
+def _read_csv(path: Path, joint_names: Sequence[str],
+              required: tuple[str, ...]) -> dict[str, NDArray[Any]]:
     try:
         with path.open(newline="", encoding="utf-8") as fh:
             first = fh.readline()
             sep = max(_SEPARATORS, key=first.count)
             fh.seek(0)
             reader = csv.reader(fh, delimiter=sep)
-            rows, lines = [], []
+            rows: list[list[str]] = []
+            lines: list[int] = []
             for row in reader:
                 rows.append(row)
                 lines.append(reader.line_num)
@@ -220,7 +226,7 @@ def _read_csv(path: Path, joint_names, required) -> dict[str, np.ndarray]:
                            f"give {k}_<joint> for every joint or for none")
     keep = [r for r in range(1, len(rows)) if any(cell.strip() for cell in rows[r])]
     body = [rows[r] for r in keep]
-    out: dict[str, np.ndarray] = {"lines": np.array([lines[r] for r in keep], dtype=int)}
+    out: dict[str, NDArray[Any]] = {"lines": np.array([lines[r] for r in keep], dtype=int)}
     for name in wanted + [f"{k}_{j}" for k in optional for j in joint_names]:
         col = index[name]
         values = np.empty(len(body))
@@ -255,7 +261,8 @@ def _is_number(text: str) -> bool:
     return True
 
 
-def _read_npz(path: Path, joint_names, required) -> dict[str, np.ndarray]:
+def _read_npz(path: Path, joint_names: Sequence[str],
+              required: tuple[str, ...]) -> dict[str, NDArray[Any]]:
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: np.asarray(data[k]) for k in data.files}

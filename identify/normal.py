@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from ..derive.arrays import FloatArray, IndexArray
 from .estimate import Estimate, joint_noise
 from .regression import IdentModel
 
@@ -27,14 +28,14 @@ CHUNK = 2048
 class NormalEquations:
     """Per-joint sums over N samples: G (n, r, r), b (n, r), tt (n,) and N."""
 
-    G: np.ndarray
-    b: np.ndarray
-    tt: np.ndarray
+    G: FloatArray
+    b: FloatArray
+    tt: FloatArray
     N: int
 
 
-def normal_equations(im: IdentModel, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray,
-                     tau: np.ndarray, chunk: int = CHUNK) -> NormalEquations:
+def normal_equations(im: IdentModel, q: FloatArray, dq: FloatArray, ddq: FloatArray,
+                     tau: FloatArray, chunk: int = CHUNK) -> NormalEquations:
     """Accumulate W_jᵀ W_j, W_jᵀ τ_j and τ_jᵀ τ_j over (N, n) samples in chunks."""
     n, N, r = im.nv, len(q), len(im.columns)
     p = im.model.n_params
@@ -55,7 +56,7 @@ def normal_equations(im: IdentModel, q: np.ndarray, dq: np.ndarray, ddq: np.ndar
     return NormalEquations(G, b, tt, N)
 
 
-def _row_structure(im: IdentModel, cols: np.ndarray, states: int = 16) -> list[np.ndarray]:
+def _row_structure(im: IdentModel, cols: IndexArray, states: int = 16) -> list[IndexArray]:
     """Per joint j, the base columns that are not structurally zero in joint j's row (a
     body's parameters reach only its ancestors' joints): from seeded random states, where
     an entry that is not identically zero is non-zero with probability 1."""
@@ -65,7 +66,7 @@ def _row_structure(im: IdentModel, cols: np.ndarray, states: int = 16) -> list[n
     return [np.flatnonzero(full[j] > 0) for j in range(n)]
 
 
-def _solve(G: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _solve(G: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray]:
     """(θ, G⁻¹) by Cholesky of the column-scaled Gram matrix."""
     scale = np.sqrt(np.diag(G))
     scale[scale == 0] = 1.0
@@ -83,9 +84,10 @@ def cond_normal(ne: NormalEquations) -> float:
     return float(np.sqrt(ev[-1] / ev[0])) if ev[0] > 0 else float("inf")
 
 
-def _rss(ne: NormalEquations, theta: np.ndarray) -> np.ndarray:
+def _rss(ne: NormalEquations, theta: FloatArray) -> FloatArray:
     """(n,) Σ over samples of (τ_j − W_j θ)²."""
-    return ne.tt - 2 * ne.b @ theta + np.einsum("r,jrs,s->j", theta, ne.G, theta)
+    quadratic: FloatArray = np.einsum("r,jrs,s->j", theta, ne.G, theta)
+    return ne.tt - 2 * ne.b @ theta + quadratic
 
 
 def ols_normal(ne: NormalEquations) -> Estimate:
@@ -113,7 +115,7 @@ def wls_normal(ne: NormalEquations) -> Estimate:
                     joint_noise(rss, N, r))
 
 
-def weighted_factor(ne: NormalEquations, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def weighted_factor(ne: NormalEquations, weights: FloatArray) -> tuple[FloatArray, FloatArray]:
     """(R, y) with RᵀR = Σ_j w_j² G_j and Rᵀy = Σ_j w_j² b_j, ``weights`` (n,) per joint:
     the R and Qᵀτ of a QR of the weighted W_b (up to row signs), for the consistent fit."""
     w2 = np.asarray(weights, dtype=float) ** 2
@@ -121,8 +123,8 @@ def weighted_factor(ne: NormalEquations, weights: np.ndarray) -> tuple[np.ndarra
     return R, scipy.linalg.solve_triangular(R, w2 @ ne.b, trans="T")
 
 
-def predict(im: IdentModel, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray,
-            theta_full: np.ndarray, chunk: int = CHUNK) -> np.ndarray:
+def predict(im: IdentModel, q: FloatArray, dq: FloatArray, ddq: FloatArray,
+            theta_full: FloatArray, chunk: int = CHUNK) -> FloatArray:
     """(N, n) torques W_full θ_full, assembled chunk by chunk (W is never held whole)."""
     n, N, p = im.nv, len(q), im.model.n_params
     out = np.empty((N, n))
@@ -134,7 +136,7 @@ def predict(im: IdentModel, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray,
     return out
 
 
-def embed(im: IdentModel, theta_base: np.ndarray) -> np.ndarray:
+def embed(im: IdentModel, theta_base: FloatArray) -> FloatArray:
     """θ_full with θ_b at the base columns and 0 elsewhere: W_full embed(θ_b) = W_b θ_b."""
     theta = np.zeros(len(im.names))
     theta[list(im.columns)] = theta_base

@@ -9,10 +9,13 @@ parameters are θ_b = K θ_full with W_b = W_full[:, columns] (:func:`base_map`,
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from ..derive.arrays import FloatArray
 from ..derive.loader import CompiledModel
 from ..derive.params import base_parameters
 from .errors import ModelError
@@ -39,9 +42,9 @@ class IdentModel:
 
     model: CompiledModel
     names: tuple[str, ...]
-    theta_urdf: np.ndarray
+    theta_urdf: FloatArray
     columns: tuple[int, ...]
-    K: np.ndarray
+    K: FloatArray
     base_names: tuple[str, ...]
 
     @property
@@ -54,18 +57,19 @@ class IdentModel:
         """10 n standard inertial parameters (the first entries of θ_full)."""
         return 10 * self.model.nv
 
-    def stack(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+    def stack(self, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray:
         """W_full (N n, P) for (N, n) samples: Y(q, q̇, q̇, q̈) rows, then the offsets."""
         n, N = self.nv, len(q)
         Y = self.model.regressor_batch(q, dq, dq, ddq).reshape(N * n, -1)
         return np.hstack([Y, np.tile(np.eye(n), (N, 1))])
 
-    def stack_base(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+    def stack_base(self, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray:
         """W_b (N n, r): the base columns of :meth:`stack`."""
         return self.stack(q, dq, ddq)[:, list(self.columns)]
 
 
-def armature_estimates(im: IdentModel, est: Estimate, theta_full: np.ndarray) -> dict:
+def armature_estimates(im: IdentModel, est: Estimate,
+                       theta_full: FloatArray) -> dict[str, dict[str, Any]]:
     """Each joint's armature I_a (kg m² or kg) from a base-parameter estimate, if separable.
 
     I_a,j is separable when one base parameter is I_a,j alone (a row of K equal to the unit
@@ -79,7 +83,7 @@ def armature_estimates(im: IdentModel, est: Estimate, theta_full: np.ndarray) ->
         {joint: {"separable", "base" (names), "value", "std" (None unless separable),
         "consistent"}}; {} without armature columns.
     """
-    out = {}
+    out: dict[str, dict[str, Any]] = {}
     for joint in im.model.joint_names:
         name = f"{joint}.Ia"
         if name not in im.names:
@@ -121,10 +125,11 @@ class _FullRegressor:
     def __init__(self, model: CompiledModel) -> None:
         self.model = model
 
-    def map(self, N: int):
+    def map(self, N: int) -> Callable[..., FloatArray]:
         n = self.model.nv
 
-        def call(q, dq, v, a):  # (n, N) inputs; (n, P N) blocks side by side
+        def call(q: FloatArray, dq: FloatArray, v: FloatArray,
+                 a: FloatArray) -> FloatArray:  # (n, N) inputs; (n, P N) blocks side by side
             Y = self.model.regressor_batch(q.T, dq.T, v.T, a.T)
             full = np.concatenate([Y, np.broadcast_to(np.eye(n), (N, n, n))], axis=2)
             return np.hstack(list(full))

@@ -3,23 +3,27 @@
 from __future__ import annotations
 
 import io
+from collections.abc import Sequence
+from typing import Any
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from ..derive.arrays import FloatArray  # noqa: E402
 
 
-def _png(fig) -> bytes:
+def _png(fig: Figure) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100, metadata={"Software": None})
     plt.close(fig)
     return buf.getvalue()
 
 
-def torque_figure(t: np.ndarray, measured: np.ndarray, predicted: dict[str, np.ndarray],
-                  joints, title: str) -> bytes:
+def torque_figure(t: FloatArray, measured: FloatArray, predicted: dict[str, FloatArray],
+                  joints: Sequence[str], title: str) -> bytes:
     """Measured vs predicted torque per joint: t (N,) s, (N, n) N m, one curve per method."""
     n = measured.shape[1]
     fig, axes = plt.subplots(n, 1, figsize=(7, 1.6 * n + 0.8), sharex=True, squeeze=False)
@@ -35,7 +39,7 @@ def torque_figure(t: np.ndarray, measured: np.ndarray, predicted: dict[str, np.n
     return _png(fig)
 
 
-def residual_figure(residual: np.ndarray, joints) -> bytes:
+def residual_figure(residual: FloatArray, joints: Sequence[str]) -> bytes:
     """Histogram of the (N, n) torque residuals per joint (N m)."""
     fig, ax = plt.subplots(figsize=(7, 3.2))
     for j in range(residual.shape[1]):
@@ -47,7 +51,7 @@ def residual_figure(residual: np.ndarray, joints) -> bytes:
     return _png(fig)
 
 
-def report_md(doc: dict, figures: list[str]) -> str:
+def report_md(doc: dict[str, Any], figures: list[str]) -> str:
     """Markdown summary of an estimates document."""
     lines = [f"# Identification of {doc['model']['name']}", "",
              f"Log `{doc['log']['path']}`: {doc['log']['samples']} samples used"

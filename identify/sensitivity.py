@@ -16,6 +16,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from ..derive.arrays import FloatArray
 from ..derive.loader import CompiledModel
 
 
@@ -36,7 +37,7 @@ class Sensitivity:
         tau = Y @ ca.DM(np.asarray(model.theta, dtype=float))
         self._torque = ca.Function("torque_jac", [q, dq, a], [ca.jacobian(tau, x)])
         self.nv, self.n_params = n, P
-        self._maps: dict = {}
+        self._maps: dict[tuple[str, int], ca.Function] = {}
 
     def _mapped(self, which: str, N: int) -> ca.Function:
         key = (which, N)
@@ -45,17 +46,18 @@ class Sensitivity:
             self._maps[key] = f.map(N)
         return self._maps[key]
 
-    def bilinear(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, u: np.ndarray,
-                 w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def bilinear(self, q: FloatArray, dq: FloatArray, ddq: FloatArray, u: FloatArray,
+                 w: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(∂/∂q, ∂/∂q̇, ∂/∂q̈), each (N, n), of Σ_k u_kᵀ Y_k w; u (N, n), w (P,)."""
         N, n = q.shape
         g = np.asarray(self._mapped("bilinear", N)(q.T, dq.T, ddq.T, u.T,
                                                    np.repeat(w[:, None], N, axis=1)))
         return g[:n].T, g[n:2 * n].T, g[2 * n:].T
 
-    def torque_jacobian(self, q: np.ndarray, dq: np.ndarray,
-                        ddq: np.ndarray) -> np.ndarray:
+    def torque_jacobian(self, q: FloatArray, dq: FloatArray,
+                        ddq: FloatArray) -> FloatArray:
         """(N, n, 3 n) ∂τ_k/∂(q_k, q̇_k, q̈_k) at the model's θ."""
         N, n = q.shape
         J = np.asarray(self._mapped("torque", N)(q.T, dq.T, ddq.T))  # (n, 3 n N)
-        return J.reshape(n, N, 3 * n).transpose(1, 0, 2)
+        out: FloatArray = J.reshape(n, N, 3 * n).transpose(1, 0, 2)
+        return out

@@ -17,10 +17,11 @@ import numpy as np
 from lxml import etree
 
 from ..derive._xmlcheck import read_urdf_xml
+from ..derive.arrays import FloatArray
 from .regression import IdentModel
 
 
-def body_of(theta: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+def body_of(theta: FloatArray) -> tuple[float, FloatArray, FloatArray]:
     """(mass kg, COM (3,) m, inertia about the COM (3, 3) kg m²) of one body's (10,) θ."""
     m = float(theta[0])
     c = np.asarray(theta[1:4]) / m
@@ -29,18 +30,18 @@ def body_of(theta: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
     return m, c, i_o - m * (c @ c * np.eye(3) - np.outer(c, c))
 
 
-def identified_urdf(im: IdentModel, theta: np.ndarray) -> bytes:
+def identified_urdf(im: IdentModel, theta: FloatArray) -> bytes:
     """The URDF bytes of the model's ``source.urdf`` with θ_full ``theta`` (consistent)."""
     _, root = read_urdf_xml(im.model.source_urdf)
     joints = im.model.manifest.joints
     bodies = {j.link for j in joints}
-    parent_joint = {j.find("child").get("link"): j for j in root.findall("joint")}
+    parent_joint = {_link(j, "child"): j for j in root.findall("joint")}
     links = {link.get("name"): link for link in root.findall("link")}
     for name, link in links.items():  # fixed descendants of a body: merged into it
         node = name
         while node not in bodies and node in parent_joint \
                 and parent_joint[node].get("type") == "fixed":
-            node = parent_joint[node].find("parent").get("link")
+            node = _link(parent_joint[node], "parent")
         if node in bodies and node != name:
             for el in link.findall("inertial"):
                 link.remove(el)
@@ -67,7 +68,13 @@ def identified_urdf(im: IdentModel, theta: np.ndarray) -> bytes:
     return etree.tostring(root, xml_declaration=True, encoding="utf-8") + b"\n"
 
 
-def _set_inertial(link, theta: np.ndarray) -> None:
+def _link(joint: etree._Element, end: str) -> str | None:
+    """The link of a joint's ``<parent>`` or ``<child>`` (derive checked that both exist)."""
+    el = joint.find(end)
+    return None if el is None else el.get("link")
+
+
+def _set_inertial(link: etree._Element, theta: FloatArray) -> None:
     m, c, ic = body_of(theta)
     for el in link.findall("inertial"):
         link.remove(el)
