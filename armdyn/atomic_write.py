@@ -21,6 +21,9 @@ from pathlib import Path
 from .derive.errors import OutputWriteError
 from .outputs import Claim, as_bytes, file_hashes, lock_file, locked, marker_files, real_path
 
+_FROM_CHECK = "armdyn_from_check"
+"""Attribute marking an OSError of the check, which write_folder lets through unchanged."""
+
 
 def _check_marker(files: Mapping[str, str | bytes], marker: str) -> None:
     """A programming error unless ``files[marker]`` lists exactly the other files."""
@@ -86,7 +89,7 @@ def write_folder(target: str | os.PathLike[str], files: dict[str, str | bytes],
     try:
         _write_folder(spec, files, check, claimed)
     except OSError as err:
-        if getattr(err, "armdyn_from_check", False):
+        if getattr(err, _FROM_CHECK, False):
             raise
         reason = err.strerror or type(err).__name__
         raise OutputWriteError(target, f"cannot be written ({reason}); check the output "
@@ -95,7 +98,7 @@ def write_folder(target: str | os.PathLike[str], files: dict[str, str | bytes],
 
 
 def _write_folder(spec: Claim, files: dict[str, str | bytes],
-                  check: Callable[[Path], None] | None, claimed: bool) -> None:
+                  check: Callable[[Path], object] | None, claimed: bool) -> None:
     real = spec.real
     real.parent.mkdir(parents=True, exist_ok=True)
     with _sigterm_as_exit():
@@ -112,7 +115,7 @@ def _write_folder(spec: Claim, files: dict[str, str | bytes],
                 try:
                     check(tmp)
                 except OSError as err:
-                    err.armdyn_from_check = True
+                    setattr(err, _FROM_CHECK, True)
                     raise
             with _signals_deferred():  # the two renames of the swap happen together
                 if claimed:
@@ -154,11 +157,12 @@ def _signals_deferred() -> Iterator[Callable[[], bool]]:
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
-        for s in got:
-            if callable(previous[s]):
-                previous[s](s, None)  # e.g. KeyboardInterrupt, or SystemExit for SIGTERM
-            elif previous[s] == signal.SIG_DFL:
-                os.kill(os.getpid(), s)
+        for signum in got:
+            handler = previous[signal.Signals(signum)]
+            if callable(handler):
+                handler(signum, None)  # e.g. KeyboardInterrupt, or SystemExit for SIGTERM
+            elif handler == signal.SIG_DFL:
+                os.kill(os.getpid(), signum)
 
 
 def _swap(tmp: Path, spec: Claim) -> None:

@@ -215,7 +215,7 @@ def _obstacle(real: Path, marker: str, force: bool, identity: Identity | None,
         return None  # an empty folder: nothing can be lost
     doc = _marker_doc(real, marker)
     listed = None if doc is None else _listed(doc, marker, entries, legacy)
-    if listed is None:
+    if doc is None or listed is None:
         return plain(f"is a folder armdyn did not write (no {marker} with armdyn's "
                      "signature)")
     extra = tuple(e for e in entries
@@ -290,7 +290,7 @@ def _marker_doc(folder: Path, marker: str) -> dict | None:
 
 
 def _listed(doc: dict, marker: str, entries: list[str],
-            legacy: Legacy | None) -> dict[str, str | None] | None:
+            legacy: Legacy | None) -> Mapping[str, str | None] | None:
     """File -> sha256 armdyn recorded (None where it recorded no hash), or None if the
     marker is not armdyn's for this kind of output."""
     files = marker_files(doc)

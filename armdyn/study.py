@@ -73,7 +73,7 @@ def _fresh_model(stack: contextlib.ExitStack, force: bool = False) -> tuple[Path
         note = f"derived generated/{name}"
     else:  # site-packages is not ours to write: a private copy for this run
         tmp = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="armdyn-study-")))
-        folder = derive(urdf, out=tmp, name=name, label=label).folder
+        folder = derive(urdf, out=tmp, name=name, label=label).folder_path
         note = (f"the installed generated/{name} is stale; derived a fresh copy into {folder} "
                 "for this run (the installation is left as it is)")
     return folder, run_checks(folder), note

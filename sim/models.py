@@ -114,7 +114,8 @@ def locked_folder(folder: Path, joints: Sequence[str], where: object) -> Path:
     from .errors import ScenarioError
 
     _, root = read_urdf_xml(folder / "source.urdf")
-    movable = {j.get("name"): j for j in root.findall("joint") if j.get("type") != "fixed"}
+    movable = {joint: j for j in root.findall("joint")
+               if j.get("type") != "fixed" and (joint := j.get("name")) is not None}
     for i, name in enumerate(joints):
         if name not in movable:
             raise ScenarioError(where, f"lock[{i}]", f"{name!r} is no movable joint of the "

@@ -11,7 +11,7 @@ Slotine-Li's gains per parameter likewise (:func:`gamma_values`).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 
@@ -248,7 +248,7 @@ def _initial(path: object, init: object) -> InitialName | GivenInitial:
     if init not in INITIAL:
         raise ScenarioError(path, "initial", f"{init!r}: use {', '.join(INITIAL)} or "
                             '{"q": [...], "dq": [...]}')
-    return cast(InitialName, init)
+    return init
 
 
 def _noise(path: object, value: object) -> NoiseSettings:

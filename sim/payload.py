@@ -72,8 +72,9 @@ def link_placements(model: CompiledModel) -> dict[str, Placement]:
     for j in root.findall("joint"):
         child = j.find("child")
         parent = j.find("parent")
-        if child is not None and parent is not None:
-            joints[child.get("link")] = (j, parent.get("link"))
+        name = None if child is None else child.get("link")
+        if name is not None and parent is not None:
+            joints[name] = (j, parent.get("link"))
     body_of = {b.link: i for i, b in enumerate(model.manifest.joints)}
     out: dict[str, Placement] = {}
     for link in joints:

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from ..derive.arrays import FloatArray
 from ..derive.loader import CompiledModel
 from ..derive.manifest_fields import Joint
 from .trajectory import Sinusoids
@@ -278,7 +279,7 @@ class JointRoom:
 
 def reference_from_limits(joints: Sequence[JointRoom], kind: str, fraction: float,
                           omega: float = 1.0, velocity_fraction: float = 0.5,
-                          offset: Sequence[float] | None = None,
+                          offset: Sequence[float] | FloatArray | None = None,
                           hold: Sequence[str] = ()) -> Sinusoids:
     """Sinusoids that stay within every joint's position and velocity limits.
 
