@@ -39,6 +39,7 @@ def _check_marker(files: Mapping[str, str | bytes], marker: str) -> None:
 @contextlib.contextmanager
 def _sigterm_as_exit() -> Iterator[None]:
     """Turn SIGTERM into SystemExit so that cleanup code runs."""
+
     def handler(signum, frame):  # noqa: ARG001
         raise SystemExit(128 + signum)
 
@@ -53,9 +54,15 @@ def _sigterm_as_exit() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def write_folder(target: str | os.PathLike[str], files: dict[str, str | bytes],
-                 check: Callable[[Path], object] | None = None, *, marker: str,
-                 force: bool = False, held: Claim | None = None) -> Path:
+def write_folder(
+    target: str | os.PathLike[str],
+    files: dict[str, str | bytes],
+    check: Callable[[Path], object] | None = None,
+    *,
+    marker: str,
+    force: bool = False,
+    held: Claim | None = None,
+) -> Path:
     """Atomically replace folder ``target`` with exactly ``files``, if armdyn may.
 
     Args:
@@ -92,13 +99,19 @@ def write_folder(target: str | os.PathLike[str], files: dict[str, str | bytes],
         if getattr(err, _FROM_CHECK, False):
             raise
         reason = err.strerror or type(err).__name__
-        raise OutputWriteError(target, f"cannot be written ({reason}); check the output "
-                               "folder's permissions and free space") from err
+        raise OutputWriteError(
+            target,
+            f"cannot be written ({reason}); check the output folder's permissions and free space",
+        ) from err
     return target
 
 
-def _write_folder(spec: Claim, files: dict[str, str | bytes],
-                  check: Callable[[Path], object] | None, claimed: bool) -> None:
+def _write_folder(
+    spec: Claim,
+    files: dict[str, str | bytes],
+    check: Callable[[Path], object] | None,
+    claimed: bool,
+) -> None:
     real = spec.real
     real.parent.mkdir(parents=True, exist_ok=True)
     with _sigterm_as_exit():

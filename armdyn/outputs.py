@@ -58,26 +58,39 @@ def output_marker(kind: str, files: Mapping[str, str | bytes]) -> dict:
     """
     if kind not in KINDS:
         raise ValueError(f"unknown output kind {kind!r}")
-    return {"signature": SIGNATURE, "kind": kind, "format": MARKER_FORMAT,
-            "files": file_hashes(files)}
+    return {
+        "signature": SIGNATURE,
+        "kind": kind,
+        "format": MARKER_FORMAT,
+        "files": file_hashes(files),
+    }
 
 
 def marker_files(data: object) -> dict[str, str] | None:
     """The files listed by a parsed marker file, or None if it lacks a valid signature block."""
     block = data.get(MARKER_KEY) if isinstance(data, dict) else None
-    if not (isinstance(block, dict) and block.get("signature") == SIGNATURE
-            and block.get("format") == MARKER_FORMAT and block.get("kind") in KINDS):
+    if not (
+        isinstance(block, dict)
+        and block.get("signature") == SIGNATURE
+        and block.get("format") == MARKER_FORMAT
+        and block.get("kind") in KINDS
+    ):
         return None
     files = block.get("files")
-    if not (isinstance(files, dict) and all(isinstance(k, str) and isinstance(v, str)
-                                            for k, v in files.items())):
+    if not (
+        isinstance(files, dict)
+        and all(isinstance(k, str) and isinstance(v, str) for k, v in files.items())
+    ):
         return None
     return files
 
 
 MARKER_KINDS: dict[str, tuple[str, ...]] = {
-    "manifest.json": ("generated",), "metrics.json": ("simulation", "study"),
-    "estimates.json": ("identification",), "excitation.json": ("excitation",)}
+    "manifest.json": ("generated",),
+    "metrics.json": ("simulation", "study"),
+    "estimates.json": ("identification",),
+    "excitation.json": ("excitation",),
+}
 """The kinds an output folder with each marker file may hold: ``armdyn simulate`` may
 replace a study's folder, never a generated one."""
 
@@ -111,8 +124,14 @@ class Claim:
             raise OutputInTheWayError(self.target, *found)
 
 
-def ensure_replaceable(target: str | os.PathLike[str], marker: str, *, force: bool = False,
-                       identity: Identity | None = None, legacy: Legacy | None = None) -> None:
+def ensure_replaceable(
+    target: str | os.PathLike[str],
+    marker: str,
+    *,
+    force: bool = False,
+    identity: Identity | None = None,
+    legacy: Legacy | None = None,
+) -> None:
     """Refuse, before any work, an output path that armdyn may not replace.
 
     Args:
@@ -133,8 +152,14 @@ def ensure_replaceable(target: str | os.PathLike[str], marker: str, *, force: bo
 
 
 @contextlib.contextmanager
-def claim(target: str | os.PathLike[str], marker: str, *, force: bool = False,
-          identity: Identity | None = None, legacy: Legacy | None = None) -> Iterator[Claim]:
+def claim(
+    target: str | os.PathLike[str],
+    marker: str,
+    *,
+    force: bool = False,
+    identity: Identity | None = None,
+    legacy: Legacy | None = None,
+) -> Iterator[Claim]:
     """Hold ``target`` for a writer from the check to the swap: :func:`ensure_replaceable`
     under the output's lock, which :func:`write_folder` given the claim keeps until its
     swap. A second writer of the same path waits (after a first check, so that a refusal
@@ -160,8 +185,9 @@ def locked(target: Path, before_wait: Callable[[], None] | None = None) -> Itera
         # O_NOFOLLOW and no truncation: a planted symlink cannot make us clobber another file
         fd = os.open(lock, os.O_WRONLY | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o666)
     except OSError as err:
-        raise OutputWriteError(lock, f"cannot be written ({err.strerror}); set ARMDYN_CACHE "
-                               "to a writable folder") from err
+        raise OutputWriteError(
+            lock, f"cannot be written ({err.strerror}); set ARMDYN_CACHE to a writable folder"
+        ) from err
     with os.fdopen(fd, "w") as fh:
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -185,9 +211,11 @@ _Obstacle = tuple[str, tuple[str, ...], tuple[str, ...], str]
 """(what is in the way, extra entries, changed files, hint) for OutputInTheWayError."""
 
 
-def _obstacle(real: Path, marker: str, force: bool, identity: Identity | None,
-              legacy: Legacy | None) -> _Obstacle | None:
+def _obstacle(
+    real: Path, marker: str, force: bool, identity: Identity | None, legacy: Legacy | None
+) -> _Obstacle | None:
     """What makes ``real`` unreplaceable, or None."""
+
     def plain(text: str) -> _Obstacle:
         return text, (), (), OutputInTheWayError.MOVE_AWAY
 
@@ -205,8 +233,7 @@ def _obstacle(real: Path, marker: str, force: bool, identity: Identity | None,
     with contextlib.suppress(OSError):
         cwd = Path.cwd().resolve()
         if real == cwd or real in cwd.parents:
-            return plain("is the working folder or one of its ancestors (give a folder "
-                         "below it)")
+            return plain("is the working folder or one of its ancestors (give a folder below it)")
     try:
         entries = sorted(os.listdir(real))
     except OSError as err:
@@ -216,21 +243,32 @@ def _obstacle(real: Path, marker: str, force: bool, identity: Identity | None,
     doc = _marker_doc(real, marker)
     listed = None if doc is None else _listed(doc, marker, entries, legacy)
     if doc is None or listed is None:
-        return plain(f"is a folder armdyn did not write (no {marker} with armdyn's "
-                     "signature)")
-    extra = tuple(e for e in entries
-                  if (e != marker and e not in listed) or not _is_regular(real / e))
+        return plain(f"is a folder armdyn did not write (no {marker} with armdyn's signature)")
+    extra = tuple(
+        e for e in entries if (e != marker and e not in listed) or not _is_regular(real / e)
+    )
     if extra:
-        return (f"is an armdyn output folder that also holds entries armdyn did not write: "
-                f"{_names(extra)}", extra, (), OutputInTheWayError.MOVE_AWAY)
+        return (
+            f"is an armdyn output folder that also holds entries armdyn did not write: "
+            f"{_names(extra)}",
+            extra,
+            (),
+            OutputInTheWayError.MOVE_AWAY,
+        )
     if force:
         return None
-    changed = tuple(sorted(name for name, sha in listed.items()
-                           if sha is not None and _sha256(real / name) != sha))
+    changed = tuple(
+        sorted(
+            name for name, sha in listed.items() if sha is not None and _sha256(real / name) != sha
+        )
+    )
     if changed:
-        return (f"is an armdyn output folder whose {_names(changed)} changed since armdyn "
-                "wrote it", (), changed, "nothing was changed: move the changed files away, "
-                "or pass --force to replace them")
+        return (
+            f"is an armdyn output folder whose {_names(changed)} changed since armdyn wrote it",
+            (),
+            changed,
+            "nothing was changed: move the changed files away, or pass --force to replace them",
+        )
     found = identity(doc) if identity is not None else None
     if found is not None:
         return found[0], (), (), found[1]
@@ -269,9 +307,14 @@ def _parent_obstacle(real: Path) -> str | None:
 
 
 def _type_name(mode: int) -> str:
-    for test, name in ((stat.S_ISREG, "a regular file"), (stat.S_ISCHR, "a character device"),
-                       (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a FIFO"),
-                       (stat.S_ISSOCK, "a socket"), (stat.S_ISDIR, "a folder")):
+    for test, name in (
+        (stat.S_ISREG, "a regular file"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISSOCK, "a socket"),
+        (stat.S_ISDIR, "a folder"),
+    ):
         if test(mode):
             return name
     return "a special file"
@@ -289,8 +332,9 @@ def _marker_doc(folder: Path, marker: str) -> dict | None:
     return data if isinstance(data, dict) else None
 
 
-def _listed(doc: dict, marker: str, entries: list[str],
-            legacy: Legacy | None) -> Mapping[str, str | None] | None:
+def _listed(
+    doc: dict, marker: str, entries: list[str], legacy: Legacy | None
+) -> Mapping[str, str | None] | None:
     """File -> sha256 armdyn recorded (None where it recorded no hash), or None if the
     marker is not armdyn's for this kind of output."""
     files = marker_files(doc)
@@ -314,8 +358,10 @@ def lock_file(target: Path) -> Path:
     try:
         lock.parent.mkdir(parents=True, exist_ok=True)
     except OSError as err:
-        raise OutputWriteError(lock.parent, f"cannot be written ({err.strerror}); set "
-                               "ARMDYN_CACHE to a writable folder") from err
+        raise OutputWriteError(
+            lock.parent,
+            f"cannot be written ({err.strerror}); set ARMDYN_CACHE to a writable folder",
+        ) from err
     return lock
 
 

@@ -22,8 +22,9 @@ def data_root() -> Path:
             return root
     from .derive.errors import GeneratedCodeError
 
-    raise GeneratedCodeError(_PACKAGE, "is an armdyn installation without its packaged "
-                             "robots; reinstall armdyn")
+    raise GeneratedCodeError(
+        _PACKAGE, "is an armdyn installation without its packaged robots; reinstall armdyn"
+    )
 
 
 def is_checkout() -> bool:
@@ -61,7 +62,10 @@ def resolve_target(target: str | os.PathLike[str]) -> Path:
         return packaged_generated(str(target))
     from .derive.errors import GeneratedCodeError
 
-    raise GeneratedCodeError(target, f"no such file or folder (looked at {path.absolute()}) "
-                             "and no packaged robot of that name; give a URDF file, a folder "
-                             f"DIR/NAME written by `armdyn derive` or a packaged robot "
-                             f"({', '.join(names)})")
+    raise GeneratedCodeError(
+        target,
+        f"no such file or folder (looked at {path.absolute()}) "
+        "and no packaged robot of that name; give a URDF file, a folder "
+        f"DIR/NAME written by `armdyn derive` or a packaged robot "
+        f"({', '.join(names)})",
+    )

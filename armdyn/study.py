@@ -74,8 +74,10 @@ def _fresh_model(stack: contextlib.ExitStack, force: bool = False) -> tuple[Path
     else:  # site-packages is not ours to write: a private copy for this run
         tmp = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="armdyn-study-")))
         folder = derive(urdf, out=tmp, name=name, label=label).folder_path
-        note = (f"the installed generated/{name} is stale; derived a fresh copy into {folder} "
-                "for this run (the installation is left as it is)")
+        note = (
+            f"the installed generated/{name} is stale; derived a fresh copy into {folder} "
+            "for this run (the installation is left as it is)"
+        )
     return folder, run_checks(folder), note
 
 
@@ -99,13 +101,20 @@ def run(args: argparse.Namespace) -> int:
             return 1
         print("[3/4] simulate all scenarios", flush=True)
         stand_in = {str(packaged.packaged_generated(packaged.PAPER_ROBOT)): load(folder)}
-        files, doc = run_study(resolve("all"), progress=sys.stderr, figures=True,
-                               models=stand_in, jobs=sim_cli.jobs(args))
+        files, doc = run_study(
+            resolve("all"),
+            progress=sys.stderr,
+            figures=True,
+            models=stand_in,
+            jobs=sim_cli.jobs(args),
+        )
     files["report.md"] = report_markdown(table, doc, files, note)
     write_outputs(out, files, doc, kind="study", force=force)  # metrics.json signs report.md
     sim_cli.report_divergence(doc)
-    print(f"[4/4] wrote {out}: report.md, metrics.json, {len(doc['runs'])} runs "
-          f"({len(diverged(doc))} diverged)")
+    print(
+        f"[4/4] wrote {out}: report.md, metrics.json, {len(doc['runs'])} runs "
+        f"({len(diverged(doc))} diverged)"
+    )
     return exit_code(doc, getattr(args, "fail_on_diverge", False))
 
 
@@ -126,32 +135,52 @@ def _swept(run: dict) -> str:
 
 def report_markdown(table: str, doc: dict, files: dict[str, bytes | str], note: str) -> str:
     """``report.md``: the verify table, one row per run, the figures (links into OUT only)."""
-    lines = ["# armdyn study report", "", f"## Verify generated/{packaged.PAPER_ROBOT}", "",
-             note + ".", "", "```", table, "```", "", "## Runs", "",
-             "Errors in rad per joint (rms_tail: RMS over the last half of the run); peak "
-             "torque in N m per joint; each run's trajectories are in the .npz named.", "",
-             "| scenario | controller | swept | L | rms_tail (rad) | max_abs (rad) | "
-             "peak torque (N m) | rho_hat final | file |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "# armdyn study report",
+        "",
+        f"## Verify generated/{packaged.PAPER_ROBOT}",
+        "",
+        note + ".",
+        "",
+        "```",
+        table,
+        "```",
+        "",
+        "## Runs",
+        "",
+        "Errors in rad per joint (rms_tail: RMS over the last half of the run); peak "
+        "torque in N m per joint; each run's trajectories are in the .npz named.",
+        "",
+        "| scenario | controller | swept | L | rms_tail (rad) | max_abs (rad) | "
+        "peak torque (N m) | rho_hat final | file |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in doc["runs"]:
         gain = "fuzzy" if r["L"] is None else f"{r['L']:g}"
         head = f"| {r['scenario']} | {r['controller']} | {_swept(r)} | {gain} |"
         link = f"[{r['file']}]({r['file']})"
         if r["rms_tail"] is None:
             cause = r.get("cause") or {}
-            lines.append(f"{head} diverged at t = {r['diverged_at']:.3f} s "
-                         f"({cause.get('cause', 'unknown')}) | | | | {link} |")
+            lines.append(
+                f"{head} diverged at t = {r['diverged_at']:.3f} s "
+                f"({cause.get('cause', 'unknown')}) | | | | {link} |"
+            )
             continue
-        lines.append(f"{head} {_cells(r['rms_tail'], '.2e')} | {_cells(r['max_abs'], '.2e')} | "
-                     f"{_cells(r['peak_torque'], '.0f')} | {r['rho_hat_final']:.3g} | {link} |")
+        lines.append(
+            f"{head} {_cells(r['rms_tail'], '.2e')} | {_cells(r['max_abs'], '.2e')} | "
+            f"{_cells(r['peak_torque'], '.0f')} | {r['rho_hat_final']:.3g} | {link} |"
+        )
     figures = sorted(f for f in files if f.endswith(".png"))
     if figures:
         lines += ["", "## Figures", ""]
         for f in figures:
             lines += [f"![{f[:-4]}]({f})", ""]
         lines.pop()
-    lines += ["", "Settings and discussion: docs/controller.md and docs/results.md of armdyn's "
-              "source repository (not installed with the package)."]
+    lines += [
+        "",
+        "Settings and discussion: docs/controller.md and docs/results.md of armdyn's "
+        "source repository (not installed with the package).",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -159,8 +188,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Adds ``--out``, ``--jobs`` and ``--fail-on-diverge``."""
     from .sim.cli import add_run_options
 
-    parser.add_argument("--out", default="out", metavar="DIR",
-                        help="output folder, replaced as a whole (default: out)")
+    parser.add_argument(
+        "--out",
+        default="out",
+        metavar="DIR",
+        help="output folder, replaced as a whole (default: out)",
+    )
     add_run_options(parser)
 
 

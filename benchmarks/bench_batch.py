@@ -69,13 +69,13 @@ def bench(robot: str, samples: int, folder: Path, repeat: int = 5) -> dict:
     W = np.empty((samples * n, p))
     t_armdyn = _best_s(lambda: model.regressor_batch(q, dq, dq, a, out=W, threads=1), repeat)
     threads = _batch_threads(None, samples)
-    t_threads = _best_s(lambda: model.regressor_batch(q, dq, dq, a, out=W, threads=threads),
-                        repeat)
+    t_threads = _best_s(lambda: model.regressor_batch(q, dq, dq, a, out=W, threads=threads), repeat)
     base = load(derive(urdf, out=folder / "base", options=DeriveOptions(params="base")))
     W_b = np.empty((samples * n, base.n_params))
     t_base = _best_s(lambda: base.regressor_batch(q, dq, dq, a, out=W_b, threads=1), repeat)
     t_base_threads = _best_s(
-        lambda: base.regressor_batch(q, dq, dq, a, out=W_b, threads=threads), repeat)
+        lambda: base.regressor_batch(q, dq, dq, a, out=W_b, threads=threads), repeat
+    )
 
     pm = pin.buildModelFromUrdf(str(urdf))
     pd = pm.createData()
@@ -83,7 +83,7 @@ def bench(robot: str, samples: int, folder: Path, repeat: int = 5) -> dict:
 
     def python_loop() -> None:
         for k in range(samples):
-            W_pin[k * n:(k + 1) * n] = pin.computeJointTorqueRegressor(pm, pd, q[k], dq[k], a[k])
+            W_pin[k * n : (k + 1) * n] = pin.computeJointTorqueRegressor(pm, pd, q[k], dq[k], a[k])
 
     t_python = _best_s(python_loop, 1)
     chunk = CHUNK
@@ -92,7 +92,7 @@ def bench(robot: str, samples: int, folder: Path, repeat: int = 5) -> dict:
     def chunked() -> None:
         for s in range(0, samples, chunk):
             e = min(samples, s + chunk)
-            model.regressor_batch(q[s:e], dq[s:e], dq[s:e], a[s:e], out=buf[:e - s])
+            model.regressor_batch(q[s:e], dq[s:e], dq[s:e], a[s:e], out=buf[: e - s])
 
     t_chunked = _best_s(chunked, repeat)
     im = ident_model(model)
@@ -102,20 +102,34 @@ def bench(robot: str, samples: int, folder: Path, repeat: int = 5) -> dict:
 
     cxx = run(urdf, None, callgrind=False, functions=("regressor",), blocks=21)
     t_cxx = cxx["functions"]["pinocchio_regressor"][HEADLINE] * 1e-9 * samples
-    return {"robot": robot, "samples": samples, "nv": n, "n_params": p,
-            "armdyn_batch_s": t_armdyn, "pinocchio_cxx_loop_s": t_cxx, "threads": threads,
-            "armdyn_batch_threads_s": t_threads, "base_n_params": base.n_params,
-            "armdyn_base_batch_s": t_base, "armdyn_base_batch_threads_s": t_base_threads,
-            "ratio_threads_vs_cxx": t_threads / t_cxx, "ratio_base_vs_cxx": t_base / t_cxx,
-            "ratio_base_threads_vs_cxx": t_base_threads / t_cxx,
-            "ratio_base_threads_vs_python": t_base_threads / t_python,
-            "pinocchio_python_loop_s": t_python, "armdyn_chunked_no_W_s": t_chunked,
-            "normal_equations_s": t_normal, "base_columns": len(im.columns),
-            "ratio_vs_cxx": t_armdyn / t_cxx, "ratio_vs_python": t_armdyn / t_python,
-            "max_rel_difference_W": worst, "load_average": os.getloadavg()[0],
-            "ratio_chunked_vs_cxx": t_chunked / t_cxx,
-            "ratio_chunked_vs_python": t_chunked / t_python,
-            "ratio_normal_vs_cxx": t_normal / t_cxx}
+    return {
+        "robot": robot,
+        "samples": samples,
+        "nv": n,
+        "n_params": p,
+        "armdyn_batch_s": t_armdyn,
+        "pinocchio_cxx_loop_s": t_cxx,
+        "threads": threads,
+        "armdyn_batch_threads_s": t_threads,
+        "base_n_params": base.n_params,
+        "armdyn_base_batch_s": t_base,
+        "armdyn_base_batch_threads_s": t_base_threads,
+        "ratio_threads_vs_cxx": t_threads / t_cxx,
+        "ratio_base_vs_cxx": t_base / t_cxx,
+        "ratio_base_threads_vs_cxx": t_base_threads / t_cxx,
+        "ratio_base_threads_vs_python": t_base_threads / t_python,
+        "pinocchio_python_loop_s": t_python,
+        "armdyn_chunked_no_W_s": t_chunked,
+        "normal_equations_s": t_normal,
+        "base_columns": len(im.columns),
+        "ratio_vs_cxx": t_armdyn / t_cxx,
+        "ratio_vs_python": t_armdyn / t_python,
+        "max_rel_difference_W": worst,
+        "load_average": os.getloadavg()[0],
+        "ratio_chunked_vs_cxx": t_chunked / t_cxx,
+        "ratio_chunked_vs_python": t_chunked / t_python,
+        "ratio_normal_vs_cxx": t_normal / t_cxx,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -130,27 +144,50 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(r, indent=2))
         return 0
-    print(f"W for {r['samples']} {r['robot']} samples ({r['samples'] * r['nv']} x "
-          f"{r['n_params']}); W agrees with Pinocchio's to {r['max_rel_difference_W']:.1e}")
+    print(
+        f"W for {r['samples']} {r['robot']} samples ({r['samples'] * r['nv']} x "
+        f"{r['n_params']}); W agrees with Pinocchio's to {r['max_rel_difference_W']:.1e}"
+    )
     rows = [
-        ("C++ loop, computeJointTorqueRegressor", r["pinocchio_cxx_loop_s"],
-         "the per-call time x N, results not stored: a lower bound"),
-        ("armdyn regressor_batch, 1 thread", r["armdyn_batch_s"],
-         f"ratio {r['ratio_vs_cxx']:.3f} vs C++ (bar <= 0.25), "
-         f"{r['ratio_vs_python']:.4f} vs Python (bar <= 0.01)"),
-        (f"armdyn regressor_batch, {r['threads']} threads", r["armdyn_batch_threads_s"],
-         f"ratio {r['ratio_threads_vs_cxx']:.3f} vs C++"),
-        (f"base W_b ({r['base_n_params']} columns), 1 thread", r["armdyn_base_batch_s"],
-         f"ratio {r['ratio_base_vs_cxx']:.3f} vs C++"),
-        (f"base W_b, {r['threads']} threads", r["armdyn_base_batch_threads_s"],
-         f"ratio {r['ratio_base_threads_vs_cxx']:.3f} vs C++, "
-         f"{r['ratio_base_threads_vs_python']:.4f} vs Python"),
+        (
+            "C++ loop, computeJointTorqueRegressor",
+            r["pinocchio_cxx_loop_s"],
+            "the per-call time x N, results not stored: a lower bound",
+        ),
+        (
+            "armdyn regressor_batch, 1 thread",
+            r["armdyn_batch_s"],
+            f"ratio {r['ratio_vs_cxx']:.3f} vs C++ (bar <= 0.25), "
+            f"{r['ratio_vs_python']:.4f} vs Python (bar <= 0.01)",
+        ),
+        (
+            f"armdyn regressor_batch, {r['threads']} threads",
+            r["armdyn_batch_threads_s"],
+            f"ratio {r['ratio_threads_vs_cxx']:.3f} vs C++",
+        ),
+        (
+            f"base W_b ({r['base_n_params']} columns), 1 thread",
+            r["armdyn_base_batch_s"],
+            f"ratio {r['ratio_base_vs_cxx']:.3f} vs C++",
+        ),
+        (
+            f"base W_b, {r['threads']} threads",
+            r["armdyn_base_batch_threads_s"],
+            f"ratio {r['ratio_base_threads_vs_cxx']:.3f} vs C++, "
+            f"{r['ratio_base_threads_vs_python']:.4f} vs Python",
+        ),
         ("Python loop, pin.computeJointTorqueRegressor", r["pinocchio_python_loop_s"], ""),
-        (f"armdyn in {CHUNK}-sample chunks, no W", r["armdyn_chunked_no_W_s"],
-         f"ratio {r['ratio_chunked_vs_cxx']:.3f} vs C++, "
-         f"{r['ratio_chunked_vs_python']:.4f} vs Python"),
-        ("normal equations (W_b^T W_b per joint)", r["normal_equations_s"],
-         f"ratio {r['ratio_normal_vs_cxx']:.3f} vs C++"),
+        (
+            f"armdyn in {CHUNK}-sample chunks, no W",
+            r["armdyn_chunked_no_W_s"],
+            f"ratio {r['ratio_chunked_vs_cxx']:.3f} vs C++, "
+            f"{r['ratio_chunked_vs_python']:.4f} vs Python",
+        ),
+        (
+            "normal equations (W_b^T W_b per joint)",
+            r["normal_equations_s"],
+            f"ratio {r['ratio_normal_vs_cxx']:.3f} vs C++",
+        ),
     ]
     for label, seconds, note in rows:
         print(f"  {label:<46} {seconds * 1e3:9.1f} ms   {note}")

@@ -32,8 +32,7 @@ from benchmarks.harness import method, run  # noqa: E402
 from benchmarks.timing import HEADLINE  # noqa: E402
 from helpers import example_robot_urdf  # noqa: E402
 
-ROBOTS = [("arm3", ROOT / "urdf" / "arm3.urdf"), ("ur5", "ur5_robot.urdf"),
-          ("panda", "panda.urdf")]
+ROBOTS = [("arm3", ROOT / "urdf" / "arm3.urdf"), ("ur5", "ur5_robot.urdf"), ("panda", "panda.urdf")]
 FUNCTIONS = ("coriolis", "mass_matrix")
 
 
@@ -61,24 +60,41 @@ def _main() -> int:
         for robot, urdf in ROBOTS:
             path = urdf if isinstance(urdf, Path) else example_robot_urdf(urdf)
             folder = derive(path, out=Path(tmp_s) / "gen").folder
-            res = run(path, folder, callgrind=not args.no_callgrind, functions=FUNCTIONS,
-                      library_flags="-O3", pinocchio=not args.no_pinocchio, repeat=args.repeat)
+            res = run(
+                path,
+                folder,
+                callgrind=not args.no_callgrind,
+                functions=FUNCTIONS,
+                library_flags="-O3",
+                pinocchio=not args.no_pinocchio,
+                repeat=args.repeat,
+            )
             rows.append((robot, res))
             print(f"{robot}: {res['ratios']}", file=sys.stderr)
     n1, n2 = CALLGRIND_CALLS
-    lines = [f"Measured {datetime.date.today()} on {_cpu()}, {method(rows[0][1])}; library "
-             f"{' '.join(rows[0][1]['library_flags'])}; instructions by callgrind "
-             f"({n2} - {n1} calls).", "",
-             "| robot | armdyn C ns | M ns | C/M time | C instr | M instr | C/M instr "
-             "| Pinocchio C ns | crba ns | C/crba time | C instr | crba instr | C/crba instr |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        f"Measured {datetime.date.today()} on {_cpu()}, {method(rows[0][1])}; library "
+        f"{' '.join(rows[0][1]['library_flags'])}; instructions by callgrind "
+        f"({n2} - {n1} calls).",
+        "",
+        "| robot | armdyn C ns | M ns | C/M time | C instr | M instr | C/M instr "
+        "| Pinocchio C ns | crba ns | C/crba time | C instr | crba instr | C/crba instr |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for robot, res in rows:
         f = res["functions"]
-        cells = [robot] + [_ratio(f, "armdyn_coriolis", "armdyn_mass_matrix", key)
-                           for key in (HEADLINE, "instructions_per_call")]
-        cells += ([_ratio(f, "pinocchio_coriolis", "pinocchio_crba", key)
-                   for key in (HEADLINE, "instructions_per_call")]
-                  if "pinocchio_crba" in f else ["- | - | -"] * 2)
+        cells = [robot] + [
+            _ratio(f, "armdyn_coriolis", "armdyn_mass_matrix", key)
+            for key in (HEADLINE, "instructions_per_call")
+        ]
+        cells += (
+            [
+                _ratio(f, "pinocchio_coriolis", "pinocchio_crba", key)
+                for key in (HEADLINE, "instructions_per_call")
+            ]
+            if "pinocchio_crba" in f
+            else ["- | - | -"] * 2
+        )
         lines.append("| " + " | ".join(cells) + " |")
     print("\n".join(lines))
     return 0

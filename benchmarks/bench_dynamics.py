@@ -73,19 +73,35 @@ from helpers import example_robot_urdf  # noqa: E402
 ROBOTS = {"arm3": ROOT / "urdf" / "arm3.urdf", "ur5": "ur5_robot.urdf", "panda": "panda.urdf"}
 FLAGS = ("-O3", "-DNDEBUG")
 #: The shipped entry points timed (registry keys).
-SHIPPED = ("forward_dynamics", "torque_derivatives", "rnea_derivatives",
-           "forward_dynamics_derivatives", "mass_matrix", "torque")
+SHIPPED = (
+    "forward_dynamics",
+    "torque_derivatives",
+    "rnea_derivatives",
+    "forward_dynamics_derivatives",
+    "mass_matrix",
+    "torque",
+)
 CANDIDATES = ("fd_ltl", "fd_aba", "fdd_ad", "tdd_ad", "tdd_structured")
-PEERS = {"forward_dynamics": "pinocchio_aba", "torque_derivatives": "pinocchio_rnea_derivatives",
-         "rnea_derivatives": "pinocchio_rnea_derivatives",
-         "forward_dynamics_derivatives": "pinocchio_aba_derivatives",
-         "fd_ltl": "pinocchio_aba", "fd_aba": "pinocchio_aba",
-         "fdd_ad": "pinocchio_aba_derivatives",
-         "tdd_ad": "pinocchio_rnea_derivatives", "tdd_structured": "pinocchio_rnea_derivatives"}
+PEERS = {
+    "forward_dynamics": "pinocchio_aba",
+    "torque_derivatives": "pinocchio_rnea_derivatives",
+    "rnea_derivatives": "pinocchio_rnea_derivatives",
+    "forward_dynamics_derivatives": "pinocchio_aba_derivatives",
+    "fd_ltl": "pinocchio_aba",
+    "fd_aba": "pinocchio_aba",
+    "fdd_ad": "pinocchio_aba_derivatives",
+    "tdd_ad": "pinocchio_rnea_derivatives",
+    "tdd_structured": "pinocchio_rnea_derivatives",
+}
 """The Pinocchio kernel of each label whose registry row names none (``pinocchio=None``: the
 forward dynamics and the derivatives, so far) and of the candidates, which have no row."""
-PIN_LABELS = ("pinocchio_aba", "pinocchio_rnea_derivatives", "pinocchio_aba_derivatives",
-              "pinocchio_crba", "pinocchio_rnea")
+PIN_LABELS = (
+    "pinocchio_aba",
+    "pinocchio_rnea_derivatives",
+    "pinocchio_aba_derivatives",
+    "pinocchio_crba",
+    "pinocchio_rnea",
+)
 
 
 def versus(key: str) -> str:
@@ -99,15 +115,21 @@ def _candidates(urdf: Path) -> list[tuple[str, ca.Function, list[str]]]:
     ltl, aba = (build_model(tree, fd_method=m) for m in ("ltl", "aba"))
     q, dq, tau, theta = ltl.forward_dynamics.sx_in()
     ddq = ltl.forward_dynamics.call([q, dq, tau, theta])[0]
-    plain = ca.Function("fdd_ad", [q, dq, tau, theta],
-                        [ddq, *(ca.densify(ca.jacobian(ddq, x)) for x in (q, dq, tau))])
+    plain = ca.Function(
+        "fdd_ad",
+        [q, dq, tau, theta],
+        [ddq, *(ca.densify(ca.jacobian(ddq, x)) for x in (q, dq, tau))],
+    )
     fd_in, tau_in = ["q", "dq", "tau", "theta"], ["q", "dq", "v", "a", "theta"]
     # the two routes of NAME_torque_derivatives (it ships the one of fewer SX operations, split
     # into blocks from cemit.SPLIT_INSTRUCTIONS on), each here as one function
-    return [("fd_ltl", ltl.forward_dynamics, fd_in), ("fd_aba", aba.forward_dynamics, fd_in),
-            ("fdd_ad", plain, fd_in),
-            ("tdd_ad", torque_derivatives_function(ltl.torque), tau_in),
-            ("tdd_structured", ltl.structured_torque_derivatives, tau_in)]
+    return [
+        ("fd_ltl", ltl.forward_dynamics, fd_in),
+        ("fd_aba", aba.forward_dynamics, fd_in),
+        ("fdd_ad", plain, fd_in),
+        ("tdd_ad", torque_derivatives_function(ltl.torque), tau_in),
+        ("tdd_structured", ltl.structured_torque_derivatives, tau_in),
+    ]
 
 
 def _candidate_kernels(urdf: Path, name: str, out: Path) -> list[Kernel]:
@@ -117,14 +139,15 @@ def _candidate_kernels(urdf: Path, name: str, out: Path) -> list[Kernel]:
         outs = [f"o{k}" for k in range(fn.n_out())]
         defs.append(emit_function(_with_cse(fn), f"bench_{label}", inputs, outs, label)[1])
         sizes = tuple(fn.size1_out(k) * fn.size2_out(k) for k in range(fn.n_out()))
-        shape = (fn.size1_out(0),) if fn.size2_out(0) == 1 else (fn.size1_out(0),
-                                                                 fn.size2_out(0))
+        shape = (fn.size1_out(0),) if fn.size2_out(0) == 1 else (fn.size1_out(0), fn.size2_out(0))
         specs.append((label, inputs, sizes, shape))
     src = out / f"candidates_{name}.c"
     src.write_text("#include <math.h>\n" + "".join(defs))
     lib = shared_library(src, f"libcandidates_{name}.so", FLAGS)
-    return [Kernel(label, f"candidate {label}", shape, lib, f"bench_{label}", tuple(inputs),
-                   sizes) for label, inputs, sizes, shape in specs]
+    return [
+        Kernel(label, f"candidate {label}", shape, lib, f"bench_{label}", tuple(inputs), sizes)
+        for label, inputs, sizes, shape in specs
+    ]
 
 
 def _cell(x: float | None, fmt: str = "{:.0f}") -> str:
@@ -141,8 +164,9 @@ def main() -> int:
 
 def _main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--robots", nargs="+", default=["arm3", "ur5", "panda"],
-                        choices=sorted(ROBOTS))
+    parser.add_argument(
+        "--robots", nargs="+", default=["arm3", "ur5", "panda"], choices=sorted(ROBOTS)
+    )
     parser.add_argument("--no-callgrind", action="store_true")
     parser.add_argument("--no-candidates", action="store_true")
     parser.add_argument("--repeat", type=int, default=3)
@@ -156,8 +180,9 @@ def _main() -> int:
             path = urdf if isinstance(urdf, Path) else example_robot_urdf(urdf)
             with scratch_cache(tmp / f"cache-{robot}"):  # empty: the compile counts
                 t0 = time.perf_counter()
-                folder = derive(path, out=tmp / "gen",
-                                options=DeriveOptions(derivatives=True)).folder
+                folder = derive(
+                    path, out=tmp / "gen", options=DeriveOptions(derivatives=True)
+                ).folder
                 t1 = time.perf_counter()
                 load(folder)
                 t2 = time.perf_counter()
@@ -167,12 +192,24 @@ def _main() -> int:
             if not args.no_candidates:
                 kernels += _candidate_kernels(path, gen.name, tmp)
             kernels += [pinocchio_kernel(label) for label in PIN_LABELS]
-            res = measure(kernels, urdf=path, nv=gen.nv, nq=gen.nq, n_params=gen.n_params,
-                          theta=gen.theta, flags=FLAGS, callgrind=not args.no_callgrind,
-                          repeat=args.repeat)
+            res = measure(
+                kernels,
+                urdf=path,
+                nv=gen.nv,
+                nq=gen.nq,
+                n_params=gen.n_params,
+                theta=gen.theta,
+                flags=FLAGS,
+                callgrind=not args.no_callgrind,
+                repeat=args.repeat,
+            )
             c_kib = (folder / f"{folder.name}.c").stat().st_size / 1024
-            results[robot] = {"functions": res["functions"], "derive_compile_s": t1 - t0,
-                              "load_s": t2 - t1, "c_kib": c_kib}
+            results[robot] = {
+                "functions": res["functions"],
+                "derive_compile_s": t1 - t0,
+                "load_s": t2 - t1,
+                "c_kib": c_kib,
+            }
             print(f"{robot}: done", file=sys.stderr)
     if args.json:
         args.json.write_text(json.dumps(results, indent=1) + "\n")
@@ -182,11 +219,14 @@ def _main() -> int:
 
 def _table(results: dict, repeat: int) -> str:
     n1, n2 = CALLGRIND_CALLS
-    lines = [f"Measured {datetime.date.today()} on {_cpu()}, -O3 -DNDEBUG on both sides, one "
-             f"process per robot, all kernels in alternating blocks, the fastest block of "
-             f"{repeat} runs; instructions by callgrind ({n2} - {n1} calls).", "",
-             "| robot | armdyn | ns | instr | Pinocchio | ns | instr | time ratio | "
-             "instr ratio |", "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        f"Measured {datetime.date.today()} on {_cpu()}, -O3 -DNDEBUG on both sides, one "
+        f"process per robot, all kernels in alternating blocks, the fastest block of "
+        f"{repeat} runs; instructions by callgrind ({n2} - {n1} calls).",
+        "",
+        "| robot | armdyn | ns | instr | Pinocchio | ns | instr | time ratio | instr ratio |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for robot, r in results.items():
         f = r["functions"]
         for label, arm in f.items():
@@ -195,14 +235,18 @@ def _table(results: dict, repeat: int) -> str:
             key = label.removeprefix("armdyn_")
             pin = f[versus(key)]
             ia, ip = arm.get("instructions_per_call"), pin.get("instructions_per_call")
-            lines.append(f"| {robot} | {key} | {arm[HEADLINE]:.0f} | {_cell(ia)} | "
-                         f"{PINOCCHIO_FUNCTIONS[versus(key)]} | {pin[HEADLINE]:.0f} | "
-                         f"{_cell(ip)} | {arm[HEADLINE] / pin[HEADLINE]:.2f}x | "
-                         f"{_cell(ia / ip if ia and ip else None, '{:.2f}x')} |")
+            lines.append(
+                f"| {robot} | {key} | {arm[HEADLINE]:.0f} | {_cell(ia)} | "
+                f"{PINOCCHIO_FUNCTIONS[versus(key)]} | {pin[HEADLINE]:.0f} | "
+                f"{_cell(ip)} | {arm[HEADLINE] / pin[HEADLINE]:.2f}x | "
+                f"{_cell(ia / ip if ia and ip else None, '{:.2f}x')} |"
+            )
     lines.append("")
     for robot, r in results.items():
-        lines.append(f"{robot}: derive --derivatives + compile {r['derive_compile_s']:.1f} s, "
-                     f"load {r['load_s']:.2f} s, C {r['c_kib']:.0f} KiB")
+        lines.append(
+            f"{robot}: derive --derivatives + compile {r['derive_compile_s']:.1f} s, "
+            f"load {r['load_s']:.2f} s, C {r['c_kib']:.0f} KiB"
+        )
     return "\n".join(lines)
 
 

@@ -44,11 +44,13 @@ from benchmarks.machine import machine_line  # noqa: E402
 from benchmarks.timing import DEFAULT_BLOCKS, HEADLINE  # noqa: E402
 from helpers import example_robot_urdf  # noqa: E402
 
-ROBOTS = {"arm3": lambda: ROOT / "urdf" / "arm3.urdf",
-          "ur5": lambda: example_robot_urdf("ur5_robot.urdf"),
-          "panda": lambda: example_robot_urdf("panda.urdf"),
-          "baxter": lambda: example_robot_urdf("baxter.urdf"),
-          "talos": lambda: example_robot_urdf("talos_reduced.urdf")}
+ROBOTS = {
+    "arm3": lambda: ROOT / "urdf" / "arm3.urdf",
+    "ur5": lambda: example_robot_urdf("ur5_robot.urdf"),
+    "panda": lambda: example_robot_urdf("panda.urdf"),
+    "baxter": lambda: example_robot_urdf("baxter.urdf"),
+    "talos": lambda: example_robot_urdf("talos_reduced.urdf"),
+}
 FUNCTIONS = ("regressor", "mass_matrix", "coriolis", "torque")
 
 
@@ -68,14 +70,16 @@ def compile_cost(folder: Path, extra: tuple[str, ...], cache: Path) -> tuple[flo
     return wall, cpu, size
 
 
-def study(robot: str, variants: list[str], tmp: Path, repeat: int, compiles: int,
-          callgrind: bool) -> dict[str, dict]:
+def study(
+    robot: str, variants: list[str], tmp: Path, repeat: int, compiles: int, callgrind: bool
+) -> dict[str, dict]:
     """Per variant: compile costs and the harness's per-function results."""
     urdf = ROBOTS[robot]()
     folder = derive(urdf, out=tmp / "gen").folder
     extras = {v: tuple(v.split()) for v in variants}
-    out: dict[str, dict] = {v: {"wall": [], "cpu": [], "size": 0, "functions": {}}
-                            for v in variants}
+    out: dict[str, dict] = {
+        v: {"wall": [], "cpu": [], "size": 0, "functions": {}} for v in variants
+    }
     for k in range(compiles):
         for v in variants:
             wall, cpu, size = compile_cost(folder, extras[v], tmp / f"cache-{k}")
@@ -86,10 +90,19 @@ def study(robot: str, variants: list[str], tmp: Path, repeat: int, compiles: int
     timed = []
     for i, v in enumerate(variants):  # labels v0_regressor, v1_regressor, ...
         out[v]["library"] = shipped_library(gen, extras[v])
-        timed += [replace(entry_point_kernel(gen, fn, out[v]["library"]), label=f"v{i}_{fn}")
-                  for fn in FUNCTIONS]
-    res = measure(timed, nv=gen.nv, nq=gen.nq, n_params=gen.n_params, theta=gen.theta,
-                  callgrind=callgrind, repeat=repeat)
+        timed += [
+            replace(entry_point_kernel(gen, fn, out[v]["library"]), label=f"v{i}_{fn}")
+            for fn in FUNCTIONS
+        ]
+    res = measure(
+        timed,
+        nv=gen.nv,
+        nq=gen.nq,
+        n_params=gen.n_params,
+        theta=gen.theta,
+        callgrind=callgrind,
+        repeat=repeat,
+    )
     for i, v in enumerate(variants):
         for fn in FUNCTIONS:
             entry = res["functions"][f"v{i}_{fn}"]
@@ -98,9 +111,11 @@ def study(robot: str, variants: list[str], tmp: Path, repeat: int, compiles: int
                 out[v]["functions"][fn]["instr"] = entry["instructions_per_call"]
     name = gen.name
     for v in variants:
-        out[v]["same_code"] = {fn: _code(out[v]["library"], f"{name}_{fn}")
-                               == _code(out[variants[0]]["library"], f"{name}_{fn}")
-                               for fn in FUNCTIONS}
+        out[v]["same_code"] = {
+            fn: _code(out[v]["library"], f"{name}_{fn}")
+            == _code(out[variants[0]]["library"], f"{name}_{fn}")
+            for fn in FUNCTIONS
+        }
     return out
 
 
@@ -109,11 +124,17 @@ def _code(library: Path, symbol: str) -> list[str] | None:
     objdump = shutil.which("objdump")
     if objdump is None:
         return None
-    text = subprocess.run([objdump, "-d", "--no-show-raw-insn", str(library)],
-                          capture_output=True, text=True, check=True).stdout
+    text = subprocess.run(
+        [objdump, "-d", "--no-show-raw-insn", str(library)],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     body = text.split(f"<{symbol}>:\n", 1)[1].split("\n\n", 1)[0]
-    return [re.sub(r"0x[0-9a-f]+|[0-9a-f]{4,} <[^>]*>", "", line.split(":", 1)[1]).strip()
-            for line in body.splitlines()]
+    return [
+        re.sub(r"0x[0-9a-f]+|[0-9a-f]{4,} <[^>]*>", "", line.split(":", 1)[1]).strip()
+        for line in body.splitlines()
+    ]
 
 
 def table(results: dict[str, dict[str, dict]], variants: list[str]) -> list[str]:
@@ -122,36 +143,42 @@ def table(results: dict[str, dict[str, dict]], variants: list[str]) -> list[str]
     lines = [f"| robot | what | {base} | {alt} | {alt} / {base} |", "|---|---|---|---|---|"]
     for robot, res in results.items():
         b, a = res[base], res[alt]
-        rows = [("compile wall s (best)", min(b["wall"]), min(a["wall"]), "{:.2f}"),
-                ("compile CPU s (best)", min(b["cpu"]), min(a["cpu"]), "{:.2f}"),
-                ("library KiB", b["size"] / 1024, a["size"] / 1024, "{:.0f}")]
+        rows = [
+            ("compile wall s (best)", min(b["wall"]), min(a["wall"]), "{:.2f}"),
+            ("compile CPU s (best)", min(b["cpu"]), min(a["cpu"]), "{:.2f}"),
+            ("library KiB", b["size"] / 1024, a["size"] / 1024, "{:.0f}"),
+        ]
         for fn in FUNCTIONS:
             fb, fa = b["functions"][fn], a["functions"][fn]
             rows.append((f"{fn} ns", fb["ns"], fa["ns"], "{:.1f}"))
             if "instr" in fb and "instr" in fa:
                 rows.append((f"{fn} instructions", fb["instr"], fa["instr"], "{:,.0f}"))
         for what, x, y, fmt in rows:
-            lines.append(f"| {robot} | {what} | {fmt.format(x)} | {fmt.format(y)} | "
-                         f"{y / x:.2f}x |")
+            lines.append(f"| {robot} | {what} | {fmt.format(x)} | {fmt.format(y)} | {y / x:.2f}x |")
         same = [fn for fn, ok in a["same_code"].items() if ok]
-        lines.append(f"| {robot} | identical machine code ({alt} vs {base}) | | | "
-                     f"{', '.join(same) or 'none'} |")
+        lines.append(
+            f"| {robot} | identical machine code ({alt} vs {base}) | | | "
+            f"{', '.join(same) or 'none'} |"
+        )
     return lines
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", default="ur5,panda,baxter")
-    parser.add_argument("--variants", default="-O2,-O3",
-                        help="flags appended to the loader's CFLAGS, comma-separated; the "
-                        "first is the baseline (default -O2,-O3)")
+    parser.add_argument(
+        "--variants",
+        default="-O2,-O3",
+        help="flags appended to the loader's CFLAGS, comma-separated; the "
+        "first is the baseline (default -O2,-O3)",
+    )
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--compiles", type=int, default=3)
     parser.add_argument("--no-callgrind", action="store_true")
     argv = sys.argv[1:]
     for i, arg in enumerate(argv[:-1]):  # argparse would read "-O2,-O3" as an option
         if arg == "--variants":
-            argv[i:i + 2] = [f"--variants={argv[i + 1]}"]
+            argv[i : i + 2] = [f"--variants={argv[i + 1]}"]
             break
     args = parser.parse_args(argv)
     variants = args.variants.split(",")
@@ -160,16 +187,19 @@ def main() -> int:
         with tempfile.TemporaryDirectory(prefix="armdyn-bench-flags-") as tmp_s:
             for robot in args.robots.split(","):
                 tmp = Path(tmp_s) / robot
-                results[robot] = study(robot, variants, tmp, args.repeat, args.compiles,
-                                       not args.no_callgrind)
+                results[robot] = study(
+                    robot, variants, tmp, args.repeat, args.compiles, not args.no_callgrind
+                )
                 print(f"{robot}: done", file=sys.stderr)
     except (HarnessError, KeyError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
-    print(f"{machine_line()}; loader CFLAGS {' '.join(CFLAGS)} plus the variant; driver "
-          f"-O3 -DNDEBUG; one process per robot, every variant's functions in "
-          f"{DEFAULT_BLOCKS} alternating blocks, the fastest block of {args.repeat} runs; "
-          f"compile: best of {args.compiles} builds into an empty cache.\n")
+    print(
+        f"{machine_line()}; loader CFLAGS {' '.join(CFLAGS)} plus the variant; driver "
+        f"-O3 -DNDEBUG; one process per robot, every variant's functions in "
+        f"{DEFAULT_BLOCKS} alternating blocks, the fastest block of {args.repeat} runs; "
+        f"compile: best of {args.compiles} builds into an empty cache.\n"
+    )
     print("\n".join(table(results, variants)))
     return 0
 

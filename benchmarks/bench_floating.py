@@ -27,10 +27,14 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from helpers import example_robot_urdf  # noqa: E402
 
-ROBOTS = {"solo12": "solo12.urdf", "anymal": "anymal.urdf", "go1": "go1.urdf",
-          "talos_full": "talos_full_v2.urdf", "icub": "icub.urdf"}
-ROWS = ("m_positive_definite", "m_vs_crba", "skew", "yt_vs_pinocchio", "yt_vs_rnea",
-        "fd_vs_aba")
+ROBOTS = {
+    "solo12": "solo12.urdf",
+    "anymal": "anymal.urdf",
+    "go1": "go1.urdf",
+    "talos_full": "talos_full_v2.urdf",
+    "icub": "icub.urdf",
+}
+ROWS = ("m_positive_definite", "m_vs_crba", "skew", "yt_vs_pinocchio", "yt_vs_rnea", "fd_vs_aba")
 
 
 def _load() -> str:
@@ -41,8 +45,12 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", default=",".join(ROBOTS))
     parser.add_argument("--states", type=int, default=20)
-    parser.add_argument("--root", default="free-flyer", choices=("free-flyer", "fixed"),
-                        help="fixed: the same robots bolted down, for the time ratio")
+    parser.add_argument(
+        "--root",
+        default="free-flyer",
+        choices=("free-flyer", "fixed"),
+        help="fixed: the same robots bolted down, for the time ratio",
+    )
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["ARMDYN_CACHE"] = str(Path(tmp) / "cache")
@@ -54,8 +62,10 @@ def main() -> int:
         from armdyn.derive.verify import run_checks
 
         print(f"load average (1, 5, 15 min) at the start: {_load()} ({os.cpu_count()} cores)")
-        print(f"{'robot':<11} {'nq':>3} {'nv':>3} {'build s':>8} {'emit s':>7} {'cc s':>6} "
-              f"{'total s':>8} {'verify s':>9}  " + "  ".join(f"{r:>19}" for r in ROWS))
+        print(
+            f"{'robot':<11} {'nq':>3} {'nv':>3} {'build s':>8} {'emit s':>7} {'cc s':>6} "
+            f"{'total s':>8} {'verify s':>9}  " + "  ".join(f"{r:>19}" for r in ROWS)
+        )
         options = DeriveOptions(root=args.root, inertia="warn")
         for key in args.robots.split(","):
             urdf = example_robot_urdf(ROBOTS[key])
@@ -65,15 +75,19 @@ def main() -> int:
             t1 = time.perf_counter()
             code = generate_code(urdf, key, options=options, model=sym)
             t2 = time.perf_counter()
-            folder = write_folder(Path(tmp) / key, code.files, check=compile_library,
-                                  marker=MANIFEST_FILE)
+            folder = write_folder(
+                Path(tmp) / key, code.files, check=compile_library, marker=MANIFEST_FILE
+            )
             t3 = time.perf_counter()
             report = run_checks(folder, n_states=args.states)
             t4 = time.perf_counter()
             errors = "  ".join(f"{report.check(r).error:19.3e}" for r in ROWS)
-            print(f"{key:<11} {tree.nq:3d} {tree.nv:3d} {t1 - t0:8.1f} {t2 - t1:7.1f} "
-                  f"{t3 - t2:6.1f} {t3 - t0:8.1f} {t4 - t3:9.1f}  {errors}  "
-                  f"{'passed' if report.passed else 'FAILED'}", flush=True)
+            print(
+                f"{key:<11} {tree.nq:3d} {tree.nv:3d} {t1 - t0:8.1f} {t2 - t1:7.1f} "
+                f"{t3 - t2:6.1f} {t3 - t0:8.1f} {t4 - t3:9.1f}  {errors}  "
+                f"{'passed' if report.passed else 'FAILED'}",
+                flush=True,
+            )
         print(f"load average at the end: {_load()}")
     return 0
 

@@ -32,10 +32,16 @@ from armdyn.derive.pipeline import DeriveOptions, build_symbolic  # noqa: E402
 from armdyn.derive.reader import load_tree  # noqa: E402
 from helpers import example_robot_urdf  # noqa: E402
 
-FILES = {"panda": "panda.urdf", "talos_left_arm": "talos_left_arm.urdf",
-         "baxter": "baxter.urdf", "talos_reduced": "talos_reduced.urdf",
-         "talos_full": "talos_full_v2.urdf", "romeo": "romeo.urdf", "tiago": "tiago.urdf",
-         "tiago_dual": "tiago_dual.urdf"}
+FILES = {
+    "panda": "panda.urdf",
+    "talos_left_arm": "talos_left_arm.urdf",
+    "baxter": "baxter.urdf",
+    "talos_reduced": "talos_reduced.urdf",
+    "talos_full": "talos_full_v2.urdf",
+    "romeo": "romeo.urdf",
+    "tiago": "tiago.urdf",
+    "tiago_dual": "tiago_dual.urdf",
+}
 
 
 def _pairs(tree) -> int:
@@ -55,8 +61,10 @@ def main() -> int:
     parser.add_argument("--robots", default="talos_left_arm,talos_reduced,talos_full,tiago_dual")
     args = parser.parse_args()
     print(f"load average (1 min) at the start: {os.getloadavg()[0]:.1f}")
-    print("| robot | joints | pairs | build s | emit s | CSE instructions | C KiB | parts | "
-          "compile wall s | compile CPU s |")
+    print(
+        "| robot | joints | pairs | build s | emit s | CSE instructions | C KiB | parts | "
+        "compile wall s | compile CPU s |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|")
     for name in args.robots.split(","):
         options = DeriveOptions(inertia="warn")
@@ -67,8 +75,10 @@ def main() -> int:
         code = codegen.generate(model, "robot", f"{name}.urdf", options)
         t2 = time.perf_counter()
         text = code.sources["robot.c"]
-        n_instr = sum(cemit.with_cse(getattr(model, k)).n_instructions()
-                      for k in ("regressor", "mass_matrix", "coriolis", "gravity", "torque"))
+        n_instr = sum(
+            cemit.with_cse(getattr(model, k)).n_instructions()
+            for k in ("regressor", "mass_matrix", "coriolis", "gravity", "torque")
+        )
         parts = code.manifest.c_files.parts
         with tempfile.TemporaryDirectory() as tmp:
             folder = Path(tmp) / "robot"
@@ -78,13 +88,23 @@ def main() -> int:
             os.environ["ARMDYN_CACHE"] = str(Path(tmp) / "cache")
             flags, part_flags = compile_flags(code.manifest)
             c0, w0 = _cpu(), time.perf_counter()
-            cache.compile_cached([folder / "robot.c"], [folder / "robot.h"], folder,
-                                 "librobot.so", flags, folder, "", parts=parts,
-                                 part_flags=part_flags)
+            cache.compile_cached(
+                [folder / "robot.c"],
+                [folder / "robot.h"],
+                folder,
+                "librobot.so",
+                flags,
+                folder,
+                "",
+                parts=parts,
+                part_flags=part_flags,
+            )
             wall, cpu = time.perf_counter() - w0, _cpu() - c0
-        print(f"| {name} | {tree.nv} | {_pairs(tree)} | {t1 - t0:.2f} | {t2 - t1:.2f} | "
-              f"{n_instr:,} | {len(text) // 1024:,} | {parts} | {wall:.1f} | {cpu:.1f} |",
-              flush=True)
+        print(
+            f"| {name} | {tree.nv} | {_pairs(tree)} | {t1 - t0:.2f} | {t2 - t1:.2f} | "
+            f"{n_instr:,} | {len(text) // 1024:,} | {parts} | {wall:.1f} | {cpu:.1f} |",
+            flush=True,
+        )
         assert re.search(r"ARMDYN_PART == 1\b", text)
     print(f"load average (1 min) at the end: {os.getloadavg()[0]:.1f}")
     return 0

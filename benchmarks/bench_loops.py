@@ -34,9 +34,15 @@ from benchmarks.machine import machine_line  # noqa: E402
 from benchmarks.timing import HEADLINE  # noqa: E402
 from helpers import example_robot_urdf  # noqa: E402
 
-ROBOTS = {"panda": "panda.urdf", "baxter": "baxter.urdf", "pr2": "pr2.urdf",
-          "talos_reduced": "talos_reduced.urdf", "talos_full": "talos_full_v2.urdf",
-          "tiago": "tiago.urdf", "tiago_dual": "tiago_dual.urdf"}
+ROBOTS = {
+    "panda": "panda.urdf",
+    "baxter": "baxter.urdf",
+    "pr2": "pr2.urdf",
+    "talos_reduced": "talos_reduced.urdf",
+    "talos_full": "talos_full_v2.urdf",
+    "tiago": "tiago.urdf",
+    "tiago_dual": "tiago_dual.urdf",
+}
 FORMS = ("unrolled", "loops")
 
 
@@ -55,29 +61,43 @@ def main() -> int:
 
     print(machine_line())
     print(f"load average at start: {_load()}; --params {args.params}")
-    print("\n| robot | joints | form | derive s | C KiB | regressor ns | Pinocchio ns | ratio |"
-          + (" instr | Pinocchio instr |" if args.callgrind else ""))
+    print(
+        "\n| robot | joints | form | derive s | C KiB | regressor ns | Pinocchio ns | ratio |"
+        + (" instr | Pinocchio instr |" if args.callgrind else "")
+    )
     print("|---|---|---|---|---|---|---|---|" + ("---|---|" if args.callgrind else ""))
     with tempfile.TemporaryDirectory(prefix="armdyn-bench-loops-") as tmp:
         for key in args.robots.split(","):
             urdf = example_robot_urdf(ROBOTS[key])
             for form in FORMS:
                 t0 = time.perf_counter()
-                manifest = derive(urdf, out=Path(tmp) / f"{key}-{form}", options=DeriveOptions(
-                    regressor_form=form, inertia="warn", params=args.params))
+                manifest = derive(
+                    urdf,
+                    out=Path(tmp) / f"{key}-{form}",
+                    options=DeriveOptions(regressor_form=form, inertia="warn", params=args.params),
+                )
                 seconds = time.perf_counter() - t0
                 size = (manifest.folder / f"{manifest.name}.c").stat().st_size
-                result = run(urdf, manifest.folder, callgrind=args.callgrind,
-                             functions=("regressor",), repeat=args.repeat)
+                result = run(
+                    urdf,
+                    manifest.folder,
+                    callgrind=args.callgrind,
+                    functions=("regressor",),
+                    repeat=args.repeat,
+                )
                 ours = result["functions"]["armdyn_regressor"]
                 pin = result["functions"]["pinocchio_regressor"]
                 ratio = ours[HEADLINE] / pin[HEADLINE]
-                line = (f"| {key} | {manifest.nv} | {form} | {seconds:.1f} | {size // 1024:,} | "
-                        f"{ours[HEADLINE]:,.0f} | {pin[HEADLINE]:,.0f} | "
-                        f"{ratio:.3f}x |")
+                line = (
+                    f"| {key} | {manifest.nv} | {form} | {seconds:.1f} | {size // 1024:,} | "
+                    f"{ours[HEADLINE]:,.0f} | {pin[HEADLINE]:,.0f} | "
+                    f"{ratio:.3f}x |"
+                )
                 if args.callgrind:
-                    line += (f" {ours.get('instructions_per_call', 0):,.0f} | "
-                             f"{pin.get('instructions_per_call', 0):,.0f} |")
+                    line += (
+                        f" {ours.get('instructions_per_call', 0):,.0f} | "
+                        f"{pin.get('instructions_per_call', 0):,.0f} |"
+                    )
                 print(line, flush=True)
     print(f"\nload average at the end: {_load()}")
     return 0

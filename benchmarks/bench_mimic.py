@@ -53,17 +53,27 @@ def main() -> int:
             results = {}
             for mode in ("independent", "couple"):
                 t0 = time.perf_counter()
-                manifest = derive(urdf, out=Path(tmp) / mode, options=DeriveOptions(
-                    mimic=mode, inertia="warn"))
+                manifest = derive(
+                    urdf, out=Path(tmp) / mode, options=DeriveOptions(mimic=mode, inertia="warn")
+                )
                 seconds = time.perf_counter() - t0
                 size = (manifest.folder / f"{manifest.name}.c").stat().st_size
                 results[mode] = (manifest, seconds, size)
-            timed = {mode: run(urdf, results[mode][0].folder, callgrind=not args.no_callgrind,
-                               functions=FUNCTIONS, pinocchio=(mode == "independent"))
-                     for mode in ("independent", "couple")}
+            timed = {
+                mode: run(
+                    urdf,
+                    results[mode][0].folder,
+                    callgrind=not args.no_callgrind,
+                    functions=FUNCTIONS,
+                    pinocchio=(mode == "independent"),
+                )
+                for mode in ("independent", "couple")
+            }
             pin = timed["independent"]["functions"]
-            print(f"\n{key}: {results['independent'][0].nv} joints -> "
-                  f"{results['couple'][0].nv} coordinates")
+            print(
+                f"\n{key}: {results['independent'][0].nv} joints -> "
+                f"{results['couple'][0].nv} coordinates"
+            )
             print(f"{'':24}{'independent':>14}{'couple':>14}{'couple/indep.':>15}")
             d_i, d_c = results["independent"][1], results["couple"][1]
             print(f"{'derive s':24}{d_i:14.2f}{d_c:14.2f}{d_c / d_i:15.2f}")
@@ -74,8 +84,10 @@ def main() -> int:
                 b = timed["couple"]["functions"].get(f"armdyn_{fn}")
                 if a is None or b is None:
                     continue
-                print(f"{fn + ' ns':24}{a[HEADLINE]:14.1f}{b[HEADLINE]:14.1f}"
-                      f"{b[HEADLINE] / a[HEADLINE]:15.2f}")
+                print(
+                    f"{fn + ' ns':24}{a[HEADLINE]:14.1f}{b[HEADLINE]:14.1f}"
+                    f"{b[HEADLINE] / a[HEADLINE]:15.2f}"
+                )
                 ia, ib = a.get("instructions_per_call"), b.get("instructions_per_call")
                 if ia and ib:
                     print(f"{fn + ' instr':24}{ia:14.0f}{ib:14.0f}{ib / ia:15.2f}")

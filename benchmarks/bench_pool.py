@@ -56,16 +56,19 @@ def main() -> None:
 
     start = _best(startup, args.repeat)
     print(f"load average {os.getloadavg()[0]:.2f} on {pool.local_cores()} cores")
-    print(f"one run in process: {1e3 * one:.1f} ms; outcome pickled {len(blob) / 1e6:.2f} MB, "
-          f"{1e3 * pick:.2f} ms there and back; task {task} bytes")
+    print(
+        f"one run in process: {1e3 * one:.1f} ms; outcome pickled {len(blob) / 1e6:.2f} MB, "
+        f"{1e3 * pick:.2f} ms there and back; task {task} bytes"
+    )
     print(f"pool of 2 spawned workers, first two results: {start:.2f} s")
     print("| runs | jobs 1 (s) | jobs 2 (s) | speed-up |")
     print("|---|---|---|---|")
     n = 2
     while n <= args.max_runs:
-        specs = [dataclasses.replace(base, config=dataclasses.replace(base.config,
-                                                                      L=1.0 + 1e-3 * i))
-                 for i in range(n)]
+        specs = [
+            dataclasses.replace(base, config=dataclasses.replace(base.config, L=1.0 + 1e-3 * i))
+            for i in range(n)
+        ]
         t1 = _best(lambda s=specs: pool.run_many(s, 1), args.repeat)
         t2 = _best(lambda s=specs: pool.run_many(s, 2), args.repeat)
         print(f"| {n} | {t1:.2f} | {t2:.2f} | {t1 / t2:.2f}x |", flush=True)

@@ -34,16 +34,23 @@ from armdyn.derive.loader import CFLAGS  # noqa: E402
 from benchmarks.machine import machine_line  # noqa: E402
 from helpers import example_robot_urdf  # noqa: E402
 
-ROBOTS = {"arm3": lambda: ROOT / "urdf" / "arm3.urdf",
-          "ur5": lambda: example_robot_urdf("ur5_robot.urdf"),
-          "panda": lambda: example_robot_urdf("panda.urdf")}
+ROBOTS = {
+    "arm3": lambda: ROOT / "urdf" / "arm3.urdf",
+    "ur5": lambda: example_robot_urdf("ur5_robot.urdf"),
+    "panda": lambda: example_robot_urdf("panda.urdf"),
+}
 
 
 #: Timed calls: label -> the Pinocchio function it is compared with.
-CALLS = {"regressor": "computeJointTorqueRegressor",
-         "regressor(out=)": "computeJointTorqueRegressor", "torque": "rnea",
-         "torque(out=)": "rnea", "mass_matrix": "crba",
-         "mass_matrix(out=)": "crba", "coriolis": "computeCoriolisMatrix"}
+CALLS = {
+    "regressor": "computeJointTorqueRegressor",
+    "regressor(out=)": "computeJointTorqueRegressor",
+    "torque": "rnea",
+    "torque(out=)": "rnea",
+    "mass_matrix": "crba",
+    "mass_matrix(out=)": "crba",
+    "coriolis": "computeCoriolisMatrix",
+}
 NUMBER, REPEAT = 20000, 7
 
 
@@ -63,8 +70,9 @@ def _best_pair_us(ours, theirs, number: int = NUMBER, repeat: int = REPEAT) -> t
     return best[0] / number * 1e6, best[1] / number * 1e6
 
 
-def compare(model, urdf: Path,
-            calls: Sequence[str] = tuple(CALLS)) -> dict[str, tuple[float, float]]:
+def compare(
+    model, urdf: Path, calls: Sequence[str] = tuple(CALLS)
+) -> dict[str, tuple[float, float]]:
     """Label -> (armdyn µs, Pinocchio µs) per call, best of 7 × 20,000, same inputs.
 
     The two sides alternate repeat by repeat, after one warm-up repeat each.
@@ -77,24 +85,32 @@ def compare(model, urdf: Path,
     pm = pin.buildModelFromUrdf(str(urdf))
     pd = pm.createData()
     if pm.nq != model.nv or pm.nv != model.nv:
-        raise ValueError(f"{urdf}: Pinocchio nq={pm.nq}, nv={pm.nv}, armdyn nv={model.nv}: "
-                         "compare arms without continuous joints")
+        raise ValueError(
+            f"{urdf}: Pinocchio nq={pm.nq}, nv={pm.nv}, armdyn nv={model.nv}: "
+            "compare arms without continuous joints"
+        )
     rng = np.random.default_rng(0)
     q, dq, v, a = rng.uniform(-1.0, 1.0, (4, model.nv))
-    Y, tau, M = (np.empty((model.nv, model.n_params)), np.empty(model.nv),
-                 np.empty((model.nv, model.nv)))
-    ours = {"regressor": lambda: model.regressor(q, dq, v, a),
-            "regressor(out=)": lambda: model.regressor(q, dq, v, a, out=Y),
-            "torque": lambda: model.torque(q, dq, v, a),
-            "torque(out=)": lambda: model.torque(q, dq, v, a, out=tau),
-            "mass_matrix": lambda: model.mass_matrix(q),
-            "mass_matrix(out=)": lambda: model.mass_matrix(q, out=M),
-            "coriolis": lambda: model.coriolis(q, dq)}
-    theirs = {"computeJointTorqueRegressor": lambda: pin.computeJointTorqueRegressor(
-                  pm, pd, q, dq, a),
-              "rnea": lambda: pin.rnea(pm, pd, q, dq, a),
-              "crba": lambda: pin.crba(pm, pd, q),
-              "computeCoriolisMatrix": lambda: pin.computeCoriolisMatrix(pm, pd, q, dq)}
+    Y, tau, M = (
+        np.empty((model.nv, model.n_params)),
+        np.empty(model.nv),
+        np.empty((model.nv, model.nv)),
+    )
+    ours = {
+        "regressor": lambda: model.regressor(q, dq, v, a),
+        "regressor(out=)": lambda: model.regressor(q, dq, v, a, out=Y),
+        "torque": lambda: model.torque(q, dq, v, a),
+        "torque(out=)": lambda: model.torque(q, dq, v, a, out=tau),
+        "mass_matrix": lambda: model.mass_matrix(q),
+        "mass_matrix(out=)": lambda: model.mass_matrix(q, out=M),
+        "coriolis": lambda: model.coriolis(q, dq),
+    }
+    theirs = {
+        "computeJointTorqueRegressor": lambda: pin.computeJointTorqueRegressor(pm, pd, q, dq, a),
+        "rnea": lambda: pin.rnea(pm, pd, q, dq, a),
+        "crba": lambda: pin.crba(pm, pd, q),
+        "computeCoriolisMatrix": lambda: pin.computeCoriolisMatrix(pm, pd, q, dq),
+    }
     return {label: _best_pair_us(ours[label], theirs[CALLS[label]]) for label in calls}
 
 
@@ -110,34 +126,43 @@ def ctypes_floor(model) -> dict[str, float]:
     rng = np.random.default_rng(0)
     args = [*rng.uniform(-1.0, 1.0, (4, model.nv)), model.theta.copy(), np.empty(model.nv)]
     pointers = [a.ctypes.data for a in args]
-    return {"ctypes, arr.ctypes.data per argument": _best_us(
-                lambda: fn(*(a.ctypes.data for a in args))),
-            "ctypes, pointers built once": _best_us(lambda: fn(*pointers)),
-            "model.torque(out=)": _best_us(
-                lambda: model.torque(*args[:5], out=args[5]))}
+    return {
+        "ctypes, arr.ctypes.data per argument": _best_us(
+            lambda: fn(*(a.ctypes.data for a in args))
+        ),
+        "ctypes, pointers built once": _best_us(lambda: fn(*pointers)),
+        "model.torque(out=)": _best_us(lambda: model.torque(*args[:5], out=args[5])),
+    }
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", default="ur5,panda")
     parser.add_argument("--binding", choices=("extension", "ctypes"), default=None)
-    parser.add_argument("--ctypes-floor", action="store_true",
-                        help="also time NAME_torque through bare ctypes (no input checks)")
+    parser.add_argument(
+        "--ctypes-floor",
+        action="store_true",
+        help="also time NAME_torque through bare ctypes (no input checks)",
+    )
     args = parser.parse_args()
     if args.binding:
         os.environ["ARMDYN_BINDING"] = args.binding
     from armdyn.derive.fastcall import binding
 
-    print(f"# {machine_line()}, Pinocchio {pin.__version__}, binding {binding()}, library "
-          f"flags {' '.join(CFLAGS)}; best of {REPEAT} x {NUMBER} calls")
+    print(
+        f"# {machine_line()}, Pinocchio {pin.__version__}, binding {binding()}, library "
+        f"flags {' '.join(CFLAGS)}; best of {REPEAT} x {NUMBER} calls"
+    )
     print("| robot | call | armdyn µs | Pinocchio µs | ratio |\n|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.robots.split(","):
             urdf = ROBOTS[name]()
             model = load(derive(urdf, out=Path(tmp)))
             for label, (ours, theirs) in compare(model, urdf).items():
-                print(f"| {name} | {label} vs {CALLS[label]} | {ours:.2f} | {theirs:.2f} | "
-                      f"{ours / theirs:.2f}x |")
+                print(
+                    f"| {name} | {label} vs {CALLS[label]} | {ours:.2f} | {theirs:.2f} | "
+                    f"{ours / theirs:.2f}x |"
+                )
             if args.ctypes_floor:
                 for label, us in ctypes_floor(model).items():
                     print(f"| {name} | torque: {label} | {us:.2f} | - | - |")

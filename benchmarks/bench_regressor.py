@@ -68,21 +68,35 @@ def _lumped_folder(tmp: Path) -> Path:
 
     folder = tmp / "arm3_lumped"
     folder.mkdir()
-    sources = {f: (ROOT / "benchmarks" / f).read_bytes()
-               for f in ("arm3_lumped.c", "arm3_lumped.h")}
+    sources = {
+        f: (ROOT / "benchmarks" / f).read_bytes() for f in ("arm3_lumped.c", "arm3_lumped.h")
+    }
     for fname, data in sources.items():
         (folder / fname).write_bytes(data)
     arm3 = Manifest.read(ROOT / "generated" / "arm3")
-    layouts = Layouts(entries={"regressor": dataclasses.replace(
-        arm3.layouts.entries["regressor"], outputs=(("", (3, 6)),))},
-        inputs={k: arm3.layouts.inputs[k] for k in ("q", "dq", "v", "a")})
+    layouts = Layouts(
+        entries={
+            "regressor": dataclasses.replace(
+                arm3.layouts.entries["regressor"], outputs=(("", (3, 6)),)
+            )
+        },
+        inputs={k: arm3.layouts.inputs[k] for k in ("q", "dq", "v", "a")},
+    )
     dataclasses.replace(
-        arm3, name="arm3_lumped", command="hand-written: benchmarks/arm3_lumped.c",
-        n_params=6, params="lumped Eq. 12", param_names=list(LUMPED_NAMES),
-        theta=[float(x) for x in lumped_params()], base=None, friction=None,
+        arm3,
+        name="arm3_lumped",
+        command="hand-written: benchmarks/arm3_lumped.c",
+        n_params=6,
+        params="lumped Eq. 12",
+        param_names=list(LUMPED_NAMES),
+        theta=[float(x) for x in lumped_params()],
+        base=None,
+        friction=None,
         c_api={"regressor": "arm3_lumped_regressor"},
         c_files=CFiles("arm3_lumped.h", "arm3_lumped.c"),
-        layouts=layouts, casadi_external={}).with_files(sources).write(folder)
+        layouts=layouts,
+        casadi_external={},
+    ).with_files(sources).write(folder)
     return folder
 
 
@@ -113,16 +127,24 @@ BEGIN, END = "<!-- speed-table:begin -->", "<!-- speed-table:end -->"
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results.md"),
-                        help="write the tables to this file (default benchmarks/results.md)")
-    parser.add_argument("--readme", action="store_true",
-                        help="also replace the tables in README.md (between its markers)")
+    parser.add_argument(
+        "--out",
+        default=str(ROOT / "benchmarks" / "results.md"),
+        help="write the tables to this file (default benchmarks/results.md)",
+    )
+    parser.add_argument(
+        "--readme",
+        action="store_true",
+        help="also replace the tables in README.md (between its markers)",
+    )
     parser.add_argument("--no-callgrind", action="store_true")
     args = parser.parse_args()
     readme = ROOT / "README.md"
     if args.readme and not _has_markers(readme.read_text()):
-        print(f"error: {readme} lacks the lines {BEGIN} and {END}; add them around the "
-              "speed table", file=sys.stderr)
+        print(
+            f"error: {readme} lacks the lines {BEGIN} and {END}; add them around the speed table",
+            file=sys.stderr,
+        )
         return 2
     try:
         text = _measure(callgrind=not args.no_callgrind)
@@ -165,35 +187,43 @@ def _measure(callgrind: bool) -> str:
             if params == "standard":
                 python[robot] = (res, py)
             print(f"{robot} {params}: {res['ratios']} python {py}", file=sys.stderr)
-        floor = run(ROOT / "urdf" / "arm3.urdf", _lumped_folder(tmp), callgrind=callgrind,
-                    repeat=3)
+        floor = run(ROOT / "urdf" / "arm3.urdf", _lumped_folder(tmp), callgrind=callgrind, repeat=3)
     res0 = rows[0][2]
     n1, n2 = CALLGRIND_CALLS
-    lines = [f"Measured {machine_line()}, Pinocchio {res0['pinocchio']['version']}. "
-             f"armdyn: the library `derive.load` opens, "
-             f"`{res0['compilers']['cc']} {' '.join(res0['library_flags'])}` (two halves, "
-             f"linked), called through its pointer by the driver; Pinocchio: its wheel's "
-             f"library; driver `{cxx_compiler()} {' '.join(res0['flags'])}`. C: {method(res0)}"
-             + (f"; instructions by callgrind ((count({n2}) - count({n1})) / {n2 - n1})"
-                if callgrind else "")
-             + f". Python: best of {REPEAT} × {NUMBER:,} calls (timeit), same process, "
-             f"binding `{binding()}`. Load average (1 min) {load_before:.1f} at the start, "
-             f"{os.getloadavg()[0]:.1f} at the end (2 cores; above 1, other jobs share them).",
-             "",
-             "| robot | params | Y shape | armdyn ns | Pinocchio ns | time ratio | armdyn instr "
-             "| Pinocchio instr | instr ratio | Python µs | Pinocchio Python µs | Python ratio "
-             "| derive s | compile s | C KiB |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        f"Measured {machine_line()}, Pinocchio {res0['pinocchio']['version']}. "
+        f"armdyn: the library `derive.load` opens, "
+        f"`{res0['compilers']['cc']} {' '.join(res0['library_flags'])}` (two halves, "
+        f"linked), called through its pointer by the driver; Pinocchio: its wheel's "
+        f"library; driver `{cxx_compiler()} {' '.join(res0['flags'])}`. C: {method(res0)}"
+        + (
+            f"; instructions by callgrind ((count({n2}) - count({n1})) / {n2 - n1})"
+            if callgrind
+            else ""
+        )
+        + f". Python: best of {REPEAT} × {NUMBER:,} calls (timeit), same process, "
+        f"binding `{binding()}`. Load average (1 min) {load_before:.1f} at the start, "
+        f"{os.getloadavg()[0]:.1f} at the end (2 cores; above 1, other jobs share them).",
+        "",
+        "| robot | params | Y shape | armdyn ns | Pinocchio ns | time ratio | armdyn instr "
+        "| Pinocchio instr | instr ratio | Python µs | Pinocchio Python µs | Python ratio "
+        "| derive s | compile s | C KiB |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for robot, params, res, py, gen_s, cc_s, size in rows:
-        lines.append(_row(robot, params, res, py.get("regressor"))
-                     + f" {gen_s:.2f} | {cc_s:.2f} | {size / 1024:.0f} |")
-    lines.append(_row("arm3", "lumped Eq. 12 (hand-written floor)", floor, None)
-                 + " - | - | - |")
-    lines += ["", "Standard parameters, each entry point against its Pinocchio counterpart "
-              "(same runs):", "",
-              "| robot | armdyn | Pinocchio | C ns | C++ ns | C ratio | instr ratio "
-              "| Python µs | Pinocchio Python µs | Python ratio |",
-              "|---|---|---|---|---|---|---|---|---|---|"]
+        lines.append(
+            _row(robot, params, res, py.get("regressor"))
+            + f" {gen_s:.2f} | {cc_s:.2f} | {size / 1024:.0f} |"
+        )
+    lines.append(_row("arm3", "lumped Eq. 12 (hand-written floor)", floor, None) + " - | - | - |")
+    lines += [
+        "",
+        "Standard parameters, each entry point against its Pinocchio counterpart (same runs):",
+        "",
+        "| robot | armdyn | Pinocchio | C ns | C++ ns | C ratio | instr ratio "
+        "| Python µs | Pinocchio Python µs | Python ratio |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for robot, (res, py) in python.items():
         for fn in FUNCTIONS:
             lines.append(_entry_row(robot, fn, res, py[fn]))
@@ -206,9 +236,11 @@ def _row(robot: str, params: str, res: dict, py: tuple[float, float] | None) -> 
     ia, ip = fa.get("instructions_per_call"), fp.get("instructions_per_call")
     instr = f"{ia:.0f} | {ip:.0f} | {ia / ip:.3f}x" if ia and ip else "- | - | -"
     pys = f"{py[0]:.2f} | {py[1]:.2f} | {py[0] / py[1]:.2f}x" if py else "- | - | -"
-    return (f"| {robot} | {params} | {fa['shape']} | {fa[HEADLINE]:.1f} | "
-            f"{fp[HEADLINE]:.1f} | {fa[HEADLINE] / fp[HEADLINE]:.3f}x | {instr} "
-            f"| {pys} |")
+    return (
+        f"| {robot} | {params} | {fa['shape']} | {fa[HEADLINE]:.1f} | "
+        f"{fp[HEADLINE]:.1f} | {fa[HEADLINE] / fp[HEADLINE]:.3f}x | {instr} "
+        f"| {pys} |"
+    )
 
 
 def _entry_row(robot: str, fn: str, res: dict, py: tuple[float, float]) -> str:
@@ -216,14 +248,17 @@ def _entry_row(robot: str, fn: str, res: dict, py: tuple[float, float]) -> str:
     a, p = res["functions"][f"armdyn_{fn}"], res["functions"][label]
     ratio = res["ratios"][fn]
     instr = ratio.get("instructions_per_call")
-    return (f"| {robot} | `{fn}` | `{PINOCCHIO_FUNCTIONS[label]}` | {a[HEADLINE]:.0f} | "
-            f"{p[HEADLINE]:.0f} | {ratio[HEADLINE]:.3f}x | "
-            + (f"{instr:.3f}x" if instr else "-")
-            + f" | {py[0]:.2f} | {py[1]:.2f} | {py[0] / py[1]:.2f}x |")
+    return (
+        f"| {robot} | `{fn}` | `{PINOCCHIO_FUNCTIONS[label]}` | {a[HEADLINE]:.0f} | "
+        f"{p[HEADLINE]:.0f} | {ratio[HEADLINE]:.3f}x | "
+        + (f"{instr:.3f}x" if instr else "-")
+        + f" | {py[0]:.2f} | {py[1]:.2f} | {py[0] / py[1]:.2f}x |"
+    )
 
 
 def _bars(rows: list, python: dict) -> list[str]:
     """The bars of issues 4 and 13, with this run's numbers."""
+
     def c_ratio(robot: str, params: str) -> float:
         res = next(r[2] for r in rows if r[0] == robot and r[1] == params)
         return res["ratios"]["regressor"][HEADLINE]
@@ -234,20 +269,28 @@ def _bars(rows: list, python: dict) -> list[str]:
     ur5_py = python["ur5"][1]
     panda = python["panda"][0]["functions"]
     c_over_m = panda["armdyn_coriolis"][HEADLINE] / panda["armdyn_mass_matrix"][HEADLINE]
-    py_bars = [(fn, bar, ur5_py[fn][0] / ur5_py[fn][1], PINOCCHIO_FUNCTIONS[peer(fn) or ""])
-               for fn, bar in (("regressor", 0.5), ("torque", 1.0), ("mass_matrix", 1.0))]
+    py_bars = [
+        (fn, bar, ur5_py[fn][0] / ur5_py[fn][1], PINOCCHIO_FUNCTIONS[peer(fn) or ""])
+        for fn, bar in (("regressor", 0.5), ("torque", 1.0), ("mass_matrix", 1.0))
+    ]
     gen_s, cc_s = next((r[4], r[5]) for r in rows if r[0] == "panda")
     return [
         "Bars, this run: issue 4, C regressor time: UR5 standard ≤ 0.25× ("
-        + mark(c_ratio("ur5", "standard"), 0.25) + "), UR5 base ≤ 0.15× ("
-        + mark(c_ratio("ur5", "base"), 0.15) + "), arm3 base ≤ 0.1× ("
-        + mark(c_ratio("arm3", "base"), 0.1) + f"); Panda derive + compile in process "
+        + mark(c_ratio("ur5", "standard"), 0.25)
+        + "), UR5 base ≤ 0.15× ("
+        + mark(c_ratio("ur5", "base"), 0.15)
+        + "), arm3 base ≤ 0.1× ("
+        + mark(c_ratio("arm3", "base"), 0.1)
+        + f"); Panda derive + compile in process "
         f"{gen_s + cc_s:.2f} s. Issue 13, from Python, UR5: "
-        + ", ".join(f"`{fn}` ≤ {bar:g}× `pin.{pin_fn}` ({mark(value, bar)})"
-                    for fn, bar, value, pin_fn in py_bars)
+        + ", ".join(
+            f"`{fn}` ≤ {bar:g}× `pin.{pin_fn}` ({mark(value, bar)})"
+            for fn, bar, value, pin_fn in py_bars
+        )
         + f"; in C, Panda: `panda_coriolis` ≤ 2× `panda_mass_matrix` ({mark(c_over_m, 2.0)}, "
         f"{panda['armdyn_coriolis'][HEADLINE]:.0f} vs "
-        f"{panda['armdyn_mass_matrix'][HEADLINE]:.0f} ns)."]
+        f"{panda['armdyn_mass_matrix'][HEADLINE]:.0f} ns)."
+    ]
 
 
 def _cpu() -> str:

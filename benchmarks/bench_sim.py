@@ -59,8 +59,10 @@ def _time(fn, repeat: int) -> float:
 def _row(label: str, cfg: RunConfig, repeat: int, numpy_too: bool) -> None:
     res = run_c(cfg)  # compile and warm up
     t_c = _time(lambda: run_c(cfg), repeat)
-    text = (f"{label:<42} C loop {t_c * 1e3:6.1f} ms ({cfg.t_end / t_c:5.0f}x real time"
-            f", status {res.status})")
+    text = (
+        f"{label:<42} C loop {t_c * 1e3:6.1f} ms ({cfg.t_end / t_c:5.0f}x real time"
+        f", status {res.status})"
+    )
     if numpy_too:
         t_py = _time(lambda: run_reference(cfg), 1)
         text += f"  numpy loop {t_py:5.2f} s, ratio {t_py / t_c:4.0f}x"
@@ -69,14 +71,19 @@ def _row(label: str, cfg: RunConfig, repeat: int, numpy_too: bool) -> None:
 
 def _arm3(repeat: int) -> None:
     model = load(ROOT / "generated" / "arm3")
-    fixed = next(s.config for s in runs(load_scenario("paper-sin"), model)
-                 if s.controller == "fixed")
+    fixed = next(
+        s.config for s in runs(load_scenario("paper-sin"), model) if s.controller == "fixed"
+    )
     for spec in runs(load_scenario("paper-sin"), model):
         _row(f"arm3 paper-sin/{spec.controller}", spec.config, repeat, True)
     gamma = scaled_gamma(model, fixed.traj, fixed.t_end, 1000.0)
     for law in LAWS[1:]:
-        _row(f"arm3 paper-sin/{law}", dataclasses.replace(fixed, controller=law, gamma=gamma),
-             repeat, True)
+        _row(
+            f"arm3 paper-sin/{law}",
+            dataclasses.replace(fixed, controller=law, gamma=gamma),
+            repeat,
+            True,
+        )
 
 
 def panda_config(out: Path) -> RunConfig:
@@ -89,11 +96,25 @@ def panda_config(out: Path) -> RunConfig:
     n = model.nv
     amp = np.r_[np.full(7, 0.2), np.zeros(n - 7)]
     traj = Sinusoids(np.zeros(n), amp, np.ones(n), np.zeros(n))
-    return RunConfig(model=model, theta_true=loaded_theta(model, 0.5, (0.0, 0.0, 0.1)),
-                     theta0=model.theta, traj=traj, t_end=10.0, dt=1e-3, Kd=np.full(n, 5.0),
-                     Lam=np.full(n, 10.0), eps0=10.0, eps_min=3.0, L=0.01,
-                     gamma=scaled_gamma(model, traj, 10.0, 1.0), q0=traj(0.0)[0],
-                     dq0=np.zeros(n), q_limit=1e3, dq_limit=1e4, label="panda")
+    return RunConfig(
+        model=model,
+        theta_true=loaded_theta(model, 0.5, (0.0, 0.0, 0.1)),
+        theta0=model.theta,
+        traj=traj,
+        t_end=10.0,
+        dt=1e-3,
+        Kd=np.full(n, 5.0),
+        Lam=np.full(n, 10.0),
+        eps0=10.0,
+        eps_min=3.0,
+        L=0.01,
+        gamma=scaled_gamma(model, traj, 10.0, 1.0),
+        q0=traj(0.0)[0],
+        dq0=np.zeros(n),
+        q_limit=1e3,
+        dq_limit=1e4,
+        label="panda",
+    )
 
 
 def _panda(repeat: int) -> None:
@@ -104,16 +125,22 @@ def _panda(repeat: int) -> None:
             for law in ("none", *LAWS):
                 if law == "none" and integrator != "rk4":
                     continue  # free motion diverges (falls) under the first-order scheme
-                _row(f"panda/{law}/{integrator}",
-                     dataclasses.replace(cfg, controller=law, integrator=integrator), repeat,
-                     False)
+                _row(
+                    f"panda/{law}/{integrator}",
+                    dataclasses.replace(cfg, controller=law, integrator=integrator),
+                    repeat,
+                    False,
+                )
         for law in LAWS[:2]:  # the same runs with Y formed (a folder without Y^T r in O(n))
             run = dataclasses.replace(cfg, controller=law, integrator="semi-implicit-euler")
             fast = _time(lambda run=run: run_c(run), repeat)
             full = _time(lambda run=run: run_c(run, without=("regressor_transpose",)), repeat)
-            print(f"panda/{law}/semi-implicit-euler with Y formed: {full * 1e3:6.1f} ms; "
-                  f"the O(n) NAME_regressor_transpose + NAME_torque take {fast / full:.2f}x "
-                  "of that", flush=True)
+            print(
+                f"panda/{law}/semi-implicit-euler with Y formed: {full * 1e3:6.1f} ms; "
+                f"the O(n) NAME_regressor_transpose + NAME_torque take {fast / full:.2f}x "
+                "of that",
+                flush=True,
+            )
 
 
 def main() -> int:
@@ -125,10 +152,24 @@ def main() -> int:
     _panda(args.repeat)
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "armdyn.cli", "simulate", "--scenario", "paper",
-                        "--out", str(Path(tmp) / "out")], check=True, capture_output=True)
-        print(f"armdyn simulate --scenario paper: {time.perf_counter() - t0:.2f} s wall "
-              "(process start, 4 runs, 6 figures)")
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "armdyn.cli",
+                "simulate",
+                "--scenario",
+                "paper",
+                "--out",
+                str(Path(tmp) / "out"),
+            ],
+            check=True,
+            capture_output=True,
+        )
+        print(
+            f"armdyn simulate --scenario paper: {time.perf_counter() - t0:.2f} s wall "
+            "(process start, 4 runs, 6 figures)"
+        )
     return 0
 
 

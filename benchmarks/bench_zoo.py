@@ -40,8 +40,11 @@ BAR = 0.95
 def zoo_urdfs() -> list[Path]:
     """Every ``*.urdf`` under example-robot-data's ``robots/`` folder, sorted by path."""
     dist = importlib.metadata.distribution("example-robot-data")
-    files = {Path(dist.locate_file(f)) for f in dist.files or []
-             if f.name.endswith(".urdf") and "robots" in f.parts}
+    files = {
+        Path(dist.locate_file(f))
+        for f in dist.files or []
+        if f.name.endswith(".urdf") and "robots" in f.parts
+    }
     return sorted(files)
 
 
@@ -49,7 +52,7 @@ def label(path: Path) -> str:
     """The path below example-robot-data's ``robots/`` (two files are named anymal.urdf)."""
     parts = path.parts
     if "example-robot-data" in parts:
-        return "/".join(parts[parts.index("example-robot-data") + 2:])
+        return "/".join(parts[parts.index("example-robot-data") + 2 :])
     return path.name
 
 
@@ -69,28 +72,51 @@ def verify(path: Path, timeout: float) -> dict:
     file without a movable joint (a free-flying body alone, e.g. a quadrotor)."""
     start = time.perf_counter()
     row: dict = {}
-    attempts = [("strict", "fixed"), ("warn", "fixed"), ("strict", "free-flyer"),
-                ("warn", "free-flyer")]
+    attempts = [
+        ("strict", "fixed"),
+        ("warn", "fixed"),
+        ("strict", "free-flyer"),
+        ("warn", "free-flyer"),
+    ]
     k = 0
     while k < len(attempts):
         inertia, root = attempts[k]
         k += 1
         with tempfile.TemporaryDirectory() as cache:
             env = {**os.environ, "ARMDYN_CACHE": cache}
-            cmd = [sys.executable, "-m", "armdyn", "verify", str(path), "--json",
-                   "--inertia-check", inertia, "--root", root]
+            cmd = [
+                sys.executable,
+                "-m",
+                "armdyn",
+                "verify",
+                str(path),
+                "--json",
+                "--inertia-check",
+                inertia,
+                "--root",
+                root,
+            ]
             try:
-                proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
-                                      env=env, cwd=cache)
+                proc = subprocess.run(
+                    cmd, capture_output=True, text=True, timeout=timeout, env=env, cwd=cache
+                )
             except subprocess.TimeoutExpired:
-                return {"result": f"FAILED: timeout after {timeout:.0f} s",
-                        "seconds": time.perf_counter() - start}
+                return {
+                    "result": f"FAILED: timeout after {timeout:.0f} s",
+                    "seconds": time.perf_counter() - start,
+                }
         err_lines = [s for s in proc.stderr.splitlines() if not s.startswith("warning:")]
         if proc.returncode == 0:
             n_a = _check_ids(proc.stdout, "skipped")
-            notes = [n for n, on in (("warn", inertia == "warn"),
-                                     ("free-flyer", root == "free-flyer"),
-                                     (f"n/a: {', '.join(n_a)}", bool(n_a))) if on]
+            notes = [
+                n
+                for n, on in (
+                    ("warn", inertia == "warn"),
+                    ("free-flyer", root == "free-flyer"),
+                    (f"n/a: {', '.join(n_a)}", bool(n_a)),
+                )
+                if on
+            ]
             row = {"result": "verified" + (f" ({', '.join(notes)})" if notes else "")}
             break
         failed = _check_ids(proc.stdout, "failed")
@@ -119,15 +145,19 @@ def _check_ids(stdout: str, which: str) -> list[str]:
         report = json.loads(stdout)
     except ValueError:
         return []
-    return [c["id"] for c in report.get("checks", [])
-            if (c.get("skipped") if which == "skipped" else not c.get("pass"))]
+    return [
+        c["id"]
+        for c in report.get("checks", [])
+        if (c.get("skipped") if which == "skipped" else not c.get("pass"))
+    ]
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", default="", help="comma-separated file names to run")
-    parser.add_argument("--timeout", type=float, default=900.0,
-                        help="seconds per verify process (default 900)")
+    parser.add_argument(
+        "--timeout", type=float, default=900.0, help="seconds per verify process (default 900)"
+    )
     parser.add_argument("--out", default=None, help="also write the table to this file")
     args = parser.parse_args()
     only = {s for s in args.only.split(",") if s}
@@ -145,15 +175,19 @@ def main() -> int:
         print(f"| {rows[-1][0]} | {nv} | {res['result']} | {res['seconds']:.1f} |", flush=True)
     n_ok = sum(r[2].startswith("verified") for r in rows)
     n_failed = sum(r[2].startswith("FAILED") for r in rows)
-    lines = ["| URDF (below robots/) | joints (Pinocchio nv) | result | wall s |",
-             "|---|---|---|---|"]
+    lines = [
+        "| URDF (below robots/) | joints (Pinocchio nv) | result | wall s |",
+        "|---|---|---|---|",
+    ]
     lines += [f"| {r[0]} | {r[1]} | {r[2]} | {r[3]:.1f} |" for r in rows]
     share = n_ok / len(rows) if rows else 0.0
     lines.append("")
-    lines.append(f"{n_ok} of {len(rows)} verified ({100 * share:.1f} %; bar {100 * BAR:.0f} %), "
-                 f"{len(rows) - n_ok - n_failed} refused with one line, {n_failed} failed; "
-                 f"not loaded by Pinocchio: {', '.join(skipped) or 'none'}. "
-                 f"Load average at the end: {os.getloadavg()[0]:.1f}.")
+    lines.append(
+        f"{n_ok} of {len(rows)} verified ({100 * share:.1f} %; bar {100 * BAR:.0f} %), "
+        f"{len(rows) - n_ok - n_failed} refused with one line, {n_failed} failed; "
+        f"not loaded by Pinocchio: {', '.join(skipped) or 'none'}. "
+        f"Load average at the end: {os.getloadavg()[0]:.1f}."
+    )
     text = "\n".join(lines) + "\n"
     print(text)
     if args.out:

@@ -50,8 +50,9 @@ def cxx_compiler() -> str:
 
 def library_driver(opt: Sequence[str] = DEFAULT_OPT) -> Path:
     """``library_bench.c`` compiled (cached); the path of the executable."""
-    return _build([LIBRARY_DRIVER], "library_bench", (*opt, "-ldl"), c_compiler(),
-                  "install gcc or set $CC")
+    return _build(
+        [LIBRARY_DRIVER], "library_bench", (*opt, "-ldl"), c_compiler(), "install gcc or set $CC"
+    )
 
 
 def pinocchio_driver(opt: Sequence[str] = DEFAULT_OPT, cfg: CxxConfig | None = None) -> Path:
@@ -61,30 +62,57 @@ def pinocchio_driver(opt: Sequence[str] = DEFAULT_OPT, cfg: CxxConfig | None = N
     # compile_cached puts the flags before the source: keep the libraries even if the
     # linker drops unreferenced ones by default (--as-needed)
     flags = (*opt, *cfg.flags(), "-Wl,--no-as-needed", *cfg.link_flags(), "-ldl")
-    return _build([PINOCCHIO_DRIVER], "pinocchio_bench", flags, cxx_compiler(),
-                  f"install g++ or set $CXX; for Eigen and urdfdom: `{APT_HINT}`",
-                  extra_headers=[version_header(cfg)])
+    return _build(
+        [PINOCCHIO_DRIVER],
+        "pinocchio_bench",
+        flags,
+        cxx_compiler(),
+        f"install g++ or set $CXX; for Eigen and urdfdom: `{APT_HINT}`",
+        extra_headers=[version_header(cfg)],
+    )
 
 
 def shared_library(source: Path, lib_name: str, flags: Sequence[str] = DEFAULT_OPT) -> Path:
     """A C file compiled into a shared library (cached, ``-fPIC -shared`` added); its path."""
-    return _build([source], lib_name, ("-std=c99", *flags, "-fPIC", "-shared"), c_compiler(),
-                  "install gcc or set $CC", include=source.parent, headers=[])
+    return _build(
+        [source],
+        lib_name,
+        ("-std=c99", *flags, "-fPIC", "-shared"),
+        c_compiler(),
+        "install gcc or set $CC",
+        include=source.parent,
+        headers=[],
+    )
 
 
-def _build(sources: list[Path], name: str, flags: Sequence[str], compiler: str, hint: str,
-           include: Path = BENCH_DIR, headers: Sequence[Path] = DRIVER_HEADERS,
-           extra_headers: Sequence[Path] = ()) -> Path:
+def _build(
+    sources: list[Path],
+    name: str,
+    flags: Sequence[str],
+    compiler: str,
+    hint: str,
+    include: Path = BENCH_DIR,
+    headers: Sequence[Path] = DRIVER_HEADERS,
+    extra_headers: Sequence[Path] = (),
+) -> Path:
     """One compile_cached entry built by ``compiler``; armdyn's errors as HarnessError."""
     try:
         with _compiler(compiler):
-            return cache.compile_cached(sources, [*headers, *extra_headers], include, name,
-                                        tuple(flags), sources[0].parent, hint)
+            return cache.compile_cached(
+                sources,
+                [*headers, *extra_headers],
+                include,
+                name,
+                tuple(flags),
+                sources[0].parent,
+                hint,
+            )
     except ArmdynError as exc:
         output = getattr(exc, "output", "")
         first = next((ln.strip() for ln in output.splitlines() if "error" in ln.lower()), "")
-        raise HarnessError(f"building {name} failed: {exc}" + (f" ({first})" if first else "")
-                           ) from exc
+        raise HarnessError(
+            f"building {name} failed: {exc}" + (f" ({first})" if first else "")
+        ) from exc
 
 
 @contextlib.contextmanager

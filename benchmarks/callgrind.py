@@ -45,8 +45,11 @@ def parse_callgrind_total(path: str | os.PathLike[str]) -> int:
     return summary if summary is not None else totals  # type: ignore[return-value]
 
 
-def instructions_per_call(cmd: Sequence[str | os.PathLike[str]], labels: Sequence[str],
-                          calls: tuple[int, int] = CALLGRIND_CALLS) -> dict[str, dict[str, Any]]:
+def instructions_per_call(
+    cmd: Sequence[str | os.PathLike[str]],
+    labels: Sequence[str],
+    calls: tuple[int, int] = CALLGRIND_CALLS,
+) -> dict[str, dict[str, Any]]:
     """Instructions per call of each kernel of a driver command, from two callgrind runs each.
 
     The runs are independent of timing and of each other, so they run in parallel.
@@ -55,19 +58,30 @@ def instructions_per_call(cmd: Sequence[str | os.PathLike[str]], labels: Sequenc
     with tempfile.TemporaryDirectory(prefix="armdyn-callgrind-") as tmp:
         jobs = [(label, n) for label in labels for n in (n1, n2)]
         with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
-            futures = {job: pool.submit(_count, [*cmd, "--fixed", job[0], str(job[1])],
-                                        Path(tmp) / f"cg.{i}.out")
-                       for i, job in enumerate(jobs)}
+            futures = {
+                job: pool.submit(
+                    _count, [*cmd, "--fixed", job[0], str(job[1])], Path(tmp) / f"cg.{i}.out"
+                )
+                for i, job in enumerate(jobs)
+            }
             counts = {job: f.result() for job, f in futures.items()}
-    return {label: {"instructions_per_call": (counts[label, n2] - counts[label, n1]) / (n2 - n1),
-                    "total_instructions": {str(n1): counts[label, n1], str(n2): counts[label, n2]}}
-            for label in labels}
+    return {
+        label: {
+            "instructions_per_call": (counts[label, n2] - counts[label, n1]) / (n2 - n1),
+            "total_instructions": {str(n1): counts[label, n1], str(n2): counts[label, n2]},
+        }
+        for label in labels
+    }
 
 
 def _count(cmd: Sequence[str | os.PathLike[str]], out_file: Path) -> int:
     """Run ``cmd`` under callgrind and return its total instruction count."""
-    full = [require_valgrind(), "--tool=callgrind", f"--callgrind-out-file={out_file}",
-            *map(str, cmd)]
+    full = [
+        require_valgrind(),
+        "--tool=callgrind",
+        f"--callgrind-out-file={out_file}",
+        *map(str, cmd),
+    ]
     proc = subprocess.run(full, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
         last = (proc.stderr.strip().splitlines() or [f"exit status {proc.returncode}"])[-1]

@@ -51,7 +51,6 @@ class CxxConfig:
         return [str(lib) for lib in self.libraries] + [f"-Wl,-rpath,{d}" for d in rpaths]
 
 
-
 def find_cmeel_prefix() -> Path:
     """Locate the ``cmeel.prefix`` directory of the installed ``pin`` wheel.
 
@@ -115,8 +114,11 @@ def _read_cmake_targets(prefix: Path) -> dict[str, dict[str, Any]]:
     ``${_IMPORT_PREFIX}`` already substituted.
     """
     package_dirs = sorted(
-        {f.parent for pattern in ("lib*/cmake/*/*Targets*.cmake", "share/*/cmake/*Targets*.cmake")
-         for f in prefix.glob(pattern)}
+        {
+            f.parent
+            for pattern in ("lib*/cmake/*/*Targets*.cmake", "share/*/cmake/*Targets*.cmake")
+            for f in prefix.glob(pattern)
+        }
     )
     targets: dict[str, dict[str, Any]] = {}
     for package_dir in package_dirs:
@@ -161,7 +163,7 @@ def _imported_location(props: dict[str, Any]) -> Path | None:
 
 def _cxx_standard(package_dirs: list[Path], features: list[str]) -> int | None:
     """Highest C++ standard required by ``CHECK_MINIMAL_CXX_STANDARD`` or ``cxx_std_NN``."""
-    found = [int(f[len("cxx_std_"):]) for f in features if re.fullmatch(r"cxx_std_\d+", f)]
+    found = [int(f[len("cxx_std_") :]) for f in features if re.fullmatch(r"cxx_std_\d+", f)]
     for package_dir in package_dirs:
         for config in package_dir.glob("*Config.cmake"):
             text = config.read_text(errors="replace")
@@ -232,8 +234,13 @@ def pinocchio_cxx_config(prefix: Path | None = None) -> CxxConfig:
     cfg.cxx_standard = _cxx_standard(package_dirs, features)
 
     # Header-only dependencies the wheel does not ship.
-    search = [*cfg.include_dirs, prefix / "include" / "eigen3", Path("/usr/include/eigen3"),
-              Path("/usr/local/include/eigen3"), *_SYSTEM_INCLUDE_DIRS]
+    search = [
+        *cfg.include_dirs,
+        prefix / "include" / "eigen3",
+        Path("/usr/include/eigen3"),
+        Path("/usr/local/include/eigen3"),
+        *_SYSTEM_INCLUDE_DIRS,
+    ]
     missing = []
     for dep, header in _EXTERNAL_HEADERS.items():
         if not any(e == dep or e.startswith(dep + "::") for e in external):
@@ -248,7 +255,6 @@ def pinocchio_cxx_config(prefix: Path | None = None) -> CxxConfig:
     if _find_header("boost/version.hpp", [*cfg.include_dirs, *_SYSTEM_INCLUDE_DIRS]) is None:
         raise HarnessError("Boost headers not found: `pip install cmeel-boost` in the venv")
     return cfg
-
 
 
 def version_header(cfg: CxxConfig) -> Path:

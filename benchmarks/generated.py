@@ -46,13 +46,25 @@ def load_generated(folder: str | os.PathLike[str]) -> GeneratedCode:
     for path in (folder / manifest.c_files.source, folder / manifest.c_files.header):
         if not path.is_file():
             raise HarnessError(f"{path} not found (manifest name is {manifest.name!r})")
-    keys = tuple(ep.key for ep in registry.ENTRY_POINTS
-                 if manifest.c_api.get(ep.key) == f"{manifest.name}_{ep.key}")
+    keys = tuple(
+        ep.key
+        for ep in registry.ENTRY_POINTS
+        if manifest.c_api.get(ep.key) == f"{manifest.name}_{ep.key}"
+    )
     if manifest.nv < 1 or manifest.n_params < 1 or not keys:
-        raise HarnessError(f"{folder / 'manifest.json'}: nv={manifest.nv}, "
-                           f"n_params={manifest.n_params}, no entry point NAME_<key>")
-    return GeneratedCode(folder, manifest.name, manifest.nv, manifest.nq, manifest.n_params,
-                         tuple(float(x) for x in manifest.theta), keys)
+        raise HarnessError(
+            f"{folder / 'manifest.json'}: nv={manifest.nv}, "
+            f"n_params={manifest.n_params}, no entry point NAME_<key>"
+        )
+    return GeneratedCode(
+        folder,
+        manifest.name,
+        manifest.nv,
+        manifest.nq,
+        manifest.n_params,
+        tuple(float(x) for x in manifest.theta),
+        keys,
+    )
 
 
 def shipped_library(gen: GeneratedCode, library_flags: Sequence[str] = ()) -> Path:
@@ -67,13 +79,16 @@ def shipped_library(gen: GeneratedCode, library_flags: Sequence[str] = ()) -> Pa
         raise HarnessError(f"compiling the library of {gen.folder}: {exc}") from exc
 
 
-def library_cflags(library_flags: Sequence[str] = (),
-                   folder: str | os.PathLike[str] | None = None) -> list[str]:
+def library_cflags(
+    library_flags: Sequence[str] = (), folder: str | os.PathLike[str] | None = None
+) -> list[str]:
     """The compiler flags of the library: the loader's ``CFLAGS``, the optimization level
     the folder's manifest records (very large files: ``-O1``) and ``library_flags``."""
     if folder is None:
         return [*CFLAGS, *library_flags]
     flags, part_flags = compile_flags(Manifest.read(folder), tuple(library_flags))
     parts = sorted(part_flags)
-    return [*flags, *([f"(parts {parts[0]}-{parts[-1]}: {' '.join(part_flags[parts[0]])})"]
-                      if parts else [])]
+    return [
+        *flags,
+        *([f"(parts {parts[0]}-{parts[-1]}: {' '.join(part_flags[parts[0]])})"] if parts else []),
+    ]

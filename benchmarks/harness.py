@@ -72,11 +72,21 @@ DEFAULT_OPT = "-O3"
 """Optimisation of the drivers (``-DNDEBUG`` is always added)."""
 
 
-def measure(kernels: Sequence[Kernel], *, urdf: Path | None = None, nv: int = 0, nq: int = 0,
-            n_params: int = 0, theta: Sequence[float] | None = None,
-            flags: Sequence[str] = (DEFAULT_OPT, "-DNDEBUG"), callgrind: bool = False,
-            repeat: int = 1, blocks: int = DEFAULT_BLOCKS, block_ms: float = DEFAULT_BLOCK_MS,
-            seed: int = 42) -> dict[str, Any]:
+def measure(
+    kernels: Sequence[Kernel],
+    *,
+    urdf: Path | None = None,
+    nv: int = 0,
+    nq: int = 0,
+    n_params: int = 0,
+    theta: Sequence[float] | None = None,
+    flags: Sequence[str] = (DEFAULT_OPT, "-DNDEBUG"),
+    callgrind: bool = False,
+    repeat: int = 1,
+    blocks: int = DEFAULT_BLOCKS,
+    block_ms: float = DEFAULT_BLOCK_MS,
+    seed: int = 42,
+) -> dict[str, Any]:
     """Time ``kernels`` in one driver process, alternating in their order, ``repeat`` runs.
 
     Args:
@@ -98,8 +108,11 @@ def measure(kernels: Sequence[Kernel], *, urdf: Path | None = None, nv: int = 0,
     if callgrind:
         require_valgrind()
     driver = pinocchio_driver(flags) if with_pinocchio else library_driver(flags)
-    cmd = [str(driver), *([str(urdf)] if with_pinocchio else []),
-           *plan_argv(kernels, nv=nv, nq=nq or nv, n_params=n_params, theta=theta)]
+    cmd = [
+        str(driver),
+        *([str(urdf)] if with_pinocchio else []),
+        *plan_argv(kernels, nv=nv, nq=nq or nv, n_params=n_params, theta=theta),
+    ]
     runs = time_runs([*cmd, *timing_options(blocks, block_ms, seed)], repeat, driver.name)
     model = runs[0].get("pinocchio")
     functions = {}
@@ -111,8 +124,14 @@ def measure(kernels: Sequence[Kernel], *, urdf: Path | None = None, nv: int = 0,
         counts = instructions_per_call([*cmd, "--seed", str(seed)], list(functions))
         for label, count in counts.items():
             functions[label]["instructions_per_call"] = count["instructions_per_call"]
-    return {"functions": functions, "driver": str(driver), "command": cmd, "pinocchio": model,
-            "runs": runs, "callgrind": counts}
+    return {
+        "functions": functions,
+        "driver": str(driver),
+        "command": cmd,
+        "pinocchio": model,
+        "runs": runs,
+        "callgrind": counts,
+    }
 
 
 def run(
@@ -179,19 +198,33 @@ def run(
             kernels.append(pinocchio_kernel(label))
     if not kernels:
         raise HarnessError(f"nothing to time: {generated_dir} has none of {', '.join(functions)}")
-    res = measure(kernels, urdf=urdf_path if pinocchio else None,
-                  nv=gen.nv if gen else 0, nq=gen.nq if gen else 0,
-                  n_params=gen.n_params if gen else 0, theta=gen.theta if gen else None,
-                  flags=flags, callgrind=callgrind, repeat=repeat, blocks=blocks,
-                  block_ms=block_ms, seed=seed)
+    res = measure(
+        kernels,
+        urdf=urdf_path if pinocchio else None,
+        nv=gen.nv if gen else 0,
+        nq=gen.nq if gen else 0,
+        n_params=gen.n_params if gen else 0,
+        theta=gen.theta if gen else None,
+        flags=flags,
+        callgrind=callgrind,
+        repeat=repeat,
+        blocks=blocks,
+        block_ms=block_ms,
+        seed=seed,
+    )
     out = res["functions"]
     model = res["pinocchio"]
     warnings = []
     if model is not None and gen is not None and gen.nv != model["nv"]:
-        warnings.append(f"armdyn nv={gen.nv} but Pinocchio's model has nv={model['nv']}: "
-                        "the two are not for the same set of joints")
-    ratios = {key: ratio(out[f"armdyn_{key}"], out[peer(key) or ""])
-              for key in timed if (peer(key) or "") in out}
+        warnings.append(
+            f"armdyn nv={gen.nv} but Pinocchio's model has nv={model['nv']}: "
+            "the two are not for the same set of joints"
+        )
+    ratios = {
+        key: ratio(out[f"armdyn_{key}"], out[peer(key) or ""])
+        for key in timed
+        if (peer(key) or "") in out
+    }
     return {
         "urdf": str(urdf_path),
         "generated": str(gen.folder) if gen else None,
@@ -221,34 +254,47 @@ def _split(flags: str | Sequence[str]) -> list[str]:
 def method(result: dict[str, Any]) -> str:
     """One line saying how :func:`run` timed (for the tables that print its numbers)."""
     runs = f"the blocks of {result['repeat']} runs" if result["repeat"] > 1 else "one run"
-    return (f"one process ({Path(result['driver']).name}), the kernels in {result['blocks']} "
-            f"alternating blocks of ~{result['block_ms']:g} ms, {runs}; ns per call of a block "
-            "= block time / calls; ratios and ns: the fastest block")
+    return (
+        f"one process ({Path(result['driver']).name}), the kernels in {result['blocks']} "
+        f"alternating blocks of ~{result['block_ms']:g} ms, {runs}; ns per call of a block "
+        "= block time / calls; ratios and ns: the fastest block"
+    )
 
 
 def format_table(result: dict[str, Any]) -> str:
     """Render a :func:`run` result as a plain-text table."""
     pin = result["pinocchio"]
-    lines = [f"URDF    {result['urdf']}"
-             + (f"  (Pinocchio {pin['version']}, model {pin['model']!r}, "
-                f"nq={pin['nq']}, nv={pin['nv']})" if pin else "")]
+    lines = [
+        f"URDF    {result['urdf']}"
+        + (
+            f"  (Pinocchio {pin['version']}, model {pin['model']!r}, "
+            f"nq={pin['nq']}, nv={pin['nv']})"
+            if pin
+            else ""
+        )
+    ]
     if result["library"]:
         lines.append(f"library {result['library']}  ({' '.join(result['library_flags'])})")
-    lines.append(f"driver  {result['compilers']['c++' if pin else 'cc']} "
-                 f"{' '.join(result['flags'])};  time: {method(result)}")
+    lines.append(
+        f"driver  {result['compilers']['c++' if pin else 'cc']} "
+        f"{' '.join(result['flags'])};  time: {method(result)}"
+    )
     if result["callgrind_calls"]:
         n1, n2 = result["callgrind_calls"]
         lines.append(f"instr   callgrind Ir, (count({n2}) - count({n1})) / {n2 - n1}")
     lines.append("")
-    header = (f"{'function':<44}{'shape':>8}{'min ns':>10}{'median':>10}{'max':>10}"
-              f"{'instr/call':>12}")
+    header = (
+        f"{'function':<44}{'shape':>8}{'min ns':>10}{'median':>10}{'max':>10}{'instr/call':>12}"
+    )
     lines += [header, "-" * len(header)]
     for entry in result["functions"].values():
         shape = "x".join(str(s) for s in entry["shape"])
         instr = entry.get("instructions_per_call")
         instr_s = f"{instr:12.1f}" if instr is not None else f"{'-':>12}"
-        lines.append(f"{entry['name']:<44}{shape:>8}{entry[HEADLINE]:10.1f}"
-                     f"{entry['ns_per_call']:10.1f}{entry['ns_per_call_max']:10.1f}{instr_s}")
+        lines.append(
+            f"{entry['name']:<44}{shape:>8}{entry[HEADLINE]:10.1f}"
+            f"{entry['ns_per_call']:10.1f}{entry['ns_per_call_max']:10.1f}{instr_s}"
+        )
     for fn, r in result["ratios"].items():
         instr_r = r.get("instructions_per_call")
         instr_s = f"{instr_r:11.3f}x" if instr_r is not None else f"{'-':>12}"
@@ -277,36 +323,75 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description="Time the entry points of the library armdyn's load() opens against "
         "their Pinocchio peers (C++), in one process, in alternating blocks (optionally "
-        "counting instructions with callgrind).")
+        "counting instructions with callgrind)."
+    )
     parser.add_argument("--urdf", required=True, help="robot URDF")
-    parser.add_argument("--generated", metavar="DIR/NAME",
-                        help="generated folder with NAME.c, NAME.h, manifest.json")
-    parser.add_argument("--callgrind", action="store_true",
-                        help="also count instructions per call with valgrind --tool=callgrind")
-    parser.add_argument("--opt", default=DEFAULT_OPT,
-                        help=f"optimisation flags of the driver (default {DEFAULT_OPT})")
-    parser.add_argument("--functions", default="regressor",
-                        help=f"entry points to time, comma-separated, of {keys} "
-                        "(default regressor)")
-    parser.add_argument("--library-flags", default="",
-                        help="flags appended to the loader's CFLAGS, e.g. -O3 (default: none, "
-                        "the library as load() builds it)")
-    parser.add_argument("--no-pinocchio", action="store_true",
-                        help="time armdyn's entry points only (library_bench, no C++ build)")
-    parser.add_argument("--blocks", type=int, default=DEFAULT_BLOCKS,
-                        help=f"alternating blocks per kernel (default {DEFAULT_BLOCKS})")
-    parser.add_argument("--block-ms", type=float, default=DEFAULT_BLOCK_MS,
-                        help=f"target length of one block in ms (default {DEFAULT_BLOCK_MS:g})")
-    parser.add_argument("--repeat", type=int, default=1,
-                        help="driver runs; the statistics pool their blocks (default 1)")
+    parser.add_argument(
+        "--generated",
+        metavar="DIR/NAME",
+        help="generated folder with NAME.c, NAME.h, manifest.json",
+    )
+    parser.add_argument(
+        "--callgrind",
+        action="store_true",
+        help="also count instructions per call with valgrind --tool=callgrind",
+    )
+    parser.add_argument(
+        "--opt",
+        default=DEFAULT_OPT,
+        help=f"optimisation flags of the driver (default {DEFAULT_OPT})",
+    )
+    parser.add_argument(
+        "--functions",
+        default="regressor",
+        help=f"entry points to time, comma-separated, of {keys} (default regressor)",
+    )
+    parser.add_argument(
+        "--library-flags",
+        default="",
+        help="flags appended to the loader's CFLAGS, e.g. -O3 (default: none, "
+        "the library as load() builds it)",
+    )
+    parser.add_argument(
+        "--no-pinocchio",
+        action="store_true",
+        help="time armdyn's entry points only (library_bench, no C++ build)",
+    )
+    parser.add_argument(
+        "--blocks",
+        type=int,
+        default=DEFAULT_BLOCKS,
+        help=f"alternating blocks per kernel (default {DEFAULT_BLOCKS})",
+    )
+    parser.add_argument(
+        "--block-ms",
+        type=float,
+        default=DEFAULT_BLOCK_MS,
+        help=f"target length of one block in ms (default {DEFAULT_BLOCK_MS:g})",
+    )
+    parser.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="driver runs; the statistics pool their blocks (default 1)",
+    )
     parser.add_argument("--seed", type=int, default=42, help="seed of the input sets")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
     args = parser.parse_args(_join_opt_values(list(sys.argv[1:] if argv is None else argv)))
     try:
-        result = run(args.urdf, args.generated, args.callgrind, opt=args.opt,
-                     functions=args.functions.split(","), library_flags=args.library_flags,
-                     pinocchio=not args.no_pinocchio, blocks=args.blocks,
-                     block_ms=args.block_ms, repeat=args.repeat, seed=args.seed)
+        result = run(
+            args.urdf,
+            args.generated,
+            args.callgrind,
+            opt=args.opt,
+            functions=args.functions.split(","),
+            library_flags=args.library_flags,
+            pinocchio=not args.no_pinocchio,
+            blocks=args.blocks,
+            block_ms=args.block_ms,
+            repeat=args.repeat,
+            seed=args.seed,
+        )
     except HarnessError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1

@@ -62,15 +62,24 @@ def entry_point_kernel(gen: GeneratedCode, key: str, library: Path) -> Kernel:
     if row is None:
         raise HarnessError(f"{key!r} is not an entry point of the registry")
     shapes = row.output_shapes(gen.nv, gen.n_params, gen.nq)
-    return Kernel(f"armdyn_{key}", f"armdyn {gen.name}_{key}", shapes[0], library,
-                  f"{gen.name}_{key}", row.inputs, tuple(math.prod(s) for s in shapes))
+    return Kernel(
+        f"armdyn_{key}",
+        f"armdyn {gen.name}_{key}",
+        shapes[0],
+        library,
+        f"{gen.name}_{key}",
+        row.inputs,
+        tuple(math.prod(s) for s in shapes),
+    )
 
 
 def pinocchio_kernel(label: str) -> Kernel:
     """One of :data:`PINOCCHIO_FUNCTIONS`."""
     if label not in PINOCCHIO_FUNCTIONS:
-        raise HarnessError(f"pinocchio_bench.cpp has no kernel {label!r}: add it there and to "
-                           "benchmarks/kernels.py PINOCCHIO_FUNCTIONS")
+        raise HarnessError(
+            f"pinocchio_bench.cpp has no kernel {label!r}: add it there and to "
+            "benchmarks/kernels.py PINOCCHIO_FUNCTIONS"
+        )
     return Kernel(label, f"pinocchio {PINOCCHIO_FUNCTIONS[label]}")
 
 
@@ -88,8 +97,14 @@ def pinocchio_shape(label: str, model: dict) -> tuple[int, ...]:
     return (nv,) if label in _VECTORS else (nv, nv)
 
 
-def plan_argv(kernels: Sequence[Kernel], *, nv: int, nq: int, n_params: int,
-              theta: Sequence[float] | None = None) -> list[str]:
+def plan_argv(
+    kernels: Sequence[Kernel],
+    *,
+    nv: int,
+    nq: int,
+    n_params: int,
+    theta: Sequence[float] | None = None,
+) -> list[str]:
     """The drivers' options for ``kernels``, which alternate in this order."""
     argv = ["--nv", str(nv), "--nq", str(nq), "--np", str(n_params)]
     if theta is not None:
@@ -102,6 +117,11 @@ def plan_argv(kernels: Sequence[Kernel], *, nv: int, nq: int, n_params: int,
         if k.library != library:
             argv += ["--library", str(k.library)]
             library = k.library
-        argv += ["--kernel", k.label, k.symbol, ",".join(k.inputs),
-                 ",".join(str(n) for n in k.outputs)]
+        argv += [
+            "--kernel",
+            k.label,
+            k.symbol,
+            ",".join(k.inputs),
+            ",".join(str(n) for n in k.outputs),
+        ]
     return argv

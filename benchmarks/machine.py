@@ -37,6 +37,8 @@ def machine_line() -> str:
     """E.g. ``2026-12-16, Intel(R) Xeon(R) Processor, 2 cores, gcc (Debian 12.2.0-14) 12.2.0``."""
     cc = os.environ.get("CC", "cc")
     cxx = os.environ.get("CXX", "c++")
-    return (f"{datetime.date.today()}, {cpu_model()}, {os.cpu_count()} cores, "
-            f"{cc}: {compiler_version(cc)}, {cxx}: {compiler_version(cxx)}, "
-            f"Python {platform.python_version()}")
+    return (
+        f"{datetime.date.today()}, {cpu_model()}, {os.cpu_count()} cores, "
+        f"{cc}: {compiler_version(cc)}, {cxx}: {compiler_version(cxx)}, "
+        f"Python {platform.python_version()}"
+    )

@@ -47,16 +47,18 @@ def run_driver(cmd: Sequence[str | os.PathLike[str]], what: str) -> dict[str, An
     return result
 
 
-def timing_options(blocks: int = DEFAULT_BLOCKS, block_ms: float = DEFAULT_BLOCK_MS,
-                   seed: int = 42) -> list[str]:
+def timing_options(
+    blocks: int = DEFAULT_BLOCKS, block_ms: float = DEFAULT_BLOCK_MS, seed: int = 42
+) -> list[str]:
     """The drivers' timing options."""
     if blocks < 1 or block_ms <= 0:
         raise HarnessError("blocks must be >= 1 and block_ms > 0")
     return ["--blocks", str(blocks), "--block-ms", f"{block_ms:g}", "--seed", str(seed)]
 
 
-def time_runs(cmd: Sequence[str | os.PathLike[str]], repeat: int, what: str
-              ) -> list[dict[str, Any]]:
+def time_runs(
+    cmd: Sequence[str | os.PathLike[str]], repeat: int, what: str
+) -> list[dict[str, Any]]:
     """``repeat`` timing runs of one driver command (each: every kernel, alternating)."""
     if repeat < 1:
         raise HarnessError("repeat must be >= 1")
@@ -76,14 +78,21 @@ def kernel_stats(runs: Sequence[dict[str, Any]], label: str) -> dict[str, Any]:
     """
     entries = [r["kernels"][label] for r in runs]
     blocks = [float(x) for e in entries for x in e["block_ns"]]
-    return {"ns_per_call": statistics.median(blocks), "ns_per_call_min": min(blocks),
-            "ns_per_call_max": max(blocks), "blocks": len(blocks),
-            "calls_per_block": int(entries[0]["calls_per_block"]),
-            "run_medians": [float(e["ns_per_call"]) for e in entries]}
+    return {
+        "ns_per_call": statistics.median(blocks),
+        "ns_per_call_min": min(blocks),
+        "ns_per_call_max": max(blocks),
+        "blocks": len(blocks),
+        "calls_per_block": int(entries[0]["calls_per_block"]),
+        "run_medians": [float(e["ns_per_call"]) for e in entries],
+    }
 
 
 def ratio(a: dict[str, Any], b: dict[str, Any]) -> dict[str, float]:
     """``a`` over ``b`` (two :func:`kernel_stats` of one process, with their instruction
     counts if any): :data:`HEADLINE`, the median and the instructions per call."""
-    return {key: a[key] / b[key]
-            for key in (HEADLINE, "ns_per_call", "instructions_per_call") if key in a and key in b}
+    return {
+        key: a[key] / b[key]
+        for key in (HEADLINE, "ns_per_call", "instructions_per_call")
+        if key in a and key in b
+    }

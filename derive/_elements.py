@@ -26,12 +26,34 @@ from .errors import DuplicateElementError, UnknownElementError, URDFError
 
 _SHAPES = frozenset({"box", "cylinder", "sphere", "mesh", "capsule"})
 CHILDREN: dict[str, frozenset[str]] = {
-    "robot": frozenset({"link", "joint", "material", "transmission", "gazebo", "sensor",
-                        "model_state", "ros2_control"}),
-    "link": frozenset({"inertial", "visual", "collision",
-                       "contact", "self_filter", "collision_checking"}),
-    "joint": frozenset({"origin", "parent", "child", "axis", "calibration", "dynamics",
-                        "limit", "mimic", "safety_controller"}),
+    "robot": frozenset(
+        {
+            "link",
+            "joint",
+            "material",
+            "transmission",
+            "gazebo",
+            "sensor",
+            "model_state",
+            "ros2_control",
+        }
+    ),
+    "link": frozenset(
+        {"inertial", "visual", "collision", "contact", "self_filter", "collision_checking"}
+    ),
+    "joint": frozenset(
+        {
+            "origin",
+            "parent",
+            "child",
+            "axis",
+            "calibration",
+            "dynamics",
+            "limit",
+            "mimic",
+            "safety_controller",
+        }
+    ),
     "inertial": frozenset({"origin", "mass", "inertia"}),
     "visual": frozenset({"origin", "geometry", "material"}),
     "collision": frozenset({"origin", "geometry", "material", "verbose"}),
@@ -43,18 +65,50 @@ PyBullet ``<contact>``, robot_self_filter's ``<self_filter>`` and the old
 ``<collision_checking>``; in ``<collision>`` a ``<material>`` (exporters write it) and the
 old ``<verbose>``; ``<capsule>`` (Drake, sdformat). ``ros2_control`` at the top level."""
 
-OPAQUE = frozenset({"transmission", "gazebo", "sensor", "model_state", "ros2_control",
-                    "contact", "self_filter", "collision_checking"})
+OPAQUE = frozenset(
+    {
+        "transmission",
+        "gazebo",
+        "sensor",
+        "model_state",
+        "ros2_control",
+        "contact",
+        "self_filter",
+        "collision_checking",
+    }
+)
 """Extension elements whose content belongs to other tools: never looked into."""
 
 _LEAVES = frozenset().union(*CHILDREN.values()) - set(CHILDREN) - OPAQUE
 """URDF elements without child elements (``origin``, ``mass``, ``axis``, shapes, ...)."""
 
-_GAZEBO = frozenset({
-    "kinematic", "gravity", "surface", "mu1", "mu2", "kp", "kd", "fdir1", "selfCollide",
-    "maxVel", "minDepth", "maxContacts", "dampingFactor", "turnGravityOff",
-    "provideFeedback", "implicitSpringDamper", "stopCfm", "stopErp", "springStiffness",
-    "springReference", "laserRetro", "sensor", "plugin"})
+_GAZEBO = frozenset(
+    {
+        "kinematic",
+        "gravity",
+        "surface",
+        "mu1",
+        "mu2",
+        "kp",
+        "kd",
+        "fdir1",
+        "selfCollide",
+        "maxVel",
+        "minDepth",
+        "maxContacts",
+        "dampingFactor",
+        "turnGravityOff",
+        "provideFeedback",
+        "implicitSpringDamper",
+        "stopCfm",
+        "stopErp",
+        "springStiffness",
+        "springReference",
+        "laserRetro",
+        "sensor",
+        "plugin",
+    }
+)
 """Link and joint properties of Gazebo's ``<gazebo reference=...>`` blocks, sometimes
 written straight into a link."""
 
@@ -122,12 +176,14 @@ class ElementFinding:
         for every finding under ``--strict-urdf`` (``strict``)."""
         if self.count > 1:
             return DuplicateElementError(path, self.where, self.problem, self.tag, self.count)
-        other = ("or derive without --strict-urdf" if not self.decides_dynamics else
-                 "or derive with --lenient-urdf" + (" instead of --strict-urdf" if strict
-                                                    else "") +
-                 " to keep it as a warning (the model then takes the default)")
-        return UnknownElementError(path, self.where, self.problem, self.tag, self.suggestion,
-                                   other)
+        other = (
+            "or derive without --strict-urdf"
+            if not self.decides_dynamics
+            else "or derive with --lenient-urdf"
+            + (" instead of --strict-urdf" if strict else "")
+            + " to keep it as a warning (the model then takes the default)"
+        )
+        return UnknownElementError(path, self.where, self.problem, self.tag, self.suggestion, other)
 
 
 def element_findings(root: etree._Element) -> list[ElementFinding]:
@@ -151,21 +207,33 @@ def element_findings(root: etree._Element) -> list[ElementFinding]:
             for tag, n in Counter(_tag(c) for c in kids).items():
                 if n > 1 and tag in SINGLE[parent]:
                     second = [c for c in kids if c.tag == tag][1]
-                    findings.append(ElementFinding(
-                        _label(el), f"has {n} <{tag}> elements",
-                        "armdyn uses the first, as urdfdom does", tag, count=n,
-                        line=second.sourceline))
+                    findings.append(
+                        ElementFinding(
+                            _label(el),
+                            f"has {n} <{tag}> elements",
+                            "armdyn uses the first, as urdfdom does",
+                            tag,
+                            count=n,
+                            line=second.sourceline,
+                        )
+                    )
         stack += [c for c in reversed(kids) if c.tag in allowed and c.tag not in OPAQUE]
     return findings
 
 
-def _unknown(label: str, parent: str, el: etree._Element, allowed: frozenset[str],
-             present: set[str]) -> ElementFinding:
+def _unknown(
+    label: str, parent: str, el: etree._Element, allowed: frozenset[str], present: set[str]
+) -> ElementFinding:
     tag, line = _tag(el), el.sourceline
     where = f"{label} <{tag}>"
     if parent in _LEAVES:
-        return ElementFinding(where, f"is inside <{parent}>, which has no child elements",
-                              "it is ignored", tag, line=line)
+        return ElementFinding(
+            where,
+            f"is inside <{parent}>, which has no child elements",
+            "it is ignored",
+            tag,
+            line=line,
+        )
     guess = difflib.get_close_matches(tag.lower(), sorted(allowed), n=1, cutoff=0.6)
     suggestion = guess[0] if guess else None
     known = tag in CHILDREN or tag in _LEAVES or tag in OPAQUE
@@ -178,10 +246,15 @@ def _unknown(label: str, parent: str, el: etree._Element, allowed: frozenset[str
         effect = "it is ignored (Gazebo reads it only inside <gazebo reference=...>)"
     if suggestion is not None and suggestion not in present and (parent, suggestion) in _DEFAULTS:
         effect += f", so {_DEFAULTS[parent, suggestion]}"
-    near_miss = (suggestion is not None and not known and suggestion not in present
-                 and (parent, suggestion) in DYNAMICS)
-    return ElementFinding(where, problem, effect, tag, suggestion, line=line,
-                          decides_dynamics=near_miss)
+    near_miss = (
+        suggestion is not None
+        and not known
+        and suggestion not in present
+        and (parent, suggestion) in DYNAMICS
+    )
+    return ElementFinding(
+        where, problem, effect, tag, suggestion, line=line, decides_dynamics=near_miss
+    )
 
 
 def _label(el: etree._Element) -> str:
@@ -191,8 +264,11 @@ def _label(el: etree._Element) -> str:
     while node is not None and node.tag not in ("link", "joint", "robot"):
         tags.append(f"<{_tag(node)}>")
         node = node.getparent()
-    head = "<robot>" if node is None or node.tag == "robot" else (
-        f"{_tag(node)} {quote_name(node.get('name'))}")
+    head = (
+        "<robot>"
+        if node is None or node.tag == "robot"
+        else (f"{_tag(node)} {quote_name(node.get('name'))}")
+    )
     return " ".join([head, *reversed(tags)])
 
 

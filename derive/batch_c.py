@@ -28,18 +28,28 @@ def batch_entry(name: str, n: int, p: int, nq: int | None = None) -> tuple[str, 
     nq = n if nq is None else nq
     m = n * p
     q_at = "q + i" if nq == n else f"q + k * {nq}u"
-    proto = (f"int {name}_{BATCH_KEY}(size_t N, const double *q, const double *dq, "
-             "const double *v, const double *a, double *Y)")
+    proto = (
+        f"int {name}_{BATCH_KEY}(size_t N, const double *q, const double *dq, "
+        "const double *v, const double *a, double *Y)"
+    )
 
     def loop(dest: str, after: str = "", pad: str = "  ") -> str:
         """The loop over the samples, indented by ``pad``; ``after`` runs after each call."""
-        body = ([f"if ({name}_regressor(q + i, dq + i, v + i, a + i, {dest})) return -1;"]
-                if nq == n else  # the status tells a bad quaternion from a NULL pointer
-                [f"const int s = {name}_regressor({q_at}, dq + i, v + i, a + i, {dest});",
-                 "if (s) return s;"])
+        body = (
+            [f"if ({name}_regressor(q + i, dq + i, v + i, a + i, {dest})) return -1;"]
+            if nq == n
+            # the status tells a bad quaternion from a NULL pointer
+            else [
+                f"const int s = {name}_regressor({q_at}, dq + i, v + i, a + i, {dest});",
+                "if (s) return s;",
+            ]
+        )
         lines = [f"const size_t i = k * {n}u;", *body, *([after] if after else [])]
-        return (f"{pad}for (k = 0; k < N; ++k) {{\n"
-                + "".join(f"{pad}  {x}\n" for x in lines) + f"{pad}}}\n")
+        return (
+            f"{pad}for (k = 0; k < N; ++k) {{\n"
+            + "".join(f"{pad}  {x}\n" for x in lines)
+            + f"{pad}}}\n"
+        )
 
     stream = ""
     helper = ""
@@ -54,16 +64,21 @@ def batch_entry(name: str, n: int, p: int, nq: int | None = None) -> tuple[str, 
             "  for (; j < m; ++j) dst[j] = src[j];\n"
             "#else\n"
             "  memcpy(dst, src, m * sizeof(double));\n"
-            "#endif\n}\n\n")
+            "#endif\n}\n\n"
+        )
         stream = (
             f"  if (N > {STREAM_MIN_DOUBLES}u / {m}u) {{ /* larger than the caches: stream */\n"
             f"    double y[{m}];\n"
             + loop("y", f"{name}__stream(Y + i * {p}u, y, {m}u);", pad="    ")
-            + "#if defined(__SSE2__)\n    _mm_sfence();\n#endif\n    return 0;\n  }\n")
+            + "#if defined(__SSE2__)\n    _mm_sfence();\n#endif\n    return 0;\n  }\n"
+        )
     definition = (
         f"{helper}/* Y(q, dq, v, a) for N samples: inputs (N, {n}), Y (N, {n}, {p}), "
         f"row-major. */\n{proto}\n{{\n  size_t k;\n"
         "  if (N == 0) return 0;\n"
         "  if (!q || !dq || !v || !a || !Y) return -1;\n"
-        + stream + loop(f"Y + i * {p}u") + "  return 0;\n}\n")
+        + stream
+        + loop(f"Y + i * {p}u")
+        + "  return 0;\n}\n"
+    )
     return proto, definition

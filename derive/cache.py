@@ -61,10 +61,18 @@ def clear_cache() -> None:
     shutil.rmtree(cache_dir(), ignore_errors=True)
 
 
-def compile_cached(sources: Sequence[Path], headers: Sequence[Path], include: Path,
-                   lib_name: str, flags: tuple[str, ...], where: Path, hint: str,
-                   parts: int = 1, digests: Mapping[Path, str] | None = None,
-                   part_flags: Mapping[int, tuple[str, ...]] | None = None) -> Path:
+def compile_cached(
+    sources: Sequence[Path],
+    headers: Sequence[Path],
+    include: Path,
+    lib_name: str,
+    flags: tuple[str, ...],
+    where: Path,
+    hint: str,
+    parts: int = 1,
+    digests: Mapping[Path, str] | None = None,
+    part_flags: Mapping[int, tuple[str, ...]] | None = None,
+) -> Path:
     """Compile C sources into a verified shared library in the cache, keyed by their hash.
 
     Args:
@@ -111,21 +119,28 @@ def compile_cached(sources: Sequence[Path], headers: Sequence[Path], include: Pa
     return lib
 
 
-def _key(sources: Sequence[Path], headers: Sequence[Path], flags: tuple[str, ...],
-         parts: int, digests: Mapping[Path, str],
-         part_flags: Mapping[int, tuple[str, ...]] | None = None) -> str:
+def _key(
+    sources: Sequence[Path],
+    headers: Sequence[Path],
+    flags: tuple[str, ...],
+    parts: int,
+    digests: Mapping[Path, str],
+    part_flags: Mapping[int, tuple[str, ...]] | None = None,
+) -> str:
     """sha256 of the format, the command and each file's name and sha256, cut to 32 digits."""
     per_part = [f"part{k}:{' '.join(v)}" for k, v in (part_flags or {}).items()]
-    digest = hashlib.sha256(" ".join((f"armdyn-cache-{CACHE_FORMAT}", compiler(), *flags,
-                                      f"parts={parts}", *per_part)).encode())
+    digest = hashlib.sha256(
+        " ".join(
+            (f"armdyn-cache-{CACHE_FORMAT}", compiler(), *flags, f"parts={parts}", *per_part)
+        ).encode()
+    )
     for f in (*sources, *headers):
         sha = digests.get(f)
         if sha is None:
             try:
                 sha = hashlib.sha256(f.read_bytes()).hexdigest()
             except OSError as err:
-                raise GeneratedCodeError(f, "is missing; regenerate with `armdyn derive`") \
-                    from err
+                raise GeneratedCodeError(f, "is missing; regenerate with `armdyn derive`") from err
         digest.update(f"\0{f.name}\0{sha}".encode())
     return digest.hexdigest()[:32]
 
@@ -169,8 +184,7 @@ def _problem(lib: Path, key: str) -> str | None:
     if owner != (key, lib.name):
         return "its build record belongs to another entry (a copied file)"
     if lib_stat.st_size != size:
-        return (f"is {lib_stat.st_size} bytes, its build record says {size} (truncated or "
-                "replaced)")
+        return f"is {lib_stat.st_size} bytes, its build record says {size} (truncated or replaced)"
     try:
         actual = _sha256(lib)
     except OSError as err:
@@ -192,8 +206,12 @@ def _read_record(path: Path) -> bytes | None:
 
 
 def _type_name(mode: int) -> str:
-    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISLNK, "a symbolic link"),
-                       (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket")):
+    for test, name in (
+        (stat.S_ISDIR, "a directory"),
+        (stat.S_ISLNK, "a symbolic link"),
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
         if test(mode):
             return name
     return "a special file"
@@ -205,13 +223,18 @@ def _entry_lock(entry: Path, lib_name: str) -> Iterator[None]:
     try:
         if not entry.is_dir() or entry.is_symlink():
             if os.path.lexists(entry):
-                print(f"armdyn: warning: {entry}: is not a cache folder; replacing it",
-                      file=sys.stderr)
+                print(
+                    f"armdyn: warning: {entry}: is not a cache folder; replacing it",
+                    file=sys.stderr,
+                )
                 _discard(entry)
             entry.mkdir(parents=True, exist_ok=True)
         # O_NOFOLLOW: a planted symlink cannot make us create or lock another file.
-        fd = os.open(entry / f".{lib_name}.lock",
-                     os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o666)
+        fd = os.open(
+            entry / f".{lib_name}.lock",
+            os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0),
+            0o666,
+        )
     except OSError as err:
         raise _unwritable(entry, err) from err
     try:
@@ -249,9 +272,17 @@ def _write_file(path: Path, data: bytes) -> None:
         f.write(data)
 
 
-def _build(lib: Path, key: str, sources: list[Path], include: Path, flags: tuple[str, ...],
-           where: Path, hint: str, parts: int,
-           part_flags: Mapping[int, tuple[str, ...]] | None = None) -> None:
+def _build(
+    lib: Path,
+    key: str,
+    sources: list[Path],
+    include: Path,
+    flags: tuple[str, ...],
+    where: Path,
+    hint: str,
+    parts: int,
+    part_flags: Mapping[int, tuple[str, ...]] | None = None,
+) -> None:
     """Compile into temporary files beside ``lib``, then rename library and record in."""
     fd, tmp = tempfile.mkstemp(prefix=f".{lib.name}.", suffix=".tmp", dir=lib.parent)
     os.close(fd)
@@ -259,17 +290,36 @@ def _build(lib: Path, key: str, sources: list[Path], include: Path, flags: tuple
     objects = [f"{tmp}.{k}.o" for k in range(len(sources) * parts)] if parts > 1 else []
     if parts > 1:
         extra = part_flags or {}
-        steps = [[[compiler(), *flags, *extra.get(part, ()), "-c", f"-DARMDYN_PART={part}",
-                   f"-I{include}", str(src), "-o", objects[i * parts + part - 1]]
-                  for i, src in enumerate(sources) for part in range(1, parts + 1)],
-                 [[compiler(), *flags, *objects, "-o", tmp, "-lm"]]]
+        steps = [
+            [
+                [
+                    compiler(),
+                    *flags,
+                    *extra.get(part, ()),
+                    "-c",
+                    f"-DARMDYN_PART={part}",
+                    f"-I{include}",
+                    str(src),
+                    "-o",
+                    objects[i * parts + part - 1],
+                ]
+                for i, src in enumerate(sources)
+                for part in range(1, parts + 1)
+            ],
+            [[compiler(), *flags, *objects, "-o", tmp, "-lm"]],
+        ]
     else:
         steps = [[[compiler(), *flags, f"-I{include}", *map(str, sources), "-o", tmp, "-lm"]]]
     try:
         for commands in steps:
             _run_all(commands, where, hint)
-        record = {"key": key, "file": lib.name, "size": os.path.getsize(tmp),
-                  "sha256": _sha256(Path(tmp)), "compiler": compiler()}
+        record = {
+            "key": key,
+            "file": lib.name,
+            "size": os.path.getsize(tmp),
+            "sha256": _sha256(Path(tmp)),
+            "compiler": compiler(),
+        }
         _write_file(Path(record_tmp), json.dumps(record, indent=1).encode())
         os.replace(tmp, lib)  # atomic: a reader sees no half-written library
         os.replace(record_tmp, _record_path(lib))  # last: the entry is complete
@@ -280,9 +330,12 @@ def _build(lib: Path, key: str, sources: list[Path], include: Path, flags: tuple
 
 
 def _unwritable(entry: Path, err: OSError) -> GeneratedCodeError:
-    return GeneratedCodeError(entry, f"the compile cache cannot be written "
-                              f"({err.strerror or err}); free space or set ARMDYN_CACHE to a "
-                              "writable folder")
+    return GeneratedCodeError(
+        entry,
+        f"the compile cache cannot be written "
+        f"({err.strerror or err}); free space or set ARMDYN_CACHE to a "
+        "writable folder",
+    )
 
 
 def _cores() -> int:
@@ -305,14 +358,22 @@ def _run_all(commands: list[list[str]], where: Path, hint: str) -> None:
                 # stderr to a file, not a pipe: a full pipe would block a waiting compiler
                 err_file = files.enter_context(tempfile.TemporaryFile())
                 try:
-                    procs.append((subprocess.Popen(cmd, stdout=subprocess.DEVNULL,
-                                                   stderr=err_file), err_file))
+                    procs.append(
+                        (
+                            subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err_file),
+                            err_file,
+                        )
+                    )
                 except FileNotFoundError as err:
-                    raise CompilerError(where, f"C compiler {compiler()!r} not found; "
-                                        "install gcc or set $CC") from err
+                    raise CompilerError(
+                        where, f"C compiler {compiler()!r} not found; install gcc or set $CC"
+                    ) from err
                 except OSError as err:
-                    raise CompilerError(where, f"C compiler {compiler()!r} cannot be run "
-                                        f"({err.strerror}); install gcc or set $CC") from err
+                    raise CompilerError(
+                        where,
+                        f"C compiler {compiler()!r} cannot be run "
+                        f"({err.strerror}); install gcc or set $CC",
+                    ) from err
             for p, _ in procs:
                 p.wait()
         finally:
@@ -325,5 +386,6 @@ def _run_all(commands: list[list[str]], where: Path, hint: str) -> None:
                 err_out.seek(0)
                 stderr = err_out.read().decode("utf-8", "replace")
                 tail = "\n".join(stderr.strip().splitlines()[-5:])
-                raise CompilerError(where, f"{compiler()} failed (exit {p.returncode}); "
-                                    f"{hint}", tail)
+                raise CompilerError(
+                    where, f"{compiler()} failed (exit {p.returncode}); {hint}", tail
+                )

@@ -53,17 +53,20 @@ def derive_in_cache(urdf: str | Path, options: DeriveOptions | None = None) -> P
     try:
         data = urdf.read_bytes()
     except OSError as err:
-        raise GeneratedCodeError(urdf, f"cannot be read ({err.strerror}); give a URDF "
-                                 "file") from err
-    key = hashlib.sha256(data + json.dumps(options.as_dict(), sort_keys=True).encode()
-                         + source_digest().encode()).hexdigest()[:24]
+        raise GeneratedCodeError(
+            urdf, f"cannot be read ({err.strerror}); give a URDF file"
+        ) from err
+    key = hashlib.sha256(
+        data + json.dumps(options.as_dict(), sort_keys=True).encode() + source_digest().encode()
+    ).hexdigest()[:24]
     parent = cache_dir() / "derived" / key
     try:
         parent.mkdir(parents=True, exist_ok=True)
         lock = (parent / ".lock").open("a")
     except OSError as err:
-        raise GeneratedCodeError(parent, f"cannot be created ({err.strerror}); set "
-                                 "ARMDYN_CACHE to a writable folder") from err
+        raise GeneratedCodeError(
+            parent, f"cannot be created ({err.strerror}); set ARMDYN_CACHE to a writable folder"
+        ) from err
     with contextlib.closing(lock):
         fcntl.flock(lock.fileno(), fcntl.LOCK_EX)
         done = [p for p in parent.iterdir() if (p / MANIFEST_FILE).is_file()]

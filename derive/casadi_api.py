@@ -37,9 +37,12 @@ from collections.abc import Set as AbstractSet
 CASADI_INT = "long long int"
 """CasADi's default ``casadi_int``."""
 
-def casadi_entry_points(name: str,
-                        shapes: dict[str, tuple[list[str], list[int], tuple[int, int]]],
-                        jacobians: AbstractSet[str] = frozenset()) -> tuple[str, dict[str, str]]:
+
+def casadi_entry_points(
+    name: str,
+    shapes: dict[str, tuple[list[str], list[int], tuple[int, int]]],
+    jacobians: AbstractSet[str] = frozenset(),
+) -> tuple[str, dict[str, str]]:
     """C definitions of the CasADi entry points.
 
     Args:
@@ -64,7 +67,8 @@ def casadi_entry_points(name: str,
         out_name = key  # CasADi's output name, as before
         zeros = max(lengths)
         args = ", ".join(f"arg[{i}] ? arg[{i}] : z" for i in range(len(ins)))
-        blocks.append(f"""\
+        blocks.append(
+            f"""\
 /* casadi.external("{fn}", library): {key} with CasADi's calling convention. */
 int {fn}(const double **arg, double **res, {ci} *iw, double *w, int mem)
 {{
@@ -80,8 +84,16 @@ int {fn}(const double **arg, double **res, {ci} *iw, double *w, int mem)
       for (k = 0; k < {cols}; ++k) res[0][k * {rows} + i] = out[i * {cols} + k];
   return 0;
 }}
-""" + _queries(fn, ins, [sparsities[(n, 1)] for n in lengths], [out_name],
-               [sparsities[(rows, cols)]], rows * cols + zeros))
+"""
+            + _queries(
+                fn,
+                ins,
+                [sparsities[(n, 1)] for n in lengths],
+                [out_name],
+                [sparsities[(rows, cols)]],
+                rows * cols + zeros,
+            )
+        )
         if key in jacobians:
             n_v, n_p = shapes["torque"][1][0], shapes["torque"][1][-1]
             numel = rows * cols
@@ -90,25 +102,41 @@ int {fn}(const double **arg, double **res, {ci} *iw, double *w, int mem)
                 sparsities.setdefault(dims, f"{name}__sp_{dims[0]}x{dims[1]}")
             empty.setdefault((rows, cols), f"{name}__sp0_{rows}x{cols}")
             jac = f"jac_{fn}"
-            blocks.append(_jacobian(name, key, jac, ins, n_v, n_p) + _queries(
-                jac, [*ins, f"out_{out_name}"],
-                [sparsities[(n, 1)] for n in lengths] + [empty[(rows, cols)]],
-                [f"jac_{out_name}_{s}" for s in ins], [sparsities[d] for d in jac_dims],
-                _jacobian_work(n_v, n_p)))
+            blocks.append(
+                _jacobian(name, key, jac, ins, n_v, n_p)
+                + _queries(
+                    jac,
+                    [*ins, f"out_{out_name}"],
+                    [sparsities[(n, 1)] for n in lengths] + [empty[(rows, cols)]],
+                    [f"jac_{out_name}_{s}" for s in ins],
+                    [sparsities[d] for d in jac_dims],
+                    _jacobian_work(n_v, n_p),
+                )
+            )
     # CasADi's compressed sparsity patterns: dense as {rows, cols, 1}; no non-zeros as
     # {rows, cols, colind = 0 (cols + 1 times)}.
-    patterns = "".join(f"static const {ci} {var}[3] = {{{r}, {c}, 1}};\n"
-                       for (r, c), var in sorted(sparsities.items()))
-    patterns += "".join(f"static const {ci} {var}[{c + 3}] = {{{r}, {c}{', 0' * (c + 1)}}};\n"
-                        for (r, c), var in sorted(empty.items()))
+    patterns = "".join(
+        f"static const {ci} {var}[3] = {{{r}, {c}, 1}};\n"
+        for (r, c), var in sorted(sparsities.items())
+    )
+    patterns += "".join(
+        f"static const {ci} {var}[{c + 3}] = {{{r}, {c}{', 0' * (c + 1)}}};\n"
+        for (r, c), var in sorted(empty.items())
+    )
     helper = _PUT.format(name=name) if empty else ""
-    text = ("/* CasADi external entry points (see derive/casadi_api.py). */\n" + patterns +
-            "\n" + helper + "\n".join(blocks))
+    text = (
+        "/* CasADi external entry points (see derive/casadi_api.py). */\n"
+        + patterns
+        + "\n"
+        + helper
+        + "\n".join(blocks)
+    )
     return text, symbols
 
 
-def _queries(fn: str, ins: list[str], sp_in: list[str], outs: list[str], sp_out: list[str],
-             n_w: int) -> str:
+def _queries(
+    fn: str, ins: list[str], sp_in: list[str], outs: list[str], sp_out: list[str], n_w: int
+) -> str:
     """The query functions ``casadi.external`` looks up beside ``fn``."""
     ci = CASADI_INT
 
@@ -118,8 +146,10 @@ def _queries(fn: str, ins: list[str], sp_in: list[str], outs: list[str], sp_out:
     def _one_of(signature: str, values: list[str]) -> str:
         if len(values) == 1:  # the form of the single-output entry points
             return f"{signature} {{ return i == 0 ? {values[0]} : 0; }}\n"
-        return (f"{signature}\n{{\n  switch (i) {{\n{switch(values)}\n"
-                "    default: return 0;\n  }\n}\n")
+        return (
+            f"{signature}\n{{\n  switch (i) {{\n{switch(values)}\n"
+            "    default: return 0;\n  }\n}\n"
+        )
 
     sparsity_out = _one_of(f"const {ci} *{fn}_sparsity_out({ci} i)", sp_out)
     name_out = _one_of(f"const char *{fn}_name_out({ci} i)", [f'"{s}"' for s in outs])
@@ -167,9 +197,12 @@ static void {name}__casadi_put(double *b, int R, int off, const double *a, const
 
 
 _USES = {
-    "torque": ("z", "D", "Y"), "forward_dynamics": ("z", "D", "Y", "T", "ddq"),
-    "gravity": ("z", "D", "Y"), "mass_matrix": ("z", "e", "D0", "D", "Y0", "Y"),
-    "coriolis": ("z", "e", "D0", "D", "Y0", "Y"), "regressor": ("z", "t", "D"),
+    "torque": ("z", "D", "Y"),
+    "forward_dynamics": ("z", "D", "Y", "T", "ddq"),
+    "gravity": ("z", "D", "Y"),
+    "mass_matrix": ("z", "e", "D0", "D", "Y0", "Y"),
+    "coriolis": ("z", "e", "D0", "D", "Y0", "Y"),
+    "regressor": ("z", "t", "D"),
     "regressor_transpose": ("z", "t", "D", "Y", "W"),
 }
 """Work arrays each ``jac_`` entry point uses (:func:`_jacobian`)."""
@@ -184,8 +217,7 @@ def _jacobian(name: str, key: str, fn: str, ins: list[str], n: int, p: int) -> s
     """The C of ``jac_NAME_key_casadi``: CasADi's Jacobian of ``key`` (see the module doc)."""
     nn, np_ = n * n, n * p
     td, reg, put = f"{name}_torque_derivatives", f"{name}_regressor", f"{name}__casadi_put"
-    inputs = "".join(f"  const double *{s} = arg[{i}] ? arg[{i}] : z;\n"
-                     for i, s in enumerate(ins))
+    inputs = "".join(f"  const double *{s} = arg[{i}] ? arg[{i}] : z;\n" for i, s in enumerate(ins))
     d0 = ", ".join(f"D0 + {k * nn}" for k in range(4))
     d = ", ".join(f"D + {k * nn}" for k in range(4))
     if key == "torque":
@@ -225,8 +257,11 @@ def _jacobian(name: str, key: str, fn: str, ins: list[str], n: int, p: int) -> s
     elif key in ("mass_matrix", "coriolis"):
         # M e_j = tau(q, 0, 0, e_j) - tau(q, 0, 0, 0); C e_j = tau(q, dq, e_j, 0) - tau(q, dq, 0, 0)
         dq, va, th = ("z", "z, e", 1) if key == "mass_matrix" else ("dq", "e, z", 2)
-        dq_block = "" if key == "mass_matrix" else (
-            f"    {put}(res[1], {nn}, {n} * j, D + {nn}, D0 + {nn}, {n}, {n});\n")
+        dq_block = (
+            ""
+            if key == "mass_matrix"
+            else (f"    {put}(res[1], {nn}, {n} * j, D + {nn}, D0 + {nn}, {n}, {n});\n")
+        )
         body = f"""\
   if ((status = {td}(q, {dq}, z, z, theta, {d0})) != 0) return status;
   if (res[{th}] && (status = {reg}(q, {dq}, z, z, Y0)) != 0) return status;
@@ -274,19 +309,38 @@ def _jacobian(name: str, key: str, fn: str, ins: list[str], n: int, p: int) -> s
     else:  # pragma: no cover - the registry's jacobian rows are the keys above
         raise ValueError(f"no Jacobian composition for {key}")
     z_len = max(n, p)
-    layout = [("z", z_len), ("e", n), ("t", p), ("D0", 4 * nn), ("D", 4 * nn), ("Y0", np_),
-              ("Y", np_), ("T", np_), ("ddq", n), ("W", 5 * np_)]
+    layout = [
+        ("z", z_len),
+        ("e", n),
+        ("t", p),
+        ("D0", 4 * nn),
+        ("D", 4 * nn),
+        ("Y0", np_),
+        ("Y", np_),
+        ("T", np_),
+        ("ddq", n),
+        ("W", 5 * np_),
+    ]
     pointers, offset = [], 0
     for var, size in layout:
         if var in _USES[key]:
             pointers.append(f"*{var} = w + {offset}")
         offset += size
-    loops = {"torque": "k", "forward_dynamics": "j, k", "gravity": "", "mass_matrix": "j",
-             "coriolis": "j", "regressor": "j, k", "regressor_transpose": "j, k, c"}[key]
+    loops = {
+        "torque": "k",
+        "forward_dynamics": "j, k",
+        "gravity": "",
+        "mass_matrix": "j",
+        "coriolis": "j",
+        "regressor": "j, k",
+        "regressor_transpose": "j, k, c",
+    }[key]
     decl = f"  int i, {loops + ', ' if loops else ''}status;\n"
     zero_fill = f"  for (i = 0; i < {z_len + n + p}; ++i) w[i] = 0.0; /* z, e and t */\n"
-    return (f"/* CasADi's Jacobian of {key} (derive/casadi_api.py): dense blocks "
-            f"d {key} / d({', '.join(ins)}). */\n"
-            f"int {fn}(const double **arg, double **res, {CASADI_INT} *iw, double *w, int mem)\n"
-            f"{{\n  double {', '.join(pointers)};\n{decl}{inputs}"
-            "  (void)iw;\n  (void)mem;\n" + zero_fill + body + "  return 0;\n}\n")
+    return (
+        f"/* CasADi's Jacobian of {key} (derive/casadi_api.py): dense blocks "
+        f"d {key} / d({', '.join(ins)}). */\n"
+        f"int {fn}(const double **arg, double **res, {CASADI_INT} *iw, double *w, int mem)\n"
+        f"{{\n  double {', '.join(pointers)};\n{decl}{inputs}"
+        "  (void)iw;\n  (void)mem;\n" + zero_fill + body + "  return 0;\n}\n"
+    )

@@ -15,16 +15,31 @@ import casadi as ca
 import numpy as np
 
 _BINARY = {
-    ca.OP_ADD: "{0} + {1}", ca.OP_SUB: "{0} - {1}", ca.OP_MUL: "{0} * {1}",
-    ca.OP_DIV: "{0} / {1}", ca.OP_POW: "pow({0}, {1})", ca.OP_CONSTPOW: "pow({0}, {1})",
-    ca.OP_ATAN2: "atan2({0}, {1})", ca.OP_FMIN: "fmin({0}, {1})", ca.OP_FMAX: "fmax({0}, {1})",
+    ca.OP_ADD: "{0} + {1}",
+    ca.OP_SUB: "{0} - {1}",
+    ca.OP_MUL: "{0} * {1}",
+    ca.OP_DIV: "{0} / {1}",
+    ca.OP_POW: "pow({0}, {1})",
+    ca.OP_CONSTPOW: "pow({0}, {1})",
+    ca.OP_ATAN2: "atan2({0}, {1})",
+    ca.OP_FMIN: "fmin({0}, {1})",
+    ca.OP_FMAX: "fmax({0}, {1})",
     ca.OP_COPYSIGN: "copysign({0}, {1})",
 }
 _UNARY = {
-    ca.OP_ASSIGN: "{0}", ca.OP_NEG: "-{0}", ca.OP_SQ: "{0} * {0}", ca.OP_TWICE: "2.0 * {0}",
-    ca.OP_INV: "1.0 / {0}", ca.OP_SIN: "sin({0})", ca.OP_COS: "cos({0})",
-    ca.OP_TAN: "tan({0})", ca.OP_SQRT: "sqrt({0})", ca.OP_EXP: "exp({0})",
-    ca.OP_LOG: "log({0})", ca.OP_FABS: "fabs({0})", ca.OP_TANH: "tanh({0})",
+    ca.OP_ASSIGN: "{0}",
+    ca.OP_NEG: "-{0}",
+    ca.OP_SQ: "{0} * {0}",
+    ca.OP_TWICE: "2.0 * {0}",
+    ca.OP_INV: "1.0 / {0}",
+    ca.OP_SIN: "sin({0})",
+    ca.OP_COS: "cos({0})",
+    ca.OP_TAN: "tan({0})",
+    ca.OP_SQRT: "sqrt({0})",
+    ca.OP_EXP: "exp({0})",
+    ca.OP_LOG: "log({0})",
+    ca.OP_FABS: "fabs({0})",
+    ca.OP_TANH: "tanh({0})",
     ca.OP_SIGN: "(({0} > 0.0) - ({0} < 0.0))",
 }
 
@@ -37,8 +52,14 @@ def c_double(x: float) -> str:
     return text if ("." in text or "e" in text) else text + ".0"
 
 
-def emit_function(fn: ca.Function, c_name: str, arg_names: list[str],
-                  out_names: list[str], doc: str, prologue: str = "") -> tuple[str, str]:
+def emit_function(
+    fn: ca.Function,
+    c_name: str,
+    arg_names: list[str],
+    out_names: list[str],
+    doc: str,
+    prologue: str = "",
+) -> tuple[str, str]:
     """Print a C function computing ``fn``; every output dense and row-major.
 
     Args:
@@ -103,8 +124,15 @@ class Block:
     cost: int
 
 
-def emit_blocks(fn: ca.Function, c_name: str, arg_names: list[str], out_names: list[str],
-                doc: str, block: int, prologue: str = "") -> tuple[str, str, list[Block]]:
+def emit_blocks(
+    fn: ca.Function,
+    c_name: str,
+    arg_names: list[str],
+    out_names: list[str],
+    doc: str,
+    block: int,
+    prologue: str = "",
+) -> tuple[str, str, list[Block]]:
     """Print ``fn`` as blocks of at most ``block`` instructions and a function calling them.
 
     gcc's time on one straight-line function grows faster than its length (its alias
@@ -149,18 +177,23 @@ def emit_blocks(fn: ca.Function, c_name: str, arg_names: list[str], out_names: l
         outs = [o for o in out_names if o in used]
         shared = ["w"] if live_in or live_out[i] else []
         any_shared = any_shared or bool(shared)
-        params = ([f"const double *{a}" for a in ins] + [f"double *{s}" for s in shared]
-                  + [f"double *{o}" for o in outs])
+        params = (
+            [f"const double *{a}" for a in ins]
+            + [f"double *{s}" for s in shared]
+            + [f"double *{o}" for o in outs]
+        )
         proto = f"void {c_name}__{i}({', '.join(params) or 'void'})"
         body = []
         if defined or live_in:
-            body.append("  double " + ", ".join(f"w{x}" for x in sorted(live_in | defined))
-                        + ";")
+            body.append("  double " + ", ".join(f"w{x}" for x in sorted(live_in | defined)) + ";")
         body += [f"  w{x} = w[{x}];" for x in sorted(live_in)]
         body += lines
         body += [f"  w[{x}] = w{x};" for x in sorted(live_out[i])]
-        blocks.append(Block(proto, f"/* {c_name}, block {i} */\n{proto}\n{{\n"
-                            + "\n".join(body) + "\n}\n", cost))
+        blocks.append(
+            Block(
+                proto, f"/* {c_name}, block {i} */\n{proto}\n{{\n" + "\n".join(body) + "\n}\n", cost
+            )
+        )
         calls.append(f"  {c_name}__{i}({', '.join(ins + shared + outs)});")
     params = [f"const double *{a}" for a in arg_names] + [f"double *{o}" for o in out_names]
     proto = f"int {c_name}({', '.join(params)})"
@@ -172,15 +205,15 @@ def emit_blocks(fn: ca.Function, c_name: str, arg_names: list[str], out_names: l
     if prologue:
         body.append(prologue)
     for i, name in enumerate(out_names):
-        body.extend(_zero_fill(name, out_pos[i], fn.size1_out(i) * fn.size2_out(i),
-                               unroll=_UNROLL))
+        body.extend(_zero_fill(name, out_pos[i], fn.size1_out(i) * fn.size2_out(i), unroll=_UNROLL))
     body += calls
     body.append("  return 0;")
     return proto, f"/* {doc} */\n{proto}\n{{\n" + "\n".join(body) + "\n}\n", blocks
 
 
-def _statement(fn: ca.Function, k: int, arg_names: list[str], out_names: list[str],
-               out_pos: list[list[int]]) -> tuple[str, list[int], list[int], str | None]:
+def _statement(
+    fn: ca.Function, k: int, arg_names: list[str], out_names: list[str], out_pos: list[list[int]]
+) -> tuple[str, list[int], list[int], str | None]:
     """Instruction ``k`` as C: (line, work slots read, slots written, argument used)."""
     op = fn.instruction_id(k)
     ins = fn.instruction_input(k)
@@ -188,8 +221,12 @@ def _statement(fn: ca.Function, k: int, arg_names: list[str], out_names: list[st
     if op == ca.OP_INPUT:
         return f"  w{outs[0]} = {arg_names[ins[0]]}[{ins[1]}];", [], [outs[0]], arg_names[ins[0]]
     if op == ca.OP_OUTPUT:
-        return (f"  {out_names[outs[0]]}[{out_pos[outs[0]][outs[1]]}] = w{ins[0]};",
-                [ins[0]], [], out_names[outs[0]])
+        return (
+            f"  {out_names[outs[0]]}[{out_pos[outs[0]][outs[1]]}] = w{ins[0]};",
+            [ins[0]],
+            [],
+            out_names[outs[0]],
+        )
     if op == ca.OP_CONST:
         return f"  w{outs[0]} = {c_double(fn.instruction_constant(k))};", [], [outs[0]], None
     if op in _BINARY:
@@ -232,8 +269,9 @@ def _zero_fill(name: str, nonzeros: list[int], size: int, unroll: int = 1) -> li
         elif unroll > 1:
             end = start + (k - start) // unroll * unroll
             stores = " ".join(f"{name}[k + {u}] = 0.0;" for u in range(unroll))
-            lines.append(f"  {{ int k; for (k = {start}; k < {end}; k += {unroll}) {{ "
-                         f"{stores} }} }}")
+            lines.append(
+                f"  {{ int k; for (k = {start}; k < {end}; k += {unroll}) {{ {stores} }} }}"
+            )
             lines.extend(f"  {name}[{j}] = 0.0;" for j in range(end, k))
         else:
             lines.append(f"  {{ int k; for (k = {start}; k < {k}; ++k) {name}[k] = 0.0; }}")
@@ -277,8 +315,15 @@ def canonicalize(fn: ca.Function) -> ca.Function:
     return ca.Function(fn.name(), ins, outs, fn.name_in(), fn.name_out())
 
 
-def _apply(op: int, key: tuple[object, ...], ins: list[ca.SX], i_args: list[int],
-           slot: dict[int, tuple[int, ca.SX]], fn: ca.Function, k: int) -> ca.SX:
+def _apply(
+    op: int,
+    key: tuple[object, ...],
+    ins: list[ca.SX],
+    i_args: list[int],
+    slot: dict[int, tuple[int, ca.SX]],
+    fn: ca.Function,
+    k: int,
+) -> ca.SX:
     if op == ca.OP_INPUT:
         return ins[i_args[0]].nz[i_args[1]]
     if op == ca.OP_CONST:
@@ -298,13 +343,21 @@ BLOCK_INSTRUCTIONS = 150
 """Instructions per block of a split function (docs/performance.md, "Large trees")."""
 
 
-def emit(fn: ca.Function, c_name: str, args: list[str], outs: list[str], doc: str,
-         limit: int = SPLIT_INSTRUCTIONS, prologue: str = "") -> tuple[str, str, list[Block]]:
+def emit(
+    fn: ca.Function,
+    c_name: str,
+    args: list[str],
+    outs: list[str],
+    doc: str,
+    limit: int = SPLIT_INSTRUCTIONS,
+    prologue: str = "",
+) -> tuple[str, str, list[Block]]:
     """(prototype, definition, blocks) of ``fn``: one function, or blocks above ``limit``
     CasADi instructions (docs/performance.md, "Large trees")."""
     if fn.n_instructions() > limit:
-        return emit_blocks(sparse_outputs(fn), c_name, args, outs, doc, BLOCK_INSTRUCTIONS,
-                           prologue=prologue)
+        return emit_blocks(
+            sparse_outputs(fn), c_name, args, outs, doc, BLOCK_INSTRUCTIONS, prologue=prologue
+        )
     return (*emit_function(fn, c_name, args, outs, doc, prologue=prologue), [])
 
 
@@ -329,6 +382,7 @@ def sparse_outputs(fn: ca.Function) -> ca.Function:
 def with_cse(fn: ca.Function) -> ca.Function:
     """The same Function with common subexpressions eliminated, commutative ones included
     (:func:`canonicalize` between two passes of CasADi's ``cse``)."""
+
     def cse(f: ca.Function) -> ca.Function:
         ins = f.sx_in()
         return ca.Function(f.name(), ins, ca.cse(f.call(ins)), f.name_in(), f.name_out())

@@ -32,12 +32,47 @@ from .manifest_of import manifest_of
 from .options import DeriveOptions
 from .regressor import SymbolicModel
 
-_C_KEYWORDS = frozenset((
-    "auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else",
-    "enum", "extern", "float", "for", "goto", "if", "inline", "int", "long", "register",
-    "restrict", "return", "short", "signed", "sizeof", "static", "struct", "switch", "typedef",
-    "union", "unsigned", "void", "volatile", "while", "_Bool", "_Complex", "_Imaginary",
-))
+_C_KEYWORDS = frozenset(
+    (
+        "auto",
+        "break",
+        "case",
+        "char",
+        "const",
+        "continue",
+        "default",
+        "do",
+        "double",
+        "else",
+        "enum",
+        "extern",
+        "float",
+        "for",
+        "goto",
+        "if",
+        "inline",
+        "int",
+        "long",
+        "register",
+        "restrict",
+        "return",
+        "short",
+        "signed",
+        "sizeof",
+        "static",
+        "struct",
+        "switch",
+        "typedef",
+        "union",
+        "unsigned",
+        "void",
+        "volatile",
+        "while",
+        "_Bool",
+        "_Complex",
+        "_Imaginary",
+    )
+)
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,62}")
 
 
@@ -63,8 +98,9 @@ class GeneratedCode:
     def with_file(self, fname: str, content: str | bytes) -> GeneratedCode:
         """The same code with one more file, listed in the manifest."""
         sources = {**self.sources, fname: content}
-        return dataclasses.replace(self, sources=sources,
-                                   manifest=self.manifest.with_files(sources))
+        return dataclasses.replace(
+            self, sources=sources, manifest=self.manifest.with_files(sources)
+        )
 
 
 def c_identifier(text: str) -> str:
@@ -79,8 +115,12 @@ def c_identifier(text: str) -> str:
 def check_name(name: str) -> str:
     """Validate a user-given NAME for C identifiers and file names."""
     if not _IDENT.fullmatch(name) or name in _C_KEYWORDS or name.startswith("__"):
-        raise OptionError("--name", name, "NAME must be a C identifier: a letter or _ then "
-                          "letters, digits or _, at most 63 characters, not a C keyword")
+        raise OptionError(
+            "--name",
+            name,
+            "NAME must be a C identifier: a letter or _ then "
+            "letters, digits or _, at most 63 characters, not a C keyword",
+        )
     return name
 
 
@@ -90,9 +130,13 @@ def sanitize_comment(text: str) -> str:
     return safe.replace("*/", "__")[:120]
 
 
-def generate(model: SymbolicModel, name: str, urdf_label: str,
-             options: DeriveOptions | None = None,
-             registry: Sequence[EntryPoint] | None = None) -> GeneratedCode:
+def generate(
+    model: SymbolicModel,
+    name: str,
+    urdf_label: str,
+    options: DeriveOptions | None = None,
+    registry: Sequence[EntryPoint] | None = None,
+) -> GeneratedCode:
     """Generate the C sources and the manifest of a symbolic model.
 
     Args:
@@ -131,16 +175,27 @@ def generate(model: SymbolicModel, name: str, urdf_label: str,
             proto, definition, new_blocks = regressor_loops_c(model, name, ep.key, args, doc)
             blocks += new_blocks
         else:
-            limit = (cemit.DERIVATIVE_SPLIT_INSTRUCTIONS if ep.derivatives
-                     else cemit.SPLIT_INSTRUCTIONS)
-            proto, definition, new_blocks = emit(with_cse(getattr(model, ep.key)),
-                                                 f"{name}_{ep.key}", args, ep.output_names,
-                                                 doc, limit, prologue)
+            limit = (
+                cemit.DERIVATIVE_SPLIT_INSTRUCTIONS if ep.derivatives else cemit.SPLIT_INSTRUCTIONS
+            )
+            proto, definition, new_blocks = emit(
+                with_cse(getattr(model, ep.key)),
+                f"{name}_{ep.key}",
+                args,
+                ep.output_names,
+                doc,
+                limit,
+                prologue,
+            )
             blocks += new_blocks
         if ep.emit == "regressor":
             batch_part = part
-        status = (f"returns 0, -1 for a NULL pointer, {QUAT_STATUS} for a base quaternion "
-                  "q[3:7] off unit norm" if prologue else "returns 0, or -1 for a NULL pointer")
+        status = (
+            f"returns 0, -1 for a NULL pointer, {QUAT_STATUS} for a base quaternion "
+            "q[3:7] off unit norm"
+            if prologue
+            else "returns 0, or -1 for a NULL pointer"
+        )
         if ep.emit == "forward_dynamics":
             status += f", {NOT_PD_STATUS} for an M(q, theta) not positive definite"
         protos.append(f"/* {doc}; {status}. */\n{proto};")
@@ -150,39 +205,59 @@ def generate(model: SymbolicModel, name: str, urdf_label: str,
         defs[parts] = [b.definition for b in group]
     proto, definition = batch_entry(name, n, p, nq)  # after NAME_regressor, in its part
     shapes = f"q (N, {nq}), dq, v, a (N, {n})" if floating else f"q, dq, v, a (N, {n})"
-    protos.append(f"/* Y for N samples: {shapes}, Y (N, {n}, {p}) row-major; "
-                  f"returns 0, or -1 for a NULL pointer (N > 0). */\n{proto};")
+    protos.append(
+        f"/* Y for N samples: {shapes}, Y (N, {n}, {p}) row-major; "
+        f"returns 0, or -1 for a NULL pointer (N > 0). */\n{proto};"
+    )
     defs[batch_part].append(definition)
     guard = f"{name.upper()}_ARMDYN_H"
-    h_text = (f"{header}#ifndef {guard}\n#define {guard}\n\n"
-              f"#define {name.upper()}_NQ {nq}\n#define {name.upper()}_NV {n}\n"
-              f"#define {name.upper()}_NP {p}\n\n"
-              "#include <stddef.h>\n\n"
-              "#ifdef __cplusplus\nextern \"C\" {\n#endif\n\n" + "\n\n".join(protos) +
-              "\n\n#ifdef __cplusplus\n}\n#endif\n\n#endif\n")
+    h_text = (
+        f"{header}#ifndef {guard}\n#define {guard}\n\n"
+        f"#define {name.upper()}_NQ {nq}\n#define {name.upper()}_NV {n}\n"
+        f"#define {name.upper()}_NP {p}\n\n"
+        "#include <stddef.h>\n\n"
+        '#ifdef __cplusplus\nextern "C" {\n#endif\n\n'
+        + "\n\n".join(protos)
+        + "\n\n#ifdef __cplusplus\n}\n#endif\n\n#endif\n"
+    )
     singles = [ep for ep in eps if ep.single]
     casadi_text, casadi_symbols = casadi_entry_points(
-        name, {ep.key: (list(ep.inputs), ep.input_sizes(n, p, nq), _matrix(ep, n, p))
-               for ep in singles},
-        jacobians={ep.key for ep in singles if ep.jacobian} if derivatives else set())
+        name,
+        {ep.key: (list(ep.inputs), ep.input_sizes(n, p, nq), _matrix(ep, n, p)) for ep in singles},
+        jacobians={ep.key for ep in singles if ep.jacobian} if derivatives else set(),
+    )
     defs[2].append(casadi_text)
-    block_protos = ("/* Blocks of the large functions (external: compiled apart, never "
-                    "inlined). */\n" + "".join(f"{b.proto};\n" for b in blocks) + "\n"
-                    if blocks else "")
-    c_text = (f"{header}#include <math.h>\n#include <stdint.h>\n#include <string.h>\n"
-              "#if defined(__SSE2__)\n#include <emmintrin.h>\n#endif\n\n"
-              f"#include \"{name}.h\"\n\n{block_protos}"
-              f"{_part_note(parts)}"
-              + "".join(f"\n#if !defined(ARMDYN_PART) || ARMDYN_PART == {k}\n\n"
-                        + "\n".join(defs[k]) + f"\n#endif /* part {k} */\n" for k in defs))
+    block_protos = (
+        "/* Blocks of the large functions (external: compiled apart, never "
+        "inlined). */\n" + "".join(f"{b.proto};\n" for b in blocks) + "\n"
+        if blocks
+        else ""
+    )
+    c_text = (
+        f"{header}#include <math.h>\n#include <stdint.h>\n#include <string.h>\n"
+        "#if defined(__SSE2__)\n#include <emmintrin.h>\n#endif\n\n"
+        f'#include "{name}.h"\n\n{block_protos}'
+        f"{_part_note(parts)}"
+        + "".join(
+            f"\n#if !defined(ARMDYN_PART) || ARMDYN_PART == {k}\n\n"
+            + "\n".join(defs[k])
+            + f"\n#endif /* part {k} */\n"
+            for k in defs
+        )
+    )
     sources: dict[str, str | bytes] = {f"{name}.h": h_text, f"{name}.c": c_text}
     split = bool(blocks)
     base_parts = C_PARTS_DERIVATIVES if derivatives else C_PARTS
-    c_files = CFiles(f"{name}.h", f"{name}.c", parts, LARGE_OPT if split else None,
-                     # the loops' kernel (part 1) at the default -O2; the blocks at LARGE_OPT
-                     base_parts + 1 if split and loops else None, "loops" if loops else None)
-    manifest = manifest_of(model, name, command, urdf_label, options, casadi_symbols, eps,
-                           c_files)
+    c_files = CFiles(
+        f"{name}.h",
+        f"{name}.c",
+        parts,
+        LARGE_OPT if split else None,
+        # the loops' kernel (part 1) at the default -O2; the blocks at LARGE_OPT
+        base_parts + 1 if split and loops else None,
+        "loops" if loops else None,
+    )
+    manifest = manifest_of(model, name, command, urdf_label, options, casadi_symbols, eps, c_files)
     return GeneratedCode(name=name, sources=sources, manifest=manifest.with_files(sources))
 
 
@@ -225,18 +300,22 @@ def _block_parts(blocks: list[Block]) -> list[list[Block]]:
 
 
 def _part_note(parts: int) -> str:
-    return ("/* Compile this file as it is. (With -DARMDYN_PART=1 to "
-            f"{parts} only one part of it\n"
-            " * is compiled: armdyn's loader builds the parts at the same time.) */\n")
+    return (
+        "/* Compile this file as it is. (With -DARMDYN_PART=1 to "
+        f"{parts} only one part of it\n"
+        " * is compiled: armdyn's loader builds the parts at the same time.) */\n"
+    )
 
 
 def _banner(model: SymbolicModel, name: str, command: str) -> str:
     friction = f", friction {'+'.join(model.friction)}" if model.friction else ""
-    return ("/* Generated by armdyn; do not edit. Regenerate with:\n"
-            f" *   {sanitize_comment(command)}\n"
-            f" * Input URDF sha256: {model.tree.sha256}\n"
-            f" * Model {name}: {_dofs(model)}, {model.n_params} {model.params} parameters"
-            f"{friction}.\n */\n")
+    return (
+        "/* Generated by armdyn; do not edit. Regenerate with:\n"
+        f" *   {sanitize_comment(command)}\n"
+        f" * Input URDF sha256: {model.tree.sha256}\n"
+        f" * Model {name}: {_dofs(model)}, {model.n_params} {model.params} parameters"
+        f"{friction}.\n */\n"
+    )
 
 
 def _dofs(model: SymbolicModel) -> str:
@@ -246,5 +325,4 @@ def _dofs(model: SymbolicModel) -> str:
         return f"{model.nv} joints ({len(model.coupling.followers)} mimic joint(s) coupled)"
     if not model.tree.floating:
         return f"{model.nv} joints"
-    return (f"free-flyer base + {len(model.tree.joint_bodies)} joints (nq {model.nq}, "
-            f"nv {model.nv})")
+    return f"free-flyer base + {len(model.tree.joint_bodies)} joints (nq {model.nq}, nv {model.nv})"

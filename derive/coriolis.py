@@ -66,7 +66,7 @@ def coriolis_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, theta: ca.SX) 
         S_i = body_axes(tree, i)
         V_p = (zero, zero) if body.parent < 0 else V[body.parent]
         V_i = add(motion_to_child(R, p, V_p), joint_motion(S_i, dq, tree.v_index(i)))
-        I_i = inertia(theta[N_BODY_PARAMS * i:N_BODY_PARAMS * (i + 1)])
+        I_i = inertia(theta[N_BODY_PARAMS * i : N_BODY_PARAMS * (i + 1)])
         poses.append((R, p))
         S.append(S_i)
         V.append(V_i)

@@ -50,7 +50,7 @@ def mass_matrix_expression(tree: KinematicTree, q: ca.SX, theta: ca.SX) -> ca.SX
     for i, body in enumerate(tree.bodies):
         poses.append(joint_transform(body.placement, body.axis, body.joint_type, q[i]))
         S.append(motion_axis(body.axis, body.joint_type))
-        comp.append(inertia(theta[N_BODY_PARAMS * i:N_BODY_PARAMS * (i + 1)]))
+        comp.append(inertia(theta[N_BODY_PARAMS * i : N_BODY_PARAMS * (i + 1)]))
     for i in reversed(range(n)):
         parent = tree.bodies[i].parent
         if parent >= 0:

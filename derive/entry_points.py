@@ -22,10 +22,15 @@ Dim = Literal["n", "p", "nq"]
 """A size of the model: nv, the number of parameters, the size of q."""
 
 INPUTS: dict[str, tuple[Dim, str]] = {
-    "q": ("nq", "joint positions (rad or m); with a free-flyer base [x, y, z, qx, qy, qz, qw, "
-          "joints], the quaternion of unit norm"),
-    "dq": ("n", "joint velocities (rad/s or m/s; a free-flyer base's twist in its own frame, "
-           "linear first)"),
+    "q": (
+        "nq",
+        "joint positions (rad or m); with a free-flyer base [x, y, z, qx, qy, qz, qw, "
+        "joints], the quaternion of unit norm",
+    ),
+    "dq": (
+        "n",
+        "joint velocities (rad/s or m/s; a free-flyer base's twist in its own frame, linear first)",
+    ),
     "v": ("n", "reference velocity of the Slotine-Li regressor (rad/s or m/s)"),
     "a": ("n", "reference acceleration (rad/s^2 or m/s^2)"),
     "r": ("n", "a joint-space vector, e.g. the sliding variable s (rad/s)"),
@@ -137,71 +142,136 @@ def _mat(name: str) -> Output:
 
 
 ENTRY_POINTS: tuple[EntryPoint, ...] = (
-    EntryPoint("regressor", ("q", "dq", "v", "a"), (Output("Y", ("n", "p")),),
-               "Y(q, dq, v, a): {n}x{p} row-major; Y theta = M a + C v + G",
-               "Y(q, q̇, v, a) as an (n, p) array; Y θ = M a + C v + G.", part=1,
-               emit="regressor", jacobian=True, scale="self", pinocchio="pinocchio_regressor"),
-    EntryPoint("mass_matrix", ("q", "theta"), (_mat("M"),),
-               "M(q, theta): {n}x{n} row-major",
-               "M(q) as an (n, n) array; θ defaults to the URDF's.", part=2, jacobian=True,
-               pinocchio="pinocchio_crba"),
-    EntryPoint("coriolis", ("q", "dq", "theta"), (_mat("C"),),
-               "C(q, dq, theta): {n}x{n} row-major, Christoffel-consistent",
-               "Christoffel-consistent C(q, q̇) as an (n, n) array.", part=1, jacobian=True,
-               pinocchio="pinocchio_coriolis"),
-    EntryPoint("gravity", ("q", "theta"), (Output("G", ("n",)),), "G(q, theta): {n}",
-               "G(q) as an (n,) array (N m or N).", part=1, jacobian=True),
-    EntryPoint("torque", ("q", "dq", "v", "a", "theta"), (Output("tau", ("n",)),),
-               "tau = M a + C v + G = Y theta: {n}, without forming Y",
-               "τ = M a + C v + G = Y θ as an (n,) array, by the O(n) recursion.", part=2,
-               jacobian=True, pinocchio="pinocchio_rnea"),
-    EntryPoint("regressor_transpose", ("q", "dq", "v", "a", "r"), (Output("Ytr", ("p",)),),
-               "Y(q, dq, v, a)^T r: {p}, without forming Y (the adaptation signal of "
-               "Spong's and Slotine-Li's laws)",
-               "Y(q, q̇, v, a)ᵀ r as a (p,) array, in O(n) without forming Y.", part=2,
-               jacobian=True, check="adjoint", scale="self"),
-    EntryPoint("forward_dynamics", ("q", "dq", "tau", "theta"), (Output("ddq", ("n",)),),
-               "ddq = M^-1 (tau - C dq - G - friction): {n}; M factored M = L^T D L in the "
-               "tree's sparsity",
-               "q̈ = M⁻¹ (τ − C q̇ − G − friction) as an (n,) array (rad/s² or m/s²).",
-               part=2, emit="forward_dynamics", jacobian=True, scale="self",
-               checked_by=("fd_vs_aba",)),
-    EntryPoint("torque_derivatives", ("q", "dq", "v", "a", "theta"),
-               (_mat("dtau_dq"), _mat("dtau_ddq"), _mat("dtau_dv"), _mat("dtau_da")),
-               "d tau / d(q, dq, v, a) of tau = Y theta, each {n}x{n} row-major; dtau_dv = C, "
-               "dtau_da = M, d tau / d theta = Y (the regressor)",
-               "(∂τ/∂q, ∂τ/∂q̇, ∂τ/∂v, ∂τ/∂a) of τ = Y(q, q̇, v, a) θ, each (n, n); ∂τ/∂v is "
-               "C and ∂τ/∂a is M, ∂τ/∂θ is Y.", part=3, derivatives=True, check=None,
-               checked_by=("dtau_vs_pinocchio",),
-               layout_note="row-major n x n blocks: dtau_dq[i*n+j] = d tau_i / d q_j, ... "
-                           "(dtau_ddq: d/d dq; dtau_dv = C; dtau_da = M); d tau / d theta is "
-                           "Y, the regressor"),
-    EntryPoint("rnea_derivatives", ("q", "dq", "ddq", "theta"),
-               (_mat("dtau_dq"), _mat("dtau_ddq"), _mat("M")),
-               "d tau / dq, d tau / d dq and M = d tau / d ddq of tau = rnea(q, dq, ddq) + "
-               "friction (v = dq), each {n}x{n} row-major",
-               "(∂τ/∂q, ∂τ/∂q̇, M) of τ = rnea(q, q̇, q̈) + friction, each (n, n): Pinocchio's "
-               "computeRNEADerivatives (v = q̇, so ∂τ/∂q̇ is the whole velocity derivative).",
-               part=5, derivatives=True, check=None,
-               checked_by=("rnea_derivatives_vs_pinocchio",),
-               layout_note="row-major n x n blocks dtau_dq[i*n+j] = d tau_i / d q_j, dtau_ddq "
-                           "(d/d dq at v = dq: the whole velocity derivative), M; tau = "
-                           "rnea(q, dq, ddq) + friction, Pinocchio's computeRNEADerivatives"),
-    EntryPoint("forward_dynamics_derivatives", ("q", "dq", "tau", "theta"),
-               (Output("ddq", ("n",)), _mat("ddq_dq"), _mat("ddq_ddq"), _mat("ddq_dtau")),
-               "ddq ({n}) and d ddq / d(q, dq, tau), each {n}x{n} row-major; ddq_dtau = M^-1",
-               "(q̈, ∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂τ): q̈ (n,) and three (n, n) arrays; ∂q̈/∂τ = M⁻¹.",
-               part=4, derivatives=True, check=None, checked_by=("dddq_vs_pinocchio",),
-               layout_note="ddq, then row-major n x n blocks ddq_dq[i*n+j] = d ddq_i / d q_j, "
-                           "ddq_ddq (d/d dq), ddq_dtau = M^-1"),
+    EntryPoint(
+        "regressor",
+        ("q", "dq", "v", "a"),
+        (Output("Y", ("n", "p")),),
+        "Y(q, dq, v, a): {n}x{p} row-major; Y theta = M a + C v + G",
+        "Y(q, q̇, v, a) as an (n, p) array; Y θ = M a + C v + G.",
+        part=1,
+        emit="regressor",
+        jacobian=True,
+        scale="self",
+        pinocchio="pinocchio_regressor",
+    ),
+    EntryPoint(
+        "mass_matrix",
+        ("q", "theta"),
+        (_mat("M"),),
+        "M(q, theta): {n}x{n} row-major",
+        "M(q) as an (n, n) array; θ defaults to the URDF's.",
+        part=2,
+        jacobian=True,
+        pinocchio="pinocchio_crba",
+    ),
+    EntryPoint(
+        "coriolis",
+        ("q", "dq", "theta"),
+        (_mat("C"),),
+        "C(q, dq, theta): {n}x{n} row-major, Christoffel-consistent",
+        "Christoffel-consistent C(q, q̇) as an (n, n) array.",
+        part=1,
+        jacobian=True,
+        pinocchio="pinocchio_coriolis",
+    ),
+    EntryPoint(
+        "gravity",
+        ("q", "theta"),
+        (Output("G", ("n",)),),
+        "G(q, theta): {n}",
+        "G(q) as an (n,) array (N m or N).",
+        part=1,
+        jacobian=True,
+    ),
+    EntryPoint(
+        "torque",
+        ("q", "dq", "v", "a", "theta"),
+        (Output("tau", ("n",)),),
+        "tau = M a + C v + G = Y theta: {n}, without forming Y",
+        "τ = M a + C v + G = Y θ as an (n,) array, by the O(n) recursion.",
+        part=2,
+        jacobian=True,
+        pinocchio="pinocchio_rnea",
+    ),
+    EntryPoint(
+        "regressor_transpose",
+        ("q", "dq", "v", "a", "r"),
+        (Output("Ytr", ("p",)),),
+        "Y(q, dq, v, a)^T r: {p}, without forming Y (the adaptation signal of "
+        "Spong's and Slotine-Li's laws)",
+        "Y(q, q̇, v, a)ᵀ r as a (p,) array, in O(n) without forming Y.",
+        part=2,
+        jacobian=True,
+        check="adjoint",
+        scale="self",
+    ),
+    EntryPoint(
+        "forward_dynamics",
+        ("q", "dq", "tau", "theta"),
+        (Output("ddq", ("n",)),),
+        "ddq = M^-1 (tau - C dq - G - friction): {n}; M factored M = L^T D L in the "
+        "tree's sparsity",
+        "q̈ = M⁻¹ (τ − C q̇ − G − friction) as an (n,) array (rad/s² or m/s²).",
+        part=2,
+        emit="forward_dynamics",
+        jacobian=True,
+        scale="self",
+        checked_by=("fd_vs_aba",),
+    ),
+    EntryPoint(
+        "torque_derivatives",
+        ("q", "dq", "v", "a", "theta"),
+        (_mat("dtau_dq"), _mat("dtau_ddq"), _mat("dtau_dv"), _mat("dtau_da")),
+        "d tau / d(q, dq, v, a) of tau = Y theta, each {n}x{n} row-major; dtau_dv = C, "
+        "dtau_da = M, d tau / d theta = Y (the regressor)",
+        "(∂τ/∂q, ∂τ/∂q̇, ∂τ/∂v, ∂τ/∂a) of τ = Y(q, q̇, v, a) θ, each (n, n); ∂τ/∂v is "
+        "C and ∂τ/∂a is M, ∂τ/∂θ is Y.",
+        part=3,
+        derivatives=True,
+        check=None,
+        checked_by=("dtau_vs_pinocchio",),
+        layout_note="row-major n x n blocks: dtau_dq[i*n+j] = d tau_i / d q_j, ... "
+        "(dtau_ddq: d/d dq; dtau_dv = C; dtau_da = M); d tau / d theta is "
+        "Y, the regressor",
+    ),
+    EntryPoint(
+        "rnea_derivatives",
+        ("q", "dq", "ddq", "theta"),
+        (_mat("dtau_dq"), _mat("dtau_ddq"), _mat("M")),
+        "d tau / dq, d tau / d dq and M = d tau / d ddq of tau = rnea(q, dq, ddq) + "
+        "friction (v = dq), each {n}x{n} row-major",
+        "(∂τ/∂q, ∂τ/∂q̇, M) of τ = rnea(q, q̇, q̈) + friction, each (n, n): Pinocchio's "
+        "computeRNEADerivatives (v = q̇, so ∂τ/∂q̇ is the whole velocity derivative).",
+        part=5,
+        derivatives=True,
+        check=None,
+        checked_by=("rnea_derivatives_vs_pinocchio",),
+        layout_note="row-major n x n blocks dtau_dq[i*n+j] = d tau_i / d q_j, dtau_ddq "
+        "(d/d dq at v = dq: the whole velocity derivative), M; tau = "
+        "rnea(q, dq, ddq) + friction, Pinocchio's computeRNEADerivatives",
+    ),
+    EntryPoint(
+        "forward_dynamics_derivatives",
+        ("q", "dq", "tau", "theta"),
+        (Output("ddq", ("n",)), _mat("ddq_dq"), _mat("ddq_ddq"), _mat("ddq_dtau")),
+        "ddq ({n}) and d ddq / d(q, dq, tau), each {n}x{n} row-major; ddq_dtau = M^-1",
+        "(q̈, ∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂τ): q̈ (n,) and three (n, n) arrays; ∂q̈/∂τ = M⁻¹.",
+        part=4,
+        derivatives=True,
+        check=None,
+        checked_by=("dddq_vs_pinocchio",),
+        layout_note="ddq, then row-major n x n blocks ddq_dq[i*n+j] = d ddq_i / d q_j, "
+        "ddq_ddq (d/d dq), ddq_dtau = M^-1",
+    ),
 )
 """The entry points, in the order of the header, the C file and the manifest. Every reader
 looks this tuple up when it runs (never a copy made at import), so that a row added here is
 seen everywhere."""
 
 
-def entry_points(derivatives: bool,
-                 registry: Sequence[EntryPoint] | None = None) -> list[EntryPoint]:
+def entry_points(
+    derivatives: bool, registry: Sequence[EntryPoint] | None = None
+) -> list[EntryPoint]:
     """The entry points of a folder derived with or without ``--derivatives``."""
     return [ep for ep in (registry or ENTRY_POINTS) if derivatives or not ep.derivatives]
 
@@ -226,5 +296,16 @@ def emitted_as(emit: Emit) -> EntryPoint:
     return next(ep for ep in ENTRY_POINTS if ep.emit == emit)
 
 
-__all__ = ["ENTRY_POINTS", "INPUTS", "EntryPoint", "Output", "checked_by", "derivative_keys",
-           "emitted_as", "entry_points", "input_size", "lookup", "size"]
+__all__ = [
+    "ENTRY_POINTS",
+    "INPUTS",
+    "EntryPoint",
+    "Output",
+    "checked_by",
+    "derivative_keys",
+    "emitted_as",
+    "entry_points",
+    "input_size",
+    "lookup",
+    "size",
+]

@@ -62,13 +62,22 @@ class UnknownElementError(URDFStructureError):
         suggestion: the likely intended tag (``axis``), or None.
     """
 
-    def __init__(self, path: object, element: str, problem: str, tag: str,
-                 suggestion: str | None = None,
-                 other: str = "or derive without --strict-urdf") -> None:
+    def __init__(
+        self,
+        path: object,
+        element: str,
+        problem: str,
+        tag: str,
+        suggestion: str | None = None,
+        other: str = "or derive without --strict-urdf",
+    ) -> None:
         self.tag = tag
         self.suggestion = suggestion
-        fix = (f"rename it <{suggestion}>" if suggestion is not None
-               else "remove it or move it where URDF reads it")
+        fix = (
+            f"rename it <{suggestion}>"
+            if suggestion is not None
+            else "remove it or move it where URDF reads it"
+        )
         super().__init__(path, element, problem, f"{fix}, {other}")
 
 
@@ -82,13 +91,15 @@ class DuplicateElementError(URDFStructureError):
         count: how often it appears.
     """
 
-    def __init__(self, path: object, element: str, problem: str, tag: str,
-                 count: int) -> None:
+    def __init__(self, path: object, element: str, problem: str, tag: str, count: int) -> None:
         self.tag = tag
         self.count = count
-        super().__init__(path, element, problem,
-                         "keep one (armdyn and urdfdom use the first) or derive without "
-                         "--strict-urdf")
+        super().__init__(
+            path,
+            element,
+            problem,
+            "keep one (armdyn and urdfdom use the first) or derive without --strict-urdf",
+        )
 
 
 class URDFValueError(URDFError):
@@ -102,8 +113,9 @@ class ImpossibleInertiaError(URDFValueError):
         links: the offending links' names, in the tree's order.
     """
 
-    def __init__(self, path: object, links: tuple[str, ...], element: str, problem: str,
-                 hint: str) -> None:
+    def __init__(
+        self, path: object, links: tuple[str, ...], element: str, problem: str, hint: str
+    ) -> None:
         self.links = tuple(links)
         super().__init__(path, element, problem, hint)
 
@@ -142,9 +154,11 @@ class NotPositiveDefiniteError(DynamicsError):
 
     def __init__(self, entry_point: str) -> None:
         self.entry_point = entry_point
-        super().__init__(f"theta: {entry_point}: M(q; theta) is not positive definite; pass "
-                         "physically consistent parameters (positive masses and inertias; "
-                         "no massless subtree)")
+        super().__init__(
+            f"theta: {entry_point}: M(q; theta) is not positive definite; pass "
+            "physically consistent parameters (positive masses and inertias; "
+            "no massless subtree)"
+        )
 
 
 class GeneratedCodeError(ArmdynError):
@@ -185,11 +199,19 @@ class OutputInTheWayError(OutputWriteError):
             wrote (sorted): the user's now, replaced only with ``--force``.
     """
 
-    MOVE_AWAY = ("armdyn replaces only folders it wrote itself, so nothing was changed: move "
-                 "it away or choose another --out")
+    MOVE_AWAY = (
+        "armdyn replaces only folders it wrote itself, so nothing was changed: move "
+        "it away or choose another --out"
+    )
 
-    def __init__(self, path: object, obstacle: str, extra: tuple[str, ...] = (),
-                 changed: tuple[str, ...] = (), hint: str = MOVE_AWAY) -> None:
+    def __init__(
+        self,
+        path: object,
+        obstacle: str,
+        extra: tuple[str, ...] = (),
+        changed: tuple[str, ...] = (),
+        hint: str = MOVE_AWAY,
+    ) -> None:
         self.obstacle = obstacle
         self.extra = tuple(extra)
         self.changed = tuple(changed)

@@ -64,14 +64,31 @@ def extension_path() -> Path:
 
     py_include = sysconfig.get_paths()["include"]
     if not (Path(py_include) / "Python.h").is_file():
-        raise CompilerError(py_include, "has no Python.h (install the Python development "
-                            "headers, e.g. python3-dev, for the fast call path)")
+        raise CompilerError(
+            py_include,
+            "has no Python.h (install the Python development "
+            "headers, e.g. python3-dev, for the fast call path)",
+        )
     tag = f"{sys.implementation.cache_tag}-numpy{np.__version__}"
     suffix = importlib.machinery.EXTENSION_SUFFIXES[0]
-    flags = ("-std=c99", "-O2", "-fPIC", "-shared", f"-I{py_include}",
-             f"-I{np.get_include()}", f"-DARMDYN_ABI_TAG={tag}")
-    return compile_cached([_SOURCE], [], _SOURCE.parent, f"{_MODULE}{suffix}", flags,
-                          _SOURCE, "armdyn falls back to ctypes")
+    flags = (
+        "-std=c99",
+        "-O2",
+        "-fPIC",
+        "-shared",
+        f"-I{py_include}",
+        f"-I{np.get_include()}",
+        f"-DARMDYN_ABI_TAG={tag}",
+    )
+    return compile_cached(
+        [_SOURCE],
+        [],
+        _SOURCE.parent,
+        f"{_MODULE}{suffix}",
+        flags,
+        _SOURCE,
+        "armdyn falls back to ctypes",
+    )
 
 
 def fallback_reason() -> str | None:
@@ -110,9 +127,14 @@ class Signature:
         defaults: values of the trailing optional inputs (e.g. the URDF's θ).
     """
 
-    def __init__(self, name: str, inputs: Sequence[str], in_sizes: Sequence[int],
-                 out_shapes: Sequence[tuple[int, ...]],
-                 defaults: Sequence[FloatArray] = ()) -> None:
+    def __init__(
+        self,
+        name: str,
+        inputs: Sequence[str],
+        in_sizes: Sequence[int],
+        out_shapes: Sequence[tuple[int, ...]],
+        defaults: Sequence[FloatArray] = (),
+    ) -> None:
         self.name = name
         self.inputs = tuple(inputs)
         self.in_sizes = tuple(int(s) for s in in_sizes)
@@ -129,14 +151,15 @@ Out = FloatArray | Sequence[FloatArray] | None
 """An entry point's ``out=``: its output array, or one per output."""
 
 
-def _checked(sig: Signature, args: tuple[object, ...],
-             out: Out) -> tuple[list[FloatArray], list[FloatArray]]:
+def _checked(
+    sig: Signature, args: tuple[object, ...], out: Out
+) -> tuple[list[FloatArray], list[FloatArray]]:
     """Inputs as contiguous float64 arrays and the outputs, or the one-line error."""
     if not sig.n_required <= len(args) <= len(sig.inputs):
-        want = (f"{sig.n_required} to {len(sig.inputs)}" if sig.defaults
-                else f"{len(sig.inputs)}")
-        raise OptionError(sig.name, f"{len(args)} arguments",
-                          f"pass {want}: {', '.join(sig.inputs)}")
+        want = f"{sig.n_required} to {len(sig.inputs)}" if sig.defaults else f"{len(sig.inputs)}"
+        raise OptionError(
+            sig.name, f"{len(args)} arguments", f"pass {want}: {', '.join(sig.inputs)}"
+        )
     xs: list[FloatArray] = []
     for i, (what, size) in enumerate(zip(sig.inputs, sig.in_sizes, strict=True)):
         x = args[i] if i < len(args) else None
@@ -158,33 +181,47 @@ def _checked(sig: Signature, args: tuple[object, ...],
         raise OptionError("out", f"{len(outs)} arrays", f"pass {len(sig.out_shapes)}")
     checked: list[FloatArray] = []
     for o, shape in zip(outs, sig.out_shapes, strict=True):
-        if not (isinstance(o, np.ndarray) and o.dtype == np.float64 and o.shape == shape
-                and o.flags.c_contiguous and o.flags.writeable and o.flags.aligned):
-            raise OptionError("out", f"{getattr(o, 'dtype', type(o).__name__)} "
-                              f"{getattr(o, 'shape', '')}",
-                              f"pass a writeable C-contiguous float64 array of shape {shape}")
+        if not (
+            isinstance(o, np.ndarray)
+            and o.dtype == np.float64
+            and o.shape == shape
+            and o.flags.c_contiguous
+            and o.flags.writeable
+            and o.flags.aligned
+        ):
+            raise OptionError(
+                "out",
+                f"{getattr(o, 'dtype', type(o).__name__)} {getattr(o, 'shape', '')}",
+                f"pass a writeable C-contiguous float64 array of shape {shape}",
+            )
         checked.append(o)
     return xs, checked
 
 
-def _status_error(sig: Signature, status: int, where: object,
-                  q: FloatArray | None = None) -> ArmdynError:
+def _status_error(
+    sig: Signature, status: int, where: object, q: FloatArray | None = None
+) -> ArmdynError:
     from .errors import GeneratedCodeError, NotPositiveDefiniteError
     from .floating import QUAT_STATUS, quaternion_problem
     from .forward import NOT_PD_STATUS
 
     if status == QUAT_STATUS and q is not None:
         problem = quaternion_problem(q) or "the base quaternion q[3:7] is not of unit norm"
-        return OptionError("q", f"{sig.name}: {problem}",
-                           "pass a unit quaternion (x, y, z, w): divide it by its norm")
+        return OptionError(
+            "q",
+            f"{sig.name}: {problem}",
+            "pass a unit quaternion (x, y, z, w): divide it by its norm",
+        )
     if status == NOT_PD_STATUS and "theta" in sig.inputs:
         return NotPositiveDefiniteError(sig.name)
-    return GeneratedCodeError(where, f"{sig.name} returned {status}; regenerate the folder "
-                              "with `armdyn derive`")
+    return GeneratedCodeError(
+        where, f"{sig.name} returned {status}; regenerate the folder with `armdyn derive`"
+    )
 
 
-def _positional(sig: Signature, args: tuple[object, ...],
-                named: dict[str, object]) -> tuple[object, ...]:
+def _positional(
+    sig: Signature, args: tuple[object, ...], named: dict[str, object]
+) -> tuple[object, ...]:
     """``args`` with the inputs given by name put in their places, as Python would (None
     for a defaulted input, e.g. ``theta=None``, takes its default)."""
     missing = object()
@@ -222,8 +259,9 @@ def bind(fn: CFuncPtr, sig: Signature, where: object) -> Callable[..., Any]:
     fn.argtypes = [ctypes.c_void_p] * n_args
     fn.restype = ctypes.c_int
 
-    def call_ctypes(*args: object, out: Out = None,
-                    **named: object) -> FloatArray | tuple[FloatArray, ...]:
+    def call_ctypes(
+        *args: object, out: Out = None, **named: object
+    ) -> FloatArray | tuple[FloatArray, ...]:
         if named:  # inputs by name (model.mass_matrix(q, theta=...)): the C path is positional
             args = _positional(sig, args, named)
         xs, outs = _checked(sig, args, out)
@@ -240,6 +278,11 @@ def bind(fn: CFuncPtr, sig: Signature, where: object) -> Callable[..., Any]:
     # Inputs the C checks do not take (lists, other dtypes, bad sizes, non-finite values, a
     # bad out=) go to call_ctypes: it converts, or raises the one-line error.
     entry: Callable[..., Any] = extension.Entry(
-        address, sig.in_sizes, sig.out_shapes, sig.defaults, call_ctypes,
-        f"{sig.name}({', '.join(sig.inputs)}, out=None)")
+        address,
+        sig.in_sizes,
+        sig.out_shapes,
+        sig.defaults,
+        call_ctypes,
+        f"{sig.name}({', '.join(sig.inputs)}, out=None)",
+    )
     return entry

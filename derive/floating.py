@@ -56,7 +56,8 @@ def quaternion_rotation(quat: ca.SX) -> ca.SX:
     return ca.vertcat(
         ca.horzcat(1 - s * (y * y + z * z), s * (x * y - z * w), s * (x * z + y * w)),
         ca.horzcat(s * (x * y + z * w), 1 - s * (x * x + z * z), s * (y * z - x * w)),
-        ca.horzcat(s * (x * z - y * w), s * (y * z + x * w), 1 - s * (x * x + y * y)))
+        ca.horzcat(s * (x * z - y * w), s * (y * z + x * w), 1 - s * (x * x + y * y)),
+    )
 
 
 def free_flyer_pose(q7: ca.SX) -> tuple[ca.SX, ca.SX]:
@@ -88,10 +89,10 @@ def random_base(rng: np.random.Generator, count: int) -> FloatArray:
 @overload
 def configuration_rate(q: ca.SX, v: ca.SX, n_joints: int) -> ca.SX: ...
 @overload
-def configuration_rate(q: FloatArray, v: FloatArray,
-                       n_joints: int) -> FloatArray: ...
-def configuration_rate(q: FloatArray | ca.SX, v: FloatArray | ca.SX,
-                       n_joints: int) -> FloatArray | ca.SX:
+def configuration_rate(q: FloatArray, v: FloatArray, n_joints: int) -> FloatArray: ...
+def configuration_rate(
+    q: FloatArray | ca.SX, v: FloatArray | ca.SX, n_joints: int
+) -> FloatArray | ca.SX:
     """q̇ (nq,) of a free-flyer model moving with velocity v (nv,).
 
     ṗ = R v_lin, quaṫ = ½ quat ⊗ (ω, 0), the joints' rates are their velocities. Works on
@@ -103,7 +104,7 @@ def configuration_rate(q: FloatArray | ca.SX, v: FloatArray | ca.SX,
     xyz, qw = quat[0:3], quat[3]
     R = _rotation_numpy(np.asarray(quat, dtype=float))
     dquat = np.concatenate([0.5 * (qw * w + np.cross(xyz, w)), [-0.5 * np.dot(xyz, w)]])
-    return np.concatenate([R @ lin, dquat, v[6:6 + n_joints]])
+    return np.concatenate([R @ lin, dquat, v[6 : 6 + n_joints]])
 
 
 def _configuration_rate_sx(q: ca.SX, v: ca.SX, n_joints: int) -> ca.SX:
@@ -112,14 +113,18 @@ def _configuration_rate_sx(q: ca.SX, v: ca.SX, n_joints: int) -> ca.SX:
     R = quaternion_rotation(quat)
     dquat_v = 0.5 * (qw * w + ca.cross(xyz, w))
     dquat_w = -0.5 * ca.dot(xyz, w)
-    return ca.vertcat(R @ lin, dquat_v, dquat_w, v[6:6 + n_joints])
+    return ca.vertcat(R @ lin, dquat_v, dquat_w, v[6 : 6 + n_joints])
 
 
 def _rotation_numpy(quat: FloatArray) -> FloatArray:
     x, y, z, w = quat / np.linalg.norm(quat)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def quaternion_problem(q: FloatArray) -> str | None:
@@ -128,19 +133,22 @@ def quaternion_problem(q: FloatArray) -> str | None:
     norm2 = float(quat @ quat)
     if abs(norm2 - 1.0) <= QUAT_TOL:
         return None
-    return (f"the base quaternion q[3:7] = {np.array2string(quat, precision=6)} has squared "
-            f"norm {norm2:.9g}, not 1 within {QUAT_TOL:g}")
+    return (
+        f"the base quaternion q[3:7] = {np.array2string(quat, precision=6)} has squared "
+        f"norm {norm2:.9g}, not 1 within {QUAT_TOL:g}"
+    )
 
 
 def quaternion_check_c(arg: str = "q") -> str:
     """The C statement that refuses a base quaternion off unit norm (NaN included)."""
     n2 = " + ".join(f"{arg}[{k}] * {arg}[{k}]" for k in range(3, 7))
-    return (f"  if (!(fabs({n2} - 1.0) <= {QUAT_TOL!r})) return {QUAT_STATUS};"
-            "  /* base quaternion not of unit norm */")
+    return (
+        f"  if (!(fabs({n2} - 1.0) <= {QUAT_TOL!r})) return {QUAT_STATUS};"
+        "  /* base quaternion not of unit norm */"
+    )
 
 
-def random_configurations(tree: KinematicTree, rng: np.random.Generator,
-                          count: int) -> FloatArray:
+def random_configurations(tree: KinematicTree, rng: np.random.Generator, count: int) -> FloatArray:
     """(count, nq) random configurations of a tree: the base by :func:`random_base` (if
     it floats), each joint uniform within its limits (±π where it has none)."""
     joints = [b for b in tree.bodies if b.joint_type != FREE_FLYER]

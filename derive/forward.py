@@ -129,8 +129,13 @@ def ltdl_solve_function(tree: TreeSparsity) -> ca.Function:
         for j in [i, *_ancestors(tree, i)]:
             M[i, j] = M[j, i] = m[i * n + j]
     factor = ltdl_factor(tree, M)
-    return ca.Function("solve", [m, b], [ltdl_solve(tree, factor, b), ca.vertcat(*factor[1])],
-                       ["M", "b"], ["x", "D"])
+    return ca.Function(
+        "solve",
+        [m, b],
+        [ltdl_solve(tree, factor, b), ca.vertcat(*factor[1])],
+        ["M", "b"],
+        ["x", "D"],
+    )
 
 
 def forward_dynamics_ltl(tree: TreeSparsity, M: ca.SX, rhs: ca.SX) -> ca.SX:
@@ -140,15 +145,17 @@ def forward_dynamics_ltl(tree: TreeSparsity, M: ca.SX, rhs: ca.SX) -> ca.SX:
 
 def _motion_transform(R: ca.SX, p: ca.SX) -> ca.SX:
     """6×6 X (parent to child coordinates, motion vectors) of a child at pose (R, p)."""
-    px = ca.vertcat(ca.horzcat(0, -p[2], p[1]), ca.horzcat(p[2], 0, -p[0]),
-                    ca.horzcat(-p[1], p[0], 0))
+    px = ca.vertcat(
+        ca.horzcat(0, -p[2], p[1]), ca.horzcat(p[2], 0, -p[0]), ca.horzcat(-p[1], p[0], 0)
+    )
     Rt = R.T
     return ca.vertcat(ca.horzcat(Rt, ca.SX.zeros(3, 3)), ca.horzcat(-Rt @ px, Rt))
 
 
 def _skew(w: ca.SX) -> ca.SX:
-    return ca.vertcat(ca.horzcat(0, -w[2], w[1]), ca.horzcat(w[2], 0, -w[0]),
-                      ca.horzcat(-w[1], w[0], 0))
+    return ca.vertcat(
+        ca.horzcat(0, -w[2], w[1]), ca.horzcat(w[2], 0, -w[0]), ca.horzcat(-w[1], w[0], 0)
+    )
 
 
 def _crm(m: ca.SX) -> ca.SX:
@@ -164,8 +171,14 @@ def _inertia6(pi: ca.SX) -> ca.SX:
     return ca.vertcat(ca.horzcat(i_o, hx), ca.horzcat(-hx, mass * ca.SX.eye(3)))
 
 
-def forward_dynamics_aba(tree: KinematicTree, q: ca.SX, dq: ca.SX, tau: ca.SX,
-                         theta: ca.SX, armature: ca.SX | None = None) -> ca.SX:
+def forward_dynamics_aba(
+    tree: KinematicTree,
+    q: ca.SX,
+    dq: ca.SX,
+    tau: ca.SX,
+    theta: ca.SX,
+    armature: ca.SX | None = None,
+) -> ca.SX:
     """q̈ by the articulated-body algorithm; ``tau`` is the torque net of friction.
 
     Args:
@@ -188,7 +201,7 @@ def forward_dynamics_aba(tree: KinematicTree, q: ca.SX, dq: ca.SX, tau: ca.SX,
         Si = ca.vertcat(s[0], s[1])
         vj = Si * dq[i]
         Vi = vj if body.parent < 0 else Xi @ V[body.parent] + vj
-        Ii = _inertia6(theta[N_BODY_PARAMS * i:N_BODY_PARAMS * (i + 1)])
+        Ii = _inertia6(theta[N_BODY_PARAMS * i : N_BODY_PARAMS * (i + 1)])
         X.append(Xi)
         S.append(Si)
         V.append(Vi)
@@ -218,8 +231,9 @@ def forward_dynamics_aba(tree: KinematicTree, q: ca.SX, dq: ca.SX, tau: ca.SX,
     return ddq
 
 
-def forward_dynamics_derivatives(tree: TreeSparsity, M: ca.SX, dtau_dq: ca.SX,
-                                 dtau_ddq: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+def forward_dynamics_derivatives(
+    tree: TreeSparsity, M: ca.SX, dtau_dq: ca.SX, dtau_ddq: ca.SX
+) -> tuple[ca.SX, ca.SX, ca.SX]:
     """(∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂τ) from ∂τ/∂q and ∂τ/∂q̇ of inverse dynamics at a = q̈, v = q̇.
 
     Args:
@@ -231,7 +245,7 @@ def forward_dynamics_derivatives(tree: TreeSparsity, M: ca.SX, dtau_dq: ca.SX,
     factor = ltdl_factor(tree, M)
     rhs = ca.horzcat(-dtau_dq, -dtau_ddq, ca.SX.eye(n))
     sol = ltdl_solve(tree, factor, rhs)
-    return sol[:, 0:n], sol[:, n:2 * n], sol[:, 2 * n:3 * n]
+    return sol[:, 0:n], sol[:, n : 2 * n], sol[:, 2 * n : 3 * n]
 
 
 def torque_derivatives_function(torque: ca.Function) -> ca.Function:
@@ -247,14 +261,22 @@ def torque_derivatives_function(torque: ca.Function) -> ca.Function:
     tau = ca.cse(canonicalize(torque).call(ins))[0]
     n = tau.size1()
     dtau = ca.jacobian(tau, ca.vertcat(*ins[:4]))
-    blocks = [ca.densify(dtau[:, k * n:(k + 1) * n]) for k in range(4)]
-    return ca.Function("torque_derivatives", ins, blocks, torque.name_in(),
-                       ["dtau_dq", "dtau_ddq", "dtau_dv", "dtau_da"])
+    blocks = [ca.densify(dtau[:, k * n : (k + 1) * n]) for k in range(4)]
+    return ca.Function(
+        "torque_derivatives",
+        ins,
+        blocks,
+        torque.name_in(),
+        ["dtau_dq", "dtau_ddq", "dtau_dv", "dtau_da"],
+    )
 
 
-def forward_dynamics_derivatives_function(tree: TreeSparsity, mass_matrix: ca.Function,
-                                          forward_dynamics: ca.Function,
-                                          torque_derivatives: ca.Function) -> ca.Function:
+def forward_dynamics_derivatives_function(
+    tree: TreeSparsity,
+    mass_matrix: ca.Function,
+    forward_dynamics: ca.Function,
+    torque_derivatives: ca.Function,
+) -> ca.Function:
     """``forward_dynamics_derivatives(q, dq, tau, theta) -> (ddq, ddq_dq, ddq_ddq, ddq_dtau)``.
 
     Pinocchio's route: ∂τ/∂q and ∂τ/∂q̇ + ∂τ/∂v at v = q̇, a = q̈, then −M⁻¹ times them by
@@ -265,6 +287,10 @@ def forward_dynamics_derivatives_function(tree: TreeSparsity, mass_matrix: ca.Fu
     M = mass_matrix.call([q, theta])[0]
     dtau_dq, dtau_ddq, dtau_dv, _ = torque_derivatives.call([q, dq, dq, ddq, theta])
     outs = forward_dynamics_derivatives(tree, M, dtau_dq, dtau_ddq + dtau_dv)
-    return ca.Function("forward_dynamics_derivatives", [q, dq, tau, theta],
-                       [ddq, *(ca.densify(x) for x in outs)], forward_dynamics.name_in(),
-                       ["ddq", "ddq_dq", "ddq_ddq", "ddq_dtau"])
+    return ca.Function(
+        "forward_dynamics_derivatives",
+        [q, dq, tau, theta],
+        [ddq, *(ca.densify(x) for x in outs)],
+        forward_dynamics.name_in(),
+        ["ddq", "ddq_dq", "ddq_ddq", "ddq_dtau"],
+    )

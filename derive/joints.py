@@ -14,7 +14,7 @@ def body_pose(tree: KinematicTree, i: int, q: ca.SX) -> tuple[ca.SX, ca.SX]:
     """Pose (R, p) of body i in its parent's frame (the world's for the free-flyer)."""
     body, k = tree.bodies[i], tree.q_index(i)
     if body.joint_type == FREE_FLYER:
-        return free_flyer_pose(q[k:k + NQ_FREE_FLYER])
+        return free_flyer_pose(q[k : k + NQ_FREE_FLYER])
     return joint_transform(body.placement, body.axis, body.joint_type, q[k])
 
 

@@ -62,19 +62,23 @@ def _checked_files(manifest: Manifest) -> tuple[dict[str, str], dict[Path, str]]
             problems[name] = f"cannot be read ({err.strerror})"
             continue
         if sha != recorded:
-            problems[name] = (f"differs from the sha256 that derive recorded in {MANIFEST_FILE} "
-                              "(edited after derive)")
+            problems[name] = (
+                f"differs from the sha256 that derive recorded in {MANIFEST_FILE} "
+                "(edited after derive)"
+            )
         else:
             digests[path] = sha
     urdf_sha = manifest.urdf.sha256
     if SOURCE_URDF in manifest.files and urdf_sha != manifest.files[SOURCE_URDF]:
-        problems[MANIFEST_FILE] = (f"records a URDF sha256 that is not the one of its "
-                                   f"{SOURCE_URDF} (edited after derive)")
+        problems[MANIFEST_FILE] = (
+            f"records a URDF sha256 that is not the one of its {SOURCE_URDF} (edited after derive)"
+        )
     return dict(sorted(problems.items())), digests
 
 
-def compile_folder(manifest: Manifest, extra_flags: tuple[str, ...] = (),
-                   allow_edited: bool = False) -> Path:
+def compile_folder(
+    manifest: Manifest, extra_flags: tuple[str, ...] = (), allow_edited: bool = False
+) -> Path:
     """The cached library of a read manifest's folder (see :func:`compile_library`); with
     ``allow_edited`` files that differ from the manifest are compiled anyway, with a warning
     line."""
@@ -83,24 +87,36 @@ def compile_folder(manifest: Manifest, extra_flags: tuple[str, ...] = (),
     if problems and not allow_edited:
         name, problem = next(iter(problems.items()))
         more = f" ({len(problems) - 1} more files differ too)" if len(problems) > 1 else ""
-        raise GeneratedCodeError(folder / name, f"{problem}{more}; re-derive the folder "
-                                 f"(`{manifest.command}`) or restore the file")
+        raise GeneratedCodeError(
+            folder / name,
+            f"{problem}{more}; re-derive the folder (`{manifest.command}`) or restore the file",
+        )
     if problems:
         verb = "differs" if len(problems) == 1 else "differ"
-        print(f"armdyn: warning: {folder}: {', '.join(problems)} {verb} from what derive "
-              f"recorded in {MANIFEST_FILE}; compiled anyway (allow_edited): the results are "
-              "not what derive wrote", file=sys.stderr)
+        print(
+            f"armdyn: warning: {folder}: {', '.join(problems)} {verb} from what derive "
+            f"recorded in {MANIFEST_FILE}; compiled anyway (allow_edited): the results are "
+            "not what derive wrote",
+            file=sys.stderr,
+        )
     flags, part_flags = compile_flags(manifest, extra_flags)
-    return compile_cached([folder / manifest.c_files.source],
-                          [folder / manifest.c_files.header], folder,
-                          f"lib{manifest.name}.so", flags, folder,
-                          "regenerate the folder or check the compiler",
-                          parts=manifest.c_files.parts, digests=digests,
-                          part_flags=part_flags)
+    return compile_cached(
+        [folder / manifest.c_files.source],
+        [folder / manifest.c_files.header],
+        folder,
+        f"lib{manifest.name}.so",
+        flags,
+        folder,
+        "regenerate the folder or check the compiler",
+        parts=manifest.c_files.parts,
+        digests=digests,
+        part_flags=part_flags,
+    )
 
 
-def compile_flags(manifest: Manifest, extra_flags: tuple[str, ...] = ()
-                  ) -> tuple[tuple[str, ...], dict[int, tuple[str, ...]]]:
+def compile_flags(
+    manifest: Manifest, extra_flags: tuple[str, ...] = ()
+) -> tuple[tuple[str, ...], dict[int, tuple[str, ...]]]:
     """The compiler flags of a folder's library: for every part, and appended for some parts.
 
     ``CFLAGS``, the recorded optimization level (:func:`opt_flags`) and ``extra_flags``; with
@@ -112,8 +128,9 @@ def compile_flags(manifest: Manifest, extra_flags: tuple[str, ...] = ()
     opt = opt_flags(manifest)
     if c.opt_from_part is None:
         return (*CFLAGS, *opt, *extra_flags), {}
-    return (*CFLAGS, *extra_flags), {k: (*opt, *extra_flags)
-                                     for k in range(c.opt_from_part, c.parts + 1)}
+    return (*CFLAGS, *extra_flags), {
+        k: (*opt, *extra_flags) for k in range(c.opt_from_part, c.parts + 1)
+    }
 
 
 def opt_flags(manifest: Manifest) -> tuple[str, ...]:

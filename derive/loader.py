@@ -67,8 +67,9 @@ class CompiledModel:
             (:func:`edited_files`); the message names the file.
     """
 
-    def __init__(self, folder: str | os.PathLike[str] | Manifest,
-                 allow_edited: bool = False) -> None:
+    def __init__(
+        self, folder: str | os.PathLike[str] | Manifest, allow_edited: bool = False
+    ) -> None:
         if isinstance(folder, Manifest):  # e.g. load(derive(urdf))
             folder = folder.folder_path
         self.folder = Path(folder)
@@ -86,13 +87,18 @@ class CompiledModel:
         self.library_path = compile_folder(self.manifest, allow_edited=allow_edited)
         try:
             self.library = ctypes.CDLL(str(self.library_path))
-            functions = {key: getattr(self.library, symbol)
-                         for key, symbol in self.manifest.c_api.items()}
+            functions = {
+                key: getattr(self.library, symbol) for key, symbol in self.manifest.c_api.items()
+            }
         except (OSError, AttributeError) as err:
-            raise GeneratedCodeError(self.folder, "its library lacks the functions the "
-                                     "manifest names; regenerate it with `armdyn derive`") from err
-        self._calls = {key: bind(fn, self._signature(key), self.folder)
-                       for key, fn in functions.items()}
+            raise GeneratedCodeError(
+                self.folder,
+                "its library lacks the functions the "
+                "manifest names; regenerate it with `armdyn derive`",
+            ) from err
+        self._calls = {
+            key: bind(fn, self._signature(key), self.folder) for key, fn in functions.items()
+        }
         # model.<key> is the binding itself, found in the instance's dict (no method call)
         self.__dict__.update(self._calls)
 
@@ -116,8 +122,11 @@ class CompiledModel:
         except KeyError:
             ep = lookup(key)
             flag = " --derivatives" if ep is not None and ep.derivatives else ""
-            raise OptionError(key, f"not generated in {self.folder}",
-                              f"re-derive with `{self.manifest.command}{flag}`") from None
+            raise OptionError(
+                key,
+                f"not generated in {self.folder}",
+                f"re-derive with `{self.manifest.command}{flag}`",
+            ) from None
 
     def __getattr__(self, key: str) -> Callable[..., Any]:
         """``model.<key>(...)``: the entry point ``key`` of :mod:`derive.entry_points`
@@ -143,9 +152,16 @@ class CompiledModel:
     def __repr__(self) -> str:
         return f"CompiledModel({str(self.folder)!r}, nv={self.nv}, n_params={self.n_params})"
 
-    def regressor_batch(self, q: ArrayLike, dq: ArrayLike, v: ArrayLike, a: ArrayLike, *,
-                        out: FloatArray | None = None,
-                        threads: int | None = None) -> FloatArray:
+    def regressor_batch(
+        self,
+        q: ArrayLike,
+        dq: ArrayLike,
+        v: ArrayLike,
+        a: ArrayLike,
+        *,
+        out: FloatArray | None = None,
+        threads: int | None = None,
+    ) -> FloatArray:
         """Y for N samples in C (``NAME_regressor_batch``): an (N, n, p) array.
 
         Args:
@@ -170,40 +186,59 @@ class CompiledModel:
             width = self.nq if what == "q" else n
             if arr.ndim != 2 or arr.shape[1] != width or (xs and arr.shape[0] != xs[0].shape[0]):
                 want = f"q (N, {self.nq}), dq, v, a (N, {n})" if self.nq != n else f"(N, {n})"
-                raise OptionError(what, f"array of shape {arr.shape}",
-                                  f"pass {want} arrays, the same N for q, dq, v and a")
+                raise OptionError(
+                    what,
+                    f"array of shape {arr.shape}",
+                    f"pass {want} arrays, the same N for q, dq, v and a",
+                )
             if not np.all(np.isfinite(arr)):
                 raise OptionError(what, "non-finite values", "pass finite numbers")
             xs.append(arr)
         N = xs[0].shape[0]
         if out is None:
             out = np.empty((N, n, p))
-        elif not (isinstance(out, np.ndarray) and out.dtype == np.float64
-                  and out.shape in ((N, n, p), (N * n, p)) and out.flags.c_contiguous
-                  and out.flags.writeable and out.flags.aligned):
-            raise OptionError("out", f"{getattr(out, 'dtype', type(out).__name__)} "
-                              f"{getattr(out, 'shape', '')}", "pass a writeable C-contiguous "
-                              f"float64 array of shape {(N, n, p)} or {(N * n, p)}")
+        elif not (
+            isinstance(out, np.ndarray)
+            and out.dtype == np.float64
+            and out.shape in ((N, n, p), (N * n, p))
+            and out.flags.c_contiguous
+            and out.flags.writeable
+            and out.flags.aligned
+        ):
+            raise OptionError(
+                "out",
+                f"{getattr(out, 'dtype', type(out).__name__)} {getattr(out, 'shape', '')}",
+                f"pass a writeable C-contiguous float64 array of shape {(N, n, p)} or {(N * n, p)}",
+            )
         status = _run_blocks(call, N, xs, out, _batch_threads(threads, N), n * p)
         if status == QUAT_STATUS:
             bad = next((k for k in range(N) if quaternion_problem(xs[0][k])), 0)
             problem = quaternion_problem(xs[0][bad]) or "the base quaternion is not of unit norm"
-            raise OptionError("q", f"regressor_batch sample {bad}: {problem}",
-                              "pass unit quaternions (x, y, z, w): divide each by its norm")
+            raise OptionError(
+                "q",
+                f"regressor_batch sample {bad}: {problem}",
+                "pass unit quaternions (x, y, z, w): divide each by its norm",
+            )
         if status != 0:
-            raise GeneratedCodeError(self.folder, f"regressor_batch returned {status}; "
-                                     "regenerate the folder with `armdyn derive`")
+            raise GeneratedCodeError(
+                self.folder,
+                f"regressor_batch returned {status}; regenerate the folder with `armdyn derive`",
+            )
         return out
 
     def _bind_batch(self) -> Callable[..., int]:
         """The ctypes function of ``NAME_regressor_batch`` (one call per batch: its overhead
         of a few µs is nothing next to N samples, so no extension type is needed)."""
         layout = self.manifest.layouts.batch.get(BATCH_KEY)
-        fn: CFuncPtr | None = (getattr(self.library, str(layout.get("symbol", "")), None)
-                               if layout else None)
+        fn: CFuncPtr | None = (
+            getattr(self.library, str(layout.get("symbol", "")), None) if layout else None
+        )
         if fn is None:
-            raise GeneratedCodeError(self.folder, "has no regressor_batch entry point (derived "
-                                     "by an older armdyn); regenerate it with `armdyn derive`")
+            raise GeneratedCodeError(
+                self.folder,
+                "has no regressor_batch entry point (derived "
+                "by an older armdyn); regenerate it with `armdyn derive`",
+            )
         fn.argtypes = [ctypes.c_size_t] + [ctypes.c_void_p] * 5
         fn.restype = ctypes.c_int
         self._batch_call = fn
@@ -236,9 +271,13 @@ class CompiledModel:
         if key not in symbols:
             raise OptionError("key", key, f"choose one of {', '.join(sorted(symbols))}")
         if derivatives and not hasattr(self.library, "jac_" + symbols[key]):
-            raise OptionError("casadi", key, f"{self.folder} has no CasADi Jacobians: "
-                              f"re-derive with `{self.manifest.command} --derivatives`, or "
-                              "pass derivatives=False for numerical evaluation only")
+            raise OptionError(
+                "casadi",
+                key,
+                f"{self.folder} has no CasADi Jacobians: "
+                f"re-derive with `{self.manifest.command} --derivatives`, or "
+                "pass derivatives=False for numerical evaluation only",
+            )
         return ca.external(symbols[key], str(self.library_path))
 
 
@@ -263,17 +302,22 @@ BATCH_BLOCK = 16384
 
 def _batch_threads(threads: int | None, N: int) -> int:
     if threads is None:
-        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (
-            os.cpu_count() or 1)
+        cores = (
+            len(os.sched_getaffinity(0))
+            if hasattr(os, "sched_getaffinity")
+            else (os.cpu_count() or 1)
+        )
         return max(1, min(cores, N // BATCH_BLOCK))
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
-        raise OptionError("threads", repr(threads), "pass an integer >= 1, or None for the "
-                          "available cores")
+        raise OptionError(
+            "threads", repr(threads), "pass an integer >= 1, or None for the available cores"
+        )
     return max(1, min(threads, N))
 
 
-def _run_blocks(call: Callable[..., int], N: int, xs: list[FloatArray],
-                out: FloatArray, threads: int, row: int) -> int:
+def _run_blocks(
+    call: Callable[..., int], N: int, xs: list[FloatArray], out: FloatArray, threads: int, row: int
+) -> int:
     """``call`` on ``threads`` contiguous blocks of the N samples; the first non-zero status
     (0 if none). ``row``: outputs per sample."""
     if threads == 1:
@@ -284,13 +328,15 @@ def _run_blocks(call: Callable[..., int], N: int, xs: list[FloatArray],
 
     def block(k: int) -> int:
         lo, hi = int(bounds[k]), int(bounds[k + 1])
-        return call(hi - lo, *(x.ctypes.data + lo * x.strides[0] for x in xs),
-                    out.ctypes.data + lo * row * out.itemsize)
+        return call(
+            hi - lo,
+            *(x.ctypes.data + lo * x.strides[0] for x in xs),
+            out.ctypes.data + lo * row * out.itemsize,
+        )
 
     with ThreadPoolExecutor(threads) as pool:
         statuses = list(pool.map(block, range(threads)))
     return next((s for s in statuses if s != 0), 0)
 
 
-__all__ = ["CFLAGS", "CompiledModel", "compile_flags", "compile_library", "edited_files",
-           "load"]
+__all__ = ["CFLAGS", "CompiledModel", "compile_flags", "compile_library", "edited_files", "load"]

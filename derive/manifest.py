@@ -157,8 +157,7 @@ class Manifest:
         doc: dict[str, Any] = {"format": FORMAT}
         doc[MARKER_KEY] = {**output_marker("generated", {}), "files": dict(self.files)}
         for f in dataclasses.fields(self):
-            if f.name not in ("files", "folder") and not (f.name == "mimic" and
-                                                          self.mimic is None):
+            if f.name not in ("files", "folder") and not (f.name == "mimic" and self.mimic is None):
                 doc[f.name] = _to_json(getattr(self, f.name))
         return doc
 
@@ -167,8 +166,9 @@ class Manifest:
         return json.dumps(self.to_dict(), indent=2) + "\n"
 
     @classmethod
-    def from_dict(cls, doc: object, path: str | os.PathLike[str] = MANIFEST_FILE,
-                  folder: Path | None = None) -> Manifest:
+    def from_dict(
+        cls, doc: object, path: str | os.PathLike[str] = MANIFEST_FILE, folder: Path | None = None
+    ) -> Manifest:
         """Check a parsed manifest; ``path`` is named in errors.
 
         Raises:
@@ -177,28 +177,41 @@ class Manifest:
         if not isinstance(doc, dict):
             raise GeneratedCodeError(path, f"is not a JSON object; {_REGENERATE}")
         if doc.get("format") != FORMAT:
-            raise GeneratedCodeError(path, f"has manifest format {doc.get('format')!r}, this "
-                                     f"armdyn reads format {FORMAT}; {_REGENERATE}")
+            raise GeneratedCodeError(
+                path,
+                f"has manifest format {doc.get('format')!r}, this "
+                f"armdyn reads format {FORMAT}; {_REGENERATE}",
+            )
         files = marker_files(doc)
         if files is None or doc[MARKER_KEY].get("kind") != "generated":
-            raise GeneratedCodeError(path, f"lacks a valid {MARKER_KEY} block (armdyn's "
-                                     f"signature and file list); {_REGENERATE}")
+            raise GeneratedCodeError(
+                path,
+                f"lacks a valid {MARKER_KEY} block (armdyn's "
+                f"signature and file list); {_REGENERATE}",
+            )
         fields = [f for f in dataclasses.fields(cls) if f.name not in ("files", "folder")]
         missing = [f.name for f in fields if f.name not in doc and f.name not in _OPTIONAL]
         if missing:
-            raise GeneratedCodeError(path, f"lacks {', '.join(missing)} (edited, or written "
-                                     f"by another version); {_REGENERATE}")
-        wrong = [f.name for f in fields
-                 if f.name in doc and not _typed(doc[f.name], _TYPES[f.name])]
+            raise GeneratedCodeError(
+                path,
+                f"lacks {', '.join(missing)} (edited, or written "
+                f"by another version); {_REGENERATE}",
+            )
+        wrong = [
+            f.name for f in fields if f.name in doc and not _typed(doc[f.name], _TYPES[f.name])
+        ]
         if wrong:
-            raise GeneratedCodeError(path, f"has {', '.join(wrong)} of the wrong type "
-                                     f"(edited?); {_REGENERATE}")
+            raise GeneratedCodeError(
+                path, f"has {', '.join(wrong)} of the wrong type (edited?); {_REGENERATE}"
+            )
         if doc.get("root", "fixed") not in ("fixed", "free-flyer"):
-            raise GeneratedCodeError(path, f"has root {doc['root']!r}, not fixed or "
-                                     f"free-flyer (edited?); {_REGENERATE}")
+            raise GeneratedCodeError(
+                path, f"has root {doc['root']!r}, not fixed or free-flyer (edited?); {_REGENERATE}"
+            )
         try:
-            values = {f.name: _PARSE.get(f.name, _same)(doc[f.name]) for f in fields
-                      if f.name in doc}
+            values = {
+                f.name: _PARSE.get(f.name, _same)(doc[f.name]) for f in fields if f.name in doc
+            }
         except (ValueError, OptionError) as err:
             raise GeneratedCodeError(path, f"has {err} (edited?); {_REGENERATE}") from err
         return cls(**values, files=files, folder=folder)
@@ -216,16 +229,19 @@ class Manifest:
         try:
             text = path.read_text(encoding="utf-8")
         except FileNotFoundError as err:
-            raise GeneratedCodeError(folder, f"has no {MANIFEST_FILE}; run `armdyn derive "
-                                     "URDF` to generate it") from err
+            raise GeneratedCodeError(
+                folder, f"has no {MANIFEST_FILE}; run `armdyn derive URDF` to generate it"
+            ) from err
         except (OSError, ValueError) as err:
-            raise GeneratedCodeError(path, f"is not a readable JSON manifest; "
-                                     f"{_REGENERATE}") from err
+            raise GeneratedCodeError(
+                path, f"is not a readable JSON manifest; {_REGENERATE}"
+            ) from err
         try:
             doc = json.loads(text)
         except ValueError as err:
-            raise GeneratedCodeError(path, f"is not a readable JSON manifest; "
-                                     f"{_REGENERATE}") from err
+            raise GeneratedCodeError(
+                path, f"is not a readable JSON manifest; {_REGENERATE}"
+            ) from err
         return cls.from_dict(doc, path, folder)
 
     def write(self, folder: str | os.PathLike[str]) -> Path:
@@ -240,12 +256,31 @@ class Manifest:
 
 
 _TYPES: dict[str, type | tuple[type, ...]] = {
-    "name": str, "robot_name": str, "urdf": dict, "command": str, "nv": int, "n_params": int,
-    "params": str, "options": dict, "gravity": list, "joints": list, "param_names": list,
-    "theta": list, "standard_param_names": list, "standard_theta": list,
-    "base": (dict, type(None)), "friction": (dict, type(None)), "c_api": dict,
-    "c_files": dict, "layouts": dict, "warnings": list, "tools": dict,
-    "casadi_external": dict, "root": str, "nq": int, "mimic": (dict, type(None)),
+    "name": str,
+    "robot_name": str,
+    "urdf": dict,
+    "command": str,
+    "nv": int,
+    "n_params": int,
+    "params": str,
+    "options": dict,
+    "gravity": list,
+    "joints": list,
+    "param_names": list,
+    "theta": list,
+    "standard_param_names": list,
+    "standard_theta": list,
+    "base": (dict, type(None)),
+    "friction": (dict, type(None)),
+    "c_api": dict,
+    "c_files": dict,
+    "layouts": dict,
+    "warnings": list,
+    "tools": dict,
+    "casadi_external": dict,
+    "root": str,
+    "nq": int,
+    "mimic": (dict, type(None)),
 }
 _OPTIONAL = ("root", "nq", "mimic")
 """Keys added after format 2 was fixed: absent in older manifests, read with defaults."""
@@ -267,9 +302,13 @@ def _optional(parse: Callable[[Any], _T]) -> Callable[[Any], _T | None]:
 
 
 _PARSE: dict[str, Callable[[Any], Any]] = {
-    "urdf": UrdfSource.from_json, "options": DeriveOptions.from_dict, "joints": _joints,
-    "base": _optional(BaseMap.from_json), "friction": _optional(FrictionColumns.from_json),
-    "c_files": CFiles.from_json, "layouts": Layouts.from_json,
+    "urdf": UrdfSource.from_json,
+    "options": DeriveOptions.from_dict,
+    "joints": _joints,
+    "base": _optional(BaseMap.from_json),
+    "friction": _optional(FrictionColumns.from_json),
+    "c_files": CFiles.from_json,
+    "layouts": Layouts.from_json,
     "mimic": _optional(MimicMap.from_json),
 }
 """Fields read into records (the others are JSON values as they are)."""
@@ -295,8 +334,12 @@ def legacy_files(doc: object, entries: list[str]) -> set[str] | None:
     replaces it once) only when it holds exactly ``NAME.c``, ``NAME.h``, ``manifest.json``
     and :data:`SOURCE_URDF` with NAME from the manifest; otherwise None.
     """
-    if not (isinstance(doc, dict) and doc.get("format") == 1 and MARKER_KEY not in doc
-            and isinstance(doc.get("name"), str)):
+    if not (
+        isinstance(doc, dict)
+        and doc.get("format") == 1
+        and MARKER_KEY not in doc
+        and isinstance(doc.get("name"), str)
+    ):
         return None
     files = {f"{doc['name']}.c", f"{doc['name']}.h", SOURCE_URDF}
     return files if set(entries) == files | {MANIFEST_FILE} else None

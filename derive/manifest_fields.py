@@ -109,6 +109,7 @@ class Joint:
     @property
     def limits(self) -> Limits:
         """The limits with the one set of defaults (:class:`Limits`)."""
+
         def positive(x: float | None) -> float | None:
             return x if x is not None and x > 0 else None
 
@@ -120,15 +121,34 @@ class Joint:
         name, kind = _text(d.get("name"), f"{what} name"), _text(d.get("type"), f"{what} type")
         link = _text(d.get("link"), f"{what} link")
         parent = _optional_text(d.get("parent"), f"{what} parent")
-        lower, upper, velocity, effort = (_optional_number(d.get(k), f"{what} {k}")
-                                          for k in ("lower", "upper", "velocity", "effort"))
-        return cls(name, kind, link, parent, lower, upper, velocity, effort,
-                   mimic=_optional_text(d.get("mimic"), f"{what} mimic"))
+        lower, upper, velocity, effort = (
+            _optional_number(d.get(k), f"{what} {k}")
+            for k in ("lower", "upper", "velocity", "effort")
+        )
+        return cls(
+            name,
+            kind,
+            link,
+            parent,
+            lower,
+            upper,
+            velocity,
+            effort,
+            mimic=_optional_text(d.get("mimic"), f"{what} mimic"),
+        )
 
     def to_json(self) -> dict[str, Any]:
-        return {"name": self.name, "type": self.type, "link": self.link, "parent": self.parent,
-                "lower": self.lower, "upper": self.upper, "velocity": self.velocity,
-                "effort": self.effort, "mimic": self.mimic}
+        return {
+            "name": self.name,
+            "type": self.type,
+            "link": self.link,
+            "parent": self.parent,
+            "lower": self.lower,
+            "upper": self.upper,
+            "velocity": self.velocity,
+            "effort": self.effort,
+            "mimic": self.mimic,
+        }
 
 
 @dataclass(frozen=True)
@@ -181,17 +201,23 @@ class CFiles:
         if opt is not None and opt not in OPT_LEVELS:
             raise ValueError(f"c_files opt {opt[:20]!r} is not one of {', '.join(OPT_LEVELS)}")
         first = d.get("opt_from_part")
-        if first is not None and not (not isinstance(first, bool) and isinstance(first, int)
-                                      and 2 <= first <= parts):
-            raise ValueError(f"c_files opt_from_part {str(first)[:20]!r} is not a part from 2 "
-                             f"to {parts}")
-        return cls(_text(d.get("header"), "c_files header"),
-                   _text(d.get("source"), "c_files source"), parts, opt, first,
-                   _optional_text(d.get("regressor"), "c_files regressor"))
+        if first is not None and not (
+            not isinstance(first, bool) and isinstance(first, int) and 2 <= first <= parts
+        ):
+            raise ValueError(
+                f"c_files opt_from_part {str(first)[:20]!r} is not a part from 2 to {parts}"
+            )
+        return cls(
+            _text(d.get("header"), "c_files header"),
+            _text(d.get("source"), "c_files source"),
+            parts,
+            opt,
+            first,
+            _optional_text(d.get("regressor"), "c_files regressor"),
+        )
 
     def to_json(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"header": self.header, "source": self.source,
-                               "parts": self.parts}
+        out: dict[str, Any] = {"header": self.header, "source": self.source, "parts": self.parts}
         for key in ("opt", "opt_from_part", "regressor"):
             if getattr(self, key) is not None:
                 out[key] = getattr(self, key)
@@ -217,22 +243,34 @@ class EntryLayout:
     @classmethod
     def from_json(cls, doc: object, key: str) -> EntryLayout:
         d = _object(doc, f"layout {key}")
-        inputs = tuple(_text(x, f"layout {key} input") for x in _list(d.get("inputs"),
-                                                                      f"layout {key} inputs"))
+        inputs = tuple(
+            _text(x, f"layout {key} input") for x in _list(d.get("inputs"), f"layout {key} inputs")
+        )
         if "outputs" in d:
-            outs = tuple((_text(_object(o, f"layout {key} output").get("name"), "output name"),
-                          _shape(o.get("shape"), key))
-                         for o in _list(d["outputs"], f"layout {key} outputs"))
+            outs = tuple(
+                (
+                    _text(_object(o, f"layout {key} output").get("name"), "output name"),
+                    _shape(o.get("shape"), key),
+                )
+                for o in _list(d["outputs"], f"layout {key} outputs")
+            )
             single = False
         else:
             outs, single = (("", _shape(d.get("shape"), key)),), True
-        return cls(inputs, outs, single, _optional_text(d.get("note"), f"layout {key} note"),
-                   _text(d.get("order", "row-major"), f"layout {key} order"))
+        return cls(
+            inputs,
+            outs,
+            single,
+            _optional_text(d.get("note"), f"layout {key} note"),
+            _text(d.get("order", "row-major"), f"layout {key} order"),
+        )
 
     def to_json(self) -> dict[str, Any]:
-        out: dict[str, Any] = ({"shape": list(self.outputs[0][1])} if self.single else
-                               {"outputs": [{"name": n, "shape": list(s)}
-                                            for n, s in self.outputs]})
+        out: dict[str, Any] = (
+            {"shape": list(self.outputs[0][1])}
+            if self.single
+            else {"outputs": [{"name": n, "shape": list(s)} for n, s in self.outputs]}
+        )
         out.update({"order": self.order, "inputs": list(self.inputs)})
         if self.note is not None:
             out["note"] = self.note
@@ -268,8 +306,11 @@ class Layouts:
         return cls(entries, inputs, batch)
 
     def to_json(self) -> dict[str, Any]:
-        return {**{k: e.to_json() for k, e in self.entries.items()},
-                **{k: [n] for k, n in self.inputs.items()}, **self.batch}
+        return {
+            **{k: e.to_json() for k, e in self.entries.items()},
+            **{k: [n] for k, n in self.inputs.items()},
+            **self.batch,
+        }
 
 
 @dataclass(frozen=True)
@@ -286,18 +327,28 @@ class BaseMap:
     @classmethod
     def from_json(cls, doc: object) -> BaseMap:
         d = _object(doc, "base")
-        return cls(tuple(_integer(c, "base column") for c in _list(d.get("columns"), "base")),
-                   tuple(tuple(_number(x, "base K") for x in _list(row, "base K"))
-                         for row in _list(d.get("K"), "base K")),
-                   tuple(tuple(str(x) for x in _list(row, "base K_exact"))
-                         for row in _list(d.get("K_exact"), "base K_exact")),
-                   _number(d.get("rank_tol"), "base rank_tol"),
-                   _text(d.get("note", cls.note), "base note"))
+        return cls(
+            tuple(_integer(c, "base column") for c in _list(d.get("columns"), "base")),
+            tuple(
+                tuple(_number(x, "base K") for x in _list(row, "base K"))
+                for row in _list(d.get("K"), "base K")
+            ),
+            tuple(
+                tuple(str(x) for x in _list(row, "base K_exact"))
+                for row in _list(d.get("K_exact"), "base K_exact")
+            ),
+            _number(d.get("rank_tol"), "base rank_tol"),
+            _text(d.get("note", cls.note), "base note"),
+        )
 
     def to_json(self) -> dict[str, Any]:
-        return {"columns": list(self.columns), "K": [list(r) for r in self.K],
-                "K_exact": [list(r) for r in self.K_exact], "rank_tol": self.rank_tol,
-                "note": self.note}
+        return {
+            "columns": list(self.columns),
+            "K": [list(r) for r in self.K],
+            "K_exact": [list(r) for r in self.K_exact],
+            "rank_tol": self.rank_tol,
+            "note": self.note,
+        }
 
 
 @dataclass(frozen=True)
@@ -312,14 +363,20 @@ class FrictionColumns:
     @classmethod
     def from_json(cls, doc: object) -> FrictionColumns:
         d = _object(doc, "friction")
-        return cls(tuple(_text(k, "friction kind") for k in _list(d.get("kinds"), "friction")),
-                   _number(d.get("coulomb_width"), "friction coulomb_width"),
-                   _text(d.get("coulomb"), "friction coulomb"),
-                   _integer(d.get("columns_per_joint"), "friction columns_per_joint"))
+        return cls(
+            tuple(_text(k, "friction kind") for k in _list(d.get("kinds"), "friction")),
+            _number(d.get("coulomb_width"), "friction coulomb_width"),
+            _text(d.get("coulomb"), "friction coulomb"),
+            _integer(d.get("columns_per_joint"), "friction columns_per_joint"),
+        )
 
     def to_json(self) -> dict[str, Any]:
-        return {"kinds": list(self.kinds), "coulomb_width": self.coulomb_width,
-                "coulomb": self.coulomb, "columns_per_joint": self.columns_per_joint}
+        return {
+            "kinds": list(self.kinds),
+            "coulomb_width": self.coulomb_width,
+            "coulomb": self.coulomb,
+            "columns_per_joint": self.columns_per_joint,
+        }
 
 
 @dataclass(frozen=True)
@@ -334,8 +391,13 @@ class MimicFollower:
     mimics: str
 
     def to_json(self) -> dict[str, Any]:
-        return {"follower": self.follower, "leader": self.leader,
-                "multiplier": self.multiplier, "offset": self.offset, "mimics": self.mimics}
+        return {
+            "follower": self.follower,
+            "leader": self.leader,
+            "multiplier": self.multiplier,
+            "offset": self.offset,
+            "mimics": self.mimics,
+        }
 
 
 @dataclass(frozen=True)
@@ -347,28 +409,44 @@ class MimicMap:
     G: tuple[tuple[float, ...], ...]
     offset: tuple[float, ...]
     mode: str = "couple"
-    note: str = ("q_full = G @ q + offset, dq_full = G @ dq (v, a alike); tau = G^T tau_full; "
-                 "the entry points take the reduced vectors")
+    note: str = (
+        "q_full = G @ q + offset, dq_full = G @ dq (v, a alike); tau = G^T tau_full; "
+        "the entry points take the reduced vectors"
+    )
 
     @classmethod
     def from_json(cls, doc: object) -> MimicMap:
         d = _object(doc, "mimic")
-        couplings = tuple(MimicFollower(_text(c.get("follower"), "mimic follower"),
-                                        _text(c.get("leader"), "mimic leader"),
-                                        _number(c.get("multiplier"), "mimic multiplier"),
-                                        _number(c.get("offset"), "mimic offset"),
-                                        _text(c.get("mimics"), "mimic mimics"))
-                          for c in (_object(x, "mimic coupling")
-                                    for x in _list(d.get("couplings"), "mimic couplings")))
-        return cls(couplings,
-                   tuple(_text(j, "mimic joint") for j in _list(d.get("full_joints"), "mimic")),
-                   tuple(tuple(_number(x, "mimic G") for x in _list(r, "mimic G"))
-                         for r in _list(d.get("G"), "mimic G")),
-                   tuple(_number(x, "mimic offset") for x in _list(d.get("offset"), "mimic")),
-                   _text(d.get("mode", "couple"), "mimic mode"),
-                   _text(d.get("note", cls.note), "mimic note"))
+        couplings = tuple(
+            MimicFollower(
+                _text(c.get("follower"), "mimic follower"),
+                _text(c.get("leader"), "mimic leader"),
+                _number(c.get("multiplier"), "mimic multiplier"),
+                _number(c.get("offset"), "mimic offset"),
+                _text(c.get("mimics"), "mimic mimics"),
+            )
+            for c in (
+                _object(x, "mimic coupling") for x in _list(d.get("couplings"), "mimic couplings")
+            )
+        )
+        return cls(
+            couplings,
+            tuple(_text(j, "mimic joint") for j in _list(d.get("full_joints"), "mimic")),
+            tuple(
+                tuple(_number(x, "mimic G") for x in _list(r, "mimic G"))
+                for r in _list(d.get("G"), "mimic G")
+            ),
+            tuple(_number(x, "mimic offset") for x in _list(d.get("offset"), "mimic")),
+            _text(d.get("mode", "couple"), "mimic mode"),
+            _text(d.get("note", cls.note), "mimic note"),
+        )
 
     def to_json(self) -> dict[str, Any]:
-        return {"mode": self.mode, "couplings": [c.to_json() for c in self.couplings],
-                "full_joints": list(self.full_joints), "G": [list(r) for r in self.G],
-                "offset": list(self.offset), "note": self.note}
+        return {
+            "mode": self.mode,
+            "couplings": [c.to_json() for c in self.couplings],
+            "full_joints": list(self.full_joints),
+            "G": [list(r) for r in self.G],
+            "offset": list(self.offset),
+            "note": self.note,
+        }

@@ -80,8 +80,13 @@ class Follower:
 
     def as_dict(self) -> dict[str, Any]:
         """The manifest's record: follower, leader, multiplier, offset (and the direct mimic)."""
-        return {"follower": self.joint, "leader": self.leader,
-                "multiplier": self.multiplier, "offset": self.offset, "mimics": self.mimics}
+        return {
+            "follower": self.joint,
+            "leader": self.leader,
+            "multiplier": self.multiplier,
+            "offset": self.offset,
+            "mimics": self.mimics,
+        }
 
 
 @dataclass(frozen=True)
@@ -113,8 +118,7 @@ class Coupling:
     def full(self, x: ca.SX, position: bool = False) -> ca.SX: ...
     @overload
     def full(self, x: FloatArray, position: bool = False) -> FloatArray: ...
-    def full(self, x: ca.SX | FloatArray,
-             position: bool = False) -> ca.SX | FloatArray:
+    def full(self, x: ca.SX | FloatArray, position: bool = False) -> ca.SX | FloatArray:
         """G x (+ o for a position): full coordinates of reduced ones, SX or numpy (n_r,)."""
         if isinstance(x, ca.SX):
             sx = ca.mtimes(ca.sparsify(ca.DM(self.G)), x)
@@ -146,13 +150,15 @@ class Coupling:
 
     def as_dict(self, tree: _Tree) -> dict[str, Any]:
         """The manifest's ``mimic`` record: the couplings and the map q = G q_r + o."""
-        return {"mode": "couple",
-                "couplings": [f.as_dict() for f in self.followers],
-                "full_joints": tree.joint_names,
-                "G": [[float(x) for x in row] for row in self.G],
-                "offset": [float(x) for x in self.offset],
-                "note": "q_full = G @ q + offset, dq_full = G @ dq (v, a alike); "
-                        "tau = G^T tau_full; the entry points take the reduced vectors"}
+        return {
+            "mode": "couple",
+            "couplings": [f.as_dict() for f in self.followers],
+            "full_joints": tree.joint_names,
+            "G": [[float(x) for x in row] for row in self.G],
+            "offset": [float(x) for x in self.offset],
+            "note": "q_full = G @ q + offset, dq_full = G @ dq (v, a alike); "
+            "tau = G^T tau_full; the entry points take the reduced vectors",
+        }
 
 
 def coupling_of(tree: _Tree) -> Coupling:

@@ -119,14 +119,18 @@ def check_friction(kinds: Iterable[str], option: str = "friction") -> tuple[Fric
     try:
         kinds = tuple(kinds)
     except TypeError as err:
-        raise OptionError(option, kinds, "give a tuple of kinds from "
-                          f"{_choices(FRICTION_KINDS)}") from err
+        raise OptionError(
+            option, kinds, f"give a tuple of kinds from {_choices(FRICTION_KINDS)}"
+        ) from err
     shown = ",".join(map(str, kinds))
     checked: list[FrictionKind] = []
     for kind in kinds:
         if kind not in FRICTION_KINDS:
-            raise OptionError(option, shown, f"{kind!r} is no friction kind; give kinds from "
-                              f"{_choices(FRICTION_KINDS)}")
+            raise OptionError(
+                option,
+                shown,
+                f"{kind!r} is no friction kind; give kinds from {_choices(FRICTION_KINDS)}",
+            )
         checked.append(kind)
     if len(set(checked)) != len(checked):
         raise OptionError(option, shown, "name each kind once")
@@ -210,8 +214,9 @@ class DeriveOptions:
         ``friction`` to a tuple and ``coulomb_width`` to a float."""
         check_params(self.params, "--params")
         object.__setattr__(self, "friction", check_friction(self.friction, "--friction"))
-        object.__setattr__(self, "coulomb_width",
-                           check_coulomb_width(self.coulomb_width, "--coulomb-width"))
+        object.__setattr__(
+            self, "coulomb_width", check_coulomb_width(self.coulomb_width, "--coulomb-width")
+        )
         check_inertia(self.inertia, "--inertia-check")
         check_flag(self.derivatives, "--derivatives")
         check_flag(self.strict_urdf, "--strict-urdf")
@@ -222,18 +227,27 @@ class DeriveOptions:
         check_mimic(self.mimic, "--mimic")
         check_regressor_form(self.regressor_form, "--regressor-form")
         if self.mimic == "couple" and self.root != "fixed":
-            raise OptionError("--mimic", "couple with --root free-flyer",
-                              "derive a free-flyer model with --mimic independent (coupled "
-                              "mimic joints under a floating base are not supported yet)")
+            raise OptionError(
+                "--mimic",
+                "couple with --root free-flyer",
+                "derive a free-flyer model with --mimic independent (coupled "
+                "mimic joints under a floating base are not supported yet)",
+            )
         if self.regressor_form == "loops" and self.mimic == "couple":
-            raise OptionError("--regressor-form", "loops with --mimic couple",
-                              "use --regressor-form auto or unrolled (the coupled regressor is "
-                              "a projection of the full one, emitted unrolled)")
+            raise OptionError(
+                "--regressor-form",
+                "loops with --mimic couple",
+                "use --regressor-form auto or unrolled (the coupled regressor is "
+                "a projection of the full one, emitted unrolled)",
+            )
         if self.derivatives and self.root != "fixed":
-            raise OptionError("--derivatives", "with --root free-flyer",
-                              "derive a free-flyer model without --derivatives (its "
-                              "derivatives with respect to the quaternion are not generated "
-                              "yet)")
+            raise OptionError(
+                "--derivatives",
+                "with --root free-flyer",
+                "derive a free-flyer model without --derivatives (its "
+                "derivatives with respect to the quaternion are not generated "
+                "yet)",
+            )
 
     def command_flags(self) -> str:
         """The options as command-line flags (empty for the defaults)."""
@@ -257,17 +271,27 @@ class DeriveOptions:
     def as_dict(self) -> dict[str, object]:
         """JSON form, as recorded in the manifest (``mimic`` and ``regressor_form`` only when
         not the default)."""
-        return {"params": self.params, "friction": list(self.friction),
-                "coulomb_width": self.coulomb_width, "inertia": self.inertia,
-                "derivatives": self.derivatives, "root": self.root,
-                **({"mimic": self.mimic} if self.mimic != "independent" else {}),
-                **({"regressor_form": self.regressor_form}
-                   if self.regressor_form != "auto" else {})}
+        return {
+            "params": self.params,
+            "friction": list(self.friction),
+            "coulomb_width": self.coulomb_width,
+            "inertia": self.inertia,
+            "derivatives": self.derivatives,
+            "root": self.root,
+            **({"mimic": self.mimic} if self.mimic != "independent" else {}),
+            **({"regressor_form": self.regressor_form} if self.regressor_form != "auto" else {}),
+        }
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> DeriveOptions:
         """Inverse of :meth:`as_dict`."""
-        return cls(d["params"], tuple(d["friction"]), float(d["coulomb_width"]),
-                   d.get("inertia", "strict"), derivatives=d.get("derivatives", False),
-                   root=d.get("root", "fixed"), mimic=d.get("mimic", "independent"),
-                   regressor_form=d.get("regressor_form", "auto"))
+        return cls(
+            d["params"],
+            tuple(d["friction"]),
+            float(d["coulomb_width"]),
+            d.get("inertia", "strict"),
+            derivatives=d.get("derivatives", False),
+            root=d.get("root", "fixed"),
+            mimic=d.get("mimic", "independent"),
+            regressor_form=d.get("regressor_form", "auto"),
+        )

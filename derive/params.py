@@ -76,10 +76,16 @@ class BaseParameters:
         return len(self.columns)
 
 
-def base_parameters(regressor: MappableRegressor, n: int, param_names: list[str],
-                    q_range: tuple[FloatArray, FloatArray], seed: int = 0,
-                    n_states: int = N_STATES, rank_tol: float = RANK_TOL,
-                    sample_q: Sampler | None = None) -> BaseParameters:
+def base_parameters(
+    regressor: MappableRegressor,
+    n: int,
+    param_names: list[str],
+    q_range: tuple[FloatArray, FloatArray],
+    seed: int = 0,
+    n_states: int = N_STATES,
+    rank_tol: float = RANK_TOL,
+    sample_q: Sampler | None = None,
+) -> BaseParameters:
     """Find the base parameters of a regressor numerically.
 
     Args:
@@ -121,11 +127,16 @@ def base_parameters(regressor: MappableRegressor, n: int, param_names: list[str]
     K[np.arange(r), indep] = 1.0
     K[:, dep] = beta
     exact = tuple(tuple(_exact(x) for x in row) for row in K)
-    K = np.array([[float(Fraction(s)) if "/" in s or s.lstrip("-").isdigit() else float(s)
-                   for s in row] for row in exact])
+    K = np.array(
+        [
+            [float(Fraction(s)) if "/" in s or s.lstrip("-").isdigit() else float(s) for s in row]
+            for row in exact
+        ]
+    )
     names = tuple(_name(row, param_names, int(col)) for row, col in zip(exact, indep, strict=True))
-    return BaseParameters(columns=tuple(int(i) for i in indep), K=K, K_exact=exact,
-                          names=names, rank_tol=rank_tol)
+    return BaseParameters(
+        columns=tuple(int(i) for i in indep), K=K, K_exact=exact, names=names, rank_tol=rank_tol
+    )
 
 
 def _exact(x: float) -> str:

@@ -26,8 +26,9 @@ def urdf_label(urdf: str | os.PathLike[str]) -> str:
     return path.name if path.is_absolute() else Path(os.path.normpath(path)).as_posix()
 
 
-def read_tree(urdf: str | os.PathLike[str], options: DeriveOptions,
-              label: str | None = None) -> KinematicTree:
+def read_tree(
+    urdf: str | os.PathLike[str], options: DeriveOptions, label: str | None = None
+) -> KinematicTree:
     """The URDF's kinematic tree, read with the options' checks (``label``: how the user
     named the file, see :func:`derive.tree.load_tree`)."""
     return load_tree(urdf, options, label=label)
@@ -44,13 +45,18 @@ def folder_model(manifest: Manifest, urdf: str | os.PathLike[str] | None = None)
 
 def build_symbolic(tree: KinematicTree, options: DeriveOptions) -> SymbolicModel:
     """The symbolic model of a tree with the given options."""
-    return build_model(tree, params=options.params, friction=options.friction,
-                       coulomb_width=options.coulomb_width)
+    return build_model(
+        tree, params=options.params, friction=options.friction, coulomb_width=options.coulomb_width
+    )
 
 
-def generate_code(urdf: str | os.PathLike[str], name: str | None = None,
-                  label: str | None = None, options: DeriveOptions | None = None,
-                  model: SymbolicModel | None = None) -> GeneratedCode:
+def generate_code(
+    urdf: str | os.PathLike[str],
+    name: str | None = None,
+    label: str | None = None,
+    options: DeriveOptions | None = None,
+    model: SymbolicModel | None = None,
+) -> GeneratedCode:
     """Generate the files of a URDF in memory.
 
     Args:
@@ -87,9 +93,14 @@ def stale_files(folder: str | os.PathLike[str], code: GeneratedCode) -> list[str
     return stale
 
 
-def derive(urdf: str | os.PathLike[str], out: str | os.PathLike[str] = "generated",
-           name: str | None = None, options: DeriveOptions | None = None,
-           label: str | None = None, force: bool = False) -> Manifest:
+def derive(
+    urdf: str | os.PathLike[str],
+    out: str | os.PathLike[str] = "generated",
+    name: str | None = None,
+    options: DeriveOptions | None = None,
+    label: str | None = None,
+    force: bool = False,
+) -> Manifest:
     """Write ``out/NAME/`` for a URDF, compiling the C before it replaces anything.
 
     ``out/NAME`` must be missing, an empty folder or a folder armdyn generated, unchanged,
@@ -116,18 +127,22 @@ def derive(urdf: str | os.PathLike[str], out: str | os.PathLike[str] = "generate
     options = options or DeriveOptions()
     if name is not None:
         check_name(name)
-        ensure_replaceable(Path(out) / name, MANIFEST_FILE, force=force,
-                           legacy=legacy_files)  # before reading the URDF
+        ensure_replaceable(
+            Path(out) / name, MANIFEST_FILE, force=force, legacy=legacy_files
+        )  # before reading the URDF
     tree = read_tree(urdf, options)
     name = name if name is not None else c_identifier(tree.name)
     label = label or urdf_label(urdf)
     target = Path(out) / name
-    with claim(target, MANIFEST_FILE, force=force, identity=same_robot(tree, label),
-               legacy=legacy_files) as held:
-        code = generate_code(urdf, name, label=label, options=options,
-                             model=build_symbolic(tree, options))
-        folder = write_folder(target, code.files, check=compile_library, marker=MANIFEST_FILE,
-                              held=held)
+    with claim(
+        target, MANIFEST_FILE, force=force, identity=same_robot(tree, label), legacy=legacy_files
+    ) as held:
+        code = generate_code(
+            urdf, name, label=label, options=options, model=build_symbolic(tree, options)
+        )
+        folder = write_folder(
+            target, code.files, check=compile_library, marker=MANIFEST_FILE, held=held
+        )
     return dataclasses.replace(code.manifest, folder=folder)
 
 
@@ -138,17 +153,24 @@ def same_robot(tree: KinematicTree, label: str) -> Identity:
     joints (the URDF moved). The manifest records no absolute path (generated files do not
     depend on where they were made), so the label, as :func:`urdf_label` gives it, stands
     for the path."""
+
     def identity(doc: dict[str, Any]) -> tuple[str, str] | None:
         urdf, mimic = doc.get("urdf"), doc.get("mimic")
         urdf = urdf if isinstance(urdf, dict) else {}
         mimic = mimic if isinstance(mimic, dict) else {}
-        joints = mimic.get("full_joints") or [j.get("name") for j in doc.get("joints", [])
-                                              if isinstance(j, dict)]
-        if doc.get("robot_name") == tree.name and (urdf.get("path") == label
-                                                   or set(joints) == set(tree.joint_names)):
+        joints = mimic.get("full_joints") or [
+            j.get("name") for j in doc.get("joints", []) if isinstance(j, dict)
+        ]
+        if doc.get("robot_name") == tree.name and (
+            urdf.get("path") == label or set(joints) == set(tree.joint_names)
+        ):
             return None
-        return (f"holds another robot, {doc.get('robot_name')!r} with {len(joints)} joints "
-                f"(from {urdf.get('path')}), not {tree.name!r} with {len(tree.bodies)} "
-                f"(from {label})", "nothing was changed: derive with --name NAME to write it "
-                "beside, or with --force to replace it")
+        return (
+            f"holds another robot, {doc.get('robot_name')!r} with {len(joints)} joints "
+            f"(from {urdf.get('path')}), not {tree.name!r} with {len(tree.bodies)} "
+            f"(from {label})",
+            "nothing was changed: derive with --name NAME to write it "
+            "beside, or with --force to replace it",
+        )
+
     return identity

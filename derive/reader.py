@@ -50,8 +50,13 @@ _IGNORED_FOR_DYNAMICS = ("link/visual", "link/collision", "material")
 or colors (which yourdfpy parses strictly) cannot stop a derive."""
 
 
-def load_tree(path: str | os.PathLike[str], options: DeriveOptions | None = None, *,
-              label: str | os.PathLike[str] | None = None, **choices: Any) -> KinematicTree:
+def load_tree(
+    path: str | os.PathLike[str],
+    options: DeriveOptions | None = None,
+    *,
+    label: str | os.PathLike[str] | None = None,
+    **choices: Any,
+) -> KinematicTree:
     """Read a URDF into a validated kinematic tree.
 
     Args:
@@ -88,8 +93,15 @@ def load_tree(path: str | os.PathLike[str], options: DeriveOptions | None = None
     if refused:
         raise refused[0].error(path, strict_urdf)
     try:
-        tree = _load(path, data, root, inertia, root_kind, mimic_kind,
-                     Path(str(label if label is not None else path)).stem)
+        tree = _load(
+            path,
+            data,
+            root,
+            inertia,
+            root_kind,
+            mimic_kind,
+            Path(str(label if label is not None else path)).stem,
+        )
     except URDFError as err:
         owner = err.element.split(" <")[0]  # joint 'j2', link 'l1' or <robot>
         near = [f for f in findings if f.element == owner or f.element.startswith(owner + " ")]
@@ -104,14 +116,25 @@ def _with_note(err: URDFError, finding: ElementFinding) -> URDFError:
     """The same error, its hint naming a skipped element of the same link or joint."""
     noted = type(err).__new__(type(err))
     noted.__dict__.update(err.__dict__)
-    URDFError.__init__(noted, err.path, err.element, err.problem,
-                       f"{err.hint} (note: {finding.where} {finding.problem})")
+    URDFError.__init__(
+        noted,
+        err.path,
+        err.element,
+        err.problem,
+        f"{err.hint} (note: {finding.where} {finding.problem})",
+    )
     return noted
 
 
-def _load(path: str | os.PathLike[str], data: bytes, root: etree._Element,
-          inertia: InertiaCheck, root_kind: RootKind, mimic_kind: MimicKind,
-          stem: str) -> KinematicTree:
+def _load(
+    path: str | os.PathLike[str],
+    data: bytes,
+    root: etree._Element,
+    inertia: InertiaCheck,
+    root_kind: RootKind,
+    mimic_kind: MimicKind,
+    stem: str,
+) -> KinematicTree:
     check_structure(path, root, floating=root_kind == FREE_FLYER)
     for xpath in _IGNORED_FOR_DYNAMICS:
         for el in root.findall(xpath):
@@ -122,13 +145,22 @@ def _load(path: str | os.PathLike[str], data: bytes, root: etree._Element,
     if unnamed:  # required by the specification, but vendor files omit it; so does Pinocchio
         root.set("name", stem or "robot")
     try:
-        urdf = yourdfpy.URDF.load(io.BytesIO(etree.tostring(root)), build_scene_graph=False,
-                                  load_meshes=False, load_collision_meshes=False)
+        urdf = yourdfpy.URDF.load(
+            io.BytesIO(etree.tostring(root)),
+            build_scene_graph=False,
+            load_meshes=False,
+            load_collision_meshes=False,
+        )
     except Exception as err:  # yourdfpy raises bare TypeErrors/ValueErrors on odd input
-        raise URDFStructureError(path, "<robot>", f"yourdfpy cannot read it ({type(err).__name__})",
-                                 "check the file against the URDF specification") from err
-    tree = _build(path, hashlib.sha256(data).hexdigest(), urdf.robot, inertia, root_kind,
-                  mimic_kind)
+        raise URDFStructureError(
+            path,
+            "<robot>",
+            f"yourdfpy cannot read it ({type(err).__name__})",
+            "check the file against the URDF specification",
+        ) from err
+    tree = _build(
+        path, hashlib.sha256(data).hexdigest(), urdf.robot, inertia, root_kind, mimic_kind
+    )
     if unnamed:
         note = f"<robot> has no name; armdyn uses the file's, {quote_name(root.get('name'))}"
         tree = replace(tree, warnings=(note, *tree.warnings))
@@ -139,8 +171,13 @@ def _origin(origin: FloatArray | None) -> FloatArray:
     return np.eye(4) if origin is None else np.asarray(origin, dtype=float)
 
 
-def _link_theta(path: object, link: yourdfpy.Link, inertia: InertiaCheck, warnings: list[str],
-                impossible: list[tuple[str, str, str]]) -> FloatArray:
+def _link_theta(
+    path: object,
+    link: yourdfpy.Link,
+    inertia: InertiaCheck,
+    warnings: list[str],
+    impossible: list[tuple[str, str, str]],
+) -> FloatArray:
     """Standard parameters of a URDF link about its own frame; under ``strict`` an impossible
     inertia is appended to ``impossible`` as (link, problem, hint), raised once for all."""
     inertial = link.inertial
@@ -156,16 +193,24 @@ def _link_theta(path: object, link: yourdfpy.Link, inertia: InertiaCheck, warnin
         if inertia == "strict":
             impossible.append((link.name, *problem))
             return np.zeros(10)
-        warnings.append(f"link {quote_name(link.name)}: the inertia {problem[0]}; kept as "
-                        "given (--inertia-check warn)")
+        warnings.append(
+            f"link {quote_name(link.name)}: the inertia {problem[0]}; kept as "
+            "given (--inertia-check warn)"
+        )
     T = _origin(inertial.origin)
     R, c = T[:3, :3], T[:3, 3]
     i_origin = R @ ic @ R.T + m * (c @ c * np.eye(3) - np.outer(c, c))
     return pack_theta(m, m * c, i_origin)
 
 
-def _build(path: object, sha: str, robot: yourdfpy.Robot, inertia: InertiaCheck,
-           root_kind: RootKind = "fixed", mimic_kind: MimicKind = "independent") -> KinematicTree:
+def _build(
+    path: object,
+    sha: str,
+    robot: yourdfpy.Robot,
+    inertia: InertiaCheck,
+    root_kind: RootKind = "fixed",
+    mimic_kind: MimicKind = "independent",
+) -> KinematicTree:
     links = {link.name: link for link in robot.links}
     children: dict[str, list[yourdfpy.Joint]] = {}
     child_links = set()
@@ -186,8 +231,17 @@ def _build(path: object, sha: str, robot: yourdfpy.Robot, inertia: InertiaCheck,
         return iter(sorted(children.get(link_name, []), key=lambda jj: jj.name.encode()))
 
     if root_kind == FREE_FLYER:  # the root link floats: body 0, Pinocchio's root_joint
-        bodies.append(Body(name=root, joint=ROOT_JOINT, joint_type=FREE_FLYER, parent=-1,
-                           placement=np.eye(4), axis=np.zeros(3), theta=np.zeros(10)))
+        bodies.append(
+            Body(
+                name=root,
+                joint=ROOT_JOINT,
+                joint_type=FREE_FLYER,
+                parent=-1,
+                placement=np.eye(4),
+                axis=np.zeros(3),
+                theta=np.zeros(10),
+            )
+        )
         thetas.append(_link_theta(path, links[root], inertia, warnings, impossible))
     stack = [(kids(root), len(bodies) - 1, np.eye(4))]
     while stack:
@@ -208,20 +262,30 @@ def _build(path: object, sha: str, robot: yourdfpy.Robot, inertia: InertiaCheck,
         lim = j.limit
         mimic = j.mimic.joint if j.mimic is not None else None
         if mimic is not None and mimic_kind != "couple":
-            warnings.append(f"joint {quote_name(j.name)} mimics {quote_name(mimic)}; "
-                            "armdyn keeps it as an independent joint, as Pinocchio does")
-        bodies.append(Body(
-            name=j.child, joint=j.name, joint_type=j.type, parent=body,
-            placement=T_joint, axis=axis / np.linalg.norm(axis), theta=np.zeros(10),
-            lower=None if lim is None or j.type == "continuous" else lim.lower,
-            upper=None if lim is None or j.type == "continuous" else lim.upper,
-            velocity=None if lim is None else lim.velocity,
-            effort=None if lim is None else lim.effort,
-            mimic=mimic,
-            mimic_multiplier=_mimic_value(j.mimic, "multiplier", 1.0),
-            mimic_offset=_mimic_value(j.mimic, "offset", 0.0),
-            damping=float(getattr(j.dynamics, "damping", None) or 0.0),
-            friction=float(getattr(j.dynamics, "friction", None) or 0.0)))
+            warnings.append(
+                f"joint {quote_name(j.name)} mimics {quote_name(mimic)}; "
+                "armdyn keeps it as an independent joint, as Pinocchio does"
+            )
+        bodies.append(
+            Body(
+                name=j.child,
+                joint=j.name,
+                joint_type=j.type,
+                parent=body,
+                placement=T_joint,
+                axis=axis / np.linalg.norm(axis),
+                theta=np.zeros(10),
+                lower=None if lim is None or j.type == "continuous" else lim.lower,
+                upper=None if lim is None or j.type == "continuous" else lim.upper,
+                velocity=None if lim is None else lim.velocity,
+                effort=None if lim is None else lim.effort,
+                mimic=mimic,
+                mimic_multiplier=_mimic_value(j.mimic, "multiplier", 1.0),
+                mimic_offset=_mimic_value(j.mimic, "offset", 0.0),
+                damping=float(getattr(j.dynamics, "damping", None) or 0.0),
+                friction=float(getattr(j.dynamics, "friction", None) or 0.0),
+            )
+        )
         thetas.append(_link_theta(path, links[j.child], inertia, warnings, impossible))
         stack.append((kids(j.child), len(bodies) - 1, np.eye(4)))
 
@@ -229,15 +293,25 @@ def _build(path: object, sha: str, robot: yourdfpy.Robot, inertia: InertiaCheck,
         raise impossible_inertia(path, impossible)
     for b, t in zip(bodies, thetas, strict=True):
         if not (np.all(np.isfinite(t)) and np.all(np.isfinite(b.placement))):
-            raise URDFValueError(path, f"link {quote_name(b.name)}",
-                                 "has inertial parameters or a placement that overflow",
-                                 "give masses, inertias and origins in SI units")
+            raise URDFValueError(
+                path,
+                f"link {quote_name(b.name)}",
+                "has inertial parameters or a placement that overflow",
+                "give masses, inertias and origins in SI units",
+            )
     bodies = [_with_theta(b, t) for b, t in zip(bodies, thetas, strict=True)]
     _massless_subtrees(bodies, warnings)
     _massless_links(bodies, warnings)
     name = robot.name
-    tree = KinematicTree(name=name, path=str(path), sha256=sha, bodies=tuple(bodies),
-                         warnings=tuple(warnings), root=root_kind, mimic=mimic_kind)
+    tree = KinematicTree(
+        name=name,
+        path=str(path),
+        sha256=sha,
+        bodies=tuple(bodies),
+        warnings=tuple(warnings),
+        root=root_kind,
+        mimic=mimic_kind,
+    )
     if tree.coupling is not None:
         check_coupling(path, tree.coupling)
     return tree
@@ -255,10 +329,12 @@ def _massless_subtrees(bodies: list[Body], warnings: list[str]) -> None:
     light = set(massless_bodies(bodies))
     for i in sorted(light):
         if bodies[i].parent < 0 or bodies[i].parent not in light:
-            warnings.append(f"joint {quote_name(bodies[i].joint)} (and any joint below it) "
-                            "moves only massless links, so M is singular and the forward "
-                            "dynamics undefined; give its links <inertial> elements or make "
-                            "it fixed")
+            warnings.append(
+                f"joint {quote_name(bodies[i].joint)} (and any joint below it) "
+                "moves only massless links, so M is singular and the forward "
+                "dynamics undefined; give its links <inertial> elements or make "
+                "it fixed"
+            )
 
 
 def _massless_links(bodies: list[Body], warnings: list[str]) -> None:
@@ -269,12 +345,15 @@ def _massless_links(bodies: list[Body], warnings: list[str]) -> None:
     names = [b.name for i, b in enumerate(bodies) if b.theta[0] == 0 and i not in light]
     if names:
         shown = ", ".join(quote_name(x) for x in names[:_SHOWN_LINKS]) + (
-            f" and {len(names) - _SHOWN_LINKS} more" if len(names) > _SHOWN_LINKS else "")
-        warnings.append(f"link{'s' if len(names) > 1 else ''} {shown} "
-                        f"{'have' if len(names) > 1 else 'has'} no mass but carr"
-                        f"{'y' if len(names) > 1 else 'ies'} links with mass; give "
-                        f"{'them' if len(names) > 1 else 'it'} an <inertial> if that is not "
-                        "meant")
+            f" and {len(names) - _SHOWN_LINKS} more" if len(names) > _SHOWN_LINKS else ""
+        )
+        warnings.append(
+            f"link{'s' if len(names) > 1 else ''} {shown} "
+            f"{'have' if len(names) > 1 else 'has'} no mass but carr"
+            f"{'y' if len(names) > 1 else 'ies'} links with mass; give "
+            f"{'them' if len(names) > 1 else 'it'} an <inertial> if that is not "
+            "meant"
+        )
 
 
 _SHOWN_LINKS = 5

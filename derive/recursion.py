@@ -30,9 +30,9 @@ from .spatial import (
 from .tree import KinematicTree
 
 
-def forward_pass(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX, a: ca.SX,
-                 with_gravity: bool = True
-                 ) -> tuple[list[Pose], list[Pair], list[Pair], list[Pair]]:
+def forward_pass(
+    tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX, a: ca.SX, with_gravity: bool = True
+) -> tuple[list[Pose], list[Pair], list[Pair], list[Pair]]:
     """Forward pass: poses (R, p) and V, V^r, A^r of every body, body coordinates.
 
     A^r_i = X_i A^r_λ + S_i a_i + V^r_i × S_i q̇_i (= J a + J̇ v in body coordinates). For the
@@ -63,8 +63,7 @@ def forward_pass(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX, a: ca.SX,
     return poses, V, Vr, Ar
 
 
-def regressor_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX,
-                         a: ca.SX) -> ca.SX:
+def regressor_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX, a: ca.SX) -> ca.SX:
     """Y(q, q̇, v, a) as an SX matrix of shape (nv, 10 n) for n bodies.
 
     Args:
@@ -90,8 +89,15 @@ def regressor_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX,
     return Y
 
 
-def torque_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX, a: ca.SX,
-                      theta: ca.SX, with_gravity: bool = True) -> ca.SX:
+def torque_expression(
+    tree: KinematicTree,
+    q: ca.SX,
+    dq: ca.SX,
+    v: ca.SX,
+    a: ca.SX,
+    theta: ca.SX,
+    with_gravity: bool = True,
+) -> ca.SX:
     """τ = Y θ as an (nv, 1) SX column, by the O(n) recursion (not by forming Y).
 
     Args:
@@ -100,8 +106,10 @@ def torque_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX, a: ca.
     """
     nb = len(tree.bodies)
     poses, V, Vr, Ar = forward_pass(tree, q, dq, v, a, with_gravity)
-    forces = [body_force(theta[N_BODY_PARAMS * i:N_BODY_PARAMS * (i + 1)], V[i], Vr[i], Ar[i])
-              for i in range(nb)]
+    forces = [
+        body_force(theta[N_BODY_PARAMS * i : N_BODY_PARAMS * (i + 1)], V[i], Vr[i], Ar[i])
+        for i in range(nb)
+    ]
     tau = ca.SX.zeros(tree.nv, 1)
     for i in reversed(range(nb)):
         for c, S in enumerate(body_axes(tree, i)):
@@ -112,8 +120,13 @@ def torque_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX, a: ca.
     return tau
 
 
-def friction_columns(dq: ca.SX, kinds: tuple[str, ...], width: float,
-                     rows: list[int] | None = None, a: ca.SX | None = None) -> ca.SX:
+def friction_columns(
+    dq: ca.SX,
+    kinds: tuple[str, ...],
+    width: float,
+    rows: list[int] | None = None,
+    a: ca.SX | None = None,
+) -> ca.SX:
     """(nv, len(kinds) m) joint-space regressor: per joint, one column per kind, joint-major.
 
     ``viscous`` q̇_i, ``coulomb`` tanh(q̇_i / width) (sign if width is 0), ``armature`` a_i
@@ -133,8 +146,11 @@ def friction_columns(dq: ca.SX, kinds: tuple[str, ...], width: float,
                     raise ValueError("armature columns need the acceleration argument a")
                 F[i, len(kinds) * m + k] = a[i]
             else:
-                F[i, len(kinds) * m + k] = dq[i] if kind == "viscous" else (
-                    ca.tanh(dq[i] / width) if width > 0 else ca.sign(dq[i]))
+                F[i, len(kinds) * m + k] = (
+                    dq[i]
+                    if kind == "viscous"
+                    else (ca.tanh(dq[i] / width) if width > 0 else ca.sign(dq[i]))
+                )
     return F
 
 
@@ -152,15 +168,29 @@ def urdf_friction(tree: KinematicTree, kinds: tuple[str, ...]) -> FloatArray:
     """
     cp = tree.coupling
     if cp is None:
-        return np.array([0.0 if k == "armature" else tree.bodies[i].damping if k == "viscous"
-                         else tree.bodies[i].friction for i in tree.joint_bodies
-                         for k in kinds], dtype=float)
+        return np.array(
+            [
+                0.0
+                if k == "armature"
+                else tree.bodies[i].damping
+                if k == "viscous"
+                else tree.bodies[i].friction
+                for i in tree.joint_bodies
+                for k in kinds
+            ],
+            dtype=float,
+        )
     out: list[float] = []
     for c, i in enumerate(cp.independent):
-        shared = [(1.0, tree.bodies[i])] + [(f.multiplier, tree.bodies[f.body])
-                                            for f in cp.followers if cp.G[f.body, c] != 0.0]
+        shared = [(1.0, tree.bodies[i])] + [
+            (f.multiplier, tree.bodies[f.body]) for f in cp.followers if cp.G[f.body, c] != 0.0
+        ]
         for k in kinds:
-            out.append(0.0 if k == "armature" else
-                       sum(m * m * b.damping for m, b in shared) if k == "viscous" else
-                       sum(abs(m) * b.friction for m, b in shared))
+            out.append(
+                0.0
+                if k == "armature"
+                else sum(m * m * b.damping for m, b in shared)
+                if k == "viscous"
+                else sum(abs(m) * b.friction for m, b in shared)
+            )
     return np.array(out, dtype=float)

@@ -49,8 +49,9 @@ class PinocchioReference:
     @property
     def floating(self) -> bool:
         """Whether joint 1 is a free-flyer."""
-        return bool(self.model.njoints > 1 and self.model.joints[1].shortname() ==
-                    "JointModelFreeFlyer")
+        return bool(
+            self.model.njoints > 1 and self.model.joints[1].shortname() == "JointModelFreeFlyer"
+        )
 
     @property
     def n_joints(self) -> int:
@@ -70,10 +71,10 @@ class PinocchioReference:
         for i in range(1, self.model.njoints):
             jm = self.model.joints[i]
             if jm.nq == 7:
-                out[jm.idx_q:jm.idx_q + 7] = q[0:7]
+                out[jm.idx_q : jm.idx_q + 7] = q[0:7]
             elif jm.nq == 2:
                 k = jm.idx_v + shift
-                out[jm.idx_q:jm.idx_q + 2] = np.cos(q[k]), np.sin(q[k])
+                out[jm.idx_q : jm.idx_q + 2] = np.cos(q[k]), np.sin(q[k])
             else:
                 out[jm.idx_q] = q[jm.idx_v + shift]
         return out
@@ -86,14 +87,16 @@ class PinocchioReference:
     @property
     def theta(self) -> FloatArray:
         """(10 n,) standard parameters, from ``Inertia.toDynamicParameters``."""
-        return np.concatenate([self.model.inertias[i].toDynamicParameters()
-                               for i in range(1, self.model.njoints)])
+        return np.concatenate(
+            [self.model.inertias[i].toDynamicParameters() for i in range(1, self.model.njoints)]
+        )
 
     def set_theta(self, theta: FloatArray) -> None:
         """Replace the bodies' inertias by (10 n,) standard parameters."""
         for i in range(1, self.model.njoints):
             self.model.inertias[i] = pin.Inertia.FromDynamicParameters(
-                np.asarray(theta[10 * (i - 1):10 * i], dtype=float))
+                np.asarray(theta[10 * (i - 1) : 10 * i], dtype=float)
+            )
         self.data = self.model.createData()
 
     def mass_matrix(self, q: FloatArray) -> FloatArray:
@@ -108,8 +111,7 @@ class PinocchioReference:
         """G(q) (n,)."""
         return _copy(pin.computeGeneralizedGravity(self.model, self.data, self.config(q)))
 
-    def slotine_li(self, q: FloatArray, dq: FloatArray, v: FloatArray,
-                   a: FloatArray) -> FloatArray:
+    def slotine_li(self, q: FloatArray, dq: FloatArray, v: FloatArray, a: FloatArray) -> FloatArray:
         """M(q) a + C(q, q̇) v + G(q) (n,)."""
         return self.mass_matrix(q) @ a + self.coriolis(q, dq) @ v + self.gravity(q)
 
@@ -121,20 +123,20 @@ class PinocchioReference:
         """Forward dynamics q̈(q, q̇, τ) (n,)."""
         return _copy(pin.aba(self.model, self.data, self.config(q), dq, tau))
 
-    def rnea_derivatives(self, q: FloatArray, dq: FloatArray,
-                         ddq: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def rnea_derivatives(
+        self, q: FloatArray, dq: FloatArray, ddq: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(∂τ/∂q, ∂τ/∂q̇, M) by ``computeRNEADerivatives``, in the tangent space (a
         continuous joint's angle); M symmetrized (Pinocchio fills its upper triangle)."""
         pin.computeRNEADerivatives(self.model, self.data, self.config(q), dq, ddq)
-        return (_copy(self.data.dtau_dq), _copy(self.data.dtau_dv),
-                _symmetrized(self.data.M))
+        return (_copy(self.data.dtau_dq), _copy(self.data.dtau_dv), _symmetrized(self.data.M))
 
-    def aba_derivatives(self, q: FloatArray, dq: FloatArray,
-                        tau: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def aba_derivatives(
+        self, q: FloatArray, dq: FloatArray, tau: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(∂q̈/∂q, ∂q̈/∂q̇, M⁻¹) by ``computeABADerivatives`` (Minv symmetrized)."""
         pin.computeABADerivatives(self.model, self.data, self.config(q), dq, tau)
-        return (_copy(self.data.ddq_dq), _copy(self.data.ddq_dv),
-                _symmetrized(self.data.Minv))
+        return (_copy(self.data.ddq_dq), _copy(self.data.ddq_dv), _symmetrized(self.data.Minv))
 
     def set_armature(self, armature: FloatArray) -> None:
         """Pinocchio's ``model.armature`` (reflected rotor inertias, (nv,)): crba, rnea, aba
@@ -162,16 +164,20 @@ def pinocchio_reference(urdf: str | os.PathLike[str], root: str = "fixed") -> Pi
         URDFStructureError: Pinocchio's parser refuses the file.
     """
     try:
-        model = _pinocchio_model(urdf, pin.JointModelFreeFlyer() if root == "free-flyer"
-                                 else None)
+        model = _pinocchio_model(urdf, pin.JointModelFreeFlyer() if root == "free-flyer" else None)
     except (RuntimeError, ValueError) as err:
-        raise URDFStructureError(urdf, "<robot>", "Pinocchio's parser refuses it",
-                                 "check the file against the URDF specification") from err
+        raise URDFStructureError(
+            urdf,
+            "<robot>",
+            "Pinocchio's parser refuses it",
+            "check the file against the URDF specification",
+        ) from err
     return PinocchioReference(model, model.createData())
 
 
-def _pinocchio_model(urdf: str | os.PathLike[str], root_joint: pin.JointModel | None = None,
-                     mimic: bool = False) -> pin.Model:
+def _pinocchio_model(
+    urdf: str | os.PathLike[str], root_joint: pin.JointModel | None = None, mimic: bool = False
+) -> pin.Model:
     """``buildModelFromUrdf``; for a ``<robot>`` without a name (which urdfdom refuses and
     armdyn reads with a warning) the same XML with a name, through ``buildModelFromXML``:
     a name does not change the dynamics."""
@@ -210,8 +216,9 @@ class CoupledReference(PinocchioReference):
     mimic_model: pin.Model | None = None
     mimic_problem: str | None = None
 
-    def _full(self, q: FloatArray, dq: FloatArray | None = None,
-              ddq: FloatArray | None = None) -> tuple[FloatArray, ...]:
+    def _full(
+        self, q: FloatArray, dq: FloatArray | None = None, ddq: FloatArray | None = None
+    ) -> tuple[FloatArray, ...]:
         cp = self.coupling
         return (cp.full(q, position=True), *(cp.full(x) for x in (dq, ddq) if x is not None))
 
@@ -221,7 +228,8 @@ class CoupledReference(PinocchioReference):
     def mass_matrix(self, q: FloatArray) -> FloatArray:
         """M_r(q_r) = Gᵀ M G (+ armature) (n_r, n_r)."""
         return self.coupling.congruence(super().mass_matrix(*self._full(q))) + np.diag(
-            self._armature())
+            self._armature()
+        )
 
     def coriolis(self, q: FloatArray, dq: FloatArray) -> FloatArray:
         """C_r = Gᵀ C(G q + o, G q̇) G (n_r, n_r)."""
@@ -233,29 +241,37 @@ class CoupledReference(PinocchioReference):
 
     def rnea(self, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray:
         """τ_r = Gᵀ rnea(G q + o, G q̇, G q̈) (+ armature q̈) (n_r,)."""
-        return self.coupling.project(super().rnea(*self._full(q, dq, ddq))) + \
-            self._armature() * np.asarray(ddq)
+        return self.coupling.project(
+            super().rnea(*self._full(q, dq, ddq))
+        ) + self._armature() * np.asarray(ddq)
 
     def aba(self, q: FloatArray, dq: FloatArray, tau: FloatArray) -> FloatArray:
         """q̈_r = M_r⁻¹ (τ_r − Gᵀ rnea(G q + o, G q̇, 0)) (n_r,); NaN where M_r is singular
         (massless subtrees), as ``pin.aba`` gives."""
         try:  # (numpy's stubs type linalg results of float64 arrays as floating)
-            return cast(FloatArray, np.linalg.solve(self.mass_matrix(q),
-                                                    tau - self.rnea(q, dq, np.zeros_like(dq))))
+            return cast(
+                FloatArray,
+                np.linalg.solve(self.mass_matrix(q), tau - self.rnea(q, dq, np.zeros_like(dq))),
+            )
         except np.linalg.LinAlgError:
             return np.full(len(dq), np.nan)
 
-    def rnea_derivatives(self, q: FloatArray, dq: FloatArray,
-                         ddq: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def rnea_derivatives(
+        self, q: FloatArray, dq: FloatArray, ddq: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(∂τ_r/∂q_r, ∂τ_r/∂q̇_r, M_r) by the chain rule on ``computeRNEADerivatives``."""
         qf, dqf, ddqf = self._full(q, dq, ddq)
         pin.computeRNEADerivatives(self.model, self.data, self.config(qf), dqf, ddqf)
         cp = self.coupling
-        return (cp.congruence(self.data.dtau_dq), cp.congruence(self.data.dtau_dv),
-                self.mass_matrix(q))
+        return (
+            cp.congruence(self.data.dtau_dq),
+            cp.congruence(self.data.dtau_dv),
+            self.mass_matrix(q),
+        )
 
-    def aba_derivatives(self, q: FloatArray, dq: FloatArray,
-                        tau: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def aba_derivatives(
+        self, q: FloatArray, dq: FloatArray, tau: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(∂q̈_r/∂q_r, ∂q̈_r/∂q̇_r, M_r⁻¹): −M_r⁻¹ ∂τ_r/∂x at q̈_r (Pinocchio's own route)."""
         ddq = self.aba(q, dq, tau)
         d_q, d_v, M = self.rnea_derivatives(q, dq, ddq)
@@ -284,7 +300,7 @@ class CoupledReference(PinocchioReference):
         for i in range(1, model.njoints):
             jm = model.joints[i]
             if jm.nq == 2:
-                out[jm.idx_q:jm.idx_q + 2] = np.cos(q[jm.idx_v]), np.sin(q[jm.idx_v])
+                out[jm.idx_q : jm.idx_q + 2] = np.cos(q[jm.idx_v]), np.sin(q[jm.idx_v])
             elif jm.nq == 1:
                 out[jm.idx_q] = q[jm.idx_v]
         return out
@@ -316,12 +332,17 @@ def coupled_reference(urdf: str | os.PathLike[str], coupling: Coupling) -> Coupl
         chained = [f.joint for f in coupling.followers if f.mimics != f.leader]
         lines = [s.strip() for s in str(err).splitlines() if s.strip()]
         said = f": {lines[-1][:120]}" if lines else ""
-        problem = (f"buildModelFromUrdf(mimic=True) refuses a joint that mimics a mimic "
-                   f"joint ({chained[0]!r})" if chained else
-                   f"buildModelFromUrdf(mimic=True) raises {type(err).__name__}{said}")
+        problem = (
+            f"buildModelFromUrdf(mimic=True) refuses a joint that mimics a mimic "
+            f"joint ({chained[0]!r})"
+            if chained
+            else f"buildModelFromUrdf(mimic=True) raises {type(err).__name__}{said}"
+        )
     if mimic_model is not None and mimic_model.nv != coupling.nv:
-        problem = (f"its mimic model has {mimic_model.nv} velocity coordinates, armdyn's "
-                   f"{coupling.nv}")
+        problem = (
+            f"its mimic model has {mimic_model.nv} velocity coordinates, armdyn's {coupling.nv}"
+        )
         mimic_model = None
-    return CoupledReference(full.model, full.data, coupling=coupling, mimic_model=mimic_model,
-                            mimic_problem=problem)
+    return CoupledReference(
+        full.model, full.data, coupling=coupling, mimic_model=mimic_model, mimic_problem=problem
+    )

@@ -126,8 +126,7 @@ class SymbolicModel:
     def joint_bodies(self) -> list[int]:
         """Tree bodies of the 1-dof joints that are coordinates (friction columns, limits,
         the manifest's joints): all but a free-flyer base and coupled mimic joints."""
-        return self.tree.joint_bodies if self.coupling is None else list(
-            self.coupling.independent)
+        return self.tree.joint_bodies if self.coupling is None else list(self.coupling.independent)
 
     @property
     def joint_rows(self) -> list[int]:
@@ -179,8 +178,13 @@ class SymbolicModel:
         q, dq, v, a, theta = self.torque.sx_in()
         r = ca.SX.sym("r", self.nv)
         ytr = ca.gradient(ca.dot(r, self.torque(q, dq, v, a, theta)), theta)
-        return ca.Function("regressor_transpose", [q, dq, v, a, r], [ca.densify(ytr)],
-                           ["q", "dq", "v", "a", "r"], ["Ytr"])
+        return ca.Function(
+            "regressor_transpose",
+            [q, dq, v, a, r],
+            [ca.densify(ytr)],
+            ["q", "dq", "v", "a", "r"],
+            ["Ytr"],
+        )
 
     @functools.cached_property
     def torque_derivatives(self) -> ca.Function:
@@ -209,9 +213,13 @@ class SymbolicModel:
         """
         q, dq, v, a, theta = self.torque_derivatives.sx_in()
         d_q, d_dq, d_v, d_a = self.torque_derivatives.call([q, dq, dq, a, theta])
-        return ca.Function("rnea_derivatives", [q, dq, a, theta],
-                           ca.cse([ca.densify(x) for x in (d_q, d_dq + d_v, d_a)]),
-                           ["q", "dq", "ddq", "theta"], ["dtau_dq", "dtau_ddq", "M"])
+        return ca.Function(
+            "rnea_derivatives",
+            [q, dq, a, theta],
+            ca.cse([ca.densify(x) for x in (d_q, d_dq + d_v, d_a)]),
+            ["q", "dq", "ddq", "theta"],
+            ["dtau_dq", "dtau_ddq", "M"],
+        )
 
     @functools.cached_property
     def structured_torque_derivatives(self) -> ca.Function | None:
@@ -220,9 +228,13 @@ class SymbolicModel:
         if self.torque_jacobians is None:
             return None
         ins, blocks = self.torque_jacobians()
-        return ca.Function("torque_derivatives", ins, ca.cse([ca.densify(b) for b in blocks]),
-                           self.torque.name_in(),
-                           ["dtau_dq", "dtau_ddq", "dtau_dv", "dtau_da"])
+        return ca.Function(
+            "torque_derivatives",
+            ins,
+            ca.cse([ca.densify(b) for b in blocks]),
+            self.torque.name_in(),
+            ["dtau_dq", "dtau_ddq", "dtau_dv", "dtau_da"],
+        )
 
     @functools.cached_property
     def forward_dynamics_derivatives(self) -> ca.Function:
@@ -231,16 +243,20 @@ class SymbolicModel:
         q̈ (n,) and ∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂τ (= M⁻¹), each (n, n), as −M⁻¹ ∂τ/∂x at a = q̈,
         v = q̇ with M's sparse factorization (:mod:`derive.forward`).
         """
-        mass = (self.mass_matrix if self.factored_mass_matrix is None
-                else self.factored_mass_matrix)
-        return forward_dynamics_derivatives_function(self.sparsity, mass,
-                                                     self.forward_dynamics,
-                                                     self.torque_derivatives)
+        mass = self.mass_matrix if self.factored_mass_matrix is None else self.factored_mass_matrix
+        return forward_dynamics_derivatives_function(
+            self.sparsity, mass, self.forward_dynamics, self.torque_derivatives
+        )
 
 
-def build_model(tree: KinematicTree, params: ParamsKind = "standard",
-                friction: tuple[FrictionKind, ...] = (), coulomb_width: float = COULOMB_WIDTH,
-                seed: int = 0, fd_method: FDMethod = "ltl") -> SymbolicModel:
+def build_model(
+    tree: KinematicTree,
+    params: ParamsKind = "standard",
+    friction: tuple[FrictionKind, ...] = (),
+    coulomb_width: float = COULOMB_WIDTH,
+    seed: int = 0,
+    fd_method: FDMethod = "ltl",
+) -> SymbolicModel:
     """Build the regressor, M, C, G, forward dynamics and derivatives as CasADi Functions.
 
     Args:
@@ -262,17 +278,23 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
     friction = check_friction(friction)
     coulomb_width = check_coulomb_width(coulomb_width)
     if fd_method == "aba" and tree.floating:
-        raise OptionError("fd_method", fd_method, "the articulated-body form has no "
-                          "free-flyer root yet; use ltl")
+        raise OptionError(
+            "fd_method", fd_method, "the articulated-body form has no free-flyer root yet; use ltl"
+        )
     cp = tree.coupling
     if fd_method == "aba" and cp is not None:
-        raise OptionError("fd_method", fd_method, "the articulated-body form has no coupled "
-                          "mimic joints; use ltl")
+        raise OptionError(
+            "fd_method", fd_method, "the articulated-body form has no coupled mimic joints; use ltl"
+        )
     if params == "base" and "armature" in friction:
-        raise OptionError("--friction", ",".join(friction), "armature needs --params "
-                          "standard: the first joint's armature column is collinear with "
-                          "its body's inertia about the axis, so the base parameters must be "
-                          "found with it (armdyn identify does)")
+        raise OptionError(
+            "--friction",
+            ",".join(friction),
+            "armature needs --params "
+            "standard: the first joint's armature column is collinear with "
+            "its body's inertia about the axis, so the base parameters must be "
+            "found with it (armdyn identify does)",
+        )
     nb = len(tree.bodies)
     n, nq = (tree.nv, tree.nq) if cp is None else (cp.nv, cp.nv)
     q = ca.SX.sym("q", nq)
@@ -291,10 +313,16 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
     theta0, names = tree.theta, list(tree.param_names)
     base = None
     if params == "base":
-        base = base_parameters(ca.Function("Y", [q, dq, v, a], [Y]), n, names,
-                               position_range(tree), seed=seed,
-                               sample_q=(lambda rng, count: random_configurations(
-                                   tree, rng, count)) if tree.floating else None)
+        base = base_parameters(
+            ca.Function("Y", [q, dq, v, a], [Y]),
+            n,
+            names,
+            position_range(tree),
+            seed=seed,
+            sample_q=(lambda rng, count: random_configurations(tree, rng, count))
+            if tree.floating
+            else None,
+        )
         cols = list(base.columns)
         Y = Y[:, cols]
         theta0, names = base.K @ theta0, list(base.names)
@@ -311,8 +339,11 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
     # 3,122 operations), which q̈ and its derivatives factor on every tree with a fixed base;
     # the generated NAME_mass_matrix keeps ∂τ/∂a below COMPOSITE_M_JOINTS (derive.crba)
     M_crba = None if tree.floating else congruence(mass_matrix_expression(tree, qf, theta_std))
-    M = M_crba if tree.nv >= COMPOSITE_M_JOINTS and M_crba is not None else ca.jacobian(
-        tau_inertial, a)
+    M = (
+        M_crba
+        if tree.nv >= COMPOSITE_M_JOINTS and M_crba is not None
+        else ca.jacobian(tau_inertial, a)
+    )
     M_fd = M if M_crba is None else M_crba
     # Equal to ∂τ/∂v, but one composite-body expression: CSE-friendly and about as cheap as M.
     C = congruence(coriolis_expression(tree, qf, dqf, theta_std))
@@ -327,10 +358,9 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
         Y = ca.horzcat(Y, F)
         theta = ca.vertcat(theta, theta_f)
         theta0 = np.concatenate([theta0, urdf_friction(tree, friction)])
-        names += [f"{tree.bodies[i].joint}.{COLUMN_NAMES[k]}"
-                  for i in joints for k in friction]
+        names += [f"{tree.bodies[i].joint}.{COLUMN_NAMES[k]}" for i in joints for k in friction]
         if "armature" in friction:  # I_a a: M = ∂τ/∂a gains I_a on its diagonal
-            armature = theta_f[friction.index("armature")::len(friction)]
+            armature = theta_f[friction.index("armature") :: len(friction)]
             diag = ca.SX.zeros(n)
             diag[rows] = armature
             M = M + ca.diag(diag)
@@ -339,6 +369,7 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
         tau = tau_inertial
     jacobians = None
     if cp is None and not tree.floating:
+
         def jacobians() -> tuple[list[ca.SX], list[ca.SX]]:
             out = torque_jacobians_expression(tree, q, dq, v, a, theta_std)
             d_dq, d_a = out["ddq"], out["da"]
@@ -346,6 +377,7 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
                 d_dq = d_dq + ca.jacobian(tau - tau_inertial, dq)
                 d_a = d_a + ca.jacobian(tau - tau_inertial, a)
             return [q, dq, v, a, theta], [out["dq"], d_dq, out["dv"], d_a]
+
     tau_in = ca.SX.sym("tau", n)
     bias = ca.substitute(tau, ca.vertcat(v, a), ca.vertcat(dq, zeros))  # C q̇ + G + F θ_f
     if fd_method == "ltl":
@@ -355,23 +387,32 @@ def build_model(tree: KinematicTree, params: ParamsKind = "standard",
         ddq = forward_dynamics_aba(tree, q, dq, tau_net, theta_std, armature)
     return SymbolicModel(
         tree=tree,
-        regressor=ca.Function("regressor", [q, dq, v, a], [Y],
-                              ["q", "dq", "v", "a"], ["Y"]),
-        mass_matrix=ca.Function("mass_matrix", [q, theta], [ca.densify(M)],
-                                ["q", "theta"], ["M"]),
-        coriolis=ca.Function("coriolis", [q, dq, theta], [ca.densify(C)],
-                             ["q", "dq", "theta"], ["C"]),
+        regressor=ca.Function("regressor", [q, dq, v, a], [Y], ["q", "dq", "v", "a"], ["Y"]),
+        mass_matrix=ca.Function("mass_matrix", [q, theta], [ca.densify(M)], ["q", "theta"], ["M"]),
+        coriolis=ca.Function(
+            "coriolis", [q, dq, theta], [ca.densify(C)], ["q", "dq", "theta"], ["C"]
+        ),
         gravity=ca.Function("gravity", [q, theta], [ca.densify(G)], ["q", "theta"], ["G"]),
-        torque=ca.Function("torque", [q, dq, v, a, theta], [tau],
-                           ["q", "dq", "v", "a", "theta"], ["tau"]),
-        velocity_product=ca.Function("velocity_product", [q, dq, v, theta], [Cv],
-                                     ["q", "dq", "v", "theta"], ["Cv"]),
-        forward_dynamics=ca.Function("forward_dynamics", [q, dq, tau_in, theta], [ddq],
-                                     ["q", "dq", "tau", "theta"], ["ddq"]),
-        theta=np.asarray(theta0, dtype=float), param_names=tuple(names), base=base,
-        friction=friction, coulomb_width=coulomb_width, torque_jacobians=jacobians,
-        factored_mass_matrix=None if M_fd is M else ca.Function(
-            "factored_mass_matrix", [q, theta], [ca.densify(M_fd)], ["q", "theta"], ["M"]),
+        torque=ca.Function(
+            "torque", [q, dq, v, a, theta], [tau], ["q", "dq", "v", "a", "theta"], ["tau"]
+        ),
+        velocity_product=ca.Function(
+            "velocity_product", [q, dq, v, theta], [Cv], ["q", "dq", "v", "theta"], ["Cv"]
+        ),
+        forward_dynamics=ca.Function(
+            "forward_dynamics", [q, dq, tau_in, theta], [ddq], ["q", "dq", "tau", "theta"], ["ddq"]
+        ),
+        theta=np.asarray(theta0, dtype=float),
+        param_names=tuple(names),
+        base=base,
+        friction=friction,
+        coulomb_width=coulomb_width,
+        torque_jacobians=jacobians,
+        factored_mass_matrix=None
+        if M_fd is M
+        else ca.Function(
+            "factored_mass_matrix", [q, theta], [ca.densify(M_fd)], ["q", "theta"], ["M"]
+        ),
     )
 
 

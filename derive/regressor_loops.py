@@ -70,14 +70,23 @@ def bodies_function(tree: KinematicTree) -> ca.Function:
         n_i, f_i = body_force(pi, V[i], Vr[i], Ar[i])
         K = ca.jacobian(ca.vertcat(n_i, f_i), pi)  # exact: f is linear in π
         out += [ca.reshape(R.T, 9, 1), p, ca.reshape(K.T, 6 * N_BODY_PARAMS, 1)]
-    return ca.Function("bodies", [q, dq, v, a], [ca.densify(ca.vertcat(*out))],
-                       ["q", "dq", "v", "a"], ["B"])
+    return ca.Function(
+        "bodies", [q, dq, v, a], [ca.densify(ca.vertcat(*out))], ["q", "dq", "v", "a"], ["B"]
+    )
 
 
-def kernel_c(tree: KinematicTree, name: str, doc: str, bodies_c_name: str,
-             friction: tuple[str, ...] = (), coulomb_width: float = 0.01,
-             columns: list[int] | None = None, prologue: str = "", *,
-             key: str) -> tuple[str, str]:
+def kernel_c(
+    tree: KinematicTree,
+    name: str,
+    doc: str,
+    bodies_c_name: str,
+    friction: tuple[str, ...] = (),
+    coulomb_width: float = 0.01,
+    columns: list[int] | None = None,
+    prologue: str = "",
+    *,
+    key: str,
+) -> tuple[str, str]:
     """The declaration and definition of ``NAME_<key>``, the regressor, in loop form.
 
     Args:
@@ -106,12 +115,17 @@ def kernel_c(tree: KinematicTree, name: str, doc: str, bodies_c_name: str,
     for b in bodies:
         level.append(0 if b.parent < 0 else level[b.parent] + nax[b.parent])
     pre = f"{name}__rl"
-    axes = [[float(x) for x in np.array(ca.DM(ca.vertcat(*S))).ravel()]
-            for i in range(nb) for S in body_axes(tree, i)]
-    tables = (_table("int", f"{pre}_parent", [b.parent for b in bodies])
-              + _table("int", f"{pre}_nax", nax)
-              + _table("int", f"{pre}_vfirst", [tree.v_index(i) for i in range(nb)])
-              + _matrix_table("double", f"{pre}_axis", axes))
+    axes = [
+        [float(x) for x in np.array(ca.DM(ca.vertcat(*S))).ravel()]
+        for i in range(nb)
+        for S in body_axes(tree, i)
+    ]
+    tables = (
+        _table("int", f"{pre}_parent", [b.parent for b in bodies])
+        + _table("int", f"{pre}_nax", nax)
+        + _table("int", f"{pre}_vfirst", [tree.v_index(i) for i in range(nb)])
+        + _matrix_table("double", f"{pre}_axis", axes)
+    )
     if columns is None:
         store = _STORE_STANDARD.format(NP=p)
     else:
@@ -120,19 +134,32 @@ def kernel_c(tree: KinematicTree, name: str, doc: str, bodies_c_name: str,
             where[c] = k
         tables += _table("int", f"{pre}_column", where)
         store = _STORE_BASE.format(NP=p, pre=pre)
-    proto = (f"int {name}_{key}(const double *q, const double *dq, const double *v, "
-             "const double *a, double *Y)")
+    proto = (
+        f"int {name}_{key}(const double *q, const double *dq, const double *v, "
+        "const double *a, double *Y)"
+    )
     maxd = max(lv + k for lv, k in zip(level, nax, strict=True))
-    body = _KERNEL.format(proto=proto, pre=pre, PRE=pre.upper(), NB=nb, NV=nv, NP=p,
-                          MAXD=maxd, NBV=BODY_VALUES,
-                          bodies=bodies_c_name, store=store,
-                          prologue=prologue + "\n" if prologue else "",
-                          friction=_friction_c(friction, coulomb_width,
-                                               [tree.v_index(i) for i in joints],
-                                               n_inertial, p, pre))
-    definition = (f"/* {doc} (a loop over the tree's (ancestor, body) pairs) */\n"
-                  f"int {bodies_c_name}(const double *q, const double *dq, const double *v, "
-                  f"const double *a, double *B);\n{tables}{body}")
+    body = _KERNEL.format(
+        proto=proto,
+        pre=pre,
+        PRE=pre.upper(),
+        NB=nb,
+        NV=nv,
+        NP=p,
+        MAXD=maxd,
+        NBV=BODY_VALUES,
+        bodies=bodies_c_name,
+        store=store,
+        prologue=prologue + "\n" if prologue else "",
+        friction=_friction_c(
+            friction, coulomb_width, [tree.v_index(i) for i in joints], n_inertial, p, pre
+        ),
+    )
+    definition = (
+        f"/* {doc} (a loop over the tree's (ancestor, body) pairs) */\n"
+        f"int {bodies_c_name}(const double *q, const double *dq, const double *v, "
+        f"const double *a, double *B);\n{tables}{body}"
+    )
     return proto, definition
 
 
@@ -148,16 +175,19 @@ def _matrix_table(ctype: str, name: str, rows: Sequence[Sequence[float]]) -> str
     return f"static const {ctype} {name}[][{len(rows[0])}] = {{\n    {inner}\n}};\n"
 
 
-def _friction_c(kinds: tuple[str, ...], width: float, rows: list[int], offset: int, p: int,
-                pre: str) -> str:
+def _friction_c(
+    kinds: tuple[str, ...], width: float, rows: list[int], offset: int, p: int, pre: str
+) -> str:
     """Joint-space columns: joint m (velocity coordinate rows[m]) has kinds' columns at
     offset + len(kinds) m + k, as :func:`derive.recursion.friction_columns`."""
     if not kinds:
         return ""
-    lines = [_table("int", f"{pre}_frow", rows).replace("static const", "  static const"),
-             f"  for (j = 0; j < {len(rows)}; ++j) {{",
-             f"    const int i = {pre}_frow[j];",
-             f"    double *F = Y + i * {p} + {offset} + {len(kinds)} * j;"]
+    lines = [
+        _table("int", f"{pre}_frow", rows).replace("static const", "  static const"),
+        f"  for (j = 0; j < {len(rows)}; ++j) {{",
+        f"    const int i = {pre}_frow[j];",
+        f"    double *F = Y + i * {p} + {offset} + {len(kinds)} * j;",
+    ]
     for k, kind in enumerate(kinds):
         if kind == "viscous":
             expr = "dq[i]"
@@ -186,13 +216,17 @@ _PRODUCT = """      for (c = 0; c < 4; ++c) {{{{ /* K[c], K[10 + c], K[20 + c] a
 """The block ʲS_iᵀ K_j into ``dst`` (a template of templates: ``{{{{`` is one brace in C)."""
 _STORE_STANDARD = """      double *out = Y + row[t] * {NP} + 10 * j;
 """ + _PRODUCT.format(dst="out")
-_STORE_BASE = """      double *out = Y + row[t] * {NP}, blk[10];
+_STORE_BASE = (
+    """      double *out = Y + row[t] * {NP}, blk[10];
       const int *col = {pre}_column + 10 * j;
-""" + _PRODUCT.format(dst="blk") + """\
+"""
+    + _PRODUCT.format(dst="blk")
+    + """\
       for (c = 0; c < 10; ++c) {{ /* the base columns kept (regressor_loops.kernel_c) */
         if (col[c] >= 0) out[col[c]] = blk[c];
       }}
 """
+)
 _KERNEL = r"""
 /* out = motion vector m from parent to child coordinates; the child's pose is (R, p). A
  * macro: -O1 inlines no function. */

@@ -26,9 +26,11 @@ Inertia = tuple[ca.SX, ca.SX, ca.SX]
 
 def cross3(a: ca.SX, b: ca.SX) -> ca.SX:
     """Cross product a × b of (3, 1) columns; b may be (3, k), crossed column by column."""
-    return ca.vertcat(a[1, 0] * b[2, :] - a[2, 0] * b[1, :],
-                      a[2, 0] * b[0, :] - a[0, 0] * b[2, :],
-                      a[0, 0] * b[1, :] - a[1, 0] * b[0, :])
+    return ca.vertcat(
+        a[1, 0] * b[2, :] - a[2, 0] * b[1, :],
+        a[2, 0] * b[0, :] - a[0, 0] * b[2, :],
+        a[0, 0] * b[1, :] - a[1, 0] * b[0, :],
+    )
 
 
 def motion_to_child(R: ca.SX, p: ca.SX, m: Pair) -> Pair:
@@ -80,8 +82,7 @@ def body_force(pi: ca.SX, V: Pair, Vr: Pair, Ar: Pair) -> Pair:
     S = ca.SX(3, 3)
     for i in range(3):
         for j in range(i, 3):
-            S[i, j] = S[j, i] = (w[i] * wr[i] if i == j
-                                 else 0.5 * (w[i] * wr[j] + w[j] * wr[i]))
+            S[i, j] = S[j, i] = w[i] * wr[i] if i == j else 0.5 * (w[i] * wr[j] + w[j] * wr[i])
     IS = i_o @ S
     polar = ca.vertcat(IS[2, 1] - IS[1, 2], IS[0, 2] - IS[2, 0], IS[1, 0] - IS[0, 1])
     n = i_o @ (alpha + 0.5 * cross3(w, wr)) + polar + cross3(h, a_t)
@@ -102,9 +103,11 @@ def dot(f: Pair, m: Pair) -> ca.SX:
 
 def inertia(pi: ca.SX) -> Inertia:
     """The spatial inertia of a body's 10 parameters [m, m c, Ixx Ixy Iyy Ixz Iyz Izz]."""
-    i_o = ca.vertcat(ca.horzcat(pi[4], pi[5], pi[7]),
-                     ca.horzcat(pi[5], pi[6], pi[8]),
-                     ca.horzcat(pi[7], pi[8], pi[9]))
+    i_o = ca.vertcat(
+        ca.horzcat(pi[4], pi[5], pi[7]),
+        ca.horzcat(pi[5], pi[6], pi[8]),
+        ca.horzcat(pi[7], pi[8], pi[9]),
+    )
     return pi[0], pi[1:4], i_o
 
 
@@ -130,8 +133,11 @@ def inertia_rate(inert: Inertia, V: Pair) -> Inertia:
     mass, h, i_o = inert
     w, v = V
     wi = _skew(w) @ i_o  # [ω]× I_o − I_o [ω]× = wi + wiᵀ, I_o symmetric
-    rot = _symmetric(lambda i, j: wi[i, j] + wi[j, i] - v[i] * h[j] - h[i] * v[j]
-                     + (2 * ca.dot(v, h) if i == j else 0))
+    rot = _symmetric(
+        lambda i, j: (
+            wi[i, j] + wi[j, i] - v[i] * h[j] - h[i] * v[j] + (2 * ca.dot(v, h) if i == j else 0)
+        )
+    )
     return ca.SX(0), cross3(w, h) + mass * v, rot
 
 
@@ -168,12 +174,14 @@ def _symmetric(entry: Callable[[int, int], ca.SX]) -> ca.SX:
 
 def _skew(w: ca.SX) -> ca.SX:
     """[w]×, the cross-product matrix of a (3, 1) column."""
-    return ca.vertcat(ca.horzcat(0, -w[2], w[1]), ca.horzcat(w[2], 0, -w[0]),
-                      ca.horzcat(-w[1], w[0], 0))
+    return ca.vertcat(
+        ca.horzcat(0, -w[2], w[1]), ca.horzcat(w[2], 0, -w[0]), ca.horzcat(-w[1], w[0], 0)
+    )
 
 
-def joint_transform(placement: FloatArray, axis: FloatArray, joint_type: str,
-                    q: ca.SX) -> tuple[ca.SX, ca.SX]:
+def joint_transform(
+    placement: FloatArray, axis: FloatArray, joint_type: str, q: ca.SX
+) -> tuple[ca.SX, ca.SX]:
     """Pose (R, p) of a body in its parent's frame, for joint value q.
 
     Args:

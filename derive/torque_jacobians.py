@@ -66,8 +66,9 @@ def _neg(m: Pair) -> Pair:
     return scale(m, -1.0)
 
 
-def torque_jacobians_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX,
-                                a: ca.SX, theta: ca.SX) -> dict[str, ca.SX]:
+def torque_jacobians_expression(
+    tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.SX, a: ca.SX, theta: ca.SX
+) -> dict[str, ca.SX]:
     """∂τ/∂q, the inertial ∂τ/∂q̇ (= C(q, v)), ∂τ/∂v (= C(q, q̇)), ∂τ/∂a (= M) and τ.
 
     Args:
@@ -81,9 +82,11 @@ def torque_jacobians_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.
         recursion gives (friction and armature not included).
     """
     if tree.floating or tree.coupling is not None:
-        raise OptionError("root" if tree.floating else "mimic", "free-flyer" if tree.floating
-                          else "couple", "the structured derivatives take a fixed base and "
-                          "independent joints only")
+        raise OptionError(
+            "root" if tree.floating else "mimic",
+            "free-flyer" if tree.floating else "couple",
+            "the structured derivatives take a fixed base and independent joints only",
+        )
     nb = len(tree.bodies)
     zero = ca.SX.zeros(3, 1)
     gravity = ca.SX(-tree.gravity)
@@ -118,12 +121,13 @@ def torque_jacobians_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.
         s_w, s_v = body_axes(tree, i)[0]
         w_axis = R @ s_w
         s = (w_axis, R @ s_v + cross3(p, w_axis))
-        Vp, Vrp, Arp = root if body.parent < 0 else (V[body.parent], Vr[body.parent],
-                                                     Ar[body.parent])
+        Vp, Vrp, Arp = (
+            root if body.parent < 0 else (V[body.parent], Vr[body.parent], Ar[body.parent])
+        )
         Vi, Vri = add(Vp, scale(s, dq[i])), add(Vrp, scale(s, v[i]))
         sd, sdr = cross_motion(Vp, s), cross_motion(Vrp, s)  # V × S = V_p × S: S × S = 0
         Ari = add(Arp, scale(s, a[i]), scale(sdr, dq[i]))
-        Ii = inertia_to_parent(R, p, inertia(theta[N_BODY_PARAMS * i:N_BODY_PARAMS * (i + 1)]))
+        Ii = inertia_to_parent(R, p, inertia(theta[N_BODY_PARAMS * i : N_BODY_PARAMS * (i + 1)]))
         S.append(s)
         V.append(Vi)
         Vr.append(Vri)
@@ -137,8 +141,9 @@ def torque_jacobians_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.
         mom.append(h)
         mom_r.append(hr)
         # f = I A^r + B(I, V) V^r = I A^r + B̄(I, V) V^r + I (V × V^r)
-        force.append(add(inertia_times(Ii, add(Ari, cross_motion(Vi, Vri))),
-                         _bbar(rate[i], h, Vri)))
+        force.append(
+            add(inertia_times(Ii, add(Ari, cross_motion(Vi, Vri))), _bbar(rate[i], h, Vri))
+        )
     for i in reversed(range(nb)):  # composites: one frame, plain sums
         k = tree.bodies[i].parent
         if k >= 0:
@@ -158,8 +163,11 @@ def torque_jacobians_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.
         s = S[k]
         a_k = inertia_times(comp[k], s)
         e_k, g_k = _bbar_t(rate[k], mom[k], s), _bbar_t(rate_r[k], mom_r[k], s)
-        rho = add(inertia_times(comp[k], alpha[k]), _neg(_bbar(rate[k], mom[k], Sdr[k])),
-                  _neg(_bbar(rate_r[k], mom_r[k], Sd[k])))
+        rho = add(
+            inertia_times(comp[k], alpha[k]),
+            _neg(_bbar(rate[k], mom[k], Sdr[k])),
+            _neg(_bbar(rate_r[k], mom_r[k], Sd[k])),
+        )
         phi = add(cross_force(s, force[k]), _neg(rho))  # u_k ×* F_k − ρ^c_k(k)
         # C[k, j] = (I^c_k S_k)·Ψ̇_j + (B̄^c_kᵀ S_k)·S_j (j = k or above),
         # C[j, k] = (I^c_k Ψ̇_k + B̄^c_k S_k)·S_j (j above k)
@@ -179,4 +187,3 @@ def torque_jacobians_expression(tree: KinematicTree, q: ca.SX, dq: ca.SX, v: ca.
             j = tree.bodies[j].parent
     out["tau"] = tau
     return out
-

@@ -34,6 +34,7 @@ MAX_ANCESTOR_PAIRS = 1024
 compile grow with this sum of the joints' depths (Talos full 282, TIAGo dual 930, a chain of
 n joints n (n + 1) / 2: at most a chain of 44), docs/robustness.md, "Size and time"."""
 
+
 @dataclass(frozen=True)
 class Body:
     """One moving body: the child link of a movable joint, with fixed children merged.

@@ -58,15 +58,23 @@ def random_states(tree: KinematicTree, n_states: int, seed: int) -> list[State]:
     rng = np.random.default_rng(seed)
     n = tree.nv if tree.coupling is None else tree.coupling.nv  # coupled: independent only
     if tree.floating:
-        return [(random_configurations(tree, rng, 1)[0],
-                 *(rng.uniform(-2.0, 2.0, n) for _ in range(3))) for _ in range(n_states)]
+        return [
+            (random_configurations(tree, rng, 1)[0], *(rng.uniform(-2.0, 2.0, n) for _ in range(3)))
+            for _ in range(n_states)
+        ]
     lo, hi = position_range(tree)
-    return [(rng.uniform(lo, hi), *(rng.uniform(-2.0, 2.0, n) for _ in range(3)))
-            for _ in range(n_states)]
+    return [
+        (rng.uniform(lo, hi), *(rng.uniform(-2.0, 2.0, n) for _ in range(3)))
+        for _ in range(n_states)
+    ]
 
 
-def run_checks(target: str | os.PathLike[str], n_states: int = 20, seed: int = 0,
-               options: DeriveOptions | None = None) -> VerifyReport:
+def run_checks(
+    target: str | os.PathLike[str],
+    n_states: int = 20,
+    seed: int = 0,
+    options: DeriveOptions | None = None,
+) -> VerifyReport:
     """Run every check on a URDF or a generated folder.
 
     Args:
@@ -83,25 +91,32 @@ def run_checks(target: str | os.PathLike[str], n_states: int = 20, seed: int = 0
         manifest = Manifest.read(target)
         urdf = target / SOURCE_URDF
         if not urdf.is_file():
-            raise GeneratedCodeError(target, f"has no {SOURCE_URDF}; regenerate it with "
-                                     "`armdyn derive`")
+            raise GeneratedCodeError(
+                target, f"has no {SOURCE_URDF}; regenerate it with `armdyn derive`"
+            )
         edited = len(edited_files(manifest))  # compiled anyway, with a warning: the
         compiled = load(target, allow_edited=edited > 0)  # other rows show what it changes
         notes: list[str] = []
-        checks = _checks(urdf, compiled, n_states, seed, folder=target, edited=edited,
-                         notes=notes)
+        checks = _checks(urdf, compiled, n_states, seed, folder=target, edited=edited, notes=notes)
     else:
         notes = []
         with tempfile.TemporaryDirectory(prefix="armdyn-verify-") as tmp:
             manifest = derive(target, out=tmp, options=options)
             checks = _checks(target, load(manifest), n_states, seed, notes=notes)
-    return VerifyReport(str(target), manifest.name, tuple(checks),
-                        (*manifest.urdf_warnings, *notes))
+    return VerifyReport(
+        str(target), manifest.name, tuple(checks), (*manifest.urdf_warnings, *notes)
+    )
 
 
-def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,
-            folder: Path | None = None, edited: int = 0,
-            notes: list[str] | None = None) -> list[Check]:
+def _checks(
+    urdf: Path,
+    compiled: CompiledModel,
+    n_states: int,
+    seed: int,
+    folder: Path | None = None,
+    edited: int = 0,
+    notes: list[str] | None = None,
+) -> list[Check]:
     options = compiled.manifest.options
     sym = folder_model(compiled.manifest, urdf)  # read as derive read it
     tree = sym.tree
@@ -110,19 +125,22 @@ def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,
     else:
         ref = coupled_reference(urdf, tree.coupling)
         if ref.mimic_model is None and notes is not None:
-            notes.append(f"{urdf}: Pinocchio cannot build its mimic model ({ref.mimic_problem}); "
-                         "the coupled model is checked by the chain rule on Pinocchio's full "
-                         "model only")
+            notes.append(
+                f"{urdf}: Pinocchio cannot build its mimic model ({ref.mimic_problem}); "
+                "the coupled model is checked by the chain rule on Pinocchio's full "
+                "model only"
+            )
     states = random_states(tree, n_states, seed)
     theta = sym.theta.copy()
     n_f = len(sym.friction) * len(sym.joint_bodies)
     if n_f:  # URDF friction is often zero: check the columns with non-zero coefficients
-        theta[len(theta) - n_f:] = np.random.default_rng(seed + 2).uniform(0.1, 1.0, n_f)
+        theta[len(theta) - n_f :] = np.random.default_rng(seed + 2).uniform(0.1, 1.0, n_f)
     if "armature" in sym.friction:  # Pinocchio's armature: crba, rnea, aba and derivatives
         kinds = len(sym.friction)
         armature = np.zeros(sym.nv)  # the free-flyer base's six have none
-        armature[_joint_rows(sym)] = theta[len(theta) - n_f:].reshape(-1, kinds)[
-            :, sym.friction.index("armature")]
+        armature[_joint_rows(sym)] = theta[len(theta) - n_f :].reshape(-1, kinds)[
+            :, sym.friction.index("armature")
+        ]
         ref.set_armature(armature)
     checks = [*_parser_checks(tree, ref)]
     if folder is not None:
@@ -138,8 +156,9 @@ def _checks(urdf: Path, compiled: CompiledModel, n_states: int, seed: int,
     if light.size:  # q̈ does not exist: no reference to compare the forward dynamics with
         why = _singular_reason(tree, light)
         inverse = (*_NEEDS_INVERSE, f"compiled.{registry.emitted_as('forward_dynamics').key}")
-        checks = [replace(c, error=float("nan"), skipped=why) if c.id in inverse else c
-                  for c in checks]
+        checks = [
+            replace(c, error=float("nan"), skipped=why) if c.id in inverse else c for c in checks
+        ]
     return checks
 
 
@@ -158,23 +177,32 @@ def _massless_coordinates(tree: KinematicTree) -> IndexArray:
     if tree.coupling is None:
         return np.array(full, dtype=int)
     G = tree.coupling.G  # fixed base: full coordinate j is body j
-    return np.array([k for k in range(G.shape[1])
-                     if set(np.flatnonzero(G[:, k])) <= set(full)], dtype=int)
+    return np.array(
+        [k for k in range(G.shape[1]) if set(np.flatnonzero(G[:, k])) <= set(full)], dtype=int
+    )
 
 
 def _singular_reason(tree: KinematicTree, light: IndexArray) -> str:
-    names = ([tree.bodies[i].joint for i in massless_bodies(tree.bodies)]
-             if tree.coupling is None else
-             [tree.bodies[tree.coupling.independent[k]].joint for k in light])
-    shown = ", ".join(repr(x) for x in names[:3]) + (f" and {len(names) - 3} more"
-                                                     if len(names) > 3 else "")
-    return (f"M is singular: {len(names)} joint(s) ({shown}) move only massless links, so "
-            "q̈ is undefined (Pinocchio's aba gives NaN too)")
+    names = (
+        [tree.bodies[i].joint for i in massless_bodies(tree.bodies)]
+        if tree.coupling is None
+        else [tree.bodies[tree.coupling.independent[k]].joint for k in light]
+    )
+    shown = ", ".join(repr(x) for x in names[:3]) + (
+        f" and {len(names) - 3} more" if len(names) > 3 else ""
+    )
+    return (
+        f"M is singular: {len(names)} joint(s) ({shown}) move only massless links, so "
+        "q̈ is undefined (Pinocchio's aba gives NaN too)"
+    )
 
 
 def _torque_scale(ref: PinocchioReference, states: Sequence[State]) -> float:
-    terms = [np.abs(t).max() for q, dq, v, a in states
-             for t in (ref.mass_matrix(q) @ a, ref.coriolis(q, dq) @ v, ref.gravity(q))]
+    terms = [
+        np.abs(t).max()
+        for q, dq, v, a in states
+        for t in (ref.mass_matrix(q) @ a, ref.coriolis(q, dq) @ v, ref.gravity(q))
+    ]
     return max(max(terms), 1e-12)
 
 
@@ -184,12 +212,21 @@ def _worst(values: Sequence[float]) -> float:
 
 def _parser_checks(tree: KinematicTree, ref: PinocchioReference) -> list[Check]:
     same_names = tree.joint_names == ref.joint_names
-    same_parents = [b.parent for b in tree.bodies] == [ref.joint_parent(i)
-                                                        for i in range(ref.n_joints)]
+    same_parents = [b.parent for b in tree.bodies] == [
+        ref.joint_parent(i) for i in range(ref.n_joints)
+    ]
     theta_err = float(np.abs(tree.theta - ref.theta).max()) if same_names else np.inf
     scale = max(1.0, float(np.abs(ref.theta).max()))
-    place_err = _worst([float(np.abs(b.placement - ref.joint_placement(i)).max())
-                        for i, b in enumerate(tree.bodies)]) if same_names else np.inf
+    place_err = (
+        _worst(
+            [
+                float(np.abs(b.placement - ref.joint_placement(i)).max())
+                for i, b in enumerate(tree.bodies)
+            ]
+        )
+        if same_names
+        else np.inf
+    )
     return [
         Check("parsers.joints", 0.0 if same_names and same_parents else 1.0, 0.0),
         Check("parsers.theta", theta_err / scale, 1e-12),
@@ -201,8 +238,11 @@ def toolchain_drift(manifest: Manifest) -> dict[str, tuple[str, str]]:
     """Libraries that shaped the generated code whose installed version differs from the
     one recorded in the manifest: name -> (recorded, installed)."""
     now = tool_versions()
-    return {k: (v, now.get(k, "unknown")) for k, v in sorted(manifest.tools.items())
-            if now.get(k, "unknown") != v}
+    return {
+        k: (v, now.get(k, "unknown"))
+        for k, v in sorted(manifest.tools.items())
+        if now.get(k, "unknown") != v
+    }
 
 
 def _staleness(urdf: Path, folder: Path, sym: SymbolicModel, notes: list[str]) -> Check:
@@ -214,23 +254,32 @@ def _staleness(urdf: Path, folder: Path, sym: SymbolicModel, notes: list[str]) -
     not make the folder stale: the check passes, a note says so, and the numerical rows are
     what verify the code."""
     manifest = Manifest.read(folder)
-    code = generate_code(urdf, manifest.name, label=manifest.urdf.path,
-                         options=manifest.options, model=sym)
+    code = generate_code(
+        urdf, manifest.name, label=manifest.urdf.path, options=manifest.options, model=sym
+    )
     stale = len(stale_files(folder, code))
     drift = toolchain_drift(manifest)
     if stale and drift:
         versions = ", ".join(f"{k} {a} (installed: {b})" for k, (a, b) in drift.items())
-        notes.append(f"{folder}: generated with {versions}; {stale} generated file(s) differ "
-                     "in bytes from what this installation writes, as expected across "
-                     "versions, so the staleness row passes on the signed inputs; run "
-                     "`armdyn derive` to get this installation's files")
+        notes.append(
+            f"{folder}: generated with {versions}; {stale} generated file(s) differ "
+            "in bytes from what this installation writes, as expected across "
+            "versions, so the staleness row passes on the signed inputs; run "
+            "`armdyn derive` to get this installation's files"
+        )
         stale = 0
     return Check("stale", float(stale), 0.0)
 
 
-def _identity_checks(sym: SymbolicModel, compiled: CompiledModel, ref: PinocchioReference,
-                     states: Sequence[State], theta: FloatArray, scale: float,
-                     light: IndexArray) -> list[Check]:
+def _identity_checks(
+    sym: SymbolicModel,
+    compiled: CompiledModel,
+    ref: PinocchioReference,
+    states: Sequence[State],
+    theta: FloatArray,
+    scale: float,
+    light: IndexArray,
+) -> list[Check]:
     """The identities; with massless joints (``light``: their coordinates), M is checked
     positive definite on the other coordinates and exactly zero on theirs."""
     floating = sym.tree.floating
@@ -258,8 +307,9 @@ def _identity_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
         Y = compiled.regressor(q, dq, v, a)
         tau_f = _friction(sym, dq, theta)
         sl_err.append(np.abs(Y @ theta - ref.slotine_li(q, dq, v, a) - tau_f).max())
-        rnea_err.append(np.abs(compiled.regressor(q, dq, dq, a) @ theta
-                               - ref.rnea(q, dq, a) - tau_f).max())
+        rnea_err.append(
+            np.abs(compiled.regressor(q, dq, dq, a) @ theta - ref.rnea(q, dq, a) - tau_f).max()
+        )
     rows = [
         Check("m_symmetric", _worst(sym_err) / scale, TOL_IDENTITY),
         Check("m_positive_definite", -min(pd_min) / scale, 0.0),
@@ -284,20 +334,32 @@ def _pd_margin(M: FloatArray, light: IndexArray) -> float:
     return low - off  # nothing massive at all: M must be exactly zero
 
 
-def _mimic_checks(sym: SymbolicModel, compiled: CompiledModel, ref: CoupledReference,
-                  states: Sequence[State], theta: FloatArray, scale: float) -> list[Check]:
+def _mimic_checks(
+    sym: SymbolicModel,
+    compiled: CompiledModel,
+    ref: CoupledReference,
+    states: Sequence[State],
+    theta: FloatArray,
+    scale: float,
+) -> list[Check]:
     """The coupled model against Pinocchio's own mimic model: rnea (which returns the reduced
     τ_r = Gᵀ τ) and crba (M_r = Gᵀ M G)."""
     rnea_err, crba_err = [], []
     for q, dq, _v, a in states:
         tau_f = _friction(sym, dq, theta)
-        rnea_err.append(np.abs(compiled.regressor(q, dq, dq, a) @ theta
-                               - ref.mimic_rnea(q, dq, a) - tau_f).max())
+        rnea_err.append(
+            np.abs(
+                compiled.regressor(q, dq, dq, a) @ theta - ref.mimic_rnea(q, dq, a) - tau_f
+            ).max()
+        )
         M_ref = ref.mimic_crba(q)
-        crba_err.append(np.abs(compiled.mass_matrix(q, theta) - M_ref).max()
-                        / max(1.0, np.abs(M_ref).max()))
-    return [Check("mimic.rnea", _worst(rnea_err) / scale, TOL_IDENTITY),
-            Check("mimic.crba", _worst(crba_err), TOL_IDENTITY)]
+        crba_err.append(
+            np.abs(compiled.mass_matrix(q, theta) - M_ref).max() / max(1.0, np.abs(M_ref).max())
+        )
+    return [
+        Check("mimic.rnea", _worst(rnea_err) / scale, TOL_IDENTITY),
+        Check("mimic.crba", _worst(crba_err), TOL_IDENTITY),
+    ]
 
 
 def _joint_rows(sym: SymbolicModel) -> IndexArray:
@@ -305,8 +367,9 @@ def _joint_rows(sym: SymbolicModel) -> IndexArray:
     return np.array(sym.joint_rows, dtype=int)
 
 
-def _joint_space(sym: SymbolicModel, dq: FloatArray, theta: FloatArray,
-                 basis: dict[str, FloatArray]) -> FloatArray:
+def _joint_space(
+    sym: SymbolicModel, dq: FloatArray, theta: FloatArray, basis: dict[str, FloatArray]
+) -> FloatArray:
     """Σ_kind θ_kind · basis[kind] on the joints' rows (zero on a free-flyer base's six), by
     numpy, independent of the generated columns; ``basis`` is evaluated at q̇ of those rows."""
     kinds = sym.friction
@@ -314,7 +377,7 @@ def _joint_space(sym: SymbolicModel, dq: FloatArray, theta: FloatArray,
     if not kinds:
         return out
     rows = _joint_rows(sym)
-    tf = theta[len(theta) - len(kinds) * len(rows):].reshape(len(rows), len(kinds))
+    tf = theta[len(theta) - len(kinds) * len(rows) :].reshape(len(rows), len(kinds))
     out[rows] = sum(tf[:, k] * basis[kind] for k, kind in enumerate(kinds))
     return out
 
@@ -322,17 +385,29 @@ def _joint_space(sym: SymbolicModel, dq: FloatArray, theta: FloatArray,
 def _friction(sym: SymbolicModel, dq: FloatArray, theta: FloatArray) -> FloatArray:
     """Friction torques (N m or N); the armature's I_a a is in Pinocchio's model.armature."""
     w, x = sym.coulomb_width, dq[_joint_rows(sym)]
-    return _joint_space(sym, dq, theta, {
-        "viscous": x, "coulomb": np.tanh(x / w) if w > 0 else np.sign(x),
-        "armature": np.zeros_like(x)})
+    return _joint_space(
+        sym,
+        dq,
+        theta,
+        {
+            "viscous": x,
+            "coulomb": np.tanh(x / w) if w > 0 else np.sign(x),
+            "armature": np.zeros_like(x),
+        },
+    )
 
 
 _STATE_INPUT = {"q": 0, "dq": 1, "v": 2, "a": 3, "tau": 2, "r": 3, "ddq": 3}
 """Which entry of a random state (q, q̇, v, a) each registry input takes."""
 
 
-def _compiled_vs_casadi(sym: SymbolicModel, compiled: CompiledModel, states: Sequence[State],
-                        theta: FloatArray, scale: float) -> list[Check]:
+def _compiled_vs_casadi(
+    sym: SymbolicModel,
+    compiled: CompiledModel,
+    states: Sequence[State],
+    theta: FloatArray,
+    scale: float,
+) -> list[Check]:
     """The ``compiled.<key>`` rows: each registry entry point with a ``check``, compiled C
     against the CasADi Function it was emitted from, or (``adjoint``) Yᵀ r against the
     compiled regressor's transpose."""
@@ -342,8 +417,14 @@ def _compiled_vs_casadi(sym: SymbolicModel, compiled: CompiledModel, states: Seq
         if ep.check is None:
             continue
         if ep.key not in compiled.manifest.c_api:
-            rows.append(Check(f"compiled.{ep.key}", 0.0, TOL_IDENTITY,
-                              f"not generated; re-derive with `{compiled.manifest.command}`"))
+            rows.append(
+                Check(
+                    f"compiled.{ep.key}",
+                    0.0,
+                    TOL_IDENTITY,
+                    f"not generated; re-derive with `{compiled.manifest.command}`",
+                )
+            )
             continue
         errs, ref_max = [], 1.0
         for state in states:
@@ -355,8 +436,13 @@ def _compiled_vs_casadi(sym: SymbolicModel, compiled: CompiledModel, states: Seq
                 want = np.asarray(getattr(sym, ep.key)(*args)).reshape(got.shape)
             errs.append(float(np.abs(got - want).max()))
             ref_max = max(ref_max, float(np.abs(want).max()))
-        rows.append(Check(f"compiled.{ep.key}", _worst(errs) / (
-            scale if ep.scale == "torque" else ref_max), TOL_IDENTITY))
+        rows.append(
+            Check(
+                f"compiled.{ep.key}",
+                _worst(errs) / (scale if ep.scale == "torque" else ref_max),
+                TOL_IDENTITY,
+            )
+        )
     return rows
 
 
@@ -369,16 +455,28 @@ def _compiled(compiled: CompiledModel, key: str, args: list[FloatArray]) -> Floa
         return np.full(compiled.manifest.output_shapes(key)[0], np.nan)
 
 
-def _dynamics_checks(sym: SymbolicModel, compiled: CompiledModel, ref: PinocchioReference,
-                     states: Sequence[State], theta: FloatArray) -> list[Check]:
+def _dynamics_checks(
+    sym: SymbolicModel,
+    compiled: CompiledModel,
+    ref: PinocchioReference,
+    states: Sequence[State],
+    theta: FloatArray,
+) -> list[Check]:
     """q̈ and the derivatives against Pinocchio at τ = rnea(q, q̇, a) + friction (v = q̇).
 
     Pinocchio has the URDF's inertias (θ's inertial part is theirs, or K θ for base
     parameters: the same dynamics) and gets the torque net of friction; errors are relative
     to the largest reference entry (at least 1).
     """
-    fd, dtau_key, rnea_key, dddq_key = (registry.checked_by(row).key for row in (
-        "fd_vs_aba", "dtau_vs_pinocchio", "rnea_derivatives_vs_pinocchio", "dddq_vs_pinocchio"))
+    fd, dtau_key, rnea_key, dddq_key = (
+        registry.checked_by(row).key
+        for row in (
+            "fd_vs_aba",
+            "dtau_vs_pinocchio",
+            "rnea_derivatives_vs_pinocchio",
+            "dddq_vs_pinocchio",
+        )
+    )
 
     def entry(key: str, *args: FloatArray) -> tuple[FloatArray, ...]:
         """The compiled entry point, or (a folder without --derivatives) the CasADi
@@ -387,8 +485,9 @@ def _dynamics_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
             outs: tuple[FloatArray, ...] = getattr(compiled, key)(*args, theta)
             return outs
         out = getattr(sym, key)(*args, theta)
-        return tuple(np.asarray(x.full()).reshape(x.shape if x.shape[1] > 1 else (-1,))
-                     for x in out)
+        return tuple(
+            np.asarray(x.full()).reshape(x.shape if x.shape[1] > 1 else (-1,)) for x in out
+        )
 
     has_rnea = rnea_key in compiled.manifest.c_api
 
@@ -407,13 +506,15 @@ def _dynamics_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
         d_q, d_dq, d_v, d_a = entry(dtau_key, q, dq, dq, a)
         r_q, r_v, r_a = ref.rnea_derivatives(q, dq, a)
         r_v = r_v + np.diag(_friction_slope(sym, dq, theta))
-        td_err.append(max(np.abs(d_q - r_q).max(), np.abs(d_dq + d_v - r_v).max(),
-                          np.abs(d_a - r_a).max()))
+        td_err.append(
+            max(np.abs(d_q - r_q).max(), np.abs(d_dq + d_v - r_v).max(), np.abs(d_a - r_a).max())
+        )
         td_ref.append(max(np.abs(r).max() for r in (r_q, r_v, r_a)))
         # without --derivatives its graph is dtau's at v = q̇: no second symbolic build
-        rnea_d = (entry(rnea_key, q, dq, a) if has_rnea else (d_q, d_dq + d_v, d_a))
-        rd_err.append(max(np.abs(x - r).max()
-                          for x, r in zip(rnea_d, (r_q, r_v, r_a), strict=True)))
+        rnea_d = entry(rnea_key, q, dq, a) if has_rnea else (d_q, d_dq + d_v, d_a)
+        rd_err.append(
+            max(np.abs(x - r).max() for x, r in zip(rnea_d, (r_q, r_v, r_a), strict=True))
+        )
         ddq, f_q, f_dq, f_tau = entry(dddq_key, q, dq, tau)
         a_q, a_v, a_tau = ref.aba_derivatives(q, dq, tau - f)
         a_v = a_v - a_tau @ np.diag(_friction_slope(sym, dq, theta))
@@ -422,18 +523,24 @@ def _dynamics_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
         # solver can promise (iCub: cond(M) 6e7, forward errors 1.3e-9)
         M_ref = ref.mass_matrix(q)
         m_norm = np.abs(M_ref).max()
-        fdd_err.append(max(np.abs(M_ref @ (ddq - ddq_ref)).max()
-                           / max(1.0, np.abs(tau - f).max()),
-                           *(np.abs(M_ref @ (x - y)).max() / max(1.0, m_norm * np.abs(y).max())
-                             for x, y in ((f_q, a_q), (f_dq, a_v), (f_tau, a_tau)))))
+        fdd_err.append(
+            max(
+                np.abs(M_ref @ (ddq - ddq_ref)).max() / max(1.0, np.abs(tau - f).max()),
+                *(
+                    np.abs(M_ref @ (x - y)).max() / max(1.0, m_norm * np.abs(y).max())
+                    for x, y in ((f_q, a_q), (f_dq, a_v), (f_tau, a_tau))
+                ),
+            )
+        )
     fd_row = Check("fd_vs_aba", _worst(fd_err) / max(1.0, max(fd_ref)), TOL_IDENTITY)
     if sym.tree.floating:
         return [fd_row]
     return [
         fd_row,
         Check("dtau_vs_pinocchio", _worst(td_err) / max(1.0, max(td_ref)), TOL_IDENTITY),
-        Check("rnea_derivatives_vs_pinocchio", _worst(rd_err) / max(1.0, max(td_ref)),
-              TOL_IDENTITY),
+        Check(
+            "rnea_derivatives_vs_pinocchio", _worst(rd_err) / max(1.0, max(td_ref)), TOL_IDENTITY
+        ),
         Check("dddq_vs_pinocchio", _worst(fdd_err), TOL_IDENTITY),
     ]
 
@@ -441,7 +548,13 @@ def _dynamics_checks(sym: SymbolicModel, compiled: CompiledModel, ref: Pinocchio
 def _friction_slope(sym: SymbolicModel, dq: FloatArray, theta: FloatArray) -> FloatArray:
     """∂(friction torque)_i/∂q̇_i (the friction matrix is diagonal)."""
     w, x = sym.coulomb_width, dq[_joint_rows(sym)]
-    return _joint_space(sym, dq, theta, {
-        "viscous": np.ones_like(x),
-        "coulomb": (1.0 - np.tanh(x / w) ** 2) / w if w > 0 else np.zeros_like(x),
-        "armature": np.zeros_like(x)})
+    return _joint_space(
+        sym,
+        dq,
+        theta,
+        {
+            "viscous": np.ones_like(x),
+            "coulomb": (1.0 - np.tanh(x / w) ** 2) / w if w > 0 else np.zeros_like(x),
+            "armature": np.zeros_like(x),
+        },
+    )

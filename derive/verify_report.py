@@ -18,7 +18,6 @@ def _compiled_label(check_id: str) -> str:
     return f"compiled C = CasADi: {check_id.split('.', 1)[1]}"
 
 
-
 CHECKS: dict[str, str] = {
     "parsers.joints": "parsers: joint names, order and parents",
     "parsers.theta": "parsers: inertial parameters theta",
@@ -34,8 +33,11 @@ CHECKS: dict[str, str] = {
     "yt_vs_rnea": "Y(q,dq,dq,ddq) theta = pin.rnea",
     "mimic.rnea": "Y(q,dq,dq,ddq) theta = pin.rnea of Pinocchio's mimic model",
     "mimic.crba": "M = pin.crba of Pinocchio's mimic model",
-    **{f"compiled.{ep.key}": _compiled_label(f"compiled.{ep.key}")
-       for ep in registry.ENTRY_POINTS if ep.check is not None},
+    **{
+        f"compiled.{ep.key}": _compiled_label(f"compiled.{ep.key}")
+        for ep in registry.ENTRY_POINTS
+        if ep.check is not None
+    },
     "fd_vs_aba": "forward dynamics = pin.aba",
     "dtau_vs_pinocchio": "dtau/d(q,dq,v,a) = pin.computeRNEADerivatives (v = dq)",
     "rnea_derivatives_vs_pinocchio": "rnea_derivatives = pin.computeRNEADerivatives",
@@ -80,8 +82,14 @@ class Check:
     def as_dict(self) -> dict[str, Any]:
         """JSON row: ``{"id", "check" (the label), "error", "tol", "pass", "skipped"}``
         (``skipped``: the reason the check does not apply, or null)."""
-        return {"id": self.id, "check": self.label, "error": self.error, "tol": self.tol,
-                "pass": self.passed, "skipped": self.skipped or None}
+        return {
+            "id": self.id,
+            "check": self.label,
+            "error": self.error,
+            "tol": self.tol,
+            "pass": self.passed,
+            "skipped": self.skipped or None,
+        }
 
 
 @dataclass(frozen=True)
@@ -115,14 +123,19 @@ class VerifyReport:
         for c in self.checks:
             if c.id == check_id:
                 return c
-        raise KeyError(f"no check {check_id!r} in this report; it has "
-                       f"{', '.join(c.id for c in self.checks)}")
+        raise KeyError(
+            f"no check {check_id!r} in this report; it has {', '.join(c.id for c in self.checks)}"
+        )
 
     def as_dict(self) -> dict[str, Any]:
         """JSON form: ``{"target", "name", "checks": [Check.as_dict()], "warnings", "passed"}``."""
-        return {"target": self.target, "name": self.name,
-                "checks": [c.as_dict() for c in self.checks], "warnings": list(self.warnings),
-                "passed": self.passed}
+        return {
+            "target": self.target,
+            "name": self.name,
+            "checks": [c.as_dict() for c in self.checks],
+            "warnings": list(self.warnings),
+            "passed": self.passed,
+        }
 
 
 def format_report(report: VerifyReport, as_json: bool = False) -> str:
@@ -130,21 +143,27 @@ def format_report(report: VerifyReport, as_json: bool = False) -> str:
     if as_json:
         return json.dumps(report.as_dict(), indent=2)
     width = max(len(c.label) for c in report.checks)
-    lines = [f"armdyn verify {report.target} ({report.name})",
-             f"{'check':<{width}}  {'worst error':>11}  {'tolerance':>9}  pass"]
+    lines = [
+        f"armdyn verify {report.target} ({report.name})",
+        f"{'check':<{width}}  {'worst error':>11}  {'tolerance':>9}  pass",
+    ]
     skipped = [c for c in report.checks if c.skipped]
     for c in report.checks:
         if c.skipped:
             lines.append(f"{c.label:<{width}}  {'n/a':>11}  {c.tol:9.1e}  n/a")
         else:
-            lines.append(f"{c.label:<{width}}  {c.error:11.3e}  {c.tol:9.1e}  "
-                         f"{'yes' if c.passed else 'NO'}")
+            lines.append(
+                f"{c.label:<{width}}  {c.error:11.3e}  {c.tol:9.1e}  {'yes' if c.passed else 'NO'}"
+            )
     for reason in dict.fromkeys(c.skipped for c in skipped):
         ids = ", ".join(c.id for c in skipped if c.skipped == reason)
         lines.append(f"not applicable ({ids}): {reason}")
     if not report.passed:
         lines.append("SOME CHECKS FAILED")
     else:
-        lines.append("all checks passed" if not skipped else
-                     f"all applicable checks passed ({len(skipped)} not applicable)")
+        lines.append(
+            "all checks passed"
+            if not skipped
+            else f"all applicable checks passed ({len(skipped)} not applicable)"
+        )
     return "\n".join(lines)

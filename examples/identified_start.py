@@ -28,10 +28,25 @@ def paper_run(model, theta_true: np.ndarray, t_end: float = 10.0):
     gamma = scaled_gamma(model, traj, t_end, 1000.0)
 
     def config(law: str, theta0: np.ndarray) -> RunConfig:
-        return RunConfig(model=model, theta_true=theta_true, theta0=theta0, traj=traj,
-                         t_end=t_end, controller=law, gamma=gamma, Kd=np.full(3, 30.0),
-                         Lam=np.full(3, 30.0), eps0=10.0, eps_k=1.0, eps_min=3.0, L=1.0,
-                         q0=traj(0.0)[0], dq0=np.zeros(3), label=f"start/{law}")
+        return RunConfig(
+            model=model,
+            theta_true=theta_true,
+            theta0=theta0,
+            traj=traj,
+            t_end=t_end,
+            controller=law,
+            gamma=gamma,
+            Kd=np.full(3, 30.0),
+            Lam=np.full(3, 30.0),
+            eps0=10.0,
+            eps_k=1.0,
+            eps_min=3.0,
+            L=1.0,
+            q0=traj(0.0)[0],
+            dq0=np.zeros(3),
+            label=f"start/{law}",
+        )
+
     return config
 
 
@@ -49,8 +64,10 @@ def main() -> None:
     print("|---|---|---|---|---|---|")
     for r in rows:
         for key in ("urdf", "identified"):
-            print(f"| {r.law} | {key} | {r.theta_error[key]:.3g} | {r.rms[key]:.3g} | "
-                  f"{r.rms_tail[key]:.3g} | {r.peak[key]:.3g} |")
+            print(
+                f"| {r.law} | {key} | {r.theta_error[key]:.3g} | {r.rms[key]:.3g} | "
+                f"{r.rms_tail[key]:.3g} | {r.peak[key]:.3g} |"
+            )
 
 
 if __name__ == "__main__":

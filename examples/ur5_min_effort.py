@@ -61,14 +61,17 @@ class Solution:
 def limits(manifest) -> dict[str, np.ndarray]:
     """The URDF's joint limits from a generated folder's manifest: lower, upper (rad),
     velocity (rad/s), effort (N m), each (n,); a missing limit is ±inf."""
+
     def column(values, default: float) -> np.ndarray:
         return np.array([default if x is None else x for x in values], dtype=float)
 
     lims = manifest.limits
-    return {"lower": column((x.lower for x in lims), -np.inf),
-            "upper": column((x.upper for x in lims), np.inf),
-            "velocity": column((x.velocity for x in lims), np.inf),
-            "effort": column((x.effort for x in lims), np.inf)}
+    return {
+        "lower": column((x.lower for x in lims), -np.inf),
+        "upper": column((x.upper for x in lims), np.inf),
+        "velocity": column((x.velocity for x in lims), np.inf),
+        "effort": column((x.effort for x in lims), np.inf),
+    }
 
 
 def rk4(fd, q, dq, tau, h: float):
@@ -77,14 +80,23 @@ def rk4(fd, q, dq, tau, h: float):
     k2q, k2v = dq + h / 2 * k1v, fd(q + h / 2 * k1q, dq + h / 2 * k1v, tau)
     k3q, k3v = dq + h / 2 * k2v, fd(q + h / 2 * k2q, dq + h / 2 * k2v, tau)
     k4q, k4v = dq + h * k3v, fd(q + h * k3q, dq + h * k3v, tau)
-    return (q + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q),
-            dq + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v))
+    return (
+        q + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q),
+        dq + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v),
+    )
 
 
-def solve_min_effort(fd: ca.Function, theta: np.ndarray, lim: dict[str, np.ndarray],
-                     q_start: np.ndarray, q_goal: np.ndarray, horizon: float = 2.0,
-                     knots: int = 40, exact_hessian: bool = False,
-                     print_level: int = 0) -> Solution:
+def solve_min_effort(
+    fd: ca.Function,
+    theta: np.ndarray,
+    lim: dict[str, np.ndarray],
+    q_start: np.ndarray,
+    q_goal: np.ndarray,
+    horizon: float = 2.0,
+    knots: int = 40,
+    exact_hessian: bool = False,
+    print_level: int = 0,
+) -> Solution:
     """Solve the minimum-effort rest-to-rest motion from ``q_start`` to ``q_goal``.
 
     Args:
@@ -132,10 +144,15 @@ def solve_min_effort(fd: ca.Function, theta: np.ndarray, lim: dict[str, np.ndarr
     sol = opti.solve()
     seconds = time.perf_counter() - start
     stats = sol.stats()
-    return Solution(t=np.linspace(0.0, horizon, knots + 1), q=np.asarray(sol.value(Q)).T,
-                    dq=np.asarray(sol.value(V)).T, tau=np.atleast_2d(sol.value(U)).T,
-                    status=str(stats["return_status"]), iterations=int(stats["iter_count"]),
-                    seconds=seconds)
+    return Solution(
+        t=np.linspace(0.0, horizon, knots + 1),
+        q=np.asarray(sol.value(Q)).T,
+        dq=np.asarray(sol.value(V)).T,
+        tau=np.atleast_2d(sol.value(U)).T,
+        status=str(stats["return_status"]),
+        iterations=int(stats["iter_count"]),
+        seconds=seconds,
+    )
 
 
 def _default_urdf() -> Path:
@@ -153,8 +170,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--model", type=Path, help="a folder derived with --derivatives")
     parser.add_argument("--knots", type=int, default=40)
     parser.add_argument("--horizon", type=float, default=2.0, help="seconds")
-    parser.add_argument("--symbolic", action="store_true",
-                        help="the symbolic CasADi graph with ipopt's exact Hessian")
+    parser.add_argument(
+        "--symbolic",
+        action="store_true",
+        help="the symbolic CasADi graph with ipopt's exact Hessian",
+    )
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="armdyn-ur5-") as out:  # nothing left behind
         return _run(args, out)
@@ -166,22 +186,39 @@ def _run(args: argparse.Namespace, out: str) -> int:
     if args.model is not None:
         model = load(args.model)
     else:
-        model = load(derive(args.urdf or _default_urdf(), out=out,
-                            options=DeriveOptions(derivatives=True)))
+        model = load(
+            derive(args.urdf or _default_urdf(), out=out, options=DeriveOptions(derivatives=True))
+        )
     lim = limits(model.manifest)
     if args.symbolic:  # the folder's own URDF and options
         fd = folder_model(model.manifest).forward_dynamics
     else:
         fd = model.casadi("forward_dynamics")
-    sol = solve_min_effort(fd, model.theta, lim, Q_START, Q_GOAL, args.horizon, args.knots,
-                           exact_hessian=args.symbolic, print_level=0)
-    print(f"{sol.status}: {sol.iterations} iterations, {sol.seconds:.2f} s "
-          f"({'symbolic graph, exact Hessian' if args.symbolic else 'generated C, L-BFGS'})")
-    print("peak |tau| / effort per joint:",
-          np.array2string(np.abs(sol.tau).max(axis=0) / lim["effort"], precision=2))
-    print("peak |dq| / velocity limit per joint:",
-          np.array2string(np.abs(sol.dq).max(axis=0) / lim["velocity"], precision=2))
+    sol = solve_min_effort(
+        fd,
+        model.theta,
+        lim,
+        Q_START,
+        Q_GOAL,
+        args.horizon,
+        args.knots,
+        exact_hessian=args.symbolic,
+        print_level=0,
+    )
+    print(
+        f"{sol.status}: {sol.iterations} iterations, {sol.seconds:.2f} s "
+        f"({'symbolic graph, exact Hessian' if args.symbolic else 'generated C, L-BFGS'})"
+    )
+    print(
+        "peak |tau| / effort per joint:",
+        np.array2string(np.abs(sol.tau).max(axis=0) / lim["effort"], precision=2),
+    )
+    print(
+        "peak |dq| / velocity limit per joint:",
+        np.array2string(np.abs(sol.dq).max(axis=0) / lim["velocity"], precision=2),
+    )
     return 0 if sol.status == "Solve_Succeeded" else 1
+
 
 if __name__ == "__main__":
     sys.exit(main())

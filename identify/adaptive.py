@@ -45,9 +45,16 @@ class StartComparison:
     theta_error: dict[str, float]
 
 
-def identified_theta(model: CompiledModel, theta_true: FloatArray, seed: int = 0,
-                     noise: float = 0.01, duration: float = 30.0, rate_hz: float = 100.0,
-                     harmonics: int = 3, iterations: int = 30) -> FloatArray:
+def identified_theta(
+    model: CompiledModel,
+    theta_true: FloatArray,
+    seed: int = 0,
+    noise: float = 0.01,
+    duration: float = 30.0,
+    rate_hz: float = 100.0,
+    harmonics: int = 3,
+    iterations: int = 30,
+) -> FloatArray:
     """θ0 (n_params,) identified from a synthetic log of the arm with ``theta_true``.
 
     An excitation trajectory of ``model``'s limits (seed ``seed``), τ = W θ_true plus
@@ -60,7 +67,7 @@ def identified_theta(model: CompiledModel, theta_true: FloatArray, seed: int = 0
     W = im.stack(*ex.trajectory.sample(t))
     n, P = im.nv, model.n_params
     tau = (W @ np.concatenate([theta_true, np.zeros(n)])).reshape(-1, n)
-    sigma = noise * np.sqrt(np.mean(tau ** 2, axis=0))
+    sigma = noise * np.sqrt(np.mean(tau**2, axis=0))
     tau = (tau + sigma * np.random.default_rng(seed + 1).standard_normal(tau.shape)).ravel()
     W_b = W[:, list(im.columns)]
     est = wls(W_b, tau, n)
@@ -69,9 +76,13 @@ def identified_theta(model: CompiledModel, theta_true: FloatArray, seed: int = 0
     return cons.theta[:P]
 
 
-def compare_starts(model: CompiledModel, theta_true: FloatArray, theta_identified: FloatArray,
-                   config: Callable[[str, FloatArray], RunConfig],
-                   laws: tuple[str, ...] = LAWS) -> list[StartComparison]:
+def compare_starts(
+    model: CompiledModel,
+    theta_true: FloatArray,
+    theta_identified: FloatArray,
+    config: Callable[[str, FloatArray], RunConfig],
+    laws: tuple[str, ...] = LAWS,
+) -> list[StartComparison]:
     """Run each law from θ0 = ``model.theta`` (URDF) and θ0 = ``theta_identified``.
 
     Args:
@@ -93,8 +104,8 @@ def compare_starts(model: CompiledModel, theta_true: FloatArray, theta_identifie
         for key, theta0 in (("urdf", model.theta), ("identified", theta_identified)):
             res = run_c(config(law, np.asarray(theta0, dtype=float)))
             e = res.error
-            rms[key] = float(np.max(np.sqrt(np.mean(e ** 2, axis=0))))
-            tail[key] = float(np.max(np.sqrt(np.mean(e[len(e) // 2:] ** 2, axis=0))))
+            rms[key] = float(np.max(np.sqrt(np.mean(e**2, axis=0))))
+            tail[key] = float(np.max(np.sqrt(np.mean(e[len(e) // 2 :] ** 2, axis=0))))
             peak[key] = float(np.abs(e).max())
             err[key] = float(np.linalg.norm(np.asarray(theta0) - theta_true))
         out.append(StartComparison(law, rms, tail, peak, err))

@@ -33,8 +33,13 @@ MIN_EIG = 1e-9
 def pseudo_inertia(theta: FloatArray) -> FloatArray:
     """(4, 4) J of one body's (10,) standard parameters."""
     m, h = theta[0], theta[1:4]
-    i_o = np.array([[theta[4], theta[5], theta[7]], [theta[5], theta[6], theta[8]],
-                    [theta[7], theta[8], theta[9]]])
+    i_o = np.array(
+        [
+            [theta[4], theta[5], theta[7]],
+            [theta[5], theta[6], theta[8]],
+            [theta[7], theta[8], theta[9]],
+        ]
+    )
     J = np.zeros((4, 4))
     J[:3, :3] = 0.5 * np.trace(i_o) * np.eye(3) - i_o
     J[:3, 3] = J[3, :3] = h
@@ -46,15 +51,22 @@ def theta_of_pseudo(J: FloatArray) -> FloatArray:
     """(10,) standard parameters of a (4, 4) pseudo-inertia."""
     S = J[:3, :3]
     i_o = np.trace(S) * np.eye(3) - S
-    return np.array([J[3, 3], *J[:3, 3], i_o[0, 0], i_o[0, 1], i_o[1, 1], i_o[0, 2], i_o[1, 2],
-                     i_o[2, 2]])
+    return np.array(
+        [J[3, 3], *J[:3, 3], i_o[0, 0], i_o[0, 1], i_o[1, 1], i_o[0, 2], i_o[1, 2], i_o[2, 2]]
+    )
 
 
 def theta_of_phi(phi: FloatArray) -> FloatArray:
     """(10,) θ of one body's log-Cholesky parameters φ = (α, d1, d2, d3, s12, s23, s13, t)."""
     a, d1, d2, d3, s12, s23, s13, t1, t2, t3 = phi
-    U = np.exp(a) * np.array([[np.exp(d1), s12, s13, t1], [0.0, np.exp(d2), s23, t2],
-                              [0.0, 0.0, np.exp(d3), t3], [0.0, 0.0, 0.0, 1.0]])
+    U = np.exp(a) * np.array(
+        [
+            [np.exp(d1), s12, s13, t1],
+            [0.0, np.exp(d2), s23, t2],
+            [0.0, 0.0, np.exp(d3), t3],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
     return theta_of_pseudo(U @ U.T)
 
 
@@ -68,8 +80,20 @@ def phi_of_theta(theta: FloatArray) -> FloatArray:
     U = P @ np.linalg.cholesky(P @ J @ P) @ P  # upper triangular, J = U Uᵀ
     a = np.log(U[3, 3])
     U = U / U[3, 3]
-    return np.array([a, np.log(U[0, 0]), np.log(U[1, 1]), np.log(U[2, 2]), U[0, 1], U[1, 2],
-                     U[0, 2], U[0, 3], U[1, 3], U[2, 3]])
+    return np.array(
+        [
+            a,
+            np.log(U[0, 0]),
+            np.log(U[1, 1]),
+            np.log(U[2, 2]),
+            U[0, 1],
+            U[1, 2],
+            U[0, 2],
+            U[0, 3],
+            U[1, 3],
+            U[2, 3],
+        ]
+    )
 
 
 def is_physical(theta: FloatArray, rtol: float = 1e-12) -> bool:
@@ -100,11 +124,15 @@ class ConsistentEstimate:
     nfev: int
 
 
-def consistent_estimate(im: IdentModel, W_b: FloatArray | None = None,
-                        tau: FloatArray | None = None, weights: FloatArray | None = None,
-                        prior: FloatArray | None = None, *,
-                        factor: tuple[FloatArray, FloatArray] | None = None
-                        ) -> ConsistentEstimate:
+def consistent_estimate(
+    im: IdentModel,
+    W_b: FloatArray | None = None,
+    tau: FloatArray | None = None,
+    weights: FloatArray | None = None,
+    prior: FloatArray | None = None,
+    *,
+    factor: tuple[FloatArray, FloatArray] | None = None,
+) -> ConsistentEstimate:
     """Fit a physically consistent θ_full to τ ≈ W_b K θ_full.
 
     Args:
@@ -135,7 +163,7 @@ def consistent_estimate(im: IdentModel, W_b: FloatArray | None = None,
     def unpack(x: FloatArray) -> FloatArray:
         theta = np.empty(P)
         for b in range(n):
-            theta[10 * b:10 * b + 10] = theta_of_phi(x[10 * b:10 * b + 10])
+            theta[10 * b : 10 * b + 10] = theta_of_phi(x[10 * b : 10 * b + 10])
         theta[ns:] = x[ns:]
         return theta
 
@@ -153,18 +181,37 @@ def consistent_estimate(im: IdentModel, W_b: FloatArray | None = None,
         dtheta[ns:, ns:] = np.eye(P - ns)
         return np.vstack([RK @ dtheta, reg[:, None] * dtheta[:ns]])
 
-    x0 = np.concatenate([*(phi_of_theta(prior[10 * b:10 * b + 10]) for b in range(n)),
-                         np.maximum(prior[ns:], 0.0)])
+    x0 = np.concatenate(
+        [
+            *(phi_of_theta(prior[10 * b : 10 * b + 10]) for b in range(n)),
+            np.maximum(prior[ns:], 0.0),
+        ]
+    )
     x0[friction] = np.maximum(x0[friction], 1e-9)
     lower = np.full(P, -np.inf)
     lower[friction] = 0.0
-    sol = scipy.optimize.least_squares(residual, x0, bounds=(lower, np.inf), method="trf",
-                                       jac=jacobian, x_scale="jac", xtol=1e-12, ftol=1e-12,
-                                       gtol=1e-12, max_nfev=500)
+    sol = scipy.optimize.least_squares(
+        residual,
+        x0,
+        bounds=(lower, np.inf),
+        method="trf",
+        jac=jacobian,
+        x_scale="jac",
+        xtol=1e-12,
+        ftol=1e-12,
+        gtol=1e-12,
+        max_nfev=500,
+    )
     theta = unpack(sol.x)
     data = R @ (im.K @ theta) - y
-    return ConsistentEstimate(theta, im.K @ theta, 0.5 * float(data @ data), bool(sol.success),
-                              str(sol.message), int(sol.nfev))
+    return ConsistentEstimate(
+        theta,
+        im.K @ theta,
+        0.5 * float(data @ data),
+        bool(sol.success),
+        str(sol.message),
+        int(sol.nfev),
+    )
 
 
 def _dtheta_dphi(phi: FloatArray, step: float = 1e-6) -> FloatArray:

@@ -64,11 +64,17 @@ def ols(W: FloatArray, tau: FloatArray, n: int) -> Estimate:
     theta, inv = _solve(W, tau)
     res = (tau - W @ theta).reshape(-1, n)
     dof = max(W.shape[0] - W.shape[1], 1)
-    sigma2 = float(np.sum(res ** 2) / dof)
+    sigma2 = float(np.sum(res**2) / dof)
     cov = sigma2 * inv
-    return Estimate("ols", theta, np.sqrt(np.diag(cov)), cov, np.sqrt(np.mean(res ** 2, 0)),
-                    np.full(n, np.sqrt(sigma2)),
-                    joint_noise(np.sum(res ** 2, 0), len(res), W.shape[1]))
+    return Estimate(
+        "ols",
+        theta,
+        np.sqrt(np.diag(cov)),
+        cov,
+        np.sqrt(np.mean(res**2, 0)),
+        np.full(n, np.sqrt(sigma2)),
+        joint_noise(np.sum(res**2, 0), len(res), W.shape[1]),
+    )
 
 
 def wls(W: FloatArray, tau: FloatArray, n: int) -> Estimate:
@@ -82,5 +88,12 @@ def wls(W: FloatArray, tau: FloatArray, n: int) -> Estimate:
     res = (tau - W @ theta).reshape(N, n)
     wres2 = np.sum((res / sigma) ** 2) / max(W.shape[0] - W.shape[1], 1)
     cov = wres2 * inv
-    return Estimate("wls", theta, np.sqrt(np.diag(cov)), cov, np.sqrt(np.mean(res ** 2, 0)),
-                    sigma, joint_noise(np.sum(res ** 2, 0), N, W.shape[1]))
+    return Estimate(
+        "wls",
+        theta,
+        np.sqrt(np.diag(cov)),
+        cov,
+        np.sqrt(np.mean(res**2, 0)),
+        sigma,
+        joint_noise(np.sum(res**2, 0), N, W.shape[1]),
+    )

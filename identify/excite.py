@@ -66,10 +66,15 @@ class Fourier:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready coefficients."""
-        return {"base_hz": self.base_hz, "harmonics": int(self.a.shape[1]),
-                "q0": self.q0.tolist(), "a": self.a.tolist(), "b": self.b.tolist(),
-                "formula": "q = q0 + sum_l a_l/(l w) sin(l w t) - b_l/(l w) cos(l w t), "
-                           "w = 2 pi base_hz"}
+        return {
+            "base_hz": self.base_hz,
+            "harmonics": int(self.a.shape[1]),
+            "q0": self.q0.tolist(),
+            "a": self.a.tolist(),
+            "b": self.b.tolist(),
+            "formula": "q = q0 + sum_l a_l/(l w) sin(l w t) - b_l/(l w) cos(l w t), "
+            "w = 2 pi base_hz",
+        }
 
 
 @dataclass(frozen=True)
@@ -83,18 +88,24 @@ class Limits:
     acc: FloatArray
     effort: FloatArray | None = None
 
-    def violation(self, q: FloatArray, dq: FloatArray, ddq: FloatArray,
-                  tau: FloatArray | None = None) -> float:
+    def violation(
+        self, q: FloatArray, dq: FloatArray, ddq: FloatArray, tau: FloatArray | None = None
+    ) -> float:
         """Largest excess over any limit (≤ 0 when all hold); τ (N, n) if given."""
-        worst = max(np.max(q - self.hi), np.max(self.lo - q),
-                    np.max(np.abs(dq) - self.vel), np.max(np.abs(ddq) - self.acc))
+        worst = max(
+            np.max(q - self.hi),
+            np.max(self.lo - q),
+            np.max(np.abs(dq) - self.vel),
+            np.max(np.abs(ddq) - self.acc),
+        )
         if tau is not None and self.effort is not None:
             worst = max(worst, np.max(np.abs(tau) - self.effort))
         return float(worst)
 
 
-def limits_of(im: IdentModel, margin: float = 0.1,
-              acceleration: float = DEFAULT_ACCELERATION) -> Limits:
+def limits_of(
+    im: IdentModel, margin: float = 0.1, acceleration: float = DEFAULT_ACCELERATION
+) -> Limits:
     """The manifest's joint limits shrunk by ``margin`` (a fraction of the range/limit)."""
     if not 0 <= margin < 0.5:
         raise OptionError("--margin", margin, "give a fraction in [0, 0.5)")
@@ -104,8 +115,13 @@ def limits_of(im: IdentModel, margin: float = 0.1,
     span = hi - lo
     vel = np.array([lim.velocity or DEFAULT_VELOCITY for lim in joints], dtype=float)
     effort = np.array([lim.effort or np.inf for lim in joints], dtype=float)
-    return Limits(lo + margin * span / 2, hi - margin * span / 2, (1 - margin) * vel,
-                  np.full(len(joints), (1 - margin) * acceleration), (1 - margin) * effort)
+    return Limits(
+        lo + margin * span / 2,
+        hi - margin * span / 2,
+        (1 - margin) * vel,
+        np.full(len(joints), (1 - margin) * acceleration),
+        (1 - margin) * effort,
+    )
 
 
 @dataclass(frozen=True)
@@ -141,7 +157,7 @@ def _basis(base_hz: float, H: int, t: FloatArray) -> Bases:
 
 
 def _split(x: FloatArray, n: int, H: int) -> tuple[FloatArray, FloatArray, FloatArray]:
-    return x[:n], x[n:n + n * H].reshape(n, H), x[n + n * H:].reshape(n, H)
+    return x[:n], x[n : n + n * H].reshape(n, H), x[n + n * H :].reshape(n, H)
 
 
 def cond_wb(im: IdentModel, traj: Fourier, t: FloatArray) -> float:
@@ -156,8 +172,14 @@ def nominal_torque(im: IdentModel, traj: Fourier, t: FloatArray) -> FloatArray:
     return (im.stack(*traj.sample(t)) @ im.theta_urdf).reshape(len(t), im.nv)
 
 
-def random_trajectory(im: IdentModel, limits: Limits, base_hz: float = 0.1,
-                      harmonics: int = 5, seed: int = 0, grid: int = 120) -> Fourier:
+def random_trajectory(
+    im: IdentModel,
+    limits: Limits,
+    base_hz: float = 0.1,
+    harmonics: int = 5,
+    seed: int = 0,
+    grid: int = 120,
+) -> Fourier:
     """A seeded random start: q0 mid-range, coefficients uniform in [-1, 1], then scaled
     about q0 until a position, velocity or acceleration limit is reached on the grid."""
     n, H = im.nv, harmonics
@@ -171,8 +193,9 @@ def random_trajectory(im: IdentModel, limits: Limits, base_hz: float = 0.1,
 class _Problem:
     """log cond(W_b) and the nominal torques on a grid, with exact gradients (AD + SVD)."""
 
-    def __init__(self, im: IdentModel, limits: Limits, base_hz: float, H: int,
-                 t: FloatArray) -> None:
+    def __init__(
+        self, im: IdentModel, limits: Limits, base_hz: float, H: int, t: FloatArray
+    ) -> None:
         from .sensitivity import Sensitivity
 
         self.im, self.limits, self.base_hz, self.H, self.t = im, limits, base_hz, H, t
@@ -186,18 +209,25 @@ class _Problem:
         q0, a, b = _split(x, self.n, self.H)
         return Fourier(self.base_hz, q0.copy(), a.copy(), b.copy())
 
-    def _chain(self, gq: FloatArray, gv: FloatArray, ga: FloatArray,
-               per_sample: bool = False) -> FloatArray:
+    def _chain(
+        self, gq: FloatArray, gv: FloatArray, ga: FloatArray, per_sample: bool = False
+    ) -> FloatArray:
         """∂/∂x from derivatives along the samples' (q, q̇, q̈): (N, n) ones of a scalar
         summed over the samples, or (N, m, n) ones of m outputs per sample (per_sample)."""
         Bq, Bv, Ba = self.bases
         spec = "kmi,kl->kmil" if per_sample else "ki,kl->il"
-        ab = (np.einsum(spec, gq, Bq) + np.einsum(spec, gv, Bv)
-              + np.einsum(spec, ga, Ba))  # (..., n, 2H)
+        ab = (
+            np.einsum(spec, gq, Bq) + np.einsum(spec, gv, Bv) + np.einsum(spec, ga, Ba)
+        )  # (..., n, 2H)
         H, lead = self.H, ab.shape[:-2]
-        return np.concatenate([gq if per_sample else gq.sum(axis=0),
-                               ab[..., :H].reshape(*lead, -1),
-                               ab[..., H:].reshape(*lead, -1)], axis=-1)
+        return np.concatenate(
+            [
+                gq if per_sample else gq.sum(axis=0),
+                ab[..., :H].reshape(*lead, -1),
+                ab[..., H:].reshape(*lead, -1),
+            ],
+            axis=-1,
+        )
 
     def log_cond(self, x: FloatArray) -> tuple[float, FloatArray]:
         """(log cond(W_b), its gradient): dσ = uᵀ dW v for the extreme singular pairs."""
@@ -209,7 +239,7 @@ class _Problem:
         for k, sign in ((0, 1.0), (-1, -1.0)):
             w = np.zeros(self.P + self.n)
             w[self.cols] = Vt[k]
-            g = self.sens.bilinear(q, dq, ddq, U[:, k].reshape(self.N, self.n), w[:self.P])
+            g = self.sens.bilinear(q, dq, ddq, U[:, k].reshape(self.N, self.n), w[: self.P])
             grad += sign * self._chain(*g) / S[k]
         return float(np.log(S[0] / S[-1])), grad
 
@@ -223,7 +253,7 @@ class _Problem:
         if effort is None:  # optimize adds the effort constraints only with effort limits
             raise ValueError("the limits have no effort limits")
         n, has = self.n, np.isfinite(effort)
-        gq, gv, ga = (J[:, has, k * n:(k + 1) * n] for k in range(3))
+        gq, gv, ga = (J[:, has, k * n : (k + 1) * n] for k in range(3))
         D = self._chain(gq, gv, ga, per_sample=True)
         eff = effort[None, has]
         slack = np.concatenate([(eff - tau[:, has]).ravel(), (eff + tau[:, has]).ravel()])
@@ -231,9 +261,17 @@ class _Problem:
         return slack, np.vstack([-D, D])
 
 
-def optimize(im: IdentModel, limits: Limits, base_hz: float = 0.1, harmonics: int = 5,
-             seed: int = 0, grid: int = 120, sample_t: FloatArray | None = None,
-             maxiter: int = 100, starts: int = 1) -> Excitation:
+def optimize(
+    im: IdentModel,
+    limits: Limits,
+    base_hz: float = 0.1,
+    harmonics: int = 5,
+    seed: int = 0,
+    grid: int = 120,
+    sample_t: FloatArray | None = None,
+    maxiter: int = 100,
+    starts: int = 1,
+) -> Excitation:
     """Minimize log cond(W_b) over one period subject to ``limits`` on a grid.
 
     SLSQP with the exact gradient of log cond (σ's derivative uᵀ dW v, dW by AD of the
@@ -253,8 +291,11 @@ def optimize(im: IdentModel, limits: Limits, base_hz: float = 0.1, harmonics: in
         starts: random starts.
     """
     if base_hz <= 0 or harmonics < 1 or grid < 2 * harmonics + 2:
-        raise OptionError("--harmonics", harmonics, "give base_hz > 0, harmonics >= 1 and a "
-                          "grid of more than 2 harmonics + 1 points")
+        raise OptionError(
+            "--harmonics",
+            harmonics,
+            "give base_hz > 0, harmonics >= 1 and a grid of more than 2 harmonics + 1 points",
+        )
     if starts < 1:
         raise OptionError("--starts", starts, "give at least 1 start")
     n, H = im.nv, harmonics
@@ -264,16 +305,22 @@ def optimize(im: IdentModel, limits: Limits, base_hz: float = 0.1, harmonics: in
     # Any: scipy-stubs type a constraint's "fun" as scalar-valued; SLSQP takes vectors
     cons: list[Any] = [{"type": "ineq", "fun": lambda x: ub - A @ x, "jac": lambda x: -A}]
     if limits.effort is not None and np.any(np.isfinite(limits.effort)):
-        cons.append({"type": "ineq", "fun": lambda x: prob.effort(x)[0],
-                     "jac": lambda x: prob.effort(x)[1]})
+        cons.append(
+            {"type": "ineq", "fun": lambda x: prob.effort(x)[0], "jac": lambda x: prob.effort(x)[1]}
+        )
     times = t if sample_t is None else np.asarray(sample_t, dtype=float)
     runs = []
     for k in range(starts):
         start = random_trajectory(im, limits, base_hz, harmonics, seed + k, grid)
         x0 = np.concatenate([start.q0, start.a.ravel(), start.b.ravel()])
-        sol = scipy.optimize.minimize(prob.log_cond, x0, jac=True, method="SLSQP",
-                                      constraints=cons,
-                                      options={"maxiter": maxiter, "ftol": 1e-9})
+        sol = scipy.optimize.minimize(
+            prob.log_cond,
+            x0,
+            jac=True,
+            method="SLSQP",
+            constraints=cons,
+            options={"maxiter": maxiter, "ftol": 1e-9},
+        )
         best = sol.x if sol.fun <= prob.log_cond(x0)[0] else x0
         best = _within(im, best, n, H, limits, base_hz, times)
         result = prob.traj(best)
@@ -282,12 +329,21 @@ def optimize(im: IdentModel, limits: Limits, base_hz: float = 0.1, harmonics: in
         runs.append((cond_wb(im, result, t), cond_wb(im, start, t), result, sol, excess))
     # the best conditioned run among those within every limit (else the least violating)
     cond, cond0, result, sol, excess = min(runs, key=lambda r: (max(r[4], 0.0), r[0]))
-    return Excitation(result, cond, cond0, excess, bool(sol.success), str(sol.message),
-                      tuple(r[1] for r in runs), tuple(r[0] for r in runs))
+    return Excitation(
+        result,
+        cond,
+        cond0,
+        excess,
+        bool(sol.success),
+        str(sol.message),
+        tuple(r[1] for r in runs),
+        tuple(r[0] for r in runs),
+    )
 
 
-def _within(im: IdentModel, x: FloatArray, n: int, H: int, limits: Limits, base_hz: float,
-            times: FloatArray) -> FloatArray:
+def _within(
+    im: IdentModel, x: FloatArray, n: int, H: int, limits: Limits, base_hz: float, times: FloatArray
+) -> FloatArray:
     """x shrunk about q0 until every sampled time respects the kinematic limits (exactly,
     they are linear) and the nominal torques' effort limits (by steps of 2 %)."""
     x = _shrunk(x, n, H, limits, _basis(base_hz, H, times), x[:n])
@@ -308,30 +364,38 @@ def _constraints(n: int, H: int, bases: Bases, limits: Limits) -> tuple[FloatArr
     N = Bq.shape[0]
     rows, ub = [], []
     for j in range(n):
-        for B, offset, top, bottom in ((Bq, True, limits.hi[j], -limits.lo[j]),
-                                       (Bv, False, limits.vel[j], limits.vel[j]),
-                                       (Ba, False, limits.acc[j], limits.acc[j])):
+        for B, offset, top, bottom in (
+            (Bq, True, limits.hi[j], -limits.lo[j]),
+            (Bv, False, limits.vel[j], limits.vel[j]),
+            (Ba, False, limits.acc[j], limits.acc[j]),
+        ):
             M = np.zeros((N, n + 2 * n * H))
             if offset:
                 M[:, j] = 1.0
-            M[:, n + j * H:n + (j + 1) * H] = B[:, :H]
-            M[:, n + n * H + j * H:n + n * H + (j + 1) * H] = B[:, H:]
+            M[:, n + j * H : n + (j + 1) * H] = B[:, :H]
+            M[:, n + n * H + j * H : n + n * H + (j + 1) * H] = B[:, H:]
             rows += [M, -M]
             ub += [np.full(N, top), np.full(N, bottom)]
     return np.vstack(rows), np.concatenate(ub)
 
 
-def _shrunk(x: FloatArray, n: int, H: int, limits: Limits, bases: Bases,
-            q0: FloatArray) -> FloatArray:
+def _shrunk(
+    x: FloatArray, n: int, H: int, limits: Limits, bases: Bases, q0: FloatArray
+) -> FloatArray:
     """x with its oscillation scaled about ``q0`` so that every limit holds on the bases."""
     Bq, Bv, Ba = bases
     _, a, b = _split(x, n, H)
     ab = np.hstack([a, b])  # (n, 2H)
     oq, ov, oa = ab @ Bq.T, ab @ Bv.T, ab @ Ba.T  # (n, N)
     tiny = 1e-300
-    room = np.minimum((limits.hi - q0)[:, None] / np.maximum(oq, tiny),
-                      (q0 - limits.lo)[:, None] / np.maximum(-oq, tiny))
-    ratio = min(1.0, float(np.min(room)),
-                float(np.min(limits.vel[:, None] / np.maximum(np.abs(ov), tiny))),
-                float(np.min(limits.acc[:, None] / np.maximum(np.abs(oa), tiny))))
+    room = np.minimum(
+        (limits.hi - q0)[:, None] / np.maximum(oq, tiny),
+        (q0 - limits.lo)[:, None] / np.maximum(-oq, tiny),
+    )
+    ratio = min(
+        1.0,
+        float(np.min(room)),
+        float(np.min(limits.vel[:, None] / np.maximum(np.abs(ov), tiny))),
+        float(np.min(limits.acc[:, None] / np.maximum(np.abs(oa), tiny))),
+    )
     return np.concatenate([q0, (1 - 1e-9) * ratio * x[n:]])

@@ -21,20 +21,25 @@ DEFAULT_CUTOFF_HZ = 10.0
 DEFAULT_ORDER = 4
 
 
-def lowpass(t: FloatArray, x: FloatArray, cutoff_hz: float = DEFAULT_CUTOFF_HZ,
-            order: int = DEFAULT_ORDER) -> FloatArray:
+def lowpass(
+    t: FloatArray, x: FloatArray, cutoff_hz: float = DEFAULT_CUTOFF_HZ, order: int = DEFAULT_ORDER
+) -> FloatArray:
     """Zero-phase Butterworth low-pass of (N, k) samples ``x`` at uniform times ``t`` (s)."""
     dt = _step(t)
     nyquist = 0.5 / dt
     if not 0 < cutoff_hz < nyquist:
-        raise OptionError("--cutoff", cutoff_hz, f"give a cutoff in (0, {nyquist:g}) Hz, "
-                          "below the log's Nyquist frequency")
+        raise OptionError(
+            "--cutoff",
+            cutoff_hz,
+            f"give a cutoff in (0, {nyquist:g}) Hz, below the log's Nyquist frequency",
+        )
     sos = scipy.signal.butter(order, cutoff_hz, fs=1.0 / dt, output="sos")
     return scipy.signal.sosfiltfilt(sos, x, axis=0)
 
 
-def derivatives(t: FloatArray, q: FloatArray, cutoff_hz: float = DEFAULT_CUTOFF_HZ,
-                order: int = DEFAULT_ORDER) -> tuple[FloatArray, FloatArray, FloatArray]:
+def derivatives(
+    t: FloatArray, q: FloatArray, cutoff_hz: float = DEFAULT_CUTOFF_HZ, order: int = DEFAULT_ORDER
+) -> tuple[FloatArray, FloatArray, FloatArray]:
     """(filtered q, q̇, q̈), each (N, n), from (N, n) positions at uniform times (s)."""
     qf = lowpass(t, q, cutoff_hz, order)
     dt = _step(t)

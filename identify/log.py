@@ -99,8 +99,9 @@ class Samples:
     trimmed: int
 
 
-def read_log(path: str | Path, joint_names: list[str] | tuple[str, ...],
-             torques: bool = True) -> MotionLog:
+def read_log(
+    path: str | Path, joint_names: list[str] | tuple[str, ...], torques: bool = True
+) -> MotionLog:
     """Read a CSV or ``.npz`` log of the joints ``joint_names`` (the model's order).
 
     ``torques=False`` reads a trajectory without τ (``armdyn excite``'s trajectory.csv);
@@ -118,8 +119,11 @@ def read_log(path: str | Path, joint_names: list[str] | tuple[str, ...],
     arrays = reader(path, joint_names, ("q", "tau") if torques else ("q",))
     if ("dq" in arrays) != ("ddq" in arrays):
         have, lack = ("dq", "ddq") if "dq" in arrays else ("ddq", "dq")
-        raise LogError(path, f"has {have} but no {lack}", f"give both {have} and {lack} or "
-                       "neither (then both are estimated by filtering)")
+        raise LogError(
+            path,
+            f"has {have} but no {lack}",
+            f"give both {have} and {lack} or neither (then both are estimated by filtering)",
+        )
     t = arrays["t"]
     lines = arrays.get("lines")
     if len(t) < 2:
@@ -127,15 +131,22 @@ def read_log(path: str | Path, joint_names: list[str] | tuple[str, ...],
     step = np.diff(t)
     if not np.all(step > 0):
         k = int(np.argmax(~(step > 0))) + 1
-        raise LogError(path, f"column 't', {where(lines, k)}: time does not increase "
-                       f"({_num(t[k - 1])} then {_num(t[k])})", "sort the log by time and "
-                       "drop repeated samples")
-    return MotionLog(str(path), t, arrays["q"], arrays.get("tau"), arrays.get("dq"),
-                     arrays.get("ddq"), lines)
+        raise LogError(
+            path,
+            f"column 't', {where(lines, k)}: time does not increase "
+            f"({_num(t[k - 1])} then {_num(t[k])})",
+            "sort the log by time and drop repeated samples",
+        )
+    return MotionLog(
+        str(path), t, arrays["q"], arrays.get("tau"), arrays.get("dq"), arrays.get("ddq"), lines
+    )
 
 
-def samples(log: MotionLog, cutoff_hz: float = filtering.DEFAULT_CUTOFF_HZ,
-            order: int = filtering.DEFAULT_ORDER) -> Samples:
+def samples(
+    log: MotionLog,
+    cutoff_hz: float = filtering.DEFAULT_CUTOFF_HZ,
+    order: int = filtering.DEFAULT_ORDER,
+) -> Samples:
     """The log's samples for identification; q̇, q̈ estimated if the log has none.
 
     Raises:
@@ -143,23 +154,33 @@ def samples(log: MotionLog, cutoff_hz: float = filtering.DEFAULT_CUTOFF_HZ,
             below the Nyquist frequency, or too few samples remain after trimming.
     """
     if log.tau is None:
-        raise LogError(log.path, "has no tau_ columns", "add the measured torques "
-                       "tau_<joint> of every joint")
+        raise LogError(
+            log.path, "has no tau_ columns", "add the measured torques tau_<joint> of every joint"
+        )
     if log.dq is not None and log.ddq is not None:
         return Samples(log.t, log.q, log.dq, log.ddq, log.tau, False, None, 0)
     dt = np.diff(log.t)
     step = float(np.median(dt))
     if np.max(np.abs(dt - step)) > 1e-6 * step + 1e-12:
-        raise LogError(log.path, "column 't': the steps are not uniform, so q̇ and q̈ cannot "
-                       "be estimated by filtering", "resample the log to a uniform rate or "
-                       "log dq_ and ddq_ columns")
+        raise LogError(
+            log.path,
+            "column 't': the steps are not uniform, so q̇ and q̈ cannot be estimated by filtering",
+            "resample the log to a uniform rate or log dq_ and ddq_ columns",
+        )
     if not 0 < cutoff_hz < 0.5 / step:
-        raise LogError(log.path, f"the cutoff {cutoff_hz:g} Hz is not below the log's "
-                       f"Nyquist frequency {0.5 / step:g} Hz", "give a lower --cutoff")
+        raise LogError(
+            log.path,
+            f"the cutoff {cutoff_hz:g} Hz is not below the log's "
+            f"Nyquist frequency {0.5 / step:g} Hz",
+            "give a lower --cutoff",
+        )
     trim = math.ceil(TRIM_CYCLES / (step * cutoff_hz))
     if len(log.t) <= 2 * trim + 2 * order + 1:
-        raise LogError(log.path, f"has {len(log.t)} samples; filtering drops {trim} at each "
-                       "end", "log a longer motion or raise --cutoff")
+        raise LogError(
+            log.path,
+            f"has {len(log.t)} samples; filtering drops {trim} at each end",
+            "log a longer motion or raise --cutoff",
+        )
     q, dq, ddq = filtering.derivatives(log.t, log.q, cutoff_hz, order)
     tau = filtering.lowpass(log.t, log.tau, cutoff_hz, order)
     keep = slice(trim, len(log.t) - trim)
@@ -176,8 +197,10 @@ def csv_text(joint_names: Sequence[str], t: FloatArray, **signals: FloatArray) -
     """
     kinds = [k for k in KINDS if k in signals]
     header = ["t", *(f"{k}_{j}" for k in kinds for j in joint_names)]
-    cols = [np.asarray(t, dtype=float)[:, None], *(np.asarray(signals[k], dtype=float)
-                                                   for k in kinds)]
+    cols = [
+        np.asarray(t, dtype=float)[:, None],
+        *(np.asarray(signals[k], dtype=float) for k in kinds),
+    ]
     table = np.hstack(cols)
     lines = [",".join(header)] + [",".join(repr(float(x)) for x in row) for row in table]
     return "\n".join(lines) + "\n"
@@ -186,8 +209,9 @@ def csv_text(joint_names: Sequence[str], t: FloatArray, **signals: FloatArray) -
 _SEPARATORS = (",", ";", "\t")
 
 
-def _read_csv(path: Path, joint_names: Sequence[str],
-              required: tuple[str, ...]) -> dict[str, NDArray[Any]]:
+def _read_csv(
+    path: Path, joint_names: Sequence[str], required: tuple[str, ...]
+) -> dict[str, NDArray[Any]]:
     try:
         with path.open(newline="", encoding="utf-8") as fh:
             first = fh.readline()
@@ -200,8 +224,9 @@ def _read_csv(path: Path, joint_names: Sequence[str],
                 rows.append(row)
                 lines.append(reader.line_num)
     except (OSError, UnicodeDecodeError, csv.Error) as err:
-        raise LogError(path, f"cannot be read as CSV ({err})", "give a UTF-8 CSV file with "
-                       "a header row") from err
+        raise LogError(
+            path, f"cannot be read as CSV ({err})", "give a UTF-8 CSV file with a header row"
+        ) from err
     if not rows:
         raise LogError(path, "is empty", "write a header row t,q_<joint>,...,tau_<joint>,...")
     header = [h.strip() for h in rows[0]]
@@ -209,21 +234,30 @@ def _read_csv(path: Path, joint_names: Sequence[str],
     wanted = ["t", *(f"{k}_{j}" for k in required for j in joint_names)]
     missing = [c for c in wanted if c not in index]
     if missing and len(header) == 1:
-        raise LogError(path, f"line 1: the header {_shown(header[0])} is one column",
-                       "separate the columns by commas, semicolons or tabs (t,q_<joint>,...,"
-                       "tau_<joint>,...)")
+        raise LogError(
+            path,
+            f"line 1: the header {_shown(header[0])} is one column",
+            "separate the columns by commas, semicolons or tabs (t,q_<joint>,...,tau_<joint>,...)",
+        )
     if missing:
-        raise LogError(path, f"has no column {missing[0]!r}" + (
-            f" (and {len(missing) - 1} more missing)" if len(missing) > 1 else ""),
+        raise LogError(
+            path,
+            f"has no column {missing[0]!r}"
+            + (f" (and {len(missing) - 1} more missing)" if len(missing) > 1 else ""),
             f"name the columns t, q_<joint>, tau_<joint> after the model's joints "
-            f"({', '.join(joint_names)})")
-    optional = [k for k in KINDS if k not in required
-                and any(f"{k}_{j}" in index for j in joint_names)]
+            f"({', '.join(joint_names)})",
+        )
+    optional = [
+        k for k in KINDS if k not in required and any(f"{k}_{j}" in index for j in joint_names)
+    ]
     for k in optional:
         absent = [f"{k}_{j}" for j in joint_names if f"{k}_{j}" not in index]
         if absent:
-            raise LogError(path, f"has some {k}_ columns but not {absent[0]!r}",
-                           f"give {k}_<joint> for every joint or for none")
+            raise LogError(
+                path,
+                f"has some {k}_ columns but not {absent[0]!r}",
+                f"give {k}_<joint> for every joint or for none",
+            )
     keep = [r for r in range(1, len(rows)) if any(cell.strip() for cell in rows[r])]
     body = [rows[r] for r in keep]
     out: dict[str, NDArray[Any]] = {"lines": np.array([lines[r] for r in keep], dtype=int)}
@@ -238,10 +272,14 @@ def _read_csv(path: Path, joint_names: Sequence[str],
                 values[r] = np.nan
             if not np.isfinite(values[r]):
                 comma = sep != "," and "," in cell and _is_number(cell.replace(",", "."))
-                raise LogError(path, f"column {name!r}, {where(out['lines'], r)}: "
-                               f"{_shown(cell)} is not a finite number",
-                               "write numbers with a decimal point (0.5, not 0,5)" if comma
-                               else "fix or drop that sample")
+                raise LogError(
+                    path,
+                    f"column {name!r}, {where(out['lines'], r)}: "
+                    f"{_shown(cell)} is not a finite number",
+                    "write numbers with a decimal point (0.5, not 0,5)"
+                    if comma
+                    else "fix or drop that sample",
+                )
         out[name] = values
     result = {"t": out["t"], "lines": out["lines"]}
     for k in (*required, *optional):
@@ -261,22 +299,30 @@ def _is_number(text: str) -> bool:
     return True
 
 
-def _read_npz(path: Path, joint_names: Sequence[str],
-              required: tuple[str, ...]) -> dict[str, NDArray[Any]]:
+def _read_npz(
+    path: Path, joint_names: Sequence[str], required: tuple[str, ...]
+) -> dict[str, NDArray[Any]]:
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: np.asarray(data[k]) for k in data.files}
     except (OSError, ValueError, EOFError) as err:
-        raise LogError(path, f"cannot be read as .npz ({err})", "save it with numpy.savez "
-                       "(arrays t, q, tau)") from err
+        raise LogError(
+            path, f"cannot be read as .npz ({err})", "save it with numpy.savez (arrays t, q, tau)"
+        ) from err
     n = len(joint_names)
     for k in ("t", *required):
         if k not in arrays:
-            raise LogError(path, f"has no array {k!r}", "save arrays t (N,), q and tau (N, n) "
-                           "and optionally dq, ddq")
+            raise LogError(
+                path,
+                f"has no array {k!r}",
+                "save arrays t (N,), q and tau (N, n) and optionally dq, ddq",
+            )
     if "joint_names" in arrays and [str(x) for x in arrays["joint_names"]] != list(joint_names):
-        raise LogError(path, f"array 'joint_names' is {list(map(str, arrays['joint_names']))}",
-                       f"give the model's joints in its order ({', '.join(joint_names)})")
+        raise LogError(
+            path,
+            f"array 'joint_names' is {list(map(str, arrays['joint_names']))}",
+            f"give the model's joints in its order ({', '.join(joint_names)})",
+        )
     N = arrays["t"].shape[0] if arrays["t"].ndim == 1 else -1
     if N < 0:
         raise LogError(path, f"array 't' has shape {arrays['t'].shape}", "give t as (N,)")
@@ -287,14 +333,15 @@ def _read_npz(path: Path, joint_names: Sequence[str],
         a = arrays[k]
         shape = (N,) if k == "t" else (N, n)
         if a.shape != shape or not np.issubdtype(a.dtype, np.number):
-            raise LogError(path, f"array {k!r} has shape {a.shape} ({a.dtype})",
-                           f"give {k} as numbers of shape {shape} (N samples, the model's "
-                           f"{n} joints)")
+            raise LogError(
+                path,
+                f"array {k!r} has shape {a.shape} ({a.dtype})",
+                f"give {k} as numbers of shape {shape} (N samples, the model's {n} joints)",
+            )
         a = a.astype(float)
         bad = np.argwhere(~np.isfinite(a))
         if bad.size:
             where = ", ".join(str(int(i)) for i in bad[0])
-            raise LogError(path, f"array {k!r}[{where}] is not finite", "fix or drop that "
-                           "sample")
+            raise LogError(path, f"array {k!r}[{where}] is not finite", "fix or drop that sample")
         out[k] = a
     return out

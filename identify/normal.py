@@ -34,8 +34,14 @@ class NormalEquations:
     N: int
 
 
-def normal_equations(im: IdentModel, q: FloatArray, dq: FloatArray, ddq: FloatArray,
-                     tau: FloatArray, chunk: int = CHUNK) -> NormalEquations:
+def normal_equations(
+    im: IdentModel,
+    q: FloatArray,
+    dq: FloatArray,
+    ddq: FloatArray,
+    tau: FloatArray,
+    chunk: int = CHUNK,
+) -> NormalEquations:
     """Accumulate W_jᵀ W_j, W_jᵀ τ_j and τ_jᵀ τ_j over (N, n) samples in chunks."""
     n, N, r = im.nv, len(q), len(im.columns)
     p = im.model.n_params
@@ -46,7 +52,7 @@ def normal_equations(im: IdentModel, q: FloatArray, dq: FloatArray, ddq: FloatAr
     nz = _row_structure(im, cols)
     for s in range(0, N, chunk):
         e = min(N, s + chunk)
-        Y = im.model.regressor_batch(q[s:e], dq[s:e], dq[s:e], ddq[s:e], out=buf[:e - s])
+        Y = im.model.regressor_batch(q[s:e], dq[s:e], dq[s:e], ddq[s:e], out=buf[: e - s])
         full = np.concatenate([Y, np.broadcast_to(eye, (e - s, n, n))], axis=2)
         for j in range(n):
             Z = np.ascontiguousarray(full[:, j, cols[nz[j]]])  # joint j's structural nonzeros
@@ -97,8 +103,15 @@ def ols_normal(ne: NormalEquations) -> Estimate:
     rss = np.maximum(_rss(ne, theta), 0.0)
     sigma2 = float(np.sum(rss) / max(N * n - r, 1))
     cov = sigma2 * inv
-    return Estimate("ols", theta, np.sqrt(np.diag(cov)), cov, np.sqrt(rss / N),
-                    np.full(n, np.sqrt(sigma2)), joint_noise(rss, N, r))
+    return Estimate(
+        "ols",
+        theta,
+        np.sqrt(np.diag(cov)),
+        cov,
+        np.sqrt(rss / N),
+        np.full(n, np.sqrt(sigma2)),
+        joint_noise(rss, N, r),
+    )
 
 
 def wls_normal(ne: NormalEquations) -> Estimate:
@@ -107,12 +120,13 @@ def wls_normal(ne: NormalEquations) -> Estimate:
     theta, _ = _solve(ne.G.sum(0), ne.b.sum(0))
     sigma = joint_noise(_rss(ne, theta), N, r)
     sigma = np.where(sigma > 0, sigma, max(float(sigma.max()), 1e-300))
-    w2 = 1.0 / sigma ** 2
+    w2 = 1.0 / sigma**2
     theta, inv = _solve(np.einsum("j,jrs->rs", w2, ne.G), w2 @ ne.b)
     rss = np.maximum(_rss(ne, theta), 0.0)
     cov = float(np.sum(rss * w2) / max(N * n - r, 1)) * inv
-    return Estimate("wls", theta, np.sqrt(np.diag(cov)), cov, np.sqrt(rss / N), sigma,
-                    joint_noise(rss, N, r))
+    return Estimate(
+        "wls", theta, np.sqrt(np.diag(cov)), cov, np.sqrt(rss / N), sigma, joint_noise(rss, N, r)
+    )
 
 
 def weighted_factor(ne: NormalEquations, weights: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -123,15 +137,21 @@ def weighted_factor(ne: NormalEquations, weights: FloatArray) -> tuple[FloatArra
     return R, scipy.linalg.solve_triangular(R, w2 @ ne.b, trans="T")
 
 
-def predict(im: IdentModel, q: FloatArray, dq: FloatArray, ddq: FloatArray,
-            theta_full: FloatArray, chunk: int = CHUNK) -> FloatArray:
+def predict(
+    im: IdentModel,
+    q: FloatArray,
+    dq: FloatArray,
+    ddq: FloatArray,
+    theta_full: FloatArray,
+    chunk: int = CHUNK,
+) -> FloatArray:
     """(N, n) torques W_full θ_full, assembled chunk by chunk (W is never held whole)."""
     n, N, p = im.nv, len(q), im.model.n_params
     out = np.empty((N, n))
     buf = np.empty((min(chunk, N), n, p))
     for s in range(0, N, chunk):
         e = min(N, s + chunk)
-        Y = im.model.regressor_batch(q[s:e], dq[s:e], dq[s:e], ddq[s:e], out=buf[:e - s])
+        Y = im.model.regressor_batch(q[s:e], dq[s:e], dq[s:e], ddq[s:e], out=buf[: e - s])
         out[s:e] = Y @ theta_full[:p] + theta_full[p:]
     return out
 

@@ -21,9 +21,11 @@ from ..derive.params import base_parameters
 from .errors import ModelError
 from .estimate import Estimate
 
-COND_DEFINITION = ("cond(W_b) = sigma_max / sigma_min of the base regressor stacked over the "
-                   "samples: rows unweighted, columns unscaled, friction and offset columns "
-                   "included")
+COND_DEFINITION = (
+    "cond(W_b) = sigma_max / sigma_min of the base regressor stacked over the "
+    "samples: rows unweighted, columns unscaled, friction and offset columns "
+    "included"
+)
 """The one condition number that ``armdyn excite`` and ``armdyn identify`` report."""
 
 
@@ -68,8 +70,9 @@ class IdentModel:
         return self.stack(q, dq, ddq)[:, list(self.columns)]
 
 
-def armature_estimates(im: IdentModel, est: Estimate,
-                       theta_full: FloatArray) -> dict[str, dict[str, Any]]:
+def armature_estimates(
+    im: IdentModel, est: Estimate, theta_full: FloatArray
+) -> dict[str, dict[str, Any]]:
     """Each joint's armature I_a (kg m² or kg) from a base-parameter estimate, if separable.
 
     I_a,j is separable when one base parameter is I_a,j alone (a row of K equal to the unit
@@ -90,12 +93,16 @@ def armature_estimates(im: IdentModel, est: Estimate,
             continue
         col = im.names.index(name)
         rows = np.flatnonzero(im.K[:, col])
-        alone = (len(rows) == 1 and np.count_nonzero(im.K[rows[0]]) == 1
-                 and im.K[rows[0], col] == 1.0)
-        out[joint] = {"separable": bool(alone), "base": [im.base_names[r] for r in rows],
-                      "value": float(est.theta[rows[0]]) if alone else None,
-                      "std": float(est.std[rows[0]]) if alone else None,
-                      "consistent": float(theta_full[col])}
+        alone = (
+            len(rows) == 1 and np.count_nonzero(im.K[rows[0]]) == 1 and im.K[rows[0], col] == 1.0
+        )
+        out[joint] = {
+            "separable": bool(alone),
+            "base": [im.base_names[r] for r in rows],
+            "value": float(est.theta[rows[0]]) if alone else None,
+            "std": float(est.std[rows[0]]) if alone else None,
+            "consistent": float(theta_full[col]),
+        }
     return out
 
 
@@ -107,16 +114,25 @@ def ident_model(model: CompiledModel, seed: int = 0) -> IdentModel:
     """
     n = model.nv
     if model.manifest.params != "standard":
-        raise ModelError(model.folder, f"has {model.manifest.params} parameters; the "
-                         "physically consistent estimate needs the standard ones",
-                         "derive the URDF with --params standard (friction as wanted)")
+        raise ModelError(
+            model.folder,
+            f"has {model.manifest.params} parameters; the "
+            "physically consistent estimate needs the standard ones",
+            "derive the URDF with --params standard (friction as wanted)",
+        )
     names = (*model.param_names, *(f"{j}.offset" for j in model.joint_names))
     theta = np.concatenate([model.theta, np.zeros(n)])
     lo, hi = np.array([lim.range for lim in model.manifest.limits]).T
     lo, hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)  # one turn suffices to sample
     base = base_parameters(_FullRegressor(model), n, list(names), (lo, hi), seed=seed)
-    return IdentModel(model=model, names=names, theta_urdf=theta, columns=base.columns,
-                      K=base.K, base_names=base.names)
+    return IdentModel(
+        model=model,
+        names=names,
+        theta_urdf=theta,
+        columns=base.columns,
+        K=base.K,
+        base_names=base.names,
+    )
 
 
 class _FullRegressor:
@@ -128,9 +144,11 @@ class _FullRegressor:
     def map(self, N: int) -> Callable[..., FloatArray]:
         n = self.model.nv
 
-        def call(q: FloatArray, dq: FloatArray, v: FloatArray,
-                 a: FloatArray) -> FloatArray:  # (n, N) inputs; (n, P N) blocks side by side
+        def call(
+            q: FloatArray, dq: FloatArray, v: FloatArray, a: FloatArray
+        ) -> FloatArray:  # (n, N) inputs; (n, P N) blocks side by side
             Y = self.model.regressor_batch(q.T, dq.T, v.T, a.T)
             full = np.concatenate([Y, np.broadcast_to(np.eye(n), (N, n, n))], axis=2)
             return np.hstack(list(full))
+
         return call

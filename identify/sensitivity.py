@@ -46,16 +46,17 @@ class Sensitivity:
             self._maps[key] = f.map(N)
         return self._maps[key]
 
-    def bilinear(self, q: FloatArray, dq: FloatArray, ddq: FloatArray, u: FloatArray,
-                 w: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def bilinear(
+        self, q: FloatArray, dq: FloatArray, ddq: FloatArray, u: FloatArray, w: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(∂/∂q, ∂/∂q̇, ∂/∂q̈), each (N, n), of Σ_k u_kᵀ Y_k w; u (N, n), w (P,)."""
         N, n = q.shape
-        g = np.asarray(self._mapped("bilinear", N)(q.T, dq.T, ddq.T, u.T,
-                                                   np.repeat(w[:, None], N, axis=1)))
-        return g[:n].T, g[n:2 * n].T, g[2 * n:].T
+        g = np.asarray(
+            self._mapped("bilinear", N)(q.T, dq.T, ddq.T, u.T, np.repeat(w[:, None], N, axis=1))
+        )
+        return g[:n].T, g[n : 2 * n].T, g[2 * n :].T
 
-    def torque_jacobian(self, q: FloatArray, dq: FloatArray,
-                        ddq: FloatArray) -> FloatArray:
+    def torque_jacobian(self, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray:
         """(N, n, 3 n) ∂τ_k/∂(q_k, q̇_k, q̈_k) at the model's θ."""
         N, n = q.shape
         J = np.asarray(self._mapped("torque", N)(q.T, dq.T, ddq.T))  # (n, 3 n N)

@@ -19,8 +19,9 @@ DEFAULT_FRICTION = ("viscous", "coulomb")
 """Friction columns a URDF model is derived with."""
 
 
-def load_model(model: str | Path, friction: tuple[str, ...] = DEFAULT_FRICTION,
-               inertia: str = "strict") -> CompiledModel:
+def load_model(
+    model: str | Path, friction: tuple[str, ...] = DEFAULT_FRICTION, inertia: str = "strict"
+) -> CompiledModel:
     """Load ``model``: a URDF (derived into the cache), a generated folder or a packaged robot.
 
     Args:
@@ -38,12 +39,20 @@ def load_model(model: str | Path, friction: tuple[str, ...] = DEFAULT_FRICTION,
     if path.is_dir():
         compiled = load(path)
         if compiled.root != "fixed":
-            raise ModelError(path, "has a free-flyer base", "identification handles "
-                             "fixed-base arms for now: derive it without --root")
+            raise ModelError(
+                path,
+                "has a free-flyer base",
+                "identification handles fixed-base arms for now: derive it without --root",
+            )
         if compiled.manifest.mimic is not None:
-            raise ModelError(path, "couples mimic joints (--mimic couple)", "identification "
-                             "maps one body per joint for now: derive it without --mimic")
+            raise ModelError(
+                path,
+                "couples mimic joints (--mimic couple)",
+                "identification maps one body per joint for now: derive it without --mimic",
+            )
         return compiled
-    options = DeriveOptions(friction=check_friction(friction, "--friction"),
-                            inertia=check_inertia(inertia, "--inertia-check"))
+    options = DeriveOptions(
+        friction=check_friction(friction, "--friction"),
+        inertia=check_inertia(inertia, "--inertia-check"),
+    )
     return load(derive_in_cache(path, options))

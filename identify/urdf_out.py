@@ -25,8 +25,13 @@ def body_of(theta: FloatArray) -> tuple[float, FloatArray, FloatArray]:
     """(mass kg, COM (3,) m, inertia about the COM (3, 3) kg m²) of one body's (10,) θ."""
     m = float(theta[0])
     c = np.asarray(theta[1:4]) / m
-    i_o = np.array([[theta[4], theta[5], theta[7]], [theta[5], theta[6], theta[8]],
-                    [theta[7], theta[8], theta[9]]])
+    i_o = np.array(
+        [
+            [theta[4], theta[5], theta[7]],
+            [theta[5], theta[6], theta[8]],
+            [theta[7], theta[8], theta[9]],
+        ]
+    )
     return m, c, i_o - m * (c @ c * np.eye(3) - np.outer(c, c))
 
 
@@ -39,20 +44,25 @@ def identified_urdf(im: IdentModel, theta: FloatArray) -> bytes:
     links = {link.get("name"): link for link in root.findall("link")}
     for name, link in links.items():  # fixed descendants of a body: merged into it
         node = name
-        while node not in bodies and node in parent_joint \
-                and parent_joint[node].get("type") == "fixed":
+        while (
+            node not in bodies
+            and node in parent_joint
+            and parent_joint[node].get("type") == "fixed"
+        ):
             node = _link(parent_joint[node], "parent")
         if node in bodies and node != name:
             for el in link.findall("inertial"):
                 link.remove(el)
     for b, j in enumerate(joints):
-        _set_inertial(links[j.link], theta[10 * b:10 * b + 10])
+        _set_inertial(links[j.link], theta[10 * b : 10 * b + 10])
     names = list(im.names)
     by_joint = {el.get("name"): el for el in root.findall("joint")}
     for j in joints:
-        values = {attr: theta[names.index(f"{j.name}.{p}")]
-                  for attr, p in (("damping", "fv"), ("friction", "fc"))
-                  if f"{j.name}.{p}" in names}
+        values = {
+            attr: theta[names.index(f"{j.name}.{p}")]
+            for attr, p in (("damping", "fv"), ("friction", "fc"))
+            if f"{j.name}.{p}" in names
+        }
         if values:
             el = by_joint[j.name]
             dyn = el.find("dynamics")
@@ -62,9 +72,12 @@ def identified_urdf(im: IdentModel, theta: FloatArray) -> bytes:
                 dyn.set(attr, repr(float(value)))
         if f"{j.name}.Ia" in names:  # URDF has no armature element: a comment says it
             value = theta[names.index(f"{j.name}.Ia")]
-            by_joint[j.name].append(etree.Comment(
-                f" armdyn identify: armature (reflected rotor inertia) {float(value)!r} "
-                "kg m^2 (kg); URDF has no element for it, see estimates.json "))
+            by_joint[j.name].append(
+                etree.Comment(
+                    f" armdyn identify: armature (reflected rotor inertia) {float(value)!r} "
+                    "kg m^2 (kg); URDF has no element for it, see estimates.json "
+                )
+            )
     return etree.tostring(root, xml_declaration=True, encoding="utf-8") + b"\n"
 
 
@@ -80,9 +93,15 @@ def _set_inertial(link: etree._Element, theta: FloatArray) -> None:
         link.remove(el)
     inertial = etree.Element("inertial")
     link.insert(0, inertial)
-    etree.SubElement(inertial, "origin", xyz=" ".join(repr(float(x)) for x in c),
-                     rpy="0 0 0")
+    etree.SubElement(inertial, "origin", xyz=" ".join(repr(float(x)) for x in c), rpy="0 0 0")
     etree.SubElement(inertial, "mass", value=repr(m))
-    etree.SubElement(inertial, "inertia", ixx=repr(float(ic[0, 0])), ixy=repr(float(ic[0, 1])),
-                     ixz=repr(float(ic[0, 2])), iyy=repr(float(ic[1, 1])),
-                     iyz=repr(float(ic[1, 2])), izz=repr(float(ic[2, 2])))
+    etree.SubElement(
+        inertial,
+        "inertia",
+        ixx=repr(float(ic[0, 0])),
+        ixy=repr(float(ic[0, 1])),
+        ixz=repr(float(ic[0, 2])),
+        iyy=repr(float(ic[1, 1])),
+        iyz=repr(float(ic[1, 2])),
+        izz=repr(float(ic[2, 2])),
+    )

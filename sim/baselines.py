@@ -104,8 +104,9 @@ LAWS = {"slotine-li": SlotineLi, "computed-torque": ComputedTorque, "pd-gravity"
 """The baseline laws by RunConfig.controller name."""
 
 
-def scaled_gamma(model: CompiledModel, traj: Sinusoids, t_end: float,
-                 stiffness: float) -> np.ndarray:
+def scaled_gamma(
+    model: CompiledModel, traj: Sinusoids, t_end: float, stiffness: float
+) -> np.ndarray:
     """Gamma's diagonal from one number: each parameter adapts at the same rate in torque.
 
     A parameter's characteristic magnitude c_j is the change of it that moves the torque by

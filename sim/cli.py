@@ -19,17 +19,29 @@ from .scenario import available
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Adds ``--scenario``, ``--out`` and ``--no-figures`` to the ``simulate`` parser."""
-    parser.add_argument("--scenario", default="paper", metavar="NAME|paper|all|arms",
-                        help="a scenario name (" + ", ".join(available()) + "), a .json "
-                        "file, 'paper' (paper-cos and paper-sin), 'all' (adds the "
-                        "sweeps) or 'arms' (every law on UR5, Panda, Kinova and Z1 with a "
-                        "20 %% payload); default: paper")
-    parser.add_argument("--out", default="out", metavar="DIR",
-                        help="output folder, replaced as a whole (default: out)")
-    parser.add_argument("--model", default=None, metavar="DIR|URDF",
-                        help="the robot, in place of each scenario's model: a generated "
-                        "folder, a URDF (derived into the cache, not beside it), "
-                        "example-robot-data:FILE.urdf or a packaged robot")
+    parser.add_argument(
+        "--scenario",
+        default="paper",
+        metavar="NAME|paper|all|arms",
+        help="a scenario name (" + ", ".join(available()) + "), a .json "
+        "file, 'paper' (paper-cos and paper-sin), 'all' (adds the "
+        "sweeps) or 'arms' (every law on UR5, Panda, Kinova and Z1 with a "
+        "20 %% payload); default: paper",
+    )
+    parser.add_argument(
+        "--out",
+        default="out",
+        metavar="DIR",
+        help="output folder, replaced as a whole (default: out)",
+    )
+    parser.add_argument(
+        "--model",
+        default=None,
+        metavar="DIR|URDF",
+        help="the robot, in place of each scenario's model: a generated "
+        "folder, a URDF (derived into the cache, not beside it), "
+        "example-robot-data:FILE.urdf or a packaged robot",
+    )
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     add_run_options(parser)
 
@@ -46,21 +58,32 @@ def _jobs(text: str) -> int:
 
 def add_run_options(parser: argparse.ArgumentParser) -> None:
     """Adds ``--jobs`` and ``--fail-on-diverge`` (``simulate`` and ``study``)."""
-    parser.add_argument("--jobs", type=_jobs, default=None, metavar="N",
-                        help="run the simulations on N processes (1: in this process; "
-                        "default: one per core when the runs would take more than 2 s in "
-                        "process, judged by the first run); the output does not depend on it")
+    parser.add_argument(
+        "--jobs",
+        type=_jobs,
+        default=None,
+        metavar="N",
+        help="run the simulations on N processes (1: in this process; "
+        "default: one per core when the runs would take more than 2 s in "
+        "process, judged by the first run); the output does not depend on it",
+    )
     add_force_option(parser)
-    parser.add_argument("--fail-on-diverge", action="store_true",
-                        help="exit with code 3 when a run diverged (the output is written "
-                        "all the same); without it the exit code is 0")
+    parser.add_argument(
+        "--fail-on-diverge",
+        action="store_true",
+        help="exit with code 3 when a run diverged (the output is written "
+        "all the same); without it the exit code is 0",
+    )
 
 
 def add_force_option(parser: argparse.ArgumentParser) -> None:
     """Adds ``--force`` (every command that writes an output folder)."""
-    parser.add_argument("--force", action="store_true",
-                        help="replace an armdyn output folder even if files in it were "
-                        "changed since armdyn wrote them (never a folder armdyn did not write)")
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="replace an armdyn output folder even if files in it were "
+        "changed since armdyn wrote them (never a folder armdyn did not write)",
+    )
 
 
 def jobs(args: argparse.Namespace) -> int | None:
@@ -113,10 +136,15 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     from .study import diverged, exit_code
 
-    out, doc = write_study([args.scenario], args.out, progress=sys.stderr,
-                           figures=not args.no_figures, jobs=jobs(args),
-                           model=getattr(args, "model", None),
-                           force=getattr(args, "force", False))
+    out, doc = write_study(
+        [args.scenario],
+        args.out,
+        progress=sys.stderr,
+        figures=not args.no_figures,
+        jobs=jobs(args),
+        model=getattr(args, "model", None),
+        force=getattr(args, "force", False),
+    )
     _print_derived(doc)
     for e in doc["runs"]:
         if e["sweep"] is not None:
@@ -124,10 +152,13 @@ def run(args: argparse.Namespace) -> int:
         print(summary_line(e))
     report_divergence(doc)
     bad = len(diverged(doc))
-    print(f"wrote {out} ({len(doc['runs'])} runs, {bad} diverged, "
-          f"{time.perf_counter() - t0:.1f} s)")
+    print(
+        f"wrote {out} ({len(doc['runs'])} runs, {bad} diverged, {time.perf_counter() - t0:.1f} s)"
+    )
     code = exit_code(doc, args.fail_on_diverge)
     if code:
-        print(f"armdyn simulate: {bad} run(s) diverged and --fail-on-diverge was given: exit "
-              f"{code}", file=sys.stderr)
+        print(
+            f"armdyn simulate: {bad} run(s) diverged and --fail-on-diverge was given: exit {code}",
+            file=sys.stderr,
+        )
     return code

@@ -174,16 +174,30 @@ class Result:
         return {k: getattr(self, k)[rows] for k in names if getattr(self, k) is not None}
 
 
-STATUS = {0: "finished", 1: "diverged", 2: "a generated function failed",
-          3: "the mass matrix is not positive definite (state blew up)", 4: "bad arguments",
-          5: "out of memory"}
+STATUS = {
+    0: "finished",
+    1: "diverged",
+    2: "a generated function failed",
+    3: "the mass matrix is not positive definite (state blew up)",
+    4: "bad arguments",
+    5: "out of memory",
+}
 """Status codes of ``armdyn_sim_run`` (sim/csrc/simloop.h)."""
 
 
-def finalize(cfg: RunConfig, q: np.ndarray, dq: np.ndarray, tau: np.ndarray, L: np.ndarray,
-             rho: np.ndarray, eps: np.ndarray, status: int,
-             theta_hat: np.ndarray | None = None, qd: np.ndarray | None = None,
-             dqd: np.ndarray | None = None) -> Result:
+def finalize(
+    cfg: RunConfig,
+    q: np.ndarray,
+    dq: np.ndarray,
+    tau: np.ndarray,
+    L: np.ndarray,
+    rho: np.ndarray,
+    eps: np.ndarray,
+    status: int,
+    theta_hat: np.ndarray | None = None,
+    qd: np.ndarray | None = None,
+    dqd: np.ndarray | None = None,
+) -> Result:
     """Builds a Result from logs of m samples, adding t and (unless logged as qd, dqd) the
     desired trajectory."""
     m = q.shape[0]
@@ -191,4 +205,3 @@ def finalize(cfg: RunConfig, q: np.ndarray, dq: np.ndarray, tau: np.ndarray, L: 
     if qd is None or dqd is None:
         qd, dqd, _ = cfg.traj.sample(t)
     return Result(t, q, dq, qd, dqd, tau, L, rho, eps, status, theta_hat)
-

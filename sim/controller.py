@@ -27,8 +27,9 @@ from .fuzzy import FuzzyGain
 from .trajectory import Sinusoids
 
 
-def sliding_errors(traj: Sinusoids, Lam: np.ndarray, t: float, q: np.ndarray,
-                   dq: np.ndarray) -> dict[str, np.ndarray]:
+def sliding_errors(
+    traj: Sinusoids, Lam: np.ndarray, t: float, q: np.ndarray, dq: np.ndarray
+) -> dict[str, np.ndarray]:
     """The errors every law of the workbench starts from, at time t (s); each (n,).
 
     e = q - q_d, de = dq - dq_d, v = dq_d - Lam e, a = ddq_d - Lam de, r = dq - v
@@ -106,7 +107,7 @@ class RobustAdaptive(ControlLaw):
             return self.eps
         L0 = np.linalg.cholesky(self.model.mass_matrix(q, self.theta0))
         Z = scipy.linalg.solve_triangular(L0, Y, lower=True)
-        return max(self.eps, self.rho_hat ** 2 * float(np.sum(Z * Z)) / self.layer_room)
+        return max(self.eps, self.rho_hat**2 * float(np.sum(Z * Z)) / self.layer_room)
 
     def robust_term(self, w: np.ndarray, eps: float | None = None) -> np.ndarray:
         """u of Eq. 9 for w = Y^T r, with the current rho_hat and ``eps`` (default: the
@@ -147,8 +148,15 @@ class RobustAdaptive(ControlLaw):
         self.eps = max(self.eps * self.decay, self.eps_min)
 
 
-def lyapunov(cfg: RunConfig, q: np.ndarray, dq: np.ndarray, rho_hat: np.ndarray,
-             eps: np.ndarray, L: float, rho: float | None = None) -> np.ndarray:
+def lyapunov(
+    cfg: RunConfig,
+    q: np.ndarray,
+    dq: np.ndarray,
+    rho_hat: np.ndarray,
+    eps: np.ndarray,
+    L: float,
+    rho: float | None = None,
+) -> np.ndarray:
     """V = 1/2 r^T M r + q~^T Lam K_D q~ + (rho - rho_hat)^2 / (2 L) + eps / (4 k).
 
     The Lyapunov function of docs/controller.md, evaluated on logged samples with the TRUE

@@ -82,28 +82,45 @@ def reference(path: object, s: Settings, model: CompiledModel) -> tuple[Sinusoid
     if tr.fraction is None:
         base = Sinusoids.paper(tr.kind, 1.0, n, tr.omega)
         # parse_settings: without fraction, an amplitude and a numeric offset are given
-        traj = Sinusoids(_vec(cast(PerJoint, tr.offset), n), _vec(cast(PerJoint, tr.amplitude), n),
-                         base.w, base.phi)
+        traj = Sinusoids(
+            _vec(cast(PerJoint, tr.offset), n),
+            _vec(cast(PerJoint, tr.amplitude), n),
+            base.w,
+            base.phi,
+        )
         return traj, {"source": "given"}
     joints = [JointRoom.from_manifest(j) for j in model.manifest.joints]
     names = [j.name for j in joints]
     for i, name in enumerate(tr.hold):
         if name not in names:
-            raise ScenarioError(path, f"trajectory.hold[{i}]", f"{name!r} is no joint of the "
-                                f"model; its joints are {', '.join(names)}")
+            raise ScenarioError(
+                path,
+                f"trajectory.hold[{i}]",
+                f"{name!r} is no joint of the model; its joints are {', '.join(names)}",
+            )
     c = None if tr.offset == "middle" else _vec(tr.offset, n)
     if c is not None:
         for i, (j, ci) in enumerate(zip(joints, c, strict=True)):
             if j.lower is not None and j.upper is not None and not j.lower <= ci <= j.upper:
-                raise ScenarioError(path, "trajectory.offset", f"joint {j.name!r} (entry {i}) "
-                                    f"at {ci:g} is outside its range [{j.lower:g}, "
-                                    f"{j.upper:g}]; give an offset inside it or 'middle'")
-    traj = reference_from_limits(joints, tr.kind, tr.fraction, tr.omega, tr.velocity_fraction,
-                                 c, tr.hold)
-    return traj, {"source": "joint limits", "fraction": tr.fraction,
-                  "velocity_fraction": tr.velocity_fraction,
-                  "omega": float(traj.w[0]), "offset": _list(traj.c),
-                  "amplitude": _list(traj.A), "hold": list(tr.hold)}
+                raise ScenarioError(
+                    path,
+                    "trajectory.offset",
+                    f"joint {j.name!r} (entry {i}) "
+                    f"at {ci:g} is outside its range [{j.lower:g}, "
+                    f"{j.upper:g}]; give an offset inside it or 'middle'",
+                )
+    traj = reference_from_limits(
+        joints, tr.kind, tr.fraction, tr.omega, tr.velocity_fraction, c, tr.hold
+    )
+    return traj, {
+        "source": "joint limits",
+        "fraction": tr.fraction,
+        "velocity_fraction": tr.velocity_fraction,
+        "omega": float(traj.w[0]),
+        "offset": _list(traj.c),
+        "amplitude": _list(traj.A),
+        "hold": list(tr.hold),
+    }
 
 
 def initial_state(s: ScenarioSettings, traj: Sinusoids, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -151,30 +168,42 @@ def design(path: object, s: Settings, model: CompiledModel) -> Design:
     gamma = None
     if s.eps_min == "derived":
         gamma = layer_gain_limit(model, Kd, Lam, dt, traj, s.t_end)
-    record = {"robot": model.manifest.robot_name, "nv": n, "n_params": model.n_params,
-              "gains": gains, "sampled_loop": loop.as_dict(), "trajectory": rec_traj,
-              "initial": {"q": _list(q0), "dq": _list(dq0)}, "derived": derived}
+    record = {
+        "robot": model.manifest.robot_name,
+        "nv": n,
+        "n_params": model.n_params,
+        "gains": gains,
+        "sampled_loop": loop.as_dict(),
+        "trajectory": rec_traj,
+        "initial": {"q": _list(q0), "dq": _list(dq0)},
+        "derived": derived,
+    }
     return Design(traj, q0, dq0, Kd, Lam, loop, gamma, record)
 
 
 def _unstable(path: object, s: ScenarioSettings, loop: SampledLoop) -> ScenarioError:
     where = "at the initial state" if loop.t_worst < 0 else f"at t = {loop.t_worst:.3g} s"
-    why = (f"the sampled loop is unstable or too close to it at dt = {loop.dt:g} s: "
-           f"dt (Lambda + K_D/M) reaches {2.0 / loop.scale:.3g} {where} of the reference "
-           f"(a zero-order hold needs < 2, armdyn asks <= {2.0 / loop.margin:.3g}; "
-           f"K_D/M up to {loop.kappa[1]:.3g} 1/s on the lightest direction of M)")
+    why = (
+        f"the sampled loop is unstable or too close to it at dt = {loop.dt:g} s: "
+        f"dt (Lambda + K_D/M) reaches {2.0 / loop.scale:.3g} {where} of the reference "
+        f"(a zero-order hold needs < 2, armdyn asks <= {2.0 / loop.margin:.3g}; "
+        f"K_D/M up to {loop.kappa[1]:.3g} 1/s on the lightest direction of M)"
+    )
     if s.bandwidth_hz is not None:
         fix = f"lower bandwidth_hz to {s.bandwidth_hz * loop.gain_factor:.3g}"
         key = "bandwidth_hz"
     else:
-        fix = (f"scale Kd and Lambda by {loop.gain_factor:.3g} (or give bandwidth_hz "
-               "to derive gains from M)")
+        fix = (
+            f"scale Kd and Lambda by {loop.gain_factor:.3g} (or give bandwidth_hz "
+            "to derive gains from M)"
+        )
         key = "Kd"
     return ScenarioError(path, key, f"{why}; {fix} or dt to {loop.dt_max:.3g} s")
 
 
-def payload_theta(path: object, s: Settings,
-                  model: CompiledModel) -> tuple[np.ndarray, dict[str, Any]]:
+def payload_theta(
+    path: object, s: Settings, model: CompiledModel
+) -> tuple[np.ndarray, dict[str, Any]]:
     """The true θ of settings ``s`` (the arm with its payload) and a record of the payload
     (``s`` may be a JSON object with ``payload`` alone)."""
     p = s.payload if isinstance(s, ScenarioSettings) else parse_payload(path, s.get("payload", {}))
@@ -182,8 +211,12 @@ def payload_theta(path: object, s: Settings,
     if p.link is not None:
         places = link_placements(model)
         if p.link not in places:
-            raise ScenarioError(path, "payload.link", f"{p.link!r} is no link moved by "
-                                f"the model's joints; use one of {', '.join(places)}")
+            raise ScenarioError(
+                path,
+                "payload.link",
+                f"{p.link!r} is no link moved by "
+                f"the model's joints; use one of {', '.join(places)}",
+            )
         place = places[p.link]
         link, body, T = place.link, place.body, place.T
     else:
@@ -191,13 +224,19 @@ def payload_theta(path: object, s: Settings,
         link, T = model.manifest.joints[body].link, np.eye(4)
     block = payload_block(mass, p.point, T, p.inertia)
     theta = add_to_body(model, body, block)
-    return theta, {"mass": mass, "robot_mass": robot_mass(model), "link": link,
-                   "body": model.manifest.joints[body].link, "point": _list(p.point),
-                   "inertia": None if p.inertia is None else _list(p.inertia)}
+    return theta, {
+        "mass": mass,
+        "robot_mass": robot_mass(model),
+        "link": link,
+        "body": model.manifest.joints[body].link,
+        "point": _list(p.point),
+        "inertia": None if p.inertia is None else _list(p.inertia),
+    }
 
 
-def loaded(path: object, s: Settings, model: CompiledModel,
-           d: Design) -> tuple[np.ndarray, float, float, float, dict[str, Any]]:
+def loaded(
+    path: object, s: Settings, model: CompiledModel, d: Design
+) -> tuple[np.ndarray, float, float, float, dict[str, Any]]:
     """The payload-dependent settings of ``s``: (θ_true, ρ̂(0), ε0, ε_min, record).
 
     ρ = ‖θ_true − θ0‖ in the model's parameterization: the bound the law needs (ρ ≥ ‖θ̃‖,
@@ -217,14 +256,22 @@ def loaded(path: object, s: Settings, model: CompiledModel,
     use = [None if e is None else float(x / e) for x, e in zip(need, effort, strict=True)]
     for j, u, x, e in zip(model.manifest.joints, use, need, effort, strict=True):
         if u is not None and u > 1.0:
-            warnings.append(f"joint {j.name!r} needs {x:.3g} along the reference, above its "
-                            f"effort limit {e:.3g} (torques are not limited unless tau_max "
-                            "is given); lower the payload or the trajectory")
+            warnings.append(
+                f"joint {j.name!r} needs {x:.3g} along the reference, above its "
+                f"effort limit {e:.3g} (torques are not limited unless tau_max "
+                "is given); lower the payload or the trajectory"
+            )
     p = s.payload
-    derived = [k for k, yes in (("payload.mass", p.mass_fraction is not None),
-                                ("payload.link", p.link is None and rec_payload["mass"] > 0),
-                                ("rho0", s.rho0 == "bound"),
-                                ("eps_min", s.eps_min == "derived")) if yes]
+    derived = [
+        k
+        for k, yes in (
+            ("payload.mass", p.mass_fraction is not None),
+            ("payload.link", p.link is None and rec_payload["mass"] > 0),
+            ("rho0", s.rho0 == "bound"),
+            ("eps_min", s.eps_min == "derived"),
+        )
+        if yes
+    ]
     rho0 = rho if s.rho0 == "bound" else s.rho0
     eps0 = s.eps0
     if s.eps_min == "derived":
@@ -233,12 +280,20 @@ def loaded(path: object, s: Settings, model: CompiledModel,
         eps0 = max(eps0, eps_min)
     else:
         eps_min = s.eps_min
-    payload_torque = nominal_torque_peak(model, diff, d.traj, t_end) if rho else np.zeros(
-        model.nv)
-    record = {"payload": rec_payload, "rho": rho, "payload_torque": _list(payload_torque),
-              "nominal_torque": _list(need), "effort_use": use, "rho0": rho0,
-              "eps0": eps0, "eps_min": eps_min, "layer_gain_max": d.gamma_max,
-              "warnings": warnings, "derived": [*d.record["derived"], *derived]}
+    payload_torque = nominal_torque_peak(model, diff, d.traj, t_end) if rho else np.zeros(model.nv)
+    record = {
+        "payload": rec_payload,
+        "rho": rho,
+        "payload_torque": _list(payload_torque),
+        "nominal_torque": _list(need),
+        "effort_use": use,
+        "rho0": rho0,
+        "eps0": eps0,
+        "eps_min": eps_min,
+        "layer_gain_max": d.gamma_max,
+        "warnings": warnings,
+        "derived": [*d.record["derived"], *derived],
+    }
     return theta, rho0, eps0, eps_min, record
 
 
@@ -247,13 +302,21 @@ def summary(name: str, rec: dict) -> str:
     those derived rather than given)."""
     g, loop, tr, p = rec["gains"], rec["sampled_loop"], rec["trajectory"], rec["payload"]
     kd = f"Kd {min(g['Kd']):.3g}..{max(g['Kd']):.3g}"
-    gains = (f"bandwidth {g['bandwidth_hz']:g} Hz ({kd}, Lambda {g['Lambda'][0]:.3g})"
-             if g["source"] == "bandwidth_hz" else f"gains given ({kd})")
-    ref = (f"reference {tr['fraction']:g} of the joint ranges at {tr['omega']:.3g} rad/s"
-           if tr["source"] == "joint limits" else "reference given")
-    return (f"{name}: {gains}; dt {loop['dt']:g} s (passes up to {loop['dt_max']:.3g} s); "
-            f"{ref}; payload {p['mass']:.3g} kg at {p['link']} {p['point']}; rho "
-            f"{rec['rho']:.3g}, rho0 {rec['rho0']:.3g}, eps_min {rec['eps_min']:.3g}")
+    gains = (
+        f"bandwidth {g['bandwidth_hz']:g} Hz ({kd}, Lambda {g['Lambda'][0]:.3g})"
+        if g["source"] == "bandwidth_hz"
+        else f"gains given ({kd})"
+    )
+    ref = (
+        f"reference {tr['fraction']:g} of the joint ranges at {tr['omega']:.3g} rad/s"
+        if tr["source"] == "joint limits"
+        else "reference given"
+    )
+    return (
+        f"{name}: {gains}; dt {loop['dt']:g} s (passes up to {loop['dt_max']:.3g} s); "
+        f"{ref}; payload {p['mass']:.3g} kg at {p['link']} {p['point']}; rho "
+        f"{rec['rho']:.3g}, rho0 {rec['rho0']:.3g}, eps_min {rec['eps_min']:.3g}"
+    )
 
 
 def summaries(doc: dict) -> tuple[list[str], list[str]]:

@@ -48,8 +48,11 @@ MAX_SAMPLES = 2000
 SUSTAINED = 0.5
 """A condition's onset is the first sample from which it holds in at least this share of the
 samples until the divergence (for the radius, of the linearized samples)."""
-_D_TEXT = {"computed-torque": "2 M^-1 M_hat Lambda", "pd-gravity": "M^-1 K_D",
-           "robust": "M^-1 (K_D + M_hat Lambda)"}
+_D_TEXT = {
+    "computed-torque": "2 M^-1 M_hat Lambda",
+    "pd-gravity": "M^-1 K_D",
+    "robust": "M^-1 (K_D + M_hat Lambda)",
+}
 RUNAWAY = 2.0
 """ρ̂ ran away when it ends above RUNAWAY times its onset value and the true bound."""
 _UNSTABLE = 1.0 + 1e-9
@@ -88,8 +91,13 @@ class Diagnosis:
         return asdict(self)
 
 
-def _loop(law: str, M: np.ndarray, Mhat: np.ndarray, K: np.ndarray, lam: np.ndarray,
-          ) -> tuple[np.ndarray, np.ndarray]:
+def _loop(
+    law: str,
+    M: np.ndarray,
+    Mhat: np.ndarray,
+    K: np.ndarray,
+    lam: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
     """(D, B) of ë = −D ė − B e for a law (docs/controller.md); arrays (..., n, n)."""
     if law == "computed-torque":  # M0 (q̈d − 2Λė − Λ²e) + C0 q̇ + G0
         return np.linalg.solve(M, Mhat * (2.0 * lam)), np.linalg.solve(M, Mhat * lam * lam)
@@ -99,8 +107,9 @@ def _loop(law: str, M: np.ndarray, Mhat: np.ndarray, K: np.ndarray, lam: np.ndar
     return np.linalg.solve(M, Mhat * lam + K), np.linalg.solve(M, K * lam)
 
 
-def sampled_radius(M: np.ndarray, Mhat: np.ndarray, K: np.ndarray, lam: np.ndarray,
-                   dt: float, law: str = "robust") -> np.ndarray:
+def sampled_radius(
+    M: np.ndarray, Mhat: np.ndarray, K: np.ndarray, lam: np.ndarray, dt: float, law: str = "robust"
+) -> np.ndarray:
     """Spectral radius of the sampled error dynamics (above 1: the sampled loop is unstable).
 
     Args:
@@ -114,8 +123,13 @@ def sampled_radius(M: np.ndarray, Mhat: np.ndarray, K: np.ndarray, lam: np.ndarr
     Returns:
         (...) radii.
     """
-    D, B = _loop(law, np.asarray(M, float), np.asarray(Mhat, float), np.asarray(K, float),
-                 np.asarray(lam, float))
+    D, B = _loop(
+        law,
+        np.asarray(M, float),
+        np.asarray(Mhat, float),
+        np.asarray(K, float),
+        np.asarray(lam, float),
+    )
     return np.asarray(spectral_radius(D, B, float(dt)))
 
 
@@ -162,8 +176,7 @@ def _linearize(cfg: RunConfig, res: Result) -> _Linearized | None:
     r = dqm - v
     model = cfg.model
     k = idx.size
-    M, Mhat, YYt, g = (np.empty((k, n, n)), np.empty((k, n, n)), np.empty((k, n, n)),
-                       np.zeros(k))
+    M, Mhat, YYt, g = (np.empty((k, n, n)), np.empty((k, n, n)), np.empty((k, n, n)), np.zeros(k))
     robust = cfg.controller == "robust"
     theta_hat = getattr(res, "theta_hat", None)  # Slotine–Li's estimate, when logged
     for i, j in enumerate(idx):
@@ -178,8 +191,9 @@ def _linearize(cfg: RunConfig, res: Result) -> _Linearized | None:
     K = np.broadcast_to(np.diag(kd), M.shape)
     law = cfg.controller
     r_kd = sampled_radius(M, Mhat, K, lam, cfg.dt, law)
-    r_rob = (sampled_radius(M, Mhat, K + g[:, None, None] * YYt, lam, cfg.dt, law) if robust
-             else r_kd)
+    r_rob = (
+        sampled_radius(M, Mhat, K + g[:, None, None] * YYt, lam, cfg.dt, law) if robust else r_kd
+    )
     return _Linearized(idx, M, Mhat, YYt, g, r_kd, r_rob)
 
 
@@ -221,16 +235,24 @@ def _vec(x: np.ndarray) -> str:
     return "[" + ", ".join(f"{v:.3g}" for v in np.ravel(x)) + "]"
 
 
-def _stiffness(cfg: RunConfig, res: Result, lin: _Linearized, i: int, t: float,
-               ) -> Diagnosis:
+def _stiffness(
+    cfg: RunConfig,
+    res: Result,
+    lin: _Linearized,
+    i: int,
+    t: float,
+) -> Diagnosis:
     w = int(np.argmax(lin.r_kd))  # the worst logged state: the fix must hold there too
     M, Mh, lam, kd = lin.M[w], lin.Mhat[w], cfg.vec("Lam"), cfg.vec("Kd")
     K = np.diag(kd)
     law = cfg.controller
     ratio = float(cfg.dt * np.max(np.linalg.eigvals(_loop(law, M, Mh, K, lam)[0]).real))
     dt_ok = _largest_stable(lambda d: float(sampled_radius(M, Mh, K, lam, d, law)), cfg.dt)
-    s_ok = (None if law == "computed-torque" else _largest_stable(
-        lambda s: float(sampled_radius(M, Mh, s * K, lam, cfg.dt, law)), 1.0))
+    s_ok = (
+        None
+        if law == "computed-torque"
+        else _largest_stable(lambda s: float(sampled_radius(M, Mh, s * K, lam, cfg.dt, law)), 1.0)
+    )
     fixes = []
     if dt_ok is not None:
         fixes.append(f"shorten dt to <= {dt_ok:.2g} s")
@@ -239,46 +261,74 @@ def _stiffness(cfg: RunConfig, res: Result, lin: _Linearized, i: int, t: float,
     fix = " or ".join(fixes) if fixes else "lower Lambda and shorten dt"
     onset = float(res.t[lin.idx[i]])
     return Diagnosis(
-        "stiffness", t, onset, None, float(lin.r_kd[w]), 1.0,
+        "stiffness",
+        t,
+        onset,
+        None,
+        float(lin.r_kd[w]),
+        1.0,
         f"sampled loop too stiff from t = {onset:.4f} s: "
         f"{'Lambda' if law == 'computed-torque' else 'K_D'}*dt against the smallest "
         f"generalized eigenvalues of M, dt*lambda_max(D) = {ratio:.3g} with D = "
         f"{_D_TEXT.get(law, _D_TEXT['robust'])} (stable below about 2; spectral radius "
         f"{lin.r_kd[w]:.3g} > 1); {fix} (substeps do not help)",
-        {"dt": dt_ok, "Kd": None if s_ok is None else [float(x) for x in kd * s_ok],
-         **({} if fixes else {"Lambda": None})})
+        {
+            "dt": dt_ok,
+            "Kd": None if s_ok is None else [float(x) for x in kd * s_ok],
+            **({} if fixes else {"Lambda": None}),
+        },
+    )
 
 
 def _robust(cfg: RunConfig, res: Result, lin: _Linearized, i: int, t: float) -> Diagnosis:
     M, Mh, lam = lin.M[i], lin.Mhat[i], cfg.vec("Lam")
     K = np.diag(cfg.vec("Kd"))
     g = float(lin.g[i])
-    g_lim = _largest_stable(
-        lambda x: float(sampled_radius(M, Mh, K + x * lin.YYt[i], lam, cfg.dt)), g) or 0.0
+    g_lim = (
+        _largest_stable(lambda x: float(sampled_radius(M, Mh, K + x * lin.YYt[i], lam, cfg.dt)), g)
+        or 0.0
+    )
     j = int(lin.idx[i])
     onset = float(res.t[j])
     gain = "fuzzy.L_max" if cfg.gain == "fuzzy" else "L"
     eps = float(res.rho_hat[j] ** 2 / g_lim) if g_lim > 0 else None
     ran_away = _runaway(cfg, res, j)
     if ran_away:
-        why = (f"rho_hat ran away to {res.rho_hat[-1]:.3g} (true bound {cfg.rho_true():.3g}); "
-               f"lower {gain} (rho_hat grows as {gain}*|Y^T r|)")
+        why = (
+            f"rho_hat ran away to {res.rho_hat[-1]:.3g} (true bound {cfg.rho_true():.3g}); "
+            f"lower {gain} (rho_hat grows as {gain}*|Y^T r|)"
+        )
     else:
         amp = _y_norms(lin)
-        why = (f"|Y|_F grew {amp[-1] / amp[i]:.3g}x with rho_hat near {res.rho_hat[j]:.3g} "
-               f"(Y's a = ddq_d - Lambda de grows with the error); lower rho0")
+        why = (
+            f"|Y|_F grew {amp[-1] / amp[i]:.3g}x with rho_hat near {res.rho_hat[j]:.3g} "
+            f"(Y's a = ddq_d - Lambda de grows with the error); lower rho0"
+        )
     return Diagnosis(
-        "robust-gain", t, onset, None, g / g_lim if g_lim > 0 else None, 1.0,
+        "robust-gain",
+        t,
+        onset,
+        None,
+        g / g_lim if g_lim > 0 else None,
+        1.0,
         f"robust gain over its sampled limit from t = {onset:.4f} s: rho_hat^2/eps = {g:.3g} "
         f"> {g_lim:.3g} (rho_hat = {res.rho_hat[j]:.3g}, eps = {res.eps[j]:.3g}), and "
         f"{why}, raise eps_min"
         + ("" if eps is None else f" (>= {eps:.3g} at that rho_hat)")
-        + (", or shorten dt" if cfg.layer_room > 0 else
-           ', shorten dt, or set "layer_guard": true (eps floored at the sampled limit at '
-           'every sample)'),
-        {gain: None, "eps_min": eps, "dt": None,
-         **({} if ran_away else {"rho0": None}),
-         **({} if cfg.layer_room > 0 else {"layer_guard": True})})
+        + (
+            ", or shorten dt"
+            if cfg.layer_room > 0
+            else ', shorten dt, or set "layer_guard": true (eps floored at the sampled limit at '
+            "every sample)"
+        ),
+        {
+            gain: None,
+            "eps_min": eps,
+            "dt": None,
+            **({} if ran_away else {"rho0": None}),
+            **({} if cfg.layer_room > 0 else {"layer_guard": True}),
+        },
+    )
 
 
 def _saturation(cfg: RunConfig, res: Result) -> tuple[int, int, float] | None:
@@ -298,23 +348,34 @@ def _saturation(cfg: RunConfig, res: Result) -> tuple[int, int, float] | None:
 
 def _joint_limit(cfg: RunConfig, res: Result, t: float) -> Diagnosis | None:
     last_q, last_dq = np.abs(res.q[-1]), np.abs(res.dq[-1])
-    for name, x, limit, unit in (("q", last_q, cfg.q_limit, "rad"),
-                                 ("dq", last_dq, cfg.dq_limit, "rad/s")):
+    for name, x, limit, unit in (
+        ("q", last_q, cfg.q_limit, "rad"),
+        ("dq", last_dq, cfg.dq_limit, "rad/s"),
+    ):
         over = np.flatnonzero(~(x <= limit))
         if over.size:
             j = int(over[np.argmax(np.nan_to_num(x[over], nan=np.inf))])
             reach = np.abs(cfg.traj.sample(np.linspace(0.0, cfg.t_end, 2001))[name == "dq"])
             top = float(reach[:, j].max())
             key = "q_limit" if name == "q" else "dq_limit"
-            why = (f"the reference reaches {top:.3g} {unit} there: raise {key} above it or "
-                   "make trajectory.amplitude smaller" if top >= limit else
-                   f"the reference stays below {top:.3g} {unit}: raise {key} or start closer "
-                   "to the reference (initial)")
+            why = (
+                f"the reference reaches {top:.3g} {unit} there: raise {key} above it or "
+                "make trajectory.amplitude smaller"
+                if top >= limit
+                else f"the reference stays below {top:.3g} {unit}: raise {key} or start closer "
+                "to the reference (initial)"
+            )
             return Diagnosis(
-                "joint-limit", t, t, j, float(x[j]), float(limit),
+                "joint-limit",
+                t,
+                t,
+                j,
+                float(x[j]),
+                float(limit),
                 f"joint {j + 1} passed {key} = {limit:g} {unit} (|{name}| = {x[j]:.4g}) at "
                 f"t = {t:.4f} s with the sampled loop stable and unsaturated; {why}",
-                {key: top if top >= limit else None, "trajectory.amplitude": None})
+                {key: top if top >= limit else None, "trajectory.amplitude": None},
+            )
     return None
 
 
@@ -336,8 +397,9 @@ def diagnose(cfg: RunConfig, res: Result) -> Diagnosis:
         i_kd, i_rob = _onset(lin.r_kd > _UNSTABLE), _onset(lin.r_rob > _UNSTABLE)
         if i_kd is not None:
             onsets["stiffness"] = float(res.t[lin.idx[i_kd]])
-        if i_rob is not None and (_runaway(cfg, res, int(lin.idx[i_rob]))
-                                  or _amplitude_grew(res, lin, i_rob)):
+        if i_rob is not None and (
+            _runaway(cfg, res, int(lin.idx[i_rob])) or _amplitude_grew(res, lin, i_rob)
+        ):
             onsets["robust-gain"] = float(res.t[lin.idx[i_rob]])
     sat = _saturation(cfg, res)
     if sat is not None:
@@ -353,16 +415,29 @@ def diagnose(cfg: RunConfig, res: Result) -> Diagnosis:
             _, j, share = sat
             lim = cfg.vec("tau_max")[j]
             return Diagnosis(
-                "saturation", t, onsets[cause], j, share, SUSTAINED,
+                "saturation",
+                t,
+                onsets[cause],
+                j,
+                share,
+                SUSTAINED,
                 f"torque saturated from t = {onsets[cause]:.4f} s: joint {j + 1} held at "
                 f"tau_max = {lim:g} N m in {100 * share:.0f} % of the samples until the "
                 f"divergence; raise tau_max[{j}] or ask less of it (smaller "
                 "trajectory.amplitude or omega, lighter payload)",
-                {"tau_max": None, "trajectory.amplitude": None})
+                {"tau_max": None, "trajectory.amplitude": None},
+            )
     limit = _joint_limit(cfg, res, t)
     if limit is not None:
         return limit
     state = STATUS.get(res.status, f"status {res.status}")
-    return Diagnosis("unclassified", t, None, None, None, None,
-                     f"the loop stopped at t = {t:.4f} s ({state}) with no cause found in the "
-                     "logs; look at the .npz, and try a shorter dt or smaller gains")
+    return Diagnosis(
+        "unclassified",
+        t,
+        None,
+        None,
+        None,
+        None,
+        f"the loop stopped at t = {t:.4f} s ({state}) with no cause found in the "
+        "logs; look at the .npz, and try a shorter dt or smaller gains",
+    )

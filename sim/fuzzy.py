@@ -178,8 +178,11 @@ def is_finite_number(value: object) -> TypeGuard[float]:
 
     The one number check of the simulator's settings (fuzzy settings, scenario files).
     """
-    return (isinstance(value, (int, float, np.floating, np.integer))
-            and not isinstance(value, bool) and math.isfinite(value))
+    return (
+        isinstance(value, (int, float, np.floating, np.integer))
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+    )
 
 
 def _positive(name: str, value: object, unit: str) -> None:
@@ -318,8 +321,9 @@ def c_struct(rules: Rules = RULES) -> CFuzzy:
     return s
 
 
-def build_c_library(out_dir: str | Path | None = None,
-                    flags: Sequence[str] = ("-O2",)) -> ctypes.CDLL:
+def build_c_library(
+    out_dir: str | Path | None = None, flags: Sequence[str] = ("-O2",)
+) -> ctypes.CDLL:
     """Compiles sim/csrc/fuzzy.c into a cached libarmdyn_fuzzy.so and loads it.
 
     The library is built with ``derive.cache.compile_cached`` (compiler ``$CC``, else
@@ -338,9 +342,15 @@ def build_c_library(out_dir: str | Path | None = None,
             CFuzzy.
     """
     del out_dir
-    out = compile_cached([C_SOURCE_DIR / "fuzzy.c"], [C_SOURCE_DIR / "fuzzy.h"], C_SOURCE_DIR,
-                         "libarmdyn_fuzzy.so", ("-std=c99", *flags, "-shared", "-fPIC"),
-                         C_SOURCE_DIR / "fuzzy.c", "sim/csrc/fuzzy.c does not compile")
+    out = compile_cached(
+        [C_SOURCE_DIR / "fuzzy.c"],
+        [C_SOURCE_DIR / "fuzzy.h"],
+        C_SOURCE_DIR,
+        "libarmdyn_fuzzy.so",
+        ("-std=c99", *flags, "-shared", "-fPIC"),
+        C_SOURCE_DIR / "fuzzy.c",
+        "sim/csrc/fuzzy.c does not compile",
+    )
     lib = ctypes.CDLL(str(out))
     dbl, ptr = ctypes.c_double, ctypes.POINTER(CFuzzy)
     dptr = ctypes.POINTER(dbl)

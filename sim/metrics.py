@@ -63,12 +63,15 @@ class Tracking:
         """The metrics of a run's logs."""
         e = res.error
         tail = slice(len(res.t) // 2, None)
-        return cls(rms=_list(np.sqrt(np.mean(e**2, axis=0))),
-                   rms_tail=_list(np.sqrt(np.mean(e[tail] ** 2, axis=0))),
-                   max_abs=_list(np.max(np.abs(e), axis=0)),
-                   peak_torque=_list(np.max(np.abs(res.tau), axis=0)),
-                   chatter=_list(np.sqrt(np.mean(np.diff(res.tau[tail], axis=0) ** 2, axis=0))),
-                   rho_hat_final=float(res.rho_hat[-1]), L_mean=float(np.mean(res.L)))
+        return cls(
+            rms=_list(np.sqrt(np.mean(e**2, axis=0))),
+            rms_tail=_list(np.sqrt(np.mean(e[tail] ** 2, axis=0))),
+            max_abs=_list(np.max(np.abs(e), axis=0)),
+            peak_torque=_list(np.max(np.abs(res.tau), axis=0)),
+            chatter=_list(np.sqrt(np.mean(np.diff(res.tau[tail], axis=0) ** 2, axis=0))),
+            rho_hat_final=float(res.rho_hat[-1]),
+            L_mean=float(np.mean(res.L)),
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """The metrics by key."""
@@ -115,13 +118,17 @@ class RunMetrics:
         """The entry as metrics.json holds it."""
         c = self.cause
         out: dict[str, Any] = {
-            "scenario": self.scenario, "controller": self.controller, "L": self.L,
-            "sweep": None if self.sweep is None else self.sweep.to_dict(), "file": self.file,
-            "derived": self.derived, "status": self.status,
-            "diverged_at": None if c is None else c.t, "cause": None if c is None else c.as_dict(),
+            "scenario": self.scenario,
+            "controller": self.controller,
+            "L": self.L,
+            "sweep": None if self.sweep is None else self.sweep.to_dict(),
+            "file": self.file,
+            "derived": self.derived,
+            "status": self.status,
+            "diverged_at": None if c is None else c.t,
+            "cause": None if c is None else c.as_dict(),
         }
-        out.update(dict.fromkeys(_TRACKING) if self.tracking is None
-                   else self.tracking.to_dict())
+        out.update(dict.fromkeys(_TRACKING) if self.tracking is None else self.tracking.to_dict())
         out["save_every"] = self.save_every
         return out
 
@@ -137,8 +144,9 @@ class MetricsDocument:
         return {"runs": [r.to_dict() for r in self.runs]}
 
 
-def run_record(spec: RunSpec, res: Result, diagnosis: Diagnosis | None = None,
-               save_every: int = 1) -> RunMetrics:
+def run_record(
+    spec: RunSpec, res: Result, diagnosis: Diagnosis | None = None, save_every: int = 1
+) -> RunMetrics:
     """The metrics of one run.
 
     Args:
@@ -149,13 +157,21 @@ def run_record(spec: RunSpec, res: Result, diagnosis: Diagnosis | None = None,
         save_every: the thinning of its .npz.
     """
     sweep = None if spec.sweep_key is None else SweepPoint(spec.sweep_key, spec.sweep_value)
-    return RunMetrics(spec.scenario, spec.controller, spec.L, sweep, f"{spec.stem}.npz",
-                      spec.config.derived, diagnosis,
-                      None if diagnosis is not None else Tracking.of(res), save_every)
+    return RunMetrics(
+        spec.scenario,
+        spec.controller,
+        spec.L,
+        sweep,
+        f"{spec.stem}.npz",
+        spec.config.derived,
+        diagnosis,
+        None if diagnosis is not None else Tracking.of(res),
+        save_every,
+    )
 
 
-def run_metrics(spec: RunSpec, res: Result, diagnosis: Diagnosis | None = None,
-                save_every: int = 1) -> dict[str, Any]:
+def run_metrics(
+    spec: RunSpec, res: Result, diagnosis: Diagnosis | None = None, save_every: int = 1
+) -> dict[str, Any]:
     """The metrics entry of one run as metrics.json holds it (:func:`run_record`'s dict)."""
     return run_record(spec, res, diagnosis, save_every).to_dict()
-

@@ -46,7 +46,7 @@ def derived_folder(urdf: Path) -> Path:
 def urdf_path(model: str, base: Path) -> Path | None:
     """The URDF ``model`` names (relative to ``base``), or None if it names no URDF."""
     if model.startswith(EXAMPLE_ROBOT_DATA):
-        return example_robot_urdf(model[len(EXAMPLE_ROBOT_DATA):])
+        return example_robot_urdf(model[len(EXAMPLE_ROBOT_DATA) :])
     if model.endswith(".urdf"):
         path = Path(model)
         return path if path.is_absolute() else base / path
@@ -78,9 +78,13 @@ def model_folder(where: object, model: object, base: Path | None = None) -> Path
     base = Path(str(where)).resolve().parent if base is None else base
     urdf = urdf_path(model, base)
     if model.startswith(EXAMPLE_ROBOT_DATA) and urdf is None:
-        raise ScenarioError(where, key, f"{model!r}: the installed example-robot-data has no "
-                            "such URDF; give the file name of one of its robots, e.g. "
-                            "example-robot-data:ur5_robot.urdf")
+        raise ScenarioError(
+            where,
+            key,
+            f"{model!r}: the installed example-robot-data has no "
+            "such URDF; give the file name of one of its robots, e.g. "
+            "example-robot-data:ur5_robot.urdf",
+        )
     if urdf is not None:
         if not urdf.is_file():
             raise ScenarioError(where, key, f"{model!r}: no URDF file at {urdf}")
@@ -91,10 +95,14 @@ def model_folder(where: object, model: object, base: Path | None = None) -> Path
     if "/" not in model and not candidate.exists() and model in packaged_robots():
         return packaged_generated(model)
     if not (candidate / "manifest.json").is_file():
-        raise ScenarioError(where, key, f"{model!r}: no generated folder at {candidate}; give "
-                            "a URDF, derive one with `armdyn derive URDF --out DIR` and give "
-                            "its DIR/NAME, or name a packaged robot "
-                            f"({', '.join(packaged_robots())})")
+        raise ScenarioError(
+            where,
+            key,
+            f"{model!r}: no generated folder at {candidate}; give "
+            "a URDF, derive one with `armdyn derive URDF --out DIR` and give "
+            "its DIR/NAME, or name a packaged robot "
+            f"({', '.join(packaged_robots())})",
+        )
     return candidate
 
 
@@ -114,12 +122,18 @@ def locked_folder(folder: Path, joints: Sequence[str], where: object) -> Path:
     from .errors import ScenarioError
 
     _, root = read_urdf_xml(folder / "source.urdf")
-    movable = {joint: j for j in root.findall("joint")
-               if j.get("type") != "fixed" and (joint := j.get("name")) is not None}
+    movable = {
+        joint: j
+        for j in root.findall("joint")
+        if j.get("type") != "fixed" and (joint := j.get("name")) is not None
+    }
     for i, name in enumerate(joints):
         if name not in movable:
-            raise ScenarioError(where, f"lock[{i}]", f"{name!r} is no movable joint of the "
-                                f"model; its joints are {', '.join(movable)}")
+            raise ScenarioError(
+                where,
+                f"lock[{i}]",
+                f"{name!r} is no movable joint of the model; its joints are {', '.join(movable)}",
+            )
         movable[name].set("type", "fixed")
     for j in root.findall("joint"):
         mimic = j.find("mimic")

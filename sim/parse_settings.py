@@ -35,14 +35,17 @@ from .scenario_settings import (
     key_names,
 )
 
-MODEL_HINT = ("must name a generated folder or a URDF (relative to the scenario file), "
-              "example-robot-data:FILE.urdf, or a packaged robot such as arm3")
+MODEL_HINT = (
+    "must name a generated folder or a URDF (relative to the scenario file), "
+    "example-robot-data:FILE.urdf, or a packaged robot such as arm3"
+)
 """What a scenario's ``model`` must be (:func:`sim.models.model_folder` says it too)."""
 _REQUIRED = ("model", "trajectory", "t_end", "dt", "controllers")
 
 
-def _num(path: object, key: str, value: object, *, positive: bool = True,
-         allow_zero: bool = False) -> float:
+def _num(
+    path: object, key: str, value: object, *, positive: bool = True, allow_zero: bool = False
+) -> float:
     if not is_finite_number(value):
         raise ScenarioError(path, key, f"{value!r} must be a finite number")
     if positive and not (value > 0 or (allow_zero and value == 0)):
@@ -56,18 +59,22 @@ def _int(path: object, key: str, value: object, low: int, why: str = "") -> int:
     return value
 
 
-def _vec(path: object, key: str, value: object, n: int | None, *,
-         positive: bool = True) -> PerJoint:
+def _vec(
+    path: object, key: str, value: object, n: int | None, *, positive: bool = True
+) -> PerJoint:
     """A scalar, or a list of n numbers as a tuple; n = None (joint count not yet known)
     checks the entries of a non-empty list of any length."""
     if isinstance(value, (list, tuple)):
         if n is None and not value:
             raise ScenarioError(path, key, "must have one entry per joint")
         if n is not None and len(value) != n:
-            raise ScenarioError(path, key, f"has {len(value)} entries but the model has {n} "
-                                f"joints (give one per joint, or a scalar)")
-        return tuple(_num(path, f"{key}[{i}]", v, positive=positive)
-                     for i, v in enumerate(value))
+            raise ScenarioError(
+                path,
+                key,
+                f"has {len(value)} entries but the model has {n} "
+                f"joints (give one per joint, or a scalar)",
+            )
+        return tuple(_num(path, f"{key}[{i}]", v, positive=positive) for i, v in enumerate(value))
     return _num(path, key, value, positive=positive)
 
 
@@ -115,24 +122,38 @@ def parse_settings(path: object, s: Mapping[str, Any]) -> ScenarioSettings:
     if "substeps" in s:
         kw["substeps"] = _int(path, "substeps", s["substeps"], 1)
     if "save_every" in s:
-        kw["save_every"] = _int(path, "save_every", s["save_every"], 1, " (keep every k-th "
-                                "sample in the .npz files; 1 keeps all)")
+        kw["save_every"] = _int(
+            path,
+            "save_every",
+            s["save_every"],
+            1,
+            " (keep every k-th sample in the .npz files; 1 keeps all)",
+        )
     if "integrator" in s:
         if s["integrator"] not in INTEGRATORS:
-            raise ScenarioError(path, "integrator",
-                                f"{s['integrator']!r} is not one of {list(INTEGRATORS)}")
+            raise ScenarioError(
+                path, "integrator", f"{s['integrator']!r} is not one of {list(INTEGRATORS)}"
+            )
         kw["integrator"] = s["integrator"]
     if "bandwidth_hz" in s:
         kw["bandwidth_hz"] = _num(path, "bandwidth_hz", s["bandwidth_hz"])
     elif "Kd" not in s or "Lambda" not in s:
-        raise ScenarioError(path, "Lambda" if "Kd" in s else "Kd", "is missing: give Kd "
-                            "and Lambda, or bandwidth_hz to derive them from the robot")
+        raise ScenarioError(
+            path,
+            "Lambda" if "Kd" in s else "Kd",
+            "is missing: give Kd and Lambda, or bandwidth_hz to derive them from the robot",
+        )
     for key in ("Kd", "Lambda"):
         if key in s:
             kw[key] = _vec(path, key, s[key], None)
-    for key, zero, word in (("rho0", True, "bound"), ("eps0", False, None),
-                            ("eps_k", False, None), ("eps_min", True, "derived"),
-                            ("q_limit", False, None), ("dq_limit", False, None)):
+    for key, zero, word in (
+        ("rho0", True, "bound"),
+        ("eps0", False, None),
+        ("eps_k", False, None),
+        ("eps_min", True, "derived"),
+        ("q_limit", False, None),
+        ("dq_limit", False, None),
+    ):
         if key not in s:
             continue
         if word is not None and s[key] == word:
@@ -156,8 +177,7 @@ def parse_settings(path: object, s: Mapping[str, Any]) -> ScenarioSettings:
     if "lock" in s:
         lock = s["lock"]
         if not isinstance(lock, list) or not all(isinstance(j, str) and j for j in lock):
-            raise ScenarioError(path, "lock", "must be a list of joint names (made fixed at "
-                                "q = 0)")
+            raise ScenarioError(path, "lock", "must be a list of joint names (made fixed at q = 0)")
         kw["lock"] = tuple(lock)
     if "initial" in s:
         kw["initial"] = _initial(path, s["initial"])
@@ -177,8 +197,11 @@ def parse_payload(path: object, value: object) -> PayloadSettings:
     """
     p = _keys(path, "payload", value, key_names(PayloadSettings))
     if "mass" in p and "mass_fraction" in p:
-        raise ScenarioError(path, "payload.mass_fraction", "give mass (kg) or mass_fraction "
-                            "(of the robot's moving mass), not both")
+        raise ScenarioError(
+            path,
+            "payload.mass_fraction",
+            "give mass (kg) or mass_fraction (of the robot's moving mass), not both",
+        )
     kw: dict[str, Any] = {}
     for key in ("mass", "mass_fraction"):
         if key in p:
@@ -194,9 +217,13 @@ def parse_payload(path: object, value: object) -> PayloadSettings:
         ixx, ixy, ixz, iyy, iyz, izz = ic
         eig = np.linalg.eigvalsh([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
         if eig[0] < -1e-12 or 2.0 * eig[-1] > eig.sum() + 1e-12:
-            raise ScenarioError(path, "payload.inertia", "is no rigid body's inertia (give "
-                                "[ixx, ixy, ixz, iyy, iyz, izz] about the payload's centre, "
-                                "positive semi-definite, with the triangle inequality)")
+            raise ScenarioError(
+                path,
+                "payload.inertia",
+                "is no rigid body's inertia (give "
+                "[ixx, ixy, ixz, iyy, iyz, izz] about the payload's centre, "
+                "positive semi-definite, with the triangle inequality)",
+            )
         kw["inertia"] = ic
     return PayloadSettings(**kw)
 
@@ -211,27 +238,38 @@ def _trajectory(path: object, value: object) -> TrajectorySettings:
     if "fraction" not in tr:
         for key in ("velocity_fraction", "hold"):
             if key in tr:
-                raise ScenarioError(path, f"trajectory.{key}", "only a reference from the "
-                                    "joint limits (trajectory.fraction) takes it")
-        kw["amplitude"] = _vec(path, "trajectory.amplitude", tr.get("amplitude"), None,
-                               positive=False)
+                raise ScenarioError(
+                    path,
+                    f"trajectory.{key}",
+                    "only a reference from the joint limits (trajectory.fraction) takes it",
+                )
+        kw["amplitude"] = _vec(
+            path, "trajectory.amplitude", tr.get("amplitude"), None, positive=False
+        )
         if "offset" in tr:
             kw["offset"] = _vec(path, "trajectory.offset", tr["offset"], None, positive=False)
         return TrajectorySettings(**kw)
     if "amplitude" in tr:
-        raise ScenarioError(path, "trajectory.amplitude", "give amplitude (rad) or fraction "
-                            "(of each joint's range), not both")
+        raise ScenarioError(
+            path,
+            "trajectory.amplitude",
+            "give amplitude (rad) or fraction (of each joint's range), not both",
+        )
     for key in ("fraction", "velocity_fraction"):
         if key not in tr:
             continue
         v = _num(path, f"trajectory.{key}", tr[key])
         if v > 1.0:
-            raise ScenarioError(path, f"trajectory.{key}", f"{v!r} must be <= 1 (a fraction "
-                                "of the joint's limit)")
+            raise ScenarioError(
+                path, f"trajectory.{key}", f"{v!r} must be <= 1 (a fraction of the joint's limit)"
+            )
         kw[key] = v
     offset = tr.get("offset", "middle")
-    kw["offset"] = ("middle" if offset == "middle"
-                    else _vec(path, "trajectory.offset", offset, None, positive=False))
+    kw["offset"] = (
+        "middle"
+        if offset == "middle"
+        else _vec(path, "trajectory.offset", offset, None, positive=False)
+    )
     if "hold" in tr:
         hold = tr["hold"]
         if not isinstance(hold, list) or not all(isinstance(h, str) for h in hold):
@@ -243,11 +281,17 @@ def _trajectory(path: object, value: object) -> TrajectorySettings:
 def _initial(path: object, init: object) -> InitialName | GivenInitial:
     if isinstance(init, dict):
         _keys(path, "initial", init, key_names(GivenInitial))
-        return GivenInitial(**{k: _vec(path, f"initial.{k}", init[k], None, positive=False)
-                               for k in ("q", "dq") if k in init})
+        return GivenInitial(
+            **{
+                k: _vec(path, f"initial.{k}", init[k], None, positive=False)
+                for k in ("q", "dq")
+                if k in init
+            }
+        )
     if init not in INITIAL:
-        raise ScenarioError(path, "initial", f"{init!r}: use {', '.join(INITIAL)} or "
-                            '{"q": [...], "dq": [...]}')
+        raise ScenarioError(
+            path, "initial", f'{init!r}: use {", ".join(INITIAL)} or {{"q": [...], "dq": [...]}}'
+        )
     return init
 
 
@@ -272,8 +316,11 @@ def _controllers(path: object, ctrls: object) -> tuple[ControllerSettings, ...]:
         _keys(path, key, c, key_names(ControllerSettings))
         name = c.get("name")
         if name not in CONTROLLER_NAMES:
-            raise ScenarioError(path, f"{key}.name", f"{name!r}: unknown controller; use one "
-                                f"of {', '.join(CONTROLLER_NAMES)}")
+            raise ScenarioError(
+                path,
+                f"{key}.name",
+                f"{name!r}: unknown controller; use one of {', '.join(CONTROLLER_NAMES)}",
+            )
         if name in seen:
             raise ScenarioError(path, f"{key}.name", f"{name!r} is listed twice")
         seen.add(name)
@@ -283,8 +330,9 @@ def _controllers(path: object, ctrls: object) -> tuple[ControllerSettings, ...]:
                 raise ScenarioError(path, f"{key}.L", "is missing (the fixed adaptation gain)")
             kw["L"] = _num(path, f"{key}.L", c["L"])
         elif "L" in c:
-            raise ScenarioError(path, f"{key}.L", "only the fixed law takes L; use fuzzy.L_min "
-                                "and fuzzy.L_max")
+            raise ScenarioError(
+                path, f"{key}.L", "only the fixed law takes L; use fuzzy.L_min and fuzzy.L_max"
+            )
         if name == "slotine-li":
             kw["gamma"] = gamma_values(path, f"{key}.gamma", c.get("gamma"), None)
         elif "gamma" in c:
@@ -301,8 +349,7 @@ def _controllers(path: object, ctrls: object) -> tuple[ControllerSettings, ...]:
     return tuple(out)
 
 
-def gamma_values(path: object, key: str, value: object,
-                 p: int | None) -> float | tuple[float, ...]:
+def gamma_values(path: object, key: str, value: object, p: int | None) -> float | tuple[float, ...]:
     """Slotine-Li's gamma: a stiffness (N m/rad, scaled per parameter by
     sim.baselines.scaled_gamma) or one gain per parameter (p = None: length unchecked).
 
@@ -310,12 +357,20 @@ def gamma_values(path: object, key: str, value: object,
         ScenarioError: it is missing, negative or not finite, or has not p entries.
     """
     if value is None:
-        raise ScenarioError(path, key, "is missing: give a stiffness in N m/rad (e.g. 1000; "
-                            "Gamma is scaled per parameter) or one gain per parameter")
+        raise ScenarioError(
+            path,
+            key,
+            "is missing: give a stiffness in N m/rad (e.g. 1000; "
+            "Gamma is scaled per parameter) or one gain per parameter",
+        )
     if isinstance(value, (list, tuple)):
         if not value or (p is not None and len(value) != p):
-            raise ScenarioError(path, key, f"has {len(value)} entries but the model has "
-                                f"{p} parameters (give one per parameter, or a stiffness)")
+            raise ScenarioError(
+                path,
+                key,
+                f"has {len(value)} entries but the model has "
+                f"{p} parameters (give one per parameter, or a stiffness)",
+            )
         return tuple(_num(path, f"{key}[{i}]", v, allow_zero=True) for i, v in enumerate(value))
     return _num(path, key, value, allow_zero=True)
 

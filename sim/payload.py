@@ -42,11 +42,21 @@ class Placement:
 
 def _rpy(r: float, p: float, y: float) -> np.ndarray:
     """URDF's fixed-axis roll-pitch-yaw: R = Rz(y) Ry(p) Rx(r)."""
-    cr, sr, cp, sp, cy, sy = (math.cos(r), math.sin(r), math.cos(p), math.sin(p),
-                              math.cos(y), math.sin(y))
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(r),
+        math.sin(r),
+        math.cos(p),
+        math.sin(p),
+        math.cos(y),
+        math.sin(y),
+    )
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
 
 
 def _origin(path: object, joint) -> np.ndarray:
@@ -119,8 +129,9 @@ def robot_mass(model: CompiledModel) -> float:
     return float(np.sum(model.standard_theta[0::10]))
 
 
-def payload_block(mass: float, point: Sequence[float], T: np.ndarray,
-                  inertia: Sequence[float] | None = None) -> np.ndarray:
+def payload_block(
+    mass: float, point: Sequence[float], T: np.ndarray, inertia: Sequence[float] | None = None
+) -> np.ndarray:
     """(10,) standard parameters, in a body's frame, of a payload given in a link's frame.
 
     Args:
@@ -152,4 +163,4 @@ def add_to_body(model: CompiledModel, body: int, block: np.ndarray) -> np.ndarra
     b = body % model.nv
     std[10 * b : 10 * b + 10] += block
     inertial = std if model.base_map is None else model.base_map @ std
-    return np.concatenate([inertial, model.theta[inertial.size:]])
+    return np.concatenate([inertial, model.theta[inertial.size :]])

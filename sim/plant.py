@@ -38,8 +38,9 @@ def payload_theta(mass: float, point: Sequence[float] = TIP) -> np.ndarray:
     return point_mass_theta(float(mass), np.asarray(point, dtype=float))
 
 
-def loaded_theta(model: CompiledModel, mass: float, point: Sequence[float] = TIP,
-                 body: int = -1) -> np.ndarray:
+def loaded_theta(
+    model: CompiledModel, mass: float, point: Sequence[float] = TIP, body: int = -1
+) -> np.ndarray:
     """theta of the model's URDF arm carrying a point mass (the true theta of the study).
 
     Args:
@@ -89,8 +90,9 @@ class Plant:
         y = np.linalg.solve(C, tau - self.bias(q, dq))
         return np.linalg.solve(C.T, y)
 
-    def rk4(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray,
-            h: float) -> tuple[np.ndarray, np.ndarray]:
+    def rk4(
+        self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray, h: float
+    ) -> tuple[np.ndarray, np.ndarray]:
         """One classical RK4 step of length h (s) with tau held; returns (q, dq) at t + h."""
         a1 = self.accel(q, dq, tau)
         q2, dq2 = q + 0.5 * h * dq, dq + 0.5 * h * a1
@@ -103,8 +105,9 @@ class Plant:
         dq_new = dq + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
         return q_new, dq_new
 
-    def semi_implicit_euler(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray,
-                            h: float) -> tuple[np.ndarray, np.ndarray]:
+    def semi_implicit_euler(
+        self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray, h: float
+    ) -> tuple[np.ndarray, np.ndarray]:
         """One semi-implicit Euler step of length h (s) with tau held: dq += h ddq(q, dq),
         then q += h dq (the new dq); returns (q, dq) at t + h."""
         dq_new = dq + h * self.accel(q, dq, tau)

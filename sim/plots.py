@@ -48,13 +48,25 @@ law; computed torque and PD + gravity use the nominal θ0 (without the payload).
 _STYLE = {name: style for name, (_, style, _) in LAWS.items()}
 _FONT = 9
 """Points at the saved size (7 in wide at 110 dpi): axis labels, legends and titles."""
-_SWEEP_AXIS = {"L": "fixed adaptation gain L ((θ units)²/J)", "payload": "unknown tip payload (kg)",
-               "eps_min": "boundary-layer floor eps_min (W)"}
-_METRIC_AXIS = {"rms": "RMS error, whole run (rad)", "rms_tail": "RMS error, last half (rad)",
-                "chatter": "torque chatter, last half (N m)"}
+_SWEEP_AXIS = {
+    "L": "fixed adaptation gain L ((θ units)²/J)",
+    "payload": "unknown tip payload (kg)",
+    "eps_min": "boundary-layer floor eps_min (W)",
+}
+_METRIC_AXIS = {
+    "rms": "RMS error, whole run (rad)",
+    "rms_tail": "RMS error, last half (rad)",
+    "chatter": "torque chatter, last half (N m)",
+}
 
-plt.rcParams.update({"font.size": _FONT, "legend.fontsize": _FONT, "axes.titlesize": _FONT + 1,
-                     "figure.titlesize": _FONT + 1})
+plt.rcParams.update(
+    {
+        "font.size": _FONT,
+        "legend.fontsize": _FONT,
+        "axes.titlesize": _FONT + 1,
+        "figure.titlesize": _FONT + 1,
+    }
+)
 
 
 def _png(fig: Any) -> bytes:
@@ -91,17 +103,26 @@ def _legend_below(fig: Any, handles: list, labels: list[str], ncol: int) -> None
     fig.legend(handles, labels, loc="outside lower center", ncol=ncol, frameon=False)
 
 
-def _per_joint(results: list[tuple[RunSpec, Result, dict]], field: str, ylabel: str,
-               lw: float, title: str) -> bytes:
+def _per_joint(
+    results: list[tuple[RunSpec, Result, dict]], field: str, ylabel: str, lw: float, title: str
+) -> bytes:
     """One subplot per joint of ``Result.<field>`` against time, every run overlaid (PNG)."""
     n = results[0][1].q.shape[1]
-    fig, grid = plt.subplots(n, 1, figsize=(7, 2.0 * n + 1.0), sharex=True, squeeze=False,
-                             layout="constrained")
+    fig, grid = plt.subplots(
+        n, 1, figsize=(7, 2.0 * n + 1.0), sharex=True, squeeze=False, layout="constrained"
+    )
     axes = grid[:, 0]
     for spec, res, entry in results:
         for j, ax in enumerate(axes):
-            _plot(ax, res.t, getattr(res, field)[:, j], entry, lw=lw,
-                  label=_label(spec, entry), **_STYLE[spec.controller])
+            _plot(
+                ax,
+                res.t,
+                getattr(res, field)[:, j],
+                entry,
+                lw=lw,
+                label=_label(spec, entry),
+                **_STYLE[spec.controller],
+            )
     for j, ax in enumerate(axes):
         ax.set_ylabel(ylabel.format(j=j + 1))
         ax.grid(alpha=0.3)
@@ -117,20 +138,23 @@ def _time_figures(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> 
     title = (sc.name if about is None else about).split(":")[0]
     out = {}
     out[f"fig-{sc.name}-errors.png"] = _per_joint(
-        results, "error", "e{j} = q{j} - qd{j} (rad)", 0.9, f"{sc.name}: tracking errors ({title})")
+        results, "error", "e{j} = q{j} - qd{j} (rad)", 0.9, f"{sc.name}: tracking errors ({title})"
+    )
 
     robust = [x for x in results if x[0].controller in ROBUST_NAMES]
     if robust:
         out[f"fig-{sc.name}-adaptation.png"] = _adaptation(sc, robust)
     out[f"fig-{sc.name}-torques.png"] = _per_joint(
-        results, "tau", "tau{j} (N m)", 0.6, f"{sc.name}: joint torques")
+        results, "tau", "tau{j} (N m)", 0.6, f"{sc.name}: joint torques"
+    )
     return out
 
 
 def _adaptation(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> bytes:
     """L, rho_hat and eps against time for Spong's laws (PNG)."""
-    fig, grid = plt.subplots(3, 1, figsize=(7, 7.0), sharex=True, squeeze=False,
-                             layout="constrained")
+    fig, grid = plt.subplots(
+        3, 1, figsize=(7, 7.0), sharex=True, squeeze=False, layout="constrained"
+    )
     axes = grid[:, 0]
     for spec, res, entry in results:
         st = _STYLE[spec.controller]
@@ -148,20 +172,21 @@ def _adaptation(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> by
     return _png(fig)
 
 
-def _sweep_figure(sc: Scenario, key: SweepKey,
-                  results: list[tuple[RunSpec, Result, dict]]) -> dict[str, bytes]:
+def _sweep_figure(
+    sc: Scenario, key: SweepKey, results: list[tuple[RunSpec, Result, dict]]
+) -> dict[str, bytes]:
     n = results[0][1].q.shape[1]
     metrics = ("rms", "rms_tail") if key != "eps_min" else ("rms_tail", "chatter")
-    fig, grid = plt.subplots(len(metrics), 1, figsize=(7, 6.4), squeeze=False,
-                             layout="constrained")
+    fig, grid = plt.subplots(len(metrics), 1, figsize=(7, 6.4), squeeze=False, layout="constrained")
     axes = grid[:, 0]
     legend: dict[str, Any] = {}
     for ax, metric in zip(axes, metrics, strict=True):
         top = max((max(e[metric]) for _, _, e in results if e[metric] is not None), default=1.0)
         present = [c for c in CONTROLLER_NAMES if any(s.controller == c for s, _, _ in results)]
         for ctrl in present:
-            _sweep_law(ax, metric, ctrl, [(s, e) for s, _, e in results
-                                               if s.controller == ctrl], n, top)
+            _sweep_law(
+                ax, metric, ctrl, [(s, e) for s, _, e in results if s.controller == ctrl], n, top
+            )
         if key in ("L",):
             ax.set_xscale("log")
         ax.set_yscale("log")
@@ -175,8 +200,9 @@ def _sweep_figure(sc: Scenario, key: SweepKey,
     return {f"fig-{sc.name}.png": _png(fig)}
 
 
-def _sweep_law(ax: Any, metric: str, ctrl: ControllerName, rows: list[tuple[RunSpec, dict]],
-               n: int, top: float) -> None:
+def _sweep_law(
+    ax: Any, metric: str, ctrl: ControllerName, rows: list[tuple[RunSpec, dict]], n: int, top: float
+) -> None:
     """One law's curves of a sweep figure: a line per joint over the swept values, or a
     horizontal line per joint for a law the sweep runs once; diverged runs as x marks."""
     name, style, marker = LAWS[ctrl]
@@ -186,19 +212,33 @@ def _sweep_law(ax: Any, metric: str, ctrl: ControllerName, rows: list[tuple[RunS
             ax.plot([], [], "kx", ms=9, label=f"{name}: diverged ({entry['cause']['cause']})")
             return
         for j in range(n):
-            ax.axhline(entry[metric][j], color=f"C{j}", ls=style["ls"], lw=0.9,
-                       label=f"{name}, joint {j + 1}")
+            ax.axhline(
+                entry[metric][j],
+                color=f"C{j}",
+                ls=style["ls"],
+                lw=0.9,
+                label=f"{name}, joint {j + 1}",
+            )
         return
     for j in range(n):
         xs = [s.sweep_value for s, e in rows if e[metric] is not None]
         ys = [e[metric][j] for s, e in rows if e[metric] is not None]
-        ax.plot(xs, ys, marker=marker, ms=5, color=f"C{j}", ls=style["ls"], lw=0.9,
-                label=f"{name}, joint {j + 1}")
+        ax.plot(
+            xs,
+            ys,
+            marker=marker,
+            ms=5,
+            color=f"C{j}",
+            ls=style["ls"],
+            lw=0.9,
+            label=f"{name}, joint {j + 1}",
+        )
     bad = [(s.sweep_value, e["cause"]["cause"]) for s, e in rows if e["status"] == "diverged"]
     if bad:
         causes = ", ".join(sorted({c for _, c in bad}))
-        ax.plot([v for v, _ in bad], [top] * len(bad), "kx", ms=9,
-                label=f"{name}: diverged ({causes})")
+        ax.plot(
+            [v for v, _ in bad], [top] * len(bad), "kx", ms=9, label=f"{name}: diverged ({causes})"
+        )
 
 
 def scenario_figures(sc: Scenario, results: list[tuple[RunSpec, Result, dict]]) -> dict[str, bytes]:

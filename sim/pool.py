@@ -68,12 +68,15 @@ def _work(task: tuple[str, RunSpec]) -> Outcome | WorkerError:
 
 def _strip(spec: RunSpec) -> tuple[str, RunSpec]:
     cfg = spec.config
-    return str(cfg.model.folder), dataclasses.replace(
-        spec, config=dataclasses.replace(cfg, model=None))  # type: ignore[arg-type]  # _work loads it
+    bare = dataclasses.replace(cfg, model=None)  # type: ignore[arg-type]  # _work loads it
+    return str(cfg.model.folder), dataclasses.replace(spec, config=bare)
 
 
-def run_many(specs: Sequence[RunSpec], jobs: int | None = 1,
-             each: Callable[[int, Outcome], None] | None = None) -> list[Outcome]:
+def run_many(
+    specs: Sequence[RunSpec],
+    jobs: int | None = 1,
+    each: Callable[[int, Outcome], None] | None = None,
+) -> list[Outcome]:
     """Runs specs, on ``jobs`` processes.
 
     Args:
@@ -124,5 +127,8 @@ def _outcomes(specs: Sequence[RunSpec], jobs: int) -> Iterator[Outcome | WorkerE
         with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
             yield from pool.map(_work, map(_strip, specs), chunksize=chunk)
     except BrokenProcessPool as err:
-        raise WorkerError("a simulation worker process died (out of memory or killed); "
-                          "run again with --jobs 1 to see the run that fails", 2) from err
+        raise WorkerError(
+            "a simulation worker process died (out of memory or killed); "
+            "run again with --jobs 1 to see the run that fails",
+            2,
+        ) from err

@@ -25,8 +25,11 @@ from .plant import Plant
 
 
 def _bad(cfg: RunConfig, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> bool:
-    return not (np.all(np.abs(q) <= cfg.q_limit) and np.all(np.abs(dq) <= cfg.dq_limit)
-                and np.all(np.isfinite(tau)))
+    return not (
+        np.all(np.abs(q) <= cfg.q_limit)
+        and np.all(np.abs(dq) <= cfg.dq_limit)
+        and np.all(np.isfinite(tau))
+    )
 
 
 def _law(cfg: RunConfig):
@@ -90,6 +93,14 @@ def run_reference(cfg: RunConfig) -> Result:
             break
         if ctrl is not None:
             ctrl.advance(L, nw)
-    return finalize(cfg, logs["q"][:m], logs["dq"][:m], logs["tau"][:m], logs["L"][:m],
-                    logs["rho"][:m], logs["eps"][:m], status,
-                    None if theta_hat is None else theta_hat[:m])
+    return finalize(
+        cfg,
+        logs["q"][:m],
+        logs["dq"][:m],
+        logs["tau"][:m],
+        logs["L"][:m],
+        logs["rho"][:m],
+        logs["eps"][:m],
+        status,
+        None if theta_hat is None else theta_hat[:m],
+    )

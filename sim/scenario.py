@@ -125,9 +125,11 @@ def resolve(name: str) -> list[str]:
         return list(ARMS)
     if name.endswith(".json") or name in available():
         return [name]
-    raise ScenarioError(name, "--scenario",
-                        f"unknown scenario; use paper, all, arms, a .json file or one of "
-                        f"{', '.join(available())}")
+    raise ScenarioError(
+        name,
+        "--scenario",
+        f"unknown scenario; use paper, all, arms, a .json file or one of {', '.join(available())}",
+    )
 
 
 def _read(name: str, where: str) -> tuple[Path | str, dict[str, Any]]:
@@ -139,8 +141,11 @@ def _read(name: str, where: str) -> tuple[Path | str, dict[str, Any]]:
             raise ScenarioError(name, "file", f"cannot be read ({err.strerror})") from err
     else:
         if name not in available():
-            raise ScenarioError(where, "extends" if where != name else "--scenario",
-                                f"unknown scenario {name!r}; use one of {', '.join(available())}")
+            raise ScenarioError(
+                where,
+                "extends" if where != name else "--scenario",
+                f"unknown scenario {name!r}; use one of {', '.join(available())}",
+            )
         res = resources.files("armdyn.sim").joinpath("scenarios").joinpath(f"{name}.json")
         path, text = str(res), res.read_text(encoding="utf-8")
     try:
@@ -152,8 +157,7 @@ def _read(name: str, where: str) -> tuple[Path | str, dict[str, Any]]:
     return path, data
 
 
-def load_scenario(name: str, _chain: tuple[str, ...] = (), *,
-                  model: str | None = None) -> Scenario:
+def load_scenario(name: str, _chain: tuple[str, ...] = (), *, model: str | None = None) -> Scenario:
     """Reads and validates a scenario.
 
     Args:
@@ -182,14 +186,20 @@ def load_scenario(name: str, _chain: tuple[str, ...] = (), *,
             raise ScenarioError(path, "extends", "must be a scenario name")
         if parent in (*_chain, name):
             raise ScenarioError(path, "extends", f"{parent!r} extends itself (a cycle)")
-        settings = {k: v for k, v in load_scenario(parent, (*_chain, str(path))).settings.items()
-                    if k not in ("description", "sweep")}
+        settings = {
+            k: v
+            for k, v in load_scenario(parent, (*_chain, str(path))).settings.items()
+            if k not in ("description", "sweep")
+        }
     for group in _EXCLUSIVE:
         if group & set(data):
             for other in _EXCLUSIVE:
                 if other is not group and other & set(data):
-                    raise ScenarioError(path, sorted(other & set(data))[0], "give gains "
-                                        "either as bandwidth_hz or as Kd and Lambda, not both")
+                    raise ScenarioError(
+                        path,
+                        sorted(other & set(data))[0],
+                        "give gains either as bandwidth_hz or as Kd and Lambda, not both",
+                    )
                 if other is not group:
                     settings = {k: v for k, v in settings.items() if k not in other}
     settings.update({k: v for k, v in data.items() if k != "extends"})
@@ -209,8 +219,16 @@ def load_scenario(name: str, _chain: tuple[str, ...] = (), *,
 def _joint_vectors(s: ScenarioSettings) -> list[tuple[str, PerJoint]]:
     """The per-joint settings of s that it gives: (key, value)."""
     tr, init = s.trajectory, s.initial
-    out = [(k, v) for k, v in (("Kd", s.Kd), ("Lambda", s.Lambda), ("tau_max", s.tau_max),
-                               ("trajectory.amplitude", tr.amplitude)) if v is not None]
+    out = [
+        (k, v)
+        for k, v in (
+            ("Kd", s.Kd),
+            ("Lambda", s.Lambda),
+            ("tau_max", s.tau_max),
+            ("trajectory.amplitude", tr.amplitude),
+        )
+        if v is not None
+    ]
     if tr.offset != "middle":
         out.append(("trajectory.offset", tr.offset))
     if isinstance(init, GivenInitial):
@@ -218,8 +236,9 @@ def _joint_vectors(s: ScenarioSettings) -> list[tuple[str, PerJoint]]:
     return out
 
 
-def _run_config(sc: Scenario, model: CompiledModel, ctrl: ControllerSettings,
-                s: ScenarioSettings, d: Design) -> RunConfig:
+def _run_config(
+    sc: Scenario, model: CompiledModel, ctrl: ControllerSettings, s: ScenarioSettings, d: Design
+) -> RunConfig:
     """The run of law ``ctrl`` with settings ``s`` (the scenario's, or a sweep's point)."""
     theta, rho0, eps0, eps_min, record = loaded(sc.path, s, model, d)
     room = layer_room(d.loop, d.Lam) if s.layer_guard else 0.0
@@ -227,30 +246,55 @@ def _run_config(sc: Scenario, model: CompiledModel, ctrl: ControllerSettings,
     gamma: float | np.ndarray = 0.0
     if name == "slotine-li":
         g = ctrl.gamma
-        gamma = (np.asarray(g, float) if isinstance(g, tuple)
-                 else scaled_gamma(model, d.traj, s.t_end, g))
+        gamma = (
+            np.asarray(g, float)
+            if isinstance(g, tuple)
+            else scaled_gamma(model, d.traj, s.t_end, g)
+        )
     return RunConfig(
-        model=model, theta_true=theta, theta0=model.theta.copy(), traj=d.traj,
-        t_end=s.t_end, dt=s.dt, substeps=s.substeps, integrator=s.integrator,
-        controller=name, gamma=gamma, q0=d.q0, dq0=d.dq0,
-        Kd=d.Kd.copy(), Lam=d.Lam.copy(), rho0=rho0, eps0=eps0, eps_k=s.eps_k,
-        eps_min=eps_min, layer_room=room, gain=gain, L=1.0 if ctrl.L is None else ctrl.L,
+        model=model,
+        theta_true=theta,
+        theta0=model.theta.copy(),
+        traj=d.traj,
+        t_end=s.t_end,
+        dt=s.dt,
+        substeps=s.substeps,
+        integrator=s.integrator,
+        controller=name,
+        gamma=gamma,
+        q0=d.q0,
+        dq0=d.dq0,
+        Kd=d.Kd.copy(),
+        Lam=d.Lam.copy(),
+        rho0=rho0,
+        eps0=eps0,
+        eps_k=s.eps_k,
+        eps_min=eps_min,
+        layer_room=room,
+        gain=gain,
+        L=1.0 if ctrl.L is None else ctrl.L,
         fuzzy=ctrl.fuzzy,
-        tau_max=None if s.tau_max is None else per_joint(sc.path, "tau_max", s.tau_max,
-                                                         model.nv),
-        noise_q=s.noise.q, noise_dq=s.noise.dq, seed=s.noise.seed, q_limit=s.q_limit,
-        dq_limit=s.dq_limit, label=f"{sc.name}/{ctrl.name}",
-        derived={**d.record, **record, "layer_room": room})
+        tau_max=None if s.tau_max is None else per_joint(sc.path, "tau_max", s.tau_max, model.nv),
+        noise_q=s.noise.q,
+        noise_dq=s.noise.dq,
+        seed=s.noise.seed,
+        q_limit=s.q_limit,
+        dq_limit=s.dq_limit,
+        label=f"{sc.name}/{ctrl.name}",
+        derived={**d.record, **record, "layer_room": room},
+    )
 
 
-def _swept(s: ScenarioSettings, ctrl: ControllerSettings, key: SweepKey,
-           v: float) -> tuple[ControllerSettings, ScenarioSettings]:
+def _swept(
+    s: ScenarioSettings, ctrl: ControllerSettings, key: SweepKey, v: float
+) -> tuple[ControllerSettings, ScenarioSettings]:
     """The law and the settings at sweep point ``key`` = ``v``."""
     if key == "L":
         return dataclasses.replace(ctrl, L=v), s
     if key == "payload":  # kg, in place of a mass_fraction
-        return ctrl, dataclasses.replace(s, payload=dataclasses.replace(
-            s.payload, mass=v, mass_fraction=None))
+        return ctrl, dataclasses.replace(
+            s, payload=dataclasses.replace(s.payload, mass=v, mass_fraction=None)
+        )
     return ctrl, dataclasses.replace(s, eps_min=v)
 
 
@@ -270,11 +314,19 @@ def runs(sc: Scenario, model: CompiledModel | None = None) -> list[RunSpec]:
     if model is None:
         model = load(s.model)
     if getattr(model, "root", "fixed") != "fixed":
-        raise ScenarioError(sc.path, "model", f"{model.folder} has a free-flyer base; the "
-                            "simulator drives fixed-base arms: derive it without --root")
+        raise ScenarioError(
+            sc.path,
+            "model",
+            f"{model.folder} has a free-flyer base; the "
+            "simulator drives fixed-base arms: derive it without --root",
+        )
     if getattr(model.manifest, "mimic", None) is not None:
-        raise ScenarioError(sc.path, "model", f"{model.folder} couples mimic joints; the "
-                            "simulator maps one body per joint: derive it without --mimic")
+        raise ScenarioError(
+            sc.path,
+            "model",
+            f"{model.folder} couples mimic joints; the "
+            "simulator maps one body per joint: derive it without --mimic",
+        )
     for key, value in _joint_vectors(s):
         per_joint(sc.path, key, value, model.nv)
     d = design(sc.path, s, model)
@@ -285,13 +337,25 @@ def runs(sc: Scenario, model: CompiledModel | None = None) -> list[RunSpec]:
     sw = s.sweep
     for ctrl in s.controllers:
         L = ctrl.L if ctrl.name == "fixed" else None
-        if sw is None or (sw.key == "L" and ctrl.name != "fixed") or (
-                sw.key == "eps_min" and ctrl.name not in ROBUST_NAMES):
-            out.append(RunSpec(sc.name, ctrl.name, L, None if sw is None else sw.key,
-                               None, _run_config(sc, model, ctrl, s, d)))
+        if (
+            sw is None
+            or (sw.key == "L" and ctrl.name != "fixed")
+            or (sw.key == "eps_min" and ctrl.name not in ROBUST_NAMES)
+        ):
+            out.append(
+                RunSpec(
+                    sc.name,
+                    ctrl.name,
+                    L,
+                    None if sw is None else sw.key,
+                    None,
+                    _run_config(sc, model, ctrl, s, d),
+                )
+            )
             continue
         for v in sw.values:
             cfg = _run_config(sc, model, *_swept(s, ctrl, sw.key, v), d)
-            out.append(RunSpec(sc.name, ctrl.name, cfg.L if L is not None else None,
-                               sw.key, v, cfg))
+            out.append(
+                RunSpec(sc.name, ctrl.name, cfg.L if L is not None else None, sw.key, v, cfg)
+            )
     return out

@@ -48,8 +48,9 @@ def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
         for name, arr in arrays.items():
             member = io.BytesIO()
             np.lib.format.write_array(member, np.ascontiguousarray(arr), allow_pickle=False)
-            zf.writestr(zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0)),
-                        member.getvalue())
+            zf.writestr(
+                zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0)), member.getvalue()
+            )
     return buf.getvalue()
 
 
@@ -74,17 +75,20 @@ def simulate(spec: RunSpec, in_sweep: bool) -> tuple[Result, Diagnosis | None]:
 
 
 def _progress(sc: Scenario, spec: RunSpec, i: int, n: int, outcome: Outcome) -> str:
-    what = ("reference" if spec.sweep_value is None
-            else f"{spec.sweep_key}={spec.sweep_value:g}")
+    what = "reference" if spec.sweep_value is None else f"{spec.sweep_key}={spec.sweep_value:g}"
     _, cause, wall = outcome
     state = "ok" if cause is None else f"diverged at t = {cause.t:.3f} s ({cause.cause})"
     return f"[{sc.name} {i + 1}/{n}] {spec.controller} {what}: {state} ({wall:.2f} s)"
 
 
-def run_study(names: list[str], progress: TextIO | None = sys.stderr,
-              figures: bool = True, models: Mapping[str, CompiledModel] | None = None,
-              jobs: int | None = 1, model: str | None = None,
-              ) -> tuple[dict[str, bytes | str], dict[str, Any]]:
+def run_study(
+    names: list[str],
+    progress: TextIO | None = sys.stderr,
+    figures: bool = True,
+    models: Mapping[str, CompiledModel] | None = None,
+    jobs: int | None = 1,
+    model: str | None = None,
+) -> tuple[dict[str, bytes | str], dict[str, Any]]:
     """Runs scenarios and builds the output files in memory; diverged runs are kept.
 
     Args:
@@ -148,8 +152,9 @@ def diverged(doc: Mapping[str, Any]) -> list[dict[str, Any]]:
 
 def divergence_lines(doc: Mapping[str, Any]) -> list[str]:
     """One line per diverged run: its file stem, the time and the diagnosed cause."""
-    return [f"  {e['file'][:-4]}: {e['cause']['cause']}: {e['cause']['message']}"
-            for e in diverged(doc)]
+    return [
+        f"  {e['file'][:-4]}: {e['cause']['cause']}: {e['cause']['message']}" for e in diverged(doc)
+    ]
 
 
 def exit_code(doc: Mapping[str, Any], fail_on_diverge: bool = False) -> int:
@@ -162,8 +167,9 @@ METRICS = "metrics.json"
 """The marker file of a simulation or study folder: the metrics and armdyn's signature."""
 
 
-def output_files(files: Mapping[str, bytes | str], doc: dict[str, Any],
-                 kind: str = "simulation") -> dict[str, bytes | str]:
+def output_files(
+    files: Mapping[str, bytes | str], doc: dict[str, Any], kind: str = "simulation"
+) -> dict[str, bytes | str]:
     """The files of an output folder: ``files`` and ``metrics.json`` signed over them.
 
     Args:
@@ -182,8 +188,13 @@ def output_files(files: Mapping[str, bytes | str], doc: dict[str, Any],
     return out
 
 
-def write_outputs(out: str | Path, files: Mapping[str, bytes | str], doc: dict[str, Any],
-                  kind: str = "simulation", force: bool = False) -> Path:
+def write_outputs(
+    out: str | Path,
+    files: Mapping[str, bytes | str],
+    doc: dict[str, Any],
+    kind: str = "simulation",
+    force: bool = False,
+) -> Path:
     """Writes :func:`output_files` to ``out`` all at once; returns ``out``.
 
     Raises:
@@ -200,9 +211,15 @@ def ensure_output(out: str | Path, force: bool = False) -> None:
     ensure_replaceable(out, METRICS, force=force)
 
 
-def write_study(names: list[str], out: str | Path, progress: TextIO | None = sys.stderr,
-                figures: bool = True, jobs: int | None = 1,
-                model: str | None = None, force: bool = False) -> tuple[Path, dict[str, Any]]:
+def write_study(
+    names: list[str],
+    out: str | Path,
+    progress: TextIO | None = sys.stderr,
+    figures: bool = True,
+    jobs: int | None = 1,
+    model: str | None = None,
+    force: bool = False,
+) -> tuple[Path, dict[str, Any]]:
     """Runs scenarios (names as for ``--scenario``, expanded by :func:`resolve`) into ``out``.
 
     ``out`` is checked first (:func:`ensure_output`): nothing runs if it is in the way.

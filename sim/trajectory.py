@@ -32,8 +32,9 @@ class Sinusoids:
     def paper(cls, kind: str, amplitude: float, n: int, omega: float = 1.0) -> Sinusoids:
         """``amplitude * cos(omega t)`` (kind "cos") or ``* sin(omega t)`` ("sin") on n joints."""
         phase = math.pi / 2 if kind == "cos" else 0.0
-        return cls(np.zeros(n), np.full(n, float(amplitude)), np.full(n, float(omega)),
-                   np.full(n, phase))
+        return cls(
+            np.zeros(n), np.full(n, float(amplitude)), np.full(n, float(omega)), np.full(n, phase)
+        )
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q_d, dq_d, ddq_d) at time t (s), each (n,), as sim/csrc/simloop.c computes them."""

@@ -163,13 +163,26 @@ class SampledLoop:
 
     def as_dict(self) -> dict:
         """JSON-ready."""
-        return {"dt": self.dt, "stability_scale": self.scale, "margin": self.margin,
-                "dt_max": self.dt_max, "t_worst": self.t_worst,
-                "kappa_min": self.kappa[0], "kappa_max": self.kappa[1]}
+        return {
+            "dt": self.dt,
+            "stability_scale": self.scale,
+            "margin": self.margin,
+            "dt_max": self.dt_max,
+            "t_worst": self.t_worst,
+            "kappa_min": self.kappa[0],
+            "kappa_max": self.kappa[1],
+        }
 
 
-def sampled_loop(model: CompiledModel, Kd: np.ndarray, Lam: np.ndarray, dt: float,
-                 traj: Sinusoids, t_end: float, q0: np.ndarray | None = None) -> SampledLoop:
+def sampled_loop(
+    model: CompiledModel,
+    Kd: np.ndarray,
+    Lam: np.ndarray,
+    dt: float,
+    traj: Sinusoids,
+    t_end: float,
+    q0: np.ndarray | None = None,
+) -> SampledLoop:
     """The sampled-stability check of Spong's loop along the reference q_d(t) (and at q0).
 
     M is the nominal one (the model's θ). A payload only adds mass, which lowers every
@@ -192,8 +205,9 @@ def sampled_loop(model: CompiledModel, Kd: np.ndarray, Lam: np.ndarray, dt: floa
     return SampledLoop(float(dt), float(worst), t_worst, (kmin, kmax))
 
 
-def layer_gain_limit(model: CompiledModel, Kd: np.ndarray, Lam: np.ndarray, dt: float,
-                     traj: Sinusoids, t_end: float) -> float:
+def layer_gain_limit(
+    model: CompiledModel, Kd: np.ndarray, Lam: np.ndarray, dt: float, traj: Sinusoids, t_end: float
+) -> float:
     """γ_max: the largest boundary-layer gain γ = ρ̂²/ε whose loop stays sampled-stable.
 
     Inside the layer the robust term adds γ Y Yᵀ to K_D (Y at the reference, v = q̇_d,
@@ -277,10 +291,15 @@ class JointRoom:
         return max(0.0, min(c - self.lower, self.upper - c))
 
 
-def reference_from_limits(joints: Sequence[JointRoom], kind: str, fraction: float,
-                          omega: float = 1.0, velocity_fraction: float = 0.5,
-                          offset: Sequence[float] | FloatArray | None = None,
-                          hold: Sequence[str] = ()) -> Sinusoids:
+def reference_from_limits(
+    joints: Sequence[JointRoom],
+    kind: str,
+    fraction: float,
+    omega: float = 1.0,
+    velocity_fraction: float = 0.5,
+    offset: Sequence[float] | FloatArray | None = None,
+    hold: Sequence[str] = (),
+) -> Sinusoids:
     """Sinusoids that stay within every joint's position and velocity limits.
 
     q_d,i = c_i + A_i sin(ω t + φ) (φ = π/2 for ``cos``), with c_i the middle of the range
@@ -299,8 +318,12 @@ def reference_from_limits(joints: Sequence[JointRoom], kind: str, fraction: floa
     """
     n = len(joints)
     c = np.array([j.middle for j in joints]) if offset is None else np.asarray(offset, float)
-    A = np.array([0.0 if j.name in hold else fraction * j.room(float(ci))
-                  for j, ci in zip(joints, c, strict=True)])
+    A = np.array(
+        [
+            0.0 if j.name in hold else fraction * j.room(float(ci))
+            for j, ci in zip(joints, c, strict=True)
+        ]
+    )
     w = float(omega)
     for j, a in zip(joints, A, strict=True):
         if j.velocity is not None and a > 0.0:
@@ -309,8 +332,9 @@ def reference_from_limits(joints: Sequence[JointRoom], kind: str, fraction: floa
     return Sinusoids(c, A, np.full(n, w), np.full(n, phase))
 
 
-def nominal_torque_peak(model: CompiledModel, theta: np.ndarray, traj: Sinusoids,
-                        t_end: float) -> np.ndarray:
+def nominal_torque_peak(
+    model: CompiledModel, theta: np.ndarray, traj: Sinusoids, t_end: float
+) -> np.ndarray:
     """(n,) max over the reference of |Y(q_d, q̇_d, q̇_d, q̈_d) θ|, N m (or N): the torque
     the arm with parameters θ needs to follow the reference exactly."""
     peak = np.zeros(model.nv)

@@ -61,11 +61,24 @@ def paper_config(arm3):
 
     def make(kind: str = "sin", payload: float = 5.0, **kw):
         traj = Sinusoids.paper(kind, 0.1 if kind == "cos" else 0.5, 3)
-        base = dict(model=arm3, theta_true=loaded_theta(arm3, payload), theta0=arm3.theta,
-                    traj=traj, Kd=np.full(3, 30.0), Lam=np.full(3, 30.0), eps0=10.0,
-                    eps_k=1.0, eps_min=3.0, L=1.0, q0=traj(0.0)[0], dq0=np.zeros(3))
+        base = dict(
+            model=arm3,
+            theta_true=loaded_theta(arm3, payload),
+            theta0=arm3.theta,
+            traj=traj,
+            Kd=np.full(3, 30.0),
+            Lam=np.full(3, 30.0),
+            eps0=10.0,
+            eps_k=1.0,
+            eps_min=3.0,
+            L=1.0,
+            q0=traj(0.0)[0],
+            dq0=np.zeros(3),
+        )
         base.update(kw)
         return RunConfig(**base)
 
     return make
+
+
 # ---------------------------------------------------------------- end of sim fixtures

@@ -45,26 +45,33 @@ def _setup(robot: str, fd_method: str, rng):
 def test_armature_matches_pinocchio(robot, fd_method, rng):
     sym, theta, ref, fv, ia = _setup(robot, fd_method, rng)
     n = sym.nv
-    assert sym.param_names[-2 * n:] == tuple(
-        f"{j}.{p}" for j in sym.tree.joint_names for p in ("fv", "Ia"))
+    assert sym.param_names[-2 * n :] == tuple(
+        f"{j}.{p}" for j in sym.tree.joint_names for p in ("fv", "Ia")
+    )
     for _ in range(5):
         q = rng.uniform(-np.pi, np.pi, n)
         dq, v, a = rng.uniform(-2, 2, (3, n))
         Y = np.asarray(sym.regressor(q, dq, v, a))
-        np.testing.assert_allclose(Y[:, -2 * n + 1::2], np.diag(a), rtol=0, atol=0)
+        np.testing.assert_allclose(Y[:, -2 * n + 1 :: 2], np.diag(a), rtol=0, atol=0)
         scale = max(1.0, np.abs(ref.rnea(q, dq, a)).max())
         # Slotine-Li with armature: (M + diag I_a) a + C v + G (crba carries the armature)
-        np.testing.assert_allclose(Y @ theta, ref.slotine_li(q, dq, v, a) + fv * dq,
-                                   rtol=0, atol=1e-10 * scale)
-        np.testing.assert_allclose(np.asarray(sym.regressor(q, dq, dq, a)) @ theta,
-                                   ref.rnea(q, dq, a) + fv * dq, rtol=0, atol=1e-10 * scale)
+        np.testing.assert_allclose(
+            Y @ theta, ref.slotine_li(q, dq, v, a) + fv * dq, rtol=0, atol=1e-10 * scale
+        )
+        np.testing.assert_allclose(
+            np.asarray(sym.regressor(q, dq, dq, a)) @ theta,
+            ref.rnea(q, dq, a) + fv * dq,
+            rtol=0,
+            atol=1e-10 * scale,
+        )
         M = np.asarray(sym.mass_matrix(q, theta))
         np.testing.assert_allclose(M, ref.mass_matrix(q), rtol=0, atol=1e-10 * scale)
         tau = rng.uniform(-5, 5, n)
         ddq = np.asarray(sym.forward_dynamics(q, dq, tau, theta)).ravel()
         ref_ddq = ref.aba(q, dq, tau - fv * dq)
-        np.testing.assert_allclose(ddq, ref_ddq, rtol=0,
-                                   atol=1e-9 * max(1.0, np.abs(ref_ddq).max()))
+        np.testing.assert_allclose(
+            ddq, ref_ddq, rtol=0, atol=1e-9 * max(1.0, np.abs(ref_ddq).max())
+        )
         d_a = np.asarray(sym.torque_derivatives(q, dq, dq, a, theta)[3])
         np.testing.assert_allclose(d_a, ref.mass_matrix(q), rtol=0, atol=1e-10 * scale)
     # armature changes the dynamics: without it Pinocchio's M differs by diag(I_a)
@@ -98,8 +105,15 @@ def test_base_parameters_absorb_collinear_armature(arm3_armature, generated_root
     at a right angle, so link1's Iyy (about joint2's axis) has the column a_2 e_2; joint3's
     armature is a new direction. The QR finds exactly that."""
     im = ident_model(load(arm3_armature))
-    plain = ident_model(load(derive(ARM3_URDF, out=generated_root / "arm3_vc",
-                                    options=DeriveOptions(friction=("viscous", "coulomb")))))
+    plain = ident_model(
+        load(
+            derive(
+                ARM3_URDF,
+                out=generated_root / "arm3_vc",
+                options=DeriveOptions(friction=("viscous", "coulomb")),
+            )
+        )
+    )
     n, names = im.nv, list(im.names)
     assert len(im.base_names) == len(plain.base_names) + 1
     q = rng.uniform(-np.pi, np.pi, (40, n))
@@ -133,14 +147,14 @@ def test_ur5_armature_base_parameters():
     ranks, names = [], None
     for kinds in (("viscous",), KINDS):
         sym = build_model(tree, friction=kinds)
-        base = base_parameters(sym.regressor, tree.nv, list(sym.param_names),
-                               position_range(tree))
+        base = base_parameters(sym.regressor, tree.nv, list(sym.param_names), position_range(tree))
         ranks.append(base.rank)
         names = base.names
     assert ranks[1] == ranks[0] + 4
     alone = {b for b in names if b.endswith(".Ia") and " " not in b}
-    assert alone == {f"{j}.Ia" for j in ("elbow_joint", "wrist_1_joint", "wrist_2_joint",
-                                         "wrist_3_joint")}
+    assert alone == {
+        f"{j}.Ia" for j in ("elbow_joint", "wrist_1_joint", "wrist_2_joint", "wrist_3_joint")
+    }
 
 
 def test_pinocchio_armature_reference_is_independent():
@@ -151,5 +165,6 @@ def test_pinocchio_armature_reference_is_independent():
     t0 = pin.rnea(model, data, q, v, a).copy()
     model.armature = np.array([0.1, 0.2, 0.3])
     data = model.createData()
-    np.testing.assert_allclose(pin.rnea(model, data, q, v, a) - t0, model.armature * a,
-                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        pin.rnea(model, data, q, v, a) - t0, model.armature * a, rtol=0, atol=1e-12
+    )

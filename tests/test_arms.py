@@ -21,8 +21,12 @@ from armdyn.sim.study import simulate
 ADAPTIVE = ("fixed", "fuzzy", "slotine-li")
 BAR = 1e-3
 """rad, rms_tail on every joint (the paper's bar, issue 9)."""
-URDFS = {"arms-ur5": "ur5_robot.urdf", "arms-panda": "panda.urdf",
-         "arms-kinova": "kinova.urdf", "arms-z1": "z1.urdf"}
+URDFS = {
+    "arms-ur5": "ur5_robot.urdf",
+    "arms-panda": "panda.urdf",
+    "arms-kinova": "kinova.urdf",
+    "arms-z1": "z1.urdf",
+}
 
 
 def _entries(name: str) -> list[dict]:
@@ -80,8 +84,13 @@ def test_a_known_bound_needs_the_layer_guard():
     fixed = [c for c in base.settings["controllers"] if c["name"] == "fixed"]
     out = {}
     for guard in (False, True):
-        s = {**base.settings, "rho0": "bound", "t_end": 1.0, "layer_guard": guard,
-             "controllers": fixed}
+        s = {
+            **base.settings,
+            "rho0": "bound",
+            "t_end": 1.0,
+            "layer_guard": guard,
+            "controllers": fixed,
+        }
         (spec,) = runs(Scenario(base.name, base.path, s))
         res, cause = simulate(spec, in_sweep=True)
         out[guard] = run_metrics(spec, res, cause)

@@ -35,8 +35,9 @@ def snapshot(folder: Path) -> dict[str, bytes]:
 
 def leftovers(parent: Path, name: str) -> list[str]:
     """Hidden entries next to the target (temporary and old folders, lock files): none."""
-    return sorted(p.name for p in parent.iterdir() if p.name.startswith(".")
-                  or p.name.endswith(".lock"))
+    return sorted(
+        p.name for p in parent.iterdir() if p.name.startswith(".") or p.name.endswith(".lock")
+    )
 
 
 @pytest.fixture
@@ -59,13 +60,26 @@ def slow_cc(folder: Path, marker: Path, delay: float | None) -> Path:
     return script
 
 
-def start_derive(urdf: Path, out: Path, name: str, cc: Path | str,
-                 cache: Path) -> subprocess.Popen:
+def start_derive(urdf: Path, out: Path, name: str, cc: Path | str, cache: Path) -> subprocess.Popen:
     env = {**os.environ, "CC": str(cc), "ARMDYN_CACHE": str(cache)}
-    return subprocess.Popen([sys.executable, "-m", "armdyn.cli", "derive", str(urdf),
-                             "--out", str(out), "--name", name], env=env,
-                            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "armdyn.cli",
+            "derive",
+            str(urdf),
+            "--out",
+            str(out),
+            "--name",
+            name,
+        ],
+        env=env,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def wait_for(path: Path, proc: subprocess.Popen, timeout: float = 20.0) -> None:
@@ -82,8 +96,9 @@ def test_signal_during_compile_keeps_previous_output(sig, previous, tmp_path):
     other = tmp_path / "other.urdf"  # a different robot: a completed derive would change bytes
     other.write_text(ARM3_URDF.read_text().replace('value="15.0"', 'value="12.0"'))
     marker = tmp_path / "compiling"
-    proc = start_derive(other, target.parent, "arm3", slow_cc(tmp_path, marker, None),
-                        tmp_path / "cache")
+    proc = start_derive(
+        other, target.parent, "arm3", slow_cc(tmp_path, marker, None), tmp_path / "cache"
+    )
     wait_for(marker, proc)
     assert any(p.name.startswith(".arm3.tmp-") for p in target.parent.iterdir())
     proc.send_signal(sig)
@@ -110,9 +125,23 @@ def test_compiler_failure_keeps_previous_output(previous, tmp_path, monkeypatch)
 def test_compiler_failure_cli(previous, tmp_path):
     target, before = previous
     env = {**os.environ, "CC": "false", "ARMDYN_CACHE": str(tmp_path / "cache")}
-    proc = subprocess.run([sys.executable, "-m", "armdyn.cli", "derive", str(ARM3_URDF),
-                           "--out", str(target.parent), "--name", "arm3"], env=env,
-                          capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "armdyn.cli",
+            "derive",
+            str(ARM3_URDF),
+            "--out",
+            str(target.parent),
+            "--name",
+            "arm3",
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert proc.returncode == 2
     assert len(proc.stderr.splitlines()) == 1 and "Traceback" not in proc.stderr
     assert snapshot(target) == before
@@ -124,8 +153,9 @@ def test_interrupt_at_each_step_keeps_previous_output(fail_at, previous, monkeyp
     """KeyboardInterrupt while writing files, while checking, between the two renames."""
     target, before = previous
     files = {"arm3.c": "int x;\n", "arm3.h": "\n"}
-    files["manifest.json"] = json.dumps({outputs.MARKER_KEY: outputs.output_marker(
-        "generated", files)})
+    files["manifest.json"] = json.dumps(
+        {outputs.MARKER_KEY: outputs.output_marker("generated", files)}
+    )
     check = None
     if fail_at == "write":
         real_write, written = Path.write_bytes, []
@@ -135,11 +165,13 @@ def test_interrupt_at_each_step_keeps_previous_output(fail_at, previous, monkeyp
             if len(written) == 2:  # one file written, the second one fails
                 raise TypeError("boom")
             return real_write(path, data)
+
         monkeypatch.setattr(Path, "write_bytes", write_bytes)
 
         def check(_tmp):
             raise AssertionError("not reached")
     elif fail_at == "check":
+
         def check(_tmp):
             raise KeyboardInterrupt
     else:
@@ -150,6 +182,7 @@ def test_interrupt_at_each_step_keeps_previous_output(fail_at, previous, monkeyp
             if len(calls) == 2:  # target moved aside, new folder not yet in place
                 raise KeyboardInterrupt
             real_rename(src, dst)
+
         monkeypatch.setattr(atomic_write.os, "rename", rename)
     with pytest.raises((KeyboardInterrupt, TypeError)):
         atomic_write.write_folder(target, files, check=check, marker="manifest.json")
@@ -162,7 +195,8 @@ def _consistent(folder: Path) -> str:
     """Check that a generated folder's files belong together; return the URDF's hash."""
     name = folder.name
     assert sorted(p.name for p in folder.iterdir()) == sorted(
-        [f"{name}.c", f"{name}.h", "manifest.json", SOURCE_URDF])
+        [f"{name}.c", f"{name}.h", "manifest.json", SOURCE_URDF]
+    )
     manifest = json.loads((folder / "manifest.json").read_text())
     sha = hashlib.sha256((folder / SOURCE_URDF).read_bytes()).hexdigest()
     assert manifest["urdf"]["sha256"] == sha and manifest["name"] == name
@@ -185,8 +219,10 @@ def test_two_derives_at_once_take_turns(tmp_path):
     out.mkdir()
     markers = [tmp_path / "ma", tmp_path / "mb"]
     cache = tmp_path / "cache"
-    procs = [start_derive(urdf, out, "robot", slow_cc(tmp_path / f"cc{k}", marker, 1.0), cache)
-             for k, (urdf, marker) in enumerate(zip((a, b), markers, strict=True))]
+    procs = [
+        start_derive(urdf, out, "robot", slow_cc(tmp_path / f"cc{k}", marker, 1.0), cache)
+        for k, (urdf, marker) in enumerate(zip((a, b), markers, strict=True))
+    ]
     for p in procs:
         _, err = p.communicate(timeout=120)
         assert p.returncode == 0, err
@@ -211,9 +247,12 @@ def test_two_derives_of_different_robots_at_once_one_is_refused(tmp_path):
     b.write_text(text.replace('<robot name="arm3">', '<robot name="other_arm">'))
     out = tmp_path / "out"
     markers = [tmp_path / "ma", tmp_path / "mb"]
-    procs = [start_derive(urdf, out, "robot", slow_cc(tmp_path / f"cc{k}", marker, 1.0),
-                          tmp_path / "cache")
-             for k, (urdf, marker) in enumerate(zip((a, b), markers, strict=True))]
+    procs = [
+        start_derive(
+            urdf, out, "robot", slow_cc(tmp_path / f"cc{k}", marker, 1.0), tmp_path / "cache"
+        )
+        for k, (urdf, marker) in enumerate(zip((a, b), markers, strict=True))
+    ]
     results = [(p.returncode, err) for p in procs for _, err in [p.communicate(timeout=120)]]
     assert sorted(code for code, _ in results) == [0, 2], results
     loser = next(err for code, err in results if code == 2).splitlines()
@@ -271,8 +310,7 @@ def test_unwritable_output_is_one_line(tmp_path, capsys):
 
 def test_interrupted_compile_leaves_no_temp_library_in_cache(tmp_path):
     marker, cache = tmp_path / "compiling", tmp_path / "cache"
-    proc = start_derive(ARM3_URDF, tmp_path / "out", "arm3", slow_cc(tmp_path, marker, None),
-                        cache)
+    proc = start_derive(ARM3_URDF, tmp_path / "out", "arm3", slow_cc(tmp_path, marker, None), cache)
     wait_for(marker, proc)
     proc.send_signal(signal.SIGTERM)
     proc.communicate(timeout=20)

@@ -32,15 +32,36 @@ CLI_TIMEOUT = 20  # seconds; every file is rejected in well under one
 # Run as real processes too (about 0.8 s each, in parallel): every kind of failure once and
 # every hostile XML feature; the in-process CLI test covers each corpus file.
 CLI_FILES = [
-    "not_xml.urdf", "empty.urdf", "truncated.urdf", "invalid_utf8.urdf", "root_not_robot.urdf",
-    "joint_missing_child_link.urdf", "link_duplicate_name.urdf", "joint_duplicate_name.urdf",
-    "joint_no_name.urdf", "kinematic_loop.urdf", "several_roots.urdf",
-    "joint_unknown_type.urdf", "joint_floating.urdf", "mimic_missing_joint.urdf",
-    "mimic_itself.urdf", "axis_zero.urdf", "axis_nan.urdf", "joint_origin_xyz_nan.urdf",
-    "mass_nan.urdf", "mass_negative.urdf", "mass_not_a_number.urdf", "inertia_not_psd.urdf",
-    "inertia_triangle_violated.urdf", "no_movable_joint.urdf", "xxe_file_etc_passwd.urdf",
-    "xxe_parameter_entity.urdf", "xinclude_etc_passwd.urdf", "entity_expansion_bomb.urdf",
-    "nesting_too_deep.urdf", "too_many_movable_joints.urdf",
+    "not_xml.urdf",
+    "empty.urdf",
+    "truncated.urdf",
+    "invalid_utf8.urdf",
+    "root_not_robot.urdf",
+    "joint_missing_child_link.urdf",
+    "link_duplicate_name.urdf",
+    "joint_duplicate_name.urdf",
+    "joint_no_name.urdf",
+    "kinematic_loop.urdf",
+    "several_roots.urdf",
+    "joint_unknown_type.urdf",
+    "joint_floating.urdf",
+    "mimic_missing_joint.urdf",
+    "mimic_itself.urdf",
+    "axis_zero.urdf",
+    "axis_nan.urdf",
+    "joint_origin_xyz_nan.urdf",
+    "mass_nan.urdf",
+    "mass_negative.urdf",
+    "mass_not_a_number.urdf",
+    "inertia_not_psd.urdf",
+    "inertia_triangle_violated.urdf",
+    "no_movable_joint.urdf",
+    "xxe_file_etc_passwd.urdf",
+    "xxe_parameter_entity.urdf",
+    "xinclude_etc_passwd.urdf",
+    "entity_expansion_bomb.urdf",
+    "nesting_too_deep.urdf",
+    "too_many_movable_joints.urdf",
 ]
 BIG_FILES = {  # generated: name -> (error class, element)
     "oversized_17MiB.urdf": ("URDFSyntaxError", "file"),
@@ -75,8 +96,10 @@ def big_files(tmp_path_factory) -> dict[str, Path]:
         k, size = 0, 0
         while size < 15 * 2**20:
             k += 1
-            text = (f'<link name="l{k}"/><joint name="j{k}" type="fixed"><parent link="l{k - 1}"/>'
-                    f'<child link="l{k}"/><origin xyz="0 0 0.001"/></joint>\n')
+            text = (
+                f'<link name="l{k}"/><joint name="j{k}" type="fixed"><parent link="l{k - 1}"/>'
+                f'<child link="l{k}"/><origin xyz="0 0 0.001"/></joint>\n'
+            )
             f.write(text)
             size += len(text)
         f.write("</robot>\n")
@@ -144,9 +167,14 @@ def _limit_memory() -> None:
 
 def _run_cli(path: Path, out: Path) -> subprocess.CompletedProcess:
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
-    return subprocess.run([sys.executable, "-m", "armdyn.cli", "derive", str(path),
-                           "--out", str(out)], capture_output=True, text=True,
-                          timeout=CLI_TIMEOUT, env=env, preexec_fn=_limit_memory)
+    return subprocess.run(
+        [sys.executable, "-m", "armdyn.cli", "derive", str(path), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=CLI_TIMEOUT,
+        env=env,
+        preexec_fn=_limit_memory,
+    )
 
 
 @pytest.fixture(scope="session")
@@ -189,13 +217,17 @@ _ARM = """<?xml version="1.0"?>
 """
 
 
-@pytest.mark.parametrize("link_a", [
-    '<link name="a"/>',
-    '<link name="a"><inertial><mass value="0"/>'
-    '<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>',
-    '<link name="a"><inertial><origin xyz="0.2 0 0"/><mass value="0.0"/>'
-    '<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>',
-], ids=["no_inertial", "zero_mass", "zero_mass_offset_com"])
+@pytest.mark.parametrize(
+    "link_a",
+    [
+        '<link name="a"/>',
+        '<link name="a"><inertial><mass value="0"/>'
+        '<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>',
+        '<link name="a"><inertial><origin xyz="0.2 0 0"/><mass value="0.0"/>'
+        '<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>',
+    ],
+    ids=["no_inertial", "zero_mass", "zero_mass_offset_com"],
+)
 def test_massless_link_is_accepted(tmp_path, link_a):
     path = tmp_path / "massless.urdf"
     path.write_text(_ARM.format(link_a=link_a))
@@ -206,13 +238,15 @@ def test_massless_link_is_accepted(tmp_path, link_a):
 
 def test_geometry_and_doctype_in_a_comment_are_ignored(tmp_path):
     """Visuals, collisions and colors do not enter the dynamics: odd values there are fine."""
-    link_a = ('<link name="a"><visual><geometry><box size="big"/></geometry>'
-              '<material name="m"><color rgba="red"/></material></visual>'
-              '<collision><geometry><mesh filename="file:///etc/passwd"/></geometry></collision>'
-              '<inertial><mass value="1"/>'
-              '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>'
-              '<material name="x"><color rgba="1 2"/></material>'
-              '<!-- <!DOCTYPE robot [<!ENTITY x "y">]> -->')
+    link_a = (
+        '<link name="a"><visual><geometry><box size="big"/></geometry>'
+        '<material name="m"><color rgba="red"/></material></visual>'
+        '<collision><geometry><mesh filename="file:///etc/passwd"/></geometry></collision>'
+        '<inertial><mass value="1"/>'
+        '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>'
+        '<material name="x"><color rgba="1 2"/></material>'
+        '<!-- <!DOCTYPE robot [<!ENTITY x "y">]> -->'
+    )
     path = tmp_path / "odd.urdf"
     path.write_text(_ARM.format(link_a=link_a))
     assert load_tree(path).theta[0] == 1.0
@@ -220,15 +254,21 @@ def test_geometry_and_doctype_in_a_comment_are_ignored(tmp_path):
 
 def test_long_fixed_chain_loads(tmp_path):
     """3000 fixed joints in a row: no recursion limit, seconds at most."""
-    parts = ['<robot name="chain"><link name="l0"/>',
-             '<joint name="j" type="revolute"><parent link="l0"/><child link="l1"/>'
-             '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>']
+    parts = [
+        '<robot name="chain"><link name="l0"/>',
+        '<joint name="j" type="revolute"><parent link="l0"/><child link="l1"/>'
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>',
+    ]
     for k in range(1, 3001):
-        parts.append(f'<link name="l{k}"><inertial><mass value="0.001"/>'
-                     '<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>')
+        parts.append(
+            f'<link name="l{k}"><inertial><mass value="0.001"/>'
+            '<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>'
+        )
         if k < 3000:
-            parts.append(f'<joint name="f{k}" type="fixed"><parent link="l{k}"/>'
-                         f'<child link="l{k + 1}"/><origin xyz="0.001 0 0"/></joint>')
+            parts.append(
+                f'<joint name="f{k}" type="fixed"><parent link="l{k}"/>'
+                f'<child link="l{k + 1}"/><origin xyz="0.001 0 0"/></joint>'
+            )
     parts.append("</robot>")
     path = tmp_path / "chain.urdf"
     path.write_text("\n".join(parts))
@@ -239,12 +279,17 @@ def test_long_fixed_chain_loads(tmp_path):
 
 def test_long_detached_loop_is_found_fast(tmp_path):
     n = 4000
-    parts = ['<robot name="loop"><link name="base"/><link name="a"/>',
-             '<joint name="j" type="revolute"><parent link="base"/><child link="a"/>'
-             '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>']
+    parts = [
+        '<robot name="loop"><link name="base"/><link name="a"/>',
+        '<joint name="j" type="revolute"><parent link="base"/><child link="a"/>'
+        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>',
+    ]
     parts += [f'<link name="l{k}"/>' for k in range(n)]
-    parts += [f'<joint name="f{k}" type="fixed"><parent link="l{k}"/>'
-              f'<child link="l{(k + 1) % n}"/></joint>' for k in range(n)]
+    parts += [
+        f'<joint name="f{k}" type="fixed"><parent link="l{k}"/>'
+        f'<child link="l{(k + 1) % n}"/></joint>'
+        for k in range(n)
+    ]
     path = tmp_path / "loop.urdf"
     path.write_text("\n".join(parts) + "</robot>")
     with pytest.raises(errors.URDFStructureError, match="kinematic loop"):
@@ -255,21 +300,27 @@ def _tree_urdf(path: Path, parents: list[int]) -> Path:
     """A URDF whose movable joint k (1-based) hangs below link ``parents[k - 1]``."""
     parts = ['<robot name="t"><link name="l0"/>']
     for k, parent in enumerate(parents, start=1):
-        parts.append(f'<link name="l{k}"><inertial><mass value="1"/><inertia ixx="0.01" '
-                     'ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>'
-                     f'<joint name="j{k}" type="revolute"><parent link="l{parent}"/>'
-                     f'<child link="l{k}"/><origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>'
-                     '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>')
+        parts.append(
+            f'<link name="l{k}"><inertial><mass value="1"/><inertia ixx="0.01" '
+            'ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>'
+            f'<joint name="j{k}" type="revolute"><parent link="l{parent}"/>'
+            f'<child link="l{k}"/><origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>'
+            '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+        )
     path.write_text("\n".join(parts) + "</robot>")
     return path
 
 
-@pytest.mark.parametrize(("parents", "refused"), [
-    ([0] * 128, None),                                    # 128 joints on the root: accepted
-    ([0] * 129, "129 movable joints, more than 128"),     # one more joint
-    (list(range(44)), None),                              # a chain of 44: 990 pairs
-    (list(range(45)), "1035 pairs"),                      # a chain of 45: 1035 pairs
-], ids=["star-128", "star-129", "chain-44", "chain-45"])
+@pytest.mark.parametrize(
+    ("parents", "refused"),
+    [
+        ([0] * 128, None),  # 128 joints on the root: accepted
+        ([0] * 129, "129 movable joints, more than 128"),  # one more joint
+        (list(range(44)), None),  # a chain of 44: 990 pairs
+        (list(range(45)), "1035 pairs"),  # a chain of 45: 1035 pairs
+    ],
+    ids=["star-128", "star-129", "chain-44", "chain-45"],
+)
 def test_size_limits(tmp_path, parents, refused):
     """Joint count and the sum of depths (what the model's size grows with) are bounded,
     before any symbolic work: docs/robustness.md, "Size and time"."""
@@ -289,15 +340,18 @@ def test_joint_moving_only_massless_links_is_kept_with_a_warning(tmp_path):
     text = path.read_text()
     for k in (3, 4):  # links l3, l4: no <inertial>
         start = text.index(f'<link name="l{k}">')
-        text = text[:start] + f'<link name="l{k}"/>' + text[text.index("</link>", start) + 7:]
+        text = text[:start] + f'<link name="l{k}"/>' + text[text.index("</link>", start) + 7 :]
     path.write_text(text)
     tree = load_tree(path)
     notes = [w for w in tree.warnings if "massless" in w]
     assert len(notes) == 1 and notes[0].startswith("joint 'j3' ") and "singular" in notes[0]
     M = np.asarray(_mass_matrix_at_zero(tree))
     assert np.all(M[2:, :] == 0.0) and np.linalg.eigvalsh(M[:2, :2]).min() > 0
-    assert not [w for w in load_tree(_tree_urdf(tmp_path / "u.urdf", [0, 1, 2, 3])).warnings
-                if "massless" in w]
+    assert not [
+        w
+        for w in load_tree(_tree_urdf(tmp_path / "u.urdf", [0, 1, 2, 3])).warnings
+        if "massless" in w
+    ]
 
 
 def test_massless_link_in_the_middle_of_a_chain_is_noted(tmp_path):
@@ -307,11 +361,12 @@ def test_massless_link_in_the_middle_of_a_chain_is_noted(tmp_path):
     text = path.read_text()
     for k in (1, 2):
         start = text.index(f'<link name="l{k}">')
-        text = text[:start] + f'<link name="l{k}"/>' + text[text.index("</link>", start) + 7:]
+        text = text[:start] + f'<link name="l{k}"/>' + text[text.index("</link>", start) + 7 :]
     path.write_text(text)
     assert load_tree(path).warnings == (
         "links 'l1', 'l2' have no mass but carry links with mass; give them an <inertial> if "
-        "that is not meant",)
+        "that is not meant",
+    )
     assert load_tree(_tree_urdf(tmp_path / "u.urdf", [0, 1, 2, 3])).warnings == ()
 
 
@@ -320,7 +375,7 @@ def test_strict_inertia_check_names_every_impossible_link(tmp_path):
     text = path.read_text()
     for k, bad in ((1, 'ixx="-0.01"'), (3, 'izz="0.05"')):  # not PSD; triangle violated
         start = text.index(f'<link name="l{k}">')
-        link = text[start:text.index("</link>", start)]
+        link = text[start : text.index("</link>", start)]
         old = 'ixx="0.01"' if k == 1 else 'izz="0.01"'
         text = text.replace(link, link.replace(old, bad))
     path.write_text(text)
@@ -332,7 +387,8 @@ def test_strict_inertia_check_names_every_impossible_link(tmp_path):
         f"{path}: 2 links' <inertial> <inertia>: 'l1' is not positive semi-definite, 'l3' "
         "violates the triangle inequality of principal moments; check the signs of ixy, ixz, "
         "iyz and the diagonal; no rigid body has these moments; recompute the inertia (or "
-        "derive with --inertia-check warn)")
+        "derive with --inertia-check warn)"
+    )
     kept = load_tree(path, inertia="warn").warnings
     assert [w.split(":")[0] for w in kept] == ["link 'l1'", "link 'l3'"]
 

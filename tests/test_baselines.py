@@ -59,8 +59,7 @@ def test_slotine_li_torque_and_update(paper_config, arm3, rng):
     e, de, r, ddqd = _errors(cfg, T, Q, DQ)
     qd, dqd, _ = cfg.traj(T)
     v, a = dqd - 30 * e, ddqd - 30 * de
-    ref = (arm3.mass_matrix(Q, th) @ a + arm3.coriolis(Q, DQ, th) @ v + arm3.gravity(Q, th)
-           - 30 * r)
+    ref = arm3.mass_matrix(Q, th) @ a + arm3.coriolis(Q, DQ, th) @ v + arm3.gravity(Q, th) - 30 * r
     np.testing.assert_allclose(tau, ref, rtol=0, atol=1e-9)
     assert (L, nw) == (0.0, 0.0) and law.rho_hat == law.eps == 0.0
     law.advance(L, nw)
@@ -79,8 +78,9 @@ def test_computed_torque_is_inverse_dynamics_with_theta0(paper_config, arm3):
 
 
 def test_pd_gravity_is_g0_minus_kd_r(paper_config, arm3):
-    cfg = paper_config(controller="pd-gravity", Kd=np.array([10.0, 20.0, 30.0]),
-                       tau_max=np.array([1e3, 1e3, 5.0]))
+    cfg = paper_config(
+        controller="pd-gravity", Kd=np.array([10.0, 20.0, 30.0]), tau_max=np.array([1e3, 1e3, 5.0])
+    )
     tau, _, _ = PDGravity(cfg).control(T, Q, DQ)
     e, de, _, _ = _errors(cfg, T, Q, DQ)
     ref = arm3.gravity(Q, arm3.theta) - cfg.Kd * de - cfg.Kd * cfg.Lam * e
@@ -91,8 +91,10 @@ def test_pd_gravity_is_g0_minus_kd_r(paper_config, arm3):
 CASES = {  # (settings, horizon s); saturating most of the time, a loop is chaotic: 0.3 s
     "plain": ({}, 1.0),
     "noise-substeps": ({"noise_q": 1e-4, "noise_dq": 1e-3, "seed": 3, "substeps": 2}, 1.0),
-    "limits-offset": ({"tau_max": np.array([200.0, 400.0, 150.0]),
-                       "q0": np.array([0.05, -0.05, 0.1])}, 0.3),
+    "limits-offset": (
+        {"tau_max": np.array([200.0, 400.0, 150.0]), "q0": np.array([0.05, -0.05, 0.1])},
+        0.3,
+    ),
 }
 
 
@@ -101,16 +103,18 @@ CASES = {  # (settings, horizon s); saturating most of the time, a loop is chaot
 def test_c_loop_equals_numpy_loop(paper_config, arm3, law, case):
     """Same trajectories (1e-9 rad), and every other log to 1e-9 of its scale."""
     options, t_end = CASES[case]
-    cfg = paper_config(kind="sin", t_end=t_end, controller=law,
-                       gamma=_gamma(arm3, paper_config), **options)
+    cfg = paper_config(
+        kind="sin", t_end=t_end, controller=law, gamma=_gamma(arm3, paper_config), **options
+    )
     got, ref = run_c(cfg), run_reference(cfg)
     m = cfg.n_steps + 1
     assert got.status == ref.status == 0 and len(got.t) == m
     np.testing.assert_allclose(got.q, ref.q, rtol=0, atol=1e-9)
     for name in FIELDS:
         a, b = getattr(got, name), getattr(ref, name)
-        np.testing.assert_allclose(a, b, rtol=0, atol=1e-9 * (1.0 + np.max(np.abs(b))),
-                                   err_msg=name)
+        np.testing.assert_allclose(
+            a, b, rtol=0, atol=1e-9 * (1.0 + np.max(np.abs(b))), err_msg=name
+        )
     if law == "slotine-li":
         scale = 1.0 + np.max(np.abs(ref.theta_hat))
         np.testing.assert_allclose(got.theta_hat, ref.theta_hat, rtol=0, atol=1e-9 * scale)
@@ -127,8 +131,14 @@ def test_base_parameter_model(paper_config, arm3, arm3_base, law):
     theta_b = arm3_base.base_map @ paper_config().theta_true
     gamma = _gamma(arm3_base, paper_config)
     assert gamma.shape == (15,)
-    cfg = paper_config(t_end=1.0, controller=law, model=arm3_base, theta_true=theta_b,
-                       theta0=arm3_base.theta, gamma=gamma)
+    cfg = paper_config(
+        t_end=1.0,
+        controller=law,
+        model=arm3_base,
+        theta_true=theta_b,
+        theta0=arm3_base.theta,
+        gamma=gamma,
+    )
     got, ref = run_c(cfg), run_reference(cfg)
     assert got.status == ref.status == 0
     np.testing.assert_allclose(got.q, ref.q, rtol=0, atol=1e-9)
@@ -143,8 +153,12 @@ def test_computed_torque_with_exact_model_has_the_double_pole(paper_config, arm3
     e(t) = e0 (1 + Lam t) exp(-Lam t). The zero-order hold adds an O(dt) error: measured
     4.3e-3 |e0| at 1 kHz and 4.3e-4 |e0| at 10 kHz (bounds 6e-3 and 6e-4)."""
     e0 = np.array([0.02, -0.01, 0.015])
-    cfg = paper_config(controller="computed-torque", theta_true=arm3.theta, t_end=0.3,
-                       Lam=np.array([10.0, 20.0, 30.0]))
+    cfg = paper_config(
+        controller="computed-torque",
+        theta_true=arm3.theta,
+        t_end=0.3,
+        Lam=np.array([10.0, 20.0, 30.0]),
+    )
     cfg = dataclasses.replace(cfg, q0=cfg.traj(0.0)[0] + e0, dq0=cfg.traj(0.0)[1])
     for dt, bound in ((1e-3, 6e-3), (1e-4, 6e-4)):
         res = run_c(dataclasses.replace(cfg, dt=dt))
@@ -158,8 +172,14 @@ def test_pd_gravity_settles_where_the_gravity_error_is_balanced(paper_config, ar
     K_P = Kd Lam = 1000 N m/rad with Kd = 200 N m s/rad, well damped: after 15 s the
     transient left is 7e-12 rad (measured)."""
     traj = Sinusoids(np.array([0.3, 0.5, -0.4]), np.zeros(3), np.ones(3), np.zeros(3))
-    cfg = paper_config(controller="pd-gravity", traj=traj, q0=np.zeros(3), t_end=15.0,
-                       Kd=np.full(3, 200.0), Lam=np.full(3, 5.0))
+    cfg = paper_config(
+        controller="pd-gravity",
+        traj=traj,
+        q0=np.zeros(3),
+        t_end=15.0,
+        Kd=np.full(3, 200.0),
+        Lam=np.full(3, 5.0),
+    )
     res = run_c(cfg)
     q = res.q[-1]
     gap = arm3.gravity(q, cfg.theta0) - arm3.gravity(q, cfg.theta_true)
@@ -185,8 +205,12 @@ def test_slotine_li_lyapunov_does_not_increase(paper_config, arm3, rng):
     """dV/dt = -r'Kd r in continuous time. Sampled, V rises above its running minimum by
     the zero-order hold's error only, which vanishes as dt -> 0: at most 1e-3 V0 at 1 kHz,
     1e-7 V0 at 10 kHz (measured 9.8e-4, 4.2e-8), none at 20 kHz; V falls by 30 % in 2 s."""
-    cfg = paper_config(controller="slotine-li", gamma=rng.uniform(0.5, 2.0, arm3.n_params),
-                       t_end=2.0, q0=paper_config().q0 + 0.02)
+    cfg = paper_config(
+        controller="slotine-li",
+        gamma=rng.uniform(0.5, 2.0, arm3.n_params),
+        t_end=2.0,
+        q0=paper_config().q0 + 0.02,
+    )
     for dt, bound in ((1e-3, 1e-3), (1e-4, 1e-7), (5e-5, 1e-12)):
         res = run_c(dataclasses.replace(cfg, dt=dt))
         assert res.status == 0
@@ -243,32 +267,45 @@ def _scenario(tmp_path, controllers, **extra):
 
 
 def test_scenario_builds_every_law(tmp_path, arm3):
-    ctrls = [{"name": "fixed", "L": 1.0}, {"name": "slotine-li", "gamma": 500.0},
-             {"name": "slotine-li-list", "gamma": [0.5] * 30}, {"name": "computed-torque"},
-             {"name": "pd-gravity"}]
+    ctrls = [
+        {"name": "fixed", "L": 1.0},
+        {"name": "slotine-li", "gamma": 500.0},
+        {"name": "slotine-li-list", "gamma": [0.5] * 30},
+        {"name": "computed-torque"},
+        {"name": "pd-gravity"},
+    ]
     with pytest.raises(ScenarioError, match="slotine-li-list"):
         load_scenario(_scenario(tmp_path, ctrls))
     del ctrls[2]
     specs = runs(load_scenario(_scenario(tmp_path, ctrls)), arm3)
     got = [(s.controller, s.config.controller) for s in specs]
-    assert got == [("fixed", "robust"), ("slotine-li", "slotine-li"),
-                   ("computed-torque", "computed-torque"), ("pd-gravity", "pd-gravity")]
+    assert got == [
+        ("fixed", "robust"),
+        ("slotine-li", "slotine-li"),
+        ("computed-torque", "computed-torque"),
+        ("pd-gravity", "pd-gravity"),
+    ]
     cfg = specs[1].config
-    np.testing.assert_allclose(cfg.gamma, scaled_gamma(arm3, cfg.traj, cfg.t_end, 500.0),
-                               rtol=0, atol=0)
-    listed = runs(load_scenario(_scenario(tmp_path, [{"name": "slotine-li",
-                                                      "gamma": [0.5] * 30}])), arm3)
+    np.testing.assert_allclose(
+        cfg.gamma, scaled_gamma(arm3, cfg.traj, cfg.t_end, 500.0), rtol=0, atol=0
+    )
+    listed = runs(
+        load_scenario(_scenario(tmp_path, [{"name": "slotine-li", "gamma": [0.5] * 30}])), arm3
+    )
     np.testing.assert_array_equal(listed[0].config.gamma, np.full(30, 0.5))
 
 
-@pytest.mark.parametrize(("ctrl", "key"), [
-    ({"name": "slotine-li"}, "controllers[0].gamma"),
-    ({"name": "slotine-li", "gamma": -1.0}, "controllers[0].gamma"),
-    ({"name": "slotine-li", "gamma": []}, "controllers[0].gamma"),
-    ({"name": "slotine-li", "gamma": [1.0, "x"]}, "controllers[0].gamma[1]"),
-    ({"name": "pd-gravity", "gamma": 1.0}, "controllers[0].gamma"),
-    ({"name": "computed-torque", "L": 1.0}, "controllers[0].L"),
-])
+@pytest.mark.parametrize(
+    ("ctrl", "key"),
+    [
+        ({"name": "slotine-li"}, "controllers[0].gamma"),
+        ({"name": "slotine-li", "gamma": -1.0}, "controllers[0].gamma"),
+        ({"name": "slotine-li", "gamma": []}, "controllers[0].gamma"),
+        ({"name": "slotine-li", "gamma": [1.0, "x"]}, "controllers[0].gamma[1]"),
+        ({"name": "pd-gravity", "gamma": 1.0}, "controllers[0].gamma"),
+        ({"name": "computed-torque", "L": 1.0}, "controllers[0].L"),
+    ],
+)
 def test_scenario_rejects_bad_controller_settings(tmp_path, ctrl, key):
     with pytest.raises(ScenarioError) as info:
         load_scenario(_scenario(tmp_path, [ctrl]))
@@ -282,14 +319,25 @@ def test_scenario_checks_gamma_length_against_the_model(tmp_path, arm3):
 
 
 def test_sweeps_run_a_law_once_when_it_does_not_use_the_setting(tmp_path, arm3):
-    ctrls = [{"name": "fixed", "L": 1.0}, {"name": "pd-gravity"},
-             {"name": "slotine-li", "gamma": 100.0}]
-    eps = runs(load_scenario(_scenario(tmp_path, ctrls, sweep={"key": "eps_min",
-                                                               "values": [1.0, 3.0]})), arm3)
+    ctrls = [
+        {"name": "fixed", "L": 1.0},
+        {"name": "pd-gravity"},
+        {"name": "slotine-li", "gamma": 100.0},
+    ]
+    eps = runs(
+        load_scenario(_scenario(tmp_path, ctrls, sweep={"key": "eps_min", "values": [1.0, 3.0]})),
+        arm3,
+    )
     assert [(s.controller, s.sweep_value) for s in eps] == [
-        ("fixed", 1.0), ("fixed", 3.0), ("pd-gravity", None), ("slotine-li", None)]
-    pay = runs(load_scenario(_scenario(tmp_path, ctrls, sweep={"key": "payload",
-                                                               "values": [0.0, 5.0]})), arm3)
+        ("fixed", 1.0),
+        ("fixed", 3.0),
+        ("pd-gravity", None),
+        ("slotine-li", None),
+    ]
+    pay = runs(
+        load_scenario(_scenario(tmp_path, ctrls, sweep={"key": "payload", "values": [0.0, 5.0]})),
+        arm3,
+    )
     assert len(pay) == 6
     added = [s.config.theta_true[20] - arm3.theta[20] for s in pay if s.controller == "pd-gravity"]
     np.testing.assert_allclose(added, [0.0, 5.0], rtol=0, atol=1e-12)  # last body's mass

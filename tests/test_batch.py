@@ -44,12 +44,15 @@ def test_batch_out_stacked_and_empty(arm3, rng):
     assert arm3.regressor_batch(*(x[:0] for x in xs)).shape == (0, 3, 30)
 
 
-@pytest.mark.parametrize("bad, what", [
-    (lambda xs: (xs[0][:, :2], *xs[1:]), "q"),
-    (lambda xs: (xs[0], xs[1][:4], *xs[2:]), "dq"),
-    (lambda xs: (*xs[:3], np.where(xs[3] > 0, np.inf, xs[3])), "a"),
-    (lambda xs: (xs[0].ravel(), *xs[1:]), "q"),
-])
+@pytest.mark.parametrize(
+    "bad, what",
+    [
+        (lambda xs: (xs[0][:, :2], *xs[1:]), "q"),
+        (lambda xs: (xs[0], xs[1][:4], *xs[2:]), "dq"),
+        (lambda xs: (*xs[:3], np.where(xs[3] > 0, np.inf, xs[3])), "a"),
+        (lambda xs: (xs[0].ravel(), *xs[1:]), "q"),
+    ],
+)
 def test_batch_refuses_bad_inputs(arm3, rng, bad, what):
     xs = _states(rng, 5, 3)
     with pytest.raises(OptionError, match=f"^{what}"):
@@ -98,10 +101,10 @@ def test_streamed_batch_equals_per_sample_calls(arm3, rng, offset):
     xs = _states(rng, N, n)
     raw = np.full(N * n * p * 8 + 16, 0xFF, dtype=np.uint8)  # NaN bytes where not written
     start = (-raw.ctypes.data) % 16 + offset
-    out = raw[start:start + N * n * p * 8].view(np.float64).reshape(N, n, p)
+    out = raw[start : start + N * n * p * 8].view(np.float64).reshape(N, n, p)
     assert out.ctypes.data % 16 == offset % 16
     arm3.regressor_batch(*xs, out=out, threads=1)
     for k in (0, 1, N // 2, N - 1):
         np.testing.assert_array_equal(out[k], arm3.regressor(*(x[k] for x in xs)))
-    below = arm3.regressor_batch(*(x[:N - 3] for x in xs), threads=1)  # not streamed
-    np.testing.assert_array_equal(out[:N - 3], below)
+    below = arm3.regressor_batch(*(x[: N - 3] for x in xs), threads=1)  # not streamed
+    np.testing.assert_array_equal(out[: N - 3], below)

@@ -39,8 +39,9 @@ def _arm3_keys() -> list[str]:
 
 
 def _quick(**kwargs) -> dict:
-    return harness.run(ARM3_URDF, ARM3, callgrind=False, pinocchio=False, blocks=3,
-                       block_ms=0.5, **kwargs)
+    return harness.run(
+        ARM3_URDF, ARM3, callgrind=False, pinocchio=False, blocks=3, block_ms=0.5, **kwargs
+    )
 
 
 def test_harness_times_the_file_load_opens(cache):
@@ -100,9 +101,25 @@ def test_c_is_built_by_the_library_compiler(monkeypatch):
 
 
 def _plan(lib: str, *extra: str) -> list[str]:
-    return ["--nv", "3", "--np", "30", "--library", lib,
-            "--kernel", "armdyn_regressor", "arm3_regressor", "q,dq,v,a", "90",
-            "--kernel", "armdyn_torque", "arm3_torque", "q,dq,v,a,theta", "3", *extra]
+    return [
+        "--nv",
+        "3",
+        "--np",
+        "30",
+        "--library",
+        lib,
+        "--kernel",
+        "armdyn_regressor",
+        "arm3_regressor",
+        "q,dq,v,a",
+        "90",
+        "--kernel",
+        "armdyn_torque",
+        "arm3_torque",
+        "q,dq,v,a,theta",
+        "3",
+        *extra,
+    ]
 
 
 def test_driver_timing_fixed_mode_and_bad_input(cache):
@@ -110,8 +127,12 @@ def test_driver_timing_fixed_mode_and_bad_input(cache):
 
     driver = str(build.library_driver())
     lib = str(load(ARM3).library_path)
-    out = subprocess.run([driver, *_plan(lib, "--blocks", "5", "--block-ms", "0.2")],
-                         capture_output=True, text=True, check=True).stdout
+    out = subprocess.run(
+        [driver, *_plan(lib, "--blocks", "5", "--block-ms", "0.2")],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     res = json.loads(out)
     assert res["driver"] == "library_bench" and res["mode"] == "timing"
     assert res["sizes"] == {"nq": 3, "nv": 3, "np": 30}
@@ -120,18 +141,29 @@ def test_driver_timing_fixed_mode_and_bad_input(cache):
         assert len(entry["block_ns"]) == 5
         assert entry["ns_per_call"] == sorted(entry["block_ns"])[2]
         assert entry["ns_per_call_min"] == min(entry["block_ns"])
-    ok = subprocess.run([driver, *_plan(lib, "--fixed", "armdyn_torque", "5")],
-                        capture_output=True, text=True, check=True)
+    ok = subprocess.run(
+        [driver, *_plan(lib, "--fixed", "armdyn_torque", "5")],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     fixed = json.loads(ok.stdout)
     assert {k: fixed[k] for k in ("mode", "kernel", "calls")} == {
-        "mode": "fixed", "kernel": "armdyn_torque", "calls": 5}
+        "mode": "fixed",
+        "kernel": "armdyn_torque",
+        "calls": 5,
+    }
     for argv, message in [
         ([*_plan(lib)[:9], "q,dq,w,a", "90"], "unknown input in q,dq,w,a"),
-        ([*_plan(lib)[:8], "arm4_regressor", "q,dq,v,a", "90"],
-         "symbol not in the library: arm4_regressor"),
+        (
+            [*_plan(lib)[:8], "arm4_regressor", "q,dq,v,a", "90"],
+            "symbol not in the library: arm4_regressor",
+        ),
         ([*_plan(lib), "--inertia"], "unknown option: --inertia"),
-        ([*_plan(lib), "--fixed", "armdyn_gravity", "5"],
-         "--fixed takes the label of a kernel, not armdyn_gravity"),
+        (
+            [*_plan(lib), "--fixed", "armdyn_gravity", "5"],
+            "--fixed takes the label of a kernel, not armdyn_gravity",
+        ),
         (["--kernel", "x", "arm3_torque", "q", "3"], "--kernel before any --library: x"),
     ]:
         bad = subprocess.run([driver, *argv], capture_output=True, text=True)
@@ -150,27 +182,60 @@ def test_kernels_come_from_the_registry(cache, tmp_path):
         assert kernels.peer(key) == row.pinocchio
         if row.pinocchio is not None:
             assert row.pinocchio in kernels.PINOCCHIO_FUNCTIONS
-    argv = kernels.plan_argv([kernels.entry_point_kernel(gen, "torque", lib),
-                              kernels.pinocchio_kernel("pinocchio_rnea"),
-                              kernels.entry_point_kernel(gen, "gravity", lib)],
-                             nv=3, nq=3, n_params=30, theta=[0.5] * 30)
+    argv = kernels.plan_argv(
+        [
+            kernels.entry_point_kernel(gen, "torque", lib),
+            kernels.pinocchio_kernel("pinocchio_rnea"),
+            kernels.entry_point_kernel(gen, "gravity", lib),
+        ],
+        nv=3,
+        nq=3,
+        n_params=30,
+        theta=[0.5] * 30,
+    )
     assert argv[:6] == ["--nv", "3", "--nq", "3", "--np", "30"]
     assert argv[6:8] == ["--theta", ",".join(["0.5"] * 30)]
-    assert argv[8:] == ["--library", str(lib), "--kernel", "armdyn_torque", "arm3_torque",
-                        "q,dq,v,a,theta", "3", "--pinocchio", "pinocchio_rnea",
-                        "--kernel", "armdyn_gravity", "arm3_gravity", "q,theta", "3"]
+    assert argv[8:] == [
+        "--library",
+        str(lib),
+        "--kernel",
+        "armdyn_torque",
+        "arm3_torque",
+        "q,dq,v,a,theta",
+        "3",
+        "--pinocchio",
+        "pinocchio_rnea",
+        "--kernel",
+        "armdyn_gravity",
+        "arm3_gravity",
+        "q,theta",
+        "3",
+    ]
     with pytest.raises(HarnessError, match="no kernel 'pinocchio_inertia'"):
         kernels.pinocchio_kernel("pinocchio_inertia")
 
 
 def test_statistics_pool_the_blocks_of_all_runs():
-    runs = [{"kernels": {"k": {"calls_per_block": 10, "ns_per_call": 2.0,
-                               "block_ns": [3.0, 1.0, 2.0]}}},
-            {"kernels": {"k": {"calls_per_block": 12, "ns_per_call": 5.0,
-                               "block_ns": [5.0, 4.0, 6.0]}}}]
+    runs = [
+        {
+            "kernels": {
+                "k": {"calls_per_block": 10, "ns_per_call": 2.0, "block_ns": [3.0, 1.0, 2.0]}
+            }
+        },
+        {
+            "kernels": {
+                "k": {"calls_per_block": 12, "ns_per_call": 5.0, "block_ns": [5.0, 4.0, 6.0]}
+            }
+        },
+    ]
     assert timing.kernel_stats(runs, "k") == {
-        "ns_per_call": 3.5, "ns_per_call_min": 1.0, "ns_per_call_max": 6.0, "blocks": 6,
-        "calls_per_block": 10, "run_medians": [2.0, 5.0]}
+        "ns_per_call": 3.5,
+        "ns_per_call_min": 1.0,
+        "ns_per_call_max": 6.0,
+        "blocks": 6,
+        "calls_per_block": 10,
+        "run_medians": [2.0, 5.0],
+    }
     a = {"ns_per_call": 2.0, "ns_per_call_min": 1.0, "instructions_per_call": 30.0}
     b = {"ns_per_call": 8.0, "ns_per_call_min": 5.0}  # no instruction count: no such ratio
     assert timing.ratio(a, b) == {"ns_per_call_min": 0.2, "ns_per_call": 0.25}
@@ -193,12 +258,22 @@ def test_pinocchio_and_armdyn_alternate_in_one_process():
         pytest.skip(str(exc))
     if shutil.which(build.cxx_compiler()) is None:
         pytest.skip(f"no C++ compiler {build.cxx_compiler()!r}")
-    res = harness.run(ARM3_URDF, ARM3, callgrind=shutil.which("valgrind") is not None,
-                      functions=("regressor", "gravity", "mass_matrix"), blocks=3,
-                      block_ms=0.5)
+    res = harness.run(
+        ARM3_URDF,
+        ARM3,
+        callgrind=shutil.which("valgrind") is not None,
+        functions=("regressor", "gravity", "mass_matrix"),
+        blocks=3,
+        block_ms=0.5,
+    )
     assert Path(res["driver"]).name == "pinocchio_bench"
-    assert list(res["functions"]) == ["armdyn_regressor", "pinocchio_regressor",
-                                      "armdyn_mass_matrix", "pinocchio_crba", "armdyn_gravity"]
+    assert list(res["functions"]) == [
+        "armdyn_regressor",
+        "pinocchio_regressor",
+        "armdyn_mass_matrix",
+        "pinocchio_crba",
+        "armdyn_gravity",
+    ]
     assert set(res["ratios"]) == {"regressor", "mass_matrix"}
     one = res["timing_runs"][0]
     assert set(one["kernels"]) == set(res["functions"])  # one process timed them all
@@ -214,11 +289,13 @@ def test_pinocchio_and_armdyn_alternate_in_one_process():
 
 def test_write_readme_replaces_only_the_marked_block(tmp_path):
     readme = tmp_path / "README.md"
-    readme.write_text(f"# x\n\nbefore\n{bench_regressor.BEGIN}\nold table\n"
-                      f"{bench_regressor.END}\nafter\n")
+    readme.write_text(
+        f"# x\n\nbefore\n{bench_regressor.BEGIN}\nold table\n{bench_regressor.END}\nafter\n"
+    )
     bench_regressor.write_readme(readme, "| new | table |")
-    assert readme.read_text() == (f"# x\n\nbefore\n{bench_regressor.BEGIN}\n| new | table |\n"
-                                  f"{bench_regressor.END}\nafter\n")
+    assert readme.read_text() == (
+        f"# x\n\nbefore\n{bench_regressor.BEGIN}\n| new | table |\n{bench_regressor.END}\nafter\n"
+    )
     assert bench_regressor._has_markers(readme.read_text())
     assert not bench_regressor._has_markers("no markers")
     assert not bench_regressor._has_markers(f"{bench_regressor.END}\n{bench_regressor.BEGIN}")

@@ -56,11 +56,17 @@ def test_split_code_gives_the_same_numbers(ur5_split, rng):
     a, b = load(plain), load(split)
     for q, dq, v, acc in random_states(load_tree(urdf), 5, seed=12):
         tau = rng.uniform(-5, 5, 6)
-        for key, args in (("regressor", (q, dq, v, acc)), ("mass_matrix", (q,)),
-                          ("coriolis", (q, dq)), ("gravity", (q,)),
-                          ("torque", (q, dq, v, acc)), ("forward_dynamics", (q, dq, tau))):
-            np.testing.assert_array_equal(getattr(b, key)(*args), getattr(a, key)(*args),
-                                          err_msg=key)
+        for key, args in (
+            ("regressor", (q, dq, v, acc)),
+            ("mass_matrix", (q,)),
+            ("coriolis", (q, dq)),
+            ("gravity", (q,)),
+            ("torque", (q, dq, v, acc)),
+            ("forward_dynamics", (q, dq, tau)),
+        ):
+            np.testing.assert_array_equal(
+                getattr(b, key)(*args), getattr(a, key)(*args), err_msg=key
+            )
 
 
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc is not installed")
@@ -69,8 +75,11 @@ def test_split_code_is_warning_free(ur5_split, tmp_path):
     _, _, split = ur5_split
     parts = json.loads((split / "manifest.json").read_text())["c_files"]["parts"]
     for defs in ([], *([f"-DARMDYN_PART={k}"] for k in range(1, parts + 1))):
-        subprocess.run(["gcc", *STRICT, "-O1", *defs, "-c", str(split / "ur5.c"),
-                        "-o", str(tmp_path / "x.o")], check=True, capture_output=True)
+        subprocess.run(
+            ["gcc", *STRICT, "-O1", *defs, "-c", str(split / "ur5.c"), "-o", str(tmp_path / "x.o")],
+            check=True,
+            capture_output=True,
+        )
 
 
 @pytest.mark.parametrize("opt", ["-O3 -fplugin=/tmp/x.so", "-o/tmp/evil", 1])
@@ -97,8 +106,10 @@ def test_talos_full_end_to_end(tmp_path):
     for q, dq, _, a in random_states(load_tree(urdf), 3, seed=3):
         tau = ref.rnea(q, dq, a)
         scale = max(1.0, np.abs(tau).max())
-        np.testing.assert_allclose(model.regressor(q, dq, dq, a) @ model.theta, tau, rtol=0,
-                                   atol=1e-9 * scale)
+        np.testing.assert_allclose(
+            model.regressor(q, dq, dq, a) @ model.theta, tau, rtol=0, atol=1e-9 * scale
+        )
         M_ref = ref.mass_matrix(q)
-        np.testing.assert_allclose(model.mass_matrix(q), M_ref, rtol=0,
-                                   atol=1e-9 * np.abs(M_ref).max())
+        np.testing.assert_allclose(
+            model.mass_matrix(q), M_ref, rtol=0, atol=1e-9 * np.abs(M_ref).max()
+        )

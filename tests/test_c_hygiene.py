@@ -18,8 +18,13 @@ from helpers import ARM3_GENERATED, example_robot_urdf
 
 DRIVER = Path(__file__).resolve().parent / "data" / "c_driver.c"
 STRICT = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
-SANITIZE = ("-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O0",
-            "-fno-omit-frame-pointer")
+SANITIZE = (
+    "-fsanitize=address,undefined",
+    "-fno-sanitize-recover=all",
+    "-g",
+    "-O0",
+    "-fno-omit-frame-pointer",
+)
 ITERATIONS = 300  # random inputs per robot under the sanitizers
 VALGRIND_ITERATIONS = 50
 ROBOT_FILES = {"ur5": "ur5_robot.urdf", "panda": "panda.urdf"}
@@ -44,13 +49,18 @@ def generated(request, hygiene_root) -> Path:
     if robot == "arm3-derivatives" and robot not in _folders:
         from armdyn.derive.pipeline import DeriveOptions, derive
 
-        _folders[robot] = derive(ARM3_GENERATED / "source.urdf", out=hygiene_root / "deriv",
-                                 name="arm3", options=DeriveOptions(derivatives=True)).folder
+        _folders[robot] = derive(
+            ARM3_GENERATED / "source.urdf",
+            out=hygiene_root / "deriv",
+            name="arm3",
+            options=DeriveOptions(derivatives=True),
+        ).folder
     if robot not in _folders:
         from armdyn.derive.pipeline import derive
 
-        _folders[robot] = derive(example_robot_urdf(ROBOT_FILES[robot]),
-                                 out=hygiene_root / "generated").folder
+        _folders[robot] = derive(
+            example_robot_urdf(ROBOT_FILES[robot]), out=hygiene_root / "generated"
+        ).folder
     return _folders[robot]
 
 
@@ -60,10 +70,21 @@ def _build(folder: Path, out: Path, flags: tuple[str, ...]) -> subprocess.Comple
     name = manifest["name"]
     if manifest["options"].get("derivatives"):
         flags = (*flags, "-DARMDYN_DERIVATIVES")
-    cmd = [CC, *STRICT, *flags, "-include", str(folder / manifest["c_files"]["header"]),
-           f"-DARMDYN_NAME={name}", f"-DARMDYN_NQ={name.upper()}_NQ",
-           f"-DARMDYN_NP={name.upper()}_NP", str(DRIVER),
-           str(folder / manifest["c_files"]["source"]), "-o", str(out), "-lm"]
+    cmd = [
+        CC,
+        *STRICT,
+        *flags,
+        "-include",
+        str(folder / manifest["c_files"]["header"]),
+        f"-DARMDYN_NAME={name}",
+        f"-DARMDYN_NQ={name.upper()}_NQ",
+        f"-DARMDYN_NP={name.upper()}_NP",
+        str(DRIVER),
+        str(folder / manifest["c_files"]["source"]),
+        "-o",
+        str(out),
+        "-lm",
+    ]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=120)
 
 
@@ -71,19 +92,27 @@ def test_strict_compile_has_no_warnings(generated, tmp_path):
     """-O2 too, so that warnings needing the optimizer's analysis show up."""
     proc = _build(generated, tmp_path / "driver", ("-O2",))
     assert proc.returncode == 0 and proc.stderr == "", proc.stderr
-    run = subprocess.run([str(tmp_path / "driver"), "20"], capture_output=True, text=True,
-                         timeout=60)
+    run = subprocess.run(
+        [str(tmp_path / "driver"), "20"], capture_output=True, text=True, timeout=60
+    )
     assert run.returncode == 0 and run.stderr == "", run.stderr
 
 
 def test_sanitizers_report_nothing(generated, tmp_path):
     proc = _build(generated, tmp_path / "driver_asan", SANITIZE)
     assert proc.returncode == 0 and proc.stderr == "", proc.stderr
-    env = {"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0:exitcode=23",
-           "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1:exitcode=24",
-           "PATH": "/usr/bin:/bin"}
-    run = subprocess.run([str(tmp_path / "driver_asan"), str(ITERATIONS), "7"],
-                         capture_output=True, text=True, timeout=120, env=env)
+    env = {
+        "ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0:exitcode=23",
+        "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1:exitcode=24",
+        "PATH": "/usr/bin:/bin",
+    }
+    run = subprocess.run(
+        [str(tmp_path / "driver_asan"), str(ITERATIONS), "7"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+    )
     assert run.returncode == 0, run.stderr[-3000:]
     assert run.stderr == "", run.stderr[-3000:]
     assert run.stdout.strip() == f"ok {ITERATIONS}"
@@ -95,10 +124,22 @@ def test_valgrind_reports_nothing(generated, tmp_path):
         pytest.skip("valgrind is not installed (apt-get install valgrind)")
     proc = _build(generated, tmp_path / "driver_vg", ("-g", "-O0"))
     assert proc.returncode == 0 and proc.stderr == "", proc.stderr
-    run = subprocess.run([valgrind, "--error-exitcode=1", "--leak-check=full",
-                          "--errors-for-leak-kinds=all", "--track-origins=yes", "-q",
-                          str(tmp_path / "driver_vg"), str(VALGRIND_ITERATIONS), "11"],
-                         capture_output=True, text=True, timeout=300)
+    run = subprocess.run(
+        [
+            valgrind,
+            "--error-exitcode=1",
+            "--leak-check=full",
+            "--errors-for-leak-kinds=all",
+            "--track-origins=yes",
+            "-q",
+            str(tmp_path / "driver_vg"),
+            str(VALGRIND_ITERATIONS),
+            "11",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert run.returncode == 0, run.stderr[-3000:]
     assert run.stderr == "", run.stderr[-3000:]
     assert run.stdout.strip() == f"ok {VALGRIND_ITERATIONS}"
@@ -111,9 +152,15 @@ def test_sanitizers_catch_a_planted_overflow(tmp_path):
     src = folder / "arm3.c"
     text = src.read_text()
     head, sep, tail = text.partition("int arm3_regressor(")
-    src.write_text(head + sep + tail.replace("  return 0;", "  Y[ARM3_NQ * ARM3_NP] = 0.0;\n"
-                                             "  return 0;", 1))
+    src.write_text(
+        head + sep + tail.replace("  return 0;", "  Y[ARM3_NQ * ARM3_NP] = 0.0;\n  return 0;", 1)
+    )
     assert _build(folder, tmp_path / "bad", SANITIZE).returncode == 0
-    run = subprocess.run([str(tmp_path / "bad"), "1"], capture_output=True, text=True,
-                         timeout=60, env={"PATH": "/usr/bin:/bin"})
+    run = subprocess.run(
+        [str(tmp_path / "bad"), "1"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env={"PATH": "/usr/bin:/bin"},
+    )
     assert run.returncode != 0 and "heap-buffer-overflow" in run.stderr

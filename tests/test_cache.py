@@ -68,8 +68,11 @@ def pristine(tmp_path_factory):
     root = tmp_path_factory.mktemp("pristine")
     other_urdf = root / "arm3.urdf"  # link1 1.5 m instead of 1 m: other numbers in the C
     text = ARM3_URDF.read_text()
-    other_urdf.write_text(text.replace('<origin xyz="1.0 0 0" rpy="0 0 0"/>',
-                                       '<origin xyz="1.5 0 0" rpy="0 0 0"/>', 1))
+    other_urdf.write_text(
+        text.replace(
+            '<origin xyz="1.0 0 0" rpy="0 0 0"/>', '<origin xyz="1.5 0 0" rpy="0 0 0"/>', 1
+        )
+    )
     assert other_urdf.read_text() != text
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("ARMDYN_CACHE", str(root / "cache"))
@@ -109,17 +112,26 @@ def _snapshot(root: Path, skip: Path | None = None) -> dict[str, tuple]:
         if skip is not None and path.is_relative_to(skip):
             continue
         st = path.lstat()
-        sha = hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() and \
-            not path.is_symlink() else None
+        sha = (
+            hashlib.sha256(path.read_bytes()).hexdigest()
+            if path.is_file() and not path.is_symlink()
+            else None
+        )
         out[str(path.relative_to(root))] = (st.st_mode, st.st_size, sha, st.st_mtime_ns)
     return out
 
 
-def _load_in_child(env_cache: Path, folder: Path = ARM3_GENERATED,
-                   extra_env: dict | None = None) -> subprocess.CompletedProcess:
+def _load_in_child(
+    env_cache: Path, folder: Path = ARM3_GENERATED, extra_env: dict | None = None
+) -> subprocess.CompletedProcess:
     env = {**os.environ, "ARMDYN_CACHE": str(env_cache), **(extra_env or {})}
-    return subprocess.run([sys.executable, "-c", _CHILD, str(folder)], env=env,
-                          capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-c", _CHILD, str(folder)],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
 
 
 def _assert_correct(stdout: str, expected) -> None:
@@ -131,7 +143,8 @@ def _assert_correct(stdout: str, expected) -> None:
 def _assert_entry_clean(lib: Path) -> None:
     """The entry holds the library, its record and the lock file, and they agree."""
     assert sorted(p.name for p in lib.parent.iterdir()) == sorted(
-        [LIB, LIB + ".json", f".{LIB}.lock"])
+        [LIB, LIB + ".json", f".{LIB}.lock"]
+    )
     record = json.loads((lib.parent / (LIB + ".json")).read_text())
     assert record["size"] == lib.stat().st_size
     assert record["sha256"] == hashlib.sha256(lib.read_bytes()).hexdigest()
@@ -193,9 +206,23 @@ def _entry_is_a_file(lib, other, rng):
     lib.parent.write_bytes(b"not a folder")
 
 
-FAULTS = {f.__name__.lstrip("_"): f for f in (
-    _truncate, _empty, _random_bytes, _one_byte, _foreign, _foreign_with_record, _symlink,
-    _directory, _no_record, _bad_record, _no_library, _entry_is_a_file)}
+FAULTS = {
+    f.__name__.lstrip("_"): f
+    for f in (
+        _truncate,
+        _empty,
+        _random_bytes,
+        _one_byte,
+        _foreign,
+        _foreign_with_record,
+        _symlink,
+        _directory,
+        _no_record,
+        _bad_record,
+        _no_library,
+        _entry_is_a_file,
+    )
+}
 
 
 @pytest.mark.parametrize("fault", sorted(FAULTS))
@@ -287,14 +314,17 @@ def test_no_compiler_for_a_damaged_entry_exits_with_one_error(fresh, tmp_path, m
     cc.unlink()  # the compiler is gone
     before = _snapshot(root, skip=lib.parent)
     env = {**os.environ, "ARMDYN_CACHE": str(root), "CC": str(cc)}
-    result = subprocess.run([sys.executable, "-m", "armdyn", "verify", str(ARM3_GENERATED),
-                             "--states", "1"], env=env, capture_output=True, text=True,
-                            timeout=300)
+    result = subprocess.run(
+        [sys.executable, "-m", "armdyn", "verify", str(ARM3_GENERATED), "--states", "1"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert result.returncode == 2, result.stderr
     lines = result.stderr.splitlines()
     assert "Traceback" not in result.stderr
-    assert len(lines) == 2 and lines[0].startswith("armdyn: warning: ") and "truncated" in \
-        lines[0]
+    assert len(lines) == 2 and lines[0].startswith("armdyn: warning: ") and "truncated" in lines[0]
     assert "error" in lines[1] and "not found" in lines[1] and "$CC" in lines[1]
     assert _snapshot(root, skip=lib.parent) == before
 
@@ -311,10 +341,16 @@ def test_concurrent_loads_build_once(start, fresh, tmp_path, expected):
             lib = compile_library(ARM3_GENERATED)
         _truncate(lib, None, None)
         log.unlink()
-    procs = [subprocess.Popen([sys.executable, "-c", _CHILD, str(ARM3_GENERATED)],
-                              env={**os.environ, "ARMDYN_CACHE": str(root), **env},
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-             for _ in range(3)]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", _CHILD, str(ARM3_GENERATED)],
+            env={**os.environ, "ARMDYN_CACHE": str(root), **env},
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for _ in range(3)
+    ]
     outs = [p.communicate(timeout=300) for p in procs]
     assert [p.returncode for p in procs] == [0, 0, 0], [e for _, e in outs]
     for stdout, _ in outs:
@@ -326,7 +362,10 @@ def test_concurrent_loads_build_once(start, fresh, tmp_path, expected):
     assert len(every) - len(calls) <= 1, every  # the call-path extension: once, if at all
     warnings = [line for _, err in outs for line in err.splitlines()]
     assert len(warnings) == (1 if start == "truncated" else 0), warnings
-    built = [r.with_name(LIB) for r in root.rglob(LIB + ".json")
-             if json.loads(r.read_text())["compiler"] == str(cc)]
+    built = [
+        r.with_name(LIB)
+        for r in root.rglob(LIB + ".json")
+        if json.loads(r.read_text())["compiler"] == str(cc)
+    ]
     assert len(built) == 1 and (start == "empty" or built[0] == lib)
     _assert_entry_clean(built[0])

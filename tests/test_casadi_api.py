@@ -23,17 +23,20 @@ JACOBIAN_KEYS = sorted(ep.key for ep in ENTRY_POINTS if ep.jacobian)
 
 VARIANTS = {  # robot -> (URDF, options): standard, base + friction, a 6-joint arm, Panda
     "arm3": (lambda: ARM3_URDF, {}),
-    "arm3-base-friction": (lambda: ARM3_URDF, {"params": "base",
-                                               "friction": ("viscous", "coulomb")}),
+    "arm3-base-friction": (
+        lambda: ARM3_URDF,
+        {"params": "base", "friction": ("viscous", "coulomb")},
+    ),
     "ur5": (lambda: example_robot_urdf("ur5_robot.urdf"), {}),
     "panda": (lambda: example_robot_urdf("panda.urdf"), {}),
 }
 _folders: dict[str, object] = {}
 
 
-@pytest.fixture(scope="module", params=[
-    "arm3", "arm3-base-friction", "ur5",
-    pytest.param("panda", marks=pytest.mark.slow)])  # Panda --derivatives compiles ~1 min
+@pytest.fixture(
+    scope="module",
+    params=["arm3", "arm3-base-friction", "ur5", pytest.param("panda", marks=pytest.mark.slow)],
+)  # Panda --derivatives compiles ~1 min
 def with_derivatives(request, tmp_path_factory):
     """(compiled model, symbolic model) of a variant derived with ``--derivatives``."""
     key = request.param
@@ -61,22 +64,25 @@ def _plain(model, key: str):
 
 def test_casadi_external_equals_the_plain_api(derived, robot_urdf):
     model = load(derived)
-    f = {k: model.casadi(k, derivatives=False)
-         for k in ("regressor", "mass_matrix", "coriolis", "gravity", "torque")}
+    f = {
+        k: model.casadi(k, derivatives=False)
+        for k in ("regressor", "mass_matrix", "coriolis", "gravity", "torque")
+    }
     assert f["regressor"].name_in() == ["q", "dq", "v", "a"]
     assert f["regressor"].size_out(0) == (model.nv, model.n_params)
     theta = model.theta
     for q, dq, v, a in random_states(load_tree(robot_urdf), 4, seed=41):
-        np.testing.assert_array_equal(np.asarray(f["regressor"](q, dq, v, a)),
-                                      model.regressor(q, dq, v, a))
-        np.testing.assert_array_equal(np.asarray(f["mass_matrix"](q, theta)),
-                                      model.mass_matrix(q))
-        np.testing.assert_array_equal(np.asarray(f["coriolis"](q, dq, theta)),
-                                      model.coriolis(q, dq))
-        np.testing.assert_array_equal(np.asarray(f["gravity"](q, theta)).ravel(),
-                                      model.gravity(q))
-        np.testing.assert_array_equal(np.asarray(f["torque"](q, dq, v, a, theta)).ravel(),
-                                      model.torque(q, dq, v, a))
+        np.testing.assert_array_equal(
+            np.asarray(f["regressor"](q, dq, v, a)), model.regressor(q, dq, v, a)
+        )
+        np.testing.assert_array_equal(np.asarray(f["mass_matrix"](q, theta)), model.mass_matrix(q))
+        np.testing.assert_array_equal(
+            np.asarray(f["coriolis"](q, dq, theta)), model.coriolis(q, dq)
+        )
+        np.testing.assert_array_equal(np.asarray(f["gravity"](q, theta)).ravel(), model.gravity(q))
+        np.testing.assert_array_equal(
+            np.asarray(f["torque"](q, dq, v, a, theta)).ravel(), model.torque(q, dq, v, a)
+        )
 
 
 def test_casadi_external_inside_an_expression_with_zero_inputs():
@@ -88,8 +94,7 @@ def test_casadi_external_inside_an_expression_with_zero_inputs():
     zero = ca.DM.zeros(3)
     g = ca.Function("g", [q], [f(q, zero, zero, zero) @ model.theta])  # CasADi passes NULLs
     q0 = np.array([0.2, -0.4, 0.9])
-    np.testing.assert_allclose(np.asarray(g(q0)).ravel(), model.gravity(q0), rtol=0,
-                               atol=1e-12)
+    np.testing.assert_allclose(np.asarray(g(q0)).ravel(), model.gravity(q0), rtol=0, atol=1e-12)
     with pytest.raises(OptionError, match="regressor"):
         model.casadi("jacobian", derivatives=False)
 
@@ -122,8 +127,9 @@ def test_jacobians_are_casadi_ad_of_the_symbolic_model(with_derivatives, rng):
             for name, g, r in zip(F.name_in(), got, ref, strict=True):
                 g, r = np.asarray(g), np.asarray(ca.densify(r))
                 scale = max(1.0, np.abs(r).max())
-                np.testing.assert_allclose(g, r, rtol=0, atol=1e-9 * scale,
-                                           err_msg=f"d {key} / d {name}")
+                np.testing.assert_allclose(
+                    g, r, rtol=0, atol=1e-9 * scale, err_msg=f"d {key} / d {name}"
+                )
 
 
 def test_jacobians_match_central_differences(with_derivatives, rng):
@@ -150,8 +156,9 @@ def test_jacobians_match_central_differences(with_derivatives, rng):
                 cols.append((f(*up) - f(*down)) / (2 * h))
             fd = np.array(cols).T
             scale = max(1.0, np.abs(fd).max())
-            np.testing.assert_allclose(np.asarray(block), fd, rtol=0, atol=1e-6 * scale,
-                                       err_msg=f"d {key} / d {name}")
+            np.testing.assert_allclose(
+                np.asarray(block), fd, rtol=0, atol=1e-6 * scale, err_msg=f"d {key} / d {name}"
+            )
 
 
 def test_ca_jacobian_through_torque_and_forward_dynamics(with_derivatives, rng):
@@ -165,8 +172,15 @@ def test_ca_jacobian_through_torque_and_forward_dynamics(with_derivatives, rng):
     def expressions(fns):
         ddq = fns.forward_dynamics(q, dq, u, th)
         tau = fns.torque(q, dq, dq, ddq, th)  # inverse of forward dynamics: tau = u
-        return ca.Function("e", [x], [ca.jacobian(ddq, x), ca.jacobian(tau, x),
-                                      ca.gradient(ca.sumsqr(ddq) + ca.sumsqr(tau), x)])
+        return ca.Function(
+            "e",
+            [x],
+            [
+                ca.jacobian(ddq, x),
+                ca.jacobian(tau, x),
+                ca.gradient(ca.sumsqr(ddq) + ca.sumsqr(tau), x),
+            ],
+        )
 
     class Generated:
         forward_dynamics = model.casadi("forward_dynamics")
@@ -175,14 +189,17 @@ def test_ca_jacobian_through_torque_and_forward_dynamics(with_derivatives, rng):
     got, ref = expressions(Generated), expressions(sym)
     for _ in range(2):
         x0 = np.concatenate([rng.uniform(-1, 1, 3 * n), model.theta])
-        for g, r, what in zip(got(x0), ref(x0), ("d ddq / dx", "d tau / dx", "gradient"),
-                              strict=True):
+        for g, r, what in zip(
+            got(x0), ref(x0), ("d ddq / dx", "d tau / dx", "gradient"), strict=True
+        ):
             g, r = np.asarray(g), np.asarray(r)
-            np.testing.assert_allclose(g, r, rtol=0, atol=1e-9 * max(1.0, np.abs(r).max()),
-                                       err_msg=what)
+            np.testing.assert_allclose(
+                g, r, rtol=0, atol=1e-9 * max(1.0, np.abs(r).max()), err_msg=what
+            )
         # tau(q, dq, dq, FD(q, dq, u)) = u: its Jacobian in u is the identity
-        np.testing.assert_allclose(np.asarray(got(x0)[1])[:, 2 * n:3 * n], np.eye(n), rtol=0,
-                                   atol=1e-9)
+        np.testing.assert_allclose(
+            np.asarray(got(x0)[1])[:, 2 * n : 3 * n], np.eye(n), rtol=0, atol=1e-9
+        )
 
 
 _DRIVER = r"""
@@ -237,21 +254,46 @@ int main(void)
 def test_jacobian_c_is_strict_and_sanitizer_clean(tmp_path):
     """The ``jac_`` entry points compile with -Wall -Wextra -Werror -pedantic and run under
     ASan/UBSan with exactly the work they declare, NULL inputs and NULL outputs."""
-    manifest = derive(ARM3_URDF, out=tmp_path / "gen",
-                      options=DeriveOptions(params="base", friction=("viscous", "coulomb"),
-                                            derivatives=True))
+    manifest = derive(
+        ARM3_URDF,
+        out=tmp_path / "gen",
+        options=DeriveOptions(params="base", friction=("viscous", "coulomb"), derivatives=True),
+    )
     folder, name = manifest.folder, manifest.name
     fns = [f"jac_{name}_{key}_casadi" for key in JACOBIAN_KEYS]
     driver = tmp_path / "driver.c"
-    driver.write_text(_DRIVER % {"declare": "\n".join(f"DECLARE({f})" for f in fns),
-                                 "run": "\n".join(f"  status |= RUN({f});" for f in fns)})
-    cmd = ["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O1", "-g",
-           "-fsanitize=address,undefined", "-fno-sanitize-recover=all", str(driver),
-           str(folder / f"{name}.c"), "-o", str(tmp_path / "driver"), "-lm"]
+    driver.write_text(
+        _DRIVER
+        % {
+            "declare": "\n".join(f"DECLARE({f})" for f in fns),
+            "run": "\n".join(f"  status |= RUN({f});" for f in fns),
+        }
+    )
+    cmd = [
+        "gcc",
+        "-std=c99",
+        "-Wall",
+        "-Wextra",
+        "-Werror",
+        "-pedantic",
+        "-O1",
+        "-g",
+        "-fsanitize=address,undefined",
+        "-fno-sanitize-recover=all",
+        str(driver),
+        str(folder / f"{name}.c"),
+        "-o",
+        str(tmp_path / "driver"),
+        "-lm",
+    ]
     build = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert build.returncode == 0 and build.stderr == "", build.stderr[-3000:]
-    run = subprocess.run([str(tmp_path / "driver")], capture_output=True, text=True,
-                         timeout=120, env={"ASAN_OPTIONS": "detect_leaks=1",
-                                           "PATH": "/usr/bin:/bin"})
+    run = subprocess.run(
+        [str(tmp_path / "driver")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={"ASAN_OPTIONS": "detect_leaks=1", "PATH": "/usr/bin:/bin"},
+    )
     assert run.returncode == 0 and run.stderr == "", run.stderr[-3000:]
     assert run.stdout.strip() == "ok"

@@ -28,7 +28,8 @@ def test_committed_arm3_is_not_stale():
         data = content if isinstance(content, bytes) else content.encode()
         assert (ARM3_GENERATED / fname).read_bytes() == data, (
             f"generated/arm3/{fname} is stale: run `armdyn derive urdf/arm3.urdf`"
-            + (f" (recorded -> installed versions: {drift})" if drift else ""))
+            + (f" (recorded -> installed versions: {drift})" if drift else "")
+        )
 
 
 def test_derive_twice_is_byte_identical(tmp_path, robot_urdf):
@@ -56,13 +57,28 @@ def test_manifest_contents(derived):
     n, p = m["nv"], m["n_params"]
     assert p == 10 * n and len(m["param_names"]) == p and len(m["theta"]) == p
     assert len(m["joints"]) == n and {"name", "lower", "upper"} <= set(m["joints"][0])
-    assert m["c_api"] == {k: f"{m['name']}_{k}" for k in
-                          ("regressor", "mass_matrix", "coriolis", "gravity", "torque",
-                           "regressor_transpose", "forward_dynamics")}
-    assert m["layouts"]["regressor"] == {"shape": [n, p], "order": "row-major",
-                                         "inputs": ["q", "dq", "v", "a"]}
-    assert m["layouts"]["regressor_transpose"] == {"shape": [p], "order": "row-major",
-                                                   "inputs": ["q", "dq", "v", "a", "r"]}
+    assert m["c_api"] == {
+        k: f"{m['name']}_{k}"
+        for k in (
+            "regressor",
+            "mass_matrix",
+            "coriolis",
+            "gravity",
+            "torque",
+            "regressor_transpose",
+            "forward_dynamics",
+        )
+    }
+    assert m["layouts"]["regressor"] == {
+        "shape": [n, p],
+        "order": "row-major",
+        "inputs": ["q", "dq", "v", "a"],
+    }
+    assert m["layouts"]["regressor_transpose"] == {
+        "shape": [p],
+        "order": "row-major",
+        "inputs": ["q", "dq", "v", "a", "r"],
+    }
     assert m["layouts"]["r"] == [n]
     assert set(m["tools"]) >= {"casadi", "yourdfpy", "numpy"}
     assert (derived / SOURCE_URDF).is_file()
@@ -75,33 +91,119 @@ def test_c_identifiers_come_only_from_name(derived):
     idents = set(re.findall(r"\b[A-Za-z_][A-Za-z0-9_]*\b", body))
     urdf_names = {j["name"] for j in m["joints"]} | {j["link"] for j in m["joints"]}
     assert not idents & urdf_names
-    allowed = {"int", "double", "const", "return", "if", "for", "static", "k", "i", "j", "e",
-               "col", "include", "math", "h", "define", "ifndef", "endif", "ifdef", "extern",
-               "C", "__cplusplus", "sin", "cos", "q", "dq", "v", "a", "theta", "Y", "M", "G",
-               "tau", "Cv", "ddq", "forward_dynamics", "b", "x", "zero", "D",
-               "regressor_transpose", "r", "Ytr",
-               # the CasADi entry points' fixed template (derive/casadi_api.py)
-               "arg", "res", "iw", "w", "mem", "out", "z", "status", "switch", "case",
-               "default", "char", "long", "void", "sz_arg", "sz_res", "sz_iw", "sz_w",
-               "regressor", "mass_matrix", "coriolis", "gravity", "torque",
-               # the two halves the loader compiles at once
-               "defined", "ARMDYN_PART",
-               # the batch entry point NAME_regressor_batch(size_t N, ...)
-               "N", "size_t", "stddef",
-               # its streaming copy of a W larger than the caches (SSE2 intrinsics)
-               "stdint", "string", "emmintrin", "__SSE2__", "_mm_stream_pd", "_mm_loadu_pd",
-               "_mm_sfence", "uintptr_t", "memcpy", "sizeof", "dst", "src", "m", "y", "s",
-               "else"}
-    foreign = {s for s in idents - allowed if not s.startswith((m["name"], m["name"].upper()))
-               and not re.fullmatch(r"w\d+", s)}
+    allowed = {
+        "int",
+        "double",
+        "const",
+        "return",
+        "if",
+        "for",
+        "static",
+        "k",
+        "i",
+        "j",
+        "e",
+        "col",
+        "include",
+        "math",
+        "h",
+        "define",
+        "ifndef",
+        "endif",
+        "ifdef",
+        "extern",
+        "C",
+        "__cplusplus",
+        "sin",
+        "cos",
+        "q",
+        "dq",
+        "v",
+        "a",
+        "theta",
+        "Y",
+        "M",
+        "G",
+        "tau",
+        "Cv",
+        "ddq",
+        "forward_dynamics",
+        "b",
+        "x",
+        "zero",
+        "D",
+        "regressor_transpose",
+        "r",
+        "Ytr",
+        # the CasADi entry points' fixed template (derive/casadi_api.py)
+        "arg",
+        "res",
+        "iw",
+        "w",
+        "mem",
+        "out",
+        "z",
+        "status",
+        "switch",
+        "case",
+        "default",
+        "char",
+        "long",
+        "void",
+        "sz_arg",
+        "sz_res",
+        "sz_iw",
+        "sz_w",
+        "regressor",
+        "mass_matrix",
+        "coriolis",
+        "gravity",
+        "torque",
+        # the two halves the loader compiles at once
+        "defined",
+        "ARMDYN_PART",
+        # the batch entry point NAME_regressor_batch(size_t N, ...)
+        "N",
+        "size_t",
+        "stddef",
+        # its streaming copy of a W larger than the caches (SSE2 intrinsics)
+        "stdint",
+        "string",
+        "emmintrin",
+        "__SSE2__",
+        "_mm_stream_pd",
+        "_mm_loadu_pd",
+        "_mm_sfence",
+        "uintptr_t",
+        "memcpy",
+        "sizeof",
+        "dst",
+        "src",
+        "m",
+        "y",
+        "s",
+        "else",
+    }
+    foreign = {
+        s
+        for s in idents - allowed
+        if not s.startswith((m["name"], m["name"].upper())) and not re.fullmatch(r"w\d+", s)
+    }
     assert not foreign
 
 
-@pytest.mark.parametrize(("text", "ident"), [
-    ("arm3", "arm3"), ("UR5 robot", "ur5_robot"), ("5axis", "robot_5axis"),
-    ("int", "robot_int"), ("", "robot"), ("*/ evil \n #include", "evil_include"),
-    ("bras-é", "bras"),
-])
+@pytest.mark.parametrize(
+    ("text", "ident"),
+    [
+        ("arm3", "arm3"),
+        ("UR5 robot", "ur5_robot"),
+        ("5axis", "robot_5axis"),
+        ("int", "robot_int"),
+        ("", "robot"),
+        ("*/ evil \n #include", "evil_include"),
+        ("bras-é", "bras"),
+    ],
+)
 def test_c_identifier(text, ident):
     assert c_identifier(text) == ident
 
@@ -114,16 +216,33 @@ def test_bad_name_is_an_option_error(bad):
 
 def test_example_c_program_compiles_and_matches_python(tmp_path):
     exe = tmp_path / "example"
-    subprocess.run(["cc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2",
-                    f"-I{ARM3_GENERATED}", str(ROOT / "examples" / "arm3_example.c"),
-                    str(ARM3_GENERATED / "arm3.c"), "-o", str(exe), "-lm"], check=True)
+    subprocess.run(
+        [
+            "cc",
+            "-std=c99",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-pedantic",
+            "-O2",
+            f"-I{ARM3_GENERATED}",
+            str(ROOT / "examples" / "arm3_example.c"),
+            str(ARM3_GENERATED / "arm3.c"),
+            "-o",
+            str(exe),
+            "-lm",
+        ],
+        check=True,
+    )
     out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
     from armdyn.derive.loader import load
 
     model = load(ARM3_GENERATED)
     q, dq, v, a = [0.1, 0.2, -0.3], [0.5, -0.4, 0.3], [0.4, -0.2, 0.1], [1.0, 0.5, -0.5]
-    got = np.array([[float(x) for x in re.findall(r"= (\S+)", line)]
-                    for line in out.strip().splitlines()])
+    got = np.array(
+        [[float(x) for x in re.findall(r"= (\S+)", line)] for line in out.strip().splitlines()]
+    )
     np.testing.assert_allclose(got[:, 0], model.gravity(q), rtol=0, atol=1e-11)
-    np.testing.assert_allclose(got[:, 1], model.regressor(q, dq, v, a) @ model.theta, rtol=0,
-                               atol=1e-11)
+    np.testing.assert_allclose(
+        got[:, 1], model.regressor(q, dq, v, a) @ model.theta, rtol=0, atol=1e-11
+    )

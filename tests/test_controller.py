@@ -18,10 +18,12 @@ def test_robust_term_is_continuous_and_saturates(paper_config):
     inside = ctrl.robust_term(w_edge * (1 - 1e-12))
     outside = ctrl.robust_term(w_edge * (1 + 1e-12))
     np.testing.assert_allclose(inside, outside, rtol=0, atol=1e-10)
-    np.testing.assert_allclose(np.linalg.norm(ctrl.robust_term(10 * w)), ctrl.rho_hat,
-                               rtol=0, atol=1e-12)
-    np.testing.assert_allclose(ctrl.robust_term(w_edge / 4), -(2.0**2 / 0.5) * w_edge / 4,
-                               rtol=0, atol=1e-14)
+    np.testing.assert_allclose(
+        np.linalg.norm(ctrl.robust_term(10 * w)), ctrl.rho_hat, rtol=0, atol=1e-12
+    )
+    np.testing.assert_allclose(
+        ctrl.robust_term(w_edge / 4), -(2.0**2 / 0.5) * w_edge / 4, rtol=0, atol=1e-14
+    )
 
 
 def test_torque_is_eq7(paper_config, arm3):

@@ -48,8 +48,9 @@ def test_compiled_coriolis_follows_theta(derived, robot_urdf):
     ref.set_theta(theta)
     q, dq, _, _ = random_states(load_tree(robot_urdf), 1, seed=32)[0]
     C_ref = ref.coriolis(q, dq)
-    np.testing.assert_allclose(model.coriolis(q, dq, theta), C_ref, rtol=0,
-                               atol=REL * _scale(C_ref))
+    np.testing.assert_allclose(
+        model.coriolis(q, dq, theta), C_ref, rtol=0, atol=REL * _scale(C_ref)
+    )
 
 
 @pytest.fixture(scope="module")
@@ -57,15 +58,21 @@ def symbolic(robot_urdf):
     """(tree, C, ∂τ/∂v by AD, M) as Functions of (q, dq, theta) for one robot."""
     tree = load_tree(robot_urdf)
     n = tree.nv
-    q, dq, v, theta = ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("v", n), \
-        ca.SX.sym("theta", 10 * n)
+    q, dq, v, theta = (
+        ca.SX.sym("q", n),
+        ca.SX.sym("dq", n),
+        ca.SX.sym("v", n),
+        ca.SX.sym("theta", 10 * n),
+    )
     C = coriolis_expression(tree, q, dq, theta)
     tau = torque_expression(tree, q, dq, v, ca.SX.zeros(n), theta, with_gravity=False)
     a = ca.SX.sym("a", n)
     M = ca.jacobian(torque_expression(tree, q, dq, v, a, theta, with_gravity=False), a)
     Mdot = ca.jtimes(M, q, dq)  # Ṁ = Σ_m ∂M/∂q_m q̇_m, by AD
-    fns = {name: ca.Function(name, [q, dq, theta], [ca.densify(e)])
-           for name, e in (("C", C), ("dtau_dv", ca.jacobian(tau, v)), ("Mdot", Mdot))}
+    fns = {
+        name: ca.Function(name, [q, dq, theta], [ca.densify(e)])
+        for name, e in (("C", C), ("dtau_dv", ca.jacobian(tau, v)), ("Mdot", Mdot))
+    }
     return tree, fns
 
 
@@ -76,8 +83,9 @@ def test_composite_form_equals_derivative_of_the_recursion(symbolic):
     for q, dq, _, _ in random_states(tree, 6, seed=33):
         theta = tree.theta * rng.uniform(0.5, 1.5, tree.theta.size)  # any θ: C is linear in θ
         ref = np.asarray(fns["dtau_dv"](q, dq, theta))
-        np.testing.assert_allclose(np.asarray(fns["C"](q, dq, theta)), ref, rtol=0,
-                                   atol=1e-12 * _scale(ref))
+        np.testing.assert_allclose(
+            np.asarray(fns["C"](q, dq, theta)), ref, rtol=0, atol=1e-12 * _scale(ref)
+        )
 
 
 def test_christoffel_consistent_and_mdot_minus_2c_skew(symbolic):
@@ -112,8 +120,9 @@ def test_friction_does_not_enter_coriolis(rng):
     plain, rough = build_model(tree), build_model(tree, friction=("viscous", "coulomb"))
     theta = np.concatenate([tree.theta, rng.uniform(0.1, 1.0, 2 * tree.nv)])
     q, dq = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3)
-    np.testing.assert_array_equal(np.asarray(rough.coriolis(q, dq, theta)),
-                                  np.asarray(plain.coriolis(q, dq, tree.theta)))
+    np.testing.assert_array_equal(
+        np.asarray(rough.coriolis(q, dq, theta)), np.asarray(plain.coriolis(q, dq, tree.theta))
+    )
 
 
 def test_coriolis_costs_about_as_much_as_the_mass_matrix():

@@ -17,9 +17,12 @@ from helpers import ARM3_URDF, example_robot_urdf
 
 REL = 1e-9
 
-ROBOTS = {"arm3": lambda: ARM3_URDF, "ur5": lambda: example_robot_urdf("ur5_robot.urdf"),
-          "panda": lambda: example_robot_urdf("panda.urdf"),
-          "baxter": lambda: example_robot_urdf("baxter.urdf")}
+ROBOTS = {
+    "arm3": lambda: ARM3_URDF,
+    "ur5": lambda: example_robot_urdf("ur5_robot.urdf"),
+    "panda": lambda: example_robot_urdf("panda.urdf"),
+    "baxter": lambda: example_robot_urdf("baxter.urdf"),
+}
 
 
 def _functions(tree):
@@ -28,8 +31,11 @@ def _functions(tree):
     theta = ca.SX.sym("theta", 10 * n)
     zeros = ca.SX.zeros(n)
     composite = ca.Function("Mc", [q, theta], [ca.densify(mass_matrix_expression(tree, q, theta))])
-    jac = ca.Function("Mj", [q, theta], [ca.densify(ca.jacobian(
-        torque_expression(tree, q, zeros, zeros, a, theta), a))])
+    jac = ca.Function(
+        "Mj",
+        [q, theta],
+        [ca.densify(ca.jacobian(torque_expression(tree, q, zeros, zeros, a, theta), a))],
+    )
     return composite, jac
 
 
@@ -47,8 +53,9 @@ def test_composite_mass_matrix_equals_pinocchio_and_the_jacobian(robot, rng):
         np.testing.assert_allclose(M, M_ref, rtol=0, atol=REL * np.abs(M_ref).max())
         theta = rng.uniform(-1.0, 1.0, 10 * tree.nv)
         Mj = np.asarray(jac(q, theta))
-        np.testing.assert_allclose(np.asarray(composite(q, theta)), Mj, rtol=0,
-                                   atol=REL * max(1.0, np.abs(Mj).max()))
+        np.testing.assert_allclose(
+            np.asarray(composite(q, theta)), Mj, rtol=0, atol=REL * max(1.0, np.abs(Mj).max())
+        )
 
 
 def test_large_trees_use_composites_and_they_are_smaller():

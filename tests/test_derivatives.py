@@ -37,8 +37,11 @@ _folders: dict[tuple, object] = {}
 
 
 def _urdf(robot: str):
-    return ARM3_URDF if robot == "arm3" else example_robot_urdf(f"{robot}.urdf" if robot ==
-                                                                "panda" else "ur5_robot.urdf")
+    return (
+        ARM3_URDF
+        if robot == "arm3"
+        else example_robot_urdf(f"{robot}.urdf" if robot == "panda" else "ur5_robot.urdf")
+    )
 
 
 def _model(robot: str, tmp_root, **options):
@@ -123,11 +126,12 @@ def test_derivatives_equal_central_differences(robot, tmp_root):
     model = _model(robot, tmp_root, friction=FRICTION)
     rng = np.random.default_rng(24)
     theta = model.theta.copy()
-    theta[-2 * model.nv:] = rng.uniform(0.1, 1.0, 2 * model.nv)
+    theta[-2 * model.nv :] = rng.uniform(0.1, 1.0, 2 * model.nv)
     for q, dq, v, a in random_states(load_tree(_urdf(robot)), 4, seed=25):
         got = model.torque_derivatives(q, dq, v, a, theta)
         args = [q, dq, v, a]
         for k, block in enumerate(got):
+
             def tau_of(x, k=k, args=args):
                 return model.torque(*[x if j == k else args[j] for j in range(4)], theta)
 
@@ -135,6 +139,7 @@ def test_derivatives_equal_central_differences(robot, tmp_root):
         # rnea_derivatives: τ(q, q̇, q̇, q̈), so q̇ moves v too
         rnea_args = [q, dq, a]
         for k, block in enumerate(model.rnea_derivatives(q, dq, a, theta)):
+
             def rnea_of(x, k=k, rnea_args=rnea_args):
                 q_, dq_, a_ = [x if j == k else rnea_args[j] for j in range(3)]
                 return model.torque(q_, dq_, dq_, a_, theta)
@@ -144,9 +149,9 @@ def test_derivatives_equal_central_differences(robot, tmp_root):
         ddq, *blocks = model.forward_dynamics_derivatives(q, dq, tau, theta)
         fargs = [q, dq, tau]
         for k, block in enumerate(blocks):
+
             def fd_of(x, k=k, fargs=fargs):
-                return model.forward_dynamics(*[x if j == k else fargs[j] for j in range(3)],
-                                              theta)
+                return model.forward_dynamics(*[x if j == k else fargs[j] for j in range(3)], theta)
 
             _close(block, _jacobian(fd_of, fargs[k]), FD_REL)
         _close(ddq, model.forward_dynamics(q, dq, tau, theta), 1e-14)
@@ -189,8 +194,9 @@ def test_continuous_joints_are_derived_by_angle():
         _close(d_q, r_q, PIN_REL)
         _close(d_dq + d_v, r_v, PIN_REL)
         tau = rng.uniform(-2.0, 2.0, tree.nv)
-        _, f_q, f_dq, _ = (x.full() for x in sym.forward_dynamics_derivatives(q, dq, tau,
-                                                                              sym.theta))
+        _, f_q, f_dq, _ = (
+            x.full() for x in sym.forward_dynamics_derivatives(q, dq, tau, sym.theta)
+        )
         a_q, a_v, _ = _aba_derivatives(ref, q, dq, tau)
         _close(f_q, a_q, PIN_REL)
         _close(f_dq, a_v, PIN_REL)
@@ -203,8 +209,7 @@ def test_pinocchio_route_equals_plain_ad_of_forward_dynamics():
     sym = build_model(load_tree(example_robot_urdf("ur5_robot.urdf")))
     q, dq, tau, theta = sym.forward_dynamics.sx_in()
     ddq = sym.forward_dynamics.call([q, dq, tau, theta])[0]
-    plain = ca.Function("plain", [q, dq, tau, theta],
-                        [ca.jacobian(ddq, x) for x in (q, dq, tau)])
+    plain = ca.Function("plain", [q, dq, tau, theta], [ca.jacobian(ddq, x) for x in (q, dq, tau)])
     rng = np.random.default_rng(29)
     for _ in range(4):
         x = [rng.uniform(-2, 2, sym.nv) for _ in range(3)]
@@ -216,9 +221,11 @@ def test_pinocchio_route_equals_plain_ad_of_forward_dynamics():
 def test_without_derivatives_the_loader_names_the_option(derived):
     model = load(derived)
     n = model.nv
-    for call in (lambda: model.torque_derivatives(*np.zeros((4, n))),
-                 lambda: model.rnea_derivatives(*np.zeros((3, n))),
-                 lambda: model.forward_dynamics_derivatives(*np.zeros((3, n)))):
+    for call in (
+        lambda: model.torque_derivatives(*np.zeros((4, n))),
+        lambda: model.rnea_derivatives(*np.zeros((3, n))),
+        lambda: model.forward_dynamics_derivatives(*np.zeros((3, n))),
+    ):
         with pytest.raises(OptionError, match="--derivatives"):
             call()
     assert "torque_derivatives" not in model.manifest.c_api
@@ -243,7 +250,11 @@ def test_manifest_layouts_of_several_outputs(tmp_root):
     doc = json.loads((manifest.folder / "manifest.json").read_text())  # as written
     assert doc["layouts"]["ddq"] == [n] and doc["layouts"]["forward_dynamics"]["shape"] == [n]
     assert [o["name"] for o in doc["layouts"]["forward_dynamics_derivatives"]["outputs"]] == [
-        "ddq", "ddq_dq", "ddq_ddq", "ddq_dtau"]
+        "ddq",
+        "ddq_dq",
+        "ddq_ddq",
+        "ddq_dtau",
+    ]
     out = tuple(np.empty(s) for s in manifest.output_shapes("torque_derivatives"))
     model = _model("arm3", tmp_root)
     got = model.torque_derivatives(*np.ones((4, n)), out=out)
@@ -260,9 +271,22 @@ def test_derivatives_option_is_typed():
 
 
 def test_cli_flag(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "armdyn", "derive", str(ARM3_URDF), "--out",
-                           str(tmp_path), "--derivatives"], capture_output=True, text=True,
-                          cwd=ROOT, timeout=300)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "armdyn",
+            "derive",
+            str(ARM3_URDF),
+            "--out",
+            str(tmp_path),
+            "--derivatives",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "arm3_forward_dynamics_derivatives" in proc.stdout
     assert "arm3_torque_derivatives" in (tmp_path / "arm3" / "arm3.h").read_text()

@@ -68,9 +68,10 @@ def test_each_cause_is_named_with_its_setting(paper_config, cause):
         assert d.settings["q_limit"] == pytest.approx(0.5, abs=1e-6)  # the reference's reach
 
 
-@pytest.mark.parametrize("law, gain", [("slotine-li", "K_D*dt"), ("computed-torque",
-                                                                 "Lambda*dt"),
-                                       ("pd-gravity", "K_D*dt")])
+@pytest.mark.parametrize(
+    "law, gain",
+    [("slotine-li", "K_D*dt"), ("computed-torque", "Lambda*dt"), ("pd-gravity", "K_D*dt")],
+)
 def test_baselines_too_stiff_at_10_hz(paper_config, law, gain):
     """Every law's sampled loop has its own D and B: each is diagnosed at dt = 0.1 s."""
     _, d = _diverged(paper_config("sin", controller=law, dt=0.1))
@@ -87,8 +88,15 @@ def test_robust_gain_onset_is_before_a_late_divergence(paper_config):
 def _stiff(paper_config, dt, **kw):
     """No payload (M̂ = M), a negligible robust term, and an initial error of 0.01 rad."""
     traj = Sinusoids.paper("sin", 0.5, 3)
-    return paper_config("sin", payload=0.0, L=1e-9, dt=dt, t_end=400 * dt,
-                        q0=traj(0.0)[0] + 0.01, **{"traj": traj, **kw})
+    return paper_config(
+        "sin",
+        payload=0.0,
+        L=1e-9,
+        dt=dt,
+        t_end=400 * dt,
+        q0=traj(0.0)[0] + 0.01,
+        **{"traj": traj, **kw},
+    )
 
 
 def test_linearized_limit_is_the_c_loops_limit(arm3, paper_config):
@@ -106,8 +114,9 @@ def test_linearized_limit_is_the_c_loops_limit(arm3, paper_config):
         lo, hi = (mid, hi) if sampled_radius(M, M, K, lam, mid) < 1.0 else (lo, mid)
     for factor, diverges in ((0.97, False), (1.03, True)):
         dt = factor * lo
-        cfg = paper_config("sin", payload=0.0, L=1e-9, dt=dt, t_end=600 * dt, traj=still,
-                           q0=qc + 1e-3)
+        cfg = paper_config(
+            "sin", payload=0.0, L=1e-9, dt=dt, t_end=600 * dt, traj=still, q0=qc + 1e-3
+        )
         res = run_c(cfg)
         assert (res.status != 0) == diverges, (factor, res.t[-1])
         if diverges:

@@ -22,8 +22,14 @@ from armdyn.derive.regressor import SymbolicModel
 from armdyn.derive.verify import run_checks
 from helpers import ARM3_URDF, ROOT, example_robot_urdf
 
-BIAS = EntryPoint("bias", ("q", "dq", "theta"), (Output("h", ("n",)),),
-                  "h = C(q, dq) dq + G(q): {n}", "C(q, q̇) q̇ + G(q) as an (n,) array.", part=1)
+BIAS = EntryPoint(
+    "bias",
+    ("q", "dq", "theta"),
+    (Output("h", ("n",)),),
+    "h = C(q, dq) dq + G(q): {n}",
+    "C(q, q̇) q̇ + G(q) as an (n,) array.",
+    part=1,
+)
 """A new pure entry point: the bias forces, Pinocchio's nonLinearEffects."""
 
 
@@ -42,8 +48,10 @@ def test_a_new_entry_point_is_one_row_plus_its_symbolic_definition(tmp_path, mon
     monkeypatch.setattr(SymbolicModel, "bias", property(_bias), raising=False)
     urdf = example_robot_urdf("ur5_robot.urdf")
     folder = derive(urdf, out=tmp_path, name="ur5").folder
-    assert "int ur5_bias(const double *q, const double *dq, const double *theta, double *h)" \
+    assert (
+        "int ur5_bias(const double *q, const double *dq, const double *theta, double *h)"
         in (folder / "ur5.h").read_text()
+    )
     model = load(folder)
     assert model.manifest.c_api["bias"] == "ur5_bias"
     assert model.manifest.layouts.entries["bias"].shapes == [(6,)]
@@ -54,8 +62,12 @@ def test_a_new_entry_point_is_one_row_plus_its_symbolic_definition(tmp_path, mon
         q, dq = rng.uniform(-2, 2, 6), rng.uniform(-2, 2, 6)
         want = pin.nonLinearEffects(ref, data, q, dq)
         np.testing.assert_allclose(model.bias(q, dq), want, rtol=0, atol=1e-10)
-        np.testing.assert_allclose(np.asarray(model.casadi("bias", derivatives=False)(
-            q, dq, model.theta)).ravel(), want, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(
+            np.asarray(model.casadi("bias", derivatives=False)(q, dq, model.theta)).ravel(),
+            want,
+            rtol=0,
+            atol=1e-10,
+        )
     report = run_checks(folder, n_states=3)
     assert report.check("compiled.bias").passed and report.passed
     assert report.check("compiled.bias").label == "compiled C = CasADi: bias"
@@ -96,24 +108,30 @@ def _configs() -> dict:
 def test_generated_bytes_equal_those_recorded_before_the_registry(config):
     doc = _configs()
     if tool_versions() != doc["tools"]:
-        pytest.skip(f"recorded with {doc['tools']}; installed {tool_versions()} writes other "
-                    "bytes (the committed arm3 test covers staleness)")
+        pytest.skip(
+            f"recorded with {doc['tools']}; installed {tool_versions()} writes other "
+            "bytes (the committed arm3 test covers staleness)"
+        )
     spec = doc["configs"][config]
     urdf = ARM3_URDF if spec["urdf"] == "arm3.urdf" else example_robot_urdf(spec["urdf"])
-    options = DeriveOptions(**{k: tuple(v) if isinstance(v, list) else v
-                               for k, v in spec["options"].items()})
+    options = DeriveOptions(
+        **{k: tuple(v) if isinstance(v, list) else v for k, v in spec["options"].items()}
+    )
     label = "urdf/arm3.urdf" if urdf == ARM3_URDF else urdf.name
     code = generate_code(urdf, label=label, options=options)
-    got = {f: hashlib.sha256(c if isinstance(c, bytes) else c.encode()).hexdigest()
-           for f, c in code.files.items()}
+    got = {
+        f: hashlib.sha256(c if isinstance(c, bytes) else c.encode()).hexdigest()
+        for f, c in code.files.items()
+    }
     assert got == spec["files"]
 
 
 def test_the_arm3_record_is_the_committed_folder():
     spec = _configs()["configs"]["arm3"]["files"]
     for name, sha in spec.items():
-        assert hashlib.sha256((ROOT / "generated" / "arm3" / name).read_bytes()).hexdigest() \
-            == sha, name
+        assert (
+            hashlib.sha256((ROOT / "generated" / "arm3" / name).read_bytes()).hexdigest() == sha
+        ), name
 
 
 def test_registry_fields_reach_the_manifest(arm3):

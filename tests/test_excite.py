@@ -39,8 +39,9 @@ def test_gradients_match_central_differences(arm3_im):
         fd = (prob.log_cond(x + e)[0] - prob.log_cond(x - e)[0]) / (2 * h)
         np.testing.assert_allclose(g[k], fd, rtol=0, atol=1e-6 * max(1.0, abs(fd)))
         fd_eff = (prob.effort(x + e)[0] - prob.effort(x - e)[0]) / (2 * h)
-        np.testing.assert_allclose(J[:, k], fd_eff, rtol=0,
-                                   atol=1e-6 * max(1.0, np.abs(fd_eff).max()))
+        np.testing.assert_allclose(
+            J[:, k], fd_eff, rtol=0, atol=1e-6 * max(1.0, np.abs(fd_eff).max())
+        )
     assert np.isclose(np.exp(f), np.linalg.cond(im.stack_base(*prob.traj(x).sample(prob.t))))
 
 
@@ -77,6 +78,8 @@ def test_multistart_keeps_the_best(arm3_im):
     k = ex.cond_results.index(ex.cond)
     assert ex.cond_initial == ex.cond_starts[k]
     t = np.arange(GRID) / (GRID * BASE_HZ)
-    again = [np.linalg.cond(im.stack_base(*random_trajectory(im, lim, BASE_HZ, H, s, GRID)
-                                          .sample(t))) for s in (1, 2, 3)]
+    again = [
+        np.linalg.cond(im.stack_base(*random_trajectory(im, lim, BASE_HZ, H, s, GRID).sample(t)))
+        for s in (1, 2, 3)
+    ]
     np.testing.assert_allclose(ex.cond_starts, again, rtol=1e-10, atol=0)

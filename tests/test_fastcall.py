@@ -90,8 +90,9 @@ def test_unusual_inputs_are_converted(model, ctypes_model, rng, binding):
     q_f32 = x["q"].astype(np.float32)
     for q in (q_list, q_col, q_strided):
         np.testing.assert_array_equal(m.torque(q, x["dq"], x["v"], x["a"]), ref)
-    np.testing.assert_allclose(m.torque(q_f32, x["dq"], x["v"], x["a"]), ref, rtol=0,
-                               atol=1e-4 * np.max(np.abs(ref)))
+    np.testing.assert_allclose(
+        m.torque(q_f32, x["dq"], x["v"], x["a"]), ref, rtol=0, atol=1e-4 * np.max(np.abs(ref))
+    )
 
 
 BAD = [
@@ -124,8 +125,13 @@ def test_bad_theta_and_out_are_refused(model, ctypes_model, rng, binding):
     bad_theta[4] = np.nan
     with pytest.raises(OptionError, match="theta='non-finite values'"):
         m.gravity(x["q"], bad_theta)
-    for out in (np.empty(4), np.empty(3, dtype=np.float32), np.empty((3, 1)),
-                np.empty(6)[::2], [0.0, 0.0, 0.0]):
+    for out in (
+        np.empty(4),
+        np.empty(3, dtype=np.float32),
+        np.empty((3, 1)),
+        np.empty(6)[::2],
+        [0.0, 0.0, 0.0],
+    ):
         with pytest.raises(OptionError, match="out="):
             m.gravity(x["q"], out=out)
     readonly = np.empty(3)
@@ -143,10 +149,12 @@ def test_wrong_argument_count_is_one_clear_error(model):
         model.mass_matrix(np.zeros(3), thetaa=np.ones(30))
     with pytest.raises(TypeError, match="multiple values for argument 'q'"):
         model.mass_matrix(np.zeros(3), q=np.zeros(3))
-    np.testing.assert_array_equal(model.mass_matrix(np.zeros(3), theta=model.theta),
-                                  model.mass_matrix(np.zeros(3)))
-    np.testing.assert_array_equal(model.mass_matrix(np.zeros(3), theta=None),
-                                  model.mass_matrix(np.zeros(3), model.theta))
+    np.testing.assert_array_equal(
+        model.mass_matrix(np.zeros(3), theta=model.theta), model.mass_matrix(np.zeros(3))
+    )
+    np.testing.assert_array_equal(
+        model.mass_matrix(np.zeros(3), theta=None), model.mass_matrix(np.zeros(3), model.theta)
+    )
 
 
 def test_a_missing_python_header_falls_back_to_ctypes(tmp_path):
@@ -161,8 +169,7 @@ def test_a_missing_python_header_falls_back_to_ctypes(tmp_path):
         "assert fastcall.binding() == 'ctypes', fastcall.binding()\n"
         "print(json.dumps(m.gravity(np.array([0.1, 0.2, 0.3])).tolist()))\n"
     )
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=120)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     ref = load(ARM3_GENERATED).gravity(np.array([0.1, 0.2, 0.3]))
     np.testing.assert_array_equal(np.array(json.loads(proc.stdout)), ref)

@@ -17,7 +17,7 @@ def _sinusoid(t):
     w = 2 * np.pi * FREQ
     q = np.sin(np.outer(t, w)) @ np.diag(AMP)
     dq = np.cos(np.outer(t, w)) @ np.diag(AMP * w)
-    ddq = -np.sin(np.outer(t, w)) @ np.diag(AMP * w ** 2)
+    ddq = -np.sin(np.outer(t, w)) @ np.diag(AMP * w**2)
     return q, dq, ddq
 
 

@@ -44,8 +44,9 @@ def _derived(tmp_path_factory, key: str, urdf) -> object:
     vendor files have placeholder inertias, which Pinocchio keeps too)."""
     if key not in _folders:
         out = tmp_path_factory.mktemp(f"floating-{key}")
-        _folders[key] = derive(urdf, out=out, options=DeriveOptions(root="free-flyer",
-                                                                    inertia="warn")).folder
+        _folders[key] = derive(
+            urdf, out=out, options=DeriveOptions(root="free-flyer", inertia="warn")
+        ).folder
     return _folders[key]
 
 
@@ -88,8 +89,10 @@ def test_free_flyer_matches_pinocchio(key, file_name, tmp_path_factory):
         assert _rel(model.coriolis(q, dq), C) <= TOL
         assert _rel(model.gravity(q), G) <= TOL
         h = 1e-5  # Ṁ by central differences along the motion, on Pinocchio's manifold
-        Mdot = (model.mass_matrix(pin.integrate(pm, q, h * dq))
-                - model.mass_matrix(pin.integrate(pm, q, -h * dq))) / (2 * h)
+        Mdot = (
+            model.mass_matrix(pin.integrate(pm, q, h * dq))
+            - model.mass_matrix(pin.integrate(pm, q, -h * dq))
+        ) / (2 * h)
         N = Mdot - 2 * model.coriolis(q, dq)
         assert np.abs(N + N.T).max() / max(1.0, np.abs(M).max()) <= FD_TOL
         ddq = pin.aba(pm, pd, q, dq, tau)  # compared through M: cond(M) is 1.3e11 on iCub
@@ -116,8 +119,7 @@ def test_floating_c_is_not_symmetric_in_its_velocities():
     rng = np.random.default_rng(3)
     q = pin.randomConfiguration(pm, -np.ones(pm.nq), np.ones(pm.nq))
     x, y = rng.uniform(-2.0, 2.0, (2, pm.nv))
-    gap = (pin.computeCoriolisMatrix(pm, pd, q, x) @ y
-           - pin.computeCoriolisMatrix(pm, pd, q, y) @ x)
+    gap = pin.computeCoriolisMatrix(pm, pd, q, x) @ y - pin.computeCoriolisMatrix(pm, pd, q, y) @ x
     assert np.abs(gap).max() > 1e-2
 
 
@@ -145,13 +147,13 @@ def test_base_parameters_and_friction_with_a_floating_base(small_floating):
     q = random_configurations(tree, rng, 1)[0]
     dq, v, a = rng.uniform(-2.0, 2.0, (3, 8))
     Y = model.regressor(q, dq, v, a)
-    F = Y[:, -len(friction):]
+    F = Y[:, -len(friction) :]
     assert np.all(F[:6] == 0.0)
     np.testing.assert_allclose(F[6:, 0::2], np.diag(dq[6:]), rtol=0, atol=0)
     # base parameters reproduce Pinocchio's dynamics with the URDF's inertias
     pm, pd = _pinocchio(urdf)
     theta = model.theta.copy()
-    theta[-len(friction):] = 0.0
+    theta[-len(friction) :] = 0.0
     tau = pin.rnea(pm, pd, q, dq, a)
     assert _rel(model.regressor(q, dq, dq, a) @ theta, tau) <= TOL
 
@@ -180,8 +182,9 @@ def test_a_fixed_manifest_without_root_reads_as_fixed(tmp_path):
 
 
 @pytest.mark.parametrize("binding", ["extension", "ctypes"])
-@pytest.mark.parametrize("scale", [0.0, 0.999, 1.001, float("nan")],
-                         ids=["zero", "short", "long", "nan"])
+@pytest.mark.parametrize(
+    "scale", [0.0, 0.999, 1.001, float("nan")], ids=["zero", "short", "long", "nan"]
+)
 def test_a_quaternion_off_unit_norm_is_refused(small_floating, scale, binding, monkeypatch):
     monkeypatch.setenv("ARMDYN_BINDING", binding)
     model = load(small_floating)
@@ -193,10 +196,14 @@ def test_a_quaternion_off_unit_norm_is_refused(small_floating, scale, binding, m
         with pytest.raises(OptionError, match="non-finite"):
             model.gravity(q)
         return
-    for call in (lambda: model.gravity(q), lambda: model.mass_matrix(q),
-                 lambda: model.coriolis(q, zeros), lambda: model.regressor(q, *[zeros] * 3),
-                 lambda: model.torque(q, *[zeros] * 3), lambda: model.forward_dynamics(
-                     q, zeros, zeros)):
+    for call in (
+        lambda: model.gravity(q),
+        lambda: model.mass_matrix(q),
+        lambda: model.coriolis(q, zeros),
+        lambda: model.regressor(q, *[zeros] * 3),
+        lambda: model.torque(q, *[zeros] * 3),
+        lambda: model.forward_dynamics(q, zeros, zeros),
+    ):
         with pytest.raises(OptionError, match=r"base quaternion q\[3:7\].*squared norm"):
             call()
     with pytest.raises(OptionError, match="regressor_batch sample 1"):
@@ -253,19 +260,56 @@ def test_fixed_stays_the_default(tmp_path):
 def test_cli_derive_and_verify_a_free_flyer(tmp_path):
     urdf = example_robot_urdf("TwoDofs.urdf")
     out = tmp_path / "gen"
-    proc = subprocess.run([sys.executable, "-m", "armdyn.cli", "derive", str(urdf),
-                           "--root", "free-flyer", "--out", str(out)],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "armdyn.cli",
+            "derive",
+            str(urdf),
+            "--root",
+            "free-flyer",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "free-flyer base + 2 joints (nq 9, nv 8)" in proc.stdout
-    proc = subprocess.run([sys.executable, "-m", "armdyn.cli", "verify", str(urdf),
-                           "--root", "free-flyer", "--states", "3"],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "armdyn.cli",
+            "verify",
+            str(urdf),
+            "--root",
+            "free-flyer",
+            "--states",
+            "3",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "all checks passed" in proc.stdout
-    proc = subprocess.run([sys.executable, "-m", "armdyn.cli", "derive", str(urdf),
-                           "--root", "free-flyer", "--derivatives", "--out", str(out)],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "armdyn.cli",
+            "derive",
+            str(urdf),
+            "--root",
+            "free-flyer",
+            "--derivatives",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode != 0 and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
 
@@ -283,9 +327,22 @@ def test_the_free_flyer_c_compiles_without_warnings(small_floating, tmp_path):
     if gcc is None:
         pytest.skip("gcc is not installed")
     name = json.loads((small_floating / "manifest.json").read_text())["name"]
-    proc = subprocess.run([gcc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-c",
-                           str(small_floating / f"{name}.c"), "-o", str(tmp_path / "x.o")],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [
+            gcc,
+            "-std=c99",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-pedantic",
+            "-c",
+            str(small_floating / f"{name}.c"),
+            "-o",
+            str(tmp_path / "x.o"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 0, proc.stderr
 
 

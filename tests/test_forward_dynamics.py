@@ -75,7 +75,7 @@ def test_base_parameters_and_friction(tmp_path):
     theta = model.theta.copy()
     n_f = 2 * model.nv
     theta[-n_f:] = rng.uniform(0.1, 1.0, n_f)
-    fv, fc = theta[-n_f::2], theta[-n_f + 1::2]
+    fv, fc = theta[-n_f::2], theta[-n_f + 1 :: 2]
     for q, dq, _v, _a in random_states(load_tree(ARM3_URDF), 10, seed=14):
         tau = rng.uniform(-5.0, 5.0, model.nv)
         friction = fv * dq + fc * np.tanh(dq / 0.01)
@@ -85,8 +85,9 @@ def test_base_parameters_and_friction(tmp_path):
 def test_ltdl_has_the_tree_sparsity_and_solves():
     """The factor of a branched tree (Baxter) has no fill-in and M⁻¹ b is exact."""
     dist = importlib.metadata.distribution("example-robot-data")
-    found = [f for f in dist.files or [] if str(f).endswith("robots/baxter_description/urdf/"
-                                                            "baxter.urdf")]
+    found = [
+        f for f in dist.files or [] if str(f).endswith("robots/baxter_description/urdf/baxter.urdf")
+    ]
     if not found:
         pytest.skip("example-robot-data has no baxter")
     import casadi as ca
@@ -107,8 +108,9 @@ def test_ltdl_has_the_tree_sparsity_and_solves():
     np.testing.assert_allclose(Lm.T @ Dm @ Lm, M, rtol=0, atol=1e-12 * np.abs(M).max())
     b = rng.uniform(-1, 1, (n, 2))
     x = np.asarray(ca.DM(ltdl_solve(tree, (L, D), ca.SX(b))))
-    np.testing.assert_allclose(x, np.linalg.solve(M, b), rtol=0,
-                               atol=1e-10 * np.abs(np.linalg.solve(M, b)).max())
+    np.testing.assert_allclose(
+        x, np.linalg.solve(M, b), rtol=0, atol=1e-10 * np.abs(np.linalg.solve(M, b)).max()
+    )
 
 
 def _is_ancestor(tree, i: int, k: int) -> bool:

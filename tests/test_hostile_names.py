@@ -26,29 +26,64 @@ STRICT = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
 C_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 ROBOT = 'evil "robot" */ #include <stdio.h> /* \\ ünïcødé\nbot'
-LINKS = ["base link", 'link "one" */ int x; /*', '#include "/etc/passwd"', "back\\slash\\n",
-         "ünï-cødé 関節", "new\nline\ttab"]
+LINKS = [
+    "base link",
+    'link "one" */ int x; /*',
+    '#include "/etc/passwd"',
+    "back\\slash\\n",
+    "ünï-cødé 関節",
+    "new\nline\ttab",
+]
 JOINTS = ["joint 1 */", "/* j2", "#define j3 1", 'j4 \\ "q"', "关节五"]
 # Text of the names that cannot survive as C identifiers: none may appear in the C.
-DISTINCTIVE = ['"robot"', "*/ #include", "#include <stdio", "ünïcødé", "base link",
-               'link "one"', "*/ int x", '#include "/etc', "back\\slash", "ünï-cødé", "関節",
-               "new\nline", "line\ttab", "joint 1", "/* j2", "#define j3", 'j4 \\', '\\ "q"',
-               "关节五", "\\ ü"]
+DISTINCTIVE = [
+    '"robot"',
+    "*/ #include",
+    "#include <stdio",
+    "ünïcødé",
+    "base link",
+    'link "one"',
+    "*/ int x",
+    '#include "/etc',
+    "back\\slash",
+    "ünï-cødé",
+    "関節",
+    "new\nline",
+    "line\ttab",
+    "joint 1",
+    "/* j2",
+    "#define j3",
+    "j4 \\",
+    '\\ "q"',
+    "关节五",
+    "\\ ü",
+]
 
 
 def _attr(text: str) -> str:
     """An XML attribute value (quoted), newlines and tabs as character references."""
-    out = (text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
-           .replace('"', "&quot;").replace("\n", "&#10;").replace("\t", "&#9;"))
+    out = (
+        text.replace("&", "&amp;")
+        .replace("<", "&lt;")
+        .replace(">", "&gt;")
+        .replace('"', "&quot;")
+        .replace("\n", "&#10;")
+        .replace("\t", "&#9;")
+    )
     return f'"{out}"'
 
 
 def hostile_urdf() -> str:
     """A branched tree of the hostile names: base -> 1 -> (2 -> 3, 4 -> 5)."""
-    inertial = ('<inertial><origin xyz="0.1 0.02 0" rpy="0 0 0"/><mass value="1.5"/>'
-                '<inertia ixx="0.02" ixy="0" ixz="0" iyy="0.03" iyz="0" izz="0.04"/></inertial>')
-    parts = ['<?xml version="1.0" encoding="UTF-8"?>', f"<robot name={_attr(ROBOT)}>",
-             f"  <link name={_attr(LINKS[0])}/>"]
+    inertial = (
+        '<inertial><origin xyz="0.1 0.02 0" rpy="0 0 0"/><mass value="1.5"/>'
+        '<inertia ixx="0.02" ixy="0" ixz="0" iyy="0.03" iyz="0" izz="0.04"/></inertial>'
+    )
+    parts = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        f"<robot name={_attr(ROBOT)}>",
+        f"  <link name={_attr(LINKS[0])}/>",
+    ]
     parents = [0, 1, 2, 1, 4]
     types = ["revolute", "continuous", "prismatic", "revolute", "revolute"]
     axes = ["0 0 1", "0 1 0", "1 0 0", "0.6 0 0.8", "1 1 0"]
@@ -58,7 +93,8 @@ def hostile_urdf() -> str:
             f"  <joint name={_attr(joint)} type={_attr(types[k])}>"
             f"<parent link={_attr(LINKS[parents[k]])}/><child link={_attr(LINKS[k + 1])}/>"
             f'<origin xyz="0 0.05 0.2" rpy="0.1 0 0.2"/><axis xyz="{axes[k]}"/>'
-            '<limit lower="-1" upper="1" effort="10" velocity="2"/></joint>')
+            '<limit lower="-1" upper="1" effort="10" velocity="2"/></joint>'
+        )
     parts.append("</robot>")
     return "\n".join(parts) + "\n"
 
@@ -83,8 +119,11 @@ def test_generated_c_compiles_strictly(hostile, tmp_path):
     folder = hostile[1]
     cc = shutil.which("gcc") or pytest.skip("gcc not installed")
     src = folder / f"{folder.name}.c"
-    proc = subprocess.run([cc, *STRICT, f"-I{folder}", "-c", str(src), "-o",
-                           str(tmp_path / "x.o")], capture_output=True, text=True)
+    proc = subprocess.run(
+        [cc, *STRICT, f"-I{folder}", "-c", str(src), "-o", str(tmp_path / "x.o")],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 0 and proc.stderr == "", proc.stderr
 
 
@@ -113,9 +152,24 @@ def test_manifest_keeps_original_names(hostile):
     assert manifest["name"] == folder.name == c_identifier(ROBOT)
 
 
-@pytest.mark.parametrize("text", [ROBOT, *LINKS, *JOINTS, "", "_", "123", "int", "while",
-                                  "__init__", "x" * 500, "ü" * 10, "a\0b",
-                                  "class"])
+@pytest.mark.parametrize(
+    "text",
+    [
+        ROBOT,
+        *LINKS,
+        *JOINTS,
+        "",
+        "_",
+        "123",
+        "int",
+        "while",
+        "__init__",
+        "x" * 500,
+        "ü" * 10,
+        "a\0b",
+        "class",
+    ],
+)
 def test_c_identifier_of_hostile_text_is_valid(text):
     ident = c_identifier(text)
     assert C_IDENT.fullmatch(ident) and ident.isascii() and len(ident) <= 63
@@ -150,9 +204,22 @@ def test_bad_name_cli_process(tmp_path):
     from helpers import ARM3_URDF
 
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "armdyn.cli", "derive", str(ARM3_URDF),
-                           "--out", str(out), "--name", "a-b"], capture_output=True, text=True,
-                          timeout=20)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "armdyn.cli",
+            "derive",
+            str(ARM3_URDF),
+            "--out",
+            str(out),
+            "--name",
+            "a-b",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=20,
+    )
     assert proc.returncode != 0
     assert proc.stderr.splitlines() == [proc.stderr.strip()] and "Traceback" not in proc.stderr
     assert "--name='a-b'" in proc.stderr

@@ -17,8 +17,12 @@ def comparison(arm3, paper_config):
     theta_id = identified_theta(arm3, truth, seed=0)
     cfg = paper_config()
     gamma = scaled_gamma(arm3, cfg.traj, cfg.t_end, 1000.0)
-    rows = compare_starts(arm3, truth, theta_id, lambda law, theta0: paper_config(
-        controller=law, theta0=theta0, gamma=gamma))
+    rows = compare_starts(
+        arm3,
+        truth,
+        theta_id,
+        lambda law, theta0: paper_config(controller=law, theta0=theta0, gamma=gamma),
+    )
     return {r.law: r for r in rows}, theta_id, truth
 
 
@@ -27,7 +31,7 @@ def test_identified_theta_is_near_the_loaded_arm(comparison, arm3):
     from armdyn.identify import ident_model
 
     im = ident_model(arm3)
-    K = im.K[:, :arm3.n_params]  # the base parameters: what data can see (no offsets here)
+    K = im.K[:, : arm3.n_params]  # the base parameters: what data can see (no offsets here)
     base_err = np.linalg.norm(K @ (theta_id - truth)) / np.linalg.norm(K @ truth)
     urdf_err = np.linalg.norm(K @ (arm3.theta - truth)) / np.linalg.norm(K @ truth)
     assert base_err < 0.005 < 0.2 < urdf_err  # measured 0.04 % and 34 %

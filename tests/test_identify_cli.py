@@ -22,16 +22,32 @@ ARM3 = str(Path(__file__).resolve().parent.parent / "urdf" / "arm3.urdf")
 
 def _excite(tmp_path, model: str, *extra: str) -> tuple:
     out = tmp_path / "excitation"
-    assert main(["excite", model, "--out", str(out), "--harmonics", "3", "--iterations", "30",
-                 "--seed", "1", *extra]) == 0
+    assert (
+        main(
+            [
+                "excite",
+                model,
+                "--out",
+                str(out),
+                "--harmonics",
+                "3",
+                "--iterations",
+                "30",
+                "--seed",
+                "1",
+                *extra,
+            ]
+        )
+        == 0
+    )
     return out, json.loads((out / "excitation.json").read_text())
 
 
 def _truth(im, rng):
     n, ns = im.nv, im.n_standard
     theta = im.theta_urdf.copy()
-    theta[ns:ns + 2 * n] = np.tile([0.5, 0.8], n) * rng.uniform(0.5, 1.5, 2 * n)
-    theta[ns + 2 * n:] = rng.uniform(-0.3, 0.3, n)
+    theta[ns : ns + 2 * n] = np.tile([0.5, 0.8], n) * rng.uniform(0.5, 1.5, 2 * n)
+    theta[ns + 2 * n :] = rng.uniform(-0.3, 0.3, n)
     return theta
 
 
@@ -43,10 +59,9 @@ def _synthetic_log(path: Path, model: str, traj, seed: int = 0, noise: float = 0
     rng = np.random.default_rng(100 + seed)
     log = read_log(traj, im.model.joint_names, torques=False)
     tau = (im.stack(log.q, log.dq, log.ddq) @ theta).reshape(-1, im.nv)
-    sigma = noise * np.sqrt(np.mean(tau ** 2, axis=0))
+    sigma = noise * np.sqrt(np.mean(tau**2, axis=0))
     tau = tau + sigma * rng.standard_normal(tau.shape)
-    path.write_text(csv_text(im.model.joint_names, log.t, q=log.q, dq=log.dq, ddq=log.ddq,
-                             tau=tau))
+    path.write_text(csv_text(im.model.joint_names, log.t, q=log.q, dq=log.dq, ddq=log.ddq, tau=tau))
     return path, im, theta, sigma
 
 
@@ -71,14 +86,34 @@ def test_identify_end_to_end_arm3(tmp_path, capsys):
     exc, exc_doc = _excite(tmp_path, ARM3, "--duration", "30")
     log, im, theta, sigma = _synthetic_log(tmp_path / "log.csv", ARM3, exc / "trajectory.csv")
     held_exc = tmp_path / "held"  # a second trajectory, held out for torque prediction
-    assert main(["excite", ARM3, "--out", str(held_exc), "--harmonics", "3", "--iterations",
-                 "5", "--seed", "7", "--duration", "20"]) == 0
-    held, _, _, held_sigma = _synthetic_log(tmp_path / "held.csv", ARM3,
-                                            held_exc / "trajectory.csv", seed=1)
+    assert (
+        main(
+            [
+                "excite",
+                ARM3,
+                "--out",
+                str(held_exc),
+                "--harmonics",
+                "3",
+                "--iterations",
+                "5",
+                "--seed",
+                "7",
+                "--duration",
+                "20",
+            ]
+        )
+        == 0
+    )
+    held, _, _, held_sigma = _synthetic_log(
+        tmp_path / "held.csv", ARM3, held_exc / "trajectory.csv", seed=1
+    )
     out = tmp_path / "ident"
     capsys.readouterr()
-    assert main(["identify", str(log), "--model", ARM3, "--out", str(out),
-                 "--validate", str(held)]) == 0
+    assert (
+        main(["identify", str(log), "--model", ARM3, "--out", str(out), "--validate", str(held)])
+        == 0
+    )
     doc = json.loads((out / "estimates.json").read_text())
     # one condition number, one definition: identify's on the log of excite's trajectory
     # (q, dq, ddq as written) is excite's, to rounding
@@ -89,11 +124,19 @@ def test_identify_end_to_end_arm3(tmp_path, capsys):
     assert f"cond(W_b) {doc['cond']:.4g} ({doc['cond_definition']})" in report_md
     for j, name in enumerate(doc["joints"]):  # the report's noise column is the WLS one
         assert f" | {doc['noise_sigma'][j]:.4g} |" in next(
-            line for line in report_md.splitlines() if line.startswith(f"| {name} |"))
+            line for line in report_md.splitlines() if line.startswith(f"| {name} |")
+        )
     assert len(doc["warnings"]) == (0 if doc["consistent"]["converged"] else 1)
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        ["estimates.json", "identified.urdf", "report.md", "residual.png", "torque.png",
-         "validation.png"])
+        [
+            "estimates.json",
+            "identified.urdf",
+            "report.md",
+            "residual.png",
+            "torque.png",
+            "validation.png",
+        ]
+    )
     truth = im.K @ theta
     est, std = np.array(doc["base"]["wls"]), np.array(doc["base"]["wls_std"])
     assert doc["base"]["names"] == list(im.base_names)
@@ -102,20 +145,21 @@ def test_identify_end_to_end_arm3(tmp_path, capsys):
     assert np.all(np.array(doc["residual_rms"]["wls"]) <= 1.1 * sigma)
     assert np.all(np.array(doc["validation"]["rms_wls"]) <= 1.1 * held_sigma)
     cons = np.array(doc["consistent"]["theta"])
-    assert all(is_physical(cons[10 * b:10 * b + 10]) for b in range(im.nv))
+    assert all(is_physical(cons[10 * b : 10 * b + 10]) for b in range(im.nv))
     report = run_checks(out / "identified.urdf")
     assert report.passed and doc["verify"]["passed"]
     # the identified URDF carries the consistent bodies: it loads back to the same θ
     back = ident_model(load_model(out / "identified.urdf"))
-    np.testing.assert_allclose(back.theta_urdf[:im.n_standard], cons[:im.n_standard],
-                               rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(
+        back.theta_urdf[: im.n_standard], cons[: im.n_standard], rtol=1e-12, atol=1e-12
+    )
     ns, n = im.n_standard, im.nv
-    np.testing.assert_allclose(back.theta_urdf[ns:ns + 2 * n], cons[ns:ns + 2 * n],
-                               rtol=1e-12, atol=0)  # <dynamics damping friction>
+    np.testing.assert_allclose(
+        back.theta_urdf[ns : ns + 2 * n], cons[ns : ns + 2 * n], rtol=1e-12, atol=0
+    )  # <dynamics damping friction>
 
 
-def test_identify_says_when_the_consistent_estimate_did_not_converge(tmp_path, capsys,
-                                                                   monkeypatch):
+def test_identify_says_when_the_consistent_estimate_did_not_converge(tmp_path, capsys, monkeypatch):
     import dataclasses
 
     import armdyn.identify.command as command
@@ -123,9 +167,11 @@ def test_identify_says_when_the_consistent_estimate_did_not_converge(tmp_path, c
     real = command.consistent_estimate
 
     def capped(*args, **kwargs):  # what the solver's evaluation limit gives
-        return dataclasses.replace(real(*args, **kwargs), success=False,
-                                   message="The maximum number of function evaluations is "
-                                   "exceeded.")
+        return dataclasses.replace(
+            real(*args, **kwargs),
+            success=False,
+            message="The maximum number of function evaluations is exceeded.",
+        )
 
     monkeypatch.setattr(command, "consistent_estimate", capped)
     exc, _ = _excite(tmp_path, ARM3, "--duration", "20")
@@ -134,8 +180,9 @@ def test_identify_says_when_the_consistent_estimate_did_not_converge(tmp_path, c
     out = tmp_path / "ident"
     assert main(["identify", str(log), "--model", ARM3, "--out", str(out)]) == 0
     err = capsys.readouterr().err.splitlines()
-    assert len(err) == 1 and err[0].startswith("warning: the consistent estimate did not "
-                                               "converge (The maximum number"), err
+    assert len(err) == 1 and err[0].startswith(
+        "warning: the consistent estimate did not converge (The maximum number"
+    ), err
     doc = json.loads((out / "estimates.json").read_text())
     assert doc["consistent"]["converged"] is False and doc["warnings"] == [err[0][9:]]
 
@@ -194,14 +241,16 @@ def test_identify_with_armature_arm3(tmp_path):
             theta[names.index(f"{joint}.{p}")] = value * rng.uniform(0.5, 1.5)
     data = read_log(exc / "trajectory.csv", im.model.joint_names, torques=False)
     tau = (im.stack(data.q, data.dq, data.ddq) @ theta).reshape(-1, n)
-    sigma = 0.01 * np.sqrt(np.mean(tau ** 2, axis=0))
+    sigma = 0.01 * np.sqrt(np.mean(tau**2, axis=0))
     tau = tau + sigma * rng.standard_normal(tau.shape)
     log = tmp_path / "log.csv"
-    log.write_text(csv_text(im.model.joint_names, data.t, q=data.q, dq=data.dq, ddq=data.ddq,
-                            tau=tau))
+    log.write_text(
+        csv_text(im.model.joint_names, data.t, q=data.q, dq=data.dq, ddq=data.ddq, tau=tau)
+    )
     out = tmp_path / "ident"
-    assert main(["identify", str(log), "--model", ARM3, "--out", str(out),
-                 "--friction", kinds]) == 0
+    assert (
+        main(["identify", str(log), "--model", ARM3, "--out", str(out), "--friction", kinds]) == 0
+    )
     doc = json.loads((out / "estimates.json").read_text())
     arm = doc["armature"]
     assert [arm[j]["separable"] for j in ("joint1", "joint2", "joint3")] == [False, False, True]
@@ -219,8 +268,9 @@ def test_excite_refuses_limits_it_cannot_meet(tmp_path, capsys):
     urdf = tmp_path / "weak.urdf"
     urdf.write_text(Path(ARM3).read_text().replace('effort="500"', 'effort="1"'))
     out = tmp_path / "exc"
-    assert main(["excite", str(urdf), "--out", str(out), "--harmonics", "2",
-                 "--iterations", "3"]) == 2
+    assert (
+        main(["excite", str(urdf), "--out", str(out), "--harmonics", "2", "--iterations", "3"]) == 2
+    )
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "no excitation within its limits" in err
     assert str(urdf) in err and not out.exists()

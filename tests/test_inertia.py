@@ -27,5 +27,6 @@ def test_point_mass_equals_pinocchio():
 def test_pack_order_is_pinocchios():
     i_c = np.array([[0.3, 0.01, 0.02], [0.01, 0.4, 0.03], [0.02, 0.03, 0.5]])
     inertia = pin.Inertia(2.0, np.zeros(3), i_c)
-    np.testing.assert_allclose(pack_theta(2.0, np.zeros(3), i_c),
-                               inertia.toDynamicParameters(), rtol=0, atol=0)
+    np.testing.assert_allclose(
+        pack_theta(2.0, np.zeros(3), i_c), inertia.toDynamicParameters(), rtol=0, atol=0
+    )

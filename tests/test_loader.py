@@ -29,15 +29,19 @@ def test_compiled_functions_equal_pinocchio(derived, robot_urdf):
         scale = max(1.0, np.abs(ref.slotine_li(q, dq, v, a)).max())
         Y = model.regressor(q, dq, v, a)
         assert Y.shape == (model.nv, model.n_params)
-        np.testing.assert_allclose(Y @ model.theta, ref.slotine_li(q, dq, v, a), rtol=0,
-                                   atol=1e-12 * scale)
-        np.testing.assert_allclose(model.mass_matrix(q), ref.mass_matrix(q), rtol=0,
-                                   atol=1e-12 * scale)
-        np.testing.assert_allclose(model.coriolis(q, dq), ref.coriolis(q, dq), rtol=0,
-                                   atol=1e-12 * scale)
+        np.testing.assert_allclose(
+            Y @ model.theta, ref.slotine_li(q, dq, v, a), rtol=0, atol=1e-12 * scale
+        )
+        np.testing.assert_allclose(
+            model.mass_matrix(q), ref.mass_matrix(q), rtol=0, atol=1e-12 * scale
+        )
+        np.testing.assert_allclose(
+            model.coriolis(q, dq), ref.coriolis(q, dq), rtol=0, atol=1e-12 * scale
+        )
         np.testing.assert_allclose(model.gravity(q), ref.gravity(q), rtol=0, atol=1e-12 * scale)
-        np.testing.assert_allclose(model.torque(q, dq, dq, a), ref.rnea(q, dq, a), rtol=0,
-                                   atol=1e-12 * scale)
+        np.testing.assert_allclose(
+            model.torque(q, dq, dq, a), ref.rnea(q, dq, a), rtol=0, atol=1e-12 * scale
+        )
 
 
 def test_theta_argument_changes_the_dynamics(derived, robot_urdf, rng):
@@ -47,8 +51,7 @@ def test_theta_argument_changes_the_dynamics(derived, robot_urdf, rng):
     theta[-10:] *= 1.5  # a heavier last body stays physically consistent
     ref.set_theta(theta)
     q = random_states(load_tree(robot_urdf), 1, seed=12)[0][0]
-    np.testing.assert_allclose(model.mass_matrix(q, theta), ref.mass_matrix(q), rtol=0,
-                               atol=1e-12)
+    np.testing.assert_allclose(model.mass_matrix(q, theta), ref.mass_matrix(q), rtol=0, atol=1e-12)
     np.testing.assert_allclose(model.gravity(q, theta), ref.gravity(q), rtol=0, atol=1e-11)
 
 
@@ -61,11 +64,14 @@ def test_library_is_cached_outside_the_folder(tmp_path, monkeypatch):
     stamp = lib.stat().st_mtime_ns
     assert compile_library(folder) == lib and lib.stat().st_mtime_ns == stamp
     assert sorted(p.name for p in folder.iterdir()) == sorted(
-        p.name for p in ARM3_GENERATED.iterdir())
+        p.name for p in ARM3_GENERATED.iterdir()
+    )
     (folder / "arm3.c").write_text((folder / "arm3.c").read_text() + "\n/* edited */\n")
     manifest = Manifest.read(folder)  # a folder whose manifest lists its edited C
-    files = {**manifest.files, "arm3.c": hashlib.sha256((folder / "arm3.c").read_bytes())
-             .hexdigest()}
+    files = {
+        **manifest.files,
+        "arm3.c": hashlib.sha256((folder / "arm3.c").read_bytes()).hexdigest(),
+    }
     dataclasses.replace(manifest, files=files).write(folder)
     assert compile_library(folder) != lib  # new sources, new key
 
@@ -102,8 +108,9 @@ def test_the_two_halves_link_to_the_whole(tmp_path, monkeypatch):
     src, hdr = ARM3_GENERATED / "arm3.c", ARM3_GENERATED / "arm3.h"
     flags = ("-std=c99", "-O2", "-fPIC", "-shared")
     whole = compile_cached([src], [hdr], ARM3_GENERATED, "libw.so", flags, ARM3_GENERATED, "")
-    split = compile_cached([src], [hdr], ARM3_GENERATED, "libs.so", flags, ARM3_GENERATED, "",
-                           parts=2)
+    split = compile_cached(
+        [src], [hdr], ARM3_GENERATED, "libs.so", flags, ARM3_GENERATED, "", parts=2
+    )
     assert whole != split
     q = (ctypes.c_double * 3)(0.1, -0.7, 1.3)
     theta = (ctypes.c_double * 30)(*load(ARM3_GENERATED).theta)

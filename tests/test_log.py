@@ -16,7 +16,7 @@ def _signals(N: int = 3000, fs: float = 1000.0):
     w = 2 * np.pi * np.array([0.5, 1.5])
     q = 0.3 * np.sin(np.outer(t, w))
     dq = 0.3 * w * np.cos(np.outer(t, w))
-    ddq = -0.3 * w ** 2 * np.sin(np.outer(t, w))
+    ddq = -0.3 * w**2 * np.sin(np.outer(t, w))
     tau = 2.0 * q + 0.1
     return t, q, dq, ddq, tau
 
@@ -32,8 +32,9 @@ def test_csv_round_trip_is_exact(tmp_path):
 
 def test_csv_columns_in_any_order_and_extras_ignored(tmp_path):
     path = tmp_path / "log.csv"
-    path.write_text("tau_elbow,temperature,q_elbow,t,q_shoulder,tau_shoulder\n"
-                    "4,20,3,0.0,1,2\n8,21,7,0.1,5,6\n")
+    path.write_text(
+        "tau_elbow,temperature,q_elbow,t,q_shoulder,tau_shoulder\n4,20,3,0.0,1,2\n8,21,7,0.1,5,6\n"
+    )
     log = read_log(path, JOINTS)
     np.testing.assert_array_equal(log.q, [[1, 3], [5, 7]])
     np.testing.assert_array_equal(log.tau, [[2, 4], [6, 8]])
@@ -49,30 +50,52 @@ def test_npz_log(tmp_path):
     np.testing.assert_array_equal(log.ddq, ddq)
 
 
-@pytest.mark.parametrize("text, match", [
-    ("t,q_shoulder,q_elbow,tau_shoulder\n0,1,2,3\n", "no column 'tau_elbow'"),
-    ("t,q_shoulder,q_elbow,tau_shoulder,tau_elbow\n0,1,2,3,4\n0.1,1,nan,3,4\n",
-     r"column 'q_elbow', line 3 \(sample 1\): 'nan' is not a finite number"),
-    ("t,q_shoulder,q_elbow,tau_shoulder,tau_elbow\n0,1,2,3,4\n0.1,1,x,3,4\n",
-     r"column 'q_elbow', line 3 \(sample 1\): 'x'"),
-    ("t,q_shoulder,q_elbow,tau_shoulder,tau_elbow\n0,1,2,3,4\n0,1,2,3,4\n",
-     r"column 't', line 3 \(sample 1\): time does not increase \(0.0 then 0.0\)"),
-    ("t,q_shoulder,q_elbow,tau_shoulder,tau_elbow\n0,1,2,3,4\n\n\n0.08,1,2,3,4\n0.08,1,2,3,4\n",
-     r"column 't', line 6 \(sample 2\): time does not increase \(0.08 then 0.08\)"),
-    ("t,q_shoulder,q_elbow,tau_shoulder,tau_elbow\n0,1,2,3,4\n\n0.1,1,x,3,4\n",
-     r"column 'q_elbow', line 4 \(sample 1\): 'x'"),
-    ("t q_shoulder q_elbow tau_shoulder\n0 1 2 3\n",
-     "line 1: the header 't q_shoulder q_elbow tau_shoulder' is one column; separate the "
-     "columns by commas, semicolons or tabs"),
-    ("t;q_shoulder;q_elbow;tau_shoulder;tau_elbow\n0;1;2;3;4\n0,1;1;2;3;4\n",
-     r"column 't', line 3 \(sample 1\): '0,1' is not a finite number; write numbers with a "
-     r"decimal point \(0.5, not 0,5\)"),
-    ("t,q_shoulder,q_elbow,tau_shoulder,tau_elbow,dq_shoulder\n0,1,2,3,4,5\n0.1,1,2,3,4,5\n",
-     "some dq_ columns but not 'dq_elbow'"),
-    ("t,q_shoulder,q_elbow,tau_shoulder,tau_elbow,dq_shoulder,dq_elbow\n0,1,2,3,4,5,6\n"
-     "0.1,1,2,3,4,5,6\n", "has dq but no ddq"),
-    ("", "is empty"),
-])
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("t,q_shoulder,q_elbow,tau_shoulder\n0,1,2,3\n", "no column 'tau_elbow'"),
+        (
+            "t,q_shoulder,q_elbow,tau_shoulder,tau_elbow\n0,1,2,3,4\n0.1,1,nan,3,4\n",
+            r"column 'q_elbow', line 3 \(sample 1\): 'nan' is not a finite number",
+        ),
+        (
+            "t,q_shoulder,q_elbow,tau_shoulder,tau_elbow\n0,1,2,3,4\n0.1,1,x,3,4\n",
+            r"column 'q_elbow', line 3 \(sample 1\): 'x'",
+        ),
+        (
+            "t,q_shoulder,q_elbow,tau_shoulder,tau_elbow\n0,1,2,3,4\n0,1,2,3,4\n",
+            r"column 't', line 3 \(sample 1\): time does not increase \(0.0 then 0.0\)",
+        ),
+        (
+            "t,q_shoulder,q_elbow,tau_shoulder,tau_elbow\n0,1,2,3,4\n\n\n0.08,1,2,3,4\n0.08,1,2,3,4\n",
+            r"column 't', line 6 \(sample 2\): time does not increase \(0.08 then 0.08\)",
+        ),
+        (
+            "t,q_shoulder,q_elbow,tau_shoulder,tau_elbow\n0,1,2,3,4\n\n0.1,1,x,3,4\n",
+            r"column 'q_elbow', line 4 \(sample 1\): 'x'",
+        ),
+        (
+            "t q_shoulder q_elbow tau_shoulder\n0 1 2 3\n",
+            "line 1: the header 't q_shoulder q_elbow tau_shoulder' is one column; separate the "
+            "columns by commas, semicolons or tabs",
+        ),
+        (
+            "t;q_shoulder;q_elbow;tau_shoulder;tau_elbow\n0;1;2;3;4\n0,1;1;2;3;4\n",
+            r"column 't', line 3 \(sample 1\): '0,1' is not a finite number; write numbers with a "
+            r"decimal point \(0.5, not 0,5\)",
+        ),
+        (
+            "t,q_shoulder,q_elbow,tau_shoulder,tau_elbow,dq_shoulder\n0,1,2,3,4,5\n0.1,1,2,3,4,5\n",
+            "some dq_ columns but not 'dq_elbow'",
+        ),
+        (
+            "t,q_shoulder,q_elbow,tau_shoulder,tau_elbow,dq_shoulder,dq_elbow\n0,1,2,3,4,5,6\n"
+            "0.1,1,2,3,4,5,6\n",
+            "has dq but no ddq",
+        ),
+        ("", "is empty"),
+    ],
+)
 def test_csv_errors_name_file_and_column(tmp_path, text, match):
     path = tmp_path / "bad.csv"
     path.write_text(text)
@@ -93,15 +116,29 @@ def test_csv_with_semicolons_or_tabs_is_read(tmp_path, sep):
     np.testing.assert_array_equal(log.lines, np.arange(2, 32))
 
 
-@pytest.mark.parametrize("arrays, match", [
-    ({"t": np.arange(3.0), "q": np.zeros((3, 2))}, "no array 'tau'"),
-    ({"t": np.arange(3.0), "q": np.zeros((3, 3)), "tau": np.zeros((3, 2))},
-     r"array 'q' has shape \(3, 3\)"),
-    ({"t": np.arange(3.0), "q": np.zeros((3, 2)), "tau": np.full((3, 2), np.inf)},
-     r"array 'tau'\[0, 0\] is not finite"),
-    ({"t": np.arange(3.0), "q": np.zeros((3, 2)), "tau": np.zeros((3, 2)),
-      "joint_names": np.array(["elbow", "shoulder"])}, "array 'joint_names'"),
-])
+@pytest.mark.parametrize(
+    "arrays, match",
+    [
+        ({"t": np.arange(3.0), "q": np.zeros((3, 2))}, "no array 'tau'"),
+        (
+            {"t": np.arange(3.0), "q": np.zeros((3, 3)), "tau": np.zeros((3, 2))},
+            r"array 'q' has shape \(3, 3\)",
+        ),
+        (
+            {"t": np.arange(3.0), "q": np.zeros((3, 2)), "tau": np.full((3, 2), np.inf)},
+            r"array 'tau'\[0, 0\] is not finite",
+        ),
+        (
+            {
+                "t": np.arange(3.0),
+                "q": np.zeros((3, 2)),
+                "tau": np.zeros((3, 2)),
+                "joint_names": np.array(["elbow", "shoulder"]),
+            },
+            "array 'joint_names'",
+        ),
+    ],
+)
 def test_npz_errors(tmp_path, arrays, match):
     path = tmp_path / "bad.npz"
     np.savez(path, **arrays)

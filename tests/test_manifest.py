@@ -29,12 +29,16 @@ def test_file_list_is_the_sha256_of_every_other_file():
     assert doc["format"] == FORMAT == 2
     block = doc[outputs.MARKER_KEY]
     assert {k: block[k] for k in ("signature", "kind", "format")} == {
-        "signature": "armdyn", "kind": "generated", "format": 1}
+        "signature": "armdyn",
+        "kind": "generated",
+        "format": 1,
+    }
     others = sorted(p.name for p in ARM3_GENERATED.iterdir() if p.name != MANIFEST_FILE)
     assert sorted(block["files"]) == others
     for name in others:
-        assert block["files"][name] == hashlib.sha256((ARM3_GENERATED / name).read_bytes()
-                                                      ).hexdigest()
+        assert (
+            block["files"][name] == hashlib.sha256((ARM3_GENERATED / name).read_bytes()).hexdigest()
+        )
 
 
 def test_every_field_is_a_key_and_back():
@@ -66,31 +70,46 @@ def _broken(tmp_path, edit):
 def _drop(key):
     def edit(doc):
         del doc[key]
+
     return edit
 
 
 def _set(key, value):
     def edit(doc):
         doc[key] = value
+
     return edit
 
 
-@pytest.mark.parametrize(("edit", "match"), [
-    (lambda doc: "{not json", "is not a readable JSON manifest"),
-    (lambda doc: "[1, 2]", "is not a JSON object"),
-    (_set("format", 1), "has manifest format 1, this armdyn reads format 2"),
-    (_drop("format"), "has manifest format None"),
-    (_drop(outputs.MARKER_KEY), "lacks a valid armdyn_output block"),
-    (_set(outputs.MARKER_KEY, {"signature": "someone", "kind": "generated", "format": 1,
-                              "files": {}}), "lacks a valid armdyn_output block"),
-    (_set(outputs.MARKER_KEY, {"signature": "armdyn", "kind": "simulation", "format": 1,
-                              "files": {}}), "lacks a valid armdyn_output block"),
-    (_drop("options"), "lacks options"),
-    (_drop("theta"), "lacks theta"),
-    (_set("nv", "3"), "has nv of the wrong type"),
-    (_set("nv", True), "has nv of the wrong type"),
-    (_set("joints", {}), "has joints of the wrong type"),
-])
+@pytest.mark.parametrize(
+    ("edit", "match"),
+    [
+        (lambda doc: "{not json", "is not a readable JSON manifest"),
+        (lambda doc: "[1, 2]", "is not a JSON object"),
+        (_set("format", 1), "has manifest format 1, this armdyn reads format 2"),
+        (_drop("format"), "has manifest format None"),
+        (_drop(outputs.MARKER_KEY), "lacks a valid armdyn_output block"),
+        (
+            _set(
+                outputs.MARKER_KEY,
+                {"signature": "someone", "kind": "generated", "format": 1, "files": {}},
+            ),
+            "lacks a valid armdyn_output block",
+        ),
+        (
+            _set(
+                outputs.MARKER_KEY,
+                {"signature": "armdyn", "kind": "simulation", "format": 1, "files": {}},
+            ),
+            "lacks a valid armdyn_output block",
+        ),
+        (_drop("options"), "lacks options"),
+        (_drop("theta"), "lacks theta"),
+        (_set("nv", "3"), "has nv of the wrong type"),
+        (_set("nv", True), "has nv of the wrong type"),
+        (_set("joints", {}), "has joints of the wrong type"),
+    ],
+)
 def test_bad_manifests_are_one_clear_error(tmp_path, edit, match):
     folder = _broken(tmp_path, edit)
     with pytest.raises(GeneratedCodeError, match=match) as info:

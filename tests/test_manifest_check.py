@@ -86,8 +86,7 @@ def _cache_files(cache: Path) -> list[str]:
 
 
 @pytest.mark.parametrize("edit", sorted(EDITS))
-def test_load_refuses_an_edited_file_and_verify_fails_its_check(edit, folder, module_cache,
-                                                                capsys):
+def test_load_refuses_an_edited_file_and_verify_fails_its_check(edit, folder, module_cache, capsys):
     apply, named = EDITS[edit]
     apply(folder)
     before = _cache_files(module_cache)
@@ -116,8 +115,9 @@ def test_doubled_gravity_is_what_an_explicit_override_computes(folder, capsys):
     q = np.array([0.3, -0.8, 1.1])
     for _ in range(2):
         model = load(folder, allow_edited=True)
-        np.testing.assert_allclose(model.gravity(q), ref.gravity(q) * 19.81 / 9.81, rtol=0,
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            model.gravity(q), ref.gravity(q) * 19.81 / 9.81, rtol=0, atol=1e-12
+        )
     lines = capsys.readouterr().err.splitlines()
     assert len(lines) == 2 and all("arm3.c" in line for line in lines)
     report = run_checks(folder, n_states=2)
@@ -157,18 +157,27 @@ def test_a_hand_made_folder_with_its_own_hashes_loads(folder):
     dataclasses.replace(manifest, files={**manifest.files, "arm3.c": sha}).write(folder)
     q = np.array([0.3, -0.8, 1.1])
     G = load(folder).gravity(q)
-    np.testing.assert_allclose(G, pinocchio_reference(ARM3_URDF).gravity(q) * 19.81 / 9.81,
-                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        G, pinocchio_reference(ARM3_URDF).gravity(q) * 19.81 / 9.81, rtol=0, atol=1e-12
+    )
 
 
 def test_the_command_line_names_the_edited_file(folder, module_cache):
     _double_gravity(folder)
     env = {**os.environ, "ARMDYN_CACHE": str(module_cache)}
-    proc = subprocess.run([sys.executable, "-m", "armdyn", "verify", str(folder), "--states",
-                           "2"], env=env, capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-m", "armdyn", "verify", str(folder), "--states", "2"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 1, proc.stderr
-    rows = [line for line in proc.stdout.splitlines()
-            if line.startswith("generated files match the manifest")]
+    rows = [
+        line
+        for line in proc.stdout.splitlines()
+        if line.startswith("generated files match the manifest")
+    ]
     assert len(rows) == 1 and rows[0].split()[-1] == "NO"
     errs = proc.stderr.splitlines()
     assert len(errs) == 1 and "arm3.c" in errs[0] and "Traceback" not in proc.stderr

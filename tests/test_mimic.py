@@ -40,53 +40,79 @@ _LINK = """  <link name="{n}">
   </link>"""
 
 
-def _joint(name: str, parent: str, child: str, axis: str = "0 0 1", mimic=None,
-           jtype: str = "revolute") -> str:
-    tag = "" if mimic is None else (f'\n    <mimic joint="{mimic[0]}" multiplier="{mimic[1]}" '
-                                    f'offset="{mimic[2]}"/>')
-    limit = "" if jtype == "fixed" else ('\n    <limit lower="-2" upper="2" effort="10" '
-                                         'velocity="3"/>')
-    return (f'  <joint name="{name}" type="{jtype}">\n'
-            f'    <parent link="{parent}"/><child link="{child}"/>\n'
-            f'    <origin xyz="0.05 0 0.3" rpy="0.3 -0.2 0.1"/><axis xyz="{axis}"/>{limit}{tag}\n'
-            f'    <dynamics damping="0.2" friction="0.1"/>\n  </joint>')
+def _joint(
+    name: str, parent: str, child: str, axis: str = "0 0 1", mimic=None, jtype: str = "revolute"
+) -> str:
+    tag = (
+        ""
+        if mimic is None
+        else (f'\n    <mimic joint="{mimic[0]}" multiplier="{mimic[1]}" offset="{mimic[2]}"/>')
+    )
+    limit = (
+        "" if jtype == "fixed" else ('\n    <limit lower="-2" upper="2" effort="10" velocity="3"/>')
+    )
+    return (
+        f'  <joint name="{name}" type="{jtype}">\n'
+        f'    <parent link="{parent}"/><child link="{child}"/>\n'
+        f'    <origin xyz="0.05 0 0.3" rpy="0.3 -0.2 0.1"/><axis xyz="{axis}"/>{limit}{tag}\n'
+        f'    <dynamics damping="0.2" friction="0.1"/>\n  </joint>'
+    )
 
 
 def _robot(name: str, joints: list[str], links: list[str]) -> str:
     body = "\n".join(_LINK.format(n=n, m=1 + 0.3 * k, cx=0.05 * k) for k, n in enumerate(links))
-    return (f'<robot name="{name}">\n  <link name="base"/>\n{body}\n' + "\n".join(joints)
-            + "\n</robot>\n")
+    return (
+        f'<robot name="{name}">\n  <link name="base"/>\n{body}\n'
+        + "\n".join(joints)
+        + "\n</robot>\n"
+    )
 
 
 def _arm(j4_mimic=None, j3_mimic=("j2", -0.5, 0.1), j4_type="revolute") -> str:
     """j0 .. j4 in a chain; j3 mimics j2 (multiplier -0.5, offset 0.1); j4 is independent
     below the follower unless ``j4_mimic``."""
-    return _robot("mimic_arm", [
-        _joint("j0", "base", "l0"), _joint("j1", "l0", "l1"),
-        _joint("j2", "l1", "l2", axis="0 1 0"),
-        _joint("j3", "l2", "l3", axis="1 0 0", mimic=j3_mimic),
-        _joint("j4", "l3", "l4", axis="0 1 1", mimic=j4_mimic, jtype=j4_type)],
-        ["l0", "l1", "l2", "l3", "l4"])
+    return _robot(
+        "mimic_arm",
+        [
+            _joint("j0", "base", "l0"),
+            _joint("j1", "l0", "l1"),
+            _joint("j2", "l1", "l2", axis="0 1 0"),
+            _joint("j3", "l2", "l3", axis="1 0 0", mimic=j3_mimic),
+            _joint("j4", "l3", "l4", axis="0 1 1", mimic=j4_mimic, jtype=j4_type),
+        ],
+        ["l0", "l1", "l2", "l3", "l4"],
+    )
 
 
 def _reversed() -> str:
     """jA mimics jB2 (multiplier 0.7, offset 0.05), a joint that comes after it in q."""
-    return _robot("reversed", [
-        _joint("j0", "base", "l0"), _joint("jA", "l0", "la", axis="0 1 0",
-                                           mimic=("jB2", 0.7, 0.05)),
-        _joint("jA2", "la", "la2"), _joint("jB", "l0", "lb", axis="1 0 0"),
-        _joint("jB2", "lb", "lb2", axis="0 1 0")],
-        ["l0", "la", "la2", "lb", "lb2"])
+    return _robot(
+        "reversed",
+        [
+            _joint("j0", "base", "l0"),
+            _joint("jA", "l0", "la", axis="0 1 0", mimic=("jB2", 0.7, 0.05)),
+            _joint("jA2", "la", "la2"),
+            _joint("jB", "l0", "lb", axis="1 0 0"),
+            _joint("jB2", "lb", "lb2", axis="0 1 0"),
+        ],
+        ["l0", "la", "la2", "lb", "lb2"],
+    )
 
 
 def _branch() -> str:
     """Two branches off l0: jA -> jA2 and jB -> jB2, with jB2 mimicking jA (multiplier 1.5,
     offset -0.2): M_r couples jA with jB, which are not ancestors of each other."""
-    return _robot("branch", [
-        _joint("j0", "base", "l0"), _joint("jA", "l0", "la", axis="0 1 0"),
-        _joint("jA2", "la", "la2"), _joint("jB", "l0", "lb", axis="1 0 0"),
-        _joint("jB2", "lb", "lb2", axis="0 1 0", mimic=("jA", 1.5, -0.2))],
-        ["l0", "la", "la2", "lb", "lb2"])
+    return _robot(
+        "branch",
+        [
+            _joint("j0", "base", "l0"),
+            _joint("jA", "l0", "la", axis="0 1 0"),
+            _joint("jA2", "la", "la2"),
+            _joint("jB", "l0", "lb", axis="1 0 0"),
+            _joint("jB2", "lb", "lb2", axis="0 1 0", mimic=("jA", 1.5, -0.2)),
+        ],
+        ["l0", "la", "la2", "lb", "lb2"],
+    )
 
 
 # Full coordinates of each robot's reduced ones, q = G q_r + o, written out by hand.
@@ -94,11 +120,9 @@ _G_ARM = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, -0.5, 0], [0
 _O_ARM = np.array([0, 0, 0, 0.1, 0])
 _G_CHAIN = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, -0.5], [0, 0, -1.0]])
 _O_CHAIN = np.array([0, 0, 0, 0.1, 2 * 0.1 - 0.3])  # q4 = 2 q3 - 0.3 = -q2 - 0.1
-_G_BRANCH = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1],
-                      [0, 1.5, 0, 0.0]])
+_G_BRANCH = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [0, 1.5, 0, 0.0]])
 _O_BRANCH = np.array([0, 0, 0, 0, -0.2])
-_G_REVERSED = np.array([[1, 0, 0, 0], [0, 0, 0, 0.7], [0, 1, 0, 0], [0, 0, 1, 0],
-                        [0, 0, 0, 1.0]])
+_G_REVERSED = np.array([[1, 0, 0, 0], [0, 0, 0, 0.7], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
 _O_REVERSED = np.array([0, 0.05, 0, 0, 0])
 
 
@@ -106,11 +130,16 @@ _O_REVERSED = np.array([0, 0.05, 0, 0, 0])
 def urdfs(tmp_path_factory):
     """The small robots' URDF files, and the chain resolved by hand into one mimic."""
     folder = tmp_path_factory.mktemp("mimic")
-    texts = {"offset": _arm(), "chain": _arm(j4_mimic=("j3", 2.0, -0.3)),
-             "chain_resolved": _arm(j4_mimic=("j2", -1.0, -0.1)), "branch": _branch(),
-             "reversed": _reversed(),
-             "continuous": _arm().replace('"j2" type="revolute"', '"j2" type="continuous"')
-             .replace('"j3" type="revolute"', '"j3" type="continuous"')}
+    texts = {
+        "offset": _arm(),
+        "chain": _arm(j4_mimic=("j3", 2.0, -0.3)),
+        "chain_resolved": _arm(j4_mimic=("j2", -1.0, -0.1)),
+        "branch": _branch(),
+        "reversed": _reversed(),
+        "continuous": _arm()
+        .replace('"j2" type="revolute"', '"j2" type="continuous"')
+        .replace('"j3" type="revolute"', '"j3" type="continuous"'),
+    }
     paths = {}
     for key, text in texts.items():
         paths[key] = folder / f"{key}.urdf"
@@ -127,9 +156,12 @@ def _panda_map() -> tuple[np.ndarray, np.ndarray]:
 
 
 def _maps(key: str):
-    return {"offset": (_G_ARM, _O_ARM), "chain": (_G_CHAIN, _O_CHAIN),
-            "branch": (_G_BRANCH, _O_BRANCH),
-            "reversed": (_G_REVERSED, _O_REVERSED)}.get(key) or _panda_map()
+    return {
+        "offset": (_G_ARM, _O_ARM),
+        "chain": (_G_CHAIN, _O_CHAIN),
+        "branch": (_G_BRANCH, _O_BRANCH),
+        "reversed": (_G_REVERSED, _O_REVERSED),
+    }.get(key) or _panda_map()
 
 
 def _sym(M: np.ndarray) -> np.ndarray:
@@ -185,8 +217,13 @@ def test_coupled_model_is_the_chain_rule_on_the_full_model(key, urdfs, rng):
         qf, dqf, vf, af = G @ q + o, G @ dq, G @ v, G @ a
         Y_ref = G.T @ np.asarray(full.regressor(qf, dqf, vf, af))
         assert _rel(coupled.regressor(q, dq, v, a), Y_ref) < TOL
-        assert _rel(coupled.mass_matrix(q, theta),
-                    G.T @ _sym(pin.crba(model, model.createData(), qf)) @ G) < TOL
+        assert (
+            _rel(
+                coupled.mass_matrix(q, theta),
+                G.T @ _sym(pin.crba(model, model.createData(), qf)) @ G,
+            )
+            < TOL
+        )
         C_ref = G.T @ pin.computeCoriolisMatrix(model, model.createData(), qf, dqf) @ G
         assert _rel(coupled.coriolis(q, dq, theta), C_ref) < TOL
         tau_ref = G.T @ pin.rnea(model, model.createData(), qf, dqf, af)
@@ -211,8 +248,9 @@ def test_a_chain_of_mimics_resolves_to_the_root_leader(urdfs, rng):
     for q, dq, _v, a in _states(rng, sym.nv):
         tau = pin.rnea(model, model.createData(), q, dq, a)
         assert _rel(np.asarray(sym.regressor(q, dq, dq, a)) @ sym.theta, tau) < TOL
-        assert _rel(sym.mass_matrix(q, sym.theta),
-                    _sym(pin.crba(model, model.createData(), q))) < TOL
+        assert (
+            _rel(sym.mass_matrix(q, sym.theta), _sym(pin.crba(model, model.createData(), q))) < TOL
+        )
 
 
 def test_a_mimic_across_branches_factors_without_fill_in_outside_its_parents(urdfs):
@@ -236,21 +274,22 @@ def test_the_generated_c_takes_the_reduced_vectors(urdfs, tmp_path, rng):
         assert j.limits == full[j.name].limits
     doc = json.loads((manifest.folder / "manifest.json").read_text())
     assert doc["options"]["mimic"] == "couple" and "--mimic couple" in doc["command"]
-    assert doc["mimic"]["couplings"] == [{"follower": "j3", "leader": "j2", "multiplier": -0.5,
-                                          "offset": 0.1, "mimics": "j2"}]
+    assert doc["mimic"]["couplings"] == [
+        {"follower": "j3", "leader": "j2", "multiplier": -0.5, "offset": 0.1, "mimics": "j2"}
+    ]
     np.testing.assert_array_equal(doc["mimic"]["G"], _G_ARM)
     assert doc["mimic"]["full_joints"] == ["j0", "j1", "j2", "j3", "j4"]
     sym = build_symbolic(load_tree(urdfs["offset"], mimic="couple"), options)
     theta = sym.theta
     states = _states(rng, 4, 3)
     for q, dq, v, a in states:
-        for got, want in ((compiled.regressor(q, dq, v, a), sym.regressor(q, dq, v, a)),
-                          (compiled.mass_matrix(q), sym.mass_matrix(q, theta)),
-                          (compiled.torque(q, dq, v, a), sym.torque(q, dq, v, a, theta)),
-                          (compiled.forward_dynamics(q, dq, v),
-                           sym.forward_dynamics(q, dq, v, theta))):
-            np.testing.assert_allclose(got, np.asarray(want).reshape(got.shape), rtol=0,
-                                       atol=1e-12)
+        for got, want in (
+            (compiled.regressor(q, dq, v, a), sym.regressor(q, dq, v, a)),
+            (compiled.mass_matrix(q), sym.mass_matrix(q, theta)),
+            (compiled.torque(q, dq, v, a), sym.torque(q, dq, v, a, theta)),
+            (compiled.forward_dynamics(q, dq, v), sym.forward_dynamics(q, dq, v, theta)),
+        ):
+            np.testing.assert_allclose(got, np.asarray(want).reshape(got.shape), rtol=0, atol=1e-12)
     Q = [np.stack([s[k] for s in states]) for k in range(4)]
     Y = compiled.regressor_batch(*Q)
     np.testing.assert_allclose(Y[1], compiled.regressor(*states[1]), rtol=0, atol=0)
@@ -261,8 +300,7 @@ def test_the_generated_c_takes_the_reduced_vectors(urdfs, tmp_path, rng):
 def test_follower_friction_reflects_onto_its_leader(urdfs):
     """Damping d_f of a follower adds m² d_f to its leader's viscous coefficient (q̇_f =
     m q̇_l and τ_l gains m d_f q̇_f), Coulomb |m| f_f; the columns are the leaders' only."""
-    sym = build_model(load_tree(urdfs["offset"], mimic="couple"),
-                      friction=("viscous", "coulomb"))
+    sym = build_model(load_tree(urdfs["offset"], mimic="couple"), friction=("viscous", "coulomb"))
     names = list(sym.param_names)
     assert [n for n in names if n.endswith(".fv")] == ["j0.fv", "j1.fv", "j2.fv", "j4.fv"]
     nominal = dict(zip(names, sym.theta, strict=True))
@@ -271,11 +309,12 @@ def test_follower_friction_reflects_onto_its_leader(urdfs):
     assert nominal["j1.fv"] == 0.2 and nominal["j4.fc"] == 0.1
     # the reflected damping is the follower's own viscous torque projected by Gᵀ
     dq = np.array([0.3, -0.7, 1.1, 0.4])
-    F = np.asarray(sym.regressor(np.zeros(4), dq, dq, np.zeros(4)))[:, 10 * 5:]
+    F = np.asarray(sym.regressor(np.zeros(4), dq, dq, np.zeros(4)))[:, 10 * 5 :]
     fv = np.array([nominal[f"{j}.fv"] for j in ("j0", "j1", "j2", "j4")])
     damping = np.full(5, 0.2)
-    np.testing.assert_allclose(F[:, 0::2] @ fv, _G_ARM.T @ (damping * (_G_ARM @ dq)),
-                               rtol=0, atol=1e-15)
+    np.testing.assert_allclose(
+        F[:, 0::2] @ fv, _G_ARM.T @ (damping * (_G_ARM @ dq)), rtol=0, atol=1e-15
+    )
 
 
 @pytest.mark.parametrize("key", ["offset", "continuous", "panda"])
@@ -291,8 +330,9 @@ def test_verify_checks_a_coupled_model_against_pinocchios_mimic_model(key, urdfs
 
 
 def test_verify_notes_when_pinocchio_cannot_build_the_mimic_model(urdfs):
-    report = run_checks(urdfs["chain"], n_states=3, options=DeriveOptions(mimic="couple",
-                                                                          params="base"))
+    report = run_checks(
+        urdfs["chain"], n_states=3, options=DeriveOptions(mimic="couple", params="base")
+    )
     assert report.passed
     with pytest.raises(KeyError):
         report.check("mimic.rnea")
@@ -323,22 +363,34 @@ def test_bad_options_are_refused():
     with pytest.raises(OptionError, match="--mimic"):
         load_tree(ARM3_URDF, mimic="coupled")
     with pytest.raises(OptionError, match="fd_method"):
-        build_model(load_tree(example_robot_urdf("panda.urdf"), mimic="couple"),
-                    fd_method="aba")
+        build_model(load_tree(example_robot_urdf("panda.urdf"), mimic="couple"), fd_method="aba")
 
 
 def test_a_coupling_that_cannot_be_expressed_is_one_line(tmp_path):
     """A movable joint that mimics a fixed one has nothing to follow: refused, naming both."""
-    text = _arm(j3_mimic=None, j4_mimic=("j3", 1, 0)).replace('"j3" type="revolute"',
-                                                              '"j3" type="fixed"')
+    text = _arm(j3_mimic=None, j4_mimic=("j3", 1, 0)).replace(
+        '"j3" type="revolute"', '"j3" type="fixed"'
+    )
     urdf = tmp_path / "bad.urdf"
     urdf.write_text(text)
     with pytest.raises(URDFError, match="joint 'j4' <mimic>: mimics 'j3', a fixed joint"):
         load_tree(urdf, mimic="couple")
     load_tree(urdf)  # independent: as before (the mimic is kept, with a warning)
-    proc = subprocess.run([sys.executable, "-m", "armdyn.cli", "derive", str(urdf),
-                           "--mimic", "couple", "--out", str(tmp_path / "gen")],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "armdyn.cli",
+            "derive",
+            str(urdf),
+            "--mimic",
+            "couple",
+            "--out",
+            str(tmp_path / "gen"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode != 0 and "Traceback" not in proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "bad.urdf" in lines[0] and "--mimic independent" in lines[0]
@@ -359,8 +411,10 @@ def test_a_mimic_on_a_fixed_joint_is_ignored_with_a_warning(urdfs, tmp_path, rng
     urdf = tmp_path / "fixed_follower.urdf"
     urdf.write_text(_arm(j4_type="fixed", j4_mimic=("j1", 1, 0)))
     tree = load_tree(urdf, mimic="couple")
-    assert len(tree.warnings) == 1 and "'j4' is fixed; its <mimic> of 'j1' is ignored" in \
-        tree.warnings[0]
+    assert (
+        len(tree.warnings) == 1
+        and "'j4' is fixed; its <mimic> of 'j1' is ignored" in tree.warnings[0]
+    )
     sym = build_model(tree)
     model = pin.buildModelFromUrdf(str(urdf), mimic=True)
     assert sym.nv == model.nv == 3
@@ -372,19 +426,37 @@ def test_a_mimic_on_a_fixed_joint_is_ignored_with_a_warning(urdfs, tmp_path, rng
 def test_cli_derive_and_verify_panda_coupled(tmp_path):
     urdf = example_robot_urdf("panda.urdf")
     out = tmp_path / "gen"
-    proc = subprocess.run([sys.executable, "-m", "armdyn.cli", "derive", str(urdf),
-                           "--mimic", "couple", "--out", str(out)], capture_output=True,
-                          text=True)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "armdyn.cli",
+            "derive",
+            str(urdf),
+            "--mimic",
+            "couple",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "8 joints (1 mimic joint(s) coupled" in proc.stdout
     assert "mimics" not in proc.stderr  # no "kept independent" warning
-    proc = subprocess.run([sys.executable, "-m", "armdyn.cli", "verify", str(out / "panda"),
-                           "--states", "3"], capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, "-m", "armdyn.cli", "verify", str(out / "panda"), "--states", "3"],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "pin.crba of Pinocchio's mimic model" in proc.stdout
     for bad in (["--mimic", "yes"], ["--mimic", "couple", "--root", "free-flyer"]):
-        proc = subprocess.run([sys.executable, "-m", "armdyn.cli", "derive", str(urdf),
-                               *bad, "--out", str(out)], capture_output=True, text=True)
+        proc = subprocess.run(
+            [sys.executable, "-m", "armdyn.cli", "derive", str(urdf), *bad, "--out", str(out)],
+            capture_output=True,
+            text=True,
+        )
         assert proc.returncode != 0 and "Traceback" not in proc.stderr
         assert "--mimic" in proc.stderr
 
@@ -433,8 +505,10 @@ def test_a_coupled_manifest_reads_back(urdfs, tmp_path):
 def test_derivatives_of_a_coupled_model_are_the_chain_rule(urdfs):
     """--derivatives: the compiled ∂τ/∂(q, q̇, v, a) and ∂q̈/∂(q, q̇, τ) on the reduced
     coordinates against Gᵀ computeRNEADerivatives G (verify's derivative rows)."""
-    report = run_checks(urdfs["offset"], n_states=3,
-                        options=DeriveOptions(mimic="couple", derivatives=True,
-                                              friction=("viscous",)))
+    report = run_checks(
+        urdfs["offset"],
+        n_states=3,
+        options=DeriveOptions(mimic="couple", derivatives=True, friction=("viscous",)),
+    )
     assert report.check("dtau_vs_pinocchio").passed and report.check("dddq_vs_pinocchio").passed
     assert report.passed

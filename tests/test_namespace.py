@@ -9,9 +9,11 @@ import pytest
 
 from helpers import ROOT
 
-_SOURCES = sorted(p for folder in ("armdyn", "derive", "identify", "sim", "tests", "benchmarks",
-                                   "examples")
-                  for p in (ROOT / folder).rglob("*.py"))
+_SOURCES = sorted(
+    p
+    for folder in ("armdyn", "derive", "identify", "sim", "tests", "benchmarks", "examples")
+    for p in (ROOT / folder).rglob("*.py")
+)
 
 
 @pytest.mark.parametrize("path", _SOURCES, ids=lambda p: str(p.relative_to(ROOT)))
@@ -21,8 +23,12 @@ def test_no_bare_derive_or_sim_import(path: Path):
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             bare += [a.name for a in node.names if a.name.split(".")[0] in ("derive", "sim")]
-        elif (isinstance(node, ast.ImportFrom) and node.level == 0 and node.module
-              and node.module.split(".")[0] in ("derive", "sim")):
+        elif (
+            isinstance(node, ast.ImportFrom)
+            and node.level == 0
+            and node.module
+            and node.module.split(".")[0] in ("derive", "sim")
+        ):
             bare.append(node.module)
     assert not bare, f"{path.name} imports {bare}; use armdyn.derive / armdyn.sim or relative"
 
@@ -33,8 +39,13 @@ def test_python_m_armdyn_and_version(tmp_path):
 
     import armdyn
 
-    proc = subprocess.run([sys.executable, "-m", "armdyn", "--version"], capture_output=True,
-                          text=True, cwd=tmp_path, timeout=60)
+    proc = subprocess.run(
+        [sys.executable, "-m", "armdyn", "--version"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=60,
+    )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == f"armdyn {armdyn.__version__}"
 

@@ -27,7 +27,7 @@ def test_wls_from_normal_equations_matches_dense(chunk):
     q, dq, ddq = traj.sample(t)
     rng = np.random.default_rng(9)
     theta = im.theta_urdf.copy()
-    theta[im.n_standard:] = rng.uniform(0.1, 0.9, len(theta) - im.n_standard)
+    theta[im.n_standard :] = rng.uniform(0.1, 0.9, len(theta) - im.n_standard)
     W = im.stack(q, dq, ddq)
     tau = (W @ theta).reshape(-1, im.nv)
     tau += np.array([0.05, 0.5, 0.2]) * rng.standard_normal(tau.shape)  # unequal noise
@@ -42,20 +42,24 @@ def test_wls_from_normal_equations_matches_dense(chunk):
     np.testing.assert_allclose(got.sigma, [0.05, 0.5, 0.2], rtol=0.1, atol=0)
 
 
-@pytest.mark.parametrize("robot, truth", [
-    ("arm3", [0.5, 0.02, 0.005]),
-    ("ur5", [0.3, 0.3, 0.1, 0.01, 0.005, 0.002]),
-])
+@pytest.mark.parametrize(
+    "robot, truth",
+    [
+        ("arm3", [0.5, 0.02, 0.005]),
+        ("ur5", [0.3, 0.3, 0.1, 0.01, 0.005, 0.002]),
+    ],
+)
 def test_wls_noise_is_the_known_per_joint_noise(robot, truth):
     """Noise σ per joint from the WLS residuals matches the noise put in; the OLS residuals
     (the weights) overstate it on the quiet joints, whose fit the noisy joints spoil."""
     urdf = ARM3_URDF if robot == "arm3" else example_robot_urdf("ur5_robot.urdf")
     im = ident_model(load_model(urdf))
     q, dq, ddq = random_trajectory(im, limits_of(im), harmonics=3, seed=5).sample(
-        np.arange(0, 20, 0.01))
+        np.arange(0, 20, 0.01)
+    )
     rng = np.random.default_rng(9)
     theta = im.theta_urdf.copy()
-    theta[im.n_standard:] = rng.uniform(0.1, 0.9, len(theta) - im.n_standard)
+    theta[im.n_standard :] = rng.uniform(0.1, 0.9, len(theta) - im.n_standard)
     tau = (im.stack(q, dq, ddq) @ theta).reshape(-1, im.nv)
     tau += np.asarray(truth) * rng.standard_normal(tau.shape)
     est = wls_normal(normal_equations(im, q, dq, ddq, tau))
@@ -69,7 +73,7 @@ def test_ols_factor_and_predictions_match_dense():
     q, dq, ddq = traj.sample(np.arange(0, 15, 0.01))
     rng = np.random.default_rng(10)
     theta = im.theta_urdf.copy()
-    theta[im.n_standard:] = rng.uniform(0.1, 0.9, len(theta) - im.n_standard)
+    theta[im.n_standard :] = rng.uniform(0.1, 0.9, len(theta) - im.n_standard)
     W = im.stack(q, dq, ddq)
     tau = (W @ theta).reshape(-1, im.nv) + 0.1 * rng.standard_normal((len(q), im.nv))
     ne = normal_equations(im, q, dq, ddq, tau, chunk=300)
@@ -80,11 +84,18 @@ def test_ols_factor_and_predictions_match_dense():
     np.testing.assert_allclose(got.std, dense.std, rtol=1e-6, atol=0)
     np.testing.assert_allclose(got.noise, dense.noise, rtol=1e-6, atol=0)
     np.testing.assert_allclose(cond_normal(ne), np.linalg.cond(W_b), rtol=1e-6, atol=0)
-    np.testing.assert_allclose(predict(im, q, dq, ddq, theta, chunk=300),
-                               (W @ theta).reshape(-1, im.nv), rtol=0, atol=1e-12 * scale)
-    np.testing.assert_allclose(predict(im, q, dq, ddq, embed(im, dense.theta)),
-                               (W_b @ dense.theta).reshape(-1, im.nv), rtol=0,
-                               atol=1e-12 * scale)
+    np.testing.assert_allclose(
+        predict(im, q, dq, ddq, theta, chunk=300),
+        (W @ theta).reshape(-1, im.nv),
+        rtol=0,
+        atol=1e-12 * scale,
+    )
+    np.testing.assert_allclose(
+        predict(im, q, dq, ddq, embed(im, dense.theta)),
+        (W_b @ dense.theta).reshape(-1, im.nv),
+        rtol=0,
+        atol=1e-12 * scale,
+    )
     # the consistent fit's data term from the factor equals the weighted torque residual
     # of all samples up to a constant, for any θ (checked at the truth and a perturbation)
     w = 1.0 / wls(W_b, tau.ravel(), im.nv).sigma
@@ -98,5 +109,7 @@ def test_ols_factor_and_predictions_match_dense():
         np.testing.assert_allclose(data + const, full, rtol=1e-8, atol=0)
     with np.errstate(over="ignore", invalid="ignore"):
         cons = consistent_estimate(im, factor=(R, y))
-    assert np.all(np.isfinite(cons.theta)) and cons.cost <= 0.5 * np.sum(
-        (R @ (im.K @ theta) - y) ** 2) * 1.0001  # at least as good as the truth
+    assert (
+        np.all(np.isfinite(cons.theta))
+        and cons.cost <= 0.5 * np.sum((R @ (im.K @ theta) - y) ** 2) * 1.0001
+    )  # at least as good as the truth

@@ -52,21 +52,30 @@ def test_build_model_refuses_bad_coulomb_width(tree, width):
 
 
 def test_build_model_names_the_bad_friction_kind(tree):
-    _raises(lambda: build_model(tree, friction=("viscous", "stiction")), "friction",
-            "stiction", "viscous", "coulomb")
+    _raises(
+        lambda: build_model(tree, friction=("viscous", "stiction")),
+        "friction",
+        "stiction",
+        "viscous",
+        "coulomb",
+    )
 
 
 def test_load_tree_refuses_a_misspelt_inertia_check():
-    _raises(lambda: load_tree(ARM3_URDF, inertia="wran"), "--inertia-check", "wran",
-            "strict", "warn")
+    _raises(
+        lambda: load_tree(ARM3_URDF, inertia="wran"), "--inertia-check", "wran", "strict", "warn"
+    )
 
 
-@pytest.mark.parametrize(("kwargs", "option", "value"), [
-    ({"params": "bsae"}, "--params", "bsae"),
-    ({"inertia": "lenient"}, "--inertia-check", "lenient"),
-    ({"friction": ("stiction",)}, "--friction", "stiction"),
-    ({"coulomb_width": -0.5}, "--coulomb-width", "-0.5"),
-])
+@pytest.mark.parametrize(
+    ("kwargs", "option", "value"),
+    [
+        ({"params": "bsae"}, "--params", "bsae"),
+        ({"inertia": "lenient"}, "--inertia-check", "lenient"),
+        ({"friction": ("stiction",)}, "--friction", "stiction"),
+        ({"coulomb_width": -0.5}, "--coulomb-width", "-0.5"),
+    ],
+)
 def test_derive_options_name_the_flag_and_the_value(kwargs, option, value):
     _raises(lambda: DeriveOptions(**kwargs), option, value)
 

@@ -41,9 +41,13 @@ def fingerprint(root: Path) -> dict[str, tuple]:
                 content = hashlib.sha256(p.read_bytes()).hexdigest()
             else:
                 content = None
-            out[p.relative_to(root).as_posix()] = (stat.S_IFMT(st.st_mode),
-                                                   stat.S_IMODE(st.st_mode), st.st_ino,
-                                                   st.st_size if content else None, content)
+            out[p.relative_to(root).as_posix()] = (
+                stat.S_IFMT(st.st_mode),
+                stat.S_IMODE(st.st_mode),
+                st.st_ino,
+                st.st_size if content else None,
+                content,
+            )
     return out
 
 
@@ -110,8 +114,9 @@ def build(case: str, target: Path, armdyn_folder) -> tuple[Path, str]:
         return target, "my_controller.c"
     if case == "armdyn folder with a listed name as a folder":
         folder = armdyn_folder(target)
-        listed = sorted(json.loads(next(folder.glob("*.json")).read_text())
-                        [outputs.MARKER_KEY]["files"])[0]
+        listed = sorted(
+            json.loads(next(folder.glob("*.json")).read_text())[outputs.MARKER_KEY]["files"]
+        )[0]
         (folder / listed).unlink()
         (folder / listed).mkdir()
         return target, listed
@@ -121,9 +126,17 @@ def build(case: str, target: Path, armdyn_folder) -> tuple[Path, str]:
     raise AssertionError(case)
 
 
-CASES = ["regular file", "symlink to a user folder", "dangling symlink", "fifo", "socket",
-         "foreign folder", "armdyn folder with an extra file",
-         "armdyn folder with a listed name as a folder", "parent is a file"]
+CASES = [
+    "regular file",
+    "symlink to a user folder",
+    "dangling symlink",
+    "fifo",
+    "socket",
+    "foreign folder",
+    "armdyn folder with an extra file",
+    "armdyn folder with a listed name as a folder",
+    "parent is a file",
+]
 
 
 def refused(capsys, argv: list[str], root: Path, path: str, word: str) -> None:
@@ -142,6 +155,7 @@ def refused(capsys, argv: list[str], root: Path, path: str, word: str) -> None:
 @pytest.fixture
 def no_simulation(monkeypatch):
     """Fail the test if any simulation starts."""
+
     def forbidden(*args, **kwargs):
         raise AssertionError("a simulation ran before the output was checked")
 
@@ -153,15 +167,25 @@ def no_simulation(monkeypatch):
 def test_derive_refuses(case, tree, capsys):
     (tree / "gen").mkdir()
     target, word = build(case, tree / "gen" / "arm3", _armdyn_generated)
-    refused(capsys, ["derive", str(ARM3_URDF), "--out", str(target.parent), "--name", "arm3"],
-            tree, str(target), word)
+    refused(
+        capsys,
+        ["derive", str(ARM3_URDF), "--out", str(target.parent), "--name", "arm3"],
+        tree,
+        str(target),
+        word,
+    )
 
 
 @pytest.mark.parametrize("case", CASES)
 def test_simulate_refuses(case, tree, capsys, no_simulation):
     target, word = build(case, tree / "out", _armdyn_simulation)
-    refused(capsys, ["simulate", "--scenario", "paper-cos", "--no-figures", "--out",
-                     str(target)], tree, str(target), word)
+    refused(
+        capsys,
+        ["simulate", "--scenario", "paper-cos", "--no-figures", "--out", str(target)],
+        tree,
+        str(target),
+        word,
+    )
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -178,30 +202,40 @@ def test_study_refuses_a_foreign_folder_for_real(tree, capsys):
 
 @pytest.mark.parametrize("command", ["simulate", "study"])
 @pytest.mark.parametrize("out", [".", "..", "./", "sub/.."])
-def test_working_folder_and_its_ancestors_are_refused(command, out, tree, capsys,
-                                                      monkeypatch, no_simulation):
+def test_working_folder_and_its_ancestors_are_refused(
+    command, out, tree, capsys, monkeypatch, no_simulation
+):
     work = _armdyn_simulation(tree / "work")  # armdyn's own folder, but the working one
     if out == "sub/..":
         (work / "sub").mkdir()
     monkeypatch.chdir(work)
     path = str(Path(out))
-    argv = [command, "--out", out] + (["--scenario", "paper-cos"] if command == "simulate"
-                                      else [])
+    argv = [command, "--out", out] + (["--scenario", "paper-cos"] if command == "simulate" else [])
     refused(capsys, argv, tree, path, "working folder")
 
 
 def test_derive_into_the_working_folder_is_refused(tree, capsys):
     work = _armdyn_generated(tree / "arm3")
     os.chdir(work)
-    refused(capsys, ["derive", str(ARM3_URDF), "--out", "..", "--name", "arm3"], tree,
-            "../arm3", "working folder")
+    refused(
+        capsys,
+        ["derive", str(ARM3_URDF), "--out", "..", "--name", "arm3"],
+        tree,
+        "../arm3",
+        "working folder",
+    )
 
 
 def test_legacy_folder_with_an_extra_file_is_refused(tree, capsys):
     target = _legacy(tree / "gen" / "arm3")
     (target / "my_controller.c").write_text("/* mine */\n")
-    refused(capsys, ["derive", str(ARM3_URDF), "--out", str(target.parent), "--name", "arm3"],
-            tree, str(target), "did not write")
+    refused(
+        capsys,
+        ["derive", str(ARM3_URDF), "--out", str(target.parent), "--name", "arm3"],
+        tree,
+        str(target),
+        "did not write",
+    )
 
 
 def test_refusal_names_only_the_first_extra_files(tree):
@@ -225,11 +259,16 @@ def test_refusal_through_a_subprocess(tree):
     os.mkfifo(tree / "gen" / "arm3")
     before = fingerprint(tree)
     for argv, path in (
-            (["derive", str(ARM3_URDF), "--out", "gen"], "gen/arm3"),  # NAME from the URDF
-            (["simulate", "--scenario", "paper-cos", "--no-figures", "--out", "pipe"],
-             "pipe")):
-        proc = subprocess.run([sys.executable, "-m", "armdyn.cli", *argv], cwd=tree,
-                              capture_output=True, text=True, timeout=60)
+        (["derive", str(ARM3_URDF), "--out", "gen"], "gen/arm3"),  # NAME from the URDF
+        (["simulate", "--scenario", "paper-cos", "--no-figures", "--out", "pipe"], "pipe"),
+    ):
+        proc = subprocess.run(
+            [sys.executable, "-m", "armdyn.cli", *argv],
+            cwd=tree,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
         assert proc.returncode == 2, proc.stderr
         lines = proc.stderr.splitlines()
         assert len(lines) == 1 and f"error: {path}: is a FIFO" in lines[0], proc.stderr
@@ -240,8 +279,9 @@ def test_refusal_through_a_subprocess(tree):
 
 
 def hidden_or_locks(folder: Path) -> list[str]:
-    return sorted(p.name for p in folder.iterdir()
-                  if p.name.startswith(".") or p.name.endswith(".lock"))
+    return sorted(
+        p.name for p in folder.iterdir() if p.name.startswith(".") or p.name.endswith(".lock")
+    )
 
 
 def test_derive_replaces_its_own_folder_and_leaves_nothing_beside_it(tree, tmp_path):
@@ -251,7 +291,11 @@ def test_derive_replaces_its_own_folder_and_leaves_nothing_beside_it(tree, tmp_p
     assert again == manifest
     assert sorted(p.name for p in (tree / "gen").iterdir()) == ["arm3"]
     assert sorted(p.name for p in (tree / "gen" / "arm3").iterdir()) == [
-        "arm3.c", "arm3.h", "manifest.json", "source.urdf"]
+        "arm3.c",
+        "arm3.h",
+        "manifest.json",
+        "source.urdf",
+    ]
     locks = list((tmp_path / "cache" / "locks").iterdir())
     assert [p.name for p in locks] == [outputs.lock_path(tree / "gen" / "arm3").name]
 
@@ -272,8 +316,9 @@ def test_simulate_twice_into_the_same_folder(tree, capsys):
     assert sorted(os.listdir(tree)) == ["out"]
     doc = json.loads(first["metrics.json"])
     listed = doc[outputs.MARKER_KEY]["files"]
-    assert listed == {n: hashlib.sha256(b).hexdigest() for n, b in first.items()
-                      if n != "metrics.json"}
+    assert listed == {
+        n: hashlib.sha256(b).hexdigest() for n, b in first.items() if n != "metrics.json"
+    }
     assert doc[outputs.MARKER_KEY]["kind"] == "simulation"
 
 
@@ -318,14 +363,17 @@ def test_derive_into_an_empty_folder(tree):
 
 def _armdyn_identification(path: Path) -> Path:
     files = {"report.md": "# Identification\n", "identified.urdf": ARM3_URDF.read_bytes()}
-    files["estimates.json"] = json.dumps(
-        {outputs.MARKER_KEY: outputs.output_marker("identification", files)}) + "\n"
+    files["estimates.json"] = (
+        json.dumps({outputs.MARKER_KEY: outputs.output_marker("identification", files)}) + "\n"
+    )
     return atomic_write.write_folder(path, files, marker="estimates.json")
 
 
-KINDS = {"generated": (_armdyn_generated, "manifest.json", "arm3.c"),
-         "simulation": (_armdyn_simulation, sim_study.METRICS, "run.npz"),
-         "identification": (_armdyn_identification, "estimates.json", "report.md")}
+KINDS = {
+    "generated": (_armdyn_generated, "manifest.json", "arm3.c"),
+    "simulation": (_armdyn_simulation, sim_study.METRICS, "run.npz"),
+    "identification": (_armdyn_identification, "estimates.json", "report.md"),
+}
 
 
 @pytest.mark.parametrize("kind", sorted(KINDS))
@@ -356,15 +404,22 @@ def test_derive_refuses_an_edited_folder_and_force_replaces_it(tree, capsys):
 def test_simulate_refuses_an_edited_run_before_running(tree, capsys, no_simulation):
     target = _armdyn_simulation(tree / "out")
     (target / "run.npz").write_bytes(b"my analysis")
-    refused(capsys, ["simulate", "--scenario", "paper-cos", "--no-figures", "--out",
-                     str(target)], tree, str(target), "run.npz changed")
+    refused(
+        capsys,
+        ["simulate", "--scenario", "paper-cos", "--no-figures", "--out", str(target)],
+        tree,
+        str(target),
+        "run.npz changed",
+    )
 
 
-@pytest.mark.parametrize("field, value", [("signature", "other-tool"), ("kind", "excitation"),
-                                          ("format", 99)], ids=["signature", "kind", "format"])
+@pytest.mark.parametrize(
+    "field, value",
+    [("signature", "other-tool"), ("kind", "excitation"), ("format", 99)],
+    ids=["signature", "kind", "format"],
+)
 @pytest.mark.parametrize("kind", sorted(KINDS))
-def test_a_marker_block_of_another_signature_kind_or_format_is_foreign(kind, field, value,
-                                                                       tree):
+def test_a_marker_block_of_another_signature_kind_or_format_is_foreign(kind, field, value, tree):
     make, marker, _ = KINDS[kind]
     target = make(tree / "out")
     doc = json.loads((target / marker).read_text())
@@ -381,12 +436,14 @@ def test_derive_refuses_another_robot_of_the_same_name(tree, capsys):
     two = ARM3_URDF.read_text().replace('<robot name="arm3">', '<robot name="physics">')
     first, second = tree / "r2d2.urdf", tree / "cartpole.urdf"
     first.write_text(two)
-    second.write_text(two.replace('name="joint3"', 'name="slider"').replace(
-        'joint="joint3"', 'joint="slider"'))
+    second.write_text(
+        two.replace('name="joint3"', 'name="slider"').replace('joint="joint3"', 'joint="slider"')
+    )
     assert main(["derive", str(first), "--out", "gen"]) == 0
     capsys.readouterr()
-    refused(capsys, ["derive", str(second), "--out", "gen"], tree, "gen/physics",
-            "holds another robot")
+    refused(
+        capsys, ["derive", str(second), "--out", "gen"], tree, "gen/physics", "holds another robot"
+    )
     assert main(["derive", str(second), "--out", "gen", "--name", "cartpole"]) == 0
     assert main(["derive", str(second), "--out", "gen", "--force"]) == 0
     assert Manifest.read(tree / "gen" / "physics").joint_names[-1] == "slider"
@@ -396,8 +453,11 @@ def test_derive_replaces_the_same_robot_edited_or_moved(tree):
     urdf = tree / "arm.urdf"
     urdf.write_text(ARM3_URDF.read_text())
     derive(urdf, out=tree / "gen", name="arm")
-    urdf.write_text(ARM3_URDF.read_text().replace('name="joint3"', 'name="elbow"').replace(
-        'joint="joint3"', 'joint="elbow"'))  # same file, a joint renamed
+    urdf.write_text(
+        ARM3_URDF.read_text()
+        .replace('name="joint3"', 'name="elbow"')
+        .replace('joint="joint3"', 'joint="elbow"')
+    )  # same file, a joint renamed
     assert derive(urdf, out=tree / "gen", name="arm").joint_names[-1] == "elbow"
     (tree / "moved").mkdir()
     moved = tree / "moved" / "copy.urdf"

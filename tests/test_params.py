@@ -34,12 +34,18 @@ def test_base_regressor_reproduces_standard_torques(base_models):
         scale = max(1.0, np.abs(Y @ tree.theta).max())
         np.testing.assert_allclose(Yb @ theta_b, Y @ tree.theta, rtol=0, atol=1e-10 * scale)
         # M, C, G of the base model (by the recursion) against the standard ones.
-        np.testing.assert_allclose(np.asarray(base.mass_matrix(q, theta_b)),
-                                   np.asarray(std.mass_matrix(q, tree.theta)), rtol=0,
-                                   atol=1e-10 * scale)
-        np.testing.assert_allclose(np.asarray(base.coriolis(q, dq, theta_b)),
-                                   np.asarray(std.coriolis(q, dq, tree.theta)), rtol=0,
-                                   atol=1e-10 * scale)
+        np.testing.assert_allclose(
+            np.asarray(base.mass_matrix(q, theta_b)),
+            np.asarray(std.mass_matrix(q, tree.theta)),
+            rtol=0,
+            atol=1e-10 * scale,
+        )
+        np.testing.assert_allclose(
+            np.asarray(base.coriolis(q, dq, theta_b)),
+            np.asarray(std.coriolis(q, dq, tree.theta)),
+            rtol=0,
+            atol=1e-10 * scale,
+        )
 
 
 def test_base_rank_equals_count_and_is_full(base_models, robot_urdf):
@@ -64,22 +70,28 @@ def test_base_coefficients_are_exact_rationals_for_arm3():
     # The classic grouping of m2 with link1's first moment along the link (L1 = 1); the
     # kept column comes first in the name.
     assert "link2.m + link1.mcx" in base.names
-    assert all(n.split(" ")[0] == tree.param_names[c] for n, c in zip(base.names, base.columns,
-                                                                       strict=True))
+    assert all(
+        n.split(" ")[0] == tree.param_names[c]
+        for n, c in zip(base.names, base.columns, strict=True)
+    )
 
 
 def test_base_map_is_recorded_and_loaded(tmp_path):
     folder = derive("urdf/arm3.urdf", out=tmp_path, options=DeriveOptions(params="base")).folder
     model = load(folder)
     assert model.base_map.shape == (15, 30)
-    np.testing.assert_allclose(model.theta, model.base_map @ model.standard_theta, rtol=0,
-                               atol=1e-15)
+    np.testing.assert_allclose(
+        model.theta, model.base_map @ model.standard_theta, rtol=0, atol=1e-15
+    )
     ref = pinocchio_reference("urdf/arm3.urdf")
     for q, dq, v, a in random_states(load_tree("urdf/arm3.urdf"), 5, seed=23):
-        np.testing.assert_allclose(model.regressor(q, dq, v, a) @ model.theta,
-                                   ref.slotine_li(q, dq, v, a), rtol=0, atol=1e-11)
-        np.testing.assert_allclose(model.mass_matrix(q), ref.mass_matrix(q), rtol=0,
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            model.regressor(q, dq, v, a) @ model.theta,
+            ref.slotine_li(q, dq, v, a),
+            rtol=0,
+            atol=1e-11,
+        )
+        np.testing.assert_allclose(model.mass_matrix(q), ref.mass_matrix(q), rtol=0, atol=1e-12)
 
 
 def test_dependent_columns_are_grouped_exactly():
@@ -94,8 +106,9 @@ def test_dependent_columns_are_grouped_exactly():
     theta = np.array([0.3, -1.2, 0.7, 5.0])
     for x in np.linspace(-3, 3, 7):
         Yx = np.asarray(f(x, 0, 0, 0))
-        np.testing.assert_allclose(Yx[:, list(bp.columns)] @ (bp.K @ theta), Yx @ theta,
-                                   rtol=0, atol=1e-14)
+        np.testing.assert_allclose(
+            Yx[:, list(bp.columns)] @ (bp.K @ theta), Yx @ theta, rtol=0, atol=1e-14
+        )
     assert all("/" in s or s in ("0", "1", "2", "-1") for row in bp.K_exact for s in row)
 
 
@@ -105,8 +118,14 @@ def test_friction_columns(tmp_path, width):
     folder = derive("urdf/arm3.urdf", out=tmp_path, options=opts).folder
     model = load(folder)
     assert model.n_params == 36
-    assert model.param_names[-6:] == ["joint1.fv", "joint1.fc", "joint2.fv", "joint2.fc",
-                                      "joint3.fv", "joint3.fc"]
+    assert model.param_names[-6:] == [
+        "joint1.fv",
+        "joint1.fc",
+        "joint2.fv",
+        "joint2.fc",
+        "joint3.fv",
+        "joint3.fc",
+    ]
     q, dq, v, a = random_states(load_tree("urdf/arm3.urdf"), 1, seed=24)[0]
     Y = model.regressor(q, dq, v, a)
     sign = np.tanh(dq / width) if width > 0 else np.sign(dq)
@@ -123,11 +142,16 @@ def test_help_shows_the_default_coulomb_width():
     assert float(COULOMB_WIDTH_HELP) == COULOMB_WIDTH
 
 
-@pytest.mark.parametrize("kwargs", [
-    {"params": "minimal"}, {"friction": ("stiction",)}, {"friction": ("viscous", "viscous")},
-    {"friction": ("coulomb",), "coulomb_width": -1.0},
-    {"friction": ("coulomb",), "coulomb_width": float("nan")},
-])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"params": "minimal"},
+        {"friction": ("stiction",)},
+        {"friction": ("viscous", "viscous")},
+        {"friction": ("coulomb",), "coulomb_width": -1.0},
+        {"friction": ("coulomb",), "coulomb_width": float("nan")},
+    ],
+)
 def test_bad_options(kwargs):
     with pytest.raises(OptionError):
         DeriveOptions(**kwargs)
@@ -141,10 +165,14 @@ def test_paper_lumped_parameters_from_the_arm3_base_set():
     base = build_model(tree, params="base")
     b = dict(zip(base.param_names, base.theta, strict=True))
     g = 9.81
-    from_base = [b["turntable.Izz + link1.Ixx + link2.Ixx"],
-                 b["link1.Iyy - link1.mcx"] + b["link2.m + link1.mcx"],
-                 b["link2.mcx"], b["link2.Iyy"],
-                 g * b["link2.m + link1.mcx"], g * b["link2.mcx"]]
+    from_base = [
+        b["turntable.Izz + link1.Ixx + link2.Ixx"],
+        b["link1.Iyy - link1.mcx"] + b["link2.m + link1.mcx"],
+        b["link2.mcx"],
+        b["link2.Iyy"],
+        g * b["link2.m + link1.mcx"],
+        g * b["link2.mcx"],
+    ]
     np.testing.assert_allclose(from_base, lumped_params(), rtol=0, atol=1e-12)
 
 
@@ -152,7 +180,8 @@ def test_friction_parameters_default_to_the_urdf_dynamics(tmp_path):
     from helpers import ARM3_URDF
 
     text = ARM3_URDF.read_text().replace(
-        '<axis xyz="0 -1 0"/>', '<axis xyz="0 -1 0"/><dynamics damping="0.5" friction="0.25"/>')
+        '<axis xyz="0 -1 0"/>', '<axis xyz="0 -1 0"/><dynamics damping="0.5" friction="0.25"/>'
+    )
     path = tmp_path / "arm3_dyn.urdf"
     path.write_text(text)
     ref = pinocchio_reference(path)

@@ -31,8 +31,9 @@ def test_payload_theta_is_a_point_mass():
 def test_loaded_theta_adds_payload_to_last_body(arm3):
     theta = loaded_theta(arm3, 5.0)
     np.testing.assert_allclose(theta[:20], arm3.theta[:20], rtol=0, atol=0)
-    np.testing.assert_allclose(theta[20:] - arm3.theta[20:], payload_theta(5.0, TIP),
-                               rtol=0, atol=1e-14)
+    np.testing.assert_allclose(
+        theta[20:] - arm3.theta[20:], payload_theta(5.0, TIP), rtol=0, atol=1e-14
+    )
 
 
 @pytest.mark.parametrize("payload", [0.0, 5.0])
@@ -47,23 +48,33 @@ def _assert_accel_is_aba(plant: Plant, model, n: int, seed: int) -> None:
     for _ in range(n):
         q, dq, tau = rng.uniform(-3, 3, 3), rng.uniform(-2, 2, 3), rng.uniform(-200, 200, 3)
         want = pin.aba(model, data, q, dq, tau)
-        np.testing.assert_allclose(plant.accel(q, dq, tau), want, rtol=0,
-                                   atol=1e-9 * (1 + np.abs(want).max()))
+        np.testing.assert_allclose(
+            plant.accel(q, dq, tau), want, rtol=0, atol=1e-9 * (1 + np.abs(want).max())
+        )
 
 
 def test_free_motion_conserves_energy(arm3, paper_config):
     """tau = 0, no damping: T + V constant to 1e-6 relative over 10 s (C loop, RK4, 1 ms)."""
     theta = loaded_theta(arm3, 5.0)
-    cfg = paper_config(controller="none", q0=np.array([0.3, 0.8, -0.5]),
-                       dq0=np.array([1.0, -0.5, 0.8]), t_end=10.0,
-                       q_limit=1e3, dq_limit=1e3)
+    cfg = paper_config(
+        controller="none",
+        q0=np.array([0.3, 0.8, -0.5]),
+        dq0=np.array([1.0, -0.5, 0.8]),
+        t_end=10.0,
+        q_limit=1e3,
+        dq_limit=1e3,
+    )
     res = run_c(cfg)
     assert res.status == 0 and len(res.t) == 10001
     model = _pin_model(theta)
     data = model.createData()
     plant = Plant(arm3, theta)
-    energy = np.array([plant.kinetic_energy(q, dq) + pin.computePotentialEnergy(model, data, q)
-                       for q, dq in zip(res.q, res.dq, strict=True)])
+    energy = np.array(
+        [
+            plant.kinetic_energy(q, dq) + pin.computePotentialEnergy(model, data, q)
+            for q, dq in zip(res.q, res.dq, strict=True)
+        ]
+    )
     kinetic0 = plant.kinetic_energy(res.q[0], res.dq[0])
     # Relative to the motion's energy scale: |E0| and the initial kinetic energy (V's zero is
     # arbitrary, so |E0| alone could be small by accident).
@@ -81,13 +92,10 @@ def test_simulator_runs_on_base_parameters(tmp_path, arm3, paper_config):
     from armdyn.derive.loader import load
     from armdyn.derive.pipeline import DeriveOptions, derive
 
-    base = load(derive("urdf/arm3.urdf", out=tmp_path,
-                       options=DeriveOptions(params="base")).folder)
+    base = load(derive("urdf/arm3.urdf", out=tmp_path, options=DeriveOptions(params="base")).folder)
     np.testing.assert_allclose(base.theta, base.base_map @ arm3.theta, rtol=0, atol=1e-15)
     theta_b = loaded_theta(base, 5.0)
-    np.testing.assert_allclose(theta_b, base.base_map @ loaded_theta(arm3, 5.0), rtol=0,
-                               atol=1e-14)
+    np.testing.assert_allclose(theta_b, base.base_map @ loaded_theta(arm3, 5.0), rtol=0, atol=1e-14)
     _assert_accel_is_aba(Plant(base, theta_b), _pin_model(loaded_theta(arm3, 5.0)), n=20, seed=2)
-    res = run_c(paper_config("sin", t_end=2.0, model=base, theta_true=theta_b,
-                             theta0=base.theta))
+    res = run_c(paper_config("sin", t_end=2.0, model=base, theta_true=theta_b, theta0=base.theta))
     assert res.status == 0 and np.all(np.isfinite(res.q))

@@ -44,11 +44,13 @@ class Link:
         if self.mass is None:
             return f'  <link name="{self.name}"/>'
         i = self.inertia
-        return (f'  <link name="{self.name}"><inertial>'
-                f'<origin xyz="{_v(self.com)}" rpy="{_v(self.rpy)}"/>'
-                f'<mass value="{self.mass!r}"/>'
-                f'<inertia ixx="{i[0]!r}" ixy="{i[1]!r}" ixz="{i[2]!r}" iyy="{i[3]!r}" '
-                f'iyz="{i[4]!r}" izz="{i[5]!r}"/></inertial></link>')
+        return (
+            f'  <link name="{self.name}"><inertial>'
+            f'<origin xyz="{_v(self.com)}" rpy="{_v(self.rpy)}"/>'
+            f'<mass value="{self.mass!r}"/>'
+            f'<inertia ixx="{i[0]!r}" ixy="{i[1]!r}" ixz="{i[2]!r}" iyy="{i[3]!r}" '
+            f'iyz="{i[4]!r}" izz="{i[5]!r}"/></inertial></link>'
+        )
 
 
 @dataclass(frozen=True)
@@ -62,12 +64,17 @@ class Joint:
     axis: tuple[float, float, float]
 
     def xml(self) -> str:
-        limit = ('<limit lower="-2.5" upper="2.5" effort="100" velocity="5"/>'
-                 if self.type in ("revolute", "prismatic") else "")
+        limit = (
+            '<limit lower="-2.5" upper="2.5" effort="100" velocity="5"/>'
+            if self.type in ("revolute", "prismatic")
+            else ""
+        )
         axis = f'<axis xyz="{_v(self.axis)}"/>' if self.type != "fixed" else ""
-        return (f'  <joint name="{self.name}" type="{self.type}">'
-                f'<parent link="{self.parent}"/><child link="{self.child}"/>'
-                f'<origin xyz="{_v(self.xyz)}" rpy="{_v(self.rpy)}"/>{axis}{limit}</joint>')
+        return (
+            f'  <joint name="{self.name}" type="{self.type}">'
+            f'<parent link="{self.parent}"/><child link="{self.child}"/>'
+            f'<origin xyz="{_v(self.xyz)}" rpy="{_v(self.rpy)}"/>{axis}{limit}</joint>'
+        )
 
 
 def _v(x) -> str:
@@ -79,8 +86,7 @@ vec3 = st.tuples(unit, unit, unit)
 angles = st.tuples(*[st.floats(-np.pi, np.pi, allow_nan=False)] * 3)
 # Axes along +-x, +-y, +-z (Pinocchio's specialised joints) or anywhere (its unaligned ones).
 PRINCIPAL_AXES = [tuple(s * np.eye(3)[k]) for k in range(3) for s in (1.0, -1.0)]
-axis = st.one_of(st.sampled_from(PRINCIPAL_AXES),
-                 vec3.filter(lambda a: np.linalg.norm(a) > 0.2))
+axis = st.one_of(st.sampled_from(PRINCIPAL_AXES), vec3.filter(lambda a: np.linalg.norm(a) > 0.2))
 
 
 @st.composite
@@ -93,17 +99,27 @@ def links(draw, name: str, massless_ok: bool) -> Link:
     c = draw(st.floats(max(abs(a - b), 1e-3), a + b))  # triangle inequality
     R = pin.rpy.rpyToMatrix(np.array(draw(angles)))  # a random rotation of the principal axes
     inertia = R @ np.diag([a, b, c]) @ R.T
-    return Link(name, mass, tuple(draw(vec3)), tuple(draw(angles)),
-                tuple(float(inertia[r, s]) for r, s in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2),
-                                                        (2, 2))))
+    return Link(
+        name,
+        mass,
+        tuple(draw(vec3)),
+        tuple(draw(angles)),
+        tuple(float(inertia[r, s]) for r, s in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))),
+    )
 
 
 @st.composite
 def trees(draw) -> tuple[str, bool]:
     """URDF text of a random tree, and whether every link has an inertia (then M is PD)."""
     n = draw(st.integers(1, 8))
-    names = draw(st.lists(st.text(string.ascii_lowercase + string.digits, min_size=1,
-                                  max_size=3), min_size=n, max_size=n, unique=True))
+    names = draw(
+        st.lists(
+            st.text(string.ascii_lowercase + string.digits, min_size=1, max_size=3),
+            min_size=n,
+            max_size=n,
+            unique=True,
+        )
+    )
     types = draw(st.lists(st.sampled_from(JOINT_TYPES), min_size=n, max_size=n))
     if all(t == "fixed" for t in types):
         types[draw(st.integers(0, n - 1))] = draw(st.sampled_from(JOINT_TYPES[:3]))
@@ -115,8 +131,17 @@ def trees(draw) -> tuple[str, bool]:
         parent = k if serial else draw(st.integers(0, k))
         child = f"l_{names[k]}"
         link_list.append(draw(links(child, massless_ok)))
-        joints.append(Joint(f"j_{names[k]}", types[k], link_list[parent].name, child,
-                            draw(vec3), draw(angles), draw(axis)))
+        joints.append(
+            Joint(
+                f"j_{names[k]}",
+                types[k],
+                link_list[parent].name,
+                child,
+                draw(vec3),
+                draw(angles),
+                draw(axis),
+            )
+        )
     order = draw(st.permutations(range(n)))  # document order must not matter
     body = [lk.xml() for lk in link_list] + [joints[k].xml() for k in order]
     text = '<?xml version="1.0"?>\n<robot name="random">\n' + "\n".join(body) + "\n</robot>\n"
@@ -129,8 +154,11 @@ def urdf_path(tmp_path_factory) -> Path:
 
 
 @pytest.mark.slow
-@settings(max_examples=EXAMPLES, deadline=None,
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@settings(
+    max_examples=EXAMPLES,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
 @given(tree_text=trees(), seed=st.integers(0, 2**32 - 1))
 def test_random_tree_matches_pinocchio(urdf_path, tree_text, seed):
     text, all_massive = tree_text
@@ -142,10 +170,10 @@ def test_random_tree_matches_pinocchio(urdf_path, tree_text, seed):
     assert list(model.names)[1:] == tree.joint_names
     assert model.nv == n
     theta = tree.theta
-    ref_theta = np.concatenate([model.inertias[i].toDynamicParameters()
-                                for i in range(1, model.njoints)])
-    np.testing.assert_allclose(theta, ref_theta, rtol=0,
-                               atol=1e-10 * (1 + np.abs(ref_theta).max()))
+    ref_theta = np.concatenate(
+        [model.inertias[i].toDynamicParameters() for i in range(1, model.njoints)]
+    )
+    np.testing.assert_allclose(theta, ref_theta, rtol=0, atol=1e-10 * (1 + np.abs(ref_theta).max()))
     sym = build_model(tree)
     to_pinocchio = PinocchioReference(model, data).config
     rng = np.random.default_rng(seed)
@@ -169,8 +197,7 @@ def test_random_tree_matches_pinocchio(urdf_path, tree_text, seed):
         # Y(q, q̇, q̇, q̈) θ is inverse dynamics.
         Y_id = np.array(sym.regressor(q, dq, dq, a))
         rnea = pin.rnea(model, data, qp, dq, a)
-        np.testing.assert_allclose(Y_id @ theta, rnea, rtol=0,
-                                   atol=1e-9 * (1 + np.abs(rnea).max()))
+        np.testing.assert_allclose(Y_id @ theta, rnea, rtol=0, atol=1e-9 * (1 + np.abs(rnea).max()))
         # C(q, x) y = C(q, y) x: C is Christoffel-consistent.
         x, y = rng.uniform(-2, 2, n), rng.uniform(-2, 2, n)
         Cx_y = np.array(sym.coriolis(q, x, theta)) @ y

@@ -31,8 +31,9 @@ def test_regressor_equals_pinocchio_for_v_not_dq(models):
     for q, dq, v, a in states:
         Y = np.asarray(sym.regressor(q, dq, v, a))
         assert Y.shape == (tree.nv, 10 * tree.nv)
-        np.testing.assert_allclose(Y @ tree.theta, ref.slotine_li(q, dq, v, a), rtol=0,
-                                   atol=1e-12 * scale)
+        np.testing.assert_allclose(
+            Y @ tree.theta, ref.slotine_li(q, dq, v, a), rtol=0, atol=1e-12 * scale
+        )
 
 
 def test_regressor_equals_pinocchio_joint_torque_regressor(models):
@@ -41,23 +42,31 @@ def test_regressor_equals_pinocchio_joint_torque_regressor(models):
     m, d = ref.model, ref.data
     zero = np.zeros(tree.nv)
     for q, dq, v, a in random_states(tree, 5, seed=4):
-        want = (pin.computeJointTorqueRegressor(m, d, q, zero, a).copy()
-                + 0.25 * (pin.computeJointTorqueRegressor(m, d, q, dq + v, zero)
-                          - pin.computeJointTorqueRegressor(m, d, q, dq - v, zero)))
-        np.testing.assert_allclose(np.asarray(sym.regressor(q, dq, v, a)), want, rtol=0,
-                                   atol=1e-11 * max(1.0, np.abs(want).max()))
+        want = pin.computeJointTorqueRegressor(m, d, q, zero, a).copy() + 0.25 * (
+            pin.computeJointTorqueRegressor(m, d, q, dq + v, zero)
+            - pin.computeJointTorqueRegressor(m, d, q, dq - v, zero)
+        )
+        np.testing.assert_allclose(
+            np.asarray(sym.regressor(q, dq, v, a)),
+            want,
+            rtol=0,
+            atol=1e-11 * max(1.0, np.abs(want).max()),
+        )
 
 
 def test_mass_coriolis_gravity_functions_equal_pinocchio(models):
     tree, sym, ref = models
     th = tree.theta
     for q, dq, _v, _a in random_states(tree, 5, seed=5):
-        np.testing.assert_allclose(np.asarray(sym.mass_matrix(q, th)), ref.mass_matrix(q),
-                                   rtol=0, atol=1e-12)
-        np.testing.assert_allclose(np.asarray(sym.coriolis(q, dq, th)), ref.coriolis(q, dq),
-                                   rtol=0, atol=1e-12)
-        np.testing.assert_allclose(np.asarray(sym.gravity(q, th)).ravel(), ref.gravity(q),
-                                   rtol=0, atol=1e-11)
+        np.testing.assert_allclose(
+            np.asarray(sym.mass_matrix(q, th)), ref.mass_matrix(q), rtol=0, atol=1e-12
+        )
+        np.testing.assert_allclose(
+            np.asarray(sym.coriolis(q, dq, th)), ref.coriolis(q, dq), rtol=0, atol=1e-12
+        )
+        np.testing.assert_allclose(
+            np.asarray(sym.gravity(q, th)).ravel(), ref.gravity(q), rtol=0, atol=1e-11
+        )
 
 
 def test_torque_and_velocity_product_match_regressor(models):
@@ -65,11 +74,13 @@ def test_torque_and_velocity_product_match_regressor(models):
     th = tree.theta
     for q, dq, v, a in random_states(tree, 5, seed=6):
         Y = np.asarray(sym.regressor(q, dq, v, a))
-        np.testing.assert_allclose(np.asarray(sym.torque(q, dq, v, a, th)).ravel(), Y @ th,
-                                   rtol=0, atol=1e-11)
+        np.testing.assert_allclose(
+            np.asarray(sym.torque(q, dq, v, a, th)).ravel(), Y @ th, rtol=0, atol=1e-11
+        )
         Cv = np.asarray(sym.coriolis(q, dq, th)) @ v
-        np.testing.assert_allclose(np.asarray(sym.velocity_product(q, dq, v, th)).ravel(), Cv,
-                                   rtol=0, atol=1e-12)
+        np.testing.assert_allclose(
+            np.asarray(sym.velocity_product(q, dq, v, th)).ravel(), Cv, rtol=0, atol=1e-12
+        )
 
 
 def test_regressor_transpose_equals_pinocchio_and_the_regressor(models):
@@ -84,9 +95,12 @@ def test_regressor_transpose_equals_pinocchio_and_the_regressor(models):
         Y = np.asarray(sym.regressor(q, dq, v, a))
         np.testing.assert_allclose(got, Y.T @ r, rtol=0, atol=1e-12 * max(1.0, np.abs(Y).max()))
         Y_pin = pin.computeJointTorqueRegressor(ref.model, ref.data, q, dq, a)
-        np.testing.assert_allclose(np.asarray(sym.regressor_transpose(q, dq, dq, a, r)).ravel(),
-                                   Y_pin.T @ r, rtol=0,
-                                   atol=1e-11 * max(1.0, np.abs(Y_pin).max()))
+        np.testing.assert_allclose(
+            np.asarray(sym.regressor_transpose(q, dq, dq, a, r)).ravel(),
+            Y_pin.T @ r,
+            rtol=0,
+            atol=1e-11 * max(1.0, np.abs(Y_pin).max()),
+        )
     assert sym.regressor_transpose.name_in() == ["q", "dq", "v", "a", "r"]
     assert not sym.regressor_transpose.has_free()
     assert sym.regressor_transpose.n_instructions() < 1.2 * sym.torque.n_instructions()
@@ -110,7 +124,8 @@ def _chain(n: int, tmp_path) -> str:
             f'<origin xyz="0.1 0.2 0.3" rpy="0.1 0.2 0.3"/><axis xyz="{axis}"/>'
             '<limit lower="-3" upper="3" effort="1" velocity="1"/></joint>'
             f'<link name="l{i + 1}"><inertial><origin xyz="0.1 0.02 0.03"/><mass value="1"/>'
-            '<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>')
+            '<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>'
+        )
     path = tmp_path / f"chain{n}.urdf"
     path.write_text(f'<robot name="c"><link name="l0"/>{"".join(joints)}</robot>')
     return path

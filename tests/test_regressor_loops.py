@@ -62,15 +62,18 @@ def _states(rng, n: int, count: int = 4):
 
 def _derive_both(urdf, out, **options):
     """The unrolled and the loop folder of one URDF with the same options."""
-    unrolled = derive(urdf, out=out / "unrolled",
-                      options=DeriveOptions(regressor_form="unrolled", **options)).folder
-    loops = derive(urdf, out=out / "loops",
-                   options=DeriveOptions(regressor_form="loops", **options)).folder
+    unrolled = derive(
+        urdf, out=out / "unrolled", options=DeriveOptions(regressor_form="unrolled", **options)
+    ).folder
+    loops = derive(
+        urdf, out=out / "loops", options=DeriveOptions(regressor_form="loops", **options)
+    ).folder
     return load(unrolled), load(loops), loops
 
 
-@pytest.mark.parametrize("friction", [(), ("viscous", "coulomb", "armature")],
-                         ids=["inertial", "friction+armature"])
+@pytest.mark.parametrize(
+    "friction", [(), ("viscous", "coulomb", "armature")], ids=["inertial", "friction+armature"]
+)
 def test_loops_equal_unrolled_and_pinocchio(robot_urdf, tmp_path, rng, friction):
     unrolled, loops, folder = _derive_both(robot_urdf, tmp_path, friction=friction)
     manifest = json.loads((folder / "manifest.json").read_text())
@@ -78,32 +81,32 @@ def test_loops_equal_unrolled_and_pinocchio(robot_urdf, tmp_path, rng, friction)
     assert manifest["options"]["regressor_form"] == "loops"
     ref = pinocchio_reference(robot_urdf)
     n = unrolled.nv
-    theta = unrolled.theta[:10 * n]
+    theta = unrolled.theta[: 10 * n]
     for q, dq, v, a in _states(rng, n):
         Y_loop = loops.regressor(q, dq, v, a)
         Y_ref = unrolled.regressor(q, dq, v, a)
         scale = 1 + np.abs(Y_ref).max()
         np.testing.assert_allclose(Y_loop, Y_ref, rtol=0, atol=1e-13 * scale)
         tau = ref.slotine_li(q, dq, v, a)  # M a + C v + G, Pinocchio's crba and Coriolis
-        np.testing.assert_allclose(Y_loop[:, :10 * n] @ theta, tau, rtol=0,
-                                   atol=1e-9 * (1 + np.abs(tau).max()))
+        np.testing.assert_allclose(
+            Y_loop[:, : 10 * n] @ theta, tau, rtol=0, atol=1e-9 * (1 + np.abs(tau).max())
+        )
     if friction:  # the joint-space columns: q̇, tanh(q̇ / W), a per joint
         q, dq, v, a = _states(rng, n, 1)[0]
-        F = loops.regressor(q, dq, v, a)[:, 10 * n:]
+        F = loops.regressor(q, dq, v, a)[:, 10 * n :]
         width = manifest["friction"]["coulomb_width"]
         np.testing.assert_allclose(F[np.arange(n), 3 * np.arange(n)], dq, rtol=0, atol=1e-15)
-        np.testing.assert_allclose(F[np.arange(n), 3 * np.arange(n) + 1], np.tanh(dq / width),
-                                   rtol=0, atol=1e-15)
-        np.testing.assert_allclose(F[np.arange(n), 3 * np.arange(n) + 2], a, rtol=0,
-                                   atol=1e-15)
+        np.testing.assert_allclose(
+            F[np.arange(n), 3 * np.arange(n) + 1], np.tanh(dq / width), rtol=0, atol=1e-15
+        )
+        np.testing.assert_allclose(F[np.arange(n), 3 * np.arange(n) + 2], a, rtol=0, atol=1e-15)
         assert np.count_nonzero(F) <= 3 * n
 
 
 def test_loops_on_prismatic_and_branched_tree(tmp_path, rng):
     urdf = tmp_path / "slider.urdf"
     urdf.write_text(PRISMATIC_URDF)
-    unrolled, loops, _ = _derive_both(urdf, tmp_path, friction=("coulomb",),
-                                      coulomb_width=0.0)
+    unrolled, loops, _ = _derive_both(urdf, tmp_path, friction=("coulomb",), coulomb_width=0.0)
     ref = pinocchio_reference(urdf)
     for q, dq, _, a in _states(rng, 4):
         Y = loops.regressor(q, dq, dq, a)
@@ -116,8 +119,7 @@ def test_loops_on_prismatic_and_branched_tree(tmp_path, rng):
 
 def test_loops_batch_equals_single_calls(tmp_path, rng):
     urdf = example_robot_urdf("ur5_robot.urdf")
-    folder = derive(urdf, out=tmp_path,
-                    options=DeriveOptions(regressor_form="loops")).folder
+    folder = derive(urdf, out=tmp_path, options=DeriveOptions(regressor_form="loops")).folder
     model = load(folder)
     q, dq, v, a = (rng.uniform(-2, 2, (7, model.nv)) for _ in range(4))
     W = model.regressor_batch(q, dq, v, a)
@@ -153,12 +155,16 @@ def test_auto_chooses_loops_for_humanoids_only():
     assert c_files.opt_from_part == 3 and c_files.parts > 3
 
 
-@pytest.mark.parametrize("robot,options", [
-    ("ur5_robot.urdf", {"params": "base", "friction": ("viscous", "coulomb")}),
-    ("panda.urdf", {"params": "base"}),
-    ("solo12.urdf", {"root": "free-flyer", "friction": ("viscous", "armature")}),
-    ("solo12.urdf", {"root": "free-flyer", "params": "base"}),
-], ids=["ur5-base-friction", "panda-base", "solo12-free-flyer-friction", "solo12-free-flyer-base"])
+@pytest.mark.parametrize(
+    "robot,options",
+    [
+        ("ur5_robot.urdf", {"params": "base", "friction": ("viscous", "coulomb")}),
+        ("panda.urdf", {"params": "base"}),
+        ("solo12.urdf", {"root": "free-flyer", "friction": ("viscous", "armature")}),
+        ("solo12.urdf", {"root": "free-flyer", "params": "base"}),
+    ],
+    ids=["ur5-base-friction", "panda-base", "solo12-free-flyer-friction", "solo12-free-flyer-base"],
+)
 def test_loops_with_base_parameters_and_free_flyer(tmp_path, rng, robot, options):
     """Y_b = Y[:, columns] stored per block; a free-flyer root is a body of six motions."""
     urdf = example_robot_urdf(robot)
@@ -168,14 +174,18 @@ def test_loops_with_base_parameters_and_free_flyer(tmp_path, rng, robot, options
     for q in random_configurations(tree, rng, 4):
         dq, v, a = (rng.uniform(-1.5, 1.5, unrolled.nv) for _ in range(3))
         Y = unrolled.regressor(q, dq, v, a)
-        np.testing.assert_allclose(loops.regressor(q, dq, v, a), Y, rtol=0,
-                                   atol=1e-13 * (1 + np.abs(Y).max()))
+        np.testing.assert_allclose(
+            loops.regressor(q, dq, v, a), Y, rtol=0, atol=1e-13 * (1 + np.abs(Y).max())
+        )
 
 
 def test_loops_check_the_base_quaternion_in_c(tmp_path):
     urdf = example_robot_urdf("solo12.urdf")
-    model = load(derive(urdf, out=tmp_path, options=DeriveOptions(
-        root="free-flyer", regressor_form="loops")).folder)
+    model = load(
+        derive(
+            urdf, out=tmp_path, options=DeriveOptions(root="free-flyer", regressor_form="loops")
+        ).folder
+    )
     fn = getattr(model.library, model.manifest.c_api["regressor"])
     fn.argtypes = [ctypes.c_void_p] * 5
     fn.restype = ctypes.c_int
@@ -203,9 +213,13 @@ def test_loops_need_depth_first_order():
     assert applies(tree, False)
 
     def with_parents(parents: dict[int, int]):
-        return dataclasses.replace(tree, bodies=tuple(
-            dataclasses.replace(b, parent=parents.get(k, b.parent))
-            for k, b in enumerate(tree.bodies)))
+        return dataclasses.replace(
+            tree,
+            bodies=tuple(
+                dataclasses.replace(b, parent=parents.get(k, b.parent))
+                for k, b in enumerate(tree.bodies)
+            ),
+        )
 
     # 1 and 2 siblings under 0, 3 under 2: still depth-first
     assert applies(with_parents({2: 0}), False)
@@ -239,11 +253,13 @@ def test_compile_flags_keep_the_loop_parts_at_o2(tmp_path):
     """With opt_from_part the recorded -O1 goes to the block parts only; without it (the
     folders of before), to every part."""
     manifest = derive(example_robot_urdf("ur5_robot.urdf"), out=tmp_path)
-    split = dataclasses.replace(manifest, c_files=dataclasses.replace(
-        manifest.c_files, parts=5, opt="-O1", opt_from_part=3))
+    split = dataclasses.replace(
+        manifest, c_files=dataclasses.replace(manifest.c_files, parts=5, opt="-O1", opt_from_part=3)
+    )
     flags, per_part = compile_flags(split, ("-g",))
     assert flags == (*CFLAGS, "-g") and "-O1" not in flags
     assert per_part == {3: ("-O1", "-g"), 4: ("-O1", "-g"), 5: ("-O1", "-g")}
-    old = dataclasses.replace(manifest, c_files=dataclasses.replace(manifest.c_files, parts=5,
-                                                                    opt="-O1"))
+    old = dataclasses.replace(
+        manifest, c_files=dataclasses.replace(manifest.c_files, parts=5, opt="-O1")
+    )
     assert compile_flags(old) == ((*CFLAGS, "-O1"), {})

@@ -16,14 +16,16 @@ from armdyn.derive.reference import pinocchio_reference
 from armdyn.derive.regressor import build_model
 from armdyn.derive.verify import random_states
 
-ROBOTS = ["baxter_description/urdf/baxter.urdf",
-          "double_pendulum_description/urdf/double_pendulum_continuous.urdf",
-          "finger_edu_description/robots/finger_edu.urdf",
-          "kinova_description/robots/kinova.urdf",
-          "so_arm_description/urdf/so101.urdf",
-          "ur_description/urdf/ur10_robot.urdf",
-          "xarm_description/urdf/xarm7.urdf",
-          "z1_description/urdf/z1.urdf"]
+ROBOTS = [
+    "baxter_description/urdf/baxter.urdf",
+    "double_pendulum_description/urdf/double_pendulum_continuous.urdf",
+    "finger_edu_description/robots/finger_edu.urdf",
+    "kinova_description/robots/kinova.urdf",
+    "so_arm_description/urdf/so101.urdf",
+    "ur_description/urdf/ur10_robot.urdf",
+    "xarm_description/urdf/xarm7.urdf",
+    "z1_description/urdf/z1.urdf",
+]
 
 
 def _installed(relative: str):

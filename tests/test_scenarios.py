@@ -84,14 +84,14 @@ BAD = [
     ({"Lambda": None}, "Lambda"),
     ({"trajectory": {"kind": "cos", "fraction": 1.5}}, "trajectory.fraction"),
     ({"trajectory": {"kind": "cos", "fraction": 0}}, "trajectory.fraction"),
-    ({"trajectory": {"kind": "cos", "fraction": 0.3, "amplitude": 0.1}},
-     "trajectory.amplitude"),
-    ({"trajectory": {"kind": "cos", "fraction": 0.3, "velocity_fraction": 2}},
-     "trajectory.velocity_fraction"),
+    ({"trajectory": {"kind": "cos", "fraction": 0.3, "amplitude": 0.1}}, "trajectory.amplitude"),
+    (
+        {"trajectory": {"kind": "cos", "fraction": 0.3, "velocity_fraction": 2}},
+        "trajectory.velocity_fraction",
+    ),
     ({"trajectory": {"kind": "cos", "fraction": 0.3, "hold": "joint1"}}, "trajectory.hold"),
     ({"trajectory": {"kind": "cos", "amplitude": 0.1, "hold": ["joint1"]}}, "trajectory.hold"),
-    ({"trajectory": {"kind": "cos", "amplitude": 0.1, "offset": "middle"}},
-     "trajectory.offset"),
+    ({"trajectory": {"kind": "cos", "amplitude": 0.1, "offset": "middle"}}, "trajectory.offset"),
     ({"payload": {"mass": 1.0, "mass_fraction": 0.2}}, "payload.mass_fraction"),
     ({"payload": {"mass_fraction": -0.2}}, "payload.mass_fraction"),
     ({"payload": {"link": 3}}, "payload.link"),
@@ -163,9 +163,15 @@ def test_gains_of_a_parent_give_way_to_a_bandwidth(tmp_path, arm3):
 
 def test_payload_sweep_replaces_a_mass_fraction(tmp_path, arm3):
     path = tmp_path / "frac.json"
-    path.write_text(json.dumps({"extends": "paper-sin", "sweep": {"key": "payload",
-                                                                  "values": [0.0, 2.5]},
-                                "payload": {"mass_fraction": 0.1, "point": [1.0, 0.0, 0.0]}}))
+    path.write_text(
+        json.dumps(
+            {
+                "extends": "paper-sin",
+                "sweep": {"key": "payload", "values": [0.0, 2.5]},
+                "payload": {"mass_fraction": 0.1, "point": [1.0, 0.0, 0.0]},
+            }
+        )
+    )
     masses = [s.config.derived["payload"]["mass"] for s in runs(load_scenario(str(path)), arm3)]
     assert masses == [0.0, 2.5] * 2
 
@@ -218,8 +224,14 @@ def _one_joint_scenario(tmp_path, **patch):
     data = json.loads(json.dumps(load_scenario("paper-sin").settings))
     data.pop("description")
     data["payload"].pop("link")  # arm3's link2: the pendulum carries it at its tool, rod
-    data.update({"Kd": [30.0], "Lambda": [30.0], "t_end": 0.2,
-                 "trajectory": {"kind": "sin", "amplitude": [0.5], "omega": 1.0}})
+    data.update(
+        {
+            "Kd": [30.0],
+            "Lambda": [30.0],
+            "t_end": 0.2,
+            "trajectory": {"kind": "sin", "amplitude": [0.5], "omega": 1.0},
+        }
+    )
     data.update(patch)
     path = tmp_path / "one.json"
     path.write_text(json.dumps(data))
@@ -238,23 +250,35 @@ def test_one_joint_model_runs_and_plots(tmp_path, pend1):
         results.append((spec, res, run_metrics(spec, res)))
     figs = scenario_figures(sc, results)
     assert sorted(figs) == [f"fig-one-{k}.png" for k in ("adaptation", "errors", "torques")]
-    sweep, _ = _one_joint_scenario(tmp_path, sweep={"key": "L", "values": [0.5, 1.0]},
-                                   Kd=30.0, Lambda=30.0)  # scalar gains, 1-entry amplitude
+    sweep, _ = _one_joint_scenario(
+        tmp_path, sweep={"key": "L", "values": [0.5, 1.0]}, Kd=30.0, Lambda=30.0
+    )  # scalar gains, 1-entry amplitude
     results = [(s, *simulate(s, in_sweep=True)[:1]) for s in runs(sweep, pend1)]
     results = [(s, r, run_metrics(s, r)) for s, r in results]
     assert list(scenario_figures(sweep, results)) == ["fig-one.png"]
 
 
-@pytest.mark.parametrize("key", ["Kd", "Lambda", "tau_max", "trajectory.amplitude",
-                                 "trajectory.offset", "initial.q", "initial.dq"])
+@pytest.mark.parametrize(
+    "key",
+    [
+        "Kd",
+        "Lambda",
+        "tau_max",
+        "trajectory.amplitude",
+        "trajectory.offset",
+        "initial.q",
+        "initial.dq",
+    ],
+)
 def test_vector_length_is_checked_against_the_model(tmp_path, pend1, arm3, key):
     """A 3-entry vector on the 1-joint model, a 1-entry one on arm3: one clear error."""
     for model, n_bad in ((pend1, 3), (arm3, 1)):
         sc, path = _one_joint_scenario(tmp_path)
         data = json.loads(json.dumps(sc.settings))
         if model is arm3:
-            data.update({"Kd": 30.0, "Lambda": 30.0, "trajectory": {"kind": "sin",
-                                                                    "amplitude": 0.5}})
+            data.update(
+                {"Kd": 30.0, "Lambda": 30.0, "trajectory": {"kind": "sin", "amplitude": 0.5}}
+            )
         vec = [0.5] * n_bad
         if key == "tau_max":
             data["tau_max"] = vec
@@ -297,5 +321,6 @@ def test_integrator_key_reaches_the_run(tmp_path, arm3):
     path = tmp_path / "euler.json"
     path.write_text(json.dumps(data))
     assert {spec.config.integrator for spec in runs(load_scenario(str(path)), arm3)} == {
-        "semi-implicit-euler"}
+        "semi-implicit-euler"
+    }
     assert {spec.config.integrator for spec in runs(load_scenario("paper-cos"), arm3)} == {"rk4"}

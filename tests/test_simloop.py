@@ -23,12 +23,20 @@ CASES = {
     "fuzzy": {"gain": "fuzzy", "fuzzy": FuzzyConfig(e_max=0.02, de_max=0.6)},
     "fuzzy-error-r": {"gain": "fuzzy", "fuzzy": FuzzyConfig(axes="error-r", e_max=0.02)},
     "fuzzy-max-mean": {"gain": "fuzzy", "fuzzy": FuzzyConfig(axes="max-mean", e_max=0.02)},
-    "noise-limits-substeps": {"noise_q": 1e-4, "noise_dq": 1e-3, "seed": 7,
-                              "tau_max": np.array([200.0, 400.0, 150.0]), "substeps": 2},
+    "noise-limits-substeps": {
+        "noise_q": 1e-4,
+        "noise_dq": 1e-3,
+        "seed": 7,
+        "tau_max": np.array([200.0, 400.0, 150.0]),
+        "substeps": 2,
+    },
     "free": {"controller": "none", "q0": np.array([0.3, 0.5, -0.4])},
     "semi-implicit-euler": {"integrator": "semi-implicit-euler", "substeps": 3},
-    "free-semi-implicit-euler": {"controller": "none", "integrator": "semi-implicit-euler",
-                                 "q0": np.array([0.3, 0.5, -0.4])},
+    "free-semi-implicit-euler": {
+        "controller": "none",
+        "integrator": "semi-implicit-euler",
+        "q0": np.array([0.3, 0.5, -0.4]),
+    },
 }
 
 
@@ -64,7 +72,8 @@ def test_loop_works_for_another_generated_name(tmp_path, arm3, paper_config):
     manifest = json.loads((src / "manifest.json").read_text(encoding="utf-8"))
     manifest = json.loads(json.dumps(manifest).replace("arm3", "robotx"))
     manifest["armdyn_output"]["files"] = {  # load checks the files it compiles
-        f: hashlib.sha256((dst / f).read_bytes()).hexdigest() for f in ("robotx.c", "robotx.h")}
+        f: hashlib.sha256((dst / f).read_bytes()).hexdigest() for f in ("robotx.c", "robotx.h")
+    }
     (dst / "manifest.json").write_text(json.dumps(manifest))
     other = load(dst)
     assert other.manifest.c_api["regressor"] == "robotx_regressor"
@@ -76,10 +85,18 @@ def test_loop_works_for_another_generated_name(tmp_path, arm3, paper_config):
     shutil.rmtree(dst)
 
 
-@pytest.mark.parametrize(("field", "value"), [
-    ("theta_true", np.zeros(5)), ("theta0", np.zeros(50)), ("q0", np.zeros(2)),
-    ("dq0", np.zeros(4)), ("Kd", np.full(2, 30.0)), ("Lam", np.full(4, 30.0)),
-    ("tau_max", np.full(2, 100.0))])
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("theta_true", np.zeros(5)),
+        ("theta0", np.zeros(50)),
+        ("q0", np.zeros(2)),
+        ("dq0", np.zeros(4)),
+        ("Kd", np.full(2, 30.0)),
+        ("Lam", np.full(4, 30.0)),
+        ("tau_max", np.full(2, 100.0)),
+    ],
+)
 def test_run_c_checks_array_sizes(paper_config, field, value):
     """A wrong-size array is one clear OptionError, never a read past its end in C."""
     cfg = paper_config(t_end=0.01, **{field: value})
@@ -143,14 +160,16 @@ def test_layer_guard_is_the_same_in_both_loops_and_floors_eps(paper_config):
     use a Cholesky factor); it binds on part of this run, and C equals numpy."""
     from armdyn.sim.controller import sliding_errors
 
-    cfg = paper_config(kind="sin", t_end=0.3, rho0=10.0, layer_room=8000.0,
-                       q0=np.array([0.05, -0.05, 0.1]))
+    cfg = paper_config(
+        kind="sin", t_end=0.3, rho0=10.0, layer_room=8000.0, q0=np.array([0.05, -0.05, 0.1])
+    )
     got, ref = run_c(cfg), run_reference(cfg)
     assert got.status == ref.status == 0
     for name in FIELDS:
         a, b = getattr(got, name), getattr(ref, name)
-        np.testing.assert_allclose(a, b, rtol=0, atol=1e-9 * (1.0 + np.max(np.abs(b))),
-                                   err_msg=name)
+        np.testing.assert_allclose(
+            a, b, rtol=0, atol=1e-9 * (1.0 + np.max(np.abs(b))), err_msg=name
+        )
     t = np.arange(got.q.shape[0]) * cfg.dt
     state = np.maximum(cfg.eps0 * np.exp(-cfg.eps_k * t), cfg.eps_min)
     floor = np.empty_like(state)
@@ -171,8 +190,9 @@ def test_layer_guard_off_is_the_plain_law(paper_config):
     for name in FIELDS:
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
     t = np.arange(a.q.shape[0]) * cfg.dt
-    np.testing.assert_allclose(a.eps, np.maximum(cfg.eps0 * np.exp(-cfg.eps_k * t),
-                                                 cfg.eps_min), rtol=1e-12, atol=0)
+    np.testing.assert_allclose(
+        a.eps, np.maximum(cfg.eps0 * np.exp(-cfg.eps_k * t), cfg.eps_min), rtol=1e-12, atol=0
+    )
 
 
 @pytest.mark.parametrize("law", ["robust", "slotine-li"])
@@ -180,14 +200,16 @@ def test_o_n_adaptation_signal_equals_the_regressor_path(paper_config, law):
     """Y^T r and Y theta from NAME_regressor_transpose and NAME_torque (the default) give the
     run that Y from NAME_regressor gives (the path of a folder derived before the O(n) entry
     point existed, and of the layer guard)."""
-    cfg = paper_config(kind="sin", t_end=0.5, controller=law, gamma=1e-3,
-                       q0=np.array([0.05, -0.05, 0.1]))
+    cfg = paper_config(
+        kind="sin", t_end=0.5, controller=law, gamma=1e-3, q0=np.array([0.05, -0.05, 0.1])
+    )
     fast, slow = run_c(cfg), run_c(cfg, without=("regressor_transpose",))
     assert fast.status == slow.status == 0
     for name in FIELDS:
         a, b = getattr(fast, name), getattr(slow, name)
-        np.testing.assert_allclose(a, b, rtol=0, atol=1e-10 * (1.0 + np.max(np.abs(b))),
-                                   err_msg=name)
+        np.testing.assert_allclose(
+            a, b, rtol=0, atol=1e-10 * (1.0 + np.max(np.abs(b))), err_msg=name
+        )
     assert np.max(np.abs(fast.tau - slow.tau)) > 0.0  # two routes, not one run twice
 
 

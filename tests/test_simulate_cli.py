@@ -10,8 +10,19 @@ import pytest
 from armdyn.cli import main
 from armdyn.sim.scenario import load_scenario
 
-KEYS = {"scenario", "controller", "L", "rms", "rms_tail", "max_abs", "peak_torque",
-        "rho_hat_final", "status", "diverged_at", "cause"}
+KEYS = {
+    "scenario",
+    "controller",
+    "L",
+    "rms",
+    "rms_tail",
+    "max_abs",
+    "peak_torque",
+    "rho_hat_final",
+    "status",
+    "diverged_at",
+    "cause",
+}
 
 
 @pytest.fixture(scope="module")
@@ -25,8 +36,11 @@ def test_paper_outputs(paper_out):
     doc = json.loads((paper_out / "metrics.json").read_text())
     runs = doc["runs"]
     assert [(r["scenario"], r["controller"]) for r in runs] == [
-        ("paper-cos", "fixed"), ("paper-cos", "fuzzy"), ("paper-sin", "fixed"),
-        ("paper-sin", "fuzzy")]
+        ("paper-cos", "fixed"),
+        ("paper-cos", "fuzzy"),
+        ("paper-sin", "fixed"),
+        ("paper-sin", "fuzzy"),
+    ]
     for r in runs:
         assert set(r) >= KEYS and r["status"] == "finished" and r["cause"] is None
         assert (r["L"] is None) == (r["controller"] == "fuzzy")
@@ -57,8 +71,9 @@ def _one_line_error(capsys, argv, out, match):
 
 def test_unknown_scenario_name(capsys, tmp_path):
     out = tmp_path / "out"
-    _one_line_error(capsys, ["simulate", "--scenario", "nope", "--out", str(out)], out,
-                    "unknown scenario")
+    _one_line_error(
+        capsys, ["simulate", "--scenario", "nope", "--out", str(out)], out, "unknown scenario"
+    )
 
 
 def test_bad_gain_in_file(capsys, tmp_path):
@@ -67,8 +82,9 @@ def test_bad_gain_in_file(capsys, tmp_path):
     path = tmp_path / "bad.json"
     path.write_text(json.dumps(data))
     out = tmp_path / "out"
-    _one_line_error(capsys, ["simulate", "--scenario", str(path), "--out", str(out)], out,
-                    f"{path}: Kd[1]:")
+    _one_line_error(
+        capsys, ["simulate", "--scenario", str(path), "--out", str(out)], out, f"{path}: Kd[1]:"
+    )
 
 
 def _scenario(tmp_path, name, **patch):
@@ -102,8 +118,12 @@ def test_diverged_single_run_is_kept_and_exits_0(capsys, tmp_path):
 def test_fail_on_diverge_exits_3_after_writing(capsys, tmp_path):
     """A sweep whose every run diverges: 0 and the count by default, 3 with the flag; the
     output is written either way."""
-    path = _scenario(tmp_path, "allbad", controllers=[{"name": "fixed", "L": 1.0}],
-                     sweep={"key": "L", "values": [30.0, 100.0]})
+    path = _scenario(
+        tmp_path,
+        "allbad",
+        controllers=[{"name": "fixed", "L": 1.0}],
+        sweep={"key": "L", "values": [30.0, 100.0]},
+    )
     out = tmp_path / "out"
     argv = ["simulate", "--scenario", str(path), "--out", str(out), "--no-figures"]
     assert main(argv) == 0
@@ -115,8 +135,20 @@ def test_fail_on_diverge_exits_3_after_writing(capsys, tmp_path):
     assert "--fail-on-diverge" in captured.err and (out / "metrics.json").is_file()
     entries = json.loads((out / "metrics.json").read_text())["runs"]
     assert [e["status"] for e in entries] == ["diverged", "diverged"]
-    assert main(["simulate", "--scenario", "paper-cos", "--out", str(out), "--no-figures",
-                 "--fail-on-diverge"]) == 0  # nothing diverged: 0 with the flag too
+    assert (
+        main(
+            [
+                "simulate",
+                "--scenario",
+                "paper-cos",
+                "--out",
+                str(out),
+                "--no-figures",
+                "--fail-on-diverge",
+            ]
+        )
+        == 0
+    )  # nothing diverged: 0 with the flag too
 
 
 def test_diverged_runs_are_marked_in_the_figures(monkeypatch, tmp_path):
@@ -128,15 +160,29 @@ def test_diverged_runs_are_marked_in_the_figures(monkeypatch, tmp_path):
 
     def grab(fig):
         legends.append([t.get_text() for t in fig.legends[0].get_texts()])
-        marks.append(sum(line.get_marker() == "x" for ax in fig.get_axes()
-                         for line in ax.get_lines()))
+        marks.append(
+            sum(line.get_marker() == "x" for ax in fig.get_axes() for line in ax.get_lines())
+        )
         return b""
 
     monkeypatch.setattr(plots, "_png", grab)
-    path = _scenario(tmp_path, "half", controllers=[
-        {"name": "fixed", "L": 30.0},
-        {"name": "fuzzy", "fuzzy": {"axes": "error-rate", "e_max": 0.02, "de_max": 0.6,
-                                    "L_min": 0.1, "L_max": 1.9}}])
+    path = _scenario(
+        tmp_path,
+        "half",
+        controllers=[
+            {"name": "fixed", "L": 30.0},
+            {
+                "name": "fuzzy",
+                "fuzzy": {
+                    "axes": "error-rate",
+                    "e_max": 0.02,
+                    "de_max": 0.6,
+                    "L_min": 0.1,
+                    "L_max": 1.9,
+                },
+            },
+        ],
+    )
     run_study([str(path)], progress=None)
     assert len(legends) == 3  # errors, adaptation, torques
     for labels, n_marks in zip(legends, marks, strict=True):
@@ -151,8 +197,10 @@ def test_jobs_2_gives_the_bytes_of_jobs_1(tmp_path, capsys):
     outs = {}
     for jobs in ("1", "2"):
         outs[jobs] = tmp_path / f"out{jobs}"
-        assert main(["simulate", "--scenario", "sweep-L", "--out", str(outs[jobs]),
-                     "--jobs", jobs]) == 0
+        assert (
+            main(["simulate", "--scenario", "sweep-L", "--out", str(outs[jobs]), "--jobs", jobs])
+            == 0
+        )
     names = sorted(p.name for p in outs["1"].iterdir())
     assert names == sorted(p.name for p in outs["2"].iterdir()) and len(names) == 13
     for name in names:
@@ -195,8 +243,10 @@ def test_summary_lists_only_main_runs(capsys, tmp_path):
     assert main(["simulate", "--scenario", "sweep-L", "--out", str(out), "--no-figures"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
     assert lines[0] == "2 of 11 runs diverged (kept in the output):", lines
-    assert [x.split(":")[0] for x in lines[1:3]] == ["  sweep-L__fixed__L=10",
-                                                    "  sweep-L__fixed__L=30"]
+    assert [x.split(":")[0] for x in lines[1:3]] == [
+        "  sweep-L__fixed__L=10",
+        "  sweep-L__fixed__L=30",
+    ]
     assert len(lines) == 4 and lines[3].startswith(f"wrote {out} (11 runs, 2 diverged"), lines
     doc = json.loads((out / "metrics.json").read_text())
     ref = [r for r in doc["runs"] if r["controller"] == "fuzzy"]
@@ -254,17 +304,31 @@ def test_figures_have_units_readable_text_and_nothing_cut(monkeypatch):
 
 EVERY_LAW = [
     {"name": "fixed", "L": 1.0},
-    {"name": "fuzzy", "fuzzy": {"axes": "error-rate", "e_max": 0.02, "de_max": 0.6,
-                                "L_min": 0.1, "L_max": 1.9}},
-    {"name": "slotine-li", "gamma": 10.0}, {"name": "computed-torque"},
-    {"name": "pd-gravity"}]
-LABELS = {"slotine-li": "Slotine-Li", "computed-torque": "computed torque",
-          "pd-gravity": "PD + gravity"}
+    {
+        "name": "fuzzy",
+        "fuzzy": {"axes": "error-rate", "e_max": 0.02, "de_max": 0.6, "L_min": 0.1, "L_max": 1.9},
+    },
+    {"name": "slotine-li", "gamma": 10.0},
+    {"name": "computed-torque"},
+    {"name": "pd-gravity"},
+]
+LABELS = {
+    "slotine-li": "Slotine-Li",
+    "computed-torque": "computed torque",
+    "pd-gravity": "PD + gravity",
+}
 
 
-@pytest.mark.parametrize("sweep", [None, "diverged", {"key": "L", "values": [0.3, 100.0]},
-                                   {"key": "payload", "values": [0.0, 5.0]},
-                                   {"key": "eps_min", "values": [1.0, 3.0]}])
+@pytest.mark.parametrize(
+    "sweep",
+    [
+        None,
+        "diverged",
+        {"key": "L", "values": [0.3, 100.0]},
+        {"key": "payload", "values": [0.0, 5.0]},
+        {"key": "eps_min", "values": [1.0, 3.0]},
+    ],
+)
 def test_every_law_has_a_style_and_a_label(monkeypatch, tmp_path, sweep):
     """A scenario listing the baselines beside Spong's laws draws every figure (was a
     KeyError): each law's own label in the legend, the checks above on each figure (a long
@@ -290,7 +354,10 @@ def test_every_law_has_a_style_and_a_label(monkeypatch, tmp_path, sweep):
     files, doc = run_study([str(path)], progress=None)
     if not isinstance(sweep, dict):
         assert sorted(f for f in files if f.endswith(".png")) == [
-            "fig-every-adaptation.png", "fig-every-errors.png", "fig-every-torques.png"]
+            "fig-every-adaptation.png",
+            "fig-every-errors.png",
+            "fig-every-torques.png",
+        ]
         want = ["fixed L = 1", "fuzzy L", *LABELS.values()]
         if sweep == "diverged":
             e = doc["runs"][2]
@@ -300,8 +367,11 @@ def test_every_law_has_a_style_and_a_label(monkeypatch, tmp_path, sweep):
         return
     (labels,) = legends
     for name in ("fixed L", "fuzzy L", *LABELS.values()):
-        hits = [x for x in labels if x.startswith(f"{name}, joint ") or
-                x.startswith(f"{name}: diverged (")]
+        hits = [
+            x
+            for x in labels
+            if x.startswith(f"{name}, joint ") or x.startswith(f"{name}: diverged (")
+        ]
         assert hits, (name, labels)
     if sweep["key"] == "L":  # L = 100 diverges: marked with its cause
         assert "fixed L: diverged (robust-gain)" in labels
@@ -315,8 +385,13 @@ def test_summary_names_each_law(capsys, tmp_path):
     assert main(["simulate", "--scenario", str(path), "--out", str(out), "--no-figures"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()[:-1]
     laws = [line.split()[1:3] for line in lines]
-    assert laws == [["fixed", "L=1"], ["fuzzy", "rms_tail"], ["slotine-li", "rms_tail"],
-                    ["computed-torque", "rms_tail"], ["pd-gravity", "rms_tail"]], lines
+    assert laws == [
+        ["fixed", "L=1"],
+        ["fuzzy", "rms_tail"],
+        ["slotine-li", "rms_tail"],
+        ["computed-torque", "rms_tail"],
+        ["pd-gravity", "rms_tail"],
+    ], lines
     assert [("rho_hat_final" in line) for line in lines] == [True, True, False, False, False]
     doc = json.loads((out / "metrics.json").read_text())
     for line, e in zip(lines, doc["runs"], strict=True):
@@ -328,16 +403,20 @@ def test_save_every_thins_the_npz_and_keeps_the_last_sample(tmp_path, paper_out)
     sample of a diverged run); metrics are those of the full-rate run."""
     entries = {}
     for L in (1.0, 30.0):
-        path = _scenario(tmp_path, f"thin-{L:g}", save_every=7,
-                         controllers=[{"name": "fixed", "L": L}])
+        path = _scenario(
+            tmp_path, f"thin-{L:g}", save_every=7, controllers=[{"name": "fixed", "L": L}]
+        )
         out = tmp_path / f"out-{L:g}"
         assert main(["simulate", "--scenario", str(path), "--out", str(out), "--jobs", "1"]) == 0
         (entries[L],) = json.loads((out / "metrics.json").read_text())["runs"]
         entries[L]["path"] = out / entries[L]["file"]
     ok, wild = entries[1.0], entries[30.0]
     assert ok["save_every"] == wild["save_every"] == 7
-    full = next(r for r in json.loads((paper_out / "metrics.json").read_text())["runs"]
-                if r["scenario"] == "paper-cos" and r["controller"] == "fixed")
+    full = next(
+        r
+        for r in json.loads((paper_out / "metrics.json").read_text())["runs"]
+        if r["scenario"] == "paper-cos" and r["controller"] == "fixed"
+    )
     assert ok["rms_tail"] == full["rms_tail"]  # the same run at full rate, L = 1
     with np.load(ok["path"]) as z, np.load(paper_out / full["file"]) as f:
         rows = np.r_[np.arange(0, 10001, 7), 10000]

@@ -23,8 +23,11 @@ def _fresh(root) -> bool:
 
 
 def _snapshot(root: Path) -> dict[str, tuple[bytes, int]]:
-    return {str(p.relative_to(root)): (p.read_bytes(), p.stat().st_mtime_ns)
-            for p in sorted(root.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(root)): (p.read_bytes(), p.stat().st_mtime_ns)
+        for p in sorted(root.rglob("*"))
+        if p.is_file()
+    }
 
 
 def _data_root(tmp_path: Path, state: str) -> Path:
@@ -60,8 +63,7 @@ def _derived(out: Path) -> Path:
     """arm3 derived like the packaged folder, into ``out/arm3``."""
     from armdyn.derive.pipeline import derive
 
-    return derive(ROOT / "urdf" / "arm3.urdf", out=out, name="arm3",
-                  label="urdf/arm3.urdf").folder
+    return derive(ROOT / "urdf" / "arm3.urdf", out=out, name="arm3", label="urdf/arm3.urdf").folder
 
 
 def _links(report: str) -> list[str]:
@@ -82,8 +84,11 @@ def test_study_writes_metrics_figures_and_report(tmp_path, capsys, monkeypatch):
     assert "report.md" in doc["armdyn_output"]["files"]  # one signed, all-or-nothing folder
     assert doc["armdyn_output"]["kind"] == "study"
     assert {(r["scenario"], r["controller"]) for r in doc["runs"]} >= {
-        ("paper-cos", "fixed"), ("paper-cos", "fuzzy"), ("paper-sin", "fixed"),
-        ("paper-sin", "fuzzy")}
+        ("paper-cos", "fixed"),
+        ("paper-cos", "fuzzy"),
+        ("paper-sin", "fixed"),
+        ("paper-sin", "fuzzy"),
+    }
     assert len(list(out.glob("*.png"))) == 9
     assert "generated/arm3 is up to date" in capsys.readouterr().out
     # every link points into the output folder, at a file that is there
@@ -147,8 +152,12 @@ def test_installed_study_never_writes_into_the_package(tmp_path, monkeypatch, ca
     key = str(packaged.packaged_generated())
     fresh = _derived(tmp_path / "ref")
     _, ref = run_study(["paper-cos"], progress=None, figures=False, models={key: load(fresh)})
-    _, bad = run_study(["paper-cos"], progress=None, figures=False,
-                       models={key: load(root / "generated" / "arm3", allow_edited=True)})
+    _, bad = run_study(
+        ["paper-cos"],
+        progress=None,
+        figures=False,
+        models={key: load(root / "generated" / "arm3", allow_edited=True)},
+    )
     for got, want, wrong in zip(runs, ref["runs"], bad["runs"], strict=True):
         np.testing.assert_allclose(got["rms"], want["rms"], rtol=0, atol=0)
         assert np.abs(np.subtract(got["rms"], wrong["rms"])).max() > 1e-9

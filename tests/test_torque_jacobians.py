@@ -25,20 +25,27 @@ from helpers import ARM3_URDF, example_robot_urdf
 
 REL = 1e-9  # relative to the largest entry: both sides are exact, rounding is ~1e-15
 ROBOTS = ["arm3", "ur5", "panda"]
-VARIANTS = {"standard": {}, "base": {"params": "base"},
-            "friction": {"friction": ("viscous", "coulomb")},
-            "armature": {"friction": ("viscous", "armature")}}
+VARIANTS = {
+    "standard": {},
+    "base": {"params": "base"},
+    "friction": {"friction": ("viscous", "coulomb")},
+    "armature": {"friction": ("viscous", "armature")},
+}
 
 
 def _urdf(robot: str):
-    return ARM3_URDF if robot == "arm3" else example_robot_urdf(
-        "panda.urdf" if robot == "panda" else "ur5_robot.urdf")
+    return (
+        ARM3_URDF
+        if robot == "arm3"
+        else example_robot_urdf("panda.urdf" if robot == "panda" else "ur5_robot.urdf")
+    )
 
 
 def _close(got, want) -> None:
     want = np.asarray(want, dtype=float)
-    np.testing.assert_allclose(np.asarray(got, dtype=float), want, rtol=0,
-                               atol=REL * max(1.0, np.abs(want).max()))
+    np.testing.assert_allclose(
+        np.asarray(got, dtype=float), want, rtol=0, atol=REL * max(1.0, np.abs(want).max())
+    )
 
 
 def _theta(model, rng) -> np.ndarray:
@@ -90,19 +97,21 @@ def test_recursion_torque_equals_regressor_torque(robot):
     ins = model.torque.sx_in()
     tau = ca.Function("tau", ins, [torque_jacobians_expression(tree, *ins)["tau"]])
     for q, dq, v, a in random_states(tree, 4, seed=33):
-        _close(tau(q, dq, v, a, model.theta).full().ravel(),
-               model.torque(q, dq, v, a, model.theta).full().ravel())
+        _close(
+            tau(q, dq, v, a, model.theta).full().ravel(),
+            model.torque(q, dq, v, a, model.theta).full().ravel(),
+        )
 
 
-@pytest.mark.parametrize(("robot", "structured"), [("arm3", True), ("ur5", True),
-                                                   ("panda", True)])
+@pytest.mark.parametrize(("robot", "structured"), [("arm3", True), ("ur5", True), ("panda", True)])
 def test_torque_derivatives_is_the_smaller_graph(robot, structured):
     model = build_model(load_tree(_urdf(robot)))
     ad = torque_derivatives_function(model.torque)
     chosen = model.torque_derivatives
     assert (chosen.n_instructions() < ad.n_instructions()) == structured
-    assert chosen.n_instructions() == min(ad.n_instructions(),
-                                          model.structured_torque_derivatives.n_instructions())
+    assert chosen.n_instructions() == min(
+        ad.n_instructions(), model.structured_torque_derivatives.n_instructions()
+    )
 
 
 def test_free_flyer_falls_back_to_ad():
@@ -119,8 +128,11 @@ def urdf_path(tmp_path_factory):
     return tmp_path_factory.mktemp("random_trees") / "tree.urdf"
 
 
-@settings(max_examples=25, deadline=None,
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@settings(
+    max_examples=25,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
 @given(tree_text=trees(), seed=st.integers(0, 2**32 - 1))
 def test_random_trees_equal_pinocchio_and_ad(urdf_path, tree_text, seed):
     """Serial and branched trees of revolute, continuous, prismatic and fixed joints, massless
@@ -134,8 +146,7 @@ def test_random_trees_equal_pinocchio_and_ad(urdf_path, tree_text, seed):
     rng = np.random.default_rng(seed)
     for _ in range(2):
         q, dq, v, a = (rng.uniform(-2, 2, tree.nv) for _ in range(4))
-        for g, w in zip(fn(q, dq, v, a, model.theta), ad(q, dq, v, a, model.theta),
-                        strict=True):
+        for g, w in zip(fn(q, dq, v, a, model.theta), ad(q, dq, v, a, model.theta), strict=True):
             _close(g.full(), w.full())
         d_q, d_dq, d_v, _ = (x.full() for x in fn(q, dq, dq, a, model.theta))
         pin.computeRNEADerivatives(ref.model, ref.data, ref.config(q), dq, a)

@@ -28,10 +28,12 @@ def test_arm3_matches_table2():
     th = tree.theta.reshape(3, 10)
     assert th[0, 9] == 0.02  # I_1 about the vertical axis
     # link1: m1 = 5, m1 lc1 = 2.5, inertia about joint2 = I2 + m1 lc1^2 = 5/12 + 5/4
-    np.testing.assert_allclose(th[1, [0, 1, 6, 9]], [5, 2.5, 5 / 12 + 1.25, 5 / 12 + 1.25],
-                               rtol=0, atol=1e-15)
-    np.testing.assert_allclose(th[2, [0, 1, 6, 9]], [15, 7.5, 15 / 12 + 3.75, 15 / 12 + 3.75],
-                               rtol=0, atol=1e-15)
+    np.testing.assert_allclose(
+        th[1, [0, 1, 6, 9]], [5, 2.5, 5 / 12 + 1.25, 5 / 12 + 1.25], rtol=0, atol=1e-15
+    )
+    np.testing.assert_allclose(
+        th[2, [0, 1, 6, 9]], [15, 7.5, 15 / 12 + 3.75, 15 / 12 + 3.75], rtol=0, atol=1e-15
+    )
 
 
 def test_panda_mimic_is_kept_independent_with_one_warning(tmp_path):
@@ -69,8 +71,7 @@ def test_fixed_joints_merge_like_pinocchio(tmp_path):
     ref = pinocchio_reference(path)
     assert tree.joint_names == ["j1", "j2"]
     np.testing.assert_allclose(tree.theta, ref.theta, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(tree.bodies[1].placement, ref.joint_placement(1), rtol=0,
-                               atol=1e-12)
+    np.testing.assert_allclose(tree.bodies[1].placement, ref.joint_placement(1), rtol=0, atol=1e-12)
 
 
 def _one_link(tmp_path, robot_attr: str = ' name="one"', inertia: str = "0.01 0.01 0.01"):
@@ -81,7 +82,8 @@ def _one_link(tmp_path, robot_attr: str = ' name="one"', inertia: str = "0.01 0.
         '<joint name="j" type="revolute"><parent link="base"/><child link="l"/>'
         '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
         f'<link name="l"><inertial><mass value="1"/><inertia ixx="{ixx}" ixy="0" ixz="0" '
-        f'iyy="{iyy}" iyz="0" izz="{izz}"/></inertial></link></robot>')
+        f'iyy="{iyy}" iyz="0" izz="{izz}"/></inertial></link></robot>'
+    )
     return path
 
 

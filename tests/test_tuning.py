@@ -71,16 +71,14 @@ def test_each_joint_alone_has_the_bandwidth_as_a_double_pole(ur5, panda, rng):
         for i in range(model.nv):
             kappa = Minv[i, i] * Kd[i]  # d2e_i = -Lam de_i - (M^-1)_ii K_D,i (de_i + Lam e_i)
             A = np.array([[0.0, 1.0], [-kappa * Lam[i], -(Lam[i] + kappa)]])
-            np.testing.assert_allclose(np.linalg.eigvals(A).real, [-w, -w], rtol=0,
-                                       atol=1e-6 * w)
+            np.testing.assert_allclose(np.linalg.eigvals(A).real, [-w, -w], rtol=0, atol=1e-6 * w)
         # the coupled continuous loop: eigenvalues -Lam and -eig(M^-1 K_D)
         P, Q = spong_loop(M0, np.diag(Kd), Lam)
         n = model.nv
         A = np.block([[np.zeros((n, n)), np.eye(n)], [-Q, -P]])
         eig = np.sort(np.linalg.eigvals(A).real)
         kappa = np.sort(np.linalg.eigvals(Minv @ np.diag(Kd)).real)
-        np.testing.assert_allclose(eig, np.sort(np.concatenate([-Lam, -kappa])), rtol=1e-7,
-                                   atol=0)
+        np.testing.assert_allclose(eig, np.sort(np.concatenate([-Lam, -kappa])), rtol=1e-7, atol=0)
         np.testing.assert_allclose(kappa.mean(), w, rtol=1e-12, atol=0)
         assert kappa.max() <= n * w
 
@@ -91,8 +89,9 @@ def test_gains_scale_with_the_mass_matrix(rng):
     Kd2, Lam2 = bandwidth_gains(3.0 * M, 2.0)
     np.testing.assert_allclose(Kd2, 3.0 * Kd, rtol=1e-13, atol=0)
     np.testing.assert_array_equal(Lam2, Lam)
-    np.testing.assert_allclose(effective_inertia(np.diag([2.0, 5.0])), [2.0, 5.0], rtol=0,
-                               atol=1e-15)
+    np.testing.assert_allclose(
+        effective_inertia(np.diag([2.0, 5.0])), [2.0, 5.0], rtol=0, atol=1e-15
+    )
 
 
 # ---------------------------------------------------------------- the sampled loop
@@ -104,8 +103,11 @@ def test_scalar_condition_is_exact():
         s = stability_scale(np.array([[1.0]]), np.array([[kappa]]), np.array([lam]), dt)
         np.testing.assert_allclose(s, 2.0 / (dt * (lam + kappa)), rtol=1e-14, atol=0)
         P, Q = np.array([[lam + kappa]]), np.array([[kappa * lam]])
-        assert spectral_radius(P, Q, dt * s * (1 - 1e-6)) < 1.0 < spectral_radius(
-            P, Q, dt * s * (1 + 1e-6))
+        assert (
+            spectral_radius(P, Q, dt * s * (1 - 1e-6))
+            < 1.0
+            < spectral_radius(P, Q, dt * s * (1 + 1e-6))
+        )
 
 
 def test_closed_form_and_bisection_agree(rng):
@@ -126,10 +128,22 @@ def test_closed_form_and_bisection_agree(rng):
 
 def _loop_config(model, Kd, Lam, dt, traj, t_end):
     """A run with the exact model (no payload, no robust term) starting 0.01 rad off."""
-    return RunConfig(model=model, theta_true=model.theta, theta0=model.theta, traj=traj,
-                     t_end=t_end, dt=dt, substeps=max(1, int(round(dt / 1e-3))),
-                     q0=traj(0.0)[0] + 0.01, dq0=np.zeros(model.nv), Kd=Kd, Lam=Lam, L=0.0,
-                     rho0=0.0, dq_limit=1e3)
+    return RunConfig(
+        model=model,
+        theta_true=model.theta,
+        theta0=model.theta,
+        traj=traj,
+        t_end=t_end,
+        dt=dt,
+        substeps=max(1, int(round(dt / 1e-3))),
+        q0=traj(0.0)[0] + 0.01,
+        dq0=np.zeros(model.nv),
+        Kd=Kd,
+        Lam=Lam,
+        L=0.0,
+        rho0=0.0,
+        dq_limit=1e3,
+    )
 
 
 @pytest.mark.parametrize("robot", ["arm3", "ur5"])
@@ -147,8 +161,11 @@ def test_refused_dt_diverges_and_accepted_dt_does_not(robot, arm3, ur5):
     else:
         Kd, Lam = bandwidth_gains(model.mass_matrix(c), 5.0)
     base = sampled_loop(model, Kd, Lam, 1e-3, traj, 1.0)
-    for factor, grows, passes in ((0.8, True, False), (1.05, False, False),
-                                  (MARGIN * 1.01, False, True)):
+    for factor, grows, passes in (
+        (0.8, True, False),
+        (1.05, False, False),
+        (MARGIN * 1.01, False, True),
+    ):
         dt = 1e-3 * base.scale / factor  # s* at this dt is `factor`
         loop = sampled_loop(model, Kd, Lam, dt, traj, 300 * dt)
         np.testing.assert_allclose(loop.scale, factor, rtol=1e-6, atol=0)
@@ -162,9 +179,15 @@ def test_refused_dt_diverges_and_accepted_dt_does_not(robot, arm3, ur5):
 
 
 def _scenario(tmp_path, name="s", **settings):
-    data = {"model": "arm3", "trajectory": {"kind": "cos", "fraction": 0.2}, "t_end": 2.0,
-            "dt": 0.001, "bandwidth_hz": 5.0, "payload": {"mass_fraction": 0.2},
-            "controllers": [{"name": "fixed", "L": 0.001}]}
+    data = {
+        "model": "arm3",
+        "trajectory": {"kind": "cos", "fraction": 0.2},
+        "t_end": 2.0,
+        "dt": 0.001,
+        "bandwidth_hz": 5.0,
+        "payload": {"mass_fraction": 0.2},
+        "controllers": [{"name": "fixed", "L": 0.001}],
+    }
     data.update(settings)
     path = tmp_path / f"{name}.json"
     path.write_text(json.dumps(data), encoding="utf-8")
@@ -186,8 +209,10 @@ def test_unstable_bandwidth_is_refused_with_the_fix(tmp_path, ur5):
         assert spec.config.derived["sampled_loop"]["stability_scale"] >= MARGIN
 
 
-@pytest.mark.parametrize("file_name", ["kinova.urdf", "z1.urdf", "ur10_robot.urdf",
-                                       "double_pendulum_continuous.urdf", "iiwa.urdf"])
+@pytest.mark.parametrize(
+    "file_name",
+    ["kinova.urdf", "z1.urdf", "ur10_robot.urdf", "double_pendulum_continuous.urdf", "iiwa.urdf"],
+)
 def test_robots_that_diverged_with_the_paper_settings(tmp_path, file_name):
     """Kd = Lambda = 30 at 1 kHz is refused before the run with the sampled-loop message;
     the gains derived from a 5 Hz bandwidth pass the check and run 2 s without diverging."""
@@ -196,8 +221,11 @@ def test_robots_that_diverged_with_the_paper_settings(tmp_path, file_name):
     data = json.loads(paper.read_text())
     del data["bandwidth_hz"]
     paper.write_text(json.dumps(data))
-    with pytest.raises(ScenarioError, match=r": Kd: the sampled loop is unstable .* scale Kd "
-                       r"and Lambda by [0-9.e-]+ .* or dt to "):
+    with pytest.raises(
+        ScenarioError,
+        match=r": Kd: the sampled loop is unstable .* scale Kd "
+        r"and Lambda by [0-9.e-]+ .* or dt to ",
+    ):
         runs(load_scenario(str(paper), model=str(model.folder)), model)
     ok = _scenario(tmp_path, "derived", payload={})
     spec = runs(load_scenario(str(ok), model=str(model.folder)), model)[0]
@@ -224,8 +252,9 @@ def test_references_respect_every_limit_at_every_sample(ur5, panda, rng):
             room = np.array([j.room(j.middle) for j in joints])
             offset = mid + rng.uniform(-0.5, 0.5, len(joints)) * room
             for off in (None, offset):
-                traj = reference_from_limits(joints, rng.choice(["cos", "sin"]), frac,
-                                             rng.uniform(0.5, 3.0), vfrac, off)
+                traj = reference_from_limits(
+                    joints, rng.choice(["cos", "sin"]), frac, rng.uniform(0.5, 3.0), vfrac, off
+                )
                 qd, dqd, _ = traj.sample(t)
                 for i, j in enumerate(joints):
                     if j.lower is not None:
@@ -240,8 +269,12 @@ def test_references_respect_every_limit_at_every_sample(ur5, panda, rng):
 def test_held_joints_stay_and_the_start_matches_the_state(tmp_path, panda):
     fingers = ["panda_finger_joint1", "panda_finger_joint2"]
     for kind, initial in (("cos", "on-trajectory"), ("sin", "matched")):
-        path = _scenario(tmp_path, trajectory={"kind": kind, "fraction": 0.3, "hold": fingers},
-                         initial=initial, bandwidth_hz=2.0)
+        path = _scenario(
+            tmp_path,
+            trajectory={"kind": kind, "fraction": 0.3, "hold": fingers},
+            initial=initial,
+            bandwidth_hz=2.0,
+        )
         sc = load_scenario(str(path), model=str(panda.folder))
         d = design(sc.path, sc.settings, panda)
         qd, dqd, _ = d.traj(0.0)
@@ -273,17 +306,20 @@ def _pinocchio_gravity(urdf_text: str, tmp_path, qs):
 
 def _with_payload(urdf: str, link: str, mass: float, xyz, rpy, inertia) -> str:
     ixx, ixy, ixz, iyy, iyz, izz = inertia
-    extra = (f'<link name="payload"><inertial><origin xyz="0 0 0"/><mass value="{mass!r}"/>'
-             f'<inertia ixx="{ixx}" ixy="{ixy}" ixz="{ixz}" iyy="{iyy}" iyz="{iyz}" '
-             f'izz="{izz}"/></inertial></link><joint name="payload_joint" type="fixed">'
-             f'<parent link="{link}"/><child link="payload"/>'
-             f'<origin xyz="{" ".join(map(repr, xyz))}" rpy="{" ".join(map(repr, rpy))}"/>'
-             "</joint></robot>")
+    extra = (
+        f'<link name="payload"><inertial><origin xyz="0 0 0"/><mass value="{mass!r}"/>'
+        f'<inertia ixx="{ixx}" ixy="{ixy}" ixz="{ixz}" iyy="{iyy}" iyz="{iyz}" '
+        f'izz="{izz}"/></inertial></link><joint name="payload_joint" type="fixed">'
+        f'<parent link="{link}"/><child link="payload"/>'
+        f'<origin xyz="{" ".join(map(repr, xyz))}" rpy="{" ".join(map(repr, rpy))}"/>'
+        "</joint></robot>"
+    )
     return urdf.replace("</robot>", extra)
 
 
-@pytest.mark.parametrize(("robot", "link"), [("ur5", "tool0"), ("ur5", None),
-                                             ("panda", "panda_hand"), ("panda", None)])
+@pytest.mark.parametrize(
+    ("robot", "link"), [("ur5", "tool0"), ("ur5", None), ("panda", "panda_hand"), ("panda", None)]
+)
 def test_payload_at_a_link_against_pinocchio(tmp_path, ur5, panda, rng, robot, link):
     """G of the model carrying the payload == Pinocchio's G of the URDF with a payload link
     fixed at that point (mass from mass_fraction, an inertia of its own)."""
@@ -291,8 +327,9 @@ def test_payload_at_a_link_against_pinocchio(tmp_path, ur5, panda, rng, robot, l
 
     model = ur5 if robot == "ur5" else panda
     urdf = (model.folder / "source.urdf").read_text(encoding="utf-8")
-    robot_kg = sum(i.mass for i in pin.buildModelFromUrdf(str(model.folder / "source.urdf"))
-                   .inertias[1:])
+    robot_kg = sum(
+        i.mass for i in pin.buildModelFromUrdf(str(model.folder / "source.urdf")).inertias[1:]
+    )
     np.testing.assert_allclose(robot_mass(model), robot_kg, rtol=1e-12, atol=0)
     point = rng.uniform(-0.1, 0.1, 3).tolist()
     inertia = [0.01, 0.001, -0.002, 0.02, 0.0005, 0.015]
@@ -334,8 +371,11 @@ def test_rho_bounds_the_parameter_error(tmp_path, ur5, rng):
         m0 = load(derive(plain, out=tmp_path / f"plain-{params}", options=opts).folder)
         m1 = load(derive(edited, out=tmp_path / f"edited-{params}", options=opts).folder)
         true_error = np.linalg.norm(m1.theta - m0.theta)
-        path = _scenario(tmp_path, payload={"mass": mass, "link": "tool0", "point": point,
-                                            "inertia": inertia}, rho0="bound")
+        path = _scenario(
+            tmp_path,
+            payload={"mass": mass, "link": "tool0", "point": point, "inertia": inertia},
+            rho0="bound",
+        )
         sc = load_scenario(str(path), model=str(m0.folder))
         d = design(sc.path, sc.settings, m0)
         theta, rho0, _, _, rec = loaded(sc.path, sc.settings, m0, d)
@@ -359,8 +399,10 @@ def test_derived_eps_min_puts_the_layer_at_its_sampled_limit(tmp_path, ur5):
     for t in trajectory_samples(cfg.traj, cfg.t_end, 32):
         qd, dqd, ddqd = cfg.traj(float(t))
         Y = ur5.regressor(qd, dqd, dqd, ddqd)
-        worst = min(worst, stability_scale(ur5.mass_matrix(qd),
-                                           np.diag(cfg.Kd) + g * (Y @ Y.T), cfg.Lam, cfg.dt))
+        worst = min(
+            worst,
+            stability_scale(ur5.mass_matrix(qd), np.diag(cfg.Kd) + g * (Y @ Y.T), cfg.Lam, cfg.dt),
+        )
     np.testing.assert_allclose(worst, 1.0, rtol=1e-5, atol=0)
 
 
@@ -379,8 +421,20 @@ def test_simulate_a_urdf_with_derived_settings(tmp_path, capsys):
     del data["model"]
     path.write_text(json.dumps(data))
     out = tmp_path / "out"
-    code = main(["simulate", "--model", str(urdf), "--scenario", str(path), "--out", str(out),
-                 "--no-figures", "--jobs", "1"])
+    code = main(
+        [
+            "simulate",
+            "--model",
+            str(urdf),
+            "--scenario",
+            str(path),
+            "--out",
+            str(out),
+            "--no-figures",
+            "--jobs",
+            "1",
+        ]
+    )
     printed = capsys.readouterr().out
     assert code == 0, printed
     assert sorted(p.name for p in urdf.parent.iterdir()) == before
@@ -395,9 +449,11 @@ def test_simulate_a_urdf_with_derived_settings(tmp_path, capsys):
 def test_model_option_errors_are_one_line(tmp_path, capsys):
     path = _scenario(tmp_path)
     out = tmp_path / "out"
-    for model, match in ((str(tmp_path / "none.urdf"), "no URDF file at"),
-                         ("example-robot-data:nope.urdf", "has no such URDF"),
-                         (str(tmp_path), "no generated folder at")):
+    for model, match in (
+        (str(tmp_path / "none.urdf"), "no URDF file at"),
+        ("example-robot-data:nope.urdf", "has no such URDF"),
+        (str(tmp_path), "no generated folder at"),
+    ):
         code = main(["simulate", "--model", model, "--scenario", str(path), "--out", str(out)])
         err = capsys.readouterr().err.strip()
         assert code == 2 and "\n" not in err and match in err, err
@@ -407,12 +463,12 @@ def test_model_option_errors_are_one_line(tmp_path, capsys):
 
 def test_paper_settings_with_another_robot_name_the_vector(tmp_path, capsys, ur5):
     out = tmp_path / "out"
-    code = main(["simulate", "--model", str(ur5.folder), "--scenario", "paper-cos", "--out",
-                 str(out)])
+    code = main(
+        ["simulate", "--model", str(ur5.folder), "--scenario", "paper-cos", "--out", str(out)]
+    )
     err = capsys.readouterr().err
     assert code == 2 and "Kd: has 3 entries but the model has 6 joints" in err
     assert not out.exists()
-
 
 
 def test_locked_joints_leave_the_model(tmp_path, panda, rng):
@@ -450,8 +506,12 @@ def test_layer_room_keeps_the_margin_at_the_guarded_gain(seed):
     M = A @ A.T + 0.05 * np.eye(n)
     Kd = rng.uniform(1.0, 20.0, n)
     kappa = scipy.linalg.eigh(np.diag(Kd), M, eigvals_only=True)
-    loop = SampledLoop(dt, stability_scale(M, np.diag(Kd), np.full(n, lam), dt), 0.0,
-                       (float(kappa[0]), float(kappa[-1])))
+    loop = SampledLoop(
+        dt,
+        stability_scale(M, np.diag(Kd), np.full(n, lam), dt),
+        0.0,
+        (float(kappa[0]), float(kappa[-1])),
+    )
     room = layer_room(loop, np.full(n, lam))
     assert room > 0
     for Y in (rng.standard_normal((n, 12)), np.outer(rng.standard_normal(n), np.ones(3))):

@@ -38,58 +38,144 @@ J1_LIMIT = '<limit lower="-3.14159265" upper="3.14159265" effort="500" velocity=
 TIP = '<link name="tip"/>'
 L1_OPEN = '<link name="link1">'
 L1_INERTIAL = L1_OPEN + "\n    <inertial>"
-L1_BLOCK = ARM3[ARM3.index(L1_OPEN):ARM3.index("</link>", ARM3.index(L1_OPEN)) + 7]
+L1_BLOCK = ARM3[ARM3.index(L1_OPEN) : ARM3.index("</link>", ARM3.index(L1_OPEN)) + 7]
 L1_INERTIA_FULL = L1_INERTIA + ' iyz="0" izz="0.4166666666666667"/>'
 
 # id -> (old text, new text, element named, suggestion or None, what the model gets instead)
 CASES = {
-    "joint_axsi": (J2_AXIS, '<axsi xyz="0 -1 0"/>', "joint 'joint2' <axsi>", "axis",
-                   "the axis defaults to (1, 0, 0)"),
-    "joint_Axis_case": (J2_AXIS, '<Axis xyz="0 -1 0"/>', "joint 'joint2' <Axis>", "axis",
-                        "the axis defaults to (1, 0, 0)"),
-    "joint_orgin": (J3_ORIGIN, '<orgin xyz="1.0 0 0" rpy="0 0 0"/>', "joint 'joint3' <orgin>",
-                    "origin", "the joint origin defaults to the identity"),
-    "joint_dynamcis": (J2_AXIS, J2_AXIS + '<dynamcis damping="0.5"/>',
-                       "joint 'joint2' <dynamcis>", "dynamics",
-                       "damping and friction default to 0"),
-    "joint_mimc": (J3_ORIGIN, J3_ORIGIN + '<mimc joint="joint2"/>', "joint 'joint3' <mimc>",
-                   "mimic", "the joint is not a mimic"),
-    "link_interial": (L1_BLOCK, L1_BLOCK.replace("inertial>", "interial>"),
-                      "link 'link1' <interial>", "inertial", "the link has no mass"),
-    "inertial_orgin": (L1_COM, '<orgin xyz="0.5 0 0" rpy="0 0 0"/>',
-                       "link 'link1' <inertial> <orgin>", "origin",
-                       "the centre of mass defaults to the link origin"),
-    "inertial_inertai": (L1_INERTIA, L1_INERTIA.replace("<inertia ", "<inertai "),
-                         "link 'link1' <inertial> <inertai>", "inertia",
-                         "the rotational inertia defaults to 0"),
-    "visual_origni": (L1_OPEN, L1_OPEN + '<visual><origni xyz="0 0 1"/><geometry>'
-                      '<box size="1 1 1"/></geometry></visual>',
-                      "link 'link1' <visual> <origni>", "origin", None),
-    "geometry_bxo": (L1_OPEN, L1_OPEN + '<collision><geometry><bxo size="1 1 1"/>'
-                     "</geometry></collision>", "link 'link1' <collision> <geometry> <bxo>",
-                     "box", None),
+    "joint_axsi": (
+        J2_AXIS,
+        '<axsi xyz="0 -1 0"/>',
+        "joint 'joint2' <axsi>",
+        "axis",
+        "the axis defaults to (1, 0, 0)",
+    ),
+    "joint_Axis_case": (
+        J2_AXIS,
+        '<Axis xyz="0 -1 0"/>',
+        "joint 'joint2' <Axis>",
+        "axis",
+        "the axis defaults to (1, 0, 0)",
+    ),
+    "joint_orgin": (
+        J3_ORIGIN,
+        '<orgin xyz="1.0 0 0" rpy="0 0 0"/>',
+        "joint 'joint3' <orgin>",
+        "origin",
+        "the joint origin defaults to the identity",
+    ),
+    "joint_dynamcis": (
+        J2_AXIS,
+        J2_AXIS + '<dynamcis damping="0.5"/>',
+        "joint 'joint2' <dynamcis>",
+        "dynamics",
+        "damping and friction default to 0",
+    ),
+    "joint_mimc": (
+        J3_ORIGIN,
+        J3_ORIGIN + '<mimc joint="joint2"/>',
+        "joint 'joint3' <mimc>",
+        "mimic",
+        "the joint is not a mimic",
+    ),
+    "link_interial": (
+        L1_BLOCK,
+        L1_BLOCK.replace("inertial>", "interial>"),
+        "link 'link1' <interial>",
+        "inertial",
+        "the link has no mass",
+    ),
+    "inertial_orgin": (
+        L1_COM,
+        '<orgin xyz="0.5 0 0" rpy="0 0 0"/>',
+        "link 'link1' <inertial> <orgin>",
+        "origin",
+        "the centre of mass defaults to the link origin",
+    ),
+    "inertial_inertai": (
+        L1_INERTIA,
+        L1_INERTIA.replace("<inertia ", "<inertai "),
+        "link 'link1' <inertial> <inertai>",
+        "inertia",
+        "the rotational inertia defaults to 0",
+    ),
+    "visual_origni": (
+        L1_OPEN,
+        L1_OPEN + '<visual><origni xyz="0 0 1"/><geometry><box size="1 1 1"/></geometry></visual>',
+        "link 'link1' <visual> <origni>",
+        "origin",
+        None,
+    ),
+    "geometry_bxo": (
+        L1_OPEN,
+        L1_OPEN + '<collision><geometry><bxo size="1 1 1"/></geometry></collision>',
+        "link 'link1' <collision> <geometry> <bxo>",
+        "box",
+        None,
+    ),
     "robot_lnik": (TIP, TIP + '<lnik name="extra"/>', "<robot> <lnik>", "link", None),
-    "link_misplaced_origin": (TIP, '<link name="tip"><origin xyz="0 0 0"/></link>',
-                              "link 'tip' <origin>", None, None),
-    "link_gazebo_property": (TIP, '<link name="tip"><gravity>1</gravity></link>',
-                             "link 'tip' <gravity>", None, None),
-    "origin_with_child": (J3_ORIGIN, '<origin xyz="1.0 0 0" rpy="0 0 0"><xyz/></origin>',
-                          "joint 'joint3' <origin> <xyz>", None, None),
+    "link_misplaced_origin": (
+        TIP,
+        '<link name="tip"><origin xyz="0 0 0"/></link>',
+        "link 'tip' <origin>",
+        None,
+        None,
+    ),
+    "link_gazebo_property": (
+        TIP,
+        '<link name="tip"><gravity>1</gravity></link>',
+        "link 'tip' <gravity>",
+        None,
+        None,
+    ),
+    "origin_with_child": (
+        J3_ORIGIN,
+        '<origin xyz="1.0 0 0" rpy="0 0 0"><xyz/></origin>',
+        "joint 'joint3' <origin> <xyz>",
+        None,
+        None,
+    ),
 }
-UNCHANGED = {"visual_origni", "geometry_bxo", "robot_lnik", "link_misplaced_origin",
-             "link_gazebo_property", "origin_with_child"}
+UNCHANGED = {
+    "visual_origni",
+    "geometry_bxo",
+    "robot_lnik",
+    "link_misplaced_origin",
+    "link_gazebo_property",
+    "origin_with_child",
+}
 """Cases whose skipped element armdyn does not use: the model is arm3's, exactly."""
 
 # Cases whose misspelled element is required: loading fails, and the error names it.
 FAILING = {
-    "joint_parnet": ('<parent link="turntable"/>', '<parnet link="turntable"/>',
-                     "joint 'joint2' <parnet>", "parent", errors.URDFStructureError),
-    "joint_chlid": ('<child link="link1"/>', '<chlid link="link1"/>',
-                    "joint 'joint2' <chlid>", "child", errors.URDFStructureError),
-    "joint_limt": (J1_LIMIT, J1_LIMIT.replace("<limit", "<limt"), "joint 'joint1' <limt>",
-                   "limit", errors.URDFValueError),
-    "inertial_mas": (L1_MASS, '<mas value="5.0"/>', "link 'link1' <inertial> <mas>", "mass",
-                     errors.URDFValueError),  # mass 0 with a non-zero inertia
+    "joint_parnet": (
+        '<parent link="turntable"/>',
+        '<parnet link="turntable"/>',
+        "joint 'joint2' <parnet>",
+        "parent",
+        errors.URDFStructureError,
+    ),
+    "joint_chlid": (
+        '<child link="link1"/>',
+        '<chlid link="link1"/>',
+        "joint 'joint2' <chlid>",
+        "child",
+        errors.URDFStructureError,
+    ),
+    "joint_limt": (
+        J1_LIMIT,
+        J1_LIMIT.replace("<limit", "<limt"),
+        "joint 'joint1' <limt>",
+        "limit",
+        errors.URDFValueError,
+    ),
+    "inertial_mas": (
+        L1_MASS,
+        '<mas value="5.0"/>',
+        "link 'link1' <inertial> <mas>",
+        "mass",
+        errors.URDFValueError,
+    ),  # mass 0 with a non-zero inertia
 }
 
 
@@ -106,9 +192,10 @@ def _line(path: Path, tag: str, old: str, nth: int = 0) -> int:
     """The 1-based line of the ``nth`` ``<tag`` (0: the first) from where ``_write`` put its
     new text for ``old``."""
     text = path.read_text()
-    starts = [m.start() for m in re.finditer(f"<{tag}[\\s/>]", text)
-              if m.start() >= ARM3.index(old)]
-    return text[:starts[nth]].count("\n") + 1
+    starts = [
+        m.start() for m in re.finditer(f"<{tag}[\\s/>]", text) if m.start() >= ARM3.index(old)
+    ]
+    return text[: starts[nth]].count("\n") + 1
 
 
 def _write(tmp_path: Path, name: str, old: str, new: str) -> Path:
@@ -119,10 +206,17 @@ def _write(tmp_path: Path, name: str, old: str, new: str) -> Path:
 
 
 def _same_model(a, b) -> bool:
-    return (a.joint_names == b.joint_names and np.array_equal(a.theta, b.theta)
-            and all(np.array_equal(x.placement, y.placement) and np.array_equal(x.axis, y.axis)
-                    and x.damping == y.damping and x.mimic == y.mimic
-                    for x, y in zip(a.bodies, b.bodies, strict=True)))
+    return (
+        a.joint_names == b.joint_names
+        and np.array_equal(a.theta, b.theta)
+        and all(
+            np.array_equal(x.placement, y.placement)
+            and np.array_equal(x.axis, y.axis)
+            and x.damping == y.damping
+            and x.mimic == y.mimic
+            for x, y in zip(a.bodies, b.bodies, strict=True)
+        )
+    )
 
 
 @pytest.fixture(scope="module")
@@ -140,9 +234,11 @@ def test_near_miss_of_a_dynamics_element_is_an_error(case, tmp_path):
     err = info.value
     where = f"{element} (line {_line(path, tag, old)})"
     assert err.element == where and err.suggestion == suggestion
-    assert str(err).startswith(f"{path}: {where}: is not a URDF element (did you mean "
-                               f"<{suggestion}>?); rename it <{suggestion}>, or derive with "
-                               "--lenient-urdf to keep it as a warning")
+    assert str(err).startswith(
+        f"{path}: {where}: is not a URDF element (did you mean "
+        f"<{suggestion}>?); rename it <{suggestion}>, or derive with "
+        "--lenient-urdf to keep it as a warning"
+    )
     assert "\n" not in str(err)
 
 
@@ -155,7 +251,8 @@ def test_misspelled_element_warns_once(case, tmp_path, arm3_tree):
     tree = load_tree(path, lenient_urdf=True)
     massless = "link 'link1' has no mass but carries links with mass"  # link1 lost <inertial>
     assert [w for w in tree.warnings if w.startswith(massless)] == (
-        [tree.warnings[1]] if case == "link_interial" else [])
+        [tree.warnings[1]] if case == "link_interial" else []
+    )
     assert len(tree.warnings) == 1 + (case == "link_interial"), tree.warnings
     line = tree.warnings[0]
     tag = element.rsplit("<", 1)[1][:-1]
@@ -184,9 +281,12 @@ def test_strict_urdf_refuses_misspelled_element(case, tmp_path):
     where = f"{element} (line {_line(path, tag, old)})"
     assert err.element == where and err.suggestion == suggestion
     assert str(err).startswith(f"{path}: {where}: ") and "\n" not in str(err)
-    assert err.hint.endswith("--lenient-urdf instead of --strict-urdf to keep it as a warning "
-                             "(the model then takes the default)" if case in NEAR_MISSES
-                             else "without --strict-urdf")
+    assert err.hint.endswith(
+        "--lenient-urdf instead of --strict-urdf to keep it as a warning "
+        "(the model then takes the default)"
+        if case in NEAR_MISSES
+        else "without --strict-urdf"
+    )
     if suggestion is not None:
         assert f"rename it <{suggestion}>" in err.hint
 
@@ -199,8 +299,10 @@ def test_missing_required_element_error_names_the_misspelling(case, tmp_path):
         load_tree(path, lenient_urdf=True)
     assert isinstance(info.value, cls)  # the note keeps the error's class
     tag = element.rsplit("<", 1)[1][:-1]
-    assert (f"(note: {element} (line {_line(path, tag, old)}) is not a URDF element (did you mean "
-            f"<{suggestion}>?))") in str(info.value)
+    assert (
+        f"(note: {element} (line {_line(path, tag, old)}) is not a URDF element (did you mean "
+        f"<{suggestion}>?))"
+    ) in str(info.value)
     for kwargs in ({}, {"strict_urdf": True}):  # by default, the misspelling is the error
         with pytest.raises(errors.UnknownElementError, match=f"did you mean <{suggestion}>"):
             load_tree(path, **kwargs)
@@ -216,12 +318,15 @@ def test_unrelated_error_gets_no_note(tmp_path):
 
 def test_misspelled_joint_under_robot_explains_no_movable_joint(tmp_path):
     path = tmp_path / "jiont.urdf"
-    path.write_text('<robot name="r"><link name="a"/><link name="b"/><jiont name="j" '
-                    'type="continuous"><parent link="a"/><child link="b"/></jiont></robot>')
+    path.write_text(
+        '<robot name="r"><link name="a"/><link name="b"/><jiont name="j" '
+        'type="continuous"><parent link="a"/><child link="b"/></jiont></robot>'
+    )
     with pytest.raises(errors.URDFStructureError) as info:
         load_tree(path)
-    assert str(info.value).endswith("(note: <robot> <jiont> (line 1) is not a URDF element "
-                                    "(did you mean <joint>?))")
+    assert str(info.value).endswith(
+        "(note: <robot> <jiont> (line 1) is not a URDF element (did you mean <joint>?))"
+    )
 
 
 def test_axsi_is_silent_for_pinocchio_too(tmp_path, arm3_tree):
@@ -237,8 +342,9 @@ def test_axsi_is_silent_for_pinocchio_too(tmp_path, arm3_tree):
 
 def test_misspelled_dynamics_drops_the_damping(tmp_path):
     good = load_tree(_write(tmp_path, "good", J2_AXIS, J2_AXIS + '<dynamics damping="0.5"/>'))
-    bad = load_tree(_write(tmp_path, "bad", J2_AXIS, J2_AXIS + '<dynamcis damping="0.5"/>'),
-                    lenient_urdf=True)
+    bad = load_tree(
+        _write(tmp_path, "bad", J2_AXIS, J2_AXIS + '<dynamcis damping="0.5"/>'), lenient_urdf=True
+    )
     assert (good.bodies[1].damping, bad.bodies[1].damping) == (0.5, 0.0)
 
 
@@ -248,16 +354,19 @@ def test_misspelled_inertial_children_change_theta_like_pinocchio(tmp_path, arm3
         path = _write(tmp_path, case, old, new)
         tree = load_tree(path, lenient_urdf=True)
         assert np.abs(tree.theta - arm3_tree.theta).max() > 0.1, case
-        np.testing.assert_allclose(tree.theta, pinocchio_reference(path).theta, rtol=0,
-                                   atol=1e-12)
+        np.testing.assert_allclose(tree.theta, pinocchio_reference(path).theta, rtol=0, atol=1e-12)
 
 
 # ---------------------------------------------------------------- zero mass, inertia 0.1
 
-MASSLESS_LINK1 = ("link 'link1' has no mass but carries links with mass; give it an <inertial> "
-                  "if that is not meant")
-ZERO_MASS = (L1_MASS + "\n      " + L1_INERTIA_FULL,
-             '<mass value="0"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>')
+MASSLESS_LINK1 = (
+    "link 'link1' has no mass but carries links with mass; give it an <inertial> "
+    "if that is not meant"
+)
+ZERO_MASS = (
+    L1_MASS + "\n      " + L1_INERTIA_FULL,
+    '<mass value="0"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>',
+)
 
 
 def test_zero_mass_with_inertia_refused_or_kept(tmp_path):
@@ -268,16 +377,21 @@ def test_zero_mass_with_inertia_refused_or_kept(tmp_path):
     assert "non-zero on a link of mass 0" in str(info.value)
     assert "--inertia-check warn" in str(info.value)
     tree = load_tree(path, inertia="warn")
-    assert tree.warnings == ("link 'link1': the inertia is non-zero on a link of mass 0; "
-                             "kept as given (--inertia-check warn)", MASSLESS_LINK1)
-    np.testing.assert_allclose(tree.theta[10:20], [0, 0, 0, 0, 0.1, 0, 0.1, 0, 0, 0.1],
-                               rtol=0, atol=1e-15)
+    assert tree.warnings == (
+        "link 'link1': the inertia is non-zero on a link of mass 0; "
+        "kept as given (--inertia-check warn)",
+        MASSLESS_LINK1,
+    )
+    np.testing.assert_allclose(
+        tree.theta[10:20], [0, 0, 0, 0, 0.1, 0, 0.1, 0, 0, 0.1], rtol=0, atol=1e-15
+    )
     np.testing.assert_allclose(tree.theta, pinocchio_reference(path).theta, rtol=0, atol=1e-12)
 
 
 def test_zero_mass_with_rounding_noise_inertia_is_accepted(tmp_path):
-    noise = ('<mass value="0"/><inertia ixx="1e-13" ixy="0" ixz="0" iyy="1e-13" iyz="0" '
-             'izz="1e-13"/>')
+    noise = (
+        '<mass value="0"/><inertia ixx="1e-13" ixy="0" ixz="0" iyy="1e-13" iyz="0" izz="1e-13"/>'
+    )
     tree = load_tree(_write(tmp_path, "noise", ZERO_MASS[0], noise))
     assert tree.warnings == (MASSLESS_LINK1,)  # a massless link between two joints
 
@@ -286,21 +400,44 @@ def test_zero_mass_with_rounding_noise_inertia_is_accepted(tmp_path):
 
 # id -> (old, new, element, tag, the file whose model the first-wins rule gives)
 DUPLICATES = {
-    "mass": (L1_MASS, L1_MASS + '<mass value="7.0"/>', "link 'link1' <inertial>", "mass",
-             L1_MASS),
-    "mass_reversed": (L1_MASS, '<mass value="7.0"/>' + L1_MASS, "link 'link1' <inertial>",
-                      "mass", '<mass value="7.0"/>'),
-    "inertia": (L1_INERTIA_FULL,
-                L1_INERTIA_FULL + '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>',
-                "link 'link1' <inertial>", "inertia", L1_INERTIA_FULL),
-    "inertial_origin": (L1_COM, L1_COM + '<origin xyz="0.2 0 0"/>', "link 'link1' <inertial>",
-                        "origin", L1_COM),
-    "inertial": (L1_INERTIAL, L1_OPEN + '<inertial><mass value="9"/><inertia ixx="1" ixy="0" '
-                 'ixz="0" iyy="1" iyz="0" izz="1"/></inertial>\n    <inertial>', "link 'link1'",
-                 "inertial", None),
+    "mass": (L1_MASS, L1_MASS + '<mass value="7.0"/>', "link 'link1' <inertial>", "mass", L1_MASS),
+    "mass_reversed": (
+        L1_MASS,
+        '<mass value="7.0"/>' + L1_MASS,
+        "link 'link1' <inertial>",
+        "mass",
+        '<mass value="7.0"/>',
+    ),
+    "inertia": (
+        L1_INERTIA_FULL,
+        L1_INERTIA_FULL + '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>',
+        "link 'link1' <inertial>",
+        "inertia",
+        L1_INERTIA_FULL,
+    ),
+    "inertial_origin": (
+        L1_COM,
+        L1_COM + '<origin xyz="0.2 0 0"/>',
+        "link 'link1' <inertial>",
+        "origin",
+        L1_COM,
+    ),
+    "inertial": (
+        L1_INERTIAL,
+        L1_OPEN + '<inertial><mass value="9"/><inertia ixx="1" ixy="0" '
+        'ixz="0" iyy="1" iyz="0" izz="1"/></inertial>\n    <inertial>',
+        "link 'link1'",
+        "inertial",
+        None,
+    ),
     "joint_axis": (J2_AXIS, J2_AXIS + '<axis xyz="0 0 1"/>', "joint 'joint2'", "axis", J2_AXIS),
-    "joint_origin": (J3_ORIGIN, J3_ORIGIN + '<origin xyz="2 0 0"/>', "joint 'joint3'", "origin",
-                     J3_ORIGIN),
+    "joint_origin": (
+        J3_ORIGIN,
+        J3_ORIGIN + '<origin xyz="2 0 0"/>',
+        "joint 'joint3'",
+        "origin",
+        J3_ORIGIN,
+    ),
 }
 
 
@@ -310,8 +447,9 @@ def test_repeated_element_warns_and_the_first_is_used(case, tmp_path):
     path = _write(tmp_path, case, old, new)
     tree = load_tree(path)
     line = _line(path, tag, old, nth=1)
-    assert tree.warnings == (f"{element} (line {line}): has 2 <{tag}> elements; armdyn uses "
-                             "the first, as urdfdom does",)
+    assert tree.warnings == (
+        f"{element} (line {line}): has 2 <{tag}> elements; armdyn uses the first, as urdfdom does",
+    )
     if first_only is not None:  # the same file with the first of the two only
         single = load_tree(_write(tmp_path, case + "_single", old, first_only))
         assert _same_model(tree, single)
@@ -319,7 +457,10 @@ def test_repeated_element_warns_and_the_first_is_used(case, tmp_path):
     with pytest.raises(errors.DuplicateElementError) as info:
         load_tree(path, strict_urdf=True)
     assert (info.value.element, info.value.tag, info.value.count) == (
-        f"{element} (line {line})", tag, 2)
+        f"{element} (line {line})",
+        tag,
+        2,
+    )
 
 
 def test_first_mass_wins_by_value(tmp_path):
@@ -339,7 +480,7 @@ def test_robots_load_without_element_warnings(robot_urdf):
         assert tree.warnings == ()
 
 
-LEGITIMATE_EXTRAS = '''
+LEGITIMATE_EXTRAS = """
   <material name="grey"><color rgba="0.5 0.5 0.5 1"/><texture filename="t.png"/></material>
   <gazebo reference="tip"><mu1>0.2</mu1><anything><deep/></anything></gazebo>
   <transmission name="t1"><type>transmission_interface/SimpleTransmission</type>
@@ -355,13 +496,14 @@ LEGITIMATE_EXTRAS = '''
     <contact><lateral_friction value="1"/></contact></link>
   <joint name="deco_joint" type="fixed"><parent link="tip"/><child link="deco"/>
     <calibration rising="0"/><safety_controller k_velocity="1"/></joint>
-'''
+"""
 
 
 def test_specification_and_extension_elements_do_not_warn(tmp_path, arm3_tree):
     path = _write(tmp_path, "extras", TIP, TIP + LEGITIMATE_EXTRAS)
-    path.write_text(path.read_text().replace(
-        J2_AXIS, J2_AXIS + '<dynamics damping="0" friction="0"/>', 1))
+    path.write_text(
+        path.read_text().replace(J2_AXIS, J2_AXIS + '<dynamics damping="0" friction="0"/>', 1)
+    )
     tree = load_tree(path, strict_urdf=True)
     assert tree.warnings == ()
     assert _same_model(tree, arm3_tree)
@@ -374,8 +516,11 @@ EXAMPLE_ROBOT_FINDINGS = {"so101.urdf": 1, "tiago_dual.urdf": 4, "tiago_pro.urdf
 
 def test_example_robot_data_has_no_false_findings():
     dist = importlib.metadata.distribution("example-robot-data")
-    files = [Path(dist.locate_file(f)) for f in dist.files or []
-             if f.name.endswith(".urdf") and "robots" in f.parts]
+    files = [
+        Path(dist.locate_file(f))
+        for f in dist.files or []
+        if f.name.endswith(".urdf") and "robots" in f.parts
+    ]
     if not files:
         pytest.skip("example-robot-data has no URDFs")
     counts, read = {}, 0
@@ -388,8 +533,10 @@ def test_example_robot_data_has_no_false_findings():
         found = element_findings(root)
         if found:
             counts[path.name] = len(found)
-            assert all(f.problem in ("is not allowed in <link>",
-                                     "is a Gazebo property outside <gazebo>") for f in found)
+            assert all(
+                f.problem in ("is not allowed in <link>", "is a Gazebo property outside <gazebo>")
+                for f in found
+            )
     assert read >= 60
     assert counts == EXAMPLE_ROBOT_FINDINGS
 
@@ -434,13 +581,16 @@ def test_cli_refuses_a_near_miss_and_warns_with_lenient(tmp_path, capsys):
     assert capsys.readouterr().err.splitlines() == [
         f"armdyn derive: error: {path}: joint 'joint2' <axsi> (line {line}): is not a URDF "
         "element (did you mean <axis>?); rename it <axis>, or derive with --lenient-urdf to "
-        "keep it as a warning (the model then takes the default)"]
+        "keep it as a warning (the model then takes the default)"
+    ]
     assert not out.exists()
     assert cli_main(["derive", str(path), "--out", str(out), "--lenient-urdf"]) == 0
     err = capsys.readouterr().err.splitlines()
-    assert err == [f"warning: {path.name}: joint 'joint2' <axsi> (line {line}): is not a URDF "
-                   "element (did you mean <axis>?); it is ignored, so the axis defaults to "
-                   "(1, 0, 0)"]
+    assert err == [
+        f"warning: {path.name}: joint 'joint2' <axsi> (line {line}): is not a URDF "
+        "element (did you mean <axis>?); it is ignored, so the axis defaults to "
+        "(1, 0, 0)"
+    ]
     folder = out / "arm3"
     assert cli_main(["verify", str(folder), "--states", "1"]) == 0  # not stale, no refusal
     assert capsys.readouterr().err.splitlines() == err
@@ -452,13 +602,26 @@ def test_cli_refuses_a_near_miss_and_warns_with_lenient(tmp_path, capsys):
 
 def test_cli_process_strict_urdf(tmp_path):
     path = _write(tmp_path, "inertai", *CASES["inertial_inertai"][:2])
-    proc = subprocess.run([sys.executable, "-m", "armdyn.cli", "derive", str(path), "--out",
-                           str(tmp_path / "out"), "--strict-urdf"], capture_output=True,
-                          text=True, timeout=60)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "armdyn.cli",
+            "derive",
+            str(path),
+            "--out",
+            str(tmp_path / "out"),
+            "--strict-urdf",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr.splitlines() == [
         f"armdyn derive: error: {path}: link 'link1' <inertial> <inertai> (line "
         f"{_line(path, 'inertai', L1_INERTIA)}): is not a URDF element (did you mean "
         "<inertia>?); rename it <inertia>, or derive with --lenient-urdf instead of "
-        "--strict-urdf to keep it as a warning (the model then takes the default)"]
+        "--strict-urdf to keep it as a warning (the model then takes the default)"
+    ]
     assert not (tmp_path / "out").exists()

@@ -17,19 +17,39 @@ from helpers import ARM3_GENERATED, ARM3_URDF
 
 STABLE_IDS = (  # the ids callers and docs/derive.md rely on: renaming one breaks them
     # (in report order: the compiled.* rows in the entry-point registry's order)
-    "parsers.joints", "parsers.theta", "parsers.placements", "files", "stale", "m_symmetric",
-    "m_positive_definite", "m_vs_crba", "skew", "christoffel", "yt_vs_pinocchio", "yt_vs_rnea",
-    "mimic.rnea", "mimic.crba", "compiled.regressor", "compiled.mass_matrix",
-    "compiled.coriolis", "compiled.gravity", "compiled.torque", "compiled.regressor_transpose",
-    "compiled.forward_dynamics", "fd_vs_aba", "dtau_vs_pinocchio",
-    "rnea_derivatives_vs_pinocchio", "dddq_vs_pinocchio",
+    "parsers.joints",
+    "parsers.theta",
+    "parsers.placements",
+    "files",
+    "stale",
+    "m_symmetric",
+    "m_positive_definite",
+    "m_vs_crba",
+    "skew",
+    "christoffel",
+    "yt_vs_pinocchio",
+    "yt_vs_rnea",
+    "mimic.rnea",
+    "mimic.crba",
+    "compiled.regressor",
+    "compiled.mass_matrix",
+    "compiled.coriolis",
+    "compiled.gravity",
+    "compiled.torque",
+    "compiled.regressor_transpose",
+    "compiled.forward_dynamics",
+    "fd_vs_aba",
+    "dtau_vs_pinocchio",
+    "rnea_derivatives_vs_pinocchio",
+    "dddq_vs_pinocchio",
 )
 
 
 def test_verify_passes_on_every_robot(derived):
     report = run_checks(derived, n_states=10)
     assert tuple(c.id for c in report.checks) == tuple(  # the mimic rows: --mimic couple only
-        i for i in STABLE_IDS if not i.startswith("mimic."))
+        i for i in STABLE_IDS if not i.startswith("mimic.")
+    )
     assert report.passed, format_report(report)
     for key in ("yt_vs_pinocchio", "yt_vs_rnea"):
         assert report.check(key).error <= 1e-9
@@ -59,12 +79,23 @@ def test_verify_accepts_a_urdf():
 
 
 def test_json_rows_carry_ids_and_labels():
-    proc = subprocess.run([sys.executable, "-m", "armdyn.cli", "verify", str(ARM3_GENERATED),
-                           "--json", "--states", "2"], capture_output=True, text=True)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "armdyn.cli",
+            "verify",
+            str(ARM3_GENERATED),
+            "--json",
+            "--states",
+            "2",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)
-    assert [r["id"] for r in doc["checks"]] == [i for i in STABLE_IDS
-                                                if not i.startswith("mimic.")]
+    assert [r["id"] for r in doc["checks"]] == [i for i in STABLE_IDS if not i.startswith("mimic.")]
     assert all(r["check"] == CHECKS[r["id"]] and r["pass"] is True for r in doc["checks"])
     assert doc["passed"] is True and doc["name"] == "arm3"
 
@@ -82,10 +113,12 @@ def _massless_finger(tmp_path):
     text = ARM3_URDF.read_text()
     last = text.rfind("</joint>") + len("</joint>")
     child = re.findall(r'<child link="([^"]+)"', text)[-1]
-    finger = (f'<link name="finger"/><joint name="finger_joint" type="revolute">'
-              f'<parent link="{child}"/><child link="finger"/><origin xyz="0 0 0.05"/>'
-              '<axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'
-              "</joint>")
+    finger = (
+        f'<link name="finger"/><joint name="finger_joint" type="revolute">'
+        f'<parent link="{child}"/><child link="finger"/><origin xyz="0 0 0.05"/>'
+        '<axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'
+        "</joint>"
+    )
     path = tmp_path / "arm3_finger.urdf"
     path.write_text(text[:last] + finger + text[last:])
     return path
@@ -98,8 +131,11 @@ def test_massless_joint_makes_the_inverse_checks_not_applicable(tmp_path):
     report = run_checks(_massless_finger(tmp_path), n_states=4)
     skipped = {c.id for c in report.checks if c.skipped}
     assert skipped == {"compiled.forward_dynamics", "fd_vs_aba", "dddq_vs_pinocchio"}
-    assert all("'finger_joint'" in c.skipped and "singular" in c.skipped
-               for c in report.checks if c.skipped)
+    assert all(
+        "'finger_joint'" in c.skipped and "singular" in c.skipped
+        for c in report.checks
+        if c.skipped
+    )
     assert report.passed, format_report(report)
     ran = [c for c in report.checks if not c.skipped]
     assert len(ran) == len(STABLE_IDS) - 2 - 2 - 3  # a URDF: no "files", "stale"; no mimic
@@ -116,17 +152,22 @@ def test_a_robot_without_any_inertial_verifies_its_regressor(tmp_path):
     """A kinematics-only URDF (no <inertial> at all: what identification may start from):
     M = 0, checked as such; the rows of q̈ do not apply; no crash."""
     path = tmp_path / "bare.urdf"
-    path.write_text('<robot name="bare"><link name="l0"/><link name="l1"/><link name="l2"/>'
-                    '<joint name="j1" type="revolute"><parent link="l0"/><child link="l1"/>'
-                    '<origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>'
-                    '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
-                    '<joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>'
-                    '<origin xyz="0.2 0 0"/><axis xyz="0 1 0"/>'
-                    '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>')
+    path.write_text(
+        '<robot name="bare"><link name="l0"/><link name="l1"/><link name="l2"/>'
+        '<joint name="j1" type="revolute"><parent link="l0"/><child link="l1"/>'
+        '<origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>'
+        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+        '<joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>'
+        '<origin xyz="0.2 0 0"/><axis xyz="0 1 0"/>'
+        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>'
+    )
     report = run_checks(path, n_states=2)
     assert report.passed, format_report(report)
     assert {c.id for c in report.checks if c.skipped} == {
-        "compiled.forward_dynamics", "fd_vs_aba", "dddq_vs_pinocchio"}
+        "compiled.forward_dynamics",
+        "fd_vs_aba",
+        "dddq_vs_pinocchio",
+    }
     assert report.check("m_positive_definite").error == 0.0  # M is exactly zero
     assert "2 joint(s) ('j1', 'j2')" in report.check("fd_vs_aba").skipped
 
@@ -143,8 +184,9 @@ def test_a_massless_joint_does_not_hide_a_singular_mass_matrix(tmp_path):
     np.testing.assert_allclose(_pd_margin(M, light), 1.0, rtol=0, atol=1e-15)
     M[2, 0] = M[0, 2] = 1e-3  # the finger's row is not zero: the margin drops by 2e-3
     np.testing.assert_allclose(_pd_margin(M, light), 1.0 - 2e-3, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(_pd_margin(np.diag([2.0, -1.0, 0.0]), light), -1.0, rtol=0,
-                               atol=1e-15)
+    np.testing.assert_allclose(
+        _pd_margin(np.diag([2.0, -1.0, 0.0]), light), -1.0, rtol=0, atol=1e-15
+    )
 
 
 def test_bad_manifest_is_one_clear_error(tmp_path, capsys):
@@ -179,13 +221,16 @@ def test_verify_fails_on_tampered_code(tmp_path):
     i = c.index("int arm3_regressor(")
     j = c.index(" = 9.81", i) if " = 9.81" in c[i:] else None
     assert j is not None, "expected gravity folded into the regressor"
-    (folder / "arm3.c").write_text(c[:j] + " = 9.80" + c[j + len(" = 9.81"):])
+    (folder / "arm3.c").write_text(c[:j] + " = 9.80" + c[j + len(" = 9.81") :])
     report = run_checks(folder, n_states=5)
     failed = {c.id for c in report.checks if not c.passed}
     assert {"compiled.regressor", "stale", "yt_vs_pinocchio"} <= failed
     assert not report.passed and not report.check("stale").passed
-    proc = subprocess.run([sys.executable, "-m", "armdyn.cli", "verify", str(folder), "--json"],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, "-m", "armdyn.cli", "verify", str(folder), "--json"],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 1
     assert json.loads(proc.stdout)["passed"] is False
 
@@ -194,9 +239,12 @@ def test_inertia_check_warn_round_trips_through_the_folder(tmp_path):
     from armdyn.derive.pipeline import DeriveOptions, derive
 
     path = tmp_path / "odd.urdf"
-    path.write_text(ARM3_URDF.read_text().replace(
-        '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.02"/>',
-        '<inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.02"/>'))
+    path.write_text(
+        ARM3_URDF.read_text().replace(
+            '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.02"/>',
+            '<inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.02"/>',
+        )
+    )
     folder = derive(path, out=tmp_path / "gen", options=DeriveOptions(inertia="warn")).folder
     assert "--inertia-check warn" in (folder / "arm3.c").read_text()[:300]
     report = run_checks(folder, n_states=3)
@@ -222,27 +270,63 @@ def test_verify_shows_what_reading_the_urdf_warned_about(tmp_path, capsys):
 _ARM3 = ARM3_URDF.read_text()
 WARNING_URDFS = {
     # id -> (old text, new text, derive flags, a phrase of the warning)
-    "vendor-element": ('<axis xyz="0 -1 0"/>', '<axis xyz="0 -1 0"/><joint_properties '
-                       'damping="0.1" friction="0"/>', [], "<joint_properties>"),
-    "misplaced-element": ('<link name="tip"/>', '<link name="tip"><calibration rising="0"/>'
-                          '</link>', [], "is not allowed in <link>"),
-    "gazebo-property": ('<link name="tip"/>', '<link name="tip"><mu1>0.2</mu1></link>', [],
-                        "Gazebo property"),
-    "repeated-element": ('<mass value="5.0"/>', '<mass value="5.0"/><mass value="6.0"/>', [],
-                         "has 2 <mass> elements"),
-    "near-miss-lenient": ('<axis xyz="0 -1 0"/>', '<axsi xyz="0 -1 0"/>', ["--lenient-urdf"],
-                          "did you mean <axis>"),
+    "vendor-element": (
+        '<axis xyz="0 -1 0"/>',
+        '<axis xyz="0 -1 0"/><joint_properties damping="0.1" friction="0"/>',
+        [],
+        "<joint_properties>",
+    ),
+    "misplaced-element": (
+        '<link name="tip"/>',
+        '<link name="tip"><calibration rising="0"/></link>',
+        [],
+        "is not allowed in <link>",
+    ),
+    "gazebo-property": (
+        '<link name="tip"/>',
+        '<link name="tip"><mu1>0.2</mu1></link>',
+        [],
+        "Gazebo property",
+    ),
+    "repeated-element": (
+        '<mass value="5.0"/>',
+        '<mass value="5.0"/><mass value="6.0"/>',
+        [],
+        "has 2 <mass> elements",
+    ),
+    "near-miss-lenient": (
+        '<axis xyz="0 -1 0"/>',
+        '<axsi xyz="0 -1 0"/>',
+        ["--lenient-urdf"],
+        "did you mean <axis>",
+    ),
     "unnamed-robot": ('<robot name="arm3">', "<robot>", [], "has no name"),
-    "impossible-inertia-kept": ('iyy="1.25" iyz="0" izz="1.25"', 'iyy="0.1" iyz="0" izz="1.25"',
-                                ["--inertia-check", "warn"], "triangle inequality"),
-    "massless-link": ('<mass value="5.0"/>\n      <inertia ixx="0" ixy="0" ixz="0" '
-                      'iyy="0.4166666666666667" iyz="0" izz="0.4166666666666667"/>',
-                      '<mass value="0"/>', [], "has no mass but carries"),
-    "massless-subtree": ('<mass value="15.0"/>\n      <inertia ixx="0" ixy="0" ixz="0" '
-                         'iyy="1.25" iyz="0" izz="1.25"/>', '<mass value="0"/>', [],
-                         "moves only massless links"),
-    "mimic-kept-independent": ('<child link="link2"/>', '<child link="link2"/><mimic '
-                               'joint="joint2"/>', [], "mimics 'joint2'"),
+    "impossible-inertia-kept": (
+        'iyy="1.25" iyz="0" izz="1.25"',
+        'iyy="0.1" iyz="0" izz="1.25"',
+        ["--inertia-check", "warn"],
+        "triangle inequality",
+    ),
+    "massless-link": (
+        '<mass value="5.0"/>\n      <inertia ixx="0" ixy="0" ixz="0" '
+        'iyy="0.4166666666666667" iyz="0" izz="0.4166666666666667"/>',
+        '<mass value="0"/>',
+        [],
+        "has no mass but carries",
+    ),
+    "massless-subtree": (
+        '<mass value="15.0"/>\n      <inertia ixx="0" ixy="0" ixz="0" '
+        'iyy="1.25" iyz="0" izz="1.25"/>',
+        '<mass value="0"/>',
+        [],
+        "moves only massless links",
+    ),
+    "mimic-kept-independent": (
+        '<child link="link2"/>',
+        '<child link="link2"/><mimic joint="joint2"/>',
+        [],
+        "mimics 'joint2'",
+    ),
 }
 
 
@@ -257,14 +341,15 @@ def test_a_folder_is_not_stale_right_after_a_derive_that_warned(case, tmp_path, 
     (tmp_path / "robots").mkdir()
     urdf = tmp_path / "robots" / "my_robot.urdf"
     urdf.write_text(_ARM3.replace(old, new, 1))
-    assert main(["derive", str(urdf), "--out", str(tmp_path / "gen"), "--name", "mine",
-                 *flags]) == 0
+    assert (
+        main(["derive", str(urdf), "--out", str(tmp_path / "gen"), "--name", "mine", *flags]) == 0
+    )
     warned = [w for w in capsys.readouterr().err.splitlines() if phrase in w]
     assert warned and all(w.startswith("warning: my_robot.urdf: ") for w in warned), warned
     report = run_checks(tmp_path / "gen" / "mine", n_states=2)
     assert report.check("stale").passed and report.check("files").passed
     assert report.passed, format_report(report)
-    assert [w for w in report.warnings if phrase in w] == [w[len("warning: "):] for w in warned]
+    assert [w for w in report.warnings if phrase in w] == [w[len("warning: ") :] for w in warned]
 
 
 @pytest.mark.parametrize("drift", [False, True], ids=["same-toolchain", "other-casadi"])

@@ -33,8 +33,16 @@ pytestmark = pytest.mark.slow
 
 DIST_INFO = f"armdyn-{armdyn.__version__}.dist-info"
 
-BUILD_INPUTS = ("pyproject.toml", "README.md", "armdyn", "derive", "identify", "sim", "urdf",
-                "generated")
+BUILD_INPUTS = (
+    "pyproject.toml",
+    "README.md",
+    "armdyn",
+    "derive",
+    "identify",
+    "sim",
+    "urdf",
+    "generated",
+)
 """What the build reads: pyproject's ``readme`` and the folders of its ``package-dir``."""
 
 PACKAGED_FILES = (
@@ -60,17 +68,31 @@ class WheelEnv:
         self.root = root
         self.wheel = next((root / "dist").glob("armdyn-*.whl"))
         self.bin = root / "venv" / "bin"
-        self.env = {k: v for k, v in os.environ.items()
-                    if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV", "PYTHONSTARTUP")}
-        self.env.update(ARMDYN_CACHE=str(root / "cache"), MPLCONFIGDIR=str(root / "mpl"),
-                        PATH=f"{self.bin}{os.pathsep}{os.environ.get('PATH', '')}")
-        self.site = Path(self.run("python", "-c", "import sysconfig; "
-                                  "print(sysconfig.get_path('purelib'))",
-                                  cwd=root).stdout.strip())
+        self.env = {
+            k: v
+            for k, v in os.environ.items()
+            if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV", "PYTHONSTARTUP")
+        }
+        self.env.update(
+            ARMDYN_CACHE=str(root / "cache"),
+            MPLCONFIGDIR=str(root / "mpl"),
+            PATH=f"{self.bin}{os.pathsep}{os.environ.get('PATH', '')}",
+        )
+        self.site = Path(
+            self.run(
+                "python", "-c", "import sysconfig; print(sysconfig.get_path('purelib'))", cwd=root
+            ).stdout.strip()
+        )
 
     def run(self, exe: str, *args: str, cwd: Path, check: bool = True):
-        proc = subprocess.run([str(self.bin / exe), *args], cwd=cwd, env=self.env, text=True,
-                              capture_output=True, timeout=300)
+        proc = subprocess.run(
+            [str(self.bin / exe), *args],
+            cwd=cwd,
+            env=self.env,
+            text=True,
+            capture_output=True,
+            timeout=300,
+        )
         if check:
             assert proc.returncode == 0, f"{exe} {' '.join(args)}:\n{proc.stdout}\n{proc.stderr}"
         return proc
@@ -103,23 +125,48 @@ def wheel_env(tmp_path_factory) -> WheelEnv:
     root = tmp_path_factory.mktemp("wheel")
     _copy_inputs(root / "src")
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    build = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-v", "-w",
-                            str(root / "dist"), str(root / "src")], capture_output=True,
-                           text=True, env=env, timeout=300)
+    build = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "-v",
+            "-w",
+            str(root / "dist"),
+            str(root / "src"),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
     log = build.stdout + build.stderr  # -v: the backend's output, setuptools' warnings too
     assert build.returncode == 0, log
     assert "Warning" not in log, log  # e.g. a data folder not declared as a package
     subprocess.run([sys.executable, "-m", "venv", str(root / "venv")], check=True, timeout=300)
     wheel_env = WheelEnv(root)
     _link_dependencies(wheel_env.site)
-    wheel_env.run("python", "-m", "pip", "install", "-q", "--no-deps", "--no-index",
-                  str(wheel_env.wheel), cwd=root)
+    wheel_env.run(
+        "python",
+        "-m",
+        "pip",
+        "install",
+        "-q",
+        "--no-deps",
+        "--no-index",
+        str(wheel_env.wheel),
+        cwd=root,
+    )
     return wheel_env
 
 
 def _snapshot(folder: Path) -> dict[str, tuple[int, int]]:
-    return {str(p.relative_to(folder)): (p.stat().st_size, p.stat().st_mtime_ns)
-            for p in sorted(folder.rglob("*"))}
+    return {
+        str(p.relative_to(folder)): (p.stat().st_size, p.stat().st_mtime_ns)
+        for p in sorted(folder.rglob("*"))
+    }
 
 
 def test_wheel_holds_one_import_package_and_the_data(wheel_env):
@@ -146,8 +193,12 @@ def test_version_from_the_script_and_python_m(wheel_env, tmp_path):
     script = wheel_env.run("armdyn", "--version", cwd=tmp_path).stdout
     module = wheel_env.run("python", "-m", "armdyn", "--version", cwd=tmp_path).stdout
     assert script == module == f"armdyn {armdyn.__version__}\n"
-    meta = wheel_env.run("python", "-c", "import importlib.metadata as m; "
-                         "print(m.distribution('armdyn').version)", cwd=tmp_path).stdout
+    meta = wheel_env.run(
+        "python",
+        "-c",
+        "import importlib.metadata as m; print(m.distribution('armdyn').version)",
+        cwd=tmp_path,
+    ).stdout
     assert meta == f"{armdyn.__version__}\n"
 
 
@@ -170,8 +221,11 @@ def test_simulate_the_paper_scenarios(wheel_env, tmp_path):
     wheel_env.run("armdyn", "simulate", "--scenario", "paper", "--out", "o", cwd=tmp_path)
     runs = json.loads((tmp_path / "o" / "metrics.json").read_text())["runs"]
     assert [(r["scenario"], r["controller"]) for r in runs] == [
-        ("paper-cos", "fixed"), ("paper-cos", "fuzzy"), ("paper-sin", "fixed"),
-        ("paper-sin", "fuzzy")]
+        ("paper-cos", "fixed"),
+        ("paper-cos", "fuzzy"),
+        ("paper-sin", "fixed"),
+        ("paper-sin", "fuzzy"),
+    ]
     assert len(list((tmp_path / "o").glob("fig-*.png"))) == 6
 
 
@@ -192,28 +246,52 @@ def test_study_writes_report_and_figures(wheel_env, tmp_path):
 def test_user_scenario_names_a_model_relative_to_itself(wheel_env, tmp_path):
     urdf = (wheel_env.site / "armdyn" / "_data" / "urdf" / "arm3.urdf").read_text()
     assert urdf.count('<mass value="15.0"/>') == 1
-    (tmp_path / "heavy.urdf").write_text(urdf.replace('<mass value="15.0"/>',
-                                                      '<mass value="20.0"/>'))
+    (tmp_path / "heavy.urdf").write_text(
+        urdf.replace('<mass value="15.0"/>', '<mass value="20.0"/>')
+    )
     sub = tmp_path / "sub"
-    wheel_env.run("armdyn", "derive", "heavy.urdf", "--out", "sub/gen", "--name", "heavy",
-                  cwd=tmp_path)
+    wheel_env.run(
+        "armdyn", "derive", "heavy.urdf", "--out", "sub/gen", "--name", "heavy", cwd=tmp_path
+    )
     for name, model in (("heavy", "gen/heavy"), ("packaged", "arm3")):
         (sub / f"{name}.json").write_text(json.dumps({"extends": "paper-sin", "model": model}))
-        wheel_env.run("armdyn", "simulate", "--scenario", f"sub/{name}.json", "--out", name,
-                      "--no-figures", cwd=tmp_path)
-    heavy, packaged = ({(r["controller"]): r for r in json.loads(
-        (tmp_path / name / "metrics.json").read_text())["runs"]} for name in ("heavy", "packaged"))
+        wheel_env.run(
+            "armdyn",
+            "simulate",
+            "--scenario",
+            f"sub/{name}.json",
+            "--out",
+            name,
+            "--no-figures",
+            cwd=tmp_path,
+        )
+    heavy, packaged = (
+        {
+            (r["controller"]): r
+            for r in json.loads((tmp_path / name / "metrics.json").read_text())["runs"]
+        }
+        for name in ("heavy", "packaged")
+    )
     for law in ("fixed", "fuzzy"):  # a heavier third link: the tracking errors change
         h, p = np.array(heavy[law]["rms_tail"]), np.array(packaged[law]["rms_tail"])
         assert np.abs(h - p).max() > 1e-3 * np.abs(p).max()
 
-    wheel_env.run("armdyn", "simulate", "--scenario", "paper-sin", "--out", "paper",
-                  "--no-figures", cwd=tmp_path)
-    ref = {r["controller"]: r for r in json.loads(
-        (tmp_path / "paper" / "metrics.json").read_text())["runs"]}
+    wheel_env.run(
+        "armdyn",
+        "simulate",
+        "--scenario",
+        "paper-sin",
+        "--out",
+        "paper",
+        "--no-figures",
+        cwd=tmp_path,
+    )
+    ref = {
+        r["controller"]: r
+        for r in json.loads((tmp_path / "paper" / "metrics.json").read_text())["runs"]
+    }
     for law in ("fixed", "fuzzy"):  # model "arm3" in a user's file is the packaged arm
-        np.testing.assert_allclose(packaged[law]["rms_tail"], ref[law]["rms_tail"], rtol=0,
-                                   atol=0)
+        np.testing.assert_allclose(packaged[law]["rms_tail"], ref[law]["rms_tail"], rtol=0, atol=0)
 
 
 @pytest.mark.parametrize("model", ["arm9", "gen/missing"])
@@ -221,8 +299,9 @@ def test_user_scenario_with_a_bad_model_names_the_users_file(wheel_env, tmp_path
     sub = tmp_path / "sub"
     sub.mkdir()
     (sub / "bad.json").write_text(json.dumps({"extends": "paper-sin", "model": model}))
-    proc = wheel_env.run("armdyn", "simulate", "--scenario", "sub/bad.json", "--out", "o",
-                         cwd=tmp_path, check=False)
+    proc = wheel_env.run(
+        "armdyn", "simulate", "--scenario", "sub/bad.json", "--out", "o", cwd=tmp_path, check=False
+    )
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     line = proc.stderr.strip()
     assert "\n" not in line
@@ -233,10 +312,12 @@ def test_user_scenario_with_a_bad_model_names_the_users_file(wheel_env, tmp_path
 
 
 def test_wheel_calls_through_the_extension(wheel_env, tmp_path):
-    code = ("import numpy as np\n"
-            "from armdyn.derive import fastcall, load\n"
-            "from armdyn.packaged import packaged_generated\n"
-            "m = load(packaged_generated())\n"
-            "print(fastcall.binding(), m.gravity(np.zeros(3)).shape)\n")
+    code = (
+        "import numpy as np\n"
+        "from armdyn.derive import fastcall, load\n"
+        "from armdyn.packaged import packaged_generated\n"
+        "m = load(packaged_generated())\n"
+        "print(fastcall.binding(), m.gravity(np.zeros(3)).shape)\n"
+    )
     proc = wheel_env.run("python", "-c", code, cwd=tmp_path)
     assert proc.stdout.split() == ["extension", "(3,)"], proc.stdout
