@@ -26,8 +26,8 @@ runs; instructions per call by callgrind ((count(N2) − count(N1)) / (N2 − N1
 ``-O3 -DNDEBUG``: the shipped entry points from the loader's library (``compile_library`` with
 ``-O3`` appended), the candidates from a library of their own, both through armdyn's compile
 cache and called through their pointers. Each is compared with the Pinocchio function the
-entry-point registry names (its row's ``pinocchio``), or, for the rows that name none yet and
-for the candidates, with :data:`PEERS`. Also printed: derive (with derivatives) + compile +
+entry-point registry names (its row's ``pinocchio``), or, for the candidates, with
+:data:`PEERS`. Also printed: derive (with derivatives) + compile +
 load time in this process, empty cache.
 """
 
@@ -83,18 +83,13 @@ SHIPPED = (
 )
 CANDIDATES = ("fd_ltl", "fd_aba", "fdd_ad", "tdd_ad", "tdd_structured")
 PEERS = {
-    "forward_dynamics": "pinocchio_aba",
-    "torque_derivatives": "pinocchio_rnea_derivatives",
-    "rnea_derivatives": "pinocchio_rnea_derivatives",
-    "forward_dynamics_derivatives": "pinocchio_aba_derivatives",
     "fd_ltl": "pinocchio_aba",
     "fd_aba": "pinocchio_aba",
     "fdd_ad": "pinocchio_aba_derivatives",
     "tdd_ad": "pinocchio_rnea_derivatives",
     "tdd_structured": "pinocchio_rnea_derivatives",
 }
-"""The Pinocchio kernel of each label whose registry row names none (``pinocchio=None``: the
-forward dynamics and the derivatives, so far) and of the candidates, which have no row."""
+"""The Pinocchio kernel of each candidate form, which has no registry row."""
 PIN_LABELS = (
     "pinocchio_aba",
     "pinocchio_rnea_derivatives",
@@ -105,8 +100,9 @@ PIN_LABELS = (
 
 
 def versus(key: str) -> str:
-    """The Pinocchio kernel ``key`` is compared with: the registry's peer, else :data:`PEERS`."""
-    return peer(key) if key not in CANDIDATES and peer(key) else PEERS[key]
+    """The Pinocchio kernel ``key`` is compared with: the registry's peer, or a candidate's
+    (:data:`PEERS`)."""
+    return PEERS[key] if key in CANDIDATES else peer(key) or ""
 
 
 def _candidates(urdf: Path) -> list[tuple[str, ca.Function, list[str]]]:

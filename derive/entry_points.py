@@ -217,6 +217,7 @@ ENTRY_POINTS: tuple[EntryPoint, ...] = (
         jacobian=True,
         scale="self",
         checked_by=("fd_vs_aba",),
+        pinocchio="pinocchio_aba",
     ),
     EntryPoint(
         "torque_derivatives",
@@ -230,6 +231,7 @@ ENTRY_POINTS: tuple[EntryPoint, ...] = (
         derivatives=True,
         check=None,
         checked_by=("dtau_vs_pinocchio",),
+        pinocchio="pinocchio_rnea_derivatives",
         layout_note="row-major n x n blocks: dtau_dq[i*n+j] = d tau_i / d q_j, ... "
         "(dtau_ddq: d/d dq; dtau_dv = C; dtau_da = M); d tau / d theta is "
         "Y, the regressor",
@@ -246,6 +248,7 @@ ENTRY_POINTS: tuple[EntryPoint, ...] = (
         derivatives=True,
         check=None,
         checked_by=("rnea_derivatives_vs_pinocchio",),
+        pinocchio="pinocchio_rnea_derivatives",
         layout_note="row-major n x n blocks dtau_dq[i*n+j] = d tau_i / d q_j, dtau_ddq "
         "(d/d dq at v = dq: the whole velocity derivative), M; tau = "
         "rnea(q, dq, ddq) + friction, Pinocchio's computeRNEADerivatives",
@@ -260,6 +263,7 @@ ENTRY_POINTS: tuple[EntryPoint, ...] = (
         derivatives=True,
         check=None,
         checked_by=("dddq_vs_pinocchio",),
+        pinocchio="pinocchio_aba_derivatives",
         layout_note="ddq, then row-major n x n blocks ddq_dq[i*n+j] = d ddq_i / d q_j, "
         "ddq_ddq (d/d dq), ddq_dtau = M^-1",
     ),
