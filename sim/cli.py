@@ -14,7 +14,7 @@ import sys
 import time
 
 from .law_names import ROBUST_NAMES
-from .scenario import available
+from .scenario_names import available
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

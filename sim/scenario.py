@@ -28,6 +28,7 @@ from .derived import Design, design, loaded
 from .errors import ScenarioError
 from .law_names import ROBUST_NAMES, ControllerName, loop_law
 from .parse_settings import gamma_values, parse_settings, per_joint
+from .scenario_names import ARMS, PAPER, SWEEPS, available
 from .scenario_settings import (
     KEYS,
     ControllerSettings,
@@ -38,14 +39,6 @@ from .scenario_settings import (
     SweepSettings,
 )
 from .tuning import layer_room
-
-PAPER = ("paper-cos", "paper-sin")
-"""The paper's two scenarios (``--scenario paper``)."""
-SWEEPS = ("sweep-L", "sweep-payload", "sweep-eps")
-"""The sweeps that ``--scenario all`` adds."""
-ARMS = ("arms-ur5", "arms-panda", "arms-kinova", "arms-z1")
-"""The paper's question on real arms (``--scenario arms``; not in ``all``, which stays the
-paper's fast study on arm3): every law on four example-robot-data arms."""
 
 _EXCLUSIVE = ({"bandwidth_hz"}, {"Kd", "Lambda"})
 """Gains are derived from a bandwidth or given: a file that sets one drops the other it
@@ -106,12 +99,6 @@ class RunSpec:
         if self.sweep_value is not None:
             parts.append(f"{self.sweep_key}={self.sweep_value:g}")
         return "__".join(parts)
-
-
-def available() -> list[str]:
-    """Names of the packaged scenarios, sorted."""
-    folder = resources.files("armdyn.sim").joinpath("scenarios")
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".json"))
 
 
 def resolve(name: str) -> list[str]:
