@@ -1,14 +1,13 @@
 """URDF -> armdyn's validated kinematic tree (:mod:`derive.tree`).
 
 The raw XML is checked first (:mod:`derive._xmlcheck`, :mod:`derive._elements`), then
-yourdfpy reads it into its objects, from which the tree is built; :mod:`derive.tree_checks`
+its elements are read (:mod:`derive.urdf_model`), and the tree is built; :mod:`derive.tree_checks`
 holds the structural and physical checks.
 """
 
 from __future__ import annotations
 
 import hashlib
-import io
 import os
 from collections.abc import Iterator
 from dataclasses import replace
@@ -16,15 +15,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yourdfpy
 from lxml import etree
 
+from . import urdf_model
 from ._elements import ElementFinding, element_findings
 from ._xmlcheck import quote_name, read_urdf_xml
 from .arrays import FloatArray
 from .errors import (
     URDFError,
-    URDFStructureError,
     URDFValueError,
 )
 from .floating import FREE_FLYER, ROOT_JOINT
@@ -44,10 +42,11 @@ from .tree_checks import (
     inertia_problem,
     massless_problem,
 )
+from .urdf_model import parse_robot
 
 _IGNORED_FOR_DYNAMICS = ("link/visual", "link/collision", "material")
-"""Elements armdyn does not use; removed before yourdfpy reads the file, so that odd geometry
-or colors (which yourdfpy parses strictly) cannot stop a derive."""
+"""Elements armdyn does not use; removed before the elements are read (:mod:`derive.urdf_model`),
+so that odd geometry or colors cannot stop a derive."""
 
 
 def load_tree(
@@ -144,22 +143,8 @@ def _load(
     unnamed = not root.get("name")
     if unnamed:  # required by the specification, but vendor files omit it; so does Pinocchio
         root.set("name", stem or "robot")
-    try:
-        urdf = yourdfpy.URDF.load(
-            io.BytesIO(etree.tostring(root)),
-            build_scene_graph=False,
-            load_meshes=False,
-            load_collision_meshes=False,
-        )
-    except Exception as err:  # yourdfpy raises bare TypeErrors/ValueErrors on odd input
-        raise URDFStructureError(
-            path,
-            "<robot>",
-            f"yourdfpy cannot read it ({type(err).__name__})",
-            "check the file against the URDF specification",
-        ) from err
     tree = _build(
-        path, hashlib.sha256(data).hexdigest(), urdf.robot, inertia, root_kind, mimic_kind
+        path, hashlib.sha256(data).hexdigest(), parse_robot(root), inertia, root_kind, mimic_kind
     )
     if unnamed:
         note = f"<robot> has no name; armdyn uses the file's, {quote_name(root.get('name'))}"
@@ -173,7 +158,7 @@ def _origin(origin: FloatArray | None) -> FloatArray:
 
 def _link_theta(
     path: object,
-    link: yourdfpy.Link,
+    link: urdf_model.Link,
     inertia: InertiaCheck,
     warnings: list[str],
     impossible: list[tuple[str, str, str]],
@@ -206,17 +191,17 @@ def _link_theta(
 def _build(
     path: object,
     sha: str,
-    robot: yourdfpy.Robot,
+    robot: urdf_model.Robot,
     inertia: InertiaCheck,
     root_kind: RootKind = "fixed",
     mimic_kind: MimicKind = "independent",
 ) -> KinematicTree:
     links = {link.name: link for link in robot.links}
-    children: dict[str, list[yourdfpy.Joint]] = {}
+    children: dict[str, list[urdf_model.Joint]] = {}
     child_links = set()
-    for j in robot.joints:
-        children.setdefault(j.parent, []).append(j)
-        child_links.add(j.child)
+    for joint in robot.joints:
+        children.setdefault(joint.parent, []).append(joint)
+        child_links.add(joint.child)
     root = next(name for name in links if name not in child_links)
     bodies: list[Body] = []
     thetas: list[FloatArray] = []
@@ -227,7 +212,7 @@ def _build(
 
     # Depth first, children by joint name (Pinocchio's order), with an explicit stack: a long
     # chain of fixed joints must not hit Python's recursion limit.
-    def kids(link_name: str) -> Iterator[yourdfpy.Joint]:
+    def kids(link_name: str) -> Iterator[urdf_model.Joint]:
         return iter(sorted(children.get(link_name, []), key=lambda jj: jj.name.encode()))
 
     if root_kind == FREE_FLYER:  # the root link floats: body 0, Pinocchio's root_joint
@@ -317,7 +302,7 @@ def _build(
     return tree
 
 
-def _mimic_value(mimic: yourdfpy.Mimic | None, attr: str, default: float) -> float:
+def _mimic_value(mimic: urdf_model.Mimic | None, attr: str, default: float) -> float:
     """A ``<mimic>`` attribute as a float, ``default`` without ``<mimic>`` or the attribute."""
     value = None if mimic is None else getattr(mimic, attr, None)
     return default if value is None else float(value)

@@ -1,7 +1,7 @@
 """Pinocchio's numerical dynamics: the independent reference for every check.
 
 Pinocchio builds its model from the same URDF with its own parser (urdfdom); armdyn's
-parser (yourdfpy) is cross-checked against it.
+reader (lxml, :mod:`derive.urdf_model`) is cross-checked against it.
 """
 
 from __future__ import annotations

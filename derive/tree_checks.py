@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Protocol
 
 import numpy as np
 from lxml import etree
@@ -25,18 +24,7 @@ from .tree import (
     MAX_MOVING_JOINTS,
     MOVING_TYPES,
 )
-
-
-class _Mimic(Protocol):
-    joint: str
-
-
-class _Joint(Protocol):
-    """What :func:`check_couplable` reads of a parsed URDF joint (yourdfpy's)."""
-
-    name: str
-    type: str
-    mimic: _Mimic | None
+from .urdf_model import Joint
 
 
 def check_size(path: object, root: etree._Element) -> None:
@@ -326,7 +314,7 @@ def check_coupling(path: object, coupling: Coupling) -> None:
             )
 
 
-def check_couplable(path: object, joints: Sequence[_Joint], warnings: list[str]) -> None:
+def check_couplable(path: object, joints: Sequence[Joint], warnings: list[str]) -> None:
     """Under ``--mimic couple`` the joint a movable mimic joint follows must be movable (a
     fixed joint has no coordinate to follow). A ``<mimic>`` on a fixed joint couples nothing:
     it is ignored with a warning, as Pinocchio's mimic model ignores it (Talos' grippers)."""
