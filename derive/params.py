@@ -16,7 +16,6 @@ from fractions import Fraction
 from typing import Any, Protocol
 
 import numpy as np
-import scipy.linalg
 
 from .arrays import FloatArray
 from .tree import KinematicTree
@@ -115,6 +114,8 @@ def base_parameters(
     zero = norms <= rank_tol * max(norms.max(initial=0.0), 1e-300)
     scale = np.where(zero, 1.0, norms)
     W = np.where(zero[None, :], 0.0, W / scale)
+    import scipy.linalg  # here: a derive with standard parameters never needs it (0.2 s)
+
     _, R, piv = scipy.linalg.qr(W, mode="economic", pivoting=True)
     diag = np.abs(np.diag(R))
     r = int(np.sum(diag > rank_tol * diag[0])) if diag.size and diag[0] > 0 else 0

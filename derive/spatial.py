@@ -25,12 +25,13 @@ Inertia = tuple[ca.SX, ca.SX, ca.SX]
 
 
 def cross3(a: ca.SX, b: ca.SX) -> ca.SX:
-    """Cross product a × b of (3, 1) columns; b may be (3, k), crossed column by column."""
-    return ca.vertcat(
-        a[1, 0] * b[2, :] - a[2, 0] * b[1, :],
-        a[2, 0] * b[0, :] - a[0, 0] * b[2, :],
-        a[0, 0] * b[1, :] - a[1, 0] * b[0, :],
-    )
+    """Cross product a × b of (3, 1) columns; b may be (3, k), crossed column by column.
+
+    CasADi's own ``cross`` builds the same expressions, (a_1 b_2 − a_2 b_1, ...), in C++:
+    twelve times faster than indexing from Python, which was half of a Panda derive's
+    symbolic time (docs/performance.md, "Derive time")."""
+    k = b.size2()
+    return ca.cross(a if k == 1 else ca.repmat(a, 1, k), b, 1)
 
 
 def motion_to_child(R: ca.SX, p: ca.SX, m: Pair) -> Pair:
