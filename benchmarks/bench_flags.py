@@ -33,8 +33,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
+from armdyn.derive.entry_points import entry_points  # noqa: E402
 from armdyn.derive.loader import CFLAGS, compile_library  # noqa: E402
-from armdyn.derive.pipeline import derive  # noqa: E402
+from armdyn.derive.pipeline import DeriveOptions, derive  # noqa: E402
 from benchmarks.build import scratch_cache  # noqa: E402
 from benchmarks.errors import HarnessError  # noqa: E402
 from benchmarks.generated import load_generated, shipped_library  # noqa: E402
@@ -51,7 +52,11 @@ ROBOTS = {
     "baxter": lambda: example_robot_urdf("baxter.urdf"),
     "talos": lambda: example_robot_urdf("talos_reduced.urdf"),
 }
-FUNCTIONS = ("regressor", "mass_matrix", "coriolis", "torque")
+
+
+def functions(derivatives: bool) -> tuple[str, ...]:
+    """Every entry point of a folder derived with or without ``--derivatives``."""
+    return tuple(ep.key for ep in entry_points(derivatives))
 
 
 def _children_cpu() -> float:
@@ -71,11 +76,17 @@ def compile_cost(folder: Path, extra: tuple[str, ...], cache: Path) -> tuple[flo
 
 
 def study(
-    robot: str, variants: list[str], tmp: Path, repeat: int, compiles: int, callgrind: bool
+    robot: str,
+    variants: list[str],
+    tmp: Path,
+    repeat: int,
+    compiles: int,
+    callgrind: bool,
+    derivatives: bool = False,
 ) -> dict[str, dict]:
     """Per variant: compile costs and the harness's per-function results."""
     urdf = ROBOTS[robot]()
-    folder = derive(urdf, out=tmp / "gen").folder
+    folder = derive(urdf, out=tmp / "gen", options=DeriveOptions(derivatives=derivatives)).folder
     extras = {v: tuple(v.split()) for v in variants}
     out: dict[str, dict] = {
         v: {"wall": [], "cpu": [], "size": 0, "functions": {}} for v in variants
@@ -92,7 +103,7 @@ def study(
         out[v]["library"] = shipped_library(gen, extras[v])
         timed += [
             replace(entry_point_kernel(gen, fn, out[v]["library"]), label=f"v{i}_{fn}")
-            for fn in FUNCTIONS
+            for fn in functions(derivatives)
         ]
     res = measure(
         timed,
@@ -104,7 +115,7 @@ def study(
         repeat=repeat,
     )
     for i, v in enumerate(variants):
-        for fn in FUNCTIONS:
+        for fn in functions(derivatives):
             entry = res["functions"][f"v{i}_{fn}"]
             out[v]["functions"][fn] = {"ns": entry[HEADLINE]}
             if "instructions_per_call" in entry:
@@ -114,7 +125,7 @@ def study(
         out[v]["same_code"] = {
             fn: _code(out[v]["library"], f"{name}_{fn}")
             == _code(out[variants[0]]["library"], f"{name}_{fn}")
-            for fn in FUNCTIONS
+            for fn in functions(derivatives)
         }
     return out
 
@@ -148,7 +159,7 @@ def table(results: dict[str, dict[str, dict]], variants: list[str]) -> list[str]
             ("compile CPU s (best)", min(b["cpu"]), min(a["cpu"]), "{:.2f}"),
             ("library KiB", b["size"] / 1024, a["size"] / 1024, "{:.0f}"),
         ]
-        for fn in FUNCTIONS:
+        for fn in b["functions"]:
             fb, fa = b["functions"][fn], a["functions"][fn]
             rows.append((f"{fn} ns", fb["ns"], fa["ns"], "{:.1f}"))
             if "instr" in fb and "instr" in fa:
@@ -175,6 +186,9 @@ def main() -> int:
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--compiles", type=int, default=3)
     parser.add_argument("--no-callgrind", action="store_true")
+    parser.add_argument(
+        "--derivatives", action="store_true", help="derive with --derivatives and time those too"
+    )
     argv = sys.argv[1:]
     for i, arg in enumerate(argv[:-1]):  # argparse would read "-O2,-O3" as an option
         if arg == "--variants":
@@ -188,7 +202,13 @@ def main() -> int:
             for robot in args.robots.split(","):
                 tmp = Path(tmp_s) / robot
                 results[robot] = study(
-                    robot, variants, tmp, args.repeat, args.compiles, not args.no_callgrind
+                    robot,
+                    variants,
+                    tmp,
+                    args.repeat,
+                    args.compiles,
+                    not args.no_callgrind,
+                    args.derivatives,
                 )
                 print(f"{robot}: done", file=sys.stderr)
     except (HarnessError, KeyError) as exc:

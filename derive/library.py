@@ -18,10 +18,14 @@ from .cache import compile_cached
 from .errors import GeneratedCodeError
 from .manifest import MANIFEST_FILE, SOURCE_URDF, Manifest
 
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
-"""The loader's flags; a manifest may append an optimization level of
-:data:`derive.manifest_fields.OPT_LEVELS` (the last ``-O`` wins): derive writes ``-O1`` for
-very large files (docs/performance.md, "Large trees")."""
+CFLAGS = ("-std=c99", "-O1", "-fPIC", "-shared")
+"""The loader's flags. -O1: the generated straight-line code runs as fast as at -O2 (within
+±5 % on every entry point of UR5 and Panda, derivatives included) and compiles in 0.70-0.85×
+the time (docs/performance.md, "Compiler flags of the loader"). A manifest may append an
+optimization level of :data:`derive.manifest_fields.OPT_LEVELS` (the last ``-O`` wins)."""
+KERNEL_OPT = ("-O2",)
+"""The level of the parts before ``c_files.opt_from_part``: the regressor's loop kernel, C
+loops that -O2 speeds up (docs/performance.md, "Regressor loops")."""
 
 
 def edited_files(manifest: Manifest) -> dict[str, str]:
@@ -121,7 +125,7 @@ def compile_flags(
 
     ``CFLAGS``, the recorded optimization level (:func:`opt_flags`) and ``extra_flags``; with
     ``opt_from_part`` the level goes to the parts from that one on (the blocks), the others
-    keep -O2 (the regressor's loops). The manifest checked both when it was read
+    get :data:`KERNEL_OPT` (the regressor's loops). The manifest checked both when it was read
     (:class:`derive.manifest_fields.CFiles`: a level of ``OPT_LEVELS``, a part that exists).
     """
     c = manifest.c_files
@@ -129,12 +133,13 @@ def compile_flags(
     if c.opt_from_part is None:
         return (*CFLAGS, *opt, *extra_flags), {}
     return (*CFLAGS, *extra_flags), {
-        k: (*opt, *extra_flags) for k in range(c.opt_from_part, c.parts + 1)
+        k: (*(opt if k >= c.opt_from_part else KERNEL_OPT), *extra_flags)
+        for k in range(1, c.parts + 1)
     }
 
 
 def opt_flags(manifest: Manifest) -> tuple[str, ...]:
-    """The optimization level the manifest records for its C (none: ``CFLAGS``'s ``-O2``)."""
+    """The optimization level the manifest records for its C (none: ``CFLAGS``')."""
     return () if manifest.c_files.opt is None else (manifest.c_files.opt,)
 
 

@@ -180,8 +180,9 @@ class CFiles:
     Attributes:
         header, source: file names.
         parts: function groups compiled at the same time (``-DARMDYN_PART=k``).
-        opt: the optimization level of large files (:data:`OPT_LEVELS`), or None (-O2).
-        opt_from_part: the first part ``opt`` applies to (the parts before keep -O2), or
+        opt: the optimization level of large files (:data:`OPT_LEVELS`), or None (the
+            loader's).
+        opt_from_part: the first part ``opt`` applies to (the parts before get -O2), or
             None: every part.
         regressor: ``loops`` when the regressor is the loop form, else None.
     """

@@ -70,15 +70,15 @@ def test_harness_times_the_file_load_opens(cache):
 
 def test_library_flags_build_another_library_through_the_loader(cache):
     default = _quick()
-    o3 = _quick(library_flags="-O3")
+    o2, o3 = _quick(library_flags="-O2"), _quick(library_flags="-O3")
     assert o3["library_flags"] == [*CFLAGS, "-O3"]
-    assert o3["library"] != default["library"]
+    assert len({default["library"], o2["library"], o3["library"]}) == 3
     assert Path(o3["library"]).is_relative_to(cache)
     if shutil.which("objdump") is None:
         pytest.skip("objdump not installed")
     # docs/performance.md: the entry points are the same machine code at -O2 and -O3
     for fn in ("regressor", "mass_matrix", "coriolis", "gravity", "torque"):
-        code = _code(Path(default["library"]), f"arm3_{fn}")
+        code = _code(Path(o2["library"]), f"arm3_{fn}")
         assert code and code == _code(Path(o3["library"]), f"arm3_{fn}")
 
 

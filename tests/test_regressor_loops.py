@@ -250,15 +250,21 @@ def test_opt_from_part_is_validated(tmp_path):
 
 
 def test_compile_flags_keep_the_loop_parts_at_o2(tmp_path):
-    """With opt_from_part the recorded -O1 goes to the block parts only; without it (the
-    folders of before), to every part."""
+    """With opt_from_part the recorded -O1 goes to the block parts and the parts before it
+    (the loop kernel) get -O2; without it (the folders of before), -O1 to every part."""
     manifest = derive(example_robot_urdf("ur5_robot.urdf"), out=tmp_path)
     split = dataclasses.replace(
         manifest, c_files=dataclasses.replace(manifest.c_files, parts=5, opt="-O1", opt_from_part=3)
     )
     flags, per_part = compile_flags(split, ("-g",))
-    assert flags == (*CFLAGS, "-g") and "-O1" not in flags
-    assert per_part == {3: ("-O1", "-g"), 4: ("-O1", "-g"), 5: ("-O1", "-g")}
+    assert flags == (*CFLAGS, "-g")
+    assert per_part == {
+        1: ("-O2", "-g"),
+        2: ("-O2", "-g"),
+        3: ("-O1", "-g"),
+        4: ("-O1", "-g"),
+        5: ("-O1", "-g"),
+    }
     old = dataclasses.replace(
         manifest, c_files=dataclasses.replace(manifest.c_files, parts=5, opt="-O1")
     )
