@@ -34,7 +34,8 @@ from typing import Any
 import numpy as np
 
 from .arrays import FloatArray
-from .errors import ArmdynError, OptionError
+from .cache import Build, compile_cached
+from .errors import ArmdynError, CompilerError, OptionError
 
 BINDINGS = ("extension", "ctypes")
 _SOURCE = Path(__file__).resolve().parent / "_fastcall.c"
@@ -53,15 +54,13 @@ def binding() -> str:
     return "extension"
 
 
-def extension_path() -> Path:
-    """Build (once, in the compile cache) the extension for this Python and numpy.
+def extension_build() -> Build:
+    """The cache build of the extension for this Python and numpy (optional: a failure
+    leaves the ctypes binding).
 
     Raises:
-        ArmdynError: no ``Python.h`` here, or the compiler failed.
+        CompilerError: no ``Python.h`` here.
     """
-    from .cache import compile_cached
-    from .errors import CompilerError
-
     py_include = sysconfig.get_paths()["include"]
     if not (Path(py_include) / "Python.h").is_file():
         raise CompilerError(
@@ -80,7 +79,7 @@ def extension_path() -> Path:
         f"-I{np.get_include()}",
         f"-DARMDYN_ABI_TAG={tag}",
     )
-    return compile_cached(
+    return Build(
         [_SOURCE],
         [],
         _SOURCE.parent,
@@ -88,7 +87,33 @@ def extension_path() -> Path:
         flags,
         _SOURCE,
         "armdyn falls back to ctypes",
+        optional=True,
     )
+
+
+def extension_path() -> Path:
+    """Build (once, in the compile cache) the extension for this Python and numpy.
+
+    Raises:
+        ArmdynError: no ``Python.h`` here, or the compiler failed.
+    """
+    b = extension_build()
+    path = compile_cached(b.sources, b.headers, b.include, b.lib_name, b.flags, b.where, b.hint)
+    if path is None:  # pragma: no cover - compile_cached raises instead
+        raise CompilerError(b.where, b.hint)
+    return path
+
+
+def companion_builds() -> list[Build]:
+    """What a model's compile builds beside it: the extension, when this session would use
+    it and it is not built yet (its compile then shares the cores with the model's, instead
+    of delaying the first call)."""
+    if os.environ.get("ARMDYN_BINDING", "extension") != "extension":
+        return []
+    try:
+        return [extension_build()]
+    except ArmdynError:
+        return []
 
 
 def fallback_reason() -> str | None:

@@ -14,7 +14,8 @@ import stat
 import sys
 from pathlib import Path
 
-from .cache import compile_cached
+from . import fastcall
+from .cache import Build, compile_cached_many
 from .errors import GeneratedCodeError
 from .manifest import MANIFEST_FILE, SOURCE_URDF, Manifest
 
@@ -104,7 +105,7 @@ def compile_folder(
             file=sys.stderr,
         )
     flags, part_flags = compile_flags(manifest, extra_flags)
-    return compile_cached(
+    model = Build(
         [folder / manifest.c_files.source],
         [folder / manifest.c_files.header],
         folder,
@@ -116,6 +117,12 @@ def compile_folder(
         digests=digests,
         part_flags=part_flags,
     )
+    # the fast call path's extension (once per machine) compiles beside the model's parts,
+    # sharing the cores, so that the first call of a new cache does not wait for it
+    lib = compile_cached_many([model, *fastcall.companion_builds()])[0]
+    if lib is None:  # pragma: no cover - the model's build is not optional: it raised
+        raise GeneratedCodeError(folder, "the library was not built; check the compiler")
+    return lib
 
 
 def compile_flags(

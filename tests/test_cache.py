@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from armdyn.derive import cache, fastcall
+from armdyn.derive import cache_build, fastcall
 from armdyn.derive.errors import CompilerError, GeneratedCodeError
 from armdyn.derive.library import compile_library
 from armdyn.derive.reference import pinocchio_reference
@@ -287,7 +287,7 @@ def test_a_full_disk_is_one_clear_error(fresh, monkeypatch):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
 
     with monkeypatch.context() as mp:
-        mp.setattr(cache, "_write_file", full)
+        mp.setattr(cache_build, "write_file", full)
         with pytest.raises(GeneratedCodeError, match="No space left on device") as err:
             compile_library(ARM3_GENERATED)
     assert str(lib.parent) in str(err.value) and "ARMDYN_CACHE" in str(err.value)
