@@ -177,15 +177,15 @@ def test_a_massless_joint_does_not_hide_a_singular_mass_matrix(tmp_path):
     eigenvalue off the massless joints less their largest entry in M."""
     import numpy as np
 
-    from armdyn.derive.verify import _pd_margin
+    from armdyn.derive.verify_dynamics import pd_margin
 
     M = np.diag([2.0, 1.0, 0.0])
     light = np.array([2])
-    np.testing.assert_allclose(_pd_margin(M, light), 1.0, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(pd_margin(M, light), 1.0, rtol=0, atol=1e-15)
     M[2, 0] = M[0, 2] = 1e-3  # the finger's row is not zero: the margin drops by 2e-3
-    np.testing.assert_allclose(_pd_margin(M, light), 1.0 - 2e-3, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(pd_margin(M, light), 1.0 - 2e-3, rtol=0, atol=1e-15)
     np.testing.assert_allclose(
-        _pd_margin(np.diag([2.0, -1.0, 0.0]), light), -1.0, rtol=0, atol=1e-15
+        pd_margin(np.diag([2.0, -1.0, 0.0]), light), -1.0, rtol=0, atol=1e-15
     )
 
 
