@@ -18,16 +18,8 @@ from typing import Any, TypeVar
 
 from ..outputs import MARKER_KEY, marker_files, output_marker
 from .errors import GeneratedCodeError, OptionError
-from .manifest_fields import (
-    BaseMap,
-    CFiles,
-    FrictionColumns,
-    Joint,
-    Layouts,
-    Limits,
-    MimicMap,
-    UrdfSource,
-)
+from .manifest_fields import CFiles, Joint, Layouts, Limits, UrdfSource
+from .manifest_maps import BaseMap, FrictionColumns, MimicMap
 from .options import DeriveOptions
 
 MANIFEST_FILE = "manifest.json"

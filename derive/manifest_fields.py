@@ -1,5 +1,5 @@
 """The typed records nested in a manifest: joints and their limits, the URDF's source, the C
-files, the layouts, the base-parameter map, the friction columns and the mimic coupling.
+files and the layouts (the maps between coefficient spaces: :mod:`derive.manifest_maps`).
 
 Each record reads its JSON object (``from_json``: checked, a :class:`ValueError` naming what
 is wrong) and writes it back (``to_json``) with the same keys in the same order, so that a
@@ -13,47 +13,16 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from ._json_values import integer as _integer
+from ._json_values import json_list as _list
+from ._json_values import json_object as _object
+from ._json_values import optional_number as _optional_number
+from ._json_values import optional_text as _optional_text
+from ._json_values import text as _text
+
 FREE_RANGE = (-math.pi, math.pi)
 """Range (rad) a joint without position limits (continuous) is taken to cover where a range
 is needed (random states, references, identification grids)."""
-
-
-def _number(value: object, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{what} is not a number")
-    return float(value)
-
-
-def _optional_number(value: object, what: str) -> float | None:
-    return None if value is None else _number(value, what)
-
-
-def _text(value: object, what: str) -> str:
-    if not isinstance(value, str):
-        raise ValueError(f"{what} is not a string")
-    return value
-
-
-def _optional_text(value: object, what: str) -> str | None:
-    return None if value is None else _text(value, what)
-
-
-def _integer(value: object, what: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ValueError(f"{what} is not an integer")
-    return value
-
-
-def _object(value: object, what: str) -> dict[str, Any]:
-    if not isinstance(value, dict):
-        raise ValueError(f"{what} is not an object")
-    return value
-
-
-def _list(value: object, what: str) -> list[Any]:
-    if not isinstance(value, list):
-        raise ValueError(f"{what} is not a list")
-    return value
 
 
 @dataclass(frozen=True)
@@ -311,143 +280,4 @@ class Layouts:
             **{k: e.to_json() for k, e in self.entries.items()},
             **{k: [n] for k, n in self.inputs.items()},
             **self.batch,
-        }
-
-
-@dataclass(frozen=True)
-class BaseMap:
-    """Base parameters θ_b = K θ_standard: the standard columns kept, K (r, 10 n), its exact
-    rational form, the rank tolerance that found them."""
-
-    columns: tuple[int, ...]
-    K: tuple[tuple[float, ...], ...]
-    K_exact: tuple[tuple[str, ...], ...]
-    rank_tol: float
-    note: str = "theta_base = K @ standard_theta; Y_base = Y_standard[:, columns]"
-
-    @classmethod
-    def from_json(cls, doc: object) -> BaseMap:
-        d = _object(doc, "base")
-        return cls(
-            tuple(_integer(c, "base column") for c in _list(d.get("columns"), "base")),
-            tuple(
-                tuple(_number(x, "base K") for x in _list(row, "base K"))
-                for row in _list(d.get("K"), "base K")
-            ),
-            tuple(
-                tuple(str(x) for x in _list(row, "base K_exact"))
-                for row in _list(d.get("K_exact"), "base K_exact")
-            ),
-            _number(d.get("rank_tol"), "base rank_tol"),
-            _text(d.get("note", cls.note), "base note"),
-        )
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "columns": list(self.columns),
-            "K": [list(r) for r in self.K],
-            "K_exact": [list(r) for r in self.K_exact],
-            "rank_tol": self.rank_tol,
-            "note": self.note,
-        }
-
-
-@dataclass(frozen=True)
-class FrictionColumns:
-    """The joint-space columns: kinds per joint, the Coulomb width and its form."""
-
-    kinds: tuple[str, ...]
-    coulomb_width: float
-    coulomb: str
-    columns_per_joint: int
-
-    @classmethod
-    def from_json(cls, doc: object) -> FrictionColumns:
-        d = _object(doc, "friction")
-        return cls(
-            tuple(_text(k, "friction kind") for k in _list(d.get("kinds"), "friction")),
-            _number(d.get("coulomb_width"), "friction coulomb_width"),
-            _text(d.get("coulomb"), "friction coulomb"),
-            _integer(d.get("columns_per_joint"), "friction columns_per_joint"),
-        )
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "kinds": list(self.kinds),
-            "coulomb_width": self.coulomb_width,
-            "coulomb": self.coulomb,
-            "columns_per_joint": self.columns_per_joint,
-        }
-
-
-@dataclass(frozen=True)
-class MimicFollower:
-    """One coupled joint: q_follower = multiplier q_leader + offset (``mimics``: the joint
-    its ``<mimic>`` names, which may itself follow ``leader``)."""
-
-    follower: str
-    leader: str
-    multiplier: float
-    offset: float
-    mimics: str
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "follower": self.follower,
-            "leader": self.leader,
-            "multiplier": self.multiplier,
-            "offset": self.offset,
-            "mimics": self.mimics,
-        }
-
-
-@dataclass(frozen=True)
-class MimicMap:
-    """``--mimic couple``: q_full = G q + offset over the full tree's joints."""
-
-    couplings: tuple[MimicFollower, ...]
-    full_joints: tuple[str, ...]
-    G: tuple[tuple[float, ...], ...]
-    offset: tuple[float, ...]
-    mode: str = "couple"
-    note: str = (
-        "q_full = G @ q + offset, dq_full = G @ dq (v, a alike); tau = G^T tau_full; "
-        "the entry points take the reduced vectors"
-    )
-
-    @classmethod
-    def from_json(cls, doc: object) -> MimicMap:
-        d = _object(doc, "mimic")
-        couplings = tuple(
-            MimicFollower(
-                _text(c.get("follower"), "mimic follower"),
-                _text(c.get("leader"), "mimic leader"),
-                _number(c.get("multiplier"), "mimic multiplier"),
-                _number(c.get("offset"), "mimic offset"),
-                _text(c.get("mimics"), "mimic mimics"),
-            )
-            for c in (
-                _object(x, "mimic coupling") for x in _list(d.get("couplings"), "mimic couplings")
-            )
-        )
-        return cls(
-            couplings,
-            tuple(_text(j, "mimic joint") for j in _list(d.get("full_joints"), "mimic")),
-            tuple(
-                tuple(_number(x, "mimic G") for x in _list(r, "mimic G"))
-                for r in _list(d.get("G"), "mimic G")
-            ),
-            tuple(_number(x, "mimic offset") for x in _list(d.get("offset"), "mimic")),
-            _text(d.get("mode", "couple"), "mimic mode"),
-            _text(d.get("note", cls.note), "mimic note"),
-        )
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "mode": self.mode,
-            "couplings": [c.to_json() for c in self.couplings],
-            "full_joints": list(self.full_joints),
-            "G": [list(r) for r in self.G],
-            "offset": list(self.offset),
-            "note": self.note,
         }

@@ -10,16 +10,8 @@ import numpy as np
 from .batch_c import BATCH_KEY
 from .entry_points import INPUTS, EntryPoint, input_size
 from .manifest import Manifest
-from .manifest_fields import (
-    BaseMap,
-    CFiles,
-    EntryLayout,
-    FrictionColumns,
-    Joint,
-    Layouts,
-    MimicMap,
-    UrdfSource,
-)
+from .manifest_fields import CFiles, EntryLayout, Joint, Layouts, UrdfSource
+from .manifest_maps import BaseMap, FrictionColumns, MimicMap
 from .options import DeriveOptions
 from .regressor import SymbolicModel
 
