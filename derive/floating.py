@@ -17,15 +17,12 @@ norm by rounding gives the rotation it represents; one further from unit norm th
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, overload
+from typing import overload
 
 import casadi as ca
 import numpy as np
 
 from .arrays import FloatArray
-
-if TYPE_CHECKING:  # tree imports this module
-    from .tree import KinematicTree
 
 FREE_FLYER = "free-flyer"
 """``Body.joint_type`` of the floating base (and the ``--root`` choice)."""
@@ -146,13 +143,3 @@ def quaternion_check_c(arg: str = "q") -> str:
         f"  if (!(fabs({n2} - 1.0) <= {QUAT_TOL!r})) return {QUAT_STATUS};"
         "  /* base quaternion not of unit norm */"
     )
-
-
-def random_configurations(tree: KinematicTree, rng: np.random.Generator, count: int) -> FloatArray:
-    """(count, nq) random configurations of a tree: the base by :func:`random_base` (if
-    it floats), each joint uniform within its limits (±π where it has none)."""
-    joints = [b for b in tree.bodies if b.joint_type != FREE_FLYER]
-    lo = np.array([b.lower if b.lower is not None else -np.pi for b in joints])
-    hi = np.array([b.upper if b.upper is not None else np.pi for b in joints])
-    q = rng.uniform(lo, hi, (count, len(joints)))
-    return np.hstack([random_base(rng, count), q]) if tree.floating else q

@@ -18,6 +18,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from .arrays import FloatArray
+from .floating import FREE_FLYER, random_base
 from .tree import KinematicTree
 
 RANK_TOL = 1e-9
@@ -40,7 +41,7 @@ class MappableRegressor(Protocol):
 def position_range(tree: KinematicTree) -> tuple[FloatArray, FloatArray]:
     """(n,) lower and upper joint positions for random states: the limits, else ±π.
 
-    Joints only: a free-flyer base has no range (:func:`derive.floating.random_configurations`);
+    Joints only: a free-flyer base has no range (:func:`random_configurations`);
     with coupled mimic joints, the independent joints' (the leaders' limits).
     """
     cp = tree.coupling
@@ -48,6 +49,17 @@ def position_range(tree: KinematicTree) -> tuple[FloatArray, FloatArray]:
     lo = np.array([b.lower if b.lower is not None else -np.pi for b in joints])
     hi = np.array([b.upper if b.upper is not None else np.pi for b in joints])
     return lo, hi
+
+
+def random_configurations(tree: KinematicTree, rng: np.random.Generator, count: int) -> FloatArray:
+    """(count, nq) random configurations of a tree: the base by
+    :func:`derive.floating.random_base` (if it floats), each joint uniform within its limits
+    (±π where it has none)."""
+    joints = [b for b in tree.bodies if b.joint_type != FREE_FLYER]
+    lo = np.array([b.lower if b.lower is not None else -np.pi for b in joints])
+    hi = np.array([b.upper if b.upper is not None else np.pi for b in joints])
+    q = rng.uniform(lo, hi, (count, len(joints)))
+    return np.hstack([random_base(rng, count), q]) if tree.floating else q
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,6 @@ from .arrays import FloatArray
 from .coriolis import coriolis_expression
 from .crba import COMPOSITE_M_JOINTS, mass_matrix_expression
 from .errors import OptionError
-from .floating import random_configurations
 from .forward import (
     FDMethod,
     TreeSparsity,
@@ -38,7 +37,7 @@ from .options import (
     check_friction,
     check_params,
 )
-from .params import BaseParameters, base_parameters, position_range
+from .params import BaseParameters, base_parameters, position_range, random_configurations
 from .recursion import (
     COLUMN_NAMES,
     friction_columns,

@@ -23,13 +23,12 @@ import numpy as np
 from . import entry_points as registry
 from .arrays import FloatArray, IndexArray
 from .errors import GeneratedCodeError
-from .floating import random_configurations
 from .library import edited_files
 from .loader import CompiledModel, load
 from .manifest import SOURCE_URDF, Manifest
 from .manifest_of import tool_versions
 from .options import DeriveOptions
-from .params import position_range
+from .params import position_range, random_configurations
 from .pipeline import derive, folder_model, generate_code, stale_files
 from .reference import (
     CoupledReference,
@@ -58,7 +57,7 @@ def random_states(tree: KinematicTree, n_states: int, seed: int) -> list[State]:
     """Seeded random (q, q̇, v, a): q within limits (±π where unbounded), the rest in ±2.
 
     A free-flyer base gets a position within ±1 m and a random unit quaternion
-    (:func:`derive.floating.random_configurations`).
+    (:func:`derive.params.random_configurations`).
     """
     rng = np.random.default_rng(seed)
     n = tree.nv if tree.coupling is None else tree.coupling.nv  # coupled: independent only

@@ -18,7 +18,8 @@ import pinocchio as pin
 import pytest
 
 from armdyn.derive import DeriveOptions, OptionError, build_model, derive, load, load_tree
-from armdyn.derive.floating import QUAT_STATUS, QUAT_TOL, random_configurations
+from armdyn.derive.floating import QUAT_STATUS, QUAT_TOL
+from armdyn.derive.params import random_configurations
 from armdyn.derive.verify import run_checks
 from armdyn.derive.verify_report import format_report
 from helpers import ARM3_URDF, example_robot_urdf

@@ -15,9 +15,10 @@ from armdyn.derive import derive
 from armdyn.derive.codegen import generate
 from armdyn.derive.composed_c import regressor_loops_chosen
 from armdyn.derive.errors import GeneratedCodeError, OptionError
-from armdyn.derive.floating import QUAT_STATUS, QUAT_TOL, random_configurations
+from armdyn.derive.floating import QUAT_STATUS, QUAT_TOL
 from armdyn.derive.library import CFLAGS, compile_flags
 from armdyn.derive.loader import load
+from armdyn.derive.params import random_configurations
 from armdyn.derive.pipeline import DeriveOptions
 from armdyn.derive.reader import load_tree
 from armdyn.derive.reference import pinocchio_reference
