@@ -107,6 +107,7 @@ def run(args: argparse.Namespace) -> int:
             figures=True,
             models=stand_in,
             jobs=sim_cli.jobs(args),
+            full_resolution=getattr(args, "full_resolution", False),
         )
     files["report.md"] = report_markdown(table, doc, files, note)
     write_outputs(out, files, doc, kind="study", force=force)  # metrics.json signs report.md
@@ -133,8 +134,18 @@ def _swept(run: dict) -> str:
     return f"{sweep['key']} = {sweep['value']:g}{unit}"
 
 
+def _tracks(run: dict) -> str:
+    """The tracking cell of a finished run: ``yes``, or ``no:`` and the joints that do not."""
+    flag = run.get("tracking")
+    if flag is None:
+        return ""
+    return ("no: " + ", ".join(flag["not_tracking"])) if flag["not_tracking"] else "yes"
+
+
 def report_markdown(table: str, doc: dict, files: dict[str, bytes | str], note: str) -> str:
     """``report.md``: the verify table, one row per run, the figures (links into OUT only)."""
+    from .sim.metrics import TRACKING_FRACTION
+
     lines = [
         "# armdyn study report",
         "",
@@ -149,11 +160,14 @@ def report_markdown(table: str, doc: dict, files: dict[str, bytes | str], note: 
         "## Runs",
         "",
         "Errors in rad per joint (rms_tail: RMS over the last half of the run); peak "
-        "torque in N m per joint; each run's trajectories are in the .npz named.",
+        "torque in N m per joint; tracks: no, with the joints whose rms_tail exceeds "
+        f"{100 * TRACKING_FRACTION:g} % of their reference amplitude (a held joint: of the "
+        "largest amplitude of its kind). The metrics use every sample; each run's "
+        "trajectories are in the .npz named (its samples and dtype in metrics.json).",
         "",
         "| scenario | controller | swept | L | rms_tail (rad) | max_abs (rad) | "
-        "peak torque (N m) | rho_hat final | file |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "peak torque (N m) | rho_hat final | tracks | file |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in doc["runs"]:
         gain = "fuzzy" if r["L"] is None else f"{r['L']:g}"
@@ -163,12 +177,13 @@ def report_markdown(table: str, doc: dict, files: dict[str, bytes | str], note: 
             cause = r.get("cause") or {}
             lines.append(
                 f"{head} diverged at t = {r['diverged_at']:.3f} s "
-                f"({cause.get('cause', 'unknown')}) | | | | {link} |"
+                f"({cause.get('cause', 'unknown')}) | | | | | {link} |"
             )
             continue
         lines.append(
             f"{head} {_cells(r['rms_tail'], '.2e')} | {_cells(r['max_abs'], '.2e')} | "
-            f"{_cells(r['peak_torque'], '.0f')} | {r['rho_hat_final']:.3g} | {link} |"
+            f"{_cells(r['peak_torque'], '.0f')} | {r['rho_hat_final']:.3g} | {_tracks(r)} | "
+            f"{link} |"
         )
     figures = sorted(f for f in files if f.endswith(".png"))
     if figures:
@@ -185,7 +200,8 @@ def report_markdown(table: str, doc: dict, files: dict[str, bytes | str], note: 
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Adds ``--out``, ``--jobs`` and ``--fail-on-diverge``."""
+    """Adds ``--out`` and the run options (``--jobs``, ``--force``, ``--fail-on-diverge``,
+    ``--full-resolution``)."""
     from .sim.cli import add_run_options
 
     parser.add_argument(

@@ -16,6 +16,8 @@ model's own parameterization (standard, base or with friction): theta has n_para
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ..derive.loader import CompiledModel
@@ -62,7 +64,7 @@ class SlotineLi(_Law):
         s = sliding_errors(self.traj, self.Lam, t, q, dq)
         Y = self.model.regressor(q, dq, s["v"], s["a"])
         self._w = Y.T @ s["r"]
-        return clip(Y @ self.theta_hat - self.Kd * s["r"], self.tau_max), 0.0, 0.0
+        return clip(Y @ self.theta_hat - self.kd(q) @ s["r"], self.tau_max), 0.0, 0.0
 
     def advance(self, L: float, nw: float) -> None:  # noqa: ARG002
         """theta_hat -= dt Gamma w over one control period (w from the last sample)."""
@@ -97,7 +99,7 @@ class PDGravity(_Law):
         s = sliding_errors(self.traj, self.Lam, t, q, dq)
         z = np.zeros_like(q)
         G0 = self.model.torque(q, z, z, z, self.theta0)
-        return clip(G0 - self.Kd * s["r"], self.tau_max), 0.0, 0.0
+        return clip(G0 - self.kd(q) @ s["r"], self.tau_max), 0.0, 0.0
 
 
 LAWS = {"slotine-li": SlotineLi, "computed-torque": ComputedTorque, "pd-gravity": PDGravity}
@@ -146,3 +148,58 @@ def scaled_gamma(
         s2 = np.maximum(sq[active], SCALE_FLOOR**2 * top)
         gamma[active] = float(stiffness) * n / (int(np.sum(active)) * s2)
     return gamma
+
+
+ADAPT_RATIO = 0.005
+"""A derived Γ puts the fastest adaptation mode at this fraction of critical damping."""
+
+
+def derived_gamma(
+    model: CompiledModel,
+    traj: Sinusoids,
+    t_end: float,
+    Kd: np.ndarray,
+    kd_mass: float,
+    sigma: np.ndarray,
+) -> tuple[np.ndarray, dict[str, Any]]:
+    """Slotine–Li's Γ from the loop it closes and the parameters' prior uncertainty.
+
+    Shape: Γ_j ∝ σ_j², the prior variance of parameter j (:func:`sim.payload.prior_uncertainty`,
+    as the initial covariance of a recursive least-squares estimate): each body's
+    parameters move in proportion to its own size, so a light body (a finger) cannot be
+    given a mass that destabilizes its loop, and the payload's body moves by the payload's
+    size. Scale: near the reference, with M ṙ + K_D r = Y θ̃ and θ̃̇ = −Γ Yᵀ r, the torque
+    error obeys M r̈ + K_D ṙ + G r ≈ 0, G = Y Γ Yᵀ; each mode of (G, M) with rate κ_G is
+    overdamped while κ_G ≤ (κ_K / 2)², κ_K the slowest rate of (K_D, M). Γ is scaled so
+    that over the reference the fastest adaptation mode is at :data:`ADAPT_RATIO` of that
+    bound.
+
+    Args:
+        model: the generated model.
+        traj: the desired trajectory.
+        t_end: horizon, s.
+        Kd: (n,) or (n, n) constant part of K_D, N m s/rad.
+        kd_mass: 1/s, K_D(q) = Kd + kd_mass M0(q).
+        sigma: (p,) prior standard deviations, the model's units.
+
+    Returns:
+        ((p,) gamma_j, each in (unit of theta_j)^2 / J; a record: the scale on σ², the
+        fastest κ_G / (κ_K / 2)² at scale 1, κ_K's smallest value, 1/s).
+    """
+    from scipy.linalg import eigh
+
+    from .tuning import N_SAMPLES, kd_matrix, trajectory_samples
+
+    shape = np.asarray(sigma, float) ** 2
+    K = kd_matrix(Kd)
+    worst, k_slow = 0.0, np.inf
+    for t in trajectory_samples(traj, t_end, N_SAMPLES // 2):
+        qd, dqd, ddqd = traj(float(t))
+        M = model.mass_matrix(qd)
+        Y = model.regressor(qd, dqd, dqd, ddqd)
+        kappa_k = float(eigh(K + kd_mass * M, M, eigvals_only=True)[0])
+        kappa_g = float(eigh((Y * shape) @ Y.T, M, eigvals_only=True)[-1])
+        k_slow = min(k_slow, kappa_k)
+        worst = max(worst, kappa_g / (0.5 * kappa_k) ** 2)
+    scale = ADAPT_RATIO / worst if worst > 0.0 else 0.0
+    return scale * shape, {"scale": scale, "ratio_at_unit_scale": worst, "kappa_k_min": k_slow}

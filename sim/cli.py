@@ -21,12 +21,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Adds ``--scenario``, ``--out`` and ``--no-figures`` to the ``simulate`` parser."""
     parser.add_argument(
         "--scenario",
-        default="paper",
+        default=None,
         metavar="NAME|paper|all|arms",
         help="a scenario name (" + ", ".join(available()) + "), a .json "
-        "file, 'paper' (paper-cos and paper-sin), 'all' (adds the "
-        "sweeps) or 'arms' (every law on UR5, Panda, Kinova and Z1 with a "
-        "20 %% payload); default: paper",
+        "file, 'paper' (paper-cos and paper-sin, the paper's 3-joint arm), 'all' (adds the "
+        "sweeps) or 'arms' (every law with a 20 %% payload at the tip and settings derived "
+        "from the robot: on UR5, Panda, Kinova and Z1, or on --model); default: paper, "
+        "or any-arm on --model",
     )
     parser.add_argument(
         "--out",
@@ -57,7 +58,8 @@ def _jobs(text: str) -> int:
 
 
 def add_run_options(parser: argparse.ArgumentParser) -> None:
-    """Adds ``--jobs`` and ``--fail-on-diverge`` (``simulate`` and ``study``)."""
+    """Adds ``--jobs``, ``--force``, ``--fail-on-diverge`` and ``--full-resolution``
+    (``simulate`` and ``study``)."""
     parser.add_argument(
         "--jobs",
         type=_jobs,
@@ -73,6 +75,13 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="exit with code 3 when a run diverged (the output is written "
         "all the same); without it the exit code is 0",
+    )
+    parser.add_argument(
+        "--full-resolution",
+        action="store_true",
+        help="keep every sample of every run in the .npz files, as float64 "
+        "(default: at most 2000 samples a run, the first and the last among "
+        "them, as float32; the metrics and figures use every sample either way)",
     )
 
 
@@ -117,7 +126,8 @@ def summary_line(e: dict) -> str:
     """One finished or diverged run of a metrics document, named by its own law: the
     scenario, the law (``fixed`` with its L, ``fuzzy``, ``slotine-li``, ``computed-torque``,
     ``pd-gravity``), rms_tail per joint (rad) and peak |tau| (N m); rho_hat's final value
-    for Spong's laws only (the baselines have none)."""
+    for Spong's laws only (the baselines have none); last, the joints that do not track
+    (``tracking`` of :mod:`sim.metrics`), if any."""
     law = f"fixed L={e['L']:g}" if e["controller"] == "fixed" else e["controller"]
     head = f"{e['scenario']:<12} {law:<15}"
     if e["status"] == "diverged":
@@ -126,6 +136,12 @@ def summary_line(e: dict) -> str:
     line = f"{head} rms_tail [{tail}] rad  peak |tau| {max(e['peak_torque']):.3g} N m"
     if e["controller"] in ROBUST_NAMES:
         line += f"  rho_hat_final {e['rho_hat_final']:.3g}"
+    flag = e.get("tracking")
+    if flag and flag["not_tracking"]:
+        line += (
+            f"  NOT TRACKING: {', '.join(flag['not_tracking'])} "
+            f"(rms_tail > {100 * flag['fraction']:g} % of the reference amplitude)"
+        )
     return line
 
 
@@ -144,6 +160,7 @@ def run(args: argparse.Namespace) -> int:
         jobs=jobs(args),
         model=getattr(args, "model", None),
         force=getattr(args, "force", False),
+        full_resolution=getattr(args, "full_resolution", False),
     )
     _print_derived(doc)
     for e in doc["runs"]:

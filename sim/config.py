@@ -42,7 +42,8 @@ class RunConfig:
         controller: the law (:data:`sim.law_names.Controller`).
         gamma: Slotine-Li's adaptation gains, the diagonal of Gamma: a scalar or (p,), each
             in (its parameter's unit)^2 / J (see ``sim.baselines.scaled_gamma``).
-        Kd: diagonal of K_D, N m s/rad.
+        Kd: K_D, N m s/rad: (n,) its diagonal, or (n, n) the whole symmetric positive
+            definite matrix (the bandwidth gains K_D = ω_b M0(q0), sim.tuning).
         Lam: diagonal of Lambda, 1/s.
         rho0: initial estimate of the bound rho (units of theta).
         eps0: initial boundary layer (units of theta times N m ... see docs/controller.md).
@@ -51,6 +52,9 @@ class RunConfig:
         layer_room: the layer guard of Spong's law, 1/s (0: off; > 0: each sample uses
             eps >= rho_hat^2 |L0^-1 Y|_F^2 / layer_room, M0(q) = L0 L0^T the nominal M;
             ``sim.tuning.layer_room`` derives it, docs/controller.md).
+        kd_mass: 1/s; > 0 adds kd_mass M0(q) to K_D at each sample, M0 the nominal mass
+            matrix at the measured q (inertia-weighted gains, sim.tuning.bandwidth_gains;
+            not used by computed torque); 0: K_D = Kd.
         gain: Spong's adaptation gain, a constant or fuzzy (:data:`sim.law_names.GainSource`).
         L: the fixed adaptation gain (used when gain == "fixed").
         fuzzy: the fuzzy gain's configuration (used when gain == "fuzzy").
@@ -82,6 +86,7 @@ class RunConfig:
     eps_k: float = 1.0
     eps_min: float = EPS_MIN
     layer_room: float = 0.0
+    kd_mass: float = 0.0
     gain: GainSource = "fixed"
     L: float = 1.0
     fuzzy: FuzzyConfig = field(default_factory=FuzzyConfig)
@@ -107,9 +112,17 @@ class RunConfig:
     def vec(self, name: str, default: float = 0.0) -> np.ndarray:
         """Field ``name`` as a contiguous float (n,) array (``default`` everywhere if None)."""
         value = getattr(self, name)
+        if name == "Kd" and np.ndim(value) == 2:
+            return np.ascontiguousarray(np.diag(np.asarray(value, float)))
         if value is None:
             return np.full(self.n, float(default))
         return np.ascontiguousarray(np.broadcast_to(np.asarray(value, float), (self.n,)))
+
+    def kd_matrix(self) -> np.ndarray:
+        """K_D as a contiguous (n, n) float array (a diagonal one from an (n,) Kd)."""
+        full = self.Kd is not None and np.ndim(self.Kd) == 2
+        kd = np.asarray(self.Kd if full else self.vec("Kd"), dtype=float)
+        return np.ascontiguousarray(np.diag(kd) if kd.ndim == 1 else kd)
 
     def noise(self) -> np.ndarray | None:
         """(n_steps + 1, 2n) measurement noise added to (q, dq), or None without noise."""
@@ -159,19 +172,48 @@ class Result:
         """(m, n) tracking error q - q_d, rad."""
         return self.q - self.qd
 
-    def arrays(self, every: int = 1) -> dict[str, np.ndarray]:
+    def arrays(self, every: int = 1, dtype: str | None = None) -> dict[str, np.ndarray]:
         """The logs by name (for npz files); ``theta_hat`` only when logged.
 
         Args:
             every: keep samples 0, every, 2 every, ... and always the last one (the end of
-                the run, or the first bad sample of a diverged run).
+                the run, or the first bad sample of a diverged run): :func:`kept_rows`.
+            dtype: the logs in this dtype (e.g. :data:`SAVE_DTYPE`); None keeps float64.
+                ``t`` stays float64 either way (exact sample times, 8 bytes a sample).
         """
         names = ("t", "q", "dq", "qd", "dqd", "tau", "L", "rho_hat", "eps", "theta_hat")
-        m = len(self.t)
-        rows = np.arange(0, m, max(1, int(every)))
-        if m and rows[-1] != m - 1:
-            rows = np.append(rows, m - 1)
-        return {k: getattr(self, k)[rows] for k in names if getattr(self, k) is not None}
+        rows = kept_rows(len(self.t), every)
+        out = {k: getattr(self, k)[rows] for k in names if getattr(self, k) is not None}
+        if dtype is not None:
+            out.update({k: v.astype(dtype) for k, v in out.items() if k != "t"})
+        return out
+
+
+SAVE_SAMPLES = 2000
+"""At most this many samples of a run go to its .npz by default (:func:`save_stride`): the
+``arms`` set is about 9 MB of .npz instead of 42 MB; ``--full-resolution`` keeps every one.
+The metrics and the figures use every sample whatever is saved."""
+SAVE_DTYPE = "float32"
+"""The dtype of the saved logs by default (``t`` excepted: float64); ``--full-resolution``
+saves float64, the loops' own dtype."""
+
+
+def kept_rows(m: int, every: int = 1) -> np.ndarray:
+    """The samples an .npz keeps of m: 0, every, 2 every, ... and the last one (m - 1)."""
+    rows = np.arange(0, m, max(1, int(every)))
+    if m and rows[-1] != m - 1:
+        rows = np.append(rows, m - 1)
+    return rows
+
+
+def save_stride(m: int, every: int = 1, samples: int | None = SAVE_SAMPLES) -> int:
+    """The thinning of the .npz of a run of m samples: at least ``every`` (a scenario's
+    ``save_every``), and coarser if needed so that :func:`kept_rows` keeps at most
+    ``samples`` (None: no cap)."""
+    stride = max(1, int(every))
+    if samples is not None and m > samples:
+        stride = max(stride, -(-(m - 1) // (max(2, samples) - 1)))
+    return stride
 
 
 STATUS = {

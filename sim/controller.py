@@ -53,14 +53,22 @@ class ControlLaw:
 
     Attributes:
         model, theta0, traj, Kd, Lam, tau_max, dt: as in :class:`sim.config.RunConfig`,
-            vectors as (n,) arrays.
+            vectors as (n,) arrays, Kd as the (n, n) matrix, kd_mass (K_D(q) = Kd +
+            kd_mass M0(q), :meth:`kd`).
     """
+
+    def kd(self, q: np.ndarray) -> np.ndarray:
+        """(n, n) K_D at the measured q (rad): Kd + kd_mass M0(q)."""
+        if self.kd_mass == 0.0:
+            return self.Kd
+        return self.Kd + self.kd_mass * self.model.mass_matrix(q, self.theta0)
 
     def __init__(self, cfg: RunConfig) -> None:
         self.model = cfg.model
         self.theta0 = np.ascontiguousarray(cfg.theta0, dtype=float)
         self.traj = cfg.traj
-        self.Kd = cfg.vec("Kd")
+        self.Kd = cfg.kd_matrix()
+        self.kd_mass = float(cfg.kd_mass)
         self.Lam = cfg.vec("Lam")
         self.tau_max = None if cfg.tau_max is None else cfg.vec("tau_max")
         self.dt = cfg.dt
@@ -139,7 +147,7 @@ class RobustAdaptive(ControlLaw):
         L = self.gain(s["e"], s["de"])
         self.eps_used = self.guarded_eps(q, Y)
         u = self.robust_term(w, self.eps_used)
-        tau = Y @ (self.theta0 + u) - self.Kd * s["r"]
+        tau = Y @ (self.theta0 + u) - self.kd(q) @ s["r"]
         return clip(tau, self.tau_max), L, nw
 
     def advance(self, L: float, nw: float) -> None:
@@ -173,7 +181,7 @@ def lyapunov(
         (m,) V at each sample.
     """
     rho = cfg.rho_true() if rho is None else rho
-    Kd, Lam = cfg.vec("Kd"), cfg.vec("Lam")
+    Lam = cfg.vec("Lam")  # Lambda K_D is symmetric: Lambda = lambda I, or K_D diagonal
     t = np.arange(q.shape[0]) * cfg.dt
     qd, dqd, _ = cfg.traj.sample(t)
     e = q - qd
@@ -181,6 +189,9 @@ def lyapunov(
     out = np.empty(q.shape[0])
     for k in range(q.shape[0]):
         M = cfg.model.mass_matrix(q[k], cfg.theta_true)
-        out[k] = 0.5 * r[k] @ M @ r[k] + e[k] @ (Lam * Kd * e[k])
+        K = cfg.kd_matrix()
+        if cfg.kd_mass:  # K_D(q) at the logged q (the law's, measured without noise)
+            K = K + cfg.kd_mass * cfg.model.mass_matrix(q[k], cfg.theta0)
+        out[k] = 0.5 * r[k] @ M @ r[k] + e[k] @ (Lam[:, None] * K) @ e[k]
     out += (rho - rho_hat) ** 2 / (2.0 * L) + eps / (4.0 * cfg.eps_k)
     return out

@@ -18,24 +18,49 @@ from dataclasses import dataclass, field
 from typing import Any, cast
 
 import numpy as np
+import scipy.linalg
 
 from ..derive.loader import CompiledModel
+from .baselines import derived_gamma
 from .config import EPS_MIN
 from .errors import ScenarioError
 from .parse_settings import parse_payload, parse_settings
-from .payload import add_to_body, link_placements, payload_block, robot_mass, tool_body
+from .payload import (
+    TIP,
+    add_to_body,
+    link_placements,
+    payload_block,
+    prior_uncertainty,
+    robot_mass,
+    tip_link,
+    tool_body,
+)
 from .scenario_settings import PerJoint, ScenarioSettings
 from .trajectory import Sinusoids
 from .tuning import (
     MARGIN,
+    TWO_PI,
     JointRoom,
     SampledLoop,
     bandwidth_gains,
+    kd_matrix,
     layer_gain_limit,
     nominal_torque_peak,
     reference_from_limits,
     sampled_loop,
 )
+
+HEADROOM = 2.0
+"""A derived bandwidth uses 1/HEADROOM of the sampled limit's bandwidth (with its margin)."""
+BANDWIDTH_MAX_HZ = 250.0
+"""A derived bandwidth is at most this, Hz: beyond it a real arm's structural modes and
+sensor noise, not the sampled loop, set the limit."""
+BANDWIDTH_OVER_REFERENCE = 10.0
+"""The loop's bandwidth must be at least this many times the reference's fastest frequency."""
+BANDWIDTH_MIN_HZ = 1.0
+"""...and at least this, Hz (a reference at rest still needs a loop that holds it)."""
+DT_FLOOR = 1e-6
+"""No advice names a control period below this, s."""
 
 Settings = ScenarioSettings | Mapping[str, Any]
 """Typed settings, or a scenario's JSON object."""
@@ -60,10 +85,12 @@ class Design:
     Attributes:
         traj: the reference.
         q0, dq0: (n,) initial state, rad and rad/s.
-        Kd, Lam: (n,) gains.
+        Kd, Lam: gains: Kd (n,) or (n, n), N m s/rad; Lam (n,), 1/s.
         loop: the sampled-stability check of (Kd, Lam) at dt.
         gamma_max: the boundary layer's largest sampled-stable gain, or None if not needed.
         record: what was derived, JSON-ready.
+        kd_mass: 1/s, the factor on M0(q) in K_D(q) = Kd + kd_mass M0(q) (0: Kd alone).
+
     """
 
     traj: Sinusoids
@@ -74,6 +101,7 @@ class Design:
     loop: SampledLoop
     gamma_max: float | None
     record: dict[str, Any] = field(default_factory=dict)
+    kd_mass: float = 0.0
 
 
 def reference(path: object, s: Settings, model: CompiledModel) -> tuple[Sinusoids, dict]:
@@ -150,24 +178,25 @@ def design(path: object, s: Settings, model: CompiledModel) -> Design:
     traj, rec_traj = reference(path, s, model)
     q0, dq0 = initial_state(s, traj, n)
     gains: dict[str, Any]
+    warnings: list[str] = []
     if s.bandwidth_hz is not None:
-        Kd, Lam = bandwidth_gains(model.mass_matrix(q0), s.bandwidth_hz)
-        gains = {"source": "bandwidth_hz", "bandwidth_hz": s.bandwidth_hz}
+        Kd, Lam, kd_mass, gains, loop = _bandwidth(path, s, model, traj, q0, warnings)
         derived = ["Kd", "Lambda"]
     else:
         # parse_settings: without bandwidth_hz, both Kd and Lambda are given
         Kd, Lam = _vec(cast(PerJoint, s.Kd), n), _vec(cast(PerJoint, s.Lambda), n)
+        kd_mass = 0.0
         gains = {"source": "given"}
         derived = []
+        loop = sampled_loop(model, Kd, Lam, dt, traj, s.t_end, q0)
+        if not loop.ok:
+            raise _unstable(path, s, loop)
     if rec_traj["source"] != "given":
         derived.append("trajectory")
-    gains.update({"Kd": _list(Kd), "Lambda": _list(Lam)})
-    loop = sampled_loop(model, Kd, Lam, dt, traj, s.t_end, q0)
-    if not loop.ok:
-        raise _unstable(path, s, loop)
+    gains.update({"Kd": _nested(Kd), "kd_mass": kd_mass, "Lambda": _list(Lam)})
     gamma = None
     if s.eps_min == "derived":
-        gamma = layer_gain_limit(model, Kd, Lam, dt, traj, s.t_end)
+        gamma = layer_gain_limit(model, Kd, Lam, dt, traj, s.t_end, kd_mass)
     record = {
         "robot": model.manifest.robot_name,
         "nv": n,
@@ -177,8 +206,102 @@ def design(path: object, s: Settings, model: CompiledModel) -> Design:
         "trajectory": rec_traj,
         "initial": {"q": _list(q0), "dq": _list(dq0)},
         "derived": derived,
+        "warnings": warnings,
     }
-    return Design(traj, q0, dq0, Kd, Lam, loop, gamma, record)
+    return Design(traj, q0, dq0, Kd, Lam, loop, gamma, record, kd_mass)
+
+
+def _bandwidth(
+    path: object,
+    s: ScenarioSettings,
+    model: CompiledModel,
+    traj: Sinusoids,
+    q0: np.ndarray,
+    warnings: list[str],
+) -> tuple[np.ndarray, np.ndarray, float, dict[str, Any], SampledLoop]:
+    """Gains from ``bandwidth_hz`` (a number, capped at the sampled limit, or ``derived``),
+    the record of how, and their sampled-loop check.
+
+    The check's scale s* is exactly inversely proportional to the bandwidth (K_D and Λ both
+    grow as ω_b, and A_d depends on dt P and dt² Q only), so one check at 1 Hz gives the
+    limit f_lim = s*(1 Hz) / MARGIN. ``derived`` takes f_lim / HEADROOM (half the sampled
+    room left for what the nominal check leaves out: the robust term, the payload, the
+    adaptation), at most :data:`BANDWIDTH_MAX_HZ`; a number above f_lim is capped there.
+    Either is refused when below :data:`BANDWIDTH_OVER_REFERENCE` times the reference's
+    fastest frequency (the loop could not follow it).
+    """
+    M0 = model.mass_matrix(q0)
+    K1, L1, m1 = bandwidth_gains(M0, 1.0, s.kd_form)
+    probe = sampled_loop(model, K1, L1, s.dt, traj, s.t_end, q0, m1)
+    f_lim = probe.scale / probe.margin
+    asked = s.bandwidth_hz
+    if asked == "derived":
+        f = min(f_lim / HEADROOM, BANDWIDTH_MAX_HZ)
+    else:
+        f = min(float(cast(float, asked)), f_lim * (1.0 - 1e-9))
+        if f < float(cast(float, asked)):
+            warnings.append(
+                f"bandwidth_hz {asked:g} is beyond the sampled loop's limit at dt = "
+                f"{s.dt:g} s; capped at {f:.3g} Hz (shorten dt to raise it)"
+            )
+    w_ref = float(np.max(traj.w[traj.A != 0.0], initial=0.0))
+    f_min = max(BANDWIDTH_OVER_REFERENCE * w_ref / TWO_PI, BANDWIDTH_MIN_HZ)
+    if f < f_min:
+        raise _too_slow(path, s, model, traj, probe, f_lim, f_min)
+    Kd, Lam, kd_mass = bandwidth_gains(M0, f, s.kd_form)
+    loop = sampled_loop(model, Kd, Lam, s.dt, traj, s.t_end, q0, kd_mass)
+    gains = {
+        "source": "bandwidth_hz",
+        "bandwidth_hz": f,
+        "asked": asked,
+        "limit_hz": f_lim,
+        "kd_form": s.kd_form,
+    }
+    return Kd, Lam, kd_mass, gains, loop
+
+
+def _too_slow(
+    path: object,
+    s: ScenarioSettings,
+    model: CompiledModel,
+    traj: Sinusoids,
+    probe: SampledLoop,
+    f_lim: float,
+    f_min: float,
+) -> ScenarioError:
+    """No bandwidth within the rules is sampled-stable at dt: the joint that dominates the
+    fastest mode, the limit, and a dt (or a slower reference) that works."""
+    t = probe.t_worst
+    q = traj(t)[0] if t >= 0 else initial_state(s, traj, model.nv)[0]
+    q0 = initial_state(s, traj, model.nv)[0]
+    K1, _, m1 = bandwidth_gains(model.mass_matrix(q0), 1.0, s.kd_form)
+    M = model.mass_matrix(q)
+    K = kd_matrix(K1) + m1 * M
+    _, vecs = scipy.linalg.eigh(K, M)
+    mode = np.abs(vecs[:, -1]) * np.sqrt(np.diag(M))
+    joint = model.manifest.joints[int(np.argmax(mode))].name
+    share = 1.0 / HEADROOM if s.bandwidth_hz == "derived" else 1.0
+    dt_ok = s.dt * share * f_lim / f_min
+    w_ok = share * f_lim * TWO_PI / BANDWIDTH_OVER_REFERENCE
+    fix = (
+        f"shorten dt to {dt_ok:.3g} s"
+        if dt_ok >= DT_FLOOR
+        else f"slow the reference (trajectory.omega) to {w_ok:.3g} rad/s"
+    )
+    return ScenarioError(
+        path,
+        "dt",
+        f"no bandwidth within the rules keeps the sampled loop stable at dt = {s.dt:g} s: "
+        f"the fastest mode (mostly joint {joint!r}) limits it to {f_lim:.3g} Hz, and the "
+        f"reference needs >= {f_min:.3g} Hz ({BANDWIDTH_OVER_REFERENCE:g}x its fastest "
+        f"frequency); {fix}",
+    )
+
+
+def _nested(x: np.ndarray) -> list[float] | list[list[float]]:
+    """A vector or a matrix, JSON-ready."""
+    a = np.asarray(x, dtype=float)
+    return _list(a) if a.ndim == 1 else [_list(row) for row in a]
 
 
 def _unstable(path: object, s: ScenarioSettings, loop: SampledLoop) -> ScenarioError:
@@ -189,16 +312,12 @@ def _unstable(path: object, s: ScenarioSettings, loop: SampledLoop) -> ScenarioE
         f"(a zero-order hold needs < 2, armdyn asks <= {2.0 / loop.margin:.3g}; "
         f"K_D/M up to {loop.kappa[1]:.3g} 1/s on the lightest direction of M)"
     )
-    if s.bandwidth_hz is not None:
-        fix = f"lower bandwidth_hz to {s.bandwidth_hz * loop.gain_factor:.3g}"
-        key = "bandwidth_hz"
-    else:
-        fix = (
-            f"scale Kd and Lambda by {loop.gain_factor:.3g} (or give bandwidth_hz "
-            "to derive gains from M)"
-        )
-        key = "Kd"
-    return ScenarioError(path, key, f"{why}; {fix} or dt to {loop.dt_max:.3g} s")
+    fix = (
+        f"scale Kd and Lambda by {loop.gain_factor:.3g} (or give bandwidth_hz to derive "
+        "gains from M)"
+    )
+    dt = f" or dt to {loop.dt_max:.3g} s" if loop.dt_max >= DT_FLOOR else ""
+    return ScenarioError(path, "Kd", f"{why}; {fix}{dt}")
 
 
 def payload_theta(
@@ -210,14 +329,15 @@ def payload_theta(
     mass = p.mass if p.mass_fraction is None else p.mass_fraction * robot_mass(model)
     if p.link is not None:
         places = link_placements(model)
-        if p.link not in places:
+        named = tip_link(model) if p.link == TIP else p.link
+        if named not in places:
             raise ScenarioError(
                 path,
                 "payload.link",
-                f"{p.link!r} is no link moved by "
-                f"the model's joints; use one of {', '.join(places)}",
+                f"{named!r} is no link moved by the model's joints; use {TIP!r} (the "
+                f"chain's tip, on any arm) or one of {', '.join(places)}",
             )
-        place = places[p.link]
+        place = places[named]
         link, body, T = place.link, place.body, place.T
     else:
         body = tool_body(model)
@@ -229,7 +349,9 @@ def payload_theta(
         "robot_mass": robot_mass(model),
         "link": link,
         "body": model.manifest.joints[body].link,
+        "body_index": body,
         "point": _list(p.point),
+        "point_in_body": _list(T[:3, :3] @ np.asarray(p.point, float) + T[:3, 3]),
         "inertia": None if p.inertia is None else _list(p.inertia),
     }
 
@@ -266,7 +388,7 @@ def loaded(
         k
         for k, yes in (
             ("payload.mass", p.mass_fraction is not None),
-            ("payload.link", p.link is None and rec_payload["mass"] > 0),
+            ("payload.link", p.link in (None, TIP) and rec_payload["mass"] > 0),
             ("rho0", s.rho0 == "bound"),
             ("eps_min", s.eps_min == "derived"),
         )
@@ -280,6 +402,14 @@ def loaded(
         eps0 = max(eps0, eps_min)
     else:
         eps_min = s.eps_min
+    rec_gamma = None
+    if any(c.name == "slotine-li" and c.gamma == "derived" for c in s.controllers):
+        sigma = prior_uncertainty(
+            model, rec_payload["body_index"], rec_payload["mass"], rec_payload["point_in_body"]
+        )
+        gamma, rec_gamma = derived_gamma(model, d.traj, t_end, d.Kd, d.kd_mass, sigma)
+        rec_gamma["gamma"] = _list(gamma)
+        derived.append("gamma")
     payload_torque = nominal_torque_peak(model, diff, d.traj, t_end) if rho else np.zeros(model.nv)
     record = {
         "payload": rec_payload,
@@ -291,7 +421,8 @@ def loaded(
         "eps0": eps0,
         "eps_min": eps_min,
         "layer_gain_max": d.gamma_max,
-        "warnings": warnings,
+        "slotine_li_gamma": rec_gamma,
+        "warnings": [*d.record.get("warnings", []), *warnings],
         "derived": [*d.record["derived"], *derived],
     }
     return theta, rho0, eps0, eps_min, record
@@ -301,9 +432,14 @@ def summary(name: str, rec: dict) -> str:
     """One line stating a run's settings that depend on the robot (``rec["derived"]`` lists
     those derived rather than given)."""
     g, loop, tr, p = rec["gains"], rec["sampled_loop"], rec["trajectory"], rec["payload"]
-    kd = f"Kd {min(g['Kd']):.3g}..{max(g['Kd']):.3g}"
+    diag = np.diag(np.asarray(g["Kd"])) if np.ndim(g["Kd"]) == 2 else np.asarray(g["Kd"])
+    if g.get("kd_mass"):
+        kd = f"K_D = {g['kd_mass']:.3g} M0(q)"
+    else:
+        kd = f"Kd {'= w_b M0(q0), diagonal ' if np.ndim(g['Kd']) == 2 else ''}"
+        kd += f"{float(np.min(diag)):.3g}..{float(np.max(diag)):.3g}"
     gains = (
-        f"bandwidth {g['bandwidth_hz']:g} Hz ({kd}, Lambda {g['Lambda'][0]:.3g})"
+        f"bandwidth {g['bandwidth_hz']:.3g} Hz ({kd}, Lambda {g['Lambda'][0]:.3g})"
         if g["source"] == "bandwidth_hz"
         else f"gains given ({kd})"
     )

@@ -11,7 +11,7 @@ Slotine-Li's gains per parameter likewise (:func:`gamma_values`).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -34,6 +34,7 @@ from .scenario_settings import (
     TrajectorySettings,
     key_names,
 )
+from .tuning import KD_FORMS
 
 MODEL_HINT = (
     "must name a generated folder or a URDF (relative to the scenario file), "
@@ -136,7 +137,16 @@ def parse_settings(path: object, s: Mapping[str, Any]) -> ScenarioSettings:
             )
         kw["integrator"] = s["integrator"]
     if "bandwidth_hz" in s:
-        kw["bandwidth_hz"] = _num(path, "bandwidth_hz", s["bandwidth_hz"])
+        bw = s["bandwidth_hz"]
+        kw["bandwidth_hz"] = "derived" if bw == "derived" else _num(path, "bandwidth_hz", bw)
+        if "kd_form" in s:
+            if s["kd_form"] not in KD_FORMS:
+                raise ScenarioError(
+                    path, "kd_form", f"{s['kd_form']!r} is not one of {list(KD_FORMS)}"
+                )
+            kw["kd_form"] = s["kd_form"]
+    elif "kd_form" in s:
+        raise ScenarioError(path, "kd_form", "applies to gains from bandwidth_hz only")
     elif "Kd" not in s or "Lambda" not in s:
         raise ScenarioError(
             path,
@@ -349,9 +359,12 @@ def _controllers(path: object, ctrls: object) -> tuple[ControllerSettings, ...]:
     return tuple(out)
 
 
-def gamma_values(path: object, key: str, value: object, p: int | None) -> float | tuple[float, ...]:
-    """Slotine-Li's gamma: a stiffness (N m/rad, scaled per parameter by
-    sim.baselines.scaled_gamma) or one gain per parameter (p = None: length unchecked).
+def gamma_values(
+    path: object, key: str, value: object, p: int | None
+) -> float | tuple[float, ...] | Literal["derived"]:
+    """Slotine-Li's gamma: ``"derived"`` (sim.tuning.adaptation_gains), a stiffness (N m/rad,
+    scaled per parameter by sim.baselines.scaled_gamma) or one gain per parameter (p = None:
+    length unchecked).
 
     Raises:
         ScenarioError: it is missing, negative or not finite, or has not p entries.
@@ -360,9 +373,11 @@ def gamma_values(path: object, key: str, value: object, p: int | None) -> float 
         raise ScenarioError(
             path,
             key,
-            "is missing: give a stiffness in N m/rad (e.g. 1000; "
+            'is missing: give "derived", a stiffness in N m/rad (e.g. 1000; '
             "Gamma is scaled per parameter) or one gain per parameter",
         )
+    if value == "derived":
+        return "derived"
     if isinstance(value, (list, tuple)):
         if not value or (p is not None and len(value) != p):
             raise ScenarioError(

@@ -124,6 +124,86 @@ def tool_body(model: CompiledModel) -> int:
     return paths[0][common - 1] if common else paths[0][-1]
 
 
+TIP = "tip"
+"""A payload's ``link`` that names the chain's tip on any arm (:func:`tip_link`)."""
+
+
+def tip_link(model: CompiledModel) -> str:
+    """The chain's tip: of the leaf links fixed to the tool's body (:func:`tool_body`), the
+    deepest (by fixed joints) that is a frame, not a part (no mass: UR's ``tool0`` or
+    ``ee_link``, Panda's ``panda_hand_tcp``, Kinova's ``..._end_effector``); failing that the
+    deepest leaf with mass, and failing that the body's own link. Ties go to the first in
+    the URDF."""
+    body = tool_body(model)
+    own = model.manifest.joints[body].link
+    _, root = read_urdf_xml(model.folder / SOURCE_URDF)
+    massless = set()
+    for el in root.findall("link"):
+        mass = el.find("inertial/mass")
+        try:
+            m = 0.0 if mass is None else float(mass.get("value", "0"))
+        except ValueError:
+            m = 1.0
+        if m == 0.0:
+            massless.add(str(el.get("name")))
+    parent_of: dict[str, str] = {}
+    parents: set[str] = set()
+    for j in root.findall("joint"):
+        child, parent = j.find("child"), j.find("parent")
+        if child is None or parent is None:
+            continue
+        parents.add(str(parent.get("link")))
+        if j.get("type") == "fixed":
+            parent_of[str(child.get("link"))] = str(parent.get("link"))
+    best: tuple[int, int, str] = (0, 0, own)
+    for link in parent_of:
+        d, cur = 0, link
+        while cur != own and cur in parent_of:
+            cur, d = parent_of[cur], d + 1
+        if cur != own or link in parents:
+            continue
+        rank = (1 if link in massless else 0, d, link)
+        if rank[:2] > best[:2]:
+            best = rank
+    return best[2]
+
+
+NOMINAL_UNCERTAINTY = 0.1
+"""The share of its own size by which each body's nominal parameters are taken to be
+uncertain (:func:`prior_uncertainty`)."""
+_MIN_LENGTH = 0.01
+"""m: the smallest length scale of a body (a point mass at its joint axis has none)."""
+
+
+def prior_uncertainty(
+    model: CompiledModel, body: int, mass: float, point: Sequence[float]
+) -> np.ndarray:
+    """(p,) the prior standard deviation of each parameter, in the model's units.
+
+    Body b of mass m_b and length ℓ_b (its radius of gyration about its origin,
+    sqrt(tr I_o / 2 m_b), at least 1 cm) has its mass uncertain by
+    :data:`NOMINAL_UNCERTAINTY` m_b, its first moments by that times m_b ℓ_b and its
+    inertias by that times m_b ℓ_b²; the body carrying the payload adds the payload's
+    size: ``mass``, ``mass`` ℓ and ``mass`` ℓ² with ℓ = max(|point|, ℓ_b), the point in the
+    body's frame (m). Base parameters add the variances of the standard ones they combine;
+    friction and offset parameters get 0 (not adapted by a derived Γ).
+    """
+    std = model.standard_theta
+    sigma = np.zeros_like(std)
+    for b in range(std.size // 10):
+        blk = std[10 * b : 10 * b + 10]
+        mb, trace = float(blk[0]), float(blk[4] + blk[6] + blk[9])
+        lb = max(math.sqrt(max(trace, 0.0) / (2.0 * mb)) if mb > 0.0 else 0.0, _MIN_LENGTH)
+        sig = NOMINAL_UNCERTAINTY * mb * np.array([1.0, lb, lb, lb] + [lb * lb] * 6)
+        if b == body % model.nv and mass > 0.0:
+            lp = max(float(np.linalg.norm(point)), lb)
+            sig = sig + mass * np.array([1.0, lp, lp, lp] + [lp * lp] * 6)
+        sigma[10 * b : 10 * b + 10] = sig
+    if model.base_map is not None:
+        sigma = np.sqrt(model.base_map**2 @ sigma**2)
+    return np.concatenate([sigma, np.zeros(model.n_params - sigma.size)])
+
+
 def robot_mass(model: CompiledModel) -> float:
     """Mass of the moving bodies, kg (links fixed to the base are not counted)."""
     return float(np.sum(model.standard_theta[0::10]))

@@ -28,7 +28,7 @@ from .derived import Design, design, loaded
 from .errors import ScenarioError
 from .law_names import ROBUST_NAMES, ControllerName, loop_law
 from .parse_settings import gamma_values, parse_settings, per_joint
-from .scenario_names import ARMS, PAPER, SWEEPS, available
+from .scenario_names import ANY_ARM, ARMS, PAPER, SWEEPS, available
 from .scenario_settings import (
     KEYS,
     ControllerSettings,
@@ -101,15 +101,18 @@ class RunSpec:
         return "__".join(parts)
 
 
-def resolve(name: str) -> list[str]:
+def resolve(name: str | None, model: str | None = None) -> list[str]:
     """Expands ``paper``, ``all`` and ``arms``; checks single names (packaged name or a
-    .json path)."""
+    .json path). With a ``model`` (``--model``), ``arms`` and no name at all are the
+    robot-aware :data:`ANY_ARM` on it; without, no name is ``paper``."""
+    if name is None:
+        return [ANY_ARM] if model is not None else list(PAPER)
     if name == "paper":
         return list(PAPER)
     if name == "all":
         return [*PAPER, *SWEEPS]
     if name == "arms":
-        return list(ARMS)
+        return [ANY_ARM] if model is not None else list(ARMS)
     if name.endswith(".json") or name in available():
         return [name]
     raise ScenarioError(
@@ -233,11 +236,12 @@ def _run_config(
     gamma: float | np.ndarray = 0.0
     if name == "slotine-li":
         g = ctrl.gamma
-        gamma = (
-            np.asarray(g, float)
-            if isinstance(g, tuple)
-            else scaled_gamma(model, d.traj, s.t_end, g)
-        )
+        if g == "derived":  # loaded(): from the loop's gains and the payload's bound
+            gamma = np.asarray(record["slotine_li_gamma"]["gamma"], float)
+        elif isinstance(g, tuple):
+            gamma = np.asarray(g, float)
+        else:
+            gamma = scaled_gamma(model, d.traj, s.t_end, float(g))
     return RunConfig(
         model=model,
         theta_true=theta,
@@ -252,6 +256,7 @@ def _run_config(
         q0=d.q0,
         dq0=d.dq0,
         Kd=d.Kd.copy(),
+        kd_mass=d.kd_mass,
         Lam=d.Lam.copy(),
         rho0=rho0,
         eps0=eps0,
@@ -270,6 +275,12 @@ def _run_config(
         label=f"{sc.name}/{ctrl.name}",
         derived={**d.record, **record, "layer_room": room},
     )
+
+
+def _packaged(sc: Scenario) -> bool:
+    """A scenario shipped with armdyn (its file is not the user's to edit)."""
+    folder = str(resources.files("armdyn.sim").joinpath("scenarios"))
+    return sc.path.startswith(folder)
 
 
 def _swept(
@@ -315,6 +326,14 @@ def runs(sc: Scenario, model: CompiledModel | None = None) -> list[RunSpec]:
             "simulator maps one body per joint: derive it without --mimic",
         )
     for key, value in _joint_vectors(s):
+        if isinstance(value, tuple) and len(value) != model.nv and _packaged(sc):
+            raise ScenarioError(
+                sc.path,
+                key,
+                f"{sc.name} is the paper's {len(value)}-joint arm only ({key} has "
+                f"{len(value)} entries, {model.manifest.robot_name} has {model.nv} joints); "
+                "for any arm use --scenario arms (settings derived from the robot)",
+            )
         per_joint(sc.path, key, value, model.nv)
     d = design(sc.path, s, model)
     for i, c in enumerate(s.controllers):

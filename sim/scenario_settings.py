@@ -14,6 +14,7 @@ from typing import Literal, get_args
 from .config import EPS_MIN, Integrator
 from .fuzzy import FuzzyConfig
 from .law_names import ControllerName
+from .tuning import KdForm
 
 PerJoint = float | tuple[float, ...]
 """A per-joint setting: one value for every joint, or one entry per joint."""
@@ -33,7 +34,8 @@ class PayloadSettings:
     Attributes:
         mass: kg (used without mass_fraction).
         mass_fraction: the mass as a fraction of the robot's moving mass, or None.
-        link: the URDF link carrying it, or None for the tool (:func:`sim.payload.tool_body`).
+        link: the URDF link carrying it; ``"tip"`` (or None) for the chain's tip, the last
+            link fixed to the tool's body (:func:`sim.payload.tip_link`).
         point: its centre of mass in the link's frame, m.
         inertia: [ixx, ixy, ixz, iyy, iyz, izz] about its centre, kg m², or None (a point).
     """
@@ -95,14 +97,15 @@ class ControllerSettings:
         name: the law.
         L: the fixed law's adaptation gain (``fixed`` only), else None.
         fuzzy: the fuzzy law's configuration (default FuzzyConfig() for every law).
-        gamma: Slotine-Li's stiffness, N m/rad, or one gain per parameter (given for
+        gamma: Slotine-Li's stiffness, N m/rad, one gain per parameter, or ``"derived"``
+            (:func:`sim.tuning.adaptation_gains`; given for
             ``slotine-li`` only; 0 for the others, which do not use it).
     """
 
     name: ControllerName
     L: float | None = None
     fuzzy: FuzzyConfig = field(default_factory=FuzzyConfig)
-    gamma: float | tuple[float, ...] = 0.0
+    gamma: float | tuple[float, ...] | Literal["derived"] = 0.0
 
 
 @dataclass(frozen=True)
@@ -130,8 +133,10 @@ class ScenarioSettings:
         integrator: the plant's integrator.
         save_every: keep every k-th sample in the .npz files (and the last).
         Kd, Lambda: the gains, N m s/rad and 1/s, or None with ``bandwidth_hz``.
-        bandwidth_hz: derive Kd and Lambda from M(q0) (:func:`sim.tuning.bandwidth_gains`),
-            or None.
+        bandwidth_hz: derive Kd and Lambda from M(q0) (:func:`sim.tuning.bandwidth_gains`)
+            at this bandwidth, Hz (capped where the sampled loop would lose its margin), or
+            ``"derived"`` (the bandwidth from dt, :func:`sim.derived.design`), or None.
+        kd_form: how K_D follows from the bandwidth (:data:`sim.tuning.KdForm`).
         rho0: initial bound estimate (θ units), or ``"bound"`` (the payload's true bound).
         eps0: initial boundary layer, W.
         eps_k: decay rate of eps, 1/s.
@@ -158,7 +163,8 @@ class ScenarioSettings:
     save_every: int = 1
     Kd: PerJoint | None = None
     Lambda: PerJoint | None = None
-    bandwidth_hz: float | None = None
+    bandwidth_hz: float | Literal["derived"] | None = None
+    kd_form: KdForm = "mass-matrix"
     rho0: float | Literal["bound"] = 0.0
     eps0: float = 1.0
     eps_k: float = 1.0

@@ -76,6 +76,7 @@ class CSim(ctypes.Structure):
         ("gamma", _DP),
         ("integrator", ctypes.c_int),
         ("layer_room", _D),
+        ("kd_mass", _D),
     ]
 
 
@@ -169,10 +170,12 @@ def _check_sizes(cfg: RunConfig, n: int, p: int) -> None:
     sizes.update(
         {
             k: (getattr(cfg, k), n)
-            for k in ("q0", "dq0", "Kd", "Lam", "tau_max")
+            for k in ("q0", "dq0", "Lam", "tau_max")
             if getattr(cfg, k) is not None and np.ndim(getattr(cfg, k)) != 0
         }
     )
+    if cfg.Kd is not None and np.ndim(cfg.Kd) != 0:
+        sizes["Kd"] = (cfg.Kd, n * n if np.ndim(cfg.Kd) == 2 else n)
     if cfg.controller == "slotine-li" and np.ndim(cfg.gamma) != 0:
         sizes["gamma"] = (cfg.gamma, p)
     for name, (value, want) in sizes.items():
@@ -198,9 +201,9 @@ def run_c(cfg: RunConfig, without: tuple[str, ...] = ()) -> Result:
 
     Raises:
         OptionError: the controller, gain or axes mode is unknown, an array has the wrong
-            size (theta_true, theta0 and gamma: model.n_params; q0, dq0, Kd, Lam, tau_max
-            and the trajectory's: model.nv), a gamma is negative or not finite, or C rejected
-            the arguments.
+            size (theta_true, theta0 and gamma: model.n_params; q0, dq0, Lam, tau_max
+            and the trajectory's: model.nv; Kd: nv or nv²), a gamma is negative or not
+            finite, or C rejected the arguments.
         GeneratedCodeError: the folder lacks an entry point the loop needs (re-derive it).
     """
     if cfg.controller not in CONTROLLERS:
@@ -228,7 +231,7 @@ def run_c(cfg: RunConfig, without: tuple[str, ...] = ()) -> Result:
         "traj_phi": _arr(cfg.traj.phi),
         "q0": cfg.vec("q0"),
         "dq0": cfg.vec("dq0"),
-        "Kd": cfg.vec("Kd"),
+        "Kd": cfg.kd_matrix(),
         "Lam": cfg.vec("Lam"),
         "tau_max": None if cfg.tau_max is None else cfg.vec("tau_max"),
         "noise": _arr(cfg.noise()),
@@ -250,6 +253,7 @@ def run_c(cfg: RunConfig, without: tuple[str, ...] = ()) -> Result:
     s.controller = CONTROLLERS.index(cfg.controller)  # the order of ARMDYN_CTRL_*
     s.rho0, s.eps0, s.eps_k, s.eps_min = cfg.rho0, cfg.eps0, cfg.eps_k, cfg.eps_min
     s.layer_room = cfg.layer_room
+    s.kd_mass = cfg.kd_mass
     s.gain, s.L = GAINS.index(cfg.gain), cfg.L
     f = cfg.fuzzy
     s.fuzzy = c_struct()

@@ -8,6 +8,11 @@ Files are byte-for-byte reproducible: the C loop is deterministic, npz members c
 fixed timestamp, and the PNGs carry no date; running on several cores
 (:func:`sim.pool.run_many`) gives the same bytes.
 
+The .npz files keep at most :data:`sim.config.SAVE_SAMPLES` samples of a run, the first and
+the last among them, as float32 (``t`` as float64); ``full_resolution`` keeps every sample
+in float64. Each metrics entry says what its .npz holds (``save_every``, ``save_samples``,
+``save_dtype``). The metrics and the figures come from the runs in memory, every sample.
+
 A run that diverges is kept: its .npz up to the divergence, its metrics entry with
 ``status``, the time and the diagnosed ``cause`` (:mod:`sim.diagnose`), and its curves in
 the figures. The exit-code rule (:func:`exit_code`, docs/controller.md, "Divergence"): 0
@@ -88,6 +93,7 @@ def run_study(
     models: Mapping[str, CompiledModel] | None = None,
     jobs: int | None = 1,
     model: str | None = None,
+    full_resolution: bool = False,
 ) -> tuple[dict[str, bytes | str], dict[str, Any]]:
     """Runs scenarios and builds the output files in memory; diverged runs are kept.
 
@@ -102,6 +108,8 @@ def run_study(
             None: auto). The files do not depend on it.
         model: replaces every scenario's ``model`` (``--model``: a generated folder or a
             URDF, see :func:`sim.scenario.load_scenario`).
+        full_resolution: the .npz files keep every sample in float64 (``--full-resolution``)
+            instead of at most :data:`sim.config.SAVE_SAMPLES` in float32.
 
     Returns:
         (file name -> content, the metrics document ``{"runs": [...]}``, one entry per run
@@ -132,10 +140,10 @@ def run_study(
         results: list[tuple[RunSpec, Result, dict[str, Any]]] = []
         for spec in specs:
             res, cause, _ = next(outcomes)
-            record = run_record(spec, res, cause, sc.parsed.save_every)
+            record = run_record(spec, res, cause, sc.parsed.save_every, full_resolution)
             results.append((spec, res, record.to_dict()))
             records.append(record)
-            files[record.file] = npz_bytes(res.arrays(record.save_every))
+            files[record.file] = npz_bytes(res.arrays(record.save_every, record.save_dtype))
         if figures:
             from .plots import scenario_figures
 
@@ -212,19 +220,20 @@ def ensure_output(out: str | Path, force: bool = False) -> None:
 
 
 def write_study(
-    names: list[str],
+    names: list[str | None],
     out: str | Path,
     progress: TextIO | None = sys.stderr,
     figures: bool = True,
     jobs: int | None = 1,
     model: str | None = None,
     force: bool = False,
+    full_resolution: bool = False,
 ) -> tuple[Path, dict[str, Any]]:
     """Runs scenarios (names as for ``--scenario``, expanded by :func:`resolve`) into ``out``.
 
     ``out`` is checked first (:func:`ensure_output`): nothing runs if it is in the way.
-    Diverged runs are written like the others (see :func:`run_study`); ``jobs`` and
-    ``model`` as there.
+    Diverged runs are written like the others (see :func:`run_study`); ``jobs``, ``model``
+    and ``full_resolution`` as there.
 
     Returns:
         (the output folder, the metrics document).
@@ -232,6 +241,8 @@ def write_study(
     ensure_output(out, force)
     expanded: list[str] = []
     for n in names:
-        expanded.extend(x for x in resolve(n) if x not in expanded)
-    files, doc = run_study(expanded, progress, figures, jobs=jobs, model=model)
+        expanded.extend(x for x in resolve(n, model) if x not in expanded)
+    files, doc = run_study(
+        expanded, progress, figures, jobs=jobs, model=model, full_resolution=full_resolution
+    )
     return write_outputs(out, files, doc, force=force), doc

@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Literal, get_args
 
 import numpy as np
 import scipy.linalg
@@ -44,24 +45,53 @@ def effective_inertia(M0: np.ndarray) -> np.ndarray:
     return 1.0 / np.diag(np.linalg.inv(M0))
 
 
-def bandwidth_gains(M0: np.ndarray, bandwidth_hz: float) -> tuple[np.ndarray, np.ndarray]:
-    """K_D and Λ that give every joint the closed-loop bandwidth ``bandwidth_hz``.
+KdForm = Literal["mass-matrix", "mass-matrix-q0", "effective-inertia"]
+"""How K_D follows from a bandwidth ω_b: ``mass-matrix`` K_D(q) = ω_b M0(q), the nominal
+mass matrix at the measured configuration (every coupled mode at ω_b along any motion);
+``mass-matrix-q0`` the constant K_D = ω_b M0(q0); ``effective-inertia`` the constant
+diagonal K_D,i = ω_b m_i (:func:`effective_inertia`)."""
+KD_FORMS: tuple[KdForm, ...] = get_args(KdForm)
 
-    Λ = ω_b and K_D,i = ω_b m_i with ω_b = 2π f_b and m_i the effective inertia of joint i
-    at q0 (:func:`effective_inertia`): joint i, driven alone against the free rest of the
-    arm, then has the error dynamics (s + ω_b)² e = 0, a critically damped double pole at
-    ω_b however light or heavy it is. Over the coupled arm the rates of M⁻¹K_D average ω_b
-    (their trace is n ω_b) and none exceeds n ω_b (docs/controller.md).
+
+def bandwidth_gains(
+    M0: np.ndarray, bandwidth_hz: float, form: KdForm = "mass-matrix"
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """K_D and Λ that give the arm the closed-loop bandwidth ``bandwidth_hz``.
+
+    ``mass-matrix``: K_D(q) = ω_b M0(q) and Λ = ω_b I, ω_b = 2π f_b. With the nominal model
+    exact the error obeys M0(q) (ë + 2ω_b ė + ω_b² e) = 0: every coupled mode is a
+    critically damped double pole at ω_b, at every configuration, however light or heavy
+    the joints and however strongly M couples them (docs/controller.md).
+    ``mass-matrix-q0``: the same at q0 only (K_D = ω_b M0(q0), constant; away from q0 the
+    rates of M⁻¹K_D spread, 0.2–4.8 ω_b on Panda at a tenth of its ranges).
+    ``effective-inertia``: K_D,i = ω_b m_i, diagonal; joint i driven alone against the
+    free rest of the arm has the double pole at ω_b, but the coupled rates spread from
+    ≪ ω_b to n ω_b.
 
     Args:
-        M0: (n, n) nominal mass matrix at the initial configuration.
+        M0: (n, n) nominal mass matrix at the initial configuration q0.
         bandwidth_hz: f_b, Hz.
+        form: see :data:`KdForm`.
 
     Returns:
-        (Kd (n,) N m s/rad, Lam (n,) 1/s).
+        (Kd, Lam, kd_mass): Kd the constant part of K_D, (n, n) or (n,) (zeros for
+        ``mass-matrix``), N m s/rad; Lam (n,), 1/s; kd_mass, 1/s, the factor on M0(q)
+        (ω_b for ``mass-matrix``, else 0).
     """
     w = TWO_PI * float(bandwidth_hz)
-    return w * effective_inertia(M0), np.full(M0.shape[0], w)
+    n = M0.shape[0]
+    lam = np.full(n, w)
+    if form == "mass-matrix":
+        return np.zeros((n, n)), lam, w
+    if form == "mass-matrix-q0":
+        return w * 0.5 * (M0 + M0.T), lam, 0.0
+    return w * effective_inertia(M0), lam, 0.0
+
+
+def kd_matrix(Kd: np.ndarray) -> np.ndarray:
+    """K_D as an (n, n) matrix: a diagonal one from its (n,) diagonal."""
+    K = np.asarray(Kd, dtype=float)
+    return np.diag(K) if K.ndim == 1 else K
 
 
 def sampled_matrix(P: np.ndarray, Q: np.ndarray, dt: float) -> np.ndarray:
@@ -182,14 +212,16 @@ def sampled_loop(
     traj: Sinusoids,
     t_end: float,
     q0: np.ndarray | None = None,
+    kd_mass: float = 0.0,
 ) -> SampledLoop:
     """The sampled-stability check of Spong's loop along the reference q_d(t) (and at q0).
 
-    M is the nominal one (the model's θ). A payload only adds mass, which lowers every
-    generalized eigenvalue of (K_D, M): the nominal check is the conservative one.
+    M is the nominal one (the model's θ); K_D = Kd + kd_mass M(q) at each sample. A payload
+    only adds mass, which lowers every generalized eigenvalue of (K_D, M): the nominal check
+    is the conservative one.
     ``t_worst`` is -1 when the initial state q0 is the worst sample.
     """
-    K = np.diag(np.asarray(Kd, dtype=float))
+    K = kd_matrix(Kd)
     Lam = np.asarray(Lam, dtype=float)
     worst, t_worst, kmin, kmax = math.inf, 0.0, math.inf, 0.0
     points = [(float(t), traj(float(t))[0]) for t in trajectory_samples(traj, t_end)]
@@ -197,16 +229,23 @@ def sampled_loop(
         points.append((-1.0, np.asarray(q0, dtype=float)))
     for t, q in points:
         M = model.mass_matrix(q)
-        kappa = scipy.linalg.eigh(K, M, eigvals_only=True)
+        Kq = K + kd_mass * M if kd_mass else K
+        kappa = scipy.linalg.eigh(Kq, M, eigvals_only=True)
         kmin, kmax = min(kmin, float(kappa[0])), max(kmax, float(kappa[-1]))
-        s = stability_scale(M, K, Lam, dt)
+        s = stability_scale(M, Kq, Lam, dt)
         if s < worst:
             worst, t_worst = s, t
     return SampledLoop(float(dt), float(worst), t_worst, (kmin, kmax))
 
 
 def layer_gain_limit(
-    model: CompiledModel, Kd: np.ndarray, Lam: np.ndarray, dt: float, traj: Sinusoids, t_end: float
+    model: CompiledModel,
+    Kd: np.ndarray,
+    Lam: np.ndarray,
+    dt: float,
+    traj: Sinusoids,
+    t_end: float,
+    kd_mass: float = 0.0,
 ) -> float:
     """γ_max: the largest boundary-layer gain γ = ρ̂²/ε whose loop stays sampled-stable.
 
@@ -214,24 +253,25 @@ def layer_gain_limit(
     a = q̈_d); γ_max is the smallest, over the samples, of the γ at which s* reaches 1
     (bisection, relative tolerance 1e-6). Units: 1 / (units of θ)² · N m s/rad.
     """
-    K = np.diag(np.asarray(Kd, dtype=float))
+    K = kd_matrix(Kd)
     Lam = np.asarray(Lam, dtype=float)
     best = math.inf
     for t in trajectory_samples(traj, t_end, N_SAMPLES // 2):
         qd, dqd, ddqd = traj(float(t))
         M = model.mass_matrix(qd)
+        Kq = K + kd_mass * M if kd_mass else K
         Y = model.regressor(qd, dqd, dqd, ddqd)
         YY = Y @ Y.T
-        if stability_scale(M, K, Lam, dt) <= 1.0:
+        if stability_scale(M, Kq, Lam, dt) <= 1.0:
             return 0.0
         lo, hi = 0.0, 1.0
-        while stability_scale(M, K + hi * YY, Lam, dt) > 1.0:
+        while stability_scale(M, Kq + hi * YY, Lam, dt) > 1.0:
             lo, hi = hi, 2.0 * hi
             if hi > 1e15:
                 break
         while hi - lo > 1e-6 * hi:
             mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if stability_scale(M, K + mid * YY, Lam, dt) > 1.0 else (lo, mid)
+            lo, hi = (mid, hi) if stability_scale(M, Kq + mid * YY, Lam, dt) > 1.0 else (lo, mid)
         best = min(best, lo)
     return best
 
@@ -273,9 +313,13 @@ class JointRoom:
     @classmethod
     def from_manifest(cls, joint: Joint) -> JointRoom:
         """From a manifest joint (its :attr:`Joint.limits`: a velocity or effort of 0 means
-        none given)."""
+        none given, and so does a range of zero width, ``lower = upper``: URDF's defaults,
+        which exporters write for "not set", e.g. example-robot-data's double pendulum)."""
         lim = joint.limits
-        return cls(joint.name, lim.lower, lim.upper, lim.velocity, lim.effort)
+        lower, upper = lim.lower, lim.upper
+        if lower is not None and lower == upper:
+            lower = upper = None
+        return cls(joint.name, lower, upper, lim.velocity, lim.effort)
 
     @property
     def middle(self) -> float:

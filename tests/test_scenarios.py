@@ -10,12 +10,21 @@ import pytest
 
 from armdyn.sim.errors import ScenarioError
 from armdyn.sim.metrics import run_metrics
-from armdyn.sim.scenario import ARMS, PAPER, SWEEPS, available, load_scenario, resolve, runs
+from armdyn.sim.scenario import (
+    ANY_ARM,
+    ARMS,
+    PAPER,
+    SWEEPS,
+    available,
+    load_scenario,
+    resolve,
+    runs,
+)
 from armdyn.sim.study import simulate
 
 
 def test_packaged_scenarios_load():
-    assert set(available()) == {*PAPER, *SWEEPS, *ARMS}  # arms: tests/test_arms.py
+    assert set(available()) == {*PAPER, *SWEEPS, *ARMS, ANY_ARM}  # arms: tests/test_arms.py
     for name in (*PAPER, *SWEEPS):
         sc = load_scenario(name)
         assert sc.settings["Kd"] == [30.0, 30.0, 30.0] and sc.settings["Lambda"] == [30.0] * 3

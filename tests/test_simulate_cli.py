@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 
 from armdyn.cli import main
+from armdyn.sim.cli import summary_line
+from armdyn.sim.config import SAVE_SAMPLES, kept_rows
 from armdyn.sim.scenario import load_scenario
 
 KEYS = {
@@ -22,6 +24,10 @@ KEYS = {
     "status",
     "diverged_at",
     "cause",
+    "tracking",
+    "save_every",
+    "save_samples",
+    "save_dtype",
 }
 
 
@@ -30,6 +36,19 @@ def paper_out(tmp_path_factory):
     out = tmp_path_factory.mktemp("sim") / "out"
     assert main(["simulate", "--scenario", "paper", "--out", str(out)]) == 0
     return out
+
+
+@pytest.fixture(scope="module")
+def paper_cos_full(tmp_path_factory):
+    """paper-cos with ``--full-resolution``: every sample of its runs in float64."""
+    out = tmp_path_factory.mktemp("sim") / "full"
+    argv = ["simulate", "--scenario", "paper-cos", "--out", str(out), "--full-resolution"]
+    assert main(argv) == 0
+    return out
+
+
+def _entries(out) -> dict[str, dict]:
+    return {r["file"]: r for r in json.loads((out / "metrics.json").read_text())["runs"]}
 
 
 def test_paper_outputs(paper_out):
@@ -45,8 +64,19 @@ def test_paper_outputs(paper_out):
         assert set(r) >= KEYS and r["status"] == "finished" and r["cause"] is None
         assert (r["L"] is None) == (r["controller"] == "fuzzy")
         assert len(r["rms_tail"]) == 3 and max(r["rms_tail"]) <= 1e-3
+        amplitude = 0.1 if r["scenario"] == "paper-cos" else 0.5
+        assert r["tracking"] == {
+            "fraction": 0.1,
+            "amplitude": [amplitude] * 3,
+            "not_tracking": [],
+        }
+        assert "NOT TRACKING" not in summary_line(r)
+        # by default at most SAVE_SAMPLES samples (10000 steps: every 6th and the last), float32
+        assert (r["save_every"], r["save_samples"], r["save_dtype"]) == (6, 1668, "float32")
         with np.load(paper_out / r["file"]) as z:
-            assert z["q"].shape == (10001, 3) and np.all(np.isfinite(z["tau"]))
+            assert z["q"].shape == (1668, 3) and np.all(np.isfinite(z["tau"]))
+            assert z["t"].dtype == np.float64 and z["t"][0] == 0.0 and z["t"][-1] == 10.0
+            assert {z[k].dtype for k in z.files if k != "t"} == {np.dtype(np.float32)}
     for name in ("paper-cos", "paper-sin"):
         for kind in ("errors", "adaptation", "torques"):
             assert (paper_out / f"fig-{name}-{kind}.png").read_bytes()[:4] == b"\x89PNG"
@@ -107,10 +137,12 @@ def test_diverged_single_run_is_kept_and_exits_0(capsys, tmp_path):
     (entry,) = json.loads((out / "metrics.json").read_text())["runs"]
     assert entry["status"] == "diverged" and entry["cause"]["cause"] == "robust-gain"
     assert 0.0 < entry["diverged_at"] < 10.0 and entry["rms_tail"] is None
+    assert entry["tracking"] is None  # no rms_tail, no verdict: it diverged
     assert "lower L" in entry["cause"]["message"]
-    with np.load(out / entry["file"]) as z:
-        assert z["t"][-1] == entry["diverged_at"] and z["q"].shape == (len(z["t"]), 3)
-        assert len(z["t"]) < 10001
+    with np.load(out / entry["file"]) as z:  # the first and the divergence's sample are kept
+        assert z["t"][0] == 0.0 and z["t"][-1] == entry["diverged_at"]
+        assert z["q"].shape == (len(z["t"]), 3) == (entry["save_samples"], 3)
+        assert len(z["t"]) <= SAVE_SAMPLES and z["q"].dtype == np.float32
     for kind in ("errors", "adaptation", "torques"):
         assert (out / f"fig-wild-{kind}.png").read_bytes()[:4] == b"\x89PNG"
 
@@ -398,7 +430,7 @@ def test_summary_names_each_law(capsys, tmp_path):
         assert f"peak |tau| {max(e['peak_torque']):.3g} N m" in line
 
 
-def test_save_every_thins_the_npz_and_keeps_the_last_sample(tmp_path, paper_out):
+def test_save_every_thins_the_npz_and_keeps_the_last_sample(tmp_path, paper_cos_full):
     """``save_every: k`` keeps samples 0, k, 2k, ... and the last one (here the first bad
     sample of a diverged run); metrics are those of the full-rate run."""
     entries = {}
@@ -411,17 +443,74 @@ def test_save_every_thins_the_npz_and_keeps_the_last_sample(tmp_path, paper_out)
         (entries[L],) = json.loads((out / "metrics.json").read_text())["runs"]
         entries[L]["path"] = out / entries[L]["file"]
     ok, wild = entries[1.0], entries[30.0]
-    assert ok["save_every"] == wild["save_every"] == 7
-    full = next(
-        r
-        for r in json.loads((paper_out / "metrics.json").read_text())["runs"]
-        if r["scenario"] == "paper-cos" and r["controller"] == "fixed"
-    )
+    assert ok["save_every"] == wild["save_every"] == 7  # coarser than the cap's 6: kept
+    full = _entries(paper_cos_full)["paper-cos__fixed.npz"]
     assert ok["rms_tail"] == full["rms_tail"]  # the same run at full rate, L = 1
-    with np.load(ok["path"]) as z, np.load(paper_out / full["file"]) as f:
+    with np.load(ok["path"]) as z, np.load(paper_cos_full / full["file"]) as f:
         rows = np.r_[np.arange(0, 10001, 7), 10000]
-        np.testing.assert_array_equal(z["q"], f["q"][rows])
+        np.testing.assert_array_equal(z["q"], f["q"][rows].astype(np.float32))
         np.testing.assert_array_equal(z["t"], f["t"][rows])
     with np.load(wild["path"]) as z:
         assert wild["status"] == "diverged" and z["t"][-1] == wild["diverged_at"]
         assert len(z["t"]) - 1 == int(np.ceil(round(wild["diverged_at"] / 1e-3) / 7))
+
+
+def test_full_resolution_keeps_every_sample_in_float64(paper_out, paper_cos_full):
+    """``--full-resolution``: every sample in float64; the default .npz holds exactly its
+    rows (kept_rows) cast to float32, the first and the last among them; the metrics and
+    the figures are the same bytes either way (both from the runs in memory)."""
+    thin, full = _entries(paper_out), _entries(paper_cos_full)
+    assert sorted(full) == ["paper-cos__fixed.npz", "paper-cos__fuzzy.npz"]
+    for name, f in full.items():
+        t = thin[name]
+        assert (f["save_every"], f["save_samples"], f["save_dtype"]) == (1, 10001, "float64")
+        assert {k: v for k, v in f.items() if not k.startswith("save_")} == {
+            k: v for k, v in t.items() if not k.startswith("save_")
+        }
+        rows = kept_rows(10001, t["save_every"])
+        assert rows[0] == 0 and rows[-1] == 10000 and len(rows) == t["save_samples"]
+        with np.load(paper_cos_full / name) as zf, np.load(paper_out / name) as zt:
+            assert zf.files == zt.files
+            for k in zf.files:
+                assert zf[k].dtype == np.float64 and len(zf[k]) == 10001, k
+                want = zf[k][rows] if k == "t" else zf[k][rows].astype(np.float32)
+                np.testing.assert_array_equal(zt[k], want, err_msg=k)
+    for kind in ("errors", "adaptation", "torques"):
+        png = f"fig-paper-cos-{kind}.png"
+        assert (paper_cos_full / png).read_bytes() == (paper_out / png).read_bytes(), png
+
+
+def test_not_tracking_is_flagged_in_the_summary_and_metrics(capsys, tmp_path):
+    """PD + gravity with K_D = Lambda = 0.3: rms_tail 0.09-1.9 rad on a 0.1 rad reference,
+    over 10 % of it on every joint; stdout and metrics.json name the joints."""
+    path = _scenario(
+        tmp_path,
+        "slack",
+        t_end=2.0,
+        Kd=[0.3] * 3,
+        Lambda=[0.3] * 3,
+        controllers=[{"name": "pd-gravity"}],
+    )
+    out = tmp_path / "out"
+    assert main(["simulate", "--scenario", str(path), "--out", str(out), "--no-figures"]) == 0
+    (line,) = capsys.readouterr().out.strip().splitlines()[:-1]
+    (entry,) = json.loads((out / "metrics.json").read_text())["runs"]
+    assert entry["status"] == "finished" and min(entry["rms_tail"]) > 0.05
+    assert entry["tracking"] == {
+        "fraction": 0.1,
+        "amplitude": [0.1, 0.1, 0.1],
+        "not_tracking": ["joint1", "joint2", "joint3"],
+    }
+    assert line.endswith(
+        "NOT TRACKING: joint1, joint2, joint3 (rms_tail > 10 % of the reference amplitude)"
+    ), line
+    assert line == summary_line(entry)
+
+
+@pytest.mark.parametrize("command", ["simulate", "study"])
+def test_full_resolution_option_is_documented(command, capsys):
+    with pytest.raises(SystemExit) as info:
+        main([command, "--help"])
+    assert info.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "--full-resolution" in text and f"at most {SAVE_SAMPLES} samples a run" in text

@@ -197,3 +197,59 @@ def test_study_help_is_plain_text(capsys):
     assert "derive it again if it is stale" in text and "report.md" in text
     for markup in ("``", ":func:", ":data:", "**"):
         assert markup not in text
+
+
+def _entry(controller: str, **kw) -> dict:
+    """A metrics entry as metrics.json holds it (the keys report.md reads)."""
+    e = {
+        "scenario": "s",
+        "controller": controller,
+        "L": 1.0 if controller == "fixed" else None,
+        "sweep": None,
+        "file": f"s__{controller}.npz",
+        "status": "finished",
+        "diverged_at": None,
+        "cause": None,
+        "rms_tail": [1e-4, 2e-2],
+        "max_abs": [1e-3, 5e-2],
+        "peak_torque": [10.0, 20.0],
+        "rho_hat_final": 1.5,
+        "tracking": {"fraction": 0.1, "amplitude": [0.1, 0.1], "not_tracking": ["joint2"]},
+    }
+    e.update(kw)
+    return e
+
+
+def test_report_says_which_runs_do_not_track():
+    """report.md's run table has a "tracks" column: yes, no with the joints, or empty for
+    a diverged run; every row has the header's cells."""
+    doc = {
+        "runs": [
+            _entry("fixed"),
+            _entry(
+                "fuzzy",
+                tracking={"fraction": 0.1, "amplitude": [0.1, 0.1], "not_tracking": []},
+            ),
+            _entry(
+                "slotine-li",
+                status="diverged",
+                diverged_at=0.25,
+                cause={"cause": "robust-gain", "message": "m"},
+                rms_tail=None,
+                max_abs=None,
+                peak_torque=None,
+                rho_hat_final=None,
+                tracking=None,
+            ),
+        ]
+    }
+    report = study.report_markdown("table", doc, {}, "note")
+    table = [line for line in report.splitlines() if line.startswith("| ")]
+    header, *rows = table
+    cells = [c.strip() for c in header.strip("|").split("|")]
+    assert cells[-2:] == ["tracks", "file"]
+    assert "exceeds 10 % of their reference amplitude" in report
+    got = [[c.strip() for c in row.strip("|").split("|")] for row in rows]
+    assert all(len(c) == len(cells) for c in got), got
+    assert [c[-2] for c in got] == ["no: joint2", "yes", ""]
+    assert got[2][4].startswith("diverged at t = 0.250 s (robust-gain)")

@@ -65,7 +65,8 @@ def test_each_joint_alone_has_the_bandwidth_as_a_double_pole(ur5, panda, rng):
     for model in (ur5, panda):
         q0 = rng.uniform(-1.0, 1.0, model.nv)
         M0 = model.mass_matrix(q0)
-        Kd, Lam = bandwidth_gains(M0, 3.0)
+        Kd, Lam, kd_mass = bandwidth_gains(M0, 3.0, "effective-inertia")
+        assert kd_mass == 0.0
         w = 2 * math.pi * 3.0
         Minv = np.linalg.inv(M0)
         for i in range(model.nv):
@@ -83,12 +84,40 @@ def test_each_joint_alone_has_the_bandwidth_as_a_double_pole(ur5, panda, rng):
         assert kappa.max() <= n * w
 
 
+def test_mass_matrix_gains_put_every_mode_at_the_bandwidth_everywhere(ur5, panda, rng):
+    """K_D(q) = w M0(q), Lambda = w I: at any configuration (not only q0) the coupled
+    continuous loop M0 (e'' + 2 w e' + w^2 e) = 0 has all 2n poles at -w (a defective double
+    pole: checked through the characteristic matrix, not eigenvalue rounding); the
+    constant K_D = w M0(q0) does so at q0 only, and its rates spread elsewhere."""
+    w = 2 * math.pi * 3.0
+    for model in (ur5, panda):
+        n = model.nv
+        q0 = rng.uniform(-1.0, 1.0, n)
+        Kd, Lam, kd_mass = bandwidth_gains(model.mass_matrix(q0), 3.0)
+        np.testing.assert_array_equal(Kd, np.zeros((n, n)))
+        np.testing.assert_allclose(kd_mass, w, rtol=1e-15, atol=0)
+        np.testing.assert_allclose(Lam, np.full(n, w), rtol=1e-15, atol=0)
+        for _ in range(3):
+            q = rng.uniform(-1.5, 1.5, n)
+            M = model.mass_matrix(q)
+            P, Q = spong_loop(M, kd_mass * M, Lam)
+            np.testing.assert_allclose(P, 2 * w * np.eye(n), rtol=0, atol=1e-9 * w)
+            np.testing.assert_allclose(Q, w * w * np.eye(n), rtol=0, atol=1e-9 * w * w)
+        K0, _, m0 = bandwidth_gains(model.mass_matrix(q0), 3.0, "mass-matrix-q0")
+        assert m0 == 0.0
+        kap0 = scipy.linalg.eigh(K0, model.mass_matrix(q0), eigvals_only=True)
+        np.testing.assert_allclose(kap0, np.full(n, w), rtol=1e-9, atol=0)
+        far = scipy.linalg.eigh(K0, model.mass_matrix(q0 + 1.0), eigvals_only=True)
+        assert far[-1] / far[0] > 1.5  # coupled rates spread away from q0
+
+
 def test_gains_scale_with_the_mass_matrix(rng):
     M = _spd(rng, 5)
-    Kd, Lam = bandwidth_gains(M, 2.0)
-    Kd2, Lam2 = bandwidth_gains(3.0 * M, 2.0)
-    np.testing.assert_allclose(Kd2, 3.0 * Kd, rtol=1e-13, atol=0)
-    np.testing.assert_array_equal(Lam2, Lam)
+    for form in ("mass-matrix-q0", "effective-inertia"):
+        Kd, Lam, _ = bandwidth_gains(M, 2.0, form)
+        Kd2, Lam2, _ = bandwidth_gains(3.0 * M, 2.0, form)
+        np.testing.assert_allclose(Kd2, 3.0 * Kd, rtol=1e-13, atol=0)
+        np.testing.assert_array_equal(Lam2, Lam)
     np.testing.assert_allclose(
         effective_inertia(np.diag([2.0, 5.0])), [2.0, 5.0], rtol=0, atol=1e-15
     )
@@ -159,7 +188,7 @@ def test_refused_dt_diverges_and_accepted_dt_does_not(robot, arm3, ur5):
     if robot == "arm3":
         Kd, Lam = np.full(n, 30.0), np.full(n, 30.0)  # the paper's gains
     else:
-        Kd, Lam = bandwidth_gains(model.mass_matrix(c), 5.0)
+        Kd, Lam, _ = bandwidth_gains(model.mass_matrix(c), 5.0, "effective-inertia")
     base = sampled_loop(model, Kd, Lam, 1e-3, traj, 1.0)
     for factor, grows, passes in (
         (0.8, True, False),
@@ -194,18 +223,78 @@ def _scenario(tmp_path, name="s", **settings):
     return path
 
 
-def test_unstable_bandwidth_is_refused_with_the_fix(tmp_path, ur5):
-    path = _scenario(tmp_path, bandwidth_hz=300.0)
+@pytest.mark.parametrize("form", ["mass-matrix", "mass-matrix-q0", "effective-inertia"])
+def test_a_bandwidth_beyond_the_sampled_limit_is_capped(tmp_path, ur5, form):
+    """Asked 300 Hz at 1 kHz: the gains are those of the limit (the check just met, one
+    warning naming the cap); asked less, the bandwidth is as given."""
+    path = _scenario(tmp_path, bandwidth_hz=300.0, kd_form=form)
+    cfg = runs(load_scenario(str(path), model=str(ur5.folder)), ur5)[0].config
+    g, loop = cfg.derived["gains"], cfg.derived["sampled_loop"]
+    assert g["asked"] == 300.0 and g["bandwidth_hz"] < 300.0
+    np.testing.assert_allclose(g["bandwidth_hz"], g["limit_hz"], rtol=1e-8, atol=0)
+    np.testing.assert_allclose(loop["stability_scale"], MARGIN, rtol=1e-6, atol=0)
+    assert loop["stability_scale"] >= MARGIN
+    (warning,) = cfg.derived["warnings"]
+    assert "bandwidth_hz 300 is beyond the sampled loop's limit" in warning
+    assert f"capped at {g['bandwidth_hz']:.3g} Hz" in warning
+    low = _scenario(tmp_path, "low", bandwidth_hz=0.5 * g["limit_hz"], kd_form=form)
+    cfg = runs(load_scenario(str(low), model=str(ur5.folder)), ur5)[0].config
+    assert cfg.derived["gains"]["bandwidth_hz"] == 0.5 * g["limit_hz"]
+    assert cfg.derived["warnings"] == []
+
+
+def test_derived_bandwidth_leaves_half_the_sampled_room(tmp_path, ur5, panda):
+    for model in (ur5, panda):
+        path = _scenario(tmp_path, bandwidth_hz="derived")
+        cfg = runs(load_scenario(str(path), model=str(model.folder)), model)[0].config
+        g, loop = cfg.derived["gains"], cfg.derived["sampled_loop"]
+        np.testing.assert_allclose(g["bandwidth_hz"], g["limit_hz"] / 2.0, rtol=1e-12, atol=0)
+        np.testing.assert_allclose(loop["stability_scale"], 2.0 * MARGIN, rtol=1e-6, atol=0)
+        # K_D = w M0(q): kappa = w at every sample, so the limit is dt (w + w) = 2 / MARGIN
+        w = 2 * math.pi * g["bandwidth_hz"]
+        np.testing.assert_allclose(loop["kappa_max"], w, rtol=1e-9, atol=0)
+        f_lim = 1.0 / (MARGIN * 2 * math.pi * 1e-3)
+        np.testing.assert_allclose(g["limit_hz"], f_lim, rtol=1e-9, atol=0)
+
+
+def test_no_bandwidth_within_the_rules_is_refused_with_a_dt_that_works(tmp_path, ur5):
+    """At dt = 0.2 s the loop would need a bandwidth below 10x the reference's 1 rad/s:
+    refused before the run, in one line naming the joint, the limit and a dt; that dt
+    (never below 1e-6 s) runs."""
+    path = _scenario(tmp_path, bandwidth_hz="derived", dt=0.2, t_end=4.0)
     with pytest.raises(ScenarioError) as info:
         runs(load_scenario(str(path), model=str(ur5.folder)), ur5)
     msg = str(info.value)
-    assert msg.startswith(f"{path}: bandwidth_hz: the sampled loop is unstable") and "\n" not in msg
-    assert "lower bandwidth_hz to " in msg and " or dt to " in msg
-    fix_bw = float(msg.split("lower bandwidth_hz to ")[1].split()[0])
+    assert msg.startswith(f"{path}: dt: no bandwidth within the rules") and "\n" not in msg
+    assert "(mostly joint '" in msg and "limits it to " in msg
+    dt_ok = float(msg.split("shorten dt to ")[1].split()[0])
+    assert 1e-6 <= dt_ok < 0.2
+    ok = _scenario(tmp_path, "ok", bandwidth_hz="derived", dt=0.99 * dt_ok, t_end=4.0)
+    spec = runs(load_scenario(str(ok), model=str(ur5.folder)), ur5)[0]
+    assert spec.config.derived["sampled_loop"]["stability_scale"] >= MARGIN
+    assert run_c(spec.config).status == 0
+
+
+def test_given_gains_too_stiff_are_still_refused_with_the_fix(tmp_path, ur5):
+    path = _scenario(tmp_path, bandwidth_hz=None, Kd=300.0, Lambda=300.0)
+    data = json.loads(path.read_text())
+    del data["bandwidth_hz"]
+    path.write_text(json.dumps(data))
+    with pytest.raises(ScenarioError) as info:
+        runs(load_scenario(str(path), model=str(ur5.folder)), ur5)
+    msg = str(info.value)
+    assert msg.startswith(f"{path}: Kd: the sampled loop is unstable") and "\n" not in msg
+    factor = float(msg.split("scale Kd and Lambda by ")[1].split()[0])
     fix_dt = float(msg.split(" or dt to ")[1].split()[0])
-    for patch in ({"bandwidth_hz": 0.99 * fix_bw}, {"bandwidth_hz": 300.0, "dt": 0.99 * fix_dt}):
-        ok = _scenario(tmp_path, "ok", **patch)
-        spec = runs(load_scenario(str(ok), model=str(ur5.folder)), ur5)[0]
+    for patch in (
+        {"Kd": 300.0 * 0.99 * factor, "Lambda": 300.0 * 0.99 * factor},
+        {"dt": 0.99 * fix_dt},
+    ):
+        ok = json.loads(path.read_text())
+        ok.update(patch)
+        okp = tmp_path / "ok.json"
+        okp.write_text(json.dumps(ok))
+        spec = runs(load_scenario(str(okp), model=str(ur5.folder)), ur5)[0]
         assert spec.config.derived["sampled_loop"]["stability_scale"] >= MARGIN
 
 
@@ -394,15 +483,14 @@ def test_derived_eps_min_puts_the_layer_at_its_sampled_limit(tmp_path, ur5):
     g = rec["layer_gain_max"]
     np.testing.assert_allclose(cfg.eps_min, MARGIN * rec["rho"] ** 2 / g, rtol=1e-12, atol=0)
     assert cfg.eps0 == cfg.eps_min  # raised to the floor
-    assert g == layer_gain_limit(ur5, cfg.Kd, cfg.Lam, cfg.dt, cfg.traj, cfg.t_end)
+    assert g == layer_gain_limit(ur5, cfg.Kd, cfg.Lam, cfg.dt, cfg.traj, cfg.t_end, cfg.kd_mass)
     worst = math.inf
     for t in trajectory_samples(cfg.traj, cfg.t_end, 32):
         qd, dqd, ddqd = cfg.traj(float(t))
         Y = ur5.regressor(qd, dqd, dqd, ddqd)
-        worst = min(
-            worst,
-            stability_scale(ur5.mass_matrix(qd), np.diag(cfg.Kd) + g * (Y @ Y.T), cfg.Lam, cfg.dt),
-        )
+        M = ur5.mass_matrix(qd)
+        K = cfg.kd_matrix() + cfg.kd_mass * M  # K_D(q) = w M0(q)
+        worst = min(worst, stability_scale(M, K + g * (Y @ Y.T), cfg.Lam, cfg.dt))
     np.testing.assert_allclose(worst, 1.0, rtol=1e-5, atol=0)
 
 
@@ -461,13 +549,15 @@ def test_model_option_errors_are_one_line(tmp_path, capsys):
         assert not out.exists()
 
 
-def test_paper_settings_with_another_robot_name_the_vector(tmp_path, capsys, ur5):
+@pytest.mark.parametrize("scenario", ["paper", "paper-sin", "sweep-L", "all"])
+def test_the_papers_scenarios_on_another_robot_name_the_arms(tmp_path, capsys, ur5, scenario):
+    """One line: the paper's arm only, the vector that shows it, and the scenario to use."""
     out = tmp_path / "out"
-    code = main(
-        ["simulate", "--model", str(ur5.folder), "--scenario", "paper-cos", "--out", str(out)]
-    )
+    code = main(["simulate", "--model", str(ur5.folder), "--scenario", scenario, "--out", str(out)])
     err = capsys.readouterr().err
-    assert code == 2 and "Kd: has 3 entries but the model has 6 joints" in err
+    assert code == 2 and err.count("\n") == 1, err
+    assert "is the paper's 3-joint arm only (Kd has 3 entries, ur5 has 6 joints)" in err
+    assert "use --scenario arms" in err
     assert not out.exists()
 
 

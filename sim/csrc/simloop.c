@@ -6,6 +6,8 @@
  *   reference q_d, dq_d, ddq_d at t_k (sinusoids)
  *   errors    e = qm - q_d, de = dqm - dq_d
  *   Eq. 6     v = dq_d - Lam e, a = ddq_d - Lam de, r = dqm - v
+ *   K_D       Kd, plus kd_mass M0(qm) when kd_mass > 0 (inertia-weighted gains: every
+ *             mode of M^-1 K_D at the rate kd_mass, whatever the configuration)
  *   law       one of (Y = Y(qm, dqm, v, a), w = Y^T r, theta0 the nominal parameters;
  *             w and Y theta come from the O(n) NAME_regressor_transpose and NAME_torque,
  *             and Y itself only where the layer guard needs it, see adaptation_signal)
@@ -47,6 +49,8 @@ size_t armdyn_sim_log_sizeof(void) { return sizeof(armdyn_sim_log); }
 
 typedef struct work {
     double *M, *Y, *zero, *acc, *inv, *u, *w, *theta_u, *theta_hat;
+    double *Kq;       /* (n, n) K_D at this sample (Kd + kd_mass M0(qm)) */
+    const double *K;  /* the K_D in use: s->Kd, or Kq */
     double *qs, *dqs, *k_dq[4], *k_ddq[4];
     double *sn, *cs, *sn_d, *cs_d; /* sin, cos of the reference phases; of w dt */
 } work;
@@ -235,6 +239,19 @@ static void errors(const armdyn_sim *s, const work *wk, const double *qm, const 
     }
 }
 
+/* Row i of K_D r. K_D is a full (n, n) row-major matrix (a diagonal one has zeros off the
+ * diagonal, whose products add exact zeros: the diagonal law's numbers, bit for bit). */
+static double kd_row_r(const armdyn_sim *s, const work *wk, int i, const double *r)
+{
+    const double *K = wk->K + (long)i * s->n;
+    double acc = 0.0;
+    int j;
+    for (j = 0; j < s->n; ++j) {
+        acc += K[j] * r[j];
+    }
+    return acc;
+}
+
 /* tau = Y theta - Kd r (Y in wk->Y). Four partial sums per row: one running sum is a chain
  * of dependent additions (without -ffast-math the compiler may not reorder it), which made
  * this product a third of a Panda run's control time. */
@@ -255,7 +272,7 @@ static void y_theta_minus_kd_r(const armdyn_sim *s, work *wk, const double *thet
         for (; j < p; ++j) {
             acc[0] += Yi[j] * theta[j];
         }
-        tau[i] = ((acc[0] + acc[1]) + (acc[2] + acc[3])) - s->Kd[i] * r[i];
+        tau[i] = ((acc[0] + acc[1]) + (acc[2] + acc[3])) - kd_row_r(s, wk, i, r);
     }
 }
 
@@ -310,7 +327,7 @@ static int adaptive_torque(const armdyn_sim *s, work *wk, const double *qm,
         return ARMDYN_SIM_MODEL_ERROR;
     }
     for (i = 0; i < s->n; ++i) {
-        tau[i] -= s->Kd[i] * r[i];
+        tau[i] -= kd_row_r(s, wk, i, r);
     }
     return ARMDYN_SIM_OK;
 }
@@ -430,7 +447,7 @@ static int law_pd_gravity(const armdyn_sim *s, work *wk, const double *qm, const
         return ARMDYN_SIM_MODEL_ERROR;
     }
     for (i = 0; i < s->n; ++i) {
-        tau[i] -= s->Kd[i] * r[i];
+        tau[i] -= kd_row_r(s, wk, i, r);
     }
     return ARMDYN_SIM_OK;
 }
@@ -457,6 +474,16 @@ static int control(const armdyn_sim *s, work *wk, const double *qm, const double
     if (s->controller == ARMDYN_CTRL_NONE) {
         memset(tau, 0, (size_t)n * sizeof(double));
         return ARMDYN_SIM_OK;
+    }
+    wk->K = s->Kd;
+    if (s->kd_mass > 0.0 && s->controller != ARMDYN_CTRL_COMPUTED_TORQUE) {
+        if (s->mass_matrix(qm, s->theta0, wk->Kq) != 0) {
+            return ARMDYN_SIM_MODEL_ERROR;
+        }
+        for (i = 0; i < n * n; ++i) {
+            wk->Kq[i] = s->Kd[i] + s->kd_mass * wk->Kq[i];
+        }
+        wk->K = wk->Kq;
     }
     switch (s->controller) {
     case ARMDYN_CTRL_ROBUST:
@@ -518,6 +545,9 @@ static int check_args(const armdyn_sim *s, const armdyn_sim_log *log)
             || s->traj_w == NULL || s->traj_phi == NULL)) {
         return 1;
     }
+    if (!(s->kd_mass >= 0.0) || !isfinite(s->kd_mass)) {
+        return 1;
+    }
     if (s->controller == ARMDYN_CTRL_ROBUST
         && (!(s->eps_min >= 0.0) || !(s->layer_room >= 0.0) || !isfinite(s->layer_room))) {
         return 1;
@@ -554,12 +584,14 @@ int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done)
     }
     n = s->n;
     p = s->p;
-    buf = (double *)calloc((size_t)(n * n + n * p + 4 * p + 24 * n), sizeof(double));
+    buf = (double *)calloc((size_t)(2 * n * n + n * p + 4 * p + 24 * n), sizeof(double));
     if (buf == NULL) {
         return ARMDYN_SIM_NO_MEMORY;
     }
     wk.M = buf;
-    wk.Y = wk.M + n * n;
+    wk.Kq = wk.M + n * n;
+    wk.K = s->Kd;
+    wk.Y = wk.Kq + n * n;
     wk.w = wk.Y + n * p;
     wk.u = wk.w + p;
     wk.theta_u = wk.u + p;

@@ -79,7 +79,7 @@ typedef struct armdyn_sim {
     const double *q0;           /* (n) initial state */
     const double *dq0;          /* (n) */
     int controller;             /* ARMDYN_CTRL_* */
-    const double *Kd;           /* (n) diagonal of K_D, N m s/rad */
+    const double *Kd;           /* (n, n) K_D, row-major, symmetric positive definite, N m s/rad */
     const double *Lam;          /* (n) diagonal of Lambda, 1/s */
     double rho0;                /* initial bound estimate */
     double eps0;                /* initial boundary layer */
@@ -99,6 +99,8 @@ typedef struct armdyn_sim {
     double layer_room;          /* > 0: the layer guard of Spong's law, eps used at a sample
                                    >= rho_hat^2 |L0^-1 Y|_F^2 / layer_room with M0 = L0 L0^T
                                    the nominal M(q) (docs/controller.md); 0: off */
+    double kd_mass;             /* >= 0, 1/s: K_D used at a sample is Kd + kd_mass M0(qm), the
+                                   nominal mass matrix at the measured q (0: Kd alone) */
 } armdyn_sim;
 
 /** Logs, each with n_steps + 1 rows; sample k is at t_k = k dt, tau[k] is held on
