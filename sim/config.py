@@ -191,7 +191,8 @@ class Result:
 
 SAVE_SAMPLES = 2000
 """At most this many samples of a run go to its .npz by default (:func:`save_stride`): the
-``arms`` set is about 9 MB of .npz instead of 42 MB; ``--full-resolution`` keeps every one.
+``arms`` set (10 s at 4 kHz) is 8.3 MB of .npz instead of 339 MB; ``--full-resolution``
+keeps every one.
 The metrics and the figures use every sample whatever is saved."""
 SAVE_DTYPE = "float32"
 """The dtype of the saved logs by default (``t`` excepted: float64); ``--full-resolution``
