@@ -37,11 +37,14 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
+import scipy.linalg
 
+from .advice import FIX_MARGIN, GAMMA_KEY, GAMMA_SOURCE_KEY, describe, gain_fix
 from .config import STATUS, Result, RunConfig
-from .tuning import spectral_radius
+from .derived import DT_FLOOR
+from .tuning import MARGIN, nominal_torque_peak, spectral_radius
 
-CAUSES = ("stiffness", "robust-gain", "saturation", "joint-limit", "unclassified")
+CAUSES = ("stiffness", "adaptation", "robust-gain", "saturation", "joint-limit", "unclassified")
 """Diagnosed causes, in the order that breaks ties between equal onsets."""
 MAX_SAMPLES = 2000
 """At most this many logged samples are linearized (evenly spaced, the last one always)."""
@@ -75,6 +78,9 @@ class Diagnosis:
         settings: the scenario keys to change, each with the value the logs suggest
             (stiffness: the largest stable ``dt`` and ``Kd``; robust-gain: ``eps_min`` for
             the ρ̂ at the onset; joint-limit: the reference's reach) or None (no number).
+        fix: one change of scenario settings that the check that found the cause predicts
+            to keep the run stable (:mod:`sim.advice`; :func:`sim.advice.apply_fix` applies
+            it); empty for ``unclassified``.
     """
 
     cause: str
@@ -85,6 +91,7 @@ class Diagnosis:
     limit: float | None
     message: str
     settings: dict[str, Any] = field(default_factory=dict)
+    fix: dict[str, Any] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
         """The diagnosis as a JSON-ready dict (metrics.json's ``cause``)."""
@@ -154,6 +161,8 @@ class _Linearized:
     g: np.ndarray  # (k,) robust gain applied
     r_kd: np.ndarray  # (k,) radius with K_D alone
     r_rob: np.ndarray  # (k,) radius with K_D + g Y Yᵀ
+    M0: np.ndarray  # (k, n, n) nominal mass matrices at the measured q
+    K: np.ndarray  # (k, n, n) K_D at each sample
 
 
 def _linearize(cfg: RunConfig, res: Result) -> _Linearized | None:
@@ -170,31 +179,33 @@ def _linearize(cfg: RunConfig, res: Result) -> _Linearized | None:
     if noise is not None:
         qm, dqm = qm + noise[idx, :n], dqm + noise[idx, n:]
     qd, dqd, ddqd = cfg.traj.sample(res.t[idx])
-    lam, kd = cfg.vec("Lam"), cfg.vec("Kd")
+    lam, kd = cfg.vec("Lam"), cfg.kd_matrix()
     e, de = qm - qd, dqm - dqd
     v, a = dqd - lam * e, ddqd - lam * de
     r = dqm - v
     model = cfg.model
     k = idx.size
     M, Mhat, YYt, g = (np.empty((k, n, n)), np.empty((k, n, n)), np.empty((k, n, n)), np.zeros(k))
+    M0, K = np.empty((k, n, n)), np.empty((k, n, n))
     robust = cfg.controller == "robust"
     theta_hat = getattr(res, "theta_hat", None)  # Slotine–Li's estimate, when logged
     for i, j in enumerate(idx):
         M[i] = model.mass_matrix(res.q[j], cfg.theta_true)
-        Mhat[i] = model.mass_matrix(qm[i], cfg.theta0 if theta_hat is None else theta_hat[j])
+        M0[i] = model.mass_matrix(qm[i], cfg.theta0)
+        Mhat[i] = M0[i] if theta_hat is None else model.mass_matrix(qm[i], theta_hat[j])
+        K[i] = kd + cfg.kd_mass * M0[i]  # K_D at the sample (inertia-weighted: kd_mass)
         Y = model.regressor(qm[i], dqm[i], v[i], a[i])
         YYt[i] = Y @ Y.T
         if robust:
             rho, eps = res.rho_hat[j], res.eps[j]
             nw = float(np.linalg.norm(Y.T @ r[i]))
             g[i] = rho / nw if rho * nw > eps else (rho * rho / eps if eps > 0 else 0.0)
-    K = np.broadcast_to(np.diag(kd), M.shape)
     law = cfg.controller
     r_kd = sampled_radius(M, Mhat, K, lam, cfg.dt, law)
     r_rob = (
         sampled_radius(M, Mhat, K + g[:, None, None] * YYt, lam, cfg.dt, law) if robust else r_kd
     )
-    return _Linearized(idx, M, Mhat, YYt, g, r_kd, r_rob)
+    return _Linearized(idx, M, Mhat, YYt, g, r_kd, r_rob, M0, K)
 
 
 def _first(mask: np.ndarray) -> int | None:
@@ -243,23 +254,63 @@ def _stiffness(
     t: float,
 ) -> Diagnosis:
     w = int(np.argmax(lin.r_kd))  # the worst logged state: the fix must hold there too
-    M, Mh, lam, kd = lin.M[w], lin.Mhat[w], cfg.vec("Lam"), cfg.vec("Kd")
-    K = np.diag(kd)
+    M, Mh, M0, K, lam = lin.M[w], lin.Mhat[w], lin.M0[w], lin.K[w], cfg.vec("Lam")
     law = cfg.controller
+    onset = float(res.t[lin.idx[i]])
+
+    def radius(mh: np.ndarray, k: np.ndarray, la: np.ndarray, dt: float) -> float:
+        return float(sampled_radius(M, mh, k, la, dt, law))
+
+    if law == "slotine-li" and radius(M0, K, lam, cfg.dt) <= _UNSTABLE:
+        # stable with θ̂ = θ0: the estimate made M̂ unlike M, the adaptation is too fast
+        c = _largest_stable(lambda x: radius(M0 + x * (Mh - M0), K, lam, cfg.dt), 1.0) or 1e-6
+        derived = (cfg.derived or {}).get("slotine_li_gamma") is not None
+        # a Γ not derived from the loop: derive it; a derived one: scale it by what the
+        # worst logged state allows (θ̂ moves about in proportion to Γ)
+        drift: dict[str, Any] = (
+            {GAMMA_KEY: FIX_MARGIN * c}
+            if derived or "payload" not in (cfg.derived or {})
+            else {GAMMA_SOURCE_KEY: "derived"}
+        )
+        return Diagnosis(
+            "adaptation",
+            t,
+            onset,
+            None,
+            float(lin.r_kd[w]),
+            1.0,
+            f"parameter estimate drifted from t = {onset:.4f} s: the loop is stable with "
+            f"theta_hat = theta0 (spectral radius {radius(M0, K, lam, cfg.dt):.3g}) but "
+            f"{lin.r_kd[w]:.3g} > 1 with the M_hat of theta_hat: Gamma is too fast for the "
+            f"sampled loop; apply {describe(drift)} ("
+            + (
+                "predicted stable by the same check)"
+                if GAMMA_KEY in drift
+                else "the Gamma whose adaptation modes stay overdamped against K_D)"
+            ),
+            {"gamma": None},
+            drift,
+        )
     ratio = float(cfg.dt * np.max(np.linalg.eigvals(_loop(law, M, Mh, K, lam)[0]).real))
-    dt_ok = _largest_stable(lambda d: float(sampled_radius(M, Mh, K, lam, d, law)), cfg.dt)
-    s_ok = (
+    dt_ok = _largest_stable(lambda d: radius(Mh, K, lam, d), cfg.dt)
+    kd_ok = (
         None
         if law == "computed-torque"
-        else _largest_stable(lambda s: float(sampled_radius(M, Mh, s * K, lam, cfg.dt, law)), 1.0)
+        else _largest_stable(lambda x: radius(Mh, x * K, lam, cfg.dt), 1.0)
     )
-    fixes = []
-    if dt_ok is not None:
-        fixes.append(f"shorten dt to <= {dt_ok:.2g} s")
-    if s_ok is not None:
-        fixes.append(f"lower Kd to <= {s_ok:.2g} x ({_vec(kd * s_ok)} N m s/rad)")
-    fix = " or ".join(fixes) if fixes else "lower Lambda and shorten dt"
-    onset = float(res.t[lin.idx[i]])
+    both = _largest_stable(lambda x: radius(Mh, x * K, x * lam, cfg.dt), 1.0)
+    robust = law == "robust"
+    if robust and dt_ok is not None:  # the robust layer needs room at the new dt too
+        rates = -_guard_room(cfg, lin, 0.0)  # max Λ + κ_max: the gains' own share
+        dt_ok = min(dt_ok, 1.0 / (MARGIN * rates))  # half of 2 / (dt MARGIN) left to the layer
+    if _bandwidth_hz(cfg) is None and dt_ok is not None and FIX_MARGIN * dt_ok >= DT_FLOOR:
+        fix: dict[str, Any] = {"dt": FIX_MARGIN * dt_ok}
+    elif kd_ok is not None and _bandwidth_hz(cfg) is None:
+        fix = {"Kd": FIX_MARGIN * kd_ok}
+    else:
+        fix = gain_fix(cfg, FIX_MARGIN * (both or 1e-6))
+    if robust and cfg.layer_room == 0.0:
+        fix["layer_guard"] = True
     return Diagnosis(
         "stiffness",
         t,
@@ -271,13 +322,27 @@ def _stiffness(
         f"{'Lambda' if law == 'computed-torque' else 'K_D'}*dt against the smallest "
         f"generalized eigenvalues of M, dt*lambda_max(D) = {ratio:.3g} with D = "
         f"{_D_TEXT.get(law, _D_TEXT['robust'])} (stable below about 2; spectral radius "
-        f"{lin.r_kd[w]:.3g} > 1); {fix} (substeps do not help)",
+        f"{lin.r_kd[w]:.3g} > 1); apply {describe(fix)} (predicted stable by the same "
+        "check; substeps do not help)",
         {
             "dt": dt_ok,
-            "Kd": None if s_ok is None else [float(x) for x in kd * s_ok],
-            **({} if fixes else {"Lambda": None}),
+            "Kd": None if kd_ok is None else _kd_list(cfg, kd_ok),
         },
+        fix,
     )
+
+
+def _bandwidth_hz(cfg: RunConfig) -> float | None:
+    gains = (cfg.derived or {}).get("gains", {})
+    return gains.get("bandwidth_hz") if gains.get("source") == "bandwidth_hz" else None
+
+
+def _kd_list(cfg: RunConfig, scale: float) -> list[float] | list[list[float]]:
+    """Kd scaled, as a scenario writes it (its diagonal when K_D is diagonal)."""
+    K = scale * cfg.kd_matrix()
+    if np.count_nonzero(K - np.diag(np.diag(K))) == 0:
+        return [float(x) for x in np.diag(K)]
+    return [[float(x) for x in row] for row in K]
 
 
 def _robust(cfg: RunConfig, res: Result, lin: _Linearized, i: int, t: float) -> Diagnosis:
@@ -295,15 +360,21 @@ def _robust(cfg: RunConfig, res: Result, lin: _Linearized, i: int, t: float) -> 
     ran_away = _runaway(cfg, res, j)
     if ran_away:
         why = (
-            f"rho_hat ran away to {res.rho_hat[-1]:.3g} (true bound {cfg.rho_true():.3g}); "
-            f"lower {gain} (rho_hat grows as {gain}*|Y^T r|)"
+            f"rho_hat ran away to {res.rho_hat[-1]:.3g} (true bound {cfg.rho_true():.3g}; "
+            f"rho_hat grows as {gain}*|Y^T r|)"
         )
     else:
         amp = _y_norms(lin)
         why = (
             f"|Y|_F grew {amp[-1] / amp[i]:.3g}x with rho_hat near {res.rho_hat[j]:.3g} "
-            f"(Y's a = ddq_d - Lambda de grows with the error); lower rho0"
+            f"(Y's a = ddq_d - Lambda de grows with the error)"
         )
+    if cfg.layer_room == 0.0 and _guard_room(cfg, lin) > 0.0:
+        fix: dict[str, Any] = {"layer_guard": True}
+        how = "eps floored at every sample so the layer's gain stays in the room the gains leave"
+    else:  # no room left beside K_D: halve the gains, and guard the layer in the room made
+        fix = {**gain_fix(cfg, 0.5), "layer_guard": True}
+        how = "half the gains leave room for the layer, which the guard keeps it in"
     return Diagnosis(
         "robust-gain",
         t,
@@ -313,14 +384,7 @@ def _robust(cfg: RunConfig, res: Result, lin: _Linearized, i: int, t: float) -> 
         1.0,
         f"robust gain over its sampled limit from t = {onset:.4f} s: rho_hat^2/eps = {g:.3g} "
         f"> {g_lim:.3g} (rho_hat = {res.rho_hat[j]:.3g}, eps = {res.eps[j]:.3g}), and "
-        f"{why}, raise eps_min"
-        + ("" if eps is None else f" (>= {eps:.3g} at that rho_hat)")
-        + (
-            ", or shorten dt"
-            if cfg.layer_room > 0
-            else ', shorten dt, or set "layer_guard": true (eps floored at the sampled limit at '
-            "every sample)"
-        ),
+        f"{why}; apply {describe(fix)} (predicted stable by the same check: {how})",
         {
             gain: None,
             "eps_min": eps,
@@ -328,7 +392,20 @@ def _robust(cfg: RunConfig, res: Result, lin: _Linearized, i: int, t: float) -> 
             **({} if ran_away else {"rho0": None}),
             **({} if cfg.layer_room > 0 else {"layer_guard": True}),
         },
+        fix,
     )
+
+
+def _guard_room(cfg: RunConfig, lin: _Linearized, budget: float | None = None) -> float:
+    """The layer guard's room (:func:`sim.tuning.layer_room`) the run's gains leave, from
+    the logged states: ``budget`` (default 2 / (dt MARGIN)) − max Λ − the stiffest rate of
+    (K_D, M0); with ``budget`` = 0, minus the rates the gains take (max Λ + κ_max)."""
+    kappa = max(
+        float(scipy.linalg.eigh(k, m, eigvals_only=True)[-1])
+        for k, m in zip(lin.K, lin.M0, strict=True)
+    )
+    total = 2.0 / (cfg.dt * MARGIN) if budget is None else budget
+    return total - float(np.max(cfg.vec("Lam"))) - kappa
 
 
 def _saturation(cfg: RunConfig, res: Result) -> tuple[int, int, float] | None:
@@ -365,6 +442,7 @@ def _joint_limit(cfg: RunConfig, res: Result, t: float) -> Diagnosis | None:
                 else f"the reference stays below {top:.3g} {unit}: raise {key} or start closer "
                 "to the reference (initial)"
             )
+            fix = {key: max(1.2 * top, limit if top >= limit else 2.0 * limit)}
             return Diagnosis(
                 "joint-limit",
                 t,
@@ -373,8 +451,10 @@ def _joint_limit(cfg: RunConfig, res: Result, t: float) -> Diagnosis | None:
                 float(x[j]),
                 float(limit),
                 f"joint {j + 1} passed {key} = {limit:g} {unit} (|{name}| = {x[j]:.4g}) at "
-                f"t = {t:.4f} s with the sampled loop stable and unsaturated; {why}",
+                f"t = {t:.4f} s with the sampled loop stable and unsaturated; {why}; "
+                f"apply {describe(fix)}",
                 {key: top if top >= limit else None, "trajectory.amplitude": None},
+                fix,
             )
     return None
 
@@ -413,7 +493,13 @@ def diagnose(cfg: RunConfig, res: Result) -> Diagnosis:
             return _robust(cfg, res, lin, i_rob, t)
         if sat is not None:  # the cause is saturation
             _, j, share = sat
-            lim = cfg.vec("tau_max")[j]
+            lims = cfg.vec("tau_max")
+            lim = lims[j]
+            need = nominal_torque_peak(cfg.model, cfg.theta_true, cfg.traj, cfg.t_end)
+            raised = np.maximum(lims, 1.5 * need)
+            hit = np.any(np.abs(np.nan_to_num(res.tau)) >= lims * (1.0 - 1e-12), axis=0)
+            raised[hit] = np.maximum(raised[hit], 4.0 * lims[hit])
+            fix = {"tau_max": [float(x) for x in raised]}
             return Diagnosis(
                 "saturation",
                 t,
@@ -423,9 +509,11 @@ def diagnose(cfg: RunConfig, res: Result) -> Diagnosis:
                 SUSTAINED,
                 f"torque saturated from t = {onsets[cause]:.4f} s: joint {j + 1} held at "
                 f"tau_max = {lim:g} N m in {100 * share:.0f} % of the samples until the "
-                f"divergence; raise tau_max[{j}] or ask less of it (smaller "
+                f"divergence; apply {describe(fix)} (1.5x the torque the reference needs "
+                "with the true payload, 4x each limit hit) or ask less of it (smaller "
                 "trajectory.amplitude or omega, lighter payload)",
                 {"tau_max": None, "trajectory.amplitude": None},
+                fix,
             )
     limit = _joint_limit(cfg, res, t)
     if limit is not None:

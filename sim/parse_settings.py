@@ -345,8 +345,12 @@ def _controllers(path: object, ctrls: object) -> tuple[ControllerSettings, ...]:
             )
         if name == "slotine-li":
             kw["gamma"] = gamma_values(path, f"{key}.gamma", c.get("gamma"), None)
-        elif "gamma" in c:
-            raise ScenarioError(path, f"{key}.gamma", "only the slotine-li law takes gamma")
+            if "gamma_scale" in c:
+                kw["gamma_scale"] = _num(path, f"{key}.gamma_scale", c["gamma_scale"])
+        else:
+            for k in ("gamma", "gamma_scale"):
+                if k in c:
+                    raise ScenarioError(path, f"{key}.{k}", f"only the slotine-li law takes {k}")
         if "fuzzy" in c:
             if name != "fuzzy":
                 raise ScenarioError(path, f"{key}.fuzzy", "only the fuzzy law takes settings")
@@ -362,7 +366,7 @@ def _controllers(path: object, ctrls: object) -> tuple[ControllerSettings, ...]:
 def gamma_values(
     path: object, key: str, value: object, p: int | None
 ) -> float | tuple[float, ...] | Literal["derived"]:
-    """Slotine-Li's gamma: ``"derived"`` (sim.tuning.adaptation_gains), a stiffness (N m/rad,
+    """Slotine-Li's gamma: ``"derived"`` (sim.baselines.derived_gamma), a stiffness (N m/rad,
     scaled per parameter by sim.baselines.scaled_gamma) or one gain per parameter (p = None:
     length unchecked).
 

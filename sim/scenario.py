@@ -242,6 +242,7 @@ def _run_config(
             gamma = np.asarray(g, float)
         else:
             gamma = scaled_gamma(model, d.traj, s.t_end, float(g))
+        gamma = ctrl.gamma_scale * np.asarray(gamma, float)
     return RunConfig(
         model=model,
         theta_true=theta,

@@ -98,14 +98,17 @@ class ControllerSettings:
         L: the fixed law's adaptation gain (``fixed`` only), else None.
         fuzzy: the fuzzy law's configuration (default FuzzyConfig() for every law).
         gamma: Slotine-Li's stiffness, N m/rad, one gain per parameter, or ``"derived"``
-            (:func:`sim.tuning.adaptation_gains`; given for
+            (:func:`sim.baselines.derived_gamma`; given for
             ``slotine-li`` only; 0 for the others, which do not use it).
+        gamma_scale: a factor on Slotine-Li's Γ, whichever way it is given (the fix a
+            diagnosis names when θ̂ drifts, :mod:`sim.advice`); 1 by default.
     """
 
     name: ControllerName
     L: float | None = None
     fuzzy: FuzzyConfig = field(default_factory=FuzzyConfig)
     gamma: float | tuple[float, ...] | Literal["derived"] = 0.0
+    gamma_scale: float = 1.0
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,7 @@ import json
 import numpy as np
 import pytest
 
+from armdyn.sim.advice import GAMMA_KEY, apply_fix
 from armdyn.sim.diagnose import CAUSES, diagnose, sampled_radius
 from armdyn.sim.simloop import run_c
 from armdyn.sim.trajectory import Sinusoids
@@ -35,6 +36,20 @@ def test_radius_is_batched(rng):
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-14)
 
 
+@pytest.fixture(scope="module")
+def ur5_any_arm():
+    """law -> the any-arm run of that law on UR5, 2 s."""
+    from armdyn.sim.models import example_robot_urdf
+    from armdyn.sim.scenario import ANY_ARM, Scenario, load_scenario, runs
+
+    if example_robot_urdf("ur5_robot.urdf") is None:
+        pytest.skip("example-robot-data has no ur5_robot.urdf")
+    sc = load_scenario(ANY_ARM, model="example-robot-data:ur5_robot.urdf")
+    short = Scenario(sc.name, sc.path, {**sc.settings, "t_end": 2.0})
+    specs = {spec.controller: spec.config for spec in runs(short)}
+    return specs.__getitem__
+
+
 def _diverged(cfg):
     res = run_c(cfg)
     assert res.status != 0, "the run was meant to diverge"
@@ -43,7 +58,7 @@ def _diverged(cfg):
 
 FORCED = {
     "stiffness": (dict(dt=0.05), "dt"),  # K_D = 30 and Lambda = 30 far too stiff at 20 Hz
-    "robust-gain": (dict(L=30.0), "eps_min"),  # rho_hat grows until rho_hat^2/eps explodes
+    "robust-gain": (dict(L=30.0), "layer_guard"),  # rho_hat grows until rho_hat^2/eps explodes
     "saturation": (dict(tau_max=np.full(3, 20.0), q_limit=1.5), "tau_max"),  # gravity > 20 N m
     "joint-limit": (dict(q_limit=0.3), "q_limit"),  # the 0.5 rad reference leaves the limit
 }
@@ -133,6 +148,72 @@ def test_suggested_dt_and_kd_make_the_run_stable(paper_config):
     assert 0.0 < dt_ok < 0.05 and np.all(kd_ok < 30.0)
     assert run_c(_stiff(paper_config, 0.8 * dt_ok)).status == 0
     assert run_c(_stiff(paper_config, 0.05, Kd=0.8 * kd_ok)).status == 0
+
+
+@pytest.mark.parametrize("cause", sorted(FORCED))
+def test_the_named_fix_applied_finishes_the_run(paper_config, cause):
+    """Each forced divergence names one change (``fix``, in the message as a scenario
+    fragment); applied, the same run finishes. A dt in a fix is never below 1e-6 s."""
+    kw, _ = FORCED[cause]
+    cfg = paper_config("sin", **kw)
+    _, d = _diverged(cfg)
+    assert d.fix and "apply " in d.message, d.message
+    assert d.fix.get("dt", 1.0) >= 1e-6
+    fixed = apply_fix(cfg, d.fix)
+    res = run_c(fixed)
+    assert res.status == 0, (cause, d.fix, res.t[-1], diagnose(fixed, res).message)
+
+
+def test_baselines_fix_finishes_the_run(paper_config):
+    for law in ("slotine-li", "computed-torque", "pd-gravity"):
+        cfg = paper_config("sin", controller=law, dt=0.1)
+        _, d = _diverged(cfg)
+        assert run_c(apply_fix(cfg, d.fix)).status == 0, (law, d.fix)
+
+
+def test_a_drifting_estimate_is_told_from_stiffness_and_fixed(ur5_any_arm):
+    """Slotine-Li with 1e4 x the derived Gamma on UR5 (3e3 x runs): theta_hat drifts until
+    M_hat makes the held loop unstable (with theta_hat = theta0 it is stable): cause
+    "adaptation", and the named gamma_scale finishes the run (the advice was a dt of
+    2.8e-9 s before)."""
+    cfg = ur5_any_arm("slotine-li")
+    cfg = apply_fix(cfg, {GAMMA_KEY: 1e4})
+    res, d = _diverged(cfg)
+    assert d.cause == "adaptation", d.message
+    assert set(d.fix) == {GAMMA_KEY} and 0.0 < d.fix[GAMMA_KEY] < 1.0
+    assert run_c(apply_fix(cfg, d.fix)).status == 0
+
+
+def test_a_hand_given_gamma_that_drifts_is_replaced_by_the_derived_one():
+    """Slotine-Li with a stiffness gamma of 1e4 N m/rad (scaled per parameter by the
+    torque its columns make) on UR5's any-arm: the weak columns get huge gains, theta_hat
+    drifts within 0.1 s; the fix names the derived Gamma, and with it the run finishes."""
+    from armdyn.sim.advice import GAMMA_SOURCE_KEY
+    from armdyn.sim.models import example_robot_urdf
+    from armdyn.sim.scenario import ANY_ARM, Scenario, load_scenario, runs
+
+    if example_robot_urdf("ur5_robot.urdf") is None:
+        pytest.skip("example-robot-data has no ur5_robot.urdf")
+    sc = load_scenario(ANY_ARM, model="example-robot-data:ur5_robot.urdf")
+    law = [{"name": "slotine-li", "gamma": 1e4}]
+    short = Scenario(sc.name, sc.path, {**sc.settings, "t_end": 2.0, "controllers": law})
+    (spec,) = runs(short)
+    _, d = _diverged(spec.config)
+    assert d.cause == "adaptation" and d.fix == {GAMMA_SOURCE_KEY: "derived"}, d.message
+    assert run_c(apply_fix(spec.config, d.fix)).status == 0
+
+
+def test_bandwidth_gains_too_stiff_name_a_bandwidth(ur5_any_arm):
+    """Gains from a bandwidth, made 8x too stiff for the sampled loop: the fix is a
+    bandwidth (the scenario's own knob), and it runs."""
+    cfg = ur5_any_arm("pd-gravity")
+    f = cfg.derived["gains"]["bandwidth_hz"]
+    stiff = apply_fix(cfg, {"bandwidth_hz": 8.0 * f})
+    assert stiff.derived["gains"]["bandwidth_hz"] == 8.0 * f
+    _, d = _diverged(stiff)
+    assert d.cause == "stiffness" and set(d.fix) == {"bandwidth_hz"}, d.message
+    assert d.fix["bandwidth_hz"] < 8.0 * f
+    assert run_c(apply_fix(stiff, d.fix)).status == 0
 
 
 def test_unclassified_when_no_cause_fits(paper_config):

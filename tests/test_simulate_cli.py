@@ -138,13 +138,31 @@ def test_diverged_single_run_is_kept_and_exits_0(capsys, tmp_path):
     assert entry["status"] == "diverged" and entry["cause"]["cause"] == "robust-gain"
     assert 0.0 < entry["diverged_at"] < 10.0 and entry["rms_tail"] is None
     assert entry["tracking"] is None  # no rms_tail, no verdict: it diverged
-    assert "lower L" in entry["cause"]["message"]
+    assert entry["cause"]["fix"] == {"layer_guard": True}
+    assert 'apply "layer_guard": true' in entry["cause"]["message"]
     with np.load(out / entry["file"]) as z:  # the first and the divergence's sample are kept
         assert z["t"][0] == 0.0 and z["t"][-1] == entry["diverged_at"]
         assert z["q"].shape == (len(z["t"]), 3) == (entry["save_samples"], 3)
         assert len(z["t"]) <= SAVE_SAMPLES and z["q"].dtype == np.float32
     for kind in ("errors", "adaptation", "torques"):
         assert (out / f"fig-wild-{kind}.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_printed_fix_applied_to_the_file_finishes(capsys, tmp_path):
+    """The user's loop: a run diverges, the printed fix goes into the scenario file, and
+    the rerun finishes."""
+    path = _scenario(tmp_path, "wild", controllers=[{"name": "fixed", "L": 30.0}])
+    out = tmp_path / "out"
+    assert main(["simulate", "--scenario", str(path), "--out", str(out)]) == 0
+    (entry,) = json.loads((out / "metrics.json").read_text())["runs"]
+    data = json.loads(path.read_text())
+    data.update(entry["cause"]["fix"])
+    path.write_text(json.dumps(data))
+    capsys.readouterr()
+    assert main(["simulate", "--scenario", str(path), "--out", str(out)]) == 0
+    (entry,) = json.loads((out / "metrics.json").read_text())["runs"]
+    assert entry["status"] == "finished", entry["cause"]
+    assert "0 diverged" in capsys.readouterr().out
 
 
 def test_fail_on_diverge_exits_3_after_writing(capsys, tmp_path):
