@@ -22,7 +22,9 @@ _EXPORTS = {
     "Sinusoids": "trajectory",
     "SlotineLi": "baselines",
     "WorkerError": "errors",
+    "apply_fix": "advice",
     "bandwidth_gains": "tuning",
+    "derived_gamma": "baselines",
     "diagnose": "diagnose",
     "load_scenario": "scenario",
     "loaded_theta": "plant",
@@ -34,6 +36,8 @@ _EXPORTS = {
     "run_reference": "reference",
     "run_study": "study",
     "runs": "scenario",
+    "sampled_radius": "linearized",
+    "tip_link": "payload",
     "write_study": "study",
 }
 

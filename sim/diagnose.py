@@ -42,12 +42,18 @@ import scipy.linalg
 from .advice import FIX_MARGIN, GAMMA_KEY, GAMMA_SOURCE_KEY, describe, gain_fix
 from .config import STATUS, Result, RunConfig
 from .derived import DT_FLOOR
-from .tuning import MARGIN, nominal_torque_peak, spectral_radius
+from .linearized import (
+    UNSTABLE,
+    Linearized,
+    largest_stable,
+    linearize,
+    loop_matrices,
+    sampled_radius,
+)
+from .tuning import MARGIN, nominal_torque_peak
 
 CAUSES = ("stiffness", "adaptation", "robust-gain", "saturation", "joint-limit", "unclassified")
 """Diagnosed causes, in the order that breaks ties between equal onsets."""
-MAX_SAMPLES = 2000
-"""At most this many logged samples are linearized (evenly spaced, the last one always)."""
 SUSTAINED = 0.5
 """A condition's onset is the first sample from which it holds in at least this share of the
 samples until the divergence (for the radius, of the linearized samples)."""
@@ -58,7 +64,6 @@ _D_TEXT = {
 }
 RUNAWAY = 2.0
 """ρ̂ ran away when it ends above RUNAWAY times its onset value and the true bound."""
-_UNSTABLE = 1.0 + 1e-9
 
 
 @dataclass(frozen=True)
@@ -98,116 +103,6 @@ class Diagnosis:
         return asdict(self)
 
 
-def _loop(
-    law: str,
-    M: np.ndarray,
-    Mhat: np.ndarray,
-    K: np.ndarray,
-    lam: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """(D, B) of ë = −D ė − B e for a law (docs/controller.md); arrays (..., n, n)."""
-    if law == "computed-torque":  # M0 (q̈d − 2Λė − Λ²e) + C0 q̇ + G0
-        return np.linalg.solve(M, Mhat * (2.0 * lam)), np.linalg.solve(M, Mhat * lam * lam)
-    if law == "pd-gravity":  # G0 − K_D r
-        return np.linalg.solve(M, K), np.linalg.solve(M, K * lam)
-    # robust, slotine-li: Y(θ)(a) − K_D r, i.e. M̂(q̈d − Λė) + ... − K_D(ė + Λe); Λ scales columns
-    return np.linalg.solve(M, Mhat * lam + K), np.linalg.solve(M, K * lam)
-
-
-def sampled_radius(
-    M: np.ndarray, Mhat: np.ndarray, K: np.ndarray, lam: np.ndarray, dt: float, law: str = "robust"
-) -> np.ndarray:
-    """Spectral radius of the sampled error dynamics (above 1: the sampled loop is unstable).
-
-    Args:
-        M: (..., n, n) true mass matrices, kg m².
-        Mhat: (..., n, n) the controller's mass matrices (θ0, or θ̂ for Slotine–Li).
-        K: (..., n, n) velocity-error gain on r (K_D, plus g Y Yᵀ for the robust term), N m s.
-        lam: (n,) diagonal of Λ, 1/s.
-        dt: control period, s.
-        law: the controller (``sim.law_names.Controller``): which D and B (module docstring).
-
-    Returns:
-        (...) radii.
-    """
-    D, B = _loop(
-        law,
-        np.asarray(M, float),
-        np.asarray(Mhat, float),
-        np.asarray(K, float),
-        np.asarray(lam, float),
-    )
-    return np.asarray(spectral_radius(D, B, float(dt)))
-
-
-def _largest_stable(f, hi: float) -> float | None:
-    """The largest x in (0, hi] with f(x) <= 1 (f increasing in x), by bisection; None if
-    even tiny x are unstable."""
-    lo = hi * 1e-6
-    if f(lo) > _UNSTABLE:
-        return None
-    for _ in range(50):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if f(mid) <= _UNSTABLE else (lo, mid)
-    return lo
-
-
-@dataclass
-class _Linearized:
-    idx: np.ndarray  # sample indices
-    M: np.ndarray  # (k, n, n)
-    Mhat: np.ndarray
-    YYt: np.ndarray  # (k, n, n)
-    g: np.ndarray  # (k,) robust gain applied
-    r_kd: np.ndarray  # (k,) radius with K_D alone
-    r_rob: np.ndarray  # (k,) radius with K_D + g Y Yᵀ
-    M0: np.ndarray  # (k, n, n) nominal mass matrices at the measured q
-    K: np.ndarray  # (k, n, n) K_D at each sample
-
-
-def _linearize(cfg: RunConfig, res: Result) -> _Linearized | None:
-    """The sampled loop linearized at (a subsample of) the run's finite logged states."""
-    n = cfg.n
-    ok = np.all(np.isfinite(res.q), axis=1) & np.all(np.isfinite(res.dq), axis=1)
-    ok &= np.abs(res.q).max(axis=1) <= cfg.q_limit
-    cand = np.flatnonzero(ok)
-    if cand.size == 0:
-        return None
-    idx = cand[np.unique(np.linspace(0, cand.size - 1, min(cand.size, MAX_SAMPLES)).astype(int))]
-    noise = cfg.noise()
-    qm, dqm = res.q[idx], res.dq[idx]
-    if noise is not None:
-        qm, dqm = qm + noise[idx, :n], dqm + noise[idx, n:]
-    qd, dqd, ddqd = cfg.traj.sample(res.t[idx])
-    lam, kd = cfg.vec("Lam"), cfg.kd_matrix()
-    e, de = qm - qd, dqm - dqd
-    v, a = dqd - lam * e, ddqd - lam * de
-    r = dqm - v
-    model = cfg.model
-    k = idx.size
-    M, Mhat, YYt, g = (np.empty((k, n, n)), np.empty((k, n, n)), np.empty((k, n, n)), np.zeros(k))
-    M0, K = np.empty((k, n, n)), np.empty((k, n, n))
-    robust = cfg.controller == "robust"
-    theta_hat = getattr(res, "theta_hat", None)  # Slotine–Li's estimate, when logged
-    for i, j in enumerate(idx):
-        M[i] = model.mass_matrix(res.q[j], cfg.theta_true)
-        M0[i] = model.mass_matrix(qm[i], cfg.theta0)
-        Mhat[i] = M0[i] if theta_hat is None else model.mass_matrix(qm[i], theta_hat[j])
-        K[i] = kd + cfg.kd_mass * M0[i]  # K_D at the sample (inertia-weighted: kd_mass)
-        Y = model.regressor(qm[i], dqm[i], v[i], a[i])
-        YYt[i] = Y @ Y.T
-        if robust:
-            rho, eps = res.rho_hat[j], res.eps[j]
-            nw = float(np.linalg.norm(Y.T @ r[i]))
-            g[i] = rho / nw if rho * nw > eps else (rho * rho / eps if eps > 0 else 0.0)
-    law = cfg.controller
-    r_kd = sampled_radius(M, Mhat, K, lam, cfg.dt, law)
-    r_rob = (
-        sampled_radius(M, Mhat, K + g[:, None, None] * YYt, lam, cfg.dt, law) if robust else r_kd
-    )
-    return _Linearized(idx, M, Mhat, YYt, g, r_kd, r_rob, M0, K)
-
-
 def _first(mask: np.ndarray) -> int | None:
     hits = np.flatnonzero(mask)
     return int(hits[0]) if hits.size else None
@@ -231,12 +126,12 @@ def _runaway(cfg: RunConfig, res: Result, j: int) -> bool:
     return bool(end > RUNAWAY * max(res.rho_hat[j], cfg.rho_true()))
 
 
-def _y_norms(lin: _Linearized) -> np.ndarray:
+def _y_norms(lin: Linearized) -> np.ndarray:
     """‖Y‖_F at each linearized sample (the square root of trace(Y Yᵀ))."""
     return np.sqrt(np.trace(lin.YYt, axis1=1, axis2=2))
 
 
-def _amplitude_grew(res: Result, lin: _Linearized, i: int) -> bool:
+def _amplitude_grew(res: Result, lin: Linearized, i: int) -> bool:
     """ρ̂‖Y‖_F at the last linearized sample above RUNAWAY times its value at sample i."""
     amp = res.rho_hat[lin.idx] * _y_norms(lin)
     return bool(amp[-1] > RUNAWAY * amp[i] > 0.0)
@@ -249,7 +144,7 @@ def _vec(x: np.ndarray) -> str:
 def _stiffness(
     cfg: RunConfig,
     res: Result,
-    lin: _Linearized,
+    lin: Linearized,
     i: int,
     t: float,
 ) -> Diagnosis:
@@ -261,9 +156,9 @@ def _stiffness(
     def radius(mh: np.ndarray, k: np.ndarray, la: np.ndarray, dt: float) -> float:
         return float(sampled_radius(M, mh, k, la, dt, law))
 
-    if law == "slotine-li" and radius(M0, K, lam, cfg.dt) <= _UNSTABLE:
+    if law == "slotine-li" and radius(M0, K, lam, cfg.dt) <= UNSTABLE:
         # stable with θ̂ = θ0: the estimate made M̂ unlike M, the adaptation is too fast
-        c = _largest_stable(lambda x: radius(M0 + x * (Mh - M0), K, lam, cfg.dt), 1.0) or 1e-6
+        c = largest_stable(lambda x: radius(M0 + x * (Mh - M0), K, lam, cfg.dt), 1.0) or 1e-6
         derived = (cfg.derived or {}).get("slotine_li_gamma") is not None
         # a Γ not derived from the loop: derive it; a derived one: scale it by what the
         # worst logged state allows (θ̂ moves about in proportion to Γ)
@@ -291,14 +186,14 @@ def _stiffness(
             {"gamma": None},
             drift,
         )
-    ratio = float(cfg.dt * np.max(np.linalg.eigvals(_loop(law, M, Mh, K, lam)[0]).real))
-    dt_ok = _largest_stable(lambda d: radius(Mh, K, lam, d), cfg.dt)
+    ratio = float(cfg.dt * np.max(np.linalg.eigvals(loop_matrices(law, M, Mh, K, lam)[0]).real))
+    dt_ok = largest_stable(lambda d: radius(Mh, K, lam, d), cfg.dt)
     kd_ok = (
         None
         if law == "computed-torque"
-        else _largest_stable(lambda x: radius(Mh, x * K, lam, cfg.dt), 1.0)
+        else largest_stable(lambda x: radius(Mh, x * K, lam, cfg.dt), 1.0)
     )
-    both = _largest_stable(lambda x: radius(Mh, x * K, x * lam, cfg.dt), 1.0)
+    both = largest_stable(lambda x: radius(Mh, x * K, x * lam, cfg.dt), 1.0)
     robust = law == "robust"
     if robust and dt_ok is not None:  # the robust layer needs room at the new dt too
         rates = -_guard_room(cfg, lin, 0.0)  # max Λ + κ_max: the gains' own share
@@ -345,12 +240,12 @@ def _kd_list(cfg: RunConfig, scale: float) -> list[float] | list[list[float]]:
     return [[float(x) for x in row] for row in K]
 
 
-def _robust(cfg: RunConfig, res: Result, lin: _Linearized, i: int, t: float) -> Diagnosis:
+def _robust(cfg: RunConfig, res: Result, lin: Linearized, i: int, t: float) -> Diagnosis:
     M, Mh, lam = lin.M[i], lin.Mhat[i], cfg.vec("Lam")
     K = np.diag(cfg.vec("Kd"))
     g = float(lin.g[i])
     g_lim = (
-        _largest_stable(lambda x: float(sampled_radius(M, Mh, K + x * lin.YYt[i], lam, cfg.dt)), g)
+        largest_stable(lambda x: float(sampled_radius(M, Mh, K + x * lin.YYt[i], lam, cfg.dt)), g)
         or 0.0
     )
     j = int(lin.idx[i])
@@ -396,7 +291,7 @@ def _robust(cfg: RunConfig, res: Result, lin: _Linearized, i: int, t: float) -> 
     )
 
 
-def _guard_room(cfg: RunConfig, lin: _Linearized, budget: float | None = None) -> float:
+def _guard_room(cfg: RunConfig, lin: Linearized, budget: float | None = None) -> float:
     """The layer guard's room (:func:`sim.tuning.layer_room`) the run's gains leave, from
     the logged states: ``budget`` (default 2 / (dt MARGIN)) − max Λ − the stiffest rate of
     (K_D, M0); with ``budget`` = 0, minus the rates the gains take (max Λ + κ_max)."""
@@ -470,11 +365,11 @@ def diagnose(cfg: RunConfig, res: Result) -> Diagnosis:
         The diagnosis, its message naming the cause, the time and the setting to change.
     """
     t = float(res.t[-1]) if len(res.t) else 0.0
-    lin = _linearize(cfg, res) if cfg.controller != "none" else None
+    lin = linearize(cfg, res) if cfg.controller != "none" else None
     onsets: dict[str, float] = {}
     i_kd = i_rob = None
     if lin is not None:
-        i_kd, i_rob = _onset(lin.r_kd > _UNSTABLE), _onset(lin.r_rob > _UNSTABLE)
+        i_kd, i_rob = _onset(lin.r_kd > UNSTABLE), _onset(lin.r_rob > UNSTABLE)
         if i_kd is not None:
             onsets["stiffness"] = float(res.t[lin.idx[i_kd]])
         if i_rob is not None and (
