@@ -277,9 +277,14 @@ def _too_slow(
     K1, _, m1 = bandwidth_gains(model.mass_matrix(q0), 1.0, s.kd_form)
     M = model.mass_matrix(q)
     K = kd_matrix(K1) + m1 * M
-    _, vecs = scipy.linalg.eigh(K, M)
+    kappa, vecs = scipy.linalg.eigh(K, M)
     mode = np.abs(vecs[:, -1]) * np.sqrt(np.diag(M))
     joint = model.manifest.joints[int(np.argmax(mode))].name
+    who = (
+        "every joint alike (K_D = w_b M0(q) puts all modes at the bandwidth)"
+        if kappa[-1] <= 1.01 * kappa[0]
+        else f"the fastest mode, mostly joint {joint!r},"
+    )
     share = 1.0 / HEADROOM if s.bandwidth_hz == "derived" else 1.0
     dt_ok = s.dt * share * f_lim / f_min
     w_ok = share * f_lim * TWO_PI / BANDWIDTH_OVER_REFERENCE
@@ -292,7 +297,7 @@ def _too_slow(
         path,
         "dt",
         f"no bandwidth within the rules keeps the sampled loop stable at dt = {s.dt:g} s: "
-        f"the fastest mode (mostly joint {joint!r}) limits it to {f_lim:.3g} Hz, and the "
+        f"{who} limits it to {f_lim:.3g} Hz, and the "
         f"reference needs >= {f_min:.3g} Hz ({BANDWIDTH_OVER_REFERENCE:g}x its fastest "
         f"frequency); {fix}",
     )

@@ -266,13 +266,18 @@ def test_no_bandwidth_within_the_rules_is_refused_with_a_dt_that_works(tmp_path,
         runs(load_scenario(str(path), model=str(ur5.folder)), ur5)
     msg = str(info.value)
     assert msg.startswith(f"{path}: dt: no bandwidth within the rules") and "\n" not in msg
-    assert "(mostly joint '" in msg and "limits it to " in msg
+    assert "every joint alike (K_D = w_b M0(q)" in msg and "limits it to " in msg
     dt_ok = float(msg.split("shorten dt to ")[1].split()[0])
     assert 1e-6 <= dt_ok < 0.2
     ok = _scenario(tmp_path, "ok", bandwidth_hz="derived", dt=0.99 * dt_ok, t_end=4.0)
     spec = runs(load_scenario(str(ok), model=str(ur5.folder)), ur5)[0]
     assert spec.config.derived["sampled_loop"]["stability_scale"] >= MARGIN
     assert run_c(spec.config).status == 0
+    diag = _scenario(
+        tmp_path, "d", bandwidth_hz="derived", dt=0.2, t_end=4.0, kd_form="effective-inertia"
+    )
+    with pytest.raises(ScenarioError, match=r"the fastest mode, mostly joint '[a-z_0-9]+', limits"):
+        runs(load_scenario(str(diag), model=str(ur5.folder)), ur5)
 
 
 def test_given_gains_too_stiff_are_still_refused_with_the_fix(tmp_path, ur5):
