@@ -150,7 +150,7 @@ def scaled_gamma(
     return gamma
 
 
-ADAPT_RATIO = 0.005
+ADAPT_RATIO = 0.0005
 """A derived Γ puts the fastest adaptation mode at this fraction of critical damping."""
 
 

@@ -50,7 +50,7 @@ from .tuning import (
     sampled_loop,
 )
 
-HEADROOM = 2.0
+HEADROOM = 1.5
 """A derived bandwidth uses 1/HEADROOM of the sampled limit's bandwidth (with its margin)."""
 BANDWIDTH_MAX_HZ = 250.0
 """A derived bandwidth is at most this, Hz: beyond it a real arm's structural modes and
@@ -224,7 +224,7 @@ def _bandwidth(
 
     The check's scale s* is exactly inversely proportional to the bandwidth (K_D and Λ both
     grow as ω_b, and A_d depends on dt P and dt² Q only), so one check at 1 Hz gives the
-    limit f_lim = s*(1 Hz) / MARGIN. ``derived`` takes f_lim / HEADROOM (half the sampled
+    limit f_lim = s*(1 Hz) / MARGIN. ``derived`` takes f_lim / HEADROOM (a third of the sampled
     room left for what the nominal check leaves out: the robust term, the payload, the
     adaptation), at most :data:`BANDWIDTH_MAX_HZ`; a number above f_lim is capped there.
     Either is refused when below :data:`BANDWIDTH_OVER_REFERENCE` times the reference's

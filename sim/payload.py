@@ -103,7 +103,9 @@ def link_placements(model: CompiledModel) -> dict[str, Placement]:
 
 
 def tool_body(model: CompiledModel) -> int:
-    """The body of the tool: the deepest body on the path of every leaf body."""
+    """The body of the tool: the deepest body on the path of every leaf body; where the
+    leaves share none (branches from the base: two arms, an arm and a head), the leaf of
+    the longest branch (the first of equals)."""
     joints = model.manifest.joints
     parents = {j.name: j.parent for j in joints}
     index = {j.name: i for i, j in enumerate(joints)}
@@ -121,7 +123,9 @@ def tool_body(model: CompiledModel) -> int:
     common = 0
     while all(len(p) > common for p in paths) and len({p[common] for p in paths}) == 1:
         common += 1
-    return paths[0][common - 1] if common else paths[0][-1]
+    if common:
+        return paths[0][common - 1]
+    return max(paths, key=len)[-1]  # branches from the base (two arms, a head): the longest
 
 
 TIP = "tip"

@@ -172,12 +172,12 @@ def test_baselines_fix_finishes_the_run(paper_config):
 
 
 def test_a_drifting_estimate_is_told_from_stiffness_and_fixed(ur5_any_arm):
-    """Slotine-Li with 1e4 x the derived Gamma on UR5 (3e3 x runs): theta_hat drifts until
+    """Slotine-Li with 1e5 x the derived Gamma on UR5 (3e4 x runs): theta_hat drifts until
     M_hat makes the held loop unstable (with theta_hat = theta0 it is stable): cause
     "adaptation", and the named gamma_scale finishes the run (the advice was a dt of
     2.8e-9 s before)."""
     cfg = ur5_any_arm("slotine-li")
-    cfg = apply_fix(cfg, {GAMMA_KEY: 1e4})
+    cfg = apply_fix(cfg, {GAMMA_KEY: 1e5})
     res, d = _diverged(cfg)
     assert d.cause == "adaptation", d.message
     assert set(d.fix) == {GAMMA_KEY} and 0.0 < d.fix[GAMMA_KEY] < 1.0

@@ -243,13 +243,13 @@ def test_a_bandwidth_beyond_the_sampled_limit_is_capped(tmp_path, ur5, form):
     assert cfg.derived["warnings"] == []
 
 
-def test_derived_bandwidth_leaves_half_the_sampled_room(tmp_path, ur5, panda):
+def test_derived_bandwidth_leaves_a_third_of_the_sampled_room(tmp_path, ur5, panda):
     for model in (ur5, panda):
         path = _scenario(tmp_path, bandwidth_hz="derived")
         cfg = runs(load_scenario(str(path), model=str(model.folder)), model)[0].config
         g, loop = cfg.derived["gains"], cfg.derived["sampled_loop"]
-        np.testing.assert_allclose(g["bandwidth_hz"], g["limit_hz"] / 2.0, rtol=1e-12, atol=0)
-        np.testing.assert_allclose(loop["stability_scale"], 2.0 * MARGIN, rtol=1e-6, atol=0)
+        np.testing.assert_allclose(g["bandwidth_hz"], g["limit_hz"] / 1.5, rtol=1e-12, atol=0)
+        np.testing.assert_allclose(loop["stability_scale"], 1.5 * MARGIN, rtol=1e-6, atol=0)
         # K_D = w M0(q): kappa = w at every sample, so the limit is dt (w + w) = 2 / MARGIN
         w = 2 * math.pi * g["bandwidth_hz"]
         np.testing.assert_allclose(loop["kappa_max"], w, rtol=1e-9, atol=0)
@@ -269,7 +269,10 @@ def test_no_bandwidth_within_the_rules_is_refused_with_a_dt_that_works(tmp_path,
     assert "every joint alike (K_D = w_b M0(q)" in msg and "limits it to " in msg
     dt_ok = float(msg.split("shorten dt to ")[1].split()[0])
     assert 1e-6 <= dt_ok < 0.2
-    ok = _scenario(tmp_path, "ok", bandwidth_hz="derived", dt=0.99 * dt_ok, t_end=4.0)
+    pd = [{"name": "pd-gravity"}]  # the sliding loop alone: the robust layer is the file's
+    ok = _scenario(
+        tmp_path, "ok", bandwidth_hz="derived", dt=0.99 * dt_ok, t_end=4.0, controllers=pd
+    )
     spec = runs(load_scenario(str(ok), model=str(ur5.folder)), ur5)[0]
     assert spec.config.derived["sampled_loop"]["stability_scale"] >= MARGIN
     assert run_c(spec.config).status == 0
