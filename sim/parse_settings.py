@@ -60,6 +60,13 @@ def _int(path: object, key: str, value: object, low: int, why: str = "") -> int:
     return value
 
 
+def _choice(path: object, key: str, value: object, allowed: tuple[str, ...]) -> Any:
+    """``value`` if it is one of ``allowed``, else a ScenarioError naming them."""
+    if value not in allowed:
+        raise ScenarioError(path, key, f"{value!r} is not one of {list(allowed)}")
+    return value
+
+
 def _vec(
     path: object, key: str, value: object, n: int | None, *, positive: bool = True
 ) -> PerJoint:
@@ -131,20 +138,12 @@ def parse_settings(path: object, s: Mapping[str, Any]) -> ScenarioSettings:
             " (keep every k-th sample in the .npz files; 1 keeps all)",
         )
     if "integrator" in s:
-        if s["integrator"] not in INTEGRATORS:
-            raise ScenarioError(
-                path, "integrator", f"{s['integrator']!r} is not one of {list(INTEGRATORS)}"
-            )
-        kw["integrator"] = s["integrator"]
+        kw["integrator"] = _choice(path, "integrator", s["integrator"], INTEGRATORS)
     if "bandwidth_hz" in s:
         bw = s["bandwidth_hz"]
         kw["bandwidth_hz"] = "derived" if bw == "derived" else _num(path, "bandwidth_hz", bw)
         if "kd_form" in s:
-            if s["kd_form"] not in KD_FORMS:
-                raise ScenarioError(
-                    path, "kd_form", f"{s['kd_form']!r} is not one of {list(KD_FORMS)}"
-                )
-            kw["kd_form"] = s["kd_form"]
+            kw["kd_form"] = _choice(path, "kd_form", s["kd_form"], KD_FORMS)
     elif "kd_form" in s:
         raise ScenarioError(path, "kd_form", "applies to gains from bandwidth_hz only")
     elif "Kd" not in s or "Lambda" not in s:

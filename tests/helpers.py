@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from armdyn.derive.loader import CompiledModel, load
+from armdyn.sim.models import derived_folder
 from armdyn.sim.models import example_robot_urdf as _installed_urdf
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -24,6 +26,12 @@ def example_robot_urdf(file_name: str) -> Path:
     if path is None:
         pytest.skip(f"example-robot-data has no {file_name}")
     return path
+
+
+def example_robot_model(file_name: str) -> CompiledModel:
+    """An example-robot-data URDF derived into armdyn's cache and loaded (skipped when the
+    installed version has no such file)."""
+    return load(derived_folder(example_robot_urdf(file_name)))
 
 
 ROBOTS = {

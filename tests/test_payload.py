@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from armdyn.derive.loader import load
-from armdyn.sim.models import derived_folder, example_robot_urdf
+from armdyn.sim.models import example_robot_urdf
 from armdyn.sim.payload import (
     NOMINAL_UNCERTAINTY,
     link_placements,
@@ -17,13 +17,7 @@ from armdyn.sim.payload import (
     tip_link,
     tool_body,
 )
-
-
-def _erd(file_name: str):
-    path = example_robot_urdf(file_name)
-    if path is None:
-        pytest.skip(f"example-robot-data has no {file_name}")
-    return load(derived_folder(path))
+from helpers import example_robot_model
 
 
 @pytest.mark.parametrize(
@@ -38,7 +32,7 @@ def _erd(file_name: str):
     ids=lambda v: v.removesuffix(".urdf"),
 )
 def test_the_tip_is_the_arms_tool_frame(file_name, tip):
-    model = _erd(file_name)
+    model = example_robot_model(file_name)
     assert tip_link(model) == tip
     place = link_placements(model)[tip]
     assert place.body == tool_body(model)
@@ -47,7 +41,7 @@ def test_the_tip_is_the_arms_tool_frame(file_name, tip):
 def test_a_robot_branching_at_its_base_takes_the_longest_branch():
     """Baxter: two arms and a head branch from the torso, no body carries every leaf; the
     tool is the end of the longest branch (an arm, 7 joints), not the head's display."""
-    model = _erd("baxter.urdf")
+    model = example_robot_model("baxter.urdf")
     joints = model.manifest.joints
     parent = {j.name: j.parent for j in joints}
 
@@ -61,7 +55,7 @@ def test_a_robot_branching_at_its_base_takes_the_longest_branch():
 
 
 def test_prior_uncertainty_is_each_bodys_size_plus_the_payload(rng):
-    model = _erd("ur5_robot.urdf")
+    model = example_robot_model("ur5_robot.urdf")
     body, mass, point = 5, 3.4, np.array([0.0, 0.1, 0.05])
     sigma = prior_uncertainty(model, body, mass, point)
     std = model.standard_theta
@@ -89,7 +83,7 @@ def test_prior_uncertainty_of_base_parameters_adds_variances(tmp_path, rng):
     assert main(["derive", str(src), "--out", str(out), "--params", "base"]) == 0
     model = load(next(out.iterdir()))
     sigma = prior_uncertainty(model, 5, 3.4, [0.0, 0.1, 0.0])
-    std_model = _erd("ur5_robot.urdf")
+    std_model = example_robot_model("ur5_robot.urdf")
     sig_std = prior_uncertainty(std_model, 5, 3.4, [0.0, 0.1, 0.0])
     draws = rng.standard_normal((200_000, sig_std.size)) * sig_std
     sampled = np.std(draws @ model.base_map.T, axis=0)

@@ -16,7 +16,7 @@ from armdyn.derive.loader import load
 from armdyn.sim.config import RunConfig
 from armdyn.sim.derived import design, loaded, payload_theta
 from armdyn.sim.errors import ScenarioError
-from armdyn.sim.models import derived_folder, example_robot_urdf
+from armdyn.sim.models import example_robot_urdf
 from armdyn.sim.payload import robot_mass, tool_body
 from armdyn.sim.scenario import load_scenario, runs
 from armdyn.sim.simloop import run_c
@@ -32,23 +32,17 @@ from armdyn.sim.tuning import (
     spong_loop,
     stability_scale,
 )
-
-
-def _erd(file_name: str):
-    path = example_robot_urdf(file_name)
-    if path is None:
-        pytest.skip(f"example-robot-data has no {file_name}")
-    return load(derived_folder(path))
+from helpers import example_robot_model
 
 
 @pytest.fixture(scope="module")
 def ur5():
-    return _erd("ur5_robot.urdf")
+    return example_robot_model("ur5_robot.urdf")
 
 
 @pytest.fixture(scope="module")
 def panda():
-    return _erd("panda.urdf")
+    return example_robot_model("panda.urdf")
 
 
 def _spd(rng, n):
@@ -313,7 +307,7 @@ def test_given_gains_too_stiff_are_still_refused_with_the_fix(tmp_path, ur5):
 def test_robots_that_diverged_with_the_paper_settings(tmp_path, file_name):
     """Kd = Lambda = 30 at 1 kHz is refused before the run with the sampled-loop message;
     the gains derived from a 5 Hz bandwidth pass the check and run 2 s without diverging."""
-    model = _erd(file_name)
+    model = example_robot_model(file_name)
     paper = _scenario(tmp_path, "paper", Kd=30.0, Lambda=30.0, bandwidth_hz=None)
     data = json.loads(paper.read_text())
     del data["bandwidth_hz"]
@@ -339,7 +333,7 @@ def _rooms(model):
 
 
 def test_references_respect_every_limit_at_every_sample(ur5, panda, rng):
-    kinova = _erd("kinova.urdf")  # continuous joints, velocity limits of 0.63 rad/s
+    kinova = example_robot_model("kinova.urdf")  # continuous joints, velocity limits of 0.63 rad/s
     t = np.linspace(0.0, 20.0, 4001)
     for model in (ur5, panda, kinova):
         joints = _rooms(model)
