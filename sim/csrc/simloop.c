@@ -51,6 +51,7 @@ typedef struct work {
     double *M, *Y, *zero, *acc, *inv, *u, *w, *theta_u, *theta_hat;
     double *Kq;       /* (n, n) K_D at this sample (Kd + kd_mass M0(qm)) */
     const double *K;  /* the K_D in use: s->Kd, or Kq */
+    int m0_ready;     /* M holds M0(qm) of this sample (computed once for K_D and the guard) */
     double *qs, *dqs, *k_dq[4], *k_ddq[4];
     double *sn, *cs, *sn_d, *cs_d; /* sin, cos of the reference phases; of w dt */
 } work;
@@ -333,15 +334,17 @@ static int adaptive_torque(const armdyn_sim *s, work *wk, const double *qm,
 }
 
 /* |L0^-1 Y|_F^2 with M0(qm) = L0 L0^T the nominal mass matrix (Y in wk->Y): column by
- * column forward substitution; wk->M, wk->inv and wk->acc are scratch here. */
+ * column forward substitution; wk->M, wk->inv and wk->acc are scratch here (M0(qm) is
+ * taken from wk->M when the inertia-weighted K_D of this sample already computed it). */
 static int whitened_norm2(const armdyn_sim *s, work *wk, const double *qm, double *out)
 {
     const int n = s->n, p = s->p;
     double *z = wk->acc, sum = 0.0;
     int i, j, k;
-    if (s->mass_matrix(qm, s->theta0, wk->M) != 0) {
+    if (!wk->m0_ready && s->mass_matrix(qm, s->theta0, wk->M) != 0) {
         return ARMDYN_SIM_MODEL_ERROR;
     }
+    wk->m0_ready = 0; /* factored in place below */
     if (chol_factor(n, wk->M, wk->inv)) {
         return ARMDYN_SIM_NOT_PD;
     }
@@ -476,14 +479,16 @@ static int control(const armdyn_sim *s, work *wk, const double *qm, const double
         return ARMDYN_SIM_OK;
     }
     wk->K = s->Kd;
+    wk->m0_ready = 0;
     if (s->kd_mass > 0.0 && s->controller != ARMDYN_CTRL_COMPUTED_TORQUE) {
-        if (s->mass_matrix(qm, s->theta0, wk->Kq) != 0) {
+        if (s->mass_matrix(qm, s->theta0, wk->M) != 0) {
             return ARMDYN_SIM_MODEL_ERROR;
         }
         for (i = 0; i < n * n; ++i) {
-            wk->Kq[i] = s->Kd[i] + s->kd_mass * wk->Kq[i];
+            wk->Kq[i] = s->Kd[i] + s->kd_mass * wk->M[i];
         }
         wk->K = wk->Kq;
+        wk->m0_ready = 1;
     }
     switch (s->controller) {
     case ARMDYN_CTRL_ROBUST:
@@ -591,6 +596,7 @@ int armdyn_sim_run(const armdyn_sim *s, armdyn_sim_log *log, long *done)
     wk.M = buf;
     wk.Kq = wk.M + n * n;
     wk.K = s->Kd;
+    wk.m0_ready = 0;
     wk.Y = wk.Kq + n * n;
     wk.w = wk.Y + n * p;
     wk.u = wk.w + p;
