@@ -1,0 +1,322 @@
+"""The real-time proof of the generated C (the groundwork of issue 24's item 3).
+
+On UR5 and Panda, derived into a temp folder, ``tests/data/rt_harness.c`` calls each of the
+seven dynamics entry points 10^6 times after a warm-up, inside seccomp strict mode (any
+system call but read, write, exit and sigreturn kills the process with SIGKILL) and under an
+interposed allocator that counts malloc, calloc, realloc, free and the aligned allocations.
+The tests assert that the process was not killed, that the count is 0 and that every call
+returned 0. Two controls prove the detectors: a harness built with ``-DRT_CANARY_MALLOC``
+must count the one malloc and free it makes, one built with ``-DRT_CANARY_SYSCALL`` must be
+killed by SIGKILL. The generated C is compiled with ``-std=c99 -O1 -Wall -Wextra -pedantic
+-Werror -fstack-usage -fcallgraph-info=su -Wstack-usage=65536``: every entry point's frame
+must be static, its worst case over the call graph inside the generated file below
+``STACK_LIMIT``, and the stack measured by painting (libm included) too; the numbers are
+written to ``realtime.json`` in the test's tmp_path. Statically, the generated object's
+undefined symbols must be math functions only (``nm -u``). See ``docs/realtime.md``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+import re
+import shutil
+import struct
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from helpers import example_robot_urdf
+
+HARNESS = Path(__file__).resolve().parent / "data" / "rt_harness.c"
+ROBOT_FILES = {"ur5": "ur5_robot.urdf", "panda": "panda.urdf"}
+ENTRY_POINTS = (  # the harness's order
+    "regressor",
+    "torque",
+    "mass_matrix",
+    "coriolis",
+    "gravity",
+    "regressor_transpose",
+    "forward_dynamics",
+)
+PUBLIC = (*ENTRY_POINTS, "regressor_batch")  # the stack bound covers the batch entry too
+CALLS = 1_000_000  # per entry point under strict mode: Panda's seven take ~4.5 s in all
+TIMED = 100_000  # per entry point timed with clock_gettime, before strict mode
+CANARY_CALLS = 1_000
+STACK_LIMIT = 65536  # bytes, per entry point: the documented bound (docs/realtime.md)
+PAINT_BYTES = 16384  # the harness's painted stack (PAINT_BYTES in rt_harness.c)
+CFLAGS = (
+    "-std=c99",
+    "-O1",
+    "-Wall",
+    "-Wextra",
+    "-pedantic",
+    "-Werror",
+    "-fstack-usage",
+    "-fcallgraph-info=su",
+    f"-Wstack-usage={STACK_LIMIT}",
+)
+# What the generated object may call: libm and the string functions, nothing that allocates,
+# nothing that makes a system call.
+MATH_ONLY = {
+    *("sin", "cos", "sincos", "tan", "asin", "acos", "atan", "atan2", "sqrt", "fabs"),
+    *("exp", "log", "pow", "hypot", "fmax", "fmin", "floor", "ceil", "copysign", "tanh"),
+    *("memcpy", "memset", "memmove"),
+    # Hardened toolchains (Ubuntu's default -fstack-protector-strong, _FORTIFY_SOURCE): the
+    # checked copies, and the handler reached only from a smashed stack, which aborts anyway.
+    *("__memcpy_chk", "__memset_chk", "__memmove_chk", "__stack_chk_fail"),
+}
+CC = shutil.which("cc")
+
+
+def _cannot_run() -> str | None:
+    """Why this machine cannot run the proof, or None."""
+    if sys.platform != "linux" or platform.machine() != "x86_64":
+        here = f"{sys.platform} {platform.machine()}"
+        return f"seccomp strict mode and the SYS_exit exit are Linux x86-64 only, not {here}"
+    if platform.libc_ver()[0] != "glibc":
+        return "the allocation counter forwards to glibc's __libc_malloc: glibc only"
+    status = Path("/proc/self/status")
+    if not status.exists() or "Seccomp:" not in status.read_text():
+        return "the kernel has no seccomp (no Seccomp: line in /proc/self/status)"
+    if CC is None:
+        return "no C compiler: cc is not installed"
+    version = subprocess.run([CC, "--version"], capture_output=True, text=True, timeout=30)
+    if "Free Software Foundation" not in version.stdout:
+        return "the stack bound reads GCC's -fcallgraph-info: cc is not GCC"
+    return None
+
+
+WHY_NOT = _cannot_run()
+pytestmark = pytest.mark.skipif(WHY_NOT is not None, reason=str(WHY_NOT))
+
+
+@dataclass
+class Built:
+    """A robot derived and its generated C compiled to an object, with GCC's stack files."""
+
+    robot: str
+    name: str
+    folder: Path
+    obj: Path
+    su: Path
+    ci: Path
+    theta: list[float]
+
+
+@dataclass
+class Run:
+    """The harness's report: returncode and the lines it wrote, by first word."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+
+    def lines(self, key: str) -> list[list[str]]:
+        return [ln.split()[1:] for ln in self.stdout.splitlines() if ln.split()[:1] == [key]]
+
+    def allocations(self) -> dict[str, int]:
+        (fields,) = self.lines("allocations")
+        kinds = zip(fields[1::2], map(int, fields[2::2]), strict=True)
+        return {"total": int(fields[0]), **dict(kinds)}
+
+    def describe(self) -> str:
+        out, err = self.stdout[-3000:], self.stderr[-3000:]
+        return f"exit {self.returncode}\nstdout:\n{out}\nstderr:\n{err}"
+
+
+def _harness(b: Built, out: Path, *defines: str) -> Path:
+    """The harness compiled with the strict flags and linked with the generated object."""
+    obj = out.with_suffix(".o")
+    compile_ = [CC, *CFLAGS, "-I", str(b.folder), f"-DRT_NAME={b.name}"]
+    compile_ += [f"-DRT_UPPER={b.name.upper()}", *defines, "-c", str(HARNESS), "-o", str(obj)]
+    for cmd in (compile_, [CC, str(obj), str(b.obj), "-o", str(out), "-lm"]):
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 0 and proc.stderr == "", proc.stderr[-5000:]
+    return out
+
+
+def _start(exe: Path, b: Built, calls: int, timed: int) -> subprocess.Popen:
+    argv = [str(exe), str(calls), str(timed), *map(repr, b.theta)]
+    return subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _finish(proc: subprocess.Popen, timeout: float = 120) -> Run:
+    try:
+        stdout, stderr = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        stdout, stderr = proc.communicate()
+        pytest.fail(f"the harness did not finish in {timeout} s:\n{stdout[-3000:]}")
+    run = Run(proc.returncode, stdout, stderr)
+    if run.returncode == 4:
+        pytest.skip(f"prctl(PR_SET_SECCOMP, SECCOMP_MODE_STRICT) is refused here: {run.stdout}")
+    return run
+
+
+@pytest.fixture(scope="module")
+def proofs(tmp_path_factory) -> dict[str, tuple[Built, Run]]:
+    """UR5 and Panda derived, their C compiled with the strict flags, the harness run with
+    CALLS calls of each entry point under strict mode; the two robots' compilations and
+    runs overlap (2 cores): the file takes ~10 s instead of ~16."""
+    from armdyn.derive import derive
+
+    started: list[subprocess.Popen] = []
+    compiling = {}
+    try:
+        for robot in sorted(ROBOT_FILES):
+            root = tmp_path_factory.mktemp(f"rt_{robot}")
+            manifest = derive(example_robot_urdf(ROBOT_FILES[robot]), out=root / "generated")
+            folder, name = manifest.folder, manifest.name
+            data = json.loads((folder / "manifest.json").read_text())
+            source = folder / data["c_files"]["source"]
+            obj = root / f"{name}.o"  # GCC writes NAME.su and NAME.ci beside it
+            su, ci = obj.with_suffix(".su"), obj.with_suffix(".ci")
+            b = Built(robot, name, folder, obj, su, ci, data["theta"])
+            cmd = [CC, *CFLAGS, "-c", str(source), "-o", str(obj)]
+            started.append(subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True))
+            compiling[robot] = (b, started[-1], source)
+        running = {}
+        for robot, (b, proc, source) in compiling.items():
+            _, stderr = proc.communicate(timeout=300)
+            assert proc.returncode == 0 and stderr == "", (
+                f"the generated {source.name} does not build warning-free with "
+                f"{' '.join(CFLAGS)}:\n{stderr[-5000:]}"
+            )
+            exe = _harness(b, b.obj.parent / "rt_harness")
+            started.append(_start(exe, b, CALLS, TIMED))
+            running[robot] = (b, started[-1])
+        return {robot: (b, _finish(proc)) for robot, (b, proc) in running.items()}
+    finally:  # a failed or skipped robot leaves no process of the other behind
+        for proc in started:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+
+
+@pytest.fixture(params=sorted(ROBOT_FILES))
+def built(request, proofs) -> Built:
+    """UR5 or Panda, derived and compiled."""
+    return proofs[request.param][0]
+
+
+@pytest.fixture
+def proof(built, proofs) -> Run:
+    """That robot's harness report."""
+    return proofs[built.robot][1]
+
+
+def test_no_system_call_under_seccomp_strict(proof):
+    assert proof.returncode != -9, (
+        "killed by SIGKILL: a system call was made under seccomp strict mode\n" + proof.describe()
+    )
+    assert proof.lines("seccomp"), "strict mode was not entered\n" + proof.describe()
+    assert proof.returncode == 0 and proof.lines("ok"), proof.describe()
+
+
+def test_no_allocation_after_warm_up(proof):
+    (warm,) = proof.lines("warm-up")
+    assert int(warm[1]) >= 2, "the interposed malloc/free did not count the harness's own"
+    counts = proof.allocations()
+    assert counts["total"] == 0, f"allocations under strict mode: {counts}\n{proof.describe()}"
+
+
+def test_every_call_returned_0_and_outputs_vary(proof):
+    assert proof.lines("bad-status") == [["0"]], proof.describe()
+    sums = {f[0]: struct.unpack(">d", bytes.fromhex(f[3]))[0] for f in proof.lines("calls")}
+    assert [f[1] for f in proof.lines("calls")] == [str(CALLS)] * len(ENTRY_POINTS)
+    assert list(sums) == list(ENTRY_POINTS)
+    assert all(math.isfinite(s) and s != 0.0 for s in sums.values()), sums
+    assert len(set(sums.values())) == len(sums), sums
+
+
+def test_generated_object_calls_nothing_but_libm(built):
+    """The static side of the proof: the object's undefined symbols are math functions
+    only, so no code path of the generated C can reach an allocator or a system call."""
+    nm = shutil.which("nm")
+    if nm is None:
+        pytest.skip("nm (binutils) is not installed")
+    proc = subprocess.run([nm, "-u", str(built.obj)], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    undefined = {line.split()[-1] for line in proc.stdout.splitlines() if line.strip()}
+    assert undefined <= MATH_ONLY, f"the generated C calls {sorted(undefined - MATH_ONLY)}"
+
+
+def _callgraph(ci: Path) -> tuple[dict[str, tuple[int, str]], dict[str, set[str]]]:
+    """GCC's -fcallgraph-info=su: {function: (frame bytes, qualifier)}, {caller: callees}."""
+    frames: dict[str, tuple[int, str]] = {}
+    calls: dict[str, set[str]] = {}
+    node = re.compile(r'node: \{ title: "([^"]+)" label: "[^"]*\\n(\d+) bytes \(([^)]+)\)"')
+    edge = re.compile(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"')
+    for line in ci.read_text().splitlines():
+        if m := node.match(line):
+            frames[m[1]] = (int(m[2]), m[3])
+        elif m := edge.match(line):
+            calls.setdefault(m[1], set()).add(m[2])
+    return frames, calls
+
+
+def _worst_case(fn: str, frames, calls, path: tuple[str, ...] = ()) -> int:
+    """The deepest stack of fn over the call graph of the file (libm's not known: 0)."""
+    assert fn not in path, f"recursion {' -> '.join((*path, fn))}: the stack is unbounded"
+    inner = [_worst_case(g, frames, calls, (*path, fn)) for g in calls.get(fn, ()) if g in frames]
+    return frames[fn][0] + max(inner, default=0)
+
+
+def test_stack_is_static_and_bounded(built, proof, tmp_path):
+    """Every entry point's frame is static (-fstack-usage), its worst case over the call
+    graph and the stack measured by painting are below STACK_LIMIT; recorded as JSON."""
+    su = {}
+    for line in built.su.read_text().splitlines():
+        where, size, qualifier = line.split("\t")
+        su[where.rsplit(":", 1)[-1]] = (int(size), qualifier)
+    frames, calls = _callgraph(built.ci)
+    painted = {f[0]: int(f[1]) for f in proof.lines("stack")}
+    times = {f[0]: int(f[1]) / int(f[3]) for f in proof.lines("time")}
+    record = {}
+    for ep in PUBLIC:
+        fn = f"{built.name}_{ep}"
+        size, qualifier = su[fn]
+        assert qualifier == "static", f"{fn}: stack {qualifier}, not static"
+        assert frames[fn] == (size, qualifier)
+        bound = _worst_case(fn, frames, calls)
+        external = sorted({g for g in calls.get(fn, ()) if g not in frames})
+        record[ep] = {"frame_bytes": size, "qualifier": qualifier, "bound_bytes": bound}
+        record[ep]["external_calls"] = external
+        if ep in painted:
+            record[ep] |= {"painted_bytes": painted[ep], "ns_per_call": round(times[ep], 1)}
+            assert 0 < painted[ep] < PAINT_BYTES, f"{fn}: painted stack {painted[ep]}"
+        assert bound < STACK_LIMIT and record[ep].get("painted_bytes", 0) < STACK_LIMIT, record
+    out = tmp_path / "realtime.json"
+    doc = {"robot": built.robot, "name": built.name, "cflags": list(CFLAGS), "calls": CALLS}
+    doc |= {"stack_limit_bytes": STACK_LIMIT, "allocations": proof.allocations()["total"]}
+    out.write_text(json.dumps({**doc, "entry_points": record}, indent=2) + "\n")
+    print(f"\n{built.robot}: {out}")
+    for ep, r in record.items():
+        print(
+            f"  {ep:20s} frame {r['frame_bytes']:5d} B  bound {r['bound_bytes']:5d} B"
+            f"  painted {r.get('painted_bytes', '-'):>5} B  {r.get('ns_per_call', '-'):>7} ns"
+        )
+
+
+def test_allocation_canary_is_counted(built, tmp_path):
+    """Control: one malloc and one free inside the strict loop are counted, exit 1."""
+    exe = _harness(built, tmp_path / "rt_canary_malloc", "-DRT_CANARY_MALLOC")
+    run = _finish(_start(exe, built, CANARY_CALLS, 0))
+    assert run.returncode == 1, run.describe()
+    counts = run.allocations()
+    assert counts["total"] == 2 and counts["malloc"] == 1 and counts["free"] == 1, counts
+
+
+def test_syscall_canary_is_killed(built, tmp_path):
+    """Control: one getpid system call inside the strict loop: SIGKILL, no report."""
+    exe = _harness(built, tmp_path / "rt_canary_syscall", "-DRT_CANARY_SYSCALL")
+    run = _finish(_start(exe, built, CANARY_CALLS, 0))
+    assert run.returncode == -9, (
+        "the syscall under seccomp strict was not killed\n" + run.describe()
+    )
+    assert run.lines("seccomp") and not run.lines("calls"), run.describe()
