@@ -9,6 +9,7 @@ _EXPORTS = {
     "DivergenceError": "errors",
     "FuzzyConfig": "fuzzy",
     "FuzzyGain": "fuzzy",
+    "LoopGains": "tuning",
     "PDGravity": "baselines",
     "Plant": "plant",
     "Result": "config",

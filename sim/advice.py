@@ -35,7 +35,8 @@ GAMMA_SOURCE_KEY = "controllers[slotine-li].gamma"
 """The fix key of Slotine-Li's Γ itself (the fix names ``"derived"``)."""
 
 
-def _bandwidth(cfg: RunConfig) -> float | None:
+def bandwidth_of(cfg: RunConfig) -> float | None:
+    """The bandwidth (Hz) the run's gains were derived from, or None for given gains."""
     gains = (cfg.derived or {}).get("gains", {})
     return gains.get("bandwidth_hz") if gains.get("source") == "bandwidth_hz" else None
 
@@ -48,13 +49,13 @@ def _derived_gamma(cfg: RunConfig) -> np.ndarray:
 
     p = (cfg.derived or {})["payload"]
     sigma = prior_uncertainty(cfg.model, p["body_index"], p["mass"], p["point_in_body"])
-    return derived_gamma(cfg.model, cfg.traj, cfg.t_end, cfg.kd_matrix(), cfg.kd_mass, sigma)[0]
+    return derived_gamma(cfg.model, cfg.traj, cfg.t_end, cfg.gains, sigma)[0]
 
 
 def gain_fix(cfg: RunConfig, scale: float) -> dict[str, Any]:
     """The fix that scales the sliding loop's gains (K_D, kd_mass and Λ) by ``scale``:
     ``bandwidth_hz`` when the gains come from one, else ``gain_scale``."""
-    f = _bandwidth(cfg)
+    f = bandwidth_of(cfg)
     return {"gain_scale": scale} if f is None else {"bandwidth_hz": f * scale}
 
 
@@ -90,7 +91,7 @@ def apply_fix(cfg: RunConfig, fix: Mapping[str, Any]) -> RunConfig:
         if key == "dt":
             kw["dt"] = float(value)
         elif key == "bandwidth_hz":
-            f = _bandwidth(cfg)
+            f = bandwidth_of(cfg)
             if f is None:
                 raise KeyError(f"{key}: the run's gains do not come from a bandwidth")
             scale_k = scale_l = float(value) / f
@@ -109,14 +110,10 @@ def apply_fix(cfg: RunConfig, fix: Mapping[str, Any]) -> RunConfig:
         elif key != "layer_guard":
             raise KeyError(key)
     if scale_k != 1.0 or scale_l != 1.0:
-        kw["Kd"] = scale_k * cfg.kd_matrix()
-        kw["kd_mass"] = scale_k * cfg.kd_mass
-        kw["Lam"] = scale_l * cfg.vec("Lam")
+        g = cfg.gains.scaled(scale_k, scale_l)
+        kw.update(Kd=g.Kd, kd_mass=g.kd_mass, Lam=g.Lam)
     out = dataclasses.replace(cfg, **kw)
     if fix.get("layer_guard") or (cfg.layer_room > 0.0 and kw):
-        loop = sampled_loop(
-            out.model, out.kd_matrix(), out.vec("Lam"), out.dt, out.traj, out.t_end,
-            out.q0, out.kd_mass,
-        )  # fmt: skip
+        loop = sampled_loop(out.model, out.gains, out.dt, out.traj, out.t_end, out.q0)
         out = dataclasses.replace(out, layer_room=layer_room(loop, out.vec("Lam")))
     return out

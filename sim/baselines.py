@@ -16,7 +16,7 @@ model's own parameterization (standard, base or with friction): theta has n_para
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -24,6 +24,9 @@ from ..derive.loader import CompiledModel
 from .config import RunConfig
 from .controller import ControlLaw, clip, sliding_errors
 from .trajectory import Sinusoids
+
+if TYPE_CHECKING:
+    from .tuning import LoopGains
 
 SCALE_SAMPLES = 500
 """Samples of the desired trajectory that :func:`scaled_gamma` averages over."""
@@ -158,8 +161,7 @@ def derived_gamma(
     model: CompiledModel,
     traj: Sinusoids,
     t_end: float,
-    Kd: np.ndarray,
-    kd_mass: float,
+    gains: LoopGains,
     sigma: np.ndarray,
 ) -> tuple[np.ndarray, dict[str, Any]]:
     """Slotine–Li's Γ from the loop it closes and the parameters' prior uncertainty.
@@ -178,8 +180,7 @@ def derived_gamma(
         model: the generated model.
         traj: the desired trajectory.
         t_end: horizon, s.
-        Kd: (n,) or (n, n) constant part of K_D, N m s/rad.
-        kd_mass: 1/s, K_D(q) = Kd + kd_mass M0(q).
+        gains: the sliding loop's K_D(q) (:class:`sim.tuning.LoopGains`).
         sigma: (p,) prior standard deviations, the model's units.
 
     Returns:
@@ -188,16 +189,15 @@ def derived_gamma(
     """
     from scipy.linalg import eigh
 
-    from .tuning import N_SAMPLES, kd_matrix, trajectory_samples
+    from .tuning import N_SAMPLES, trajectory_samples
 
     shape = np.asarray(sigma, float) ** 2
-    K = kd_matrix(Kd)
     worst, k_slow = 0.0, np.inf
     for t in trajectory_samples(traj, t_end, N_SAMPLES // 2):
         qd, dqd, ddqd = traj(float(t))
         M = model.mass_matrix(qd)
         Y = model.regressor(qd, dqd, dqd, ddqd)
-        kappa_k = float(eigh(K + kd_mass * M, M, eigvals_only=True)[0])
+        kappa_k = float(eigh(gains.K(M), M, eigvals_only=True)[0])
         kappa_g = float(eigh((Y * shape) @ Y.T, M, eigvals_only=True)[-1])
         k_slow = min(k_slow, kappa_k)
         worst = max(worst, kappa_g / (0.5 * kappa_k) ** 2)

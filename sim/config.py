@@ -7,7 +7,7 @@ RunConfig and return a Result with the same fields, so they can be compared arra
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Literal, get_args
+from typing import TYPE_CHECKING, Any, Literal, get_args
 
 import numpy as np
 
@@ -15,6 +15,9 @@ from ..derive.loader import CompiledModel
 from .fuzzy import FuzzyConfig
 from .law_names import Controller, GainSource
 from .trajectory import Sinusoids
+
+if TYPE_CHECKING:
+    from .tuning import LoopGains
 
 EPS_MIN = 0.01
 """Default floor of the boundary layer eps (RunConfig and scenario files alike)."""
@@ -117,6 +120,13 @@ class RunConfig:
         if value is None:
             return np.full(self.n, float(default))
         return np.ascontiguousarray(np.broadcast_to(np.asarray(value, float), (self.n,)))
+
+    @property
+    def gains(self) -> LoopGains:
+        """K_D(q) and Λ of the run (:class:`sim.tuning.LoopGains`)."""
+        from .tuning import LoopGains
+
+        return LoopGains(self.kd_matrix(), self.vec("Lam"), float(self.kd_mass))
 
     def kd_matrix(self) -> np.ndarray:
         """K_D as a contiguous (n, n) float array (a diagonal one from an (n,) Kd)."""

@@ -41,9 +41,9 @@ from .tuning import (
     MARGIN,
     TWO_PI,
     JointRoom,
+    LoopGains,
     SampledLoop,
     bandwidth_gains,
-    kd_matrix,
     layer_gain_limit,
     nominal_torque_peak,
     reference_from_limits,
@@ -85,23 +85,20 @@ class Design:
     Attributes:
         traj: the reference.
         q0, dq0: (n,) initial state, rad and rad/s.
-        Kd, Lam: gains: Kd (n,) or (n, n), N m s/rad; Lam (n,), 1/s.
+        gains: K_D(q) and Λ (:class:`sim.tuning.LoopGains`).
         loop: the sampled-stability check of (Kd, Lam) at dt.
         gamma_max: the boundary layer's largest sampled-stable gain, or None if not needed.
         record: what was derived, JSON-ready.
-        kd_mass: 1/s, the factor on M0(q) in K_D(q) = Kd + kd_mass M0(q) (0: Kd alone).
 
     """
 
     traj: Sinusoids
     q0: np.ndarray
     dq0: np.ndarray
-    Kd: np.ndarray
-    Lam: np.ndarray
+    gains: LoopGains
     loop: SampledLoop
     gamma_max: float | None
     record: dict[str, Any] = field(default_factory=dict)
-    kd_mass: float = 0.0
 
 
 def reference(path: object, s: Settings, model: CompiledModel) -> tuple[Sinusoids, dict]:
@@ -180,23 +177,22 @@ def design(path: object, s: Settings, model: CompiledModel) -> Design:
     gains: dict[str, Any]
     warnings: list[str] = []
     if s.bandwidth_hz is not None:
-        Kd, Lam, kd_mass, gains, loop = _bandwidth(path, s, model, traj, q0, warnings)
+        g, gains, loop = _bandwidth(path, s, model, traj, q0, warnings)
         derived = ["Kd", "Lambda"]
     else:
         # parse_settings: without bandwidth_hz, both Kd and Lambda are given
-        Kd, Lam = _vec(cast(PerJoint, s.Kd), n), _vec(cast(PerJoint, s.Lambda), n)
-        kd_mass = 0.0
+        g = LoopGains(_vec(cast(PerJoint, s.Kd), n), _vec(cast(PerJoint, s.Lambda), n))
         gains = {"source": "given"}
         derived = []
-        loop = sampled_loop(model, Kd, Lam, dt, traj, s.t_end, q0)
+        loop = sampled_loop(model, g, dt, traj, s.t_end, q0)
         if not loop.ok:
             raise _unstable(path, s, loop)
     if rec_traj["source"] != "given":
         derived.append("trajectory")
-    gains.update({"Kd": _nested(Kd), "kd_mass": kd_mass, "Lambda": _list(Lam)})
+    gains.update({"Kd": _nested(g.Kd), "kd_mass": g.kd_mass, "Lambda": _list(g.Lam)})
     gamma = None
     if s.eps_min == "derived":
-        gamma = layer_gain_limit(model, Kd, Lam, dt, traj, s.t_end, kd_mass)
+        gamma = layer_gain_limit(model, g, dt, traj, s.t_end)
     record = {
         "robot": model.manifest.robot_name,
         "nv": n,
@@ -208,7 +204,7 @@ def design(path: object, s: Settings, model: CompiledModel) -> Design:
         "derived": derived,
         "warnings": warnings,
     }
-    return Design(traj, q0, dq0, Kd, Lam, loop, gamma, record, kd_mass)
+    return Design(traj, q0, dq0, g, loop, gamma, record)
 
 
 def _bandwidth(
@@ -218,7 +214,7 @@ def _bandwidth(
     traj: Sinusoids,
     q0: np.ndarray,
     warnings: list[str],
-) -> tuple[np.ndarray, np.ndarray, float, dict[str, Any], SampledLoop]:
+) -> tuple[LoopGains, dict[str, Any], SampledLoop]:
     """Gains from ``bandwidth_hz`` (a number, capped at the sampled limit, or ``derived``),
     the record of how, and their sampled-loop check.
 
@@ -231,8 +227,7 @@ def _bandwidth(
     fastest frequency (the loop could not follow it).
     """
     M0 = model.mass_matrix(q0)
-    K1, L1, m1 = bandwidth_gains(M0, 1.0, s.kd_form)
-    probe = sampled_loop(model, K1, L1, s.dt, traj, s.t_end, q0, m1)
+    probe = sampled_loop(model, bandwidth_gains(M0, 1.0, s.kd_form), s.dt, traj, s.t_end, q0)
     f_lim = probe.scale / probe.margin
     asked = s.bandwidth_hz
     if asked == "derived":
@@ -248,8 +243,8 @@ def _bandwidth(
     f_min = max(BANDWIDTH_OVER_REFERENCE * w_ref / TWO_PI, BANDWIDTH_MIN_HZ)
     if f < f_min:
         raise _too_slow(path, s, model, traj, probe, f_lim, f_min)
-    Kd, Lam, kd_mass = bandwidth_gains(M0, f, s.kd_form)
-    loop = sampled_loop(model, Kd, Lam, s.dt, traj, s.t_end, q0, kd_mass)
+    g = bandwidth_gains(M0, f, s.kd_form)
+    loop = sampled_loop(model, g, s.dt, traj, s.t_end, q0)
     gains = {
         "source": "bandwidth_hz",
         "bandwidth_hz": f,
@@ -257,7 +252,7 @@ def _bandwidth(
         "limit_hz": f_lim,
         "kd_form": s.kd_form,
     }
-    return Kd, Lam, kd_mass, gains, loop
+    return g, gains, loop
 
 
 def _too_slow(
@@ -274,9 +269,8 @@ def _too_slow(
     t = probe.t_worst
     q = traj(t)[0] if t >= 0 else initial_state(s, traj, model.nv)[0]
     q0 = initial_state(s, traj, model.nv)[0]
-    K1, _, m1 = bandwidth_gains(model.mass_matrix(q0), 1.0, s.kd_form)
     M = model.mass_matrix(q)
-    K = kd_matrix(K1) + m1 * M
+    K = bandwidth_gains(model.mass_matrix(q0), 1.0, s.kd_form).K(M)
     kappa, vecs = scipy.linalg.eigh(K, M)
     mode = np.abs(vecs[:, -1]) * np.sqrt(np.diag(M))
     joint = model.manifest.joints[int(np.argmax(mode))].name
@@ -412,7 +406,7 @@ def loaded(
         sigma = prior_uncertainty(
             model, rec_payload["body_index"], rec_payload["mass"], rec_payload["point_in_body"]
         )
-        gamma, rec_gamma = derived_gamma(model, d.traj, t_end, d.Kd, d.kd_mass, sigma)
+        gamma, rec_gamma = derived_gamma(model, d.traj, t_end, d.gains, sigma)
         rec_gamma["gamma"] = _list(gamma)
         derived.append("gamma")
     payload_torque = nominal_torque_peak(model, diff, d.traj, t_end) if rho else np.zeros(model.nv)

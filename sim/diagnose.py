@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from .advice import FIX_MARGIN, GAMMA_KEY, GAMMA_SOURCE_KEY, describe, gain_fix
+from .advice import FIX_MARGIN, GAMMA_KEY, GAMMA_SOURCE_KEY, bandwidth_of, describe, gain_fix
 from .config import STATUS, Result, RunConfig
 from .derived import DT_FLOOR
 from .linearized import (
@@ -198,9 +198,9 @@ def _stiffness(
     if robust and dt_ok is not None:  # the robust layer needs room at the new dt too
         rates = -_guard_room(cfg, lin, 0.0)  # max Λ + κ_max: the gains' own share
         dt_ok = min(dt_ok, 1.0 / (MARGIN * rates))  # half of 2 / (dt MARGIN) left to the layer
-    if _bandwidth_hz(cfg) is None and dt_ok is not None and FIX_MARGIN * dt_ok >= DT_FLOOR:
+    if bandwidth_of(cfg) is None and dt_ok is not None and FIX_MARGIN * dt_ok >= DT_FLOOR:
         fix: dict[str, Any] = {"dt": FIX_MARGIN * dt_ok}
-    elif kd_ok is not None and _bandwidth_hz(cfg) is None:
+    elif kd_ok is not None and bandwidth_of(cfg) is None:
         fix = {"Kd": FIX_MARGIN * kd_ok}
     else:
         fix = gain_fix(cfg, FIX_MARGIN * (both or 1e-6))
@@ -225,11 +225,6 @@ def _stiffness(
         },
         fix,
     )
-
-
-def _bandwidth_hz(cfg: RunConfig) -> float | None:
-    gains = (cfg.derived or {}).get("gains", {})
-    return gains.get("bandwidth_hz") if gains.get("source") == "bandwidth_hz" else None
 
 
 def _kd_list(cfg: RunConfig, scale: float) -> list[float] | list[list[float]]:

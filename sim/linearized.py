@@ -102,7 +102,7 @@ def linearize(cfg: RunConfig, res: Result) -> Linearized | None:
     if noise is not None:
         qm, dqm = qm + noise[idx, :n], dqm + noise[idx, n:]
     qd, dqd, ddqd = cfg.traj.sample(res.t[idx])
-    lam, kd = cfg.vec("Lam"), cfg.kd_matrix()
+    lam, gains = cfg.vec("Lam"), cfg.gains
     e, de = qm - qd, dqm - dqd
     v, a = dqd - lam * e, ddqd - lam * de
     r = dqm - v
@@ -116,7 +116,7 @@ def linearize(cfg: RunConfig, res: Result) -> Linearized | None:
         M[i] = model.mass_matrix(res.q[j], cfg.theta_true)
         M0[i] = model.mass_matrix(qm[i], cfg.theta0)
         Mhat[i] = M0[i] if theta_hat is None else model.mass_matrix(qm[i], theta_hat[j])
-        K[i] = kd + cfg.kd_mass * M0[i]  # K_D at the sample (inertia-weighted: kd_mass)
+        K[i] = gains.K(M0[i])  # K_D at the sample (inertia-weighted: + kd_mass M0)
         Y = model.regressor(qm[i], dqm[i], v[i], a[i])
         YYt[i] = Y @ Y.T
         if robust:

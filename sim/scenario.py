@@ -231,7 +231,7 @@ def _run_config(
 ) -> RunConfig:
     """The run of law ``ctrl`` with settings ``s`` (the scenario's, or a sweep's point)."""
     theta, rho0, eps0, eps_min, record = loaded(sc.path, s, model, d)
-    room = layer_room(d.loop, d.Lam) if s.layer_guard else 0.0
+    room = layer_room(d.loop, d.gains.Lam) if s.layer_guard else 0.0
     name, gain = loop_law(ctrl.name)
     gamma: float | np.ndarray = 0.0
     if name == "slotine-li":
@@ -256,9 +256,9 @@ def _run_config(
         gamma=gamma,
         q0=d.q0,
         dq0=d.dq0,
-        Kd=d.Kd.copy(),
-        kd_mass=d.kd_mass,
-        Lam=d.Lam.copy(),
+        Kd=d.gains.Kd.copy(),
+        kd_mass=d.gains.kd_mass,
+        Lam=d.gains.Lam.copy(),
         rho0=rho0,
         eps0=eps0,
         eps_k=s.eps_k,

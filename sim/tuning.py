@@ -53,9 +53,31 @@ diagonal K_D,i = ω_b m_i (:func:`effective_inertia`)."""
 KD_FORMS: tuple[KdForm, ...] = get_args(KdForm)
 
 
-def bandwidth_gains(
-    M0: np.ndarray, bandwidth_hz: float, form: KdForm = "mass-matrix"
-) -> tuple[np.ndarray, np.ndarray, float]:
+@dataclass(frozen=True)
+class LoopGains:
+    """The sliding loop's gains: K_D(q) = Kd + kd_mass M0(q) and Λ.
+
+    Attributes:
+        Kd: the constant part of K_D, N m s/rad: (n,) a diagonal, or (n, n).
+        Lam: (n,) diagonal of Λ, 1/s.
+        kd_mass: 1/s, the factor on the nominal mass matrix at the measured q (0: none).
+    """
+
+    Kd: np.ndarray
+    Lam: np.ndarray
+    kd_mass: float = 0.0
+
+    def K(self, M: np.ndarray) -> np.ndarray:
+        """(n, n) K_D at a configuration whose nominal mass matrix is ``M``."""
+        K = kd_matrix(self.Kd)
+        return K + self.kd_mass * M if self.kd_mass else K
+
+    def scaled(self, k: float, lam: float | None = None) -> LoopGains:
+        """K_D scaled by ``k`` and Λ by ``lam`` (default ``k``: the bandwidth scaled)."""
+        return LoopGains(k * self.Kd, (k if lam is None else lam) * self.Lam, k * self.kd_mass)
+
+
+def bandwidth_gains(M0: np.ndarray, bandwidth_hz: float, form: KdForm = "mass-matrix") -> LoopGains:
     """K_D and Λ that give the arm the closed-loop bandwidth ``bandwidth_hz``.
 
     ``mass-matrix``: K_D(q) = ω_b M0(q) and Λ = ω_b I, ω_b = 2π f_b. With the nominal model
@@ -74,18 +96,17 @@ def bandwidth_gains(
         form: see :data:`KdForm`.
 
     Returns:
-        (Kd, Lam, kd_mass): Kd the constant part of K_D, (n, n) or (n,) (zeros for
-        ``mass-matrix``), N m s/rad; Lam (n,), 1/s; kd_mass, 1/s, the factor on M0(q)
-        (ω_b for ``mass-matrix``, else 0).
+        The gains: Kd (n, n) or (n,) (zeros for ``mass-matrix``), Lam, and kd_mass = ω_b
+        for ``mass-matrix`` (else 0).
     """
     w = TWO_PI * float(bandwidth_hz)
     n = M0.shape[0]
     lam = np.full(n, w)
     if form == "mass-matrix":
-        return np.zeros((n, n)), lam, w
+        return LoopGains(np.zeros((n, n)), lam, w)
     if form == "mass-matrix-q0":
-        return w * 0.5 * (M0 + M0.T), lam, 0.0
-    return w * effective_inertia(M0), lam, 0.0
+        return LoopGains(w * 0.5 * (M0 + M0.T), lam)
+    return LoopGains(w * effective_inertia(M0), lam)
 
 
 def kd_matrix(Kd: np.ndarray) -> np.ndarray:
@@ -206,30 +227,27 @@ class SampledLoop:
 
 def sampled_loop(
     model: CompiledModel,
-    Kd: np.ndarray,
-    Lam: np.ndarray,
+    gains: LoopGains,
     dt: float,
     traj: Sinusoids,
     t_end: float,
     q0: np.ndarray | None = None,
-    kd_mass: float = 0.0,
 ) -> SampledLoop:
     """The sampled-stability check of Spong's loop along the reference q_d(t) (and at q0).
 
-    M is the nominal one (the model's θ); K_D = Kd + kd_mass M(q) at each sample. A payload
+    M is the nominal one (the model's θ); K_D = ``gains.K(M)`` at each sample. A payload
     only adds mass, which lowers every generalized eigenvalue of (K_D, M): the nominal check
     is the conservative one.
     ``t_worst`` is -1 when the initial state q0 is the worst sample.
     """
-    K = kd_matrix(Kd)
-    Lam = np.asarray(Lam, dtype=float)
+    Lam = np.asarray(gains.Lam, dtype=float)
     worst, t_worst, kmin, kmax = math.inf, 0.0, math.inf, 0.0
     points = [(float(t), traj(float(t))[0]) for t in trajectory_samples(traj, t_end)]
     if q0 is not None:
         points.append((-1.0, np.asarray(q0, dtype=float)))
     for t, q in points:
         M = model.mass_matrix(q)
-        Kq = K + kd_mass * M if kd_mass else K
+        Kq = gains.K(M)
         kappa = scipy.linalg.eigh(Kq, M, eigvals_only=True)
         kmin, kmax = min(kmin, float(kappa[0])), max(kmax, float(kappa[-1]))
         s = stability_scale(M, Kq, Lam, dt)
@@ -239,13 +257,7 @@ def sampled_loop(
 
 
 def layer_gain_limit(
-    model: CompiledModel,
-    Kd: np.ndarray,
-    Lam: np.ndarray,
-    dt: float,
-    traj: Sinusoids,
-    t_end: float,
-    kd_mass: float = 0.0,
+    model: CompiledModel, gains: LoopGains, dt: float, traj: Sinusoids, t_end: float
 ) -> float:
     """γ_max: the largest boundary-layer gain γ = ρ̂²/ε whose loop stays sampled-stable.
 
@@ -253,13 +265,12 @@ def layer_gain_limit(
     a = q̈_d); γ_max is the smallest, over the samples, of the γ at which s* reaches 1
     (bisection, relative tolerance 1e-6). Units: 1 / (units of θ)² · N m s/rad.
     """
-    K = kd_matrix(Kd)
-    Lam = np.asarray(Lam, dtype=float)
+    Lam = np.asarray(gains.Lam, dtype=float)
     best = math.inf
     for t in trajectory_samples(traj, t_end, N_SAMPLES // 2):
         qd, dqd, ddqd = traj(float(t))
         M = model.mass_matrix(qd)
-        Kq = K + kd_mass * M if kd_mass else K
+        Kq = gains.K(M)
         Y = model.regressor(qd, dqd, dqd, ddqd)
         YY = Y @ Y.T
         if stability_scale(M, Kq, Lam, dt) <= 1.0:

@@ -24,6 +24,7 @@ from armdyn.sim.trajectory import Sinusoids
 from armdyn.sim.tuning import (
     MARGIN,
     JointRoom,
+    LoopGains,
     bandwidth_gains,
     effective_inertia,
     reference_from_limits,
@@ -59,8 +60,9 @@ def test_each_joint_alone_has_the_bandwidth_as_a_double_pole(ur5, panda, rng):
     for model in (ur5, panda):
         q0 = rng.uniform(-1.0, 1.0, model.nv)
         M0 = model.mass_matrix(q0)
-        Kd, Lam, kd_mass = bandwidth_gains(M0, 3.0, "effective-inertia")
-        assert kd_mass == 0.0
+        g = bandwidth_gains(M0, 3.0, "effective-inertia")
+        Kd, Lam = g.Kd, g.Lam
+        assert g.kd_mass == 0.0
         w = 2 * math.pi * 3.0
         Minv = np.linalg.inv(M0)
         for i in range(model.nv):
@@ -87,18 +89,20 @@ def test_mass_matrix_gains_put_every_mode_at_the_bandwidth_everywhere(ur5, panda
     for model in (ur5, panda):
         n = model.nv
         q0 = rng.uniform(-1.0, 1.0, n)
-        Kd, Lam, kd_mass = bandwidth_gains(model.mass_matrix(q0), 3.0)
-        np.testing.assert_array_equal(Kd, np.zeros((n, n)))
-        np.testing.assert_allclose(kd_mass, w, rtol=1e-15, atol=0)
-        np.testing.assert_allclose(Lam, np.full(n, w), rtol=1e-15, atol=0)
+        g = bandwidth_gains(model.mass_matrix(q0), 3.0)
+        np.testing.assert_array_equal(g.Kd, np.zeros((n, n)))
+        np.testing.assert_allclose(g.kd_mass, w, rtol=1e-15, atol=0)
+        np.testing.assert_allclose(g.Lam, np.full(n, w), rtol=1e-15, atol=0)
         for _ in range(3):
             q = rng.uniform(-1.5, 1.5, n)
             M = model.mass_matrix(q)
-            P, Q = spong_loop(M, kd_mass * M, Lam)
+            np.testing.assert_allclose(g.K(M), w * M, rtol=1e-15, atol=0)
+            P, Q = spong_loop(M, g.K(M), g.Lam)
             np.testing.assert_allclose(P, 2 * w * np.eye(n), rtol=0, atol=1e-9 * w)
             np.testing.assert_allclose(Q, w * w * np.eye(n), rtol=0, atol=1e-9 * w * w)
-        K0, _, m0 = bandwidth_gains(model.mass_matrix(q0), 3.0, "mass-matrix-q0")
-        assert m0 == 0.0
+        g0 = bandwidth_gains(model.mass_matrix(q0), 3.0, "mass-matrix-q0")
+        K0 = g0.Kd
+        assert g0.kd_mass == 0.0
         kap0 = scipy.linalg.eigh(K0, model.mass_matrix(q0), eigvals_only=True)
         np.testing.assert_allclose(kap0, np.full(n, w), rtol=1e-9, atol=0)
         far = scipy.linalg.eigh(K0, model.mass_matrix(q0 + 1.0), eigvals_only=True)
@@ -108,10 +112,9 @@ def test_mass_matrix_gains_put_every_mode_at_the_bandwidth_everywhere(ur5, panda
 def test_gains_scale_with_the_mass_matrix(rng):
     M = _spd(rng, 5)
     for form in ("mass-matrix-q0", "effective-inertia"):
-        Kd, Lam, _ = bandwidth_gains(M, 2.0, form)
-        Kd2, Lam2, _ = bandwidth_gains(3.0 * M, 2.0, form)
-        np.testing.assert_allclose(Kd2, 3.0 * Kd, rtol=1e-13, atol=0)
-        np.testing.assert_array_equal(Lam2, Lam)
+        g, g3 = bandwidth_gains(M, 2.0, form), bandwidth_gains(3.0 * M, 2.0, form)
+        np.testing.assert_allclose(g3.Kd, 3.0 * g.Kd, rtol=1e-13, atol=0)
+        np.testing.assert_array_equal(g3.Lam, g.Lam)
     np.testing.assert_allclose(
         effective_inertia(np.diag([2.0, 5.0])), [2.0, 5.0], rtol=0, atol=1e-15
     )
@@ -182,15 +185,16 @@ def test_refused_dt_diverges_and_accepted_dt_does_not(robot, arm3, ur5):
     if robot == "arm3":
         Kd, Lam = np.full(n, 30.0), np.full(n, 30.0)  # the paper's gains
     else:
-        Kd, Lam, _ = bandwidth_gains(model.mass_matrix(c), 5.0, "effective-inertia")
-    base = sampled_loop(model, Kd, Lam, 1e-3, traj, 1.0)
+        g = bandwidth_gains(model.mass_matrix(c), 5.0, "effective-inertia")
+        Kd, Lam = g.Kd, g.Lam
+    base = sampled_loop(model, LoopGains(Kd, Lam), 1e-3, traj, 1.0)
     for factor, grows, passes in (
         (0.8, True, False),
         (1.05, False, False),
         (MARGIN * 1.01, False, True),
     ):
         dt = 1e-3 * base.scale / factor  # s* at this dt is `factor`
-        loop = sampled_loop(model, Kd, Lam, dt, traj, 300 * dt)
+        loop = sampled_loop(model, LoopGains(Kd, Lam), dt, traj, 300 * dt)
         np.testing.assert_allclose(loop.scale, factor, rtol=1e-6, atol=0)
         assert loop.ok is passes
         res = run_c(_loop_config(model, Kd, Lam, dt, traj, 300 * dt))
@@ -485,7 +489,7 @@ def test_derived_eps_min_puts_the_layer_at_its_sampled_limit(tmp_path, ur5):
     g = rec["layer_gain_max"]
     np.testing.assert_allclose(cfg.eps_min, MARGIN * rec["rho"] ** 2 / g, rtol=1e-12, atol=0)
     assert cfg.eps0 == cfg.eps_min  # raised to the floor
-    assert g == layer_gain_limit(ur5, cfg.Kd, cfg.Lam, cfg.dt, cfg.traj, cfg.t_end, cfg.kd_mass)
+    assert g == layer_gain_limit(ur5, cfg.gains, cfg.dt, cfg.traj, cfg.t_end)
     worst = math.inf
     for t in trajectory_samples(cfg.traj, cfg.t_end, 32):
         qd, dqd, ddqd = cfg.traj(float(t))
