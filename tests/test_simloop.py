@@ -227,3 +227,36 @@ def test_a_folder_without_forward_dynamics_is_one_clear_error(tmp_path, paper_co
     with pytest.raises(GeneratedCodeError, match="forward_dynamics.*armdyn derive") as info:
         run_c(cfg)
     assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("law", ["fixed", "fuzzy", "slotine-li", "pd-gravity", "computed-torque"])
+def test_full_and_inertia_weighted_kd_is_the_same_in_both_loops(paper_config, arm3, law, rng):
+    """K_D = Kd (a full symmetric matrix) + kd_mass M0(q): C's row sums and its M0(qm),
+    shared with the layer guard, against numpy's K_D @ r with its own mass matrix. Computed
+    torque ignores K_D: its run must not change at all."""
+    A = rng.standard_normal((3, 3))
+    Kd = 10.0 * (A @ A.T) + 30.0 * np.eye(3)
+    law_kw = {
+        "fixed": {},
+        "fuzzy": {"gain": "fuzzy", "fuzzy": FuzzyConfig(e_max=0.02, de_max=0.6)},
+        "slotine-li": {"controller": "slotine-li", "gamma": 1e-3},
+        "pd-gravity": {"controller": "pd-gravity"},
+        "computed-torque": {"controller": "computed-torque"},
+    }[law]
+    base = dict(kind="sin", t_end=0.3, q0=np.array([0.05, -0.05, 0.1]), **law_kw)
+    if law in ("fixed", "fuzzy"):
+        base.update(rho0=10.0, layer_room=8000.0)  # the guard's M0(qm) comes from K_D's
+    cfg = paper_config(Kd=Kd, kd_mass=20.0, **base)
+    got, ref = run_c(cfg), run_reference(cfg)
+    assert got.status == ref.status == 0
+    for name in FIELDS:
+        a, b = getattr(got, name), getattr(ref, name)
+        np.testing.assert_allclose(
+            a, b, rtol=0, atol=1e-9 * (1.0 + np.max(np.abs(b))), err_msg=name
+        )
+    plain = run_c(paper_config(**base))  # the paper's diagonal K_D = 30, no kd_mass
+    moved = np.max(np.abs(plain.q - got.q))
+    if law == "computed-torque":
+        assert moved == 0.0
+    else:
+        assert moved > 1e-6, law  # the gains reached the law
