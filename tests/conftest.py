@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import ROBOTS, ROOT
+from helpers import ARM_FILES, ROBOTS, ROOT, example_robot_urdf
 
 
 @pytest.fixture(scope="session", params=sorted(ROBOTS), ids=sorted(ROBOTS))
@@ -33,6 +33,17 @@ def derived(robot_urdf, generated_root) -> Path:
     if robot_urdf not in _derived:
         _derived[robot_urdf] = derive(robot_urdf, out=generated_root).folder
     return _derived[robot_urdf]
+
+
+@pytest.fixture(scope="session")
+def derived_arms(tmp_path_factory) -> dict:
+    """robot -> the Manifest of UR5 and Panda derived once for the session (ARM_FILES)."""
+    from armdyn.derive import derive
+
+    return {
+        robot: derive(example_robot_urdf(f), out=tmp_path_factory.mktemp(f"arm_{robot}") / "gen")
+        for robot, f in sorted(ARM_FILES.items())
+    }
 
 
 @pytest.fixture

@@ -34,6 +34,21 @@ def example_robot_model(file_name: str) -> CompiledModel:
     return load(derived_folder(example_robot_urdf(file_name)))
 
 
+ARM_FILES = {"ur5": "ur5_robot.urdf", "panda": "panda.urdf"}
+"""The arms the C-level proofs run on (tests/test_realtime.py, tests/test_cross_build.py)."""
+DYNAMICS_ENTRY_POINTS = (
+    "regressor",
+    "torque",
+    "mass_matrix",
+    "coriolis",
+    "gravity",
+    "regressor_transpose",
+    "forward_dynamics",
+)
+"""The generated dynamics entry points, in the order tests/data/rt_harness.c and
+tests/data/cross_driver.c call them."""
+
+
 ROBOTS = {
     "arm3": lambda: ARM3_URDF,
     "ur5": lambda: example_robot_urdf("ur5_robot.urdf"),

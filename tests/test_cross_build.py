@@ -35,19 +35,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import example_robot_urdf
+from helpers import ARM_FILES, DYNAMICS_ENTRY_POINTS
 
 DRIVER = Path(__file__).resolve().parent / "data" / "cross_driver.c"
-ROBOT_FILES = {"ur5": "ur5_robot.urdf", "panda": "panda.urdf"}
-ENTRY_POINTS = (  # cross_driver.c's order
-    "regressor",
-    "torque",
-    "mass_matrix",
-    "coriolis",
-    "gravity",
-    "regressor_transpose",
-    "forward_dynamics",
-)
+ENTRY_POINTS = DYNAMICS_ENTRY_POINTS
 STRICT = ("-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror")
 # -O1: the level of the x86-64 proof (test_realtime.py), and on the M4F both smaller than -O2
 # (Panda 216,625 against 220,454 bytes of text) and half its compile time (4 s against 8 s);
@@ -175,17 +166,15 @@ def _commands(r: Robot) -> dict[str, list[str]]:
 
 
 @pytest.fixture(scope="module")
-def robots(tmp_path_factory) -> dict[str, Robot]:
+def robots(tmp_path_factory, derived_arms) -> dict[str, Robot]:
     """UR5 and Panda derived, and every compilation of both started at once (2 cores: the
     Panda M4F and armhf builds dominate, ~4 s each)."""
-    from armdyn.derive import derive
-
     out: dict[str, Robot] = {}
     running: list[tuple[Robot, str, list[str], subprocess.Popen]] = []
     try:
-        for robot in sorted(ROBOT_FILES):
+        for robot in sorted(ARM_FILES):
             root = tmp_path_factory.mktemp(f"cross_{robot}")
-            manifest = derive(example_robot_urdf(ROBOT_FILES[robot]), out=root / "generated")
+            manifest = derived_arms[robot]
             data = json.loads((manifest.folder / "manifest.json").read_text())
             r = Robot(
                 robot,
@@ -213,7 +202,7 @@ def robots(tmp_path_factory) -> dict[str, Robot]:
                 proc.wait()
 
 
-@pytest.fixture(params=sorted(ROBOT_FILES))
+@pytest.fixture(params=sorted(ARM_FILES))
 def robot(request, robots) -> Robot:
     """UR5 or Panda, derived and compiled."""
     return robots[request.param]

@@ -30,19 +30,10 @@ from pathlib import Path
 
 import pytest
 
-from helpers import example_robot_urdf
+from helpers import ARM_FILES, DYNAMICS_ENTRY_POINTS
 
 HARNESS = Path(__file__).resolve().parent / "data" / "rt_harness.c"
-ROBOT_FILES = {"ur5": "ur5_robot.urdf", "panda": "panda.urdf"}
-ENTRY_POINTS = (  # the harness's order
-    "regressor",
-    "torque",
-    "mass_matrix",
-    "coriolis",
-    "gravity",
-    "regressor_transpose",
-    "forward_dynamics",
-)
+ENTRY_POINTS = DYNAMICS_ENTRY_POINTS
 PUBLIC = (*ENTRY_POINTS, "regressor_batch")  # the stack bound covers the batch entry too
 CALLS = 1_000_000  # per entry point under strict mode: Panda's seven take ~4.5 s in all
 TIMED = 100_000  # per entry point timed with clock_gettime, before strict mode
@@ -159,18 +150,16 @@ def _finish(proc: subprocess.Popen, timeout: float = 120) -> Run:
 
 
 @pytest.fixture(scope="module")
-def proofs(tmp_path_factory) -> dict[str, tuple[Built, Run]]:
+def proofs(tmp_path_factory, derived_arms) -> dict[str, tuple[Built, Run]]:
     """UR5 and Panda derived, their C compiled with the strict flags, the harness run with
     CALLS calls of each entry point under strict mode; the two robots' compilations and
     runs overlap (2 cores): the file takes ~10 s instead of ~16."""
-    from armdyn.derive import derive
-
     started: list[subprocess.Popen] = []
     compiling = {}
     try:
-        for robot in sorted(ROBOT_FILES):
+        for robot in sorted(ARM_FILES):
             root = tmp_path_factory.mktemp(f"rt_{robot}")
-            manifest = derive(example_robot_urdf(ROBOT_FILES[robot]), out=root / "generated")
+            manifest = derived_arms[robot]
             folder, name = manifest.folder, manifest.name
             data = json.loads((folder / "manifest.json").read_text())
             source = folder / data["c_files"]["source"]
@@ -198,7 +187,7 @@ def proofs(tmp_path_factory) -> dict[str, tuple[Built, Run]]:
                 proc.wait()
 
 
-@pytest.fixture(params=sorted(ROBOT_FILES))
+@pytest.fixture(params=sorted(ARM_FILES))
 def built(request, proofs) -> Built:
     """UR5 or Panda, derived and compiled."""
     return proofs[request.param][0]

@@ -40,16 +40,21 @@ CASES = {
 }
 
 
+def _same_logs(got, ref, rel: float = 1e-9) -> None:
+    """Every logged field of two runs equal to ``rel`` of the reference field's scale."""
+    for name in FIELDS:
+        a, b = getattr(got, name), getattr(ref, name)
+        scale = 1.0 + np.max(np.abs(b))
+        np.testing.assert_allclose(a, b, rtol=0, atol=rel * scale, err_msg=name)
+
+
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_c_loop_equals_numpy_loop(paper_config, case):
     options = {"q0": np.array([0.05, -0.05, 0.1]), **CASES[case]}
     cfg = paper_config(kind="sin", t_end=0.3, **options)
     got, ref = run_c(cfg), run_reference(cfg)
     assert got.status == ref.status == 0
-    for name in FIELDS:
-        a, b = getattr(got, name), getattr(ref, name)
-        scale = 1.0 + np.max(np.abs(b))
-        np.testing.assert_allclose(a, b, rtol=0, atol=1e-9 * scale, err_msg=name)
+    _same_logs(got, ref)
 
 
 def test_divergence_stops_at_first_bad_sample(paper_config):
@@ -165,11 +170,7 @@ def test_layer_guard_is_the_same_in_both_loops_and_floors_eps(paper_config):
     )
     got, ref = run_c(cfg), run_reference(cfg)
     assert got.status == ref.status == 0
-    for name in FIELDS:
-        a, b = getattr(got, name), getattr(ref, name)
-        np.testing.assert_allclose(
-            a, b, rtol=0, atol=1e-9 * (1.0 + np.max(np.abs(b))), err_msg=name
-        )
+    _same_logs(got, ref)
     t = np.arange(got.q.shape[0]) * cfg.dt
     state = np.maximum(cfg.eps0 * np.exp(-cfg.eps_k * t), cfg.eps_min)
     floor = np.empty_like(state)
@@ -205,11 +206,7 @@ def test_o_n_adaptation_signal_equals_the_regressor_path(paper_config, law):
     )
     fast, slow = run_c(cfg), run_c(cfg, without=("regressor_transpose",))
     assert fast.status == slow.status == 0
-    for name in FIELDS:
-        a, b = getattr(fast, name), getattr(slow, name)
-        np.testing.assert_allclose(
-            a, b, rtol=0, atol=1e-10 * (1.0 + np.max(np.abs(b))), err_msg=name
-        )
+    _same_logs(fast, slow, 1e-10)
     assert np.max(np.abs(fast.tau - slow.tau)) > 0.0  # two routes, not one run twice
 
 
@@ -249,11 +246,7 @@ def test_full_and_inertia_weighted_kd_is_the_same_in_both_loops(paper_config, ar
     cfg = paper_config(Kd=Kd, kd_mass=20.0, **base)
     got, ref = run_c(cfg), run_reference(cfg)
     assert got.status == ref.status == 0
-    for name in FIELDS:
-        a, b = getattr(got, name), getattr(ref, name)
-        np.testing.assert_allclose(
-            a, b, rtol=0, atol=1e-9 * (1.0 + np.max(np.abs(b))), err_msg=name
-        )
+    _same_logs(got, ref)
     plain = run_c(paper_config(**base))  # the paper's diagonal K_D = 30, no kd_mass
     moved = np.max(np.abs(plain.q - got.q))
     if law == "computed-torque":

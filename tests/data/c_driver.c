@@ -17,13 +17,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 
-#if !defined(ARMDYN_NAME) || !defined(ARMDYN_NQ) || !defined(ARMDYN_NP)
-#error "define ARMDYN_NAME, ARMDYN_NQ and ARMDYN_NP and -include the generated header"
-#endif
-
-#define ARMDYN_CAT_(a, b) a##b
-#define ARMDYN_CAT(a, b) ARMDYN_CAT_(a, b)
-#define FN(suffix) ARMDYN_CAT(ARMDYN_NAME, suffix)
+#include "armdyn_fn.h"
 
 enum { NQ = ARMDYN_NQ, NP = ARMDYN_NP };
 
