@@ -119,9 +119,10 @@ def locked_folder(folder: Path, joints: Sequence[str], where: object) -> Path:
     from lxml import etree
 
     from ..derive._xmlcheck import read_urdf_xml
+    from ..derive.manifest import SOURCE_URDF
     from .errors import ScenarioError
 
-    _, root = read_urdf_xml(folder / "source.urdf")
+    _, root = read_urdf_xml(folder / SOURCE_URDF)
     movable = {
         joint: j
         for j in root.findall("joint")

@@ -18,11 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..derive._xmlcheck import parse_floats, read_urdf_xml
+from ..derive._xmlcheck import read_urdf_xml
 from ..derive.inertia import pack_theta, point_mass_theta, transform_theta
 from ..derive.loader import CompiledModel
-
-SOURCE_URDF = "source.urdf"
+from ..derive.urdf_model import Robot, parse_robot
 
 
 @dataclass(frozen=True)
@@ -33,70 +32,41 @@ class Placement:
         link: the URDF link named (or the tool's link).
         body: index of the model's body (q order) that carries the link.
         T: (4, 4) pose of the link's frame in the body's frame.
+        depth: fixed joints between the link and the body's own link (0: the body's).
     """
 
     link: str
     body: int
     T: np.ndarray
+    depth: int = 0
 
 
-def _rpy(r: float, p: float, y: float) -> np.ndarray:
-    """URDF's fixed-axis roll-pitch-yaw: R = Rz(y) Ry(p) Rx(r)."""
-    cr, sr, cp, sp, cy, sy = (
-        math.cos(r),
-        math.sin(r),
-        math.cos(p),
-        math.sin(p),
-        math.cos(y),
-        math.sin(y),
-    )
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
+def _robot(model: CompiledModel) -> Robot:
+    """The elements of the generated folder's ``source.urdf`` (checked when it was derived)."""
+    _, root = read_urdf_xml(model.source_urdf)
+    return parse_robot(root)
 
 
-def _origin(path: object, joint) -> np.ndarray:
-    T = np.eye(4)
-    el = joint.find("origin")
-    if el is not None:
-        xyz = parse_floats(path, el, "xyz", 3) or [0.0, 0.0, 0.0]
-        rpy = parse_floats(path, el, "rpy", 3) or [0.0, 0.0, 0.0]
-        T[:3, :3] = _rpy(*rpy)
-        T[:3, 3] = xyz
-    return T
-
-
-def link_placements(model: CompiledModel) -> dict[str, Placement]:
+def link_placements(model: CompiledModel, robot: Robot | None = None) -> dict[str, Placement]:
     """Every link of the model's URDF that a body carries: link name -> Placement.
 
     Links fixed to the base (not moved by any joint) are left out: a payload there changes
-    nothing.
+    nothing. ``robot``: the URDF's elements, if already read.
     """
-    path = model.folder / SOURCE_URDF
-    _, root = read_urdf_xml(path)
-    joints: dict[str, tuple] = {}
-    for j in root.findall("joint"):
-        child = j.find("child")
-        parent = j.find("parent")
-        name = None if child is None else child.get("link")
-        if name is not None and parent is not None:
-            joints[name] = (j, parent.get("link"))
+    robot = _robot(model) if robot is None else robot
+    joint_of = {j.child: j for j in robot.joints}
     body_of = {b.link: i for i, b in enumerate(model.manifest.joints)}
     out: dict[str, Placement] = {}
-    for link in joints:
-        T, cur = np.eye(4), link
+    for link in joint_of:
+        T, cur, depth = np.eye(4), link, 0
         while cur not in body_of:
-            if cur not in joints:  # reached the base: fixed to the world
+            if cur not in joint_of:  # reached the base: fixed to the world
                 break
-            j, parent = joints[cur]
-            T = _origin(path, j) @ T
-            cur = parent
+            j = joint_of[cur]
+            T = (np.eye(4) if j.origin is None else j.origin) @ T
+            cur, depth = j.parent, depth + 1
         else:
-            out[link] = Placement(link, body_of[cur], T)
+            out[link] = Placement(link, body_of[cur], T, depth)
     for link, body in body_of.items():
         out[link] = Placement(link, body, np.eye(4))
     return out
@@ -139,34 +109,18 @@ def tip_link(model: CompiledModel) -> str:
     deepest leaf with mass, and failing that the body's own link. Ties go to the first in
     the URDF."""
     body = tool_body(model)
-    own = model.manifest.joints[body].link
-    _, root = read_urdf_xml(model.folder / SOURCE_URDF)
-    massless = set()
-    for el in root.findall("link"):
-        mass = el.find("inertial/mass")
-        try:
-            m = 0.0 if mass is None else float(mass.get("value", "0"))
-        except ValueError:
-            m = 1.0
-        if m == 0.0:
-            massless.add(str(el.get("name")))
-    parent_of: dict[str, str] = {}
-    parents: set[str] = set()
-    for j in root.findall("joint"):
-        child, parent = j.find("child"), j.find("parent")
-        if child is None or parent is None:
-            continue
-        parents.add(str(parent.get("link")))
-        if j.get("type") == "fixed":
-            parent_of[str(child.get("link"))] = str(parent.get("link"))
-    best: tuple[int, int, str] = (0, 0, own)
-    for link in parent_of:
-        d, cur = 0, link
-        while cur != own and cur in parent_of:
-            cur, d = parent_of[cur], d + 1
-        if cur != own or link in parents:
-            continue
-        rank = (1 if link in massless else 0, d, link)
+    robot = _robot(model)
+    massless = {
+        link.name
+        for link in robot.links
+        if link.inertial is None or not link.inertial.mass  # no <mass>, or 0 kg
+    }
+    parents = {j.parent for j in robot.joints}
+    best: tuple[int, int, str] = (0, 0, model.manifest.joints[body].link)
+    for place in link_placements(model, robot).values():
+        if place.body != body or place.depth == 0 or place.link in parents:
+            continue  # another body's link, the body's own, or a link that carries more
+        rank = (1 if place.link in massless else 0, place.depth, place.link)
         if rank[:2] > best[:2]:
             best = rank
     return best[2]
