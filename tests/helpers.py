@@ -6,6 +6,8 @@ Tests import these by name (``from helpers import ARM3_URDF``); pytest puts this
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -26,6 +28,14 @@ def example_robot_urdf(file_name: str) -> Path:
     if path is None:
         pytest.skip(f"example-robot-data has no {file_name}")
     return path
+
+
+def run_armdyn(*args: str) -> subprocess.CompletedProcess[str]:
+    """``python -m armdyn.cli ARGS`` in a new process (what a user's shell runs: its own
+    interpreter, exit code and streams), stdout and stderr captured as text."""
+    return subprocess.run(
+        [sys.executable, "-m", "armdyn.cli", *args], capture_output=True, text=True
+    )
 
 
 def example_robot_model(file_name: str) -> CompiledModel:

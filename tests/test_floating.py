@@ -11,7 +11,6 @@ import ctypes
 import json
 import shutil
 import subprocess
-import sys
 
 import numpy as np
 import pinocchio as pin
@@ -22,7 +21,7 @@ from armdyn.derive.floating import QUAT_STATUS, QUAT_TOL
 from armdyn.derive.params import random_configurations
 from armdyn.derive.verify import run_checks
 from armdyn.derive.verify_report import format_report
-from helpers import ARM3_URDF, example_robot_urdf
+from helpers import ARM3_URDF, example_robot_urdf, run_armdyn
 
 TOL = 1e-9
 """Relative tolerance of every identity (relative to the largest reference entry)."""
@@ -261,55 +260,14 @@ def test_fixed_stays_the_default(tmp_path):
 def test_cli_derive_and_verify_a_free_flyer(tmp_path):
     urdf = example_robot_urdf("TwoDofs.urdf")
     out = tmp_path / "gen"
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "armdyn.cli",
-            "derive",
-            str(urdf),
-            "--root",
-            "free-flyer",
-            "--out",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-    )
+    proc = run_armdyn("derive", str(urdf), "--root", "free-flyer", "--out", str(out))
     assert proc.returncode == 0, proc.stderr
     assert "free-flyer base + 2 joints (nq 9, nv 8)" in proc.stdout
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "armdyn.cli",
-            "verify",
-            str(urdf),
-            "--root",
-            "free-flyer",
-            "--states",
-            "3",
-        ],
-        capture_output=True,
-        text=True,
-    )
+    proc = run_armdyn("verify", str(urdf), "--root", "free-flyer", "--states", "3")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "all checks passed" in proc.stdout
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "armdyn.cli",
-            "derive",
-            str(urdf),
-            "--root",
-            "free-flyer",
-            "--derivatives",
-            "--out",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
+    proc = run_armdyn(
+        "derive", str(urdf), "--root", "free-flyer", "--derivatives", "--out", str(out)
     )
     assert proc.returncode != 0 and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1

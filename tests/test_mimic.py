@@ -9,8 +9,6 @@ independent) with a map G written out by hand here. States are seeded.
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import casadi as ca
 import numpy as np
@@ -28,7 +26,7 @@ from armdyn.derive import (
 )
 from armdyn.derive.pipeline import build_symbolic
 from armdyn.derive.verify import run_checks
-from helpers import ARM3_URDF, example_robot_urdf
+from helpers import ARM3_URDF, example_robot_urdf, run_armdyn
 
 TOL = 1e-9
 """Relative tolerance (to the largest reference entry, at least 1)."""
@@ -376,21 +374,7 @@ def test_a_coupling_that_cannot_be_expressed_is_one_line(tmp_path):
     with pytest.raises(URDFError, match="joint 'j4' <mimic>: mimics 'j3', a fixed joint"):
         load_tree(urdf, mimic="couple")
     load_tree(urdf)  # independent: as before (the mimic is kept, with a warning)
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "armdyn.cli",
-            "derive",
-            str(urdf),
-            "--mimic",
-            "couple",
-            "--out",
-            str(tmp_path / "gen"),
-        ],
-        capture_output=True,
-        text=True,
-    )
+    proc = run_armdyn("derive", str(urdf), "--mimic", "couple", "--out", str(tmp_path / "gen"))
     assert proc.returncode != 0 and "Traceback" not in proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "bad.urdf" in lines[0] and "--mimic independent" in lines[0]
@@ -426,37 +410,15 @@ def test_a_mimic_on_a_fixed_joint_is_ignored_with_a_warning(urdfs, tmp_path, rng
 def test_cli_derive_and_verify_panda_coupled(tmp_path):
     urdf = example_robot_urdf("panda.urdf")
     out = tmp_path / "gen"
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "armdyn.cli",
-            "derive",
-            str(urdf),
-            "--mimic",
-            "couple",
-            "--out",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-    )
+    proc = run_armdyn("derive", str(urdf), "--mimic", "couple", "--out", str(out))
     assert proc.returncode == 0, proc.stderr
     assert "8 joints (1 mimic joint(s) coupled" in proc.stdout
     assert "mimics" not in proc.stderr  # no "kept independent" warning
-    proc = subprocess.run(
-        [sys.executable, "-m", "armdyn.cli", "verify", str(out / "panda"), "--states", "3"],
-        capture_output=True,
-        text=True,
-    )
+    proc = run_armdyn("verify", str(out / "panda"), "--states", "3")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "pin.crba of Pinocchio's mimic model" in proc.stdout
     for bad in (["--mimic", "yes"], ["--mimic", "couple", "--root", "free-flyer"]):
-        proc = subprocess.run(
-            [sys.executable, "-m", "armdyn.cli", "derive", str(urdf), *bad, "--out", str(out)],
-            capture_output=True,
-            text=True,
-        )
+        proc = run_armdyn("derive", str(urdf), *bad, "--out", str(out))
         assert proc.returncode != 0 and "Traceback" not in proc.stderr
         assert "--mimic" in proc.stderr
 

@@ -5,15 +5,13 @@ from __future__ import annotations
 import json
 import re
 import shutil
-import subprocess
-import sys
 
 import pytest
 
 from armdyn.derive.pipeline import DeriveOptions
 from armdyn.derive.verify import run_checks
 from armdyn.derive.verify_report import CHECKS, format_report
-from helpers import ARM3_GENERATED, ARM3_URDF
+from helpers import ARM3_GENERATED, ARM3_URDF, run_armdyn
 
 STABLE_IDS = (  # the ids callers and docs/derive.md rely on: renaming one breaks them
     # (in report order: the compiled.* rows in the entry-point registry's order)
@@ -79,20 +77,7 @@ def test_verify_accepts_a_urdf():
 
 
 def test_json_rows_carry_ids_and_labels():
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "armdyn.cli",
-            "verify",
-            str(ARM3_GENERATED),
-            "--json",
-            "--states",
-            "2",
-        ],
-        capture_output=True,
-        text=True,
-    )
+    proc = run_armdyn("verify", str(ARM3_GENERATED), "--json", "--states", "2")
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)
     assert [r["id"] for r in doc["checks"]] == [i for i in STABLE_IDS if not i.startswith("mimic.")]
@@ -226,11 +211,7 @@ def test_verify_fails_on_tampered_code(tmp_path):
     failed = {c.id for c in report.checks if not c.passed}
     assert {"compiled.regressor", "stale", "yt_vs_pinocchio"} <= failed
     assert not report.passed and not report.check("stale").passed
-    proc = subprocess.run(
-        [sys.executable, "-m", "armdyn.cli", "verify", str(folder), "--json"],
-        capture_output=True,
-        text=True,
-    )
+    proc = run_armdyn("verify", str(folder), "--json")
     assert proc.returncode == 1
     assert json.loads(proc.stdout)["passed"] is False
 
