@@ -362,6 +362,16 @@ def build_parser() -> argparse.ArgumentParser:
         )
         sim_cli.add_arguments(p)
         p.set_defaults(func=sim_cli.run)
+    from .control import cli as controller_cli
+
+    p = sub.add_parser(
+        "controller",
+        help="generate a control law as a self-contained C library",
+        description=controller_cli.__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    controller_cli.add_arguments(p)
+    p.set_defaults(func=controller_cli.run)
     from . import study
 
     p = sub.add_parser(

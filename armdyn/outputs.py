@@ -38,9 +38,9 @@ MARKER_KEY = "armdyn_output"
 SIGNATURE = "armdyn"
 MARKER_FORMAT = 1
 """Version of the signature block (not of the file around it)."""
-KINDS = ("generated", "simulation", "study", "identification", "excitation")
-"""What an output folder holds: ``armdyn derive``, ``simulate``, ``study``, ``identify`` or
-``excite`` output."""
+KINDS = ("generated", "simulation", "study", "identification", "excitation", "controller")
+"""What an output folder holds: ``armdyn derive``, ``simulate``, ``study``, ``identify``,
+``excite`` or ``controller`` output."""
 _SHOWN = 3  # extra files named in a refusal
 
 
@@ -90,6 +90,7 @@ MARKER_KINDS: dict[str, tuple[str, ...]] = {
     "metrics.json": ("simulation", "study"),
     "estimates.json": ("identification",),
     "excitation.json": ("excitation",),
+    "controller.json": ("controller",),
 }
 """The kinds an output folder with each marker file may hold: ``armdyn simulate`` may
 replace a study's folder, never a generated one."""

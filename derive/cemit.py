@@ -25,6 +25,15 @@ _BINARY = {
     ca.OP_FMIN: "fmin({0}, {1})",
     ca.OP_FMAX: "fmax({0}, {1})",
     ca.OP_COPYSIGN: "copysign({0}, {1})",
+    # the controllers' branches (control.laws): a comparison is 0.0 or 1.0, and
+    # if_else_zero(c, x) selects, so a NaN in the branch not taken does not leak
+    ca.OP_LT: "(double)({0} < {1})",
+    ca.OP_LE: "(double)({0} <= {1})",
+    ca.OP_EQ: "(double)({0} == {1})",
+    ca.OP_NE: "(double)({0} != {1})",
+    ca.OP_AND: "(double)({0} != 0.0 && {1} != 0.0)",
+    ca.OP_OR: "(double)({0} != 0.0 || {1} != 0.0)",
+    ca.OP_IF_ELSE_ZERO: "({0} != 0.0 ? {1} : 0.0)",
 }
 _UNARY = {
     ca.OP_ASSIGN: "{0}",
@@ -41,6 +50,7 @@ _UNARY = {
     ca.OP_FABS: "fabs({0})",
     ca.OP_TANH: "tanh({0})",
     ca.OP_SIGN: "(({0} > 0.0) - ({0} < 0.0))",
+    ca.OP_NOT: "(double)({0} == 0.0)",
 }
 
 

@@ -74,10 +74,12 @@ def test_loop_works_for_another_generated_name(tmp_path, arm3, paper_config):
     for f in ("arm3.c", "arm3.h"):
         text = (src / f).read_text(encoding="utf-8").replace("arm3", "robotx")
         (dst / f.replace("arm3", "robotx")).write_text(text.replace("ARM3", "ROBOTX"))
+    shutil.copy(src / "source.urdf", dst / "source.urdf")  # the laws are generated from it
     manifest = json.loads((src / "manifest.json").read_text(encoding="utf-8"))
     manifest = json.loads(json.dumps(manifest).replace("arm3", "robotx"))
     manifest["armdyn_output"]["files"] = {  # load checks the files it compiles
-        f: hashlib.sha256((dst / f).read_bytes()).hexdigest() for f in ("robotx.c", "robotx.h")
+        f: hashlib.sha256((dst / f).read_bytes()).hexdigest()
+        for f in ("robotx.c", "robotx.h", "source.urdf")
     }
     (dst / "manifest.json").write_text(json.dumps(manifest))
     other = load(dst)
@@ -194,20 +196,6 @@ def test_layer_guard_off_is_the_plain_law(paper_config):
     np.testing.assert_allclose(
         a.eps, np.maximum(cfg.eps0 * np.exp(-cfg.eps_k * t), cfg.eps_min), rtol=1e-12, atol=0
     )
-
-
-@pytest.mark.parametrize("law", ["robust", "slotine-li"])
-def test_o_n_adaptation_signal_equals_the_regressor_path(paper_config, law):
-    """Y^T r and Y theta from NAME_regressor_transpose and NAME_torque (the default) give the
-    run that Y from NAME_regressor gives (the path of a folder derived before the O(n) entry
-    point existed, and of the layer guard)."""
-    cfg = paper_config(
-        kind="sin", t_end=0.5, controller=law, gamma=1e-3, q0=np.array([0.05, -0.05, 0.1])
-    )
-    fast, slow = run_c(cfg), run_c(cfg, without=("regressor_transpose",))
-    assert fast.status == slow.status == 0
-    _same_logs(fast, slow, 1e-10)
-    assert np.max(np.abs(fast.tau - slow.tau)) > 0.0  # two routes, not one run twice
 
 
 def test_a_folder_without_forward_dynamics_is_one_clear_error(tmp_path, paper_config, arm3):

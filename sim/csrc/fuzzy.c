@@ -16,9 +16,11 @@
 #define NSETS ARMDYN_FUZZY_NSETS
 #define NPTS 7
 
+#ifndef ARMDYN_FUZZY_EMBEDDED
 size_t armdyn_fuzzy_sizeof(void) { return sizeof(armdyn_fuzzy); }
+#endif
 
-int armdyn_fuzzy_check(const armdyn_fuzzy *f)
+ARMDYN_FUZZY_API int armdyn_fuzzy_check(const armdyn_fuzzy *f)
 {
     int i, j;
     for (i = 0; i < NSETS; ++i) {
@@ -88,7 +90,7 @@ static void seg_moments(double a, double b, double *F0, double *F1)
     *F1 = s1;
 }
 
-double armdyn_fuzzy_infer(const armdyn_fuzzy *f, double x1, double x2)
+ARMDYN_FUZZY_API double armdyn_fuzzy_infer(const armdyn_fuzzy *f, double x1, double x2)
 {
     double alpha[NSETS] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
     double m1[2], m2[2], w1, w2, num = 0.0, den = 0.0;
@@ -132,6 +134,7 @@ double armdyn_fuzzy_infer(const armdyn_fuzzy *f, double x1, double x2)
     return num / (6.0 * den);
 }
 
+#ifndef ARMDYN_FUZZY_EMBEDDED
 void armdyn_fuzzy_infer_n(const armdyn_fuzzy *f, size_t n, const double *x1,
                           const double *x2, double *out)
 {
@@ -140,3 +143,4 @@ void armdyn_fuzzy_infer_n(const armdyn_fuzzy *f, size_t n, const double *x1,
         out[i] = armdyn_fuzzy_infer(f, x1[i], x2[i]);
     }
 }
+#endif
