@@ -362,7 +362,7 @@ def build_parser() -> argparse.ArgumentParser:
         )
         sim_cli.add_arguments(p)
         p.set_defaults(func=sim_cli.run)
-    from .control import cli as controller_cli
+    from .controller import cli as controller_cli
 
     p = sub.add_parser(
         "controller",

@@ -25,7 +25,7 @@ _BINARY = {
     ca.OP_FMIN: "fmin({0}, {1})",
     ca.OP_FMAX: "fmax({0}, {1})",
     ca.OP_COPYSIGN: "copysign({0}, {1})",
-    # the controllers' branches (control.laws): a comparison is 0.0 or 1.0, and
+    # the controllers' branches (controller.laws): a comparison is 0.0 or 1.0, and
     # if_else_zero(c, x) selects, so a NaN in the branch not taken does not leak
     ca.OP_LT: "(double)({0} < {1})",
     ca.OP_LE: "(double)({0} <= {1})",

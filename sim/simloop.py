@@ -2,7 +2,7 @@
 
 The loop takes the plant from the model's loaded library (``NAME_forward_dynamics``, as
 listed in the manifest's ``c_api``) and the law from a generated controller
-(:func:`control.cached.law_controller`: the run's law on the run's model, generated and
+(:func:`controller.cached.law_controller`: the run's law on the run's model, generated and
 compiled once into the cache, initialized here with the run's parameters), both through
 function pointers: one compiled loop serves every model, and the step it simulates is the
 step ``armdyn controller`` ships. The loop library is compiled with gcc -O3 once and cached
@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..controller.cached import law_controller
+from ..controller.loader import Controller
+from ..controller.params import run_law, run_params
 from ..derive.cache import compile_cached
-from ..control.cached import law_controller
-from ..control.loader import Controller
-from ..control.params import run_law, run_params
 from ..derive.errors import CompilerError, GeneratedCodeError, OptionError
 from .config import INTEGRATORS, Result, RunConfig, finalize
 from .law_names import CONTROLLERS, GAINS

@@ -8,7 +8,7 @@
  * module sim.fuzzy does this) and pass it in. No dynamic allocation, no global state:
  * every function is reentrant and thread-safe.
  *
- * Embedding: a generated controller (control/emit.py) pastes this header and fuzzy.c into
+ * Embedding: a generated controller (controller/emit.py) pastes this header and fuzzy.c into
  * its own C file with ARMDYN_FUZZY_EMBEDDED defined, armdyn_fuzzy typedef'd to its rule
  * struct and ARMDYN_FUZZY_API defined as static: the one inference, private to the file.
  */

@@ -4,8 +4,8 @@
  * Per control period k (t_k = k dt):
  *   measure   qm = q + noise_q, dqm = dq + noise_dq
  *   reference q_d, dq_d, ddq_d at t_k (sinusoids)
- *   law       the generated controller's step (control/laws.py defines every law once,
- *             control/emit.py prints it as C): tau from (qm, dqm, q_d, dq_d, ddq_d), clamped
+ *   law       the generated controller's step (controller/laws.py defines every law once,
+ *             controller/emit.py prints it as C): tau from (qm, dqm, q_d, dq_d, ddq_d), clamped
  *             to its tau_max; it advances its own state (rho_hat, eps; theta_hat) by dt
  *   plant     substeps of M(q) ddq = tau - (C dq + G), tau held (zero-order hold), ddq from
  *             NAME_forward_dynamics (its sparse L^T D L factorization; a pivot <= 0 is

@@ -4,7 +4,7 @@
  * caller-provided arrays.
  *
  * The plant is an armdyn-generated NAME_forward_dynamics and the law a generated
- * controller's NAME_LAW_step (control/, docs/controller.md), both through function
+ * controller's NAME_LAW_step (controller/, docs/controller.md), both through function
  * pointers, so one compiled loop serves every model and every law: the step simulated is
  * the step that runs on the robot. The Python side is sim/simloop.py; tests/reference_loop.py
  * is the same loop in numpy with the numpy oracle laws.
@@ -25,7 +25,7 @@ typedef int (*armdyn_forward_dynamics_fn)(const double *q, const double *dq,
                                           double *ddq);
 enum { ARMDYN_FD_NOT_PD = -3 };
 
-/** A generated controller's NAME_LAW_step_v (control/emit.py): tau from the measured state
+/** A generated controller's NAME_LAW_step_v (controller/emit.py): tau from the measured state
  *  and the reference; advances the law's state; returns 0, 1 (a torque clamped) or < 0. */
 typedef int (*armdyn_law_step_fn)(void *ctx, const double *q, const double *dq,
                                   const double *q_d, const double *dq_d, const double *ddq_d,

@@ -93,7 +93,7 @@ class Controller:
 
     @property
     def spec(self) -> LawSpec:
-        """The law's registry entry (:func:`control.law_spec.law_spec`)."""
+        """The law's registry entry (:func:`controller.law_spec.law_spec`)."""
         return law_spec(
             self.manifest["law"], Structure(**self.manifest["structure"]), self.n, self.p
         )
@@ -158,7 +158,9 @@ class Controller:
             if off <= index < off + size:
                 check: Check = f["check"]
                 entry = f"{f['name']}[{index - off}]" if size > 1 else f["name"]
-                return OptionError(entry, merged[f["name"]][index - off], f"must be {CHECKS[check][1]}")
+                return OptionError(
+                    entry, merged[f["name"]][index - off], f"must be {CHECKS[check][1]}"
+                )
         return OptionError("fuzzy", "rule table", "every entry must be a set index 0..6")
 
     def step(
@@ -176,9 +178,13 @@ class Controller:
         """
         xs = [np.ascontiguousarray(x, dtype=float) for x in (q, dq, q_d, dq_d, ddq_d)]
         if any(x.shape != (self.n,) for x in xs):
-            raise OptionError("step", [x.shape for x in xs], f"each input must have shape ({self.n},)")
+            raise OptionError(
+                "step", [x.shape for x in xs], f"each input must have shape ({self.n},)"
+            )
         tau = np.zeros(self.n)
-        status = int(self._step(self.ctx, *(x.ctypes.data_as(_DP) for x in xs), tau.ctypes.data_as(_DP)))
+        status = int(
+            self._step(self.ctx, *(x.ctypes.data_as(_DP) for x in xs), tau.ctypes.data_as(_DP))
+        )
         if status < 0:
             name = next((k for k, v in self.statuses.items() if v == status), str(status))
             raise StepError(self.folder, f"step returned {name} ({status}); tau is 0")

@@ -1,7 +1,7 @@
 """The registry of control laws: what each law reads (its parameters), keeps (its state) and
 which generation-time choices it has, as typed data shared by the symbolic kernel
-(:mod:`control.laws`), the C emitter (:mod:`control.emit`), the manifest and the Python
-loader (:mod:`control.loader`)."""
+(:mod:`controller.laws`), the C emitter (:mod:`controller.emit`), the manifest and the Python
+loader (:mod:`controller.loader`)."""
 
 from __future__ import annotations
 
@@ -95,7 +95,9 @@ class Field:
 
 _THETA0 = Field("theta0", ("p",), "SI", "nominal parameters (the model's param_names order)")
 _LAM = Field("Lam", ("n",), "1/s", "diagonal of Lambda", "nonneg")
-_TAU_MAX = Field("tau_max", ("n",), "N m", "torque limits |tau_i| <= tau_max_i (inf: none)", "limit")
+_TAU_MAX = Field(
+    "tau_max", ("n",), "N m", "torque limits |tau_i| <= tau_max_i (inf: none)", "limit"
+)
 _KD = Field(
     "Kd", ("n", "n"), "N m s/rad", "constant part of K_D(q) (row-major); K_D(q) must be s.p.d."
 )
@@ -179,7 +181,7 @@ def law_spec(law: str, structure: Structure | None, n: int, p: int) -> LawSpec:
     structure = structure or Structure()
     if structure.kd_form not in KD_FORMS:
         raise OptionError("kd_form", structure.kd_form, f"use one of {', '.join(KD_FORMS)}")
-    name: LawName = law  # type: ignore[assignment]
+    name: LawName = law
     if structure.layer_guard and name not in ("fixed", "fuzzy"):
         raise OptionError("layer_guard", True, "only Spong's law (fixed, fuzzy) has a layer guard")
     fields: list[Field] = [_THETA0, _LAM, _TAU_MAX]

@@ -51,7 +51,7 @@ def _library(folder: Path) -> tuple[ctypes.CDLL, dict[str, Any]]:
 
 
 def law_controller(model: CompiledModel, law: LawName, structure: Structure) -> Controller:
-    """A new, uninitialized :class:`control.loader.Controller` of ``law`` on ``model``
+    """A new, uninitialized :class:`controller.loader.Controller` of ``law`` on ``model``
     (call ``init`` with every parameter).
 
     Raises:

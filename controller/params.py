@@ -1,6 +1,6 @@
 """A run's settings as a law's parameters: the one map from :class:`sim.config.RunConfig`
 (the simulator's robot-aware derivation, or the paper's numbers) to the fields of
-:mod:`control.law_spec`, used by the simulator and by ``armdyn controller`` alike."""
+:mod:`controller.law_spec`, used by the simulator and by ``armdyn controller`` alike."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..derive.errors import OptionError
-from .law_spec import LawName, LawSpec, Structure
+from .law_spec import KdForm, LawName, LawSpec, Structure
 
 if TYPE_CHECKING:
     from ..sim.config import RunConfig
@@ -34,7 +34,7 @@ def run_law(cfg: RunConfig) -> tuple[LawName, Structure]:
         raise OptionError("controller", cfg.controller, "free motion has no control law")
     if name == "computed-torque":
         return name, Structure()
-    kd_form = "mass" if cfg.kd_mass > 0.0 else "constant"
+    kd_form: KdForm = "mass" if cfg.kd_mass > 0.0 else "constant"
     guard = name in ("fixed", "fuzzy") and cfg.layer_room > 0.0
     return name, Structure(kd_form=kd_form, layer_guard=guard)
 

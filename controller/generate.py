@@ -1,4 +1,4 @@
-"""A generated controller's files: the law's C (:mod:`control.emit`), its default
+"""A generated controller's files: the law's C (:mod:`controller.emit`), its default
 parameters from a run's settings as C, and the manifest ``controller.json``."""
 
 from __future__ import annotations
@@ -175,7 +175,9 @@ def with_marker(files: dict[str, str], doc: dict[str, Any]) -> dict[str, str]:
     from ..outputs import output_marker
 
     out = dict(files)
-    out[MANIFEST] = json.dumps({**doc, "armdyn_output": output_marker("controller", files)}, indent=2) + "\n"
+    out[MANIFEST] = (
+        json.dumps({**doc, "armdyn_output": output_marker("controller", files)}, indent=2) + "\n"
+    )
     return out
 
 
@@ -184,7 +186,7 @@ def controller_files(
 ) -> dict[str, str]:
     """Every file of the controller folder of run ``cfg`` (the manifest included): the
     law's C, its parameters from the run as ``NAME_LAW_defaults.c``, and the stack bound
-    of init and step (:mod:`control.stack`).
+    of init and step (:mod:`controller.stack`).
 
     Args:
         model: the generated model.

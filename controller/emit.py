@@ -65,7 +65,10 @@ def _fuzzy_text(prefix: str) -> str:
     return (
         "#define ARMDYN_FUZZY_EMBEDDED\n#define ARMDYN_FUZZY_API static\n"
         f"typedef {prefix}_rules armdyn_fuzzy;\n"
-        "/* ---- sim/csrc/fuzzy.h ---- */\n" + header + "/* ---- sim/csrc/fuzzy.c ---- */\n" + source
+        "/* ---- sim/csrc/fuzzy.h ---- */\n"
+        + header
+        + "/* ---- sim/csrc/fuzzy.c ---- */\n"
+        + source
     )
 
 
@@ -77,7 +80,7 @@ def emit_controller(law: LawFunctions, name: str, banner: str) -> ControllerCode
     """The C files of ``law`` for the model called ``name``.
 
     Args:
-        law: the symbolic law (:func:`control.laws.build_law`).
+        law: the symbolic law (:func:`controller.laws.build_law`).
         name: the model's C identifier.
         banner: the generated-file comment (what, from which input, by which command).
     """
@@ -203,7 +206,9 @@ def _source(law: LawFunctions, pre: str, H: str, parts: list[str], banner: str) 
     starts = []
     pos = 0
     for _, size, src in spec.state:
-        starts.append(f"    memcpy(ctx->x + {pos}, ctx->P + {offsets[src]}, sizeof(double) * {size});")
+        starts.append(
+            f"    memcpy(ctx->x + {pos}, ctx->P + {offsets[src]}, sizeof(double) * {size});"
+        )
         pos += size
     args = "q, dq, q_d, dq_d, ddq_d"
     k_args = [args]

@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     if args.tau_max != "urdf":
         command += f" --tau-max {args.tau_max}"
     files = controller_files(cfg.model, cfg, command, scenario)
-    write_folder(out, files, check=load, marker=MANIFEST, force=args.force)
+    write_folder(out, dict[str, str | bytes](files), check=load, marker=MANIFEST, force=args.force)
     ctrl = load(out)
     stack = ctrl.manifest["stack"]
     step = stack[f"{ctrl.prefix}_step"]["bound_bytes"]

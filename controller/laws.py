@@ -2,7 +2,7 @@
 
 A law is a CasADi SX ``kernel``: the measured state (q, q̇), the reference (q_d, q̇_d, q̈_d),
 the law's state x and its parameters P in; the unclamped torque τ, the next state and a
-monitor record out. The generated C (:mod:`control.emit`) and through it the simulator run
+monitor record out. The generated C (:mod:`controller.emit`) and through it the simulator run
 exactly this kernel; the numpy laws in ``tests/law_oracles.py`` are independent oracles
 written from the paper's equations.
 
@@ -43,7 +43,7 @@ class LawFunctions:
     """A law's symbolic functions.
 
     Attributes:
-        spec: what the law reads and keeps (:class:`control.law_spec.LawSpec`).
+        spec: what the law reads and keeps (:class:`controller.law_spec.LawSpec`).
         kernel: ``kernel(q, dq, qd, dqd, ddqd[, x], P[, y]) -> (tau, [x_next,] monitor)``.
         features: ``features(q, dq, qd, dqd, P) -> xf`` (2,), the fuzzy inference's
             normalized inputs in [0, 1]; None unless the law has a fuzzy L.
@@ -125,8 +125,8 @@ def build_law(model: SymbolicModel, law: str, structure: Structure | None = None
 
     Args:
         model: the symbolic model (any parameterization; θ has p entries).
-        law: a name of :data:`control.law_spec.LAW_NAMES`.
-        structure: generation-time choices (:class:`control.law_spec.Structure`).
+        law: a name of :data:`controller.law_spec.LAW_NAMES`.
+        structure: generation-time choices (:class:`controller.law_spec.Structure`).
 
     Raises:
         OptionError: an unknown law, or a structure the law does not have.
@@ -147,8 +147,8 @@ def build_law(model: SymbolicModel, law: str, structure: Structure | None = None
     M0 = None
     if spec.structure.kd_form == "mass" and spec.name != "computed-torque":
         M0 = model.mass_matrix(q, theta0)
-    K = None if spec.name == "computed-torque" else P["Kd"]
-    if M0 is not None and K is not None:
+    K = ca.SX.zeros(n, n) if spec.name == "computed-torque" else P["Kd"]  # CT has none
+    if M0 is not None:
         K = K + P["kd_mass"] * M0
     zero = ca.SX(0)
     monitor = [zero] * len(MONITOR)
