@@ -168,6 +168,17 @@ int {pre}_step({pre}_ctx *ctx, const double *q, const double *dq, const double *
 /* The parameters armdyn derived for this robot ({pre}_defaults.c). */
 void {pre}_default_params({pre}_params *out);
 
+/* The run they were derived for ({pre}_defaults.c; for examples and tests, never read by
+ * the controller): control period and horizon, the simulated plant's parameters (the URDF
+ * with the scenario's payload) and the reference q_d,i(t) = c_i + A_i sin(w_i t + phi_i). */
+typedef struct {pre}_scenario {{
+    double dt, t_end; /* s */
+    double theta_true[{spec.p}];
+    double traj_c[{n}], traj_A[{n}], traj_w[{n}], traj_phi[{n}]; /* rad, rad, rad/s, rad */
+    double q0[{n}], dq0[{n}]; /* initial state, rad, rad/s */
+}} {pre}_scenario;
+extern const {pre}_scenario {pre}_scenario_run;
+
 /* The same through void pointers, for loaders (Python, the simulator). */
 size_t {pre}_ctx_size(void);
 size_t {pre}_params_size(void);

@@ -70,8 +70,34 @@ def _c_values(v: np.ndarray) -> str:
     return ", ".join("HUGE_VAL" if x == math.inf else c_double(float(x)) for x in v)
 
 
-def defaults_source(code: ControllerCode, spec: LawSpec, values: dict[str, np.ndarray]) -> str:
-    """``NAME_LAW_defaults.c``: ``NAME_LAW_default_params`` filling the run's values."""
+SCENARIO_FIELDS = ("theta_true", "traj_c", "traj_A", "traj_w", "traj_phi", "q0", "dq0")
+"""The run the defaults were derived for, as ``NAME_LAW_scenario`` (after dt and t_end)."""
+
+
+def scenario_values(cfg: RunConfig) -> dict[str, np.ndarray]:
+    """The run's plant and reference, flat: θ of the plant (the URDF with the scenario's
+    payload), the reference sinusoids q_d,i = c_i + A_i sin(w_i t + phi_i), q0, dq0."""
+    return {
+        "dt": np.array([cfg.dt]),
+        "t_end": np.array([cfg.t_end]),
+        "theta_true": np.asarray(cfg.theta_true, float),
+        "traj_c": cfg.traj.c,
+        "traj_A": cfg.traj.A,
+        "traj_w": cfg.traj.w,
+        "traj_phi": cfg.traj.phi,
+        "q0": cfg.vec("q0"),
+        "dq0": cfg.vec("dq0"),
+    }
+
+
+def defaults_source(
+    code: ControllerCode,
+    spec: LawSpec,
+    values: dict[str, np.ndarray],
+    scenario: dict[str, np.ndarray],
+) -> str:
+    """``NAME_LAW_defaults.c``: ``NAME_LAW_default_params`` filling the run's values, and
+    ``NAME_LAW_scenario_run``, the run itself (:func:`scenario_values`)."""
     pre = code.prefix
     inits = []
     for f in spec.fields:
@@ -89,6 +115,12 @@ def defaults_source(code: ControllerCode, spec: LawSpec, values: dict[str, np.nd
         inits.append(f"        {{{{{rules}}}}}, /* fuzzy: Table 1 */")
     banner_text = code.header[1].split("*/", 1)[0] + "*/"
     body = "\n".join(inits)
+    run = "\n".join(
+        f"    {{{_c_values(v)}}}, /* {k} */"
+        if v.size > 1 or k not in ("dt", "t_end")
+        else f"    {_c_values(v)}, /* {k} */"
+        for k, v in scenario.items()
+    )
     return f"""{banner_text}
 #include "{pre}.h"
 
@@ -102,6 +134,11 @@ void {pre}_default_params({pre}_params *out)
     }};
     *out = d;
 }}
+
+/* The run these parameters were derived for: the simulator's plant and reference. */
+const {pre}_scenario {pre}_scenario_run = {{
+{run}
+}};
 """
 
 
@@ -200,13 +237,15 @@ def controller_files(
     files, doc, spec, code = law_files(model, law, structure, command)
     values = run_params(spec, cfg)
     pre = code.prefix
-    files[f"{pre}_defaults.c"] = defaults_source(code, spec, values)
+    run = scenario_values(cfg)
+    files[f"{pre}_defaults.c"] = defaults_source(code, spec, values, run)
     with tempfile.TemporaryDirectory(prefix="armdyn-controller-") as tmp:
         for name, text in files.items():
             (Path(tmp) / name).write_text(text)
         bounds = stack_bounds(Path(tmp) / code.source[0], [f"{pre}_init", f"{pre}_step"])
     doc |= {
         "defaults": {k: _jsonable(v) for k, v in values.items()},
+        "scenario_run": {k: _jsonable(v) for k, v in run.items()},
         "scenario": scenario,
         "derived": _jsonable(cfg.derived or {}),
         "stack": bounds,
