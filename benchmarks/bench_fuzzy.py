@@ -22,6 +22,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+import law_oracles  # noqa: E402 (the numpy oracle of the fuzzy inference)
 
 from armdyn.sim import fuzzy  # noqa: E402
 
@@ -68,7 +71,7 @@ def main(argv: list[str] | None = None) -> None:
     x1 = rng.uniform(0.0, 1.0, args.c_loop_n)
     x2 = rng.uniform(0.0, 1.0, args.c_loop_n)
     pairs = list(zip(x1[: args.n].tolist(), x2[: args.n].tolist(), strict=True))
-    gain = fuzzy.FuzzyGain()
+    gain = law_oracles.FuzzyGain()
     e = rng.normal(0.0, 0.05, (args.n, 3))
     de = rng.normal(0.0, 1.5, (args.n, 3))
 
@@ -76,7 +79,7 @@ def main(argv: list[str] | None = None) -> None:
 
     def py_infer() -> None:
         for a, b in pairs:
-            fuzzy.infer(a, b)
+            law_oracles.infer(a, b)
 
     def py_gain() -> None:
         for ei, dei in zip(e, de, strict=True):
@@ -104,7 +107,7 @@ def main(argv: list[str] | None = None) -> None:
 
         results["C via ctypes, per call"] = _per_call(c_per_call, args.n)
         results["C loop inside C"] = _per_call(c_loop, x1.size)
-        check = max(abs(out[i] - fuzzy.infer(x1[i], x2[i])) for i in range(1000))
+        check = max(abs(out[i] - law_oracles.infer(x1[i], x2[i])) for i in range(1000))
 
     sim = _skfuzzy_sim(args.points)
     sk_pairs = pairs[: args.skfuzzy_n]
@@ -123,7 +126,7 @@ def main(argv: list[str] | None = None) -> None:
             sim.input["x1"] = a
             sim.input["x2"] = b
             sim.compute()
-            sk_err = max(sk_err, abs(sim.output["L"] - fuzzy.infer(a, b)))
+            sk_err = max(sk_err, abs(sim.output["L"] - law_oracles.infer(a, b)))
 
     t_sk = results[f"scikit-fuzzy control ({args.points} pts)"]
     print(f"{'implementation':42s} {'per call':>12s} {'vs skfuzzy':>12s}")

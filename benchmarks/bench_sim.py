@@ -4,8 +4,8 @@
   the numpy reference loop (same law, same results);
 - Panda (example-robot-data, 9 joints with the fingers, 90 parameters; derived into a
   temporary folder): every law in the C loop with each plant integrator (RK4, semi-implicit
-  Euler), free motion (the plant alone, RK4), and the two adaptive laws with Y formed by
-  ``NAME_regressor`` (the path without ``NAME_regressor_transpose``) against the default;
+  Euler) and free motion (the plant alone, RK4); the laws are the generated controllers'
+  steps (armdyn.controller), the numpy reference loop is tests/reference_loop.py;
 - the wall time of ``armdyn simulate --scenario paper`` (figures included).
 
 Times are the best of ``--repeat`` calls of ``sim.simloop.run_c`` (the ctypes call, the log
@@ -32,12 +32,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
 
+from reference_loop import run_reference  # noqa: E402 (the numpy oracle loop)
+
 from armdyn.derive import derive  # noqa: E402
 from armdyn.derive.loader import load  # noqa: E402
-from armdyn.sim.baselines import scaled_gamma  # noqa: E402
 from armdyn.sim.config import INTEGRATORS, RunConfig  # noqa: E402
+from armdyn.sim.gamma import scaled_gamma  # noqa: E402
 from armdyn.sim.plant import loaded_theta  # noqa: E402
-from armdyn.sim.reference import run_reference  # noqa: E402
 from armdyn.sim.scenario import load_scenario, runs  # noqa: E402
 from armdyn.sim.simloop import run_c  # noqa: E402
 from armdyn.sim.trajectory import Sinusoids  # noqa: E402
@@ -131,16 +132,6 @@ def _panda(repeat: int) -> None:
                     repeat,
                     False,
                 )
-        for law in LAWS[:2]:  # the same runs with Y formed (a folder without Y^T r in O(n))
-            run = dataclasses.replace(cfg, controller=law, integrator="semi-implicit-euler")
-            fast = _time(lambda run=run: run_c(run), repeat)
-            full = _time(lambda run=run: run_c(run, without=("regressor_transpose",)), repeat)
-            print(
-                f"panda/{law}/semi-implicit-euler with Y formed: {full * 1e3:6.1f} ms; "
-                f"the O(n) NAME_regressor_transpose + NAME_torque take {fast / full:.2f}x "
-                "of that",
-                flush=True,
-            )
 
 
 def main() -> int:

@@ -14,8 +14,8 @@ import numpy as np
 
 from armdyn.derive import load
 from armdyn.identify.adaptive import compare_starts, identified_theta
-from armdyn.sim.baselines import scaled_gamma
 from armdyn.sim.config import RunConfig
+from armdyn.sim.gamma import scaled_gamma
 from armdyn.sim.plant import loaded_theta
 from armdyn.sim.trajectory import Sinusoids
 

@@ -1,19 +1,15 @@
 """armdyn's simulator: the paper's robust adaptive law with fixed and fuzzy L on generated
-dynamics (plant, controller, C loop, numpy reference loop, scenarios, study)."""
+dynamics (plant, the C loop that runs the generated controllers, scenarios, study)."""
 
 from ..derive._lazy import lazy_exports
 
 _EXPORTS = {
-    "ComputedTorque": "baselines",
     "Diagnosis": "diagnose",
     "DivergenceError": "errors",
     "FuzzyConfig": "fuzzy",
-    "FuzzyGain": "fuzzy",
     "LoopGains": "tuning",
-    "PDGravity": "baselines",
     "Plant": "plant",
     "Result": "config",
-    "RobustAdaptive": "controller",
     "RunConfig": "config",
     "RunMetrics": "metrics",
     "RunSpec": "scenario",
@@ -21,20 +17,17 @@ _EXPORTS = {
     "ScenarioError": "errors",
     "ScenarioSettings": "scenario_settings",
     "Sinusoids": "trajectory",
-    "SlotineLi": "baselines",
     "WorkerError": "errors",
     "apply_fix": "advice",
     "bandwidth_gains": "tuning",
-    "derived_gamma": "baselines",
+    "derived_gamma": "gamma",
     "diagnose": "diagnose",
     "load_scenario": "scenario",
     "loaded_theta": "plant",
-    "lyapunov": "controller",
     "payload_theta": "plant",
     "resolve": "scenario",
     "run_c": "simloop",
     "run_many": "pool",
-    "run_reference": "reference",
     "run_study": "study",
     "runs": "scenario",
     "sampled_radius": "linearized",

@@ -43,8 +43,8 @@ def bandwidth_of(cfg: RunConfig) -> float | None:
 
 def _derived_gamma(cfg: RunConfig) -> np.ndarray:
     """Slotine-Li's Γ derived for the run's gains and payload
-    (:func:`sim.baselines.derived_gamma`)."""
-    from .baselines import derived_gamma
+    (:func:`sim.gamma.derived_gamma`)."""
+    from .gamma import derived_gamma
     from .payload import prior_uncertainty
 
     p = (cfg.derived or {})["payload"]

@@ -1,6 +1,6 @@
 """One closed-loop run as data (:class:`RunConfig`) and its logged result (:class:`Result`).
 
-Both loops, the C one (:mod:`sim.simloop`) and the numpy one (:mod:`sim.reference`), take a
+Both loops, the C one (:mod:`sim.simloop`) and the numpy one (tests/reference_loop.py), take a
 RunConfig and return a Result with the same fields, so they can be compared array by array.
 """
 
@@ -44,7 +44,7 @@ class RunConfig:
         q0, dq0: initial state, rad and rad/s.
         controller: the law (:data:`sim.law_names.Controller`).
         gamma: Slotine-Li's adaptation gains, the diagonal of Gamma: a scalar or (p,), each
-            in (its parameter's unit)^2 / J (see ``sim.baselines.scaled_gamma``).
+            in (its parameter's unit)^2 / J (see ``sim.gamma.scaled_gamma``).
         Kd: K_D, N m s/rad: (n,) its diagonal, or (n, n) the whole symmetric positive
             definite matrix (the bandwidth gains K_D = ω_b M0(q0), sim.tuning).
         Lam: diagonal of Lambda, 1/s.

@@ -21,9 +21,9 @@ import numpy as np
 import scipy.linalg
 
 from ..derive.loader import CompiledModel
-from .baselines import derived_gamma
 from .config import EPS_MIN
 from .errors import ScenarioError
+from .gamma import derived_gamma
 from .parse_settings import parse_payload, parse_settings
 from .payload import (
     TIP,

@@ -5,13 +5,10 @@ half-width 1/6 on the normalized universe [0, 1], for both inputs and the output
 inference: min for AND and for implication, max for aggregation, centroid
 defuzzification computed exactly (the aggregated membership is piecewise linear).
 
-The rule table is data (``sim/fuzzy_table1.json``); ``sim/csrc/fuzzy.c`` is the C twin
-of :func:`infer` and gets the same table through :func:`c_struct`. See ``docs/fuzzy.md``.
-
-Typical use::
-
-    gain = FuzzyGain(FuzzyConfig())
-    L = gain(q - q_d, qd - qd_d)   # rad, rad/s -> L in [L_min, L_max]
+The rule table is data (``sim/fuzzy_table1.json``); the inference is ``sim/csrc/fuzzy.c``
+(the one implementation: the generated controllers embed it, :func:`build_c_library` loads
+it for Python), given the table through :func:`c_struct`; its numpy oracle is in
+tests/law_oracles.py. See ``docs/fuzzy.md``.
 """
 
 from __future__ import annotations
@@ -86,93 +83,6 @@ RULES: Rules = rule_indices(load_table())
 """Table 1 as set indices: RULES[i][j] = output set of rule (i, j)."""
 
 
-def membership(x: float) -> np.ndarray:
-    """Memberships of x in the seven sets.
-
-    Args:
-        x: a point of the normalized universe [0, 1].
-
-    Returns:
-        Shape (7,): mu_k(x) = max(0, 1 - 6 |x - k/6|); the end sets are half triangles.
-    """
-    peaks = np.arange(NSETS) / (NSETS - 1)
-    return np.maximum(0.0, 1.0 - (NSETS - 1) * np.abs(x - peaks))
-
-
-def _fuzzify(x: float) -> tuple[int, float]:
-    """Set index k in 0..5 and membership of set k+1 (set k has 1 - w), x in [0, 1]."""
-    u = 6.0 * x
-    k = min(int(u), NSETS - 2)
-    return k, u - k
-
-
-def _seg_f(a: float, b: float, t: float) -> float:
-    """Aggregated membership on an output segment: max(min(a, 1 - t), min(b, t))."""
-    return max(min(a, 1.0 - t), min(b, t))
-
-
-def _seg_moments(a: float, b: float) -> tuple[float, float]:
-    """Exact integrals of f and t f over t in [0, 1] for the segment's clip levels a, b."""
-    ts = sorted((0.0, 1.0, 0.5, a, 1.0 - a, b, 1.0 - b))
-    s0 = s1 = 0.0
-    t0 = ts[0]
-    f0 = _seg_f(a, b, t0)
-    for t1 in ts[1:]:
-        f1 = _seg_f(a, b, t1)
-        if t1 > t0:
-            dt = t1 - t0
-            s0 += dt * (f0 + f1) * 0.5
-            s1 += dt * (t0 * (2.0 * f0 + f1) + t1 * (f0 + 2.0 * f1)) / 6.0
-        t0, f0 = t1, f1
-    return s0, s1
-
-
-def _centroid(alpha: Sequence[float]) -> float:
-    """Exact centroid of max_k min(alpha[k], mu_k(y)) over y in [0, 1]; alpha shape (7,)."""
-    num = den = 0.0
-    for k in range(NSETS - 1):
-        a, b = alpha[k], alpha[k + 1]
-        if a == 0.0 and b == 0.0:
-            continue
-        F0, F1 = _seg_moments(a, b)
-        num += k * F0 + F1
-        den += F0
-    return num / (6.0 * den)
-
-
-def infer(x1: float, x2: float, rules: Rules = RULES) -> float:
-    """Mamdani min-max inference with exact centroid on normalized inputs.
-
-    Args:
-        x1: axis 1 (table rows), normalized to [0, 1]; values outside are clipped.
-        x2: axis 2 (table columns), normalized to [0, 1]; values outside are clipped.
-        rules: output set index per rule, default Table 1.
-
-    Returns:
-        The crisp output in [1/18, 17/18] (the centroids of the half sets NONE and PONE).
-
-    Raises:
-        OptionError: x1 or x2 is not finite.
-    """
-    for name, x in (("x1", x1), ("x2", x2)):
-        if not math.isfinite(x):
-            raise OptionError(name, x, "must be a finite number in [0, 1]")
-    x1 = min(max(float(x1), 0.0), 1.0)
-    x2 = min(max(float(x2), 0.0), 1.0)
-    k1, w1 = _fuzzify(x1)
-    k2, w2 = _fuzzify(x2)
-    m1 = (1.0 - w1, w1)
-    m2 = (1.0 - w2, w2)
-    alpha = [0.0] * NSETS
-    for a in range(2):
-        for b in range(2):
-            m = rules[k1 + a][k2 + b]
-            w = min(m1[a], m2[b])
-            if w > alpha[m]:
-                alpha[m] = w
-    return _centroid(alpha)
-
-
 def is_finite_number(value: object) -> TypeGuard[float]:
     """True for a finite real number (int, float or a numpy scalar; not a bool).
 
@@ -239,71 +149,6 @@ class FuzzyConfig:
                 raise OptionError(name, value, "must be a finite number >= 0")
         if self.L_min > self.L_max:
             raise OptionError("L_min", self.L_min, f"must not exceed L_max={self.L_max!r}")
-
-
-def _vector(name: str, value: object, n: int | None) -> np.ndarray:
-    v = np.asarray(value, dtype=float)
-    if v.ndim != 1 or v.size == 0 or (n is not None and v.size != n):
-        want = f"shape ({n},)" if n is not None else "shape (n,), n >= 1"
-        raise OptionError(name, value, f"must be a 1-D array of {want}")
-    if not np.all(np.isfinite(v)):
-        raise OptionError(name, value, "must be finite")
-    return v
-
-
-class FuzzyGain:
-    """The fuzzy adaptation gain L(e, de) of the fuzzy-adaptive law.
-
-    Args:
-        config: axes mode, normalization scales and range of L; default FuzzyConfig().
-        rules: output set index per rule, default Table 1 (RULES).
-    """
-
-    def __init__(self, config: FuzzyConfig | None = None, rules: Rules = RULES) -> None:
-        self.config = config if config is not None else FuzzyConfig()
-        self.rules = rules
-
-    def axes(self, e: object, de: object) -> tuple[float, float]:
-        """Normalized, clipped table inputs.
-
-        Args:
-            e: joint position error q - q_d, rad, shape (n,).
-            de: joint velocity error qdot - qdot_d, rad/s, shape (n,).
-
-        Returns:
-            (x1, x2), each in [0, 1].
-
-        Raises:
-            OptionError: e or de is not a finite 1-D array, shapes differ, or "e1-e2" with n < 2.
-        """
-        c = self.config
-        ev = _vector("e", e, None)
-        dv = _vector("de", de, ev.size)
-        if c.axes == "error-rate":
-            x1, x2 = np.linalg.norm(ev) / c.e_max, np.linalg.norm(dv) / c.de_max
-        elif c.axes == "error-r":
-            x1, x2 = np.linalg.norm(ev) / c.e_max, np.linalg.norm(dv + c.lam * ev) / c.de_max
-        elif c.axes == "e1-e2":
-            if ev.size < 2:
-                raise OptionError("e", e, 'axes="e1-e2" needs at least 2 joints')
-            x1, x2 = abs(ev[0]) / c.e_max, abs(ev[1]) / c.e_max
-        else:  # "max-mean"
-            a = np.abs(ev)
-            x1, x2 = a.max() / c.e_max, a.mean() / c.e_max
-        return min(float(x1), 1.0), min(float(x2), 1.0)
-
-    def infer(self, x1: float, x2: float) -> float:
-        """Fuzzy output in [1/18, 17/18] for normalized inputs, see :func:`infer`."""
-        return infer(x1, x2, self.rules)
-
-    def __call__(self, e: object, de: object) -> float:
-        """L = L_min + (L_max - L_min) * infer(*axes(e, de)); e in rad, de in rad/s."""
-        c = self.config
-        return c.L_min + (c.L_max - c.L_min) * infer(*self.axes(e, de), self.rules)
-
-    def c_struct(self) -> CFuzzy:
-        """This gain's rule table as the C struct ``armdyn_fuzzy``."""
-        return c_struct(self.rules)
 
 
 class CFuzzy(ctypes.Structure):

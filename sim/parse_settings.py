@@ -365,8 +365,8 @@ def _controllers(path: object, ctrls: object) -> tuple[ControllerSettings, ...]:
 def gamma_values(
     path: object, key: str, value: object, p: int | None
 ) -> float | tuple[float, ...] | Literal["derived"]:
-    """Slotine-Li's gamma: ``"derived"`` (sim.baselines.derived_gamma), a stiffness (N m/rad,
-    scaled per parameter by sim.baselines.scaled_gamma) or one gain per parameter (p = None:
+    """Slotine-Li's gamma: ``"derived"`` (sim.gamma.derived_gamma), a stiffness (N m/rad,
+    scaled per parameter by sim.gamma.scaled_gamma) or one gain per parameter (p = None:
     length unchecked).
 
     Raises:

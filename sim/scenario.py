@@ -22,10 +22,10 @@ from typing import Any
 import numpy as np
 
 from ..derive.loader import CompiledModel, load
-from .baselines import scaled_gamma
 from .config import RunConfig
 from .derived import Design, design, loaded
 from .errors import ScenarioError
+from .gamma import scaled_gamma
 from .law_names import ROBUST_NAMES, ControllerName, loop_law
 from .parse_settings import gamma_values, parse_settings, per_joint
 from .scenario_names import ANY_ARM, ARMS, PAPER, SWEEPS, available

@@ -98,7 +98,7 @@ class ControllerSettings:
         L: the fixed law's adaptation gain (``fixed`` only), else None.
         fuzzy: the fuzzy law's configuration (default FuzzyConfig() for every law).
         gamma: Slotine-Li's stiffness, N m/rad, one gain per parameter, or ``"derived"``
-            (:func:`sim.baselines.derived_gamma`; given for
+            (:func:`sim.gamma.derived_gamma`; given for
             ``slotine-li`` only; 0 for the others, which do not use it).
         gamma_scale: a factor on Slotine-Li's Γ, whichever way it is given (the fix a
             diagnosis names when θ̂ drifts, :mod:`sim.advice`); 1 by default.

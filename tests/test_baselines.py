@@ -12,12 +12,13 @@ import json
 
 import numpy as np
 import pytest
+from law_oracles import ComputedTorque, PDGravity, SlotineLi
+from reference_loop import run_reference
 
 from armdyn.derive.errors import OptionError
-from armdyn.sim.baselines import SCALE_FLOOR, ComputedTorque, PDGravity, SlotineLi, scaled_gamma
 from armdyn.sim.errors import ScenarioError
+from armdyn.sim.gamma import SCALE_FLOOR, scaled_gamma
 from armdyn.sim.law_names import CONTROLLERS
-from armdyn.sim.reference import run_reference
 from armdyn.sim.scenario import load_scenario, runs
 from armdyn.sim.simloop import run_c
 from armdyn.sim.trajectory import Sinusoids

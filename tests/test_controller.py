@@ -5,8 +5,8 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from law_oracles import RobustAdaptive, lyapunov
 
-from armdyn.sim.controller import RobustAdaptive, lyapunov
 from armdyn.sim.simloop import run_c
 
 

@@ -5,12 +5,14 @@ from __future__ import annotations
 import json
 import math
 
+import law_oracles
 import numpy as np
 import pytest
+from law_oracles import FuzzyGain, infer
 
 from armdyn.derive.errors import OptionError
 from armdyn.sim import fuzzy
-from armdyn.sim.fuzzy import LABELS, RULES, FuzzyConfig, FuzzyGain, infer
+from armdyn.sim.fuzzy import LABELS, RULES, FuzzyConfig
 
 # Table 1 of Ozguney & Burkan, typed again from the paper (independent of the JSON file).
 # Rows: first axis NONE..PONE (the paper prints the first as "NON E"); columns: second axis.
@@ -50,10 +52,10 @@ def test_table_is_monotone_and_symmetric():
 
 def test_membership_sets():
     for k, p in enumerate(PEAKS):
-        mu = fuzzy.membership(p)
+        mu = law_oracles.membership(p)
         assert mu[k] == pytest.approx(1.0, abs=1e-15)
         assert np.sum(mu) == pytest.approx(1.0, abs=1e-15)
-    mu = fuzzy.membership(0.25)  # halfway between NB (1/6) and NS (2/6)
+    mu = law_oracles.membership(0.25)  # halfway between NB (1/6) and NS (2/6)
     np.testing.assert_allclose(mu, [0, 0.5, 0.5, 0, 0, 0, 0], atol=1e-15)
 
 
@@ -88,12 +90,14 @@ def test_known_outputs():
 
 def test_exact_centroid_of_clipped_sets():
     # One set Z clipped at 0.3: a trapezoid symmetric about 1/2.
-    assert fuzzy._centroid([0, 0, 0, 0.3, 0, 0, 0]) == pytest.approx(0.5, abs=1e-15)
+    assert law_oracles._centroid([0, 0, 0, 0.3, 0, 0, 0]) == pytest.approx(0.5, abs=1e-15)
     # NONE clipped at h, in t = 6y on [0, 1]: F0 = int min(h, 1 - t) = h - h^2/2,
     # F1 = int t min(h, 1 - t) = h (1 - h)^2 / 2 + h^2 / 2 - h^3 / 3, centroid F1 / (6 F0).
     for h in (1.0, 0.75, 0.5, 0.1):
         F0, F1 = h - h**2 / 2, h * (1 - h) ** 2 / 2 + h**2 / 2 - h**3 / 3
-        assert fuzzy._centroid([h, 0, 0, 0, 0, 0, 0]) == pytest.approx(F1 / (6 * F0), abs=1e-15)
+        assert law_oracles._centroid([h, 0, 0, 0, 0, 0, 0]) == pytest.approx(
+            F1 / (6 * F0), abs=1e-15
+        )
     # Random clip levels against a fine midpoint sum of the piecewise-linear aggregate.
     y = (np.arange(600000) + 0.5) / 600000
     mu = np.maximum(0.0, 1.0 - 6.0 * np.abs(y[:, None] - np.array(PEAKS)))
@@ -103,7 +107,7 @@ def test_exact_centroid_of_clipped_sets():
         alpha[3] = max(alpha[3], 0.2)
         agg = np.max(np.minimum(alpha, mu), axis=1)
         approx = float(np.sum(y * agg) / np.sum(agg))
-        assert fuzzy._centroid(list(alpha)) == pytest.approx(approx, abs=1e-9)
+        assert law_oracles._centroid(list(alpha)) == pytest.approx(approx, abs=1e-9)
 
 
 def test_output_properties():

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from armdyn.identify.adaptive import compare_starts, identified_theta
-from armdyn.sim.baselines import scaled_gamma
+from armdyn.sim.gamma import scaled_gamma
 from armdyn.sim.plant import loaded_theta
 
 

@@ -9,11 +9,12 @@ import shutil
 
 import numpy as np
 import pytest
+from law_oracles import sliding_errors
+from reference_loop import run_reference
 
 from armdyn.derive.errors import OptionError
 from armdyn.derive.loader import load
 from armdyn.sim.fuzzy import FuzzyConfig
-from armdyn.sim.reference import run_reference
 from armdyn.sim.simloop import run_c
 
 FIELDS = ("q", "dq", "tau", "L", "rho_hat", "eps", "qd", "dqd")
@@ -165,8 +166,6 @@ def test_layer_guard_is_the_same_in_both_loops_and_floors_eps(paper_config):
     """With the layer guard, eps used at a sample is max(the Eq. 10 state, rho_hat^2
     trace(Y^T M0^-1 Y) / room), recomputed here from the logs by a dense solve (the loops
     use a Cholesky factor); it binds on part of this run, and C equals numpy."""
-    from armdyn.sim.controller import sliding_errors
-
     cfg = paper_config(
         kind="sin", t_end=0.3, rho0=10.0, layer_room=8000.0, q0=np.array([0.05, -0.05, 0.1])
     )

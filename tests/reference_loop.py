@@ -1,4 +1,5 @@
-"""The closed loop in plain Python/numpy: the reference for the C loop (sim/csrc/simloop.c).
+"""The closed loop in plain Python/numpy: the reference for the C loop (sim/csrc/simloop.c)
+and, through the numpy oracle laws of law_oracles.py, for the generated controllers it runs.
 
 The C loop's steps per control period, in its order (measure, law, log, bounds check, the
 plant's substeps, the adaptation's update), computed another way: the laws form
@@ -15,13 +16,12 @@ each log's scale; the benchmark times them.
 from __future__ import annotations
 
 import numpy as np
+from law_oracles import LAWS, RobustAdaptive
 
-from ..derive.errors import DynamicsError, OptionError
-from .baselines import LAWS
-from .config import INTEGRATORS, Result, RunConfig, finalize
-from .controller import RobustAdaptive
-from .law_names import CONTROLLERS
-from .plant import Plant
+from armdyn.derive.errors import DynamicsError, OptionError
+from armdyn.sim.config import INTEGRATORS, Result, RunConfig, finalize
+from armdyn.sim.law_names import CONTROLLERS
+from armdyn.sim.plant import Plant
 
 
 def _bad(cfg: RunConfig, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> bool:

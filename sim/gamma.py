@@ -1,18 +1,6 @@
-"""The classic baselines beside Spong's law, sampled at the control rate (numpy twins of the
-``law_*`` functions of sim/csrc/simloop.c; these are the reference, see docs/controller.md).
-
-With e = q - q_d, de = dq - dq_d, v = dq_d - Lam e, a = dv/dt, r = dq - v = de + Lam e
-(the sliding variable s of Slotine-Li; the same signs as Spong's law in
-:mod:`sim.controller`) and theta0 the nominal (wrong-payload) parameters:
-
-    slotine-li       tau = Y(q, dq, v, a) theta_hat - K_D r,   d theta_hat/dt = -Gamma Y^T r
-    computed-torque  tau = M0(q) (ddq_d - 2 Lam de - Lam^2 e) + C0(q, dq) dq + G0(q)
-    pd-gravity       tau = G0(q) - K_D r = G0(q) - K_D de - (K_D Lam) e
-
-theta_hat starts at theta0 and is advanced once per control period by the exact integral of
-the held Y^T r (theta_hat -= dt Gamma w), as Spong's rho_hat is. Every law works in the
-model's own parameterization (standard, base or with friction): theta has n_params entries.
-"""
+"""Slotine-Li's adaptation gain Gamma: scaled per parameter from one stiffness, or derived
+from the loop it closes and the parameters' prior uncertainty (the law itself is generated:
+armdyn.controller.laws)."""
 
 from __future__ import annotations
 
@@ -21,8 +9,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..derive.loader import CompiledModel
-from .config import RunConfig
-from .controller import ControlLaw, clip, sliding_errors
 from .trajectory import Sinusoids
 
 if TYPE_CHECKING:
@@ -32,81 +18,6 @@ SCALE_SAMPLES = 500
 """Samples of the desired trajectory that :func:`scaled_gamma` averages over."""
 SCALE_FLOOR = 1e-3
 """Columns of Y weaker than this fraction of the strongest are scaled as if this strong."""
-
-
-class _Law(ControlLaw):
-    """What the loop reads from a law besides its torque: no L, rho_hat or eps (logged 0)."""
-
-    rho_hat = 0.0
-    eps = 0.0
-
-    def advance(self, L: float, nw: float) -> None:  # noqa: ARG002 (the loop's interface)
-        """Nothing to adapt."""
-
-
-class SlotineLi(_Law):
-    """Slotine-Li adaptive control (Slotine & Li 1987).
-
-    Args:
-        cfg: the run; uses model, theta0, traj, Kd, Lam, gamma (scalar or (p,)), tau_max, dt.
-
-    Attributes:
-        theta_hat: (p,) the current estimate, starting at theta0.
-        gamma: (p,) the diagonal of Gamma.
-    """
-
-    def __init__(self, cfg: RunConfig) -> None:
-        super().__init__(cfg)
-        self.theta_hat = self.theta0.copy()
-        self.gamma = np.broadcast_to(np.asarray(cfg.gamma, float), self.theta0.shape).copy()
-        self._w = np.zeros_like(self.theta0)
-
-    def control(self, t: float, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, float, float]:
-        """(tau (n,) N m, 0, 0) at a sample from the measured q (rad), dq (rad/s); keeps
-        w = Y^T r for :meth:`advance`."""
-        s = sliding_errors(self.traj, self.Lam, t, q, dq)
-        Y = self.model.regressor(q, dq, s["v"], s["a"])
-        self._w = Y.T @ s["r"]
-        return clip(Y @ self.theta_hat - self.kd(q) @ s["r"], self.tau_max), 0.0, 0.0
-
-    def advance(self, L: float, nw: float) -> None:  # noqa: ARG002
-        """theta_hat -= dt Gamma w over one control period (w from the last sample)."""
-        self.theta_hat = self.theta_hat - self.dt * (self.gamma * self._w)
-
-
-class ComputedTorque(_Law):
-    """Computed torque (inverse dynamics) with the nominal theta0 and the error poles of the
-    sliding surface: e'' + 2 Lam e' + Lam^2 e = 0 with the exact model.
-
-    Args:
-        cfg: the run; uses model, theta0, traj, Lam, tau_max (Kd is not used).
-    """
-
-    def control(self, t: float, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, float, float]:
-        """(tau (n,) N m, 0, 0) at a sample from the measured q (rad), dq (rad/s)."""
-        s = sliding_errors(self.traj, self.Lam, t, q, dq)
-        a_cmd = s["ddqd"] - 2.0 * self.Lam * s["de"] - self.Lam * self.Lam * s["e"]
-        return clip(self.model.torque(q, dq, dq, a_cmd, self.theta0), self.tau_max), 0.0, 0.0
-
-
-class PDGravity(_Law):
-    """PD plus gravity compensation with the nominal theta0; K_P = K_D Lam, so the PD part
-    is the -K_D r of the other laws.
-
-    Args:
-        cfg: the run; uses model, theta0, traj, Kd, Lam, tau_max.
-    """
-
-    def control(self, t: float, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, float, float]:
-        """(tau (n,) N m, 0, 0) at a sample from the measured q (rad), dq (rad/s)."""
-        s = sliding_errors(self.traj, self.Lam, t, q, dq)
-        z = np.zeros_like(q)
-        G0 = self.model.torque(q, z, z, z, self.theta0)
-        return clip(G0 - self.kd(q) @ s["r"], self.tau_max), 0.0, 0.0
-
-
-LAWS = {"slotine-li": SlotineLi, "computed-torque": ComputedTorque, "pd-gravity": PDGravity}
-"""The baseline laws by RunConfig.controller name."""
 
 
 def scaled_gamma(
