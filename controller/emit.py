@@ -185,6 +185,10 @@ size_t {pre}_params_size(void);
 int {pre}_init_v(void *ctx, const void *params, long *bad);
 int {pre}_step_v(void *ctx, const double *q, const double *dq, const double *q_d,
     const double *dq_d, const double *ddq_d, double *tau);
+/* The step for a caller that holds the context as an array of doubles (armdyn's fast call
+ * path from Python): out ({n + 1}) = tau, then the status; returns 0 (-1: a NULL pointer). */
+int {pre}_step_fast(const double *ctx, const double *q, const double *dq, const double *q_d,
+    const double *dq_d, const double *ddq_d, double *out);
 /* out ({len(MONITOR)}) = the last step's {", ".join(MONITOR)}; x ({ns}) = the state. */
 void {pre}_monitor_v(const void *ctx, double *out);
 void {pre}_state_v(const void *ctx, double *x);
@@ -210,7 +214,8 @@ def _source(law: LawFunctions, pre: str, H: str, parts: list[str], banner: str) 
         cond = CHECKS[f.check][0].format(x="P[i]")
         checks.append(
             f"    for (i = {start}; i < {start + size}; ++i) {{ /* {f.name} */\n"
-            f"        if (!({cond})) {{\n            return bad_at(bad, i);\n        }}\n    }}"
+            f"        if (!({cond})) {{\n"
+            "            return bad_at(ctx, bad, i);\n        }\n    }"
         )
         flat += size
     offsets = {f.name: start for f, start, _ in spec.offsets()}
@@ -232,7 +237,7 @@ def _source(law: LawFunctions, pre: str, H: str, parts: list[str], banner: str) 
     fuzzy = _fuzzy_text(pre) if spec.fuzzy else ""
     fuzzy_init = (
         "    if (armdyn_fuzzy_check(&params->fuzzy) != 0) {\n"
-        f"        return bad_at(bad, {flat});\n    }}\n    ctx->fuzzy = params->fuzzy;\n"
+        f"        return bad_at(ctx, bad, {flat});\n    }}\n    ctx->fuzzy = params->fuzzy;\n"
         if spec.fuzzy
         else ""
     )
@@ -249,13 +254,17 @@ def _source(law: LawFunctions, pre: str, H: str, parts: list[str], banner: str) 
     return f"""{banner}
 #include "{pre}.h"
 
+#include <float.h>
 #include <math.h>
 #include <string.h>
 
 {fuzzy}
 {nl.join(parts)}
-static int bad_at(long *bad, long i)
+/* A refused parameter: the context is cleared (all zeros: not ready, and finite for the
+ * fast call path) and the entry's flat index reported. */
+static int bad_at({pre}_ctx *ctx, long *bad, long i)
 {{
+    memset(ctx, 0, sizeof *ctx);
     if (bad != NULL) {{
         *bad = i;
     }}
@@ -274,6 +283,12 @@ int {pre}_init({pre}_ctx *ctx, const {pre}_params *params, long *bad)
     P = ctx->P;
 {nl.join(checks)}
 {fuzzy_init}{nl.join(starts)}
+    for (i = {lim}; i < {lim + n}; ++i) {{ /* no limit: the largest double, so that the
+                                         context holds finite numbers only */
+        if (ctx->P[i] > DBL_MAX) {{
+            ctx->P[i] = DBL_MAX;
+        }}
+    }}
     memset(ctx->monitor, 0, sizeof ctx->monitor);
     ctx->ready = {READY};
     return {H}_OK;
@@ -346,6 +361,16 @@ int {pre}_step_v(void *ctx, const double *q, const double *dq, const double *q_d
     const double *dq_d, const double *ddq_d, double *tau)
 {{
     return {pre}_step(({pre}_ctx *)ctx, q, dq, q_d, dq_d, ddq_d, tau);
+}}
+
+int {pre}_step_fast(const double *ctx, const double *q, const double *dq, const double *q_d,
+    const double *dq_d, const double *ddq_d, double *out)
+{{
+    if (ctx == NULL || out == NULL) {{
+        return -1;
+    }}
+    out[{n}] = (double){pre}_step(({pre}_ctx *)(void *)ctx, q, dq, q_d, dq_d, ddq_d, out);
+    return 0;
 }}
 
 void {pre}_monitor_v(const void *ctx, double *out)

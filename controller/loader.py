@@ -19,6 +19,7 @@ import numpy as np
 
 from ..derive.cache import cache_dir, compile_cached
 from ..derive.errors import GeneratedCodeError, OptionError
+from ..derive.fastcall import Signature, bind
 from .generate import MANIFEST
 from .law_spec import CHECKS, Check, LawSpec, Structure, law_spec
 
@@ -54,7 +55,8 @@ class Controller:
         manifest: ``controller.json``, parsed.
         prefix: ``NAME_LAW``.
         n, p, n_state: joints, parameters, state entries.
-        ctx: the context (a ctypes buffer of ``NAME_LAW_ctx_size()`` bytes).
+        ctx: the context, ``NAME_LAW_ctx_size()`` bytes held as a float64 array (the step
+            runs through armdyn's fast call path, :mod:`derive.fastcall`).
     """
 
     def __init__(self, lib: ctypes.CDLL, manifest: dict[str, Any], folder: Path) -> None:
@@ -78,11 +80,21 @@ class Controller:
             getattr(lib, f"{pre}_{name}").restype = ctypes.c_size_t
         if lib[f"{pre}_params_size"]() != ctypes.sizeof(self._Params):
             raise GeneratedCodeError(folder, "its params struct differs from controller.json")
-        self.ctx = ctypes.create_string_buffer(int(lib[f"{pre}_ctx_size"]()))
+        size = int(lib[f"{pre}_ctx_size"]())
+        # doubles (every field of the context is 8-byte aligned and, after init, finite as
+        # a double): the fast call path's input check takes it as it is
+        self.ctx = np.zeros(size // 8)
+        if size % 8:
+            raise GeneratedCodeError(folder, f"its context is {size} bytes, not 8-byte words")
         self._init = lib[f"{pre}_init_v"]
         self._init.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.POINTER(ctypes.c_long)]
-        self._step = lib[f"{pre}_step_v"]
-        self._step.argtypes = [ctypes.c_void_p] + [_DP] * 6
+        sig = Signature(
+            "step",
+            ("ctx", "q", "dq", "q_d", "dq_d", "ddq_d"),
+            (self.ctx.size, *([self.n] * 5)),
+            ((self.n + 1,),),
+        )
+        self._step = bind(lib[f"{pre}_step_fast"], sig, folder)
         self._monitor = lib[f"{pre}_monitor_v"]
         self._state = lib[f"{pre}_state_v"]
         for fn in (self._monitor, self._state):
@@ -147,7 +159,7 @@ class Controller:
                 for j, m in enumerate(row):
                     params.fuzzy[i][j] = int(m)
         bad = ctypes.c_long(-1)
-        status = self._init(self.ctx, ctypes.byref(params), ctypes.byref(bad))
+        status = self._init(self.ctx.ctypes.data, ctypes.byref(params), ctypes.byref(bad))
         if status != 0:
             raise self._bad_param(int(bad.value), merged)
         self.values = merged
@@ -174,17 +186,11 @@ class Controller:
         """One control period: (τ (n,) N m, status: 0 ok, 1 a torque was clamped).
 
         Raises:
-            StepError: a negative status (NaN input, non-finite output, not initialized).
+            OptionError: an input of the wrong size or not finite (named).
+            StepError: a negative status (a non-finite output, not initialized).
         """
-        xs = [np.ascontiguousarray(x, dtype=float) for x in (q, dq, q_d, dq_d, ddq_d)]
-        if any(x.shape != (self.n,) for x in xs):
-            raise OptionError(
-                "step", [x.shape for x in xs], f"each input must have shape ({self.n},)"
-            )
-        tau = np.zeros(self.n)
-        status = int(
-            self._step(self.ctx, *(x.ctypes.data_as(_DP) for x in xs), tau.ctypes.data_as(_DP))
-        )
+        out = self._step(self.ctx, q, dq, q_d, dq_d, ddq_d)
+        tau, status = out[: self.n], int(out[self.n])
         if status < 0:
             name = next((k for k, v in self.statuses.items() if v == status), str(status))
             raise StepError(self.folder, f"step returned {name} ({status}); tau is 0")
@@ -193,13 +199,13 @@ class Controller:
     def monitor(self) -> dict[str, float]:
         """The last step's monitor record (L, rho_hat, eps_used, w_norm)."""
         out = np.zeros(len(self.manifest["monitor"]))
-        self._monitor(self.ctx, out.ctypes.data_as(_DP))
+        self._monitor(self.ctx.ctypes.data, out.ctypes.data_as(_DP))
         return dict(zip(self.manifest["monitor"], map(float, out), strict=True))
 
     def state(self) -> np.ndarray:
         """The law's state (n_state,): Spong's (rho_hat, eps), Slotine–Li's theta_hat."""
         out = np.zeros(max(self.n_state, 1))
-        self._state(self.ctx, out.ctypes.data_as(_DP))
+        self._state(self.ctx.ctypes.data, out.ctypes.data_as(_DP))
         return out[: self.n_state]
 
 

@@ -232,7 +232,7 @@ def run_c(cfg: RunConfig) -> Result:
         s.law_step = ctrl.symbol("step_v")
         s.law_monitor = ctrl.symbol("monitor_v")
         s.law_state = ctrl.symbol("state_v")
-        s.law_ctx = ctypes.addressof(ctrl.ctx)
+        s.law_ctx = ctrl.ctx.ctypes.data
         n_state = ctrl.n_state
     s.law_nstate = n_state
     s.q_limit, s.dq_limit = cfg.q_limit, cfg.dq_limit

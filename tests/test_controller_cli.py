@@ -3,6 +3,7 @@ parameters, statuses and errors (controller/cli.py, generate.py, loader.py)."""
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import json
 import shutil
@@ -133,8 +134,15 @@ def test_step_statuses(arm3_controllers):
     assert status == 1
     np.testing.assert_allclose(np.abs(tau), 1e-3, rtol=0, atol=0)
     before = ctrl.state()
-    with pytest.raises(StepError, match="NONFINITE_INPUT"):
+    with pytest.raises(OptionError, match="q"):  # Python's check, before the C
         ctrl.step(np.array([np.nan, 0.0, 0.0]), z, q, z, z)
+    nan_q = np.array([np.nan, 0.0, 0.0])
+    tau = np.ones(3)
+    ptr = [x.ctypes.data for x in (nan_q, z, q, z, z, tau)]
+    step_v = ctrl._lib[f"{ctrl.prefix}_step_v"]
+    step_v.argtypes = [ctypes.c_void_p] * 7
+    assert step_v(ctrl.ctx.ctypes.data, *ptr) == ctrl.statuses["NONFINITE_INPUT"]
+    np.testing.assert_array_equal(tau, 0.0)
     np.testing.assert_array_equal(ctrl.state(), before)
     with pytest.raises(OptionError):
         ctrl.init({"dt": -1.0})
