@@ -176,6 +176,8 @@ typedef struct {pre}_scenario {{
     double theta_true[{spec.p}];
     double traj_c[{n}], traj_A[{n}], traj_w[{n}], traj_phi[{n}]; /* rad, rad, rad/s, rad */
     double q0[{n}], dq0[{n}]; /* initial state, rad, rad/s */
+    double substeps, integrator; /* plant steps per period; 0 RK4, 1 semi-implicit Euler */
+    double q_limit, dq_limit; /* divergence: |q_i| > q_limit rad or |dq_i| > dq_limit rad/s */
 }} {pre}_scenario;
 extern const {pre}_scenario {pre}_scenario_run;
 

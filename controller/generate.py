@@ -70,13 +70,15 @@ def _c_values(v: np.ndarray) -> str:
     return ", ".join("HUGE_VAL" if x == math.inf else c_double(float(x)) for x in v)
 
 
-SCENARIO_FIELDS = ("theta_true", "traj_c", "traj_A", "traj_w", "traj_phi", "q0", "dq0")
-"""The run the defaults were derived for, as ``NAME_LAW_scenario`` (after dt and t_end)."""
+SCENARIO_SCALARS = ("dt", "t_end", "substeps", "integrator", "q_limit", "dq_limit")
+"""The scalar fields of ``NAME_LAW_scenario`` (the others are arrays)."""
 
 
 def scenario_values(cfg: RunConfig) -> dict[str, np.ndarray]:
-    """The run's plant and reference, flat: θ of the plant (the URDF with the scenario's
-    payload), the reference sinusoids q_d,i = c_i + A_i sin(w_i t + phi_i), q0, dq0."""
+    """The run's plant and reference, flat, in ``NAME_LAW_scenario``'s order: dt, t_end, θ
+    of the plant (the URDF with the scenario's payload), the reference sinusoids
+    q_d,i = c_i + A_i sin(w_i t + phi_i), q0, dq0, the plant integrator's substeps and kind
+    (0 RK4, 1 semi-implicit Euler) and the divergence limits (rad, rad/s)."""
     return {
         "dt": np.array([cfg.dt]),
         "t_end": np.array([cfg.t_end]),
@@ -87,6 +89,10 @@ def scenario_values(cfg: RunConfig) -> dict[str, np.ndarray]:
         "traj_phi": cfg.traj.phi,
         "q0": cfg.vec("q0"),
         "dq0": cfg.vec("dq0"),
+        "substeps": np.array([float(cfg.substeps)]),
+        "integrator": np.array([0.0 if cfg.integrator == "rk4" else 1.0]),
+        "q_limit": np.array([cfg.q_limit]),
+        "dq_limit": np.array([cfg.dq_limit]),
     }
 
 
@@ -116,9 +122,9 @@ def defaults_source(
     banner_text = code.header[1].split("*/", 1)[0] + "*/"
     body = "\n".join(inits)
     run = "\n".join(
-        f"    {{{_c_values(v)}}}, /* {k} */"
-        if v.size > 1 or k not in ("dt", "t_end")
-        else f"    {_c_values(v)}, /* {k} */"
+        f"    {_c_values(v)}, /* {k} */"
+        if k in SCENARIO_SCALARS
+        else f"    {{{_c_values(v)}}}, /* {k} */"
         for k, v in scenario.items()
     )
     return f"""{banner_text}

@@ -28,8 +28,8 @@
  * builds this file and compares its output with the simulator's run of the same scenario.
  *
  * Exit status: 0 finished; 1 bad parameters; 2 a controller step failed; 3 the forward
- * dynamics failed (M not positive definite); 4 diverged (|q_i| > 10 rad, |dq_i| > 100 rad/s,
- * the simulator's limits, or a non-finite torque).
+ * dynamics failed (M not positive definite); 4 diverged (|q_i|, |dq_i| beyond the scenario's
+ * q_limit, dq_limit, or a non-finite torque).
  */
 #include <math.h>
 #include <stdio.h>
@@ -48,8 +48,6 @@
 #include STR(CTRL.h)
 
 #define N UR5_NV
-#define Q_LIMIT 10.0
-#define DQ_LIMIT 100.0
 
 typedef CTRL_FN(_ctx) ctrl_ctx;
 typedef CTRL_FN(_params) ctrl_params;
@@ -104,7 +102,8 @@ static int diverged(const double *q, const double *dq, const double *tau)
 {
     int i;
     for (i = 0; i < N; ++i) {
-        if (!(fabs(q[i]) <= Q_LIMIT) || !(fabs(dq[i]) <= DQ_LIMIT) || !isfinite(tau[i])) {
+        if (!(fabs(q[i]) <= scenario->q_limit) || !(fabs(dq[i]) <= scenario->dq_limit)
+            || !isfinite(tau[i])) {
             return 1;
         }
     }
@@ -117,11 +116,16 @@ int main(void)
     ctrl_params params;
     const double dt = scenario->dt;
     const long n_steps = (long)floor(scenario->t_end / dt + 0.5);
+    const int substeps = (int)scenario->substeps;
     double q[N], dq[N], qd[N], dqd[N], ddqd[N], tau[N];
     double max_e[N] = {0.0}, sum_e2[N] = {0.0}, max_all = 0.0, sum_all = 0.0;
     long k, bad = -1, clamped = 0;
     int i, st;
 
+    if (scenario->integrator != 0.0 || substeps < 1) {
+        fprintf(stderr, "this example integrates by RK4; the scenario asks another plant\n");
+        return 1;
+    }
     CTRL_FN(_default_params)(&params);
     if (CTRL_FN(_init)(&ctx, &params, &bad) != 0) {
         fprintf(stderr, "%s_init: parameter %ld is out of range\n", STR(CTRL), bad);
@@ -152,9 +156,11 @@ int main(void)
         if (k == n_steps) {
             break;
         }
-        if (rk4(q, dq, tau, dt) != 0) {
-            fprintf(stderr, "ur5_forward_dynamics failed at t = %.6f s\n", t);
-            return 3;
+        for (i = 0; i < substeps; ++i) {
+            if (rk4(q, dq, tau, dt / substeps) != 0) {
+                fprintf(stderr, "ur5_forward_dynamics failed at t = %.6f s\n", t);
+                return 3;
+            }
         }
     }
     printf("%s on UR5 with its payload: %ld steps of %g s (%g s), RK4 plant\n", STR(CTRL),

@@ -99,10 +99,9 @@ def test_example_matches_the_simulator(ur5_folder: Path, tmp_path: Path, law: st
     tau_max = np.array([np.inf if e is None else float(e) for e in effort])
     assert manifest["defaults"]["tau_max"] == tau_max.tolist()
     cfg = dataclasses.replace(spec.config, tau_max=tau_max)
-    # What the example assumes of the run (PRE_scenario has neither substeps nor the
-    # integrator; the divergence limits are the simulator's defaults).
-    assert (cfg.dt, cfg.t_end, cfg.substeps, cfg.integrator) == (1e-3, 10.0, 1, "rk4")
-    assert (cfg.q_limit, cfg.dq_limit, cfg.noise_q, cfg.noise_dq) == (10.0, 100.0, 0.0, 0.0)
+    # What the example assumes of the run: an RK4 plant (it refuses another) and no noise.
+    assert (cfg.dt, cfg.t_end, cfg.integrator) == (1e-3, 10.0, "rk4")
+    assert (cfg.noise_q, cfg.noise_dq) == (0.0, 0.0)
     res = run_c(cfg)
     assert res.status == 0 and len(res.t) == cfg.n_steps + 1 == 10001
     ref = Tracking.of(res)
