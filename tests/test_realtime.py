@@ -20,7 +20,6 @@ from __future__ import annotations
 import json
 import math
 import platform
-import re
 import shutil
 import struct
 import subprocess
@@ -30,6 +29,7 @@ from pathlib import Path
 
 import pytest
 
+from armdyn.controller.stack import callgraph, worst_case
 from helpers import ARM_FILES, DYNAMICS_ENTRY_POINTS
 
 HARNESS = Path(__file__).resolve().parent / "data" / "rt_harness.c"
@@ -235,35 +235,20 @@ def test_generated_object_calls_nothing_but_libm(built):
     assert undefined <= MATH_ONLY, f"the generated C calls {sorted(undefined - MATH_ONLY)}"
 
 
-def _callgraph(ci: Path) -> tuple[dict[str, tuple[int, str]], dict[str, set[str]]]:
-    """GCC's -fcallgraph-info=su: {function: (frame bytes, qualifier)}, {caller: callees}."""
-    frames: dict[str, tuple[int, str]] = {}
-    calls: dict[str, set[str]] = {}
-    node = re.compile(r'node: \{ title: "([^"]+)" label: "[^"]*\\n(\d+) bytes \(([^)]+)\)"')
-    edge = re.compile(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"')
-    for line in ci.read_text().splitlines():
-        if m := node.match(line):
-            frames[m[1]] = (int(m[2]), m[3])
-        elif m := edge.match(line):
-            calls.setdefault(m[1], set()).add(m[2])
-    return frames, calls
-
-
-def _worst_case(fn: str, frames, calls, path: tuple[str, ...] = ()) -> int:
-    """The deepest stack of fn over the call graph of the file (libm's not known: 0)."""
-    assert fn not in path, f"recursion {' -> '.join((*path, fn))}: the stack is unbounded"
-    inner = [_worst_case(g, frames, calls, (*path, fn)) for g in calls.get(fn, ()) if g in frames]
-    return frames[fn][0] + max(inner, default=0)
+def _static_frames(su_file: Path) -> dict[str, tuple[int, str]]:
+    """GCC's -fstack-usage file: {function: (frame bytes, qualifier)}."""
+    su = {}
+    for line in su_file.read_text().splitlines():
+        where, size, qualifier = line.split("\t")
+        su[where.rsplit(":", 1)[-1]] = (int(size), qualifier)
+    return su
 
 
 def test_stack_is_static_and_bounded(built, proof, tmp_path):
     """Every entry point's frame is static (-fstack-usage), its worst case over the call
     graph and the stack measured by painting are below STACK_LIMIT; recorded as JSON."""
-    su = {}
-    for line in built.su.read_text().splitlines():
-        where, size, qualifier = line.split("\t")
-        su[where.rsplit(":", 1)[-1]] = (int(size), qualifier)
-    frames, calls = _callgraph(built.ci)
+    su = _static_frames(built.su)
+    frames, calls = callgraph(built.ci.read_text())
     painted = {f[0]: int(f[1]) for f in proof.lines("stack")}
     times = {f[0]: int(f[1]) / int(f[3]) for f in proof.lines("time")}
     record = {}
@@ -272,7 +257,7 @@ def test_stack_is_static_and_bounded(built, proof, tmp_path):
         size, qualifier = su[fn]
         assert qualifier == "static", f"{fn}: stack {qualifier}, not static"
         assert frames[fn] == (size, qualifier)
-        bound = _worst_case(fn, frames, calls)
+        bound = worst_case(fn, frames, calls)  # ValueError on a recursion
         external = sorted({g for g in calls.get(fn, ()) if g not in frames})
         record[ep] = {"frame_bytes": size, "qualifier": qualifier, "bound_bytes": bound}
         record[ep]["external_calls"] = external
