@@ -93,3 +93,34 @@ def paper_config(arm3):
 
 
 # ---------------------------------------------------------------- end of sim fixtures
+
+
+# ---------------------------------------------------------------- generated controllers
+
+
+@pytest.fixture(scope="session")
+def controllers(tmp_path_factory, derived_arms) -> dict:
+    """(robot, law) -> the folder of ``armdyn controller`` on that arm (derived_arms) with
+    the default settings, for ARM_FILES x CONTROLLER_LAWS: the ten generated once per
+    session, two at a time in worker processes (the heaviest first), ~10 s on 2 cores."""
+    import concurrent.futures
+    import multiprocessing
+    import os
+
+    from helpers import CONTROLLER_LAWS, write_controller
+
+    root = tmp_path_factory.mktemp("controllers")
+    cases = [(r, law) for r in sorted(ARM_FILES) for law in CONTROLLER_LAWS]
+    heavy = {"fuzzy": 0, "fixed": 1, "slotine-li": 2, "pd-gravity": 3, "computed-torque": 4}
+    order = sorted(cases, key=lambda c: (heavy.get(c[1], 0), c[0] != "panda"))
+    out = {c: root / f"{c[0]}_{c[1]}" for c in cases}
+    workers = min(len(cases), os.cpu_count() or 2)
+    spawn = multiprocessing.get_context("spawn")  # no fork of a process with BLAS threads
+    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=spawn) as pool:
+        jobs = [
+            pool.submit(write_controller, str(derived_arms[r].folder), law, str(out[r, law]))
+            for r, law in order
+        ]
+        for job in jobs:
+            job.result()
+    return {c: out[c] for c in cases}

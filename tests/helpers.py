@@ -65,3 +65,31 @@ ROBOTS = {
     "panda": lambda: example_robot_urdf("panda.urdf"),
 }
 """The robots most tests run on, by id."""
+
+
+CONTROLLER_LAWS = ("fixed", "fuzzy", "slotine-li", "computed-torque", "pd-gravity")
+"""The generated control laws the C-level proofs run on, on each of ARM_FILES
+(``armdyn.controller.LAW_NAMES``, in the order of docs/realtime.md's tables)."""
+
+
+def write_controller(model: str, law: str, out: str) -> str:
+    """The folder ``armdyn controller MODEL --law LAW --out OUT`` writes with its defaults
+    (scenario any-arm, ``--tau-max urdf``), made in this process (a worker of the
+    ``controllers`` fixture) by the command's own steps (``armdyn.controller.cli``) but its
+    last one, the compile-and-load check of the folder (a compile the tests redo with their
+    own flags; test_realtime.py checks the folder is the command's). Returns the prefix."""
+    import dataclasses
+    import json
+    import shlex
+
+    from armdyn.atomic_write import write_folder
+    from armdyn.controller.cli import _effort, _run_of
+    from armdyn.controller.generate import MANIFEST, controller_files
+
+    cfg = _run_of("any-arm", model, law)
+    cfg = dataclasses.replace(cfg, tau_max=_effort(cfg))
+    args = (model, "--law", law, "--out", out)
+    command = "armdyn controller " + " ".join(shlex.quote(a) for a in args)
+    files = controller_files(cfg.model, cfg, command, "any-arm")
+    write_folder(out, dict[str, str | bytes](files), marker=MANIFEST)
+    return str(json.loads(files[MANIFEST])["prefix"])

@@ -12,25 +12,37 @@ killed by SIGKILL. The generated C is compiled with ``-std=c99 -O1 -Wall -Wextra
 must be static, its worst case over the call graph inside the generated file below
 ``STACK_LIMIT``, and the stack measured by painting (libm included) too; the numbers are
 written to ``realtime.json`` in the test's tmp_path. Statically, the generated object's
-undefined symbols must be math functions only (``nm -u``). See ``docs/realtime.md``.
+undefined symbols must be math functions only (``nm -u``).
+
+The generated controllers (``armdyn controller``, every law of CONTROLLER_LAWS on UR5 and
+Panda with the default settings, the session's ``controllers`` fixture) get the same proof
+from the same harness built with ``-DRT_CONTROLLER``: ``PRE_init`` once, then 10^6 steps of
+``PRE_step`` under strict mode and the counting allocator, on the scenario_run reference
+with small errors that change every step; every status 0 or 1, every tau finite, the state
+finite and moved; both canaries; init's frame static and step's bounded, their call-graph
+bound equal to the manifest's ``"stack"``, the painted stack below the limit; the median ns
+per step (timed before strict mode) recorded, not asserted. See ``docs/realtime.md``.
 """
 
 from __future__ import annotations
 
+import concurrent.futures
 import json
 import math
+import os
 import platform
 import shutil
 import struct
 import subprocess
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
 
-from armdyn.controller.stack import callgraph, worst_case
-from helpers import ARM_FILES, DYNAMICS_ENTRY_POINTS
+from armdyn.controller import LAW_NAMES
+from armdyn.controller.stack import STACK_FLAGS, callgraph, worst_case
+from helpers import ARM_FILES, CONTROLLER_LAWS, DYNAMICS_ENTRY_POINTS, run_armdyn
 
 HARNESS = Path(__file__).resolve().parent / "data" / "rt_harness.c"
 ENTRY_POINTS = DYNAMICS_ENTRY_POINTS
@@ -120,19 +132,20 @@ class Run:
         return f"exit {self.returncode}\nstdout:\n{out}\nstderr:\n{err}"
 
 
-def _harness(b: Built, out: Path, *defines: str) -> Path:
-    """The harness compiled with the strict flags and linked with the generated object."""
+def _harness(folder: Path, name: str, objects: list[Path], out: Path, *defines: str) -> Path:
+    """The harness compiled with the strict flags (for the generated NAME.h in folder) and
+    linked with the generated objects."""
     obj = out.with_suffix(".o")
-    compile_ = [CC, *CFLAGS, "-I", str(b.folder), f"-DRT_NAME={b.name}"]
-    compile_ += [f"-DRT_UPPER={b.name.upper()}", *defines, "-c", str(HARNESS), "-o", str(obj)]
-    for cmd in (compile_, [CC, str(obj), str(b.obj), "-o", str(out), "-lm"]):
+    compile_ = [CC, *CFLAGS, "-I", str(folder), f"-DRT_NAME={name}"]
+    compile_ += [f"-DRT_UPPER={name.upper()}", *defines, "-c", str(HARNESS), "-o", str(obj)]
+    for cmd in (compile_, [CC, str(obj), *map(str, objects), "-o", str(out), "-lm"]):
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
         assert proc.returncode == 0 and proc.stderr == "", proc.stderr[-5000:]
     return out
 
 
-def _start(exe: Path, b: Built, calls: int, timed: int) -> subprocess.Popen:
-    argv = [str(exe), str(calls), str(timed), *map(repr, b.theta)]
+def _start(exe: Path, calls: int, timed: int, *args: str) -> subprocess.Popen:
+    argv = [str(exe), str(calls), str(timed), *args]
     return subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -176,8 +189,8 @@ def proofs(tmp_path_factory, derived_arms) -> dict[str, tuple[Built, Run]]:
                 f"the generated {source.name} does not build warning-free with "
                 f"{' '.join(CFLAGS)}:\n{stderr[-5000:]}"
             )
-            exe = _harness(b, b.obj.parent / "rt_harness")
-            started.append(_start(exe, b, CALLS, TIMED))
+            exe = _harness(b.folder, b.name, [b.obj], b.obj.parent / "rt_harness")
+            started.append(_start(exe, CALLS, TIMED, *map(repr, b.theta)))
             running[robot] = (b, started[-1])
         return {robot: (b, _finish(proc)) for robot, (b, proc) in running.items()}
     finally:  # a failed or skipped robot leaves no process of the other behind
@@ -279,8 +292,10 @@ def test_stack_is_static_and_bounded(built, proof, tmp_path):
 
 def test_allocation_canary_is_counted(built, tmp_path):
     """Control: one malloc and one free inside the strict loop are counted, exit 1."""
-    exe = _harness(built, tmp_path / "rt_canary_malloc", "-DRT_CANARY_MALLOC")
-    run = _finish(_start(exe, built, CANARY_CALLS, 0))
+    exe = _harness(
+        built.folder, built.name, [built.obj], tmp_path / "rt_canary_malloc", "-DRT_CANARY_MALLOC"
+    )
+    run = _finish(_start(exe, CANARY_CALLS, 0, *map(repr, built.theta)))
     assert run.returncode == 1, run.describe()
     counts = run.allocations()
     assert counts["total"] == 2 and counts["malloc"] == 1 and counts["free"] == 1, counts
@@ -288,9 +303,266 @@ def test_allocation_canary_is_counted(built, tmp_path):
 
 def test_syscall_canary_is_killed(built, tmp_path):
     """Control: one getpid system call inside the strict loop: SIGKILL, no report."""
-    exe = _harness(built, tmp_path / "rt_canary_syscall", "-DRT_CANARY_SYSCALL")
-    run = _finish(_start(exe, built, CANARY_CALLS, 0))
+    exe = _harness(
+        built.folder, built.name, [built.obj], tmp_path / "rt_canary_syscall", "-DRT_CANARY_SYSCALL"
+    )
+    run = _finish(_start(exe, CANARY_CALLS, 0, *map(repr, built.theta)))
     assert run.returncode == -9, (
         "the syscall under seccomp strict was not killed\n" + run.describe()
     )
     assert run.lines("seccomp") and not run.lines("calls"), run.describe()
+
+
+# ------------------------------------------------------------ the generated controller step
+#
+# The same harness built with -DRT_CONTROLLER runs each generated controller (controllers
+# fixture: every law of CONTROLLER_LAWS on UR5 and Panda, default settings): PRE_init once,
+# then STEPS steps under strict mode on the scenario_run reference with small errors.
+
+CONTROLLER_CASES = [(robot, law) for robot in sorted(ARM_FILES) for law in CONTROLLER_LAWS]
+STEPS = 1_000_000  # steps after init under strict mode: Panda's Spong laws take ~5 s each
+TIMED_STEPS = 100_000  # timed before strict mode, in batches of 1000 (the median is kept)
+CONTROLLER_ENTRIES = ("init", "step")
+# The step's frame is fixed at compile time but, where the kernel takes more than six pointer
+# arguments (x86-64 passes six in registers), GCC at -O1 pushes the rest at the call and
+# says "dynamic,bounded": the number it reports is the maximum. -maccumulate-outgoing-args
+# makes the same frames "static" (test_controller_step_frame_is_dynamic_by_pushes_only).
+BOUNDED = ("static", "dynamic,bounded")
+
+
+@dataclass
+class ControllerBuild:
+    """One generated controller compiled with the strict flags, its harnesses run."""
+
+    robot: str
+    law: str
+    folder: Path
+    manifest: dict
+    root: Path
+    runs: dict[str, Run] = field(default_factory=dict)
+
+    @property
+    def prefix(self) -> str:
+        return str(self.manifest["prefix"])
+
+    @property
+    def sources(self) -> list[Path]:
+        return [self.folder / f for f in self.manifest["c_files"]]
+
+    @property
+    def objects(self) -> list[Path]:
+        return [self.root / Path(f).with_suffix(".o").name for f in self.manifest["c_files"]]
+
+    @property
+    def obj(self) -> Path:
+        """NAME_LAW.o, with GCC's .su and .ci beside it."""
+        return self.objects[0]
+
+
+def _prove_controller(c: ControllerBuild) -> ControllerBuild:
+    """The controller's C compiled with CFLAGS, the harness linked with it (the proof and
+    the two canaries) and run: one worker of the pool, everything in sequence."""
+    assert c.sources[0].name == f"{c.prefix}.c", c.manifest["c_files"]
+    for source, obj in zip(c.sources, c.objects, strict=True):
+        cmd = [CC, *CFLAGS, "-c", str(source), "-o", str(obj)]
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0 and proc.stderr == "", (
+            f"the generated {source.name} does not build warning-free with "
+            f"{' '.join(CFLAGS)}:\n{proc.stderr[-5000:]}"
+        )
+    for run, defines, calls, timed in (
+        ("proof", (), STEPS, TIMED_STEPS),
+        ("canary_malloc", ("-DRT_CANARY_MALLOC",), CANARY_CALLS, 0),
+        ("canary_syscall", ("-DRT_CANARY_SYSCALL",), CANARY_CALLS, 0),
+    ):
+        exe = c.root / f"rt_{run}"
+        _harness(c.folder, c.prefix, c.objects, exe, "-DRT_CONTROLLER", *defines)
+        c.runs[run] = _finish(_start(exe, calls, timed), timeout=300)
+    return c
+
+
+@pytest.fixture(scope="module")
+def controller_proofs(tmp_path_factory, controllers) -> dict:
+    """(robot, law) -> the future of its ControllerBuild: the ten built and run on a pool
+    of os.cpu_count() threads, the heaviest first (~15 s on 2 cores); a case that fails
+    fails its own tests only."""
+    builds = {}
+    for robot, law in CONTROLLER_CASES:
+        folder = controllers[robot, law]
+        manifest = json.loads((folder / "controller.json").read_text())
+        root = tmp_path_factory.mktemp(f"rt_{robot}_{law}")
+        builds[robot, law] = ControllerBuild(robot, law, folder, manifest, root)
+    heaviest = sorted(builds.values(), key=lambda b: -b.sources[0].stat().st_size)
+    pool = concurrent.futures.ThreadPoolExecutor(os.cpu_count() or 2)
+    try:
+        futures = {(b.robot, b.law): pool.submit(_prove_controller, b) for b in heaviest}
+        concurrent.futures.wait(futures.values())
+        yield futures
+    finally:
+        pool.shutdown(cancel_futures=True)
+
+
+@pytest.fixture(params=CONTROLLER_CASES, ids=[f"{r}-{law}" for r, law in CONTROLLER_CASES])
+def ctrl(request, controller_proofs) -> ControllerBuild:
+    """One (robot, law) controller, compiled and proved (its build's failure fails here)."""
+    return controller_proofs[request.param].result()
+
+
+def test_controller_step_makes_no_system_call(ctrl):
+    proof = ctrl.runs["proof"]
+    assert proof.returncode != -9, (
+        "killed by SIGKILL: a system call was made under seccomp strict mode\n" + proof.describe()
+    )
+    assert proof.lines("seccomp"), "strict mode was not entered\n" + proof.describe()
+    assert proof.returncode == 0 and proof.lines("ok"), proof.describe()
+
+
+def test_controller_step_makes_no_allocation(ctrl):
+    proof = ctrl.runs["proof"]
+    (warm,) = proof.lines("warm-up")
+    assert int(warm[1]) >= 2, "the interposed malloc/free did not count the harness's own"
+    counts = proof.allocations()
+    assert counts["total"] == 0, f"allocations under strict mode: {counts}\n{proof.describe()}"
+
+
+def test_controller_steps_succeed_and_advance_the_state(ctrl):
+    """Init once, then STEPS steps: every status 0 or 1, every tau finite, the state finite
+    and moved by the steps (for the laws with a state), the sum of tau finite."""
+    proof = ctrl.runs["proof"]
+    assert proof.lines("bad-status") == [["0"]], proof.describe()
+    calls = {f[0]: (int(f[1]), _bits(f[3])) for f in proof.lines("calls")}
+    assert list(calls) == list(CONTROLLER_ENTRIES), proof.describe()
+    assert calls["init"][0] == 1 and calls["step"][0] == STEPS, calls
+    assert math.isfinite(calls["step"][1]) and calls["step"][1] != 0.0, calls
+    ((steps, _, clamped, _, nonfinite_tau),) = proof.lines("steps")
+    assert int(steps) == STEPS and int(nonfinite_tau) == 0, proof.describe()
+    assert 0 <= int(clamped) <= STEPS
+    ((nstate, _, nonfinite, _, changed, _, max_abs),) = proof.lines("state")
+    assert int(nstate) == sum(int(s["size"]) for s in ctrl.manifest["state"]), proof.describe()
+    assert int(nonfinite) == 0 and math.isfinite(_bits(max_abs)), proof.describe()
+    if int(nstate) > 0:
+        assert int(changed) > 0, f"{STEPS} steps left the state as init set it"
+
+
+def _bits(hex16: str) -> float:
+    return struct.unpack(">d", bytes.fromhex(hex16))[0]
+
+
+def test_controller_objects_call_nothing_but_libm(ctrl):
+    nm = shutil.which("nm")
+    if nm is None:
+        pytest.skip("nm (binutils) is not installed")
+    for obj in ctrl.objects:
+        proc = subprocess.run([nm, "-u", str(obj)], capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 0, proc.stderr
+        undefined = {line.split()[-1] for line in proc.stdout.splitlines() if line.strip()}
+        assert undefined <= MATH_ONLY, f"{obj.name} calls {sorted(undefined - MATH_ONLY)}"
+
+
+def test_controller_stack_is_bounded(ctrl, tmp_path):
+    """init's frame static, step's bounded (BOUNDED); their worst case over the call graph,
+    and the stack painted, below STACK_LIMIT; the bound equals the manifest's "stack"
+    (controller/stack.py: STACK_FLAGS, a subset of CFLAGS, the rest warnings only)."""
+    proof = ctrl.runs["proof"]
+    su = _static_frames(ctrl.obj.with_suffix(".su"))
+    frames, calls = callgraph(ctrl.obj.with_suffix(".ci").read_text())
+    painted = {f[0]: int(f[1]) for f in proof.lines("stack")}
+    median_ns = {f[0]: int(f[1]) / 1000 for f in proof.lines("median")}
+    assert set(STACK_FLAGS) <= set(CFLAGS) and ctrl.manifest["stack_flags"] == list(STACK_FLAGS)
+    record = {}
+    for ep in CONTROLLER_ENTRIES:
+        fn = f"{ctrl.prefix}_{ep}"
+        size, qualifier = su[fn]
+        assert frames[fn] == (size, qualifier)
+        assert qualifier in (("static",) if ep == "init" else BOUNDED), f"{fn}: {qualifier}"
+        bound = worst_case(fn, frames, calls)  # ValueError on a recursion
+        record[ep] = {"frame_bytes": size, "qualifier": qualifier, "bound_bytes": bound}
+        assert ctrl.manifest["stack"][fn] == record[ep], (
+            f"{fn}: controller.json's stack (gcc {' '.join(STACK_FLAGS)}) is not the bound "
+            f"{CC} {' '.join(CFLAGS)} gives"
+        )
+        record[ep]["external_calls"] = sorted({g for g in calls.get(fn, ()) if g not in frames})
+        record[ep]["painted_bytes"] = painted[ep]
+        assert 0 < painted[ep] < PAINT_BYTES and bound < STACK_LIMIT, (fn, record[ep])
+    record["step"]["median_ns_per_step"] = median_ns["step"]
+    ((_, _, clamped, _, _),) = proof.lines("steps")
+    doc = {"robot": ctrl.robot, "law": ctrl.law, "prefix": ctrl.prefix, "cflags": list(CFLAGS)}
+    doc |= {"steps": STEPS, "clamped_steps": int(clamped), "stack_limit_bytes": STACK_LIMIT}
+    doc |= {"allocations": proof.allocations()["total"], "entry_points": record}
+    out = tmp_path / "realtime.json"
+    out.write_text(json.dumps(doc, indent=2) + "\n")
+    init, step = record["init"], record["step"]
+    print(
+        f"\n{ctrl.prefix}: init frame {init['frame_bytes']} bound {init['bound_bytes']} "
+        f"painted {init['painted_bytes']} B; step frame {step['frame_bytes']} "
+        f"({step['qualifier']}) bound {step['bound_bytes']} painted {step['painted_bytes']} B, "
+        f"{step['median_ns_per_step']:.0f} ns (median); {int(clamped):,} of {STEPS:,} steps "
+        f"clamped ({out})"
+    )
+
+
+def test_controller_allocation_canary_is_counted(ctrl):
+    """Control: one malloc and one free inside the strict step loop are counted, exit 1."""
+    run = ctrl.runs["canary_malloc"]
+    assert run.returncode == 1, run.describe()
+    counts = run.allocations()
+    assert counts["total"] == 2 and counts["malloc"] == 1 and counts["free"] == 1, counts
+
+
+def test_controller_syscall_canary_is_killed(ctrl):
+    """Control: one getpid system call inside the strict step loop: SIGKILL, no report."""
+    run = ctrl.runs["canary_syscall"]
+    assert run.returncode == -9, (
+        "the syscall under seccomp strict was not killed\n" + run.describe()
+    )
+    steps_done = [f for f in run.lines("calls") if f[0] == "step"]
+    assert run.lines("seccomp") and not steps_done, run.describe()
+
+
+def test_controller_step_frame_is_dynamic_by_pushes_only(controllers, tmp_path):
+    """The one step frame of the ten GCC calls "dynamic,bounded", compiled again with
+    -maccumulate-outgoing-args (outgoing arguments stored in the frame, not pushed), is
+    "static": what makes it dynamic is the kernel's pushed arguments, nothing else."""
+    dynamic = []
+    for case in CONTROLLER_CASES:
+        manifest = json.loads((controllers[case] / "controller.json").read_text())
+        step = manifest["stack"][f"{manifest['prefix']}_step"]
+        if step["qualifier"] != "static":
+            dynamic.append((controllers[case] / manifest["c_files"][0], manifest, step))
+    if not dynamic:
+        pytest.skip("every step frame is static: nothing to explain")
+    source, manifest, step = min(dynamic, key=lambda d: d[0].stat().st_size)  # cheapest
+    assert step["qualifier"] == "dynamic,bounded", step
+    obj = tmp_path / "step.o"
+    cmd = [CC, *CFLAGS, "-maccumulate-outgoing-args", "-c", str(source), "-o", str(obj)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr[-5000:]
+    su = _static_frames(obj.with_suffix(".su"))
+    assert su[f"{manifest['prefix']}_step"][1] == "static", su
+
+
+def test_every_law_is_proved():
+    """A law added to armdyn.controller is added here too (CONTROLLER_LAWS)."""
+    assert sorted(CONTROLLER_LAWS) == sorted(LAW_NAMES)
+
+
+def test_controllers_fixture_writes_what_the_command_writes(controllers, derived_arms, tmp_path):
+    """The controllers fixture skips the command's last step, its compile-and-load check:
+    the folder is otherwise ``armdyn controller``'s, file for file (the --out path aside)."""
+    robot, law = "ur5", "pd-gravity"  # the cheapest to generate
+    ours, theirs = controllers[robot, law], tmp_path / "cli"
+    proc = run_armdyn(
+        "controller", str(derived_arms[robot].folder), "--law", law, "--out", str(theirs)
+    )
+    assert proc.returncode == 0, proc.stderr
+    names = sorted(p.name for p in ours.iterdir())
+    assert names == sorted(p.name for p in theirs.iterdir())
+    for name in names:
+        mine = (ours / name).read_text().replace(str(ours), str(theirs))
+        cli = (theirs / name).read_text()
+        if name == "controller.json":
+            mine_doc, cli_doc = json.loads(mine), json.loads(cli)
+            del mine_doc["armdyn_output"], cli_doc["armdyn_output"]  # hashes of the banners
+            assert mine_doc == cli_doc
+        else:
+            assert mine == cli, name

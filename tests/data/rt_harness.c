@@ -1,6 +1,10 @@
 /* The real-time proof of armdyn's generated C: no allocation, no system call, bounded stack.
  *
- * Build (NAME the generated name, e.g. ur5; DIR the generated folder), Linux x86-64, glibc:
+ * Two modes, one harness: the dynamics entry points of a generated model (default), or the
+ * step of a generated controller (-DRT_CONTROLLER).
+ *
+ * Dynamics. Build (NAME the generated name, e.g. ur5; DIR the generated folder), Linux
+ * x86-64, glibc:
  *   cc -std=c99 -O1 -Wall -Wextra -pedantic -Werror -I DIR -DRT_NAME=ur5 -DRT_UPPER=UR5 \
  *      -c rt_harness.c && cc rt_harness.o NAME.o -lm
  * with NAME.o the generated DIR/NAME.c compiled by the same flags (tests/test_realtime.py adds
@@ -10,6 +14,19 @@
  *   TIMED  calls of each entry point timed with clock_gettime before strict mode (0: none),
  *   THETA  the model's NP parameters (the manifest's theta: M(q, theta) positive definite).
  *
+ * Controller. Build (PRE the controller's prefix, e.g. ur5_spong_fuzzy; DIR its folder):
+ *   cc ... -I DIR -DRT_CONTROLLER -DRT_NAME=ur5_spong_fuzzy -DRT_UPPER=UR5_SPONG_FUZZY \
+ *      -c rt_harness.c && cc rt_harness.o PRE.o PRE_defaults.o -lm
+ * Run: ./a.out CALLS TIMED
+ *   The parameters are PRE_default_params's; the entries are PRE_init (called once in each
+ *   loop: it starts the state) and PRE_step (CALLS steps under strict mode, each advancing the
+ *   state). The inputs follow PRE_scenario_run's reference q_d = c + A sin(w t + phi), with
+ *   its rates, advanced by dt each step (a rotation of (sin, cos) by w dt: no libm in the
+ *   loop), and q = q_d + dq_e, dq = dq_d + ddq_e with an LCG perturbation of one joint per step
+ *   (|q - q_d| <= 1e-3 rad, |dq - dq_d| <= 1e-2 rad/s): the errors stay small, so 10^6 steps
+ *   of the law's state (rho_hat, eps, theta_hat) stay finite. A step's status must be 0 or 1
+ *   (clamped: counted), its tau finite (the non-finite steps are counted).
+ *
  * Stages:
  *   1. The allocator is primed (one malloc and free through the interposed functions below,
  *      which must count them: exit 3 if not) and every entry point is warmed up on fixed
@@ -18,7 +35,8 @@
  *      a pattern; the deepest byte changed gives the stack the call used, libm included
  *      (the compiler's -fstack-usage covers the generated file only).
  *   3. TIMED calls of each entry point are timed (clock_gettime is a vDSO call: timing is
- *      done here, outside strict mode, where a clock falling back to a syscall is harmless).
+ *      done here, outside strict mode, where a clock falling back to a syscall is harmless),
+ *      in batches of BATCH calls: the total and the median batch are reported.
  *   4. The allocation counter is reset and the process enters seccomp strict mode: from
  *      then on only read, write, exit and sigreturn are allowed, any other system call kills
  *      the process with SIGKILL. CALLS calls of each entry point follow, their inputs varied
@@ -27,15 +45,17 @@
  *      syscall(SYS_exit, code): exit() and _exit() call exit_group, which strict mode kills.
  *
  * Exit codes: 0 all good, 1 allocations under strict mode, 2 an entry point returned a
- * non-zero status, 3 the allocator is not interposed, 4 prctl failed, 5 bad arguments.
+ * non-zero status (a step: not 0 or 1, or a non-finite tau), 3 the allocator is not
+ * interposed, 4 prctl failed, 5 bad arguments.
  * Killed by SIGKILL: a system call was made under strict mode.
  *
  * Controls: -DRT_CANARY_MALLOC makes one malloc and one free in the middle of the first
- * strict loop (the report must count 2); -DRT_CANARY_SYSCALL makes one getpid system call
- * there (the process must be killed).
+ * strict loop of CALLS calls (the report must count 2); -DRT_CANARY_SYSCALL makes one getpid
+ * system call there (the process must be killed).
  */
 #define _DEFAULT_SOURCE /* syscall(), the ucontext functions */
 #include <errno.h>
+#include <math.h>
 #include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
@@ -58,8 +78,12 @@
 #include RT_STR(RT_NAME.h)
 #define FN(suffix) RT_CAT(RT_NAME, suffix)
 
+#if defined(RT_CONTROLLER)
+enum { NQ = RT_CAT(RT_UPPER, _N), NSTATE = RT_CAT(RT_UPPER, _NSTATE) };
+#else
 enum { NQ = RT_CAT(RT_UPPER, _NQ), NP = RT_CAT(RT_UPPER, _NP) };
-enum { PAINT_BYTES = 16384, WARMUP = 100 };
+#endif
+enum { PAINT_BYTES = 16384, WARMUP = 100, BATCH = 1000, MAX_BATCHES = 1000 };
 
 /* ------------------------------------------------------------------ interposed allocator */
 
@@ -193,12 +217,24 @@ static void leave(int code) /* SYS_exit: allowed by strict mode, unlike exit_gro
 
 /* ------------------------------------------------------------------ inputs and entry points */
 
-static double q[NQ], dq[NQ], v[NQ], a[NQ], r[NQ], tau_in[NQ], theta[NP];
-static double Y[NQ * NP], M[NQ * NQ], C[NQ * NQ], G[NQ], tau[NQ], Ytr[NP], ddq[NQ];
 static unsigned long long lcg = 0x2545F4914F6CDD1DULL;
 static unsigned long bad_status;
 static void *volatile canary_ptr;
 static volatile double sink;
+
+/* once: called once per loop (a controller's init), not CALLS times. */
+struct entry {
+  const char *name;
+  int (*call)(void);
+  const double *out;
+  size_t n_out;
+  int once;
+};
+
+#if !defined(RT_CONTROLLER)
+
+static double q[NQ], dq[NQ], v[NQ], a[NQ], r[NQ], tau_in[NQ], theta[NP];
+static double Y[NQ * NP], M[NQ * NQ], C[NQ * NQ], G[NQ], tau[NQ], Ytr[NP], ddq[NQ];
 
 static void fixed_inputs(void)
 {
@@ -236,22 +272,114 @@ static int call_gravity(void) { return FN(_gravity)(q, theta, G); }
 static int call_regressor_transpose(void) { return FN(_regressor_transpose)(q, dq, v, a, r, Ytr); }
 static int call_forward_dynamics(void) { return FN(_forward_dynamics)(q, dq, tau_in, theta, ddq); }
 
-struct entry {
-  const char *name;
-  int (*call)(void);
-  const double *out;
-  size_t n_out;
+static const struct entry entries[] = {
+    {"regressor", call_regressor, Y, NQ * NP, 0},
+    {"torque", call_torque, tau, NQ, 0},
+    {"mass_matrix", call_mass_matrix, M, NQ * NQ, 0},
+    {"coriolis", call_coriolis, C, NQ * NQ, 0},
+    {"gravity", call_gravity, G, NQ, 0},
+    {"regressor_transpose", call_regressor_transpose, Ytr, NP, 0},
+    {"forward_dynamics", call_forward_dynamics, ddq, NQ, 0},
 };
 
+#else /* RT_CONTROLLER */
+
+#ifndef RT_ERR_Q
+#define RT_ERR_Q 1e-5 /* rad: the largest |q - q_d| */
+#endif
+#ifndef RT_ERR_DQ
+#define RT_ERR_DQ 1e-3 /* rad/s: the largest |dq - dq_d| */
+#endif
+
+typedef FN(_ctx) ctx_type;
+typedef FN(_params) params_type;
+typedef FN(_scenario) scenario_type;
+
+static ctx_type ctx;
+static params_type params;
+static const scenario_type *const run_of = &FN(_scenario_run);
+static double q[NQ], dq[NQ], q_d[NQ], dq_d[NQ], ddq_d[NQ], tau[NQ];
+static double ref_sin[NQ], ref_cos[NQ], rot_sin[NQ], rot_cos[NQ], err_q[NQ], err_dq[NQ];
+static double state_at_init[sizeof ctx.x / sizeof ctx.x[0]];
+static long bad_param = -1;
+static unsigned long steps, clamped, nonfinite_tau;
+
+static void set_inputs(void)
+{
+  int i;
+  for (i = 0; i < NQ; ++i) {
+    const double A = run_of->traj_A[i], w = run_of->traj_w[i];
+    q_d[i] = run_of->traj_c[i] + A * ref_sin[i];
+    dq_d[i] = A * w * ref_cos[i];
+    ddq_d[i] = -A * w * w * ref_sin[i];
+    q[i] = q_d[i] + err_q[i];
+    dq[i] = dq_d[i] + err_dq[i];
+  }
+}
+
+/* The reference at t = 0, no perturbation (libm's sin and cos: before strict mode). */
+static void fixed_inputs(void)
+{
+  int i;
+  for (i = 0; i < NQ; ++i) {
+    ref_sin[i] = sin(run_of->traj_phi[i]);
+    ref_cos[i] = cos(run_of->traj_phi[i]);
+    rot_sin[i] = sin(run_of->traj_w[i] * run_of->dt);
+    rot_cos[i] = cos(run_of->traj_w[i] * run_of->dt);
+    err_q[i] = 0.0;
+    err_dq[i] = 0.0;
+  }
+  set_inputs();
+}
+
+/* One step of the reference (t += dt) and one LCG step that redraws joint j's errors. */
+static void vary(unsigned long call)
+{
+  unsigned long long x;
+  int i, j = (int)(call % NQ);
+  for (i = 0; i < NQ; ++i) {
+    const double s = ref_sin[i], c = ref_cos[i];
+    ref_sin[i] = s * rot_cos[i] + c * rot_sin[i];
+    ref_cos[i] = c * rot_cos[i] - s * rot_sin[i];
+  }
+  lcg = lcg * 6364136223846793005ULL + 1442695040888963407ULL;
+  x = lcg;
+  err_q[j] = RT_ERR_Q * ((double)(x >> 48) / 32768.0 - 1.0);
+  err_dq[j] = RT_ERR_DQ * ((double)((x >> 32) & 0xFFFF) / 32768.0 - 1.0);
+  set_inputs();
+}
+
+/* init, and the state it starts (the state the steps then advance is compared with it). */
+static int call_init(void)
+{
+  const int status = FN(_init)(&ctx, &params, &bad_param);
+  memcpy(state_at_init, ctx.x, sizeof state_at_init);
+  return status;
+}
+
+/* 0 for a status of 0 or 1 (clamped: counted) with every tau finite, else non-zero. */
+static int call_step(void)
+{
+  int i, status = FN(_step)(&ctx, q, dq, q_d, dq_d, ddq_d, tau);
+  ++steps;
+  if (status == RT_CAT(RT_UPPER, _CLAMPED)) {
+    ++clamped;
+    status = 0;
+  }
+  for (i = 0; i < NQ; ++i) {
+    if (!isfinite(tau[i])) {
+      ++nonfinite_tau;
+      return status != 0 ? status : 1;
+    }
+  }
+  return status;
+}
+
 static const struct entry entries[] = {
-    {"regressor", call_regressor, Y, NQ * NP},
-    {"torque", call_torque, tau, NQ},
-    {"mass_matrix", call_mass_matrix, M, NQ * NQ},
-    {"coriolis", call_coriolis, C, NQ * NQ},
-    {"gravity", call_gravity, G, NQ},
-    {"regressor_transpose", call_regressor_transpose, Ytr, NP},
-    {"forward_dynamics", call_forward_dynamics, ddq, NQ},
+    {"init", call_init, ctx.x, sizeof ctx.x / sizeof ctx.x[0], 1},
+    {"step", call_step, tau, NQ, 0},
 };
+#endif /* RT_CONTROLLER */
 enum { N_ENTRIES = sizeof entries / sizeof entries[0] };
 
 /* calls calls of one entry point on varied inputs; the sum of one output element per call. */
@@ -321,17 +449,28 @@ int main(int argc, char **argv)
 {
   unsigned long calls, timed, before;
   double total = 0.0;
-  int i, k;
+  int k, canary_entry = 0;
 
+#if defined(RT_CONTROLLER)
+  if (argc != 3) {
+    put("usage: rt_harness CALLS TIMED");
+    flush();
+    return 5;
+  }
+  FN(_default_params)(&params);
+#else
+  int i;
   if (argc != 3 + NP) {
     put("usage: rt_harness CALLS TIMED THETA_1 ... THETA_");
     put_u(NP);
     flush();
     return 5;
   }
+  for (i = 0; i < NP; ++i) theta[i] = strtod(argv[3 + i], NULL);
+#endif
   calls = strtoul(argv[1], NULL, 10);
   timed = strtoul(argv[2], NULL, 10);
-  for (i = 0; i < NP; ++i) theta[i] = strtod(argv[3 + i], NULL);
+  while (entries[canary_entry].once) ++canary_entry; /* the first loop of CALLS calls */
 
   /* 1. The allocator primed through the interposed functions, and the warm-up. */
   canary_ptr = malloc(64);
@@ -350,6 +489,13 @@ int main(int argc, char **argv)
         put(RT_STR(RT_NAME) "_");
         put(entries[k].name);
         put(" returned a non-zero status");
+#if defined(RT_CONTROLLER)
+        if (bad_param >= 0) {
+          put(" (the first bad parameter: flat index ");
+          put_u((unsigned long long)bad_param);
+          put(")");
+        }
+#endif
         flush();
         return 2;
       }
@@ -357,8 +503,13 @@ int main(int argc, char **argv)
   }
   put("harness " RT_STR(RT_NAME) " nq ");
   put_u(NQ);
+#if defined(RT_CONTROLLER)
+  put(" nstate ");
+  put_u(NSTATE);
+#else
   put(" np ");
   put_u(NP);
+#endif
   put(" calls ");
   put_u(calls);
   put(" timed ");
@@ -376,26 +527,57 @@ int main(int argc, char **argv)
     flush();
   }
 
-  /* 3. Timing, outside strict mode. */
+  /* 3. Timing, outside strict mode: batches of BATCH calls, their total and median. */
   if (timed > 0) {
     for (k = 0; k < N_ENTRIES; ++k) {
-      struct timespec t0, t1;
-      clock_gettime(CLOCK_MONOTONIC, &t0);
-      sink = run(&entries[k], timed, 0);
-      clock_gettime(CLOCK_MONOTONIC, &t1);
+      static double batch_ns[MAX_BATCHES];
+      unsigned long done = 0, n = 0, b;
+      double sum = 0.0;
+      if (entries[k].once) continue;
+      while (done < timed && n < MAX_BATCHES) {
+        struct timespec t0, t1;
+        unsigned long todo = timed - done < BATCH ? timed - done : BATCH;
+        clock_gettime(CLOCK_MONOTONIC, &t0);
+        sink = run(&entries[k], todo, 0);
+        clock_gettime(CLOCK_MONOTONIC, &t1);
+        batch_ns[n] = elapsed_ns(&t0, &t1) / (double)todo;
+        sum += elapsed_ns(&t0, &t1);
+        done += todo;
+        ++n;
+      }
+      for (b = 1; b < n; ++b) { /* insertion sort: n <= MAX_BATCHES */
+        double x = batch_ns[b];
+        unsigned long c = b;
+        while (c > 0 && batch_ns[c - 1] > x) {
+          batch_ns[c] = batch_ns[c - 1];
+          --c;
+        }
+        batch_ns[c] = x;
+      }
       put("time ");
       put(entries[k].name);
       put(" ");
-      put_u((unsigned long long)elapsed_ns(&t0, &t1));
+      put_u((unsigned long long)sum);
       put(" ns ");
-      put_u(timed);
+      put_u(done);
       put(" calls");
+      flush();
+      put("median ");
+      put(entries[k].name);
+      put(" ");
+      put_u((unsigned long long)(1000.0 * batch_ns[n / 2]));
+      put(" ps-per-call ");
+      put_u(n);
+      put(" batches");
       flush();
     }
   }
 
-  /* 4. Strict mode: the counter reset, then only read, write, exit and sigreturn. */
+  /* 4. Strict mode: the counters reset, then only read, write, exit and sigreturn. */
   bad_status = 0;
+#if defined(RT_CONTROLLER)
+  steps = clamped = nonfinite_tau = 0;
+#endif
   before = allocations();
   for (k = 0; k < A_KINDS; ++k) alloc_counts[k] = 0;
   put("warm-up allocations ");
@@ -411,13 +593,13 @@ int main(int argc, char **argv)
   flush();
   fixed_inputs();
   for (k = 0; k < N_ENTRIES; ++k) {
-    double acc = run(&entries[k], calls, k == 0);
+    double acc = run(&entries[k], entries[k].once ? 1 : calls, k == canary_entry);
     total += acc;
     sink = acc;
     put("calls ");
     put(entries[k].name);
     put(" ");
-    put_u(calls);
+    put_u(entries[k].once ? 1 : calls);
     put(" sum ");
     put_hex(acc);
     flush();
@@ -439,6 +621,33 @@ int main(int argc, char **argv)
   put("checksum ");
   put_hex(total);
   flush();
+#if defined(RT_CONTROLLER)
+  {
+    double state_max = 0.0;
+    unsigned long nonfinite_state = 0, changed = 0;
+    for (k = 0; k < NSTATE; ++k) {
+      if (!isfinite(ctx.x[k])) ++nonfinite_state;
+      else if (fabs(ctx.x[k]) > state_max) state_max = fabs(ctx.x[k]);
+      if (ctx.x[k] != state_at_init[k]) ++changed;
+    }
+    put("steps ");
+    put_u(steps);
+    put(" clamped ");
+    put_u(clamped);
+    put(" nonfinite-tau ");
+    put_u(nonfinite_tau);
+    flush();
+    put("state ");
+    put_u(NSTATE);
+    put(" nonfinite ");
+    put_u(nonfinite_state);
+    put(" changed ");
+    put_u(changed);
+    put(" max-abs ");
+    put_hex(state_max);
+    flush();
+  }
+#endif
   if (allocations() != 0) leave(1);
   if (bad_status != 0) leave(2);
   put("ok");
