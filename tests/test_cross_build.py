@@ -17,12 +17,21 @@ On UR5 and Panda, derived into a temp folder:
   build runs under ``qemu-arm``; the outputs must equal the host's to 1e-12 relative, and
   the bit-wise differences are counted and recorded.
 
+The generated controllers (the session's ``controllers`` fixture, CROSS_CONTROLLERS: the
+five laws on UR5, the two cheapest on Panda) get the same: ``PRE.c`` and ``PRE_defaults.c``
+built for the M4F warning-free (sizes recorded) and linked from ``PRE_step`` against newlib
+without a syscall layer (libm's errno aside, LIBM_ERRNO); ``tests/data/cross_controller.c``
+steps each, from init with the default parameters and its state carried along, through 2000
+records of its scenario_run reference with small errors, on the host and under qemu-arm:
+the statuses equal, tau and the final state equal to 1e-12 of their scale.
+
 Each test is skipped, naming the Debian package, where a tool is missing (``.ci/run``
 installs them). See ``docs/realtime.md``.
 """
 
 from __future__ import annotations
 
+import concurrent.futures
 import json
 import os
 import platform
@@ -35,9 +44,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import ARM_FILES, DYNAMICS_ENTRY_POINTS
+from helpers import ARM_FILES, CONTROLLER_LAWS, DYNAMICS_ENTRY_POINTS
 
 DRIVER = Path(__file__).resolve().parent / "data" / "cross_driver.c"
+CONTROLLER_DRIVER = Path(__file__).resolve().parent / "data" / "cross_controller.c"
 ENTRY_POINTS = DYNAMICS_ENTRY_POINTS
 STRICT = ("-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror")
 # -O1: the level of the x86-64 proof (test_realtime.py), and on the M4F both smaller than -O2
@@ -326,7 +336,12 @@ def _link_driver(r: Robot, target: str, exe: Path) -> list[str]:
     """The driver linked with the generated object: the command to run it."""
     for t in (target, f"driver_{target}"):
         r.builds[t].check(f"{r.name} {t} build")
-    objs = [str(r.output(f"driver_{target}")), str(r.output(target))]
+    return _link([r.output(f"driver_{target}"), r.output(target)], target, exe)
+
+
+def _link(objects: list[Path], target: str, exe: Path) -> list[str]:
+    """Objects linked for the host or (static if it can) armhf: the command to run it."""
+    objs = list(map(str, objects))
     if target == "host":
         proc = _run([CC, *objs, "-o", str(exe), "-lm"])
         assert proc.returncode == 0, proc.stderr[-5000:]
@@ -397,3 +412,260 @@ def test_armhf_under_qemu_equals_host(robot, tmp_path):
             f" ({rec['bit_different_host_no_fma_libm']} with {NO_FMA_LIBM}),"
             f" max {rec['max_ulps_significant']} ulp, |diff|/scale {rec['max_diff_over_scale']:.1e}"
         )
+
+
+# ------------------------------------------------------------ the generated controllers
+#
+# Each generated controller of CROSS_CONTROLLERS (the controllers fixture: default settings)
+# built for the Cortex-M4F (PRE.c and PRE_defaults.c, warning-free, sizes recorded, linked
+# against newlib without a syscall layer) and for armhf: tests/data/cross_controller.c steps
+# it through CONTROLLER_STEPS records of the scenario_run reference with small errors, state
+# carried along, on the host and under qemu-arm; tau and the final state must agree to RTOL.
+
+CROSS_CONTROLLERS = [
+    *(("ur5", law) for law in CONTROLLER_LAWS),
+    # Panda where the time allows: its Spong and Slotine-Li files take 5-9 s each on the M4F
+    # (docs/realtime.md has their sizes, measured once); these two take ~1 s.
+    ("panda", "computed-torque"),
+    ("panda", "pd-gravity"),
+]
+CONTROLLER_STEPS = 2000  # 0.5 s of the scenario's run at its 4 kHz
+CONTROLLER_SEED = 20261225
+ERR_Q, ERR_DQ = 1e-5, 1e-3  # rad, rad/s: |q - q_d|, |dq - dq_d| as in tests/data/rt_harness.c
+
+
+@dataclass
+class ControllerBuilds:
+    """A generated controller compiled for each target whose tools exist."""
+
+    robot: str
+    law: str
+    folder: Path
+    manifest: dict
+    root: Path
+    builds: dict[str, Build] = field(default_factory=dict)
+
+    @property
+    def prefix(self) -> str:
+        return str(self.manifest["prefix"])
+
+    @property
+    def n(self) -> int:
+        return int(self.manifest["model"]["n"])
+
+    def output(self, target: str) -> Path:
+        """The object of one compilation: {,defaults_,driver_}{m4f,host,armhf}."""
+        return self.root / f"{self.prefix}_{target}.o"
+
+    def check(self, *targets: str) -> None:
+        for t in targets:
+            self.builds[t].check(f"{self.prefix} {t} build")
+
+
+def _controller_commands(c: ControllerBuilds) -> dict[str, list[str]]:
+    """The compilations of c whose tools exist: its two C files per target, and the driver."""
+    source, defaults = (str(c.folder / f) for f in c.manifest["c_files"])
+    cmds: dict[str, list[str]] = {}
+    if WHY_NO_M4F is None:
+        cmds["m4f"] = [M4F_GCC, *M4F_FLAGS, *STRICT, OPT, "-c", source]
+        cmds["defaults_m4f"] = [M4F_GCC, *M4F_FLAGS, *STRICT, OPT, "-c", defaults]
+    if WHY_NO_QEMU is None:
+        upper = c.prefix.upper()
+        driver = ["-include", str(c.folder / f"{c.prefix}.h"), f"-DARMDYN_NAME={c.prefix}"]
+        driver += [f"-DARMDYN_NQ={upper}_N", f"-DARMDYN_NP={upper}_P"]
+        driver += [f"-DARMDYN_NSTATE={upper}_NSTATE"]
+        for target, gcc in (("host", CC), ("armhf", ARMHF_GCC)):
+            cmds[target] = [gcc, *EQ_FLAGS, "-c", source]
+            cmds[f"defaults_{target}"] = [gcc, *EQ_FLAGS, "-c", defaults]
+            cmds[f"driver_{target}"] = [gcc, *EQ_FLAGS, *driver, "-c", str(CONTROLLER_DRIVER)]
+    return {t: [*cmd, "-o", str(c.output(t))] for t, cmd in cmds.items()}
+
+
+def _build(cmd: list[str]) -> Build:
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    return Build(cmd, proc.returncode, proc.stderr)
+
+
+@pytest.fixture(scope="module")
+def controller_builds(tmp_path_factory, controllers) -> dict[tuple[str, str], ControllerBuilds]:
+    """Every compilation of CROSS_CONTROLLERS on a pool of os.cpu_count() threads, the
+    largest sources first (UR5's Spong M4F builds dominate, ~4 s each)."""
+    out = {}
+    jobs = []
+    for robot, law in CROSS_CONTROLLERS:
+        folder = controllers[robot, law]
+        manifest = json.loads((folder / "controller.json").read_text())
+        c = ControllerBuilds(
+            robot, law, folder, manifest, tmp_path_factory.mktemp(f"cross_{robot}_{law}")
+        )
+        out[robot, law] = c
+        for target, cmd in _controller_commands(c).items():
+            weight = Path(cmd[cmd.index("-c") + 1]).stat().st_size * (2 if "m4f" in target else 1)
+            jobs.append((weight, c, target, cmd))
+    with concurrent.futures.ThreadPoolExecutor(os.cpu_count() or 2) as pool:
+        running = [
+            (c, target, pool.submit(_build, cmd))
+            for _, c, target, cmd in sorted(jobs, key=lambda j: -j[0])
+        ]
+        for c, target, future in running:
+            c.builds[target] = future.result()
+    return out
+
+
+@pytest.fixture(params=CROSS_CONTROLLERS, ids=[f"{r}-{law}" for r, law in CROSS_CONTROLLERS])
+def cross_ctrl(request, controller_builds) -> ControllerBuilds:
+    """One generated controller of CROSS_CONTROLLERS, compiled."""
+    return controller_builds[request.param]
+
+
+@needs_m4f
+def test_controller_cortex_m4f_builds_warning_free(cross_ctrl, tmp_path):
+    c = cross_ctrl
+    c.check("m4f", "defaults_m4f")
+    size = _size(c.output("m4f"))
+    defaults = _size(c.output("defaults_m4f"))
+    assert size["text"] > 0 and size["data"] == 0 and size["bss"] == 0, size
+    assert defaults["data"] == 0 and defaults["bss"] == 0, defaults  # const: all in text
+    doc = {"robot": c.robot, "law": c.law, "prefix": c.prefix, "target": "cortex-m4f"}
+    doc |= {"flags": c.builds["m4f"].cmd[1:-4], "object": size, "defaults_object": defaults}
+    path = _record(tmp_path, doc)
+    print(
+        f"\n{c.prefix} M4F {OPT}: text {size['text']:,} B (+ defaults {defaults['text']:,} B)"
+        f" ({path})"
+    )
+
+
+# newlib's libm wrappers of exp and sqrt (w_exp.o, w_sqrt.o) set errno on a range or domain
+# error: they bring libc's __errno and the reentrancy struct it points into (impure.o: 1 KiB
+# of .data, initialized, no system call). Allowed when a libm member is what needs them.
+LIBM_ERRNO = {"lib_a-errno.o", "lib_a-impure.o"}
+
+
+def _included_by(map_text: str) -> dict[str, str]:
+    """The linker map's "Archive member included to satisfy reference by file (symbol)"
+    section: {archive(member): the archive(member) or object that needed it}."""
+    section = map_text.split("\nMemory Configuration", 1)[0]  # the map's first section
+    pairs = re.findall(r"/(lib\w+\.a\([^)]+\))\n\s+(\S+) \(\w+\)", section)
+    return {member: Path(by).name for member, by in pairs}
+
+
+@needs_newlib
+def test_controller_cortex_m4f_links_with_libm_libgcc_only(cross_ctrl, tmp_path):
+    """The controller's two objects, linked from PRE_step against newlib with no syscall
+    layer: what they need comes from libm, libgcc and libc's memory copies only, and from
+    the errno of libm's own wrappers (LIBM_ERRNO, reached from libm members only)."""
+    c = cross_ctrl
+    c.check("m4f", "defaults_m4f")
+    elf = tmp_path / f"{c.prefix}.elf"
+    objects = [c.output("m4f"), c.output("defaults_m4f")]
+    proc = _m4f_link(objects, f"{c.prefix}_step", elf)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr[-5000:]
+    text = Path(f"{elf}.map").read_text()
+    members: dict[str, set[str]] = {}
+    for archive, member in re.findall(r"/(lib\w+)\.a\(([^)]+)\)", text):
+        members.setdefault(archive, set()).add(member)
+    assert set(members) <= {"libm", "libgcc", "libc"}, sorted(members)
+    assert members.get("libc", set()) <= LIBC_ALLOWED | LIBM_ERRNO, sorted(members["libc"])
+    by = _included_by(text)
+    for member in members.get("libc", set()) & LIBM_ERRNO:
+        needer = by[f"libc.a({member})"]
+        assert needer.startswith(("libm.a(", "libc.a(lib_a-errno.o)")), (member, needer)
+    size = _size(elf)
+    doc = {"robot": c.robot, "law": c.law, "prefix": c.prefix, "image": size}
+    _record(tmp_path, doc | {"archive_members": {a: sorted(m) for a, m in members.items()}})
+    errno = sorted(m for m in members.get("libc", set()) & LIBM_ERRNO)
+    print(
+        f"\n{c.prefix} M4F image from {c.prefix}_step: text {size['text']:,} data "
+        f"{size['data']:,} B{' (libm errno: ' + ', '.join(errno) + ')' if errno else ''}"
+    )
+
+
+def _controller_trajectory(c: ControllerBuilds) -> np.ndarray:
+    """CONTROLLER_STEPS records of q, dq, q_d, dq_d, ddq_d: the controller's scenario_run
+    reference q_d = c + A sin(w t + phi) at t = k dt, with its rates, and q, dq off it by
+    seeded uniform errors of at most ERR_Q, ERR_DQ."""
+    run = c.manifest["scenario_run"]
+    (dt,) = run["dt"]
+    t = np.arange(CONTROLLER_STEPS)[:, None] * dt
+    A, w = np.asarray(run["traj_A"]), np.asarray(run["traj_w"])
+    phase = w * t + np.asarray(run["traj_phi"])
+    q_d = np.asarray(run["traj_c"]) + A * np.sin(phase)
+    dq_d = A * w * np.cos(phase)
+    ddq_d = -A * w**2 * np.sin(phase)
+    rng = np.random.default_rng(CONTROLLER_SEED)
+    q = q_d + rng.uniform(-ERR_Q, ERR_Q, q_d.shape)
+    dq = dq_d + rng.uniform(-ERR_DQ, ERR_DQ, q_d.shape)
+    return np.hstack([q, dq, q_d, dq_d, ddq_d]).astype("<f8")
+
+
+def _controller_outputs(stdout: str, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """cross_controller.c's lines: statuses (steps,), tau (steps, n), the final state."""
+    lines = stdout.splitlines()
+    assert lines[-1] == f"steps {CONTROLLER_STEPS}", lines[-1:]
+    state_line = lines[-2].split()
+    assert state_line[0] == "state", lines[-2][:200]
+
+    def floats(words: list[str]) -> np.ndarray:
+        raw = np.frombuffer(bytes.fromhex("".join(words)), dtype=">u8")
+        return raw.astype(np.uint64).view(np.float64)
+
+    rows = [line.split() for line in lines[:-2]]
+    assert all(len(r) == 1 + n for r in rows), "a line without n torques"
+    status = np.array([int(r[0]) for r in rows])
+    tau = floats([b for r in rows for b in r[1:]]).reshape(len(rows), n)
+    return status, tau, floats(state_line[1:])
+
+
+@needs_qemu
+def test_controller_armhf_under_qemu_equals_host(cross_ctrl, tmp_path):
+    """The recorded trajectory stepped by the host build and by the armhf build under
+    qemu-arm, from init with the default parameters: the same statuses, every tau equal to
+    RTOL of the largest |tau| of the run, the final state to RTOL of its largest entry;
+    the bits that differ counted (also against the host with NO_FMA_LIBM) and recorded."""
+    c = cross_ctrl
+    traj = tmp_path / "trajectory.f64"
+    _controller_trajectory(c).tofile(traj)
+    argv = {}
+    for target in ("host", "armhf"):
+        c.check(target, f"defaults_{target}", f"driver_{target}")
+        objects = [c.output(f"{p}{target}") for p in ("driver_", "", "defaults_")]
+        argv[target] = _link(objects, target, tmp_path / f"cross_controller_{target}")
+    results = {}
+    for run, target, tunables in (
+        ("host", "host", None),
+        ("host_no_fma_libm", "host", NO_FMA_LIBM),
+        ("armhf", "armhf", None),
+    ):
+        env = None if tunables is None else {**os.environ, "GLIBC_TUNABLES": tunables}
+        proc = _run([*argv[target], str(traj)], env=env)
+        assert proc.returncode == 0 and proc.stderr == "", (
+            f"{' '.join(argv[target])}: exit {proc.returncode}\n{proc.stderr[-3000:]}"
+        )
+        results[run] = _controller_outputs(proc.stdout, c.n)
+    (s_host, tau_host, x_host), (s_arm, tau_arm, x_arm) = results["host"], results["armhf"]
+    assert np.isin(s_host, [0, 1]).all(), np.unique(s_host)  # OK or CLAMPED, every step
+    np.testing.assert_array_equal(s_arm, s_host)
+    assert np.isfinite(tau_host).all() and np.abs(tau_host).max() > 0
+    record = {"tau": _compare(tau_host, tau_arm)}
+    record["tau"]["bit_different_host_no_fma_libm"] = _compare(
+        results["host_no_fma_libm"][1], tau_arm
+    )["bit_different"]
+    atol = RTOL * record["tau"]["scale"]
+    np.testing.assert_allclose(tau_arm, tau_host, rtol=0, atol=atol, err_msg="tau")
+    assert x_host.shape == x_arm.shape == (sum(int(s["size"]) for s in c.manifest["state"]),)
+    if x_host.size:
+        assert np.isfinite(x_host).all()
+        record["state"] = _compare(x_host, x_arm)
+        atol = RTOL * record["state"]["scale"]
+        np.testing.assert_allclose(x_arm, x_host, rtol=0, atol=atol, err_msg="state")
+    doc = {"robot": c.robot, "law": c.law, "prefix": c.prefix, "steps": CONTROLLER_STEPS}
+    doc |= {"seed": CONTROLLER_SEED, "clamped_steps": int((s_host == 1).sum())}
+    doc |= {"host": platform.machine(), "flags": list(EQ_FLAGS), "outputs": record}
+    path = _record(tmp_path, doc)
+    tau = record["tau"]
+    print(
+        f"\n{c.prefix}: armhf (qemu-arm) against {platform.machine()}, {CONTROLLER_STEPS} steps"
+        f" ({doc['clamped_steps']} clamped): tau {tau['bit_different']} of {tau['values']}"
+        f" differ ({tau['bit_different_host_no_fma_libm']} with {NO_FMA_LIBM}),"
+        f" |diff|/scale {tau['max_diff_over_scale']:.1e} ({path})"
+    )

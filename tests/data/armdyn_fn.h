@@ -1,6 +1,8 @@
-/* The name macros of the C drivers of the tests (c_driver.c, cross_driver.c): they are
- * compiled with -DARMDYN_NAME=<generated name> -DARMDYN_NQ=<n> -DARMDYN_NP=<p> and the
- * generated header -include'd; FN(_torque) names <name>_torque. */
+/* The name macros of the C drivers of the tests (c_driver.c, cross_driver.c,
+ * cross_controller.c): they are compiled with -DARMDYN_NAME=<generated name> -DARMDYN_NQ=<n>
+ * -DARMDYN_NP=<p> and the generated header -include'd; FN(_torque) names <name>_torque. For
+ * a generated controller the name is its prefix (FN(_step) names ur5_spong_fuzzy_step,
+ * FN(_ctx) its context type). */
 #ifndef ARMDYN_FN_H
 #define ARMDYN_FN_H
 
