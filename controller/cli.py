@@ -14,9 +14,15 @@ import argparse
 import shlex
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
 
 from ..derive.errors import OptionError
 from .law_spec import LAW_NAMES
+
+if TYPE_CHECKING:
+    from ..sim.config import RunConfig
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -50,7 +56,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _run_of(scenario: str, model: str, law: str):  # type: ignore[no-untyped-def]
+def _run_of(scenario: str, model: str, law: str) -> RunConfig:
+    """The scenario's run of ``law`` on ``model`` (the first, outside a sweep)."""
     from ..sim.scenario import load_scenario, runs
 
     sc = load_scenario(scenario, model=model)
@@ -62,9 +69,8 @@ def _run_of(scenario: str, model: str, law: str):  # type: ignore[no-untyped-def
     raise OptionError("--law", law, f"scenario {scenario} runs {', '.join(names)}; pick one")
 
 
-def _effort(cfg) -> object:  # type: ignore[no-untyped-def]
-    import numpy as np
-
+def _effort(cfg: RunConfig) -> np.ndarray:
+    """The URDF's effort limits per joint, N m (inf where it gives none)."""
     limits = [j.limits.effort for j in cfg.model.manifest.joints]
     return np.array([np.inf if e is None else float(e) for e in limits])
 

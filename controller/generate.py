@@ -16,7 +16,9 @@ import numpy as np
 from .. import __version__
 from ..derive.cached import source_digest
 from ..derive.cemit import c_double
+from ..derive.errors import GeneratedCodeError
 from ..derive.loader import CompiledModel
+from ..derive.manifest import SOURCE_URDF
 from ..derive.pipeline import folder_model
 from .emit import STATUS, ControllerCode, emit_controller
 from .law_spec import LawName, LawSpec, Structure
@@ -60,8 +62,19 @@ def banner(model: CompiledModel, spec: LawSpec, command: str) -> str:
 def controller_code(
     model: CompiledModel, law: LawName, structure: Structure, command: str
 ) -> ControllerCode:
-    """The law's C on the model of a generated folder."""
-    symbolic = folder_model(model.manifest)
+    """The law's C on the model of a generated folder.
+
+    Raises:
+        GeneratedCodeError: the folder has no source.urdf (derived by an older armdyn).
+    """
+    m = model.manifest
+    if not (m.folder_path / SOURCE_URDF).is_file():
+        raise GeneratedCodeError(
+            m.folder_path,
+            f"has no {SOURCE_URDF}, which the generated controllers are built from; "
+            f"re-derive it with `{m.command}`",
+        )
+    symbolic = folder_model(m)
     lf = build_law(symbolic, law, structure)
     return emit_controller(lf, model.manifest.name, banner(model, lf.spec, command))
 

@@ -17,6 +17,7 @@ from armdyn.controller.law_spec import LAW_NAMES
 from armdyn.controller.loader import StepError, load
 from armdyn.controller.params import run_params
 from armdyn.derive.errors import GeneratedCodeError, OptionError
+from armdyn.derive.loader import load as load_model
 from armdyn.sim.scenario import load_scenario, runs
 from helpers import run_armdyn
 
@@ -180,3 +181,21 @@ def test_refusals_are_one_line_and_write_nothing(tmp_path):
     assert (foreign / "notes.txt").read_text() == "keep me"
     assert sorted(p.name for p in foreign.iterdir()) == ["notes.txt"]
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+def test_a_folder_without_its_urdf_is_one_clear_error(tmp_path, arm3):
+    """The laws are built from the folder's source.urdf: a folder that does not list one (an
+    older armdyn's) loads, and its controller is refused in one line naming the fix."""
+    from armdyn.controller.cached import law_controller
+    from armdyn.controller.law_spec import Structure
+
+    folder = tmp_path / "arm3"
+    shutil.copytree(arm3.folder, folder)
+    (folder / "source.urdf").unlink()
+    doc = json.loads((folder / "manifest.json").read_text())
+    del doc["armdyn_output"]["files"]["source.urdf"]
+    (folder / "manifest.json").write_text(json.dumps(doc))
+    model = load_model(folder)
+    with pytest.raises(GeneratedCodeError, match="has no source.urdf.*re-derive") as info:
+        law_controller(model, "fixed", Structure())
+    assert "\n" not in str(info.value)
