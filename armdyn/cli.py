@@ -362,26 +362,23 @@ def build_parser() -> argparse.ArgumentParser:
         )
         sim_cli.add_arguments(p)
         p.set_defaults(func=sim_cli.run)
+    from . import study
     from .controller import cli as controller_cli
 
-    p = sub.add_parser(
-        "controller",
-        help="generate a control law as a self-contained C library",
-        description=controller_cli.__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    controller_cli.add_arguments(p)
-    p.set_defaults(func=controller_cli.run)
-    from . import study
-
-    p = sub.add_parser(
-        "study",
-        help="the paper's study end to end: derive, verify, simulate, report",
-        description=study.HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    study.add_arguments(p)
-    p.set_defaults(func=study.run)
+    for name, module, help_text, description in (
+        ("controller", controller_cli, "generate a control law as a self-contained C library",
+         controller_cli.__doc__),
+        ("study", study, "the paper's study end to end: derive, verify, simulate, report",
+         study.HELP),
+    ):  # fmt: skip
+        p = sub.add_parser(
+            name,
+            help=help_text,
+            description=description,
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
+        module.add_arguments(p)
+        p.set_defaults(func=module.run)
     _add_identify_commands(sub)
     return parser
 

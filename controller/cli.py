@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..derive.errors import OptionError
+from ..sim.cli import add_force_option
 from .law_spec import LAW_NAMES
 
 if TYPE_CHECKING:
@@ -48,12 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="torque limits: the URDF's effort (default; none where it gives none) or the "
         "scenario's tau_max",
     )
-    parser.add_argument(
-        "--force",
-        action="store_true",
-        help="replace DIR even if files in it changed since armdyn wrote them "
-        "(never a folder armdyn did not write)",
-    )
+    add_force_option(parser)
 
 
 def _run_of(scenario: str, model: str, law: str) -> RunConfig:
