@@ -365,10 +365,28 @@ def tail(p: Plan, labels: Sequence[str], calls: int, load: str, seed: int) -> di
     if load == "same-core-fifo":
         argv += ["--fifo", str(FIFO_PRIORITY)]
     with load_process(where):
+        before, t0 = interrupts(cpu), time.monotonic()
         res = run_driver(argv, f"controller_bench --tail ({load})")
+        seconds, after = time.monotonic() - t0, interrupts(cpu)
     res["load"] = load
     res["load_cpu"] = where
+    res["seconds"] = seconds
+    res["interrupts"] = {k: n - before[k] for k, n in after.items() if n > before.get(k, n)}
     return res
+
+
+def interrupts(cpu: int) -> dict[str, int]:
+    """The guest's interrupt counters of ``cpu`` (``/proc/interrupts``; empty elsewhere)."""
+    try:
+        lines = Path("/proc/interrupts").read_text().splitlines()
+    except OSError:
+        return {}
+    out = {}
+    for line in lines[1:]:
+        parts = line.split()
+        if len(parts) > cpu + 1 and all(x.isdigit() for x in parts[1 : cpu + 2]):
+            out[parts[0].rstrip(":")] = int(parts[cpu + 1])
+    return out
 
 
 def tail_labels(labels: Sequence[str]) -> list[str]:
@@ -461,25 +479,50 @@ def tables(results: dict[str, Any], repeat: int, levels: Sequence[str]) -> str:
                 f"{instr['torque_o2']:,.0f} |"
             )
     if any(r.get("tail") for r in results.values()):
-        lines += [
-            "",
-            "Tail: each call timed by itself (`clock_gettime(CLOCK_MONOTONIC)`, vDSO/TSC; "
-            "`floor` = an empty timed region), ns; the driver pinned to one CPU.",
-            "",
-            "| robot | load | kernel | p50 | p99.9 | p99.99 | max | p99.99/p50 | max/p50 "
-            "| > 3×p50 per s |",
-            "|---|---|---|---|---|---|---|---|---|---|",
-        ]
-        for robot, r in results.items():
-            for t in r.get("tail", []):
-                rows = [("floor", t["clock_floor"]), *t["kernels"].items()]
-                for label, k in rows:
-                    lines.append(
-                        f"| {robot} | {t['load']} | {label} | {k['p50']} | {k['p99_9']} | "
-                        f"{k['p99_99']} | {k['max']} | {k['p99_99'] / k['p50']:.2f} | "
-                        f"{k['max'] / k['p50']:.0f} | {_spike_rate(k):.0f} |"
-                    )
+        lines += ["", *tail_table(results)]
     return "\n".join(lines)
+
+
+def tail_table(results: dict[str, Any]) -> list[str]:
+    """Per robot, load and kernel the tail statistics of each run (``a / b``)."""
+    lines = [
+        "Tail: each call timed by itself (`clock_gettime(CLOCK_MONOTONIC)`, vDSO on the TSC; "
+        "`floor`: an empty timed region), ns; the driver pinned to one CPU; each run's number, "
+        "`/`-separated. `slow/s`: calls slower than 3× p50 per second of calls; `irq/s`: the "
+        "guest's interrupts on the driver's CPU per second of the run (`/proc/interrupts`).",
+        "",
+        "| robot | load | kernel | p50 | p99.9 | p99.99 | max | p99.99/p50 | max/p50 | slow/s |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for robot, r in results.items():
+        by_load: dict[str, list[dict[str, Any]]] = {}
+        for t in r.get("tail", []):
+            by_load.setdefault(t["load"], []).append(t)
+        for load, runs in by_load.items():
+            irq = " / ".join(
+                f"{sum(t['interrupts'].values()) / t['seconds']:.0f}" if t.get("seconds") else "?"
+                for t in runs
+            )
+            policy = runs[0]["policy"]
+            lines.append(f"| {robot} | {load} ({policy}, irq/s {irq}) | | | | | | | | |")
+            for label in ["floor", *runs[0]["kernels"]]:
+                ks = [t["clock_floor"] if label == "floor" else t["kernels"][label] for t in runs]
+                cells = [" / ".join(_cell(k, what) for k in ks) for what in _TAIL_CELLS]
+                lines.append(f"| {robot} | {load} | {label} | {' | '.join(cells)} |")
+    return lines
+
+
+_TAIL_CELLS = ("p50", "p99_9", "p99_99", "max", "p99_99/p50", "max/p50", "slow/s")
+
+
+def _cell(k: dict[str, Any], what: str) -> str:
+    """One statistic of a kernel's tail run, as the tail table prints it."""
+    if what == "slow/s":
+        return f"{_spike_rate(k):.0f}"
+    if "/" in what:
+        a, b = what.split("/")
+        return f"{k[a] / k[b]:.1f}" if a == "p99_99" else f"{k[a] / k[b]:.0f}"
+    return str(k[what])
 
 
 def _spike_rate(k: dict[str, Any]) -> float:

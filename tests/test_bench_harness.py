@@ -305,3 +305,79 @@ def test_scratch_cache_restores_the_users_cache(tmp_path, cache):
     with build.scratch_cache(tmp_path / "scratch") as scratch:
         assert os.environ["ARMDYN_CACHE"] == str(scratch)
     assert os.environ["ARMDYN_CACHE"] == str(cache)
+
+
+def test_controller_bench_plan_orders_and_picks_kernels():
+    from benchmarks import bench_controller as bc
+
+    p = bc.Plan(("exe", "urdf"), (("a", ("--pinocchio", "a")), ("b", ("--controller", "b"))))
+    assert p.labels == ["a", "b"]
+    assert p.command() == ["exe", "urdf", "--pinocchio", "a", "--controller", "b"]
+    assert p.command(["b"]) == ["exe", "urdf", "--controller", "b"]
+    labels = ["pinocchio_rnea", "pinocchio_ct", "torque_o2", "ct_o2", "fixed_o1", "fixed_o2"]
+    assert bc.tail_labels(labels) == [
+        "ct_o2",
+        "fixed_o2",
+        "torque_o2",
+        "pinocchio_rnea",
+        "pinocchio_ct",
+    ]
+    # 10 calls slower than 3x the median in 1e6 calls of 1 us: 10 per second of calls
+    assert bc._spike_rate({"over_3x_p50": 10, "calls": 1_000_000, "mean": 1000.0}) == 10.0
+
+
+def test_controller_bench_checks_and_times_generated_steps(tmp_path):
+    """bench_controller.py's blocks on arm3: armdyn controller writes the laws, their C builds
+    as a user's -O2, the driver finds the generated computed torque (and one period with the
+    plant's forward dynamics) equal to the same law on pinocchio::rnea (+ aba), then times
+    every kernel in alternating blocks and one call at a time. No timing is asserted.
+
+    In the session's compile cache ($ARMDYN_CACHE): the C++ driver takes a minute to build.
+    """
+    from benchmarks import bench_controller as bc
+
+    try:
+        pinocchio_cxx_config()
+    except HarnessError as exc:
+        pytest.skip(str(exc))
+    if shutil.which(build.cxx_compiler()) is None:
+        pytest.skip(f"no C++ compiler {build.cxx_compiler()!r}")
+    laws = [law for law in bc.LAWS if law.label in ("ct", "fixed", "fixed_paper")]
+    ctrls = bc.generate(ARM3, tmp_path, laws)
+    assert ctrls["fixed"].structure == {"kd_form": "mass", "layer_guard": True}
+    assert ctrls["fixed_paper"].structure == {"kd_form": "constant", "layer_guard": False}
+    gen = load_generated(ARM3)
+    p = bc.plan(bc.driver(), ARM3_URDF, gen, ctrls, levels=("o2",))
+    assert p.labels == [
+        "pinocchio_rnea",
+        "pinocchio_aba",
+        "pinocchio_ct",
+        "pinocchio_ct_period",
+        "torque_o2",
+        "forward_dynamics_o2",
+        "ct_o2",
+        "ct_period_o2",
+        "fixed_o2",
+        "fixed_paper_o2",
+    ]
+    checks = bc.check(p, ["o2"])
+    assert [(c["a"], c["b"]) for c in checks] == [
+        ("ct_o2", "pinocchio_ct"),
+        ("ct_period_o2", "pinocchio_ct_period"),
+    ]
+    assert all(c["max_abs_b"] > 0 for c in checks)  # compared something, within 1e-9
+    res = bc.blocks(p, 1, 3, 0.5, 42)
+    assert set(res["pooled"]) == set(p.labels)
+    assert all(s["blocks"] == 3 for s in res["pooled"].values())
+    t = bc.tail(p, ["ct_o2", "pinocchio_ct"], 2000, "none", 42)
+    assert t["mode"] == "tail" and t["policy"] == "SCHED_OTHER"
+    assert t["pinned_cpu"] == bc.tail_cpus()[0] == t["cpu"]
+    assert t["seconds"] > 0 and all(n > 0 for n in t["interrupts"].values())
+    for k in [t["clock_floor"], *t["kernels"].values()]:
+        assert k["calls"] == 2000 and 0 < k["p50"] <= k["p99_9"] <= k["p99_99"] <= k["max"]
+        assert k["largest"][0] == k["max"]
+    results = {"arm3": {"blocks": res, "structures": {}, "tail": [t]}}
+    results["arm3"]["structures"] = {c.law.label: c.structure for c in ctrls.values()}
+    text = bc.tables(results, 1, ["o2"])
+    assert "| arm3 | CT step | rnea CT law | -O2 |" in text
+    assert "| arm3 | none | ct_o2 |" in text and "| arm3 | none (SCHED_OTHER, irq/s" in text
