@@ -444,6 +444,7 @@ class ControllerBuilds:
     manifest: dict
     root: Path
     builds: dict[str, Build] = field(default_factory=dict)
+    steps: concurrent.futures.Future | None = None  # of _step_runs
 
     @property
     def prefix(self) -> str:
@@ -509,6 +510,10 @@ def controller_builds(tmp_path_factory, controllers) -> dict[tuple[str, str], Co
         ]
         for c, target, future in running:
             c.builds[target] = future.result()
+        if WHY_NO_QEMU is None:  # the host and qemu-arm runs, two at a time too
+            for c in out.values():
+                c.steps = pool.submit(_step_runs, c)
+            concurrent.futures.wait([c.steps for c in out.values()])
     return out
 
 
@@ -616,20 +621,16 @@ def _controller_outputs(stdout: str, n: int) -> tuple[np.ndarray, np.ndarray, np
     return status, tau, floats(state_line[1:])
 
 
-@needs_qemu
-def test_controller_armhf_under_qemu_equals_host(cross_ctrl, tmp_path):
-    """The recorded trajectory stepped by the host build and by the armhf build under
-    qemu-arm, from init with the default parameters: the same statuses, every tau equal to
-    RTOL of the largest |tau| of the run, the final state to RTOL of its largest entry;
-    the bits that differ counted (also against the host with NO_FMA_LIBM) and recorded."""
-    c = cross_ctrl
-    traj = tmp_path / "trajectory.f64"
+def _step_runs(c: ControllerBuilds) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """The recorded trajectory stepped by the host build (as is and with NO_FMA_LIBM) and
+    the armhf build under qemu-arm: {run: (statuses, tau, final state)}."""
+    traj = c.root / "trajectory.f64"
     _controller_trajectory(c).tofile(traj)
     argv = {}
     for target in ("host", "armhf"):
         c.check(target, f"defaults_{target}", f"driver_{target}")
         objects = [c.output(f"{p}{target}") for p in ("driver_", "", "defaults_")]
-        argv[target] = _link(objects, target, tmp_path / f"cross_controller_{target}")
+        argv[target] = _link(objects, target, c.root / f"cross_controller_{target}")
     results = {}
     for run, target, tunables in (
         ("host", "host", None),
@@ -642,6 +643,19 @@ def test_controller_armhf_under_qemu_equals_host(cross_ctrl, tmp_path):
             f"{' '.join(argv[target])}: exit {proc.returncode}\n{proc.stderr[-3000:]}"
         )
         results[run] = _controller_outputs(proc.stdout, c.n)
+    return results
+
+
+@needs_qemu
+def test_controller_armhf_under_qemu_equals_host(cross_ctrl, tmp_path):
+    """The recorded trajectory stepped by the host build and by the armhf build under
+    qemu-arm, from init with the default parameters (_step_runs, run by the fixture): the
+    same statuses, every tau equal to RTOL of the largest |tau| of the run, the final state
+    to RTOL of its largest entry; the bits that differ counted (also against the host with
+    NO_FMA_LIBM) and recorded."""
+    c = cross_ctrl
+    assert c.steps is not None
+    results = c.steps.result()
     (s_host, tau_host, x_host), (s_arm, tau_arm, x_arm) = results["host"], results["armhf"]
     assert np.isin(s_host, [0, 1]).all(), np.unique(s_host)  # OK or CLAMPED, every step
     np.testing.assert_array_equal(s_arm, s_host)

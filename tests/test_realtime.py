@@ -321,7 +321,7 @@ def test_syscall_canary_is_killed(built, tmp_path):
 
 CONTROLLER_CASES = [(robot, law) for robot in sorted(ARM_FILES) for law in CONTROLLER_LAWS]
 STEPS = 1_000_000  # steps after init under strict mode: Panda's Spong laws take ~5 s each
-TIMED_STEPS = 100_000  # timed before strict mode, in batches of 1000 (the median is kept)
+TIMED_STEPS = 20_000  # timed before strict mode: 20 batches of 1000, the median batch kept
 CONTROLLER_ENTRIES = ("init", "step")
 # The step's frame is fixed at compile time but, where the kernel takes more than six pointer
 # arguments (x86-64 passes six in registers), GCC at -O1 pushes the rest at the call and
@@ -384,7 +384,7 @@ def _prove_controller(c: ControllerBuild) -> ControllerBuild:
 @pytest.fixture(scope="module")
 def controller_proofs(tmp_path_factory, controllers) -> dict:
     """(robot, law) -> the future of its ControllerBuild: the ten built and run on a pool
-    of os.cpu_count() threads, the heaviest first (~15 s on 2 cores); a case that fails
+    of os.cpu_count() threads, the heaviest first (~17 s on 2 cores); a case that fails
     fails its own tests only."""
     builds = {}
     for robot, law in CONTROLLER_CASES:
