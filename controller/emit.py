@@ -72,6 +72,21 @@ def _fuzzy_text(prefix: str) -> str:
     )
 
 
+def _by_arrays(definition: str, name: str, ins: list[str], outs: list[str]) -> str:
+    """The emitted function, private, taking its arguments as two arrays of pointers.
+
+    Eleven pointer arguments would pass five on the stack (x86-64 has six argument
+    registers), and GCC then reports the caller's frame as dynamic (bounded); two arrays
+    keep every frame static. The body reads the same names, now locals.
+    """
+    head, body = definition.split("\n{\n", 1)
+    proto = f"static int {name}(const double *const *in, double *const *out)"
+    head = re.sub(rf"^int {name}\(.*", proto, head, count=1, flags=re.M | re.S)
+    unpack = [f"  const double *{a} = in[{i}];" for i, a in enumerate(ins)]
+    unpack += [f"  double *{o} = out[{i}];" for i, o in enumerate(outs)]
+    return head + "\n{\n" + "\n".join(unpack) + "\n" + body
+
+
 def _static(definition: str, name: str) -> str:
     return re.sub(rf"^int {name}\(", f"static int {name}(", definition, count=1, flags=re.M)
 
@@ -93,7 +108,7 @@ def emit_controller(law: LawFunctions, name: str, banner: str) -> ControllerCode
     _, k_def = emit_function(
         kernel, f"{pre}_kernel", k_in, k_out, f"{spec.title}: the symbolic kernel"
     )
-    parts = [_static(k_def, f"{pre}_kernel")]
+    parts = [_by_arrays(k_def, f"{pre}_kernel", k_in, k_out)]
     work = kernel.sz_w()
     if law.features is not None:
         feats = with_cse(law.features)
@@ -131,7 +146,8 @@ extern "C" {{
 
 /* {spec.title}.
  * Joints {n}, parameters {spec.p}; state: {state_doc}. Units SI (rad, rad/s, rad/s^2, N m).
- * Every call is reentrant on its own context; nothing allocates or calls the system. */
+ * Every call is reentrant on its own context (but for errno, where libm's exp or sqrt
+ * may set it: newlib keeps one per program); nothing allocates or calls the system. */
 #define {H}_N {n}
 #define {H}_P {spec.p}
 #define {H}_NSTATE {ns}
@@ -236,6 +252,12 @@ def _source(law: LawFunctions, pre: str, H: str, parts: list[str], banner: str) 
     if spec.fuzzy:
         k_args.append("&y")
     k_outs = ["t"] + (["xn"] if ns else []) + ["mon"]
+    rest = k_args[1:]
+    kin_rest = "".join(f"    kin[{5 + i}] = {a};\n" for i, a in enumerate(rest))
+    kin_decl = (
+        f"    const double *kin[{5 + len(rest)}];\n"
+        f"    double *const kout[] = {{{', '.join(k_outs)}}};\n"
+    )
     fuzzy = _fuzzy_text(pre) if spec.fuzzy else ""
     fuzzy_init = (
         "    if (armdyn_fuzzy_check(&params->fuzzy) != 0) {\n"
@@ -313,11 +335,13 @@ static int zero_tau(double *tau, int status)
     return status;
 }}
 
-int {pre}_step({pre}_ctx *ctx, const double *q, const double *dq, const double *q_d,
-    const double *dq_d, const double *ddq_d, double *tau)
+/* The step of the three public forms; the inputs q, dq, q_d, dq_d, ddq_d as one array, so
+ * that no call passes arguments on the stack (every frame static). */
+static int step_core({pre}_ctx *ctx, const double *const *in, double *tau)
 {{
+    const double *q = in[0], *dq = in[1], *q_d = in[2], *dq_d = in[3], *ddq_d = in[4];
     double t[{n}], xn[{max(ns, 1)}] = {{0.0}}, mon[{len(MONITOR)}];
-{fuzzy_locals}    int i, status = {H}_OK;
+{fuzzy_locals}{kin_decl}    int i, status = {H}_OK;
     if (ctx == NULL || q == NULL || dq == NULL || q_d == NULL || dq_d == NULL
         || ddq_d == NULL || tau == NULL) {{
         return {H}_NULL;
@@ -329,7 +353,12 @@ int {pre}_step({pre}_ctx *ctx, const double *q, const double *dq, const double *
         || !all_finite(dq_d, {n}) || !all_finite(ddq_d, {n})) {{
         return zero_tau(tau, {H}_NONFINITE_INPUT);
     }}
-{fuzzy_step}    if ({pre}_kernel({", ".join(k_args)}, {", ".join(k_outs)}) != 0) {{
+{fuzzy_step}    kin[0] = q;
+    kin[1] = dq;
+    kin[2] = q_d;
+    kin[3] = dq_d;
+    kin[4] = ddq_d;
+{kin_rest}    if ({pre}_kernel(kin, kout) != 0) {{
         return zero_tau(tau, {H}_NULL);
     }}
     if (!all_finite(t, {n}) || !all_finite(xn, {ns})) {{
@@ -351,6 +380,18 @@ int {pre}_step({pre}_ctx *ctx, const double *q, const double *dq, const double *
     return status;
 }}
 
+int {pre}_step({pre}_ctx *ctx, const double *q, const double *dq, const double *q_d,
+    const double *dq_d, const double *ddq_d, double *tau)
+{{
+    const double *in[5];
+    in[0] = q;
+    in[1] = dq;
+    in[2] = q_d;
+    in[3] = dq_d;
+    in[4] = ddq_d;
+    return step_core(ctx, in, tau);
+}}
+
 size_t {pre}_ctx_size(void) {{ return sizeof({pre}_ctx); }}
 size_t {pre}_params_size(void) {{ return sizeof({pre}_params); }}
 
@@ -362,16 +403,28 @@ int {pre}_init_v(void *ctx, const void *params, long *bad)
 int {pre}_step_v(void *ctx, const double *q, const double *dq, const double *q_d,
     const double *dq_d, const double *ddq_d, double *tau)
 {{
-    return {pre}_step(({pre}_ctx *)ctx, q, dq, q_d, dq_d, ddq_d, tau);
+    const double *in[5];
+    in[0] = q;
+    in[1] = dq;
+    in[2] = q_d;
+    in[3] = dq_d;
+    in[4] = ddq_d;
+    return step_core(({pre}_ctx *)ctx, in, tau);
 }}
 
 int {pre}_step_fast(const double *ctx, const double *q, const double *dq, const double *q_d,
     const double *dq_d, const double *ddq_d, double *out)
 {{
+    const double *in[5];
     if (ctx == NULL || out == NULL) {{
         return -1;
     }}
-    out[{n}] = (double){pre}_step(({pre}_ctx *)(void *)ctx, q, dq, q_d, dq_d, ddq_d, out);
+    in[0] = q;
+    in[1] = dq;
+    in[2] = q_d;
+    in[3] = dq_d;
+    in[4] = ddq_d;
+    out[{n}] = (double)step_core(({pre}_ctx *)(void *)ctx, in, out);
     return 0;
 }}
 

@@ -19,7 +19,7 @@ Panda with the default settings, the session's ``controllers`` fixture) get the 
 from the same harness built with ``-DRT_CONTROLLER``: ``PRE_init`` once, then 10^6 steps of
 ``PRE_step`` under strict mode and the counting allocator, on the scenario_run reference
 with small errors that change every step; every status 0 or 1, every tau finite, the state
-finite and moved; both canaries; init's frame static and step's bounded, their call-graph
+finite and moved; both canaries; init's and step's frames static, their call-graph
 bound equal to the manifest's ``"stack"``, the painted stack below the limit; the median ns
 per step (timed before strict mode) recorded, not asserted. See ``docs/realtime.md``.
 """
@@ -323,11 +323,6 @@ CONTROLLER_CASES = [(robot, law) for robot in sorted(ARM_FILES) for law in CONTR
 STEPS = 1_000_000  # steps after init under strict mode: Panda's Spong laws take ~5 s each
 TIMED_STEPS = 20_000  # timed before strict mode: 20 batches of 1000, the median batch kept
 CONTROLLER_ENTRIES = ("init", "step")
-# The step's frame is fixed at compile time but, where the kernel takes more than six pointer
-# arguments (x86-64 passes six in registers), GCC at -O1 pushes the rest at the call and
-# says "dynamic,bounded": the number it reports is the maximum. -maccumulate-outgoing-args
-# makes the same frames "static" (test_controller_step_frame_is_dynamic_by_pushes_only).
-BOUNDED = ("static", "dynamic,bounded")
 
 
 @dataclass
@@ -460,7 +455,7 @@ def test_controller_objects_call_nothing_but_libm(ctrl):
 
 
 def test_controller_stack_is_bounded(ctrl, tmp_path):
-    """init's frame static, step's bounded (BOUNDED); their worst case over the call graph,
+    """init's and step's frames static; their worst case over the call graph,
     and the stack painted, below STACK_LIMIT; the bound equals the manifest's "stack"
     (controller/stack.py: STACK_FLAGS, a subset of CFLAGS, the rest warnings only)."""
     proof = ctrl.runs["proof"]
@@ -474,7 +469,7 @@ def test_controller_stack_is_bounded(ctrl, tmp_path):
         fn = f"{ctrl.prefix}_{ep}"
         size, qualifier = su[fn]
         assert frames[fn] == (size, qualifier)
-        assert qualifier in (("static",) if ep == "init" else BOUNDED), f"{fn}: {qualifier}"
+        assert qualifier == "static", f"{fn}: stack {qualifier}, not static"
         bound = worst_case(fn, frames, calls)  # ValueError on a recursion
         record[ep] = {"frame_bytes": size, "qualifier": qualifier, "bound_bytes": bound}
         assert ctrl.manifest["stack"][fn] == record[ep], (
@@ -517,28 +512,6 @@ def test_controller_syscall_canary_is_killed(ctrl):
     )
     steps_done = [f for f in run.lines("calls") if f[0] == "step"]
     assert run.lines("seccomp") and not steps_done, run.describe()
-
-
-def test_controller_step_frame_is_dynamic_by_pushes_only(controllers, tmp_path):
-    """The one step frame of the ten GCC calls "dynamic,bounded", compiled again with
-    -maccumulate-outgoing-args (outgoing arguments stored in the frame, not pushed), is
-    "static": what makes it dynamic is the kernel's pushed arguments, nothing else."""
-    dynamic = []
-    for case in CONTROLLER_CASES:
-        manifest = json.loads((controllers[case] / "controller.json").read_text())
-        step = manifest["stack"][f"{manifest['prefix']}_step"]
-        if step["qualifier"] != "static":
-            dynamic.append((controllers[case] / manifest["c_files"][0], manifest, step))
-    if not dynamic:
-        pytest.skip("every step frame is static: nothing to explain")
-    source, manifest, step = min(dynamic, key=lambda d: d[0].stat().st_size)  # cheapest
-    assert step["qualifier"] == "dynamic,bounded", step
-    obj = tmp_path / "step.o"
-    cmd = [CC, *CFLAGS, "-maccumulate-outgoing-args", "-c", str(source), "-o", str(obj)]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0 and proc.stderr == "", proc.stderr[-5000:]
-    su = _static_frames(obj.with_suffix(".su"))
-    assert su[f"{manifest['prefix']}_step"][1] == "static", su
 
 
 def test_every_law_is_proved():
