@@ -353,11 +353,9 @@ static int step_core({pre}_ctx *ctx, const double *const *in, double *tau)
         || !all_finite(dq_d, {n}) || !all_finite(ddq_d, {n})) {{
         return zero_tau(tau, {H}_NONFINITE_INPUT);
     }}
-{fuzzy_step}    kin[0] = q;
-    kin[1] = dq;
-    kin[2] = q_d;
-    kin[3] = dq_d;
-    kin[4] = ddq_d;
+{fuzzy_step}    for (i = 0; i < 5; ++i) {{
+        kin[i] = in[i];
+    }}
 {kin_rest}    if ({pre}_kernel(kin, kout) != 0) {{
         return zero_tau(tau, {H}_NULL);
     }}
@@ -384,11 +382,7 @@ int {pre}_step({pre}_ctx *ctx, const double *q, const double *dq, const double *
     const double *dq_d, const double *ddq_d, double *tau)
 {{
     const double *in[5];
-    in[0] = q;
-    in[1] = dq;
-    in[2] = q_d;
-    in[3] = dq_d;
-    in[4] = ddq_d;
+    in[0] = q, in[1] = dq, in[2] = q_d, in[3] = dq_d, in[4] = ddq_d;
     return step_core(ctx, in, tau);
 }}
 
@@ -404,11 +398,7 @@ int {pre}_step_v(void *ctx, const double *q, const double *dq, const double *q_d
     const double *dq_d, const double *ddq_d, double *tau)
 {{
     const double *in[5];
-    in[0] = q;
-    in[1] = dq;
-    in[2] = q_d;
-    in[3] = dq_d;
-    in[4] = ddq_d;
+    in[0] = q, in[1] = dq, in[2] = q_d, in[3] = dq_d, in[4] = ddq_d;
     return step_core(({pre}_ctx *)ctx, in, tau);
 }}
 
@@ -419,11 +409,7 @@ int {pre}_step_fast(const double *ctx, const double *q, const double *dq, const 
     if (ctx == NULL || out == NULL) {{
         return -1;
     }}
-    in[0] = q;
-    in[1] = dq;
-    in[2] = q_d;
-    in[3] = dq_d;
-    in[4] = ddq_d;
+    in[0] = q, in[1] = dq, in[2] = q_d, in[3] = dq_d, in[4] = ddq_d;
     out[{n}] = (double)step_core(({pre}_ctx *)(void *)ctx, in, out);
     return 0;
 }}
