@@ -39,7 +39,10 @@
 //   --tail N              time N calls of every kernel one by one (clock_gettime
 //                         CLOCK_MONOTONIC before and after each call), kernel after kernel,
 //                         after 10^4 warm-up calls; print percentiles of the call times and
-//                         those of an empty timed region (the clock's own cost)
+//                         those of an empty timed region (the clock's own cost). After every
+//                         100 ms of calls the driver sleeps 10 ms, untimed, as a control loop
+//                         sleeps between periods: a SCHED_FIFO process that never sleeps is
+//                         stopped by the kernel for 50 ms a second (sched_rt_runtime_us)
 //   and --blocks, --block-ms, --seed, --fixed of bench_timing.h.
 
 #include <pinocchio/parsers/urdf.hpp>
@@ -69,6 +72,8 @@ namespace
   constexpr int kControllerTag = 100; // tag of controller k: kControllerTag + k
   constexpr long kRestoreMask = 4095;
   constexpr long kTailWarmup = 10000;
+  constexpr int64_t kTailRunNs = 100000000; // --tail: after 100 ms of calls,
+  constexpr int64_t kTailRestNs = 10000000; // sleep 10 ms (untimed)
 
   typedef int (*step_fn)(void *, const double *, const double *, const double *, const double *,
                          const double *, double *);
@@ -299,13 +304,22 @@ namespace
     std::printf("]}");
   }
 
+  void rest()
+  {
+    struct timespec ts = {0, static_cast<long>(kTailRestNs)};
+    while (clock_nanosleep(CLOCK_MONOTONIC, 0, &ts, &ts) != 0)
+    {
+    }
+  }
+
   void run_tail(long calls)
   {
     g.restore_in_call = false;
     std::vector<int64_t> d(static_cast<size_t>(calls));
     std::printf(", \"mode\": \"tail\", \"clock\": \"CLOCK_MONOTONIC\", \"warmup\": %ld, "
-                "\"clock_floor\": ",
-                kTailWarmup);
+                "\"rest\": {\"after_ms\": %g, \"ms\": %g}, \"clock_floor\": ",
+                kTailWarmup, static_cast<double>(kTailRunNs) * 1e-6,
+                static_cast<double>(kTailRestNs) * 1e-6);
     for (long i = 0; i < calls; ++i)
     {
       const int64_t t0 = now_ns();
@@ -320,12 +334,19 @@ namespace
         restore(w, i);
         call_now(w, i);
       }
+      int64_t rest_at = now_ns() + kTailRunNs;
       for (long i = 0; i < calls; ++i)
       {
         restore(w, i);
         const int64_t t0 = now_ns();
         call_now(w, i);
-        d[static_cast<size_t>(i)] = now_ns() - t0;
+        const int64_t t1 = now_ns();
+        d[static_cast<size_t>(i)] = t1 - t0;
+        if (t1 > rest_at)
+        {
+          rest();
+          rest_at = now_ns() + kTailRunNs;
+        }
       }
       bench_sink = bench_acc;
       std::printf("%s", w ? ", " : "");
