@@ -37,7 +37,11 @@ after kernel, each after 10⁴ warm-up calls), the driver pinned to one CPU
 driver's CPU, both ``SCHED_OTHER``: the kernel time-slices them), ``same-core-fifo`` (the
 same, the driver ``SCHED_FIFO`` priority 50, as a real-time control thread would run). The
 load is :data:`LOAD`, a Python loop streaming over 64 MiB (the L3 is 32 MiB), started and
-stopped here. Ratios only: the times are of this machine.
+stopped here. After every 100 ms of calls the driver sleeps 10 ms, untimed (a control loop
+sleeps between periods; a ``SCHED_FIFO`` spinner is throttled 50 ms a second). The guest's
+interrupts on the driver's CPU are counted around each run (``/proc/interrupts``). Ratios
+only: the times are of this machine (docs/performance.md, "Generated controllers against
+Pinocchio").
 """
 
 from __future__ import annotations
