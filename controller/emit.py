@@ -101,7 +101,7 @@ def emit_controller(law: LawFunctions, name: str, banner: str) -> ControllerCode
     """
     spec = law.spec
     pre = f"{name}_{spec.c_name}"
-    n, ns, npar = spec.n, spec.n_state, spec.n_params
+    n, ns, npar = spec.n, spec.n_state, spec.n_context
     kernel = with_cse(law.kernel)
     k_in = list(kernel.name_in())
     k_out = list(kernel.name_out())
@@ -117,6 +117,12 @@ def emit_controller(law: LawFunctions, name: str, banner: str) -> ControllerCode
         )
         parts.append(_static(f_def, f"{pre}_features"))
         work = max(work, feats.sz_w())
+    if law.prepare is not None:
+        prep = with_cse(law.prepare)
+        _, p_def = emit_function(
+            prep, f"{pre}_prepare", ["fields"], ["derived"], "the derived parameters"
+        )
+        parts.append(_static(p_def, f"{pre}_prepare"))
     H = pre.upper()
     fields = "\n".join(
         f"    double {f.name}{_dims(spec, f.shape)}; /* {f.unit}: {f.doc} */" for f in spec.fields
@@ -151,7 +157,7 @@ extern "C" {{
 #define {H}_N {n}
 #define {H}_P {spec.p}
 #define {H}_NSTATE {ns}
-#define {H}_NPARAMS {npar}
+#define {H}_NPARAMS {spec.n_params}
 #define {H}_NMONITOR {len(MONITOR)}
 
 enum {{
@@ -166,7 +172,7 @@ typedef struct {pre}_params {{
 /* The controller's whole memory: parameters, state, the last step's monitor. Fixed size,
  * no pointers: copy it, put it in static storage or on a stack. */
 typedef struct {pre}_ctx {{
-    double P[{npar}];
+    double P[{npar}]; /* the parameters, then those init derives from them */
     double x[{max(ns, 1)}]; /* state: {state_doc} */
     double monitor[{len(MONITOR)}]; /* last step: {", ".join(MONITOR)} */
 {ctx_rules}    long ready;
@@ -259,6 +265,12 @@ def _source(law: LawFunctions, pre: str, H: str, parts: list[str], banner: str) 
         f"    double *const kout[] = {{{', '.join(k_outs)}}};\n"
     )
     fuzzy = _fuzzy_text(pre) if spec.fuzzy else ""
+    prepare = (
+        f"    if ({pre}_prepare(ctx->P, ctx->P + {spec.n_params}) != 0) {{\n"
+        f"        return bad_at(ctx, bad, 0);\n    }}\n"
+        if law.prepare is not None
+        else ""
+    )
     fuzzy_init = (
         "    if (armdyn_fuzzy_check(&params->fuzzy) != 0) {\n"
         f"        return bad_at(ctx, bad, {flat});\n    }}\n    ctx->fuzzy = params->fuzzy;\n"
@@ -306,7 +318,7 @@ int {pre}_init({pre}_ctx *ctx, const {pre}_params *params, long *bad)
 {nl.join(copy)}
     P = ctx->P;
 {nl.join(checks)}
-{fuzzy_init}{nl.join(starts)}
+{fuzzy_init}{prepare}{nl.join(starts)}
     for (i = {lim}; i < {lim + n}; ++i) {{ /* no limit: the largest double, so that the
                                          context holds finite numbers only */
         if (ctx->P[i] > DBL_MAX) {{

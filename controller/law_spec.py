@@ -110,6 +110,7 @@ _SPONG = (
     Field("eps_min", (), "1", "floor of eps (>= 0)", "nonneg"),
 )
 _ROOM = Field("layer_room", (), "1", "layer guard's room (0: guard off)", "nonneg")
+_EPS_DECAY = Field("eps_decay", (), "1", "exp(-eps_k dt): eps's decay over one period")
 _L = Field("L", (), "1", "adaptation gain of rho_hat", "nonneg")
 _FUZZY = (
     Field("axes", (), "1", "fuzzy inputs: 0 error-rate, 1 error-r, 2 e1-e2, 3 max-mean", "axes"),
@@ -132,6 +133,8 @@ class LawSpec:
         n, p: joints and parameters.
         fields: its parameter struct, in order.
         state: its state entries: (name, size, the parameter field init copies it from).
+        derived: parameters init computes from the fields (the kernel's ``prepare``), kept
+            in the context after them: what need not be recomputed at every step.
     """
 
     name: LawName
@@ -140,6 +143,7 @@ class LawSpec:
     p: int
     fields: tuple[Field, ...]
     state: tuple[tuple[str, int, str], ...] = field(default=())
+    derived: tuple[Field, ...] = field(default=())
 
     @property
     def c_name(self) -> str:
@@ -154,6 +158,11 @@ class LawSpec:
         return sum(f.size(self.n, self.p) for f in self.fields)
 
     @property
+    def n_context(self) -> int:
+        """Entries of the context's parameter array: the fields, then the derived ones."""
+        return self.n_params + sum(f.size(self.n, self.p) for f in self.derived)
+
+    @property
     def n_state(self) -> int:
         return sum(size for _, size, _ in self.state)
 
@@ -161,10 +170,11 @@ class LawSpec:
     def fuzzy(self) -> bool:
         return self.name == "fuzzy"
 
-    def offsets(self) -> Iterator[tuple[Field, int, int]]:
-        """(field, offset, size) in the flat parameter vector, in order."""
+    def offsets(self, derived: bool = False) -> Iterator[tuple[Field, int, int]]:
+        """(field, offset, size) in the flat parameter vector, in order (with ``derived``,
+        the derived parameters after the fields: the context's array)."""
         start = 0
-        for f in self.fields:
+        for f in (*self.fields, *self.derived) if derived else self.fields:
             size = f.size(self.n, self.p)
             yield f, start, size
             start += size
@@ -190,15 +200,17 @@ def law_spec(law: str, structure: Structure | None, n: int, p: int) -> LawSpec:
         if structure.kd_form == "mass":
             fields.append(_KD_MASS)
     state: tuple[tuple[str, int, str], ...] = ()
+    derived: tuple[Field, ...] = ()
     if name in ("fixed", "fuzzy"):
         fields += [_DT, *_SPONG]
         if structure.layer_guard:
             fields.append(_ROOM)
         fields += [_L] if name == "fixed" else list(_FUZZY)
         state = (("rho_hat", 1, "rho0"), ("eps", 1, "eps0"))
+        derived = (_EPS_DECAY,)
     elif name == "slotine-li":
         fields += [_DT, _GAMMA]
         state = (("theta_hat", p, "theta0"),)
     if name == "computed-torque":
         structure = Structure()  # no K_D, no guard: one generated form
-    return LawSpec(name, structure, n, p, tuple(fields), state)
+    return LawSpec(name, structure, n, p, tuple(fields), state, derived)

@@ -29,6 +29,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
 
 from ..derive.regressor import SymbolicModel
 from .law_spec import LawSpec, Structure, law_spec
@@ -44,7 +45,10 @@ class LawFunctions:
 
     Attributes:
         spec: what the law reads and keeps (:class:`controller.law_spec.LawSpec`).
-        kernel: ``kernel(q, dq, qd, dqd, ddqd[, x], P[, y]) -> (tau, [x_next,] monitor)``.
+        kernel: ``kernel(q, dq, qd, dqd, ddqd[, x], P[, y]) -> (tau, [x_next,] monitor)``,
+            P the context's parameters: the fields, then the derived ones.
+        prepare: ``prepare(P) -> derived``, the derived parameters from the fields (init
+            calls it once), or None for a law without.
         features: ``features(q, dq, qd, dqd, P) -> xf`` (2,), the fuzzy inference's
             normalized inputs in [0, 1]; None unless the law has a fuzzy L.
     """
@@ -52,14 +56,22 @@ class LawFunctions:
     spec: LawSpec
     kernel: ca.Function
     features: ca.Function | None
+    prepare: ca.Function | None = None
+
+    def context_params(self, fields: np.ndarray) -> np.ndarray:
+        """The context's parameter array (the fields, flat, then the derived ones)."""
+        fields = np.asarray(fields, float).ravel()
+        if self.prepare is None:
+            return fields
+        return np.concatenate([fields, np.asarray(self.prepare(fields)).ravel()])
 
 
 class _Params:
     """The kernel's parameter vector P, read by field name."""
 
-    def __init__(self, spec: LawSpec, P: ca.SX, n: int) -> None:
+    def __init__(self, spec: LawSpec, P: ca.SX, n: int, derived: bool = True) -> None:
         self._fields: dict[str, ca.SX] = {}
-        for f, start, size in spec.offsets():
+        for f, start, size in spec.offsets(derived):
             block = P[start : start + size]
             self._fields[f.name] = ca.reshape(block, n, n).T if f.shape == ("n", "n") else block
 
@@ -69,6 +81,26 @@ class _Params:
 
 def _norm(x: ca.SX) -> ca.SX:
     return ca.sqrt(ca.sumsqr(x))
+
+
+def _max(a: ca.SX, b: ca.SX | float) -> ca.SX:
+    """max(a, b) as a comparison and a select: C's fmax is a libm call without
+    -ffinite-math-only (Panda's fuzzy features took eight), and the step's inputs and state
+    are finite (checked), where the two agree."""
+    return ca.if_else(a > b, a, b)
+
+
+def _min(a: ca.SX, b: ca.SX | float) -> ca.SX:
+    """min(a, b), as :func:`_max`."""
+    return ca.if_else(a < b, a, b)
+
+
+def _mmax(x: ca.SX) -> ca.SX:
+    """The largest entry of x, by :func:`_max`."""
+    out = x[0]
+    for i in range(1, x.numel()):
+        out = _max(x[i], out)
+    return out
 
 
 def _whitened_norm2(M: ca.SX, Y: ca.SX) -> ca.SX:
@@ -111,13 +143,13 @@ def _features(e: ca.SX, de: ca.SX, P: _Params) -> ca.SX:
         (_norm(e) / e_max, _norm(de) / de_max),
         (_norm(e) / e_max, _norm(de + P["f_lam"] * e) / de_max),
         (ae[0] / e_max, (ae[1] if n > 1 else ca.SX(0)) / e_max),
-        (ca.mmax(ae) / e_max, ca.sum1(ae) / n / e_max),
+        (_mmax(ae) / e_max, ca.sum1(ae) / n / e_max),
     ]
     x1, x2 = modes[3]
     for k in (2, 1, 0):
         x1 = ca.if_else(P["axes"] == k, modes[k][0], x1)
         x2 = ca.if_else(P["axes"] == k, modes[k][1], x2)
-    return ca.vertcat(ca.fmin(x1, 1.0), ca.fmin(x2, 1.0))
+    return ca.vertcat(_min(x1, 1.0), _min(x2, 1.0))
 
 
 def build_law(model: SymbolicModel, law: str, structure: Structure | None = None) -> LawFunctions:
@@ -134,7 +166,7 @@ def build_law(model: SymbolicModel, law: str, structure: Structure | None = None
     n, p = model.nv, model.n_params
     spec = law_spec(law, structure, n, p)
     q, dq, qd, dqd, ddqd = (ca.SX.sym(s, n) for s in ("q", "dq", "qd", "dqd", "ddqd"))
-    Psym = ca.SX.sym("P", spec.n_params)
+    Psym = ca.SX.sym("P", spec.n_context)
     x = ca.SX.sym("x", spec.n_state)
     y = ca.SX.sym("y", 1)
     P = _Params(spec, Psym, n)
@@ -170,7 +202,7 @@ def build_law(model: SymbolicModel, law: str, structure: Structure | None = None
         u = ca.if_else(rho * nw > eps_used, u_sat, u_layer)
         tau = model.torque(q, dq, v, a, theta0 + u) - ca.mtimes(K, r)
         L = P["L"] if spec.name == "fixed" else P["L_min"] + (P["L_max"] - P["L_min"]) * y
-        eps_next = ca.fmax(eps * ca.exp(-P["eps_k"] * P["dt"]), P["eps_min"])
+        eps_next = _max(eps * P["eps_decay"], P["eps_min"])
         x_next = ca.vertcat(rho + P["dt"] * L * nw, eps_next)
         monitor = [L, rho, eps_used, nw]
     elif spec.name == "slotine-li":
@@ -210,4 +242,16 @@ def build_law(model: SymbolicModel, law: str, structure: Structure | None = None
             ["q", "dq", "qd", "dqd", "P"],
             ["xf"],
         )
-    return LawFunctions(spec=spec, kernel=kernel, features=features)
+    prepare = None
+    if spec.derived:
+        fields = ca.SX.sym("F", spec.n_params)
+        F = _Params(spec, fields, n, derived=False)
+        values = {"eps_decay": ca.exp(-F["eps_k"] * F["dt"])}
+        prepare = ca.Function(
+            f"{spec.c_name}_prepare",
+            [fields],
+            [ca.vertcat(*(values[f.name] for f in spec.derived))],
+            ["fields"],
+            ["derived"],
+        )
+    return LawFunctions(spec=spec, kernel=kernel, features=features, prepare=prepare)

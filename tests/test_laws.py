@@ -113,7 +113,7 @@ def test_kernel_equals_oracle(models, rng, case):
         law, structure = run_law(cfg)
         lf = build_law(symbolic, law, structure)
         spec = lf.spec
-        P = np.concatenate(list(run_params(spec, cfg).values()))
+        P = lf.context_params(np.concatenate(list(run_params(spec, cfg).values())))
         t, q, dq = _state(rng, cfg)
         qd, dqd, ddqd = cfg.traj(t)
         args = [q, dq, qd, dqd, ddqd]
@@ -152,7 +152,7 @@ def test_fuzzy_features_in_every_axes_mode(models, rng, axes):
         pytest.skip("e1-e2 needs two joints")
     cfg = _config(model, rng, "fuzzy", axes)
     lf = build_law(symbolic, "fuzzy", Structure())
-    P = np.concatenate(list(run_params(lf.spec, cfg).values()))
+    P = lf.context_params(np.concatenate(list(run_params(lf.spec, cfg).values())))
     seen_clip = False
     for _ in range(STATES):
         t, q, dq = _state(rng, cfg)
