@@ -176,9 +176,12 @@ def build_law(model: SymbolicModel, law: str, structure: Structure | None = None
     v = dqd - Lam * e
     a = ddqd - Lam * de
     r = dq - v
+    # M0(q) in its cheapest exact form: the composite-body M that q̈ factors where there
+    # is one (Panda: 1,041 operations against 3,122 for ∂τ/∂a), equal to rounding
+    mass = model.factored_mass_matrix or model.mass_matrix
     M0 = None
     if spec.structure.kd_form == "mass" and spec.name != "computed-torque":
-        M0 = model.mass_matrix(q, theta0)
+        M0 = mass(q, theta0)
     K = ca.SX.zeros(n, n) if spec.name == "computed-torque" else P["Kd"]  # CT has none
     if M0 is not None:
         K = K + P["kd_mass"] * M0
@@ -192,7 +195,7 @@ def build_law(model: SymbolicModel, law: str, structure: Structure | None = None
         eps_used = eps
         if spec.structure.layer_guard:
             Y = model.regressor(q, dq, v, a)
-            M = M0 if M0 is not None else model.mass_matrix(q, theta0)
+            M = M0 if M0 is not None else mass(q, theta0)
             room = P["layer_room"]
             floor = rho * rho * _whitened_norm2(M, Y) / room
             guarded = ca.if_else(floor > eps, floor, eps)
