@@ -55,7 +55,8 @@ def banner(model: CompiledModel, spec: LawSpec, command: str) -> str:
         f" * Input URDF sha256: {m.urdf.sha256}\n"
         f" * Model {m.robot_name}: {spec.n} joints, {spec.p} parameters. Law: {spec.title};\n"
         f" * K_D {spec.structure.kd_form}, layer guard "
-        f"{'on' if spec.structure.layer_guard else 'off'}.\n */"
+        f"{'on' if spec.structure.layer_guard else 'off'}"
+        f"{f', fuzzy axes {spec.structure.fuzzy_axes}' if spec.fuzzy else ''}.\n */"
     )
 
 

@@ -18,6 +18,9 @@ LAW_NAMES: tuple[LawName, ...] = get_args(LawName)
 KdForm = Literal["constant", "mass"]
 """K_D(q): the constant K_d, or K_d + k_M M0(q) (inertia-weighted, the robot-aware default)."""
 KD_FORMS: tuple[KdForm, ...] = get_args(KdForm)
+AxesMode = Literal["error-rate", "error-r", "e1-e2", "max-mean"]
+"""The fuzzy law's inputs (sim.fuzzy.AXES_MODES)."""
+AXES_MODES: tuple[AxesMode, ...] = get_args(AxesMode)
 
 C_NAMES: dict[LawName, str] = {
     "fixed": "spong_fixed",
@@ -37,14 +40,13 @@ TITLES: dict[LawName, str] = {
 }
 
 
-Check = Literal["finite", "nonneg", "positive", "limit", "axes"]
+Check = Literal["finite", "nonneg", "positive", "limit"]
 """What a parameter's init accepts, per entry."""
 CHECKS: dict[Check, tuple[str, str]] = {
     "finite": ("isfinite({x})", "finite"),
     "nonneg": ("isfinite({x}) && {x} >= 0.0", "finite and >= 0"),
     "positive": ("isfinite({x}) && {x} > 0.0", "finite and > 0"),
     "limit": ("{x} > 0.0", "> 0 (inf: no limit)"),
-    "axes": ("({x} == 0.0 || {x} == 1.0 || {x} == 2.0 || {x} == 3.0)", "0, 1, 2 or 3"),
 }
 """Per check: the C condition an entry ``{x}`` must meet, and the same in words."""
 
@@ -58,13 +60,20 @@ class Structure:
             no K_D and ignores it.
         layer_guard: Spong's law only: the boundary layer is raised, where needed, to keep
             the sampled loop stable (docs/controller.md); costs Y and a Cholesky of M0.
+        fuzzy_axes: the fuzzy law only: how the errors become the table's two inputs
+            (:data:`AXES_MODES`, sim.fuzzy.FuzzyConfig); only that mode is generated.
     """
 
     kd_form: KdForm = "constant"
     layer_guard: bool = False
+    fuzzy_axes: AxesMode = "error-rate"
 
     def as_dict(self) -> dict[str, object]:
-        return {"kd_form": self.kd_form, "layer_guard": self.layer_guard}
+        return {
+            "kd_form": self.kd_form,
+            "layer_guard": self.layer_guard,
+            "fuzzy_axes": self.fuzzy_axes,
+        }
 
 
 @dataclass(frozen=True)
@@ -113,7 +122,6 @@ _ROOM = Field("layer_room", (), "1", "layer guard's room (0: guard off)", "nonne
 _EPS_DECAY = Field("eps_decay", (), "1", "exp(-eps_k dt): eps's decay over one period")
 _L = Field("L", (), "1", "adaptation gain of rho_hat", "nonneg")
 _FUZZY = (
-    Field("axes", (), "1", "fuzzy inputs: 0 error-rate, 1 error-r, 2 e1-e2, 3 max-mean", "axes"),
     Field("e_max", (), "rad", "error normalizing x1 (and x2 in e1-e2, max-mean)", "positive"),
     Field("de_max", (), "rad/s", "rate normalizing x2", "positive"),
     Field("f_lam", (), "1/s", "lambda of the error-r axes"),
@@ -194,6 +202,12 @@ def law_spec(law: str, structure: Structure | None, n: int, p: int) -> LawSpec:
     name: LawName = law
     if structure.layer_guard and name not in ("fixed", "fuzzy"):
         raise OptionError("layer_guard", True, "only Spong's law (fixed, fuzzy) has a layer guard")
+    if structure.fuzzy_axes not in AXES_MODES:
+        raise OptionError("axes", structure.fuzzy_axes, f"use one of {', '.join(AXES_MODES)}")
+    if name == "fuzzy" and structure.fuzzy_axes == "e1-e2" and n < 2:
+        raise OptionError("axes", "e1-e2", "needs at least 2 joints")
+    if name != "fuzzy":  # one generated form per law: the axes are the fuzzy law's
+        structure = Structure(structure.kd_form, structure.layer_guard)
     fields: list[Field] = [_THETA0, _LAM, _TAU_MAX]
     if name != "computed-torque":
         fields.append(_KD)

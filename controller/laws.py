@@ -133,22 +133,20 @@ def _whitened_norm2(M: ca.SX, Y: ca.SX) -> ca.SX:
     return total
 
 
-def _features(e: ca.SX, de: ca.SX, P: _Params) -> ca.SX:
-    """The fuzzy inference's inputs (x1, x2) for the axes mode P['axes'] (the order of
-    sim.fuzzy.AXES_MODES: error-rate, error-r, e1-e2, max-mean), each clipped to 1."""
+def _features(e: ca.SX, de: ca.SX, P: _Params, axes: str) -> ca.SX:
+    """The fuzzy inference's inputs (x1, x2) in axes mode ``axes`` (sim.fuzzy.FuzzyConfig:
+    error-rate, error-r, e1-e2, max-mean), each clipped to 1."""
     n = e.numel()
     e_max, de_max = P["e_max"], P["de_max"]
     ae = ca.fabs(e)
-    modes = [
-        (_norm(e) / e_max, _norm(de) / de_max),
-        (_norm(e) / e_max, _norm(de + P["f_lam"] * e) / de_max),
-        (ae[0] / e_max, (ae[1] if n > 1 else ca.SX(0)) / e_max),
-        (_mmax(ae) / e_max, ca.sum1(ae) / n / e_max),
-    ]
-    x1, x2 = modes[3]
-    for k in (2, 1, 0):
-        x1 = ca.if_else(P["axes"] == k, modes[k][0], x1)
-        x2 = ca.if_else(P["axes"] == k, modes[k][1], x2)
+    if axes == "error-rate":
+        x1, x2 = _norm(e) / e_max, _norm(de) / de_max
+    elif axes == "error-r":
+        x1, x2 = _norm(e) / e_max, _norm(de + P["f_lam"] * e) / de_max
+    elif axes == "e1-e2":
+        x1, x2 = ae[0] / e_max, ae[1] / e_max
+    else:  # max-mean
+        x1, x2 = _mmax(ae) / e_max, ca.sum1(ae) / n / e_max
     return ca.vertcat(_min(x1, 1.0), _min(x2, 1.0))
 
 
@@ -241,7 +239,7 @@ def build_law(model: SymbolicModel, law: str, structure: Structure | None = None
         features = ca.Function(
             f"{spec.c_name}_features",
             [q, dq, qd, dqd, Psym],
-            [_features(e, de, P)],
+            [_features(e, de, P, spec.structure.fuzzy_axes)],
             ["q", "dq", "qd", "dqd", "P"],
             ["xf"],
         )

@@ -10,13 +10,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..derive.errors import OptionError
-from .law_spec import KdForm, LawName, LawSpec, Structure
+from .law_spec import AXES_MODES, KdForm, LawName, LawSpec, Structure
 
 if TYPE_CHECKING:
     from ..sim.config import RunConfig
-
-AXES_ORDER = ("error-rate", "error-r", "e1-e2", "max-mean")
-"""The fuzzy axes modes by their ``axes`` parameter value (sim.fuzzy.AXES_MODES' order)."""
 
 
 def run_law(cfg: RunConfig) -> tuple[LawName, Structure]:
@@ -36,7 +33,12 @@ def run_law(cfg: RunConfig) -> tuple[LawName, Structure]:
         return name, Structure()
     kd_form: KdForm = "mass" if cfg.kd_mass > 0.0 else "constant"
     guard = name in ("fixed", "fuzzy") and cfg.layer_room > 0.0
-    return name, Structure(kd_form=kd_form, layer_guard=guard)
+    if name != "fuzzy":
+        return name, Structure(kd_form=kd_form, layer_guard=guard)
+    axes = cfg.fuzzy.axes
+    if axes not in AXES_MODES:
+        raise OptionError("axes", axes, f"use one of {', '.join(AXES_MODES)}")
+    return name, Structure(kd_form=kd_form, layer_guard=guard, fuzzy_axes=axes)
 
 
 def run_params(spec: LawSpec, cfg: RunConfig) -> dict[str, np.ndarray]:
@@ -62,7 +64,6 @@ def run_params(spec: LawSpec, cfg: RunConfig) -> dict[str, np.ndarray]:
         "eps_min": cfg.eps_min,
         "layer_room": cfg.layer_room,
         "L": cfg.L,
-        "axes": float(AXES_ORDER.index(f.axes)),
         "e_max": f.e_max,
         "de_max": f.de_max,
         "f_lam": f.lam,

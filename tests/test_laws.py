@@ -151,7 +151,7 @@ def test_fuzzy_features_in_every_axes_mode(models, rng, axes):
     if axes == "e1-e2" and model.nv < 2:
         pytest.skip("e1-e2 needs two joints")
     cfg = _config(model, rng, "fuzzy", axes)
-    lf = build_law(symbolic, "fuzzy", Structure())
+    lf = build_law(symbolic, "fuzzy", Structure(fuzzy_axes=axes))
     P = lf.context_params(np.concatenate(list(run_params(lf.spec, cfg).values())))
     seen_clip = False
     for _ in range(STATES):
