@@ -189,7 +189,9 @@ def law_files(
         "command": command,
         "law": law,
         "title": spec.title,
-        "structure": structure.as_dict(),
+        "structure": {  # the axes are the fuzzy law's only
+            k: v for k, v in structure.as_dict().items() if law == "fuzzy" or k != "fuzzy_axes"
+        },
         "prefix": code.prefix,
         "model": {
             "name": m.name,

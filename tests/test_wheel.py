@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import site
 import subprocess
@@ -33,16 +34,17 @@ pytestmark = pytest.mark.slow
 
 DIST_INFO = f"armdyn-{armdyn.__version__}.dist-info"
 
-BUILD_INPUTS = (
-    "pyproject.toml",
-    "README.md",
-    "armdyn",
-    "derive",
-    "identify",
-    "sim",
-    "urdf",
-    "generated",
-)
+
+def _package_dirs() -> list[str]:
+    """The top folders of pyproject's ``[tool.setuptools.package-dir]``, read from the file
+    itself (so a new package cannot be left out of the wheel's build inputs)."""
+    text = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
+    section = text.split("[tool.setuptools.package-dir]", 1)[1].split("\n[", 1)[0]
+    dirs = re.findall(r'^"armdyn[\w.]*"\s*=\s*"([^"]+)"', section, flags=re.M)
+    return sorted({d.split("/")[0] for d in dirs})
+
+
+BUILD_INPUTS = ("pyproject.toml", "README.md", *_package_dirs())
 """What the build reads: pyproject's ``readme`` and the folders of its ``package-dir``."""
 
 PACKAGED_FILES = (
@@ -183,7 +185,7 @@ def test_wheel_holds_one_import_package_and_the_data(wheel_env):
 def test_installed_armdyn_is_the_wheel_and_bare_names_fail(wheel_env, tmp_path):
     where = wheel_env.run("python", "-c", "import armdyn; print(armdyn.__file__)", cwd=tmp_path)
     assert Path(where.stdout.strip()) == wheel_env.site / "armdyn" / "__init__.py"
-    for bare in ("derive", "sim"):
+    for bare in ("controller", "derive", "sim"):
         proc = wheel_env.run("python", "-c", f"import {bare}", cwd=tmp_path, check=False)
         assert proc.returncode == 1
         assert f"ModuleNotFoundError: No module named '{bare}'" in proc.stderr
